@@ -1,0 +1,185 @@
+//! CPU images: decoded files and procedural textures, before upload.
+
+use std::path::Path;
+
+use crate::error::{Error, Result};
+
+/// How the stored values are to be interpreted.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum ColorSpace {
+    /// Colour data, sRGB-encoded; the GPU decodes it to linear when sampling.
+    Srgb,
+    /// Data (heights, normals, weights) or already-linear colour; never decoded.
+    Linear,
+}
+
+/// Texel storage.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Pixels {
+    /// 8 bits per channel, RGBA, row-major, top row first.
+    Rgba8(Vec<u8>),
+    /// 32-bit float per channel, RGBA (HDR images), linear.
+    RgbaF32(Vec<f32>),
+}
+
+/// A 2D image on the CPU.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Image {
+    /// Width in texels.
+    pub width: u32,
+    /// Height in texels.
+    pub height: u32,
+    /// The texels.
+    pub pixels: Pixels,
+    /// How the texels are to be sampled.
+    pub color_space: ColorSpace,
+}
+
+/// Largest side accepted for a loaded image (keeps absurd files from exhausting memory).
+pub const MAX_IMAGE_SIDE: u32 = 16384;
+
+impl Image {
+    /// An 8-bit RGBA image from raw bytes (`width * height * 4` of them).
+    pub fn from_rgba8(width: u32, height: u32, data: Vec<u8>, color_space: ColorSpace) -> Self {
+        debug_assert_eq!(data.len(), (width * height * 4) as usize);
+        Image {
+            width,
+            height,
+            pixels: Pixels::Rgba8(data),
+            color_space,
+        }
+    }
+
+    /// Builds an 8-bit image by evaluating `f(x, y)` (linear RGBA in 0..1) at each texel;
+    /// values are stored sRGB-encoded when `color_space` is [`ColorSpace::Srgb`].
+    pub fn from_fn(
+        width: u32,
+        height: u32,
+        color_space: ColorSpace,
+        mut f: impl FnMut(u32, u32) -> [f32; 4],
+    ) -> Self {
+        let mut data = Vec::with_capacity((width * height * 4) as usize);
+        for y in 0..height {
+            for x in 0..width {
+                let c = f(x, y);
+                for (i, v) in c.iter().enumerate() {
+                    let v = if i < 3 && color_space == ColorSpace::Srgb {
+                        linear_to_srgb(*v)
+                    } else {
+                        v.clamp(0.0, 1.0)
+                    };
+                    data.push((v * 255.0 + 0.5) as u8);
+                }
+            }
+        }
+        Image::from_rgba8(width, height, data, color_space)
+    }
+
+    /// Decodes PNG, JPEG or Radiance HDR bytes. `name` is used in error messages.
+    pub fn decode(bytes: &[u8], name: &Path, color_space: ColorSpace) -> Result<Self> {
+        let reader = image::ImageReader::new(std::io::Cursor::new(bytes))
+            .with_guessed_format()
+            .map_err(|e| Error::asset(name, format!("cannot read image: {e}")))?;
+        let format = reader.format().ok_or_else(|| {
+            Error::asset(name, "not a PNG, JPEG or HDR image (unrecognised header)")
+        })?;
+        let (w, h) = reader
+            .into_dimensions()
+            .map_err(|e| Error::asset(name, format!("corrupt {format:?} image: {e}")))?;
+        if w == 0 || h == 0 || w > MAX_IMAGE_SIDE || h > MAX_IMAGE_SIDE {
+            return Err(Error::asset(
+                name,
+                format!("image is {w}x{h}; expected each side in 1..={MAX_IMAGE_SIDE}"),
+            ));
+        }
+        let decoded = image::load_from_memory_with_format(bytes, format)
+            .map_err(|e| Error::asset(name, format!("corrupt {format:?} image: {e}")))?;
+        if format == image::ImageFormat::Hdr {
+            let rgba = decoded.into_rgba32f();
+            return Ok(Image {
+                width: rgba.width(),
+                height: rgba.height(),
+                pixels: Pixels::RgbaF32(rgba.into_raw()),
+                color_space: ColorSpace::Linear,
+            });
+        }
+        let rgba = decoded.into_rgba8();
+        Ok(Image::from_rgba8(
+            rgba.width(),
+            rgba.height(),
+            rgba.into_raw(),
+            color_space,
+        ))
+    }
+
+    /// Reads and decodes an image file.
+    pub fn load(path: &Path, color_space: ColorSpace) -> Result<Self> {
+        let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+        Self::decode(&bytes, path, color_space)
+    }
+
+    /// Texel `(x, y)` as linear RGBA floats (sRGB decoded when applicable).
+    pub fn texel_linear(&self, x: u32, y: u32) -> [f32; 4] {
+        let i = ((y * self.width + x) * 4) as usize;
+        match &self.pixels {
+            Pixels::Rgba8(d) => {
+                let mut c = [0.0; 4];
+                for k in 0..4 {
+                    let v = d[i + k] as f32 / 255.0;
+                    c[k] = if k < 3 && self.color_space == ColorSpace::Srgb {
+                        srgb_to_linear(v)
+                    } else {
+                        v
+                    };
+                }
+                c
+            }
+            Pixels::RgbaF32(d) => [d[i], d[i + 1], d[i + 2], d[i + 3]],
+        }
+    }
+}
+
+/// The sRGB transfer function, decode direction (IEC 61966-2-1).
+pub fn srgb_to_linear(c: f32) -> f32 {
+    if c <= 0.04045 {
+        c / 12.92
+    } else {
+        ((c + 0.055) / 1.055).powf(2.4)
+    }
+}
+
+/// The sRGB transfer function, encode direction.
+pub fn linear_to_srgb(c: f32) -> f32 {
+    let c = c.clamp(0.0, 1.0);
+    if c <= 0.003_130_8 {
+        c * 12.92
+    } else {
+        1.055 * c.powf(1.0 / 2.4) - 0.055
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn srgb_round_trip_is_exact_on_8_bit_values() {
+        for v in 0..=255u8 {
+            let lin = srgb_to_linear(v as f32 / 255.0);
+            let back = (linear_to_srgb(lin) * 255.0 + 0.5) as u8;
+            assert_eq!(back, v);
+        }
+    }
+
+    #[test]
+    fn corrupt_bytes_name_the_file() {
+        let err = Image::decode(
+            b"\x89PNG\r\n\x1a\nxxxx",
+            Path::new("bad.png"),
+            ColorSpace::Srgb,
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(err.starts_with("bad.png:"), "{err}");
+    }
+}

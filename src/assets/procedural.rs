@@ -1,0 +1,110 @@
+//! Procedural textures, so built-in scenes need no image files.
+
+use super::{ColorSpace, Image};
+
+/// A two-colour checkerboard of `cells`×`cells` squares (colours linear RGB).
+pub fn checker(size: u32, cells: u32, a: [f32; 3], b: [f32; 3]) -> Image {
+    let cells = cells.max(1);
+    Image::from_fn(size, size, ColorSpace::Srgb, |x, y| {
+        let cx = x * cells / size;
+        let cy = y * cells / size;
+        let c = if (cx + cy).is_multiple_of(2) { a } else { b };
+        [c[0], c[1], c[2], 1.0]
+    })
+}
+
+/// Integer hash → [0, 1) (deterministic, platform independent).
+pub fn hash2(x: i32, y: i32, seed: u32) -> f32 {
+    let mut h = (x as u32).wrapping_mul(0x8da6_b343)
+        ^ (y as u32).wrapping_mul(0xd816_3841)
+        ^ seed.wrapping_mul(0xcb1a_b31f);
+    h ^= h >> 13;
+    h = h.wrapping_mul(0x5bd1_e995);
+    h ^= h >> 15;
+    (h >> 8) as f32 / (1u32 << 24) as f32
+}
+
+/// Smooth value noise at `(x, y)` in lattice units, tiling with period `period`.
+fn value_noise(x: f32, y: f32, period: i32, seed: u32) -> f32 {
+    let (xi, yi) = (x.floor() as i32, y.floor() as i32);
+    let (fx, fy) = (x - x.floor(), y - y.floor());
+    let s = |t: f32| t * t * (3.0 - 2.0 * t);
+    let h = |i: i32, j: i32| hash2(i.rem_euclid(period), j.rem_euclid(period), seed);
+    let (a, b, c, d) = (h(xi, yi), h(xi + 1, yi), h(xi, yi + 1), h(xi + 1, yi + 1));
+    let (u, v) = (s(fx), s(fy));
+    a + (b - a) * u + (c - a) * v + (a - b - c + d) * u * v
+}
+
+/// Tiling fractal value noise in [0, 1]: `octaves` layers starting at `base_cells` cells.
+pub fn fbm(u: f32, v: f32, base_cells: u32, octaves: u32, seed: u32) -> f32 {
+    let (mut sum, mut amp, mut total, mut cells) = (0.0, 0.5, 0.0, base_cells.max(1) as i32);
+    for o in 0..octaves.max(1) {
+        sum += amp * value_noise(u * cells as f32, v * cells as f32, cells, seed + o);
+        total += amp;
+        amp *= 0.5;
+        cells *= 2;
+    }
+    sum / total
+}
+
+/// Greyscale-tinted fractal noise texture between colours `a` and `b`.
+pub fn noise(size: u32, base_cells: u32, seed: u32, a: [f32; 3], b: [f32; 3]) -> Image {
+    Image::from_fn(size, size, ColorSpace::Srgb, |x, y| {
+        let t = fbm(
+            x as f32 / size as f32,
+            y as f32 / size as f32,
+            base_cells,
+            5,
+            seed,
+        );
+        let c = [0, 1, 2].map(|k| a[k] + (b[k] - a[k]) * t);
+        [c[0], c[1], c[2], 1.0]
+    })
+}
+
+/// Running-bond bricks: `rows` rows of bricks two units long, mortar of `mortar` (fraction
+/// of a row), with per-brick tint variation.
+pub fn bricks(size: u32, rows: u32, brick: [f32; 3], mortar_color: [f32; 3], mortar: f32) -> Image {
+    let rows = rows.max(1);
+    Image::from_fn(size, size, ColorSpace::Srgb, |x, y| {
+        let fy = y as f32 / size as f32 * rows as f32;
+        let row = fy.floor() as i32;
+        let shift = if row % 2 == 0 { 0.0 } else { 0.5 };
+        let fx = x as f32 / size as f32 * (rows as f32 / 2.0) + shift;
+        let col = fx.floor() as i32;
+        let (lx, ly) = (fx - fx.floor(), fy - fy.floor());
+        let edge = ly.min(1.0 - ly).min((lx.min(1.0 - lx)) * 2.0);
+        if edge < mortar * 0.5 {
+            [mortar_color[0], mortar_color[1], mortar_color[2], 1.0]
+        } else {
+            let tint = 0.8 + 0.4 * hash2(col, row, 7);
+            let grain = 0.9 + 0.2 * fbm(x as f32 / size as f32, y as f32 / size as f32, 16, 3, 11);
+            let c = brick.map(|v| (v * tint * grain).min(1.0));
+            [c[0], c[1], c[2], 1.0]
+        }
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn checker_alternates_cells() {
+        let img = checker(8, 2, [1.0; 3], [0.0; 3]);
+        assert_eq!(img.texel_linear(0, 0)[0], 1.0);
+        assert_eq!(img.texel_linear(4, 0)[0], 0.0);
+        assert_eq!(img.texel_linear(4, 4)[0], 1.0);
+    }
+
+    #[test]
+    fn noise_is_deterministic_bounded_and_tiles() {
+        for i in 0..50 {
+            let (u, v) = (i as f32 * 0.137 % 1.0, i as f32 * 0.311 % 1.0);
+            let n = fbm(u, v, 4, 5, 1);
+            assert!((0.0..=1.0).contains(&n));
+            assert_eq!(n, fbm(u, v, 4, 5, 1));
+            assert!((fbm(u, 0.0, 4, 5, 1) - fbm(u, 1.0, 4, 5, 1)).abs() < 1e-5);
+        }
+    }
+}

@@ -1,0 +1,66 @@
+// Floor passes for `mappa bench`: the cheapest work of each kind, measured in the same run
+// as the scenes so that scene times can be read as ratios.
+
+struct VertexOut {
+    @builtin(position) clip: vec4f,
+    @location(0) uv: vec2f,
+    @location(1) color: vec4f,
+};
+
+// One triangle that covers the whole viewport: (-1,-1), (3,-1), (-1,3).
+@vertex
+fn vs_fullscreen(@builtin(vertex_index) i: u32) -> VertexOut {
+    let p = vec2f(f32((i << 1u) & 2u), f32(i & 2u));
+    var out: VertexOut;
+    out.clip = vec4f(p * 2.0 - 1.0, 0.0, 1.0);
+    out.uv = vec2f(p.x, 1.0 - p.y);
+    out.color = vec4f(0.2, 0.3, 0.4, 1.0);
+    return out;
+}
+
+@fragment
+fn fs_solid(in: VertexOut) -> @location(0) vec4f {
+    return in.color;
+}
+
+@group(0) @binding(0) var floor_texture: texture_2d<f32>;
+@group(0) @binding(1) var floor_sampler: sampler;
+
+@fragment
+fn fs_textured(in: VertexOut) -> @location(0) vec4f {
+    return textureSample(floor_texture, floor_sampler, in.uv * 4.0);
+}
+
+// Instanced quads on a square grid of side ceil(sqrt(count)), each 6 vertices, no buffers.
+struct QuadGrid {
+    side: u32,
+    count: u32,
+    quad_size: f32,
+    _pad: u32,
+};
+@group(0) @binding(0) var<uniform> grid: QuadGrid;
+
+@vertex
+fn vs_quad(@builtin(vertex_index) v: u32, @builtin(instance_index) inst: u32) -> VertexOut {
+    var corners = array<vec2f, 6>(
+        vec2f(0.0, 0.0), vec2f(1.0, 0.0), vec2f(1.0, 1.0),
+        vec2f(0.0, 0.0), vec2f(1.0, 1.0), vec2f(0.0, 1.0),
+    );
+    let cell = vec2f(f32(inst % grid.side), f32(inst / grid.side));
+    let step = 2.0 / f32(grid.side);
+    let p = -1.0 + (cell + 0.5) * step + (corners[v] - 0.5) * step * grid.quad_size;
+    var out: VertexOut;
+    out.clip = vec4f(p, 0.5, 1.0);
+    out.uv = corners[v];
+    out.color = vec4f(corners[v], f32(inst) / f32(grid.count), 1.0);
+    return out;
+}
+
+@group(0) @binding(0) var<storage, read_write> values: array<f32>;
+
+@compute @workgroup_size(64)
+fn cs_main(@builtin(global_invocation_id) id: vec3u) {
+    if id.x < arrayLength(&values) {
+        values[id.x] = values[id.x] * 0.5 + 1.0;
+    }
+}

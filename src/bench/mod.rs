@@ -1,0 +1,423 @@
+//! `mappa bench`: per-scene frame times beside floor passes measured in the same run.
+//!
+//! A frame time is wall-clock from encoding to the GPU going idle, so it includes
+//! submission and synchronisation; the floors pay the same costs, which is why figures are
+//! read as ratios to them (BENCHMARKS.md).
+
+use std::time::Instant;
+
+use serde::Serialize;
+
+use crate::assets::procedural;
+use crate::error::Result;
+use crate::gpu::{COLOR_FORMAT, GpuContext, GpuTexture, OffscreenTarget, SamplerOptions};
+use crate::render::{FrameTarget, Renderer};
+use crate::scene::SceneData;
+
+/// What to measure and how.
+#[derive(Debug, Clone)]
+pub struct BenchOptions {
+    /// Timed frames per entry.
+    pub frames: usize,
+    /// Untimed frames before timing.
+    pub warmup: usize,
+    /// Target width.
+    pub width: u32,
+    /// Target height.
+    pub height: u32,
+    /// Render scenes with 4× MSAA.
+    pub msaa: bool,
+    /// Quads drawn by the instanced-quad floor.
+    pub quads: u32,
+    /// Elements touched by the compute floor.
+    pub compute_elements: u32,
+}
+
+impl Default for BenchOptions {
+    fn default() -> Self {
+        BenchOptions {
+            frames: 60,
+            warmup: 5,
+            width: 800,
+            height: 600,
+            msaa: false,
+            quads: 100_000,
+            compute_elements: 1 << 20,
+        }
+    }
+}
+
+/// Whether an entry is a floor pass or a scene.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum EntryKind {
+    /// A minimal pass (lower bound).
+    Floor,
+    /// A scene.
+    Scene,
+}
+
+/// One row of results.
+#[derive(Debug, Clone, Serialize)]
+pub struct BenchEntry {
+    /// Floor or scene.
+    pub kind: EntryKind,
+    /// What was measured.
+    pub name: String,
+    /// Median frame time, milliseconds.
+    pub median_ms: f64,
+    /// 95th percentile frame time, milliseconds.
+    pub p95_ms: f64,
+    /// Median divided by the median of the first floor (clear + full-screen triangle).
+    pub ratio_to_clear: f64,
+}
+
+/// A whole run.
+#[derive(Debug, Clone, Serialize)]
+pub struct BenchReport {
+    /// Adapter description.
+    pub adapter: String,
+    /// Target width.
+    pub width: u32,
+    /// Target height.
+    pub height: u32,
+    /// Timed frames per entry.
+    pub frames: usize,
+    /// Rows, floors first.
+    pub entries: Vec<BenchEntry>,
+}
+
+/// Median and 95th percentile (nearest rank) of `samples`, in the samples' unit.
+pub fn median_p95(samples: &mut [f64]) -> (f64, f64) {
+    if samples.is_empty() {
+        return (0.0, 0.0);
+    }
+    samples.sort_by(f64::total_cmp);
+    let n = samples.len();
+    let median = if n % 2 == 1 {
+        samples[n / 2]
+    } else {
+        0.5 * (samples[n / 2 - 1] + samples[n / 2])
+    };
+    let rank = ((0.95 * n as f64).ceil() as usize).clamp(1, n);
+    (median, samples[rank - 1])
+}
+
+fn time_frames(
+    opts: &BenchOptions,
+    mut frame: impl FnMut(usize) -> Result<()>,
+) -> Result<(f64, f64)> {
+    for i in 0..opts.warmup {
+        frame(i)?;
+    }
+    let mut samples = Vec::with_capacity(opts.frames);
+    for i in 0..opts.frames.max(1) {
+        let start = Instant::now();
+        frame(opts.warmup + i)?;
+        samples.push(start.elapsed().as_secs_f64() * 1000.0);
+    }
+    Ok(median_p95(&mut samples))
+}
+
+/// Runs the floors, then every scene, and returns the report.
+pub fn run(
+    gpu: &GpuContext,
+    scenes: Vec<(String, SceneData)>,
+    opts: &BenchOptions,
+) -> Result<BenchReport> {
+    let target = OffscreenTarget::new(gpu, opts.width, opts.height, false)?;
+    let floors = Floors::new(gpu, opts)?;
+    let mut entries = Vec::new();
+    let mut push = |kind, name: &str, (median_ms, p95_ms): (f64, f64)| {
+        entries.push(BenchEntry {
+            kind,
+            name: name.to_string(),
+            median_ms,
+            p95_ms,
+            ratio_to_clear: 0.0,
+        })
+    };
+    for floor in FloorKind::ALL {
+        let t = time_frames(opts, |_| floors.run(gpu, floor, &target))?;
+        push(EntryKind::Floor, &floor.label(opts), t);
+    }
+    let mut renderer = Renderer::new(gpu)?;
+    let scene_target = OffscreenTarget::new(gpu, opts.width, opts.height, opts.msaa)?;
+    for (name, data) in scenes {
+        let scene = renderer.prepare(data)?;
+        let t = time_frames(opts, |i| {
+            renderer.render(
+                &scene,
+                i as f32 / 60.0,
+                &FrameTarget::offscreen(&scene_target),
+            )?;
+            gpu.wait_idle()
+        })?;
+        push(EntryKind::Scene, &name, t);
+    }
+    let base = entries.first().map_or(1.0, |e| e.median_ms.max(1e-9));
+    for e in &mut entries {
+        e.ratio_to_clear = e.median_ms / base;
+    }
+    Ok(BenchReport {
+        adapter: gpu.summary().to_string(),
+        width: opts.width,
+        height: opts.height,
+        frames: opts.frames,
+        entries,
+    })
+}
+
+impl BenchReport {
+    /// The report as an aligned text table.
+    pub fn table(&self) -> String {
+        let mut s = format!(
+            "mappa bench: {}\n{}x{}, {} timed frames per row (median / p95, ms)\n\n",
+            self.adapter, self.width, self.height, self.frames
+        );
+        let width = self
+            .entries
+            .iter()
+            .map(|e| e.name.len())
+            .max()
+            .unwrap_or(4)
+            .max(4);
+        s += &format!(
+            "{:<6} {:<width$} {:>10} {:>10} {:>9}\n",
+            "kind", "name", "median", "p95", "x clear"
+        );
+        for e in &self.entries {
+            let kind = match e.kind {
+                EntryKind::Floor => "floor",
+                EntryKind::Scene => "scene",
+            };
+            s += &format!(
+                "{:<6} {:<width$} {:>10.3} {:>10.3} {:>9.2}\n",
+                kind, e.name, e.median_ms, e.p95_ms, e.ratio_to_clear
+            );
+        }
+        s
+    }
+}
+
+#[derive(Debug, Clone, Copy)]
+enum FloorKind {
+    ClearTriangle,
+    TexturedTriangle,
+    InstancedQuads,
+    Compute,
+}
+
+impl FloorKind {
+    const ALL: [FloorKind; 4] = [
+        FloorKind::ClearTriangle,
+        FloorKind::TexturedTriangle,
+        FloorKind::InstancedQuads,
+        FloorKind::Compute,
+    ];
+
+    fn label(self, opts: &BenchOptions) -> String {
+        match self {
+            FloorKind::ClearTriangle => "clear + full-screen triangle".into(),
+            FloorKind::TexturedTriangle => "textured full-screen triangle".into(),
+            FloorKind::InstancedQuads => format!("{} instanced quads", opts.quads),
+            FloorKind::Compute => format!("compute pass over {} floats", opts.compute_elements),
+        }
+    }
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+struct QuadGrid {
+    side: u32,
+    count: u32,
+    quad_size: f32,
+    _pad: u32,
+}
+
+/// The floor passes' GPU objects.
+struct Floors {
+    solid: wgpu::RenderPipeline,
+    textured: wgpu::RenderPipeline,
+    texture_group: wgpu::BindGroup,
+    quads: wgpu::RenderPipeline,
+    quad_group: wgpu::BindGroup,
+    quad_count: u32,
+    compute: wgpu::ComputePipeline,
+    compute_group: wgpu::BindGroup,
+    compute_elements: u32,
+    _texture: GpuTexture,
+}
+
+impl Floors {
+    fn new(gpu: &GpuContext, opts: &BenchOptions) -> Result<Self> {
+        use wgpu::util::DeviceExt;
+        let device = &gpu.device;
+        let shader = device.create_shader_module(wgpu::include_wgsl!("floor.wgsl"));
+        let render = |label: &str, vs: &str, fs: &str| {
+            device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+                label: Some(label),
+                layout: None,
+                vertex: wgpu::VertexState {
+                    module: &shader,
+                    entry_point: Some(vs),
+                    compilation_options: Default::default(),
+                    buffers: &[],
+                },
+                primitive: Default::default(),
+                depth_stencil: None,
+                multisample: Default::default(),
+                fragment: Some(wgpu::FragmentState {
+                    module: &shader,
+                    entry_point: Some(fs),
+                    compilation_options: Default::default(),
+                    targets: &[Some(COLOR_FORMAT.into())],
+                }),
+                multiview_mask: None,
+                cache: None,
+            })
+        };
+        let solid = render("floor: solid triangle", "vs_fullscreen", "fs_solid");
+        let textured = render("floor: textured triangle", "vs_fullscreen", "fs_textured");
+        let quads = render("floor: instanced quads", "vs_quad", "fs_solid");
+        let image = procedural::noise(512, 8, 1, [0.1, 0.2, 0.3], [0.9, 0.8, 0.6]);
+        let texture = GpuTexture::new(gpu, &image, &SamplerOptions::default(), "floor texture")?;
+        let texture_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("floor texture bind group"),
+            layout: &textured.get_bind_group_layout(0),
+            entries: &[
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: wgpu::BindingResource::TextureView(&texture.view),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: wgpu::BindingResource::Sampler(&texture.sampler),
+                },
+            ],
+        });
+        let quad_count = opts.quads.max(1);
+        let side = (quad_count as f64).sqrt().ceil() as u32;
+        let grid = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("floor quad grid"),
+            contents: bytemuck::bytes_of(&QuadGrid {
+                side,
+                count: quad_count,
+                quad_size: 0.8,
+                _pad: 0,
+            }),
+            usage: wgpu::BufferUsages::UNIFORM,
+        });
+        let quad_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("floor quad bind group"),
+            layout: &quads.get_bind_group_layout(0),
+            entries: &[wgpu::BindGroupEntry {
+                binding: 0,
+                resource: grid.as_entire_binding(),
+            }],
+        });
+        let compute = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+            label: Some("floor: compute"),
+            layout: None,
+            module: &shader,
+            entry_point: Some("cs_main"),
+            compilation_options: Default::default(),
+            cache: None,
+        });
+        let compute_elements = opts.compute_elements.clamp(64, 64 * 65535);
+        let values = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("floor compute values"),
+            size: compute_elements as u64 * 4,
+            usage: wgpu::BufferUsages::STORAGE,
+            mapped_at_creation: false,
+        });
+        let compute_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("floor compute bind group"),
+            layout: &compute.get_bind_group_layout(0),
+            entries: &[wgpu::BindGroupEntry {
+                binding: 0,
+                resource: values.as_entire_binding(),
+            }],
+        });
+        gpu.check_validation()?;
+        Ok(Floors {
+            solid,
+            textured,
+            texture_group,
+            quads,
+            quad_group,
+            quad_count,
+            compute,
+            compute_group,
+            compute_elements,
+            _texture: texture,
+        })
+    }
+
+    fn run(&self, gpu: &GpuContext, kind: FloorKind, target: &OffscreenTarget) -> Result<()> {
+        let mut encoder = gpu
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("floor encoder"),
+            });
+        if let FloorKind::Compute = kind {
+            let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                label: Some("floor compute pass"),
+                timestamp_writes: None,
+            });
+            pass.set_pipeline(&self.compute);
+            pass.set_bind_group(0, &self.compute_group, &[]);
+            pass.dispatch_workgroups(self.compute_elements.div_ceil(64), 1, 1);
+        } else {
+            let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some("floor render pass"),
+                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                    view: target.resolved_view(),
+                    depth_slice: None,
+                    resolve_target: None,
+                    ops: wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(wgpu::Color::BLACK),
+                        store: wgpu::StoreOp::Store,
+                    },
+                })],
+                depth_stencil_attachment: None,
+                timestamp_writes: None,
+                occlusion_query_set: None,
+                multiview_mask: None,
+            });
+            match kind {
+                FloorKind::ClearTriangle => {
+                    pass.set_pipeline(&self.solid);
+                    pass.draw(0..3, 0..1);
+                }
+                FloorKind::TexturedTriangle => {
+                    pass.set_pipeline(&self.textured);
+                    pass.set_bind_group(0, &self.texture_group, &[]);
+                    pass.draw(0..3, 0..1);
+                }
+                FloorKind::InstancedQuads => {
+                    pass.set_pipeline(&self.quads);
+                    pass.set_bind_group(0, &self.quad_group, &[]);
+                    pass.draw(0..6, 0..self.quad_count);
+                }
+                FloorKind::Compute => {}
+            }
+        }
+        gpu.queue.submit([encoder.finish()]);
+        gpu.wait_idle()?;
+        gpu.check_validation()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn median_and_p95_by_nearest_rank() {
+        let mut v: Vec<f64> = (1..=100).map(f64::from).collect();
+        v.reverse();
+        assert_eq!(median_p95(&mut v), (50.5, 95.0));
+        assert_eq!(median_p95(&mut [3.0, 1.0, 2.0]), (2.0, 3.0));
+    }
+}

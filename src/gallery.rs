@@ -1,0 +1,125 @@
+//! `mappa gallery`: every built-in scene rendered to PNG, plus an `index.html` that shows
+//! each with its title, formula and one-line explanation.
+
+use std::path::{Path, PathBuf};
+
+use crate::error::{Error, Result};
+use crate::output::{write_atomic, write_png_atomic};
+use crate::render::Renderer;
+use crate::scenes::BUILTIN_SCENES;
+
+/// One rendered scene of the gallery.
+#[derive(Debug, Clone)]
+pub struct GalleryEntry {
+    /// Built-in scene name (also the PNG's stem).
+    pub name: String,
+    /// Scene title.
+    pub title: String,
+    /// One-line explanation.
+    pub description: String,
+    /// The formula shown.
+    pub formula: String,
+    /// The PNG written.
+    pub image: PathBuf,
+}
+
+/// Escapes text for HTML.
+pub fn html_escape(s: &str) -> String {
+    s.chars()
+        .map(|c| match c {
+            '&' => "&amp;".to_string(),
+            '<' => "&lt;".to_string(),
+            '>' => "&gt;".to_string(),
+            '"' => "&quot;".to_string(),
+            '\'' => "&#39;".to_string(),
+            c => c.to_string(),
+        })
+        .collect()
+}
+
+/// The HTML page for `entries` (image paths relative to the page).
+pub fn index_html(entries: &[GalleryEntry]) -> String {
+    let mut body = String::new();
+    for e in entries {
+        let file = e
+            .image
+            .file_name()
+            .map(|f| f.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        body += &format!(
+            "<section id=\"{name}\">\n  <h2>{title}</h2>\n  <img src=\"{file}\" alt=\"{title}\">\n  \
+             <p class=\"formula\"><code>{formula}</code></p>\n  <p>{desc}</p>\n  \
+             <p class=\"cmd\"><code>mappa render {name} -o {name}.png</code></p>\n</section>\n",
+            name = html_escape(&e.name),
+            title = html_escape(&e.title),
+            file = html_escape(&file),
+            formula = html_escape(&e.formula),
+            desc = html_escape(&e.description),
+        );
+    }
+    format!(
+        "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n\
+         <title>mappa gallery</title>\n<style>\n\
+         body {{ font-family: sans-serif; max-width: 60rem; margin: 2rem auto; background: #111; color: #ddd; }}\n\
+         section {{ margin-bottom: 3rem; }}\n img {{ max-width: 100%; border: 1px solid #333; }}\n\
+         code {{ color: #9cf; }}\n .cmd code {{ color: #888; }}\n</style>\n</head>\n<body>\n\
+         <h1>mappa gallery</h1>\n<p>Every built-in scene, rendered headless by <code>mappa gallery</code>. \
+         Each image shows one technique of the lecture with the formula it implements.</p>\n\
+         {body}</body>\n</html>\n"
+    )
+}
+
+/// Renders every built-in scene into `dir` at `width`×`height` and writes `dir/index.html`.
+/// `progress` is called after each scene with (done, total, name).
+pub fn write_gallery(
+    renderer: &mut Renderer,
+    dir: &Path,
+    width: u32,
+    height: u32,
+    mut progress: impl FnMut(usize, usize, &str),
+) -> Result<Vec<GalleryEntry>> {
+    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+    let mut entries = Vec::new();
+    for (i, builtin) in BUILTIN_SCENES.iter().enumerate() {
+        let data = builtin.load()?;
+        let (title, description, formula) = (
+            data.title.clone(),
+            data.description.clone(),
+            data.formula.clone(),
+        );
+        let scene = renderer.prepare(data)?;
+        let image = renderer.render_image(&scene, 0.0, width, height, true)?;
+        let path = dir.join(format!("{}.png", builtin.name));
+        write_png_atomic(&image, &path)?;
+        entries.push(GalleryEntry {
+            name: builtin.name.to_string(),
+            title,
+            description,
+            formula,
+            image: path,
+        });
+        progress(i + 1, BUILTIN_SCENES.len(), builtin.name);
+    }
+    write_atomic(&dir.join("index.html"), index_html(&entries).as_bytes())?;
+    Ok(entries)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn page_escapes_text_and_links_each_image() {
+        let entries = vec![GalleryEntry {
+            name: "basics".into(),
+            title: "A <b> & c".into(),
+            description: "d".into(),
+            formula: "n·l > 0".into(),
+            image: PathBuf::from("/x/basics.png"),
+        }];
+        let html = index_html(&entries);
+        assert!(html.contains("A &lt;b&gt; &amp; c"));
+        assert!(html.contains("src=\"basics.png\""));
+        assert!(html.contains("n·l &gt; 0"));
+    }
+}

@@ -1,0 +1,189 @@
+//! Offscreen render targets and readback to CPU images.
+
+use super::{COLOR_FORMAT, DEPTH_FORMAT, GpuContext};
+use crate::error::{Error, Result};
+
+/// An 8-bit RGBA image, as read back from the GPU (sRGB-encoded bytes).
+pub type RgbaImage = image::RgbaImage;
+
+/// A colour + depth target that lives only on the GPU, with optional 4× MSAA.
+///
+/// With MSAA, passes render into the multisampled texture and resolve into
+/// [`OffscreenTarget::color`], which is what [`OffscreenTarget::read`] copies back.
+pub struct OffscreenTarget {
+    /// Width in pixels.
+    pub width: u32,
+    /// Height in pixels.
+    pub height: u32,
+    /// 1, or 4 with MSAA.
+    pub sample_count: u32,
+    /// The single-sampled colour texture (resolve target under MSAA).
+    pub color: wgpu::Texture,
+    color_view: wgpu::TextureView,
+    msaa_view: Option<wgpu::TextureView>,
+    depth_view: wgpu::TextureView,
+}
+
+impl OffscreenTarget {
+    /// Creates a `width`×`height` target. `msaa` asks for 4 samples per pixel.
+    pub fn new(gpu: &GpuContext, width: u32, height: u32, msaa: bool) -> Result<Self> {
+        let max = gpu.max_texture_side();
+        if width == 0 || height == 0 || width > max || height > max {
+            return Err(Error::InvalidArgument(format!(
+                "image size {width}x{height} is out of range: each side must be 1..={max} pixels"
+            )));
+        }
+        let sample_count = if msaa { 4 } else { 1 };
+        let size = wgpu::Extent3d {
+            width,
+            height,
+            depth_or_array_layers: 1,
+        };
+        let color = gpu.device.create_texture(&wgpu::TextureDescriptor {
+            label: Some("offscreen colour"),
+            size,
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: COLOR_FORMAT,
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT
+                | wgpu::TextureUsages::COPY_SRC
+                | wgpu::TextureUsages::TEXTURE_BINDING,
+            view_formats: &[],
+        });
+        let msaa_view = msaa.then(|| {
+            gpu.device
+                .create_texture(&wgpu::TextureDescriptor {
+                    label: Some("offscreen colour (4x MSAA)"),
+                    size,
+                    mip_level_count: 1,
+                    sample_count,
+                    dimension: wgpu::TextureDimension::D2,
+                    format: COLOR_FORMAT,
+                    usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
+                    view_formats: &[],
+                })
+                .create_view(&wgpu::TextureViewDescriptor {
+                    label: Some("offscreen colour (4x MSAA) view"),
+                    ..Default::default()
+                })
+        });
+        let depth = gpu.device.create_texture(&wgpu::TextureDescriptor {
+            label: Some("offscreen depth"),
+            size,
+            mip_level_count: 1,
+            sample_count,
+            dimension: wgpu::TextureDimension::D2,
+            format: DEPTH_FORMAT,
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
+            view_formats: &[],
+        });
+        let color_view = color.create_view(&wgpu::TextureViewDescriptor {
+            label: Some("offscreen colour view"),
+            ..Default::default()
+        });
+        let depth_view = depth.create_view(&wgpu::TextureViewDescriptor {
+            label: Some("offscreen depth view"),
+            ..Default::default()
+        });
+        Ok(OffscreenTarget {
+            width,
+            height,
+            sample_count,
+            color,
+            color_view,
+            msaa_view,
+            depth_view,
+        })
+    }
+
+    /// The view passes draw into and, under MSAA, the view it resolves to.
+    pub fn color_views(&self) -> (&wgpu::TextureView, Option<&wgpu::TextureView>) {
+        match &self.msaa_view {
+            Some(msaa) => (msaa, Some(&self.color_view)),
+            None => (&self.color_view, None),
+        }
+    }
+
+    /// The depth view.
+    pub fn depth_view(&self) -> &wgpu::TextureView {
+        &self.depth_view
+    }
+
+    /// The resolved colour view (for sampling the result).
+    pub fn resolved_view(&self) -> &wgpu::TextureView {
+        &self.color_view
+    }
+
+    /// Copies the resolved colour back to the CPU.
+    pub fn read(&self, gpu: &GpuContext) -> Result<RgbaImage> {
+        readback_texture(gpu, &self.color, self.width, self.height)
+    }
+}
+
+/// Copies mip 0, layer 0 of an RGBA8 texture (with `COPY_SRC`) into a CPU image, removing
+/// the 256-byte row padding wgpu requires.
+pub fn readback_texture(
+    gpu: &GpuContext,
+    texture: &wgpu::Texture,
+    width: u32,
+    height: u32,
+) -> Result<RgbaImage> {
+    let unpadded = width as usize * 4;
+    let align = wgpu::COPY_BYTES_PER_ROW_ALIGNMENT as usize;
+    let padded = unpadded.div_ceil(align) * align;
+    let buffer = gpu.device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("readback buffer"),
+        size: (padded * height as usize) as u64,
+        usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
+        mapped_at_creation: false,
+    });
+    let mut encoder = gpu
+        .device
+        .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+            label: Some("readback encoder"),
+        });
+    encoder.copy_texture_to_buffer(
+        wgpu::TexelCopyTextureInfo {
+            texture,
+            mip_level: 0,
+            origin: wgpu::Origin3d::ZERO,
+            aspect: wgpu::TextureAspect::All,
+        },
+        wgpu::TexelCopyBufferInfo {
+            buffer: &buffer,
+            layout: wgpu::TexelCopyBufferLayout {
+                offset: 0,
+                bytes_per_row: Some(padded as u32),
+                rows_per_image: Some(height),
+            },
+        },
+        wgpu::Extent3d {
+            width,
+            height,
+            depth_or_array_layers: 1,
+        },
+    );
+    gpu.queue.submit([encoder.finish()]);
+    let (tx, rx) = std::sync::mpsc::channel();
+    buffer.map_async(wgpu::MapMode::Read, .., move |r| {
+        let _ = tx.send(r);
+    });
+    gpu.wait_idle()?;
+    rx.recv()
+        .map_err(|e| Error::Device(format!("readback never completed: {e}")))?
+        .map_err(|e| Error::Device(format!("readback map failed: {e}")))?;
+    let mut pixels = Vec::with_capacity(unpadded * height as usize);
+    {
+        let view = buffer
+            .get_mapped_range(..)
+            .map_err(|e| Error::Device(format!("readback map range failed: {e}")))?;
+        for row in view.chunks_exact(padded) {
+            pixels.extend_from_slice(&row[..unpadded]);
+        }
+    }
+    buffer.unmap();
+    gpu.check_validation()?;
+    RgbaImage::from_raw(width, height, pixels)
+        .ok_or_else(|| Error::Device("readback produced a buffer of the wrong size".into()))
+}

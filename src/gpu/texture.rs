@@ -1,0 +1,283 @@
+//! Texture upload with a CPU-generated mip chain, and sampler options.
+
+use serde::Deserialize;
+
+use super::GpuContext;
+use crate::assets::{ColorSpace, Image, Pixels, linear_to_srgb};
+use crate::error::{Error, Result};
+
+/// Minification/magnification filter.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum TextureFilter {
+    /// Nearest texel (pixel-exact, blocky).
+    Nearest,
+    /// Bilinear (trilinear with mipmaps).
+    #[default]
+    Linear,
+}
+
+/// What happens outside 0..1.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum TextureWrap {
+    /// Tile.
+    #[default]
+    Repeat,
+    /// Clamp to the edge texel.
+    Clamp,
+    /// Tile, mirroring every other copy.
+    Mirror,
+}
+
+/// How a texture is sampled.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct SamplerOptions {
+    /// Filter for magnification, minification and between mip levels.
+    pub filter: TextureFilter,
+    /// Wrap mode on both axes.
+    pub wrap: TextureWrap,
+    /// Generate and use a mip chain.
+    pub mipmaps: bool,
+    /// Anisotropic filtering clamp, 1 (off) to 16; needs the linear filter.
+    pub anisotropy: u16,
+}
+
+impl Default for SamplerOptions {
+    fn default() -> Self {
+        SamplerOptions {
+            filter: TextureFilter::Linear,
+            wrap: TextureWrap::Repeat,
+            mipmaps: true,
+            anisotropy: 1,
+        }
+    }
+}
+
+impl SamplerOptions {
+    /// Pixel-exact sampling: nearest, clamped, no mipmaps.
+    pub fn nearest_exact() -> Self {
+        SamplerOptions {
+            filter: TextureFilter::Nearest,
+            wrap: TextureWrap::Clamp,
+            mipmaps: false,
+            anisotropy: 1,
+        }
+    }
+
+    /// Checks the combination is one wgpu accepts.
+    pub fn validate(&self) -> std::result::Result<(), String> {
+        if !(1..=16).contains(&self.anisotropy) {
+            return Err(format!(
+                "anisotropy must be 1..=16, got {}",
+                self.anisotropy
+            ));
+        }
+        if self.anisotropy > 1 && self.filter != TextureFilter::Linear {
+            return Err("anisotropy > 1 needs filter = \"linear\"".into());
+        }
+        Ok(())
+    }
+
+    /// The wgpu sampler descriptor.
+    pub fn descriptor<'a>(&self, label: &'a str) -> wgpu::SamplerDescriptor<'a> {
+        let address = match self.wrap {
+            TextureWrap::Repeat => wgpu::AddressMode::Repeat,
+            TextureWrap::Clamp => wgpu::AddressMode::ClampToEdge,
+            TextureWrap::Mirror => wgpu::AddressMode::MirrorRepeat,
+        };
+        let (filter, mip) = match self.filter {
+            TextureFilter::Nearest => (wgpu::FilterMode::Nearest, wgpu::MipmapFilterMode::Nearest),
+            TextureFilter::Linear => (wgpu::FilterMode::Linear, wgpu::MipmapFilterMode::Linear),
+        };
+        wgpu::SamplerDescriptor {
+            label: Some(label),
+            address_mode_u: address,
+            address_mode_v: address,
+            address_mode_w: address,
+            mag_filter: filter,
+            min_filter: filter,
+            mipmap_filter: mip,
+            anisotropy_clamp: self.anisotropy,
+            ..Default::default()
+        }
+    }
+}
+
+/// Builds the mip chain of `image` down to 1×1 with a 2×2 box filter, averaging in linear
+/// space (so sRGB textures do not darken with distance). Level 0 is `image` itself.
+pub fn generate_mip_chain(image: &Image) -> Vec<Image> {
+    let mut levels = vec![image.clone()];
+    while let Some(prev) = levels.last() {
+        if prev.width == 1 && prev.height == 1 {
+            break;
+        }
+        let w = (prev.width / 2).max(1);
+        let h = (prev.height / 2).max(1);
+        let mut out = vec![0.0f32; (w * h * 4) as usize];
+        for y in 0..h {
+            for x in 0..w {
+                let mut acc = [0.0f32; 4];
+                for (dx, dy) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
+                    let sx = (2 * x + dx).min(prev.width - 1);
+                    let sy = (2 * y + dy).min(prev.height - 1);
+                    let t = prev.texel_linear(sx, sy);
+                    for k in 0..4 {
+                        acc[k] += t[k] * 0.25;
+                    }
+                }
+                out[((y * w + x) * 4) as usize..][..4].copy_from_slice(&acc);
+            }
+        }
+        let next = match &image.pixels {
+            Pixels::RgbaF32(_) => Image {
+                width: w,
+                height: h,
+                pixels: Pixels::RgbaF32(out),
+                color_space: image.color_space,
+            },
+            Pixels::Rgba8(_) => {
+                let bytes = out
+                    .iter()
+                    .enumerate()
+                    .map(|(i, &v)| {
+                        let v = if i % 4 < 3 && image.color_space == ColorSpace::Srgb {
+                            linear_to_srgb(v)
+                        } else {
+                            v.clamp(0.0, 1.0)
+                        };
+                        (v * 255.0 + 0.5) as u8
+                    })
+                    .collect();
+                Image::from_rgba8(w, h, bytes, image.color_space)
+            }
+        };
+        levels.push(next);
+    }
+    levels
+}
+
+/// A sampled 2D texture with its view and sampler.
+pub struct GpuTexture {
+    /// The texture.
+    pub texture: wgpu::Texture,
+    /// A view of all its mips.
+    pub view: wgpu::TextureView,
+    /// Its sampler.
+    pub sampler: wgpu::Sampler,
+}
+
+fn texture_format(image: &Image) -> wgpu::TextureFormat {
+    match (&image.pixels, image.color_space) {
+        (Pixels::RgbaF32(_), _) => wgpu::TextureFormat::Rgba16Float,
+        (Pixels::Rgba8(_), ColorSpace::Srgb) => wgpu::TextureFormat::Rgba8UnormSrgb,
+        (Pixels::Rgba8(_), ColorSpace::Linear) => wgpu::TextureFormat::Rgba8Unorm,
+    }
+}
+
+fn level_bytes(level: &Image) -> (Vec<u8>, u32) {
+    match &level.pixels {
+        Pixels::Rgba8(d) => (d.clone(), 4),
+        Pixels::RgbaF32(d) => {
+            let halves: Vec<half::f16> = d.iter().map(|&v| half::f16::from_f32(v)).collect();
+            (bytemuck::cast_slice(&halves).to_vec(), 8)
+        }
+    }
+}
+
+impl GpuTexture {
+    /// Uploads `image` (and its mip chain when `sampler.mipmaps`) and creates its sampler.
+    pub fn new(
+        gpu: &GpuContext,
+        image: &Image,
+        sampler: &SamplerOptions,
+        label: &str,
+    ) -> Result<Self> {
+        sampler
+            .validate()
+            .map_err(|m| Error::InvalidArgument(format!("texture {label}: {m}")))?;
+        let max = gpu.max_texture_side();
+        if image.width == 0 || image.height == 0 || image.width > max || image.height > max {
+            return Err(Error::InvalidArgument(format!(
+                "texture {label} is {}x{}; this GPU accepts 1..={max} per side",
+                image.width, image.height
+            )));
+        }
+        let levels = if sampler.mipmaps {
+            generate_mip_chain(image)
+        } else {
+            vec![image.clone()]
+        };
+        let format = texture_format(image);
+        let texture = gpu.device.create_texture(&wgpu::TextureDescriptor {
+            label: Some(label),
+            size: wgpu::Extent3d {
+                width: image.width,
+                height: image.height,
+                depth_or_array_layers: 1,
+            },
+            mip_level_count: levels.len() as u32,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format,
+            usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
+            view_formats: &[],
+        });
+        for (mip, level) in levels.iter().enumerate() {
+            let (bytes, texel_size) = level_bytes(level);
+            gpu.queue.write_texture(
+                wgpu::TexelCopyTextureInfo {
+                    texture: &texture,
+                    mip_level: mip as u32,
+                    origin: wgpu::Origin3d::ZERO,
+                    aspect: wgpu::TextureAspect::All,
+                },
+                &bytes,
+                wgpu::TexelCopyBufferLayout {
+                    offset: 0,
+                    bytes_per_row: Some(level.width * texel_size),
+                    rows_per_image: Some(level.height),
+                },
+                wgpu::Extent3d {
+                    width: level.width,
+                    height: level.height,
+                    depth_or_array_layers: 1,
+                },
+            );
+        }
+        let view = texture.create_view(&wgpu::TextureViewDescriptor {
+            label: Some(label),
+            ..Default::default()
+        });
+        let sampler = gpu.device.create_sampler(&sampler.descriptor(label));
+        Ok(GpuTexture {
+            texture,
+            view,
+            sampler,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::assets::srgb_to_linear;
+
+    #[test]
+    fn mip_chain_reaches_one_by_one_and_averages_in_linear_space() {
+        // Black/white checker: its average is 0.5 linear, which is 188 in sRGB, not 128.
+        let img = Image::from_fn(4, 2, ColorSpace::Srgb, |x, y| {
+            let v = ((x + y) % 2) as f32;
+            [v, v, v, 1.0]
+        });
+        let chain = generate_mip_chain(&img);
+        let sizes: Vec<_> = chain.iter().map(|l| (l.width, l.height)).collect();
+        assert_eq!(sizes, vec![(4, 2), (2, 1), (1, 1)]);
+        let last = chain.last().unwrap();
+        let Pixels::Rgba8(d) = &last.pixels else {
+            panic!("expected 8-bit")
+        };
+        assert_eq!(d[0], (linear_to_srgb(0.5) * 255.0 + 0.5) as u8);
+        assert!((srgb_to_linear(d[0] as f32 / 255.0) - 0.5).abs() < 0.01);
+    }
+}

@@ -1,0 +1,42 @@
+//! # mappa
+//!
+//! A real-time renderer (wgpu) that implements the techniques of a computer-graphics lecture
+//! on textures, each with a pure-Rust CPU reference of its formula, a WGSL twin, and tests
+//! that hold the two against each other.
+//!
+//! ## Data flow
+//! scene file (TOML, [`scene`]) → assets (CPU meshes and images, [`assets`]) → GPU objects
+//! ([`render::GpuScene`]) → passes in [`render::FRAME_ORDER`] → a target
+//! ([`gpu::OffscreenTarget`] or a window) → PNG.
+//!
+//! ## Technique index
+//! | SPEC section | technique | module |
+//! |---|---|---|
+//! | conventions | camera, Blinn-Phong lighting | [`math`], `render/lit.wgsl` |
+//!
+//! Later techniques (environment maps, bump/normal/displacement mapping, billboards,
+//! impostors, lens flares, particles) plug into the stages of [`render::FrameStage`].
+//!
+//! ## Example
+//! ```no_run
+//! let gpu = mappa::gpu::GpuContext::new(None)?;
+//! let mut renderer = mappa::render::Renderer::new(&gpu)?;
+//! let data = mappa::scenes::load_builtin("basics")?;
+//! let scene = renderer.prepare(data)?;
+//! let image = renderer.render_image(&scene, 0.0, 640, 384, true)?;
+//! mappa::output::write_png_atomic(&image, std::path::Path::new("basics.png"))?;
+//! # Ok::<(), mappa::Error>(())
+//! ```
+
+pub mod assets;
+pub mod bench;
+pub mod error;
+pub mod gallery;
+pub mod gpu;
+pub mod math;
+pub mod output;
+pub mod render;
+pub mod scene;
+pub mod scenes;
+
+pub use error::{Error, Result};

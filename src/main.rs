@@ -1,0 +1,345 @@
+//! The `mappa` command line: a thin layer over the library.
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use clap::{Args, Parser, Subcommand};
+use indicatif::{ProgressBar, ProgressStyle};
+
+use mappa::bench::{BenchOptions, run as run_bench};
+use mappa::gpu::{GpuContext, list_adapters};
+use mappa::output::write_png_atomic;
+use mappa::render::Renderer;
+use mappa::scene::{SceneData, load_scene_file};
+use mappa::scenes::{BUILTIN_SCENES, builtin};
+use mappa::{Error, Result};
+
+/// mappa: every technique of a lecture on textures, rendered with wgpu.
+#[derive(Parser, Debug)]
+#[command(name = "mappa", version, about, long_about = None)]
+struct Cli {
+    /// Adapter to use: a case-insensitive part of its name, or a backend (vulkan, gl, ...).
+    /// Default: the MAPPA_ADAPTER variable, else a hardware GPU, else a software one.
+    #[arg(long, global = true, value_name = "NAME")]
+    adapter: Option<String>,
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Render a scene (a TOML file or a built-in name) to PNG.
+    Render(RenderArgs),
+    /// List built-in scenes and techniques (or adapters).
+    List {
+        /// List the GPU adapters instead.
+        #[arg(long)]
+        adapters: bool,
+    },
+    /// Render every built-in scene and write an index.html beside the images.
+    Gallery {
+        /// Output folder.
+        #[arg(short, long, default_value = "gallery")]
+        output: PathBuf,
+        /// Image size, WIDTHxHEIGHT.
+        #[arg(long, default_value = "960x540", value_parser = parse_size)]
+        size: (u32, u32),
+    },
+    /// Time scenes beside floor passes measured in the same run.
+    Bench {
+        /// Built-in scene names or TOML files (default: every built-in scene).
+        scenes: Vec<String>,
+        /// Timed frames per row.
+        #[arg(long, default_value_t = 60, value_parser = clap::value_parser!(u32).range(1..=100_000))]
+        frames: u32,
+        /// Target size, WIDTHxHEIGHT.
+        #[arg(long, default_value = "800x600", value_parser = parse_size)]
+        size: (u32, u32),
+        /// Render scenes with 4x MSAA.
+        #[arg(long)]
+        msaa: bool,
+        /// Print JSON instead of a table.
+        #[arg(long)]
+        json: bool,
+        /// Accept asset paths outside each scene file's folder.
+        #[arg(long)]
+        allow_outside_assets: bool,
+    },
+}
+
+#[derive(Args, Debug)]
+struct RenderArgs {
+    /// A scene file (.toml) or the name of a built-in scene.
+    scene: String,
+    /// Output PNG. With --frames N > 1, frames go to OUT_0001.png, OUT_0002.png, ...
+    #[arg(short, long)]
+    output: PathBuf,
+    /// Image size, WIDTHxHEIGHT.
+    #[arg(long, default_value = "960x540", value_parser = parse_size)]
+    size: (u32, u32),
+    /// Number of frames to render (an animation sequence when > 1).
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=100_000))]
+    frames: u32,
+    /// Frames per second of the sequence (time step 1/FPS).
+    #[arg(long, default_value_t = 30.0, value_parser = parse_fps)]
+    fps: f32,
+    /// Time of the first frame, seconds.
+    #[arg(long, default_value_t = 0.0)]
+    time: f32,
+    /// Disable 4x multisample anti-aliasing.
+    #[arg(long)]
+    no_msaa: bool,
+    /// Accept asset paths outside the scene file's folder.
+    #[arg(long)]
+    allow_outside_assets: bool,
+}
+
+fn parse_size(s: &str) -> std::result::Result<(u32, u32), String> {
+    let (w, h) = s
+        .split_once(['x', 'X'])
+        .ok_or_else(|| format!("expected WIDTHxHEIGHT (e.g. 640x480), got {s:?}"))?;
+    let parse = |v: &str| {
+        v.trim()
+            .parse::<u32>()
+            .ok()
+            .filter(|&n| (1..=16384).contains(&n))
+            .ok_or_else(|| {
+                format!("expected each side to be a whole number in 1..=16384, got {s:?}")
+            })
+    };
+    Ok((parse(w)?, parse(h)?))
+}
+
+fn parse_fps(s: &str) -> std::result::Result<f32, String> {
+    s.parse::<f32>()
+        .ok()
+        .filter(|f| f.is_finite() && *f > 0.0 && *f <= 10_000.0)
+        .ok_or_else(|| format!("expected frames per second in (0, 10000], got {s:?}"))
+}
+
+/// A scene argument: an existing file, else a built-in name.
+fn load_scene_arg(arg: &str, allow_outside: bool) -> Result<(String, SceneData)> {
+    let path = Path::new(arg);
+    if path.exists() {
+        let name = path
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_else(|| arg.to_string());
+        return Ok((name, load_scene_file(path, allow_outside)?));
+    }
+    match builtin(arg) {
+        Some(b) => Ok((b.name.to_string(), b.load()?)),
+        None => {
+            let names: Vec<_> = BUILTIN_SCENES.iter().map(|s| s.name).collect();
+            Err(Error::io(
+                path,
+                std::io::Error::new(
+                    std::io::ErrorKind::NotFound,
+                    format!(
+                        "no such scene file, and no built-in scene of that name (built-in: {})",
+                        names.join(", ")
+                    ),
+                ),
+            ))
+        }
+    }
+}
+
+/// `out.png` + frame 3 → `out_0003.png`.
+fn frame_path(output: &Path, frame: u32) -> PathBuf {
+    let stem = output
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "frame".into());
+    let ext = output
+        .extension()
+        .map(|e| e.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "png".into());
+    output.with_file_name(format!("{stem}_{frame:04}.{ext}"))
+}
+
+fn check_output_path(output: &Path) -> Result<()> {
+    let ext = output
+        .extension()
+        .map(|e| e.to_string_lossy().to_lowercase());
+    if ext.as_deref() != Some("png") {
+        return Err(Error::InvalidArgument(format!(
+            "{}: the output must be a .png file",
+            output.display()
+        )));
+    }
+    if let Some(dir) = output.parent().filter(|p| !p.as_os_str().is_empty())
+        && !dir.is_dir()
+    {
+        return Err(Error::InvalidArgument(format!(
+            "{}: the output folder {} does not exist",
+            output.display(),
+            dir.display()
+        )));
+    }
+    Ok(())
+}
+
+fn render(gpu: &GpuContext, args: &RenderArgs) -> Result<()> {
+    check_output_path(&args.output)?;
+    let (_, data) = load_scene_arg(&args.scene, args.allow_outside_assets)?;
+    let mut renderer = Renderer::new(gpu)?;
+    let scene = renderer.prepare(data)?;
+    let (w, h) = args.size;
+    if args.frames == 1 {
+        let image = renderer.render_image(&scene, args.time, w, h, !args.no_msaa)?;
+        write_png_atomic(&image, &args.output)?;
+        eprintln!("wrote {}", args.output.display());
+        return Ok(());
+    }
+    let bar = ProgressBar::new(args.frames as u64);
+    bar.set_style(
+        ProgressStyle::with_template("{bar:40} {pos}/{len} frames  {elapsed} (eta {eta})")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    for i in 0..args.frames {
+        let t = args.time + i as f32 / args.fps;
+        let image = renderer.render_image(&scene, t, w, h, !args.no_msaa)?;
+        write_png_atomic(&image, &frame_path(&args.output, i + 1))?;
+        bar.inc(1);
+    }
+    bar.finish();
+    eprintln!(
+        "wrote {} .. {}",
+        frame_path(&args.output, 1).display(),
+        frame_path(&args.output, args.frames).display()
+    );
+    Ok(())
+}
+
+fn list(adapters: bool) -> Result<()> {
+    if adapters {
+        let list = list_adapters();
+        if list.is_empty() {
+            return Err(Error::NoAdapter {
+                details: "wgpu enumerated no adapters on any backend".into(),
+            });
+        }
+        for (i, a) in list.iter().enumerate() {
+            println!("{}{a}", if i == 0 { "* " } else { "  " });
+        }
+        println!("(* = the default choice; pick another with --adapter NAME or MAPPA_ADAPTER)");
+        return Ok(());
+    }
+    println!("Built-in scenes:");
+    for s in BUILTIN_SCENES {
+        println!("  {:<12} {}", s.name, s.techniques);
+    }
+    println!("\nTechniques (SPEC.md sections):");
+    for (section, name, status) in TECHNIQUES {
+        println!("  {section:<4} {name:<40} {status}");
+    }
+    Ok(())
+}
+
+/// SPEC.md's techniques and whether this build implements them.
+const TECHNIQUES: &[(&str, &str, &str)] = &[
+    (
+        "-",
+        "Blinn-Phong lighting, textures, meshes",
+        "implemented (scene: basics)",
+    ),
+    ("1", "texture splatting", "planned"),
+    ("2a", "sphere mapping", "planned"),
+    ("2b", "cube mapping", "planned"),
+    ("2c", "dynamic cube maps", "planned"),
+    ("2d", "planar mirrors", "planned"),
+    ("3", "skybox", "planned"),
+    ("4", "bump mapping", "planned"),
+    ("5", "normal mapping", "planned"),
+    ("6", "displacement mapping", "planned"),
+    ("7", "billboards and sprites", "planned"),
+    ("8", "impostors", "planned"),
+    ("9", "lens flares", "planned"),
+    ("10", "particle systems", "planned"),
+];
+
+fn run(cli: Cli) -> Result<()> {
+    let adapter = cli.adapter.as_deref();
+    match cli.command {
+        Command::List { adapters } => list(adapters),
+        Command::Render(args) => render(&GpuContext::new(adapter)?, &args),
+        Command::Gallery { output, size } => {
+            let gpu = GpuContext::new(adapter)?;
+            let mut renderer = Renderer::new(&gpu)?;
+            let bar = ProgressBar::new(BUILTIN_SCENES.len() as u64);
+            let entries = mappa::gallery::write_gallery(
+                &mut renderer,
+                &output,
+                size.0,
+                size.1,
+                |done, _, name| {
+                    bar.set_position(done as u64);
+                    bar.set_message(name.to_string());
+                },
+            )?;
+            bar.finish_and_clear();
+            eprintln!(
+                "wrote {} scene(s) and {}",
+                entries.len(),
+                output.join("index.html").display()
+            );
+            Ok(())
+        }
+        Command::Bench {
+            scenes,
+            frames,
+            size,
+            msaa,
+            json,
+            allow_outside_assets,
+        } => {
+            let names: Vec<String> = if scenes.is_empty() {
+                BUILTIN_SCENES.iter().map(|s| s.name.to_string()).collect()
+            } else {
+                scenes
+            };
+            let loaded = names
+                .iter()
+                .map(|n| load_scene_arg(n, allow_outside_assets))
+                .collect::<Result<Vec<_>>>()?;
+            let gpu = GpuContext::new(adapter)?;
+            let opts = BenchOptions {
+                frames: frames as usize,
+                width: size.0,
+                height: size.1,
+                msaa,
+                ..BenchOptions::default()
+            };
+            let report = run_bench(&gpu, loaded, &opts)?;
+            if json {
+                let text = serde_json::to_string_pretty(&report)
+                    .map_err(|e| Error::InvalidArgument(format!("JSON encoding failed: {e}")))?;
+                println!("{text}");
+            } else {
+                print!("{}", report.table());
+            }
+            Ok(())
+        }
+    }
+}
+
+fn main() -> ExitCode {
+    // Mesa's Vulkan drivers print "XDG_RUNTIME_DIR is invalid or not set" on headless
+    // machines while probing for Wayland; mappa's commands are not Wayland clients, so
+    // give them a harmless value to keep that noise out of the output.
+    #[cfg(target_os = "linux")]
+    if std::env::var_os("XDG_RUNTIME_DIR").is_none() {
+        // SAFETY: still single-threaded here; nothing else reads the environment yet.
+        unsafe { std::env::set_var("XDG_RUNTIME_DIR", std::env::temp_dir()) };
+    }
+    env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("error")).init();
+    let cli = Cli::parse();
+    match run(cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(e.exit_code() as u8)
+        }
+    }
+}

@@ -1,0 +1,294 @@
+//! The CPU reference of every formula mappa puts in a shader, plus the camera.
+//!
+//! Each function here has a WGSL twin; tests render with the GPU and compare against these.
+
+use glam::{Mat4, Vec3};
+
+/// How the camera projects.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Projection {
+    /// Perspective with a vertical field of view in degrees.
+    Perspective {
+        /// Vertical field of view, degrees.
+        fov_y_deg: f32,
+    },
+    /// Orthographic showing `height` world units vertically.
+    Orthographic {
+        /// Visible height in world units.
+        height: f32,
+    },
+}
+
+/// A look-at camera. View space looks down -Z, depth maps to wgpu's [0, 1].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Camera {
+    /// Eye position.
+    pub position: Vec3,
+    /// Point looked at.
+    pub target: Vec3,
+    /// Approximate up direction.
+    pub up: Vec3,
+    /// Projection.
+    pub projection: Projection,
+    /// Near plane distance (> 0).
+    pub near: f32,
+    /// Far plane distance (> near).
+    pub far: f32,
+}
+
+impl Default for Camera {
+    fn default() -> Self {
+        Camera {
+            position: Vec3::new(0.0, 2.0, 6.0),
+            target: Vec3::ZERO,
+            up: Vec3::Y,
+            projection: Projection::Perspective { fov_y_deg: 45.0 },
+            near: 0.1,
+            far: 100.0,
+        }
+    }
+}
+
+impl Camera {
+    /// World → view matrix.
+    pub fn view(&self) -> Mat4 {
+        Mat4::look_at_rh(self.position, self.target, self.up)
+    }
+
+    /// View → clip matrix for an image of `aspect` = width / height.
+    pub fn projection_matrix(&self, aspect: f32) -> Mat4 {
+        match self.projection {
+            Projection::Perspective { fov_y_deg } => {
+                Mat4::perspective_rh(fov_y_deg.to_radians(), aspect, self.near, self.far)
+            }
+            Projection::Orthographic { height } => {
+                let (h, w) = (height * 0.5, height * 0.5 * aspect);
+                Mat4::orthographic_rh(-w, w, -h, h, self.near, self.far)
+            }
+        }
+    }
+
+    /// World → clip.
+    pub fn view_projection(&self, aspect: f32) -> Mat4 {
+        self.projection_matrix(aspect) * self.view()
+    }
+
+    /// The camera moved on a circle about `target`'s vertical axis by `angle_deg`
+    /// (positive = counter-clockwise seen from above), keeping height and distance.
+    pub fn orbited(&self, angle_deg: f32) -> Camera {
+        let offset = self.position - self.target;
+        let rot = glam::Quat::from_rotation_y(angle_deg.to_radians());
+        Camera {
+            position: self.target + rot * offset,
+            ..*self
+        }
+    }
+
+    /// A camera looking at `target` from `distance` at the given yaw (about +Y, from +Z)
+    /// and pitch (up from the horizon), both in degrees.
+    pub fn orbit(target: Vec3, distance: f32, yaw_deg: f32, pitch_deg: f32) -> Camera {
+        let (yaw, pitch) = (yaw_deg.to_radians(), pitch_deg.to_radians());
+        let dir = Vec3::new(
+            yaw.sin() * pitch.cos(),
+            pitch.sin(),
+            yaw.cos() * pitch.cos(),
+        );
+        Camera {
+            position: target + dir * distance,
+            target,
+            ..Camera::default()
+        }
+    }
+}
+
+/// A light of the Phong model.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Light {
+    /// Parallel rays travelling along `direction` (the sun).
+    Directional {
+        /// Direction the light travels (from the light towards the scene).
+        direction: Vec3,
+        /// Linear RGB colour.
+        color: Vec3,
+        /// Multiplier.
+        intensity: f32,
+    },
+    /// A point light with attenuation `1 / (c + l·d + q·d²)`.
+    Point {
+        /// Position.
+        position: Vec3,
+        /// Linear RGB colour.
+        color: Vec3,
+        /// Multiplier.
+        intensity: f32,
+        /// Constant, linear and quadratic attenuation coefficients.
+        attenuation: Vec3,
+    },
+}
+
+/// Surface parameters of the Blinn-Phong model.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PhongMaterial {
+    /// Diffuse (and ambient) reflectance, linear RGB.
+    pub albedo: Vec3,
+    /// Specular reflectance `k_s`.
+    pub specular: Vec3,
+    /// Specular exponent (shininess).
+    pub shininess: f32,
+}
+
+/// Blinn-Phong shading of one point (the lecture's Phong model with the half vector):
+///
+/// `c = ambient·albedo + Σ_lights att·I·(albedo·max(n·l, 0) + k_s·max(n·h, 0)^shininess)`,
+/// `h = normalize(l + v)`, the specular term only where `n·l > 0`.
+///
+/// `n` is the unit normal, `p` the point, `eye` the camera position; colours are linear.
+/// WGSL twin: `shade_blinn_phong` in `render/lit.wgsl`.
+pub fn blinn_phong(
+    n: Vec3,
+    p: Vec3,
+    eye: Vec3,
+    lights: &[Light],
+    ambient: Vec3,
+    material: &PhongMaterial,
+) -> Vec3 {
+    let v = (eye - p).normalize_or_zero();
+    let mut c = ambient * material.albedo;
+    for light in lights {
+        let (l, radiance) = match *light {
+            Light::Directional {
+                direction,
+                color,
+                intensity,
+            } => (-direction.normalize_or_zero(), color * intensity),
+            Light::Point {
+                position,
+                color,
+                intensity,
+                attenuation,
+            } => {
+                let d = position - p;
+                let dist = d.length();
+                let att = 1.0
+                    / (attenuation.x + attenuation.y * dist + attenuation.z * dist * dist)
+                        .max(1e-6);
+                (d / dist.max(1e-6), color * intensity * att)
+            }
+        };
+        let ndl = n.dot(l);
+        if ndl > 0.0 {
+            let h = (l + v).normalize_or_zero();
+            let spec = n.dot(h).max(0.0).powf(material.shininess);
+            c += radiance * (material.albedo * ndl + material.specular * spec);
+        }
+    }
+    c
+}
+
+/// Intersects the ray `origin + t·dir` with a sphere; returns the nearest `t >= 0`.
+pub fn ray_sphere(origin: Vec3, dir: Vec3, centre: Vec3, radius: f32) -> Option<f32> {
+    let oc = origin - centre;
+    let b = oc.dot(dir);
+    let c = oc.dot(oc) - radius * radius;
+    let disc = b * b - c * dir.dot(dir);
+    if disc < 0.0 {
+        return None;
+    }
+    let t = (-b - disc.sqrt()) / dir.dot(dir);
+    (t >= 0.0).then_some(t)
+}
+
+/// The world-space ray through pixel centre `(px, py)` of a `width`×`height` image.
+pub fn pixel_ray(camera: &Camera, px: f32, py: f32, width: u32, height: u32) -> (Vec3, Vec3) {
+    let inv = camera
+        .view_projection(width as f32 / height as f32)
+        .inverse();
+    let ndc_x = (px + 0.5) / width as f32 * 2.0 - 1.0;
+    let ndc_y = 1.0 - (py + 0.5) / height as f32 * 2.0;
+    let near = inv.project_point3(Vec3::new(ndc_x, ndc_y, 0.0));
+    let far = inv.project_point3(Vec3::new(ndc_x, ndc_y, 1.0));
+    (near, (far - near).normalize())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn perspective_depth_is_zero_to_one() {
+        let cam = Camera::default();
+        let vp = cam.view_projection(1.0);
+        let dir = (cam.target - cam.position).normalize();
+        let near = vp.project_point3(cam.position + dir * cam.near);
+        let far = vp.project_point3(cam.position + dir * cam.far);
+        assert!(near.z.abs() < 1e-5, "{near}");
+        assert!((far.z - 1.0).abs() < 1e-4, "{far}");
+    }
+
+    #[test]
+    fn orbit_keeps_distance_and_height() {
+        let cam = Camera::default();
+        let o = cam.orbited(90.0);
+        assert!((o.position.length() - cam.position.length()).abs() < 1e-5);
+        assert!((o.position.y - cam.position.y).abs() < 1e-6);
+        // Counter-clockwise from above: +Z goes to +X.
+        assert!(o.position.x > 5.9, "{}", o.position);
+    }
+
+    #[test]
+    fn lambert_term_follows_cosine_and_specular_peaks_on_the_half_vector() {
+        let m = PhongMaterial {
+            albedo: Vec3::ONE,
+            specular: Vec3::ZERO,
+            shininess: 1.0,
+        };
+        let sun = [Light::Directional {
+            direction: -Vec3::Y,
+            color: Vec3::ONE,
+            intensity: 1.0,
+        }];
+        let eye = Vec3::new(0.0, 10.0, 0.0);
+        let up = blinn_phong(Vec3::Y, Vec3::ZERO, eye, &sun, Vec3::ZERO, &m);
+        let tilted_n = Vec3::new(1.0, 1.0, 0.0).normalize();
+        let tilted = blinn_phong(tilted_n, Vec3::ZERO, eye, &sun, Vec3::ZERO, &m);
+        assert!((up.x - 1.0).abs() < 1e-6);
+        assert!((tilted.x - std::f32::consts::FRAC_1_SQRT_2).abs() < 1e-6);
+        let back = blinn_phong(-Vec3::Y, Vec3::ZERO, eye, &sun, Vec3::splat(0.1), &m);
+        assert_eq!(back, Vec3::splat(0.1));
+        let shiny = PhongMaterial {
+            albedo: Vec3::ZERO,
+            specular: Vec3::ONE,
+            shininess: 64.0,
+        };
+        let on_h = blinn_phong(Vec3::Y, Vec3::ZERO, eye, &sun, Vec3::ZERO, &shiny);
+        let off_h = blinn_phong(tilted_n, Vec3::ZERO, eye, &sun, Vec3::ZERO, &shiny);
+        assert!((on_h.x - 1.0).abs() < 1e-5 && off_h.x < 0.01);
+    }
+
+    #[test]
+    fn point_light_attenuates_with_distance() {
+        let m = PhongMaterial {
+            albedo: Vec3::ONE,
+            specular: Vec3::ZERO,
+            shininess: 1.0,
+        };
+        let light = |y: f32| Light::Point {
+            position: Vec3::new(0.0, y, 0.0),
+            color: Vec3::ONE,
+            intensity: 1.0,
+            attenuation: Vec3::new(1.0, 0.0, 1.0),
+        };
+        let near = blinn_phong(Vec3::Y, Vec3::ZERO, Vec3::Y, &[light(1.0)], Vec3::ZERO, &m);
+        let far = blinn_phong(Vec3::Y, Vec3::ZERO, Vec3::Y, &[light(3.0)], Vec3::ZERO, &m);
+        assert!((near.x - 0.5).abs() < 1e-6 && (far.x - 0.1).abs() < 1e-6);
+    }
+
+    #[test]
+    fn pixel_ray_through_centre_hits_target() {
+        let cam = Camera::default();
+        let (o, d) = pixel_ray(&cam, 31.5, 31.5, 64, 64);
+        let to_target = (cam.target - o).normalize();
+        assert!(d.dot(to_target) > 0.9999);
+        assert!(ray_sphere(o, d, Vec3::ZERO, 1.0).is_some());
+    }
+}

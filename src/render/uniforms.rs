@@ -1,0 +1,133 @@
+//! `#[repr(C)]` uniform structs shared with `lit.wgsl` (layouts checked by size asserts).
+
+use glam::{Mat4, Vec3, Vec4};
+
+use crate::math::{Camera, Light};
+use crate::scene::{MAX_LIGHTS, MaterialData};
+
+/// One light as the shader reads it.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct LightUniform {
+    /// xyz direction (w = 0) or position (w = 1).
+    pub position: [f32; 4],
+    /// rgb colour × intensity.
+    pub color: [f32; 4],
+    /// Attenuation coefficients (point lights).
+    pub attenuation: [f32; 4],
+}
+
+impl From<&Light> for LightUniform {
+    fn from(l: &Light) -> Self {
+        match *l {
+            Light::Directional {
+                direction,
+                color,
+                intensity,
+            } => LightUniform {
+                position: direction.extend(0.0).into(),
+                color: (color * intensity).extend(1.0).into(),
+                attenuation: [1.0, 0.0, 0.0, 0.0],
+            },
+            Light::Point {
+                position,
+                color,
+                intensity,
+                attenuation,
+            } => LightUniform {
+                position: position.extend(1.0).into(),
+                color: (color * intensity).extend(1.0).into(),
+                attenuation: attenuation.extend(0.0).into(),
+            },
+        }
+    }
+}
+
+/// Per-frame data (group 0).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct FrameUniform {
+    /// World → clip.
+    pub view_proj: [[f32; 4]; 4],
+    /// Eye position (w unused).
+    pub camera_pos: [f32; 4],
+    /// Ambient light.
+    pub ambient: [f32; 4],
+    /// x = number of lights used.
+    pub light_count: [u32; 4],
+    /// The lights.
+    pub lights: [LightUniform; MAX_LIGHTS],
+}
+
+impl FrameUniform {
+    /// Fills the uniform for `camera` at `aspect`; lights past [`MAX_LIGHTS`] are ignored
+    /// (scene validation rejects them earlier).
+    pub fn new(camera: &Camera, aspect: f32, ambient: Vec3, lights: &[Light]) -> Self {
+        let mut packed = [LightUniform::default(); MAX_LIGHTS];
+        for (slot, l) in packed.iter_mut().zip(lights) {
+            *slot = LightUniform::from(l);
+        }
+        FrameUniform {
+            view_proj: camera.view_projection(aspect).to_cols_array_2d(),
+            camera_pos: camera.position.extend(1.0).into(),
+            ambient: ambient.extend(0.0).into(),
+            light_count: [lights.len().min(MAX_LIGHTS) as u32, 0, 0, 0],
+            lights: packed,
+        }
+    }
+}
+
+/// Per-object transform (group 1, storage array indexed by instance).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct ObjectUniform {
+    /// Object → world.
+    pub model: [[f32; 4]; 4],
+    /// Inverse transpose of the model's 3×3, for normals.
+    pub normal: [[f32; 4]; 4],
+}
+
+impl ObjectUniform {
+    /// From a model matrix.
+    pub fn new(model: Mat4) -> Self {
+        let n = glam::Mat3::from_mat4(model).inverse().transpose();
+        ObjectUniform {
+            model: model.to_cols_array_2d(),
+            normal: Mat4::from_mat3(n).to_cols_array_2d(),
+        }
+    }
+}
+
+/// Material constants (group 2).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct MaterialUniform {
+    /// Linear RGBA.
+    pub base_color: [f32; 4],
+    /// rgb k_s, a shininess.
+    pub specular: [f32; 4],
+    /// xy UV scale, z unlit flag.
+    pub params: [f32; 4],
+}
+
+impl From<&MaterialData> for MaterialUniform {
+    fn from(m: &MaterialData) -> Self {
+        MaterialUniform {
+            base_color: m.base_color.into(),
+            specular: m.specular.extend(m.shininess).into(),
+            params: Vec4::new(
+                m.uv_scale.x,
+                m.uv_scale.y,
+                if m.unlit { 1.0 } else { 0.0 },
+                0.0,
+            )
+            .into(),
+        }
+    }
+}
+
+// WGSL layout sizes: Light 48, Frame 64+16+16+16+48*8 = 496, Object 128, Material 48.
+const _: () = assert!(std::mem::size_of::<LightUniform>() == 48);
+const _: () = assert!(std::mem::size_of::<FrameUniform>() == 112 + 48 * MAX_LIGHTS);
+const _: () = assert!(std::mem::size_of::<ObjectUniform>() == 128);
+const _: () = assert!(std::mem::size_of::<MaterialUniform>() == 48);

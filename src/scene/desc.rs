@@ -1,0 +1,465 @@
+//! The TOML scene format, as serde types. Field-by-field documentation: docs/scene-format.md.
+//!
+//! Every table rejects unknown fields. Colours are linear RGB(A); angles are degrees.
+
+use std::collections::BTreeMap;
+
+use serde::Deserialize;
+use toml::Spanned;
+
+use crate::gpu::{TextureFilter, TextureWrap};
+
+fn one() -> f32 {
+    1.0
+}
+fn ones3() -> [f32; 3] {
+    [1.0; 3]
+}
+fn ones4() -> [f32; 4] {
+    [1.0; 4]
+}
+fn yes() -> bool {
+    true
+}
+
+/// The whole file.
+#[derive(Debug, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct SceneFile {
+    /// Title, description and global settings.
+    #[serde(default)]
+    pub scene: SceneMeta,
+    /// The camera.
+    #[serde(default)]
+    pub camera: CameraDesc,
+    /// Lights (at most 8).
+    #[serde(default)]
+    pub lights: Vec<Spanned<LightDesc>>,
+    /// Named textures.
+    #[serde(default)]
+    pub textures: BTreeMap<String, Spanned<TextureDesc>>,
+    /// Named materials.
+    #[serde(default)]
+    pub materials: BTreeMap<String, Spanned<MaterialDesc>>,
+    /// The objects.
+    #[serde(default)]
+    pub objects: Vec<Spanned<ObjectDesc>>,
+}
+
+/// `[scene]`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SceneMeta {
+    /// Shown in the gallery.
+    #[serde(default)]
+    pub title: Option<String>,
+    /// One line shown under the image in the gallery.
+    #[serde(default)]
+    pub description: String,
+    /// The formula the scene demonstrates (gallery caption).
+    #[serde(default)]
+    pub formula: String,
+    /// Clear colour, linear RGB.
+    #[serde(default = "default_background")]
+    pub background: [f32; 3],
+    /// Ambient light, linear RGB.
+    #[serde(default = "default_ambient")]
+    pub ambient: [f32; 3],
+}
+
+fn default_background() -> [f32; 3] {
+    [0.02, 0.02, 0.03]
+}
+fn default_ambient() -> [f32; 3] {
+    [0.08, 0.08, 0.1]
+}
+
+impl Default for SceneMeta {
+    fn default() -> Self {
+        SceneMeta {
+            title: None,
+            description: String::new(),
+            formula: String::new(),
+            background: default_background(),
+            ambient: default_ambient(),
+        }
+    }
+}
+
+/// Projection kind.
+#[derive(Debug, Deserialize, Clone, Copy, PartialEq, Eq, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum ProjectionKind {
+    /// Perspective (uses `fov_y`).
+    #[default]
+    Perspective,
+    /// Orthographic (uses `ortho_height`).
+    Orthographic,
+}
+
+/// `[camera]`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CameraDesc {
+    /// Eye position.
+    #[serde(default = "default_eye")]
+    pub position: Spanned<[f32; 3]>,
+    /// Point looked at.
+    #[serde(default)]
+    pub target: [f32; 3],
+    /// Up direction.
+    #[serde(default = "default_up")]
+    pub up: [f32; 3],
+    /// Projection.
+    #[serde(default)]
+    pub projection: ProjectionKind,
+    /// Vertical field of view, degrees (perspective).
+    #[serde(default = "default_fov")]
+    pub fov_y: Spanned<f32>,
+    /// Visible height in world units (orthographic).
+    #[serde(default = "default_ortho")]
+    pub ortho_height: Spanned<f32>,
+    /// Near plane.
+    #[serde(default = "default_near")]
+    pub near: Spanned<f32>,
+    /// Far plane.
+    #[serde(default = "default_far")]
+    pub far: Spanned<f32>,
+    /// Orbit about the target's vertical axis, degrees per second (animations).
+    #[serde(default)]
+    pub orbit_speed: f32,
+}
+
+fn default_eye() -> Spanned<[f32; 3]> {
+    Spanned::new(0..0, [0.0, 2.0, 6.0])
+}
+fn default_up() -> [f32; 3] {
+    [0.0, 1.0, 0.0]
+}
+fn default_fov() -> Spanned<f32> {
+    Spanned::new(0..0, 45.0)
+}
+fn default_ortho() -> Spanned<f32> {
+    Spanned::new(0..0, 4.0)
+}
+fn default_near() -> Spanned<f32> {
+    Spanned::new(0..0, 0.1)
+}
+fn default_far() -> Spanned<f32> {
+    Spanned::new(0..0, 100.0)
+}
+
+impl Default for CameraDesc {
+    fn default() -> Self {
+        CameraDesc {
+            position: default_eye(),
+            target: [0.0; 3],
+            up: default_up(),
+            projection: ProjectionKind::Perspective,
+            fov_y: default_fov(),
+            ortho_height: default_ortho(),
+            near: default_near(),
+            far: default_far(),
+            orbit_speed: 0.0,
+        }
+    }
+}
+
+/// `[[lights]]`.
+#[derive(Debug, Deserialize)]
+#[serde(tag = "kind", rename_all = "lowercase", deny_unknown_fields)]
+pub enum LightDesc {
+    /// Parallel light.
+    Directional {
+        /// Direction the light travels.
+        direction: [f32; 3],
+        /// Linear RGB.
+        #[serde(default = "ones3")]
+        color: [f32; 3],
+        /// Multiplier.
+        #[serde(default = "one")]
+        intensity: f32,
+    },
+    /// Point light.
+    Point {
+        /// Position.
+        position: [f32; 3],
+        /// Linear RGB.
+        #[serde(default = "ones3")]
+        color: [f32; 3],
+        /// Multiplier.
+        #[serde(default = "one")]
+        intensity: f32,
+        /// Constant, linear, quadratic attenuation.
+        #[serde(default = "default_attenuation")]
+        attenuation: [f32; 3],
+    },
+}
+
+fn default_attenuation() -> [f32; 3] {
+    [1.0, 0.0, 0.02]
+}
+
+/// Colour space of a texture file.
+#[derive(Debug, Deserialize, Clone, Copy, PartialEq, Eq, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum ColorSpaceDesc {
+    /// Colour (decoded from sRGB when sampled).
+    #[default]
+    Srgb,
+    /// Data (heights, normals, weights): sampled as stored.
+    Linear,
+}
+
+/// `[textures.NAME]`: exactly one of `path` and `procedural`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TextureDesc {
+    /// PNG, JPEG or HDR file, relative to the scene file.
+    #[serde(default)]
+    pub path: Option<Spanned<String>>,
+    /// A generated texture.
+    #[serde(default)]
+    pub procedural: Option<Spanned<ProceduralDesc>>,
+    /// `"srgb"` (colour, default) or `"linear"` (data).
+    #[serde(default)]
+    pub color_space: ColorSpaceDesc,
+    /// `"linear"` (default) or `"nearest"`.
+    #[serde(default)]
+    pub filter: TextureFilter,
+    /// `"repeat"` (default), `"clamp"` or `"mirror"`.
+    #[serde(default)]
+    pub wrap: TextureWrap,
+    /// Generate mipmaps (default true).
+    #[serde(default = "yes")]
+    pub mipmaps: bool,
+    /// Anisotropic filtering 1..=16 (default 1).
+    #[serde(default = "default_aniso")]
+    pub anisotropy: Spanned<u16>,
+}
+
+fn default_aniso() -> Spanned<u16> {
+    Spanned::new(0..0, 1)
+}
+
+/// `procedural = { kind = "...", ... }`.
+#[derive(Debug, Deserialize)]
+#[serde(tag = "kind", rename_all = "lowercase", deny_unknown_fields)]
+pub enum ProceduralDesc {
+    /// Checkerboard.
+    Checker {
+        /// Side in texels.
+        #[serde(default = "default_tex_size")]
+        size: u32,
+        /// Squares per side.
+        #[serde(default = "default_cells")]
+        cells: u32,
+        /// First colour.
+        #[serde(default = "ones3")]
+        a: [f32; 3],
+        /// Second colour.
+        #[serde(default)]
+        b: [f32; 3],
+    },
+    /// Running-bond bricks.
+    Bricks {
+        /// Side in texels.
+        #[serde(default = "default_tex_size")]
+        size: u32,
+        /// Brick rows.
+        #[serde(default = "default_cells")]
+        rows: u32,
+        /// Brick colour.
+        #[serde(default = "default_brick")]
+        brick: [f32; 3],
+        /// Mortar colour.
+        #[serde(default = "default_mortar")]
+        mortar: [f32; 3],
+        /// Mortar width, fraction of a row.
+        #[serde(default = "default_mortar_width")]
+        mortar_width: f32,
+    },
+    /// Fractal value noise between two colours.
+    Noise {
+        /// Side in texels.
+        #[serde(default = "default_tex_size")]
+        size: u32,
+        /// Cells of the coarsest octave.
+        #[serde(default = "default_cells")]
+        cells: u32,
+        /// Random seed.
+        #[serde(default)]
+        seed: u32,
+        /// Colour at 0.
+        #[serde(default)]
+        a: [f32; 3],
+        /// Colour at 1.
+        #[serde(default = "ones3")]
+        b: [f32; 3],
+    },
+}
+
+fn default_tex_size() -> u32 {
+    256
+}
+fn default_cells() -> u32 {
+    8
+}
+fn default_brick() -> [f32; 3] {
+    [0.45, 0.12, 0.06]
+}
+fn default_mortar() -> [f32; 3] {
+    [0.6, 0.6, 0.55]
+}
+fn default_mortar_width() -> f32 {
+    0.08
+}
+
+/// `[materials.NAME]`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MaterialDesc {
+    /// Linear RGBA, multiplied with the texture.
+    #[serde(default = "ones4")]
+    pub base_color: [f32; 4],
+    /// Name of a texture in `[textures]`.
+    #[serde(default)]
+    pub texture: Option<Spanned<String>>,
+    /// Specular reflectance.
+    #[serde(default = "default_specular")]
+    pub specular: [f32; 3],
+    /// Specular exponent.
+    #[serde(default = "default_shininess")]
+    pub shininess: Spanned<f32>,
+    /// No lighting: output texture × colour.
+    #[serde(default)]
+    pub unlit: bool,
+    /// Texture coordinate scale (tiling).
+    #[serde(default = "default_uv_scale")]
+    pub uv_scale: [f32; 2],
+}
+
+fn default_specular() -> [f32; 3] {
+    [0.3; 3]
+}
+fn default_shininess() -> Spanned<f32> {
+    Spanned::new(0..0, 32.0)
+}
+fn default_uv_scale() -> [f32; 2] {
+    [1.0, 1.0]
+}
+
+/// `[[objects]]`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ObjectDesc {
+    /// Optional name (messages, viewer).
+    #[serde(default)]
+    pub name: Option<String>,
+    /// The geometry.
+    pub mesh: Spanned<MeshDesc>,
+    /// Name of a material in `[materials]`; default: the glTF's own material, else white.
+    #[serde(default)]
+    pub material: Option<Spanned<String>>,
+    /// Translation.
+    #[serde(default)]
+    pub position: [f32; 3],
+    /// Rotation, Euler angles in degrees applied X, then Y, then Z.
+    #[serde(default)]
+    pub rotation: [f32; 3],
+    /// Scale per axis.
+    #[serde(default = "ones3")]
+    pub scale: [f32; 3],
+    /// Spin, degrees per second about X, Y, Z (animations).
+    #[serde(default)]
+    pub spin: [f32; 3],
+}
+
+/// `mesh = { kind = "...", ... }`.
+#[derive(Debug, Deserialize)]
+#[serde(tag = "kind", rename_all = "lowercase", deny_unknown_fields)]
+pub enum MeshDesc {
+    /// XZ grid.
+    Plane {
+        /// Size along X and Z.
+        #[serde(default = "default_plane_size")]
+        size: [f32; 2],
+        /// Quads per side.
+        #[serde(default = "default_subdiv")]
+        subdivisions: u32,
+    },
+    /// Cube.
+    Cube {
+        /// Side.
+        #[serde(default = "one")]
+        size: f32,
+    },
+    /// UV sphere.
+    Sphere {
+        /// Radius.
+        #[serde(default = "one")]
+        radius: f32,
+        /// Segments around Y.
+        #[serde(default = "default_segments")]
+        segments: u32,
+        /// Rings pole to pole.
+        #[serde(default = "default_rings")]
+        rings: u32,
+    },
+    /// Torus around Y.
+    Torus {
+        /// Ring radius.
+        #[serde(default = "one")]
+        major: f32,
+        /// Tube radius.
+        #[serde(default = "default_minor")]
+        minor: f32,
+        /// Segments around the ring.
+        #[serde(default = "default_segments")]
+        segments: u32,
+        /// Segments around the tube.
+        #[serde(default = "default_rings")]
+        sides: u32,
+    },
+    /// Capped cylinder along Y.
+    Cylinder {
+        /// Radius.
+        #[serde(default = "default_minor_radius")]
+        radius: f32,
+        /// Height.
+        #[serde(default = "one")]
+        height: f32,
+        /// Segments around Y.
+        #[serde(default = "default_segments")]
+        segments: u32,
+    },
+    /// Wavefront OBJ file.
+    Obj {
+        /// Path relative to the scene file.
+        path: String,
+    },
+    /// glTF 2.0 file (.gltf or .glb).
+    Gltf {
+        /// Path relative to the scene file.
+        path: String,
+    },
+}
+
+fn default_plane_size() -> [f32; 2] {
+    [10.0, 10.0]
+}
+fn default_subdiv() -> u32 {
+    1
+}
+fn default_segments() -> u32 {
+    32
+}
+fn default_rings() -> u32 {
+    16
+}
+fn default_minor() -> f32 {
+    0.3
+}
+fn default_minor_radius() -> f32 {
+    0.5
+}

@@ -1,0 +1,760 @@
+//! Scene files: parse (TOML), validate, resolve and load assets into a [`SceneData`].
+//!
+//! Errors carry the scene file, the line and column of the offending value, the field and
+//! what was expected. Asset paths resolve relative to the scene file's folder and may not
+//! leave it unless the caller allows it.
+
+pub mod desc;
+
+use std::ops::Range;
+use std::path::{Path, PathBuf};
+
+use glam::{EulerRot, Mat4, Quat, Vec2, Vec3, Vec4};
+use toml::Spanned;
+
+use crate::assets::{AssetRoot, ColorSpace, Image, Mesh, load_gltf, load_obj, procedural};
+use crate::error::{Error, Result};
+use crate::gpu::SamplerOptions;
+use crate::math::{Camera, Light, Projection};
+use desc::{
+    ColorSpaceDesc, LightDesc, MaterialDesc, MeshDesc, ObjectDesc, ProceduralDesc, ProjectionKind,
+    SceneFile, TextureDesc,
+};
+
+/// Most lights a scene may have (the shader's fixed array).
+pub const MAX_LIGHTS: usize = 8;
+/// Largest procedural texture side.
+pub const MAX_PROCEDURAL_SIDE: u32 = 4096;
+/// Largest grid subdivision / segment count of a procedural mesh.
+pub const MAX_SUBDIVISIONS: u32 = 2048;
+
+/// A texture ready for upload.
+#[derive(Debug, Clone)]
+pub struct TextureData {
+    /// Name in the scene.
+    pub name: String,
+    /// Texels.
+    pub image: Image,
+    /// Sampling.
+    pub sampler: SamplerOptions,
+}
+
+/// A material ready for upload.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MaterialData {
+    /// Name in the scene.
+    pub name: String,
+    /// Linear RGBA multiplied with the texture.
+    pub base_color: Vec4,
+    /// Index into [`SceneData::textures`]; `None` = white.
+    pub texture: Option<usize>,
+    /// Specular reflectance.
+    pub specular: Vec3,
+    /// Specular exponent.
+    pub shininess: f32,
+    /// No lighting.
+    pub unlit: bool,
+    /// UV tiling.
+    pub uv_scale: Vec2,
+}
+
+impl Default for MaterialData {
+    fn default() -> Self {
+        MaterialData {
+            name: "default".into(),
+            base_color: Vec4::ONE,
+            texture: None,
+            specular: Vec3::splat(0.3),
+            shininess: 32.0,
+            unlit: false,
+            uv_scale: Vec2::ONE,
+        }
+    }
+}
+
+/// An object: a mesh, a material and a placement.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ObjectData {
+    /// Name (given or generated).
+    pub name: String,
+    /// Index into [`SceneData::meshes`].
+    pub mesh: usize,
+    /// Index into [`SceneData::materials`].
+    pub material: usize,
+    /// Translation.
+    pub position: Vec3,
+    /// Rotation.
+    pub rotation: Quat,
+    /// Scale.
+    pub scale: Vec3,
+    /// Spin in degrees per second about X, Y, Z.
+    pub spin: Vec3,
+}
+
+impl ObjectData {
+    /// Model matrix at time `t` seconds.
+    pub fn model_matrix(&self, t: f32) -> Mat4 {
+        let s = self.spin * t;
+        let spin = Quat::from_euler(
+            EulerRot::XYZ,
+            s.x.to_radians(),
+            s.y.to_radians(),
+            s.z.to_radians(),
+        );
+        Mat4::from_scale_rotation_translation(self.scale, self.rotation * spin, self.position)
+    }
+}
+
+/// A scene with every asset loaded: what the renderer uploads.
+#[derive(Debug, Clone)]
+pub struct SceneData {
+    /// Title.
+    pub title: String,
+    /// One-line explanation.
+    pub description: String,
+    /// The formula shown with it.
+    pub formula: String,
+    /// Clear colour (linear).
+    pub background: Vec3,
+    /// Ambient light (linear).
+    pub ambient: Vec3,
+    /// The camera at t = 0.
+    pub camera: Camera,
+    /// Camera orbit speed, degrees per second.
+    pub camera_orbit_speed: f32,
+    /// Lights.
+    pub lights: Vec<Light>,
+    /// Textures.
+    pub textures: Vec<TextureData>,
+    /// Materials; index 0 is always the default white material.
+    pub materials: Vec<MaterialData>,
+    /// Meshes.
+    pub meshes: Vec<Mesh>,
+    /// Objects.
+    pub objects: Vec<ObjectData>,
+}
+
+impl SceneData {
+    /// The camera at time `t` seconds.
+    pub fn camera_at(&self, t: f32) -> Camera {
+        self.camera.orbited(self.camera_orbit_speed * t)
+    }
+
+    /// An empty scene with the default camera (for programmatic use).
+    pub fn empty(title: &str) -> Self {
+        SceneData {
+            title: title.into(),
+            description: String::new(),
+            formula: String::new(),
+            background: Vec3::ZERO,
+            ambient: Vec3::ZERO,
+            camera: Camera::default(),
+            camera_orbit_speed: 0.0,
+            lights: Vec::new(),
+            textures: Vec::new(),
+            materials: vec![MaterialData::default()],
+            meshes: Vec::new(),
+            objects: Vec::new(),
+        }
+    }
+}
+
+/// Turns a byte span into a located [`Error::Scene`].
+struct Locator<'a> {
+    file: &'a Path,
+    text: &'a str,
+}
+
+impl Locator<'_> {
+    fn error(&self, span: Range<usize>, message: impl Into<String>) -> Error {
+        let offset = span.start.min(self.text.len());
+        let before = &self.text[..offset];
+        let line = before.matches('\n').count() + 1;
+        let column = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+        Error::Scene {
+            file: self.file.to_path_buf(),
+            line,
+            column,
+            message: message.into(),
+        }
+    }
+}
+
+/// Reads, validates and loads a scene file. Asset paths resolve in its folder; with
+/// `allow_outside_assets` they may leave it.
+pub fn load_scene_file(path: &Path, allow_outside_assets: bool) -> Result<SceneData> {
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    let folder = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .map(Path::to_path_buf)
+        .unwrap_or_else(|| PathBuf::from("."));
+    let root = AssetRoot::Dir {
+        root: folder,
+        allow_outside: allow_outside_assets,
+    };
+    load_scene_str(&text, path, &root)
+}
+
+/// Parses and loads scene text. `file` names it in errors; `root` resolves its assets.
+pub fn load_scene_str(text: &str, file: &Path, root: &AssetRoot) -> Result<SceneData> {
+    let loc = Locator { file, text };
+    let parsed: SceneFile = toml::from_str(text).map_err(|e| {
+        let span = e.span().unwrap_or(0..0);
+        let message = plain_types(e.message().trim());
+        match field_at(text, span.start) {
+            Some(field) => loc.error(span, format!("{field}: {message}")),
+            None => loc.error(span, message),
+        }
+    })?;
+    build(parsed, &loc, root)
+}
+
+/// Names Rust types in serde's messages the way a scene author knows them.
+fn plain_types(message: &str) -> String {
+    message
+        .replace("expected f32", "expected a number")
+        .replace("expected u32", "expected a whole number >= 0")
+        .replace("expected u16", "expected a whole number >= 0")
+        .replace("expected a boolean", "expected true or false")
+}
+
+/// The dotted name of the field whose value starts at byte `offset` (`camera.fov_y`,
+/// `objects[2].mesh`), found from the table headers above it and the key on its line.
+fn field_at(text: &str, offset: usize) -> Option<String> {
+    let offset = offset.min(text.len());
+    let mut table: Option<String> = None;
+    let mut counts: std::collections::HashMap<String, usize> = Default::default();
+    let mut line_start = 0;
+    for line in text[..offset].split_inclusive('\n') {
+        let start = line_start;
+        line_start += line.len();
+        if line_start > offset || !line.ends_with('\n') {
+            // The line holding `offset`: its key, if the offset is after `key =`.
+            let upto = &text[start..offset];
+            let key = upto.split_once('=').map(|(k, _)| k.trim().to_string());
+            return match (table, key) {
+                (Some(t), Some(k)) if !k.is_empty() => Some(format!("{t}.{k}")),
+                (None, Some(k)) if !k.is_empty() => Some(k),
+                (t, _) => t,
+            };
+        }
+        let t = line.trim();
+        if let Some(name) = t
+            .strip_prefix("[[")
+            .and_then(|r| r.split_once("]]"))
+            .map(|(n, _)| n.trim())
+        {
+            let n = counts.entry(name.to_string()).or_insert(0);
+            table = Some(format!("{name}[{n}]"));
+            *n += 1;
+        } else if let Some(name) = t
+            .strip_prefix('[')
+            .and_then(|r| r.split_once(']'))
+            .map(|(n, _)| n.trim())
+        {
+            table = Some(name.to_string());
+        }
+    }
+    table
+}
+
+fn check_finite(loc: &Locator, span: Range<usize>, what: &str, values: &[f32]) -> Result<()> {
+    if values.iter().all(|v| v.is_finite()) {
+        Ok(())
+    } else {
+        Err(loc.error(span, format!("{what}: expected finite numbers")))
+    }
+}
+
+fn build(file: SceneFile, loc: &Locator, root: &AssetRoot) -> Result<SceneData> {
+    let SceneFile {
+        scene,
+        camera,
+        lights,
+        textures,
+        materials,
+        objects,
+    } = file;
+    let camera_data = build_camera(&camera, loc)?;
+    if lights.len() > MAX_LIGHTS {
+        return Err(loc.error(
+            lights[MAX_LIGHTS].span(),
+            format!(
+                "lights: at most {MAX_LIGHTS} are supported, found {}",
+                lights.len()
+            ),
+        ));
+    }
+    let lights = lights
+        .iter()
+        .enumerate()
+        .map(|(i, l)| build_light(l, i, loc))
+        .collect::<Result<Vec<_>>>()?;
+
+    let mut texture_names = Vec::new();
+    let mut texture_data = Vec::new();
+    for (name, t) in &textures {
+        texture_data.push(build_texture(name, t, loc, root)?);
+        texture_names.push(name.clone());
+    }
+
+    let mut material_names = vec![String::new()];
+    let mut material_data = vec![MaterialData::default()];
+    for (name, m) in &materials {
+        material_data.push(build_material(name, m, &texture_names, loc)?);
+        material_names.push(name.clone());
+    }
+
+    let mut meshes = Vec::new();
+    let mut object_data = Vec::new();
+    for (i, o) in objects.iter().enumerate() {
+        let name = o
+            .get_ref()
+            .name
+            .clone()
+            .unwrap_or_else(|| format!("object{i}"));
+        let (mesh, gltf_material) = build_mesh(o, i, loc, root)?;
+        let material = match (&o.get_ref().material, gltf_material) {
+            (Some(m), _) => material_names
+                .iter()
+                .position(|n| n == m.get_ref())
+                .filter(|&k| k > 0)
+                .ok_or_else(|| {
+                    loc.error(
+                        m.span(),
+                        format!(
+                            "objects[{i}].material: no material named {:?}; defined: {}",
+                            m.get_ref(),
+                            list(&material_names[1..])
+                        ),
+                    )
+                })?,
+            (None, Some((color, image))) => {
+                let texture = image.map(|image| {
+                    texture_data.push(TextureData {
+                        name: format!("{name} base colour"),
+                        image,
+                        sampler: SamplerOptions::default(),
+                    });
+                    texture_data.len() - 1
+                });
+                material_data.push(MaterialData {
+                    name: format!("{name} (glTF)"),
+                    base_color: Vec4::from(color),
+                    texture,
+                    ..MaterialData::default()
+                });
+                material_data.len() - 1
+            }
+            (None, None) => 0,
+        };
+        meshes.push(mesh);
+        let d = o.get_ref();
+        check_finite(
+            loc,
+            o.span(),
+            &format!("objects[{i}] transform"),
+            &[d.position, d.rotation, d.scale, d.spin].concat(),
+        )?;
+        let r = d.rotation.map(f32::to_radians);
+        object_data.push(ObjectData {
+            name,
+            mesh: meshes.len() - 1,
+            material,
+            position: Vec3::from(d.position),
+            rotation: Quat::from_euler(EulerRot::XYZ, r[0], r[1], r[2]),
+            scale: Vec3::from(d.scale),
+            spin: Vec3::from(d.spin),
+        });
+    }
+
+    Ok(SceneData {
+        title: scene.title.unwrap_or_else(|| {
+            loc.file
+                .file_stem()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_default()
+        }),
+        description: scene.description,
+        formula: scene.formula,
+        background: Vec3::from(scene.background),
+        ambient: Vec3::from(scene.ambient),
+        camera: camera_data,
+        camera_orbit_speed: camera.orbit_speed,
+        lights,
+        textures: texture_data,
+        materials: material_data,
+        meshes,
+        objects: object_data,
+    })
+}
+
+fn list(names: &[String]) -> String {
+    if names.is_empty() {
+        "(none)".into()
+    } else {
+        names.join(", ")
+    }
+}
+
+fn build_camera(c: &desc::CameraDesc, loc: &Locator) -> Result<Camera> {
+    let position = Vec3::from(*c.position.get_ref());
+    let target = Vec3::from(c.target);
+    check_finite(
+        loc,
+        c.position.span(),
+        "camera",
+        &[c.position.get_ref().as_slice(), &c.target, &c.up].concat(),
+    )?;
+    if (position - target).length() < 1e-6 {
+        return Err(loc.error(
+            c.position.span(),
+            "camera.position: must differ from camera.target",
+        ));
+    }
+    let up = Vec3::from(c.up);
+    if up.cross(target - position).length() < 1e-6 * (target - position).length() {
+        return Err(loc.error(
+            c.position.span(),
+            "camera.up: must be non-zero and not parallel to the view direction",
+        ));
+    }
+    let near = *c.near.get_ref();
+    let far = *c.far.get_ref();
+    if !(near > 0.0 && near.is_finite()) {
+        return Err(loc.error(
+            c.near.span(),
+            format!("camera.near: expected a number > 0, got {near}"),
+        ));
+    }
+    if !(far > near && far.is_finite()) {
+        return Err(loc.error(
+            c.far.span(),
+            format!("camera.far: expected a number greater than near ({near}), got {far}"),
+        ));
+    }
+    let projection = match c.projection {
+        ProjectionKind::Perspective => {
+            let fov = *c.fov_y.get_ref();
+            if !(fov > 0.0 && fov < 180.0) {
+                return Err(loc.error(
+                    c.fov_y.span(),
+                    format!("camera.fov_y: expected degrees in (0, 180), got {fov}"),
+                ));
+            }
+            Projection::Perspective { fov_y_deg: fov }
+        }
+        ProjectionKind::Orthographic => {
+            let h = *c.ortho_height.get_ref();
+            if !(h > 0.0 && h.is_finite()) {
+                return Err(loc.error(
+                    c.ortho_height.span(),
+                    format!("camera.ortho_height: expected a number > 0, got {h}"),
+                ));
+            }
+            Projection::Orthographic { height: h }
+        }
+    };
+    Ok(Camera {
+        position,
+        target,
+        up,
+        projection,
+        near,
+        far,
+    })
+}
+
+fn build_light(l: &Spanned<LightDesc>, i: usize, loc: &Locator) -> Result<Light> {
+    let bad = |m: &str| loc.error(l.span(), format!("lights[{i}]: {m}"));
+    Ok(match *l.get_ref() {
+        LightDesc::Directional {
+            direction,
+            color,
+            intensity,
+        } => {
+            let all = [direction.as_slice(), &color, &[intensity]].concat();
+            check_finite(loc, l.span(), &format!("lights[{i}]"), &all)?;
+            let d = Vec3::from(direction);
+            if d.length() < 1e-6 {
+                return Err(bad("direction: expected a non-zero vector"));
+            }
+            Light::Directional {
+                direction: d.normalize(),
+                color: Vec3::from(color),
+                intensity,
+            }
+        }
+        LightDesc::Point {
+            position,
+            color,
+            intensity,
+            attenuation,
+        } => {
+            let all = [position.as_slice(), &color, &[intensity], &attenuation].concat();
+            check_finite(loc, l.span(), &format!("lights[{i}]"), &all)?;
+            if attenuation.iter().any(|&a| a < 0.0) || attenuation.iter().all(|&a| a == 0.0) {
+                return Err(bad(
+                    "attenuation: expected three coefficients >= 0, not all zero",
+                ));
+            }
+            Light::Point {
+                position: Vec3::from(position),
+                color: Vec3::from(color),
+                intensity,
+                attenuation: Vec3::from(attenuation),
+            }
+        }
+    })
+}
+
+fn build_texture(
+    name: &str,
+    t: &Spanned<TextureDesc>,
+    loc: &Locator,
+    root: &AssetRoot,
+) -> Result<TextureData> {
+    let d = t.get_ref();
+    let sampler = SamplerOptions {
+        filter: d.filter,
+        wrap: d.wrap,
+        mipmaps: d.mipmaps,
+        anisotropy: *d.anisotropy.get_ref(),
+    };
+    sampler
+        .validate()
+        .map_err(|m| loc.error(d.anisotropy.span(), format!("textures.{name}: {m}")))?;
+    let color_space = match d.color_space {
+        ColorSpaceDesc::Srgb => ColorSpace::Srgb,
+        ColorSpaceDesc::Linear => ColorSpace::Linear,
+    };
+    let image = match (&d.path, &d.procedural) {
+        (Some(path), None) => {
+            let rel = path.get_ref();
+            let full = root
+                .resolve(rel)
+                .map_err(|m| loc.error(path.span(), format!("textures.{name}.path: {m}")))?;
+            let bytes = root.read(rel).map_err(|e| {
+                loc.error(
+                    path.span(),
+                    format!("textures.{name}.path: cannot read image: {e}"),
+                )
+            })?;
+            Image::decode(&bytes, &full, color_space)
+                .map_err(|e| loc.error(path.span(), format!("textures.{name}.path: {e}")))?
+        }
+        (None, Some(p)) => build_procedural(name, p, loc)?,
+        _ => {
+            return Err(loc.error(
+                t.span(),
+                format!("textures.{name}: expected exactly one of `path` and `procedural`"),
+            ));
+        }
+    };
+    Ok(TextureData {
+        name: name.to_string(),
+        image,
+        sampler,
+    })
+}
+
+fn build_procedural(name: &str, p: &Spanned<ProceduralDesc>, loc: &Locator) -> Result<Image> {
+    let size = match *p.get_ref() {
+        ProceduralDesc::Checker { size, .. }
+        | ProceduralDesc::Bricks { size, .. }
+        | ProceduralDesc::Noise { size, .. } => size,
+    };
+    if !(1..=MAX_PROCEDURAL_SIDE).contains(&size) {
+        return Err(loc.error(
+            p.span(),
+            format!(
+                "textures.{name}.procedural.size: expected 1..={MAX_PROCEDURAL_SIDE}, got {size}"
+            ),
+        ));
+    }
+    Ok(match *p.get_ref() {
+        ProceduralDesc::Checker { size, cells, a, b } => procedural::checker(size, cells, a, b),
+        ProceduralDesc::Bricks {
+            size,
+            rows,
+            brick,
+            mortar,
+            mortar_width,
+        } => procedural::bricks(size, rows.min(size), brick, mortar, mortar_width),
+        ProceduralDesc::Noise {
+            size,
+            cells,
+            seed,
+            a,
+            b,
+        } => procedural::noise(size, cells.clamp(1, size), seed, a, b),
+    })
+}
+
+fn build_material(
+    name: &str,
+    m: &Spanned<MaterialDesc>,
+    texture_names: &[String],
+    loc: &Locator,
+) -> Result<MaterialData> {
+    let d = m.get_ref();
+    let texture = match &d.texture {
+        Some(t) => Some(
+            texture_names
+                .iter()
+                .position(|n| n == t.get_ref())
+                .ok_or_else(|| {
+                    loc.error(
+                        t.span(),
+                        format!(
+                            "materials.{name}.texture: no texture named {:?}; defined: {}",
+                            t.get_ref(),
+                            list(texture_names)
+                        ),
+                    )
+                })?,
+        ),
+        None => None,
+    };
+    let shininess = *d.shininess.get_ref();
+    if !(shininess >= 1.0 && shininess.is_finite()) {
+        return Err(loc.error(
+            d.shininess.span(),
+            format!("materials.{name}.shininess: expected a number >= 1, got {shininess}"),
+        ));
+    }
+    check_finite(
+        loc,
+        m.span(),
+        &format!("materials.{name}"),
+        &[d.base_color.as_slice(), &d.specular, &d.uv_scale].concat(),
+    )?;
+    Ok(MaterialData {
+        name: name.to_string(),
+        base_color: Vec4::from(d.base_color),
+        texture,
+        specular: Vec3::from(d.specular),
+        shininess,
+        unlit: d.unlit,
+        uv_scale: Vec2::from(d.uv_scale),
+    })
+}
+
+type GltfMaterial = Option<([f32; 4], Option<Image>)>;
+
+fn build_mesh(
+    o: &Spanned<ObjectDesc>,
+    i: usize,
+    loc: &Locator,
+    root: &AssetRoot,
+) -> Result<(Mesh, GltfMaterial)> {
+    let span = o.get_ref().mesh.span();
+    let err = |m: String| loc.error(span.clone(), format!("objects[{i}].mesh: {m}"));
+    let positive = |what: &str, v: f32| {
+        if v > 0.0 && v.is_finite() {
+            Ok(())
+        } else {
+            Err(err(format!("{what}: expected a number > 0, got {v}")))
+        }
+    };
+    let count = |what: &str, v: u32, min: u32| {
+        if (min..=MAX_SUBDIVISIONS).contains(&v) {
+            Ok(())
+        } else {
+            Err(err(format!(
+                "{what}: expected {min}..={MAX_SUBDIVISIONS}, got {v}"
+            )))
+        }
+    };
+    let file = |path: &str| -> Result<(PathBuf, Vec<u8>)> {
+        let full = root.resolve(path).map_err(|m| err(format!("path: {m}")))?;
+        let bytes = root
+            .read(path)
+            .map_err(|e| err(format!("path: cannot read mesh: {e}")))?;
+        Ok((full, bytes))
+    };
+    Ok(match o.get_ref().mesh.get_ref() {
+        MeshDesc::Plane { size, subdivisions } => {
+            positive("size[0]", size[0])?;
+            positive("size[1]", size[1])?;
+            count("subdivisions", *subdivisions, 1)?;
+            (Mesh::plane(size[0], size[1], *subdivisions), None)
+        }
+        MeshDesc::Cube { size } => {
+            positive("size", *size)?;
+            (Mesh::cube(*size), None)
+        }
+        MeshDesc::Sphere {
+            radius,
+            segments,
+            rings,
+        } => {
+            positive("radius", *radius)?;
+            count("segments", *segments, 3)?;
+            count("rings", *rings, 2)?;
+            (Mesh::uv_sphere(*radius, *segments, *rings), None)
+        }
+        MeshDesc::Torus {
+            major,
+            minor,
+            segments,
+            sides,
+        } => {
+            positive("major", *major)?;
+            positive("minor", *minor)?;
+            count("segments", *segments, 3)?;
+            count("sides", *sides, 3)?;
+            (Mesh::torus(*major, *minor, *segments, *sides), None)
+        }
+        MeshDesc::Cylinder {
+            radius,
+            height,
+            segments,
+        } => {
+            positive("radius", *radius)?;
+            positive("height", *height)?;
+            count("segments", *segments, 3)?;
+            (Mesh::cylinder(*radius, *height, *segments), None)
+        }
+        MeshDesc::Obj { path } => {
+            let (full, bytes) = file(path)?;
+            let mesh = load_obj(&bytes, &full).map_err(|e| err(e.to_string()))?;
+            (mesh, None)
+        }
+        MeshDesc::Gltf { path } => {
+            let (_, bytes) = file(path)?;
+            let model = load_gltf(&bytes, root, path).map_err(|e| err(e.to_string()))?;
+            (
+                model.mesh,
+                Some((model.base_color, model.base_color_texture)),
+            )
+        }
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn field_names_come_from_headers_and_keys() {
+        let text = "[camera]\nfov_y = \"x\"\n[[objects]]\n[[objects]]\nmesh = { kind = 1 }\n";
+        let at = |needle: &str| field_at(text, text.find(needle).unwrap());
+        assert_eq!(at("\"x\"").as_deref(), Some("camera.fov_y"));
+        assert_eq!(at("{ kind").as_deref(), Some("objects[1].mesh"));
+        assert_eq!(field_at("a = [1,\n", 6).as_deref(), Some("a"));
+    }
+
+    #[test]
+    fn error_positions_are_one_based_lines_and_columns() {
+        let loc = Locator {
+            file: Path::new("s.toml"),
+            text: "ab\ncd\nef",
+        };
+        let Error::Scene { line, column, .. } = loc.error(4..5, "m") else {
+            panic!("scene error expected")
+        };
+        assert_eq!((line, column), (2, 2));
+    }
+}

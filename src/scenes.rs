@@ -1,0 +1,64 @@
+//! Built-in scenes, embedded in the binary with their assets (procedural textures and the
+//! small meshes under `tests/assets/`), so they run with no files on disk.
+
+use std::path::Path;
+
+use crate::assets::AssetRoot;
+use crate::error::{Error, Result};
+use crate::scene::{SceneData, load_scene_str};
+
+/// A scene compiled into the binary.
+#[derive(Debug, Clone, Copy)]
+pub struct BuiltinScene {
+    /// Name used on the command line.
+    pub name: &'static str,
+    /// The SPEC technique(s) it shows.
+    pub techniques: &'static str,
+    /// Its TOML text.
+    pub toml: &'static str,
+    /// Files its paths name.
+    pub assets: &'static [(&'static str, &'static [u8])],
+}
+
+const BASICS_ASSETS: &[(&str, &[u8])] = &[
+    ("gem.obj", include_bytes!("../tests/assets/gem.obj")),
+    ("crate.glb", include_bytes!("../tests/assets/crate.glb")),
+];
+
+/// Every built-in scene, in gallery order.
+pub const BUILTIN_SCENES: &[BuiltinScene] = &[BuiltinScene {
+    name: "basics",
+    techniques: "camera, Blinn-Phong lighting, textures, depth buffer, OBJ + glTF loading",
+    toml: include_str!("../scenes/basics.toml"),
+    assets: BASICS_ASSETS,
+}];
+
+/// Finds a built-in scene by name.
+pub fn builtin(name: &str) -> Option<&'static BuiltinScene> {
+    BUILTIN_SCENES.iter().find(|s| s.name == name)
+}
+
+impl BuiltinScene {
+    /// Parses and loads it.
+    pub fn load(&self) -> Result<SceneData> {
+        let file = format!("<built-in>/{}.toml", self.name);
+        load_scene_str(
+            self.toml,
+            Path::new(&file),
+            &AssetRoot::Embedded(self.assets),
+        )
+    }
+}
+
+/// Loads a built-in scene by name.
+pub fn load_builtin(name: &str) -> Result<SceneData> {
+    builtin(name)
+        .ok_or_else(|| {
+            let names: Vec<_> = BUILTIN_SCENES.iter().map(|s| s.name).collect();
+            Error::InvalidArgument(format!(
+                "no built-in scene named {name:?}; built-in scenes: {}",
+                names.join(", ")
+            ))
+        })?
+        .load()
+}

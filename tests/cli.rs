@@ -1,0 +1,382 @@
+//! The command line: every bad input gives one clear error (file, place, expectation), a
+//! non-zero exit code and no output file; the good paths write what they promise.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn mappa(args: &[&str], dir: &Path) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_mappa"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("run mappa")
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn repo() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// A scene folder with a good texture, a good mesh and some broken files.
+fn workspace() -> tempfile::TempDir {
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path();
+    std::fs::copy(repo().join("docs/example/tiles.png"), p.join("tiles.png")).unwrap();
+    std::fs::copy(repo().join("tests/assets/gem.obj"), p.join("gem.obj")).unwrap();
+    std::fs::write(
+        p.join("corrupt.png"),
+        b"\x89PNG\r\n\x1a\n this is not a png",
+    )
+    .unwrap();
+    std::fs::write(p.join("corrupt.obj"), "v 0 0 0\nf 1 2 3\n").unwrap();
+    std::fs::write(p.join("corrupt.glb"), b"glTF\x02\0\0\0garbage").unwrap();
+    std::fs::create_dir(p.join("sub")).unwrap();
+    dir
+}
+
+const BASE: &str = "[camera]\nposition = [0.0, 1.0, 4.0]\n";
+
+/// Runs `render` on `scene` (written to scene.toml) and checks the failure.
+fn assert_render_fails(scene: &str, expect: &[&str]) {
+    let dir = workspace();
+    std::fs::write(dir.path().join("scene.toml"), scene).unwrap();
+    let out = mappa(
+        &["render", "scene.toml", "-o", "out.png", "--size", "64x64"],
+        dir.path(),
+    );
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(1), "exit code; stderr: {err}");
+    for e in expect {
+        assert!(err.contains(e), "stderr lacks {e:?}:\n{err}");
+    }
+    assert_eq!(
+        err.lines().filter(|l| l.starts_with("error:")).count(),
+        1,
+        "one error line expected:\n{err}"
+    );
+    assert!(
+        !dir.path().join("out.png").exists(),
+        "output written despite the error"
+    );
+    let leftovers: Vec<_> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| n.contains("out"))
+        .collect();
+    assert!(leftovers.is_empty(), "left behind: {leftovers:?}");
+}
+
+#[test]
+fn malformed_toml_names_file_line_and_column() {
+    assert_render_fails(
+        "[camera]\nposition = [0.0, 1.0,\n",
+        &["scene.toml:2:", "error:"],
+    );
+    assert_render_fails("[scene\ntitle = 1\n", &["scene.toml:1:"]);
+}
+
+#[test]
+fn unknown_fields_are_rejected_with_the_expected_ones() {
+    assert_render_fails(
+        &format!("{BASE}fov = 30\n"),
+        &["scene.toml:3:1", "unknown field `fov`", "fov_y"],
+    );
+    assert_render_fails(
+        &format!("{BASE}[[objects]]\nmesh = {{ kind = \"cube\", sise = 2.0 }}\n"),
+        &["scene.toml:4:", "sise"],
+    );
+    assert_render_fails(
+        &format!("{BASE}[[objects]]\nmesh = {{ kind = \"teapot\" }}\n"),
+        &["scene.toml:4:", "teapot", "plane"],
+    );
+}
+
+#[test]
+fn wrong_types_and_ranges_say_what_was_expected() {
+    assert_render_fails(
+        &format!("{BASE}fov_y = \"wide\"\n"),
+        &["scene.toml:3:9", "fov_y"],
+    );
+    assert_render_fails(
+        &format!("{BASE}fov_y = 200\n"),
+        &["scene.toml:3:9", "(0, 180)"],
+    );
+    assert_render_fails(
+        &format!("{BASE}[[lights]]\nkind = \"directional\"\ndirection = [0.0, 0.0, 0.0]\n"),
+        &["scene.toml:3:", "lights[0]", "non-zero"],
+    );
+    assert_render_fails(
+        &format!("{BASE}[[objects]]\nmesh = {{ kind = \"plane\", subdivisions = 100000 }}\n"),
+        &["scene.toml:4:", "subdivisions", "1..=2048"],
+    );
+    assert_render_fails(
+        &format!("{BASE}[textures.t]\nprocedural = {{ kind = \"checker\", size = 99999 }}\n"),
+        &["scene.toml:4:", "size", "1..=4096"],
+    );
+}
+
+#[test]
+fn unknown_material_and_texture_references_list_the_defined_ones() {
+    assert_render_fails(
+        &format!(
+            "{BASE}[materials.stone]\n[[objects]]\nmesh = {{ kind = \"cube\" }}\nmaterial = \"wood\"\n"
+        ),
+        &["scene.toml:6:12", "no material named \"wood\"", "stone"],
+    );
+    assert_render_fails(
+        &format!("{BASE}[materials.stone]\ntexture = \"granite\"\n"),
+        &["scene.toml:4:11", "no texture named \"granite\""],
+    );
+}
+
+#[test]
+fn missing_and_corrupt_assets_name_the_file() {
+    assert_render_fails(
+        &format!("{BASE}[textures.t]\npath = \"nope.png\"\n"),
+        &["scene.toml:4:8", "nope.png"],
+    );
+    assert_render_fails(
+        &format!("{BASE}[textures.t]\npath = \"corrupt.png\"\n"),
+        &["scene.toml:4:8", "corrupt.png", "corrupt"],
+    );
+    assert_render_fails(
+        &format!("{BASE}[[objects]]\nmesh = {{ kind = \"obj\", path = \"missing.obj\" }}\n"),
+        &["scene.toml:4:", "missing.obj"],
+    );
+    assert_render_fails(
+        &format!("{BASE}[[objects]]\nmesh = {{ kind = \"obj\", path = \"corrupt.obj\" }}\n"),
+        &["scene.toml:4:", "corrupt.obj", "out of bounds"],
+    );
+    assert_render_fails(
+        &format!("{BASE}[[objects]]\nmesh = {{ kind = \"gltf\", path = \"corrupt.glb\" }}\n"),
+        &["scene.toml:4:", "corrupt.glb", "glTF"],
+    );
+}
+
+#[test]
+fn asset_paths_may_not_escape_the_scene_folder_unless_allowed() {
+    let dir = workspace();
+    let scene = format!("{BASE}[textures.t]\npath = \"../tiles.png\"\n");
+    std::fs::write(dir.path().join("sub/scene.toml"), &scene).unwrap();
+    let out = mappa(
+        &[
+            "render",
+            "sub/scene.toml",
+            "-o",
+            "out.png",
+            "--size",
+            "64x64",
+        ],
+        dir.path(),
+    );
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("scene.toml:4:8") && err.contains("leaves the scene's folder"),
+        "{err}"
+    );
+    assert!(!dir.path().join("out.png").exists());
+    let out = mappa(
+        &[
+            "render",
+            "sub/scene.toml",
+            "-o",
+            "out.png",
+            "--size",
+            "64x64",
+            "--allow-outside-assets",
+        ],
+        dir.path(),
+    );
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert!(dir.path().join("out.png").exists());
+}
+
+#[test]
+fn bad_command_line_values_are_usage_errors() {
+    let dir = workspace();
+    for args in [
+        &["render", "basics", "-o", "out.png", "--size", "0x10"][..],
+        &["render", "basics", "-o", "out.png", "--size", "100000x10"],
+        &["render", "basics", "-o", "out.png", "--size", "big"],
+        &["render", "basics", "-o", "out.png", "--frames", "0"],
+        &["render", "basics", "-o", "out.png", "--fps", "-1"],
+    ] {
+        let out = mappa(args, dir.path());
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {}", stderr(&out));
+        assert!(stderr(&out).contains("error:"), "{args:?}");
+        assert!(!dir.path().join("out.png").exists());
+    }
+    let out = mappa(&["render", "no-such-scene", "-o", "out.png"], dir.path());
+    assert_eq!(out.status.code(), Some(1));
+    assert!(stderr(&out).contains("no-such-scene") && stderr(&out).contains("basics"));
+    let out = mappa(&["render", "basics", "-o", "out.jpg"], dir.path());
+    assert_eq!(out.status.code(), Some(1));
+    assert!(stderr(&out).contains(".png"));
+    let out = mappa(&["render", "basics", "-o", "missing/out.png"], dir.path());
+    assert_eq!(out.status.code(), Some(1));
+    assert!(stderr(&out).contains("does not exist"));
+}
+
+#[test]
+fn no_adapter_is_a_clear_error_with_exit_code_2() {
+    let dir = workspace();
+    let out = Command::new(env!("CARGO_BIN_EXE_mappa"))
+        .args(["render", "basics", "-o", "out.png"])
+        .current_dir(dir.path())
+        .env("VK_ICD_FILENAMES", "/nonexistent.json")
+        .env("VK_DRIVER_FILES", "/nonexistent.json")
+        .env("WGPU_BACKEND", "vulkan")
+        .output()
+        .unwrap();
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("apt-get install mesa-vulkan-drivers"), "{err}");
+    assert!(!dir.path().join("out.png").exists());
+}
+
+#[test]
+fn unknown_adapter_lists_the_available_ones() {
+    let dir = workspace();
+    let out = mappa(
+        &[
+            "--adapter",
+            "no-such-gpu",
+            "render",
+            "basics",
+            "-o",
+            "out.png",
+        ],
+        dir.path(),
+    );
+    assert_eq!(out.status.code(), Some(2));
+    assert!(stderr(&out).contains("no-such-gpu") && stderr(&out).contains("available"));
+}
+
+#[test]
+fn documented_example_scene_renders() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = repo().join("docs/example/scene.toml");
+    let out = mappa(
+        &[
+            "render",
+            &scene.to_string_lossy(),
+            "-o",
+            "example.png",
+            "--size",
+            "128x64",
+        ],
+        dir.path(),
+    );
+    assert!(out.status.success(), "{}", stderr(&out));
+    let img = image::open(dir.path().join("example.png")).unwrap();
+    assert_eq!((img.width(), img.height()), (128, 64));
+}
+
+#[test]
+fn sequences_are_numbered_and_animate() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = mappa(
+        &[
+            "render", "basics", "-o", "seq.png", "--size", "64x64", "--frames", "3", "--fps", "2",
+        ],
+        dir.path(),
+    );
+    assert!(out.status.success(), "{}", stderr(&out));
+    let frames: Vec<_> = (1..=3)
+        .map(|i| {
+            image::open(dir.path().join(format!("seq_{i:04}.png")))
+                .unwrap()
+                .into_rgba8()
+        })
+        .collect();
+    assert_ne!(frames[0], frames[1]);
+    assert_ne!(frames[1], frames[2]);
+    assert!(!dir.path().join("seq.png").exists());
+}
+
+#[test]
+fn every_subcommand_has_help() {
+    let dir = tempfile::tempdir().unwrap();
+    for sub in [
+        &["--help"][..],
+        &["render", "--help"],
+        &["list", "--help"],
+        &["gallery", "--help"],
+        &["bench", "--help"],
+    ] {
+        let out = mappa(sub, dir.path());
+        assert!(out.status.success(), "{sub:?}");
+        assert!(
+            String::from_utf8_lossy(&out.stdout).contains("Usage"),
+            "{sub:?}"
+        );
+    }
+}
+
+#[test]
+fn list_shows_scenes_techniques_and_adapters() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = mappa(&["list"], dir.path());
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success() && text.contains("basics") && text.contains("cube mapping"));
+    let out = mappa(&["list", "--adapters"], dir.path());
+    assert!(out.status.success());
+    assert!(String::from_utf8_lossy(&out.stdout).contains("* "));
+}
+
+#[test]
+fn gallery_writes_images_and_an_index() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = mappa(&["gallery", "-o", "g", "--size", "128x64"], dir.path());
+    assert!(out.status.success(), "{}", stderr(&out));
+    let html = std::fs::read_to_string(dir.path().join("g/index.html")).unwrap();
+    assert!(html.contains("<img src=\"basics.png\""), "{html}");
+    assert!(html.contains("Blinn-Phong"));
+    assert!(dir.path().join("g/basics.png").exists());
+}
+
+#[test]
+fn bench_reports_scenes_beside_the_floors_as_json() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = mappa(
+        &[
+            "bench", "basics", "--frames", "3", "--size", "128x128", "--json",
+        ],
+        dir.path(),
+    );
+    assert!(out.status.success(), "{}", stderr(&out));
+    let report: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON");
+    let entries = report["entries"].as_array().unwrap();
+    let floors = entries.iter().filter(|e| e["kind"] == "floor").count();
+    assert_eq!(floors, 4);
+    let scene = entries
+        .iter()
+        .find(|e| e["name"] == "basics")
+        .expect("basics row");
+    assert!(scene["median_ms"].as_f64().unwrap() > 0.0);
+    assert!(scene["p95_ms"].as_f64().unwrap() >= scene["median_ms"].as_f64().unwrap());
+    let out = mappa(
+        &["bench", "basics", "--frames", "2", "--size", "64x64"],
+        dir.path(),
+    );
+    let table = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        table.contains("clear + full-screen triangle") && table.contains("basics"),
+        "{table}"
+    );
+}
+
+#[test]
+fn scene_format_doc_embeds_the_example_file_verbatim() {
+    let doc = std::fs::read_to_string(repo().join("docs/scene-format.md")).unwrap();
+    let example = std::fs::read_to_string(repo().join("docs/example/scene.toml")).unwrap();
+    assert!(
+        doc.contains(&example),
+        "docs/scene-format.md is out of date with docs/example/scene.toml"
+    );
+}

@@ -1,0 +1,47 @@
+//! Golden images of the built-in scenes (nv-flip, threshold per test), each paired with a
+//! property check on the same image.
+
+mod common;
+
+use common::{check_golden, gpu};
+use mappa::render::Renderer;
+use mappa::scenes::{BUILTIN_SCENES, load_builtin};
+
+fn render_builtin(name: &str, t: f32) -> mappa::gpu::RgbaImage {
+    let gpu = gpu();
+    let mut renderer = Renderer::new(&gpu).unwrap();
+    let scene = renderer.prepare(load_builtin(name).unwrap()).unwrap();
+    let img = renderer.render_image(&scene, t, 320, 192, true).unwrap();
+    gpu.check_validation().expect("no validation errors");
+    img
+}
+
+#[test]
+fn basics_matches_its_reference() {
+    let img = render_builtin("basics", 0.0);
+    check_golden("basics", &img, 0.02);
+    // Property: the top rows show only the background (nothing is above the horizon there),
+    // and the scene is not blank: most pixels differ from the background.
+    let bg = *img.get_pixel(0, 0);
+    assert!((0..320).all(|x| *img.get_pixel(x, 2) == bg));
+    let covered = img.pixels().filter(|p| **p != bg).count();
+    assert!(covered > 320 * 192 / 2, "only {covered} pixels drawn");
+}
+
+#[test]
+fn basics_animates_its_camera_orbit() {
+    let a = render_builtin("basics", 0.0);
+    let b = render_builtin("basics", 1.5);
+    check_golden("basics-t1.5", &b, 0.02);
+    let (mean, _) = common::flip_mean(&a, &b);
+    assert!(mean > 0.05, "time 1.5 s looks like time 0 (FLIP {mean})");
+}
+
+#[test]
+fn every_builtin_scene_loads_and_renders() {
+    for s in BUILTIN_SCENES {
+        let img = render_builtin(s.name, 0.0);
+        let first = *img.get_pixel(0, 0);
+        assert!(img.pixels().any(|p| *p != first), "{} is blank", s.name);
+    }
+}

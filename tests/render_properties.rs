@@ -1,0 +1,260 @@
+//! Properties of the core pipeline that fail when the math or the pipeline is wrong.
+
+mod common;
+
+use common::{gpu, lin, render, scene_from_toml};
+use glam::Vec3;
+use mappa::assets::{ColorSpace, Image, Mesh};
+use mappa::gpu::SamplerOptions;
+use mappa::math::{Camera, Light, PhongMaterial, Projection, blinn_phong, pixel_ray, ray_sphere};
+use mappa::scene::{MaterialData, ObjectData, SceneData, TextureData};
+
+fn two_quads(red_first: bool) -> String {
+    let red = r#"
+[[objects]]
+mesh = { kind = "plane", size = [2.0, 2.0] }
+material = "red"
+position = [-0.5, 0.0, 0.5]
+rotation = [90.0, 0.0, 0.0]
+"#;
+    let blue = r#"
+[[objects]]
+mesh = { kind = "plane", size = [2.0, 2.0] }
+material = "blue"
+position = [0.5, 0.0, -0.5]
+rotation = [90.0, 0.0, 0.0]
+"#;
+    let head = r#"
+[scene]
+background = [0.0, 0.0, 0.0]
+[camera]
+position = [0.0, 0.0, 5.0]
+[materials.red]
+base_color = [1.0, 0.0, 0.0, 1.0]
+unlit = true
+[materials.blue]
+base_color = [0.0, 0.0, 1.0, 1.0]
+unlit = true
+"#;
+    if red_first {
+        format!("{head}{red}{blue}")
+    } else {
+        format!("{head}{blue}{red}")
+    }
+}
+
+#[test]
+fn near_object_occludes_far_one_whatever_the_draw_order() {
+    let a = render(scene_from_toml(&two_quads(true)), 0.0, 128, 128, false);
+    let b = render(scene_from_toml(&two_quads(false)), 0.0, 128, 128, false);
+    // The overlap is around the centre: the near (red) quad must win in both orders.
+    for img in [&a, &b] {
+        let c = img.get_pixel(64, 64);
+        assert_eq!([c[0], c[1], c[2]], [255, 0, 0], "centre pixel {c:?}");
+        // Right of the red quad only the blue one is visible.
+        let r = img.get_pixel(100, 64);
+        assert_eq!([r[0], r[1], r[2]], [0, 0, 255], "right pixel {r:?}");
+    }
+    assert_eq!(a, b, "draw order changed the image");
+}
+
+#[test]
+fn texels_arrive_unchanged_one_to_one() {
+    // A noisy 64x64 texture shown on a 2x2 plane under an orthographic camera that maps
+    // one texel to one pixel, sampled with the nearest filter, unlit.
+    let mut seed = 0x1234_5678u32;
+    let mut next = || {
+        seed ^= seed << 13;
+        seed ^= seed >> 17;
+        seed ^= seed << 5;
+        (seed >> 24) as u8
+    };
+    let bytes: Vec<u8> = (0..64 * 64 * 4).map(|_| next()).collect();
+    let image = Image::from_rgba8(64, 64, bytes.clone(), ColorSpace::Srgb);
+    let mut data = SceneData::empty("texels");
+    data.camera = Camera {
+        position: Vec3::new(0.0, 5.0, 0.0),
+        target: Vec3::ZERO,
+        up: Vec3::NEG_Z,
+        projection: Projection::Orthographic { height: 2.0 },
+        near: 0.1,
+        far: 10.0,
+    };
+    data.textures.push(TextureData {
+        name: "noise".into(),
+        image,
+        sampler: SamplerOptions::nearest_exact(),
+    });
+    data.materials.push(MaterialData {
+        name: "unlit".into(),
+        texture: Some(0),
+        unlit: true,
+        ..MaterialData::default()
+    });
+    data.meshes.push(Mesh::plane(2.0, 2.0, 1));
+    data.objects.push(ObjectData {
+        name: "quad".into(),
+        mesh: 0,
+        material: 1,
+        position: Vec3::ZERO,
+        rotation: glam::Quat::IDENTITY,
+        scale: Vec3::ONE,
+        spin: Vec3::ZERO,
+    });
+    let out = render(data, 0.0, 64, 64, false);
+    let mismatches = out
+        .as_raw()
+        .iter()
+        .zip(&bytes)
+        .filter(|(a, b)| a != b)
+        .count();
+    assert_eq!(mismatches, 0, "{mismatches} bytes differ from the texture");
+}
+
+fn lit_sphere(direction: Vec3, specular: f32) -> (SceneData, PhongMaterial, Vec<Light>) {
+    let material = PhongMaterial {
+        albedo: Vec3::new(0.8, 0.7, 0.6),
+        specular: Vec3::splat(specular),
+        shininess: 24.0,
+    };
+    let lights = vec![Light::Directional {
+        direction: direction.normalize(),
+        color: Vec3::ONE,
+        intensity: 1.0,
+    }];
+    let mut data = SceneData::empty("sphere");
+    data.camera = Camera {
+        position: Vec3::new(0.0, 0.0, 4.0),
+        target: Vec3::ZERO,
+        up: Vec3::Y,
+        projection: Projection::Perspective { fov_y_deg: 40.0 },
+        near: 0.5,
+        far: 10.0,
+    };
+    data.ambient = Vec3::splat(0.05);
+    data.lights = lights.clone();
+    data.materials.push(MaterialData {
+        name: "matte".into(),
+        base_color: material.albedo.extend(1.0),
+        specular: material.specular,
+        shininess: material.shininess,
+        ..MaterialData::default()
+    });
+    data.meshes.push(Mesh::uv_sphere(1.0, 160, 80));
+    data.objects.push(ObjectData {
+        name: "sphere".into(),
+        mesh: 0,
+        material: 1,
+        position: Vec3::ZERO,
+        rotation: glam::Quat::IDENTITY,
+        scale: Vec3::ONE,
+        spin: Vec3::ZERO,
+    });
+    (data, material, lights)
+}
+
+#[test]
+fn lit_sphere_is_brightest_where_n_dot_l_is_largest() {
+    let direction = -Vec3::new(0.5, 0.4, 1.0);
+    let (data, _, _) = lit_sphere(direction, 0.0);
+    let camera = data.camera;
+    let (w, h) = (128, 128);
+    let img = render(data, 0.0, w, h, false);
+    let (mut best, mut best_px) = (0.0f32, (0, 0));
+    for (x, y, p) in img.enumerate_pixels() {
+        let v = lin(p[0]) + lin(p[1]) + lin(p[2]);
+        if v > best {
+            best = v;
+            best_px = (x, y);
+        }
+    }
+    let (o, d) = pixel_ray(&camera, best_px.0 as f32, best_px.1 as f32, w, h);
+    let t = ray_sphere(o, d, Vec3::ZERO, 1.0).expect("brightest pixel is on the sphere");
+    let n = (o + d * t).normalize();
+    let l = -direction.normalize();
+    let angle = n.dot(l).clamp(-1.0, 1.0).acos().to_degrees();
+    assert!(
+        angle < 4.0,
+        "brightest normal is {angle:.2}° away from the light"
+    );
+}
+
+#[test]
+fn gpu_shading_matches_the_cpu_blinn_phong_reference() {
+    let direction = -Vec3::new(-0.6, 0.5, 0.8);
+    let (data, material, lights) = lit_sphere(direction, 0.5);
+    let camera = data.camera;
+    let ambient = data.ambient;
+    let (w, h) = (128, 128);
+    let img = render(data, 0.0, w, h, false);
+    let (mut worst, mut total, mut count) = (0.0f32, 0.0f32, 0);
+    for (x, y, p) in img.enumerate_pixels() {
+        let (o, d) = pixel_ray(&camera, x as f32, y as f32, w, h);
+        let Some(t) = ray_sphere(o, d, Vec3::ZERO, 1.0) else {
+            continue;
+        };
+        let hit = o + d * t;
+        let n = hit.normalize();
+        if n.dot(-d) < 0.3 {
+            continue; // silhouette: the tessellated sphere's edge differs from the ideal one
+        }
+        let expected = blinn_phong(n, hit, camera.position, &lights, ambient, &material);
+        let got = Vec3::new(lin(p[0]), lin(p[1]), lin(p[2]));
+        let err = (got - expected.min(Vec3::ONE)).abs().max_element();
+        worst = worst.max(err);
+        total += err;
+        count += 1;
+    }
+    assert!(count > 3000, "only {count} sphere pixels");
+    let mean = total / count as f32;
+    assert!(
+        worst < 0.03 && mean < 0.004,
+        "worst {worst:.4}, mean {mean:.5} (linear units)"
+    );
+}
+
+#[test]
+fn readback_handles_row_padding_at_odd_sizes() {
+    // The linear value whose sRGB encoding is exactly 128.
+    let toml = format!("[scene]\nbackground = [{}, 0.0, 1.0]\n", lin(128));
+    for (w, h) in [(37, 23), (1, 1), (65, 3)] {
+        let img = render(scene_from_toml(&toml), 0.0, w, h, false);
+        assert_eq!(img.dimensions(), (w, h));
+        for p in img.pixels() {
+            assert_eq!(p.0, [128, 0, 255, 255]);
+        }
+    }
+}
+
+#[test]
+fn msaa_smooths_edges_but_keeps_interiors() {
+    let plain = render(scene_from_toml(&two_quads(true)), 0.0, 128, 128, false);
+    let msaa = render(scene_from_toml(&two_quads(true)), 0.0, 128, 128, true);
+    // Interiors identical.
+    assert_eq!(plain.get_pixel(64, 64), msaa.get_pixel(64, 64));
+    assert_eq!(plain.get_pixel(100, 64), msaa.get_pixel(100, 64));
+    // Only MSAA produces intermediate edge colours (pixels mixing red and black, etc.).
+    let mixed = |img: &mappa::gpu::RgbaImage| {
+        img.pixels()
+            .filter(|p| p.0[..3].iter().any(|&c| c != 0 && c != 255))
+            .count()
+    };
+    assert_eq!(mixed(&plain), 0);
+    assert!(
+        mixed(&msaa) > 50,
+        "MSAA produced {} blended pixels",
+        mixed(&msaa)
+    );
+}
+
+#[test]
+fn absurd_target_sizes_are_errors_not_panics() {
+    let gpu = gpu();
+    let max = gpu.max_texture_side();
+    for (w, h) in [(0, 10), (10, 0), (max + 1, 4)] {
+        let err = mappa::gpu::OffscreenTarget::new(&gpu, w, h, false)
+            .err()
+            .expect("size must be rejected");
+        assert!(err.to_string().contains("out of range"), "{err}");
+    }
+}
