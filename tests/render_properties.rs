@@ -7,7 +7,7 @@ use glam::Vec3;
 use mappa::assets::{ColorSpace, Image, Mesh};
 use mappa::gpu::SamplerOptions;
 use mappa::math::{Camera, Light, PhongMaterial, Projection, blinn_phong, pixel_ray, ray_sphere};
-use mappa::scene::{MaterialData, ObjectData, SceneData, TextureData};
+use mappa::scene::{MaterialData, SceneData, TextureData};
 
 fn two_quads(red_first: bool) -> String {
     let red = r#"
@@ -58,10 +58,45 @@ fn near_object_occludes_far_one_whatever_the_draw_order() {
     assert_eq!(a, b, "draw order changed the image");
 }
 
+/// A 2x2 plane filling a `size`-pixel square under an orthographic camera of height
+/// `view_height` looking down, textured with `image` (unlit) so texel (x, y) of the image
+/// lands on pixel (x, y) when the sizes match and `uv_scale` is 1.
+fn textured_quad_scene(
+    image: Image,
+    sampler: SamplerOptions,
+    uv_scale: f32,
+    view_height: f32,
+) -> SceneData {
+    let mut data = SceneData::empty("textured quad");
+    data.camera = Camera {
+        position: Vec3::new(0.0, 5.0, 0.0),
+        target: Vec3::ZERO,
+        up: Vec3::NEG_Z,
+        projection: Projection::Orthographic {
+            height: view_height,
+        },
+        near: 0.1,
+        far: 10.0,
+    };
+    data.textures.push(TextureData {
+        name: "image".into(),
+        image,
+        sampler,
+    });
+    let unlit = MaterialData {
+        name: "unlit".into(),
+        texture: Some(0),
+        unlit: true,
+        uv_scale: glam::Vec2::splat(uv_scale),
+        ..MaterialData::default()
+    };
+    data.push_object("quad", Mesh::plane(2.0, 2.0, 1), unlit);
+    data
+}
+
 #[test]
 fn texels_arrive_unchanged_one_to_one() {
-    // A noisy 64x64 texture shown on a 2x2 plane under an orthographic camera that maps
-    // one texel to one pixel, sampled with the nearest filter, unlit.
+    // A noisy 64x64 texture mapped one texel to one pixel, nearest filter, unlit.
     let mut seed = 0x1234_5678u32;
     let mut next = || {
         seed ^= seed << 13;
@@ -71,36 +106,7 @@ fn texels_arrive_unchanged_one_to_one() {
     };
     let bytes: Vec<u8> = (0..64 * 64 * 4).map(|_| next()).collect();
     let image = Image::from_rgba8(64, 64, bytes.clone(), ColorSpace::Srgb);
-    let mut data = SceneData::empty("texels");
-    data.camera = Camera {
-        position: Vec3::new(0.0, 5.0, 0.0),
-        target: Vec3::ZERO,
-        up: Vec3::NEG_Z,
-        projection: Projection::Orthographic { height: 2.0 },
-        near: 0.1,
-        far: 10.0,
-    };
-    data.textures.push(TextureData {
-        name: "noise".into(),
-        image,
-        sampler: SamplerOptions::nearest_exact(),
-    });
-    data.materials.push(MaterialData {
-        name: "unlit".into(),
-        texture: Some(0),
-        unlit: true,
-        ..MaterialData::default()
-    });
-    data.meshes.push(Mesh::plane(2.0, 2.0, 1));
-    data.objects.push(ObjectData {
-        name: "quad".into(),
-        mesh: 0,
-        material: 1,
-        position: Vec3::ZERO,
-        rotation: glam::Quat::IDENTITY,
-        scale: Vec3::ONE,
-        spin: Vec3::ZERO,
-    });
+    let data = textured_quad_scene(image, SamplerOptions::nearest_exact(), 1.0, 2.0);
     let out = render(data, 0.0, 64, 64, false);
     let mismatches = out
         .as_raw()
@@ -109,6 +115,91 @@ fn texels_arrive_unchanged_one_to_one() {
         .filter(|(a, b)| a != b)
         .count();
     assert_eq!(mismatches, 0, "{mismatches} bytes differ from the texture");
+}
+
+#[test]
+fn wrap_modes_repeat_clamp_and_mirror_outside_zero_to_one() {
+    use mappa::gpu::TextureWrap;
+    // Texels: red, green / blue, white. With uv in 0..2 the first row of quarters reads
+    // R G R G (repeat), R G G G (clamp), R G G R (mirror).
+    let texels = vec![
+        255, 0, 0, 255, 0, 255, 0, 255, //
+        0, 0, 255, 255, 255, 255, 255, 255,
+    ];
+    let image = Image::from_rgba8(2, 2, texels, ColorSpace::Srgb);
+    let red = [255, 0, 0];
+    let green = [0, 255, 0];
+    for (wrap, expected) in [
+        (TextureWrap::Repeat, [red, green, red, green]),
+        (TextureWrap::Clamp, [red, green, green, green]),
+        (TextureWrap::Mirror, [red, green, green, red]),
+    ] {
+        let sampler = SamplerOptions {
+            wrap,
+            ..SamplerOptions::nearest_exact()
+        };
+        let out = render(
+            textured_quad_scene(image.clone(), sampler, 2.0, 2.0),
+            0.0,
+            64,
+            64,
+            false,
+        );
+        let row: Vec<[u8; 3]> = [8, 24, 40, 56]
+            .iter()
+            .map(|&x| {
+                let p = out.get_pixel(x, 8);
+                [p[0], p[1], p[2]]
+            })
+            .collect();
+        assert_eq!(row, expected, "{wrap:?}");
+    }
+}
+
+#[test]
+fn mipmaps_average_a_minified_checker_to_its_linear_mean() {
+    // A one-texel checker seen ~4x minified: with the mip chain every pixel is the linear
+    // average (0.5, sRGB 188); without it the samples alias between black and white.
+    let checker = mappa::assets::procedural::checker(256, 256, [1.0; 3], [0.0; 3]);
+    let view = 2.1; // a non-integer ratio, so samples do not sit on texel boundaries
+    let with = SamplerOptions::default();
+    let without = SamplerOptions {
+        mipmaps: false,
+        ..SamplerOptions::default()
+    };
+    let mipped = render(
+        textured_quad_scene(checker.clone(), with, 1.0, view),
+        0.0,
+        64,
+        64,
+        false,
+    );
+    let aliased = render(
+        textured_quad_scene(checker, without, 1.0, view),
+        0.0,
+        64,
+        64,
+        false,
+    );
+    let centre = |img: &mappa::gpu::RgbaImage| -> Vec<u8> {
+        (8..56)
+            .flat_map(|y| (8..56).map(move |x| (x, y)))
+            .map(|(x, y)| img.get_pixel(x, y)[0])
+            .collect()
+    };
+    let m = centre(&mipped);
+    assert!(
+        m.iter().all(|&v| (185..=191).contains(&v)),
+        "mipped range {:?}..{:?}",
+        m.iter().min(),
+        m.iter().max()
+    );
+    let a = centre(&aliased);
+    let spread = a.iter().max().unwrap() - a.iter().min().unwrap();
+    assert!(
+        spread > 100,
+        "without mipmaps the checker should alias, spread {spread}"
+    );
 }
 
 fn lit_sphere(direction: Vec3, specular: f32) -> (SceneData, PhongMaterial, Vec<Light>) {
@@ -133,23 +224,14 @@ fn lit_sphere(direction: Vec3, specular: f32) -> (SceneData, PhongMaterial, Vec<
     };
     data.ambient = Vec3::splat(0.05);
     data.lights = lights.clone();
-    data.materials.push(MaterialData {
+    let matte = MaterialData {
         name: "matte".into(),
         base_color: material.albedo.extend(1.0),
         specular: material.specular,
         shininess: material.shininess,
         ..MaterialData::default()
-    });
-    data.meshes.push(Mesh::uv_sphere(1.0, 160, 80));
-    data.objects.push(ObjectData {
-        name: "sphere".into(),
-        mesh: 0,
-        material: 1,
-        position: Vec3::ZERO,
-        rotation: glam::Quat::IDENTITY,
-        scale: Vec3::ONE,
-        spin: Vec3::ZERO,
-    });
+    };
+    data.push_object("sphere", Mesh::uv_sphere(1.0, 160, 80), matte);
     (data, material, lights)
 }
 

@@ -172,6 +172,38 @@ mod tests {
     }
 
     #[test]
+    fn jpeg_and_hdr_files_decode() {
+        let grey = image::RgbImage::from_pixel(8, 8, image::Rgb([120, 120, 120]));
+        let mut jpeg = Vec::new();
+        image::codecs::jpeg::JpegEncoder::new_with_quality(&mut jpeg, 95)
+            .encode_image(&grey)
+            .unwrap();
+        let img = Image::decode(&jpeg, Path::new("g.jpg"), ColorSpace::Srgb).unwrap();
+        assert_eq!((img.width, img.height), (8, 8));
+        let Pixels::Rgba8(d) = &img.pixels else {
+            panic!("JPEG decodes to 8 bits")
+        };
+        assert!(d.chunks(4).all(|p| p[0].abs_diff(120) <= 2 && p[3] == 255));
+
+        let bright = vec![image::Rgb([4.0f32, 0.5, 0.25]); 4 * 2];
+        let mut hdr = Vec::new();
+        image::codecs::hdr::HdrEncoder::new(&mut hdr)
+            .encode(&bright, 4, 2)
+            .unwrap();
+        let img = Image::decode(&hdr, Path::new("sky.hdr"), ColorSpace::Srgb).unwrap();
+        assert_eq!(
+            img.color_space,
+            ColorSpace::Linear,
+            "HDR is linear whatever was asked"
+        );
+        let t = img.texel_linear(3, 1);
+        assert!(
+            (t[0] - 4.0).abs() < 0.05 && (t[1] - 0.5).abs() < 0.01,
+            "{t:?}"
+        );
+    }
+
+    #[test]
     fn corrupt_bytes_name_the_file() {
         let err = Image::decode(
             b"\x89PNG\r\n\x1a\nxxxx",

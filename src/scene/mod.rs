@@ -140,6 +140,29 @@ impl SceneData {
         self.camera.orbited(self.camera_orbit_speed * t)
     }
 
+    /// Adds `mesh` with its own `material` as a new object at the origin (identity
+    /// transform, no spin) and returns it for placing.
+    pub fn push_object(
+        &mut self,
+        name: &str,
+        mesh: Mesh,
+        material: MaterialData,
+    ) -> &mut ObjectData {
+        self.meshes.push(mesh);
+        self.materials.push(material);
+        self.objects.push(ObjectData {
+            name: name.to_string(),
+            mesh: self.meshes.len() - 1,
+            material: self.materials.len() - 1,
+            position: Vec3::ZERO,
+            rotation: Quat::IDENTITY,
+            scale: Vec3::ONE,
+            spin: Vec3::ZERO,
+        });
+        let last = self.objects.len() - 1;
+        &mut self.objects[last]
+    }
+
     /// An empty scene with the default camera (for programmatic use).
     pub fn empty(title: &str) -> Self {
         SceneData {
