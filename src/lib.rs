@@ -38,5 +38,6 @@ pub mod output;
 pub mod render;
 pub mod scene;
 pub mod scenes;
+pub mod techniques;
 
 pub use error::{Error, Result};

@@ -1,4 +1,5 @@
-//! Every WGSL file in the crate parses and validates with naga (no GPU needed).
+//! Every shader program the crate builds parses and validates with naga (no GPU needed),
+//! and every `.wgsl` file under `src/` is part of at least one of them.
 
 use std::path::{Path, PathBuf};
 
@@ -14,20 +15,13 @@ fn wgsl_files(dir: &Path, out: &mut Vec<PathBuf>) {
 }
 
 #[test]
-fn every_wgsl_file_validates() {
-    let mut files = Vec::new();
-    wgsl_files(
-        &Path::new(env!("CARGO_MANIFEST_DIR")).join("src"),
-        &mut files,
-    );
-    assert!(files.len() >= 2, "found only {files:?}");
+fn every_shader_program_validates() {
     let mut failures = Vec::new();
-    for file in &files {
-        let source = std::fs::read_to_string(file).expect("readable shader");
+    for (name, source) in mappa::render::shaders::all_shader_sources() {
         let module = match naga::front::wgsl::parse_str(&source) {
             Ok(m) => m,
             Err(e) => {
-                failures.push(e.emit_to_string_with_path(&source, &file.to_string_lossy()));
+                failures.push(e.emit_to_string_with_path(&source, name));
                 continue;
             }
         };
@@ -36,8 +30,27 @@ fn every_wgsl_file_validates() {
             naga::valid::Capabilities::default(),
         );
         if let Err(e) = validator.validate(&module) {
-            failures.push(e.emit_to_string_with_path(&source, &file.to_string_lossy()));
+            failures.push(e.emit_to_string_with_path(&source, name));
         }
     }
     assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+#[test]
+fn every_wgsl_file_is_compiled_by_some_program() {
+    let mut files = Vec::new();
+    wgsl_files(
+        &Path::new(env!("CARGO_MANIFEST_DIR")).join("src"),
+        &mut files,
+    );
+    assert!(files.len() >= 4, "found only {files:?}");
+    let programs = mappa::render::shaders::all_shader_sources();
+    for file in &files {
+        let text = std::fs::read_to_string(file).expect("readable shader");
+        assert!(
+            programs.iter().any(|(_, s)| s.contains(&text)),
+            "{} is not part of any shader program, so nothing validates it",
+            file.display()
+        );
+    }
 }

@@ -253,7 +253,11 @@ impl Floors {
     fn new(gpu: &GpuContext, opts: &BenchOptions) -> Result<Self> {
         use wgpu::util::DeviceExt;
         let device = &gpu.device;
-        let shader = device.create_shader_module(wgpu::include_wgsl!("floor.wgsl"));
+        let shader = crate::render::shaders::module(
+            device,
+            "bench floor shader",
+            crate::render::shaders::FLOOR_WGSL.to_string(),
+        );
         let render = |label: &str, vs: &str, fs: &str| {
             device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
                 label: Some(label),

@@ -1,24 +1,6 @@
-// Lit surfaces: the lecture's Phong lighting model with the Blinn half vector.
-// CPU twin: `mappa::math::blinn_phong`.
-
-const MAX_LIGHTS: u32 = 8u;
-
-struct Light {
-    // xyz: direction the light travels (w = 0) or position (w = 1).
-    position: vec4f,
-    // rgb: colour * intensity.
-    color: vec4f,
-    // x, y, z: constant, linear, quadratic attenuation (point lights).
-    attenuation: vec4f,
-};
-
-struct Frame {
-    view_proj: mat4x4f,
-    camera_pos: vec4f,
-    ambient: vec4f,
-    light_count: vec4u,
-    lights: array<Light, MAX_LIGHTS>,
-};
+// Lit surfaces: the lecture's Phong lighting model with the Blinn half vector, plus
+// environment reflections. CPU twin: `mappa::math::blinn_phong`.
+// Prepended by the renderer: render/frame.wgsl, techniques/environment/environment.wgsl.
 
 struct Object {
     model: mat4x4f,
@@ -32,13 +14,20 @@ struct Material {
     specular: vec4f,
     // xy: UV scale; z: 1 = unlit (texture * colour, no lighting); w: unused.
     params: vec4f,
+    // x: environment mode (0 none, 1 cube, 2 sphere map, 3 matcap, 4 planar mirror);
+    // y: reflectivity k (c = mix(lit, environment, k)).
+    env: vec4f,
 };
 
-@group(0) @binding(0) var<uniform> frame: Frame;
 @group(1) @binding(0) var<storage, read> objects: array<Object>;
 @group(2) @binding(0) var<uniform> material: Material;
 @group(2) @binding(1) var base_texture: texture_2d<f32>;
 @group(2) @binding(2) var base_sampler: sampler;
+@group(2) @binding(3) var env_cube: texture_cube<f32>;
+@group(2) @binding(4) var env_cube_sampler: sampler;
+// Sphere map / matcap image, or the planar mirror's reflection image.
+@group(2) @binding(5) var env_image: texture_2d<f32>;
+@group(2) @binding(6) var env_image_sampler: sampler;
 
 struct VertexIn {
     @location(0) position: vec3f,
@@ -52,6 +41,7 @@ struct VertexOut {
     @location(0) world_pos: vec3f,
     @location(1) normal: vec3f,
     @location(2) uv: vec2f,
+    @location(3) clip_pos: vec4f,
 };
 
 @vertex
@@ -63,6 +53,7 @@ fn vs_main(in: VertexIn, @builtin(instance_index) object: u32) -> VertexOut {
     out.world_pos = world.xyz;
     out.normal = (o.normal * vec4f(in.normal, 0.0)).xyz;
     out.uv = in.uv * material.params.xy;
+    out.clip_pos = out.clip;
     return out;
 }
 
@@ -94,17 +85,51 @@ fn shade_blinn_phong(n: vec3f, p: vec3f, eye: vec3f, albedo: vec3f, ks: vec3f, s
     return c;
 }
 
+// The environment seen along the reflection of the view ray (or, for a planar mirror,
+// the mirror image at this pixel's projective coordinates).
+fn environment(mode: u32, n: vec3f, p: vec3f, clip_pos: vec4f) -> vec3f {
+    let v = normalize(frame.camera_pos.xyz - p);
+    let r = reflect_view(v, n);
+    switch mode {
+        case 1u: {
+            return textureSample(env_cube, env_cube_sampler, r).rgb;
+        }
+        case 2u: {
+            return textureSample(env_image, env_image_sampler, sphere_map_uv_lecture(r)).rgb;
+        }
+        case 3u: {
+            let r_view = (frame.view * vec4f(r, 0.0)).xyz;
+            return textureSample(env_image, env_image_sampler, matcap_uv(r_view)).rgb;
+        }
+        default: {
+            // Projective texture coordinates from the main camera: NDC -> [0, 1], y down.
+            let ndc = clip_pos.xy / clip_pos.w;
+            let uv = vec2f(ndc.x * 0.5 + 0.5, 0.5 - ndc.y * 0.5);
+            return textureSample(env_image, env_image_sampler, uv).rgb;
+        }
+    }
+}
+
 @fragment
 fn fs_main(in: VertexOut, @builtin(front_facing) front: bool) -> @location(0) vec4f {
+    if dot(frame.clip_plane.xyz, in.world_pos) + frame.clip_plane.w < 0.0 {
+        discard;
+    }
     let texel = textureSample(base_texture, base_sampler, in.uv);
     let base = texel * material.base_color;
-    if material.params.z > 0.5 {
-        return base;
-    }
     var n = normalize(in.normal);
     if !front {
         n = -n;
     }
-    let c = shade_blinn_phong(n, in.world_pos, frame.camera_pos.xyz, base.rgb, material.specular.rgb, material.specular.a);
+    let mode = u32(material.env.x + 0.5);
+    var env = vec3f(0.0);
+    if mode != 0u {
+        env = environment(mode, n, in.world_pos, in.clip_pos);
+    }
+    if material.params.z > 0.5 {
+        return base;
+    }
+    var c = shade_blinn_phong(n, in.world_pos, frame.camera_pos.xyz, base.rgb, material.specular.rgb, material.specular.a);
+    c = mix(c, env, material.env.y);
     return vec4f(c, base.a);
 }

@@ -5,6 +5,7 @@
 //! tests and the CLI, a window surface in the viewer).
 
 mod pipelines;
+pub mod shaders;
 mod uniforms;
 
 use std::collections::HashMap;
@@ -17,7 +18,9 @@ pub use uniforms::{FrameUniform, LightUniform, MaterialUniform, ObjectUniform};
 use crate::assets::{ColorSpace, Image, Mesh, Vertex};
 use crate::error::{Error, Result};
 use crate::gpu::{GpuContext, GpuTexture, OffscreenTarget, RgbaImage, SamplerOptions};
-use crate::scene::SceneData;
+use crate::scene::{MaterialData, SceneData};
+use crate::techniques::environment::{CubeImage, GpuCubeTexture};
+use crate::techniques::skybox::SkyboxRenderer;
 
 /// The stages of a frame, in the order they run. Captures render into their own targets
 /// (dynamic cube maps, mirror views, impostors) before the main pass; the others draw into
@@ -135,7 +138,9 @@ pub struct Renderer {
     surface_shader: wgpu::ShaderModule,
     surface_layout: wgpu::PipelineLayout,
     pipelines: HashMap<SurfacePipelineKey, wgpu::RenderPipeline>,
+    skybox: SkyboxRenderer,
     white: GpuTexture,
+    black_cube: GpuCubeTexture,
 }
 
 /// A scene uploaded to the GPU.
@@ -145,19 +150,56 @@ pub struct GpuScene {
     meshes: Vec<GpuMesh>,
     materials: Vec<GpuMaterial>,
     _textures: Vec<GpuTexture>,
-    frame_buffer: wgpu::Buffer,
-    frame_group: wgpu::BindGroup,
+    _environment: Option<GpuCubeTexture>,
+    sky_group: Option<wgpu::BindGroup>,
+    main_view: SceneView,
     object_buffer: wgpu::Buffer,
     object_group: wgpu::BindGroup,
+}
+
+/// One viewpoint's frame uniform (the main camera, a cube face, a mirror view).
+struct SceneView {
+    buffer: wgpu::Buffer,
+    group: wgpu::BindGroup,
+}
+
+impl SceneView {
+    fn new(gpu: &GpuContext, layout: &wgpu::BindGroupLayout, label: &str) -> Self {
+        let buffer = gpu.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some(&format!("{label} frame uniform")),
+            size: std::mem::size_of::<FrameUniform>() as u64,
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let group = gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some(&format!("{label} frame bind group")),
+            layout,
+            entries: &[wgpu::BindGroupEntry {
+                binding: 0,
+                resource: buffer.as_entire_binding(),
+            }],
+        });
+        SceneView { buffer, group }
+    }
+}
+
+/// How one pass draws the scene.
+struct DrawSpec<'a> {
+    frame_group: &'a wgpu::BindGroup,
+    format: wgpu::TextureFormat,
+    sample_count: u32,
+    cull: CullMode,
+    /// An object left out (the probe's or the mirror's own).
+    exclude: Option<usize>,
 }
 
 impl Renderer {
     /// Creates the shared GPU state.
     pub fn new(gpu: &GpuContext) -> Result<Self> {
         let layouts = Layouts::new(&gpu.device);
-        let surface_shader = gpu
-            .device
-            .create_shader_module(wgpu::include_wgsl!("lit.wgsl"));
+        let surface_shader =
+            shaders::module(&gpu.device, "surface shader", shaders::surface_source());
+        let skybox = SkyboxRenderer::new(gpu, &layouts.frame);
         let surface_layout = gpu
             .device
             .create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
@@ -176,6 +218,10 @@ impl Renderer {
             &SamplerOptions::nearest_exact(),
             "white texture",
         )?;
+        let black = Image::from_rgba8(1, 1, vec![0, 0, 0, 255], ColorSpace::Srgb);
+        let black_cube = CubeImage::from_faces(std::array::from_fn(|_| black.clone()))
+            .map_err(Error::InvalidArgument)?;
+        let black_cube = GpuCubeTexture::new(gpu, &black_cube, "black cube (no environment)")?;
         gpu.check_validation()?;
         Ok(Renderer {
             gpu: gpu.clone(),
@@ -183,7 +229,9 @@ impl Renderer {
             surface_shader,
             surface_layout,
             pipelines: HashMap::new(),
+            skybox,
             white,
+            black_cube,
         })
     }
 
@@ -218,44 +266,29 @@ impl Renderer {
             .iter()
             .map(|t| GpuTexture::new(gpu, &t.image, &t.sampler, &format!("texture {}", t.name)))
             .collect::<Result<Vec<_>>>()?;
+        let environment = match &data.environment {
+            Some(env) => Some(GpuCubeTexture::new(gpu, &env.cube, "environment cube")?),
+            None => None,
+        };
+        let sky_group = match (&data.environment, &environment) {
+            (Some(env), Some(cube)) if env.skybox => Some(self.skybox.bind_group(gpu, cube)),
+            _ => None,
+        };
+        let env_cube = environment.as_ref().unwrap_or(&self.black_cube);
         let materials = data
             .materials
             .iter()
             .map(|m| {
-                let texture = m
-                    .texture
+                let env_image = m
+                    .env_image
                     .and_then(|i| textures.get(i))
                     .unwrap_or(&self.white);
-                let uniform = MaterialUniform::from(m);
-                let buffer = gpu
-                    .device
-                    .create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                        label: Some(&format!("material {} uniform", m.name)),
-                        contents: bytemuck::bytes_of(&uniform),
-                        usage: wgpu::BufferUsages::UNIFORM,
-                    });
-                let bind_group = gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
-                    label: Some(&format!("material {} bind group", m.name)),
-                    layout: &self.layouts.material,
-                    entries: &[
-                        wgpu::BindGroupEntry {
-                            binding: 0,
-                            resource: buffer.as_entire_binding(),
-                        },
-                        wgpu::BindGroupEntry {
-                            binding: 1,
-                            resource: wgpu::BindingResource::TextureView(&texture.view),
-                        },
-                        wgpu::BindGroupEntry {
-                            binding: 2,
-                            resource: wgpu::BindingResource::Sampler(&texture.sampler),
-                        },
-                    ],
-                });
-                GpuMaterial {
-                    bind_group,
-                    blended: m.base_color.w < 1.0,
-                }
+                self.material(
+                    m,
+                    &textures,
+                    env_cube,
+                    (&env_image.view, &env_image.sampler),
+                )
             })
             .collect::<Vec<_>>();
         let meshes = data
@@ -272,20 +305,7 @@ impl Renderer {
                 )));
             }
         }
-        let frame_buffer = gpu.device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("frame uniform"),
-            size: std::mem::size_of::<FrameUniform>() as u64,
-            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
-            mapped_at_creation: false,
-        });
-        let frame_group = gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("frame bind group"),
-            layout: &self.layouts.frame,
-            entries: &[wgpu::BindGroupEntry {
-                binding: 0,
-                resource: frame_buffer.as_entire_binding(),
-            }],
-        });
+        let main_view = SceneView::new(gpu, &self.layouts.frame, "main view");
         let object_count = data.objects.len().max(1);
         let object_buffer = gpu.device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("object transforms"),
@@ -307,11 +327,74 @@ impl Renderer {
             meshes,
             materials,
             _textures: textures,
-            frame_buffer,
-            frame_group,
+            _environment: environment,
+            sky_group,
+            main_view,
             object_buffer,
             object_group,
         })
+    }
+
+    /// The bind group of material `m`, reflecting `env_cube` and with `env_image` as its
+    /// sphere map / mirror image.
+    fn material(
+        &self,
+        m: &MaterialData,
+        textures: &[GpuTexture],
+        env_cube: &GpuCubeTexture,
+        env_image: (&wgpu::TextureView, &wgpu::Sampler),
+    ) -> GpuMaterial {
+        let gpu = &self.gpu;
+        let texture = m
+            .texture
+            .and_then(|i| textures.get(i))
+            .unwrap_or(&self.white);
+        let uniform = MaterialUniform::from(m);
+        let buffer = gpu
+            .device
+            .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some(&format!("material {} uniform", m.name)),
+                contents: bytemuck::bytes_of(&uniform),
+                usage: wgpu::BufferUsages::UNIFORM,
+            });
+        let bind_group = gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some(&format!("material {} bind group", m.name)),
+            layout: &self.layouts.material,
+            entries: &[
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: buffer.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: wgpu::BindingResource::TextureView(&texture.view),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 2,
+                    resource: wgpu::BindingResource::Sampler(&texture.sampler),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 3,
+                    resource: wgpu::BindingResource::TextureView(&env_cube.view),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 4,
+                    resource: wgpu::BindingResource::Sampler(&env_cube.sampler),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 5,
+                    resource: wgpu::BindingResource::TextureView(env_image.0),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 6,
+                    resource: wgpu::BindingResource::Sampler(env_image.1),
+                },
+            ],
+        });
+        GpuMaterial {
+            bind_group,
+            blended: m.base_color.w < 1.0,
+        }
     }
 
     /// Records and submits one frame of `scene` at time `t` seconds into `target`.
@@ -321,7 +404,7 @@ impl Renderer {
         let camera = scene.data.camera_at(t);
         let frame = FrameUniform::new(&camera, aspect, scene.data.ambient, &scene.data.lights);
         gpu.queue
-            .write_buffer(&scene.frame_buffer, 0, bytemuck::bytes_of(&frame));
+            .write_buffer(&scene.main_view.buffer, 0, bytemuck::bytes_of(&frame));
         let objects: Vec<ObjectUniform> = scene
             .data
             .objects
@@ -332,88 +415,95 @@ impl Renderer {
             gpu.queue
                 .write_buffer(&scene.object_buffer, 0, bytemuck::cast_slice(&objects));
         }
-        let opaque_key = SurfacePipelineKey {
+        let spec = DrawSpec {
+            frame_group: &scene.main_view.group,
             format: target.format,
             sample_count: target.sample_count,
             cull: CullMode::Back,
-            blended: false,
+            exclude: None,
         };
-        let blended_key = SurfacePipelineKey {
-            blended: true,
-            ..opaque_key
-        };
-        // Build the variants before the pass borrows them.
-        self.pipeline(opaque_key);
-        self.pipeline(blended_key);
+        self.prepare_pipelines(&spec);
         let mut encoder = gpu
             .device
             .create_command_encoder(&wgpu::CommandEncoderDescriptor {
                 label: Some("frame encoder"),
             });
         {
-            let bg = scene.data.background;
-            let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
-                label: Some("main pass"),
-                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                    view: target.color,
-                    depth_slice: None,
-                    resolve_target: target.resolve,
-                    ops: wgpu::Operations {
-                        load: wgpu::LoadOp::Clear(wgpu::Color {
-                            r: bg.x as f64,
-                            g: bg.y as f64,
-                            b: bg.z as f64,
-                            a: 1.0,
-                        }),
-                        store: wgpu::StoreOp::Store,
-                    },
-                })],
-                depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
-                    view: target.depth,
-                    depth_ops: Some(wgpu::Operations {
-                        load: wgpu::LoadOp::Clear(1.0),
-                        store: wgpu::StoreOp::Discard,
-                    }),
-                    stencil_ops: None,
-                }),
-                timestamp_writes: None,
-                occlusion_query_set: None,
-                multiview_mask: None,
-            });
+            let mut pass = begin_scene_pass(
+                &mut encoder,
+                "main pass",
+                target.color,
+                target.resolve,
+                target.depth,
+                scene.data.background,
+            );
             for stage in FRAME_ORDER {
-                match stage {
-                    FrameStage::Opaque => {
-                        self.draw_surfaces(&mut pass, scene, &self.pipelines[&opaque_key], false)
-                    }
-                    FrameStage::Blended => {
-                        self.draw_surfaces(&mut pass, scene, &self.pipelines[&blended_key], true)
-                    }
-                    // No technique of these stages exists yet; they keep their place in
-                    // the order so that later ones slot in without reordering the frame.
-                    FrameStage::Captures
-                    | FrameStage::Skybox
-                    | FrameStage::LensFlare
-                    | FrameStage::Overlay => {}
-                }
+                self.draw_stage(&mut pass, scene, stage, &spec);
             }
         }
         gpu.queue.submit([encoder.finish()]);
         gpu.check_validation()
     }
 
+    /// Builds the pipeline variants a pass will use, before the pass borrows them.
+    fn prepare_pipelines(&mut self, spec: &DrawSpec) {
+        for blended in [false, true] {
+            self.pipeline(SurfacePipelineKey {
+                format: spec.format,
+                sample_count: spec.sample_count,
+                cull: spec.cull,
+                blended,
+            });
+        }
+        self.skybox
+            .prepare(&self.gpu.device, spec.format, spec.sample_count);
+    }
+
+    /// Draws one stage of the frame into `pass`.
+    fn draw_stage(
+        &self,
+        pass: &mut wgpu::RenderPass<'_>,
+        scene: &GpuScene,
+        stage: FrameStage,
+        spec: &DrawSpec,
+    ) {
+        match stage {
+            FrameStage::Skybox => {
+                if let Some(sky) = &scene.sky_group {
+                    self.skybox
+                        .draw(pass, spec.format, spec.sample_count, spec.frame_group, sky);
+                }
+            }
+            FrameStage::Opaque => self.draw_surfaces(pass, scene, spec, false),
+            FrameStage::Blended => self.draw_surfaces(pass, scene, spec, true),
+            // Captures record their own passes before the main one; the remaining stages
+            // have no technique yet and keep their place in the order.
+            FrameStage::Captures | FrameStage::LensFlare | FrameStage::Overlay => {}
+        }
+    }
+
     fn draw_surfaces(
         &self,
         pass: &mut wgpu::RenderPass<'_>,
         scene: &GpuScene,
-        pipeline: &wgpu::RenderPipeline,
+        spec: &DrawSpec,
         blended: bool,
     ) {
+        let key = SurfacePipelineKey {
+            format: spec.format,
+            sample_count: spec.sample_count,
+            cull: spec.cull,
+            blended,
+        };
+        let Some(pipeline) = self.pipelines.get(&key) else {
+            return;
+        };
         pass.set_pipeline(pipeline);
-        pass.set_bind_group(0, &scene.frame_group, &[]);
+        pass.set_bind_group(0, spec.frame_group, &[]);
         pass.set_bind_group(1, &scene.object_group, &[]);
         for (i, o) in scene.data.objects.iter().enumerate() {
             let material = &scene.materials[o.material];
-            if material.blended != blended {
+            if material.blended != blended || spec.exclude == Some(i) {
                 continue;
             }
             let mesh = &scene.meshes[o.mesh];
@@ -440,6 +530,45 @@ impl Renderer {
     }
 }
 
+/// Begins a pass that clears colour to `background` and depth to 1.
+fn begin_scene_pass<'e>(
+    encoder: &'e mut wgpu::CommandEncoder,
+    label: &str,
+    color: &wgpu::TextureView,
+    resolve: Option<&wgpu::TextureView>,
+    depth: &wgpu::TextureView,
+    background: glam::Vec3,
+) -> wgpu::RenderPass<'e> {
+    encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+        label: Some(label),
+        color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+            view: color,
+            depth_slice: None,
+            resolve_target: resolve,
+            ops: wgpu::Operations {
+                load: wgpu::LoadOp::Clear(wgpu::Color {
+                    r: background.x as f64,
+                    g: background.y as f64,
+                    b: background.z as f64,
+                    a: 1.0,
+                }),
+                store: wgpu::StoreOp::Store,
+            },
+        })],
+        depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+            view: depth,
+            depth_ops: Some(wgpu::Operations {
+                load: wgpu::LoadOp::Clear(1.0),
+                store: wgpu::StoreOp::Discard,
+            }),
+            stencil_ops: None,
+        }),
+        timestamp_writes: None,
+        occlusion_query_set: None,
+        multiview_mask: None,
+    })
+}
+
 impl Layouts {
     fn new(device: &wgpu::Device) -> Self {
         let uniform = |binding, visibility| wgpu::BindGroupLayoutEntry {
@@ -450,6 +579,22 @@ impl Layouts {
                 has_dynamic_offset: false,
                 min_binding_size: None,
             },
+            count: None,
+        };
+        let texture = |binding, view_dimension| wgpu::BindGroupLayoutEntry {
+            binding,
+            visibility: wgpu::ShaderStages::FRAGMENT,
+            ty: wgpu::BindingType::Texture {
+                sample_type: wgpu::TextureSampleType::Float { filterable: true },
+                view_dimension,
+                multisampled: false,
+            },
+            count: None,
+        };
+        let sampler = |binding| wgpu::BindGroupLayoutEntry {
+            binding,
+            visibility: wgpu::ShaderStages::FRAGMENT,
+            ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
             count: None,
         };
         let frame = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
@@ -476,22 +621,12 @@ impl Layouts {
             label: Some("material layout"),
             entries: &[
                 uniform(0, wgpu::ShaderStages::VERTEX | wgpu::ShaderStages::FRAGMENT),
-                wgpu::BindGroupLayoutEntry {
-                    binding: 1,
-                    visibility: wgpu::ShaderStages::FRAGMENT,
-                    ty: wgpu::BindingType::Texture {
-                        sample_type: wgpu::TextureSampleType::Float { filterable: true },
-                        view_dimension: wgpu::TextureViewDimension::D2,
-                        multisampled: false,
-                    },
-                    count: None,
-                },
-                wgpu::BindGroupLayoutEntry {
-                    binding: 2,
-                    visibility: wgpu::ShaderStages::FRAGMENT,
-                    ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
-                    count: None,
-                },
+                texture(1, wgpu::TextureViewDimension::D2),
+                sampler(2),
+                texture(3, wgpu::TextureViewDimension::Cube),
+                sampler(4),
+                texture(5, wgpu::TextureViewDimension::D2),
+                sampler(6),
             ],
         });
         Layouts {

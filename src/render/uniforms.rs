@@ -49,10 +49,16 @@ impl From<&Light> for LightUniform {
 pub struct FrameUniform {
     /// World → clip.
     pub view_proj: [[f32; 4]; 4],
+    /// World → view.
+    pub view: [[f32; 4]; 4],
+    /// Projection × view rotation only (the skybox's camera at the origin).
+    pub sky_view_proj: [[f32; 4]; 4],
     /// Eye position (w unused).
     pub camera_pos: [f32; 4],
     /// Ambient light.
     pub ambient: [f32; 4],
+    /// World-space clip plane `(n, d)`: fragments with `n·p + d < 0` are discarded.
+    pub clip_plane: [f32; 4],
     /// x = number of lights used.
     pub light_count: [u32; 4],
     /// The lights.
@@ -63,14 +69,29 @@ impl FrameUniform {
     /// Fills the uniform for `camera` at `aspect`; lights past [`MAX_LIGHTS`] are ignored
     /// (scene validation rejects them earlier).
     pub fn new(camera: &Camera, aspect: f32, ambient: Vec3, lights: &[Light]) -> Self {
+        Self::with_projection(camera, camera.projection_matrix(aspect), ambient, lights)
+    }
+
+    /// As [`FrameUniform::new`] with an explicit projection (cube faces, mirror views).
+    pub fn with_projection(
+        camera: &Camera,
+        projection: Mat4,
+        ambient: Vec3,
+        lights: &[Light],
+    ) -> Self {
         let mut packed = [LightUniform::default(); MAX_LIGHTS];
         for (slot, l) in packed.iter_mut().zip(lights) {
             *slot = LightUniform::from(l);
         }
+        let view = camera.view();
+        let rotation = Mat4::from_mat3(glam::Mat3::from_mat4(view));
         FrameUniform {
-            view_proj: camera.view_projection(aspect).to_cols_array_2d(),
+            view_proj: (projection * view).to_cols_array_2d(),
+            view: view.to_cols_array_2d(),
+            sky_view_proj: (projection * rotation).to_cols_array_2d(),
             camera_pos: camera.position.extend(1.0).into(),
             ambient: ambient.extend(0.0).into(),
+            clip_plane: [0.0, 0.0, 0.0, 1.0],
             light_count: [lights.len().min(MAX_LIGHTS) as u32, 0, 0, 0],
             lights: packed,
         }
@@ -108,6 +129,8 @@ pub struct MaterialUniform {
     pub specular: [f32; 4],
     /// xy UV scale, z unlit flag.
     pub params: [f32; 4],
+    /// x environment mode ([`crate::scene::EnvMapping`] as a number), y reflectivity.
+    pub env: [f32; 4],
 }
 
 impl From<&MaterialData> for MaterialUniform {
@@ -122,12 +145,13 @@ impl From<&MaterialData> for MaterialUniform {
                 0.0,
             )
             .into(),
+            env: [m.environment.shader_mode() as f32, m.reflectivity, 0.0, 0.0],
         }
     }
 }
 
-// WGSL layout sizes: Light 48, Frame 64+16+16+16+48*8 = 496, Object 128, Material 48.
+// WGSL layout sizes: Light 48, Frame 3*64 + 4*16 + 48*8, Object 128, Material 64.
 const _: () = assert!(std::mem::size_of::<LightUniform>() == 48);
-const _: () = assert!(std::mem::size_of::<FrameUniform>() == 112 + 48 * MAX_LIGHTS);
+const _: () = assert!(std::mem::size_of::<FrameUniform>() == 3 * 64 + 4 * 16 + 48 * MAX_LIGHTS);
 const _: () = assert!(std::mem::size_of::<ObjectUniform>() == 128);
-const _: () = assert!(std::mem::size_of::<MaterialUniform>() == 48);
+const _: () = assert!(std::mem::size_of::<MaterialUniform>() == 64);

@@ -35,6 +35,9 @@ pub struct SceneFile {
     /// Lights (at most 8).
     #[serde(default)]
     pub lights: Vec<Spanned<LightDesc>>,
+    /// The environment cube map (and skybox).
+    #[serde(default)]
+    pub environment: Option<EnvironmentDesc>,
     /// Named textures.
     #[serde(default)]
     pub textures: BTreeMap<String, Spanned<TextureDesc>>,
@@ -337,6 +340,131 @@ pub struct MaterialDesc {
     /// Texture coordinate scale (tiling).
     #[serde(default = "default_uv_scale")]
     pub uv_scale: [f32; 2],
+    /// Environment reflection: `"none"`, `"cube"`, `"sphere"` or `"matcap"`.
+    #[serde(default = "default_env_mapping")]
+    pub environment: Spanned<EnvMappingDesc>,
+    /// Reflection mix 0..=1 (default 1 when `environment` is set).
+    #[serde(default = "default_reflectivity")]
+    pub reflectivity: Spanned<f32>,
+    /// Texture holding the sphere map / matcap image.
+    #[serde(default)]
+    pub env_image: Option<Spanned<String>>,
+}
+
+fn default_env_mapping() -> Spanned<EnvMappingDesc> {
+    Spanned::new(0..0, EnvMappingDesc::None)
+}
+
+fn default_reflectivity() -> Spanned<f32> {
+    Spanned::new(0..0, 1.0)
+}
+
+/// `environment = "..."` of a material.
+#[derive(Debug, Deserialize, Clone, Copy, PartialEq, Eq, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum EnvMappingDesc {
+    /// No reflection.
+    #[default]
+    None,
+    /// Cube map.
+    Cube,
+    /// The slide's sphere map.
+    Sphere,
+    /// View-space sphere map.
+    Matcap,
+}
+
+/// `[environment]`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EnvironmentDesc {
+    /// Where the cube map comes from.
+    pub source: Spanned<EnvSourceDesc>,
+    /// Draw it as the background (default true).
+    #[serde(default = "yes")]
+    pub skybox: bool,
+}
+
+/// `source = { kind = "...", ... }`.
+#[derive(Debug, Deserialize)]
+#[serde(tag = "kind", rename_all = "lowercase", deny_unknown_fields)]
+pub enum EnvSourceDesc {
+    /// Procedural sky.
+    Sky {
+        /// Face size in texels.
+        #[serde(default = "default_face_size")]
+        size: u32,
+        /// Colour straight up.
+        #[serde(default = "default_zenith")]
+        zenith: [f32; 3],
+        /// Colour at the horizon.
+        #[serde(default = "default_horizon")]
+        horizon: [f32; 3],
+        /// Colour below the horizon.
+        #[serde(default = "default_ground")]
+        ground: [f32; 3],
+        /// Direction towards the sun.
+        #[serde(default = "default_sun_dir")]
+        sun_direction: [f32; 3],
+        /// Sun colour.
+        #[serde(default = "default_sun_color")]
+        sun_color: [f32; 3],
+        /// Sun angular radius, degrees.
+        #[serde(default = "default_sun_size")]
+        sun_size: f32,
+        /// Cloud cover 0..1.
+        #[serde(default = "default_clouds")]
+        clouds: f32,
+        /// Cloud noise seed.
+        #[serde(default = "default_sky_seed")]
+        seed: u32,
+    },
+    /// Six images: +x, -x, +y, -y, +z, -z.
+    Faces {
+        /// The six paths.
+        paths: Vec<String>,
+    },
+    /// A horizontal (4:3) or vertical (3:4) cross image.
+    Cross {
+        /// The path.
+        path: String,
+    },
+    /// A 2:1 lat-long image.
+    Equirect {
+        /// The path.
+        path: String,
+        /// Face size of the resampled cube.
+        #[serde(default = "default_face_size")]
+        size: u32,
+    },
+}
+
+fn default_face_size() -> u32 {
+    256
+}
+fn default_zenith() -> [f32; 3] {
+    [0.10, 0.25, 0.65]
+}
+fn default_horizon() -> [f32; 3] {
+    [0.65, 0.75, 0.90]
+}
+fn default_ground() -> [f32; 3] {
+    [0.18, 0.16, 0.14]
+}
+fn default_sun_dir() -> [f32; 3] {
+    [0.4, 0.5, -0.75]
+}
+fn default_sun_color() -> [f32; 3] {
+    [1.0, 0.92, 0.75]
+}
+fn default_sun_size() -> f32 {
+    2.5
+}
+fn default_clouds() -> f32 {
+    0.4
+}
+fn default_sky_seed() -> u32 {
+    1
 }
 
 fn default_specular() -> [f32; 3] {

@@ -16,9 +16,10 @@ use crate::assets::{AssetRoot, ColorSpace, Image, Mesh, load_gltf, load_obj, pro
 use crate::error::{Error, Result};
 use crate::gpu::SamplerOptions;
 use crate::math::{Camera, Light, Projection};
+use crate::techniques::environment::{CubeImage, CubeSource, ProceduralSky};
 use desc::{
-    ColorSpaceDesc, LightDesc, MaterialDesc, MeshDesc, ObjectDesc, ProceduralDesc, ProjectionKind,
-    SceneFile, TextureDesc,
+    ColorSpaceDesc, EnvMappingDesc, EnvSourceDesc, EnvironmentDesc, LightDesc, MaterialDesc,
+    MeshDesc, ObjectDesc, ProceduralDesc, ProjectionKind, SceneFile, TextureDesc,
 };
 
 /// Most lights a scene may have (the shader's fixed array).
@@ -39,6 +40,44 @@ pub struct TextureData {
     pub sampler: SamplerOptions,
 }
 
+/// Which environment a material reflects (SPEC §2).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub enum EnvMapping {
+    /// No reflection.
+    #[default]
+    None,
+    /// The scene's cube map (or the object's dynamic probe) along `r`.
+    Cube,
+    /// A sphere-map image indexed with the slide's formula (world frame, pole on +Z).
+    Sphere,
+    /// A view-space sphere map ("matcap").
+    Matcap,
+    /// A planar mirror's reflection image at projective screen coordinates.
+    Mirror,
+}
+
+impl EnvMapping {
+    /// The mode number `lit.wgsl` switches on.
+    pub fn shader_mode(self) -> u32 {
+        match self {
+            EnvMapping::None => 0,
+            EnvMapping::Cube => 1,
+            EnvMapping::Sphere => 2,
+            EnvMapping::Matcap => 3,
+            EnvMapping::Mirror => 4,
+        }
+    }
+}
+
+/// The scene's environment: a cube map, optionally drawn as the skybox.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EnvironmentData {
+    /// The six faces.
+    pub cube: CubeImage,
+    /// Draw it as the background (SPEC §3).
+    pub skybox: bool,
+}
+
 /// A material ready for upload.
 #[derive(Debug, Clone, PartialEq)]
 pub struct MaterialData {
@@ -56,6 +95,12 @@ pub struct MaterialData {
     pub unlit: bool,
     /// UV tiling.
     pub uv_scale: Vec2,
+    /// Environment reflection.
+    pub environment: EnvMapping,
+    /// Mix factor `k` of the reflection: `c = mix(lit, environment, k)`.
+    pub reflectivity: f32,
+    /// Index into [`SceneData::textures`] of the sphere map / matcap image.
+    pub env_image: Option<usize>,
 }
 
 impl Default for MaterialData {
@@ -68,6 +113,9 @@ impl Default for MaterialData {
             shininess: 32.0,
             unlit: false,
             uv_scale: Vec2::ONE,
+            environment: EnvMapping::None,
+            reflectivity: 0.0,
+            env_image: None,
         }
     }
 }
@@ -124,6 +172,8 @@ pub struct SceneData {
     pub camera_orbit_speed: f32,
     /// Lights.
     pub lights: Vec<Light>,
+    /// Environment cube map and skybox.
+    pub environment: Option<EnvironmentData>,
     /// Textures.
     pub textures: Vec<TextureData>,
     /// Materials; index 0 is always the default white material.
@@ -174,6 +224,7 @@ impl SceneData {
             camera: Camera::default(),
             camera_orbit_speed: 0.0,
             lights: Vec::new(),
+            environment: None,
             textures: Vec::new(),
             materials: vec![MaterialData::default()],
             meshes: Vec::new(),
@@ -295,10 +346,14 @@ fn build(file: SceneFile, loc: &Locator, root: &AssetRoot) -> Result<SceneData> 
         scene,
         camera,
         lights,
+        environment,
         textures,
         materials,
         objects,
     } = file;
+    let environment = environment
+        .map(|e| build_environment(&e, loc, root))
+        .transpose()?;
     let camera_data = build_camera(&camera, loc)?;
     if lights.len() > MAX_LIGHTS {
         return Err(loc.error(
@@ -406,6 +461,7 @@ fn build(file: SceneFile, loc: &Locator, root: &AssetRoot) -> Result<SceneData> 
         camera: camera_data,
         camera_orbit_speed: camera.orbit_speed,
         lights,
+        environment,
         textures: texture_data,
         materials: material_data,
         meshes,
@@ -553,20 +609,14 @@ fn build_texture(
         ColorSpaceDesc::Linear => ColorSpace::Linear,
     };
     let image = match (&d.path, &d.procedural) {
-        (Some(path), None) => {
-            let rel = path.get_ref();
-            let full = root
-                .resolve(rel)
-                .map_err(|m| loc.error(path.span(), format!("textures.{name}.path: {m}")))?;
-            let bytes = root.read(rel).map_err(|e| {
-                loc.error(
-                    path.span(),
-                    format!("textures.{name}.path: cannot read image: {e}"),
-                )
-            })?;
-            Image::decode(&bytes, &full, color_space)
-                .map_err(|e| loc.error(path.span(), format!("textures.{name}.path: {e}")))?
-        }
+        (Some(path), None) => read_image(
+            root,
+            loc,
+            path.span(),
+            &format!("textures.{name}.path"),
+            path.get_ref(),
+            color_space,
+        )?,
         (None, Some(p)) => build_procedural(name, p, loc)?,
         _ => {
             return Err(loc.error(
@@ -640,6 +690,43 @@ fn build_material(
         ),
         None => None,
     };
+    let env_image = match &d.env_image {
+        Some(t) => Some(
+            texture_names
+                .iter()
+                .position(|n| n == t.get_ref())
+                .ok_or_else(|| {
+                    loc.error(
+                        t.span(),
+                        format!(
+                            "materials.{name}.env_image: no texture named {:?}; defined: {}",
+                            t.get_ref(),
+                            list(texture_names)
+                        ),
+                    )
+                })?,
+        ),
+        None => None,
+    };
+    let environment = match d.environment.get_ref() {
+        EnvMappingDesc::None => EnvMapping::None,
+        EnvMappingDesc::Cube => EnvMapping::Cube,
+        EnvMappingDesc::Sphere => EnvMapping::Sphere,
+        EnvMappingDesc::Matcap => EnvMapping::Matcap,
+    };
+    if matches!(environment, EnvMapping::Sphere | EnvMapping::Matcap) && env_image.is_none() {
+        return Err(loc.error(
+            d.environment.span(),
+            format!("materials.{name}.environment: sphere and matcap mapping need `env_image`, a texture name"),
+        ));
+    }
+    let reflectivity = *d.reflectivity.get_ref();
+    if !(0.0..=1.0).contains(&reflectivity) {
+        return Err(loc.error(
+            d.reflectivity.span(),
+            format!("materials.{name}.reflectivity: expected 0..=1, got {reflectivity}"),
+        ));
+    }
     let shininess = *d.shininess.get_ref();
     if !(shininess >= 1.0 && shininess.is_finite()) {
         return Err(loc.error(
@@ -661,6 +748,132 @@ fn build_material(
         shininess,
         unlit: d.unlit,
         uv_scale: Vec2::from(d.uv_scale),
+        environment,
+        reflectivity: if environment == EnvMapping::None {
+            0.0
+        } else {
+            reflectivity
+        },
+        env_image,
+    })
+}
+
+/// Reads and decodes the image `rel`, errors placed at `span` under `field`.
+fn read_image(
+    root: &AssetRoot,
+    loc: &Locator,
+    span: Range<usize>,
+    field: &str,
+    rel: &str,
+    color_space: ColorSpace,
+) -> Result<Image> {
+    let full = root
+        .resolve(rel)
+        .map_err(|m| loc.error(span.clone(), format!("{field}: {m}")))?;
+    let bytes = root
+        .read(rel)
+        .map_err(|e| loc.error(span.clone(), format!("{field}: cannot read image: {e}")))?;
+    Image::decode(&bytes, &full, color_space).map_err(|e| loc.error(span, format!("{field}: {e}")))
+}
+
+fn build_environment(
+    e: &EnvironmentDesc,
+    loc: &Locator,
+    root: &AssetRoot,
+) -> Result<EnvironmentData> {
+    let span = e.source.span();
+    let size_ok = |size: u32| {
+        if (1..=4096).contains(&size) {
+            Ok(size)
+        } else {
+            Err(loc.error(
+                span.clone(),
+                format!("environment.source.size: expected 1..=4096, got {size}"),
+            ))
+        }
+    };
+    let source = match e.source.get_ref() {
+        EnvSourceDesc::Sky {
+            size,
+            zenith,
+            horizon,
+            ground,
+            sun_direction,
+            sun_color,
+            sun_size,
+            clouds,
+            seed,
+        } => {
+            if Vec3::from(*sun_direction).length() < 1e-6 {
+                return Err(loc.error(
+                    span,
+                    "environment.source.sun_direction: expected a non-zero vector",
+                ));
+            }
+            CubeSource::Sky {
+                sky: ProceduralSky {
+                    zenith: Vec3::from(*zenith),
+                    horizon: Vec3::from(*horizon),
+                    ground: Vec3::from(*ground),
+                    sun_direction: Vec3::from(*sun_direction),
+                    sun_color: Vec3::from(*sun_color),
+                    sun_size_deg: *sun_size,
+                    clouds: clouds.clamp(0.0, 1.0),
+                    seed: *seed,
+                },
+                face_size: size_ok(*size)?,
+            }
+        }
+        EnvSourceDesc::Faces { paths } => {
+            let mut images = Vec::new();
+            for (i, p) in paths.iter().enumerate() {
+                let field = format!("environment.source.paths[{i}]");
+                images.push(read_image(
+                    root,
+                    loc,
+                    span.clone(),
+                    &field,
+                    p,
+                    ColorSpace::Srgb,
+                )?);
+            }
+            let faces: [Image; 6] = images.try_into().map_err(|_| {
+                loc.error(
+                    span.clone(),
+                    "environment.source.paths: expected 6 images (+x, -x, +y, -y, +z, -z)",
+                )
+            })?;
+            CubeSource::Faces(Box::new(faces))
+        }
+        EnvSourceDesc::Cross { path } => {
+            let field = "environment.source.path";
+            CubeSource::Cross(read_image(
+                root,
+                loc,
+                span.clone(),
+                field,
+                path,
+                ColorSpace::Srgb,
+            )?)
+        }
+        EnvSourceDesc::Equirect { path, size } => CubeSource::Equirect {
+            image: read_image(
+                root,
+                loc,
+                span.clone(),
+                "environment.source.path",
+                path,
+                ColorSpace::Srgb,
+            )?,
+            face_size: size_ok(*size)?,
+        },
+    };
+    let cube = source
+        .build()
+        .map_err(|m| loc.error(span, format!("environment.source: {m}")))?;
+    Ok(EnvironmentData {
+        cube,
+        skybox: e.skybox,
     })
 }
 

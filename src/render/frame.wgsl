@@ -1,0 +1,28 @@
+// The per-frame uniform (group 0), shared by every scene shader. Mirrors
+// `render::FrameUniform`.
+
+const MAX_LIGHTS: u32 = 8u;
+
+struct Light {
+    // xyz: direction the light travels (w = 0) or position (w = 1).
+    position: vec4f,
+    // rgb: colour * intensity.
+    color: vec4f,
+    // x, y, z: constant, linear, quadratic attenuation (point lights).
+    attenuation: vec4f,
+};
+
+struct Frame {
+    view_proj: mat4x4f,
+    view: mat4x4f,
+    // Projection * view rotation only (the skybox's camera at the origin).
+    sky_view_proj: mat4x4f,
+    camera_pos: vec4f,
+    ambient: vec4f,
+    // World-space plane n.x + d: fragments with n.p + d < 0 are discarded (mirror views).
+    clip_plane: vec4f,
+    light_count: vec4u,
+    lights: array<Light, MAX_LIGHTS>,
+};
+
+@group(0) @binding(0) var<uniform> frame: Frame;

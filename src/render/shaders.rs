@@ -1,0 +1,41 @@
+//! WGSL sources as the renderer compiles them. WGSL has no `#include`, so shared pieces
+//! (the frame uniform, technique formula libraries) are concatenated in front of the
+//! shaders that use them; `tests/wgsl.rs` validates exactly these composed sources.
+
+/// The per-frame uniform declaration shared by scene shaders.
+pub const FRAME_WGSL: &str = include_str!("frame.wgsl");
+/// Environment mapping formulas (reflection, sphere map, matcap).
+pub const ENVIRONMENT_WGSL: &str = include_str!("../techniques/environment/environment.wgsl");
+/// Lit surfaces.
+pub const LIT_WGSL: &str = include_str!("lit.wgsl");
+/// The skybox.
+pub const SKYBOX_WGSL: &str = include_str!("../techniques/skybox/skybox.wgsl");
+/// Benchmark floor passes (self-contained).
+pub const FLOOR_WGSL: &str = include_str!("../bench/floor.wgsl");
+
+/// The lit surface shader: frame + environment library + lit.
+pub fn surface_source() -> String {
+    [FRAME_WGSL, ENVIRONMENT_WGSL, LIT_WGSL].join("\n")
+}
+
+/// The skybox shader: frame + skybox.
+pub fn skybox_source() -> String {
+    [FRAME_WGSL, SKYBOX_WGSL].join("\n")
+}
+
+/// Every shader program the crate builds, by name.
+pub fn all_shader_sources() -> Vec<(&'static str, String)> {
+    vec![
+        ("surface", surface_source()),
+        ("skybox", skybox_source()),
+        ("bench floor", FLOOR_WGSL.to_string()),
+    ]
+}
+
+/// Compiles a composed source into a labelled module.
+pub fn module(device: &wgpu::Device, label: &str, source: String) -> wgpu::ShaderModule {
+    device.create_shader_module(wgpu::ShaderModuleDescriptor {
+        label: Some(label),
+        source: wgpu::ShaderSource::Wgsl(source.into()),
+    })
+}

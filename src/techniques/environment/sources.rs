@@ -1,0 +1,532 @@
+//! Environment sources, all turned into one six-face [`CubeImage`]: six images, a cross
+//! image, an equirectangular (lat-long) image, or a procedural sky.
+
+use std::f32::consts::PI;
+
+use glam::{Vec2, Vec3};
+
+use super::{CubeFace, cube_face_direction};
+use crate::assets::{ColorSpace, Image, Pixels, procedural};
+use crate::error::{Error, Result};
+use crate::gpu::{GpuContext, generate_mip_chain};
+
+/// Six square faces of one size, in [`CubeFace`] (layer) order, each seen from the cube's
+/// centre with `u` along the face's `sc` axis and `v` along `tc` (the Vulkan table).
+#[derive(Debug, Clone, PartialEq)]
+pub struct CubeImage {
+    /// Face side in texels.
+    pub size: u32,
+    /// +X, -X, +Y, -Y, +Z, -Z.
+    pub faces: [Image; 6],
+}
+
+/// Where a cube map comes from (the scene's `[environment]`).
+#[derive(Debug, Clone, PartialEq)]
+pub enum CubeSource {
+    /// Six images, +X, -X, +Y, -Y, +Z, -Z.
+    Faces(Box<[Image; 6]>),
+    /// One cross image: horizontal (4:3) or vertical (3:4).
+    Cross(Image),
+    /// A 2:1 lat-long image, resampled to faces of `face_size`.
+    Equirect {
+        /// The image.
+        image: Image,
+        /// Side of the faces made from it.
+        face_size: u32,
+    },
+    /// A procedural sky evaluated per texel.
+    Sky {
+        /// The sky.
+        sky: ProceduralSky,
+        /// Face side.
+        face_size: u32,
+    },
+}
+
+impl CubeSource {
+    /// Builds the cube faces.
+    pub fn build(&self) -> std::result::Result<CubeImage, String> {
+        match self {
+            CubeSource::Faces(faces) => CubeImage::from_faces((**faces).clone()),
+            CubeSource::Cross(image) => CubeImage::from_cross(image),
+            CubeSource::Equirect { image, face_size } => {
+                CubeImage::from_equirect(image, *face_size)
+            }
+            CubeSource::Sky { sky, face_size } => Ok(CubeImage::from_sky(sky, *face_size)),
+        }
+    }
+}
+
+fn crop(image: &Image, x0: u32, y0: u32, size: u32, rotate_180: bool) -> Image {
+    let texel = |x: u32, y: u32| {
+        let (sx, sy) = if rotate_180 {
+            (x0 + size - 1 - x, y0 + size - 1 - y)
+        } else {
+            (x0 + x, y0 + y)
+        };
+        ((sy * image.width + sx) * 4) as usize
+    };
+    let pixels = match &image.pixels {
+        Pixels::Rgba8(d) => Pixels::Rgba8(
+            (0..size * size)
+                .flat_map(|i| {
+                    let o = texel(i % size, i / size);
+                    [d[o], d[o + 1], d[o + 2], d[o + 3]]
+                })
+                .collect(),
+        ),
+        Pixels::RgbaF32(d) => Pixels::RgbaF32(
+            (0..size * size)
+                .flat_map(|i| {
+                    let o = texel(i % size, i / size);
+                    [d[o], d[o + 1], d[o + 2], d[o + 3]]
+                })
+                .collect(),
+        ),
+    };
+    Image {
+        width: size,
+        height: size,
+        pixels,
+        color_space: image.color_space,
+    }
+}
+
+/// Bilinear sample of `image` at `uv` (texel centres at `(i + ½)/size`), wrapping in `u`
+/// and clamping in `v`, as linear RGBA.
+fn sample_wrap_u(image: &Image, uv: Vec2) -> [f32; 4] {
+    let x = uv.x * image.width as f32 - 0.5;
+    let y = (uv.y * image.height as f32 - 0.5).clamp(0.0, (image.height - 1) as f32);
+    let (x0, y0) = (x.floor(), y.floor());
+    let (fx, fy) = (x - x0, y - y0);
+    let w = image.width as i64;
+    let xi = |k: i64| ((x0 as i64 + k).rem_euclid(w)) as u32;
+    let yi = |k: u32| (y0 as u32 + k).min(image.height - 1);
+    let (a, b) = (
+        image.texel_linear(xi(0), yi(0)),
+        image.texel_linear(xi(1), yi(0)),
+    );
+    let (c, d) = (
+        image.texel_linear(xi(0), yi(1)),
+        image.texel_linear(xi(1), yi(1)),
+    );
+    std::array::from_fn(|k| {
+        let top = a[k] + (b[k] - a[k]) * fx;
+        let bottom = c[k] + (d[k] - c[k]) * fx;
+        top + (bottom - top) * fy
+    })
+}
+
+/// Where direction `d` falls in an equirectangular image: the centre column looks down
+/// -Z, `u` grows towards +X, the top row is +Y:
+/// `u = ½ + atan2(d_x, -d_z)/(2π)`, `v = arccos(d_y)/π`.
+pub fn equirect_uv(d: Vec3) -> Vec2 {
+    let d = d.normalize_or(Vec3::NEG_Z);
+    Vec2::new(
+        0.5 + d.x.atan2(-d.z) / (2.0 * PI),
+        d.y.clamp(-1.0, 1.0).acos() / PI,
+    )
+}
+
+impl CubeImage {
+    /// Six faces; all must be square, of one size and one pixel type.
+    pub fn from_faces(faces: [Image; 6]) -> std::result::Result<Self, String> {
+        let size = faces[0].width;
+        for (face, img) in CubeFace::ALL.iter().zip(&faces) {
+            if img.width != img.height {
+                return Err(format!(
+                    "cube face {} is {}x{}; faces must be square",
+                    face.name(),
+                    img.width,
+                    img.height
+                ));
+            }
+            if img.width != size {
+                return Err(format!(
+                    "cube faces differ in size: +x is {size}x{size} but {} is {}x{}",
+                    face.name(),
+                    img.width,
+                    img.height
+                ));
+            }
+            if std::mem::discriminant(&img.pixels) != std::mem::discriminant(&faces[0].pixels) {
+                return Err("cube faces mix 8-bit and HDR images".into());
+            }
+        }
+        Ok(CubeImage { size, faces })
+    }
+
+    /// Splits a cross image. Horizontal (4:3): row 1 holds -X, +Z, +X, -Z; +Y is above +Z
+    /// and -Y below it. Vertical (3:4): rows hold +Y; -X, +Z, +X; -Y; and -Z stored upside
+    /// down (rotated 180°), as vertical crosses usually are.
+    pub fn from_cross(image: &Image) -> std::result::Result<Self, String> {
+        let (w, h) = (image.width, image.height);
+        let (s, tiles): (u32, [(u32, u32, bool); 6]) = if w * 3 == h * 4 && w % 4 == 0 {
+            let s = w / 4;
+            // +X, -X, +Y, -Y, +Z, -Z as (column, row, rotated).
+            (
+                s,
+                [
+                    (2, 1, false),
+                    (0, 1, false),
+                    (1, 0, false),
+                    (1, 2, false),
+                    (1, 1, false),
+                    (3, 1, false),
+                ],
+            )
+        } else if w * 4 == h * 3 && w % 3 == 0 {
+            let s = w / 3;
+            (
+                s,
+                [
+                    (2, 1, false),
+                    (0, 1, false),
+                    (1, 0, false),
+                    (1, 2, false),
+                    (1, 1, false),
+                    (1, 3, true),
+                ],
+            )
+        } else {
+            return Err(format!(
+                "a cross image must be 4:3 (horizontal) or 3:4 (vertical) with whole square tiles; got {w}x{h}"
+            ));
+        };
+        let faces = tiles.map(|(c, r, rot)| crop(image, c * s, r * s, s, rot));
+        Self::from_faces(faces)
+    }
+
+    /// Resamples a 2:1 equirectangular image (see [`equirect_uv`]) to faces of `size`.
+    pub fn from_equirect(image: &Image, size: u32) -> std::result::Result<Self, String> {
+        if image.width != image.height * 2 {
+            return Err(format!(
+                "an equirectangular image must be 2:1 (width = 2 × height); got {}x{}",
+                image.width, image.height
+            ));
+        }
+        if !(1..=4096).contains(&size) {
+            return Err(format!("cube face size must be 1..=4096, got {size}"));
+        }
+        let faces = CubeFace::ALL.map(|face| {
+            let texels = (0..size * size).flat_map(|i| {
+                let uv = Vec2::new(
+                    ((i % size) as f32 + 0.5) / size as f32,
+                    ((i / size) as f32 + 0.5) / size as f32,
+                );
+                sample_wrap_u(image, equirect_uv(cube_face_direction(face, uv)))
+            });
+            match image.pixels {
+                Pixels::RgbaF32(_) => Image {
+                    width: size,
+                    height: size,
+                    pixels: Pixels::RgbaF32(texels.collect()),
+                    color_space: ColorSpace::Linear,
+                },
+                Pixels::Rgba8(_) => {
+                    let lin: Vec<f32> = texels.collect();
+                    Image::from_fn(size, size, image.color_space, |x, y| {
+                        let o = ((y * size + x) * 4) as usize;
+                        [lin[o], lin[o + 1], lin[o + 2], lin[o + 3]]
+                    })
+                }
+            }
+        });
+        Self::from_faces(faces)
+    }
+
+    /// Evaluates `sky` at every texel direction.
+    pub fn from_sky(sky: &ProceduralSky, size: u32) -> Self {
+        let size = size.clamp(1, 4096);
+        let faces = CubeFace::ALL.map(|face| {
+            Image::from_fn(size, size, ColorSpace::Srgb, |x, y| {
+                let uv = Vec2::new(
+                    (x as f32 + 0.5) / size as f32,
+                    (y as f32 + 0.5) / size as f32,
+                );
+                let c = sky.radiance(cube_face_direction(face, uv));
+                [c.x, c.y, c.z, 1.0]
+            })
+        });
+        CubeImage { size, faces }
+    }
+
+    /// A debug cube: each face a distinct base colour with `u` in red and `v` in green
+    /// gradients, so a sample tells both the face and the coordinates. Linear 8-bit.
+    pub fn debug(size: u32) -> Self {
+        let faces = CubeFace::ALL.map(|face| {
+            Image::from_fn(size, size, ColorSpace::Linear, |x, y| {
+                let u = (x as f32 + 0.5) / size as f32;
+                let v = (y as f32 + 0.5) / size as f32;
+                [u, v, debug_face_blue(face), 1.0]
+            })
+        });
+        CubeImage { size, faces }
+    }
+
+    /// The texel of `face` at `(x, y)`, linear.
+    pub fn texel(&self, face: CubeFace, x: u32, y: u32) -> [f32; 4] {
+        self.faces[face as usize].texel_linear(x, y)
+    }
+}
+
+/// Blue channel that identifies a face in [`CubeImage::debug`]: (layer + ½)/6.
+pub fn debug_face_blue(face: CubeFace) -> f32 {
+    (face.layer() as f32 + 0.5) / 6.0
+}
+
+/// A simple analytic sky: a zenith-to-horizon gradient, a darker ground, a sun disc with a
+/// glow, and fractal-noise clouds projected on a plane above the viewer.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ProceduralSky {
+    /// Colour straight up (linear).
+    pub zenith: Vec3,
+    /// Colour at the horizon.
+    pub horizon: Vec3,
+    /// Colour below the horizon.
+    pub ground: Vec3,
+    /// Direction towards the sun (normalised on use).
+    pub sun_direction: Vec3,
+    /// Sun colour.
+    pub sun_color: Vec3,
+    /// Angular radius of the sun disc, degrees.
+    pub sun_size_deg: f32,
+    /// Cloud cover, 0 (clear) to 1 (overcast).
+    pub clouds: f32,
+    /// Noise seed of the clouds.
+    pub seed: u32,
+}
+
+impl Default for ProceduralSky {
+    fn default() -> Self {
+        ProceduralSky {
+            zenith: Vec3::new(0.10, 0.25, 0.65),
+            horizon: Vec3::new(0.65, 0.75, 0.90),
+            ground: Vec3::new(0.18, 0.16, 0.14),
+            sun_direction: Vec3::new(0.4, 0.5, -0.75),
+            sun_color: Vec3::new(1.0, 0.92, 0.75),
+            sun_size_deg: 2.5,
+            clouds: 0.4,
+            seed: 1,
+        }
+    }
+}
+
+impl ProceduralSky {
+    /// Linear radiance seen along direction `d` (clamped to 1 for 8-bit faces).
+    pub fn radiance(&self, d: Vec3) -> Vec3 {
+        let d = d.normalize_or(Vec3::Y);
+        let mut c = if d.y >= 0.0 {
+            let t = d.y.powf(0.5);
+            self.horizon.lerp(self.zenith, t)
+        } else {
+            let t = (-d.y * 4.0).min(1.0);
+            self.horizon.lerp(self.ground, t)
+        };
+        if d.y > 0.02 && self.clouds > 0.0 {
+            let p = Vec2::new(d.x, d.z) / d.y * 0.25;
+            let n = procedural::fbm(p.x.rem_euclid(1.0), p.y.rem_euclid(1.0), 4, 5, self.seed);
+            let cover = ((n - (1.0 - self.clouds)) / 0.2).clamp(0.0, 1.0) * (d.y * 8.0).min(1.0);
+            c = c.lerp(Vec3::splat(0.95), cover * 0.85);
+        }
+        let sun = self.sun_direction.normalize_or(Vec3::Y);
+        let angle = d.dot(sun).clamp(-1.0, 1.0).acos().to_degrees();
+        if angle < self.sun_size_deg {
+            c = self.sun_color;
+        } else {
+            let glow = (-(angle - self.sun_size_deg) / 6.0).exp() * 0.5;
+            c += self.sun_color * glow;
+        }
+        c.min(Vec3::ONE)
+    }
+}
+
+/// A cube texture on the GPU (6 layers, mip chain) with a linear clamped sampler.
+pub struct GpuCubeTexture {
+    /// The texture (6 array layers).
+    pub texture: wgpu::Texture,
+    /// A `Cube` view of it.
+    pub view: wgpu::TextureView,
+    /// Trilinear, clamp-to-edge sampler.
+    pub sampler: wgpu::Sampler,
+    /// Face side.
+    pub size: u32,
+}
+
+impl GpuCubeTexture {
+    /// Uploads `cube` with a mip chain per face.
+    pub fn new(gpu: &GpuContext, cube: &CubeImage, label: &str) -> Result<Self> {
+        let max = gpu.device.limits().max_texture_dimension_2d;
+        if cube.size == 0 || cube.size > max {
+            return Err(Error::InvalidArgument(format!(
+                "cube map {label}: face size {} is out of range 1..={max}",
+                cube.size
+            )));
+        }
+        let first = &cube.faces[0];
+        let (format, texel_size) = match (&first.pixels, first.color_space) {
+            (Pixels::RgbaF32(_), _) => (wgpu::TextureFormat::Rgba16Float, 8),
+            (Pixels::Rgba8(_), ColorSpace::Srgb) => (wgpu::TextureFormat::Rgba8UnormSrgb, 4),
+            (Pixels::Rgba8(_), ColorSpace::Linear) => (wgpu::TextureFormat::Rgba8Unorm, 4),
+        };
+        let chains: Vec<Vec<Image>> = cube.faces.iter().map(generate_mip_chain).collect();
+        let mips = chains[0].len() as u32;
+        let texture = gpu.device.create_texture(&wgpu::TextureDescriptor {
+            label: Some(label),
+            size: wgpu::Extent3d {
+                width: cube.size,
+                height: cube.size,
+                depth_or_array_layers: 6,
+            },
+            mip_level_count: mips,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format,
+            usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
+            view_formats: &[],
+        });
+        for (layer, chain) in chains.iter().enumerate() {
+            for (mip, level) in chain.iter().enumerate() {
+                let bytes: Vec<u8> = match &level.pixels {
+                    Pixels::Rgba8(d) => d.clone(),
+                    Pixels::RgbaF32(d) => d
+                        .iter()
+                        .flat_map(|&v| half::f16::from_f32(v).to_le_bytes())
+                        .collect(),
+                };
+                gpu.queue.write_texture(
+                    wgpu::TexelCopyTextureInfo {
+                        texture: &texture,
+                        mip_level: mip as u32,
+                        origin: wgpu::Origin3d {
+                            x: 0,
+                            y: 0,
+                            z: layer as u32,
+                        },
+                        aspect: wgpu::TextureAspect::All,
+                    },
+                    &bytes,
+                    wgpu::TexelCopyBufferLayout {
+                        offset: 0,
+                        bytes_per_row: Some(level.width * texel_size),
+                        rows_per_image: Some(level.height),
+                    },
+                    wgpu::Extent3d {
+                        width: level.width,
+                        height: level.height,
+                        depth_or_array_layers: 1,
+                    },
+                );
+            }
+        }
+        let view = texture.create_view(&wgpu::TextureViewDescriptor {
+            label: Some(label),
+            dimension: Some(wgpu::TextureViewDimension::Cube),
+            ..Default::default()
+        });
+        let sampler = gpu.device.create_sampler(&wgpu::SamplerDescriptor {
+            label: Some(label),
+            address_mode_u: wgpu::AddressMode::ClampToEdge,
+            address_mode_v: wgpu::AddressMode::ClampToEdge,
+            address_mode_w: wgpu::AddressMode::ClampToEdge,
+            mag_filter: wgpu::FilterMode::Linear,
+            min_filter: wgpu::FilterMode::Linear,
+            mipmap_filter: wgpu::MipmapFilterMode::Linear,
+            ..Default::default()
+        });
+        Ok(GpuCubeTexture {
+            texture,
+            view,
+            sampler,
+            size: cube.size,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn solid(size: u32, c: u8) -> Image {
+        Image::from_rgba8(
+            size,
+            size,
+            vec![c; (size * size * 4) as usize],
+            ColorSpace::Srgb,
+        )
+    }
+
+    #[test]
+    fn faces_of_different_sizes_are_rejected() {
+        let mut faces = std::array::from_fn(|_| solid(4, 0));
+        faces[3] = solid(8, 0);
+        let e = CubeImage::from_faces(faces).unwrap_err();
+        assert!(e.contains("differ in size") && e.contains("-y"), "{e}");
+    }
+
+    #[test]
+    fn horizontal_cross_tiles_land_on_their_faces() {
+        // Paint each tile of a 4x3 cross with its column*16 + row.
+        let s = 2;
+        let img = Image::from_fn(4 * s, 3 * s, ColorSpace::Linear, |x, y| {
+            let v = ((x / s) * 16 + (y / s)) as f32 / 255.0;
+            [v, 0.0, 0.0, 1.0]
+        });
+        let cube = CubeImage::from_cross(&img).unwrap();
+        let id = |f: CubeFace| (cube.texel(f, 0, 0)[0] * 255.0).round() as u32;
+        assert_eq!(id(CubeFace::PosX), 2 * 16 + 1);
+        assert_eq!(id(CubeFace::NegX), 1);
+        assert_eq!(id(CubeFace::PosY), 16);
+        assert_eq!(id(CubeFace::NegY), 16 + 2);
+        assert_eq!(id(CubeFace::PosZ), 16 + 1);
+        assert_eq!(id(CubeFace::NegZ), 3 * 16 + 1);
+        assert!(CubeImage::from_cross(&solid(5, 0)).is_err());
+    }
+
+    #[test]
+    fn vertical_cross_rotates_negative_z() {
+        let s = 2;
+        let img = Image::from_fn(3 * s, 4 * s, ColorSpace::Linear, |x, y| {
+            [x as f32 / 10.0, y as f32 / 10.0, 0.0, 1.0]
+        });
+        let cube = CubeImage::from_cross(&img).unwrap();
+        // -Z tile is column 1, rows 6..8, stored rotated: its (0,0) is the tile's last texel.
+        let t = cube.texel(CubeFace::NegZ, 0, 0);
+        assert!(
+            (t[0] - 0.3).abs() < 0.005 && (t[1] - 0.7).abs() < 0.005,
+            "{t:?}"
+        );
+    }
+
+    #[test]
+    fn equirect_must_be_two_to_one_and_maps_directions() {
+        assert!(
+            CubeImage::from_equirect(&solid(4, 0), 4)
+                .unwrap_err()
+                .contains("2:1")
+        );
+        let fwd = equirect_uv(Vec3::NEG_Z);
+        assert!((fwd - Vec2::new(0.5, 0.5)).length() < 1e-6);
+        assert!((equirect_uv(Vec3::X).x - 0.75).abs() < 1e-6);
+        assert!(equirect_uv(Vec3::Y).y.abs() < 1e-6);
+        // A lat-long image bright only in its top half lights only the upper directions.
+        let img = Image::from_fn(64, 32, ColorSpace::Linear, |_, y| {
+            let v = if y < 16 { 1.0 } else { 0.0 };
+            [v, v, v, 1.0]
+        });
+        let cube = CubeImage::from_equirect(&img, 8).unwrap();
+        assert!(cube.texel(CubeFace::PosY, 4, 4)[0] > 0.99);
+        assert!(cube.texel(CubeFace::NegY, 4, 4)[0] < 0.01);
+    }
+
+    #[test]
+    fn sky_is_brighter_at_the_sun_and_darker_below_the_horizon() {
+        let sky = ProceduralSky {
+            clouds: 0.0,
+            ..ProceduralSky::default()
+        };
+        let sun = sky.radiance(sky.sun_direction);
+        assert!((sun - sky.sun_color).length() < 1e-6);
+        assert!(sky.radiance(Vec3::NEG_Y).length() < sky.radiance(Vec3::Y).length());
+    }
+}

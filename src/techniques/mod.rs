@@ -1,0 +1,7 @@
+//! The lecture's techniques, one folder each with its WGSL beside its Rust.
+//!
+//! Each module states its formula and limits, holds the CPU reference, and plugs into a
+//! [`crate::render::FrameStage`].
+
+pub mod environment;
+pub mod skybox;
