@@ -139,6 +139,35 @@ impl Image {
     }
 }
 
+impl Image {
+    /// Bilinear sample at `uv` (texel centres at `(i + ½)/size`) as linear RGBA; `v` is
+    /// clamped to the edge, `u` wraps when `wrap_u` (lat-long images) and clamps otherwise.
+    pub fn sample_bilinear(&self, uv: glam::Vec2, wrap_u: bool) -> [f32; 4] {
+        let (w, h) = (self.width as f32, self.height as f32);
+        let x = uv.x * w - 0.5;
+        let y = (uv.y * h - 0.5).clamp(0.0, h - 1.0);
+        let x = if wrap_u { x } else { x.clamp(0.0, w - 1.0) };
+        let (x0, y0) = (x.floor(), y.floor());
+        let (fx, fy) = (x - x0, y - y0);
+        let column = |k: i64| {
+            let c = x0 as i64 + k;
+            if wrap_u {
+                c.rem_euclid(self.width as i64) as u32
+            } else {
+                c.clamp(0, self.width as i64 - 1) as u32
+            }
+        };
+        let row = |k: u32| (y0 as u32 + k).min(self.height - 1);
+        let (a, b) = (self.texel_linear(column(0), row(0)), self.texel_linear(column(1), row(0)));
+        let (c, d) = (self.texel_linear(column(0), row(1)), self.texel_linear(column(1), row(1)));
+        std::array::from_fn(|k| {
+            let top = a[k] + (b[k] - a[k]) * fx;
+            let bottom = c[k] + (d[k] - c[k]) * fx;
+            top + (bottom - top) * fy
+        })
+    }
+}
+
 /// The sRGB transfer function, decode direction (IEC 61966-2-1).
 pub fn srgb_to_linear(c: f32) -> f32 {
     if c <= 0.04045 {

@@ -282,6 +282,15 @@ pub enum ProceduralDesc {
         #[serde(default = "default_mortar_width")]
         mortar_width: f32,
     },
+    /// The scene's `[environment]` baked into a 2D sphere map (for sphere mapping).
+    Environment {
+        /// Side in texels.
+        #[serde(default = "default_tex_size")]
+        size: u32,
+        /// `"sphere"` (the slide's lat-long map) or `"matcap"` (view-space disc).
+        #[serde(default)]
+        layout: SphereLayoutDesc,
+    },
     /// Fractal value noise between two colours.
     Noise {
         /// Side in texels.
@@ -300,6 +309,17 @@ pub enum ProceduralDesc {
         #[serde(default = "ones3")]
         b: [f32; 3],
     },
+}
+
+/// Layout of a baked sphere map.
+#[derive(Debug, Deserialize, Clone, Copy, PartialEq, Eq, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum SphereLayoutDesc {
+    /// The slide's formula.
+    #[default]
+    Sphere,
+    /// View-space matcap.
+    Matcap,
 }
 
 fn default_tex_size() -> u32 {

@@ -16,10 +16,13 @@ use crate::assets::{AssetRoot, ColorSpace, Image, Mesh, load_gltf, load_obj, pro
 use crate::error::{Error, Result};
 use crate::gpu::SamplerOptions;
 use crate::math::{Camera, Light, Projection};
-use crate::techniques::environment::{CubeImage, CubeSource, ProceduralSky};
+use crate::techniques::environment::{
+    CubeImage, CubeSource, ProceduralSky, SphereLayout, sphere_map_from_cube,
+};
 use desc::{
     ColorSpaceDesc, EnvMappingDesc, EnvSourceDesc, EnvironmentDesc, LightDesc, MaterialDesc,
-    MeshDesc, ObjectDesc, ProceduralDesc, ProjectionKind, SceneFile, TextureDesc,
+    MeshDesc, ObjectDesc, ProceduralDesc, ProjectionKind, SceneFile, SphereLayoutDesc,
+    TextureDesc,
 };
 
 /// Most lights a scene may have (the shader's fixed array).
@@ -373,7 +376,7 @@ fn build(file: SceneFile, loc: &Locator, root: &AssetRoot) -> Result<SceneData> 
     let mut texture_names = Vec::new();
     let mut texture_data = Vec::new();
     for (name, t) in &textures {
-        texture_data.push(build_texture(name, t, loc, root)?);
+        texture_data.push(build_texture(name, t, loc, root, environment.as_ref())?);
         texture_names.push(name.clone());
     }
 
@@ -593,6 +596,7 @@ fn build_texture(
     t: &Spanned<TextureDesc>,
     loc: &Locator,
     root: &AssetRoot,
+    environment: Option<&EnvironmentData>,
 ) -> Result<TextureData> {
     let d = t.get_ref();
     let sampler = SamplerOptions {
@@ -617,7 +621,7 @@ fn build_texture(
             path.get_ref(),
             color_space,
         )?,
-        (None, Some(p)) => build_procedural(name, p, loc)?,
+        (None, Some(p)) => build_procedural(name, p, loc, environment)?,
         _ => {
             return Err(loc.error(
                 t.span(),
@@ -632,10 +636,16 @@ fn build_texture(
     })
 }
 
-fn build_procedural(name: &str, p: &Spanned<ProceduralDesc>, loc: &Locator) -> Result<Image> {
+fn build_procedural(
+    name: &str,
+    p: &Spanned<ProceduralDesc>,
+    loc: &Locator,
+    environment: Option<&EnvironmentData>,
+) -> Result<Image> {
     let size = match *p.get_ref() {
         ProceduralDesc::Checker { size, .. }
         | ProceduralDesc::Bricks { size, .. }
+        | ProceduralDesc::Environment { size, .. }
         | ProceduralDesc::Noise { size, .. } => size,
     };
     if !(1..=MAX_PROCEDURAL_SIDE).contains(&size) {
@@ -662,6 +672,19 @@ fn build_procedural(name: &str, p: &Spanned<ProceduralDesc>, loc: &Locator) -> R
             a,
             b,
         } => procedural::noise(size, cells.clamp(1, size), seed, a, b),
+        ProceduralDesc::Environment { size, layout } => {
+            let env = environment.ok_or_else(|| {
+                loc.error(
+                    p.span(),
+                    format!("textures.{name}.procedural: kind \"environment\" needs an [environment] table"),
+                )
+            })?;
+            let layout = match layout {
+                SphereLayoutDesc::Sphere => SphereLayout::Lecture,
+                SphereLayoutDesc::Matcap => SphereLayout::Matcap,
+            };
+            sphere_map_from_cube(&env.cube, size, layout)
+        }
     })
 }
 

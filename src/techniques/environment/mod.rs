@@ -19,7 +19,9 @@
 
 mod sources;
 
-pub use sources::{CubeImage, CubeSource, GpuCubeTexture, ProceduralSky};
+pub use sources::{
+    CubeImage, CubeSource, GpuCubeTexture, ProceduralSky, debug_face_blue, equirect_uv,
+};
 
 use std::f32::consts::PI;
 
@@ -186,6 +188,53 @@ pub fn matcap_uv(r_view: Vec3) -> Vec2 {
     Vec2::new(r_view.x / m + 0.5, 1.0 - (r_view.y / m + 0.5))
 }
 
+/// The inverse of [`sphere_map_uv_lecture`]: `φ = 2π(u - ½)`, `θ = πv`,
+/// `r = (sinθ cosφ, sinθ sinφ, cosθ)`.
+pub fn sphere_map_direction_lecture(uv: Vec2) -> Vec3 {
+    let phi = 2.0 * PI * (uv.x - 0.5);
+    let theta = PI * uv.y;
+    Vec3::new(theta.sin() * phi.cos(), theta.sin() * phi.sin(), theta.cos())
+}
+
+/// The inverse of [`matcap_uv`] inside the unit disc: the view-space reflection seen at
+/// `uv` on a sphere photographed from +Z; `None` outside the disc.
+pub fn matcap_direction(uv: Vec2) -> Option<Vec3> {
+    let x = 2.0 * uv.x - 1.0;
+    let y = 2.0 * (1.0 - uv.y) - 1.0;
+    let rr = x * x + y * y;
+    if rr > 1.0 {
+        return None;
+    }
+    let n = Vec3::new(x, y, (1.0 - rr).sqrt());
+    Some(reflect_view(Vec3::Z, n))
+}
+
+/// How a 2D environment image is laid out.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum SphereLayout {
+    /// The slide's lat-long sphere map (pole on +Z).
+    Lecture,
+    /// A view-space matcap for a camera with the identity rotation (looking down -Z).
+    Matcap,
+}
+
+/// Bakes `cube` into a `size`×`size` sphere-map image of `layout` (linear colour as
+/// sRGB bytes), sampling the cube along each texel's direction. Outside a matcap's disc the
+/// texel is black.
+pub fn sphere_map_from_cube(cube: &CubeImage, size: u32, layout: SphereLayout) -> crate::assets::Image {
+    crate::assets::Image::from_fn(size, size, crate::assets::ColorSpace::Srgb, |x, y| {
+        let uv = Vec2::new((x as f32 + 0.5) / size as f32, (y as f32 + 0.5) / size as f32);
+        let d = match layout {
+            SphereLayout::Lecture => Some(sphere_map_direction_lecture(uv)),
+            SphereLayout::Matcap => matcap_direction(uv),
+        };
+        match d {
+            Some(d) => cube.sample(d),
+            None => [0.0, 0.0, 0.0, 1.0],
+        }
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -314,6 +363,18 @@ mod tests {
         assert!((uv - Vec2::new(0.5 + 1.0 / (2.0 * 2f32.sqrt()), 0.5)).length() < 1e-6);
         // Up in view space is up in the image (smaller v).
         assert!(matcap_uv(Vec3::Y).y < 0.5);
+    }
+
+    #[test]
+    fn inverse_sphere_mappings_round_trip() {
+        for (u, v) in [(0.2, 0.3), (0.5, 0.5), (0.8, 0.9), (0.6, 0.1)] {
+            let uv = Vec2::new(u, v);
+            let back = sphere_map_uv_lecture(sphere_map_direction_lecture(uv));
+            assert!((back - uv).length() < 1e-5, "{uv} -> {back}");
+            let m = matcap_direction(uv * 0.5 + 0.25).unwrap();
+            assert!((matcap_uv(m) - (uv * 0.5 + 0.25)).length() < 1e-5);
+        }
+        assert!(matcap_direction(Vec2::new(0.01, 0.01)).is_none());
     }
 
     #[test]

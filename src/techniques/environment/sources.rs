@@ -92,31 +92,6 @@ fn crop(image: &Image, x0: u32, y0: u32, size: u32, rotate_180: bool) -> Image {
     }
 }
 
-/// Bilinear sample of `image` at `uv` (texel centres at `(i + ½)/size`), wrapping in `u`
-/// and clamping in `v`, as linear RGBA.
-fn sample_wrap_u(image: &Image, uv: Vec2) -> [f32; 4] {
-    let x = uv.x * image.width as f32 - 0.5;
-    let y = (uv.y * image.height as f32 - 0.5).clamp(0.0, (image.height - 1) as f32);
-    let (x0, y0) = (x.floor(), y.floor());
-    let (fx, fy) = (x - x0, y - y0);
-    let w = image.width as i64;
-    let xi = |k: i64| ((x0 as i64 + k).rem_euclid(w)) as u32;
-    let yi = |k: u32| (y0 as u32 + k).min(image.height - 1);
-    let (a, b) = (
-        image.texel_linear(xi(0), yi(0)),
-        image.texel_linear(xi(1), yi(0)),
-    );
-    let (c, d) = (
-        image.texel_linear(xi(0), yi(1)),
-        image.texel_linear(xi(1), yi(1)),
-    );
-    std::array::from_fn(|k| {
-        let top = a[k] + (b[k] - a[k]) * fx;
-        let bottom = c[k] + (d[k] - c[k]) * fx;
-        top + (bottom - top) * fy
-    })
-}
-
 /// Where direction `d` falls in an equirectangular image: the centre column looks down
 /// -Z, `u` grows towards +X, the top row is +Y:
 /// `u = ½ + atan2(d_x, -d_z)/(2π)`, `v = arccos(d_y)/π`.
@@ -214,7 +189,7 @@ impl CubeImage {
                     ((i % size) as f32 + 0.5) / size as f32,
                     ((i / size) as f32 + 0.5) / size as f32,
                 );
-                sample_wrap_u(image, equirect_uv(cube_face_direction(face, uv)))
+                image.sample_bilinear(equirect_uv(cube_face_direction(face, uv)), true)
             });
             match image.pixels {
                 Pixels::RgbaF32(_) => Image {
@@ -267,6 +242,13 @@ impl CubeImage {
     /// The texel of `face` at `(x, y)`, linear.
     pub fn texel(&self, face: CubeFace, x: u32, y: u32) -> [f32; 4] {
         self.faces[face as usize].texel_linear(x, y)
+    }
+
+    /// Bilinear sample along direction `d` (within the face [`super::cube_face_uv`] picks,
+    /// clamped at its edges), linear RGBA.
+    pub fn sample(&self, d: Vec3) -> [f32; 4] {
+        let (face, uv) = super::cube_face_uv(d);
+        self.faces[face as usize].sample_bilinear(uv, false)
     }
 }
 
