@@ -13,6 +13,8 @@
 //! | SPEC section | technique | module |
 //! |---|---|---|
 //! | conventions | camera, Blinn-Phong lighting | [`math`], `render/lit.wgsl` |
+//! | 2a, 2b | sphere, matcap and cube environment mapping | [`techniques::environment`] |
+//! | 3 | skybox | [`techniques::skybox`] |
 //!
 //! Later techniques (environment maps, bump/normal/displacement mapping, billboards,
 //! impostors, lens flares, particles) plug into the stages of [`render::FrameStage`].

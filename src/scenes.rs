@@ -26,12 +26,32 @@ const BASICS_ASSETS: &[(&str, &[u8])] = &[
 ];
 
 /// Every built-in scene, in gallery order.
-pub const BUILTIN_SCENES: &[BuiltinScene] = &[BuiltinScene {
-    name: "basics",
-    techniques: "camera, Blinn-Phong lighting, textures, depth buffer, OBJ + glTF loading",
-    toml: include_str!("../scenes/basics.toml"),
-    assets: BASICS_ASSETS,
-}];
+pub const BUILTIN_SCENES: &[BuiltinScene] = &[
+    BuiltinScene {
+        name: "basics",
+        techniques: "camera, Blinn-Phong lighting, textures, depth buffer, OBJ + glTF loading",
+        toml: include_str!("../scenes/basics.toml"),
+        assets: BASICS_ASSETS,
+    },
+    BuiltinScene {
+        name: "skybox",
+        techniques: "skybox (SPEC 3)",
+        toml: include_str!("../scenes/skybox.toml"),
+        assets: &[],
+    },
+    BuiltinScene {
+        name: "env-cube",
+        techniques: "cube environment mapping (SPEC 2b)",
+        toml: include_str!("../scenes/env-cube.toml"),
+        assets: &[],
+    },
+    BuiltinScene {
+        name: "env-sphere",
+        techniques: "sphere mapping and matcap vs cube mapping (SPEC 2a)",
+        toml: include_str!("../scenes/env-sphere.toml"),
+        assets: &[],
+    },
+];
 
 /// Finds a built-in scene by name.
 pub fn builtin(name: &str) -> Option<&'static BuiltinScene> {

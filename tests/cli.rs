@@ -34,6 +34,9 @@ fn workspace() -> tempfile::TempDir {
     std::fs::write(p.join("corrupt.obj"), "v 0 0 0\nf 1 2 3\n").unwrap();
     std::fs::write(p.join("corrupt.glb"), b"glTF\x02\0\0\0garbage").unwrap();
     std::fs::create_dir(p.join("sub")).unwrap();
+    image::RgbaImage::new(16, 16)
+        .save(p.join("small.png"))
+        .unwrap();
     dir
 }
 
@@ -378,5 +381,49 @@ fn scene_format_doc_embeds_the_example_file_verbatim() {
     assert!(
         doc.contains(&example),
         "docs/scene-format.md is out of date with docs/example/scene.toml"
+    );
+}
+
+#[test]
+fn environment_sources_with_bad_shapes_are_errors() {
+    assert_render_fails(
+        &format!(
+            "{BASE}[environment]\nsource = {{ kind = \"faces\", paths = [\"tiles.png\", \"tiles.png\", \"tiles.png\", \"small.png\", \"tiles.png\", \"tiles.png\"] }}\n"
+        ),
+        &["scene.toml:4:10", "differ in size", "-y is 16x16"],
+    );
+    assert_render_fails(
+        &format!("{BASE}[environment]\nsource = {{ kind = \"equirect\", path = \"tiles.png\" }}\n"),
+        &["scene.toml:4:10", "2:1", "32x32"],
+    );
+    assert_render_fails(
+        &format!("{BASE}[environment]\nsource = {{ kind = \"cross\", path = \"tiles.png\" }}\n"),
+        &["scene.toml:4:10", "4:3", "3:4"],
+    );
+    assert_render_fails(
+        &format!("{BASE}[environment]\nsource = {{ kind = \"faces\", paths = [\"tiles.png\"] }}\n"),
+        &["scene.toml:4:10", "expected 6 images"],
+    );
+    assert_render_fails(
+        &format!(
+            "{BASE}[environment]\nsource = {{ kind = \"sky\", sun_direction = [0.0, 0.0, 0.0] }}\n"
+        ),
+        &["scene.toml:4:10", "sun_direction", "non-zero"],
+    );
+}
+
+#[test]
+fn sphere_mapping_needs_an_image_and_baking_needs_an_environment() {
+    assert_render_fails(
+        &format!("{BASE}[materials.ball]\nenvironment = \"sphere\"\n"),
+        &["scene.toml:4:15", "env_image"],
+    );
+    assert_render_fails(
+        &format!("{BASE}[textures.env]\nprocedural = {{ kind = \"environment\" }}\n"),
+        &["scene.toml:4:14", "[environment]"],
+    );
+    assert_render_fails(
+        &format!("{BASE}[materials.ball]\nenvironment = \"cube\"\nreflectivity = 2.0\n"),
+        &["scene.toml:5:16", "0..=1"],
     );
 }

@@ -45,7 +45,13 @@ fn rgb_linear(img: &RgbaImage, x: u32, y: u32) -> Vec3 {
 fn debug_expected(d: Vec3) -> Option<Vec3> {
     let (face, uv) = cube_face_uv(d);
     let inner = uv.cmpgt(Vec2::splat(0.03)).all() && uv.cmplt(Vec2::splat(0.97)).all();
-    inner.then(|| Vec3::new(uv.x, uv.y, mappa::techniques::environment::debug_face_blue(face)))
+    inner.then(|| {
+        Vec3::new(
+            uv.x,
+            uv.y,
+            mappa::techniques::environment::debug_face_blue(face),
+        )
+    })
 }
 
 #[test]
@@ -53,21 +59,36 @@ fn translating_the_camera_leaves_every_sky_pixel_unchanged() {
     // Exactly representable offsets, so both cameras have bit-identical orientations.
     let look = Vec3::new(0.25, 0.125, -1.0);
     let a = render(sky_scene(camera(Vec3::ZERO, look)), 0.0, W, H, false);
-    let b = render(sky_scene(camera(Vec3::new(25.0, -7.0, 13.0), look)), 0.0, W, H, false);
+    let b = render(
+        sky_scene(camera(Vec3::new(25.0, -7.0, 13.0), look)),
+        0.0,
+        W,
+        H,
+        false,
+    );
     let differing = a.pixels().zip(b.pixels()).filter(|(p, q)| p != q).count();
-    assert_eq!(differing, 0, "{differing} sky pixels changed with the translation");
+    assert_eq!(
+        differing, 0,
+        "{differing} sky pixels changed with the translation"
+    );
 }
 
 #[test]
 fn sky_pixels_follow_cube_face_uv_for_any_rotation() {
-    for look in [Vec3::NEG_Z, Vec3::new(1.0, 0.7, 0.3), Vec3::new(-0.4, -0.9, 0.2)] {
+    for look in [
+        Vec3::NEG_Z,
+        Vec3::new(1.0, 0.7, 0.3),
+        Vec3::new(-0.4, -0.9, 0.2),
+    ] {
         let cam = camera(Vec3::new(1.0, 2.0, 3.0), look);
         let img = render(sky_scene(cam), 0.0, W, H, false);
         let (mut checked, mut worst) = (0, 0.0f32);
         for y in (0..H).step_by(3) {
             for x in (0..W).step_by(3) {
                 let (_, d) = pixel_ray(&cam, x as f32, y as f32, W, H);
-                let Some(expected) = debug_expected(d) else { continue };
+                let Some(expected) = debug_expected(d) else {
+                    continue;
+                };
                 worst = worst.max((rgb_linear(&img, x, y) - expected).abs().max_element());
                 checked += 1;
             }
@@ -141,7 +162,9 @@ fn compare_ball(
     for y in 0..H {
         for x in 0..W {
             let (o, d) = pixel_ray(cam, x as f32, y as f32, W, H);
-            let Some(t) = ray_sphere(o, d, Vec3::ZERO, 1.0) else { continue };
+            let Some(t) = ray_sphere(o, d, Vec3::ZERO, 1.0) else {
+                continue;
+            };
             let n = (o + d * t).normalize();
             if n.dot(-d) < 0.35 {
                 continue;
@@ -168,7 +191,12 @@ fn reflective_sphere_samples_the_cube_along_the_reflected_ray() {
 /// A linear image whose texel (x, y) holds (u, v) of its centre in red and green.
 fn uv_image(size: u32) -> Image {
     Image::from_fn(size, size, ColorSpace::Linear, |x, y| {
-        [(x as f32 + 0.5) / size as f32, (y as f32 + 0.5) / size as f32, 0.5, 1.0]
+        [
+            (x as f32 + 0.5) / size as f32,
+            (y as f32 + 0.5) / size as f32,
+            0.5,
+            1.0,
+        ]
     })
 }
 
@@ -190,6 +218,8 @@ fn matcap_lookup_matches_the_view_space_formula() {
     let (data, cam) = mirror_ball(EnvMapping::Matcap, Some(uv_image(256)));
     let view = cam.view();
     let img = render(data, 0.0, W, H, false);
-    let (mean, p95) = compare_ball(&img, &cam, |r| uv_expected(matcap_uv(view.transform_vector3(r))));
+    let (mean, p95) = compare_ball(&img, &cam, |r| {
+        uv_expected(matcap_uv(view.transform_vector3(r)))
+    });
     assert!(mean < 0.01 && p95 < 0.03, "mean {mean}, p95 {p95}");
 }

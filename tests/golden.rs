@@ -38,10 +38,30 @@ fn basics_animates_its_camera_orbit() {
 }
 
 #[test]
-fn every_builtin_scene_loads_and_renders() {
+fn every_builtin_scene_matches_its_reference() {
     for s in BUILTIN_SCENES {
         let img = render_builtin(s.name, 0.0);
         let first = *img.get_pixel(0, 0);
         assert!(img.pixels().any(|p| *p != first), "{} is blank", s.name);
+        if s.name != "basics" {
+            check_golden(s.name, &img, 0.02);
+        }
     }
+}
+
+#[test]
+fn skybox_scene_sky_turns_with_the_orbit_but_is_not_blank() {
+    // The top rows are sky only: they change as the camera orbits (rotation), and they are
+    // not the clear colour (the sky is drawn).
+    let a = render_builtin("skybox", 0.0);
+    let b = render_builtin("skybox", 3.0);
+    let data = load_builtin("skybox").unwrap();
+    let bg = data
+        .background
+        .to_array()
+        .map(|c| (mappa::assets::linear_to_srgb(c) * 255.0).round() as u8);
+    let top =
+        |img: &mappa::gpu::RgbaImage| (0..320).map(|x| *img.get_pixel(x, 1)).collect::<Vec<_>>();
+    assert!(top(&a).iter().all(|p| [p[0], p[1], p[2]] != bg));
+    assert_ne!(top(&a), top(&b));
 }

@@ -158,8 +158,14 @@ impl Image {
             }
         };
         let row = |k: u32| (y0 as u32 + k).min(self.height - 1);
-        let (a, b) = (self.texel_linear(column(0), row(0)), self.texel_linear(column(1), row(0)));
-        let (c, d) = (self.texel_linear(column(0), row(1)), self.texel_linear(column(1), row(1)));
+        let (a, b) = (
+            self.texel_linear(column(0), row(0)),
+            self.texel_linear(column(1), row(0)),
+        );
+        let (c, d) = (
+            self.texel_linear(column(0), row(1)),
+            self.texel_linear(column(1), row(1)),
+        );
         std::array::from_fn(|k| {
             let top = a[k] + (b[k] - a[k]) * fx;
             let bottom = c[k] + (d[k] - c[k]) * fx;

@@ -21,8 +21,7 @@ use crate::techniques::environment::{
 };
 use desc::{
     ColorSpaceDesc, EnvMappingDesc, EnvSourceDesc, EnvironmentDesc, LightDesc, MaterialDesc,
-    MeshDesc, ObjectDesc, ProceduralDesc, ProjectionKind, SceneFile, SphereLayoutDesc,
-    TextureDesc,
+    MeshDesc, ObjectDesc, ProceduralDesc, ProjectionKind, SceneFile, SphereLayoutDesc, TextureDesc,
 };
 
 /// Most lights a scene may have (the shader's fixed array).

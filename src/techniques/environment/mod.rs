@@ -193,7 +193,11 @@ pub fn matcap_uv(r_view: Vec3) -> Vec2 {
 pub fn sphere_map_direction_lecture(uv: Vec2) -> Vec3 {
     let phi = 2.0 * PI * (uv.x - 0.5);
     let theta = PI * uv.y;
-    Vec3::new(theta.sin() * phi.cos(), theta.sin() * phi.sin(), theta.cos())
+    Vec3::new(
+        theta.sin() * phi.cos(),
+        theta.sin() * phi.sin(),
+        theta.cos(),
+    )
 }
 
 /// The inverse of [`matcap_uv`] inside the unit disc: the view-space reflection seen at
@@ -221,9 +225,16 @@ pub enum SphereLayout {
 /// Bakes `cube` into a `size`×`size` sphere-map image of `layout` (linear colour as
 /// sRGB bytes), sampling the cube along each texel's direction. Outside a matcap's disc the
 /// texel is black.
-pub fn sphere_map_from_cube(cube: &CubeImage, size: u32, layout: SphereLayout) -> crate::assets::Image {
+pub fn sphere_map_from_cube(
+    cube: &CubeImage,
+    size: u32,
+    layout: SphereLayout,
+) -> crate::assets::Image {
     crate::assets::Image::from_fn(size, size, crate::assets::ColorSpace::Srgb, |x, y| {
-        let uv = Vec2::new((x as f32 + 0.5) / size as f32, (y as f32 + 0.5) / size as f32);
+        let uv = Vec2::new(
+            (x as f32 + 0.5) / size as f32,
+            (y as f32 + 0.5) / size as f32,
+        );
         let d = match layout {
             SphereLayout::Lecture => Some(sphere_map_direction_lecture(uv)),
             SphereLayout::Matcap => matcap_direction(uv),
