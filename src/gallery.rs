@@ -87,8 +87,8 @@ pub fn write_gallery(
             data.description.clone(),
             data.formula.clone(),
         );
-        let scene = renderer.prepare(data)?;
-        let image = renderer.render_image(&scene, 0.0, width, height, true)?;
+        let mut scene = renderer.prepare(data)?;
+        let image = renderer.render_image(&mut scene, 0.0, width, height, true)?;
         let path = dir.join(format!("{}.png", builtin.name));
         write_png_atomic(&image, &path)?;
         entries.push(GalleryEntry {

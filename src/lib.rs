@@ -24,8 +24,8 @@
 //! let gpu = mappa::gpu::GpuContext::new(None)?;
 //! let mut renderer = mappa::render::Renderer::new(&gpu)?;
 //! let data = mappa::scenes::load_builtin("basics")?;
-//! let scene = renderer.prepare(data)?;
-//! let image = renderer.render_image(&scene, 0.0, 640, 384, true)?;
+//! let mut scene = renderer.prepare(data)?;
+//! let image = renderer.render_image(&mut scene, 0.0, 640, 384, true)?;
 //! mappa::output::write_png_atomic(&image, std::path::Path::new("basics.png"))?;
 //! # Ok::<(), mappa::Error>(())
 //! ```

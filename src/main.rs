@@ -184,10 +184,10 @@ fn render(gpu: &GpuContext, args: &RenderArgs) -> Result<()> {
     check_output_path(&args.output)?;
     let (_, data) = load_scene_arg(&args.scene, args.allow_outside_assets)?;
     let mut renderer = Renderer::new(gpu)?;
-    let scene = renderer.prepare(data)?;
+    let mut scene = renderer.prepare(data)?;
     let (w, h) = args.size;
     if args.frames == 1 {
-        let image = renderer.render_image(&scene, args.time, w, h, !args.no_msaa)?;
+        let image = renderer.render_image(&mut scene, args.time, w, h, !args.no_msaa)?;
         write_png_atomic(&image, &args.output)?;
         eprintln!("wrote {}", args.output.display());
         return Ok(());
@@ -199,7 +199,7 @@ fn render(gpu: &GpuContext, args: &RenderArgs) -> Result<()> {
     );
     for i in 0..args.frames {
         let t = args.time + i as f32 / args.fps;
-        let image = renderer.render_image(&scene, t, w, h, !args.no_msaa)?;
+        let image = renderer.render_image(&mut scene, t, w, h, !args.no_msaa)?;
         write_png_atomic(&image, &frame_path(&args.output, i + 1))?;
         bar.inc(1);
     }

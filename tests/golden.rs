@@ -10,8 +10,10 @@ use mappa::scenes::{BUILTIN_SCENES, load_builtin};
 fn render_builtin(name: &str, t: f32) -> mappa::gpu::RgbaImage {
     let gpu = gpu();
     let mut renderer = Renderer::new(&gpu).unwrap();
-    let scene = renderer.prepare(load_builtin(name).unwrap()).unwrap();
-    let img = renderer.render_image(&scene, t, 320, 192, true).unwrap();
+    let mut scene = renderer.prepare(load_builtin(name).unwrap()).unwrap();
+    let img = renderer
+        .render_image(&mut scene, t, 320, 192, true)
+        .unwrap();
     gpu.check_validation().expect("no validation errors");
     img
 }

@@ -144,10 +144,10 @@ pub fn run(
     let mut renderer = Renderer::new(gpu)?;
     let scene_target = OffscreenTarget::new(gpu, opts.width, opts.height, opts.msaa)?;
     for (name, data) in scenes {
-        let scene = renderer.prepare(data)?;
+        let mut scene = renderer.prepare(data)?;
         let t = time_frames(opts, |i| {
             renderer.render(
-                &scene,
+                &mut scene,
                 i as f32 / 60.0,
                 &FrameTarget::offscreen(&scene_target),
             )?;

@@ -129,6 +129,17 @@ pub fn readback_texture(
     width: u32,
     height: u32,
 ) -> Result<RgbaImage> {
+    readback_texture_layer(gpu, texture, 0, width, height)
+}
+
+/// As [`readback_texture`], for array layer `layer` (a cube face, say).
+pub fn readback_texture_layer(
+    gpu: &GpuContext,
+    texture: &wgpu::Texture,
+    layer: u32,
+    width: u32,
+    height: u32,
+) -> Result<RgbaImage> {
     let unpadded = width as usize * 4;
     let align = wgpu::COPY_BYTES_PER_ROW_ALIGNMENT as usize;
     let padded = unpadded.div_ceil(align) * align;
@@ -147,7 +158,11 @@ pub fn readback_texture(
         wgpu::TexelCopyTextureInfo {
             texture,
             mip_level: 0,
-            origin: wgpu::Origin3d::ZERO,
+            origin: wgpu::Origin3d {
+                x: 0,
+                y: 0,
+                z: layer,
+            },
             aspect: wgpu::TextureAspect::All,
         },
         wgpu::TexelCopyBufferInfo {

@@ -18,8 +18,10 @@ pub use uniforms::{FrameUniform, LightUniform, MaterialUniform, ObjectUniform};
 use crate::assets::{ColorSpace, Image, Mesh, Vertex};
 use crate::error::{Error, Result};
 use crate::gpu::{GpuContext, GpuTexture, OffscreenTarget, RgbaImage, SamplerOptions};
-use crate::scene::{MaterialData, SceneData};
-use crate::techniques::environment::{CubeImage, GpuCubeTexture};
+use crate::scene::{EnvMapping, MaterialData, MirrorSettings, SceneData};
+use crate::techniques::dynamic_cube::{DynamicCube, ProbeState, face_projection, face_view};
+use crate::techniques::environment::{CubeFace, CubeImage, GpuCubeTexture};
+use crate::techniques::mirror::{CaptureKey, MirrorStats, MirrorTarget, reflection_matrix};
 use crate::techniques::skybox::SkyboxRenderer;
 
 /// The stages of a frame, in the order they run. Captures render into their own targets
@@ -149,12 +151,88 @@ pub struct GpuScene {
     pub data: SceneData,
     meshes: Vec<GpuMesh>,
     materials: Vec<GpuMaterial>,
-    _textures: Vec<GpuTexture>,
-    _environment: Option<GpuCubeTexture>,
+    textures: Vec<GpuTexture>,
+    environment: Option<GpuCubeTexture>,
     sky_group: Option<wgpu::BindGroup>,
     main_view: SceneView,
     object_buffer: wgpu::Buffer,
     object_group: wgpu::BindGroup,
+    /// The material bind group each object draws with in the main view (probes and
+    /// mirrors get their own; captures use `ObjectData::material`).
+    object_materials: Vec<usize>,
+    probes: Vec<Probe>,
+    mirrors: Vec<Mirror>,
+}
+
+/// A dynamic cube map on an object, with one frame uniform per face.
+struct Probe {
+    object: usize,
+    cube: DynamicCube,
+    views: Vec<SceneView>,
+}
+
+/// A planar mirror on an object.
+struct Mirror {
+    object: usize,
+    settings: MirrorSettings,
+    target: MirrorTarget,
+    view: SceneView,
+    material: usize,
+    last: Option<CaptureKey>,
+    stats: MirrorStats,
+}
+
+/// The stages a capture (probe face, mirror view) draws.
+const CAPTURE_STAGES: [FrameStage; 3] =
+    [FrameStage::Skybox, FrameStage::Opaque, FrameStage::Blended];
+
+impl GpuScene {
+    fn probe(&self, object: usize) -> Option<&Probe> {
+        self.probes.iter().find(|p| p.object == object)
+    }
+
+    fn mirror(&self, object: usize) -> Option<&Mirror> {
+        self.mirrors.iter().find(|m| m.object == object)
+    }
+
+    /// The refresh bookkeeping of the probe on `object`.
+    pub fn probe_state(&self, object: usize) -> Option<&ProbeState> {
+        self.probe(object).map(|p| &p.cube.state)
+    }
+
+    /// Asks the probe on `object` to refresh at the next frame (on-demand policy).
+    pub fn request_probe_refresh(&mut self, object: usize) {
+        if let Some(p) = self.probes.iter_mut().find(|p| p.object == object) {
+            p.cube.state.request();
+        }
+    }
+
+    /// Reads back one face of the probe on `object`.
+    pub fn read_probe_face(
+        &self,
+        gpu: &GpuContext,
+        object: usize,
+        face: CubeFace,
+    ) -> Result<RgbaImage> {
+        let p = self
+            .probe(object)
+            .ok_or_else(|| Error::InvalidArgument(format!("object {object} has no probe")))?;
+        let size = p.cube.settings.size;
+        crate::gpu::readback_texture_layer(gpu, &p.cube.texture, face.layer(), size, size)
+    }
+
+    /// Renders and reuses of the mirror on `object`.
+    pub fn mirror_stats(&self, object: usize) -> Option<MirrorStats> {
+        self.mirror(object).map(|m| m.stats)
+    }
+
+    /// Reads back the current image of the mirror on `object`.
+    pub fn read_mirror_image(&self, gpu: &GpuContext, object: usize) -> Result<RgbaImage> {
+        let m = self
+            .mirror(object)
+            .ok_or_else(|| Error::InvalidArgument(format!("object {object} is not a mirror")))?;
+        crate::gpu::readback_texture(gpu, &m.target.texture, m.target.width, m.target.height)
+    }
 }
 
 /// One viewpoint's frame uniform (the main camera, a cube face, a mirror view).
@@ -189,8 +267,13 @@ struct DrawSpec<'a> {
     format: wgpu::TextureFormat,
     sample_count: u32,
     cull: CullMode,
+    /// The view contains a reflection (see [`SurfacePipelineKey::mirrored`]).
+    mirrored: bool,
     /// An object left out (the probe's or the mirror's own).
     exclude: Option<usize>,
+    /// A capture pass: objects draw with their scene material (a mirror seen by a probe
+    /// or another mirror shows its own surface, not its reflection).
+    capture: bool,
 }
 
 impl Renderer {
@@ -275,22 +358,73 @@ impl Renderer {
             _ => None,
         };
         let env_cube = environment.as_ref().unwrap_or(&self.black_cube);
-        let materials = data
+        let env_cube = (&env_cube.view, &env_cube.sampler);
+        let env_image = |m: &MaterialData| {
+            let t = m
+                .env_image
+                .and_then(|i| textures.get(i))
+                .unwrap_or(&self.white);
+            (&t.view, &t.sampler)
+        };
+        let mut materials = data
             .materials
             .iter()
-            .map(|m| {
-                let env_image = m
-                    .env_image
-                    .and_then(|i| textures.get(i))
-                    .unwrap_or(&self.white);
-                self.material(
+            .map(|m| self.material(m, &textures, env_cube, env_image(m)))
+            .collect::<Vec<_>>();
+        let mut object_materials: Vec<usize> = data.objects.iter().map(|o| o.material).collect();
+        let mut probes = Vec::new();
+        let mut mirrors = Vec::new();
+        for (i, o) in data.objects.iter().enumerate() {
+            let Some(m) = data.materials.get(o.material) else {
+                continue; // reported below
+            };
+            if let Some(settings) = o.probe {
+                let cube = DynamicCube::new(gpu, settings, &format!("probe {}", o.name));
+                materials.push(self.material(
                     m,
                     &textures,
+                    (&cube.cube_view, &cube.sampler),
+                    env_image(m),
+                ));
+                object_materials[i] = materials.len() - 1;
+                let views = CubeFace::ALL
+                    .iter()
+                    .map(|f| {
+                        SceneView::new(
+                            gpu,
+                            &self.layouts.frame,
+                            &format!("probe {} face {}", o.name, f.name()),
+                        )
+                    })
+                    .collect();
+                probes.push(Probe {
+                    object: i,
+                    cube,
+                    views,
+                });
+            }
+            if let Some(settings) = o.mirror {
+                let label = format!("mirror {}", o.name);
+                let target = MirrorTarget::new(gpu, 1, 1, &label);
+                let surface = mirror_material(m, &settings);
+                materials.push(self.material(
+                    &surface,
+                    &textures,
                     env_cube,
-                    (&env_image.view, &env_image.sampler),
-                )
-            })
-            .collect::<Vec<_>>();
+                    (&target.view, &target.sampler),
+                ));
+                object_materials[i] = materials.len() - 1;
+                mirrors.push(Mirror {
+                    object: i,
+                    settings,
+                    target,
+                    view: SceneView::new(gpu, &self.layouts.frame, &label),
+                    material: materials.len() - 1,
+                    last: None,
+                    stats: MirrorStats::default(),
+                });
+            }
+        }
         let meshes = data
             .meshes
             .iter()
@@ -326,12 +460,15 @@ impl Renderer {
             data,
             meshes,
             materials,
-            _textures: textures,
-            _environment: environment,
+            textures,
+            environment,
             sky_group,
             main_view,
             object_buffer,
             object_group,
+            object_materials,
+            probes,
+            mirrors,
         })
     }
 
@@ -341,7 +478,7 @@ impl Renderer {
         &self,
         m: &MaterialData,
         textures: &[GpuTexture],
-        env_cube: &GpuCubeTexture,
+        env_cube: (&wgpu::TextureView, &wgpu::Sampler),
         env_image: (&wgpu::TextureView, &wgpu::Sampler),
     ) -> GpuMaterial {
         let gpu = &self.gpu;
@@ -375,11 +512,11 @@ impl Renderer {
                 },
                 wgpu::BindGroupEntry {
                     binding: 3,
-                    resource: wgpu::BindingResource::TextureView(&env_cube.view),
+                    resource: wgpu::BindingResource::TextureView(env_cube.0),
                 },
                 wgpu::BindGroupEntry {
                     binding: 4,
-                    resource: wgpu::BindingResource::Sampler(&env_cube.sampler),
+                    resource: wgpu::BindingResource::Sampler(env_cube.1),
                 },
                 wgpu::BindGroupEntry {
                     binding: 5,
@@ -397,38 +534,157 @@ impl Renderer {
         }
     }
 
-    /// Records and submits one frame of `scene` at time `t` seconds into `target`.
-    pub fn render(&mut self, scene: &GpuScene, t: f32, target: &FrameTarget) -> Result<()> {
+    /// Records and submits one frame of `scene` at time `t` seconds into `target`: the
+    /// captures (probe faces due under their refresh policy, mirror views not reusable),
+    /// then the main pass in [`FRAME_ORDER`].
+    pub fn render(&mut self, scene: &mut GpuScene, t: f32, target: &FrameTarget) -> Result<()> {
         let gpu = self.gpu.clone();
         let aspect = target.width as f32 / target.height as f32;
         let camera = scene.data.camera_at(t);
-        let frame = FrameUniform::new(&camera, aspect, scene.data.ambient, &scene.data.lights);
+        let projection = camera.projection_matrix(aspect);
+        let (ambient, lights) = (scene.data.ambient, scene.data.lights.clone());
+        let frame = FrameUniform::with_projection(&camera, projection, ambient, &lights);
         gpu.queue
             .write_buffer(&scene.main_view.buffer, 0, bytemuck::bytes_of(&frame));
-        let objects: Vec<ObjectUniform> = scene
+        let models: Vec<glam::Mat4> = scene
             .data
             .objects
             .iter()
-            .map(|o| ObjectUniform::new(o.model_matrix(t)))
+            .map(|o| o.model_matrix(t))
             .collect();
+        let objects: Vec<ObjectUniform> = models.iter().map(|m| ObjectUniform::new(*m)).collect();
         if !objects.is_empty() {
             gpu.queue
                 .write_buffer(&scene.object_buffer, 0, bytemuck::cast_slice(&objects));
         }
-        let spec = DrawSpec {
-            frame_group: &scene.main_view.group,
-            format: target.format,
-            sample_count: target.sample_count,
-            cull: CullMode::Back,
-            exclude: None,
-        };
-        self.prepare_pipelines(&spec);
+        self.prepare_pipelines(target.format, target.sample_count, false);
+        self.prepare_pipelines(crate::gpu::COLOR_FORMAT, 1, true);
+
+        // Probes: which faces are due, and their cameras.
+        let mut probe_jobs = Vec::new();
+        for (pi, p) in scene.probes.iter_mut().enumerate() {
+            let centre = models[p.object].transform_point3(glam::Vec3::ZERO);
+            for face in p.cube.state.next_frame(&p.cube.settings) {
+                let view = face_view(face, centre);
+                let proj = face_projection(0.05, camera.far.max(1.0));
+                let u = FrameUniform::from_matrices(centre, view, proj, ambient, &lights);
+                gpu.queue.write_buffer(
+                    &p.views[face.layer() as usize].buffer,
+                    0,
+                    bytemuck::bytes_of(&u),
+                );
+                probe_jobs.push((pi, face));
+            }
+        }
+        let probe_generation: u64 = scene
+            .probes
+            .iter()
+            .map(|p| p.cube.state.faces_rendered)
+            .sum();
+
+        // Mirrors: re-render unless the previous image may be reused.
+        let mut mirror_jobs = Vec::new();
+        for mi in 0..scene.mirrors.len() {
+            if (
+                scene.mirrors[mi].target.width,
+                scene.mirrors[mi].target.height,
+            ) != (target.width, target.height)
+            {
+                self.resize_mirror(scene, mi, target.width, target.height);
+            }
+            let m = &mut scene.mirrors[mi];
+            let (mut n, mut d) = m.settings.world_plane(models[m.object]);
+            if n.dot(camera.position) + d < 0.0 {
+                (n, d) = (-n, -d); // face the viewer: what is behind the mirror is clipped
+            }
+            let mut fingerprint: Vec<f32> = models.iter().flat_map(|m| m.to_cols_array()).collect();
+            fingerprint.extend([n.x, n.y, n.z, d, target.width as f32, target.height as f32]);
+            fingerprint.push(probe_generation as f32);
+            let key = CaptureKey {
+                eye: camera.position,
+                forward: (camera.target - camera.position).normalize_or_zero(),
+                scene: fingerprint,
+            };
+            if m.last
+                .as_ref()
+                .is_some_and(|old| m.settings.reuse.can_reuse(old, &key))
+            {
+                m.stats.reuses += 1;
+                continue;
+            }
+            m.stats.renders += 1;
+            m.last = Some(key);
+            let reflect = reflection_matrix(n, d);
+            let eye = reflect.transform_point3(camera.position);
+            let mut u = FrameUniform::from_matrices(
+                eye,
+                camera.view() * reflect,
+                projection,
+                ambient,
+                &lights,
+            );
+            u.clip_plane = [n.x, n.y, n.z, d];
+            gpu.queue
+                .write_buffer(&m.view.buffer, 0, bytemuck::bytes_of(&u));
+            mirror_jobs.push(mi);
+        }
+
+        let scene = &*scene;
         let mut encoder = gpu
             .device
             .create_command_encoder(&wgpu::CommandEncoderDescriptor {
                 label: Some("frame encoder"),
             });
+        let capture = |frame_group, exclude| DrawSpec {
+            frame_group,
+            format: crate::gpu::COLOR_FORMAT,
+            sample_count: 1,
+            cull: CullMode::Back,
+            mirrored: true,
+            exclude: Some(exclude),
+            capture: true,
+        };
+        for (pi, face) in probe_jobs {
+            let p = &scene.probes[pi];
+            let layer = face.layer() as usize;
+            let spec = capture(&p.views[layer].group, p.object);
+            let mut pass = begin_scene_pass(
+                &mut encoder,
+                "probe face pass",
+                &p.cube.face_views[layer],
+                None,
+                &p.cube.depth_view,
+                scene.data.background,
+            );
+            for stage in CAPTURE_STAGES {
+                self.draw_stage(&mut pass, scene, stage, &spec);
+            }
+        }
+        for mi in mirror_jobs {
+            let m = &scene.mirrors[mi];
+            let spec = capture(&m.view.group, m.object);
+            let mut pass = begin_scene_pass(
+                &mut encoder,
+                "mirror pass",
+                &m.target.view,
+                None,
+                &m.target.depth_view,
+                scene.data.background,
+            );
+            for stage in CAPTURE_STAGES {
+                self.draw_stage(&mut pass, scene, stage, &spec);
+            }
+        }
         {
+            let spec = DrawSpec {
+                frame_group: &scene.main_view.group,
+                format: target.format,
+                sample_count: target.sample_count,
+                cull: CullMode::Back,
+                mirrored: false,
+                exclude: None,
+                capture: false,
+            };
             let mut pass = begin_scene_pass(
                 &mut encoder,
                 "main pass",
@@ -445,18 +701,45 @@ impl Renderer {
         gpu.check_validation()
     }
 
+    /// Recreates mirror `mi`'s target at the main view's size and rebinds its surface.
+    fn resize_mirror(&self, scene: &mut GpuScene, mi: usize, width: u32, height: u32) {
+        let object = &scene.data.objects[scene.mirrors[mi].object];
+        let label = format!("mirror {}", object.name);
+        let target = MirrorTarget::new(&self.gpu, width, height, &label);
+        let surface = mirror_material(
+            &scene.data.materials[object.material],
+            &scene.mirrors[mi].settings,
+        );
+        let env_cube = scene.environment.as_ref().unwrap_or(&self.black_cube);
+        let group = self.material(
+            &surface,
+            &scene.textures,
+            (&env_cube.view, &env_cube.sampler),
+            (&target.view, &target.sampler),
+        );
+        let m = &mut scene.mirrors[mi];
+        scene.materials[m.material] = group;
+        m.target = target;
+        m.last = None;
+    }
+
     /// Builds the pipeline variants a pass will use, before the pass borrows them.
-    fn prepare_pipelines(&mut self, spec: &DrawSpec) {
+    fn prepare_pipelines(
+        &mut self,
+        format: wgpu::TextureFormat,
+        sample_count: u32,
+        mirrored: bool,
+    ) {
         for blended in [false, true] {
             self.pipeline(SurfacePipelineKey {
-                format: spec.format,
-                sample_count: spec.sample_count,
-                cull: spec.cull,
+                format,
+                sample_count,
+                cull: CullMode::Back,
+                mirrored,
                 blended,
             });
         }
-        self.skybox
-            .prepare(&self.gpu.device, spec.format, spec.sample_count);
+        self.skybox.prepare(&self.gpu.device, format, sample_count);
     }
 
     /// Draws one stage of the frame into `pass`.
@@ -493,6 +776,7 @@ impl Renderer {
             format: spec.format,
             sample_count: spec.sample_count,
             cull: spec.cull,
+            mirrored: spec.mirrored,
             blended,
         };
         let Some(pipeline) = self.pipelines.get(&key) else {
@@ -502,7 +786,12 @@ impl Renderer {
         pass.set_bind_group(0, spec.frame_group, &[]);
         pass.set_bind_group(1, &scene.object_group, &[]);
         for (i, o) in scene.data.objects.iter().enumerate() {
-            let material = &scene.materials[o.material];
+            let index = if spec.capture {
+                o.material
+            } else {
+                scene.object_materials[i]
+            };
+            let material = &scene.materials[index];
             if material.blended != blended || spec.exclude == Some(i) {
                 continue;
             }
@@ -518,7 +807,7 @@ impl Renderer {
     /// Renders one frame offscreen and reads it back.
     pub fn render_image(
         &mut self,
-        scene: &GpuScene,
+        scene: &mut GpuScene,
         t: f32,
         width: u32,
         height: u32,
@@ -527,6 +816,17 @@ impl Renderer {
         let target = OffscreenTarget::new(&self.gpu, width, height, msaa)?;
         self.render(scene, t, &FrameTarget::offscreen(&target))?;
         target.read(&self.gpu)
+    }
+}
+
+/// The surface of a mirror: its scene material showing the reflection image.
+fn mirror_material(base: &MaterialData, settings: &MirrorSettings) -> MaterialData {
+    MaterialData {
+        name: format!("{} (mirror)", base.name),
+        environment: EnvMapping::Mirror,
+        reflectivity: settings.reflectivity,
+        env_image: None,
+        ..base.clone()
     }
 }
 

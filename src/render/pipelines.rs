@@ -8,7 +8,7 @@ use crate::gpu::DEPTH_FORMAT;
 pub enum CullMode {
     /// Cull back faces (counter-clockwise front faces).
     Back,
-    /// Cull front faces (mirrored views flip the winding).
+    /// Cull front faces.
     Front,
     /// Draw both sides.
     None,
@@ -23,6 +23,10 @@ pub struct SurfacePipelineKey {
     pub sample_count: u32,
     /// Culling.
     pub cull: CullMode,
+    /// The view contains a reflection (mirror views, cube-map faces): screen-space winding
+    /// is reversed, so front faces are the clockwise ones. Culling and the shader's
+    /// `front_facing` then still mean what they mean in an ordinary view.
+    pub mirrored: bool,
     /// Alpha blending with depth writes off (materials with alpha < 1).
     pub blended: bool,
 }
@@ -45,7 +49,11 @@ pub(super) fn surface_pipeline(
         },
         primitive: wgpu::PrimitiveState {
             topology: wgpu::PrimitiveTopology::TriangleList,
-            front_face: wgpu::FrontFace::Ccw,
+            front_face: if key.mirrored {
+                wgpu::FrontFace::Cw
+            } else {
+                wgpu::FrontFace::Ccw
+            },
             cull_mode: match key.cull {
                 CullMode::Back => Some(wgpu::Face::Back),
                 CullMode::Front => Some(wgpu::Face::Front),

@@ -72,9 +72,21 @@ impl FrameUniform {
         Self::with_projection(camera, camera.projection_matrix(aspect), ambient, lights)
     }
 
-    /// As [`FrameUniform::new`] with an explicit projection (cube faces, mirror views).
+    /// As [`FrameUniform::new`] with an explicit projection.
     pub fn with_projection(
         camera: &Camera,
+        projection: Mat4,
+        ambient: Vec3,
+        lights: &[Light],
+    ) -> Self {
+        Self::from_matrices(camera.position, camera.view(), projection, ambient, lights)
+    }
+
+    /// From an eye position and explicit view and projection matrices (cube faces, mirror
+    /// views: their views may include a reflection). The sky sees the view's 3×3 part only.
+    pub fn from_matrices(
+        eye: Vec3,
+        view: Mat4,
         projection: Mat4,
         ambient: Vec3,
         lights: &[Light],
@@ -83,13 +95,12 @@ impl FrameUniform {
         for (slot, l) in packed.iter_mut().zip(lights) {
             *slot = LightUniform::from(l);
         }
-        let view = camera.view();
         let rotation = Mat4::from_mat3(glam::Mat3::from_mat4(view));
         FrameUniform {
             view_proj: (projection * view).to_cols_array_2d(),
             view: view.to_cols_array_2d(),
             sky_view_proj: (projection * rotation).to_cols_array_2d(),
-            camera_pos: camera.position.extend(1.0).into(),
+            camera_pos: eye.extend(1.0).into(),
             ambient: ambient.extend(0.0).into(),
             clip_plane: [0.0, 0.0, 0.0, 1.0],
             light_count: [lights.len().min(MAX_LIGHTS) as u32, 0, 0, 0],

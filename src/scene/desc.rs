@@ -521,6 +521,62 @@ pub struct ObjectDesc {
     /// Spin, degrees per second about X, Y, Z (animations).
     #[serde(default)]
     pub spin: [f32; 3],
+    /// Make this object a dynamic cube-map probe (its material must use `environment = "cube"`).
+    #[serde(default)]
+    pub probe: Option<Spanned<ProbeDesc>>,
+    /// Make this object a planar mirror.
+    #[serde(default)]
+    pub mirror: Option<Spanned<MirrorDesc>>,
+}
+
+/// `probe = { ... }` of an object.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ProbeDesc {
+    /// `"every_frame"`, `"every_n_frames"`, `"one_face_per_frame"` or `"on_demand"`.
+    #[serde(default)]
+    pub refresh: crate::techniques::dynamic_cube::RefreshPolicy,
+    /// N of `"every_n_frames"`.
+    #[serde(default = "default_every")]
+    pub every: u32,
+    /// Face side in texels.
+    #[serde(default = "default_probe_size")]
+    pub size: u32,
+}
+
+fn default_every() -> u32 {
+    1
+}
+fn default_probe_size() -> u32 {
+    128
+}
+
+/// `mirror = { ... }` of an object.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MirrorDesc {
+    /// The mirror's normal in object space (default +Y, the plane mesh's normal).
+    #[serde(default = "default_mirror_normal")]
+    pub normal: [f32; 3],
+    /// Mix of the reflection over the object's own shading.
+    #[serde(default = "one")]
+    pub reflectivity: f32,
+    /// Eye movement (world units) below which the previous image is reused.
+    #[serde(default = "default_reuse_distance")]
+    pub reuse_distance: f32,
+    /// View-direction change (degrees) below which the previous image is reused.
+    #[serde(default = "default_reuse_angle")]
+    pub reuse_angle: f32,
+}
+
+fn default_mirror_normal() -> [f32; 3] {
+    [0.0, 1.0, 0.0]
+}
+fn default_reuse_distance() -> f32 {
+    0.01
+}
+fn default_reuse_angle() -> f32 {
+    0.5
 }
 
 /// `mesh = { kind = "...", ... }`.

@@ -16,9 +16,11 @@ use crate::assets::{AssetRoot, ColorSpace, Image, Mesh, load_gltf, load_obj, pro
 use crate::error::{Error, Result};
 use crate::gpu::SamplerOptions;
 use crate::math::{Camera, Light, Projection};
+use crate::techniques::dynamic_cube::ProbeSettings;
 use crate::techniques::environment::{
     CubeImage, CubeSource, ProceduralSky, SphereLayout, sphere_map_from_cube,
 };
+use crate::techniques::mirror::ReusePolicy;
 use desc::{
     ColorSpaceDesc, EnvMappingDesc, EnvSourceDesc, EnvironmentDesc, LightDesc, MaterialDesc,
     MeshDesc, ObjectDesc, ProceduralDesc, ProjectionKind, SceneFile, SphereLayoutDesc, TextureDesc,
@@ -139,6 +141,31 @@ pub struct ObjectData {
     pub scale: Vec3,
     /// Spin in degrees per second about X, Y, Z.
     pub spin: Vec3,
+    /// A dynamic cube map rendered from this object's centre (SPEC §2c).
+    pub probe: Option<ProbeSettings>,
+    /// This object is a planar mirror (SPEC §2d).
+    pub mirror: Option<MirrorSettings>,
+}
+
+/// A planar mirror on an object.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MirrorSettings {
+    /// Normal in object space; the plane passes through the object's origin.
+    pub normal: Vec3,
+    /// Mix of the reflection over the object's shading.
+    pub reflectivity: f32,
+    /// When the previous image is reused.
+    pub reuse: ReusePolicy,
+}
+
+impl MirrorSettings {
+    /// The world plane `(n, d)` (unit `n`, `n·x + d = 0`) for the object's model matrix.
+    pub fn world_plane(&self, model: Mat4) -> (Vec3, f32) {
+        let n = (glam::Mat3::from_mat4(model).inverse().transpose() * self.normal)
+            .normalize_or(Vec3::Y);
+        let p = model.transform_point3(Vec3::ZERO);
+        (n, -n.dot(p))
+    }
 }
 
 impl ObjectData {
@@ -210,6 +237,8 @@ impl SceneData {
             rotation: Quat::IDENTITY,
             scale: Vec3::ONE,
             spin: Vec3::ZERO,
+            probe: None,
+            mirror: None,
         });
         let last = self.objects.len() - 1;
         &mut self.objects[last]
@@ -438,6 +467,20 @@ fn build(file: SceneFile, loc: &Locator, root: &AssetRoot) -> Result<SceneData> 
             &[d.position, d.rotation, d.scale, d.spin].concat(),
         )?;
         let r = d.rotation.map(f32::to_radians);
+        let probe = match &d.probe {
+            Some(p) => Some(build_probe(p, i, loc, &material_data[material])?),
+            None => None,
+        };
+        let mirror = match &d.mirror {
+            Some(m) => Some(build_mirror(m, i, loc)?),
+            None => None,
+        };
+        if let (Some(_), Some(m)) = (&probe, &d.mirror) {
+            return Err(loc.error(
+                m.span(),
+                format!("objects[{i}]: an object cannot be both a probe and a mirror"),
+            ));
+        }
         object_data.push(ObjectData {
             name,
             mesh: meshes.len() - 1,
@@ -446,6 +489,8 @@ fn build(file: SceneFile, loc: &Locator, root: &AssetRoot) -> Result<SceneData> 
             rotation: Quat::from_euler(EulerRot::XYZ, r[0], r[1], r[2]),
             scale: Vec3::from(d.scale),
             spin: Vec3::from(d.spin),
+            probe,
+            mirror,
         });
     }
 
@@ -468,6 +513,66 @@ fn build(file: SceneFile, loc: &Locator, root: &AssetRoot) -> Result<SceneData> 
         materials: material_data,
         meshes,
         objects: object_data,
+    })
+}
+
+fn build_probe(
+    p: &Spanned<desc::ProbeDesc>,
+    i: usize,
+    loc: &Locator,
+    material: &MaterialData,
+) -> Result<ProbeSettings> {
+    let d = p.get_ref();
+    let err = |m: String| loc.error(p.span(), format!("objects[{i}].probe: {m}"));
+    if material.environment != EnvMapping::Cube {
+        return Err(err(format!(
+            "the object's material ({}) must have environment = \"cube\" to show its probe",
+            material.name
+        )));
+    }
+    if !(1..=2048).contains(&d.size) {
+        return Err(err(format!("size: expected 1..=2048, got {}", d.size)));
+    }
+    if d.every == 0 {
+        return Err(err("every: expected a whole number >= 1".into()));
+    }
+    Ok(ProbeSettings {
+        refresh: d.refresh,
+        every: d.every,
+        size: d.size,
+    })
+}
+
+fn build_mirror(m: &Spanned<desc::MirrorDesc>, i: usize, loc: &Locator) -> Result<MirrorSettings> {
+    let d = m.get_ref();
+    let err = |msg: &str| loc.error(m.span(), format!("objects[{i}].mirror: {msg}"));
+    check_finite(
+        loc,
+        m.span(),
+        &format!("objects[{i}].mirror"),
+        &[
+            d.normal.as_slice(),
+            &[d.reflectivity, d.reuse_distance, d.reuse_angle],
+        ]
+        .concat(),
+    )?;
+    let normal = Vec3::from(d.normal);
+    if normal.length() < 1e-6 {
+        return Err(err("normal: expected a non-zero vector"));
+    }
+    if !(0.0..=1.0).contains(&d.reflectivity) {
+        return Err(err("reflectivity: expected 0..=1"));
+    }
+    if d.reuse_distance < 0.0 || d.reuse_angle < 0.0 {
+        return Err(err("reuse_distance and reuse_angle: expected numbers >= 0"));
+    }
+    Ok(MirrorSettings {
+        normal: normal.normalize(),
+        reflectivity: d.reflectivity,
+        reuse: ReusePolicy {
+            max_distance: d.reuse_distance,
+            max_angle_deg: d.reuse_angle,
+        },
     })
 }
 

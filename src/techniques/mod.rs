@@ -3,5 +3,7 @@
 //! Each module states its formula and limits, holds the CPU reference, and plugs into a
 //! [`crate::render::FrameStage`].
 
+pub mod dynamic_cube;
 pub mod environment;
+pub mod mirror;
 pub mod skybox;

@@ -25,9 +25,9 @@ pub fn gpu() -> GpuContext {
 pub fn render(data: SceneData, t: f32, width: u32, height: u32, msaa: bool) -> RgbaImage {
     let gpu = gpu();
     let mut renderer = Renderer::new(&gpu).expect("renderer");
-    let scene = renderer.prepare(data).expect("prepare");
+    let mut scene = renderer.prepare(data).expect("prepare");
     let image = renderer
-        .render_image(&scene, t, width, height, msaa)
+        .render_image(&mut scene, t, width, height, msaa)
         .expect("render");
     gpu.check_validation().expect("no wgpu validation errors");
     image

@@ -1,0 +1,264 @@
+//! Dynamic (real-time) cube maps (SPEC §2c): the environment of a reflective object is
+//! rendered six times from its centre (90° field of view, square faces, the object itself
+//! hidden) into a cube target that its material then samples with `r = reflect(-v, n)`.
+//!
+//! Refresh policies trade freshness for cost: every frame (6 extra views), every N frames,
+//! one face per frame (1 extra view, the whole cube renewed every 6 frames) or on demand.
+//!
+//! Face cameras: the face image must match the Vulkan table of
+//! [`crate::techniques::environment::cube_face_uv`], where `u` runs along `sc` and `v` along
+//! `tc` as seen from the centre. A camera whose screen right is `sc` and screen up is `-tc`
+//! looks down the face axis with a *left-handed* basis, so [`face_view`] is a rotation
+//! composed with a reflection (determinant -1) and triangle winding flips: capture passes
+//! use pipelines whose front faces are the clockwise ones.
+//!
+//! Limits: the map is exact only at the probe's centre (no parallax across the object), and
+//! the object does not reflect itself.
+
+use glam::{Mat3, Mat4, Vec3};
+use serde::Deserialize;
+
+use crate::gpu::{COLOR_FORMAT, DEPTH_FORMAT, GpuContext};
+use crate::techniques::environment::CubeFace;
+
+/// When a probe re-renders its faces.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RefreshPolicy {
+    /// All six faces every frame.
+    #[default]
+    EveryFrame,
+    /// All six faces every `every` frames (the first frame included).
+    EveryNFrames,
+    /// One face per frame, in layer order: the whole cube every six frames.
+    OneFacePerFrame,
+    /// All six faces on the first frame and whenever [`ProbeState::request`] is called.
+    OnDemand,
+}
+
+/// The faces to render at frame `frame` (0-based) under `policy`; `every` is N for
+/// [`RefreshPolicy::EveryNFrames`]; `requested` is an on-demand request.
+pub fn faces_to_render(
+    policy: RefreshPolicy,
+    every: u32,
+    frame: u64,
+    requested: bool,
+) -> Vec<CubeFace> {
+    match policy {
+        RefreshPolicy::EveryFrame => CubeFace::ALL.to_vec(),
+        RefreshPolicy::EveryNFrames => {
+            if frame.is_multiple_of(every.max(1) as u64) {
+                CubeFace::ALL.to_vec()
+            } else {
+                Vec::new()
+            }
+        }
+        RefreshPolicy::OneFacePerFrame => vec![CubeFace::ALL[(frame % 6) as usize]],
+        RefreshPolicy::OnDemand => {
+            if frame == 0 || requested {
+                CubeFace::ALL.to_vec()
+            } else {
+                Vec::new()
+            }
+        }
+    }
+}
+
+/// The world → view matrix that renders `face` of a cube centred at `centre` so that the
+/// image matches the Vulkan face orientation: rows `sc`, `-tc`, `-axis` (a reflection,
+/// determinant -1; see the module docs).
+pub fn face_view(face: CubeFace, centre: Vec3) -> Mat4 {
+    let (sc, tc) = face.sc_tc();
+    let rows = Mat3::from_cols(sc, -tc, -face.axis()).transpose();
+    Mat4::from_mat3(rows) * Mat4::from_translation(-centre)
+}
+
+/// The 90°, square projection of every face (near/far in world units).
+pub fn face_projection(near: f32, far: f32) -> Mat4 {
+    Mat4::perspective_rh(std::f32::consts::FRAC_PI_2, 1.0, near, far)
+}
+
+/// Per-probe settings.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ProbeSettings {
+    /// Refresh policy.
+    pub refresh: RefreshPolicy,
+    /// N for [`RefreshPolicy::EveryNFrames`].
+    pub every: u32,
+    /// Face side in texels.
+    pub size: u32,
+}
+
+/// Refresh bookkeeping of one probe.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct ProbeState {
+    /// Frames seen so far.
+    pub frame: u64,
+    /// Face renders done so far, total.
+    pub faces_rendered: u64,
+    /// Frame at which each face was last rendered.
+    pub last_refresh: [Option<u64>; 6],
+    requested: bool,
+}
+
+impl ProbeState {
+    /// Asks an on-demand probe to refresh at the next frame.
+    pub fn request(&mut self) {
+        self.requested = true;
+    }
+
+    /// The faces of this frame; advances the frame counter.
+    pub fn next_frame(&mut self, settings: &ProbeSettings) -> Vec<CubeFace> {
+        let faces = faces_to_render(settings.refresh, settings.every, self.frame, self.requested);
+        self.requested = false;
+        for f in &faces {
+            self.last_refresh[f.layer() as usize] = Some(self.frame);
+        }
+        self.faces_rendered += faces.len() as u64;
+        self.frame += 1;
+        faces
+    }
+}
+
+/// The GPU side of a probe: a renderable cube texture with a depth buffer.
+pub struct DynamicCube {
+    /// The cube texture (6 layers), rendered into and sampled.
+    pub texture: wgpu::Texture,
+    /// `Cube` view for sampling.
+    pub cube_view: wgpu::TextureView,
+    /// One 2D view per face for rendering.
+    pub face_views: Vec<wgpu::TextureView>,
+    /// Depth buffer shared by the faces (cleared per face).
+    pub depth_view: wgpu::TextureView,
+    /// Linear, clamped sampler.
+    pub sampler: wgpu::Sampler,
+    /// Settings.
+    pub settings: ProbeSettings,
+    /// Refresh bookkeeping.
+    pub state: ProbeState,
+}
+
+impl DynamicCube {
+    /// Creates the targets for `settings`.
+    pub fn new(gpu: &GpuContext, settings: ProbeSettings, label: &str) -> Self {
+        let size = settings.size.clamp(1, gpu.max_texture_side());
+        let texture = gpu.device.create_texture(&wgpu::TextureDescriptor {
+            label: Some(&format!("{label} cube")),
+            size: wgpu::Extent3d {
+                width: size,
+                height: size,
+                depth_or_array_layers: 6,
+            },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: COLOR_FORMAT,
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT
+                | wgpu::TextureUsages::TEXTURE_BINDING
+                | wgpu::TextureUsages::COPY_SRC,
+            view_formats: &[],
+        });
+        let cube_view = texture.create_view(&wgpu::TextureViewDescriptor {
+            label: Some(&format!("{label} cube view")),
+            dimension: Some(wgpu::TextureViewDimension::Cube),
+            ..Default::default()
+        });
+        let face_views = CubeFace::ALL
+            .iter()
+            .map(|f| {
+                texture.create_view(&wgpu::TextureViewDescriptor {
+                    label: Some(&format!("{label} face {}", f.name())),
+                    dimension: Some(wgpu::TextureViewDimension::D2),
+                    base_array_layer: f.layer(),
+                    array_layer_count: Some(1),
+                    ..Default::default()
+                })
+            })
+            .collect();
+        let depth = gpu.device.create_texture(&wgpu::TextureDescriptor {
+            label: Some(&format!("{label} depth")),
+            size: wgpu::Extent3d {
+                width: size,
+                height: size,
+                depth_or_array_layers: 1,
+            },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: DEPTH_FORMAT,
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
+            view_formats: &[],
+        });
+        let depth_view = depth.create_view(&wgpu::TextureViewDescriptor {
+            label: Some(&format!("{label} depth view")),
+            ..Default::default()
+        });
+        let sampler = gpu.device.create_sampler(&wgpu::SamplerDescriptor {
+            label: Some(&format!("{label} sampler")),
+            mag_filter: wgpu::FilterMode::Linear,
+            min_filter: wgpu::FilterMode::Linear,
+            ..Default::default()
+        });
+        DynamicCube {
+            texture,
+            cube_view,
+            face_views,
+            depth_view,
+            sampler,
+            settings: ProbeSettings { size, ..settings },
+            state: ProbeState::default(),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::techniques::environment::cube_face_direction;
+    use glam::Vec2;
+
+    #[test]
+    fn face_cameras_reproduce_the_vulkan_face_layout() {
+        let centre = Vec3::new(1.0, -2.0, 0.5);
+        let proj = face_projection(0.1, 10.0);
+        for face in CubeFace::ALL {
+            let vp = proj * face_view(face, centre);
+            assert!(face_view(face, centre).determinant() < 0.0, "a reflection");
+            for (u, v) in [(0.5, 0.5), (0.2, 0.3), (0.9, 0.7)] {
+                let d = cube_face_direction(face, Vec2::new(u, v));
+                let ndc = vp.project_point3(centre + d * 3.0);
+                // Pixel (u, v) of the image is NDC (2u - 1, 1 - 2v).
+                assert!((ndc.x - (2.0 * u - 1.0)).abs() < 1e-4, "{face:?} {ndc}");
+                assert!((ndc.y - (1.0 - 2.0 * v)).abs() < 1e-4, "{face:?} {ndc}");
+                assert!((0.0..=1.0).contains(&ndc.z));
+            }
+        }
+    }
+
+    #[test]
+    fn policies_pick_the_right_faces() {
+        let all = |p, n, f, r| faces_to_render(p, n, f, r).len();
+        assert_eq!(all(RefreshPolicy::EveryFrame, 1, 7, false), 6);
+        assert_eq!(all(RefreshPolicy::EveryNFrames, 3, 0, false), 6);
+        assert_eq!(all(RefreshPolicy::EveryNFrames, 3, 1, false), 0);
+        assert_eq!(all(RefreshPolicy::EveryNFrames, 3, 3, false), 6);
+        assert_eq!(all(RefreshPolicy::OnDemand, 1, 0, false), 6);
+        assert_eq!(all(RefreshPolicy::OnDemand, 1, 5, false), 0);
+        assert_eq!(all(RefreshPolicy::OnDemand, 1, 5, true), 6);
+    }
+
+    #[test]
+    fn one_face_per_frame_refreshes_every_face_in_six_frames() {
+        let settings = ProbeSettings {
+            refresh: RefreshPolicy::OneFacePerFrame,
+            every: 1,
+            size: 8,
+        };
+        let mut state = ProbeState::default();
+        for _ in 0..6 {
+            assert_eq!(state.next_frame(&settings).len(), 1);
+        }
+        assert!(state.last_refresh.iter().all(Option::is_some));
+        assert_eq!(state.faces_rendered, 6);
+    }
+}
