@@ -14,6 +14,8 @@
 //! |---|---|---|
 //! | conventions | camera, Blinn-Phong lighting | [`math`], `render/lit.wgsl` |
 //! | 2a, 2b | sphere, matcap and cube environment mapping | [`techniques::environment`] |
+//! | 2c | dynamic cube maps | [`techniques::dynamic_cube`] |
+//! | 2d | planar mirrors | [`techniques::mirror`] |
 //! | 3 | skybox | [`techniques::skybox`] |
 //!
 //! Later techniques (environment maps, bump/normal/displacement mapping, billboards,

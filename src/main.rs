@@ -209,6 +209,9 @@ fn render(gpu: &GpuContext, args: &RenderArgs) -> Result<()> {
         frame_path(&args.output, 1).display(),
         frame_path(&args.output, args.frames).display()
     );
+    for line in scene.capture_report() {
+        eprintln!("{line}");
+    }
     Ok(())
 }
 
@@ -247,8 +250,12 @@ const TECHNIQUES: &[(&str, &str, &str)] = &[
     ("1", "texture splatting", "planned"),
     ("2a", "sphere mapping", "implemented (scene: env-sphere)"),
     ("2b", "cube mapping", "implemented (scene: env-cube)"),
-    ("2c", "dynamic cube maps", "planned"),
-    ("2d", "planar mirrors", "planned"),
+    (
+        "2c",
+        "dynamic cube maps",
+        "implemented (scene: env-dynamic)",
+    ),
+    ("2d", "planar mirrors", "implemented (scene: mirror)"),
     ("3", "skybox", "implemented (scene: skybox)"),
     ("4", "bump mapping", "planned"),
     ("5", "normal mapping", "planned"),
@@ -299,10 +306,11 @@ fn run(cli: Cli) -> Result<()> {
             } else {
                 scenes
             };
-            let loaded = names
-                .iter()
-                .map(|n| load_scene_arg(n, allow_outside_assets))
-                .collect::<Result<Vec<_>>>()?;
+            let mut loaded = Vec::new();
+            for n in &names {
+                let (name, data) = load_scene_arg(n, allow_outside_assets)?;
+                loaded.extend(mappa::bench::with_capture_variants(&name, data));
+            }
             let gpu = GpuContext::new(adapter)?;
             let opts = BenchOptions {
                 frames: frames as usize,

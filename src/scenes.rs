@@ -46,6 +46,18 @@ pub const BUILTIN_SCENES: &[BuiltinScene] = &[
         assets: &[],
     },
     BuiltinScene {
+        name: "env-dynamic",
+        techniques: "dynamic cube map (SPEC 2c)",
+        toml: include_str!("../scenes/env-dynamic.toml"),
+        assets: &[],
+    },
+    BuiltinScene {
+        name: "mirror",
+        techniques: "planar mirror (SPEC 2d)",
+        toml: include_str!("../scenes/mirror.toml"),
+        assets: &[],
+    },
+    BuiltinScene {
         name: "env-sphere",
         techniques: "sphere mapping and matcap vs cube mapping (SPEC 2a)",
         toml: include_str!("../scenes/env-sphere.toml"),

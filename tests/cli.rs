@@ -427,3 +427,27 @@ fn sphere_mapping_needs_an_image_and_baking_needs_an_environment() {
         &["scene.toml:5:16", "0..=1"],
     );
 }
+
+#[test]
+fn mirrors_and_probes_reject_bad_settings() {
+    assert_render_fails(
+        &format!(
+            "{BASE}[[objects]]\nmesh = {{ kind = \"plane\" }}\nmirror = {{ normal = [0.0, 0.0, 0.0] }}\n"
+        ),
+        &["scene.toml:5:10", "objects[0].mirror", "non-zero"],
+    );
+    assert_render_fails(
+        &format!("{BASE}[[objects]]\nmesh = {{ kind = \"sphere\" }}\nprobe = {{ size = 64 }}\n"),
+        &[
+            "scene.toml:5:9",
+            "objects[0].probe",
+            "environment = \"cube\"",
+        ],
+    );
+    assert_render_fails(
+        &format!(
+            "{BASE}[materials.c]\nenvironment = \"cube\"\n[[objects]]\nmesh = {{ kind = \"sphere\" }}\nmaterial = \"c\"\nprobe = {{ refresh = \"sometimes\" }}\n"
+        ),
+        &["scene.toml:8:21", "sometimes", "every_frame"],
+    );
+}

@@ -119,6 +119,37 @@ fn time_frames(
     Ok(median_p95(&mut samples))
 }
 
+/// A scene and the variants that measure its captures' cost: with probes, the same scene
+/// refreshing one face per frame and with the probes off (one view); with mirrors, the
+/// same scene with the mirrors off.
+pub fn with_capture_variants(name: &str, data: SceneData) -> Vec<(String, SceneData)> {
+    use crate::techniques::dynamic_cube::RefreshPolicy;
+    let mut out = Vec::new();
+    if data.objects.iter().any(|o| o.probe.is_some()) {
+        let mut one_face = data.clone();
+        let mut off = data.clone();
+        for o in &mut one_face.objects {
+            if let Some(p) = &mut o.probe {
+                p.refresh = RefreshPolicy::OneFacePerFrame;
+            }
+        }
+        for o in &mut off.objects {
+            o.probe = None;
+        }
+        out.push((format!("{name} (probes: one face per frame)"), one_face));
+        out.push((format!("{name} (probes off)"), off));
+    }
+    if data.objects.iter().any(|o| o.mirror.is_some()) {
+        let mut off = data.clone();
+        for o in &mut off.objects {
+            o.mirror = None;
+        }
+        out.push((format!("{name} (mirror off)"), off));
+    }
+    out.insert(0, (name.to_string(), data));
+    out
+}
+
 /// Runs the floors, then every scene, and returns the report.
 pub fn run(
     gpu: &GpuContext,

@@ -221,6 +221,29 @@ impl GpuScene {
         crate::gpu::readback_texture_layer(gpu, &p.cube.texture, face.layer(), size, size)
     }
 
+    /// One line per capture: probe face renders and mirror renders/reuses so far.
+    pub fn capture_report(&self) -> Vec<String> {
+        let name = |i: usize| self.data.objects[i].name.clone();
+        let probes = self.probes.iter().map(|p| {
+            format!(
+                "probe {:?}: {} face renders in {} frames ({:?})",
+                name(p.object),
+                p.cube.state.faces_rendered,
+                p.cube.state.frame,
+                p.cube.settings.refresh
+            )
+        });
+        let mirrors = self.mirrors.iter().map(|m| {
+            format!(
+                "mirror {:?}: {} renders, {} reuses",
+                name(m.object),
+                m.stats.renders,
+                m.stats.reuses
+            )
+        });
+        probes.chain(mirrors).collect()
+    }
+
     /// Renders and reuses of the mirror on `object`.
     pub fn mirror_stats(&self, object: usize) -> Option<MirrorStats> {
         self.mirror(object).map(|m| m.stats)

@@ -521,6 +521,9 @@ pub struct ObjectDesc {
     /// Spin, degrees per second about X, Y, Z (animations).
     #[serde(default)]
     pub spin: [f32; 3],
+    /// Orbit about the world's vertical axis through the origin, degrees per second.
+    #[serde(default)]
+    pub orbit: f32,
     /// Make this object a dynamic cube-map probe (its material must use `environment = "cube"`).
     #[serde(default)]
     pub probe: Option<Spanned<ProbeDesc>>,

@@ -141,6 +141,8 @@ pub struct ObjectData {
     pub scale: Vec3,
     /// Spin in degrees per second about X, Y, Z.
     pub spin: Vec3,
+    /// Orbit about the world Y axis through the origin, degrees per second.
+    pub orbit: f32,
     /// A dynamic cube map rendered from this object's centre (SPEC §2c).
     pub probe: Option<ProbeSettings>,
     /// This object is a planar mirror (SPEC §2d).
@@ -178,7 +180,9 @@ impl ObjectData {
             s.y.to_radians(),
             s.z.to_radians(),
         );
-        Mat4::from_scale_rotation_translation(self.scale, self.rotation * spin, self.position)
+        let orbit = Mat4::from_rotation_y((self.orbit * t).to_radians());
+        orbit
+            * Mat4::from_scale_rotation_translation(self.scale, self.rotation * spin, self.position)
     }
 }
 
@@ -237,6 +241,7 @@ impl SceneData {
             rotation: Quat::IDENTITY,
             scale: Vec3::ONE,
             spin: Vec3::ZERO,
+            orbit: 0.0,
             probe: None,
             mirror: None,
         });
@@ -464,7 +469,14 @@ fn build(file: SceneFile, loc: &Locator, root: &AssetRoot) -> Result<SceneData> 
             loc,
             o.span(),
             &format!("objects[{i}] transform"),
-            &[d.position, d.rotation, d.scale, d.spin].concat(),
+            &[
+                d.position.as_slice(),
+                &d.rotation,
+                &d.scale,
+                &d.spin,
+                &[d.orbit],
+            ]
+            .concat(),
         )?;
         let r = d.rotation.map(f32::to_radians);
         let probe = match &d.probe {
@@ -489,6 +501,7 @@ fn build(file: SceneFile, loc: &Locator, root: &AssetRoot) -> Result<SceneData> 
             rotation: Quat::from_euler(EulerRot::XYZ, r[0], r[1], r[2]),
             scale: Vec3::from(d.scale),
             spin: Vec3::from(d.spin),
+            orbit: d.orbit,
             probe,
             mirror,
         });
