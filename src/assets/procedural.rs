@@ -85,6 +85,32 @@ pub fn bricks(size: u32, rows: u32, brick: [f32; 3], mortar_color: [f32; 3], mor
     })
 }
 
+/// Height field of running-bond bricks (linear, red = height): brick faces at 1 with a
+/// bevel that falls to the mortar at 0, the same layout as [`bricks`].
+pub fn bricks_height(size: u32, rows: u32, mortar: f32) -> Image {
+    let rows = rows.max(1);
+    Image::from_fn(size, size, ColorSpace::Linear, |x, y| {
+        let fy = y as f32 / size as f32 * rows as f32;
+        let row = fy.floor() as i32;
+        let shift = if row % 2 == 0 { 0.0 } else { 0.5 };
+        let fx = x as f32 / size as f32 * (rows as f32 / 2.0) + shift;
+        let (lx, ly) = (fx - fx.floor(), fy - fy.floor());
+        let edge = ly.min(1.0 - ly).min((lx.min(1.0 - lx)) * 2.0);
+        let bevel = 0.12;
+        let h = ((edge - mortar * 0.5) / bevel).clamp(0.0, 1.0);
+        let h = h * h * (3.0 - 2.0 * h);
+        [h, h, h, 1.0]
+    })
+}
+
+/// Tiling fractal-noise height field (linear, red = height in 0..1).
+pub fn fbm_height(size: u32, cells: u32, octaves: u32, seed: u32) -> Image {
+    Image::from_fn(size, size, ColorSpace::Linear, |x, y| {
+        let h = fbm(x as f32 / size as f32, y as f32 / size as f32, cells, octaves, seed);
+        [h, h, h, 1.0]
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -193,60 +193,103 @@ impl GpuTexture {
         sampler: &SamplerOptions,
         label: &str,
     ) -> Result<Self> {
+        Self::upload(gpu, &[image], sampler, label, wgpu::TextureViewDimension::D2)
+    }
+
+    /// A 2D texture array of `layers` (all of one size and pixel type), viewed as
+    /// `D2Array`, with one sampler.
+    pub fn new_array(
+        gpu: &GpuContext,
+        layers: &[&Image],
+        sampler: &SamplerOptions,
+        label: &str,
+    ) -> Result<Self> {
+        Self::upload(gpu, layers, sampler, label, wgpu::TextureViewDimension::D2Array)
+    }
+
+    fn upload(
+        gpu: &GpuContext,
+        layers: &[&Image],
+        sampler: &SamplerOptions,
+        label: &str,
+        dimension: wgpu::TextureViewDimension,
+    ) -> Result<Self> {
         sampler
             .validate()
             .map_err(|m| Error::InvalidArgument(format!("texture {label}: {m}")))?;
+        let first = layers
+            .first()
+            .ok_or_else(|| Error::InvalidArgument(format!("texture {label} has no layers")))?;
         let max = gpu.max_texture_side();
-        if image.width == 0 || image.height == 0 || image.width > max || image.height > max {
+        if first.width == 0 || first.height == 0 || first.width > max || first.height > max {
             return Err(Error::InvalidArgument(format!(
                 "texture {label} is {}x{}; this GPU accepts 1..={max} per side",
-                image.width, image.height
+                first.width, first.height
             )));
         }
-        let levels = if sampler.mipmaps {
-            generate_mip_chain(image)
-        } else {
-            vec![image.clone()]
-        };
-        let format = texture_format(image);
+        let format = texture_format(first);
+        if layers.iter().any(|l| {
+            (l.width, l.height) != (first.width, first.height) || texture_format(l) != format
+        }) {
+            return Err(Error::InvalidArgument(format!(
+                "texture array {label}: layers differ in size or pixel type"
+            )));
+        }
+        let chains: Vec<Vec<Image>> = layers
+            .iter()
+            .map(|l| {
+                if sampler.mipmaps {
+                    generate_mip_chain(l)
+                } else {
+                    vec![(*l).clone()]
+                }
+            })
+            .collect();
         let texture = gpu.device.create_texture(&wgpu::TextureDescriptor {
             label: Some(label),
             size: wgpu::Extent3d {
-                width: image.width,
-                height: image.height,
-                depth_or_array_layers: 1,
+                width: first.width,
+                height: first.height,
+                depth_or_array_layers: layers.len() as u32,
             },
-            mip_level_count: levels.len() as u32,
+            mip_level_count: chains[0].len() as u32,
             sample_count: 1,
             dimension: wgpu::TextureDimension::D2,
             format,
             usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
             view_formats: &[],
         });
-        for (mip, level) in levels.iter().enumerate() {
-            let (bytes, texel_size) = level_bytes(level);
-            gpu.queue.write_texture(
-                wgpu::TexelCopyTextureInfo {
-                    texture: &texture,
-                    mip_level: mip as u32,
-                    origin: wgpu::Origin3d::ZERO,
-                    aspect: wgpu::TextureAspect::All,
-                },
-                &bytes,
-                wgpu::TexelCopyBufferLayout {
-                    offset: 0,
-                    bytes_per_row: Some(level.width * texel_size),
-                    rows_per_image: Some(level.height),
-                },
-                wgpu::Extent3d {
-                    width: level.width,
-                    height: level.height,
-                    depth_or_array_layers: 1,
-                },
-            );
+        for (layer, chain) in chains.iter().enumerate() {
+            for (mip, level) in chain.iter().enumerate() {
+                let (bytes, texel_size) = level_bytes(level);
+                gpu.queue.write_texture(
+                    wgpu::TexelCopyTextureInfo {
+                        texture: &texture,
+                        mip_level: mip as u32,
+                        origin: wgpu::Origin3d {
+                            x: 0,
+                            y: 0,
+                            z: layer as u32,
+                        },
+                        aspect: wgpu::TextureAspect::All,
+                    },
+                    &bytes,
+                    wgpu::TexelCopyBufferLayout {
+                        offset: 0,
+                        bytes_per_row: Some(level.width * texel_size),
+                        rows_per_image: Some(level.height),
+                    },
+                    wgpu::Extent3d {
+                        width: level.width,
+                        height: level.height,
+                        depth_or_array_layers: 1,
+                    },
+                );
+            }
         }
         let view = texture.create_view(&wgpu::TextureViewDescriptor {
             label: Some(label),
+            dimension: Some(dimension),
             ..Default::default()
         });
         let sampler = gpu.device.create_sampler(&sampler.descriptor(label));

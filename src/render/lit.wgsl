@@ -1,6 +1,18 @@
-// Lit surfaces: the lecture's Phong lighting model with the Blinn half vector, plus
-// environment reflections. CPU twin: `mappa::math::blinn_phong`.
-// Prepended by the renderer: render/frame.wgsl, techniques/environment/environment.wgsl.
+// Lit surfaces: the lecture's Phong lighting model with the Blinn half vector, environment
+// reflections, and surface detail (splatting, bump, normal and displacement mapping).
+// CPU twins: `mappa::math::blinn_phong` and the technique modules.
+// Prepended by the renderer: render/frame.wgsl, techniques/environment/environment.wgsl,
+// techniques/bump/bump.wgsl, techniques/normal_map/normal_map.wgsl,
+// techniques/displacement/displacement.wgsl, techniques/splatting/splatting.wgsl.
+
+// Bits of Material.flags.x (mirror `render::detail_flags`).
+const FLAG_BUMP: u32 = 1u;
+const FLAG_NORMAL_TANGENT: u32 = 2u;
+const FLAG_NORMAL_OBJECT: u32 = 4u;
+const FLAG_TWO_CHANNEL: u32 = 8u;
+const FLAG_DISPLACE: u32 = 16u;
+const FLAG_SPLAT: u32 = 32u;
+const FLAG_HEIGHT_BLEND: u32 = 64u;
 
 struct Object {
     model: mat4x4f,
@@ -17,6 +29,14 @@ struct Material {
     // x: environment mode (0 none, 1 cube, 2 sphere map, 3 matcap, 4 planar mirror);
     // y: reflectivity k (c = mix(lit, environment, k)).
     env: vec4f,
+    // x: bump strength; y: displacement scale; z: displacement bias.
+    detail: vec4f,
+    // x: FLAG_* bits.
+    flags: vec4u,
+    // Tiling of the four splat layers.
+    splat_tiling: vec4f,
+    // xy: one height-map texel in UV units.
+    texel: vec4f,
 };
 
 @group(1) @binding(0) var<storage, read> objects: array<Object>;
@@ -28,6 +48,14 @@ struct Material {
 // Sphere map / matcap image, or the planar mirror's reflection image.
 @group(2) @binding(5) var env_image: texture_2d<f32>;
 @group(2) @binding(6) var env_image_sampler: sampler;
+@group(2) @binding(7) var height_map: texture_2d<f32>;
+@group(2) @binding(8) var height_sampler: sampler;
+@group(2) @binding(9) var normal_map: texture_2d<f32>;
+@group(2) @binding(10) var normal_sampler: sampler;
+@group(2) @binding(11) var splat_control: texture_2d<f32>;
+@group(2) @binding(12) var splat_control_sampler: sampler;
+@group(2) @binding(13) var splat_layers: texture_2d_array<f32>;
+@group(2) @binding(14) var splat_layers_sampler: sampler;
 
 struct VertexIn {
     @location(0) position: vec3f,
@@ -42,18 +70,39 @@ struct VertexOut {
     @location(1) normal: vec3f,
     @location(2) uv: vec2f,
     @location(3) clip_pos: vec4f,
+    // The position before displacement (surface derivatives for recomputed normals).
+    @location(4) base_world_pos: vec3f,
+    @location(5) tangent: vec4f,
+    // The mesh's own UVs (splat control map).
+    @location(6) mesh_uv: vec2f,
+    @location(7) @interpolate(flat) object: u32,
 };
+
+fn height_at(uv: vec2f) -> f32 {
+    return textureSampleLevel(height_map, height_sampler, uv, 0.0).r;
+}
 
 @vertex
 fn vs_main(in: VertexIn, @builtin(instance_index) object: u32) -> VertexOut {
     let o = objects[object];
-    let world = o.model * vec4f(in.position, 1.0);
+    let uv = in.uv * material.params.xy;
+    var position = in.position;
+    // P_new = P_old + h N, h = scale * height + bias (explicit LOD in the vertex stage).
+    if (material.flags.x & FLAG_DISPLACE) != 0u {
+        let h = material.detail.y * height_at(uv) + material.detail.z;
+        position += h * normalize(in.normal);
+    }
+    let world = o.model * vec4f(position, 1.0);
     var out: VertexOut;
     out.clip = frame.view_proj * world;
     out.world_pos = world.xyz;
+    out.base_world_pos = (o.model * vec4f(in.position, 1.0)).xyz;
     out.normal = (o.normal * vec4f(in.normal, 0.0)).xyz;
-    out.uv = in.uv * material.params.xy;
+    out.tangent = vec4f((o.model * vec4f(in.tangent.xyz, 0.0)).xyz, in.tangent.w);
+    out.uv = uv;
+    out.mesh_uv = in.uv;
     out.clip_pos = out.clip;
+    out.object = object;
     return out;
 }
 
@@ -110,14 +159,65 @@ fn environment(mode: u32, n: vec3f, p: vec3f, clip_pos: vec4f) -> vec3f {
     }
 }
 
+// The shading normal: the interpolated normal, perturbed by displacement (recomputed from
+// the height field), bump mapping and/or the normal map, in that order.
+fn detail_normal(in: VertexOut, derivatives: array<vec3f, 2>) -> vec3f {
+    let flags = material.flags.x;
+    var n = normalize(in.normal);
+    let t = normalize(in.tangent.xyz - n * dot(n, in.tangent.xyz));
+    let b = in.tangent.w * cross(n, t);
+    let du = vec2f(material.texel.x, 0.0);
+    let dv = vec2f(0.0, material.texel.y);
+    if (flags & FLAG_DISPLACE) != 0u {
+        // h_u, h_v per unit of u and v, by central differences.
+        let s = material.detail.y;
+        let h_u = s * (height_at(in.uv + du) - height_at(in.uv - du)) / (2.0 * du.x);
+        let h_v = s * (height_at(in.uv + dv) - height_at(in.uv - dv)) / (2.0 * dv.y);
+        n = displaced_normal(n, derivatives[0], derivatives[1], h_u, h_v);
+    }
+    if (flags & FLAG_BUMP) != 0u {
+        // b_u, b_v: central differences in texel space times the strength.
+        let k = material.detail.x * 0.5;
+        let b_u = k * (height_at(in.uv + du) - height_at(in.uv - du));
+        let b_v = k * (height_at(in.uv + dv) - height_at(in.uv - dv));
+        n = bump_normal(n, t, b, b_u, b_v);
+    }
+    let two = (flags & FLAG_TWO_CHANNEL) != 0u;
+    if (flags & FLAG_NORMAL_TANGENT) != 0u {
+        let m = decode_normal(textureSample(normal_map, normal_sampler, in.uv).rgb, two);
+        n = tangent_to_world(m, t, b, n);
+    } else if (flags & FLAG_NORMAL_OBJECT) != 0u {
+        let m = decode_normal(textureSample(normal_map, normal_sampler, in.uv).rgb, two);
+        n = normalize((objects[in.object].normal * vec4f(m, 0.0)).xyz);
+    }
+    return n;
+}
+
+// The surface colour: the base texture, or the splatted layers.
+fn surface_color(in: VertexOut) -> vec4f {
+    if (material.flags.x & FLAG_SPLAT) != 0u {
+        let w0 = textureSample(splat_control, splat_control_sampler, in.mesh_uv);
+        let k = material.splat_tiling;
+        let l0 = textureSample(splat_layers, splat_layers_sampler, in.mesh_uv * k.x, 0);
+        let l1 = textureSample(splat_layers, splat_layers_sampler, in.mesh_uv * k.y, 1);
+        let l2 = textureSample(splat_layers, splat_layers_sampler, in.mesh_uv * k.z, 2);
+        let l3 = textureSample(splat_layers, splat_layers_sampler, in.mesh_uv * k.w, 3);
+        let blend = (material.flags.x & FLAG_HEIGHT_BLEND) != 0u;
+        let w = splat_weights(w0, vec4f(l0.a, l1.a, l2.a, l3.a), blend);
+        let c = l0.rgb * w.x + l1.rgb * w.y + l2.rgb * w.z + l3.rgb * w.w;
+        return vec4f(c, 1.0) * material.base_color;
+    }
+    return textureSample(base_texture, base_sampler, in.uv) * material.base_color;
+}
+
 @fragment
 fn fs_main(in: VertexOut, @builtin(front_facing) front: bool) -> @location(0) vec4f {
     if dot(frame.clip_plane.xyz, in.world_pos) + frame.clip_plane.w < 0.0 {
         discard;
     }
-    let texel = textureSample(base_texture, base_sampler, in.uv);
-    let base = texel * material.base_color;
-    var n = normalize(in.normal);
+    let derivatives = surface_derivatives(in.base_world_pos, in.uv);
+    let base = surface_color(in);
+    var n = detail_normal(in, derivatives);
     if !front {
         n = -n;
     }

@@ -143,6 +143,10 @@ pub struct Renderer {
     skybox: SkyboxRenderer,
     white: GpuTexture,
     black_cube: GpuCubeTexture,
+    /// Stand-ins bound when a material has no height map, normal map or splat layers.
+    zero_height: GpuTexture,
+    flat_normal: GpuTexture,
+    no_layers: GpuTexture,
 }
 
 /// A scene uploaded to the GPU.
@@ -152,6 +156,7 @@ pub struct GpuScene {
     meshes: Vec<GpuMesh>,
     materials: Vec<GpuMaterial>,
     textures: Vec<GpuTexture>,
+    layer_arrays: Vec<Option<GpuTexture>>,
     environment: Option<GpuCubeTexture>,
     sky_group: Option<wgpu::BindGroup>,
     main_view: SceneView,
@@ -284,6 +289,31 @@ impl SceneView {
     }
 }
 
+/// Per-material GPU inputs that are not plain scene textures.
+struct DetailInputs<'a> {
+    /// The material's splat layers as one texture array.
+    layers: Option<&'a GpuTexture>,
+    /// Its height map's size (texel spacing of the central differences).
+    height_size: Option<(u32, u32)>,
+}
+
+/// The detail inputs of material `mi`.
+fn detail_inputs<'a>(
+    data: &SceneData,
+    layer_arrays: &'a [Option<GpuTexture>],
+    mi: usize,
+) -> DetailInputs<'a> {
+    DetailInputs {
+        layers: layer_arrays.get(mi).and_then(Option::as_ref),
+        height_size: data.materials.get(mi).and_then(|m| {
+            m.detail
+                .height_map
+                .and_then(|i| data.textures.get(i))
+                .map(|t| (t.image.width, t.image.height))
+        }),
+    }
+}
+
 /// How one pass draws the scene.
 struct DrawSpec<'a> {
     frame_group: &'a wgpu::BindGroup,
@@ -328,6 +358,12 @@ impl Renderer {
         let black_cube = CubeImage::from_faces(std::array::from_fn(|_| black.clone()))
             .map_err(Error::InvalidArgument)?;
         let black_cube = GpuCubeTexture::new(gpu, &black_cube, "black cube (no environment)")?;
+        let nearest = SamplerOptions::nearest_exact();
+        let zero = Image::from_rgba8(1, 1, vec![0, 0, 0, 255], ColorSpace::Linear);
+        let zero_height = GpuTexture::new(gpu, &zero, &nearest, "zero height map")?;
+        let flat = Image::from_rgba8(1, 1, vec![128, 128, 255, 255], ColorSpace::Linear);
+        let flat_normal = GpuTexture::new(gpu, &flat, &nearest, "flat normal map")?;
+        let no_layers = GpuTexture::new_array(gpu, &[&white_image], &nearest, "no splat layers")?;
         gpu.check_validation()?;
         Ok(Renderer {
             gpu: gpu.clone(),
@@ -338,6 +374,9 @@ impl Renderer {
             skybox,
             white,
             black_cube,
+            zero_height,
+            flat_normal,
+            no_layers,
         })
     }
 
@@ -389,10 +428,29 @@ impl Renderer {
                 .unwrap_or(&self.white);
             (&t.view, &t.sampler)
         };
+        // One texture array per splatting material (its four layers).
+        let layer_arrays = data
+            .materials
+            .iter()
+            .map(|m| match m.detail.splat {
+                Some(sp) => {
+                    let images: Vec<&Image> =
+                        sp.layers.iter().map(|&i| &data.textures[i].image).collect();
+                    let sampler = data.textures[sp.layers[0]].sampler;
+                    let label = format!("{} splat layers", m.name);
+                    GpuTexture::new_array(gpu, &images, &sampler, &label).map(Some)
+                }
+                None => Ok(None),
+            })
+            .collect::<Result<Vec<_>>>()?;
         let mut materials = data
             .materials
             .iter()
-            .map(|m| self.material(m, &textures, env_cube, env_image(m)))
+            .enumerate()
+            .map(|(mi, m)| {
+                let inputs = detail_inputs(&data, &layer_arrays, mi);
+                self.material(m, &textures, env_cube, env_image(m), &inputs)
+            })
             .collect::<Vec<_>>();
         let mut object_materials: Vec<usize> = data.objects.iter().map(|o| o.material).collect();
         let mut probes = Vec::new();
@@ -408,6 +466,7 @@ impl Renderer {
                     &textures,
                     (&cube.cube_view, &cube.sampler),
                     env_image(m),
+                    &detail_inputs(&data, &layer_arrays, o.material),
                 ));
                 object_materials[i] = materials.len() - 1;
                 let views = CubeFace::ALL
@@ -435,6 +494,7 @@ impl Renderer {
                     &textures,
                     env_cube,
                     (&target.view, &target.sampler),
+                    &detail_inputs(&data, &layer_arrays, o.material),
                 ));
                 object_materials[i] = materials.len() - 1;
                 mirrors.push(Mirror {
@@ -484,6 +544,7 @@ impl Renderer {
             meshes,
             materials,
             textures,
+            layer_arrays,
             environment,
             sky_group,
             main_view,
@@ -503,13 +564,25 @@ impl Renderer {
         textures: &[GpuTexture],
         env_cube: (&wgpu::TextureView, &wgpu::Sampler),
         env_image: (&wgpu::TextureView, &wgpu::Sampler),
+        inputs: &DetailInputs,
     ) -> GpuMaterial {
         let gpu = &self.gpu;
         let texture = m
             .texture
             .and_then(|i| textures.get(i))
             .unwrap_or(&self.white);
-        let uniform = MaterialUniform::from(m);
+        let d = &m.detail;
+        let height = d.height_map.and_then(|i| textures.get(i)).unwrap_or(&self.zero_height);
+        let normal = d
+            .normal_map
+            .and_then(|n| textures.get(n.texture))
+            .unwrap_or(&self.flat_normal);
+        let control = d
+            .splat
+            .and_then(|sp| textures.get(sp.control))
+            .unwrap_or(&self.white);
+        let layers = inputs.layers.unwrap_or(&self.no_layers);
+        let uniform = MaterialUniform::new(m, inputs.height_size);
         let buffer = gpu
             .device
             .create_buffer_init(&wgpu::util::BufferInitDescriptor {
@@ -548,6 +621,38 @@ impl Renderer {
                 wgpu::BindGroupEntry {
                     binding: 6,
                     resource: wgpu::BindingResource::Sampler(env_image.1),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 7,
+                    resource: wgpu::BindingResource::TextureView(&height.view),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 8,
+                    resource: wgpu::BindingResource::Sampler(&height.sampler),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 9,
+                    resource: wgpu::BindingResource::TextureView(&normal.view),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 10,
+                    resource: wgpu::BindingResource::Sampler(&normal.sampler),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 11,
+                    resource: wgpu::BindingResource::TextureView(&control.view),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 12,
+                    resource: wgpu::BindingResource::Sampler(&control.sampler),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 13,
+                    resource: wgpu::BindingResource::TextureView(&layers.view),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 14,
+                    resource: wgpu::BindingResource::Sampler(&layers.sampler),
                 },
             ],
         });
@@ -739,6 +844,7 @@ impl Renderer {
             &scene.textures,
             (&env_cube.view, &env_cube.sampler),
             (&target.view, &target.sampler),
+            &detail_inputs(&scene.data, &scene.layer_arrays, object.material),
         );
         let m = &mut scene.mirrors[mi];
         scene.materials[m.material] = group;
@@ -931,7 +1037,8 @@ impl Layouts {
             label: Some("objects layout"),
             entries: &[wgpu::BindGroupLayoutEntry {
                 binding: 0,
-                visibility: wgpu::ShaderStages::VERTEX,
+                // The fragment stage reads the normal matrix (object-space normal maps).
+                visibility: wgpu::ShaderStages::VERTEX | wgpu::ShaderStages::FRAGMENT,
                 ty: wgpu::BindingType::Buffer {
                     ty: wgpu::BufferBindingType::Storage { read_only: true },
                     has_dynamic_offset: false,
@@ -950,6 +1057,21 @@ impl Layouts {
                 sampler(4),
                 texture(5, wgpu::TextureViewDimension::D2),
                 sampler(6),
+                // The height map is read by the vertex stage too (displacement).
+                wgpu::BindGroupLayoutEntry {
+                    visibility: wgpu::ShaderStages::VERTEX | wgpu::ShaderStages::FRAGMENT,
+                    ..texture(7, wgpu::TextureViewDimension::D2)
+                },
+                wgpu::BindGroupLayoutEntry {
+                    visibility: wgpu::ShaderStages::VERTEX | wgpu::ShaderStages::FRAGMENT,
+                    ..sampler(8)
+                },
+                texture(9, wgpu::TextureViewDimension::D2),
+                sampler(10),
+                texture(11, wgpu::TextureViewDimension::D2),
+                sampler(12),
+                texture(13, wgpu::TextureViewDimension::D2Array),
+                sampler(14),
             ],
         });
         Layouts {

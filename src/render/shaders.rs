@@ -6,6 +6,14 @@
 pub const FRAME_WGSL: &str = include_str!("frame.wgsl");
 /// Environment mapping formulas (reflection, sphere map, matcap).
 pub const ENVIRONMENT_WGSL: &str = include_str!("../techniques/environment/environment.wgsl");
+/// Bump mapping.
+pub const BUMP_WGSL: &str = include_str!("../techniques/bump/bump.wgsl");
+/// Normal mapping.
+pub const NORMAL_MAP_WGSL: &str = include_str!("../techniques/normal_map/normal_map.wgsl");
+/// Displacement mapping.
+pub const DISPLACEMENT_WGSL: &str = include_str!("../techniques/displacement/displacement.wgsl");
+/// Texture splatting.
+pub const SPLATTING_WGSL: &str = include_str!("../techniques/splatting/splatting.wgsl");
 /// Lit surfaces.
 pub const LIT_WGSL: &str = include_str!("lit.wgsl");
 /// The skybox.
@@ -13,9 +21,18 @@ pub const SKYBOX_WGSL: &str = include_str!("../techniques/skybox/skybox.wgsl");
 /// Benchmark floor passes (self-contained).
 pub const FLOOR_WGSL: &str = include_str!("../bench/floor.wgsl");
 
-/// The lit surface shader: frame + environment library + lit.
+/// The lit surface shader: frame + technique libraries + lit.
 pub fn surface_source() -> String {
-    [FRAME_WGSL, ENVIRONMENT_WGSL, LIT_WGSL].join("\n")
+    [
+        FRAME_WGSL,
+        ENVIRONMENT_WGSL,
+        BUMP_WGSL,
+        NORMAL_MAP_WGSL,
+        DISPLACEMENT_WGSL,
+        SPLATTING_WGSL,
+        LIT_WGSL,
+    ]
+    .join("\n")
 }
 
 /// The skybox shader: frame + skybox.

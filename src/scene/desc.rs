@@ -291,6 +291,53 @@ pub enum ProceduralDesc {
         #[serde(default)]
         layout: SphereLayoutDesc,
     },
+    /// Height field of running-bond bricks (linear): bricks 1 with bevelled edges,
+    /// mortar 0.
+    BricksHeight {
+        /// Side in texels.
+        #[serde(default = "default_tex_size")]
+        size: u32,
+        /// Brick rows.
+        #[serde(default = "default_cells")]
+        rows: u32,
+        /// Mortar width, fraction of a row.
+        #[serde(default = "default_mortar_width")]
+        mortar_width: f32,
+    },
+    /// Fractal noise height field (linear), for terrains and rock.
+    FbmHeight {
+        /// Side in texels.
+        #[serde(default = "default_tex_size")]
+        size: u32,
+        /// Cells of the coarsest octave.
+        #[serde(default = "default_fbm_cells")]
+        cells: u32,
+        /// Octaves.
+        #[serde(default = "default_octaves")]
+        octaves: u32,
+        /// Seed.
+        #[serde(default)]
+        seed: u32,
+    },
+    /// A tangent-space normal map baked from another (height) texture.
+    NormalFromHeight {
+        /// The height texture's name.
+        height: String,
+        /// Bump strength of the bake.
+        #[serde(default = "one")]
+        strength: f32,
+    },
+    /// A splat control map (sand, grass, rock, snow) from a height texture and its slope.
+    SplatControl {
+        /// The height texture's name.
+        height: String,
+        /// World size the height map spans.
+        #[serde(default = "default_extent")]
+        extent: f32,
+        /// World height of height value 1.
+        #[serde(default = "one")]
+        height_scale: f32,
+    },
     /// Fractal value noise between two colours.
     Noise {
         /// Side in texels.
@@ -320,6 +367,16 @@ pub enum SphereLayoutDesc {
     Sphere,
     /// View-space matcap.
     Matcap,
+}
+
+fn default_fbm_cells() -> u32 {
+    4
+}
+fn default_octaves() -> u32 {
+    5
+}
+fn default_extent() -> f32 {
+    10.0
 }
 
 fn default_tex_size() -> u32 {
@@ -369,6 +426,78 @@ pub struct MaterialDesc {
     /// Texture holding the sphere map / matcap image.
     #[serde(default)]
     pub env_image: Option<Spanned<String>>,
+    /// Height field (a linear texture, red channel) for `bump` and `displacement`.
+    #[serde(default)]
+    pub height_map: Option<Spanned<String>>,
+    /// Bump-mapping strength (0 = off); needs `height_map`.
+    #[serde(default = "default_bump")]
+    pub bump: Spanned<f32>,
+    /// Displacement `h = scale·height + bias` along the normal; needs `height_map`.
+    #[serde(default)]
+    pub displacement: Option<Spanned<DisplacementDesc>>,
+    /// Normal map (a linear texture).
+    #[serde(default)]
+    pub normal_map: Option<Spanned<String>>,
+    /// `"tangent"` (default) or `"object"`.
+    #[serde(default)]
+    pub normal_space: NormalSpaceDesc,
+    /// 3 (default) or 2 (z rebuilt from x and y).
+    #[serde(default = "default_channels")]
+    pub normal_channels: Spanned<u32>,
+    /// Texture splatting: four layers mixed by a control map.
+    #[serde(default)]
+    pub splat: Option<Spanned<SplatDesc>>,
+}
+
+fn default_bump() -> Spanned<f32> {
+    Spanned::new(0..0, 0.0)
+}
+
+fn default_channels() -> Spanned<u32> {
+    Spanned::new(0..0, 3)
+}
+
+/// `displacement = { scale, bias }`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DisplacementDesc {
+    /// World units per unit of height.
+    #[serde(default = "one")]
+    pub scale: f32,
+    /// Offset added to every displacement.
+    #[serde(default)]
+    pub bias: f32,
+}
+
+/// Space of a normal map.
+#[derive(Debug, Deserialize, Clone, Copy, PartialEq, Eq, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum NormalSpaceDesc {
+    /// Tangent space (TBN).
+    #[default]
+    Tangent,
+    /// Object space.
+    Object,
+}
+
+/// `splat = { control, layers, tiling, height_blend }`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SplatDesc {
+    /// Control (weights) texture, sampled with the mesh's own UVs.
+    pub control: Spanned<String>,
+    /// Exactly four colour textures of one size.
+    pub layers: Spanned<Vec<String>>,
+    /// UV tiling of each layer.
+    #[serde(default = "default_tiling")]
+    pub tiling: [f32; 4],
+    /// Height-based blending (layer alpha = height).
+    #[serde(default)]
+    pub height_blend: bool,
+}
+
+fn default_tiling() -> [f32; 4] {
+    [1.0; 4]
 }
 
 fn default_env_mapping() -> Spanned<EnvMappingDesc> {

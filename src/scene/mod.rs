@@ -82,6 +82,55 @@ pub struct EnvironmentData {
     pub skybox: bool,
 }
 
+/// Space of a normal map (SPEC §5).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum NormalSpace {
+    /// Re-oriented by the mesh's TBN frame.
+    Tangent,
+    /// In the object's frame.
+    Object,
+}
+
+/// A normal map on a material.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NormalMapData {
+    /// Index into [`SceneData::textures`].
+    pub texture: usize,
+    /// Tangent or object space.
+    pub space: NormalSpace,
+    /// Two channels (z rebuilt) instead of three.
+    pub two_channel: bool,
+}
+
+/// Texture splatting on a material (SPEC §1).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SplatData {
+    /// Control texture index.
+    pub control: usize,
+    /// The four layer texture indices (same size).
+    pub layers: [usize; 4],
+    /// Tiling of each layer.
+    pub tiling: [f32; 4],
+    /// Height-based blending with layer alpha as height.
+    pub height_blend: bool,
+}
+
+/// Surface detail of a material: one height field for bump mapping and displacement, a
+/// normal map, splatting (SPEC §1, 4, 5, 6).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct SurfaceDetail {
+    /// Height field texture index (red channel, linear).
+    pub height_map: Option<usize>,
+    /// Bump-mapping strength; 0 = off.
+    pub bump_strength: f32,
+    /// Displacement `(scale, bias)`; `None` = off.
+    pub displacement: Option<(f32, f32)>,
+    /// Normal map.
+    pub normal_map: Option<NormalMapData>,
+    /// Splatting.
+    pub splat: Option<SplatData>,
+}
+
 /// A material ready for upload.
 #[derive(Debug, Clone, PartialEq)]
 pub struct MaterialData {
@@ -105,6 +154,8 @@ pub struct MaterialData {
     pub reflectivity: f32,
     /// Index into [`SceneData::textures`] of the sphere map / matcap image.
     pub env_image: Option<usize>,
+    /// Bump, normal, displacement and splatting.
+    pub detail: SurfaceDetail,
 }
 
 impl Default for MaterialData {
@@ -120,6 +171,7 @@ impl Default for MaterialData {
             environment: EnvMapping::None,
             reflectivity: 0.0,
             env_image: None,
+            detail: SurfaceDetail::default(),
         }
     }
 }
@@ -406,17 +458,33 @@ fn build(file: SceneFile, loc: &Locator, root: &AssetRoot) -> Result<SceneData> 
         .map(|(i, l)| build_light(l, i, loc))
         .collect::<Result<Vec<_>>>()?;
 
+    // Textures derived from other textures (normal maps baked from heights, splat control
+    // maps) are built after the plain ones they read.
+    let derived = |t: &Spanned<TextureDesc>| {
+        matches!(
+            t.get_ref().procedural.as_ref().map(|p| p.get_ref()),
+            Some(ProceduralDesc::NormalFromHeight { .. } | ProceduralDesc::SplatControl { .. })
+        )
+    };
     let mut texture_names = Vec::new();
-    let mut texture_data = Vec::new();
-    for (name, t) in &textures {
-        texture_data.push(build_texture(name, t, loc, root, environment.as_ref())?);
-        texture_names.push(name.clone());
+    let mut texture_data: Vec<TextureData> = Vec::new();
+    for pass in [false, true] {
+        for (name, t) in textures.iter().filter(|(_, t)| derived(t) == pass) {
+            let sources = TextureSources {
+                environment: environment.as_ref(),
+                names: &texture_names,
+                built: &texture_data,
+            };
+            let built = build_texture(name, t, loc, root, &sources)?;
+            texture_data.push(built);
+            texture_names.push(name.clone());
+        }
     }
 
     let mut material_names = vec![String::new()];
     let mut material_data = vec![MaterialData::default()];
     for (name, m) in &materials {
-        material_data.push(build_material(name, m, &texture_names, loc)?);
+        material_data.push(build_material(name, m, &texture_names, &texture_data, loc)?);
         material_names.push(name.clone());
     }
 
@@ -708,12 +776,28 @@ fn build_light(l: &Spanned<LightDesc>, i: usize, loc: &Locator) -> Result<Light>
     })
 }
 
+/// What a procedural texture may be built from.
+struct TextureSources<'a> {
+    environment: Option<&'a EnvironmentData>,
+    names: &'a [String],
+    built: &'a [TextureData],
+}
+
+impl TextureSources<'_> {
+    fn image(&self, name: &str) -> Option<&Image> {
+        self.names
+            .iter()
+            .position(|n| n == name)
+            .map(|i| &self.built[i].image)
+    }
+}
+
 fn build_texture(
     name: &str,
     t: &Spanned<TextureDesc>,
     loc: &Locator,
     root: &AssetRoot,
-    environment: Option<&EnvironmentData>,
+    sources: &TextureSources,
 ) -> Result<TextureData> {
     let d = t.get_ref();
     let sampler = SamplerOptions {
@@ -738,7 +822,7 @@ fn build_texture(
             path.get_ref(),
             color_space,
         )?,
-        (None, Some(p)) => build_procedural(name, p, loc, environment)?,
+        (None, Some(p)) => build_procedural(name, p, loc, sources)?,
         _ => {
             return Err(loc.error(
                 t.span(),
@@ -757,13 +841,28 @@ fn build_procedural(
     name: &str,
     p: &Spanned<ProceduralDesc>,
     loc: &Locator,
-    environment: Option<&EnvironmentData>,
+    sources: &TextureSources,
 ) -> Result<Image> {
+    let source = |height: &str| {
+        sources.image(height).ok_or_else(|| {
+            loc.error(
+                p.span(),
+                format!(
+                    "textures.{name}.procedural.height: no plain texture named {height:?}; defined: {}",
+                    list(sources.names)
+                ),
+            )
+        })
+    };
     let size = match *p.get_ref() {
         ProceduralDesc::Checker { size, .. }
         | ProceduralDesc::Bricks { size, .. }
+        | ProceduralDesc::BricksHeight { size, .. }
+        | ProceduralDesc::FbmHeight { size, .. }
         | ProceduralDesc::Environment { size, .. }
         | ProceduralDesc::Noise { size, .. } => size,
+        ProceduralDesc::NormalFromHeight { ref height, .. }
+        | ProceduralDesc::SplatControl { ref height, .. } => source(height)?.width,
     };
     if !(1..=MAX_PROCEDURAL_SIDE).contains(&size) {
         return Err(loc.error(
@@ -789,8 +888,28 @@ fn build_procedural(
             a,
             b,
         } => procedural::noise(size, cells.clamp(1, size), seed, a, b),
+        ProceduralDesc::BricksHeight {
+            size,
+            rows,
+            mortar_width,
+        } => procedural::bricks_height(size, rows.min(size), mortar_width),
+        ProceduralDesc::FbmHeight {
+            size,
+            cells,
+            octaves,
+            seed,
+        } => procedural::fbm_height(size, cells.clamp(1, size), octaves.clamp(1, 12), seed),
+        ProceduralDesc::NormalFromHeight {
+            ref height,
+            strength,
+        } => crate::techniques::normal_map::bake_normal_map(source(height)?, strength),
+        ProceduralDesc::SplatControl {
+            ref height,
+            extent,
+            height_scale,
+        } => crate::techniques::splatting::control_from_terrain(source(height)?, extent, height_scale),
         ProceduralDesc::Environment { size, layout } => {
-            let env = environment.ok_or_else(|| {
+            let env = sources.environment.ok_or_else(|| {
                 loc.error(
                     p.span(),
                     format!("textures.{name}.procedural: kind \"environment\" needs an [environment] table"),
@@ -809,6 +928,7 @@ fn build_material(
     name: &str,
     m: &Spanned<MaterialDesc>,
     texture_names: &[String],
+    textures: &[TextureData],
     loc: &Locator,
 ) -> Result<MaterialData> {
     let d = m.get_ref();
@@ -860,6 +980,115 @@ fn build_material(
             format!("materials.{name}.environment: sphere and matcap mapping need `env_image`, a texture name"),
         ));
     }
+    let texture_ref = |t: &Spanned<String>, field: &str| {
+        texture_names.iter().position(|n| n == t.get_ref()).ok_or_else(|| {
+            loc.error(
+                t.span(),
+                format!(
+                    "materials.{name}.{field}: no texture named {:?}; defined: {}",
+                    t.get_ref(),
+                    list(texture_names)
+                ),
+            )
+        })
+    };
+    let height_map = d
+        .height_map
+        .as_ref()
+        .map(|t| texture_ref(t, "height_map"))
+        .transpose()?;
+    let bump_strength = *d.bump.get_ref();
+    if !bump_strength.is_finite() {
+        return Err(loc.error(d.bump.span(), format!("materials.{name}.bump: expected a finite number")));
+    }
+    if bump_strength != 0.0 && height_map.is_none() {
+        return Err(loc.error(d.bump.span(), format!("materials.{name}.bump: needs `height_map`")));
+    }
+    let displacement = match &d.displacement {
+        Some(disp) => {
+            let dd = disp.get_ref();
+            check_finite(loc, disp.span(), &format!("materials.{name}.displacement"), &[dd.scale, dd.bias])?;
+            if height_map.is_none() {
+                return Err(loc.error(disp.span(), format!("materials.{name}.displacement: needs `height_map`")));
+            }
+            Some((dd.scale, dd.bias))
+        }
+        None => None,
+    };
+    let channels = *d.normal_channels.get_ref();
+    if channels != 2 && channels != 3 {
+        return Err(loc.error(
+            d.normal_channels.span(),
+            format!("materials.{name}.normal_channels: expected 2 or 3, got {channels}"),
+        ));
+    }
+    let normal_map = match &d.normal_map {
+        Some(t) => Some(NormalMapData {
+            texture: texture_ref(t, "normal_map")?,
+            space: match d.normal_space {
+                desc::NormalSpaceDesc::Tangent => NormalSpace::Tangent,
+                desc::NormalSpaceDesc::Object => NormalSpace::Object,
+            },
+            two_channel: channels == 2,
+        }),
+        None => None,
+    };
+    let splat = match &d.splat {
+        Some(sp) => {
+            let sd = sp.get_ref();
+            let control = texture_ref(&sd.control, "splat.control")?;
+            if sd.layers.get_ref().len() != 4 {
+                return Err(loc.error(
+                    sd.layers.span(),
+                    format!(
+                        "materials.{name}.splat.layers: expected exactly 4 texture names, got {}",
+                        sd.layers.get_ref().len()
+                    ),
+                ));
+            }
+            let mut layers = [0usize; 4];
+            for (k, layer) in sd.layers.get_ref().iter().enumerate() {
+                layers[k] = texture_names.iter().position(|n| n == layer).ok_or_else(|| {
+                    loc.error(
+                        sd.layers.span(),
+                        format!(
+                            "materials.{name}.splat.layers[{k}]: no texture named {layer:?}; defined: {}",
+                            list(texture_names)
+                        ),
+                    )
+                })?;
+            }
+            let first = &textures[layers[0]].image;
+            for (k, &l) in layers.iter().enumerate() {
+                let img = &textures[l].image;
+                let same_kind = std::mem::discriminant(&img.pixels) == std::mem::discriminant(&first.pixels)
+                    && img.color_space == first.color_space;
+                if (img.width, img.height) != (first.width, first.height) || !same_kind {
+                    return Err(loc.error(
+                        sd.layers.span(),
+                        format!(
+                            "materials.{name}.splat.layers: layers must share one size and pixel type; \
+                             {} is {}x{} but {} is {}x{}",
+                            sd.layers.get_ref()[0],
+                            first.width,
+                            first.height,
+                            sd.layers.get_ref()[k],
+                            img.width,
+                            img.height
+                        ),
+                    ));
+                }
+            }
+            check_finite(loc, sp.span(), &format!("materials.{name}.splat.tiling"), &sd.tiling)?;
+            Some(SplatData {
+                control,
+                layers,
+                tiling: sd.tiling,
+                height_blend: sd.height_blend,
+            })
+        }
+        None => None,
+    };
     let reflectivity = *d.reflectivity.get_ref();
     if !(0.0..=1.0).contains(&reflectivity) {
         return Err(loc.error(
@@ -895,6 +1124,13 @@ fn build_material(
             reflectivity
         },
         env_image,
+        detail: SurfaceDetail {
+            height_map,
+            bump_strength,
+            displacement,
+            normal_map,
+            splat,
+        },
     })
 }
 

@@ -3,7 +3,11 @@
 //! Each module states its formula and limits, holds the CPU reference, and plugs into a
 //! [`crate::render::FrameStage`].
 
+pub mod bump;
+pub mod displacement;
 pub mod dynamic_cube;
 pub mod environment;
 pub mod mirror;
+pub mod normal_map;
 pub mod skybox;
+pub mod splatting;

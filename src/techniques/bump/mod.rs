@@ -1,0 +1,72 @@
+//! Bump mapping (SPEC §4): a height field `b(u, v)` over the surface perturbs the normal
+//! per pixel, the geometry stays as it is (the silhouette does not change):
+//!
+//! `n' = normalize(n - b_v (n × p_u) + b_u (n × p_v))`
+//!
+//! with `p_u`, `p_v` the surface derivatives (tangent and bitangent of the mesh's tangent
+//! frame) and `b_u`, `b_v` the height derivatives, taken by central differences in texel
+//! space and scaled by a user `strength`: `b_u = strength·(h[x+1] - h[x-1])/2`.
+//!
+//! On the plane z = 0 with `n = ẑ`, `p_u = x̂`, `p_v = ŷ` this gives `n' ∝ (-b_u, -b_v, 1)`.
+//! WGSL twin: `bump_normal` in `bump.wgsl`.
+//!
+//! Limits: the lighting changes, not the outline nor self-shadowing; strong bumps look
+//! flat at grazing angles.
+
+use glam::Vec3;
+
+use crate::assets::Image;
+
+/// The slide's perturbed normal: `normalize(n - b_v (n × p_u) + b_u (n × p_v))`.
+pub fn bump_normal(n: Vec3, p_u: Vec3, p_v: Vec3, b_u: f32, b_v: f32) -> Vec3 {
+    (n - b_v * n.cross(p_u) + b_u * n.cross(p_v)).normalize_or(n)
+}
+
+/// Height (red channel, linear) at texel `(x, y)`, wrapping around the edges.
+pub fn height_at(height: &Image, x: i64, y: i64) -> f32 {
+    let (w, h) = (height.width as i64, height.height as i64);
+    height.texel_linear(x.rem_euclid(w) as u32, y.rem_euclid(h) as u32)[0]
+}
+
+/// `(b_u, b_v)` at texel `(x, y)`: central differences of the height field in texel
+/// space (wrapping), times `strength`.
+pub fn height_gradient(height: &Image, x: u32, y: u32, strength: f32) -> (f32, f32) {
+    let (x, y) = (x as i64, y as i64);
+    let b_u = (height_at(height, x + 1, y) - height_at(height, x - 1, y)) * 0.5;
+    let b_v = (height_at(height, x, y + 1) - height_at(height, x, y - 1)) * 0.5;
+    (b_u * strength, b_v * strength)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::assets::ColorSpace;
+
+    #[test]
+    fn plane_ramp_tilts_the_normal_as_the_slide_says() {
+        let (b_u, b_v) = (0.3, -0.2);
+        let n = bump_normal(Vec3::Z, Vec3::X, Vec3::Y, b_u, b_v);
+        let expected = Vec3::new(-b_u, -b_v, 1.0).normalize();
+        assert!((n - expected).length() < 1e-6, "{n} vs {expected}");
+    }
+
+    #[test]
+    fn constant_height_leaves_the_normal_alone() {
+        let flat = Image::from_fn(8, 8, ColorSpace::Linear, |_, _| [0.4, 0.4, 0.4, 1.0]);
+        let (b_u, b_v) = height_gradient(&flat, 3, 3, 10.0);
+        assert_eq!((b_u, b_v), (0.0, 0.0));
+        assert_eq!(bump_normal(Vec3::Y, Vec3::X, Vec3::Z, b_u, b_v), Vec3::Y);
+    }
+
+    #[test]
+    fn central_differences_of_a_ramp() {
+        // h = x / 16 along u: the difference over two texels is 2/16, halved.
+        let ramp = Image::from_fn(16, 4, ColorSpace::Linear, |x, _| {
+            let v = x as f32 / 16.0;
+            [v, v, v, 1.0]
+        });
+        let (b_u, b_v) = height_gradient(&ramp, 5, 1, 2.0);
+        assert!((b_u - 2.0 / 16.0).abs() < 0.01, "{b_u}");
+        assert_eq!(b_v, 0.0);
+    }
+}
