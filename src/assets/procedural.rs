@@ -106,7 +106,13 @@ pub fn bricks_height(size: u32, rows: u32, mortar: f32) -> Image {
 /// Tiling fractal-noise height field (linear, red = height in 0..1).
 pub fn fbm_height(size: u32, cells: u32, octaves: u32, seed: u32) -> Image {
     Image::from_fn(size, size, ColorSpace::Linear, |x, y| {
-        let h = fbm(x as f32 / size as f32, y as f32 / size as f32, cells, octaves, seed);
+        let h = fbm(
+            x as f32 / size as f32,
+            y as f32 / size as f32,
+            cells,
+            octaves,
+            seed,
+        );
         [h, h, h, 1.0]
     })
 }

@@ -193,7 +193,13 @@ impl GpuTexture {
         sampler: &SamplerOptions,
         label: &str,
     ) -> Result<Self> {
-        Self::upload(gpu, &[image], sampler, label, wgpu::TextureViewDimension::D2)
+        Self::upload(
+            gpu,
+            &[image],
+            sampler,
+            label,
+            wgpu::TextureViewDimension::D2,
+        )
     }
 
     /// A 2D texture array of `layers` (all of one size and pixel type), viewed as
@@ -204,7 +210,13 @@ impl GpuTexture {
         sampler: &SamplerOptions,
         label: &str,
     ) -> Result<Self> {
-        Self::upload(gpu, layers, sampler, label, wgpu::TextureViewDimension::D2Array)
+        Self::upload(
+            gpu,
+            layers,
+            sampler,
+            label,
+            wgpu::TextureViewDimension::D2Array,
+        )
     }
 
     fn upload(

@@ -572,7 +572,10 @@ impl Renderer {
             .and_then(|i| textures.get(i))
             .unwrap_or(&self.white);
         let d = &m.detail;
-        let height = d.height_map.and_then(|i| textures.get(i)).unwrap_or(&self.zero_height);
+        let height = d
+            .height_map
+            .and_then(|i| textures.get(i))
+            .unwrap_or(&self.zero_height);
         let normal = d
             .normal_map
             .and_then(|n| textures.get(n.texture))

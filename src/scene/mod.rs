@@ -907,7 +907,11 @@ fn build_procedural(
             ref height,
             extent,
             height_scale,
-        } => crate::techniques::splatting::control_from_terrain(source(height)?, extent, height_scale),
+        } => crate::techniques::splatting::control_from_terrain(
+            source(height)?,
+            extent,
+            height_scale,
+        ),
         ProceduralDesc::Environment { size, layout } => {
             let env = sources.environment.ok_or_else(|| {
                 loc.error(
@@ -981,16 +985,19 @@ fn build_material(
         ));
     }
     let texture_ref = |t: &Spanned<String>, field: &str| {
-        texture_names.iter().position(|n| n == t.get_ref()).ok_or_else(|| {
-            loc.error(
-                t.span(),
-                format!(
-                    "materials.{name}.{field}: no texture named {:?}; defined: {}",
-                    t.get_ref(),
-                    list(texture_names)
-                ),
-            )
-        })
+        texture_names
+            .iter()
+            .position(|n| n == t.get_ref())
+            .ok_or_else(|| {
+                loc.error(
+                    t.span(),
+                    format!(
+                        "materials.{name}.{field}: no texture named {:?}; defined: {}",
+                        t.get_ref(),
+                        list(texture_names)
+                    ),
+                )
+            })
     };
     let height_map = d
         .height_map
@@ -999,17 +1006,31 @@ fn build_material(
         .transpose()?;
     let bump_strength = *d.bump.get_ref();
     if !bump_strength.is_finite() {
-        return Err(loc.error(d.bump.span(), format!("materials.{name}.bump: expected a finite number")));
+        return Err(loc.error(
+            d.bump.span(),
+            format!("materials.{name}.bump: expected a finite number"),
+        ));
     }
     if bump_strength != 0.0 && height_map.is_none() {
-        return Err(loc.error(d.bump.span(), format!("materials.{name}.bump: needs `height_map`")));
+        return Err(loc.error(
+            d.bump.span(),
+            format!("materials.{name}.bump: needs `height_map`"),
+        ));
     }
     let displacement = match &d.displacement {
         Some(disp) => {
             let dd = disp.get_ref();
-            check_finite(loc, disp.span(), &format!("materials.{name}.displacement"), &[dd.scale, dd.bias])?;
+            check_finite(
+                loc,
+                disp.span(),
+                &format!("materials.{name}.displacement"),
+                &[dd.scale, dd.bias],
+            )?;
             if height_map.is_none() {
-                return Err(loc.error(disp.span(), format!("materials.{name}.displacement: needs `height_map`")));
+                return Err(loc.error(
+                    disp.span(),
+                    format!("materials.{name}.displacement: needs `height_map`"),
+                ));
             }
             Some((dd.scale, dd.bias))
         }
@@ -1061,7 +1082,8 @@ fn build_material(
             let first = &textures[layers[0]].image;
             for (k, &l) in layers.iter().enumerate() {
                 let img = &textures[l].image;
-                let same_kind = std::mem::discriminant(&img.pixels) == std::mem::discriminant(&first.pixels)
+                let same_kind = std::mem::discriminant(&img.pixels)
+                    == std::mem::discriminant(&first.pixels)
                     && img.color_space == first.color_space;
                 if (img.width, img.height) != (first.width, first.height) || !same_kind {
                     return Err(loc.error(
@@ -1079,7 +1101,12 @@ fn build_material(
                     ));
                 }
             }
-            check_finite(loc, sp.span(), &format!("materials.{name}.splat.tiling"), &sd.tiling)?;
+            check_finite(
+                loc,
+                sp.span(),
+                &format!("materials.{name}.splat.tiling"),
+                &sd.tiling,
+            )?;
             Some(SplatData {
                 control,
                 layers,

@@ -1,8 +1,10 @@
 // Bump mapping (SPEC §4). CPU twin: `techniques::bump::bump_normal`.
 
-// n' = normalize(n - b_v (n x p_u) + b_u (n x p_v))
+// n' = normalize(n - b_v (n x p_u) + b_u (n x p_v)), b_u and b_v times the frame's
+// handedness sign((p_u x p_v).n) so left-handed UV layouts tilt the right way.
 fn bump_normal(n: vec3f, p_u: vec3f, p_v: vec3f, b_u: f32, b_v: f32) -> vec3f {
-    let m = n - b_v * cross(n, p_u) + b_u * cross(n, p_v);
+    let s = select(1.0, -1.0, dot(cross(p_u, p_v), n) < 0.0);
+    let m = n - s * b_v * cross(n, p_u) + s * b_u * cross(n, p_v);
     let len = length(m);
     if len < 1e-8 {
         return n;

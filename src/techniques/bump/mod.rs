@@ -10,6 +10,14 @@
 //! On the plane z = 0 with `n = ẑ`, `p_u = x̂`, `p_v = ŷ` this gives `n' ∝ (-b_u, -b_v, 1)`.
 //! WGSL twin: `bump_normal` in `bump.wgsl`.
 //!
+//! Orientation: the slide's formula assumes `p_u × p_v` points along `n` (a right-handed
+//! frame). Images are stored top row first, so with `v` running down the image most UV
+//! layouts — mappa's plane grid and sphere among them — are left-handed, and the slide's
+//! signs would turn bumps into dents. mappa multiplies `b_u`, `b_v` by the frame's
+//! handedness `s = sign((p_u × p_v)·n)`: exactly the slide's formula for right-handed frames,
+//! the same geometry for left-handed ones (in both cases `n' ∝ n - b_u·p̂_u - b_v·p̂_v` for an
+//! orthonormal frame).
+//!
 //! Limits: the lighting changes, not the outline nor self-shadowing; strong bumps look
 //! flat at grazing angles.
 
@@ -17,9 +25,15 @@ use glam::Vec3;
 
 use crate::assets::Image;
 
-/// The slide's perturbed normal: `normalize(n - b_v (n × p_u) + b_u (n × p_v))`.
+/// The slide's perturbed normal `normalize(n - b_v (n × p_u) + b_u (n × p_v))`, with
+/// `b_u`, `b_v` times the frame's handedness `sign((p_u × p_v)·n)` (see the module docs).
 pub fn bump_normal(n: Vec3, p_u: Vec3, p_v: Vec3, b_u: f32, b_v: f32) -> Vec3 {
-    (n - b_v * n.cross(p_u) + b_u * n.cross(p_v)).normalize_or(n)
+    let s = if p_u.cross(p_v).dot(n) < 0.0 {
+        -1.0
+    } else {
+        1.0
+    };
+    (n - s * b_v * n.cross(p_u) + s * b_u * n.cross(p_v)).normalize_or(n)
 }
 
 /// Height (red channel, linear) at texel `(x, y)`, wrapping around the edges.
@@ -48,6 +62,17 @@ mod tests {
         let n = bump_normal(Vec3::Z, Vec3::X, Vec3::Y, b_u, b_v);
         let expected = Vec3::new(-b_u, -b_v, 1.0).normalize();
         assert!((n - expected).length() < 1e-6, "{n} vs {expected}");
+    }
+
+    #[test]
+    fn left_handed_frames_tilt_against_the_slope_too() {
+        // mappa's XZ plane: n = +Y, u along +X, v along +Z ((x̂ × ẑ)·ŷ < 0). Height rising
+        // along +X must tilt the normal towards -X, as on the right-handed plane.
+        let n = bump_normal(Vec3::Y, Vec3::X, Vec3::Z, 0.3, 0.0);
+        assert!(
+            n.x < 0.0 && (n - Vec3::new(-0.3, 1.0, 0.0).normalize()).length() < 1e-6,
+            "{n}"
+        );
     }
 
     #[test]

@@ -7,7 +7,8 @@
 //! Lighting uses normals recomputed from the same height field: for `S = P + hN`,
 //! `S_u × S_v ≈ |P_u × P_v| N - h_v (N × P_u) + h_u (N × P_v)`, i.e. the bump formula with
 //! `b = (h_u, h_v)/|P_u × P_v|` and the true surface derivatives `P_u`, `P_v` (taken per
-//! pixel from screen-space derivatives of the undisplaced position and the UVs).
+//! pixel from screen-space derivatives of the undisplaced position and the UVs); the
+//! frame's handedness is handled as in [`bump_normal`].
 //! WGSL twin in `displacement.wgsl`.
 
 use glam::Vec3;
@@ -34,9 +35,18 @@ mod tests {
     fn displaced_plane_normal_matches_the_surface_it_makes() {
         // Plane z = 0 with P(u, v) = (2u, 3v, 0) displaced by h = 0.5 u along z: the surface
         // is z = 0.25 x, whose normal is (-0.25, 0, 1) normalised.
-        let n = displaced_normal(Vec3::Z, Vec3::new(2.0, 0.0, 0.0), Vec3::new(0.0, 3.0, 0.0), 0.5, 0.0);
+        let n = displaced_normal(
+            Vec3::Z,
+            Vec3::new(2.0, 0.0, 0.0),
+            Vec3::new(0.0, 3.0, 0.0),
+            0.5,
+            0.0,
+        );
         let expected = Vec3::new(-0.25, 0.0, 1.0).normalize();
         assert!((n - expected).length() < 1e-6, "{n}");
-        assert_eq!(displace(Vec3::ONE, Vec3::Z, 0.5, 2.0, -0.25), Vec3::new(1.0, 1.0, 1.75));
+        assert_eq!(
+            displace(Vec3::ONE, Vec3::Z, 0.5, 2.0, -0.25),
+            Vec3::new(1.0, 1.0, 1.75)
+        );
     }
 }

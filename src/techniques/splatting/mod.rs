@@ -43,11 +43,7 @@ pub fn splat_weights(control: [f32; 4], heights: Option<[f32; 4]>) -> [f32; 4] {
 
 /// `Σ w_k · layer_k` (linear colours).
 pub fn splat_color(layers: [Vec4; 4], weights: [f32; 4]) -> Vec4 {
-    layers
-        .iter()
-        .zip(weights)
-        .map(|(l, w)| *l * w)
-        .sum()
+    layers.iter().zip(weights).map(|(l, w)| *l * w).sum()
 }
 
 fn smoothstep(e0: f32, e1: f32, x: f32) -> f32 {
@@ -78,9 +74,18 @@ mod tests {
 
     #[test]
     fn pure_channels_select_one_layer_and_sums_are_normalised() {
-        assert_eq!(splat_weights([0.0, 0.0, 1.0, 0.0], None), [0.0, 0.0, 1.0, 0.0]);
-        assert_eq!(splat_weights([0.0, 0.0, 0.0, 1.0], None), [0.0, 0.0, 0.0, 1.0]);
-        assert_eq!(splat_weights([0.2, 0.2, 0.0, 0.0], None), [0.5, 0.5, 0.0, 0.0]);
+        assert_eq!(
+            splat_weights([0.0, 0.0, 1.0, 0.0], None),
+            [0.0, 0.0, 1.0, 0.0]
+        );
+        assert_eq!(
+            splat_weights([0.0, 0.0, 0.0, 1.0], None),
+            [0.0, 0.0, 0.0, 1.0]
+        );
+        assert_eq!(
+            splat_weights([0.2, 0.2, 0.0, 0.0], None),
+            [0.5, 0.5, 0.0, 0.0]
+        );
         assert_eq!(splat_weights([0.0; 4], None), [1.0, 0.0, 0.0, 0.0]);
         let w = splat_weights([0.3, 0.9, 0.6, 0.2], None);
         assert!((w.iter().sum::<f32>() - 1.0).abs() < 1e-6);
