@@ -45,6 +45,18 @@ enum Command {
         #[arg(long, default_value = "960x540", value_parser = parse_size)]
         size: (u32, u32),
     },
+    /// Derive a tangent-space normal map from a height map (its red channel, linear):
+    /// n' = normalize(-b_u, -b_v, 1), b = strength · central differences.
+    BakeNormal {
+        /// The height map (PNG, 8 or 16 bits, or JPEG/HDR).
+        height: PathBuf,
+        /// Output PNG.
+        #[arg(short, long)]
+        output: PathBuf,
+        /// Bump strength (height units per texel are multiplied by it).
+        #[arg(long, default_value_t = 1.0, value_parser = parse_strength)]
+        strength: f32,
+    },
     /// Time scenes beside floor passes measured in the same run.
     Bench {
         /// Built-in scene names or TOML files (default: every built-in scene).
@@ -108,6 +120,27 @@ fn parse_size(s: &str) -> std::result::Result<(u32, u32), String> {
             })
     };
     Ok((parse(w)?, parse(h)?))
+}
+
+fn parse_strength(s: &str) -> std::result::Result<f32, String> {
+    s.parse::<f32>()
+        .ok()
+        .filter(|f| f.is_finite() && f.abs() <= 1.0e4)
+        .ok_or_else(|| format!("expected a finite number in [-10000, 10000], got {s:?}"))
+}
+
+fn bake_normal(height: &Path, output: &Path, strength: f32) -> Result<()> {
+    check_output_path(output)?;
+    let image = mappa::assets::Image::load(height, mappa::assets::ColorSpace::Linear)?;
+    let map = mappa::techniques::normal_map::bake_normal_map(&image, strength);
+    let mappa::assets::Pixels::Rgba8(bytes) = map.pixels else {
+        return Err(Error::InvalidArgument("baked maps are 8-bit".into()));
+    };
+    let png = mappa::gpu::RgbaImage::from_raw(map.width, map.height, bytes)
+        .ok_or_else(|| Error::InvalidArgument("baked map has the wrong size".into()))?;
+    write_png_atomic(&png, output)?;
+    eprintln!("wrote {} ({}x{})", output.display(), map.width, map.height);
+    Ok(())
 }
 
 fn parse_fps(s: &str) -> std::result::Result<f32, String> {
@@ -247,7 +280,11 @@ const TECHNIQUES: &[(&str, &str, &str)] = &[
         "Blinn-Phong lighting, textures, meshes",
         "implemented (scene: basics)",
     ),
-    ("1", "texture splatting", "planned"),
+    (
+        "1",
+        "texture splatting",
+        "implemented (scene: terrain-splat)",
+    ),
     ("2a", "sphere mapping", "implemented (scene: env-sphere)"),
     ("2b", "cube mapping", "implemented (scene: env-cube)"),
     (
@@ -257,9 +294,21 @@ const TECHNIQUES: &[(&str, &str, &str)] = &[
     ),
     ("2d", "planar mirrors", "implemented (scene: mirror)"),
     ("3", "skybox", "implemented (scene: skybox)"),
-    ("4", "bump mapping", "planned"),
-    ("5", "normal mapping", "planned"),
-    ("6", "displacement mapping", "planned"),
+    (
+        "4",
+        "bump mapping",
+        "implemented (scene: bump-normal-displace)",
+    ),
+    (
+        "5",
+        "normal mapping",
+        "implemented (scenes: bump-normal-displace, normal-spaces)",
+    ),
+    (
+        "6",
+        "displacement mapping",
+        "implemented (scenes: bump-normal-displace, terrain-splat)",
+    ),
     ("7", "billboards and sprites", "planned"),
     ("8", "impostors", "planned"),
     ("9", "lens flares", "planned"),
@@ -270,6 +319,11 @@ fn run(cli: Cli) -> Result<()> {
     let adapter = cli.adapter.as_deref();
     match cli.command {
         Command::List { adapters } => list(adapters),
+        Command::BakeNormal {
+            height,
+            output,
+            strength,
+        } => bake_normal(&height, &output, strength),
         Command::Render(args) => render(&GpuContext::new(adapter)?, &args),
         Command::Gallery { output, size } => {
             let gpu = GpuContext::new(adapter)?;

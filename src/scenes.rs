@@ -58,6 +58,24 @@ pub const BUILTIN_SCENES: &[BuiltinScene] = &[
         assets: &[],
     },
     BuiltinScene {
+        name: "terrain-splat",
+        techniques: "texture splatting (SPEC 1) on a displaced terrain (SPEC 6)",
+        toml: include_str!("../scenes/terrain-splat.toml"),
+        assets: &[],
+    },
+    BuiltinScene {
+        name: "bump-normal-displace",
+        techniques: "one height field: bump, normal and displacement mapping (SPEC 4, 5, 6)",
+        toml: include_str!("../scenes/bump-normal-displace.toml"),
+        assets: &[],
+    },
+    BuiltinScene {
+        name: "normal-spaces",
+        techniques: "tangent- vs object-space normal maps (SPEC 5)",
+        toml: include_str!("../scenes/normal-spaces.toml"),
+        assets: &[],
+    },
+    BuiltinScene {
         name: "env-sphere",
         techniques: "sphere mapping and matcap vs cube mapping (SPEC 2a)",
         toml: include_str!("../scenes/env-sphere.toml"),

@@ -451,3 +451,79 @@ fn mirrors_and_probes_reject_bad_settings() {
         &["scene.toml:8:21", "sometimes", "every_frame"],
     );
 }
+
+#[test]
+fn surface_detail_settings_are_checked() {
+    assert_render_fails(
+        &format!("{BASE}[materials.m]\nbump = 2.0\n"),
+        &["scene.toml:4:8", "needs `height_map`"],
+    );
+    assert_render_fails(
+        &format!("{BASE}[materials.m]\nnormal_map = \"nope\"\n"),
+        &["scene.toml:4:14", "no texture named \"nope\""],
+    );
+    assert_render_fails(
+        &format!(
+            "{BASE}[textures.h]\npath = \"tiles.png\"\n[materials.m]\nnormal_map = \"h\"\nnormal_channels = 4\n"
+        ),
+        &["scene.toml:7:19", "2 or 3"],
+    );
+    // Layers of different sizes are refused with both sizes named.
+    assert_render_fails(
+        &format!(
+            "{BASE}[textures.a]\npath = \"tiles.png\"\n[textures.b]\npath = \"small.png\"\n[materials.m]\nsplat = {{ control = \"a\", layers = [\"a\", \"a\", \"b\", \"a\"] }}\n"
+        ),
+        &["scene.toml:8:35", "share one size", "32x32", "16x16"],
+    );
+    assert_render_fails(
+        &format!(
+            "{BASE}[textures.a]\npath = \"tiles.png\"\n[materials.m]\nsplat = {{ control = \"a\", layers = [\"a\", \"a\"] }}\n"
+        ),
+        &["scene.toml:6:", "exactly 4"],
+    );
+}
+
+#[test]
+fn a_control_map_of_any_size_is_fine() {
+    // The control map has its own UVs: a 16x16 control over 32x32 layers renders.
+    let dir = workspace();
+    let scene = format!(
+        "{BASE}[textures.a]\npath = \"tiles.png\"\n[textures.c]\npath = \"small.png\"\n[materials.m]\nsplat = {{ control = \"c\", layers = [\"a\", \"a\", \"a\", \"a\"] }}\n[[objects]]\nmesh = {{ kind = \"plane\" }}\nmaterial = \"m\"\n"
+    );
+    std::fs::write(dir.path().join("scene.toml"), scene).unwrap();
+    let out = mappa(
+        &["render", "scene.toml", "-o", "out.png", "--size", "64x64"],
+        dir.path(),
+    );
+    assert!(out.status.success(), "{}", stderr(&out));
+}
+
+#[test]
+fn bake_normal_writes_a_normal_map_and_rejects_bad_input() {
+    let dir = workspace();
+    // A 16-bit ramp: the baked map tilts against the slope (x below 0.5 everywhere inside).
+    let ramp = image::ImageBuffer::<image::Luma<u16>, Vec<u16>>::from_fn(32, 8, |x, _| {
+        image::Luma([x as u16 * 2048])
+    });
+    image::DynamicImage::ImageLuma16(ramp)
+        .save(dir.path().join("h.png"))
+        .unwrap();
+    let out = mappa(
+        &["bake-normal", "h.png", "-o", "n.png", "--strength", "8"],
+        dir.path(),
+    );
+    assert!(out.status.success(), "{}", stderr(&out));
+    let n = image::open(dir.path().join("n.png")).unwrap().into_rgba8();
+    assert_eq!(n.dimensions(), (32, 8));
+    let p = n.get_pixel(10, 4);
+    assert!(p[0] < 128 && p[1].abs_diff(128) <= 1 && p[2] > 128, "{p:?}");
+    let out = mappa(&["bake-normal", "corrupt.png", "-o", "m.png"], dir.path());
+    assert_eq!(out.status.code(), Some(1));
+    assert!(stderr(&out).contains("corrupt.png"));
+    assert!(!dir.path().join("m.png").exists());
+    let out = mappa(
+        &["bake-normal", "h.png", "-o", "m.png", "--strength", "nan"],
+        dir.path(),
+    );
+    assert_eq!(out.status.code(), Some(2));
+}

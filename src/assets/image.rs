@@ -94,6 +94,23 @@ impl Image {
         }
         let decoded = image::load_from_memory_with_format(bytes, format)
             .map_err(|e| Error::asset(name, format!("corrupt {format:?} image: {e}")))?;
+        let sixteen_bit = matches!(
+            decoded.color(),
+            image::ColorType::L16
+                | image::ColorType::La16
+                | image::ColorType::Rgb16
+                | image::ColorType::Rgba16
+        );
+        if sixteen_bit && color_space == ColorSpace::Linear {
+            // Data textures (heights) keep their 16 bits: stored as floats.
+            let rgba = decoded.into_rgba32f();
+            return Ok(Image {
+                width: rgba.width(),
+                height: rgba.height(),
+                pixels: Pixels::RgbaF32(rgba.into_raw()),
+                color_space: ColorSpace::Linear,
+            });
+        }
         if format == image::ImageFormat::Hdr {
             let rgba = decoded.into_rgba32f();
             return Ok(Image {
@@ -236,6 +253,24 @@ mod tests {
             (t[0] - 4.0).abs() < 0.05 && (t[1] - 0.5).abs() < 0.01,
             "{t:?}"
         );
+    }
+
+    #[test]
+    fn sixteen_bit_height_pngs_keep_their_precision() {
+        let img = image::ImageBuffer::<image::Luma<u16>, Vec<u16>>::from_fn(4, 1, |x, _| {
+            image::Luma([1000 + x as u16])
+        });
+        let mut png = Vec::new();
+        image::DynamicImage::ImageLuma16(img)
+            .write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)
+            .unwrap();
+        let h = Image::decode(&png, Path::new("h.png"), ColorSpace::Linear).unwrap();
+        for x in 0..4 {
+            let v = h.texel_linear(x, 0)[0];
+            assert!((v - (1000 + x) as f32 / 65535.0).abs() < 1e-7, "{x}: {v}");
+        }
+        // Adjacent 16-bit levels stay distinct (8 bits would merge them).
+        assert_ne!(h.texel_linear(0, 0)[0], h.texel_linear(1, 0)[0]);
     }
 
     #[test]

@@ -198,8 +198,13 @@ impl GpuContext {
     fn from_adapter(instance: wgpu::Instance, adapter: wgpu::Adapter) -> Result<Self> {
         let adapter_limits = adapter.limits();
         let mut features = wgpu::Features::empty();
-        if adapter.features().contains(wgpu::Features::TIMESTAMP_QUERY) {
-            features |= wgpu::Features::TIMESTAMP_QUERY;
+        for wanted in [
+            wgpu::Features::TIMESTAMP_QUERY,
+            wgpu::Features::FLOAT32_FILTERABLE,
+        ] {
+            if adapter.features().contains(wanted) {
+                features |= wanted;
+            }
         }
         let limits = wgpu::Limits {
             max_texture_dimension_2d: adapter_limits.max_texture_dimension_2d,

@@ -167,17 +167,34 @@ pub struct GpuTexture {
     pub sampler: wgpu::Sampler,
 }
 
-fn texture_format(image: &Image) -> wgpu::TextureFormat {
+/// The format float images upload to: full 32-bit precision when this device can filter
+/// it (16-bit PNG heights keep every level), half floats otherwise.
+fn float_format(gpu: &GpuContext) -> wgpu::TextureFormat {
+    if gpu
+        .device
+        .features()
+        .contains(wgpu::Features::FLOAT32_FILTERABLE)
+    {
+        wgpu::TextureFormat::Rgba32Float
+    } else {
+        wgpu::TextureFormat::Rgba16Float
+    }
+}
+
+fn texture_format(image: &Image, float: wgpu::TextureFormat) -> wgpu::TextureFormat {
     match (&image.pixels, image.color_space) {
-        (Pixels::RgbaF32(_), _) => wgpu::TextureFormat::Rgba16Float,
+        (Pixels::RgbaF32(_), _) => float,
         (Pixels::Rgba8(_), ColorSpace::Srgb) => wgpu::TextureFormat::Rgba8UnormSrgb,
         (Pixels::Rgba8(_), ColorSpace::Linear) => wgpu::TextureFormat::Rgba8Unorm,
     }
 }
 
-fn level_bytes(level: &Image) -> (Vec<u8>, u32) {
+fn level_bytes(level: &Image, format: wgpu::TextureFormat) -> (Vec<u8>, u32) {
     match &level.pixels {
         Pixels::Rgba8(d) => (d.clone(), 4),
+        Pixels::RgbaF32(d) if format == wgpu::TextureFormat::Rgba32Float => {
+            (bytemuck::cast_slice(d).to_vec(), 16)
+        }
         Pixels::RgbaF32(d) => {
             let halves: Vec<half::f16> = d.iter().map(|&v| half::f16::from_f32(v)).collect();
             (bytemuck::cast_slice(&halves).to_vec(), 8)
@@ -239,9 +256,10 @@ impl GpuTexture {
                 first.width, first.height
             )));
         }
-        let format = texture_format(first);
+        let float = float_format(gpu);
+        let format = texture_format(first, float);
         if layers.iter().any(|l| {
-            (l.width, l.height) != (first.width, first.height) || texture_format(l) != format
+            (l.width, l.height) != (first.width, first.height) || texture_format(l, float) != format
         }) {
             return Err(Error::InvalidArgument(format!(
                 "texture array {label}: layers differ in size or pixel type"
@@ -273,7 +291,7 @@ impl GpuTexture {
         });
         for (layer, chain) in chains.iter().enumerate() {
             for (mip, level) in chain.iter().enumerate() {
-                let (bytes, texel_size) = level_bytes(level);
+                let (bytes, texel_size) = level_bytes(level, format);
                 gpu.queue.write_texture(
                     wgpu::TexelCopyTextureInfo {
                         texture: &texture,

@@ -673,7 +673,7 @@ impl Renderer {
         let aspect = target.width as f32 / target.height as f32;
         let camera = scene.data.camera_at(t);
         let projection = camera.projection_matrix(aspect);
-        let (ambient, lights) = (scene.data.ambient, scene.data.lights.clone());
+        let (ambient, lights) = (scene.data.ambient, scene.data.lights_at(t));
         let frame = FrameUniform::with_projection(&camera, projection, ambient, &lights);
         gpu.queue
             .write_buffer(&scene.main_view.buffer, 0, bytemuck::bytes_of(&frame));

@@ -182,6 +182,9 @@ pub enum LightDesc {
         /// Multiplier.
         #[serde(default = "one")]
         intensity: f32,
+        /// Orbit about the world's vertical axis, degrees per second (animations).
+        #[serde(default)]
+        orbit: f32,
     },
     /// Point light.
     Point {
@@ -196,6 +199,9 @@ pub enum LightDesc {
         /// Constant, linear, quadratic attenuation.
         #[serde(default = "default_attenuation")]
         attenuation: [f32; 3],
+        /// Orbit about the world's vertical axis, degrees per second (animations).
+        #[serde(default)]
+        orbit: f32,
     },
 }
 
@@ -247,7 +253,7 @@ fn default_aniso() -> Spanned<u16> {
 
 /// `procedural = { kind = "...", ... }`.
 #[derive(Debug, Deserialize)]
-#[serde(tag = "kind", rename_all = "lowercase", deny_unknown_fields)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum ProceduralDesc {
     /// Checkerboard.
     Checker {
@@ -321,6 +327,14 @@ pub enum ProceduralDesc {
     },
     /// A tangent-space normal map baked from another (height) texture.
     NormalFromHeight {
+        /// The height texture's name.
+        height: String,
+        /// Bump strength of the bake.
+        #[serde(default = "one")]
+        strength: f32,
+    },
+    /// An object-space normal map for the UV sphere, baked from a height texture.
+    SphereObjectNormals {
         /// The height texture's name.
         height: String,
         /// Bump strength of the bake.

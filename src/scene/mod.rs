@@ -255,8 +255,11 @@ pub struct SceneData {
     pub camera: Camera,
     /// Camera orbit speed, degrees per second.
     pub camera_orbit_speed: f32,
-    /// Lights.
+    /// Lights at t = 0.
     pub lights: Vec<Light>,
+    /// Orbit speed of each light about the world Y axis, degrees per second (missing
+    /// entries are 0).
+    pub light_orbits: Vec<f32>,
     /// Environment cube map and skybox.
     pub environment: Option<EnvironmentData>,
     /// Textures.
@@ -273,6 +276,40 @@ impl SceneData {
     /// The camera at time `t` seconds.
     pub fn camera_at(&self, t: f32) -> Camera {
         self.camera.orbited(self.camera_orbit_speed * t)
+    }
+
+    /// The lights at time `t` seconds (orbiting ones turned about the world Y axis).
+    pub fn lights_at(&self, t: f32) -> Vec<Light> {
+        self.lights
+            .iter()
+            .enumerate()
+            .map(|(i, l)| {
+                let speed = self.light_orbits.get(i).copied().unwrap_or(0.0);
+                let r = Quat::from_rotation_y((speed * t).to_radians());
+                match *l {
+                    Light::Directional {
+                        direction,
+                        color,
+                        intensity,
+                    } => Light::Directional {
+                        direction: r * direction,
+                        color,
+                        intensity,
+                    },
+                    Light::Point {
+                        position,
+                        color,
+                        intensity,
+                        attenuation,
+                    } => Light::Point {
+                        position: r * position,
+                        color,
+                        intensity,
+                        attenuation,
+                    },
+                }
+            })
+            .collect()
     }
 
     /// Adds `mesh` with its own `material` as a new object at the origin (identity
@@ -312,6 +349,7 @@ impl SceneData {
             camera: Camera::default(),
             camera_orbit_speed: 0.0,
             lights: Vec::new(),
+            light_orbits: Vec::new(),
             environment: None,
             textures: Vec::new(),
             materials: vec![MaterialData::default()],
@@ -452,6 +490,12 @@ fn build(file: SceneFile, loc: &Locator, root: &AssetRoot) -> Result<SceneData> 
             ),
         ));
     }
+    let light_orbits = lights
+        .iter()
+        .map(|l| match *l.get_ref() {
+            LightDesc::Directional { orbit, .. } | LightDesc::Point { orbit, .. } => orbit,
+        })
+        .collect::<Vec<_>>();
     let lights = lights
         .iter()
         .enumerate()
@@ -463,7 +507,11 @@ fn build(file: SceneFile, loc: &Locator, root: &AssetRoot) -> Result<SceneData> 
     let derived = |t: &Spanned<TextureDesc>| {
         matches!(
             t.get_ref().procedural.as_ref().map(|p| p.get_ref()),
-            Some(ProceduralDesc::NormalFromHeight { .. } | ProceduralDesc::SplatControl { .. })
+            Some(
+                ProceduralDesc::NormalFromHeight { .. }
+                    | ProceduralDesc::SphereObjectNormals { .. }
+                    | ProceduralDesc::SplatControl { .. }
+            )
         )
     };
     let mut texture_names = Vec::new();
@@ -589,6 +637,7 @@ fn build(file: SceneFile, loc: &Locator, root: &AssetRoot) -> Result<SceneData> 
         camera: camera_data,
         camera_orbit_speed: camera.orbit_speed,
         lights,
+        light_orbits,
         environment,
         textures: texture_data,
         materials: material_data,
@@ -740,6 +789,7 @@ fn build_light(l: &Spanned<LightDesc>, i: usize, loc: &Locator) -> Result<Light>
             direction,
             color,
             intensity,
+            ..
         } => {
             let all = [direction.as_slice(), &color, &[intensity]].concat();
             check_finite(loc, l.span(), &format!("lights[{i}]"), &all)?;
@@ -758,6 +808,7 @@ fn build_light(l: &Spanned<LightDesc>, i: usize, loc: &Locator) -> Result<Light>
             color,
             intensity,
             attenuation,
+            ..
         } => {
             let all = [position.as_slice(), &color, &[intensity], &attenuation].concat();
             check_finite(loc, l.span(), &format!("lights[{i}]"), &all)?;
@@ -862,6 +913,7 @@ fn build_procedural(
         | ProceduralDesc::Environment { size, .. }
         | ProceduralDesc::Noise { size, .. } => size,
         ProceduralDesc::NormalFromHeight { ref height, .. }
+        | ProceduralDesc::SphereObjectNormals { ref height, .. }
         | ProceduralDesc::SplatControl { ref height, .. } => source(height)?.width,
     };
     if !(1..=MAX_PROCEDURAL_SIDE).contains(&size) {
@@ -903,6 +955,10 @@ fn build_procedural(
             ref height,
             strength,
         } => crate::techniques::normal_map::bake_normal_map(source(height)?, strength),
+        ProceduralDesc::SphereObjectNormals {
+            ref height,
+            strength,
+        } => crate::techniques::normal_map::sphere_object_space_map(source(height)?, strength),
         ProceduralDesc::SplatControl {
             ref height,
             extent,

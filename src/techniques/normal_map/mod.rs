@@ -51,6 +51,35 @@ pub fn bake_normal_map(height: &Image, strength: f32) -> Image {
     })
 }
 
+/// An object-space normal map for mappa's UV sphere ([`crate::assets::Mesh::uv_sphere`]):
+/// the tangent-space map baked from `height` is turned into the object frame of the
+/// sphere at each texel (`T = ∂P/∂u`, `B = ∂P/∂v`, `n`, normalised), so on that sphere it
+/// looks like the tangent-space map, and on any other mesh it is wrong (object-space maps
+/// are tied to one mesh).
+pub fn sphere_object_space_map(height: &Image, strength: f32) -> Image {
+    let tangent_map = bake_normal_map(height, strength);
+    let (w, h) = (height.width, height.height);
+    Image::from_fn(w, h, ColorSpace::Linear, |x, y| {
+        let (u, v) = ((x as f32 + 0.5) / w as f32, (y as f32 + 0.5) / h as f32);
+        let (phi, theta) = (u * std::f32::consts::TAU, v * std::f32::consts::PI);
+        let n = Vec3::new(
+            theta.sin() * phi.sin(),
+            theta.cos(),
+            theta.sin() * phi.cos(),
+        );
+        let t = Vec3::new(phi.cos(), 0.0, -phi.sin());
+        let b = Vec3::new(
+            theta.cos() * phi.sin(),
+            -theta.sin(),
+            theta.cos() * phi.cos(),
+        );
+        let texel = tangent_map.texel_linear(x, y);
+        let local = decode_normal([texel[0], texel[1], texel[2]]);
+        let e = encode_normal(tangent_to_world(local, t, b, n));
+        [e[0], e[1], e[2], 1.0]
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
