@@ -11,7 +11,7 @@ use mappa::gpu::{GpuContext, list_adapters};
 use mappa::output::write_png_atomic;
 use mappa::render::Renderer;
 use mappa::scene::{SceneData, load_scene_file};
-use mappa::scenes::{BUILTIN_SCENES, builtin};
+use mappa::scenes::{BENCH_SCENES, BUILTIN_SCENES, builtin};
 use mappa::{Error, Result};
 
 /// mappa: every technique of a lecture on textures, rendered with wgpu.
@@ -163,7 +163,7 @@ fn load_scene_arg(arg: &str, allow_outside: bool) -> Result<(String, SceneData)>
     match builtin(arg) {
         Some(b) => Ok((b.name.to_string(), b.load()?)),
         None => {
-            let names: Vec<_> = BUILTIN_SCENES.iter().map(|s| s.name).collect();
+            let names: Vec<_> = BUILTIN_SCENES.iter().chain(BENCH_SCENES).map(|s| s.name).collect();
             Err(Error::io(
                 path,
                 std::io::Error::new(
@@ -266,6 +266,10 @@ fn list(adapters: bool) -> Result<()> {
     for s in BUILTIN_SCENES {
         println!("  {:<12} {}", s.name, s.techniques);
     }
+    println!("\nBenchmark scenes (mappa bench NAME):");
+    for s in BENCH_SCENES {
+        println!("  {:<14} {}", s.name, s.techniques);
+    }
     println!("\nTechniques (SPEC.md sections):");
     for (section, name, status) in TECHNIQUES {
         println!("  {section:<4} {name:<40} {status}");
@@ -363,7 +367,7 @@ fn run(cli: Cli) -> Result<()> {
             let mut loaded = Vec::new();
             for n in &names {
                 let (name, data) = load_scene_arg(n, allow_outside_assets)?;
-                loaded.extend(mappa::bench::with_capture_variants(&name, data));
+                loaded.extend(mappa::bench::with_variants(&name, data));
             }
             let gpu = GpuContext::new(adapter)?;
             let opts = BenchOptions {

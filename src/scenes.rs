@@ -83,9 +83,34 @@ pub const BUILTIN_SCENES: &[BuiltinScene] = &[
     },
 ];
 
-/// Finds a built-in scene by name.
+/// Scenes made for `mappa bench` (not in the gallery): loads named in issues' targets.
+pub const BENCH_SCENES: &[BuiltinScene] = &[
+    BuiltinScene {
+        name: "bench-normal",
+        techniques: "normal-mapped 4096-triangle torus (peer: glmark2 bump-render=normals)",
+        toml: include_str!("../scenes/bench/bench-normal.toml"),
+        assets: &[],
+    },
+    BuiltinScene {
+        name: "bench-bump",
+        techniques: "bump-mapped 4096-triangle torus (peer: glmark2 bump-render=height)",
+        toml: include_str!("../scenes/bench/bench-bump.toml"),
+        assets: &[],
+    },
+    BuiltinScene {
+        name: "bench-displace",
+        techniques: "displacement on a 500k-triangle grid (vs the same grid undisplaced)",
+        toml: include_str!("../scenes/bench/bench-displace.toml"),
+        assets: &[],
+    },
+];
+
+/// Finds a built-in or benchmark scene by name.
 pub fn builtin(name: &str) -> Option<&'static BuiltinScene> {
-    BUILTIN_SCENES.iter().find(|s| s.name == name)
+    BUILTIN_SCENES
+        .iter()
+        .chain(BENCH_SCENES)
+        .find(|s| s.name == name)
 }
 
 impl BuiltinScene {
@@ -104,7 +129,7 @@ impl BuiltinScene {
 pub fn load_builtin(name: &str) -> Result<SceneData> {
     builtin(name)
         .ok_or_else(|| {
-            let names: Vec<_> = BUILTIN_SCENES.iter().map(|s| s.name).collect();
+            let names: Vec<_> = BUILTIN_SCENES.iter().chain(BENCH_SCENES).map(|s| s.name).collect();
             Error::InvalidArgument(format!(
                 "no built-in scene named {name:?}; built-in scenes: {}",
                 names.join(", ")

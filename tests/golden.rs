@@ -5,7 +5,7 @@ mod common;
 
 use common::{check_golden, gpu};
 use mappa::render::Renderer;
-use mappa::scenes::{BUILTIN_SCENES, load_builtin};
+use mappa::scenes::{BENCH_SCENES, BUILTIN_SCENES, load_builtin};
 
 fn render_builtin(name: &str, t: f32) -> mappa::gpu::RgbaImage {
     let gpu = gpu();
@@ -66,4 +66,14 @@ fn skybox_scene_sky_turns_with_the_orbit_but_is_not_blank() {
         |img: &mappa::gpu::RgbaImage| (0..320).map(|x| *img.get_pixel(x, 1)).collect::<Vec<_>>();
     assert!(top(&a).iter().all(|p| [p[0], p[1], p[2]] != bg));
     assert_ne!(top(&a), top(&b));
+}
+
+#[test]
+fn benchmark_scenes_load_and_render() {
+    for s in BENCH_SCENES {
+        let img = render_builtin(s.name, 0.0);
+        let bg = *img.get_pixel(0, 0);
+        let covered = img.pixels().filter(|p| **p != bg).count();
+        assert!(covered > 2000, "{} draws only {covered} pixels", s.name);
+    }
 }

@@ -119,10 +119,10 @@ fn time_frames(
     Ok(median_p95(&mut samples))
 }
 
-/// A scene and the variants that measure its captures' cost: with probes, the same scene
-/// refreshing one face per frame and with the probes off (one view); with mirrors, the
-/// same scene with the mirrors off.
-pub fn with_capture_variants(name: &str, data: SceneData) -> Vec<(String, SceneData)> {
+/// A scene and the variants that measure what its techniques cost: with probes, the same
+/// scene refreshing one face per frame and with the probes off (one view); with mirrors,
+/// the same scene with the mirrors off; with displacement, the same meshes undisplaced.
+pub fn with_variants(name: &str, data: SceneData) -> Vec<(String, SceneData)> {
     use crate::techniques::dynamic_cube::RefreshPolicy;
     let mut out = Vec::new();
     if data.objects.iter().any(|o| o.probe.is_some()) {
@@ -145,6 +145,13 @@ pub fn with_capture_variants(name: &str, data: SceneData) -> Vec<(String, SceneD
             o.mirror = None;
         }
         out.push((format!("{name} (mirror off)"), off));
+    }
+    if data.materials.iter().any(|m| m.detail.displacement.is_some()) {
+        let mut off = data.clone();
+        for m in &mut off.materials {
+            m.detail.displacement = None;
+        }
+        out.push((format!("{name} (displacement off)"), off));
     }
     out.insert(0, (name.to_string(), data));
     out
