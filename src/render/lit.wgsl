@@ -5,7 +5,12 @@
 // techniques/bump/bump.wgsl, techniques/normal_map/normal_map.wgsl,
 // techniques/displacement/displacement.wgsl, techniques/splatting/splatting.wgsl.
 
-// Bits of Material.flags.x (mirror `render::detail_flags`).
+// Each pipeline is specialised for one set of features (`render::ShaderFeatures`), so the
+// shader compiler drops every path a material does not use: bits 0-6 surface detail,
+// 8-10 the environment mode, 12 unlit, 13 the clip plane (mirror views), 16-19 the number
+// of lights.
+override FEATURES: u32 = 0u;
+
 const FLAG_BUMP: u32 = 1u;
 const FLAG_NORMAL_TANGENT: u32 = 2u;
 const FLAG_NORMAL_OBJECT: u32 = 4u;
@@ -13,6 +18,20 @@ const FLAG_TWO_CHANNEL: u32 = 8u;
 const FLAG_DISPLACE: u32 = 16u;
 const FLAG_SPLAT: u32 = 32u;
 const FLAG_HEIGHT_BLEND: u32 = 64u;
+const FLAG_UNLIT: u32 = 4096u;
+const FLAG_CLIP: u32 = 8192u;
+
+fn has(flag: u32) -> bool {
+    return (FEATURES & flag) != 0u;
+}
+
+fn env_mode() -> u32 {
+    return (FEATURES >> 8u) & 7u;
+}
+
+fn light_count() -> u32 {
+    return min((FEATURES >> 16u) & 15u, MAX_LIGHTS);
+}
 
 struct Object {
     model: mat4x4f,
@@ -26,13 +45,11 @@ struct Material {
     specular: vec4f,
     // xy: UV scale; z: 1 = unlit (texture * colour, no lighting); w: unused.
     params: vec4f,
-    // x: environment mode (0 none, 1 cube, 2 sphere map, 3 matcap, 4 planar mirror);
-    // y: reflectivity k (c = mix(lit, environment, k)).
+    // x: environment mode (0 none, 1 cube, 2 sphere map, 3 matcap, 4 planar mirror; the
+    // pipeline's FEATURES decide); y: reflectivity k (c = mix(lit, environment, k)).
     env: vec4f,
     // x: bump strength; y: displacement scale; z: displacement bias.
     detail: vec4f,
-    // x: FLAG_* bits.
-    flags: vec4u,
     // Tiling of the four splat layers.
     splat_tiling: vec4f,
     // xy: one height-map texel in UV units.
@@ -88,7 +105,7 @@ fn vs_main(in: VertexIn, @builtin(instance_index) object: u32) -> VertexOut {
     let uv = in.uv * material.params.xy;
     var position = in.position;
     // P_new = P_old + h N, h = scale * height + bias (explicit LOD in the vertex stage).
-    if (material.flags.x & FLAG_DISPLACE) != 0u {
+    if has(FLAG_DISPLACE) {
         let h = material.detail.y * height_at(uv) + material.detail.z;
         position += h * normalize(in.normal);
     }
@@ -110,8 +127,7 @@ fn vs_main(in: VertexIn, @builtin(instance_index) object: u32) -> VertexOut {
 fn shade_blinn_phong(n: vec3f, p: vec3f, eye: vec3f, albedo: vec3f, ks: vec3f, shininess: f32) -> vec3f {
     let v = normalize(eye - p);
     var c = frame.ambient.rgb * albedo;
-    let count = min(frame.light_count.x, MAX_LIGHTS);
-    for (var i = 0u; i < count; i++) {
+    for (var i = 0u; i < light_count(); i++) {
         let light = frame.lights[i];
         var l: vec3f;
         var radiance = light.color.rgb;
@@ -162,31 +178,30 @@ fn environment(mode: u32, n: vec3f, p: vec3f, clip_pos: vec4f) -> vec3f {
 // The shading normal: the interpolated normal, perturbed by displacement (recomputed from
 // the height field), bump mapping and/or the normal map, in that order.
 fn detail_normal(in: VertexOut, derivatives: array<vec3f, 2>) -> vec3f {
-    let flags = material.flags.x;
     var n = normalize(in.normal);
     let t = normalize(in.tangent.xyz - n * dot(n, in.tangent.xyz));
     let b = in.tangent.w * cross(n, t);
     let du = vec2f(material.texel.x, 0.0);
     let dv = vec2f(0.0, material.texel.y);
-    if (flags & FLAG_DISPLACE) != 0u {
+    if has(FLAG_DISPLACE) {
         // h_u, h_v per unit of u and v, by central differences.
         let s = material.detail.y;
         let h_u = s * (height_at(in.uv + du) - height_at(in.uv - du)) / (2.0 * du.x);
         let h_v = s * (height_at(in.uv + dv) - height_at(in.uv - dv)) / (2.0 * dv.y);
         n = displaced_normal(n, derivatives[0], derivatives[1], h_u, h_v);
     }
-    if (flags & FLAG_BUMP) != 0u {
+    if has(FLAG_BUMP) {
         // b_u, b_v: central differences in texel space times the strength.
         let k = material.detail.x * 0.5;
         let b_u = k * (height_at(in.uv + du) - height_at(in.uv - du));
         let b_v = k * (height_at(in.uv + dv) - height_at(in.uv - dv));
         n = bump_normal(n, t, b, b_u, b_v);
     }
-    let two = (flags & FLAG_TWO_CHANNEL) != 0u;
-    if (flags & FLAG_NORMAL_TANGENT) != 0u {
+    let two = has(FLAG_TWO_CHANNEL);
+    if has(FLAG_NORMAL_TANGENT) {
         let m = decode_normal(textureSample(normal_map, normal_sampler, in.uv).rgb, two);
         n = tangent_to_world(m, t, b, n);
-    } else if (flags & FLAG_NORMAL_OBJECT) != 0u {
+    } else if has(FLAG_NORMAL_OBJECT) {
         let m = decode_normal(textureSample(normal_map, normal_sampler, in.uv).rgb, two);
         n = normalize((objects[in.object].normal * vec4f(m, 0.0)).xyz);
     }
@@ -195,14 +210,14 @@ fn detail_normal(in: VertexOut, derivatives: array<vec3f, 2>) -> vec3f {
 
 // The surface colour: the base texture, or the splatted layers.
 fn surface_color(in: VertexOut) -> vec4f {
-    if (material.flags.x & FLAG_SPLAT) != 0u {
+    if has(FLAG_SPLAT) {
         let w0 = textureSample(splat_control, splat_control_sampler, in.mesh_uv);
         let k = material.splat_tiling;
         let l0 = textureSample(splat_layers, splat_layers_sampler, in.mesh_uv * k.x, 0);
         let l1 = textureSample(splat_layers, splat_layers_sampler, in.mesh_uv * k.y, 1);
         let l2 = textureSample(splat_layers, splat_layers_sampler, in.mesh_uv * k.z, 2);
         let l3 = textureSample(splat_layers, splat_layers_sampler, in.mesh_uv * k.w, 3);
-        let blend = (material.flags.x & FLAG_HEIGHT_BLEND) != 0u;
+        let blend = has(FLAG_HEIGHT_BLEND);
         let w = splat_weights(w0, vec4f(l0.a, l1.a, l2.a, l3.a), blend);
         let c = l0.rgb * w.x + l1.rgb * w.y + l2.rgb * w.z + l3.rgb * w.w;
         return vec4f(c, 1.0) * material.base_color;
@@ -212,22 +227,25 @@ fn surface_color(in: VertexOut) -> vec4f {
 
 @fragment
 fn fs_main(in: VertexOut, @builtin(front_facing) front: bool) -> @location(0) vec4f {
-    if dot(frame.clip_plane.xyz, in.world_pos) + frame.clip_plane.w < 0.0 {
+    if has(FLAG_CLIP) && dot(frame.clip_plane.xyz, in.world_pos) + frame.clip_plane.w < 0.0 {
         discard;
     }
-    let derivatives = surface_derivatives(in.base_world_pos, in.uv);
     let base = surface_color(in);
+    if has(FLAG_UNLIT) {
+        return base;
+    }
+    var derivatives = array<vec3f, 2>(vec3f(0.0), vec3f(0.0));
+    if has(FLAG_DISPLACE) {
+        derivatives = surface_derivatives(in.base_world_pos, in.uv);
+    }
     var n = detail_normal(in, derivatives);
     if !front {
         n = -n;
     }
-    let mode = u32(material.env.x + 0.5);
+    let mode = env_mode();
     var env = vec3f(0.0);
     if mode != 0u {
         env = environment(mode, n, in.world_pos, in.clip_pos);
-    }
-    if material.params.z > 0.5 {
-        return base;
     }
     var c = shade_blinn_phong(n, in.world_pos, frame.camera_pos.xyz, base.rgb, material.specular.rgb, material.specular.a);
     c = mix(c, env, material.env.y);

@@ -12,7 +12,7 @@ use std::collections::HashMap;
 
 use wgpu::util::DeviceExt;
 
-pub use pipelines::{CullMode, SurfacePipelineKey};
+pub use pipelines::{CullMode, SurfacePipelineKey, features, material_features, pass_features};
 pub use uniforms::{FrameUniform, LightUniform, MaterialUniform, ObjectUniform};
 
 use crate::assets::{ColorSpace, Image, Mesh, Vertex};
@@ -124,6 +124,8 @@ impl GpuMesh {
 struct GpuMaterial {
     bind_group: wgpu::BindGroup,
     blended: bool,
+    /// Its shader features (lights and clipping are added per pass).
+    features: u32,
 }
 
 /// Bind group layouts shared by every surface pipeline.
@@ -324,6 +326,10 @@ struct DrawSpec<'a> {
     mirrored: bool,
     /// An object left out (the probe's or the mirror's own).
     exclude: Option<usize>,
+    /// Discard fragments behind the frame's clip plane (mirror views).
+    clip: bool,
+    /// Number of lights (a pipeline constant).
+    lights: usize,
     /// A capture pass: objects draw with their scene material (a mirror seen by a probe
     /// or another mirror shows its own surface, not its reflection).
     capture: bool,
@@ -662,6 +668,7 @@ impl Renderer {
         GpuMaterial {
             bind_group,
             blended: m.base_color.w < 1.0,
+            features: material_features(m),
         }
     }
 
@@ -688,8 +695,9 @@ impl Renderer {
             gpu.queue
                 .write_buffer(&scene.object_buffer, 0, bytemuck::cast_slice(&objects));
         }
-        self.prepare_pipelines(target.format, target.sample_count, false);
-        self.prepare_pipelines(crate::gpu::COLOR_FORMAT, 1, true);
+        let light_count = lights.len();
+        self.prepare_pipelines(scene, target.format, target.sample_count, false, light_count);
+        self.prepare_pipelines(scene, crate::gpu::COLOR_FORMAT, 1, true, light_count);
 
         // Probes: which faces are due, and their cameras.
         let mut probe_jobs = Vec::new();
@@ -766,19 +774,21 @@ impl Renderer {
             .create_command_encoder(&wgpu::CommandEncoderDescriptor {
                 label: Some("frame encoder"),
             });
-        let capture = |frame_group, exclude| DrawSpec {
+        let capture = |frame_group, exclude, clip| DrawSpec {
             frame_group,
             format: crate::gpu::COLOR_FORMAT,
             sample_count: 1,
             cull: CullMode::Back,
             mirrored: true,
             exclude: Some(exclude),
+            clip,
+            lights: light_count,
             capture: true,
         };
         for (pi, face) in probe_jobs {
             let p = &scene.probes[pi];
             let layer = face.layer() as usize;
-            let spec = capture(&p.views[layer].group, p.object);
+            let spec = capture(&p.views[layer].group, p.object, false);
             let mut pass = begin_scene_pass(
                 &mut encoder,
                 "probe face pass",
@@ -793,7 +803,7 @@ impl Renderer {
         }
         for mi in mirror_jobs {
             let m = &scene.mirrors[mi];
-            let spec = capture(&m.view.group, m.object);
+            let spec = capture(&m.view.group, m.object, true);
             let mut pass = begin_scene_pass(
                 &mut encoder,
                 "mirror pass",
@@ -814,6 +824,8 @@ impl Renderer {
                 cull: CullMode::Back,
                 mirrored: false,
                 exclude: None,
+                clip: false,
+                lights: light_count,
                 capture: false,
             };
             let mut pass = begin_scene_pass(
@@ -855,21 +867,32 @@ impl Renderer {
         m.last = None;
     }
 
-    /// Builds the pipeline variants a pass will use, before the pass borrows them.
+    /// Builds the pipeline variants a pass will use (one per material feature set, opaque
+    /// and blended, with and without the clip plane for mirrored views), before the pass
+    /// borrows them.
     fn prepare_pipelines(
         &mut self,
+        scene: &GpuScene,
         format: wgpu::TextureFormat,
         sample_count: u32,
         mirrored: bool,
+        lights: usize,
     ) {
-        for blended in [false, true] {
-            self.pipeline(SurfacePipelineKey {
-                format,
-                sample_count,
-                cull: CullMode::Back,
-                mirrored,
-                blended,
-            });
+        let mut sets: Vec<(u32, bool)> = scene.materials.iter().map(|m| (m.features, m.blended)).collect();
+        sets.sort_unstable();
+        sets.dedup();
+        let clips: &[bool] = if mirrored { &[false, true] } else { &[false] };
+        for (material, blended) in sets {
+            for &clip in clips {
+                self.pipeline(SurfacePipelineKey {
+                    format,
+                    sample_count,
+                    cull: CullMode::Back,
+                    mirrored,
+                    blended,
+                    features: pass_features(material, lights, clip),
+                });
+            }
         }
         self.skybox.prepare(&self.gpu.device, format, sample_count);
     }
@@ -904,19 +927,9 @@ impl Renderer {
         spec: &DrawSpec,
         blended: bool,
     ) {
-        let key = SurfacePipelineKey {
-            format: spec.format,
-            sample_count: spec.sample_count,
-            cull: spec.cull,
-            mirrored: spec.mirrored,
-            blended,
-        };
-        let Some(pipeline) = self.pipelines.get(&key) else {
-            return;
-        };
-        pass.set_pipeline(pipeline);
         pass.set_bind_group(0, spec.frame_group, &[]);
         pass.set_bind_group(1, &scene.object_group, &[]);
+        let mut bound: Option<u32> = None;
         for (i, o) in scene.data.objects.iter().enumerate() {
             let index = if spec.capture {
                 o.material
@@ -926,6 +939,22 @@ impl Renderer {
             let material = &scene.materials[index];
             if material.blended != blended || spec.exclude == Some(i) {
                 continue;
+            }
+            let features = pass_features(material.features, spec.lights, spec.clip);
+            if bound != Some(features) {
+                let key = SurfacePipelineKey {
+                    format: spec.format,
+                    sample_count: spec.sample_count,
+                    cull: spec.cull,
+                    mirrored: spec.mirrored,
+                    blended,
+                    features,
+                };
+                let Some(pipeline) = self.pipelines.get(&key) else {
+                    continue; // prepare_pipelines builds every key a pass can ask for
+                };
+                pass.set_pipeline(pipeline);
+                bound = Some(features);
             }
             let mesh = &scene.meshes[o.mesh];
             pass.set_bind_group(2, &material.bind_group, &[]);

@@ -2,6 +2,77 @@
 
 use super::VERTEX_LAYOUT;
 use crate::gpu::DEPTH_FORMAT;
+use crate::scene::{MaterialData, NormalSpace};
+
+/// Bits of the surface shader's `FEATURES` override constant (`lit.wgsl` declares the same
+/// values): each pipeline is specialised for one combination, so the shader compiler drops
+/// the paths a material does not use.
+pub mod features {
+    /// Bump mapping from the height map.
+    pub const BUMP: u32 = 1;
+    /// Tangent-space normal map.
+    pub const NORMAL_TANGENT: u32 = 2;
+    /// Object-space normal map.
+    pub const NORMAL_OBJECT: u32 = 4;
+    /// Two-channel normal map (z rebuilt).
+    pub const TWO_CHANNEL: u32 = 8;
+    /// Displacement in the vertex shader.
+    pub const DISPLACE: u32 = 16;
+    /// Texture splatting.
+    pub const SPLAT: u32 = 32;
+    /// Height-based splat blending.
+    pub const HEIGHT_BLEND: u32 = 64;
+    /// The environment mode (`EnvMapping::shader_mode`) sits at this bit.
+    pub const ENV_SHIFT: u32 = 8;
+    /// No lighting.
+    pub const UNLIT: u32 = 4096;
+    /// Discard fragments behind the frame's clip plane (mirror views).
+    pub const CLIP: u32 = 8192;
+    /// The number of lights sits at this bit.
+    pub const LIGHT_SHIFT: u32 = 16;
+}
+
+/// The feature bits a material needs (everything but lights and clipping).
+pub fn material_features(m: &MaterialData) -> u32 {
+    use features::*;
+    let d = &m.detail;
+    let mut f = m.environment.shader_mode() << ENV_SHIFT;
+    if m.unlit {
+        f |= UNLIT;
+    }
+    if d.bump_strength != 0.0 && d.height_map.is_some() {
+        f |= BUMP;
+    }
+    if let Some(n) = d.normal_map {
+        f |= match n.space {
+            NormalSpace::Tangent => NORMAL_TANGENT,
+            NormalSpace::Object => NORMAL_OBJECT,
+        };
+        if n.two_channel {
+            f |= TWO_CHANNEL;
+        }
+    }
+    if d.displacement.is_some() && d.height_map.is_some() {
+        f |= DISPLACE;
+    }
+    if let Some(sp) = d.splat {
+        f |= SPLAT;
+        if sp.height_blend {
+            f |= HEIGHT_BLEND;
+        }
+    }
+    f
+}
+
+/// A material's features in one pass: with `lights` lights and, for mirror views, the clip
+/// plane.
+pub fn pass_features(material: u32, lights: usize, clip: bool) -> u32 {
+    let mut f = material | ((lights.min(15) as u32) << features::LIGHT_SHIFT);
+    if clip {
+        f |= features::CLIP;
+    }
+    f
+}
 
 /// Face culling of a variant.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -29,6 +100,8 @@ pub struct SurfacePipelineKey {
     pub mirrored: bool,
     /// Alpha blending with depth writes off (materials with alpha < 1).
     pub blended: bool,
+    /// The shader's `FEATURES` (see [`features`]).
+    pub features: u32,
 }
 
 pub(super) fn surface_pipeline(
@@ -38,13 +111,18 @@ pub(super) fn surface_pipeline(
     key: SurfacePipelineKey,
 ) -> wgpu::RenderPipeline {
     let label = format!("surface pipeline {key:?}");
+    let constants = [("FEATURES", key.features as f64)];
+    let options = wgpu::PipelineCompilationOptions {
+        constants: &constants,
+        zero_initialize_workgroup_memory: false,
+    };
     device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
         label: Some(&label),
         layout: Some(layout),
         vertex: wgpu::VertexState {
             module: shader,
             entry_point: Some("vs_main"),
-            compilation_options: Default::default(),
+            compilation_options: options.clone(),
             buffers: &[Some(VERTEX_LAYOUT)],
         },
         primitive: wgpu::PrimitiveState {
@@ -75,7 +153,7 @@ pub(super) fn surface_pipeline(
         fragment: Some(wgpu::FragmentState {
             module: shader,
             entry_point: Some("fs_main"),
-            compilation_options: Default::default(),
+            compilation_options: options,
             targets: &[Some(wgpu::ColorTargetState {
                 format: key.format,
                 blend: key.blended.then_some(wgpu::BlendState::ALPHA_BLENDING),
@@ -85,4 +163,30 @@ pub(super) fn surface_pipeline(
         multiview_mask: None,
         cache: None,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::features::*;
+
+    #[test]
+    fn wgsl_feature_constants_match_the_rust_ones() {
+        let src = crate::render::shaders::LIT_WGSL;
+        for (name, value) in [
+            ("FLAG_BUMP", BUMP),
+            ("FLAG_NORMAL_TANGENT", NORMAL_TANGENT),
+            ("FLAG_NORMAL_OBJECT", NORMAL_OBJECT),
+            ("FLAG_TWO_CHANNEL", TWO_CHANNEL),
+            ("FLAG_DISPLACE", DISPLACE),
+            ("FLAG_SPLAT", SPLAT),
+            ("FLAG_HEIGHT_BLEND", HEIGHT_BLEND),
+            ("FLAG_UNLIT", UNLIT),
+            ("FLAG_CLIP", CLIP),
+        ] {
+            let decl = format!("const {name}: u32 = {value}u;");
+            assert!(src.contains(&decl), "lit.wgsl lacks `{decl}`");
+        }
+        assert!(src.contains(&format!("(FEATURES >> {ENV_SHIFT}u) & 7u")));
+        assert!(src.contains(&format!("(FEATURES >> {LIGHT_SHIFT}u) & 15u")));
+    }
 }

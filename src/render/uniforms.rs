@@ -144,69 +144,22 @@ pub struct MaterialUniform {
     pub env: [f32; 4],
     /// x bump strength, y displacement scale, z displacement bias.
     pub detail: [f32; 4],
-    /// x: [`detail_flags`] bits.
-    pub flags: [u32; 4],
     /// Tiling of the four splat layers.
     pub splat_tiling: [f32; 4],
     /// xy: size of one height-map texel in UV units (central differences).
     pub texel: [f32; 4],
 }
 
-/// Bits of `MaterialUniform::flags[0]`; `lit.wgsl` declares the same constants.
-pub mod detail_flags {
-    /// Bump mapping from the height map.
-    pub const BUMP: u32 = 1;
-    /// Tangent-space normal map.
-    pub const NORMAL_TANGENT: u32 = 2;
-    /// Object-space normal map.
-    pub const NORMAL_OBJECT: u32 = 4;
-    /// Two-channel normal map (z rebuilt).
-    pub const TWO_CHANNEL: u32 = 8;
-    /// Displacement in the vertex shader.
-    pub const DISPLACE: u32 = 16;
-    /// Texture splatting.
-    pub const SPLAT: u32 = 32;
-    /// Height-based splat blending.
-    pub const HEIGHT_BLEND: u32 = 64;
-}
-
 impl MaterialUniform {
-    /// The uniform of `m`; `height_size` is its height map's size in texels.
+    /// The uniform of `m`; `height_size` is its height map's size in texels. Which
+    /// features are on is the pipeline's business (`render::material_features`).
     pub fn new(m: &MaterialData, height_size: Option<(u32, u32)>) -> Self {
-        use crate::scene::NormalSpace;
         let d = &m.detail;
-        let mut flags = 0;
-        if d.bump_strength != 0.0 && d.height_map.is_some() {
-            flags |= detail_flags::BUMP;
-        }
-        if let Some(n) = d.normal_map {
-            flags |= match n.space {
-                NormalSpace::Tangent => detail_flags::NORMAL_TANGENT,
-                NormalSpace::Object => detail_flags::NORMAL_OBJECT,
-            };
-            if n.two_channel {
-                flags |= detail_flags::TWO_CHANNEL;
-            }
-        }
-        let (scale, bias) = match d.displacement {
-            Some((s, b)) if d.height_map.is_some() => {
-                flags |= detail_flags::DISPLACE;
-                (s, b)
-            }
-            _ => (0.0, 0.0),
-        };
-        let mut tiling = [1.0; 4];
-        if let Some(sp) = d.splat {
-            flags |= detail_flags::SPLAT;
-            if sp.height_blend {
-                flags |= detail_flags::HEIGHT_BLEND;
-            }
-            tiling = sp.tiling;
-        }
+        let (scale, bias) = d.displacement.unwrap_or((0.0, 0.0));
+        let tiling = d.splat.map_or([1.0; 4], |sp| sp.tiling);
         let (w, h) = height_size.unwrap_or((1, 1));
         MaterialUniform {
             detail: [d.bump_strength, scale, bias, 0.0],
-            flags: [flags, 0, 0, 0],
             splat_tiling: tiling,
             texel: [1.0 / w.max(1) as f32, 1.0 / h.max(1) as f32, 0.0, 0.0],
             ..MaterialUniform::from(m)
@@ -229,15 +182,14 @@ impl From<&MaterialData> for MaterialUniform {
             .into(),
             env: [m.environment.shader_mode() as f32, m.reflectivity, 0.0, 0.0],
             detail: [0.0; 4],
-            flags: [0; 4],
             splat_tiling: [1.0; 4],
             texel: [1.0, 1.0, 0.0, 0.0],
         }
     }
 }
 
-// WGSL layout sizes: Light 48, Frame 3*64 + 4*16 + 48*8, Object 128, Material 128.
+// WGSL layout sizes: Light 48, Frame 3*64 + 4*16 + 48*8, Object 128, Material 112.
 const _: () = assert!(std::mem::size_of::<LightUniform>() == 48);
 const _: () = assert!(std::mem::size_of::<FrameUniform>() == 3 * 64 + 4 * 16 + 48 * MAX_LIGHTS);
 const _: () = assert!(std::mem::size_of::<ObjectUniform>() == 128);
-const _: () = assert!(std::mem::size_of::<MaterialUniform>() == 128);
+const _: () = assert!(std::mem::size_of::<MaterialUniform>() == 112);
