@@ -163,7 +163,11 @@ fn load_scene_arg(arg: &str, allow_outside: bool) -> Result<(String, SceneData)>
     match builtin(arg) {
         Some(b) => Ok((b.name.to_string(), b.load()?)),
         None => {
-            let names: Vec<_> = BUILTIN_SCENES.iter().chain(BENCH_SCENES).map(|s| s.name).collect();
+            let names: Vec<_> = BUILTIN_SCENES
+                .iter()
+                .chain(BENCH_SCENES)
+                .map(|s| s.name)
+                .collect();
             Err(Error::io(
                 path,
                 std::io::Error::new(

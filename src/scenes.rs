@@ -129,7 +129,11 @@ impl BuiltinScene {
 pub fn load_builtin(name: &str) -> Result<SceneData> {
     builtin(name)
         .ok_or_else(|| {
-            let names: Vec<_> = BUILTIN_SCENES.iter().chain(BENCH_SCENES).map(|s| s.name).collect();
+            let names: Vec<_> = BUILTIN_SCENES
+                .iter()
+                .chain(BENCH_SCENES)
+                .map(|s| s.name)
+                .collect();
             Error::InvalidArgument(format!(
                 "no built-in scene named {name:?}; built-in scenes: {}",
                 names.join(", ")

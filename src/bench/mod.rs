@@ -146,7 +146,11 @@ pub fn with_variants(name: &str, data: SceneData) -> Vec<(String, SceneData)> {
         }
         out.push((format!("{name} (mirror off)"), off));
     }
-    if data.materials.iter().any(|m| m.detail.displacement.is_some()) {
+    if data
+        .materials
+        .iter()
+        .any(|m| m.detail.displacement.is_some())
+    {
         let mut off = data.clone();
         for m in &mut off.materials {
             m.detail.displacement = None;

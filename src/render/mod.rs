@@ -696,7 +696,13 @@ impl Renderer {
                 .write_buffer(&scene.object_buffer, 0, bytemuck::cast_slice(&objects));
         }
         let light_count = lights.len();
-        self.prepare_pipelines(scene, target.format, target.sample_count, false, light_count);
+        self.prepare_pipelines(
+            scene,
+            target.format,
+            target.sample_count,
+            false,
+            light_count,
+        );
         self.prepare_pipelines(scene, crate::gpu::COLOR_FORMAT, 1, true, light_count);
 
         // Probes: which faces are due, and their cameras.
@@ -878,7 +884,11 @@ impl Renderer {
         mirrored: bool,
         lights: usize,
     ) {
-        let mut sets: Vec<(u32, bool)> = scene.materials.iter().map(|m| (m.features, m.blended)).collect();
+        let mut sets: Vec<(u32, bool)> = scene
+            .materials
+            .iter()
+            .map(|m| (m.features, m.blended))
+            .collect();
         sets.sort_unstable();
         sets.dedup();
         let clips: &[bool] = if mirrored { &[false, true] } else { &[false] };
