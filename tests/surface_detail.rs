@@ -88,6 +88,16 @@ fn lit_scene(
     data
 }
 
+/// Renders [`lit_scene`] at N×N.
+fn shade(
+    camera: Camera,
+    mesh: Mesh,
+    textures: Vec<TextureData>,
+    detail: SurfaceDetail,
+) -> RgbaImage {
+    render(lit_scene(camera, mesh, textures, detail), 0.0, N, N, false)
+}
+
 fn float_image(w: u32, h: u32, f: impl Fn(u32, u32) -> [f32; 4]) -> Image {
     let mut px = Vec::with_capacity((w * h * 4) as usize);
     for y in 0..h {
@@ -124,34 +134,22 @@ fn mask(img: &RgbaImage) -> Vec<bool> {
 #[test]
 fn constant_height_bump_is_identical_to_no_bump() {
     let flat = float_image(16, 16, |_, _| [0.5, 0.5, 0.5, 1.0]);
-    let plain = render(
-        lit_scene(
-            top_camera(),
-            Mesh::plane(2.0, 2.0, 1),
-            vec![],
-            SurfaceDetail::default(),
-        ),
-        0.0,
-        N,
-        N,
-        false,
+    let plain = shade(
+        top_camera(),
+        Mesh::plane(2.0, 2.0, 1),
+        vec![],
+        SurfaceDetail::default(),
     );
     let detail = SurfaceDetail {
         height_map: Some(0),
         bump_strength: 10.0,
         ..SurfaceDetail::default()
     };
-    let bumped = render(
-        lit_scene(
-            top_camera(),
-            Mesh::plane(2.0, 2.0, 1),
-            vec![data_texture("h", flat, TextureFilter::Linear)],
-            detail,
-        ),
-        0.0,
-        N,
-        N,
-        false,
+    let bumped = shade(
+        top_camera(),
+        Mesh::plane(2.0, 2.0, 1),
+        vec![data_texture("h", flat, TextureFilter::Linear)],
+        detail,
     );
     assert_eq!(max_diff(&plain, &bumped), 0);
 }
@@ -169,17 +167,11 @@ fn a_height_ramp_along_u_tilts_the_shading_as_the_formula_says() {
         bump_strength: strength,
         ..SurfaceDetail::default()
     };
-    let img = render(
-        lit_scene(
-            top_camera(),
-            Mesh::plane(2.0, 2.0, 1),
-            vec![data_texture("h", ramp, TextureFilter::Nearest)],
-            detail,
-        ),
-        0.0,
-        N,
-        N,
-        false,
+    let img = shade(
+        top_camera(),
+        Mesh::plane(2.0, 2.0, 1),
+        vec![data_texture("h", ramp, TextureFilter::Nearest)],
+        detail,
     );
     let b_u = strength / 64.0;
     // The plane: n = +Y, p_u = +X, p_v = +Z.
@@ -232,20 +224,8 @@ fn bump_mapping_keeps_the_silhouette() {
     };
     let tex = || vec![data_texture("h", rock.clone(), TextureFilter::Linear)];
     let sphere = || Mesh::uv_sphere(1.0, 64, 32);
-    let plain = render(
-        lit_scene(front_camera(), sphere(), tex(), SurfaceDetail::default()),
-        0.0,
-        N,
-        N,
-        false,
-    );
-    let bumped = render(
-        lit_scene(front_camera(), sphere(), tex(), detail),
-        0.0,
-        N,
-        N,
-        false,
-    );
+    let plain = shade(front_camera(), sphere(), tex(), SurfaceDetail::default());
+    let bumped = shade(front_camera(), sphere(), tex(), detail);
     let (a, b) = (mask(&plain), mask(&bumped));
     let moved = a.iter().zip(&b).filter(|(p, q)| p != q).count();
     assert_eq!(moved, 0, "{moved} silhouette pixels changed");
@@ -271,24 +251,12 @@ fn normal_detail(space: NormalSpace, two_channel: bool) -> SurfaceDetail {
 fn a_flat_tangent_space_map_is_identical_to_no_map() {
     let flat = float_image(8, 8, |_, _| [0.5, 0.5, 1.0, 1.0]);
     let sphere = || Mesh::uv_sphere(1.0, 48, 24);
-    let plain = render(
-        lit_scene(front_camera(), sphere(), vec![], SurfaceDetail::default()),
-        0.0,
-        N,
-        N,
-        false,
-    );
-    let mapped = render(
-        lit_scene(
-            front_camera(),
-            sphere(),
-            vec![data_texture("n", flat, TextureFilter::Linear)],
-            normal_detail(NormalSpace::Tangent, false),
-        ),
-        0.0,
-        N,
-        N,
-        false,
+    let plain = shade(front_camera(), sphere(), vec![], SurfaceDetail::default());
+    let mapped = shade(
+        front_camera(),
+        sphere(),
+        vec![data_texture("n", flat, TextureFilter::Linear)],
+        normal_detail(NormalSpace::Tangent, false),
     );
     assert!(
         max_diff(&plain, &mapped) <= 1,
@@ -316,24 +284,12 @@ fn an_object_space_map_of_the_mesh_normals_is_identical_to_no_map() {
         [e[0], e[1], e[2], 1.0]
     });
     let sphere = || Mesh::uv_sphere(1.0, 96, 48);
-    let plain = render(
-        lit_scene(front_camera(), sphere(), vec![], SurfaceDetail::default()),
-        0.0,
-        N,
-        N,
-        false,
-    );
-    let mapped = render(
-        lit_scene(
-            front_camera(),
-            sphere(),
-            vec![data_texture("n", map, TextureFilter::Linear)],
-            normal_detail(NormalSpace::Object, false),
-        ),
-        0.0,
-        N,
-        N,
-        false,
+    let plain = shade(front_camera(), sphere(), vec![], SurfaceDetail::default());
+    let mapped = shade(
+        front_camera(),
+        sphere(),
+        vec![data_texture("n", map, TextureFilter::Linear)],
+        normal_detail(NormalSpace::Object, false),
     );
     assert!(
         max_diff(&plain, &mapped) <= 3,
@@ -355,38 +311,20 @@ fn two_and_three_channel_maps_render_the_same() {
         }
     }
     let sphere = || Mesh::uv_sphere(1.0, 64, 32);
-    let img3 = render(
-        lit_scene(
-            front_camera(),
-            sphere(),
-            vec![data_texture("n", three, TextureFilter::Nearest)],
-            normal_detail(NormalSpace::Tangent, false),
-        ),
-        0.0,
-        N,
-        N,
-        false,
+    let img3 = shade(
+        front_camera(),
+        sphere(),
+        vec![data_texture("n", three, TextureFilter::Nearest)],
+        normal_detail(NormalSpace::Tangent, false),
     );
-    let img2 = render(
-        lit_scene(
-            front_camera(),
-            sphere(),
-            vec![data_texture("n", two, TextureFilter::Nearest)],
-            normal_detail(NormalSpace::Tangent, true),
-        ),
-        0.0,
-        N,
-        N,
-        false,
+    let img2 = shade(
+        front_camera(),
+        sphere(),
+        vec![data_texture("n", two, TextureFilter::Nearest)],
+        normal_detail(NormalSpace::Tangent, true),
     );
     assert!(max_diff(&img3, &img2) <= 3, "{}", max_diff(&img3, &img2));
-    let flat = render(
-        lit_scene(front_camera(), sphere(), vec![], SurfaceDetail::default()),
-        0.0,
-        N,
-        N,
-        false,
-    );
+    let flat = shade(front_camera(), sphere(), vec![], SurfaceDetail::default());
     assert!(
         max_diff(&flat, &img3) > 20,
         "the map must change the shading"
@@ -462,17 +400,11 @@ fn displacement_moves_the_silhouette_only_where_the_height_is_not_zero() {
     };
     let tex = || vec![data_texture("h", bulge.clone(), TextureFilter::Linear)];
     let sphere = Mesh::uv_sphere(0.8, 128, 64);
-    let plain = render(
-        lit_scene(
-            front_camera(),
-            sphere.clone(),
-            tex(),
-            SurfaceDetail::default(),
-        ),
-        0.0,
-        N,
-        N,
-        false,
+    let plain = shade(
+        front_camera(),
+        sphere.clone(),
+        tex(),
+        SurfaceDetail::default(),
     );
 
     let gpu = gpu();
@@ -649,17 +581,11 @@ fn displaced_surfaces_are_lit_with_normals_recomputed_from_the_height_field() {
         displacement: Some((scale, 0.0)),
         ..SurfaceDetail::default()
     };
-    let img = render(
-        lit_scene(
-            top_camera(),
-            Mesh::plane(2.0, 2.0, 8),
-            vec![texture],
-            detail,
-        ),
-        0.0,
-        N,
-        N,
-        false,
+    let img = shade(
+        top_camera(),
+        Mesh::plane(2.0, 2.0, 8),
+        vec![texture],
+        detail,
     );
     let n = Vec3::new(-scale / 2.0, 1.0, 0.0).normalize();
     let m = PhongMaterial {

@@ -6,7 +6,9 @@
 mod target;
 mod texture;
 
-pub use target::{OffscreenTarget, RgbaImage, readback_texture, readback_texture_layer};
+pub use target::{
+    OffscreenTarget, RgbaImage, depth_view, readback_texture, readback_texture_layer,
+};
 pub use texture::{GpuTexture, SamplerOptions, TextureFilter, TextureWrap, generate_mip_chain};
 
 use std::sync::{Arc, Mutex};

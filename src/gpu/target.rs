@@ -68,24 +68,12 @@ impl OffscreenTarget {
                     ..Default::default()
                 })
         });
-        let depth = gpu.device.create_texture(&wgpu::TextureDescriptor {
-            label: Some("offscreen depth"),
-            size,
-            mip_level_count: 1,
-            sample_count,
-            dimension: wgpu::TextureDimension::D2,
-            format: DEPTH_FORMAT,
-            usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
-            view_formats: &[],
-        });
+
         let color_view = color.create_view(&wgpu::TextureViewDescriptor {
             label: Some("offscreen colour view"),
             ..Default::default()
         });
-        let depth_view = depth.create_view(&wgpu::TextureViewDescriptor {
-            label: Some("offscreen depth view"),
-            ..Default::default()
-        });
+        let depth_view = depth_view(gpu, width, height, sample_count, "offscreen depth");
         Ok(OffscreenTarget {
             width,
             height,
@@ -119,6 +107,35 @@ impl OffscreenTarget {
     pub fn read(&self, gpu: &GpuContext) -> Result<RgbaImage> {
         readback_texture(gpu, &self.color, self.width, self.height)
     }
+}
+
+/// A depth attachment of `width`×`height` with `sample_count` samples.
+pub fn depth_view(
+    gpu: &GpuContext,
+    width: u32,
+    height: u32,
+    sample_count: u32,
+    label: &str,
+) -> wgpu::TextureView {
+    gpu.device
+        .create_texture(&wgpu::TextureDescriptor {
+            label: Some(label),
+            size: wgpu::Extent3d {
+                width,
+                height,
+                depth_or_array_layers: 1,
+            },
+            mip_level_count: 1,
+            sample_count,
+            dimension: wgpu::TextureDimension::D2,
+            format: DEPTH_FORMAT,
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
+            view_formats: &[],
+        })
+        .create_view(&wgpu::TextureViewDescriptor {
+            label: Some(label),
+            ..Default::default()
+        })
 }
 
 /// Copies mip 0, layer 0 of an RGBA8 texture (with `COPY_SRC`) into a CPU image, removing

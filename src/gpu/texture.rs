@@ -210,7 +210,7 @@ impl GpuTexture {
         sampler: &SamplerOptions,
         label: &str,
     ) -> Result<Self> {
-        Self::upload(
+        Self::new_layers(
             gpu,
             &[image],
             sampler,
@@ -227,7 +227,7 @@ impl GpuTexture {
         sampler: &SamplerOptions,
         label: &str,
     ) -> Result<Self> {
-        Self::upload(
+        Self::new_layers(
             gpu,
             layers,
             sampler,
@@ -236,7 +236,9 @@ impl GpuTexture {
         )
     }
 
-    fn upload(
+    /// Uploads `layers` (one size and pixel type; six for a cube) with their mip chains
+    /// and views them as `dimension`.
+    pub fn new_layers(
         gpu: &GpuContext,
         layers: &[&Image],
         sampler: &SamplerOptions,

@@ -18,7 +18,7 @@
 use glam::{Mat3, Mat4, Vec3};
 use serde::Deserialize;
 
-use crate::gpu::{COLOR_FORMAT, DEPTH_FORMAT, GpuContext};
+use crate::gpu::{COLOR_FORMAT, GpuContext};
 use crate::techniques::environment::CubeFace;
 
 /// When a probe re-renders its faces.
@@ -175,24 +175,7 @@ impl DynamicCube {
                 })
             })
             .collect();
-        let depth = gpu.device.create_texture(&wgpu::TextureDescriptor {
-            label: Some(&format!("{label} depth")),
-            size: wgpu::Extent3d {
-                width: size,
-                height: size,
-                depth_or_array_layers: 1,
-            },
-            mip_level_count: 1,
-            sample_count: 1,
-            dimension: wgpu::TextureDimension::D2,
-            format: DEPTH_FORMAT,
-            usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
-            view_formats: &[],
-        });
-        let depth_view = depth.create_view(&wgpu::TextureViewDescriptor {
-            label: Some(&format!("{label} depth view")),
-            ..Default::default()
-        });
+        let depth_view = crate::gpu::depth_view(gpu, size, size, 1, &format!("{label} depth"));
         let sampler = gpu.device.create_sampler(&wgpu::SamplerDescriptor {
             label: Some(&format!("{label} sampler")),
             mag_filter: wgpu::FilterMode::Linear,

@@ -7,8 +7,8 @@ use glam::{Vec2, Vec3};
 
 use super::{CubeFace, cube_face_direction};
 use crate::assets::{ColorSpace, Image, Pixels, procedural};
-use crate::error::{Error, Result};
-use crate::gpu::{GpuContext, generate_mip_chain};
+use crate::error::Result;
+use crate::gpu::{GpuContext, GpuTexture, SamplerOptions, TextureFilter, TextureWrap};
 
 /// Six square faces of one size, in [`CubeFace`] (layer) order, each seen from the cube's
 /// centre with `u` along the face's `sc` axis and `v` along `tc` (the Vulkan table).
@@ -338,88 +338,24 @@ pub struct GpuCubeTexture {
 impl GpuCubeTexture {
     /// Uploads `cube` with a mip chain per face.
     pub fn new(gpu: &GpuContext, cube: &CubeImage, label: &str) -> Result<Self> {
-        let max = gpu.device.limits().max_texture_dimension_2d;
-        if cube.size == 0 || cube.size > max {
-            return Err(Error::InvalidArgument(format!(
-                "cube map {label}: face size {} is out of range 1..={max}",
-                cube.size
-            )));
-        }
-        let first = &cube.faces[0];
-        let (format, texel_size) = match (&first.pixels, first.color_space) {
-            (Pixels::RgbaF32(_), _) => (wgpu::TextureFormat::Rgba16Float, 8),
-            (Pixels::Rgba8(_), ColorSpace::Srgb) => (wgpu::TextureFormat::Rgba8UnormSrgb, 4),
-            (Pixels::Rgba8(_), ColorSpace::Linear) => (wgpu::TextureFormat::Rgba8Unorm, 4),
+        let faces: Vec<&Image> = cube.faces.iter().collect();
+        let sampler = SamplerOptions {
+            filter: TextureFilter::Linear,
+            wrap: TextureWrap::Clamp,
+            mipmaps: true,
+            anisotropy: 1,
         };
-        let chains: Vec<Vec<Image>> = cube.faces.iter().map(generate_mip_chain).collect();
-        let mips = chains[0].len() as u32;
-        let texture = gpu.device.create_texture(&wgpu::TextureDescriptor {
-            label: Some(label),
-            size: wgpu::Extent3d {
-                width: cube.size,
-                height: cube.size,
-                depth_or_array_layers: 6,
-            },
-            mip_level_count: mips,
-            sample_count: 1,
-            dimension: wgpu::TextureDimension::D2,
-            format,
-            usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
-            view_formats: &[],
-        });
-        for (layer, chain) in chains.iter().enumerate() {
-            for (mip, level) in chain.iter().enumerate() {
-                let bytes: Vec<u8> = match &level.pixels {
-                    Pixels::Rgba8(d) => d.clone(),
-                    Pixels::RgbaF32(d) => d
-                        .iter()
-                        .flat_map(|&v| half::f16::from_f32(v).to_le_bytes())
-                        .collect(),
-                };
-                gpu.queue.write_texture(
-                    wgpu::TexelCopyTextureInfo {
-                        texture: &texture,
-                        mip_level: mip as u32,
-                        origin: wgpu::Origin3d {
-                            x: 0,
-                            y: 0,
-                            z: layer as u32,
-                        },
-                        aspect: wgpu::TextureAspect::All,
-                    },
-                    &bytes,
-                    wgpu::TexelCopyBufferLayout {
-                        offset: 0,
-                        bytes_per_row: Some(level.width * texel_size),
-                        rows_per_image: Some(level.height),
-                    },
-                    wgpu::Extent3d {
-                        width: level.width,
-                        height: level.height,
-                        depth_or_array_layers: 1,
-                    },
-                );
-            }
-        }
-        let view = texture.create_view(&wgpu::TextureViewDescriptor {
-            label: Some(label),
-            dimension: Some(wgpu::TextureViewDimension::Cube),
-            ..Default::default()
-        });
-        let sampler = gpu.device.create_sampler(&wgpu::SamplerDescriptor {
-            label: Some(label),
-            address_mode_u: wgpu::AddressMode::ClampToEdge,
-            address_mode_v: wgpu::AddressMode::ClampToEdge,
-            address_mode_w: wgpu::AddressMode::ClampToEdge,
-            mag_filter: wgpu::FilterMode::Linear,
-            min_filter: wgpu::FilterMode::Linear,
-            mipmap_filter: wgpu::MipmapFilterMode::Linear,
-            ..Default::default()
-        });
+        let t = GpuTexture::new_layers(
+            gpu,
+            &faces,
+            &sampler,
+            label,
+            wgpu::TextureViewDimension::Cube,
+        )?;
         Ok(GpuCubeTexture {
-            texture,
-            view,
-            sampler,
+            texture: t.texture,
+            view: t.view,
+            sampler: t.sampler,
             size: cube.size,
         })
     }

@@ -137,24 +137,11 @@ impl MirrorTarget {
                 | wgpu::TextureUsages::COPY_SRC,
             view_formats: &[],
         });
-        let depth = gpu.device.create_texture(&wgpu::TextureDescriptor {
-            label: Some(&format!("{label} depth")),
-            size,
-            mip_level_count: 1,
-            sample_count: 1,
-            dimension: wgpu::TextureDimension::D2,
-            format: crate::gpu::DEPTH_FORMAT,
-            usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
-            view_formats: &[],
-        });
         let view = texture.create_view(&wgpu::TextureViewDescriptor {
             label: Some(&format!("{label} image view")),
             ..Default::default()
         });
-        let depth_view = depth.create_view(&wgpu::TextureViewDescriptor {
-            label: Some(&format!("{label} depth view")),
-            ..Default::default()
-        });
+        let depth_view = crate::gpu::depth_view(gpu, width, height, 1, &format!("{label} depth"));
         let sampler = gpu.device.create_sampler(&wgpu::SamplerDescriptor {
             label: Some(&format!("{label} sampler")),
             mag_filter: wgpu::FilterMode::Linear,
