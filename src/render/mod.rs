@@ -411,6 +411,7 @@ impl Renderer {
 
     /// Uploads a scene.
     pub fn prepare(&self, data: SceneData) -> Result<GpuScene> {
+        check_references(&data)?;
         let gpu = &self.gpu;
         let textures = data
             .textures
@@ -463,7 +464,7 @@ impl Renderer {
         let mut mirrors = Vec::new();
         for (i, o) in data.objects.iter().enumerate() {
             let Some(m) = data.materials.get(o.material) else {
-                continue; // reported below
+                continue; // check_references rejected this already
             };
             if let Some(settings) = o.probe {
                 let cube = DynamicCube::new(gpu, settings, &format!("probe {}", o.name));
@@ -520,14 +521,6 @@ impl Renderer {
             .enumerate()
             .map(|(i, m)| GpuMesh::new(gpu, m, &format!("mesh {i}")))
             .collect::<Result<Vec<_>>>()?;
-        for o in &data.objects {
-            if o.mesh >= meshes.len() || o.material >= materials.len() {
-                return Err(Error::InvalidArgument(format!(
-                    "object {} refers to a mesh or material that does not exist",
-                    o.name
-                )));
-            }
-        }
         let main_view = SceneView::new(gpu, &self.layouts.frame, "main view");
         let object_count = data.objects.len().max(1);
         let object_buffer = gpu.device.create_buffer(&wgpu::BufferDescriptor {
@@ -988,6 +981,43 @@ impl Renderer {
         self.render(scene, t, &FrameTarget::offscreen(&target))?;
         target.read(&self.gpu)
     }
+}
+
+/// Checks that every index in `data` points at something (scene files are checked when
+/// parsed; this guards scenes built in code).
+fn check_references(data: &SceneData) -> Result<()> {
+    let textures = data.textures.len();
+    for m in &data.materials {
+        let d = &m.detail;
+        let mut used: Vec<usize> = [
+            m.texture,
+            m.env_image,
+            d.height_map,
+            d.normal_map.map(|n| n.texture),
+        ]
+        .into_iter()
+        .flatten()
+        .collect();
+        if let Some(sp) = d.splat {
+            used.push(sp.control);
+            used.extend(sp.layers);
+        }
+        if let Some(&bad) = used.iter().find(|&&i| i >= textures) {
+            return Err(Error::InvalidArgument(format!(
+                "material {} refers to texture {bad}, but the scene has {textures}",
+                m.name
+            )));
+        }
+    }
+    for o in &data.objects {
+        if o.mesh >= data.meshes.len() || o.material >= data.materials.len() {
+            return Err(Error::InvalidArgument(format!(
+                "object {} refers to a mesh or material that does not exist",
+                o.name
+            )));
+        }
+    }
+    Ok(())
 }
 
 /// The surface of a mirror: its scene material showing the reflection image.
