@@ -317,7 +317,11 @@ const TECHNIQUES: &[(&str, &str, &str)] = &[
         "displacement mapping",
         "implemented (scenes: bump-normal-displace, terrain-splat)",
     ),
-    ("7", "billboards and sprites", "planned"),
+    (
+        "7",
+        "billboards and sprites",
+        "implemented (scenes: billboards, hud)",
+    ),
     ("8", "impostors", "planned"),
     ("9", "lens flares", "planned"),
     ("10", "particle systems", "planned"),

@@ -76,6 +76,18 @@ pub const BUILTIN_SCENES: &[BuiltinScene] = &[
         assets: &[],
     },
     BuiltinScene {
+        name: "billboards",
+        techniques: "billboards, every orientation mode (SPEC 7)",
+        toml: include_str!("../scenes/billboards.toml"),
+        assets: &[],
+    },
+    BuiltinScene {
+        name: "hud",
+        techniques: "sprites mapped 1:1 to pixels (SPEC 7)",
+        toml: include_str!("../scenes/hud.toml"),
+        assets: &[],
+    },
+    BuiltinScene {
         name: "env-sphere",
         techniques: "sphere mapping and matcap vs cube mapping (SPEC 2a)",
         toml: include_str!("../scenes/env-sphere.toml"),

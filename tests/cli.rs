@@ -527,3 +527,53 @@ fn bake_normal_writes_a_normal_map_and_rejects_bad_input() {
     );
     assert_eq!(out.status.code(), Some(2));
 }
+
+#[test]
+fn billboards_and_sprites_check_their_settings() {
+    assert_render_fails(
+        &format!(
+            "{BASE}[textures.t]\npath = \"tiles.png\"\n[[billboards]]\ntexture = \"t\"\nsize = [0.0, 1.0]\npositions = [[0.0, 0.0, 0.0]]\n"
+        ),
+        &["scene.toml:7:8", "billboards[0].size", "> 0"],
+    );
+    assert_render_fails(
+        &format!("{BASE}[textures.t]\npath = \"tiles.png\"\n[[billboards]]\ntexture = \"t\"\n"),
+        &["scene.toml:5:", "billboards[0]", "positions"],
+    );
+    assert_render_fails(
+        &format!("{BASE}[[sprites]]\ntexture = \"cursor\"\n"),
+        &["scene.toml:4:11", "sprites[0].texture", "no texture named"],
+    );
+}
+
+#[test]
+fn a_billboard_texture_without_alpha_is_accepted() {
+    // An RGB JPEG has no alpha channel: it counts as opaque.
+    let dir = workspace();
+    let rgb = image::RgbImage::from_pixel(8, 8, image::Rgb([200, 40, 40]));
+    image::DynamicImage::ImageRgb8(rgb)
+        .save(dir.path().join("card.jpg"))
+        .unwrap();
+    let scene = format!(
+        "{BASE}[textures.t]\npath = \"card.jpg\"\n[[billboards]]\ntexture = \"t\"\nsize = [2.0, 2.0]\npositions = [[0.0, 1.0, 0.0]]\n"
+    );
+    std::fs::write(dir.path().join("scene.toml"), scene).unwrap();
+    let out = mappa(
+        &[
+            "render",
+            "scene.toml",
+            "-o",
+            "out.png",
+            "--size",
+            "64x64",
+            "--no-msaa",
+        ],
+        dir.path(),
+    );
+    assert!(out.status.success(), "{}", stderr(&out));
+    let img = image::open(dir.path().join("out.png"))
+        .unwrap()
+        .into_rgba8();
+    let p = img.get_pixel(32, 32);
+    assert!(p[0] > 150 && p[1] < 90, "the opaque card is drawn: {p:?}");
+}

@@ -117,6 +117,44 @@ pub fn fbm_height(size: u32, cells: u32, octaves: u32, seed: u32) -> Image {
     })
 }
 
+/// A stylised tree on a transparent background: a trunk and a canopy of noisy clumps.
+pub fn tree(size: u32, seed: u32) -> Image {
+    let s = size as f32;
+    Image::from_fn(size, size, ColorSpace::Srgb, |x, y| {
+        let (u, v) = ((x as f32 + 0.5) / s, (y as f32 + 0.5) / s);
+        // Canopy: a blobby disc centred at (0.5, 0.38).
+        let (dx, dy) = (u - 0.5, (v - 0.38) * 1.15);
+        let wobble = 0.06 * fbm(u, v, 6, 3, seed);
+        let r = (dx * dx + dy * dy).sqrt();
+        if r < 0.32 + wobble {
+            let shade = 0.55 + 0.45 * fbm(u, v, 12, 3, seed + 5);
+            let light = 0.8 + 0.4 * (0.38 - v).max(-0.3);
+            let g = [
+                0.12 * shade * light,
+                0.42 * shade * light,
+                0.1 * shade * light,
+            ];
+            return [g[0], g[1], g[2], 1.0];
+        }
+        // Trunk.
+        if (u - 0.5).abs() < 0.045 + 0.02 * v && v > 0.55 && v < 0.98 {
+            return [0.3, 0.18, 0.08, 1.0];
+        }
+        [0.0, 0.0, 0.0, 0.0]
+    })
+}
+
+/// A white disc with alpha `(1 - r²)²` (0 outside the unit radius).
+pub fn soft_disc(size: u32) -> Image {
+    let s = size as f32;
+    Image::from_fn(size, size, ColorSpace::Srgb, |x, y| {
+        let dx = (x as f32 + 0.5) / s * 2.0 - 1.0;
+        let dy = (y as f32 + 0.5) / s * 2.0 - 1.0;
+        let a = (1.0 - (dx * dx + dy * dy)).max(0.0).powi(2);
+        [1.0, 1.0, 1.0, a]
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -21,6 +21,8 @@ struct Frame {
     ambient: vec4f,
     // World-space plane n.x + d: fragments with n.p + d < 0 are discarded (mirror views).
     clip_plane: vec4f,
+    // xy: target size in pixels.
+    viewport: vec4f,
     light_count: vec4u,
     lights: array<Light, MAX_LIGHTS>,
 };

@@ -19,6 +19,7 @@ use crate::assets::{ColorSpace, Image, Mesh, Vertex};
 use crate::error::{Error, Result};
 use crate::gpu::{GpuContext, GpuTexture, OffscreenTarget, RgbaImage, SamplerOptions};
 use crate::scene::{EnvMapping, MaterialData, MirrorSettings, SceneData};
+use crate::techniques::billboard::{BillboardRenderer, GpuBillboards, GpuSprite};
 use crate::techniques::dynamic_cube::{DynamicCube, ProbeState, face_projection, face_view};
 use crate::techniques::environment::{CubeFace, CubeImage, GpuCubeTexture};
 use crate::techniques::mirror::{CaptureKey, MirrorStats, MirrorTarget, reflection_matrix};
@@ -143,6 +144,7 @@ pub struct Renderer {
     surface_layout: wgpu::PipelineLayout,
     pipelines: HashMap<SurfacePipelineKey, wgpu::RenderPipeline>,
     skybox: SkyboxRenderer,
+    billboards: BillboardRenderer,
     white: GpuTexture,
     black_cube: GpuCubeTexture,
     /// Stand-ins bound when a material has no height map, normal map or splat layers.
@@ -169,6 +171,8 @@ pub struct GpuScene {
     object_materials: Vec<usize>,
     probes: Vec<Probe>,
     mirrors: Vec<Mirror>,
+    billboard_groups: Vec<GpuBillboards>,
+    sprites: Vec<GpuSprite>,
 }
 
 /// A dynamic cube map on an object, with one frame uniform per face.
@@ -342,6 +346,7 @@ impl Renderer {
         let surface_shader =
             shaders::module(&gpu.device, "surface shader", shaders::surface_source());
         let skybox = SkyboxRenderer::new(gpu, &layouts.frame);
+        let billboards = BillboardRenderer::new(gpu, &layouts.frame);
         let surface_layout = gpu
             .device
             .create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
@@ -378,6 +383,7 @@ impl Renderer {
             surface_layout,
             pipelines: HashMap::new(),
             skybox,
+            billboards,
             white,
             black_cube,
             zero_height,
@@ -522,6 +528,24 @@ impl Renderer {
             .map(|(i, m)| GpuMesh::new(gpu, m, &format!("mesh {i}")))
             .collect::<Result<Vec<_>>>()?;
         let main_view = SceneView::new(gpu, &self.layouts.frame, "main view");
+        let billboard_groups = data
+            .billboards
+            .iter()
+            .enumerate()
+            .map(|(i, g)| {
+                self.billboards
+                    .group(gpu, g, &textures[g.texture], &format!("billboards {i}"))
+            })
+            .collect();
+        let sprites = data
+            .sprites
+            .iter()
+            .map(|sp| {
+                let img = &data.textures[sp.texture].image;
+                self.billboards
+                    .sprite(gpu, sp, &textures[sp.texture], (img.width, img.height))
+            })
+            .collect();
         let object_count = data.objects.len().max(1);
         let object_buffer = gpu.device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("object transforms"),
@@ -552,6 +576,8 @@ impl Renderer {
             object_materials,
             probes,
             mirrors,
+            billboard_groups,
+            sprites,
         })
     }
 
@@ -674,7 +700,8 @@ impl Renderer {
         let camera = scene.data.camera_at(t);
         let projection = camera.projection_matrix(aspect);
         let (ambient, lights) = (scene.data.ambient, scene.data.lights_at(t));
-        let frame = FrameUniform::with_projection(&camera, projection, ambient, &lights);
+        let mut frame = FrameUniform::with_projection(&camera, projection, ambient, &lights);
+        frame.viewport = [target.width as f32, target.height as f32, 0.0, 0.0];
         gpu.queue
             .write_buffer(&scene.main_view.buffer, 0, bytemuck::bytes_of(&frame));
         let models: Vec<glam::Mat4> = scene
@@ -898,6 +925,8 @@ impl Renderer {
             }
         }
         self.skybox.prepare(&self.gpu.device, format, sample_count);
+        self.billboards
+            .prepare(&self.gpu.device, format, sample_count);
     }
 
     /// Draws one stage of the frame into `pass`.
@@ -915,11 +944,26 @@ impl Renderer {
                         .draw(pass, spec.format, spec.sample_count, spec.frame_group, sky);
                 }
             }
-            FrameStage::Opaque => self.draw_surfaces(pass, scene, spec, false),
-            FrameStage::Blended => self.draw_surfaces(pass, scene, spec, true),
-            // Captures record their own passes before the main one; the remaining stages
-            // have no technique yet and keep their place in the order.
-            FrameStage::Captures | FrameStage::LensFlare | FrameStage::Overlay => {}
+            FrameStage::Opaque | FrameStage::Blended => {
+                let blended = stage == FrameStage::Blended;
+                self.draw_surfaces(pass, scene, spec, blended);
+                let target = (spec.format, spec.sample_count);
+                self.billboards.draw_groups(
+                    pass,
+                    target,
+                    spec.frame_group,
+                    &scene.billboard_groups,
+                    blended,
+                );
+            }
+            FrameStage::Overlay => {
+                let target = (spec.format, spec.sample_count);
+                self.billboards
+                    .draw_sprites(pass, target, spec.frame_group, &scene.sprites);
+            }
+            // Captures record their own passes before the main one; the lens flare has no
+            // technique yet and keeps its place in the order.
+            FrameStage::Captures | FrameStage::LensFlare => {}
         }
     }
 
@@ -1008,6 +1052,16 @@ fn check_references(data: &SceneData) -> Result<()> {
                 m.name
             )));
         }
+    }
+    let billboard_textures = data.billboards.iter().map(|b| b.texture);
+    let sprite_textures = data.sprites.iter().map(|sp| sp.texture);
+    if let Some(bad) = billboard_textures
+        .chain(sprite_textures)
+        .find(|&i| i >= textures)
+    {
+        return Err(Error::InvalidArgument(format!(
+            "a billboard group or sprite refers to texture {bad}, but the scene has {textures}"
+        )));
     }
     for o in &data.objects {
         if o.mesh >= data.meshes.len() || o.material >= data.materials.len() {

@@ -18,6 +18,8 @@ pub const SPLATTING_WGSL: &str = include_str!("../techniques/splatting/splatting
 pub const LIT_WGSL: &str = include_str!("lit.wgsl");
 /// The skybox.
 pub const SKYBOX_WGSL: &str = include_str!("../techniques/skybox/skybox.wgsl");
+/// Billboards and sprites.
+pub const BILLBOARD_WGSL: &str = include_str!("../techniques/billboard/billboard.wgsl");
 /// Benchmark floor passes (self-contained).
 pub const FLOOR_WGSL: &str = include_str!("../bench/floor.wgsl");
 
@@ -40,11 +42,17 @@ pub fn skybox_source() -> String {
     [FRAME_WGSL, SKYBOX_WGSL].join("\n")
 }
 
+/// The billboard and sprite shader: frame + billboard.
+pub fn billboard_source() -> String {
+    [FRAME_WGSL, BILLBOARD_WGSL].join("\n")
+}
+
 /// Every shader program the crate builds, by name.
 pub fn all_shader_sources() -> Vec<(&'static str, String)> {
     vec![
         ("surface", surface_source()),
         ("skybox", skybox_source()),
+        ("billboard", billboard_source()),
         ("bench floor", FLOOR_WGSL.to_string()),
     ]
 }

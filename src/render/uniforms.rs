@@ -59,6 +59,8 @@ pub struct FrameUniform {
     pub ambient: [f32; 4],
     /// World-space clip plane `(n, d)`: fragments with `n·p + d < 0` are discarded.
     pub clip_plane: [f32; 4],
+    /// xy: target size in pixels (sprites).
+    pub viewport: [f32; 4],
     /// x = number of lights used.
     pub light_count: [u32; 4],
     /// The lights.
@@ -103,6 +105,7 @@ impl FrameUniform {
             camera_pos: eye.extend(1.0).into(),
             ambient: ambient.extend(0.0).into(),
             clip_plane: [0.0, 0.0, 0.0, 1.0],
+            viewport: [1.0, 1.0, 0.0, 0.0],
             light_count: [lights.len().min(MAX_LIGHTS) as u32, 0, 0, 0],
             lights: packed,
         }
@@ -188,8 +191,8 @@ impl From<&MaterialData> for MaterialUniform {
     }
 }
 
-// WGSL layout sizes: Light 48, Frame 3*64 + 4*16 + 48*8, Object 128, Material 112.
+// WGSL layout sizes: Light 48, Frame 3*64 + 5*16 + 48*8, Object 128, Material 112.
 const _: () = assert!(std::mem::size_of::<LightUniform>() == 48);
-const _: () = assert!(std::mem::size_of::<FrameUniform>() == 3 * 64 + 4 * 16 + 48 * MAX_LIGHTS);
+const _: () = assert!(std::mem::size_of::<FrameUniform>() == 3 * 64 + 5 * 16 + 48 * MAX_LIGHTS);
 const _: () = assert!(std::mem::size_of::<ObjectUniform>() == 128);
 const _: () = assert!(std::mem::size_of::<MaterialUniform>() == 112);

@@ -47,6 +47,104 @@ pub struct SceneFile {
     /// The objects.
     #[serde(default)]
     pub objects: Vec<Spanned<ObjectDesc>>,
+    /// Instanced billboard groups.
+    #[serde(default)]
+    pub billboards: Vec<Spanned<BillboardDesc>>,
+    /// 2D sprites over the frame.
+    #[serde(default)]
+    pub sprites: Vec<Spanned<SpriteDesc>>,
+}
+
+/// Alpha handling of billboards.
+#[derive(Debug, Deserialize, Clone, Copy, PartialEq, Eq, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum AlphaDesc {
+    /// Alpha test: discard below `cutoff`, write depth.
+    #[default]
+    Test,
+    /// Alpha blending after the opaque surfaces.
+    Blend,
+}
+
+/// `[[billboards]]`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BillboardDesc {
+    /// Texture name (its alpha is used; without alpha it is opaque).
+    pub texture: Spanned<String>,
+    /// `"screen_aligned"`, `"view_plane"`, `"viewpoint"`, `"axial"` or `"crossed_axial"`.
+    #[serde(default)]
+    pub mode: crate::techniques::billboard::BillboardMode,
+    /// World up / the axis of axial billboards.
+    #[serde(default = "default_up")]
+    pub axis: [f32; 3],
+    /// Width and height.
+    #[serde(default = "default_billboard_size")]
+    pub size: Spanned<[f32; 2]>,
+    /// Quad centre offset from the position, in units of size.
+    #[serde(default)]
+    pub anchor: [f32; 2],
+    /// `"test"` or `"blend"`.
+    #[serde(default)]
+    pub alpha: AlphaDesc,
+    /// Alpha-test threshold.
+    #[serde(default = "default_cutoff")]
+    pub cutoff: f32,
+    /// Quads of a crossed axial billboard (2 or 3).
+    #[serde(default = "default_quads")]
+    pub quads: u32,
+    /// Colour multiplier.
+    #[serde(default = "ones4")]
+    pub tint: [f32; 4],
+    /// Explicit positions.
+    #[serde(default)]
+    pub positions: Vec<[f32; 3]>,
+    /// Random positions in a box.
+    #[serde(default)]
+    pub scatter: Option<ScatterDesc>,
+}
+
+fn default_billboard_size() -> Spanned<[f32; 2]> {
+    Spanned::new(0..0, [1.0, 1.0])
+}
+fn default_cutoff() -> f32 {
+    0.5
+}
+fn default_quads() -> u32 {
+    2
+}
+
+/// `scatter = { count, min, max, seed }`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ScatterDesc {
+    /// Number of instances.
+    pub count: u32,
+    /// Box corner.
+    pub min: [f32; 3],
+    /// Opposite corner.
+    pub max: [f32; 3],
+    /// Random seed.
+    #[serde(default)]
+    pub seed: u32,
+}
+
+/// `[[sprites]]`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SpriteDesc {
+    /// Texture name.
+    pub texture: Spanned<String>,
+    /// Top-left pixel.
+    #[serde(default)]
+    pub position: [f32; 2],
+    /// Whole-number magnification.
+    #[serde(default = "default_scale")]
+    pub scale: u32,
+}
+
+fn default_scale() -> u32 {
+    1
 }
 
 /// `[scene]`.
@@ -351,6 +449,21 @@ pub enum ProceduralDesc {
         /// World height of height value 1.
         #[serde(default = "one")]
         height_scale: f32,
+    },
+    /// A stylised tree with a transparent background (for billboards and impostors).
+    Tree {
+        /// Side in texels.
+        #[serde(default = "default_tex_size")]
+        size: u32,
+        /// Random seed (leaf clumps).
+        #[serde(default)]
+        seed: u32,
+    },
+    /// A white disc whose alpha falls off towards the rim (particles, glows).
+    SoftDisc {
+        /// Side in texels.
+        #[serde(default = "default_tex_size")]
+        size: u32,
     },
     /// Fractal value noise between two colours.
     Noise {

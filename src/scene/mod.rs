@@ -16,6 +16,7 @@ use crate::assets::{AssetRoot, ColorSpace, Image, Mesh, load_gltf, load_obj, pro
 use crate::error::{Error, Result};
 use crate::gpu::SamplerOptions;
 use crate::math::{Camera, Light, Projection};
+use crate::techniques::billboard::{BillboardGroup, BillboardMode, Sprite};
 use crate::techniques::dynamic_cube::ProbeSettings;
 use crate::techniques::environment::{
     CubeImage, CubeSource, ProceduralSky, SphereLayout, sphere_map_from_cube,
@@ -270,6 +271,10 @@ pub struct SceneData {
     pub meshes: Vec<Mesh>,
     /// Objects.
     pub objects: Vec<ObjectData>,
+    /// Instanced billboard groups (SPEC §7).
+    pub billboards: Vec<BillboardGroup>,
+    /// Sprites over the frame (SPEC §7).
+    pub sprites: Vec<Sprite>,
 }
 
 impl SceneData {
@@ -355,6 +360,8 @@ impl SceneData {
             materials: vec![MaterialData::default()],
             meshes: Vec::new(),
             objects: Vec::new(),
+            billboards: Vec::new(),
+            sprites: Vec::new(),
         }
     }
 }
@@ -476,6 +483,8 @@ fn build(file: SceneFile, loc: &Locator, root: &AssetRoot) -> Result<SceneData> 
         textures,
         materials,
         objects,
+        billboards,
+        sprites,
     } = file;
     let environment = environment
         .map(|e| build_environment(&e, loc, root))
@@ -643,6 +652,146 @@ fn build(file: SceneFile, loc: &Locator, root: &AssetRoot) -> Result<SceneData> 
         materials: material_data,
         meshes,
         objects: object_data,
+        billboards: billboards
+            .iter()
+            .enumerate()
+            .map(|(i, b)| build_billboards(b, i, &texture_names, loc))
+            .collect::<Result<Vec<_>>>()?,
+        sprites: sprites
+            .iter()
+            .enumerate()
+            .map(|(i, sp)| build_sprite(sp, i, &texture_names, loc))
+            .collect::<Result<Vec<_>>>()?,
+    })
+}
+
+/// Most billboard instances in one group.
+pub const MAX_BILLBOARDS: u32 = 4_000_000;
+
+fn texture_index(
+    t: &Spanned<String>,
+    field: &str,
+    names: &[String],
+    loc: &Locator,
+) -> Result<usize> {
+    names.iter().position(|n| n == t.get_ref()).ok_or_else(|| {
+        loc.error(
+            t.span(),
+            format!(
+                "{field}: no texture named {:?}; defined: {}",
+                t.get_ref(),
+                list(names)
+            ),
+        )
+    })
+}
+
+fn build_billboards(
+    b: &Spanned<desc::BillboardDesc>,
+    i: usize,
+    names: &[String],
+    loc: &Locator,
+) -> Result<BillboardGroup> {
+    let d = b.get_ref();
+    let err = |m: String| loc.error(b.span(), format!("billboards[{i}]: {m}"));
+    let texture = texture_index(&d.texture, &format!("billboards[{i}].texture"), names, loc)?;
+    let size = *d.size.get_ref();
+    if !(size[0] > 0.0 && size[1] > 0.0 && size[0].is_finite() && size[1].is_finite()) {
+        return Err(loc.error(
+            d.size.span(),
+            format!("billboards[{i}].size: expected two numbers > 0, got {size:?}"),
+        ));
+    }
+    check_finite(
+        loc,
+        b.span(),
+        &format!("billboards[{i}]"),
+        &[d.axis.as_slice(), &d.anchor, &d.tint, &[d.cutoff]].concat(),
+    )?;
+    if Vec3::from(d.axis).length() < 1e-6 {
+        return Err(err("axis: expected a non-zero vector".into()));
+    }
+    if !(2..=3).contains(&d.quads) {
+        return Err(err(format!("quads: expected 2 or 3, got {}", d.quads)));
+    }
+    let mut centres: Vec<Vec3> = d.positions.iter().map(|p| Vec3::from(*p)).collect();
+    if let Some(sc) = &d.scatter {
+        if !(1..=MAX_BILLBOARDS).contains(&sc.count) {
+            return Err(err(format!(
+                "scatter.count: expected 1..={MAX_BILLBOARDS}, got {}",
+                sc.count
+            )));
+        }
+        check_finite(
+            loc,
+            b.span(),
+            &format!("billboards[{i}].scatter"),
+            &[sc.min, sc.max].concat(),
+        )?;
+        let (lo, hi) = (Vec3::from(sc.min), Vec3::from(sc.max));
+        centres.extend((0..sc.count).map(|k| {
+            let r = |axis: u32| procedural::hash2(k as i32, axis as i32, sc.seed);
+            lo + (hi - lo) * Vec3::new(r(0), r(1), r(2))
+        }));
+    }
+    if centres.is_empty() {
+        return Err(err("expected `positions` or `scatter`".into()));
+    }
+    check_finite(
+        loc,
+        b.span(),
+        &format!("billboards[{i}].positions"),
+        &centres
+            .iter()
+            .flat_map(|c| c.to_array())
+            .collect::<Vec<_>>(),
+    )?;
+    Ok(BillboardGroup {
+        texture,
+        mode: d.mode,
+        axis: Vec3::from(d.axis).normalize(),
+        size: Vec2::from(size),
+        anchor: Vec2::from(d.anchor),
+        cutoff: if d.alpha == desc::AlphaDesc::Test {
+            d.cutoff.clamp(0.0, 1.0)
+        } else {
+            0.0
+        },
+        blend: d.alpha == desc::AlphaDesc::Blend,
+        quads: if d.mode == BillboardMode::CrossedAxial {
+            d.quads
+        } else {
+            1
+        },
+        tint: Vec4::from(d.tint),
+        centres,
+    })
+}
+
+fn build_sprite(
+    s: &Spanned<desc::SpriteDesc>,
+    i: usize,
+    names: &[String],
+    loc: &Locator,
+) -> Result<Sprite> {
+    let d = s.get_ref();
+    let texture = texture_index(&d.texture, &format!("sprites[{i}].texture"), names, loc)?;
+    check_finite(
+        loc,
+        s.span(),
+        &format!("sprites[{i}].position"),
+        &d.position,
+    )?;
+    if !(1..=64).contains(&d.scale) {
+        return Err(loc.error(
+            s.span(),
+            format!("sprites[{i}].scale: expected 1..=64, got {}", d.scale),
+        ));
+    }
+    Ok(Sprite {
+        texture,
+        position: Vec2::from(d.position),
+        scale: d.scale,
     })
 }
 
@@ -911,6 +1060,8 @@ fn build_procedural(
         | ProceduralDesc::BricksHeight { size, .. }
         | ProceduralDesc::FbmHeight { size, .. }
         | ProceduralDesc::Environment { size, .. }
+        | ProceduralDesc::Tree { size, .. }
+        | ProceduralDesc::SoftDisc { size }
         | ProceduralDesc::Noise { size, .. } => size,
         ProceduralDesc::NormalFromHeight { ref height, .. }
         | ProceduralDesc::SphereObjectNormals { ref height, .. }
@@ -940,6 +1091,8 @@ fn build_procedural(
             a,
             b,
         } => procedural::noise(size, cells.clamp(1, size), seed, a, b),
+        ProceduralDesc::Tree { size, seed } => procedural::tree(size, seed),
+        ProceduralDesc::SoftDisc { size } => procedural::soft_disc(size),
         ProceduralDesc::BricksHeight {
             size,
             rows,

@@ -3,6 +3,7 @@
 //! Each module states its formula and limits, holds the CPU reference, and plugs into a
 //! [`crate::render::FrameStage`].
 
+pub mod billboard;
 pub mod bump;
 pub mod displacement;
 pub mod dynamic_cube;

@@ -1,0 +1,409 @@
+//! Billboard and sprite pipelines and per-group GPU objects.
+
+use std::collections::HashMap;
+
+use glam::{Vec2, Vec3, Vec4};
+use wgpu::util::DeviceExt;
+
+use super::BillboardMode;
+use crate::gpu::{DEPTH_FORMAT, GpuContext, GpuTexture};
+use crate::render::shaders;
+
+/// Instanced billboards sharing one texture and one mode.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BillboardGroup {
+    /// Index into the scene's textures (its alpha is used).
+    pub texture: usize,
+    /// Orientation.
+    pub mode: BillboardMode,
+    /// World up for the world-oriented modes; the axis of axial ones.
+    pub axis: Vec3,
+    /// Width and height in world units.
+    pub size: Vec2,
+    /// Offset of the quad's centre from the instance position, in units of `size`
+    /// (`(0, 0.5)` stands a tree on its position).
+    pub anchor: Vec2,
+    /// Alpha test: fragments with alpha below it are discarded (0 = off).
+    pub cutoff: f32,
+    /// Alpha blending (drawn after the opaque surfaces, no depth writes); otherwise the
+    /// alpha-tested quads write depth like opaque surfaces.
+    pub blend: bool,
+    /// Quads per instance for [`BillboardMode::CrossedAxial`]: 2 (crossed at 90°) or 3
+    /// (plus one across the axis).
+    pub quads: u32,
+    /// Colour multiplier.
+    pub tint: Vec4,
+    /// Instance positions.
+    pub centres: Vec<Vec3>,
+}
+
+/// A 2D image drawn 1:1 to pixels over the frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sprite {
+    /// Index into the scene's textures.
+    pub texture: usize,
+    /// Top-left pixel.
+    pub position: Vec2,
+    /// Whole-number magnification (1 = one texel per pixel).
+    pub scale: u32,
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+struct BillboardParams {
+    axis_mode: [f32; 4],
+    size: [f32; 4],
+    anchor: [f32; 4],
+    tint: [f32; 4],
+}
+
+/// One billboard group on the GPU.
+pub struct GpuBillboards {
+    group: wgpu::BindGroup,
+    count: u32,
+    quads: u32,
+    /// Alpha-blended (drawn in the Blended stage) or alpha-tested (Opaque stage).
+    pub blend: bool,
+}
+
+/// One sprite on the GPU.
+pub struct GpuSprite {
+    group: wgpu::BindGroup,
+}
+
+/// Shader, layouts and pipelines for billboards and sprites.
+pub struct BillboardRenderer {
+    shader: wgpu::ShaderModule,
+    billboard_layout: wgpu::BindGroupLayout,
+    sprite_layout: wgpu::BindGroupLayout,
+    billboard_pipeline_layout: wgpu::PipelineLayout,
+    sprite_pipeline_layout: wgpu::PipelineLayout,
+    pipelines: HashMap<(wgpu::TextureFormat, u32, PipelineKind), wgpu::RenderPipeline>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+enum PipelineKind {
+    AlphaTest,
+    Blend,
+    Sprite,
+}
+
+fn entry(
+    binding: u32,
+    visibility: wgpu::ShaderStages,
+    ty: wgpu::BindingType,
+) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility,
+        ty,
+        count: None,
+    }
+}
+
+fn uniform() -> wgpu::BindingType {
+    wgpu::BindingType::Buffer {
+        ty: wgpu::BufferBindingType::Uniform,
+        has_dynamic_offset: false,
+        min_binding_size: None,
+    }
+}
+
+fn texture_entries() -> [wgpu::BindGroupLayoutEntry; 2] {
+    [
+        entry(
+            2,
+            wgpu::ShaderStages::FRAGMENT,
+            wgpu::BindingType::Texture {
+                sample_type: wgpu::TextureSampleType::Float { filterable: true },
+                view_dimension: wgpu::TextureViewDimension::D2,
+                multisampled: false,
+            },
+        ),
+        entry(
+            3,
+            wgpu::ShaderStages::FRAGMENT,
+            wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
+        ),
+    ]
+}
+
+impl BillboardRenderer {
+    /// Creates the shader and layouts; `frame_layout` is the renderer's group 0.
+    pub fn new(gpu: &GpuContext, frame_layout: &wgpu::BindGroupLayout) -> Self {
+        let device = &gpu.device;
+        let both = wgpu::ShaderStages::VERTEX | wgpu::ShaderStages::FRAGMENT;
+        let [tex, samp] = texture_entries();
+        let billboard_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("billboard layout"),
+            entries: &[
+                entry(
+                    0,
+                    wgpu::ShaderStages::VERTEX,
+                    wgpu::BindingType::Buffer {
+                        ty: wgpu::BufferBindingType::Storage { read_only: true },
+                        has_dynamic_offset: false,
+                        min_binding_size: None,
+                    },
+                ),
+                entry(1, both, uniform()),
+                tex,
+                samp,
+            ],
+        });
+        let [tex, samp] = texture_entries();
+        let sprite_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("sprite layout"),
+            entries: &[tex, samp, entry(4, wgpu::ShaderStages::VERTEX, uniform())],
+        });
+        let pipeline_layout = |label, layout| {
+            device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+                label: Some(label),
+                bind_group_layouts: &[Some(frame_layout), Some(layout)],
+                immediate_size: 0,
+            })
+        };
+        BillboardRenderer {
+            shader: shaders::module(device, "billboard shader", shaders::billboard_source()),
+            billboard_pipeline_layout: pipeline_layout(
+                "billboard pipeline layout",
+                &billboard_layout,
+            ),
+            sprite_pipeline_layout: pipeline_layout("sprite pipeline layout", &sprite_layout),
+            billboard_layout,
+            sprite_layout,
+            pipelines: HashMap::new(),
+        }
+    }
+
+    /// Builds (once) the pipelines for a target.
+    pub fn prepare(&mut self, device: &wgpu::Device, format: wgpu::TextureFormat, samples: u32) {
+        for kind in [
+            PipelineKind::AlphaTest,
+            PipelineKind::Blend,
+            PipelineKind::Sprite,
+        ] {
+            let BillboardRenderer {
+                shader,
+                billboard_pipeline_layout,
+                sprite_pipeline_layout,
+                pipelines,
+                ..
+            } = self;
+            pipelines.entry((format, samples, kind)).or_insert_with(|| {
+                let (layout, vs, fs) = match kind {
+                    PipelineKind::Sprite => (&*sprite_pipeline_layout, "vs_sprite", "fs_sprite"),
+                    _ => (&*billboard_pipeline_layout, "vs_billboard", "fs_billboard"),
+                };
+                let (depth_write, depth_compare) = match kind {
+                    PipelineKind::AlphaTest => (true, wgpu::CompareFunction::Less),
+                    PipelineKind::Blend => (false, wgpu::CompareFunction::Less),
+                    PipelineKind::Sprite => (false, wgpu::CompareFunction::Always),
+                };
+                let blend =
+                    (kind != PipelineKind::AlphaTest).then_some(wgpu::BlendState::ALPHA_BLENDING);
+                device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+                    label: Some(&format!("{kind:?} pipeline")),
+                    layout: Some(layout),
+                    vertex: wgpu::VertexState {
+                        module: shader,
+                        entry_point: Some(vs),
+                        compilation_options: Default::default(),
+                        buffers: &[],
+                    },
+                    // Quads are seen from both sides (mirrored views included).
+                    primitive: wgpu::PrimitiveState::default(),
+                    depth_stencil: Some(wgpu::DepthStencilState {
+                        format: DEPTH_FORMAT,
+                        depth_write_enabled: Some(depth_write),
+                        depth_compare: Some(depth_compare),
+                        stencil: Default::default(),
+                        bias: Default::default(),
+                    }),
+                    multisample: wgpu::MultisampleState {
+                        count: samples,
+                        ..Default::default()
+                    },
+                    fragment: Some(wgpu::FragmentState {
+                        module: shader,
+                        entry_point: Some(fs),
+                        compilation_options: Default::default(),
+                        targets: &[Some(wgpu::ColorTargetState {
+                            format,
+                            blend,
+                            write_mask: wgpu::ColorWrites::ALL,
+                        })],
+                    }),
+                    multiview_mask: None,
+                    cache: None,
+                })
+            });
+        }
+    }
+
+    /// Uploads a billboard group (`texture` is its scene texture).
+    pub fn group(
+        &self,
+        gpu: &GpuContext,
+        g: &BillboardGroup,
+        texture: &GpuTexture,
+        label: &str,
+    ) -> GpuBillboards {
+        let centres: Vec<[f32; 4]> = if g.centres.is_empty() {
+            vec![[0.0; 4]]
+        } else {
+            g.centres.iter().map(|c| c.extend(1.0).to_array()).collect()
+        };
+        let quads = if g.mode == BillboardMode::CrossedAxial {
+            g.quads.clamp(2, 3)
+        } else {
+            1
+        };
+        let params = BillboardParams {
+            axis_mode: g
+                .axis
+                .normalize_or(Vec3::Y)
+                .extend(g.mode.shader_mode() as f32)
+                .to_array(),
+            size: [g.size.x, g.size.y, g.cutoff, quads as f32],
+            anchor: [g.anchor.x, g.anchor.y, 0.0, 0.0],
+            tint: g.tint.to_array(),
+        };
+        let device = &gpu.device;
+        let centres = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some(&format!("{label} centres")),
+            contents: bytemuck::cast_slice(&centres),
+            usage: wgpu::BufferUsages::STORAGE,
+        });
+        let params = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some(&format!("{label} parameters")),
+            contents: bytemuck::bytes_of(&params),
+            usage: wgpu::BufferUsages::UNIFORM,
+        });
+        let group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some(&format!("{label} bind group")),
+            layout: &self.billboard_layout,
+            entries: &[
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: centres.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: params.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 2,
+                    resource: wgpu::BindingResource::TextureView(&texture.view),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 3,
+                    resource: wgpu::BindingResource::Sampler(&texture.sampler),
+                },
+            ],
+        });
+        GpuBillboards {
+            group,
+            count: g.centres.len() as u32,
+            quads,
+            blend: g.blend,
+        }
+    }
+
+    /// Uploads a sprite of `width`×`height` texels.
+    pub fn sprite(
+        &self,
+        gpu: &GpuContext,
+        s: &Sprite,
+        texture: &GpuTexture,
+        size: (u32, u32),
+    ) -> GpuSprite {
+        let scale = s.scale.max(1) as f32;
+        let rect = [
+            s.position.x,
+            s.position.y,
+            size.0 as f32 * scale,
+            size.1 as f32 * scale,
+        ];
+        let buffer = gpu
+            .device
+            .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some("sprite rectangle"),
+                contents: bytemuck::cast_slice(&rect),
+                usage: wgpu::BufferUsages::UNIFORM,
+            });
+        let group = gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("sprite bind group"),
+            layout: &self.sprite_layout,
+            entries: &[
+                wgpu::BindGroupEntry {
+                    binding: 2,
+                    resource: wgpu::BindingResource::TextureView(&texture.view),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 3,
+                    resource: wgpu::BindingResource::Sampler(&texture.sampler),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 4,
+                    resource: buffer.as_entire_binding(),
+                },
+            ],
+        });
+        GpuSprite { group }
+    }
+
+    /// Draws the groups whose `blend` matches (call [`BillboardRenderer::prepare`] first).
+    pub fn draw_groups(
+        &self,
+        pass: &mut wgpu::RenderPass<'_>,
+        target: (wgpu::TextureFormat, u32),
+        frame_group: &wgpu::BindGroup,
+        groups: &[GpuBillboards],
+        blend: bool,
+    ) {
+        let kind = if blend {
+            PipelineKind::Blend
+        } else {
+            PipelineKind::AlphaTest
+        };
+        let Some(pipeline) = self.pipelines.get(&(target.0, target.1, kind)) else {
+            return;
+        };
+        let mut bound = false;
+        for g in groups.iter().filter(|g| g.blend == blend && g.count > 0) {
+            if !bound {
+                pass.set_pipeline(pipeline);
+                pass.set_bind_group(0, frame_group, &[]);
+                bound = true;
+            }
+            pass.set_bind_group(1, &g.group, &[]);
+            pass.draw(0..6 * g.quads, 0..g.count);
+        }
+    }
+
+    /// Draws the sprites over the frame.
+    pub fn draw_sprites(
+        &self,
+        pass: &mut wgpu::RenderPass<'_>,
+        target: (wgpu::TextureFormat, u32),
+        frame_group: &wgpu::BindGroup,
+        sprites: &[GpuSprite],
+    ) {
+        let Some(pipeline) = self
+            .pipelines
+            .get(&(target.0, target.1, PipelineKind::Sprite))
+        else {
+            return;
+        };
+        if sprites.is_empty() {
+            return;
+        }
+        pass.set_pipeline(pipeline);
+        pass.set_bind_group(0, frame_group, &[]);
+        for s in sprites {
+            pass.set_bind_group(1, &s.group, &[]);
+            pass.draw(0..6, 0..1);
+        }
+    }
+}
