@@ -110,6 +110,12 @@ pub const BENCH_SCENES: &[BuiltinScene] = &[
         assets: &[],
     },
     BuiltinScene {
+        name: "bench-billboards",
+        techniques: "100k view-plane billboards (vs the floor of 100k instanced quads)",
+        toml: include_str!("../scenes/bench/bench-billboards.toml"),
+        assets: &[],
+    },
+    BuiltinScene {
         name: "bench-displace",
         techniques: "displacement on a 500k-triangle grid (vs the same grid undisplaced)",
         toml: include_str!("../scenes/bench/bench-displace.toml"),

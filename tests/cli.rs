@@ -538,7 +538,11 @@ fn billboards_and_sprites_check_their_settings() {
     );
     assert_render_fails(
         &format!("{BASE}[textures.t]\npath = \"tiles.png\"\n[[billboards]]\ntexture = \"t\"\n"),
-        &["scene.toml:5:", "billboards[0]", "positions"],
+        &[
+            "scene.toml:5:",
+            "billboards[0]",
+            "`positions`, `scatter` or `grid`",
+        ],
     );
     assert_render_fails(
         &format!("{BASE}[[sprites]]\ntexture = \"cursor\"\n"),

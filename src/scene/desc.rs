@@ -102,6 +102,22 @@ pub struct BillboardDesc {
     /// Random positions in a box.
     #[serde(default)]
     pub scatter: Option<ScatterDesc>,
+    /// Positions on a regular grid over a rectangle, row by row.
+    #[serde(default)]
+    pub grid: Option<GridDesc>,
+}
+
+/// `grid = { count, min, max }`: `count` positions on a ⌈√count⌉-wide grid spanning the box
+/// from `min` to `max` (x across, then y, z follows y).
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GridDesc {
+    /// Number of instances.
+    pub count: u32,
+    /// First corner.
+    pub min: [f32; 3],
+    /// Opposite corner.
+    pub max: [f32; 3],
 }
 
 fn default_billboard_size() -> Spanned<[f32; 2]> {

@@ -734,8 +734,33 @@ fn build_billboards(
             lo + (hi - lo) * Vec3::new(r(0), r(1), r(2))
         }));
     }
+    if let Some(g) = &d.grid {
+        if !(1..=MAX_BILLBOARDS).contains(&g.count) {
+            return Err(err(format!(
+                "grid.count: expected 1..={MAX_BILLBOARDS}, got {}",
+                g.count
+            )));
+        }
+        check_finite(
+            loc,
+            b.span(),
+            &format!("billboards[{i}].grid"),
+            &[g.min, g.max].concat(),
+        )?;
+        let (lo, hi) = (Vec3::from(g.min), Vec3::from(g.max));
+        let side = (g.count as f64).sqrt().ceil() as u32;
+        centres.extend((0..g.count).map(|k| {
+            let (col, row) = (k % side, k / side);
+            let t = |c: u32| (c as f32 + 0.5) / side as f32;
+            Vec3::new(
+                lo.x + (hi.x - lo.x) * t(col),
+                lo.y + (hi.y - lo.y) * t(row),
+                lo.z + (hi.z - lo.z) * t(row),
+            )
+        }));
+    }
     if centres.is_empty() {
-        return Err(err("expected `positions` or `scatter`".into()));
+        return Err(err("expected `positions`, `scatter` or `grid`".into()));
     }
     check_finite(
         loc,

@@ -46,8 +46,12 @@ fn billboard_basis(mode: u32, centre: vec3f, eye: vec3f, forward: vec3f, cam_up:
     }
 }
 
+// The orientation mode, a pipeline constant (`BillboardMode::shader_mode`) so the compiler
+// keeps one branch of `billboard_basis`.
+override BILLBOARD_MODE: u32 = 0u;
+
 struct BillboardParams {
-    // xyz: axis (world up for the world-oriented modes); w: mode.
+    // xyz: axis (world up for the world-oriented modes); w: unused.
     axis_mode: vec4f,
     // xy: size; z: alpha-test cutoff (0 = none); w: quads per instance (crossed axial).
     size: vec4f,
@@ -81,8 +85,7 @@ fn vs_billboard(@builtin(vertex_index) v: u32, @builtin(instance_index) i: u32) 
     let right_cam = vec3f(frame.view[0].x, frame.view[1].x, frame.view[2].x);
     let up_cam = vec3f(frame.view[0].y, frame.view[1].y, frame.view[2].y);
     let forward = -vec3f(frame.view[0].z, frame.view[1].z, frame.view[2].z);
-    let mode = u32(params.axis_mode.w + 0.5);
-    var b = billboard_basis(mode, centre, frame.camera_pos.xyz, forward, up_cam, params.axis_mode.xyz);
+    var b = billboard_basis(BILLBOARD_MODE, centre, frame.camera_pos.xyz, forward, up_cam, params.axis_mode.xyz);
     // Crossed axial: quads 0 and 1 cross at 90° about the axis; a third one lies across
     // the axis (it is what remains visible when the group is seen along its axis).
     let quads = max(u32(params.size.w + 0.5), 1u);

@@ -62,6 +62,7 @@ pub struct GpuBillboards {
     group: wgpu::BindGroup,
     count: u32,
     quads: u32,
+    mode: u32,
     /// Alpha-blended (drawn in the Blended stage) or alpha-tested (Opaque stage).
     pub blend: bool,
 }
@@ -81,12 +82,20 @@ pub struct BillboardRenderer {
     pipelines: HashMap<(wgpu::TextureFormat, u32, PipelineKind), wgpu::RenderPipeline>,
 }
 
+/// What a billboard/sprite pipeline draws; billboards are specialised by mode.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 enum PipelineKind {
-    AlphaTest,
-    Blend,
+    AlphaTest(u32),
+    Blend(u32),
     Sprite,
 }
+
+const MODES: [BillboardMode; 4] = [
+    BillboardMode::ScreenAligned,
+    BillboardMode::ViewPlane,
+    BillboardMode::Viewpoint,
+    BillboardMode::Axial,
+];
 
 fn entry(
     binding: u32,
@@ -178,11 +187,16 @@ impl BillboardRenderer {
 
     /// Builds (once) the pipelines for a target.
     pub fn prepare(&mut self, device: &wgpu::Device, format: wgpu::TextureFormat, samples: u32) {
-        for kind in [
-            PipelineKind::AlphaTest,
-            PipelineKind::Blend,
-            PipelineKind::Sprite,
-        ] {
+        let kinds = MODES
+            .iter()
+            .flat_map(|m| {
+                [
+                    PipelineKind::AlphaTest(m.shader_mode()),
+                    PipelineKind::Blend(m.shader_mode()),
+                ]
+            })
+            .chain([PipelineKind::Sprite]);
+        for kind in kinds {
             let BillboardRenderer {
                 shader,
                 billboard_pipeline_layout,
@@ -195,20 +209,29 @@ impl BillboardRenderer {
                     PipelineKind::Sprite => (&*sprite_pipeline_layout, "vs_sprite", "fs_sprite"),
                     _ => (&*billboard_pipeline_layout, "vs_billboard", "fs_billboard"),
                 };
-                let (depth_write, depth_compare) = match kind {
-                    PipelineKind::AlphaTest => (true, wgpu::CompareFunction::Less),
-                    PipelineKind::Blend => (false, wgpu::CompareFunction::Less),
-                    PipelineKind::Sprite => (false, wgpu::CompareFunction::Always),
+                let (depth_write, depth_compare, mode) = match kind {
+                    PipelineKind::AlphaTest(m) => (true, wgpu::CompareFunction::Less, m),
+                    PipelineKind::Blend(m) => (false, wgpu::CompareFunction::Less, m),
+                    PipelineKind::Sprite => (false, wgpu::CompareFunction::Always, 0),
                 };
-                let blend =
-                    (kind != PipelineKind::AlphaTest).then_some(wgpu::BlendState::ALPHA_BLENDING);
+                let blend = (!matches!(kind, PipelineKind::AlphaTest(_)))
+                    .then_some(wgpu::BlendState::ALPHA_BLENDING);
+                let constants = [("BILLBOARD_MODE", mode as f64)];
+                let options = wgpu::PipelineCompilationOptions {
+                    constants: if kind == PipelineKind::Sprite {
+                        &[]
+                    } else {
+                        &constants
+                    },
+                    zero_initialize_workgroup_memory: false,
+                };
                 device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
                     label: Some(&format!("{kind:?} pipeline")),
                     layout: Some(layout),
                     vertex: wgpu::VertexState {
                         module: shader,
                         entry_point: Some(vs),
-                        compilation_options: Default::default(),
+                        compilation_options: options.clone(),
                         buffers: &[],
                     },
                     // Quads are seen from both sides (mirrored views included).
@@ -227,7 +250,7 @@ impl BillboardRenderer {
                     fragment: Some(wgpu::FragmentState {
                         module: shader,
                         entry_point: Some(fs),
-                        compilation_options: Default::default(),
+                        compilation_options: options,
                         targets: &[Some(wgpu::ColorTargetState {
                             format,
                             blend,
@@ -260,11 +283,7 @@ impl BillboardRenderer {
             1
         };
         let params = BillboardParams {
-            axis_mode: g
-                .axis
-                .normalize_or(Vec3::Y)
-                .extend(g.mode.shader_mode() as f32)
-                .to_array(),
+            axis_mode: g.axis.normalize_or(Vec3::Y).extend(0.0).to_array(),
             size: [g.size.x, g.size.y, g.cutoff, quads as f32],
             anchor: [g.anchor.x, g.anchor.y, 0.0, 0.0],
             tint: g.tint.to_array(),
@@ -306,6 +325,7 @@ impl BillboardRenderer {
             group,
             count: g.centres.len() as u32,
             quads,
+            mode: g.mode.shader_mode(),
             blend: g.blend,
         }
     }
@@ -362,20 +382,20 @@ impl BillboardRenderer {
         groups: &[GpuBillboards],
         blend: bool,
     ) {
-        let kind = if blend {
-            PipelineKind::Blend
-        } else {
-            PipelineKind::AlphaTest
-        };
-        let Some(pipeline) = self.pipelines.get(&(target.0, target.1, kind)) else {
-            return;
-        };
-        let mut bound = false;
+        let mut bound = None;
         for g in groups.iter().filter(|g| g.blend == blend && g.count > 0) {
-            if !bound {
+            let kind = if blend {
+                PipelineKind::Blend(g.mode)
+            } else {
+                PipelineKind::AlphaTest(g.mode)
+            };
+            if bound != Some(kind) {
+                let Some(pipeline) = self.pipelines.get(&(target.0, target.1, kind)) else {
+                    continue; // prepare() builds every kind
+                };
                 pass.set_pipeline(pipeline);
                 pass.set_bind_group(0, frame_group, &[]);
-                bound = true;
+                bound = Some(kind);
             }
             pass.set_bind_group(1, &g.group, &[]);
             pass.draw(0..6 * g.quads, 0..g.count);
