@@ -323,7 +323,7 @@ const TECHNIQUES: &[(&str, &str, &str)] = &[
         "implemented (scenes: billboards, hud)",
     ),
     ("8", "impostors", "planned"),
-    ("9", "lens flares", "planned"),
+    ("9", "lens flares", "implemented (scene: lens-flare)"),
     ("10", "particle systems", "planned"),
 ];
 

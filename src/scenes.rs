@@ -88,6 +88,12 @@ pub const BUILTIN_SCENES: &[BuiltinScene] = &[
         assets: &[],
     },
     BuiltinScene {
+        name: "lens-flare",
+        techniques: "lens flare with depth-tested visibility (SPEC 9)",
+        toml: include_str!("../scenes/lens-flare.toml"),
+        assets: &[],
+    },
+    BuiltinScene {
         name: "env-sphere",
         techniques: "sphere mapping and matcap vs cube mapping (SPEC 2a)",
         toml: include_str!("../scenes/env-sphere.toml"),

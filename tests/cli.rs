@@ -581,3 +581,22 @@ fn a_billboard_texture_without_alpha_is_accepted() {
     let p = img.get_pixel(32, 32);
     assert!(p[0] > 150 && p[1] < 90, "the opaque card is drawn: {p:?}");
 }
+
+#[test]
+fn a_flare_needs_a_light() {
+    assert_render_fails(
+        &format!("{BASE}[lens_flare]\nlight = 0\n"),
+        &[
+            "scene.toml:3:1",
+            "lens_flare.light",
+            "needs a light",
+            "0 light(s)",
+        ],
+    );
+    assert_render_fails(
+        &format!(
+            "{BASE}[[lights]]\nkind = \"directional\"\ndirection = [0.0, -1.0, 0.0]\n[lens_flare]\nlight = 0\nelements = [{{ t = 0.5, size = 0.0 }}]\n"
+        ),
+        &["scene.toml:6:1", "elements[0].size"],
+    );
+}

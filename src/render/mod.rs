@@ -22,6 +22,7 @@ use crate::scene::{EnvMapping, MaterialData, MirrorSettings, SceneData};
 use crate::techniques::billboard::{BillboardRenderer, GpuBillboards, GpuSprite};
 use crate::techniques::dynamic_cube::{DynamicCube, ProbeState, face_projection, face_view};
 use crate::techniques::environment::{CubeFace, CubeImage, GpuCubeTexture};
+use crate::techniques::lens_flare::{FlareRenderer, GpuFlare};
 use crate::techniques::mirror::{CaptureKey, MirrorStats, MirrorTarget, reflection_matrix};
 use crate::techniques::skybox::SkyboxRenderer;
 
@@ -145,6 +146,7 @@ pub struct Renderer {
     pipelines: HashMap<SurfacePipelineKey, wgpu::RenderPipeline>,
     skybox: SkyboxRenderer,
     billboards: BillboardRenderer,
+    flares: FlareRenderer,
     white: GpuTexture,
     black_cube: GpuCubeTexture,
     /// Stand-ins bound when a material has no height map, normal map or splat layers.
@@ -173,6 +175,7 @@ pub struct GpuScene {
     mirrors: Vec<Mirror>,
     billboard_groups: Vec<GpuBillboards>,
     sprites: Vec<GpuSprite>,
+    flare: Option<GpuFlare>,
 }
 
 /// A dynamic cube map on an object, with one frame uniform per face.
@@ -253,6 +256,12 @@ impl GpuScene {
             )
         });
         probes.chain(mirrors).collect()
+    }
+
+    /// The lens flare's visibility at the last frame (fraction of depth samples around the
+    /// light that saw it), when the scene has a flare.
+    pub fn flare_visibility(&self, gpu: &GpuContext) -> Option<Result<f32>> {
+        self.flare.as_ref().map(|f| f.read_visibility(gpu))
     }
 
     /// Renders and reuses of the mirror on `object`.
@@ -347,6 +356,7 @@ impl Renderer {
             shaders::module(&gpu.device, "surface shader", shaders::surface_source());
         let skybox = SkyboxRenderer::new(gpu, &layouts.frame);
         let billboards = BillboardRenderer::new(gpu, &layouts.frame);
+        let flares = FlareRenderer::new(gpu);
         let surface_layout = gpu
             .device
             .create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
@@ -384,6 +394,7 @@ impl Renderer {
             pipelines: HashMap::new(),
             skybox,
             billboards,
+            flares,
             white,
             black_cube,
             zero_height,
@@ -528,6 +539,7 @@ impl Renderer {
             .map(|(i, m)| GpuMesh::new(gpu, m, &format!("mesh {i}")))
             .collect::<Result<Vec<_>>>()?;
         let main_view = SceneView::new(gpu, &self.layouts.frame, "main view");
+        let flare = data.lens_flare.as_ref().map(|f| self.flares.flare(gpu, f));
         let billboard_groups = data
             .billboards
             .iter()
@@ -578,6 +590,7 @@ impl Renderer {
             mirrors,
             billboard_groups,
             sprites,
+            flare,
         })
     }
 
@@ -794,6 +807,11 @@ impl Renderer {
             mirror_jobs.push(mi);
         }
 
+        let flare_visible = scene.flare.as_ref().is_some_and(|f| {
+            let view_proj = projection * camera.view();
+            self.flares
+                .update(&gpu, f, view_proj, &lights, (target.width, target.height))
+        });
         let scene = &*scene;
         let mut encoder = gpu
             .device
@@ -815,13 +833,13 @@ impl Renderer {
             let p = &scene.probes[pi];
             let layer = face.layer() as usize;
             let spec = capture(&p.views[layer].group, p.object, false);
-            let mut pass = begin_scene_pass(
+            let mut pass = begin_pass(
                 &mut encoder,
                 "probe face pass",
-                &p.cube.face_views[layer],
-                None,
+                (&p.cube.face_views[layer], None),
                 &p.cube.depth_view,
-                scene.data.background,
+                Some(scene.data.background),
+                false,
             );
             for stage in CAPTURE_STAGES {
                 self.draw_stage(&mut pass, scene, stage, &spec);
@@ -830,40 +848,61 @@ impl Renderer {
         for mi in mirror_jobs {
             let m = &scene.mirrors[mi];
             let spec = capture(&m.view.group, m.object, true);
-            let mut pass = begin_scene_pass(
+            let mut pass = begin_pass(
                 &mut encoder,
                 "mirror pass",
-                &m.target.view,
-                None,
+                (&m.target.view, None),
                 &m.target.depth_view,
-                scene.data.background,
+                Some(scene.data.background),
+                false,
             );
             for stage in CAPTURE_STAGES {
                 self.draw_stage(&mut pass, scene, stage, &spec);
             }
         }
+        let spec = DrawSpec {
+            frame_group: &scene.main_view.group,
+            format: target.format,
+            sample_count: target.sample_count,
+            cull: CullMode::Back,
+            mirrored: false,
+            exclude: None,
+            clip: false,
+            lights: light_count,
+            capture: false,
+        };
+        let flare = flare_visible.then_some(scene.flare.as_ref()).flatten();
+        // With a visible flare the frame ends its first pass before the LensFlare stage,
+        // keeping depth for the flare's visibility samples, and a second pass loads it.
+        let split = FRAME_ORDER
+            .iter()
+            .position(|s| *s == FrameStage::LensFlare)
+            .filter(|_| flare.is_some())
+            .unwrap_or(FRAME_ORDER.len());
         {
-            let spec = DrawSpec {
-                frame_group: &scene.main_view.group,
-                format: target.format,
-                sample_count: target.sample_count,
-                cull: CullMode::Back,
-                mirrored: false,
-                exclude: None,
-                clip: false,
-                lights: light_count,
-                capture: false,
-            };
             let mut pass = begin_scene_pass(
                 &mut encoder,
                 "main pass",
-                target.color,
-                target.resolve,
-                target.depth,
-                scene.data.background,
+                target,
+                Some(scene.data.background),
+                split < FRAME_ORDER.len(),
             );
-            for stage in FRAME_ORDER {
+            for &stage in &FRAME_ORDER[..split] {
                 self.draw_stage(&mut pass, scene, stage, &spec);
+            }
+        }
+        if let Some(f) = flare {
+            self.flares
+                .record_visibility(&gpu, &mut encoder, f, target.depth, target.sample_count);
+            let mut pass =
+                begin_scene_pass(&mut encoder, "flare and overlay pass", target, None, false);
+            for &stage in &FRAME_ORDER[split..] {
+                if stage == FrameStage::LensFlare {
+                    self.flares
+                        .draw(&gpu, &mut pass, (target.format, target.sample_count), f);
+                } else {
+                    self.draw_stage(&mut pass, scene, stage, &spec);
+                }
             }
         }
         gpu.queue.submit([encoder.finish()]);
@@ -927,6 +966,7 @@ impl Renderer {
         self.skybox.prepare(&self.gpu.device, format, sample_count);
         self.billboards
             .prepare(&self.gpu.device, format, sample_count);
+        self.flares.prepare(&self.gpu.device, format, sample_count);
     }
 
     /// Draws one stage of the frame into `pass`.
@@ -1085,36 +1125,49 @@ fn mirror_material(base: &MaterialData, settings: &MirrorSettings) -> MaterialDa
     }
 }
 
-/// Begins a pass that clears colour to `background` and depth to 1.
-fn begin_scene_pass<'e>(
+/// Begins a pass on `color` (with its resolve target) and `depth`: cleared to `background`
+/// and 1 when a background is given, else loaded; depth is stored when a later pass of the
+/// frame reads it.
+fn begin_pass<'e>(
     encoder: &'e mut wgpu::CommandEncoder,
     label: &str,
-    color: &wgpu::TextureView,
-    resolve: Option<&wgpu::TextureView>,
+    color: (&wgpu::TextureView, Option<&wgpu::TextureView>),
     depth: &wgpu::TextureView,
-    background: glam::Vec3,
+    background: Option<glam::Vec3>,
+    keep_depth: bool,
 ) -> wgpu::RenderPass<'e> {
+    let (color_load, depth_load) = match background {
+        Some(bg) => (
+            wgpu::LoadOp::Clear(wgpu::Color {
+                r: bg.x as f64,
+                g: bg.y as f64,
+                b: bg.z as f64,
+                a: 1.0,
+            }),
+            wgpu::LoadOp::Clear(1.0),
+        ),
+        None => (wgpu::LoadOp::Load, wgpu::LoadOp::Load),
+    };
     encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
         label: Some(label),
         color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-            view: color,
+            view: color.0,
             depth_slice: None,
-            resolve_target: resolve,
+            resolve_target: color.1,
             ops: wgpu::Operations {
-                load: wgpu::LoadOp::Clear(wgpu::Color {
-                    r: background.x as f64,
-                    g: background.y as f64,
-                    b: background.z as f64,
-                    a: 1.0,
-                }),
+                load: color_load,
                 store: wgpu::StoreOp::Store,
             },
         })],
         depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
             view: depth,
             depth_ops: Some(wgpu::Operations {
-                load: wgpu::LoadOp::Clear(1.0),
-                store: wgpu::StoreOp::Discard,
+                load: depth_load,
+                store: if keep_depth {
+                    wgpu::StoreOp::Store
+                } else {
+                    wgpu::StoreOp::Discard
+                },
             }),
             stencil_ops: None,
         }),
@@ -1122,6 +1175,24 @@ fn begin_scene_pass<'e>(
         occlusion_query_set: None,
         multiview_mask: None,
     })
+}
+
+/// A main-view pass on `target` (see [`begin_pass`]).
+fn begin_scene_pass<'e>(
+    encoder: &'e mut wgpu::CommandEncoder,
+    label: &str,
+    target: &FrameTarget,
+    background: Option<glam::Vec3>,
+    keep_depth: bool,
+) -> wgpu::RenderPass<'e> {
+    begin_pass(
+        encoder,
+        label,
+        (target.color, target.resolve),
+        target.depth,
+        background,
+        keep_depth,
+    )
 }
 
 impl Layouts {

@@ -20,6 +20,8 @@ pub const LIT_WGSL: &str = include_str!("lit.wgsl");
 pub const SKYBOX_WGSL: &str = include_str!("../techniques/skybox/skybox.wgsl");
 /// Billboards and sprites.
 pub const BILLBOARD_WGSL: &str = include_str!("../techniques/billboard/billboard.wgsl");
+/// Lens flares (self-contained).
+pub const LENS_FLARE_WGSL: &str = include_str!("../techniques/lens_flare/lens_flare.wgsl");
 /// Benchmark floor passes (self-contained).
 pub const FLOOR_WGSL: &str = include_str!("../bench/floor.wgsl");
 
@@ -53,6 +55,7 @@ pub fn all_shader_sources() -> Vec<(&'static str, String)> {
         ("surface", surface_source()),
         ("skybox", skybox_source()),
         ("billboard", billboard_source()),
+        ("lens flare", LENS_FLARE_WGSL.to_string()),
         ("bench floor", FLOOR_WGSL.to_string()),
     ]
 }

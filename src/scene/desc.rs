@@ -53,6 +53,39 @@ pub struct SceneFile {
     /// 2D sprites over the frame.
     #[serde(default)]
     pub sprites: Vec<Spanned<SpriteDesc>>,
+    /// A lens flare for one light.
+    #[serde(default)]
+    pub lens_flare: Option<Spanned<LensFlareDesc>>,
+}
+
+/// `[lens_flare]`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LensFlareDesc {
+    /// Index into `[[lights]]` (0 = the first).
+    pub light: usize,
+    /// Overall multiplier.
+    #[serde(default = "one")]
+    pub intensity: f32,
+    /// The elements (default: a glow and six ghosts).
+    #[serde(default)]
+    pub elements: Option<Vec<FlareElementDesc>>,
+}
+
+/// `{ t, size, shape, color }` of a flare element.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FlareElementDesc {
+    /// Position along light → centre (0 at the light, 1 at the centre).
+    pub t: f32,
+    /// Radius, fraction of the screen height.
+    pub size: f32,
+    /// `"glow"`, `"disc"`, `"ring"` or `"hexagon"`.
+    #[serde(default)]
+    pub shape: crate::techniques::lens_flare::FlareShape,
+    /// Linear colour.
+    #[serde(default = "ones3")]
+    pub color: [f32; 3],
 }
 
 /// Alpha handling of billboards.

@@ -21,6 +21,7 @@ use crate::techniques::dynamic_cube::ProbeSettings;
 use crate::techniques::environment::{
     CubeImage, CubeSource, ProceduralSky, SphereLayout, sphere_map_from_cube,
 };
+use crate::techniques::lens_flare::{FlareElement, LensFlare, default_elements};
 use crate::techniques::mirror::ReusePolicy;
 use desc::{
     ColorSpaceDesc, EnvMappingDesc, EnvSourceDesc, EnvironmentDesc, LightDesc, MaterialDesc,
@@ -275,6 +276,8 @@ pub struct SceneData {
     pub billboards: Vec<BillboardGroup>,
     /// Sprites over the frame (SPEC §7).
     pub sprites: Vec<Sprite>,
+    /// A lens flare (SPEC §9).
+    pub lens_flare: Option<LensFlare>,
 }
 
 impl SceneData {
@@ -362,6 +365,7 @@ impl SceneData {
             objects: Vec::new(),
             billboards: Vec::new(),
             sprites: Vec::new(),
+            lens_flare: None,
         }
     }
 }
@@ -485,6 +489,7 @@ fn build(file: SceneFile, loc: &Locator, root: &AssetRoot) -> Result<SceneData> 
         objects,
         billboards,
         sprites,
+        lens_flare,
     } = file;
     let environment = environment
         .map(|e| build_environment(&e, loc, root))
@@ -510,6 +515,7 @@ fn build(file: SceneFile, loc: &Locator, root: &AssetRoot) -> Result<SceneData> 
         .enumerate()
         .map(|(i, l)| build_light(l, i, loc))
         .collect::<Result<Vec<_>>>()?;
+    let light_count = lights.len();
 
     // Textures derived from other textures (normal maps baked from heights, splat control
     // maps) are built after the plain ones they read.
@@ -662,6 +668,67 @@ fn build(file: SceneFile, loc: &Locator, root: &AssetRoot) -> Result<SceneData> 
             .enumerate()
             .map(|(i, sp)| build_sprite(sp, i, &texture_names, loc))
             .collect::<Result<Vec<_>>>()?,
+        lens_flare: lens_flare
+            .map(|f| build_lens_flare(&f, light_count, loc))
+            .transpose()?,
+    })
+}
+
+fn build_lens_flare(
+    f: &Spanned<desc::LensFlareDesc>,
+    lights: usize,
+    loc: &Locator,
+) -> Result<LensFlare> {
+    let d = f.get_ref();
+    if d.light >= lights {
+        return Err(loc.error(
+            f.span(),
+            format!(
+                "lens_flare.light: the flare needs a light; index {} but the scene has {lights} light(s)",
+                d.light
+            ),
+        ));
+    }
+    let elements = match &d.elements {
+        Some(list) => {
+            let mut out = Vec::new();
+            for (k, e) in list.iter().enumerate() {
+                check_finite(
+                    loc,
+                    f.span(),
+                    &format!("lens_flare.elements[{k}]"),
+                    &[[e.t, e.size].as_slice(), &e.color].concat(),
+                )?;
+                if e.size <= 0.0 {
+                    return Err(loc.error(
+                        f.span(),
+                        format!("lens_flare.elements[{k}].size: expected a number > 0"),
+                    ));
+                }
+                out.push(FlareElement {
+                    t: e.t,
+                    size: e.size,
+                    shape: e.shape,
+                    color: Vec3::from(e.color),
+                });
+            }
+            if out.is_empty() {
+                return Err(loc.error(
+                    f.span(),
+                    "lens_flare.elements: expected at least one element",
+                ));
+            }
+            out
+        }
+        None => default_elements(),
+    };
+    if !(d.intensity.is_finite() && d.intensity >= 0.0) {
+        return Err(loc.error(f.span(), "lens_flare.intensity: expected a number >= 0"));
+    }
+    Ok(LensFlare {
+        light: d.light,
+        intensity: d.intensity,
+        elements,
     })
 }
 
