@@ -322,7 +322,11 @@ const TECHNIQUES: &[(&str, &str, &str)] = &[
         "billboards and sprites",
         "implemented (scenes: billboards, hud)",
     ),
-    ("8", "impostors", "planned"),
+    (
+        "8",
+        "impostors",
+        "captures and re-capture policy (no atlas or LOD switching yet)",
+    ),
     ("9", "lens flares", "implemented (scene: lens-flare)"),
     ("10", "particle systems", "planned"),
 ];

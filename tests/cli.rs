@@ -600,3 +600,11 @@ fn a_flare_needs_a_light() {
         &["scene.toml:6:1", "elements[0].size"],
     );
 }
+
+#[test]
+fn impostors_name_an_existing_object() {
+    assert_render_fails(
+        &format!("{BASE}[[impostors]]\nobject = \"tree\"\npositions = [[0.0, 0.0, 0.0]]\n"),
+        &["scene.toml:3:1", "impostors[0]", "no object named \"tree\""],
+    );
+}

@@ -19,9 +19,11 @@ use crate::assets::{ColorSpace, Image, Mesh, Vertex};
 use crate::error::{Error, Result};
 use crate::gpu::{GpuContext, GpuTexture, OffscreenTarget, RgbaImage, SamplerOptions};
 use crate::scene::{EnvMapping, MaterialData, MirrorSettings, SceneData};
+use crate::techniques::billboard::{BillboardGroup, BillboardMode};
 use crate::techniques::billboard::{BillboardRenderer, GpuBillboards, GpuSprite};
 use crate::techniques::dynamic_cube::{DynamicCube, ProbeState, face_projection, face_view};
 use crate::techniques::environment::{CubeFace, CubeImage, GpuCubeTexture};
+use crate::techniques::impostor::{ImpostorState, bounding_sphere, capture_camera};
 use crate::techniques::lens_flare::{FlareRenderer, GpuFlare};
 use crate::techniques::mirror::{CaptureKey, MirrorStats, MirrorTarget, reflection_matrix};
 use crate::techniques::skybox::SkyboxRenderer;
@@ -176,6 +178,23 @@ pub struct GpuScene {
     billboard_groups: Vec<GpuBillboards>,
     sprites: Vec<GpuSprite>,
     flare: Option<GpuFlare>,
+    impostors: Vec<Impostor>,
+    impostor_billboards: Vec<GpuBillboards>,
+}
+
+/// An impostor group: its capture target and bookkeeping (its billboards are in
+/// `GpuScene::impostor_billboards`, same index).
+struct Impostor {
+    object: usize,
+    settings: crate::techniques::impostor::ImpostorSettings,
+    target: MirrorTarget,
+    view: SceneView,
+    /// Bounding-sphere centre relative to the model's position, and radius.
+    offset: glam::Vec3,
+    radius: f32,
+    /// Centre of the instances (where the view direction is measured from).
+    centre: glam::Vec3,
+    state: ImpostorState,
 }
 
 /// A dynamic cube map on an object, with one frame uniform per face.
@@ -264,6 +283,20 @@ impl GpuScene {
         self.flare.as_ref().map(|f| f.read_visibility(gpu))
     }
 
+    /// Captures made so far by impostor group `group`.
+    pub fn impostor_captures(&self, group: usize) -> Option<u64> {
+        self.impostors.get(group).map(|i| i.state.captures)
+    }
+
+    /// Reads back the current capture of impostor group `group`.
+    pub fn read_impostor(&self, gpu: &GpuContext, group: usize) -> Result<RgbaImage> {
+        let i = self
+            .impostors
+            .get(group)
+            .ok_or_else(|| Error::InvalidArgument(format!("no impostor group {group}")))?;
+        crate::gpu::readback_texture(gpu, &i.target.texture, i.target.width, i.target.height)
+    }
+
     /// Renders and reuses of the mirror on `object`.
     pub fn mirror_stats(&self, object: usize) -> Option<MirrorStats> {
         self.mirror(object).map(|m| m.stats)
@@ -346,6 +379,8 @@ struct DrawSpec<'a> {
     /// A capture pass: objects draw with their scene material (a mirror seen by a probe
     /// or another mirror shows its own surface, not its reflection).
     capture: bool,
+    /// Draw only this object (impostor captures); otherwise every visible one.
+    only: Option<usize>,
 }
 
 impl Renderer {
@@ -540,13 +575,53 @@ impl Renderer {
             .collect::<Result<Vec<_>>>()?;
         let main_view = SceneView::new(gpu, &self.layouts.frame, "main view");
         let flare = data.lens_flare.as_ref().map(|f| self.flares.flare(gpu, f));
+        let mut impostors = Vec::new();
+        let mut impostor_billboards = Vec::new();
+        for (k, g) in data.impostors.iter().enumerate() {
+            let o = &data.objects[g.object];
+            let (centre, radius) = bounding_sphere(&data.meshes[o.mesh], o.model_matrix(0.0));
+            let offset = centre - o.position;
+            let label = format!("impostor {k} ({})", o.name);
+            let size = g.settings.resolution.clamp(8, gpu.max_texture_side());
+            let target = MirrorTarget::new(gpu, size, size, &label);
+            let quads = BillboardGroup {
+                texture: 0,
+                mode: BillboardMode::Viewpoint,
+                axis: glam::Vec3::Y,
+                size: glam::Vec2::splat(2.0 * radius),
+                anchor: glam::Vec2::ZERO,
+                cutoff: 0.5,
+                blend: false,
+                quads: 1,
+                tint: glam::Vec4::ONE,
+                centres: g.centres.iter().map(|c| *c + offset).collect(),
+            };
+            impostor_billboards.push(self.billboards.group(
+                gpu,
+                &quads,
+                (&target.view, &target.sampler),
+                &label,
+            ));
+            let n = g.centres.len().max(1) as f32;
+            impostors.push(Impostor {
+                object: g.object,
+                settings: g.settings,
+                view: SceneView::new(gpu, &self.layouts.frame, &label),
+                target,
+                offset,
+                radius,
+                centre: g.centres.iter().sum::<glam::Vec3>() / n + offset,
+                state: ImpostorState::default(),
+            });
+        }
         let billboard_groups = data
             .billboards
             .iter()
             .enumerate()
             .map(|(i, g)| {
+                let t = &textures[g.texture];
                 self.billboards
-                    .group(gpu, g, &textures[g.texture], &format!("billboards {i}"))
+                    .group(gpu, g, (&t.view, &t.sampler), &format!("billboards {i}"))
             })
             .collect();
         let sprites = data
@@ -591,6 +666,8 @@ impl Renderer {
             billboard_groups,
             sprites,
             flare,
+            impostors,
+            impostor_billboards,
         })
     }
 
@@ -807,6 +884,36 @@ impl Renderer {
             mirror_jobs.push(mi);
         }
 
+        // Impostors: a new capture when the view turned or moved too far from the last one.
+        let mut impostor_jobs = Vec::new();
+        for (k, imp) in scene.impostors.iter_mut().enumerate() {
+            let to_eye = camera.position - imp.centre;
+            let (dir, distance) = (to_eye.normalize_or(glam::Vec3::Z), to_eye.length());
+            if !imp.state.needs_capture(dir, distance, &imp.settings) {
+                continue;
+            }
+            imp.state.captured = Some((dir, distance));
+            imp.state.captures += 1;
+            let model = &scene.data.objects[imp.object];
+            let sphere_centre = model.position + imp.offset;
+            let cam = capture_camera(sphere_centre, imp.radius, dir);
+            // Shade for the real viewing distance (specular and reflections depend on it);
+            // the capture camera itself sits just outside the bounding sphere.
+            let shading_eye = sphere_centre + dir * distance;
+            let u = FrameUniform::from_matrices(
+                shading_eye,
+                cam.view(),
+                cam.projection_matrix(1.0),
+                ambient,
+                &lights,
+            );
+            gpu.queue
+                .write_buffer(&imp.view.buffer, 0, bytemuck::bytes_of(&u));
+            impostor_jobs.push(k);
+        }
+        if !impostor_jobs.is_empty() {
+            self.prepare_pipelines(scene, crate::gpu::COLOR_FORMAT, 1, false, light_count);
+        }
         let flare_visible = scene.flare.as_ref().is_some_and(|f| {
             let view_proj = projection * camera.view();
             self.flares
@@ -828,6 +935,7 @@ impl Renderer {
             clip,
             lights: light_count,
             capture: true,
+            only: None,
         };
         for (pi, face) in probe_jobs {
             let p = &scene.probes[pi];
@@ -838,7 +946,7 @@ impl Renderer {
                 "probe face pass",
                 (&p.cube.face_views[layer], None),
                 &p.cube.depth_view,
-                Some(scene.data.background),
+                Some(scene.data.background.extend(1.0)),
                 false,
             );
             for stage in CAPTURE_STAGES {
@@ -853,10 +961,36 @@ impl Renderer {
                 "mirror pass",
                 (&m.target.view, None),
                 &m.target.depth_view,
-                Some(scene.data.background),
+                Some(scene.data.background.extend(1.0)),
                 false,
             );
             for stage in CAPTURE_STAGES {
+                self.draw_stage(&mut pass, scene, stage, &spec);
+            }
+        }
+        for k in impostor_jobs {
+            let imp = &scene.impostors[k];
+            let spec = DrawSpec {
+                frame_group: &imp.view.group,
+                format: crate::gpu::COLOR_FORMAT,
+                sample_count: 1,
+                cull: CullMode::Back,
+                mirrored: false,
+                exclude: None,
+                clip: false,
+                lights: light_count,
+                capture: true,
+                only: Some(imp.object),
+            };
+            let mut pass = begin_pass(
+                &mut encoder,
+                "impostor capture pass",
+                (&imp.target.view, None),
+                &imp.target.depth_view,
+                Some(glam::Vec4::ZERO),
+                false,
+            );
+            for stage in [FrameStage::Opaque, FrameStage::Blended] {
                 self.draw_stage(&mut pass, scene, stage, &spec);
             }
         }
@@ -870,6 +1004,7 @@ impl Renderer {
             clip: false,
             lights: light_count,
             capture: false,
+            only: None,
         };
         let flare = flare_visible.then_some(scene.flare.as_ref()).flatten();
         // With a visible flare the frame ends its first pass before the LensFlare stage,
@@ -995,6 +1130,15 @@ impl Renderer {
                     &scene.billboard_groups,
                     blended,
                 );
+                if spec.only.is_none() {
+                    self.billboards.draw_groups(
+                        pass,
+                        target,
+                        spec.frame_group,
+                        &scene.impostor_billboards,
+                        blended,
+                    );
+                }
             }
             FrameStage::Overlay => {
                 let target = (spec.format, spec.sample_count);
@@ -1024,7 +1168,11 @@ impl Renderer {
                 scene.object_materials[i]
             };
             let material = &scene.materials[index];
-            if material.blended != blended || spec.exclude == Some(i) {
+            let shown = match spec.only {
+                Some(only) => only == i,
+                None => o.visible,
+            };
+            if material.blended != blended || spec.exclude == Some(i) || !shown {
                 continue;
             }
             let features = pass_features(material.features, spec.lights, spec.clip);
@@ -1103,6 +1251,17 @@ fn check_references(data: &SceneData) -> Result<()> {
             "a billboard group or sprite refers to texture {bad}, but the scene has {textures}"
         )));
     }
+    if let Some(g) = data
+        .impostors
+        .iter()
+        .find(|g| g.object >= data.objects.len())
+    {
+        return Err(Error::InvalidArgument(format!(
+            "an impostor group captures object {}, but the scene has {}",
+            g.object,
+            data.objects.len()
+        )));
+    }
     for o in &data.objects {
         if o.mesh >= data.meshes.len() || o.material >= data.materials.len() {
             return Err(Error::InvalidArgument(format!(
@@ -1133,7 +1292,7 @@ fn begin_pass<'e>(
     label: &str,
     color: (&wgpu::TextureView, Option<&wgpu::TextureView>),
     depth: &wgpu::TextureView,
-    background: Option<glam::Vec3>,
+    background: Option<glam::Vec4>,
     keep_depth: bool,
 ) -> wgpu::RenderPass<'e> {
     let (color_load, depth_load) = match background {
@@ -1142,7 +1301,7 @@ fn begin_pass<'e>(
                 r: bg.x as f64,
                 g: bg.y as f64,
                 b: bg.z as f64,
-                a: 1.0,
+                a: bg.w as f64,
             }),
             wgpu::LoadOp::Clear(1.0),
         ),
@@ -1190,7 +1349,7 @@ fn begin_scene_pass<'e>(
         label,
         (target.color, target.resolve),
         target.depth,
-        background,
+        background.map(|b| b.extend(1.0)),
         keep_depth,
     )
 }

@@ -56,6 +56,9 @@ pub struct SceneFile {
     /// A lens flare for one light.
     #[serde(default)]
     pub lens_flare: Option<Spanned<LensFlareDesc>>,
+    /// Impostor groups.
+    #[serde(default)]
+    pub impostors: Vec<Spanned<ImpostorDesc>>,
 }
 
 /// `[lens_flare]`.
@@ -138,6 +141,42 @@ pub struct BillboardDesc {
     /// Positions on a regular grid over a rectangle, row by row.
     #[serde(default)]
     pub grid: Option<GridDesc>,
+}
+
+/// `[[impostors]]`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ImpostorDesc {
+    /// Name of the object to capture (it is then drawn only through its impostors).
+    pub object: String,
+    /// View-direction change (degrees) that triggers a new capture.
+    #[serde(default = "default_max_angle")]
+    pub max_angle: f32,
+    /// Distance ratio that triggers a new capture.
+    #[serde(default = "default_distance_ratio")]
+    pub max_distance_ratio: f32,
+    /// Capture side in texels.
+    #[serde(default = "default_impostor_resolution")]
+    pub resolution: u32,
+    /// Explicit positions.
+    #[serde(default)]
+    pub positions: Vec<[f32; 3]>,
+    /// Random positions in a box.
+    #[serde(default)]
+    pub scatter: Option<ScatterDesc>,
+    /// Positions on a regular grid, row by row.
+    #[serde(default)]
+    pub grid: Option<GridDesc>,
+}
+
+fn default_max_angle() -> f32 {
+    10.0
+}
+fn default_distance_ratio() -> f32 {
+    1.5
+}
+fn default_impostor_resolution() -> u32 {
+    256
 }
 
 /// `grid = { count, min, max }`: `count` positions on a ⌈√count⌉-wide grid spanning the box

@@ -21,6 +21,7 @@ use crate::techniques::dynamic_cube::ProbeSettings;
 use crate::techniques::environment::{
     CubeImage, CubeSource, ProceduralSky, SphereLayout, sphere_map_from_cube,
 };
+use crate::techniques::impostor::{ImpostorGroup, ImpostorSettings};
 use crate::techniques::lens_flare::{FlareElement, LensFlare, default_elements};
 use crate::techniques::mirror::ReusePolicy;
 use desc::{
@@ -201,6 +202,8 @@ pub struct ObjectData {
     pub probe: Option<ProbeSettings>,
     /// This object is a planar mirror (SPEC §2d).
     pub mirror: Option<MirrorSettings>,
+    /// Drawn directly (models of impostors are not: only their captures show).
+    pub visible: bool,
 }
 
 /// A planar mirror on an object.
@@ -278,6 +281,8 @@ pub struct SceneData {
     pub sprites: Vec<Sprite>,
     /// A lens flare (SPEC §9).
     pub lens_flare: Option<LensFlare>,
+    /// Impostor groups (SPEC §8).
+    pub impostors: Vec<ImpostorGroup>,
 }
 
 impl SceneData {
@@ -341,6 +346,7 @@ impl SceneData {
             orbit: 0.0,
             probe: None,
             mirror: None,
+            visible: true,
         });
         let last = self.objects.len() - 1;
         &mut self.objects[last]
@@ -366,6 +372,7 @@ impl SceneData {
             billboards: Vec::new(),
             sprites: Vec::new(),
             lens_flare: None,
+            impostors: Vec::new(),
         }
     }
 }
@@ -490,6 +497,7 @@ fn build(file: SceneFile, loc: &Locator, root: &AssetRoot) -> Result<SceneData> 
         billboards,
         sprites,
         lens_flare,
+        impostors,
     } = file;
     let environment = environment
         .map(|e| build_environment(&e, loc, root))
@@ -635,9 +643,15 @@ fn build(file: SceneFile, loc: &Locator, root: &AssetRoot) -> Result<SceneData> 
             orbit: d.orbit,
             probe,
             mirror,
+            visible: true,
         });
     }
 
+    let impostors = impostors
+        .iter()
+        .enumerate()
+        .map(|(i, g)| build_impostors(g, i, &mut object_data, loc))
+        .collect::<Result<Vec<_>>>()?;
     Ok(SceneData {
         title: scene.title.unwrap_or_else(|| {
             loc.file
@@ -671,6 +685,62 @@ fn build(file: SceneFile, loc: &Locator, root: &AssetRoot) -> Result<SceneData> 
         lens_flare: lens_flare
             .map(|f| build_lens_flare(&f, light_count, loc))
             .transpose()?,
+        impostors,
+    })
+}
+
+fn build_impostors(
+    g: &Spanned<desc::ImpostorDesc>,
+    i: usize,
+    objects: &mut [ObjectData],
+    loc: &Locator,
+) -> Result<ImpostorGroup> {
+    let d = g.get_ref();
+    let err = |m: String| loc.error(g.span(), format!("impostors[{i}]: {m}"));
+    let object = objects
+        .iter()
+        .position(|o| o.name == d.object)
+        .ok_or_else(|| {
+            let names: Vec<String> = objects.iter().map(|o| o.name.clone()).collect();
+            err(format!(
+                "object: no object named {:?}; defined: {}",
+                d.object,
+                list(&names)
+            ))
+        })?;
+    if objects[object].probe.is_some() || objects[object].mirror.is_some() {
+        return Err(err(
+            "object: a probe or mirror cannot be an impostor model".into()
+        ));
+    }
+    let angle_ok = d.max_angle > 0.0 && d.max_angle.is_finite();
+    let ratio_ok = d.max_distance_ratio >= 1.0 && d.max_distance_ratio.is_finite();
+    if !(angle_ok && ratio_ok) {
+        return Err(err(
+            "max_angle must be > 0 and max_distance_ratio >= 1".into()
+        ));
+    }
+    if !(8..=2048).contains(&d.resolution) {
+        return Err(err(format!(
+            "resolution: expected 8..=2048, got {}",
+            d.resolution
+        )));
+    }
+    let place = Placement {
+        positions: &d.positions,
+        scatter: d.scatter.as_ref(),
+        grid: d.grid.as_ref(),
+    };
+    let centres = placements(&place, &format!("impostors[{i}]"), g.span(), loc)?;
+    objects[object].visible = false;
+    Ok(ImpostorGroup {
+        object,
+        centres,
+        settings: ImpostorSettings {
+            max_angle_deg: d.max_angle,
+            max_distance_ratio: d.max_distance_ratio,
+            resolution: d.resolution,
+        },
     })
 }
 
@@ -781,63 +851,12 @@ fn build_billboards(
     if !(2..=3).contains(&d.quads) {
         return Err(err(format!("quads: expected 2 or 3, got {}", d.quads)));
     }
-    let mut centres: Vec<Vec3> = d.positions.iter().map(|p| Vec3::from(*p)).collect();
-    if let Some(sc) = &d.scatter {
-        if !(1..=MAX_BILLBOARDS).contains(&sc.count) {
-            return Err(err(format!(
-                "scatter.count: expected 1..={MAX_BILLBOARDS}, got {}",
-                sc.count
-            )));
-        }
-        check_finite(
-            loc,
-            b.span(),
-            &format!("billboards[{i}].scatter"),
-            &[sc.min, sc.max].concat(),
-        )?;
-        let (lo, hi) = (Vec3::from(sc.min), Vec3::from(sc.max));
-        centres.extend((0..sc.count).map(|k| {
-            let r = |axis: u32| procedural::hash2(k as i32, axis as i32, sc.seed);
-            lo + (hi - lo) * Vec3::new(r(0), r(1), r(2))
-        }));
-    }
-    if let Some(g) = &d.grid {
-        if !(1..=MAX_BILLBOARDS).contains(&g.count) {
-            return Err(err(format!(
-                "grid.count: expected 1..={MAX_BILLBOARDS}, got {}",
-                g.count
-            )));
-        }
-        check_finite(
-            loc,
-            b.span(),
-            &format!("billboards[{i}].grid"),
-            &[g.min, g.max].concat(),
-        )?;
-        let (lo, hi) = (Vec3::from(g.min), Vec3::from(g.max));
-        let side = (g.count as f64).sqrt().ceil() as u32;
-        centres.extend((0..g.count).map(|k| {
-            let (col, row) = (k % side, k / side);
-            let t = |c: u32| (c as f32 + 0.5) / side as f32;
-            Vec3::new(
-                lo.x + (hi.x - lo.x) * t(col),
-                lo.y + (hi.y - lo.y) * t(row),
-                lo.z + (hi.z - lo.z) * t(row),
-            )
-        }));
-    }
-    if centres.is_empty() {
-        return Err(err("expected `positions`, `scatter` or `grid`".into()));
-    }
-    check_finite(
-        loc,
-        b.span(),
-        &format!("billboards[{i}].positions"),
-        &centres
-            .iter()
-            .flat_map(|c| c.to_array())
-            .collect::<Vec<_>>(),
-    )?;
+    let place = Placement {
+        positions: &d.positions,
+        scatter: d.scatter.as_ref(),
+        grid: d.grid.as_ref(),
+    };
+    let centres = placements(&place, &format!("billboards[{i}]"), b.span(), loc)?;
     Ok(BillboardGroup {
         texture,
         mode: d.mode,
@@ -858,6 +877,76 @@ fn build_billboards(
         tint: Vec4::from(d.tint),
         centres,
     })
+}
+
+/// The `positions`, `scatter` and `grid` fields of an instanced group.
+struct Placement<'a> {
+    positions: &'a [[f32; 3]],
+    scatter: Option<&'a desc::ScatterDesc>,
+    grid: Option<&'a desc::GridDesc>,
+}
+
+/// Instance positions from `positions`, `scatter` and `grid` together.
+fn placements(p: &Placement, field: &str, span: Range<usize>, loc: &Locator) -> Result<Vec<Vec3>> {
+    let err = |m: String| loc.error(span.clone(), format!("{field}: {m}"));
+    let mut centres: Vec<Vec3> = p.positions.iter().map(|q| Vec3::from(*q)).collect();
+    if let Some(sc) = p.scatter {
+        if !(1..=MAX_BILLBOARDS).contains(&sc.count) {
+            return Err(err(format!(
+                "scatter.count: expected 1..={MAX_BILLBOARDS}, got {}",
+                sc.count
+            )));
+        }
+        check_finite(
+            loc,
+            span.clone(),
+            &format!("{field}.scatter"),
+            &[sc.min, sc.max].concat(),
+        )?;
+        let (lo, hi) = (Vec3::from(sc.min), Vec3::from(sc.max));
+        centres.extend((0..sc.count).map(|k| {
+            let r = |axis: u32| procedural::hash2(k as i32, axis as i32, sc.seed);
+            lo + (hi - lo) * Vec3::new(r(0), r(1), r(2))
+        }));
+    }
+    if let Some(g) = p.grid {
+        if !(1..=MAX_BILLBOARDS).contains(&g.count) {
+            return Err(err(format!(
+                "grid.count: expected 1..={MAX_BILLBOARDS}, got {}",
+                g.count
+            )));
+        }
+        check_finite(
+            loc,
+            span.clone(),
+            &format!("{field}.grid"),
+            &[g.min, g.max].concat(),
+        )?;
+        let (lo, hi) = (Vec3::from(g.min), Vec3::from(g.max));
+        let side = (g.count as f64).sqrt().ceil() as u32;
+        centres.extend((0..g.count).map(|k| {
+            let (col, row) = (k % side, k / side);
+            let t = |c: u32| (c as f32 + 0.5) / side as f32;
+            Vec3::new(
+                lo.x + (hi.x - lo.x) * t(col),
+                lo.y + (hi.y - lo.y) * t(row),
+                lo.z + (hi.z - lo.z) * t(row),
+            )
+        }));
+    }
+    if centres.is_empty() {
+        return Err(err("expected `positions`, `scatter` or `grid`".into()));
+    }
+    check_finite(
+        loc,
+        span,
+        &format!("{field}.positions"),
+        &centres
+            .iter()
+            .flat_map(|c| c.to_array())
+            .collect::<Vec<_>>(),
+    )?;
+    Ok(centres)
 }
 
 fn build_sprite(

@@ -8,6 +8,7 @@ pub mod bump;
 pub mod displacement;
 pub mod dynamic_cube;
 pub mod environment;
+pub mod impostor;
 pub mod lens_flare;
 pub mod mirror;
 pub mod normal_map;

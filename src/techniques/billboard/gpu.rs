@@ -264,12 +264,12 @@ impl BillboardRenderer {
         }
     }
 
-    /// Uploads a billboard group (`texture` is its scene texture).
+    /// Uploads a billboard group showing `texture` (a scene texture or an impostor capture).
     pub fn group(
         &self,
         gpu: &GpuContext,
         g: &BillboardGroup,
-        texture: &GpuTexture,
+        texture: (&wgpu::TextureView, &wgpu::Sampler),
         label: &str,
     ) -> GpuBillboards {
         let centres: Vec<[f32; 4]> = if g.centres.is_empty() {
@@ -313,11 +313,11 @@ impl BillboardRenderer {
                 },
                 wgpu::BindGroupEntry {
                     binding: 2,
-                    resource: wgpu::BindingResource::TextureView(&texture.view),
+                    resource: wgpu::BindingResource::TextureView(texture.0),
                 },
                 wgpu::BindGroupEntry {
                     binding: 3,
-                    resource: wgpu::BindingResource::Sampler(&texture.sampler),
+                    resource: wgpu::BindingResource::Sampler(texture.1),
                 },
             ],
         });

@@ -1,0 +1,156 @@
+//! Impostors on the GPU (SPEC §8): close to the real object from the capture direction,
+//! worse as the view turns away, repaired by a re-capture; one capture for all instances.
+
+mod common;
+
+use common::{flip_mean, gpu};
+use glam::{Vec3, Vec4};
+use mappa::assets::Mesh;
+use mappa::gpu::RgbaImage;
+use mappa::math::{Camera, Light, Projection};
+use mappa::render::Renderer;
+use mappa::scene::{MaterialData, SceneData};
+use mappa::techniques::impostor::{ImpostorGroup, ImpostorSettings};
+
+const W: u32 = 128;
+const H: u32 = 128;
+
+fn camera_at(angle_deg: f32) -> Camera {
+    let a = angle_deg.to_radians();
+    Camera {
+        position: Vec3::new(14.0 * a.sin(), 3.0, 14.0 * a.cos()),
+        target: Vec3::new(0.0, 0.5, 0.0),
+        up: Vec3::Y,
+        projection: Projection::Perspective { fov_y_deg: 12.0 },
+        near: 0.5,
+        far: 50.0,
+    }
+}
+
+/// A lit, asymmetric model (a tilted torus) at the origin.
+fn model_scene(cam: Camera) -> SceneData {
+    let mut data = SceneData::empty("impostor");
+    data.camera = cam;
+    data.background = Vec3::new(0.2, 0.25, 0.3);
+    data.ambient = Vec3::splat(0.1);
+    data.lights = vec![Light::Directional {
+        direction: Vec3::new(-0.5, -1.0, -0.3).normalize(),
+        color: Vec3::ONE,
+        intensity: 1.0,
+    }];
+    let red = MaterialData {
+        name: "red".into(),
+        base_color: Vec4::new(0.8, 0.2, 0.15, 1.0),
+        ..MaterialData::default()
+    };
+    let torus = data.push_object("torus", Mesh::torus(0.8, 0.3, 48, 24), red);
+    torus.position = Vec3::new(0.0, 0.5, 0.0);
+    torus.rotation = glam::Quat::from_rotation_x(1.1);
+    data
+}
+
+fn impostor_scene(cam: Camera, max_angle: f32, instances: Vec<Vec3>) -> SceneData {
+    let mut data = model_scene(cam);
+    data.objects[0].visible = false;
+    data.impostors = vec![ImpostorGroup {
+        object: 0,
+        centres: instances,
+        settings: ImpostorSettings {
+            max_angle_deg: max_angle,
+            max_distance_ratio: 10.0,
+            resolution: 256,
+        },
+    }];
+    data
+}
+
+fn draw(renderer: &mut Renderer, scene: &mut mappa::render::GpuScene) -> RgbaImage {
+    let img = renderer.render_image(scene, 0.0, W, H, true).unwrap();
+    gpu().check_validation().expect("no validation errors");
+    img
+}
+
+#[test]
+fn the_impostor_matches_the_object_from_its_capture_direction_and_degrades_away_from_it() {
+    let gpu = gpu();
+    let mut renderer = Renderer::new(&gpu).unwrap();
+    let mut real = |angle: f32| {
+        let mut s = renderer.prepare(model_scene(camera_at(angle))).unwrap();
+        renderer.render_image(&mut s, 0.0, W, H, true).unwrap()
+    };
+    let reference: Vec<RgbaImage> = [0.0, 25.0, 60.0].iter().map(|&a| real(a)).collect();
+    let mut renderer = Renderer::new(&gpu).unwrap();
+    // Never re-capture: the capture from 0° is reused as the camera orbits.
+    let mut frozen = renderer
+        .prepare(impostor_scene(
+            camera_at(0.0),
+            180.0,
+            vec![Vec3::new(0.0, 0.5, 0.0)],
+        ))
+        .unwrap();
+    let mut errors = Vec::new();
+    for (k, angle) in [0.0, 25.0, 60.0].into_iter().enumerate() {
+        frozen.data.camera = camera_at(angle);
+        let img = draw(&mut renderer, &mut frozen);
+        errors.push(flip_mean(&reference[k], &img).0);
+    }
+    assert_eq!(frozen.impostor_captures(0), Some(1));
+    // From the capture direction only the alpha-tested edges and the resampling differ
+    // (measured 0.054 here, against 0.135 at 25° and 0.265 at 60°).
+    assert!(
+        errors[0] < 0.08,
+        "from the capture direction: FLIP {}",
+        errors[0]
+    );
+    assert!(
+        errors[1] > errors[0] && errors[2] > errors[1],
+        "errors {errors:?} must grow with the angle"
+    );
+    // With a 10° threshold the 60° view re-captures, and the error comes back down.
+    let mut fresh = renderer
+        .prepare(impostor_scene(
+            camera_at(0.0),
+            10.0,
+            vec![Vec3::new(0.0, 0.5, 0.0)],
+        ))
+        .unwrap();
+    draw(&mut renderer, &mut fresh);
+    fresh.data.camera = camera_at(60.0);
+    let img = draw(&mut renderer, &mut fresh);
+    assert_eq!(fresh.impostor_captures(0), Some(2));
+    let repaired = flip_mean(&reference[2], &img).0;
+    assert!(
+        repaired < errors[2] * 0.5 && repaired < 0.08,
+        "re-captured FLIP {repaired} vs {}",
+        errors[2]
+    );
+}
+
+#[test]
+fn a_hundred_instances_cost_one_capture() {
+    let gpu = gpu();
+    let mut renderer = Renderer::new(&gpu).unwrap();
+    let instances: Vec<Vec3> = (0..100)
+        .map(|k| Vec3::new((k % 10) as f32 * 2.5 - 11.0, 0.5, -((k / 10) as f32) * 2.5))
+        .collect();
+    let mut cam = camera_at(0.0);
+    cam.projection = Projection::Perspective { fov_y_deg: 70.0 };
+    cam.position = Vec3::new(0.0, 8.0, 14.0);
+    let mut scene = renderer
+        .prepare(impostor_scene(cam, 10.0, instances))
+        .unwrap();
+    let a = draw(&mut renderer, &mut scene);
+    let b = draw(&mut renderer, &mut scene);
+    assert_eq!(scene.impostor_captures(0), Some(1), "one capture, reused");
+    assert_eq!(a, b);
+    // Many instances show up: count torus-red pixels.
+    let red = a
+        .pixels()
+        .filter(|p| p[0] > 90 && p[1] < 70 && p[2] < 70)
+        .count();
+    assert!(red > 150, "{red}");
+    // The capture has a transparent background.
+    let capture = scene.read_impostor(&gpu, 0).unwrap();
+    assert_eq!(capture.get_pixel(0, 0)[3], 0);
+    assert!(capture.pixels().any(|p| p[3] == 255));
+}
