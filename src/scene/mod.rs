@@ -888,21 +888,24 @@ struct Placement<'a> {
 
 /// Instance positions from `positions`, `scatter` and `grid` together.
 fn placements(p: &Placement, field: &str, span: Range<usize>, loc: &Locator) -> Result<Vec<Vec3>> {
-    let err = |m: String| loc.error(span.clone(), format!("{field}: {m}"));
-    let mut centres: Vec<Vec3> = p.positions.iter().map(|q| Vec3::from(*q)).collect();
-    if let Some(sc) = p.scatter {
-        if !(1..=MAX_BILLBOARDS).contains(&sc.count) {
-            return Err(err(format!(
-                "scatter.count: expected 1..={MAX_BILLBOARDS}, got {}",
-                sc.count
-            )));
+    // A box of `count` instances: the count in range, the corners finite.
+    let check_box = |what: &str, count: u32, corners: [[f32; 3]; 2]| {
+        if !(1..=MAX_BILLBOARDS).contains(&count) {
+            return Err(loc.error(
+                span.clone(),
+                format!("{field}: {what}.count: expected 1..={MAX_BILLBOARDS}, got {count}"),
+            ));
         }
         check_finite(
             loc,
             span.clone(),
-            &format!("{field}.scatter"),
-            &[sc.min, sc.max].concat(),
-        )?;
+            &format!("{field}.{what}"),
+            &corners.concat(),
+        )
+    };
+    let mut centres: Vec<Vec3> = p.positions.iter().map(|q| Vec3::from(*q)).collect();
+    if let Some(sc) = p.scatter {
+        check_box("scatter", sc.count, [sc.min, sc.max])?;
         let (lo, hi) = (Vec3::from(sc.min), Vec3::from(sc.max));
         centres.extend((0..sc.count).map(|k| {
             let r = |axis: u32| procedural::hash2(k as i32, axis as i32, sc.seed);
@@ -910,18 +913,7 @@ fn placements(p: &Placement, field: &str, span: Range<usize>, loc: &Locator) -> 
         }));
     }
     if let Some(g) = p.grid {
-        if !(1..=MAX_BILLBOARDS).contains(&g.count) {
-            return Err(err(format!(
-                "grid.count: expected 1..={MAX_BILLBOARDS}, got {}",
-                g.count
-            )));
-        }
-        check_finite(
-            loc,
-            span.clone(),
-            &format!("{field}.grid"),
-            &[g.min, g.max].concat(),
-        )?;
+        check_box("grid", g.count, [g.min, g.max])?;
         let (lo, hi) = (Vec3::from(g.min), Vec3::from(g.max));
         let side = (g.count as f64).sqrt().ceil() as u32;
         centres.extend((0..g.count).map(|k| {
@@ -935,7 +927,10 @@ fn placements(p: &Placement, field: &str, span: Range<usize>, loc: &Locator) -> 
         }));
     }
     if centres.is_empty() {
-        return Err(err("expected `positions`, `scatter` or `grid`".into()));
+        return Err(loc.error(
+            span,
+            format!("{field}: expected `positions`, `scatter` or `grid`"),
+        ));
     }
     check_finite(
         loc,
