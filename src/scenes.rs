@@ -88,6 +88,12 @@ pub const BUILTIN_SCENES: &[BuiltinScene] = &[
         assets: &[],
     },
     BuiltinScene {
+        name: "forest",
+        techniques: "impostors shared by 2,000 trees (SPEC 8)",
+        toml: include_str!("../scenes/forest.toml"),
+        assets: &[],
+    },
+    BuiltinScene {
         name: "lens-flare",
         techniques: "lens flare with depth-tested visibility (SPEC 9)",
         toml: include_str!("../scenes/lens-flare.toml"),
@@ -119,6 +125,12 @@ pub const BENCH_SCENES: &[BuiltinScene] = &[
         name: "bench-billboards",
         techniques: "100k view-plane billboards (vs the floor of 100k instanced quads)",
         toml: include_str!("../scenes/bench/bench-billboards.toml"),
+        assets: &[],
+    },
+    BuiltinScene {
+        name: "bench-impostors",
+        techniques: "40k impostor trees (vs the same trees as real meshes)",
+        toml: include_str!("../scenes/bench/bench-impostors.toml"),
         assets: &[],
     },
     BuiltinScene {

@@ -274,6 +274,45 @@ impl Mesh {
         m
     }
 
+    /// A low-poly tree of height `height`, standing on the origin: a cylinder trunk under a
+    /// canopy of two stacked spheres (one mesh, so it can be captured as an impostor).
+    pub fn tree(height: f32, segments: u32) -> Mesh {
+        let seg = segments.clamp(6, 256);
+        let h = height.max(1e-3);
+        let mut parts = vec![
+            (
+                Mesh::cylinder(0.06 * h, 0.45 * h, seg),
+                glam::vec3(0.0, 0.225 * h, 0.0),
+                glam::Vec3::ONE,
+            ),
+            (
+                Mesh::uv_sphere(0.28 * h, seg, seg / 2),
+                glam::vec3(0.0, 0.55 * h, 0.0),
+                glam::vec3(1.0, 0.85, 1.0),
+            ),
+            (
+                Mesh::uv_sphere(0.2 * h, seg, seg / 2),
+                glam::vec3(0.0, 0.8 * h, 0.0),
+                glam::vec3(1.0, 0.9, 1.0),
+            ),
+        ];
+        let mut m = Mesh::default();
+        for (part, offset, scale) in parts.drain(..) {
+            let base = m.vertices.len() as u32;
+            m.vertices.extend(part.vertices.iter().map(|v| {
+                let n = (glam::Vec3::from(v.normal) / scale).normalize_or(glam::Vec3::Y);
+                Vertex {
+                    position: (glam::Vec3::from(v.position) * scale + offset).into(),
+                    normal: n.into(),
+                    ..*v
+                }
+            }));
+            m.indices.extend(part.indices.iter().map(|i| base + i));
+        }
+        m.generate_tangents();
+        m
+    }
+
     /// Replaces every vertex normal by the area-weighted average of the normals of the
     /// triangles that use it (for files that store no normals).
     pub fn compute_smooth_normals(&mut self) {
@@ -359,6 +398,7 @@ mod tests {
             Mesh::uv_sphere(1.0, 16, 8),
             Mesh::torus(1.0, 0.3, 16, 8),
             Mesh::cylinder(0.5, 2.0, 12),
+            Mesh::tree(2.0, 12),
         ] {
             assert_outward_ccw(&m);
         }

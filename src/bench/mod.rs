@@ -121,7 +121,8 @@ fn time_frames(
 
 /// A scene and the variants that measure what its techniques cost: with probes, the same
 /// scene refreshing one face per frame and with the probes off (one view); with mirrors,
-/// the same scene with the mirrors off; with displacement, the same meshes undisplaced.
+/// the same scene with the mirrors off; with displacement, the same meshes undisplaced;
+/// with impostors, every instance as a real mesh.
 pub fn with_variants(name: &str, data: SceneData) -> Vec<(String, SceneData)> {
     use crate::techniques::dynamic_cube::RefreshPolicy;
     let mut out = Vec::new();
@@ -156,6 +157,21 @@ pub fn with_variants(name: &str, data: SceneData) -> Vec<(String, SceneData)> {
             m.detail.displacement = None;
         }
         out.push((format!("{name} (displacement off)"), off));
+    }
+    if !data.impostors.is_empty() {
+        // Every impostor instance as a real copy of its model.
+        let mut real = data.clone();
+        for g in &data.impostors {
+            let model = data.objects[g.object].clone();
+            real.objects
+                .extend(g.centres.iter().map(|c| crate::scene::ObjectData {
+                    position: *c,
+                    visible: true,
+                    ..model.clone()
+                }));
+        }
+        real.impostors.clear();
+        out.push((format!("{name} (real meshes)"), real));
     }
     out.insert(0, (name.to_string(), data));
     out

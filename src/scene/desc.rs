@@ -984,6 +984,15 @@ pub enum MeshDesc {
         #[serde(default = "default_segments")]
         segments: u32,
     },
+    /// A low-poly tree (trunk and canopy) standing on its origin.
+    Tree {
+        /// Height.
+        #[serde(default = "default_tree_height")]
+        height: f32,
+        /// Segments around the trunk and canopy.
+        #[serde(default = "default_tree_segments")]
+        segments: u32,
+    },
     /// Wavefront OBJ file.
     Obj {
         /// Path relative to the scene file.
@@ -994,6 +1003,13 @@ pub enum MeshDesc {
         /// Path relative to the scene file.
         path: String,
     },
+}
+
+fn default_tree_height() -> f32 {
+    2.0
+}
+fn default_tree_segments() -> u32 {
+    12
 }
 
 fn default_plane_size() -> [f32; 2] {

@@ -1741,6 +1741,11 @@ fn build_mesh(
             count("segments", *segments, 3)?;
             (Mesh::cylinder(*radius, *height, *segments), None)
         }
+        MeshDesc::Tree { height, segments } => {
+            positive("height", *height)?;
+            count("segments", *segments, 6)?;
+            (Mesh::tree(*height, *segments), None)
+        }
         MeshDesc::Obj { path } => {
             let (full, bytes) = file(path)?;
             let mesh = load_obj(&bytes, &full).map_err(|e| err(e.to_string()))?;
