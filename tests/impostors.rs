@@ -60,6 +60,7 @@ fn impostor_scene(cam: Camera, max_angle: f32, instances: Vec<Vec3>) -> SceneDat
             max_distance_ratio: 10.0,
             resolution: 256,
         },
+        near_distance: 0.0,
     }];
     data
 }
@@ -153,4 +154,66 @@ fn a_hundred_instances_cost_one_capture() {
     let capture = scene.read_impostor(&gpu, 0).unwrap();
     assert_eq!(capture.get_pixel(0, 0)[3], 0);
     assert!(capture.pixels().any(|p| p[3] == 255));
+}
+
+#[test]
+fn instances_near_the_eye_are_drawn_as_the_real_mesh() {
+    let gpu = gpu();
+    let mut renderer = Renderer::new(&gpu).unwrap();
+    let mut cam = camera_at(0.0);
+    cam.projection = Projection::Perspective { fov_y_deg: 40.0 };
+    // Left and near (8.6 from the eye), right and far (20.2).
+    let instances = vec![Vec3::new(-2.5, 0.5, 6.0), Vec3::new(3.0, 0.5, -6.0)];
+    // The same two tori as real objects.
+    let mut real = model_scene(cam);
+    for (k, p) in instances.iter().enumerate() {
+        let mut o = real.objects[0].clone();
+        o.name = format!("copy {k}");
+        o.position = *p;
+        real.objects.push(o);
+    }
+    real.objects[0].visible = false;
+    let mut s = renderer.prepare(real).unwrap();
+    let reference = draw(&mut renderer, &mut s);
+    // Every instance within the near distance: identical to the real objects.
+    let mut all_near = impostor_scene(cam, 10.0, instances.clone());
+    all_near.impostors[0].near_distance = 100.0;
+    let mut s = renderer.prepare(all_near).unwrap();
+    let img = draw(&mut renderer, &mut s);
+    assert_eq!(
+        flip_mean(&reference, &img).0,
+        0.0,
+        "near instances must be the real mesh"
+    );
+    // Only the left one is near: it is the real mesh, the right one an impostor.
+    let mut mixed = impostor_scene(cam, 10.0, instances.clone());
+    mixed.impostors[0].near_distance = 12.0;
+    let mut s = renderer.prepare(mixed).unwrap();
+    let img = draw(&mut renderer, &mut s);
+    let half = |im: &RgbaImage, right: bool| -> Vec<[u8; 4]> {
+        let xs = if right { W / 2..W } else { 0..W / 2 };
+        (0..H)
+            .flat_map(|y| xs.clone().map(move |x| (x, y)))
+            .map(|(x, y)| im.get_pixel(x, y).0)
+            .collect()
+    };
+    let background = reference.get_pixel(0, 0).0;
+    assert!(
+        half(&reference, false)
+            .iter()
+            .filter(|p| **p != background)
+            .count()
+            > 200,
+        "the near torus is on the left"
+    );
+    assert_eq!(
+        half(&reference, false),
+        half(&img, false),
+        "the near instance is the real mesh"
+    );
+    assert_ne!(
+        half(&reference, true),
+        half(&img, true),
+        "the far one is an impostor"
+    );
 }

@@ -23,7 +23,7 @@ use crate::techniques::billboard::{BillboardGroup, BillboardMode};
 use crate::techniques::billboard::{BillboardRenderer, GpuBillboards, GpuSprite};
 use crate::techniques::dynamic_cube::{DynamicCube, ProbeState, face_projection, face_view};
 use crate::techniques::environment::{CubeFace, CubeImage, GpuCubeTexture};
-use crate::techniques::impostor::{ImpostorState, bounding_sphere, capture_camera};
+use crate::techniques::impostor::{ImpostorState, bounding_sphere, capture_camera, split_near_far};
 use crate::techniques::lens_flare::{FlareRenderer, GpuFlare};
 use crate::techniques::mirror::{CaptureKey, MirrorStats, MirrorTarget, reflection_matrix};
 use crate::techniques::skybox::SkyboxRenderer;
@@ -195,6 +195,13 @@ struct Impostor {
     /// Centre of the instances (where the view direction is measured from).
     centre: glam::Vec3,
     state: ImpostorState,
+    /// Instance positions (of the model's position), and the near/far switch distance.
+    positions: Vec<glam::Vec3>,
+    near_distance: f32,
+    /// Where this group's near instances' transforms start in the object buffer, and how
+    /// many there are this frame.
+    near_base: u32,
+    near_count: u32,
 }
 
 /// A dynamic cube map on an object, with one frame uniform per face.
@@ -335,6 +342,13 @@ impl SceneView {
         });
         SceneView { buffer, group }
     }
+}
+
+/// One mesh draw: which material and mesh, and which object-buffer entries (instances).
+struct MeshDraw {
+    material: usize,
+    mesh: usize,
+    instances: std::ops::Range<u32>,
 }
 
 /// Per-material GPU inputs that are not plain scene textures.
@@ -612,6 +626,10 @@ impl Renderer {
                 radius,
                 centre: g.centres.iter().sum::<glam::Vec3>() / n + offset,
                 state: ImpostorState::default(),
+                positions: g.centres.clone(),
+                near_distance: g.near_distance,
+                near_base: 0,
+                near_count: 0,
             });
         }
         let billboard_groups = data
@@ -633,7 +651,15 @@ impl Renderer {
                     .sprite(gpu, sp, &textures[sp.texture], (img.width, img.height))
             })
             .collect();
-        let object_count = data.objects.len().max(1);
+        // Room after the scene's objects for impostor instances drawn as real meshes.
+        let mut object_count = data.objects.len();
+        for imp in &mut impostors {
+            imp.near_base = object_count as u32;
+            if imp.near_distance > 0.0 {
+                object_count += imp.positions.len();
+            }
+        }
+        let object_count = object_count.max(1);
         let object_buffer = gpu.device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("object transforms"),
             size: (object_count * std::mem::size_of::<ObjectUniform>()) as u64,
@@ -804,6 +830,33 @@ impl Renderer {
         if !objects.is_empty() {
             gpu.queue
                 .write_buffer(&scene.object_buffer, 0, bytemuck::cast_slice(&objects));
+        }
+        // Impostor instances near the eye become real meshes; the rest stay billboards.
+        for (k, imp) in scene.impostors.iter_mut().enumerate() {
+            if imp.near_distance <= 0.0 {
+                continue;
+            }
+            let model = &scene.data.objects[imp.object];
+            let (near, far) = split_near_far(&imp.positions, camera.position, imp.near_distance);
+            let near_models: Vec<ObjectUniform> = near
+                .iter()
+                .map(|p| {
+                    ObjectUniform::new(
+                        glam::Mat4::from_translation(*p - model.position) * models[imp.object],
+                    )
+                })
+                .collect();
+            if !near_models.is_empty() {
+                let offset = imp.near_base as u64 * std::mem::size_of::<ObjectUniform>() as u64;
+                gpu.queue.write_buffer(
+                    &scene.object_buffer,
+                    offset,
+                    bytemuck::cast_slice(&near_models),
+                );
+            }
+            imp.near_count = near_models.len() as u32;
+            let far: Vec<glam::Vec3> = far.iter().map(|p| *p + imp.offset).collect();
+            scene.impostor_billboards[k].set_centres(&gpu, &far);
         }
         let light_count = lights.len();
         self.prepare_pipelines(
@@ -1161,43 +1214,79 @@ impl Renderer {
         pass.set_bind_group(0, spec.frame_group, &[]);
         pass.set_bind_group(1, &scene.object_group, &[]);
         let mut bound: Option<u32> = None;
-        for (i, o) in scene.data.objects.iter().enumerate() {
-            let index = if spec.capture {
-                o.material
+        // The material object `i` draws with in this pass.
+        let material_of = |i: usize| {
+            if spec.capture {
+                scene.data.objects[i].material
             } else {
                 scene.object_materials[i]
-            };
-            let material = &scene.materials[index];
+            }
+        };
+        for (i, o) in scene.data.objects.iter().enumerate() {
             let shown = match spec.only {
                 Some(only) => only == i,
                 None => o.visible,
             };
-            if material.blended != blended || spec.exclude == Some(i) || !shown {
+            if spec.exclude == Some(i) || !shown {
                 continue;
             }
-            let features = pass_features(material.features, spec.lights, spec.clip);
-            if bound != Some(features) {
-                let key = SurfacePipelineKey {
-                    format: spec.format,
-                    sample_count: spec.sample_count,
-                    cull: spec.cull,
-                    mirrored: spec.mirrored,
-                    blended,
-                    features,
-                };
-                let Some(pipeline) = self.pipelines.get(&key) else {
-                    continue; // prepare_pipelines builds every key a pass can ask for
-                };
-                pass.set_pipeline(pipeline);
-                bound = Some(features);
-            }
-            let mesh = &scene.meshes[o.mesh];
-            pass.set_bind_group(2, &material.bind_group, &[]);
-            pass.set_vertex_buffer(0, mesh.vertices.slice(..));
-            pass.set_index_buffer(mesh.indices.slice(..), wgpu::IndexFormat::Uint32);
             let instance = i as u32;
-            pass.draw_indexed(0..mesh.index_count, 0, instance..instance + 1);
+            let draw = MeshDraw {
+                material: material_of(i),
+                mesh: o.mesh,
+                instances: instance..instance + 1,
+            };
+            self.draw_mesh(pass, scene, spec, blended, &mut bound, draw);
         }
+        if spec.only.is_none() {
+            // Impostor instances near the eye, as one instanced draw of the real mesh.
+            for imp in scene.impostors.iter().filter(|imp| imp.near_count > 0) {
+                let draw = MeshDraw {
+                    material: material_of(imp.object),
+                    mesh: scene.data.objects[imp.object].mesh,
+                    instances: imp.near_base..imp.near_base + imp.near_count,
+                };
+                self.draw_mesh(pass, scene, spec, blended, &mut bound, draw);
+            }
+        }
+    }
+
+    /// Draws `draw` if its material belongs to this (opaque or blended) stage, binding the
+    /// pipeline for its features unless `bound` already is.
+    fn draw_mesh(
+        &self,
+        pass: &mut wgpu::RenderPass<'_>,
+        scene: &GpuScene,
+        spec: &DrawSpec,
+        blended: bool,
+        bound: &mut Option<u32>,
+        draw: MeshDraw,
+    ) {
+        let material = &scene.materials[draw.material];
+        if material.blended != blended {
+            return;
+        }
+        let features = pass_features(material.features, spec.lights, spec.clip);
+        if *bound != Some(features) {
+            let key = SurfacePipelineKey {
+                format: spec.format,
+                sample_count: spec.sample_count,
+                cull: spec.cull,
+                mirrored: spec.mirrored,
+                blended,
+                features,
+            };
+            let Some(pipeline) = self.pipelines.get(&key) else {
+                return; // prepare_pipelines builds every key a pass can ask for
+            };
+            pass.set_pipeline(pipeline);
+            *bound = Some(features);
+        }
+        let mesh = &scene.meshes[draw.mesh];
+        pass.set_bind_group(2, &material.bind_group, &[]);
+        pass.set_vertex_buffer(0, mesh.vertices.slice(..));
+        pass.set_index_buffer(mesh.indices.slice(..), wgpu::IndexFormat::Uint32);
+        pass.draw_indexed(0..mesh.index_count, 0, draw.instances);
     }
 
     /// Renders one frame offscreen and reads it back.

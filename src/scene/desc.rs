@@ -158,6 +158,9 @@ pub struct ImpostorDesc {
     /// Capture side in texels.
     #[serde(default = "default_impostor_resolution")]
     pub resolution: u32,
+    /// Instances nearer than this to the eye are drawn as the real mesh (0 = never).
+    #[serde(default)]
+    pub near_distance: f32,
     /// Explicit positions.
     #[serde(default)]
     pub positions: Vec<[f32; 3]>,

@@ -713,6 +713,9 @@ fn build_impostors(
             "object: a probe or mirror cannot be an impostor model".into()
         ));
     }
+    if !(d.near_distance >= 0.0 && d.near_distance.is_finite()) {
+        return Err(err("near_distance: expected a number >= 0".into()));
+    }
     let angle_ok = d.max_angle > 0.0 && d.max_angle.is_finite();
     let ratio_ok = d.max_distance_ratio >= 1.0 && d.max_distance_ratio.is_finite();
     if !(angle_ok && ratio_ok) {
@@ -741,6 +744,7 @@ fn build_impostors(
             max_distance_ratio: d.max_distance_ratio,
             resolution: d.resolution,
         },
+        near_distance: d.near_distance,
     })
 }
 

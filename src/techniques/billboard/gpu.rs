@@ -60,11 +60,30 @@ struct BillboardParams {
 /// One billboard group on the GPU.
 pub struct GpuBillboards {
     group: wgpu::BindGroup,
+    centres: wgpu::Buffer,
     count: u32,
     quads: u32,
     mode: u32,
     /// Alpha-blended (drawn in the Blended stage) or alpha-tested (Opaque stage).
     pub blend: bool,
+}
+
+impl GpuBillboards {
+    /// Replaces the instances with `centres` (at most as many as the group was made with;
+    /// extra ones are dropped).
+    pub fn set_centres(&mut self, gpu: &GpuContext, centres: &[Vec3]) {
+        let capacity = (self.centres.size() / 16) as usize;
+        let packed: Vec<[f32; 4]> = centres
+            .iter()
+            .take(capacity)
+            .map(|c| c.extend(1.0).to_array())
+            .collect();
+        if !packed.is_empty() {
+            gpu.queue
+                .write_buffer(&self.centres, 0, bytemuck::cast_slice(&packed));
+        }
+        self.count = packed.len() as u32;
+    }
 }
 
 /// One sprite on the GPU.
@@ -292,7 +311,7 @@ impl BillboardRenderer {
         let centres = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some(&format!("{label} centres")),
             contents: bytemuck::cast_slice(&centres),
-            usage: wgpu::BufferUsages::STORAGE,
+            usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
         });
         let params = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some(&format!("{label} parameters")),
@@ -323,6 +342,7 @@ impl BillboardRenderer {
         });
         GpuBillboards {
             group,
+            centres,
             count: g.centres.len() as u32,
             quads,
             mode: g.mode.shader_mode(),

@@ -7,6 +7,9 @@
 //! more than `max_angle_deg` from the captured one, or the distance changes by more than the
 //! ratio `max_distance_ratio` (either way); captures are counted.
 //!
+//! Instances nearer to the eye than `near_distance` are drawn as the real mesh instead (one
+//! instanced draw), the others as impostors: geometry where it shows, billboards far away.
+//!
 //! Limits: an impostor is right only from (near) its capture direction — parallax and the
 //! silhouette go wrong as the view turns, hence the re-capture; best for static, distant
 //! objects. The capture is orthographic, matching the flat billboard.
@@ -46,6 +49,16 @@ pub struct ImpostorGroup {
     pub centres: Vec<Vec3>,
     /// Re-capture policy.
     pub settings: ImpostorSettings,
+    /// Instances nearer to the eye than this are drawn as the real mesh (0 = never).
+    pub near_distance: f32,
+}
+
+/// Splits instance positions into those nearer than `near_distance` to `eye` (drawn as the
+/// real mesh) and the rest (impostors).
+pub fn split_near_far(centres: &[Vec3], eye: Vec3, near_distance: f32) -> (Vec<Vec3>, Vec<Vec3>) {
+    centres
+        .iter()
+        .partition(|c| c.distance(eye) < near_distance)
 }
 
 /// The bounding sphere of `mesh` under `model` (centre of the bounds, farthest vertex).
@@ -128,6 +141,19 @@ mod tests {
         assert!((edge.y - 1.0).abs() < 1e-4, "{edge}");
         let side = vp.project_point3(c + Vec3::Z * r);
         assert!((side.x.abs() - 1.0).abs() < 1e-4, "{side}");
+    }
+
+    #[test]
+    fn near_instances_become_real_meshes() {
+        let c = [
+            Vec3::ZERO,
+            Vec3::new(5.0, 0.0, 0.0),
+            Vec3::new(20.0, 0.0, 0.0),
+        ];
+        let (near, far) = split_near_far(&c, Vec3::ZERO, 6.0);
+        assert_eq!((near.len(), far.len()), (2, 1));
+        let (near, far) = split_near_far(&c, Vec3::ZERO, 0.0);
+        assert_eq!((near.len(), far.len()), (0, 3));
     }
 
     #[test]
