@@ -98,6 +98,23 @@ fn shade(
     render(lit_scene(camera, mesh, textures, detail), 0.0, N, N, false)
 }
 
+/// The CPU shading of the matte plane seen by [`top_camera`] with normal `n`.
+fn top_shading(n: Vec3) -> Vec3 {
+    let m = PhongMaterial {
+        albedo: Vec3::splat(0.8),
+        specular: Vec3::ZERO,
+        shininess: 32.0,
+    };
+    blinn_phong(
+        n,
+        Vec3::ZERO,
+        top_camera().position,
+        &[light()],
+        Vec3::ZERO,
+        &m,
+    )
+}
+
 fn float_image(w: u32, h: u32, f: impl Fn(u32, u32) -> [f32; 4]) -> Image {
     let mut px = Vec::with_capacity((w * h * 4) as usize);
     for y in 0..h {
@@ -177,27 +194,8 @@ fn a_height_ramp_along_u_tilts_the_shading_as_the_formula_says() {
     // The plane: n = +Y, p_u = +X, p_v = +Z.
     let n = bump_normal(Vec3::Y, Vec3::X, Vec3::Z, b_u, 0.0);
     assert!(n.x < 0.0, "height rising along +X tilts the normal to -X");
-    let m = PhongMaterial {
-        albedo: Vec3::splat(0.8),
-        specular: Vec3::ZERO,
-        shininess: 32.0,
-    };
-    let expected = blinn_phong(
-        n,
-        Vec3::ZERO,
-        top_camera().position,
-        &[light()],
-        Vec3::ZERO,
-        &m,
-    );
-    let flat = blinn_phong(
-        Vec3::Y,
-        Vec3::ZERO,
-        top_camera().position,
-        &[light()],
-        Vec3::ZERO,
-        &m,
-    );
+    let expected = top_shading(n);
+    let flat = top_shading(Vec3::Y);
     assert!(
         (expected - flat).length() > 0.05,
         "the test must see the tilt"
@@ -588,27 +586,8 @@ fn displaced_surfaces_are_lit_with_normals_recomputed_from_the_height_field() {
         detail,
     );
     let n = Vec3::new(-scale / 2.0, 1.0, 0.0).normalize();
-    let m = PhongMaterial {
-        albedo: Vec3::splat(0.8),
-        specular: Vec3::ZERO,
-        shininess: 32.0,
-    };
-    let expected = blinn_phong(
-        n,
-        Vec3::ZERO,
-        top_camera().position,
-        &[light()],
-        Vec3::ZERO,
-        &m,
-    );
-    let flat = blinn_phong(
-        Vec3::Y,
-        Vec3::ZERO,
-        top_camera().position,
-        &[light()],
-        Vec3::ZERO,
-        &m,
-    );
+    let expected = top_shading(n);
+    let flat = top_shading(Vec3::Y);
     assert!((expected - flat).length() > 0.05);
     for y in 8..N - 8 {
         for x in 8..N - 8 {

@@ -1325,42 +1325,19 @@ fn build_material(
     loc: &Locator,
 ) -> Result<MaterialData> {
     let d = m.get_ref();
-    let texture = match &d.texture {
-        Some(t) => Some(
-            texture_names
-                .iter()
-                .position(|n| n == t.get_ref())
-                .ok_or_else(|| {
-                    loc.error(
-                        t.span(),
-                        format!(
-                            "materials.{name}.texture: no texture named {:?}; defined: {}",
-                            t.get_ref(),
-                            list(texture_names)
-                        ),
-                    )
-                })?,
-        ),
-        None => None,
+    let texture_ref = |t: &Spanned<String>, field: &str| {
+        texture_index(t, &format!("materials.{name}.{field}"), texture_names, loc)
     };
-    let env_image = match &d.env_image {
-        Some(t) => Some(
-            texture_names
-                .iter()
-                .position(|n| n == t.get_ref())
-                .ok_or_else(|| {
-                    loc.error(
-                        t.span(),
-                        format!(
-                            "materials.{name}.env_image: no texture named {:?}; defined: {}",
-                            t.get_ref(),
-                            list(texture_names)
-                        ),
-                    )
-                })?,
-        ),
-        None => None,
-    };
+    let texture = d
+        .texture
+        .as_ref()
+        .map(|t| texture_ref(t, "texture"))
+        .transpose()?;
+    let env_image = d
+        .env_image
+        .as_ref()
+        .map(|t| texture_ref(t, "env_image"))
+        .transpose()?;
     let environment = match d.environment.get_ref() {
         EnvMappingDesc::None => EnvMapping::None,
         EnvMappingDesc::Cube => EnvMapping::Cube,
@@ -1373,21 +1350,6 @@ fn build_material(
             format!("materials.{name}.environment: sphere and matcap mapping need `env_image`, a texture name"),
         ));
     }
-    let texture_ref = |t: &Spanned<String>, field: &str| {
-        texture_names
-            .iter()
-            .position(|n| n == t.get_ref())
-            .ok_or_else(|| {
-                loc.error(
-                    t.span(),
-                    format!(
-                        "materials.{name}.{field}: no texture named {:?}; defined: {}",
-                        t.get_ref(),
-                        list(texture_names)
-                    ),
-                )
-            })
-    };
     let height_map = d
         .height_map
         .as_ref()
