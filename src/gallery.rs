@@ -87,8 +87,9 @@ pub fn write_gallery(
             data.description.clone(),
             data.formula.clone(),
         );
+        let time = data.preview_time;
         let mut scene = renderer.prepare(data)?;
-        let image = renderer.render_image(&mut scene, 0.0, width, height, true)?;
+        let image = renderer.render_image(&mut scene, time, width, height, true)?;
         let path = dir.join(format!("{}.png", builtin.name));
         write_png_atomic(&image, &path)?;
         entries.push(GalleryEntry {

@@ -95,9 +95,9 @@ struct RenderArgs {
     /// Frames per second of the sequence (time step 1/FPS).
     #[arg(long, default_value_t = 30.0, value_parser = parse_fps)]
     fps: f32,
-    /// Time of the first frame, seconds.
-    #[arg(long, default_value_t = 0.0)]
-    time: f32,
+    /// Time of the first frame, seconds (default: the scene's `preview_time`, often 0).
+    #[arg(long)]
+    time: Option<f32>,
     /// Disable 4x multisample anti-aliasing.
     #[arg(long)]
     no_msaa: bool,
@@ -220,11 +220,17 @@ fn check_output_path(output: &Path) -> Result<()> {
 fn render(gpu: &GpuContext, args: &RenderArgs) -> Result<()> {
     check_output_path(&args.output)?;
     let (_, data) = load_scene_arg(&args.scene, args.allow_outside_assets)?;
+    let start = args.time.unwrap_or(data.preview_time);
+    if !start.is_finite() {
+        return Err(Error::InvalidArgument(format!(
+            "--time: expected a number of seconds, got {start}"
+        )));
+    }
     let mut renderer = Renderer::new(gpu)?;
     let mut scene = renderer.prepare(data)?;
     let (w, h) = args.size;
     if args.frames == 1 {
-        let image = renderer.render_image(&mut scene, args.time, w, h, !args.no_msaa)?;
+        let image = renderer.render_image(&mut scene, start, w, h, !args.no_msaa)?;
         write_png_atomic(&image, &args.output)?;
         eprintln!("wrote {}", args.output.display());
         return Ok(());
@@ -235,7 +241,7 @@ fn render(gpu: &GpuContext, args: &RenderArgs) -> Result<()> {
             .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
     for i in 0..args.frames {
-        let t = args.time + i as f32 / args.fps;
+        let t = start + i as f32 / args.fps;
         let image = renderer.render_image(&mut scene, t, w, h, !args.no_msaa)?;
         write_png_atomic(&image, &frame_path(&args.output, i + 1))?;
         bar.inc(1);

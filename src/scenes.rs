@@ -105,6 +105,12 @@ pub const BUILTIN_SCENES: &[BuiltinScene] = &[
         toml: include_str!("../scenes/env-sphere.toml"),
         assets: &[],
     },
+    BuiltinScene {
+        name: "fire",
+        techniques: "GPU particles: fire (additive) and soft smoke (SPEC 10)",
+        toml: include_str!("../scenes/fire.toml"),
+        assets: &[],
+    },
 ];
 
 /// Scenes made for `mappa bench` (not in the gallery): loads named in issues' targets.

@@ -155,6 +155,39 @@ pub fn soft_disc(size: u32) -> Image {
     })
 }
 
+/// A flame sprite: a teardrop (round base, pointed top), white, its alpha falling from the
+/// base towards the tip and the rim.
+pub fn flame(size: u32) -> Image {
+    let s = size as f32;
+    Image::from_fn(size, size, ColorSpace::Srgb, |x, y| {
+        let u = (x as f32 + 0.5) / s * 2.0 - 1.0;
+        // v: 0 at the bottom row, 1 at the top.
+        let v = 1.0 - (y as f32 + 0.5) / s;
+        // Half-width of the teardrop at height v: widest at v = 0.3, zero at 0 and 1.
+        let width = if v < 0.3 {
+            (1.0 - ((0.3 - v) / 0.3).powi(2)).max(0.0).sqrt()
+        } else {
+            1.0 - (v - 0.3) / 0.7
+        } * 0.9;
+        let across = if width > 0.0 { u.abs() / width } else { 2.0 };
+        let a = (1.0 - across * across).max(0.0) * (1.0 - v).powf(0.7);
+        [1.0, 1.0, 1.0, a.clamp(0.0, 1.0)]
+    })
+}
+
+/// A smoke puff: a soft disc whose alpha is broken up by fBm noise.
+pub fn smoke_puff(size: u32, seed: u32) -> Image {
+    let s = size as f32;
+    Image::from_fn(size, size, ColorSpace::Srgb, |x, y| {
+        let (u, v) = ((x as f32 + 0.5) / s, (y as f32 + 0.5) / s);
+        let (dx, dy) = (u * 2.0 - 1.0, v * 2.0 - 1.0);
+        let disc = (1.0 - (dx * dx + dy * dy)).max(0.0);
+        let n = fbm(u, v, 4, 4, seed);
+        let a = disc * disc * (0.35 + 0.65 * n) * 1.3;
+        [1.0, 1.0, 1.0, a.clamp(0.0, 1.0)]
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -198,6 +198,18 @@ pub fn readback_texture_layer(
         },
     );
     gpu.queue.submit([encoder.finish()]);
+    let bytes = map_read(gpu, &buffer)?;
+    let mut pixels = Vec::with_capacity(unpadded * height as usize);
+    for row in bytes.chunks_exact(padded) {
+        pixels.extend_from_slice(&row[..unpadded]);
+    }
+    RgbaImage::from_raw(width, height, pixels)
+        .ok_or_else(|| Error::Device("readback produced a buffer of the wrong size".into()))
+}
+
+/// Maps a `MAP_READ` buffer (after the copies into it were submitted), waits for the GPU and
+/// returns its bytes.
+pub fn map_read(gpu: &GpuContext, buffer: &wgpu::Buffer) -> Result<Vec<u8>> {
     let (tx, rx) = std::sync::mpsc::channel();
     buffer.map_async(wgpu::MapMode::Read, .., move |r| {
         let _ = tx.send(r);
@@ -206,17 +218,31 @@ pub fn readback_texture_layer(
     rx.recv()
         .map_err(|e| Error::Device(format!("readback never completed: {e}")))?
         .map_err(|e| Error::Device(format!("readback map failed: {e}")))?;
-    let mut pixels = Vec::with_capacity(unpadded * height as usize);
-    {
-        let view = buffer
-            .get_mapped_range(..)
-            .map_err(|e| Error::Device(format!("readback map range failed: {e}")))?;
-        for row in view.chunks_exact(padded) {
-            pixels.extend_from_slice(&row[..unpadded]);
-        }
-    }
+    let bytes = buffer
+        .get_mapped_range(..)
+        .map_err(|e| Error::Device(format!("readback map range failed: {e}")))?
+        .to_vec();
     buffer.unmap();
     gpu.check_validation()?;
-    RgbaImage::from_raw(width, height, pixels)
-        .ok_or_else(|| Error::Device("readback produced a buffer of the wrong size".into()))
+    Ok(bytes)
+}
+
+/// Copies the first `size` bytes of a `COPY_SRC` buffer back to the CPU.
+pub fn read_buffer(gpu: &GpuContext, source: &wgpu::Buffer, size: u64) -> Result<Vec<u8>> {
+    let staging = gpu.device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("buffer readback"),
+        size: size.max(4),
+        usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
+        mapped_at_creation: false,
+    });
+    let mut encoder = gpu
+        .device
+        .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+            label: Some("buffer readback encoder"),
+        });
+    encoder.copy_buffer_to_buffer(source, 0, &staging, 0, size);
+    gpu.queue.submit([encoder.finish()]);
+    let mut bytes = map_read(gpu, &staging)?;
+    bytes.truncate(size as usize);
+    Ok(bytes)
 }

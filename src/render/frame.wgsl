@@ -21,8 +21,10 @@ struct Frame {
     ambient: vec4f,
     // World-space plane n.x + d: fragments with n.p + d < 0 are discarded (mirror views).
     clip_plane: vec4f,
-    // xy: target size in pixels.
+    // xy: target size in pixels; zw: the projection's depth terms P[2][2], P[3][2] (main
+    // view), from which soft particles linearise the depth buffer.
     viewport: vec4f,
+    // x: lights used; y: 1 when the projection is orthographic.
     light_count: vec4u,
     lights: array<Light, MAX_LIGHTS>,
 };

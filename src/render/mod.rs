@@ -25,6 +25,8 @@ use crate::techniques::dynamic_cube::{DynamicCube, ProbeState, face_projection, 
 use crate::techniques::environment::{CubeFace, CubeImage, GpuCubeTexture};
 use crate::techniques::impostor::{ImpostorState, bounding_sphere, capture_camera, split_near_far};
 use crate::techniques::lens_flare::{FlareRenderer, GpuFlare};
+use crate::techniques::particles::gpu::SoftDepth;
+use crate::techniques::particles::{GpuParticles, ParticleRenderer};
 use crate::techniques::mirror::{CaptureKey, MirrorStats, MirrorTarget, reflection_matrix};
 use crate::techniques::skybox::SkyboxRenderer;
 
@@ -149,6 +151,7 @@ pub struct Renderer {
     skybox: SkyboxRenderer,
     billboards: BillboardRenderer,
     flares: FlareRenderer,
+    particles: ParticleRenderer,
     white: GpuTexture,
     black_cube: GpuCubeTexture,
     /// Stand-ins bound when a material has no height map, normal map or splat layers.
@@ -180,6 +183,7 @@ pub struct GpuScene {
     flare: Option<GpuFlare>,
     impostors: Vec<Impostor>,
     impostor_billboards: Vec<GpuBillboards>,
+    particles: Vec<GpuParticles>,
 }
 
 /// An impostor group: its capture target and bookkeeping (its billboards are in
@@ -304,6 +308,11 @@ impl GpuScene {
         crate::gpu::readback_texture(gpu, &i.target.texture, i.target.width, i.target.height)
     }
 
+    /// The particle systems on the GPU, in `SceneData::particles` order.
+    pub fn particles(&self) -> &[GpuParticles] {
+        &self.particles
+    }
+
     /// Renders and reuses of the mirror on `object`.
     pub fn mirror_stats(&self, object: usize) -> Option<MirrorStats> {
         self.mirror(object).map(|m| m.stats)
@@ -377,6 +386,7 @@ fn detail_inputs<'a>(
 }
 
 /// How one pass draws the scene.
+#[derive(Clone, Copy)]
 struct DrawSpec<'a> {
     frame_group: &'a wgpu::BindGroup,
     format: wgpu::TextureFormat,
@@ -395,6 +405,8 @@ struct DrawSpec<'a> {
     capture: bool,
     /// Draw only this object (impostor captures); otherwise every visible one.
     only: Option<usize>,
+    /// The scene depth for soft particles (the main view's Blended pass).
+    soft_depth: Option<&'a SoftDepth>,
 }
 
 impl Renderer {
@@ -406,6 +418,7 @@ impl Renderer {
         let skybox = SkyboxRenderer::new(gpu, &layouts.frame);
         let billboards = BillboardRenderer::new(gpu, &layouts.frame);
         let flares = FlareRenderer::new(gpu);
+        let particles = ParticleRenderer::new(gpu, &layouts.frame);
         let surface_layout = gpu
             .device
             .create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
@@ -444,6 +457,7 @@ impl Renderer {
             skybox,
             billboards,
             flares,
+            particles,
             white,
             black_cube,
             zero_height,
@@ -675,6 +689,15 @@ impl Renderer {
             }],
         });
         gpu.check_validation()?;
+        let particles = data
+            .particles
+            .iter()
+            .map(|p| {
+                let t = &textures[p.texture];
+                GpuParticles::new(gpu, &self.particles, p, (&t.view, &t.sampler))
+            })
+            .collect::<Result<Vec<_>>>()?;
+        gpu.check_validation()?;
         Ok(GpuScene {
             data,
             meshes,
@@ -694,6 +717,7 @@ impl Renderer {
             flare,
             impostors,
             impostor_billboards,
+            particles,
         })
     }
 
@@ -782,7 +806,20 @@ impl Renderer {
         let projection = camera.projection_matrix(aspect);
         let (ambient, lights) = (scene.data.ambient, scene.data.lights_at(t));
         let mut frame = FrameUniform::with_projection(&camera, projection, ambient, &lights);
-        frame.viewport = [target.width as f32, target.height as f32, 0.0, 0.0];
+        // zw: the projection's depth terms, so soft particles can linearise scene depth.
+        frame.viewport = [
+            target.width as f32,
+            target.height as f32,
+            projection.z_axis.z,
+            projection.w_axis.z,
+        ];
+        frame.light_count[1] = u32::from(projection.w_axis.w == 1.0);
+        // Particles run their fixed steps up to this frame's time (from the start if t went
+        // back), in their own submissions before the frame's.
+        for p in &mut scene.particles {
+            let steps = p.system.steps_at(t);
+            p.advance_to(&gpu, &self.particles, steps);
+        }
         gpu.queue
             .write_buffer(&scene.main_view.buffer, 0, bytemuck::bytes_of(&frame));
         let models: Vec<glam::Mat4> = scene
@@ -954,6 +991,7 @@ impl Renderer {
             lights: light_count,
             capture: true,
             only: None,
+            soft_depth: None,
         };
         for (pi, face) in probe_jobs {
             let p = &scene.probes[pi];
@@ -965,7 +1003,7 @@ impl Renderer {
                 (&p.cube.face_views[layer], None),
                 &p.cube.depth_view,
                 Some(scene.data.background.extend(1.0)),
-                false,
+                DepthAccess::Discard,
             );
             for stage in CAPTURE_STAGES {
                 self.draw_stage(&mut pass, scene, stage, &spec);
@@ -980,7 +1018,7 @@ impl Renderer {
                 (&m.target.view, None),
                 &m.target.depth_view,
                 Some(scene.data.background.extend(1.0)),
-                false,
+                DepthAccess::Discard,
             );
             for stage in CAPTURE_STAGES {
                 self.draw_stage(&mut pass, scene, stage, &spec);
@@ -999,6 +1037,7 @@ impl Renderer {
                 lights: light_count,
                 capture: true,
                 only: Some(imp.object),
+                soft_depth: None,
             };
             let mut pass = begin_pass(
                 &mut encoder,
@@ -1006,7 +1045,7 @@ impl Renderer {
                 (&imp.target.view, None),
                 &imp.target.depth_view,
                 Some(glam::Vec4::ZERO),
-                false,
+                DepthAccess::Discard,
             );
             for stage in [FrameStage::Opaque, FrameStage::Blended] {
                 self.draw_stage(&mut pass, scene, stage, &spec);
@@ -1023,38 +1062,58 @@ impl Renderer {
             lights: light_count,
             capture: false,
             only: None,
+            soft_depth: None,
         };
         let flare = flare_visible.then_some(scene.flare.as_ref()).flatten();
-        // With a visible flare the frame ends its first pass before the LensFlare stage,
-        // keeping depth for the flare's visibility samples, and a second pass loads it.
-        let split = FRAME_ORDER
-            .iter()
-            .position(|s| *s == FrameStage::LensFlare)
-            .filter(|_| flare.is_some())
-            .unwrap_or(FRAME_ORDER.len());
-        {
-            let mut pass = begin_scene_pass(
-                &mut encoder,
-                "main pass",
-                target,
-                Some(scene.data.background),
-                split < FRAME_ORDER.len(),
-            );
-            for &stage in &FRAME_ORDER[..split] {
-                self.draw_stage(&mut pass, scene, stage, &spec);
-            }
+        for p in scene.particles.iter().filter(|p| p.system.visible) {
+            let forward = (camera.target - camera.position).normalize_or(glam::Vec3::NEG_Z);
+            p.record_sort(&gpu, &self.particles, &mut encoder, camera.position, forward);
         }
-        if let Some(f) = flare {
-            self.flares
-                .record_visibility(&gpu, &mut encoder, f, target.depth, target.sample_count);
-            let mut pass =
-                begin_scene_pass(&mut encoder, "flare and overlay pass", target, None, false);
-            for &stage in &FRAME_ORDER[split..] {
-                if stage == FrameStage::LensFlare {
-                    self.flares
-                        .draw(&gpu, &mut pass, (target.format, target.sample_count), f);
-                } else {
-                    self.draw_stage(&mut pass, scene, stage, &spec);
+        // The main view is one pass, cut where a stage reads the depth written before it:
+        // before Blended when soft particles sample it (that pass holds depth read-only), and
+        // before LensFlare when a visible flare's visibility samples it.
+        let soft = scene
+            .particles
+            .iter()
+            .any(|p| p.system.visible && p.system.soft > 0.0);
+        let stage_at = |stage| FRAME_ORDER.iter().position(|s| *s == stage);
+        let mut cuts = Vec::new();
+        cuts.extend(stage_at(FrameStage::Blended).filter(|_| soft));
+        cuts.extend(stage_at(FrameStage::LensFlare).filter(|_| flare.is_some()));
+        let bounds: Vec<usize> = std::iter::once(0)
+            .chain(cuts)
+            .chain(std::iter::once(FRAME_ORDER.len()))
+            .collect();
+        let soft_depth = soft.then(|| {
+            self.particles
+                .depth_group(&gpu, target.depth, target.sample_count)
+        });
+        for (k, range) in bounds.windows(2).enumerate() {
+            let stages = &FRAME_ORDER[range[0]..range[1]];
+            let last = k + 2 == bounds.len();
+            let reads_depth = soft && stages.first() == Some(&FrameStage::Blended);
+            if let (Some(f), Some(FrameStage::LensFlare)) = (flare, stages.first()) {
+                self.flares
+                    .record_visibility(&gpu, &mut encoder, f, target.depth, target.sample_count);
+            }
+            let access = match (reads_depth, last) {
+                (true, _) => DepthAccess::ReadOnly,
+                (false, true) => DepthAccess::Discard,
+                (false, false) => DepthAccess::Store,
+            };
+            let background = (k == 0).then_some(scene.data.background);
+            let mut pass = begin_scene_pass(&mut encoder, "main pass", target, background, access);
+            let spec = DrawSpec {
+                soft_depth: soft_depth.as_ref().filter(|_| reads_depth),
+                ..spec
+            };
+            for &stage in stages {
+                match (stage, flare) {
+                    (FrameStage::LensFlare, Some(f)) => {
+                        self.flares
+                            .draw(&gpu, &mut pass, (target.format, target.sample_count), f)
+                    }
+                    _ => self.draw_stage(&mut pass, scene, stage, &spec),
                 }
             }
         }
@@ -1120,6 +1179,8 @@ impl Renderer {
         self.billboards
             .prepare(&self.gpu.device, format, sample_count);
         self.flares.prepare(&self.gpu.device, format, sample_count);
+        self.particles
+            .prepare(&self.gpu.device, format, sample_count);
     }
 
     /// Draws one stage of the frame into `pass`.
@@ -1155,6 +1216,15 @@ impl Renderer {
                         spec.frame_group,
                         &scene.impostor_billboards,
                         blended,
+                    );
+                }
+                if blended && spec.only.is_none() {
+                    self.particles.draw(
+                        pass,
+                        target,
+                        spec.frame_group,
+                        &scene.particles,
+                        spec.soft_depth,
                     );
                 }
             }
@@ -1254,6 +1324,15 @@ impl Renderer {
         pass.draw_indexed(0..mesh.index_count, 0, draw.instances);
     }
 
+    /// Runs every particle system to `steps` fixed steps (from the start when it is
+    /// already past them) without drawing; [`Renderer::render`] does the same for its time.
+    pub fn step_particles(&self, scene: &mut GpuScene, steps: u64) -> Result<()> {
+        for p in &mut scene.particles {
+            p.advance_to(&self.gpu, &self.particles, steps);
+        }
+        self.gpu.check_validation()
+    }
+
     /// Renders one frame offscreen and reads it back.
     pub fn render_image(
         &mut self,
@@ -1305,6 +1384,12 @@ fn check_references(data: &SceneData) -> Result<()> {
             "a billboard group or sprite refers to texture {bad}, but the scene has {textures}"
         )));
     }
+    if let Some(p) = data.particles.iter().find(|p| p.texture >= textures) {
+        return Err(Error::InvalidArgument(format!(
+            "particle system {:?} refers to texture {}, but the scene has {textures}",
+            p.name, p.texture
+        )));
+    }
     if let Some(g) = data
         .impostors
         .iter()
@@ -1338,16 +1423,26 @@ fn mirror_material(base: &MaterialData, settings: &MirrorSettings) -> MaterialDa
     }
 }
 
+/// What a pass does with the depth attachment.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum DepthAccess {
+    /// Written; dropped at the end of the pass.
+    Discard,
+    /// Written and stored: a later pass of the frame reads it.
+    Store,
+    /// Read-only (depth-tested, never written), so the pass may also sample it.
+    ReadOnly,
+}
+
 /// Begins a pass on `color` (with its resolve target) and `depth`: cleared to `background`
-/// and 1 when a background is given, else loaded; depth is stored when a later pass of the
-/// frame reads it.
+/// and 1 when a background is given, else loaded.
 fn begin_pass<'e>(
     encoder: &'e mut wgpu::CommandEncoder,
     label: &str,
     color: (&wgpu::TextureView, Option<&wgpu::TextureView>),
     depth: &wgpu::TextureView,
     background: Option<glam::Vec4>,
-    keep_depth: bool,
+    depth_access: DepthAccess,
 ) -> wgpu::RenderPass<'e> {
     let (color_load, depth_load) = match background {
         Some(bg) => (
@@ -1360,6 +1455,17 @@ fn begin_pass<'e>(
             wgpu::LoadOp::Clear(1.0),
         ),
         None => (wgpu::LoadOp::Load, wgpu::LoadOp::Load),
+    };
+    let depth_ops = match depth_access {
+        DepthAccess::ReadOnly => None,
+        DepthAccess::Store | DepthAccess::Discard => Some(wgpu::Operations {
+            load: depth_load,
+            store: if depth_access == DepthAccess::Store {
+                wgpu::StoreOp::Store
+            } else {
+                wgpu::StoreOp::Discard
+            },
+        }),
     };
     encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
         label: Some(label),
@@ -1374,14 +1480,7 @@ fn begin_pass<'e>(
         })],
         depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
             view: depth,
-            depth_ops: Some(wgpu::Operations {
-                load: depth_load,
-                store: if keep_depth {
-                    wgpu::StoreOp::Store
-                } else {
-                    wgpu::StoreOp::Discard
-                },
-            }),
+            depth_ops,
             stencil_ops: None,
         }),
         timestamp_writes: None,
@@ -1396,7 +1495,7 @@ fn begin_scene_pass<'e>(
     label: &str,
     target: &FrameTarget,
     background: Option<glam::Vec3>,
-    keep_depth: bool,
+    depth_access: DepthAccess,
 ) -> wgpu::RenderPass<'e> {
     begin_pass(
         encoder,
@@ -1404,7 +1503,7 @@ fn begin_scene_pass<'e>(
         (target.color, target.resolve),
         target.depth,
         background.map(|b| b.extend(1.0)),
-        keep_depth,
+        depth_access,
     )
 }
 

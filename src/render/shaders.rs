@@ -18,8 +18,20 @@ pub const SPLATTING_WGSL: &str = include_str!("../techniques/splatting/splatting
 pub const LIT_WGSL: &str = include_str!("lit.wgsl");
 /// The skybox.
 pub const SKYBOX_WGSL: &str = include_str!("../techniques/skybox/skybox.wgsl");
+/// Billboard orientation (shared by billboards and particles).
+pub const BILLBOARD_BASIS_WGSL: &str =
+    include_str!("../techniques/billboard/billboard_basis.wgsl");
 /// Billboards and sprites.
 pub const BILLBOARD_WGSL: &str = include_str!("../techniques/billboard/billboard.wgsl");
+/// The particle struct shared by the particle programs.
+pub const PARTICLE_COMMON_WGSL: &str =
+    include_str!("../techniques/particles/particle_common.wgsl");
+/// Particle simulation (compute).
+pub const PARTICLE_SIM_WGSL: &str = include_str!("../techniques/particles/simulate.wgsl");
+/// Particle back-to-front sort (compute).
+pub const PARTICLE_SORT_WGSL: &str = include_str!("../techniques/particles/sort.wgsl");
+/// Particle draw.
+pub const PARTICLE_DRAW_WGSL: &str = include_str!("../techniques/particles/particle.wgsl");
 /// Lens flares (self-contained).
 pub const LENS_FLARE_WGSL: &str = include_str!("../techniques/lens_flare/lens_flare.wgsl");
 /// Benchmark floor passes (self-contained).
@@ -44,9 +56,30 @@ pub fn skybox_source() -> String {
     [FRAME_WGSL, SKYBOX_WGSL].join("\n")
 }
 
-/// The billboard and sprite shader: frame + billboard.
+/// The billboard and sprite shader: frame + billboard basis + billboard.
 pub fn billboard_source() -> String {
-    [FRAME_WGSL, BILLBOARD_WGSL].join("\n")
+    [FRAME_WGSL, BILLBOARD_BASIS_WGSL, BILLBOARD_WGSL].join("\n")
+}
+
+/// The particle simulation: particle struct + simulation kernels.
+pub fn particle_sim_source() -> String {
+    [PARTICLE_COMMON_WGSL, PARTICLE_SIM_WGSL].join("\n")
+}
+
+/// The particle sort: particle struct + bitonic sort kernels.
+pub fn particle_sort_source() -> String {
+    [PARTICLE_COMMON_WGSL, PARTICLE_SORT_WGSL].join("\n")
+}
+
+/// The particle draw: frame + billboard basis (view-plane mode) + particle struct + draw.
+pub fn particle_draw_source() -> String {
+    [
+        FRAME_WGSL,
+        BILLBOARD_BASIS_WGSL,
+        PARTICLE_COMMON_WGSL,
+        PARTICLE_DRAW_WGSL,
+    ]
+    .join("\n")
 }
 
 /// Every shader program the crate builds, by name.
@@ -55,6 +88,9 @@ pub fn all_shader_sources() -> Vec<(&'static str, String)> {
         ("surface", surface_source()),
         ("skybox", skybox_source()),
         ("billboard", billboard_source()),
+        ("particle simulation", particle_sim_source()),
+        ("particle sort", particle_sort_source()),
+        ("particle draw", particle_draw_source()),
         ("lens flare", LENS_FLARE_WGSL.to_string()),
         ("bench floor", FLOOR_WGSL.to_string()),
     ]

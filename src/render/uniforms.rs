@@ -59,9 +59,10 @@ pub struct FrameUniform {
     pub ambient: [f32; 4],
     /// World-space clip plane `(n, d)`: fragments with `n·p + d < 0` are discarded.
     pub clip_plane: [f32; 4],
-    /// xy: target size in pixels (sprites).
+    /// xy: target size in pixels (sprites); zw: projection terms `P[2][2]`, `P[3][2]` (soft
+    /// particles linearise depth with them).
     pub viewport: [f32; 4],
-    /// x = number of lights used.
+    /// x = number of lights used; y = 1 for an orthographic projection.
     pub light_count: [u32; 4],
     /// The lights.
     pub lights: [LightUniform; MAX_LIGHTS],

@@ -59,6 +59,169 @@ pub struct SceneFile {
     /// Impostor groups.
     #[serde(default)]
     pub impostors: Vec<Spanned<ImpostorDesc>>,
+    /// Particle systems (a preset, or emitters and forces given in full).
+    #[serde(default)]
+    pub particles: Vec<Spanned<ParticlesDesc>>,
+}
+
+/// `[[particles]]`: a preset and/or explicit settings (those given override the preset's).
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ParticlesDesc {
+    /// `"fire"`, `"smoke"`, `"fountain"`, `"explosion"` or `"snow"`.
+    #[serde(default)]
+    pub preset: Option<crate::techniques::particles::presets::Preset>,
+    /// Name (messages, labels).
+    #[serde(default)]
+    pub name: Option<String>,
+    /// Moves every emitter (and the attractor) by this offset.
+    #[serde(default)]
+    pub position: [f32; 3],
+    /// Scales the system in space (positions, speeds, accelerations, sizes).
+    #[serde(default = "one")]
+    pub scale: f32,
+    /// Multiplies rates, bursts and capacity.
+    #[serde(default = "one")]
+    pub amount: f32,
+    /// Random seed (systems of one preset get seed, seed + 1, ...).
+    #[serde(default)]
+    pub seed: Option<u32>,
+    /// Slots.
+    #[serde(default)]
+    pub capacity: Option<u32>,
+    /// Fixed time step, seconds.
+    #[serde(default)]
+    pub time_step: Option<f32>,
+    /// `"additive"` or `"alpha"`.
+    #[serde(default)]
+    pub blend: Option<crate::techniques::particles::ParticleBlend>,
+    /// `"soft_disc"`, `"flame"`, `"smoke"` or the name of a texture.
+    #[serde(default)]
+    pub sprite: Option<Spanned<String>>,
+    /// Colour over life: `[t, r, g, b, a]` stops.
+    #[serde(default)]
+    pub color: Option<Vec<[f32; 5]>>,
+    /// Size over life: `[t, size]` stops.
+    #[serde(default)]
+    pub size: Option<Vec<[f32; 2]>>,
+    /// Rotation rate, degrees per second.
+    #[serde(default)]
+    pub spin: Option<f32>,
+    /// Soft-particle fade distance (0 = off).
+    #[serde(default)]
+    pub soft: Option<f32>,
+    /// Constant acceleration.
+    #[serde(default)]
+    pub gravity: Option<[f32; 3]>,
+    /// Drag towards the wind's velocity, 1/s.
+    #[serde(default)]
+    pub drag: Option<f32>,
+    /// The air's velocity.
+    #[serde(default)]
+    pub wind: Option<[f32; 3]>,
+    /// `{ position, strength }`.
+    #[serde(default)]
+    pub attractor: Option<AttractorDesc>,
+    /// `{ strength, frequency, speed }` (strength 0 turns a preset's off).
+    #[serde(default)]
+    pub turbulence: Option<TurbulenceDesc>,
+    /// `{ radius, strength }` separation between neighbours (strength 0 turns it off).
+    #[serde(default)]
+    pub neighbours: Option<NeighbourDesc>,
+    /// Drawn (false: simulated only).
+    #[serde(default)]
+    pub visible: Option<bool>,
+    /// Emitters (replace the preset's first system's).
+    #[serde(default)]
+    pub emitters: Option<Vec<EmitterDesc>>,
+}
+
+/// `attractor = { position, strength }`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AttractorDesc {
+    /// Where it pulls to.
+    pub position: [f32; 3],
+    /// Strength (negative pushes).
+    pub strength: f32,
+}
+
+/// `turbulence = { strength, frequency, speed }`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TurbulenceDesc {
+    /// Acceleration scale.
+    pub strength: f32,
+    /// Spatial frequency, 1/m.
+    #[serde(default = "one")]
+    pub frequency: f32,
+    /// Time scale of the field.
+    #[serde(default = "one")]
+    pub speed: f32,
+}
+
+/// `neighbours = { radius, strength }`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NeighbourDesc {
+    /// Interaction radius.
+    pub radius: f32,
+    /// Separation strength.
+    pub strength: f32,
+}
+
+/// `[[particles.emitters]]`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EmitterDesc {
+    /// `"point"`, `"sphere"`, `"cone"`, `"box"` or `"disc"`.
+    #[serde(default)]
+    pub shape: crate::techniques::particles::EmitterShape,
+    /// Centre (apex of a cone), relative to the system's position.
+    #[serde(default)]
+    pub position: [f32; 3],
+    /// Main direction of the initial velocity (disc normal, cone axis).
+    #[serde(default = "default_up")]
+    pub direction: [f32; 3],
+    /// Half-angle of the velocity cone, degrees (180 = every direction).
+    #[serde(default = "default_emitter_angle")]
+    pub angle: f32,
+    /// Radius of a sphere, cone or disc.
+    #[serde(default)]
+    pub radius: f32,
+    /// Half extents of a box.
+    #[serde(default)]
+    pub half_size: [f32; 3],
+    /// Initial speed `[min, max]`.
+    #[serde(default = "ones2")]
+    pub speed: [f32; 2],
+    /// Lifetime `[min, max]`, seconds.
+    #[serde(default = "ones2")]
+    pub lifetime: [f32; 2],
+    /// Particles per second.
+    #[serde(default)]
+    pub rate: f32,
+    /// `{ time, count }` bursts.
+    #[serde(default)]
+    pub bursts: Vec<BurstDesc>,
+}
+
+/// `{ time, count }`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BurstDesc {
+    /// Seconds from the start.
+    #[serde(default)]
+    pub time: f32,
+    /// Particles.
+    pub count: u32,
+}
+
+fn default_emitter_angle() -> f32 {
+    180.0
+}
+fn ones2() -> [f32; 2] {
+    [1.0; 2]
 }
 
 /// `[lens_flare]`.
@@ -257,6 +420,10 @@ pub struct SceneMeta {
     /// Ambient light, linear RGB.
     #[serde(default = "default_ambient")]
     pub ambient: [f32; 3],
+    /// Time (seconds) the gallery and `mappa render` show by default (particle scenes
+    /// need some simulated time to fill up).
+    #[serde(default)]
+    pub preview_time: f32,
 }
 
 fn default_background() -> [f32; 3] {
@@ -274,6 +441,7 @@ impl Default for SceneMeta {
             formula: String::new(),
             background: default_background(),
             ambient: default_ambient(),
+            preview_time: 0.0,
         }
     }
 }

@@ -5,6 +5,7 @@
 //! leave it unless the caller allows it.
 
 pub mod desc;
+mod particles;
 
 use std::ops::Range;
 use std::path::{Path, PathBuf};
@@ -23,6 +24,7 @@ use crate::techniques::environment::{
 };
 use crate::techniques::impostor::{ImpostorGroup, ImpostorSettings};
 use crate::techniques::lens_flare::{FlareElement, LensFlare, default_elements};
+use crate::techniques::particles::ParticleSystem;
 use crate::techniques::mirror::ReusePolicy;
 use desc::{
     ColorSpaceDesc, EnvMappingDesc, EnvSourceDesc, EnvironmentDesc, LightDesc, MaterialDesc,
@@ -283,6 +285,10 @@ pub struct SceneData {
     pub lens_flare: Option<LensFlare>,
     /// Impostor groups (SPEC §8).
     pub impostors: Vec<ImpostorGroup>,
+    /// Particle systems (SPEC §10).
+    pub particles: Vec<ParticleSystem>,
+    /// The time the gallery and `mappa render` show by default, seconds.
+    pub preview_time: f32,
 }
 
 impl SceneData {
@@ -373,6 +379,8 @@ impl SceneData {
             sprites: Vec::new(),
             lens_flare: None,
             impostors: Vec::new(),
+            particles: Vec::new(),
+            preview_time: 0.0,
         }
     }
 }
@@ -498,6 +506,7 @@ fn build(file: SceneFile, loc: &Locator, root: &AssetRoot) -> Result<SceneData> 
         sprites,
         lens_flare,
         impostors,
+        particles,
     } = file;
     let environment = environment
         .map(|e| build_environment(&e, loc, root))
@@ -652,6 +661,21 @@ fn build(file: SceneFile, loc: &Locator, root: &AssetRoot) -> Result<SceneData> 
         .enumerate()
         .map(|(i, g)| build_impostors(g, i, &mut object_data, loc))
         .collect::<Result<Vec<_>>>()?;
+    let mut particle_systems = Vec::new();
+    for (i, p) in particles.iter().enumerate() {
+        let built =
+            particles::build_particles(p, i, &texture_names, &mut texture_data, loc)?;
+        particle_systems.extend(built);
+    }
+    if !(scene.preview_time.is_finite() && scene.preview_time >= 0.0) {
+        return Err(loc.error(
+            0..0,
+            format!(
+                "scene.preview_time: expected seconds >= 0, got {}",
+                scene.preview_time
+            ),
+        ));
+    }
     Ok(SceneData {
         title: scene.title.unwrap_or_else(|| {
             loc.file
@@ -686,6 +710,8 @@ fn build(file: SceneFile, loc: &Locator, root: &AssetRoot) -> Result<SceneData> 
             .map(|f| build_lens_flare(&f, light_count, loc))
             .transpose()?,
         impostors,
+        particles: particle_systems,
+        preview_time: scene.preview_time,
     })
 }
 

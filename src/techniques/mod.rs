@@ -12,5 +12,6 @@ pub mod impostor;
 pub mod lens_flare;
 pub mod mirror;
 pub mod normal_map;
+pub mod particles;
 pub mod skybox;
 pub mod splatting;

@@ -1,50 +1,5 @@
 // Billboards (SPEC §7) and sprites. CPU twin: `techniques::billboard::billboard_basis`.
-// Prepended by the renderer: render/frame.wgsl.
-
-struct Basis {
-    right: vec3f,
-    up: vec3f,
-    normal: vec3f,
-};
-
-fn keep_normal(n: vec3f, u: vec3f, fallback_up: vec3f) -> Basis {
-    var r = cross(u, n);
-    if dot(r, r) < 1e-12 {
-        r = cross(fallback_up, n);
-    }
-    r = normalize(r);
-    return Basis(r, cross(n, r), n);
-}
-
-// r = normalize(u x n), u' = n x r (n kept); axial: u kept, n' = n - (n.u)u.
-fn billboard_basis(mode: u32, centre: vec3f, eye: vec3f, forward: vec3f, cam_up: vec3f, axis: vec3f) -> Basis {
-    let towards_viewer = -forward;
-    switch mode {
-        case 0u: {
-            return keep_normal(towards_viewer, cam_up, axis);
-        }
-        case 1u: {
-            return keep_normal(towards_viewer, axis, cam_up);
-        }
-        case 2u: {
-            var n = eye - centre;
-            if dot(n, n) < 1e-12 {
-                n = towards_viewer;
-            }
-            return keep_normal(normalize(n), axis, cam_up);
-        }
-        default: {
-            let u = normalize(axis);
-            let to_eye = eye - centre;
-            var n = to_eye - dot(to_eye, u) * u;
-            if dot(n, n) < 1e-12 {
-                n = towards_viewer - dot(towards_viewer, u) * u;
-            }
-            n = normalize(n);
-            return Basis(cross(u, n), u, n);
-        }
-    }
-}
+// Prepended by the renderer: render/frame.wgsl, billboard_basis.wgsl.
 
 // The orientation mode, a pipeline constant (`BillboardMode::shader_mode`) so the compiler
 // keeps one branch of `billboard_basis`.
@@ -70,22 +25,11 @@ struct BillboardOut {
     @location(0) uv: vec2f,
 };
 
-fn quad_corner(v: u32) -> vec2f {
-    var corners = array<vec2f, 6>(
-        vec2f(0.0, 0.0), vec2f(1.0, 0.0), vec2f(1.0, 1.0),
-        vec2f(0.0, 0.0), vec2f(1.0, 1.0), vec2f(0.0, 1.0),
-    );
-    return corners[v % 6u];
-}
-
 @vertex
 fn vs_billboard(@builtin(vertex_index) v: u32, @builtin(instance_index) i: u32) -> BillboardOut {
     let centre = centres[i].xyz;
-    // Camera basis from the view matrix rows.
-    let right_cam = vec3f(frame.view[0].x, frame.view[1].x, frame.view[2].x);
-    let up_cam = vec3f(frame.view[0].y, frame.view[1].y, frame.view[2].y);
-    let forward = -vec3f(frame.view[0].z, frame.view[1].z, frame.view[2].z);
-    var b = billboard_basis(BILLBOARD_MODE, centre, frame.camera_pos.xyz, forward, up_cam, params.axis_mode.xyz);
+    let cam = camera_axes();
+    var b = billboard_basis(BILLBOARD_MODE, centre, frame.camera_pos.xyz, cam.forward, cam.up, params.axis_mode.xyz);
     // Crossed axial: quads 0 and 1 cross at 90° about the axis; a third one lies across
     // the axis (it is what remains visible when the group is seen along its axis).
     let quads = max(u32(params.size.w + 0.5), 1u);

@@ -287,22 +287,8 @@ impl GpuFlare {
             });
         encoder.copy_buffer_to_buffer(&self.visibility, 0, &self.readback, 0, 16);
         gpu.queue.submit([encoder.finish()]);
-        let (tx, rx) = std::sync::mpsc::channel();
-        self.readback.map_async(wgpu::MapMode::Read, .., move |r| {
-            let _ = tx.send(r);
-        });
-        gpu.wait_idle()?;
-        rx.recv()
-            .map_err(|e| crate::Error::Device(format!("visibility readback: {e}")))?
-            .map_err(|e| crate::Error::Device(format!("visibility readback: {e}")))?;
-        let v = {
-            let view = self
-                .readback
-                .get_mapped_range(..)
-                .map_err(|e| crate::Error::Device(format!("visibility readback: {e}")))?;
-            f32::from_le_bytes([view[0], view[1], view[2], view[3]])
-        };
-        self.readback.unmap();
+        let bytes = crate::gpu::map_read(gpu, &self.readback)?;
+        let v = f32::from_le_bytes([bytes[0], bytes[1], bytes[2], bytes[3]]);
         Ok(v)
     }
 }

@@ -1,0 +1,138 @@
+// Particles drawn as view-plane-aligned billboards (SPEC §7 mode 1, SPEC §10), instanced,
+// one quad per slot (dead slots are clipped away). Colour and size are gradients over
+// life (CPU twin: `techniques::particles::gradient`); alpha-blended systems read the
+// slots in the back-to-front order of sort.wgsl.
+// Prepended: render/frame.wgsl, billboard/billboard_basis.wgsl, particle_common.wgsl.
+
+struct ParticleLook {
+    // t of the four colour stops (unused stops repeat the last one).
+    color_t: vec4f,
+    colors: array<vec4f, 4>,
+    // t and size of the four size stops.
+    size_t: vec4f,
+    sizes: vec4f,
+    // x: spin (radians per second); y: 1 = read the slots through `draw_order`;
+    // z: soft-particle fade distance (0 = off).
+    misc: vec4f,
+};
+
+@group(1) @binding(0) var<storage, read> draw_particles: array<Particle>;
+@group(1) @binding(1) var<storage, read> draw_order: array<u32>;
+@group(1) @binding(2) var<uniform> look: ParticleLook;
+@group(1) @binding(3) var particle_texture: texture_2d<f32>;
+@group(1) @binding(4) var particle_sampler: sampler;
+
+// Gradient through four stops (t sorted): clamped outside, linear between.
+fn gradient_color(t: f32) -> vec4f {
+    if t <= look.color_t.x {
+        return look.colors[0];
+    }
+    for (var k = 0u; k < 3u; k++) {
+        let ta = look.color_t[k];
+        let tb = look.color_t[k + 1u];
+        if t <= tb {
+            let f = (t - ta) / max(tb - ta, 1e-6);
+            return look.colors[k] * (1.0 - f) + look.colors[k + 1u] * f;
+        }
+    }
+    return look.colors[3];
+}
+
+fn gradient_size(t: f32) -> f32 {
+    if t <= look.size_t.x {
+        return look.sizes.x;
+    }
+    for (var k = 0u; k < 3u; k++) {
+        let ta = look.size_t[k];
+        let tb = look.size_t[k + 1u];
+        if t <= tb {
+            let f = (t - ta) / max(tb - ta, 1e-6);
+            return look.sizes[k] * (1.0 - f) + look.sizes[k + 1u] * f;
+        }
+    }
+    return look.sizes.w;
+}
+
+fn hash01(v: u32) -> f32 {
+    var h = v * 747796405u + 2891336453u;
+    h = ((h >> ((h >> 28u) + 4u)) ^ h) * 277803737u;
+    h = (h >> 22u) ^ h;
+    return f32(h >> 8u) * (1.0 / 16777216.0);
+}
+
+struct ParticleOut {
+    @builtin(position) clip: vec4f,
+    @location(0) uv: vec2f,
+    @location(1) color: vec4f,
+    // Distance in front of the eye along the view direction.
+    @location(2) view_depth: f32,
+};
+
+@vertex
+fn vs_particle(@builtin(vertex_index) v: u32, @builtin(instance_index) instance: u32) -> ParticleOut {
+    var slot = instance;
+    if look.misc.y > 0.5 {
+        slot = draw_order[instance];
+    }
+    let p = draw_particles[slot];
+    var out: ParticleOut;
+    if !particle_alive(p) {
+        // Behind the near plane: the whole quad is clipped.
+        out.clip = vec4f(0.0, 0.0, -2.0, 1.0);
+        return out;
+    }
+    let age = p.pos_age.w;
+    let life_t = clamp(age / p.vel_life.w, 0.0, 1.0);
+    let centre = p.pos_age.xyz;
+    let cam = camera_axes();
+    let b = billboard_basis(1u, centre, frame.camera_pos.xyz, cam.forward, cam.up, vec3f(0.0, 1.0, 0.0));
+    // Each particle turns in the view plane from its own start angle.
+    let angle = look.misc.x * age + 6.2831853 * hash01(slot ^ bitcast<u32>(p.vel_life.w));
+    let right = b.right * cos(angle) + b.up * sin(angle);
+    let up = b.up * cos(angle) - b.right * sin(angle);
+    let c = quad_corner(v);
+    let local = (c - vec2f(0.5)) * gradient_size(life_t);
+    let world = centre + right * local.x + up * local.y;
+    out.clip = frame.view_proj * vec4f(world, 1.0);
+    out.uv = vec2f(c.x, 1.0 - c.y);
+    out.color = gradient_color(life_t);
+    out.view_depth = dot(world - frame.camera_pos.xyz, cam.forward);
+    return out;
+}
+
+@fragment
+fn fs_particle(in: ParticleOut) -> @location(0) vec4f {
+    return textureSample(particle_texture, particle_sampler, in.uv) * in.color;
+}
+
+// Soft particles: the scene depth behind the fragment, linearised with the projection
+// terms of the frame uniform, fades the particle out where it nears the surface.
+@group(2) @binding(0) var scene_depth: texture_depth_2d;
+@group(3) @binding(0) var scene_depth_ms: texture_depth_multisampled_2d;
+
+fn linear_depth(z: f32) -> f32 {
+    let p22 = frame.viewport.z;
+    let p32 = frame.viewport.w;
+    if frame.light_count.y == 1u {
+        return (p32 - z) / p22;
+    }
+    return p32 / (z + p22);
+}
+
+fn soft_fade(in: ParticleOut, z: f32) -> f32 {
+    return clamp((linear_depth(z) - in.view_depth) / look.misc.z, 0.0, 1.0);
+}
+
+@fragment
+fn fs_particle_soft(in: ParticleOut) -> @location(0) vec4f {
+    let z = textureLoad(scene_depth, vec2i(in.clip.xy), 0);
+    let c = textureSample(particle_texture, particle_sampler, in.uv) * in.color;
+    return vec4f(c.rgb, c.a * soft_fade(in, z));
+}
+
+@fragment
+fn fs_particle_soft_ms(in: ParticleOut) -> @location(0) vec4f {
+    let z = textureLoad(scene_depth_ms, vec2i(in.clip.xy), 0);
+    let c = textureSample(particle_texture, particle_sampler, in.uv) * in.color;
+    return vec4f(c.rgb, c.a * soft_fade(in, z));
+}

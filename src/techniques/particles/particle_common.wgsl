@@ -1,0 +1,13 @@
+// Particle storage shared by the simulation, the sort and the draw (SPEC §10).
+// CPU twin: `techniques::particles::Particle` (32 bytes).
+
+struct Particle {
+    // xyz: world position; w: age in seconds.
+    pos_age: vec4f,
+    // xyz: world velocity; w: lifetime in seconds (0 in a slot never used).
+    vel_life: vec4f,
+};
+
+fn particle_alive(p: Particle) -> bool {
+    return p.pos_age.w < p.vel_life.w;
+}
