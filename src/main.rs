@@ -331,10 +331,14 @@ const TECHNIQUES: &[(&str, &str, &str)] = &[
     (
         "8",
         "impostors",
-        "captures and re-capture policy (no atlas or LOD switching yet)",
+        "captures, re-capture policy, real meshes near the eye (scene: forest; no atlas yet)",
     ),
     ("9", "lens flares", "implemented (scene: lens-flare)"),
-    ("10", "particle systems", "planned"),
+    (
+        "10",
+        "particle systems",
+        "implemented on the GPU (scenes: fire, smoke, fountain, explosion, snow, particles-million)",
+    ),
 ];
 
 fn run(cli: Cli) -> Result<()> {

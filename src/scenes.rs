@@ -111,6 +111,36 @@ pub const BUILTIN_SCENES: &[BuiltinScene] = &[
         toml: include_str!("../scenes/fire.toml"),
         assets: &[],
     },
+    BuiltinScene {
+        name: "smoke",
+        techniques: "GPU particles: smoke, sorted back to front on the GPU, soft (SPEC 10)",
+        toml: include_str!("../scenes/smoke.toml"),
+        assets: &[],
+    },
+    BuiltinScene {
+        name: "fountain",
+        techniques: "GPU particles: fountain with a neighbour rule on a GPU grid (SPEC 10)",
+        toml: include_str!("../scenes/fountain.toml"),
+        assets: &[],
+    },
+    BuiltinScene {
+        name: "explosion",
+        techniques: "GPU particles: bursts of fire, sparks and smoke (SPEC 10)",
+        toml: include_str!("../scenes/explosion.toml"),
+        assets: &[],
+    },
+    BuiltinScene {
+        name: "snow",
+        techniques: "GPU particles: snow with drag, wind and curl noise (SPEC 10)",
+        toml: include_str!("../scenes/snow.toml"),
+        assets: &[],
+    },
+    BuiltinScene {
+        name: "particles-million",
+        techniques: "GPU particles: one million in one system (SPEC 10)",
+        toml: include_str!("../scenes/particles-million.toml"),
+        assets: &[],
+    },
 ];
 
 /// Scenes made for `mappa bench` (not in the gallery): loads named in issues' targets.
@@ -143,6 +173,30 @@ pub const BENCH_SCENES: &[BuiltinScene] = &[
         name: "bench-displace",
         techniques: "displacement on a 500k-triangle grid (vs the same grid undisplaced)",
         toml: include_str!("../scenes/bench/bench-displace.toml"),
+        assets: &[],
+    },
+    BuiltinScene {
+        name: "bench-particles",
+        techniques: "100k particles, update + draw (vs the 100k-slot compute floor + 100k-quad floor)",
+        toml: include_str!("../scenes/bench/bench-particles.toml"),
+        assets: &[],
+    },
+    BuiltinScene {
+        name: "bench-particles-million",
+        techniques: "update of 1M particles, no neighbour rule (vs the 1M-slot compute floor)",
+        toml: include_str!("../scenes/bench/bench-particles-million.toml"),
+        assets: &[],
+    },
+    BuiltinScene {
+        name: "bench-neighbours-100k",
+        techniques: "neighbour rule at 100k particles",
+        toml: include_str!("../scenes/bench/bench-neighbours-100k.toml"),
+        assets: &[],
+    },
+    BuiltinScene {
+        name: "bench-neighbours-400k",
+        techniques: "neighbour rule at 400k particles, same density (cost ≤ 5× the 100k one)",
+        toml: include_str!("../scenes/bench/bench-neighbours-400k.toml"),
         assets: &[],
     },
 ];

@@ -356,7 +356,10 @@ fn bench_reports_scenes_beside_the_floors_as_json() {
     let report: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON");
     let entries = report["entries"].as_array().unwrap();
     let floors = entries.iter().filter(|e| e["kind"] == "floor").count();
-    assert_eq!(floors, 4);
+    assert_eq!(
+        floors, 6,
+        "four floors plus two particle-slot compute floors"
+    );
     let scene = entries
         .iter()
         .find(|e| e["name"] == "basics")
@@ -607,4 +610,100 @@ fn impostors_name_an_existing_object() {
         &format!("{BASE}[[impostors]]\nobject = \"tree\"\npositions = [[0.0, 0.0, 0.0]]\n"),
         &["scene.toml:3:1", "impostors[0]", "no object named \"tree\""],
     );
+}
+
+#[test]
+fn bad_particle_systems_are_clear_errors() {
+    let emitter = "[[particles.emitters]]\nrate = 100.0\nlifetime = [1.0, 2.0]\n";
+    assert_render_fails(
+        &format!("{BASE}[[particles]]\ncapacity = 0\n{emitter}"),
+        &["scene.toml:3:1", "particles[0]", "capacity", "1..="],
+    );
+    assert_render_fails(
+        &format!(
+            "{BASE}[[particles]]\ncapacity = 500\n[[particles.emitters]]\nlifetime = [-1.0, 2.0]\n"
+        ),
+        &[
+            "scene.toml:3:1",
+            "particles[0]",
+            "emitters[0].lifetime",
+            "0 < min",
+        ],
+    );
+    assert_render_fails(
+        &format!("{BASE}[[particles]]\ncapacity = 50\n{emitter}"),
+        &["particles[0]", "raise capacity to at least 204"],
+    );
+    assert_render_fails(
+        &format!("{BASE}[[particles]]\npreset = \"fire\"\nsprite = \"sparkle\"\n"),
+        &["scene.toml:5:10", "particles[0].sprite", "soft_disc"],
+    );
+    assert_render_fails(
+        &format!("{BASE}[[particles]]\npreset = \"rain\"\n"),
+        &["scene.toml:4:10", "particles[0].preset", "fountain"],
+    );
+    assert_render_fails(
+        &format!("{BASE}[[particles]]\ndrag = 1.0\n"),
+        &["particles[0]", "preset", "[[particles.emitters]]"],
+    );
+    assert_render_fails(
+        &format!("{BASE}[[particles]]\npreset = \"explosion\"\namount = 0.0\n"),
+        &["particles[0]", "amount", "> 0"],
+    );
+}
+
+#[test]
+fn every_toml_snippet_in_the_scene_format_doc_loads() {
+    let doc = std::fs::read_to_string(repo().join("docs/scene-format.md")).unwrap();
+    let mut snippets = 0;
+    for block in doc.split("```toml\n").skip(1) {
+        let text = block.split("```").next().unwrap();
+        mappa::scene::load_scene_str(
+            text,
+            Path::new("snippet.toml"),
+            // Snippets name files as the complete example does, beside it.
+            &mappa::assets::AssetRoot::Dir {
+                root: repo().join("docs/example"),
+                allow_outside: false,
+            },
+        )
+        .unwrap_or_else(|e| panic!("a snippet of docs/scene-format.md does not load: {e}\n{text}"));
+        snippets += 1;
+    }
+    assert!(snippets >= 1);
+}
+
+#[test]
+fn a_particle_scene_renders_as_a_frame_sequence() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = mappa(
+        &[
+            "render",
+            "explosion",
+            "-o",
+            "boom.png",
+            "--frames",
+            "3",
+            "--fps",
+            "10",
+            "--size",
+            "64x48",
+            "--no-msaa",
+        ],
+        dir.path(),
+    );
+    assert!(out.status.success(), "{}", stderr(&out));
+    let frames: Vec<_> = (1..=3)
+        .map(|i| {
+            image::open(dir.path().join(format!("boom_{i:04}.png")))
+                .unwrap()
+                .to_rgba8()
+        })
+        .collect();
+    assert_ne!(
+        frames[0].as_raw(),
+        frames[1].as_raw(),
+        "the explosion did not move"
+    );
+    assert_ne!(frames[1].as_raw(), frames[2].as_raw());
 }

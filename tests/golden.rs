@@ -42,7 +42,8 @@ fn basics_animates_its_camera_orbit() {
 #[test]
 fn every_builtin_scene_matches_its_reference() {
     for s in BUILTIN_SCENES {
-        let img = render_builtin(s.name, 0.0);
+        let time = load_builtin(s.name).unwrap().preview_time;
+        let img = render_builtin(s.name, time);
         let first = *img.get_pixel(0, 0);
         assert!(img.pixels().any(|p| *p != first), "{} is blank", s.name);
         if s.name != "basics" {
@@ -71,7 +72,25 @@ fn skybox_scene_sky_turns_with_the_orbit_but_is_not_blank() {
 #[test]
 fn benchmark_scenes_load_and_render() {
     for s in BENCH_SCENES {
-        let img = render_builtin(s.name, 0.0);
+        let data = load_builtin(s.name).unwrap();
+        if !data.particles.is_empty() && data.particles.iter().all(|p| !p.visible) {
+            // Simulation-only benchmarks: their particles are emitted and alive.
+            let gpu = gpu();
+            let renderer = Renderer::new(&gpu).unwrap();
+            let mut scene = renderer.prepare(data).unwrap();
+            renderer.step_particles(&mut scene, 2).unwrap();
+            for p in scene.particles() {
+                let alive = p
+                    .read_particles(&gpu)
+                    .unwrap()
+                    .iter()
+                    .filter(|s| s.alive())
+                    .count();
+                assert_eq!(alive as u32, p.system.capacity, "{}", s.name);
+            }
+            continue;
+        }
+        let img = render_builtin(s.name, data.preview_time);
         let bg = *img.get_pixel(0, 0);
         let covered = img.pixels().filter(|p| **p != bg).count();
         assert!(covered > 2000, "{} draws only {covered} pixels", s.name);

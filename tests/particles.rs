@@ -145,7 +145,11 @@ fn gpu_and_cpu_reference_agree_for_each_force_and_shape() {
         let alive = cpu.iter().filter(|p| p.alive()).count();
         assert!(alive > 100, "{what}: only {alive} particles alive");
         let (dp, dv, da, state) = compare(&cpu, &gpu);
-        assert_eq!(state, 0, "{what} {:?}: {state} slots alive on one side only", system.emitters[0].shape);
+        assert_eq!(
+            state, 0,
+            "{what} {:?}: {state} slots alive on one side only",
+            system.emitters[0].shape
+        );
         assert!(
             dp < 1e-4 && dv < 1e-4 && da < 1e-6,
             "{what} {:?}: position {dp}, velocity {dv}, age {da}",
@@ -199,7 +203,10 @@ fn the_gpu_grid_neighbour_rule_matches_the_brute_force_reference() {
         .zip(&off)
         .filter(|(a, b)| (Vec3::from(a.position) - Vec3::from(b.position)).length() > 1e-4)
         .count();
-    assert!(moved > 500, "only {moved} of 1500 particles felt their neighbours");
+    assert!(
+        moved > 500,
+        "only {moved} of 1500 particles felt their neighbours"
+    );
 }
 
 #[test]
@@ -213,7 +220,10 @@ fn two_particles_closer_than_the_radius_move_apart_and_far_ones_do_not() {
             half_size: Vec3::splat(half),
             speed: [0.0, 0.0],
             lifetime: [10.0, 10.0],
-            bursts: vec![Burst { time: 0.0, count: 2 }],
+            bursts: vec![Burst {
+                time: 0.0,
+                count: 2,
+            }],
             ..Emitter::default()
         }],
         forces: Forces {
@@ -234,7 +244,10 @@ fn two_particles_closer_than_the_radius_move_apart_and_far_ones_do_not() {
     let later = distance(&gpu_run(&make(0.1, true), 30));
     assert!(later > start + 0.05, "close pair: {start} → {later}");
     let without = distance(&gpu_run(&make(0.1, false), 30));
-    assert!((without - start).abs() < 1e-5, "no rule: {start} → {without}");
+    assert!(
+        (without - start).abs() < 1e-5,
+        "no rule: {start} → {without}"
+    );
     let far_start = distance(&gpu_run(&make(3.0, true), 1));
     let far_later = distance(&gpu_run(&make(3.0, true), 30));
     if far_start > 0.5 {
@@ -310,9 +323,15 @@ fn rendering_a_time_twice_or_after_a_later_one_gives_the_same_frame() {
     let mut scene: GpuScene = renderer
         .prepare(mappa::scenes::load_builtin("fire").unwrap())
         .unwrap();
-    let first = renderer.render_image(&mut scene, 1.0, 96, 64, false).unwrap();
-    renderer.render_image(&mut scene, 1.5, 96, 64, false).unwrap();
-    let again = renderer.render_image(&mut scene, 1.0, 96, 64, false).unwrap();
+    let first = renderer
+        .render_image(&mut scene, 1.0, 96, 64, false)
+        .unwrap();
+    renderer
+        .render_image(&mut scene, 1.5, 96, 64, false)
+        .unwrap();
+    let again = renderer
+        .render_image(&mut scene, 1.0, 96, 64, false)
+        .unwrap();
     assert!(first.pixels().zip(again.pixels()).all(|(p, q)| p == q));
 }
 
@@ -327,9 +346,14 @@ fn alpha_blended_particles_are_sorted_back_to_front_on_the_gpu() {
     let gpu = gpu();
     let mut renderer = Renderer::new(&gpu).unwrap();
     let mut scene = renderer.prepare(data.clone()).unwrap();
-    renderer.render_image(&mut scene, 0.5, 64, 64, false).unwrap();
+    renderer
+        .render_image(&mut scene, 0.5, 64, 64, false)
+        .unwrap();
     let p = &scene.particles()[0];
-    let order = p.read_order(&gpu).unwrap().expect("alpha systems are sorted");
+    let order = p
+        .read_order(&gpu)
+        .unwrap()
+        .expect("alpha systems are sorted");
     let slots = p.read_particles(&gpu).unwrap();
     let eye = data.camera.position;
     let forward = (data.camera.target - eye).normalize();
@@ -339,10 +363,17 @@ fn alpha_blended_particles_are_sorted_back_to_front_on_the_gpu() {
     // Live slots first, each no nearer than the next; then dead slots and padding.
     let depth = |i: u32| (Vec3::from(slots[i as usize].position) - eye).dot(forward);
     for (k, w) in order[..live].windows(2).enumerate() {
-        assert!(alive[w[0] as usize] && alive[w[1] as usize], "dead slot at {k}");
+        assert!(
+            alive[w[0] as usize] && alive[w[1] as usize],
+            "dead slot at {k}"
+        );
         assert!(depth(w[0]) >= depth(w[1]), "not back to front at {k}");
     }
-    assert!(order[live..].iter().all(|&i| i as usize >= slots.len() || !alive[i as usize]));
+    assert!(
+        order[live..]
+            .iter()
+            .all(|&i| i as usize >= slots.len() || !alive[i as usize])
+    );
     let mut seen = order.clone();
     seen.sort_unstable();
     seen.dedup();
@@ -359,7 +390,10 @@ fn one_particle(soft: f32) -> SceneData {
         emitters: vec![Emitter {
             speed: [0.0, 0.0],
             lifetime: [life, life],
-            bursts: vec![Burst { time: 0.0, count: 1 }],
+            bursts: vec![Burst {
+                time: 0.0,
+                count: 1,
+            }],
             ..Emitter::default()
         }],
         forces: Forces {

@@ -64,3 +64,19 @@ fn cs_main(@builtin(global_invocation_id) id: vec3u) {
         values[id.x] = values[id.x] * 0.5 + 1.0;
     }
 }
+
+// The particle floor: one thread per 32-byte particle slot, reading and writing both of its
+// vec4s, as the particle update does, and nothing else.
+struct Slot {
+    a: vec4f,
+    b: vec4f,
+};
+@group(0) @binding(0) var<storage, read_write> slots: array<Slot>;
+
+@compute @workgroup_size(64)
+fn cs_slots(@builtin(global_invocation_id) id: vec3u) {
+    if id.x < arrayLength(&slots) {
+        let s = slots[id.x];
+        slots[id.x] = Slot(s.a * 0.5 + vec4f(1.0), s.b * 0.5 + vec4f(1.0));
+    }
+}

@@ -31,6 +31,8 @@ pub struct BenchOptions {
     pub quads: u32,
     /// Elements touched by the compute floor.
     pub compute_elements: u32,
+    /// Particle-slot counts of the particle compute floors (32 bytes a slot).
+    pub particle_floors: Vec<u32>,
 }
 
 impl Default for BenchOptions {
@@ -43,6 +45,7 @@ impl Default for BenchOptions {
             msaa: false,
             quads: 100_000,
             compute_elements: 1 << 20,
+            particle_floors: vec![100_000, 1_000_000],
         }
     }
 }
@@ -195,7 +198,7 @@ pub fn run(
             ratio_to_clear: 0.0,
         })
     };
-    for floor in FloorKind::ALL {
+    for floor in FloorKind::all(opts) {
         let t = time_frames(opts, |_| floors.run(gpu, floor, &target))?;
         push(EntryKind::Floor, &floor.label(opts), t);
     }
@@ -212,6 +215,19 @@ pub fn run(
             gpu.wait_idle()
         })?;
         push(EntryKind::Scene, &name, t);
+        if !scene.data.particles.is_empty() {
+            // The simulation alone: one fixed step per timed frame, nothing drawn.
+            renderer.step_particles(&mut scene, 0)?;
+            let t = time_frames(opts, |i| {
+                renderer.step_particles(&mut scene, i as u64 + 1)?;
+                gpu.wait_idle()
+            })?;
+            push(
+                EntryKind::Scene,
+                &format!("{name}: particle update only"),
+                t,
+            );
+        }
     }
     let base = entries.first().map_or(1.0, |e| e.median_ms.max(1e-9));
     for e in &mut entries {
@@ -264,15 +280,26 @@ enum FloorKind {
     TexturedTriangle,
     InstancedQuads,
     Compute,
+    /// The minimal compute pass over this many 32-byte particle slots.
+    ParticleSlots(u32),
 }
 
 impl FloorKind {
-    const ALL: [FloorKind; 4] = [
-        FloorKind::ClearTriangle,
-        FloorKind::TexturedTriangle,
-        FloorKind::InstancedQuads,
-        FloorKind::Compute,
-    ];
+    /// The floors of a run, the clear first (ratios are to it).
+    fn all(opts: &BenchOptions) -> Vec<FloorKind> {
+        let mut kinds = vec![
+            FloorKind::ClearTriangle,
+            FloorKind::TexturedTriangle,
+            FloorKind::InstancedQuads,
+            FloorKind::Compute,
+        ];
+        kinds.extend(
+            opts.particle_floors
+                .iter()
+                .map(|&n| FloorKind::ParticleSlots(n.clamp(64, MAX_FLOOR_SLOTS))),
+        );
+        kinds
+    }
 
     fn label(self, opts: &BenchOptions) -> String {
         match self {
@@ -280,9 +307,13 @@ impl FloorKind {
             FloorKind::TexturedTriangle => "textured full-screen triangle".into(),
             FloorKind::InstancedQuads => format!("{} instanced quads", opts.quads),
             FloorKind::Compute => format!("compute pass over {} floats", opts.compute_elements),
+            FloorKind::ParticleSlots(n) => format!("compute pass over {n} particle slots (32 B)"),
         }
     }
 }
+
+/// Largest particle floor (one dispatch of 64-thread groups).
+const MAX_FLOOR_SLOTS: u32 = 64 * 65535;
 
 #[repr(C)]
 #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
@@ -304,6 +335,8 @@ struct Floors {
     compute: wgpu::ComputePipeline,
     compute_group: wgpu::BindGroup,
     compute_elements: u32,
+    slots: wgpu::ComputePipeline,
+    slots_group: wgpu::BindGroup,
     _texture: GpuTexture,
 }
 
@@ -401,8 +434,39 @@ impl Floors {
                 resource: values.as_entire_binding(),
             }],
         });
+        let slots = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+            label: Some("floor: particle slots"),
+            layout: None,
+            module: &shader,
+            entry_point: Some("cs_slots"),
+            compilation_options: Default::default(),
+            cache: None,
+        });
+        let most_slots = opts
+            .particle_floors
+            .iter()
+            .copied()
+            .max()
+            .unwrap_or(64)
+            .clamp(64, MAX_FLOOR_SLOTS);
+        let slot_buffer = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("floor particle slots"),
+            size: most_slots as u64 * 32,
+            usage: wgpu::BufferUsages::STORAGE,
+            mapped_at_creation: false,
+        });
+        let slots_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("floor particle slots bind group"),
+            layout: &slots.get_bind_group_layout(0),
+            entries: &[wgpu::BindGroupEntry {
+                binding: 0,
+                resource: slot_buffer.as_entire_binding(),
+            }],
+        });
         gpu.check_validation()?;
         Ok(Floors {
+            slots,
+            slots_group,
             solid,
             textured,
             texture_group,
@@ -422,14 +486,19 @@ impl Floors {
             .create_command_encoder(&wgpu::CommandEncoderDescriptor {
                 label: Some("floor encoder"),
             });
-        if let FloorKind::Compute = kind {
+        let compute = match kind {
+            FloorKind::Compute => Some((&self.compute, &self.compute_group, self.compute_elements)),
+            FloorKind::ParticleSlots(n) => Some((&self.slots, &self.slots_group, n)),
+            _ => None,
+        };
+        if let Some((pipeline, group, threads)) = compute {
             let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
                 label: Some("floor compute pass"),
                 timestamp_writes: None,
             });
-            pass.set_pipeline(&self.compute);
-            pass.set_bind_group(0, &self.compute_group, &[]);
-            pass.dispatch_workgroups(self.compute_elements.div_ceil(64), 1, 1);
+            pass.set_pipeline(pipeline);
+            pass.set_bind_group(0, group, &[]);
+            pass.dispatch_workgroups(threads.div_ceil(64), 1, 1);
         } else {
             let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
                 label: Some("floor render pass"),
@@ -462,7 +531,7 @@ impl Floors {
                     pass.set_bind_group(0, &self.quad_group, &[]);
                     pass.draw(0..6, 0..self.quad_count);
                 }
-                FloorKind::Compute => {}
+                FloorKind::Compute | FloorKind::ParticleSlots(_) => {}
             }
         }
         gpu.queue.submit([encoder.finish()]);

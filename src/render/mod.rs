@@ -25,9 +25,9 @@ use crate::techniques::dynamic_cube::{DynamicCube, ProbeState, face_projection, 
 use crate::techniques::environment::{CubeFace, CubeImage, GpuCubeTexture};
 use crate::techniques::impostor::{ImpostorState, bounding_sphere, capture_camera, split_near_far};
 use crate::techniques::lens_flare::{FlareRenderer, GpuFlare};
+use crate::techniques::mirror::{CaptureKey, MirrorStats, MirrorTarget, reflection_matrix};
 use crate::techniques::particles::gpu::SoftDepth;
 use crate::techniques::particles::{GpuParticles, ParticleRenderer};
-use crate::techniques::mirror::{CaptureKey, MirrorStats, MirrorTarget, reflection_matrix};
 use crate::techniques::skybox::SkyboxRenderer;
 
 /// The stages of a frame, in the order they run. Captures render into their own targets
@@ -1067,7 +1067,13 @@ impl Renderer {
         let flare = flare_visible.then_some(scene.flare.as_ref()).flatten();
         for p in scene.particles.iter().filter(|p| p.system.visible) {
             let forward = (camera.target - camera.position).normalize_or(glam::Vec3::NEG_Z);
-            p.record_sort(&gpu, &self.particles, &mut encoder, camera.position, forward);
+            p.record_sort(
+                &gpu,
+                &self.particles,
+                &mut encoder,
+                camera.position,
+                forward,
+            );
         }
         // The main view is one pass, cut where a stage reads the depth written before it:
         // before Blended when soft particles sample it (that pass holds depth read-only), and
@@ -1093,8 +1099,13 @@ impl Renderer {
             let last = k + 2 == bounds.len();
             let reads_depth = soft && stages.first() == Some(&FrameStage::Blended);
             if let (Some(f), Some(FrameStage::LensFlare)) = (flare, stages.first()) {
-                self.flares
-                    .record_visibility(&gpu, &mut encoder, f, target.depth, target.sample_count);
+                self.flares.record_visibility(
+                    &gpu,
+                    &mut encoder,
+                    f,
+                    target.depth,
+                    target.sample_count,
+                );
             }
             let access = match (reads_depth, last) {
                 (true, _) => DepthAccess::ReadOnly,

@@ -19,13 +19,11 @@ pub const LIT_WGSL: &str = include_str!("lit.wgsl");
 /// The skybox.
 pub const SKYBOX_WGSL: &str = include_str!("../techniques/skybox/skybox.wgsl");
 /// Billboard orientation (shared by billboards and particles).
-pub const BILLBOARD_BASIS_WGSL: &str =
-    include_str!("../techniques/billboard/billboard_basis.wgsl");
+pub const BILLBOARD_BASIS_WGSL: &str = include_str!("../techniques/billboard/billboard_basis.wgsl");
 /// Billboards and sprites.
 pub const BILLBOARD_WGSL: &str = include_str!("../techniques/billboard/billboard.wgsl");
 /// The particle struct shared by the particle programs.
-pub const PARTICLE_COMMON_WGSL: &str =
-    include_str!("../techniques/particles/particle_common.wgsl");
+pub const PARTICLE_COMMON_WGSL: &str = include_str!("../techniques/particles/particle_common.wgsl");
 /// Particle simulation (compute).
 pub const PARTICLE_SIM_WGSL: &str = include_str!("../techniques/particles/simulate.wgsl");
 /// Particle back-to-front sort (compute).

@@ -24,8 +24,8 @@ use crate::techniques::environment::{
 };
 use crate::techniques::impostor::{ImpostorGroup, ImpostorSettings};
 use crate::techniques::lens_flare::{FlareElement, LensFlare, default_elements};
-use crate::techniques::particles::ParticleSystem;
 use crate::techniques::mirror::ReusePolicy;
+use crate::techniques::particles::ParticleSystem;
 use desc::{
     ColorSpaceDesc, EnvMappingDesc, EnvSourceDesc, EnvironmentDesc, LightDesc, MaterialDesc,
     MeshDesc, ObjectDesc, ProceduralDesc, ProjectionKind, SceneFile, SphereLayoutDesc, TextureDesc,
@@ -663,8 +663,7 @@ fn build(file: SceneFile, loc: &Locator, root: &AssetRoot) -> Result<SceneData> 
         .collect::<Result<Vec<_>>>()?;
     let mut particle_systems = Vec::new();
     for (i, p) in particles.iter().enumerate() {
-        let built =
-            particles::build_particles(p, i, &texture_names, &mut texture_data, loc)?;
+        let built = particles::build_particles(p, i, &texture_names, &mut texture_data, loc)?;
         particle_systems.extend(built);
     }
     if !(scene.preview_time.is_finite() && scene.preview_time >= 0.0) {

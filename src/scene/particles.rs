@@ -26,9 +26,14 @@ fn sprite_kind(name: &str) -> Option<ParticleSprite> {
     }
 }
 
+/// The name of a procedural sprite's texture.
+fn sprite_name(kind: ParticleSprite) -> String {
+    format!("particle sprite {kind:?}")
+}
+
 /// The texture index of a procedural sprite, generating it the first time.
 fn sprite_texture(kind: ParticleSprite, textures: &mut Vec<TextureData>) -> usize {
-    let name = format!("particle sprite {kind:?}");
+    let name = sprite_name(kind);
     if let Some(i) = textures.iter().position(|t| t.name == name) {
         return i;
     }
@@ -208,6 +213,7 @@ pub(super) fn build_particles(
             };
         }
         s.texture = sprite.unwrap_or_else(|| sprite_texture(kind, textures));
+        s.disc = textures[s.texture].name == sprite_name(ParticleSprite::SoftDisc);
         s.validate().map_err(|m| {
             if count > 1 {
                 err(format!("{} (system {k} of the preset): {m}", s.name))

@@ -54,6 +54,11 @@ fn quad_corner(v: u32) -> vec2f {
     return corners[v % 6u];
 }
 
+// Corner of a quad drawn as a 4-vertex triangle strip: (0,0), (1,0), (0,1), (1,1).
+fn strip_corner(v: u32) -> vec2f {
+    return vec2f(f32(v & 1u), f32((v >> 1u) & 1u));
+}
+
 
 // The camera's right, up and forward vectors in world space (rows of the view matrix).
 struct CameraAxes {

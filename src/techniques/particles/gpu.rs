@@ -20,6 +20,8 @@ const STEP_BATCH: u64 = 64;
 const RECORD_STRIDE: u64 = 256;
 /// Threads per workgroup of the per-particle kernels.
 const WORKGROUP: u32 = 64;
+/// Buckets summed by one thread of the grid's prefix sum (`SCAN_CHUNK` in simulate.wgsl).
+const SCAN_CHUNK: u32 = 64;
 
 #[repr(C)]
 #[derive(Clone, Copy, Default, bytemuck::Pod, bytemuck::Zeroable)]
@@ -73,10 +75,14 @@ struct ParticleLook {
     misc: [f32; 4],
 }
 
-/// The hash table size of the neighbour grid: the capacity rounded up to a power of two,
+/// The hash table size of the neighbour grid: four times the capacity rounded up to a power of two,
 /// within [1024, 2²¹] (one dispatch of 64-thread groups clears it).
 fn table_size(capacity: u32) -> u32 {
-    capacity.next_power_of_two().clamp(1024, 1 << 21)
+    // Four buckets a particle keeps hash collisions (far cells sharing a bucket) rare.
+    capacity
+        .saturating_mul(4)
+        .next_power_of_two()
+        .clamp(1024, 1 << 21)
 }
 
 fn sim_params(s: &ParticleSystem) -> SimParams {
@@ -98,9 +104,11 @@ fn sim_params(s: &ParticleSystem) -> SimParams {
     let (attractor, strength) = f
         .attractor
         .map_or((Vec3::ZERO, 0.0), |a| (a.position, a.strength));
-    let turbulence = f.turbulence.map_or([0.0, 1.0, 0.0, ATTRACTOR_SOFTENING], |t| {
-        [t.strength, t.frequency, t.speed, ATTRACTOR_SOFTENING]
-    });
+    let turbulence = f
+        .turbulence
+        .map_or([0.0, 1.0, 0.0, ATTRACTOR_SOFTENING], |t| {
+            [t.strength, t.frequency, t.speed, ATTRACTOR_SOFTENING]
+        });
     let neighbours = s.neighbours.map_or([1.0, 0.0, 0.0, NEIGHBOUR_SCALE], |n| {
         [n.radius, n.strength, 1.0, NEIGHBOUR_SCALE]
     });
@@ -124,7 +132,12 @@ fn sim_params(s: &ParticleSystem) -> SimParams {
 /// Four gradient stops (unused ones repeat the last).
 fn padded_stops<T: Copy>(stops: &[(f32, T)], fallback: T) -> [(f32, T); MAX_STOPS] {
     let last = stops.last().copied().unwrap_or((0.0, fallback));
-    std::array::from_fn(|k| stops.get(k).copied().unwrap_or((1.0f32.max(last.0), last.1)))
+    std::array::from_fn(|k| {
+        stops
+            .get(k)
+            .copied()
+            .unwrap_or((1.0f32.max(last.0), last.1))
+    })
 }
 
 fn look(s: &ParticleSystem) -> ParticleLook {
@@ -143,7 +156,7 @@ fn look(s: &ParticleSystem) -> ParticleLook {
                 0.0
             },
             s.soft,
-            0.0,
+            if s.disc { 1.0 } else { 0.0 },
         ],
     }
 }
@@ -167,6 +180,34 @@ fn groups(threads: u32) -> u32 {
     threads.div_ceil(WORKGROUP).max(1)
 }
 
+/// The optional forces of a system: the key of its update pipeline.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+struct ForceSet {
+    attractor: bool,
+    turbulence: bool,
+    neighbours: bool,
+}
+
+impl ForceSet {
+    fn of(s: &ParticleSystem) -> Self {
+        ForceSet {
+            attractor: s.forces.attractor.is_some(),
+            turbulence: s.forces.turbulence.is_some(),
+            neighbours: s.neighbours.is_some(),
+        }
+    }
+
+    /// The pipeline constants of simulate.wgsl.
+    fn constants(self) -> [(&'static str, f64); 3] {
+        let flag = |b: bool| if b { 1.0 } else { 0.0 };
+        [
+            ("HAS_ATTRACTOR", flag(self.attractor)),
+            ("HAS_TURBULENCE", flag(self.turbulence)),
+            ("HAS_NEIGHBOURS", flag(self.neighbours)),
+        ]
+    }
+}
+
 /// A pipeline variant of the particle draw.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 struct DrawKey {
@@ -185,10 +226,16 @@ pub struct ParticleRenderer {
     depth_ms_layout: wgpu::BindGroupLayout,
     clear_grid: wgpu::ComputePipeline,
     count: wgpu::ComputePipeline,
-    scan: wgpu::ComputePipeline,
+    scan_chunks: wgpu::ComputePipeline,
+    scan_totals: wgpu::ComputePipeline,
+    scan_finish: wgpu::ComputePipeline,
     scatter: wgpu::ComputePipeline,
     neighbours: wgpu::ComputePipeline,
-    update: wgpu::ComputePipeline,
+    /// The update specialised by force set (`ForceSet::constants`), built on first use.
+    updates: std::sync::Mutex<HashMap<ForceSet, wgpu::ComputePipeline>>,
+    sim_pipeline_layout: wgpu::PipelineLayout,
+    sim_shader: wgpu::ShaderModule,
+    spawn: wgpu::ComputePipeline,
     sort_keys: wgpu::ComputePipeline,
     sort_step: wgpu::ComputePipeline,
     draw_shader: wgpu::ShaderModule,
@@ -198,7 +245,11 @@ pub struct ParticleRenderer {
     draws: HashMap<DrawKey, wgpu::RenderPipeline>,
 }
 
-fn storage(binding: u32, read_only: bool, visibility: wgpu::ShaderStages) -> wgpu::BindGroupLayoutEntry {
+fn storage(
+    binding: u32,
+    read_only: bool,
+    visibility: wgpu::ShaderStages,
+) -> wgpu::BindGroupLayoutEntry {
     wgpu::BindGroupLayoutEntry {
         binding,
         visibility,
@@ -211,7 +262,11 @@ fn storage(binding: u32, read_only: bool, visibility: wgpu::ShaderStages) -> wgp
     }
 }
 
-fn uniform(binding: u32, dynamic: bool, visibility: wgpu::ShaderStages) -> wgpu::BindGroupLayoutEntry {
+fn uniform(
+    binding: u32,
+    dynamic: bool,
+    visibility: wgpu::ShaderStages,
+) -> wgpu::BindGroupLayoutEntry {
     wgpu::BindGroupLayoutEntry {
         binding,
         visibility,
@@ -314,9 +369,21 @@ impl ParticleRenderer {
             label: Some("particle empty layout"),
             entries: &[],
         });
-        let sim_shader = shaders::module(device, "particle simulation shader", shaders::particle_sim_source());
-        let sort_shader = shaders::module(device, "particle sort shader", shaders::particle_sort_source());
-        let draw_shader = shaders::module(device, "particle draw shader", shaders::particle_draw_source());
+        let sim_shader = shaders::module(
+            device,
+            "particle simulation shader",
+            shaders::particle_sim_source(),
+        );
+        let sort_shader = shaders::module(
+            device,
+            "particle sort shader",
+            shaders::particle_sort_source(),
+        );
+        let draw_shader = shaders::module(
+            device,
+            "particle draw shader",
+            shaders::particle_draw_source(),
+        );
         let layout = |label: &str, groups: &[Option<&wgpu::BindGroupLayout>]| {
             device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
                 label: Some(label),
@@ -324,27 +391,46 @@ impl ParticleRenderer {
                 immediate_size: 0,
             })
         };
-        let sim_pipeline_layout = layout("particle simulation pipeline layout", &[Some(&sim_layout)]);
+        let sim_pipeline_layout =
+            layout("particle simulation pipeline layout", &[Some(&sim_layout)]);
         let sort_pipeline_layout = layout("particle sort pipeline layout", &[Some(&sort_layout)]);
-        let compute = |label: &str, pl: &wgpu::PipelineLayout, module: &wgpu::ShaderModule, entry: &str| {
-            device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-                label: Some(label),
-                layout: Some(pl),
-                module,
-                entry_point: Some(entry),
-                compilation_options: Default::default(),
-                cache: None,
-            })
+        let compute =
+            |label: &str, pl: &wgpu::PipelineLayout, module: &wgpu::ShaderModule, entry: &str| {
+                device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                    label: Some(label),
+                    layout: Some(pl),
+                    module,
+                    entry_point: Some(entry),
+                    compilation_options: Default::default(),
+                    cache: None,
+                })
+            };
+        let sim = |entry: &str| {
+            compute(
+                &format!("particle {entry}"),
+                &sim_pipeline_layout,
+                &sim_shader,
+                entry,
+            )
         };
-        let sim = |entry: &str| compute(&format!("particle {entry}"), &sim_pipeline_layout, &sim_shader, entry);
-        let sort = |entry: &str| compute(&format!("particle {entry}"), &sort_pipeline_layout, &sort_shader, entry);
+        let sort = |entry: &str| {
+            compute(
+                &format!("particle {entry}"),
+                &sort_pipeline_layout,
+                &sort_shader,
+                entry,
+            )
+        };
         ParticleRenderer {
             clear_grid: sim("cs_clear_grid"),
             count: sim("cs_count"),
-            scan: sim("cs_scan"),
+            scan_chunks: sim("cs_scan_chunks"),
+            scan_totals: sim("cs_scan_totals"),
+            scan_finish: sim("cs_scan_finish"),
             scatter: sim("cs_scatter"),
             neighbours: sim("cs_neighbours"),
-            update: sim("cs_update"),
+            spawn: sim("cs_spawn"),
+            updates: Default::default(),
             sort_keys: sort("cs_sort_keys"),
             sort_step: sort("cs_sort_step"),
             draw_pipeline_layout: layout(
@@ -371,7 +457,39 @@ impl ParticleRenderer {
             depth_layout,
             depth_ms_layout,
             draws: HashMap::new(),
+            sim_pipeline_layout,
+            sim_shader,
         }
+    }
+
+    /// The update pipeline for a system's forces (built the first time it is asked for).
+    fn update_pipeline(
+        &self,
+        device: &wgpu::Device,
+        system: &ParticleSystem,
+    ) -> wgpu::ComputePipeline {
+        let set = ForceSet::of(system);
+        let mut updates = self
+            .updates
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        updates
+            .entry(set)
+            .or_insert_with(|| {
+                let constants = set.constants();
+                device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                    label: Some(&format!("particle update {set:?}")),
+                    layout: Some(&self.sim_pipeline_layout),
+                    module: &self.sim_shader,
+                    entry_point: Some("cs_update"),
+                    compilation_options: wgpu::PipelineCompilationOptions {
+                        constants: &constants,
+                        zero_initialize_workgroup_memory: false,
+                    },
+                    cache: None,
+                })
+            })
+            .clone()
     }
 
     /// Builds (once) the draw pipelines for a target.
@@ -424,7 +542,11 @@ impl ParticleRenderer {
                 compilation_options: Default::default(),
                 buffers: &[],
             },
-            primitive: wgpu::PrimitiveState::default(),
+            // One 4-vertex strip per instance (4 vertex invocations a quad, not 6).
+            primitive: wgpu::PrimitiveState {
+                topology: wgpu::PrimitiveTopology::TriangleStrip,
+                ..Default::default()
+            },
             depth_stencil: Some(wgpu::DepthStencilState {
                 format: DEPTH_FORMAT,
                 depth_write_enabled: Some(false),
@@ -453,7 +575,12 @@ impl ParticleRenderer {
 
     /// A bind group of the scene depth for soft particles (`depth` must not be the pass's
     /// writable depth attachment: the pass that samples it holds it read-only).
-    pub fn depth_group(&self, gpu: &GpuContext, depth: &wgpu::TextureView, samples: u32) -> SoftDepth {
+    pub fn depth_group(
+        &self,
+        gpu: &GpuContext,
+        depth: &wgpu::TextureView,
+        samples: u32,
+    ) -> SoftDepth {
         let layout = if samples > 1 {
             &self.depth_ms_layout
         } else {
@@ -497,7 +624,7 @@ impl ParticleRenderer {
             if let Some(d) = soft_here {
                 pass.set_bind_group(if d.multisampled { 3 } else { 2 }, &d.group, &[]);
             }
-            pass.draw(0..6, 0..s.system.capacity);
+            pass.draw(0..4, 0..s.system.capacity);
         }
     }
 }
@@ -542,6 +669,7 @@ impl GpuParticles {
             .validate()
             .map_err(|e| Error::InvalidArgument(format!("particles {:?}: {e}", system.name)))?;
         let device = &gpu.device;
+        renderer.update_pipeline(device, system);
         let label = &system.name;
         let n = system.capacity as u64;
         let buffer = |what: &str, size: u64, usage: wgpu::BufferUsages| {
@@ -552,7 +680,9 @@ impl GpuParticles {
                 mapped_at_creation: false,
             })
         };
-        let rw = wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC | wgpu::BufferUsages::COPY_DST;
+        let rw = wgpu::BufferUsages::STORAGE
+            | wgpu::BufferUsages::COPY_SRC
+            | wgpu::BufferUsages::COPY_DST;
         let particles = buffer("slots", n * std::mem::size_of::<Particle>() as u64, rw);
         // The grid exists only with a neighbour rule; otherwise small stand-ins are bound.
         let grid_n = if system.neighbours.is_some() { n } else { 1 };
@@ -564,8 +694,13 @@ impl GpuParticles {
         let cells = buffer("grid cells", grid_n * 4, rw);
         let ranks = buffer("grid ranks", grid_n * 4, rw);
         let counts = buffer("grid counts", table * 4, rw);
-        let offsets = buffer("grid offsets", table * 4, rw);
-        let sorted = buffer("grid order", grid_n * 4, rw);
+        // Bucket starts, then one total per chunk of 64 buckets (the scan's middle level).
+        let offsets = buffer(
+            "grid offsets",
+            (table + table / SCAN_CHUNK as u64 + 1) * 4,
+            rw,
+        );
+        let sorted = buffer("grid order", grid_n * 16, rw);
         let accel = buffer("neighbour accelerations", grid_n * 16, rw);
         let sim_uniform = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some(&format!("particles {label}: parameters")),
@@ -682,6 +817,7 @@ impl GpuParticles {
     /// Runs the simulation to `target` steps: from where it is, or from the start when
     /// `target` is behind (the result depends only on the seed and the step).
     pub fn advance_to(&mut self, gpu: &GpuContext, renderer: &ParticleRenderer, target: u64) {
+        let update = &renderer.update_pipeline(&gpu.device, &self.system);
         if target < self.step {
             let mut encoder = gpu
                 .device
@@ -695,9 +831,11 @@ impl GpuParticles {
         while self.step < target {
             let batch = (target - self.step).min(STEP_BATCH);
             let mut records = vec![0u8; (batch * RECORD_STRIDE) as usize];
+            let mut totals = Vec::with_capacity(batch as usize);
             for b in 0..batch {
                 let step = self.step + b;
                 let e = emission_at(&self.system, step);
+                totals.push(e.total);
                 let record = StepParams {
                     step: step as u32,
                     cursor: e.cursor,
@@ -721,14 +859,17 @@ impl GpuParticles {
                     timestamp_writes: None,
                 });
                 let n = groups(self.system.capacity);
-                let table = groups(table_size(self.system.capacity));
+                let table = table_size(self.system.capacity);
+                let (table_groups, chunks) = (groups(table), groups(table / SCAN_CHUNK));
                 for b in 0..batch {
                     pass.set_bind_group(0, &self.sim_group, &[(b * RECORD_STRIDE) as u32]);
                     if self.system.neighbours.is_some() {
                         for (pipeline, count) in [
-                            (&renderer.clear_grid, table),
+                            (&renderer.clear_grid, table_groups),
                             (&renderer.count, n),
-                            (&renderer.scan, 1),
+                            (&renderer.scan_chunks, chunks),
+                            (&renderer.scan_totals, 1),
+                            (&renderer.scan_finish, chunks),
                             (&renderer.scatter, n),
                             (&renderer.neighbours, n),
                         ] {
@@ -736,8 +877,12 @@ impl GpuParticles {
                             pass.dispatch_workgroups(count, 1, 1);
                         }
                     }
-                    pass.set_pipeline(&renderer.update);
+                    pass.set_pipeline(update);
                     pass.dispatch_workgroups(n, 1, 1);
+                    if totals[b as usize] > 0 {
+                        pass.set_pipeline(&renderer.spawn);
+                        pass.dispatch_workgroups(groups(totals[b as usize]), 1, 1);
+                    }
                 }
             }
             gpu.queue.submit([encoder.finish()]);
@@ -747,7 +892,14 @@ impl GpuParticles {
 
     /// Records the back-to-front sort for an eye looking along `forward` (alpha-blended
     /// systems; others have nothing to sort).
-    pub fn record_sort(&self, gpu: &GpuContext, renderer: &ParticleRenderer, encoder: &mut wgpu::CommandEncoder, eye: Vec3, forward: Vec3) {
+    pub fn record_sort(
+        &self,
+        gpu: &GpuContext,
+        renderer: &ParticleRenderer,
+        encoder: &mut wgpu::CommandEncoder,
+        eye: Vec3,
+        forward: Vec3,
+    ) {
         let Some(sort) = &self.sort else {
             return;
         };
@@ -756,7 +908,8 @@ impl GpuParticles {
             forward: forward.normalize_or(Vec3::NEG_Z).extend(0.0).to_array(),
             counts: [self.system.capacity, sort.padded, 0, 0],
         };
-        gpu.queue.write_buffer(&sort.view, 0, bytemuck::bytes_of(&view));
+        gpu.queue
+            .write_buffer(&sort.view, 0, bytemuck::bytes_of(&view));
         let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
             label: Some("particle sort pass"),
             timestamp_writes: None,

@@ -132,7 +132,11 @@ impl Emitter {
     /// An orthonormal frame `(e1, e2, direction)` around the direction.
     pub fn frame(&self) -> (Vec3, Vec3, Vec3) {
         let axis = self.direction.normalize_or(Vec3::Y);
-        let helper = if axis.y.abs() < 0.99 { Vec3::Y } else { Vec3::X };
+        let helper = if axis.y.abs() < 0.99 {
+            Vec3::Y
+        } else {
+            Vec3::X
+        };
         let e1 = axis.cross(helper).normalize();
         (e1, axis.cross(e1), axis)
     }
@@ -235,6 +239,9 @@ pub struct ParticleSystem {
     pub blend: ParticleBlend,
     /// Index into the scene's textures (the sprite).
     pub texture: usize,
+    /// Draw the soft disc `α = (1 − r²)²` computed in the shader instead of sampling
+    /// `texture` (same look, no texture fetch).
+    pub disc: bool,
     /// Soft particles: fade over this distance in front of the scene's depth (0 = off).
     pub soft: f32,
     /// Drawn (false: simulated only).
@@ -256,6 +263,7 @@ impl Default for ParticleSystem {
             spin: 0.0,
             blend: ParticleBlend::Additive,
             texture: 0,
+            disc: false,
             soft: 0.0,
             visible: true,
         }
@@ -289,7 +297,7 @@ impl ParticleSystem {
             ));
         }
         let dt = self.time_step;
-        if !(dt.is_finite() && dt >= 1.0 / MAX_STEPS_PER_SECOND && dt <= 1.0) {
+        if !(1.0 / MAX_STEPS_PER_SECOND..=1.0).contains(&dt) {
             return Err(format!(
                 "time_step: expected seconds in [0.0001, 1], got {dt}"
             ));
@@ -338,7 +346,11 @@ impl ParticleSystem {
                     e.angle
                 ));
             }
-            if let Some(b) = e.bursts.iter().find(|b| !(b.time.is_finite() && b.time >= 0.0)) {
+            if let Some(b) = e
+                .bursts
+                .iter()
+                .find(|b| !(b.time.is_finite() && b.time >= 0.0))
+            {
                 return Err(format!(
                     "{field}.bursts: expected a time >= 0 seconds, got {}",
                     b.time
@@ -444,7 +456,8 @@ pub struct Emission {
 
 /// Particles emitter `e` emits in steps `0..step` (continuous rate plus bursts).
 fn emitted_before(e: &Emitter, dt: f32, step: u64) -> u64 {
-    let continuous = (step as f64 * e.rate as f64 * dt as f64 + 1e-6).floor() as u64;
+    // A thousandth of a particle of slack absorbs dt not being exact in binary (0.01).
+    let continuous = (step as f64 * e.rate as f64 * dt as f64 + 1e-3).floor() as u64;
     let bursts: u64 = e
         .bursts
         .iter()
@@ -502,7 +515,7 @@ impl Rng {
     }
 
     /// A number in [0, 1) with 24 random bits.
-    pub fn next(&mut self) -> f32 {
+    pub fn next_f32(&mut self) -> f32 {
         self.0 = pcg(self.0);
         (self.0 >> 8) as f32 * (1.0 / 16_777_216.0)
     }
@@ -511,9 +524,9 @@ impl Rng {
 /// A direction in the cone of half-angle `angle` (radians) about `axis` of the frame
 /// `(e1, e2, axis)`: `cos θ = 1 − u(1 − cos angle)`, `φ = 2πv`.
 pub fn cone_direction(frame: (Vec3, Vec3, Vec3), cos_angle: f32, rng: &mut Rng) -> Vec3 {
-    let cos_t = 1.0 - rng.next() * (1.0 - cos_angle);
+    let cos_t = 1.0 - rng.next_f32() * (1.0 - cos_angle);
     let sin_t = (1.0 - cos_t * cos_t).max(0.0).sqrt();
-    let phi = std::f32::consts::TAU * rng.next();
+    let phi = std::f32::consts::TAU * rng.next_f32();
     frame.0 * (sin_t * phi.cos()) + frame.1 * (sin_t * phi.sin()) + frame.2 * cos_t
 }
 
@@ -522,9 +535,9 @@ pub fn spawn(e: &Emitter, rng: &mut Rng) -> Particle {
     let frame = e.frame();
     let cos_angle = e.angle.to_radians().cos();
     let dir = cone_direction(frame, cos_angle, rng);
-    let speed = e.speed[0] + (e.speed[1] - e.speed[0]) * rng.next();
-    let lifetime = e.lifetime[0] + (e.lifetime[1] - e.lifetime[0]) * rng.next();
-    let (a, b, c) = (rng.next(), rng.next(), rng.next());
+    let speed = e.speed[0] + (e.speed[1] - e.speed[0]) * rng.next_f32();
+    let lifetime = e.lifetime[0] + (e.lifetime[1] - e.lifetime[0]) * rng.next_f32();
+    let (a, b, c) = (rng.next_f32(), rng.next_f32(), rng.next_f32());
     let offset = match e.shape {
         EmitterShape::Point => Vec3::ZERO,
         EmitterShape::Sphere => {
@@ -634,7 +647,11 @@ pub fn step_particle(
         let t = step as f32 * dt;
         let mut a = acceleration(&system.forces, pos, vel, t);
         if system.neighbours.is_some() {
-            let n = Vec3::new(neighbour[0] as f32, neighbour[1] as f32, neighbour[2] as f32);
+            let n = Vec3::new(
+                neighbour[0] as f32,
+                neighbour[1] as f32,
+                neighbour[2] as f32,
+            );
             a += n * (1.0 / NEIGHBOUR_SCALE);
         }
         let vel = vel + a * dt;
@@ -680,7 +697,14 @@ impl CpuParticles {
             None => vec![[0; 3]; self.particles.len()],
         };
         for (slot, p) in self.particles.iter_mut().enumerate() {
-            *p = step_particle(system, &emission, self.step, slot as u32, *p, neighbours[slot]);
+            *p = step_particle(
+                system,
+                &emission,
+                self.step,
+                slot as u32,
+                *p,
+                neighbours[slot],
+            );
         }
         self.step += 1;
     }
@@ -691,25 +715,23 @@ impl CpuParticles {
     }
 }
 
-/// A gradient's value at `t` (stops sorted by `t`; clamped outside them).
+/// A gradient's value at `t` (stops sorted by `t`; clamped outside them), evaluated as the
+/// shader does, without branches: start at the first stop and, for each segment in turn,
+/// `v = mix(v, v_next, clamp((t − t_k) / (t_{k+1} − t_k), 0, 1))`. Segments before `t`'s
+/// own end at their far stop, those after it do not move, so this is the piecewise-linear
+/// interpolation.
 pub fn gradient<T>(stops: &[(f32, T)], t: f32) -> T
 where
     T: Copy + std::ops::Mul<f32, Output = T> + std::ops::Add<Output = T>,
 {
-    let Some(&(t0, v0)) = stops.first() else {
+    let Some(&(_, first)) = stops.first() else {
         panic!("a gradient needs at least one stop (validate() checks it)");
     };
-    if t <= t0 {
-        return v0;
-    }
-    for w in stops.windows(2) {
-        let ((ta, a), (tb, b)) = (w[0], w[1]);
-        if t <= tb {
-            let f = (t - ta) / (tb - ta).max(1e-6);
-            return a * (1.0 - f) + b * f;
-        }
-    }
-    stops[stops.len() - 1].1
+    stops.windows(2).fold(first, |v, w| {
+        let ((ta, _), (tb, b)) = (w[0], w[1]);
+        let f = ((t - ta) / (tb - ta).max(1e-6)).clamp(0.0, 1.0);
+        v * (1.0 - f) + b * f
+    })
 }
 
 /// Presets: a named set of systems (fire, smoke, fountain, explosion, snow).
@@ -769,7 +791,12 @@ mod tests {
         }
         assert_eq!(emitted, 400, "100/s for 4 s");
         // Every emission found a free slot: the live ones are all young enough.
-        assert!(sim.particles.iter().filter(|p| p.alive()).all(|p| p.age < 1.5));
+        assert!(
+            sim.particles
+                .iter()
+                .filter(|p| p.alive())
+                .all(|p| p.age < 1.5)
+        );
     }
 
     #[test]
@@ -824,7 +851,11 @@ mod tests {
     fn the_curl_field_is_divergence_free() {
         let h = 1e-3;
         for i in 0..20 {
-            let p = Vec3::new(i as f32 * 0.37, (i * 7 % 5) as f32 * 0.5, -(i as f32) * 0.21);
+            let p = Vec3::new(
+                i as f32 * 0.37,
+                (i * 7 % 5) as f32 * 0.5,
+                -(i as f32) * 0.21,
+            );
             let div = (curl_field(p + Vec3::X * h, 0.3, 1.3, 1.0).x
                 - curl_field(p - Vec3::X * h, 0.3, 1.3, 1.0).x
                 + curl_field(p + Vec3::Y * h, 0.3, 1.3, 1.0).y
@@ -875,7 +906,7 @@ mod tests {
     fn rng_is_deterministic_per_seed_slot_and_step() {
         let draw = |seed, slot, step| {
             let mut r = Rng::new(seed, slot, step);
-            (r.next(), r.next())
+            (r.next_f32(), r.next_f32())
         };
         assert_eq!(draw(1, 2, 3), draw(1, 2, 3));
         assert_ne!(draw(1, 2, 3), draw(2, 2, 3));

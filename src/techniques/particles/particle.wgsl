@@ -1,5 +1,5 @@
 // Particles drawn as view-plane-aligned billboards (SPEC §7 mode 1, SPEC §10), instanced,
-// one quad per slot (dead slots are clipped away). Colour and size are gradients over
+// one 4-vertex strip per slot (dead slots are clipped away). Colour and size are gradients over
 // life (CPU twin: `techniques::particles::gradient`); alpha-blended systems read the
 // slots in the back-to-front order of sort.wgsl.
 // Prepended: render/frame.wgsl, billboard/billboard_basis.wgsl, particle_common.wgsl.
@@ -12,7 +12,7 @@ struct ParticleLook {
     size_t: vec4f,
     sizes: vec4f,
     // x: spin (radians per second); y: 1 = read the slots through `draw_order`;
-    // z: soft-particle fade distance (0 = off).
+    // z: soft-particle fade distance (0 = off); w: 1 = the soft disc computed, not sampled.
     misc: vec4f,
 };
 
@@ -22,35 +22,27 @@ struct ParticleLook {
 @group(1) @binding(3) var particle_texture: texture_2d<f32>;
 @group(1) @binding(4) var particle_sampler: sampler;
 
-// Gradient through four stops (t sorted): clamped outside, linear between.
+// Gradient through four stops (t sorted), branch-free: each segment in turn moves the value
+// towards its far stop by clamp((t − t_k) / (t_{k+1} − t_k), 0, 1). CPU twin:
+// `techniques::particles::gradient`.
+fn segment(t: f32, ta: f32, tb: f32) -> f32 {
+    return clamp((t - ta) / max(tb - ta, 1e-6), 0.0, 1.0);
+}
+
 fn gradient_color(t: f32) -> vec4f {
-    if t <= look.color_t.x {
-        return look.colors[0];
-    }
-    for (var k = 0u; k < 3u; k++) {
-        let ta = look.color_t[k];
-        let tb = look.color_t[k + 1u];
-        if t <= tb {
-            let f = (t - ta) / max(tb - ta, 1e-6);
-            return look.colors[k] * (1.0 - f) + look.colors[k + 1u] * f;
-        }
-    }
-    return look.colors[3];
+    var c = look.colors[0];
+    c = c * (1.0 - segment(t, look.color_t.x, look.color_t.y)) + look.colors[1] * segment(t, look.color_t.x, look.color_t.y);
+    c = c * (1.0 - segment(t, look.color_t.y, look.color_t.z)) + look.colors[2] * segment(t, look.color_t.y, look.color_t.z);
+    c = c * (1.0 - segment(t, look.color_t.z, look.color_t.w)) + look.colors[3] * segment(t, look.color_t.z, look.color_t.w);
+    return c;
 }
 
 fn gradient_size(t: f32) -> f32 {
-    if t <= look.size_t.x {
-        return look.sizes.x;
-    }
-    for (var k = 0u; k < 3u; k++) {
-        let ta = look.size_t[k];
-        let tb = look.size_t[k + 1u];
-        if t <= tb {
-            let f = (t - ta) / max(tb - ta, 1e-6);
-            return look.sizes[k] * (1.0 - f) + look.sizes[k + 1u] * f;
-        }
-    }
-    return look.sizes.w;
+    var s = look.sizes.x;
+    s = s * (1.0 - segment(t, look.size_t.x, look.size_t.y)) + look.sizes.y * segment(t, look.size_t.x, look.size_t.y);
+    s = s * (1.0 - segment(t, look.size_t.y, look.size_t.z)) + look.sizes.z * segment(t, look.size_t.y, look.size_t.z);
+    s = s * (1.0 - segment(t, look.size_t.z, look.size_t.w)) + look.sizes.w * segment(t, look.size_t.z, look.size_t.w);
+    return s;
 }
 
 fn hash01(v: u32) -> f32 {
@@ -90,7 +82,7 @@ fn vs_particle(@builtin(vertex_index) v: u32, @builtin(instance_index) instance:
     let angle = look.misc.x * age + 6.2831853 * hash01(slot ^ bitcast<u32>(p.vel_life.w));
     let right = b.right * cos(angle) + b.up * sin(angle);
     let up = b.up * cos(angle) - b.right * sin(angle);
-    let c = quad_corner(v);
+    let c = strip_corner(v);
     let local = (c - vec2f(0.5)) * gradient_size(life_t);
     let world = centre + right * local.x + up * local.y;
     out.clip = frame.view_proj * vec4f(world, 1.0);
@@ -100,9 +92,19 @@ fn vs_particle(@builtin(vertex_index) v: u32, @builtin(instance_index) instance:
     return out;
 }
 
+// The sprite: the texture, or the soft disc (1 − r²)² the `soft_disc` texture holds.
+fn sprite(uv: vec2f) -> vec4f {
+    if look.misc.w > 0.5 {
+        let d = uv * 2.0 - vec2f(1.0);
+        let a = max(1.0 - dot(d, d), 0.0);
+        return vec4f(1.0, 1.0, 1.0, a * a);
+    }
+    return textureSample(particle_texture, particle_sampler, uv);
+}
+
 @fragment
 fn fs_particle(in: ParticleOut) -> @location(0) vec4f {
-    return textureSample(particle_texture, particle_sampler, in.uv) * in.color;
+    return sprite(in.uv) * in.color;
 }
 
 // Soft particles: the scene depth behind the fragment, linearised with the projection
@@ -126,13 +128,13 @@ fn soft_fade(in: ParticleOut, z: f32) -> f32 {
 @fragment
 fn fs_particle_soft(in: ParticleOut) -> @location(0) vec4f {
     let z = textureLoad(scene_depth, vec2i(in.clip.xy), 0);
-    let c = textureSample(particle_texture, particle_sampler, in.uv) * in.color;
+    let c = sprite(in.uv) * in.color;
     return vec4f(c.rgb, c.a * soft_fade(in, z));
 }
 
 @fragment
 fn fs_particle_soft_ms(in: ParticleOut) -> @location(0) vec4f {
     let z = textureLoad(scene_depth_ms, vec2i(in.clip.xy), 0);
-    let c = textureSample(particle_texture, particle_sampler, in.uv) * in.color;
+    let c = sprite(in.uv) * in.color;
     return vec4f(c.rgb, c.a * soft_fade(in, z));
 }

@@ -153,10 +153,11 @@ fn fountain() -> ParticleSystem {
         name: "fountain".into(),
         capacity: 4096,
         emitters: vec![Emitter {
-            shape: EmitterShape::Point,
-            angle: 10.0,
+            shape: EmitterShape::Disc,
+            radius: 0.05,
+            angle: 13.0,
             speed: [4.8, 5.4],
-            lifetime: [1.0, 1.2],
+            lifetime: [1.15, 1.3],
             rate: 3000.0,
             ..Emitter::default()
         }],
@@ -167,7 +168,7 @@ fn fountain() -> ParticleSystem {
         },
         neighbours: Some(NeighbourRule {
             radius: 0.08,
-            strength: 12.0,
+            strength: 0.4,
         }),
         color: vec![
             (0.0, rgba(0.55, 0.75, 1.0, 0.7)),
@@ -207,8 +208,8 @@ fn explosion() -> Vec<(ParticleSystem, ParticleSprite)> {
             ..Forces::default()
         },
         color: vec![
-            (0.0, rgba(1.0, 0.95, 0.7, 1.0)),
-            (0.3, rgba(1.0, 0.55, 0.15, 0.8)),
+            (0.0, rgba(1.0, 0.9, 0.6, 0.5)),
+            (0.3, rgba(1.0, 0.5, 0.12, 0.35)),
             (1.0, rgba(0.4, 0.06, 0.02, 0.0)),
         ],
         size: vec![(0.0, 0.35), (1.0, 0.9)],

@@ -46,12 +46,13 @@ struct StepParams {
 @group(0) @binding(1) var<uniform> sim: SimParams;
 @group(0) @binding(2) var<uniform> step_params: StepParams;
 // Neighbour grid: bucket and rank of each particle, particles per bucket, bucket starts,
-// particle indices sorted by bucket, and the fixed-point neighbour acceleration.
+// the live particles sorted by bucket (position, slot index as bits), and the fixed-point
+// neighbour acceleration.
 @group(0) @binding(3) var<storage, read_write> cells: array<u32>;
 @group(0) @binding(4) var<storage, read_write> ranks: array<u32>;
 @group(0) @binding(5) var<storage, read_write> counts: array<atomic<u32>>;
 @group(0) @binding(6) var<storage, read_write> offsets: array<u32>;
-@group(0) @binding(7) var<storage, read_write> sorted: array<u32>;
+@group(0) @binding(7) var<storage, read_write> sorted: array<vec4f>;
 @group(0) @binding(8) var<storage, read_write> accel: array<vec4i>;
 
 const TAU: f32 = 6.28318530718;
@@ -126,9 +127,11 @@ fn cell_of(p: vec3f) -> vec3i {
     return vec3i(floor(p / sim.neighbours.x));
 }
 
+// Rows of cells along x hash by (y, z) and then run on in consecutive buckets, so the three
+// cells x − 1, x, x + 1 of a row are one contiguous range of the sorted order.
 fn bucket(c: vec3i) -> u32 {
-    let h = (u32(c.x) * 73856093u) ^ (u32(c.y) * 19349663u) ^ (u32(c.z) * 83492791u);
-    return h & (sim.counts.w - 1u);
+    let row = pcg(u32(c.y) ^ pcg(u32(c.z)));
+    return (row + u32(c.x)) & (sim.counts.w - 1u);
 }
 
 // k (1 − d/h) (pi − pj)/d for d < h, in fixed point.
@@ -166,33 +169,44 @@ fn cs_count(@builtin(global_invocation_id) id: vec3u) {
     }
 }
 
-var<workgroup> partial_sums: array<u32, 256>;
+// Exclusive prefix sum of the bucket counts in three dispatches with no barriers: (1) each
+// thread sums one chunk of SCAN_CHUNK buckets, (2) one thread scans the chunk totals, (3)
+// each thread rescans its chunk from its start. The chunk totals live after the table in
+// `offsets` (the table size is a multiple of SCAN_CHUNK).
+const SCAN_CHUNK: u32 = 64u;
 
-// Exclusive prefix sum of the bucket counts, by one workgroup: each thread sums a chunk,
-// the 256 chunk sums are scanned in shared memory, then each chunk is written out.
-@compute @workgroup_size(256)
-fn cs_scan(@builtin(local_invocation_index) t: u32) {
-    let m = sim.counts.w;
-    let chunk = (m + 255u) / 256u;
-    let start = min(t * chunk, m);
-    let end = min(start + chunk, m);
+@compute @workgroup_size(64)
+fn cs_scan_chunks(@builtin(global_invocation_id) id: vec3u) {
+    let chunks = sim.counts.w / SCAN_CHUNK;
+    if id.x >= chunks {
+        return;
+    }
     var sum = 0u;
-    for (var k = start; k < end; k++) {
+    for (var k = id.x * SCAN_CHUNK; k < (id.x + 1u) * SCAN_CHUNK; k++) {
         sum += atomicLoad(&counts[k]);
     }
-    partial_sums[t] = sum;
-    workgroupBarrier();
-    for (var off = 1u; off < 256u; off <<= 1u) {
-        var v = 0u;
-        if t >= off {
-            v = partial_sums[t - off];
-        }
-        workgroupBarrier();
-        partial_sums[t] += v;
-        workgroupBarrier();
+    offsets[sim.counts.w + id.x] = sum;
+}
+
+@compute @workgroup_size(1)
+fn cs_scan_totals() {
+    let chunks = sim.counts.w / SCAN_CHUNK;
+    var run = 0u;
+    for (var k = 0u; k < chunks; k++) {
+        let total = offsets[sim.counts.w + k];
+        offsets[sim.counts.w + k] = run;
+        run += total;
     }
-    var run = partial_sums[t] - sum;
-    for (var k = start; k < end; k++) {
+}
+
+@compute @workgroup_size(64)
+fn cs_scan_finish(@builtin(global_invocation_id) id: vec3u) {
+    let chunks = sim.counts.w / SCAN_CHUNK;
+    if id.x >= chunks {
+        return;
+    }
+    var run = offsets[sim.counts.w + id.x];
+    for (var k = id.x * SCAN_CHUNK; k < (id.x + 1u) * SCAN_CHUNK; k++) {
         offsets[k] = run;
         run += atomicLoad(&counts[k]);
     }
@@ -204,46 +218,56 @@ fn cs_scatter(@builtin(global_invocation_id) id: vec3u) {
     if i >= sim.counts.x || cells[i] == NO_CELL {
         return;
     }
-    sorted[offsets[cells[i]] + ranks[i]] = i;
+    sorted[offsets[cells[i]] + ranks[i]] = vec4f(particles[i].pos_age.xyz, bitcast<f32>(i));
 }
 
-// The separation push from every particle closer than h: the 27 cells around, each hashed
-// bucket visited once (two cells may share one), the distance test rejecting the rest.
+// The separation push on each live particle from every particle closer than h: the
+// particles of the 27 cells around, visited as 9 rows of 3 cells (one or, where the table wraps, two ranges of the
+// sorted order each). A bucket may also hold far cells (hash collisions), so a candidate
+// counts only when its own cell is one of the 27.
+// Threads take the live particles in grid order, so neighbouring threads read the same
+// rows (cache reuse); dead slots get no acceleration (the update skips them).
 @compute @workgroup_size(64)
 fn cs_neighbours(@builtin(global_invocation_id) id: vec3u) {
-    let i = id.x;
-    if i >= sim.counts.x {
+    let last = sim.counts.w - 1u;
+    let alive_total = offsets[last] + atomicLoad(&counts[last]);
+    if id.x >= alive_total {
         return;
     }
+    let me = sorted[id.x];
+    let i = bitcast<u32>(me.w);
     var sum = vec3i(0);
-    let p = particles[i];
-    if particle_alive(p) {
-        let pi = p.pos_age.xyz;
+    {
+        let pi = me.xyz;
         let c = cell_of(pi);
-        var seen: array<u32, 27>;
-        var n_seen = 0u;
         for (var dz = -1; dz <= 1; dz++) {
             for (var dy = -1; dy <= 1; dy++) {
-                for (var dx = -1; dx <= 1; dx++) {
-                    let b = bucket(c + vec3i(dx, dy, dz));
-                    var duplicate = false;
-                    for (var k = 0u; k < n_seen; k++) {
-                        if seen[k] == b {
-                            duplicate = true;
+                let lo = bucket(vec3i(c.x - 1, c.y + dy, c.z + dz));
+                let hi = bucket(vec3i(c.x + 1, c.y + dy, c.z + dz));
+                let start = offsets[lo];
+                let end = offsets[hi] + atomicLoad(&counts[hi]);
+                let wraps = hi < lo;
+                // [start, end) or, wrapped, [start, alive_total) then [0, end).
+                var s = start;
+                var stop = select(end, alive_total, wraps);
+                var second = wraps;
+                loop {
+                    if s >= stop {
+                        if !second {
+                            break;
                         }
-                    }
-                    if duplicate {
+                        second = false;
+                        s = 0u;
+                        stop = end;
                         continue;
                     }
-                    seen[n_seen] = b;
-                    n_seen++;
-                    let start = offsets[b];
-                    let end = start + atomicLoad(&counts[b]);
-                    for (var s = start; s < end; s++) {
-                        let j = sorted[s];
-                        if j != i {
-                            sum += separation_fixed(pi, particles[j].pos_age.xyz);
-                        }
+                    let entry = sorted[s];
+                    s++;
+                    let j = bitcast<u32>(entry.w);
+                    let pj = entry.xyz;
+                    let cj = cell_of(pj);
+                    if j != i && cj.y == c.y + dy && cj.z == c.z + dz && abs(cj.x - c.x) <= 1 {
+                        sum += separation_fixed(pi, pj);
                     }
                 }
             }
@@ -252,44 +276,64 @@ fn cs_neighbours(@builtin(global_invocation_id) id: vec3u) {
     accel[i] = vec4i(sum, 0);
 }
 
+// Which forces a system has: pipeline constants, so the update of a system without them
+// does not carry their code (lavapipe runs both sides of a branch under a mask).
+override HAS_ATTRACTOR: bool = false;
+override HAS_TURBULENCE: bool = false;
+override HAS_NEIGHBOURS: bool = false;
+
+// Semi-implicit Euler for every live particle; dead ones are left as they are.
 @compute @workgroup_size(64)
 fn cs_update(@builtin(global_invocation_id) id: vec3u) {
     let i = id.x;
-    let capacity = sim.counts.x;
-    if i >= capacity {
+    if i >= sim.counts.x {
         return;
     }
-    var p = particles[i];
+    let p = particles[i];
+    if !particle_alive(p) {
+        return;
+    }
     let dt = sim.wind.w;
-    if particle_alive(p) {
-        var pos = p.pos_age.xyz;
-        var vel = p.vel_life.xyz;
-        let t = f32(step_params.step) * dt;
-        var a = sim.gravity.xyz + (sim.wind.xyz - vel) * sim.gravity.w;
-        if sim.attractor.w != 0.0 {
-            a += attraction(pos);
-        }
-        if sim.turbulence.x != 0.0 {
-            a += curl_field(pos, t, sim.turbulence.y, sim.turbulence.z) * sim.turbulence.x;
-        }
-        if sim.neighbours.z > 0.5 {
-            a += vec3f(accel[i].xyz) * (1.0 / sim.neighbours.w);
-        }
-        vel = vel + a * dt;
-        pos = pos + vel * dt;
-        p = Particle(vec4f(pos, p.pos_age.w + dt), vec4f(vel, p.vel_life.w));
+    var pos = p.pos_age.xyz;
+    var vel = p.vel_life.xyz;
+    let t = f32(step_params.step) * dt;
+    var a = sim.gravity.xyz + (sim.wind.xyz - vel) * sim.gravity.w;
+    if HAS_ATTRACTOR {
+        a += attraction(pos);
     }
-    // Emission: the step's new particles take the free slots after the cursor.
-    let j = (i + capacity - step_params.cursor) % capacity;
-    if j < step_params.total && !particle_alive(p) {
-        var e = 0u;
-        for (var k = 1u; k < sim.counts.y; k++) {
-            if j >= step_params.first[k] {
-                e = k;
-            }
-        }
-        var rng = pcg(sim.counts.z ^ pcg(i ^ pcg(step_params.step)));
-        p = spawn(sim.emitters[e], sim.shapes[e], &rng);
+    if HAS_TURBULENCE {
+        a += curl_field(pos, t, sim.turbulence.y, sim.turbulence.z) * sim.turbulence.x;
     }
-    particles[i] = p;
+    if HAS_NEIGHBOURS {
+        a += vec3f(accel[i].xyz) * (1.0 / sim.neighbours.w);
+    }
+    vel = vel + a * dt;
+    pos = pos + vel * dt;
+    particles[i] = Particle(vec4f(pos, p.pos_age.w + dt), vec4f(vel, p.vel_life.w));
+}
+
+// Emission, after the update: new particle k of the step goes to slot cursor + k (mod
+// capacity) if that slot's particle is dead; one thread per new particle.
+@compute @workgroup_size(64)
+fn cs_spawn(@builtin(global_invocation_id) id: vec3u) {
+    let k = id.x;
+    let capacity = sim.counts.x;
+    if k >= step_params.total {
+        return;
+    }
+    var slot = step_params.cursor + k;
+    if slot >= capacity {
+        slot -= capacity;
+    }
+    if particle_alive(particles[slot]) {
+        return;
+    }
+    var e = 0u;
+    for (var m = 1u; m < sim.counts.y; m++) {
+        if k >= step_params.first[m] {
+            e = m;
+        }
+    }
+    var rng = pcg(sim.counts.z ^ pcg(slot ^ pcg(step_params.step)));
+    particles[slot] = spawn(sim.emitters[e], sim.shapes[e], &rng);
 }
