@@ -21,6 +21,8 @@ pub struct GalleryEntry {
     pub formula: String,
     /// The PNG written.
     pub image: PathBuf,
+    /// Its size in pixels.
+    pub size: (u32, u32),
 }
 
 /// Escapes text for HTML.
@@ -37,7 +39,11 @@ pub fn html_escape(s: &str) -> String {
         .collect()
 }
 
-/// The HTML page for `entries` (image paths relative to the page).
+/// The HTML page for `entries` (image paths relative to the page): per scene its image
+/// (with width, height and alt text), its formula as MathML (no script or CDN: browsers
+/// render it natively, offline), its explanation and the command that reproduces it. The page
+/// reflows to one column on a phone. A small inline script reports in `#status` how many
+/// images loaded (and sets `data-loaded` / `data-errors` on `<body>` for tests).
 pub fn index_html(entries: &[GalleryEntry]) -> String {
     let mut body = String::new();
     for e in entries {
@@ -47,25 +53,42 @@ pub fn index_html(entries: &[GalleryEntry]) -> String {
             .map(|f| f.to_string_lossy().into_owned())
             .unwrap_or_default();
         body += &format!(
-            "<section id=\"{name}\">\n  <h2>{title}</h2>\n  <img src=\"{file}\" alt=\"{title}\">\n  \
-             <p class=\"formula\"><code>{formula}</code></p>\n  <p>{desc}</p>\n  \
+            "<section id=\"{name}\">\n  <h2>{title}</h2>\n  \
+             <img src=\"{file}\" width=\"{w}\" height=\"{h}\" alt=\"{title}: {desc}\">\n  \
+             <div class=\"formula\">{math}</div>\n  <p>{desc}</p>\n  \
              <p class=\"cmd\"><code>mappa render {name} -o {name}.png</code></p>\n</section>\n",
             name = html_escape(&e.name),
             title = html_escape(&e.title),
             file = html_escape(&file),
-            formula = html_escape(&e.formula),
+            w = e.size.0,
+            h = e.size.1,
+            math = crate::mathml::formula_to_mathml(&e.formula),
             desc = html_escape(&e.description),
         );
     }
     format!(
         "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n\
+         <meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n\
          <title>mappa gallery</title>\n<style>\n\
-         body {{ font-family: sans-serif; max-width: 60rem; margin: 2rem auto; background: #111; color: #ddd; }}\n\
-         section {{ margin-bottom: 3rem; }}\n img {{ max-width: 100%; border: 1px solid #333; }}\n\
-         code {{ color: #9cf; }}\n .cmd code {{ color: #888; }}\n</style>\n</head>\n<body>\n\
+         body {{ font-family: sans-serif; max-width: 60rem; margin: 1rem auto; padding: 0 1rem; \
+         background: #111; color: #ddd; line-height: 1.4; }}\n\
+         section {{ margin-bottom: 3rem; }}\n img {{ max-width: 100%; height: auto; border: 1px solid #333; }}\n\
+         .formula {{ overflow-x: auto; color: #9cf; font-size: 1.1rem; }}\n .formula math {{ margin: 0.3rem 0; }}\n\
+         code {{ color: #9cf; word-break: break-all; }}\n .cmd code {{ color: #888; }}\n</style>\n</head>\n<body>\n\
          <h1>mappa gallery</h1>\n<p>Every built-in scene, rendered headless by <code>mappa gallery</code>. \
          Each image shows one technique of the lecture with the formula it implements.</p>\n\
-         {body}</body>\n</html>\n"
+         <p id=\"status\"></p>\n\
+         {body}<script>\n\
+         var errors = 0;\n\
+         window.addEventListener('error', function () {{ errors++; document.body.dataset.errors = errors; }}, true);\n\
+         window.addEventListener('load', function () {{\n\
+           var imgs = Array.prototype.slice.call(document.images);\n\
+           var ok = imgs.filter(function (i) {{ return i.complete && i.naturalWidth > 0; }}).length;\n\
+           document.body.dataset.loaded = ok + '/' + imgs.length;\n\
+           document.body.dataset.errors = errors;\n\
+           document.getElementById('status').textContent = ok === imgs.length ? '' : \
+         (imgs.length - ok) + ' of ' + imgs.length + ' images did not load.';\n\
+         }});\n</script>\n</body>\n</html>\n"
     )
 }
 
@@ -98,6 +121,7 @@ pub fn write_gallery(
             description,
             formula,
             image: path,
+            size: (width, height),
         });
         progress(i + 1, BUILTIN_SCENES.len(), builtin.name);
     }
@@ -117,10 +141,14 @@ mod tests {
             description: "d".into(),
             formula: "n·l > 0".into(),
             image: PathBuf::from("/x/basics.png"),
+            size: (64, 32),
         }];
         let html = index_html(&entries);
         assert!(html.contains("A &lt;b&gt; &amp; c"));
-        assert!(html.contains("src=\"basics.png\""));
-        assert!(html.contains("n·l &gt; 0"));
+        assert!(html.contains(
+            "src=\"basics.png\" width=\"64\" height=\"32\" alt=\"A &lt;b&gt; &amp; c: d\""
+        ));
+        assert!(html.contains("<math display=\"block\" alttext=\"n·l &gt; 0\">"));
+        assert!(html.contains("<meta name=\"viewport\""));
     }
 }

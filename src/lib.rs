@@ -17,9 +17,14 @@
 //! | 2c | dynamic cube maps | [`techniques::dynamic_cube`] |
 //! | 2d | planar mirrors | [`techniques::mirror`] |
 //! | 3 | skybox | [`techniques::skybox`] |
+//! | 1 | texture splatting | [`techniques::splatting`] |
+//! | 4, 5, 6 | bump, normal and displacement mapping | [`techniques::bump`], [`techniques::normal_map`], [`techniques::displacement`] |
+//! | 7 | billboards and sprites | [`techniques::billboard`] |
+//! | 8 | impostors | [`techniques::impostor`] |
+//! | 9 | lens flares | [`techniques::lens_flare`] |
+//! | 10 | particle systems | [`techniques::particles`] |
 //!
-//! Later techniques (environment maps, bump/normal/displacement mapping, billboards,
-//! impostors, lens flares, particles) plug into the stages of [`render::FrameStage`].
+//! Every technique plugs into a stage of [`render::FrameStage`].
 //!
 //! ## Example
 //! ```no_run
@@ -38,10 +43,12 @@ pub mod error;
 pub mod gallery;
 pub mod gpu;
 pub mod math;
+pub mod mathml;
 pub mod output;
 pub mod render;
 pub mod scene;
 pub mod scenes;
 pub mod techniques;
+pub mod viewer;
 
 pub use error::{Error, Result};

@@ -57,6 +57,32 @@ enum Command {
         #[arg(long, default_value_t = 1.0, value_parser = parse_strength)]
         strength: f32,
     },
+    /// Open a window on a scene (orbit/fly camera, a panel to toggle techniques and change
+    /// their parameters, split view, F12 saves the view, live reload of scene files).
+    View {
+        /// A scene file (.toml) or the name of a built-in scene.
+        #[arg(default_value = "basics")]
+        scene: String,
+        /// Window size in logical pixels, WIDTHxHEIGHT.
+        #[arg(long, default_value = "1280x720", value_parser = parse_size)]
+        size: (u32, u32),
+        /// Do not wait for the display's refresh.
+        #[arg(long)]
+        no_vsync: bool,
+        /// Disable 4x multisample anti-aliasing in the views.
+        #[arg(long)]
+        no_msaa: bool,
+        /// Save the view (without the panel) to this PNG after --after-frames frames and exit.
+        /// Frames then advance time by 1/60 s each from the scene's preview_time.
+        #[arg(long)]
+        screenshot: Option<PathBuf>,
+        /// Frames to draw before --screenshot.
+        #[arg(long, default_value_t = 10, value_parser = clap::value_parser!(u32).range(1..=100_000))]
+        after_frames: u32,
+        /// Accept asset paths outside the scene file's folder.
+        #[arg(long)]
+        allow_outside_assets: bool,
+    },
     /// Time scenes beside floor passes measured in the same run.
     Bench {
         /// Built-in scene names or TOML files (default: every built-in scene).
@@ -345,6 +371,31 @@ fn run(cli: Cli) -> Result<()> {
     let adapter = cli.adapter.as_deref();
     match cli.command {
         Command::List { adapters } => list(adapters),
+        Command::View {
+            scene,
+            size,
+            no_vsync,
+            no_msaa,
+            screenshot,
+            after_frames,
+            allow_outside_assets,
+        } => {
+            if let Some(path) = &screenshot {
+                check_output_path(path)?;
+            }
+            let gpu = GpuContext::new(adapter)?;
+            mappa::viewer::run(
+                &gpu,
+                mappa::viewer::ViewOptions {
+                    scene,
+                    allow_outside_assets,
+                    size,
+                    vsync: !no_vsync,
+                    msaa: !no_msaa,
+                    screenshot: screenshot.map(|p| (p, after_frames)),
+                },
+            )
+        }
         Command::BakeNormal {
             height,
             output,

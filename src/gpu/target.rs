@@ -49,7 +49,8 @@ impl OffscreenTarget {
             usage: wgpu::TextureUsages::RENDER_ATTACHMENT
                 | wgpu::TextureUsages::COPY_SRC
                 | wgpu::TextureUsages::TEXTURE_BINDING,
-            view_formats: &[],
+            // The viewer shows the image through egui, which takes Rgba8Unorm views.
+            view_formats: &[wgpu::TextureFormat::Rgba8Unorm],
         });
         let msaa_view = msaa.then(|| {
             gpu.device
@@ -101,6 +102,16 @@ impl OffscreenTarget {
     /// The resolved colour view (for sampling the result).
     pub fn resolved_view(&self) -> &wgpu::TextureView {
         &self.color_view
+    }
+
+    /// A view of the resolved colour as `Rgba8Unorm` (the sRGB bytes unconverted), the
+    /// format egui displays user textures in.
+    pub fn unorm_view(&self) -> wgpu::TextureView {
+        self.color.create_view(&wgpu::TextureViewDescriptor {
+            label: Some("offscreen colour (unorm view)"),
+            format: Some(wgpu::TextureFormat::Rgba8Unorm),
+            ..Default::default()
+        })
     }
 
     /// Copies the resolved colour back to the CPU.

@@ -1,0 +1,261 @@
+//! What the viewer's panel can change, as data: a [`Controls`] value applied to the scene as
+//! loaded gives the scene drawn ([`apply`]). The panel edits a `Controls`; tests call the same
+//! function, so toggling a technique off and on again gives back the scene exactly.
+
+use crate::scene::{EnvMapping, SceneData};
+use crate::techniques::billboard::BillboardMode;
+use crate::techniques::dynamic_cube::RefreshPolicy;
+
+/// A technique that can be switched off in the viewer.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Technique {
+    /// The skybox (SPEC §3).
+    Skybox,
+    /// Cube, sphere and matcap environment mapping (SPEC §2a, 2b).
+    EnvironmentMaps,
+    /// Dynamic cube maps (SPEC §2c).
+    Probes,
+    /// Planar mirrors (SPEC §2d).
+    Mirrors,
+    /// Texture splatting (SPEC §1).
+    Splatting,
+    /// Bump mapping (SPEC §4).
+    Bump,
+    /// Normal mapping (SPEC §5).
+    NormalMaps,
+    /// Displacement mapping (SPEC §6).
+    Displacement,
+    /// Billboards (SPEC §7).
+    Billboards,
+    /// Sprites (SPEC §7).
+    Sprites,
+    /// Impostors (SPEC §8).
+    Impostors,
+    /// The lens flare (SPEC §9).
+    LensFlare,
+    /// Particle systems (SPEC §10).
+    Particles,
+}
+
+impl Technique {
+    /// Every technique, in panel order.
+    pub const ALL: [Technique; 13] = [
+        Technique::Skybox,
+        Technique::EnvironmentMaps,
+        Technique::Probes,
+        Technique::Mirrors,
+        Technique::Splatting,
+        Technique::Bump,
+        Technique::NormalMaps,
+        Technique::Displacement,
+        Technique::Billboards,
+        Technique::Sprites,
+        Technique::Impostors,
+        Technique::LensFlare,
+        Technique::Particles,
+    ];
+
+    /// Its label in the panel.
+    pub fn label(self) -> &'static str {
+        match self {
+            Technique::Skybox => "skybox",
+            Technique::EnvironmentMaps => "environment maps",
+            Technique::Probes => "dynamic cube maps",
+            Technique::Mirrors => "planar mirrors",
+            Technique::Splatting => "texture splatting",
+            Technique::Bump => "bump mapping",
+            Technique::NormalMaps => "normal mapping",
+            Technique::Displacement => "displacement mapping",
+            Technique::Billboards => "billboards",
+            Technique::Sprites => "sprites",
+            Technique::Impostors => "impostors",
+            Technique::LensFlare => "lens flare",
+            Technique::Particles => "particles",
+        }
+    }
+
+    /// Whether `data` uses it.
+    pub fn present_in(self, data: &SceneData) -> bool {
+        let materials = || data.materials.iter();
+        match self {
+            Technique::Skybox => data.environment.as_ref().is_some_and(|e| e.skybox),
+            Technique::EnvironmentMaps => materials().any(|m| {
+                matches!(
+                    m.environment,
+                    EnvMapping::Cube | EnvMapping::Sphere | EnvMapping::Matcap
+                )
+            }),
+            Technique::Probes => data.objects.iter().any(|o| o.probe.is_some()),
+            Technique::Mirrors => data.objects.iter().any(|o| o.mirror.is_some()),
+            Technique::Splatting => materials().any(|m| m.detail.splat.is_some()),
+            Technique::Bump => materials().any(|m| m.detail.bump_strength != 0.0),
+            Technique::NormalMaps => materials().any(|m| m.detail.normal_map.is_some()),
+            Technique::Displacement => materials().any(|m| m.detail.displacement.is_some()),
+            Technique::Billboards => !data.billboards.is_empty(),
+            Technique::Sprites => !data.sprites.is_empty(),
+            Technique::Impostors => !data.impostors.is_empty(),
+            Technique::LensFlare => data.lens_flare.is_some(),
+            Technique::Particles => !data.particles.is_empty(),
+        }
+    }
+}
+
+/// What the panel sets. Multipliers are relative to the scene file (1 = as loaded); `None`
+/// keeps the scene's own setting.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Controls {
+    /// Techniques switched off.
+    pub off: Vec<Technique>,
+    /// Bump strength multiplier.
+    pub bump_strength: f32,
+    /// Displacement scale multiplier.
+    pub displacement_scale: f32,
+    /// Refresh policy of every dynamic cube map.
+    pub probe_refresh: Option<RefreshPolicy>,
+    /// Mirror reuse thresholds (eye distance, view angle in degrees).
+    pub mirror_reuse: Option<(f32, f32)>,
+    /// Orientation of every billboard group.
+    pub billboard_mode: Option<BillboardMode>,
+    /// Impostor re-capture angle, degrees.
+    pub impostor_angle: Option<f32>,
+    /// Particle emission multiplier (rates and bursts; capacities grow to fit).
+    pub particle_rate: f32,
+}
+
+impl Default for Controls {
+    fn default() -> Self {
+        Controls {
+            off: Vec::new(),
+            bump_strength: 1.0,
+            displacement_scale: 1.0,
+            probe_refresh: None,
+            mirror_reuse: None,
+            billboard_mode: None,
+            impostor_angle: None,
+            particle_rate: 1.0,
+        }
+    }
+}
+
+impl Controls {
+    /// Whether `t` is on.
+    pub fn is_on(&self, t: Technique) -> bool {
+        !self.off.contains(&t)
+    }
+
+    /// Switches `t` on or off.
+    pub fn set(&mut self, t: Technique, on: bool) {
+        self.off.retain(|x| *x != t);
+        if !on {
+            self.off.push(t);
+        }
+    }
+}
+
+/// The scene drawn: `base` (as loaded) with `controls` applied. A function of its inputs, so
+/// the same controls always give the same scene.
+pub fn apply(base: &SceneData, controls: &Controls) -> SceneData {
+    let mut data = base.clone();
+    let on = |t| controls.is_on(t);
+    if !on(Technique::Skybox)
+        && let Some(env) = &mut data.environment
+    {
+        env.skybox = false;
+    }
+    for m in &mut data.materials {
+        if !on(Technique::EnvironmentMaps)
+            && matches!(
+                m.environment,
+                EnvMapping::Cube | EnvMapping::Sphere | EnvMapping::Matcap
+            )
+        {
+            m.environment = EnvMapping::None;
+        }
+        let d = &mut m.detail;
+        if !on(Technique::Splatting) {
+            d.splat = None;
+        }
+        d.bump_strength *= if on(Technique::Bump) {
+            controls.bump_strength
+        } else {
+            0.0
+        };
+        if !on(Technique::NormalMaps) {
+            d.normal_map = None;
+        }
+        d.displacement = match d.displacement {
+            Some((scale, bias)) if on(Technique::Displacement) => Some((
+                scale * controls.displacement_scale,
+                bias * controls.displacement_scale,
+            )),
+            _ => None,
+        };
+    }
+    for o in &mut data.objects {
+        if !on(Technique::Probes) {
+            o.probe = None;
+        } else if let (Some(p), Some(policy)) = (&mut o.probe, controls.probe_refresh) {
+            p.refresh = policy;
+        }
+        if !on(Technique::Mirrors) {
+            o.mirror = None;
+        } else if let (Some(m), Some((distance, angle))) = (&mut o.mirror, controls.mirror_reuse) {
+            m.reuse.max_distance = distance;
+            m.reuse.max_angle_deg = angle;
+        }
+    }
+    if !on(Technique::Billboards) {
+        data.billboards.clear();
+    } else if let Some(mode) = controls.billboard_mode {
+        for g in &mut data.billboards {
+            g.mode = mode;
+            g.quads = if mode == BillboardMode::CrossedAxial {
+                g.quads.max(2)
+            } else {
+                1
+            };
+        }
+    }
+    if !on(Technique::Sprites) {
+        data.sprites.clear();
+    }
+    if !on(Technique::Impostors) {
+        data.impostors.clear();
+    } else if let Some(angle) = controls.impostor_angle {
+        for g in &mut data.impostors {
+            g.settings.max_angle_deg = angle;
+        }
+    }
+    if !on(Technique::LensFlare) {
+        data.lens_flare = None;
+    }
+    for p in &mut data.particles {
+        if !on(Technique::Particles) {
+            p.visible = false;
+        }
+        if controls.particle_rate != 1.0 {
+            crate::techniques::particles::presets::scale_amount(p, controls.particle_rate);
+        }
+    }
+    data
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn default_controls_leave_the_scene_as_loaded_and_set_round_trips() {
+        let base = crate::scenes::load_builtin("bump-normal-displace").expect("scene");
+        assert_eq!(
+            format!("{:?}", apply(&base, &Controls::default()).materials),
+            format!("{:?}", base.materials)
+        );
+        let mut c = Controls::default();
+        c.set(Technique::Bump, false);
+        assert!(!c.is_on(Technique::Bump));
+        assert!(!Technique::Bump.present_in(&apply(&base, &c)));
+        c.set(Technique::Bump, true);
+        assert_eq!(c, Controls::default());
+    }
+}

@@ -1,0 +1,197 @@
+//! The interactive viewer: its screenshot under Xvfb against the headless render, the panel's
+//! technique toggles (the same `controls::apply` the panel calls), live reload.
+
+mod common;
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command};
+use std::time::{Duration, Instant};
+
+use mappa::viewer::controls::{Controls, Technique, apply};
+use mappa::viewer::reload::{Reload, SceneWatcher};
+
+/// An Xvfb server on a free display number, stopped on drop.
+struct Xvfb {
+    child: Child,
+    display: String,
+}
+
+impl Xvfb {
+    fn start() -> Xvfb {
+        for n in 90..140 {
+            let socket = PathBuf::from(format!("/tmp/.X11-unix/X{n}"));
+            let lock = PathBuf::from(format!("/tmp/.X{n}-lock"));
+            if socket.exists() || lock.exists() {
+                continue;
+            }
+            let child = Command::new("Xvfb")
+                .args([
+                    &format!(":{n}"),
+                    "-screen",
+                    "0",
+                    "1280x800x24",
+                    "-nolisten",
+                    "tcp",
+                ])
+                .stdout(std::process::Stdio::null())
+                .stderr(std::process::Stdio::null())
+                .spawn()
+                .expect(
+                    "Xvfb is not installed: scripts/test installs it (apt-get install -y xvfb)",
+                );
+            let start = Instant::now();
+            while !socket.exists() && start.elapsed() < Duration::from_secs(10) {
+                std::thread::sleep(Duration::from_millis(50));
+            }
+            assert!(socket.exists(), "Xvfb :{n} did not start");
+            return Xvfb {
+                child,
+                display: format!(":{n}"),
+            };
+        }
+        panic!("no free X display number in :90..:140");
+    }
+}
+
+impl Drop for Xvfb {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+#[test]
+fn the_viewer_screenshot_matches_the_headless_render() {
+    let x = Xvfb::start();
+    let dir = tempfile::tempdir().unwrap();
+    let shot = dir.path().join("view.png");
+    let out = Command::new(env!("CARGO_BIN_EXE_mappa"))
+        .args([
+            "view",
+            "basics",
+            "--size",
+            "720x420",
+            "--after-frames",
+            "10",
+            "--screenshot",
+        ])
+        .arg(&shot)
+        .env("DISPLAY", &x.display)
+        .env("XDG_RUNTIME_DIR", std::env::temp_dir())
+        .current_dir(dir.path())
+        .output()
+        .expect("run mappa view");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "mappa view failed:\n{stderr}");
+    let view = image::open(&shot).expect("screenshot written").to_rgba8();
+    // "wrote PATH (WxH, t = T s)": render the same scene at the same size and time headless.
+    let t: f32 = stderr
+        .split("t = ")
+        .nth(1)
+        .and_then(|s| s.split(' ').next())
+        .and_then(|s| s.parse().ok())
+        .unwrap_or_else(|| panic!("no time in {stderr:?}"));
+    assert!(
+        (t - 9.0 / 60.0).abs() < 1e-3,
+        "the 10th frame is at 9/60 s, got t = {t}"
+    );
+    let data = mappa::scenes::load_builtin("basics").unwrap();
+    let headless = common::render(data, t, view.width(), view.height(), true);
+    let (mean, _) = common::flip_mean(&headless, &view);
+    assert!(
+        mean < 0.01,
+        "viewer and headless frames differ (mean FLIP {mean})"
+    );
+}
+
+fn render(data: mappa::scene::SceneData) -> mappa::gpu::RgbaImage {
+    common::render(data, 0.5, 160, 96, false)
+}
+
+fn differing(a: &mappa::gpu::RgbaImage, b: &mappa::gpu::RgbaImage) -> usize {
+    a.pixels().zip(b.pixels()).filter(|(p, q)| p != q).count()
+}
+
+#[test]
+fn toggling_a_technique_changes_the_frame_and_toggling_back_restores_it() {
+    for (scene, technique) in [
+        ("bump-normal-displace", Technique::Displacement),
+        ("bump-normal-displace", Technique::Bump),
+        ("skybox", Technique::Skybox),
+        ("env-cube", Technique::EnvironmentMaps),
+        ("mirror", Technique::Mirrors),
+        ("billboards", Technique::Billboards),
+        ("lens-flare", Technique::LensFlare),
+        ("fire", Technique::Particles),
+    ] {
+        let base = mappa::scenes::load_builtin(scene).unwrap();
+        assert!(technique.present_in(&base), "{scene} has no {technique:?}");
+        let mut controls = Controls::default();
+        let before = render(apply(&base, &controls));
+        controls.set(technique, false);
+        let off = render(apply(&base, &controls));
+        assert!(
+            differing(&before, &off) > 50,
+            "{scene}: switching {technique:?} off changed nothing"
+        );
+        controls.set(technique, true);
+        let again = render(apply(&base, &controls));
+        assert_eq!(
+            differing(&before, &again),
+            0,
+            "{scene}: {technique:?} back on"
+        );
+    }
+}
+
+#[test]
+fn panel_parameters_change_the_frame() {
+    let base = mappa::scenes::load_builtin("bump-normal-displace").unwrap();
+    let before = render(apply(&base, &Controls::default()));
+    let stronger = Controls {
+        bump_strength: 3.0,
+        displacement_scale: 2.0,
+        ..Controls::default()
+    };
+    assert!(differing(&before, &render(apply(&base, &stronger))) > 50);
+}
+
+fn write(path: &Path, text: &str) {
+    std::fs::write(path, text).unwrap();
+    // Make sure the modification time moves even on coarse-grained file systems.
+    let later = std::time::SystemTime::now() + Duration::from_secs(1);
+    let file = std::fs::File::options().write(true).open(path).unwrap();
+    file.set_modified(later).unwrap();
+}
+
+#[test]
+fn live_reload_keeps_the_last_good_scene_and_reports_a_bad_edit() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("scene.toml");
+    write(&path, "[scene]\ntitle = \"one\"\n");
+    let mut watcher = SceneWatcher::new(&path, false);
+    assert!(matches!(watcher.poll(), Reload::Unchanged));
+    let mut shown = watcher.load().unwrap();
+    assert_eq!(shown.title, "one");
+
+    write(
+        &path,
+        "[scene]\ntitle = \"two\"\n[camera]\nfov_y = \"wide\"\n",
+    );
+    match watcher.poll() {
+        Reload::Failed(e) => {
+            let m = e.to_string();
+            assert!(m.contains("scene.toml:4") && m.contains("fov_y"), "{m}");
+        }
+        other => panic!("a bad edit should fail, got {other:?}"),
+    }
+    assert_eq!(shown.title, "one", "the last good scene stays");
+
+    write(&path, "[scene]\ntitle = \"three\"\n");
+    match watcher.poll() {
+        Reload::Loaded(data) => shown = *data,
+        other => panic!("a good edit should load, got {other:?}"),
+    }
+    assert_eq!(shown.title, "three");
+    assert!(matches!(watcher.poll(), Reload::Unchanged));
+}
