@@ -127,9 +127,34 @@ struct RenderArgs {
     /// Disable 4x multisample anti-aliasing.
     #[arg(long)]
     no_msaa: bool,
+    /// Show a technique's math instead of the shaded scene: world-normals, tangent-normals,
+    /// cube-face, sphere-map-uv, splat-weights, particle-cells or billboard-bases.
+    #[arg(long, value_parser = parse_debug_view)]
+    debug_view: Option<mappa::render::DebugView>,
     /// Accept asset paths outside the scene file's folder.
     #[arg(long)]
     allow_outside_assets: bool,
+}
+
+fn parse_debug_view(s: &str) -> std::result::Result<mappa::render::DebugView, String> {
+    use mappa::render::DebugView;
+    let names = [
+        ("world-normals", DebugView::WorldNormals),
+        ("tangent-normals", DebugView::TangentNormals),
+        ("cube-face", DebugView::CubeFace),
+        ("sphere-map-uv", DebugView::SphereMapUv),
+        ("splat-weights", DebugView::SplatWeights),
+        ("particle-cells", DebugView::ParticleCells),
+        ("billboard-bases", DebugView::BillboardBases),
+    ];
+    names
+        .iter()
+        .find(|(n, _)| *n == s)
+        .map(|(_, v)| *v)
+        .ok_or_else(|| {
+            let all: Vec<_> = names.iter().map(|(n, _)| *n).collect();
+            format!("expected one of {}, got {s:?}", all.join(", "))
+        })
 }
 
 fn parse_size(s: &str) -> std::result::Result<(u32, u32), String> {
@@ -253,6 +278,9 @@ fn render(gpu: &GpuContext, args: &RenderArgs) -> Result<()> {
         )));
     }
     let mut renderer = Renderer::new(gpu)?;
+    if let Some(view) = args.debug_view {
+        renderer.set_debug_view(view);
+    }
     let mut scene = renderer.prepare(data)?;
     let (w, h) = args.size;
     if args.frames == 1 {

@@ -195,3 +195,77 @@ fn live_reload_keeps_the_last_good_scene_and_reports_a_bad_edit() {
     assert_eq!(shown.title, "three");
     assert!(matches!(watcher.poll(), Reload::Unchanged));
 }
+
+fn render_debug(
+    data: mappa::scene::SceneData,
+    view: mappa::render::DebugView,
+    t: f32,
+) -> mappa::gpu::RgbaImage {
+    let gpu = common::gpu();
+    let mut renderer = mappa::render::Renderer::new(&gpu).unwrap();
+    renderer.set_debug_view(view);
+    let mut scene = renderer.prepare(data).unwrap();
+    let img = renderer.render_image(&mut scene, t, 96, 96, false).unwrap();
+    gpu.check_validation().expect("no validation errors");
+    img
+}
+
+fn linear(p: &image::Rgba<u8>) -> [f32; 3] {
+    [p[0], p[1], p[2]].map(|c| mappa::assets::srgb_to_linear(c as f32 / 255.0))
+}
+
+#[test]
+fn debug_views_show_normals_and_cube_faces_of_a_sphere() {
+    use mappa::render::DebugView;
+    let mut data = mappa::scene::SceneData::empty("sphere");
+    data.camera.position = glam::Vec3::new(0.0, 0.0, 3.0);
+    data.camera.target = glam::Vec3::ZERO;
+    data.push_object(
+        "ball",
+        mappa::assets::Mesh::uv_sphere(1.0, 48, 24),
+        mappa::scene::MaterialData::default(),
+    );
+    // Facing the camera at its centre: n = +z → (0.5, 0.5, 1); the reflected ray goes back
+    // to the camera, +z → the +z face's colour (blue).
+    let normals = render_debug(data.clone(), DebugView::WorldNormals, 0.0);
+    let c = linear(normals.get_pixel(48, 48));
+    assert!(
+        (c[0] - 0.5).abs() < 0.05 && (c[1] - 0.5).abs() < 0.05 && c[2] > 0.95,
+        "{c:?}"
+    );
+    // Just inside the top of the silhouette the normal points up: green dominates.
+    let bg = *normals.get_pixel(0, 0);
+    let edge = (0..48)
+        .find(|&y| *normals.get_pixel(48, y) != bg)
+        .expect("the ball");
+    let top = linear(normals.get_pixel(48, edge + 1));
+    assert!(top[1] > 0.85 && top[1] > top[2], "top {top:?}");
+    let faces = render_debug(data.clone(), DebugView::CubeFace, 0.0);
+    assert_eq!(
+        linear(faces.get_pixel(48, 48)).map(|v| (v * 10.0).round()),
+        [0.0, 0.0, 10.0]
+    );
+    let flat = render_debug(data, DebugView::TangentNormals, 0.0);
+    let f = linear(flat.get_pixel(48, 48));
+    assert!(
+        (f[0] - 0.5).abs() < 0.05 && (f[1] - 0.5).abs() < 0.05 && f[2] > 0.95,
+        "{f:?}"
+    );
+}
+
+#[test]
+fn the_particle_cell_view_colours_particles_by_grid_cell() {
+    use mappa::render::DebugView;
+    let data = mappa::scenes::load_builtin("fountain").unwrap();
+    let shaded = render_debug(data.clone(), DebugView::None, 1.0);
+    let cells = render_debug(data, DebugView::ParticleCells, 1.0);
+    assert!(
+        differing(&shaded, &cells) > 100,
+        "the cell view looks like the shaded one"
+    );
+    let distinct: std::collections::HashSet<[u8; 3]> = cells
+        .pixels()
+        .map(|p| [p[0] / 32, p[1] / 32, p[2] / 32])
+        .collect();
+    assert!(distinct.len() > 20, "only {} colours", distinct.len());
+}

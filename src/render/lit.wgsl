@@ -8,7 +8,7 @@
 // Each pipeline is specialised for one set of features (`render::ShaderFeatures`), so the
 // shader compiler drops every path a material does not use: bits 0-6 surface detail,
 // 8-10 the environment mode, 12 unlit, 13 the clip plane (mirror views), 16-19 the number
-// of lights.
+// of lights, 20-22 a debug view.
 override FEATURES: u32 = 0u;
 
 const FLAG_BUMP: u32 = 1u;
@@ -31,6 +31,11 @@ fn env_mode() -> u32 {
 
 fn light_count() -> u32 {
     return min((FEATURES >> 16u) & 15u, MAX_LIGHTS);
+}
+
+// The debug view (`render::DebugView::code`), bits 20-22: 0 = the shaded scene.
+fn debug_mode() -> u32 {
+    return (FEATURES >> 20u) & 7u;
 }
 
 struct Object {
@@ -225,6 +230,47 @@ fn surface_color(in: VertexOut) -> vec4f {
     return textureSample(base_texture, base_sampler, in.uv) * material.base_color;
 }
 
+// The math behind the techniques, as colour (the viewer's debug views).
+fn debug_color(mode: u32, in: VertexOut, n: vec3f) -> vec3f {
+    let v = normalize(frame.camera_pos.xyz - in.world_pos);
+    let r = reflect_view(v, n);
+    switch mode {
+        case 1u: {
+            return n * 0.5 + vec3f(0.5);
+        }
+        case 2u: {
+            let n0 = normalize(in.normal);
+            let t = normalize(in.tangent.xyz - n0 * dot(n0, in.tangent.xyz));
+            let b = in.tangent.w * cross(n0, t);
+            return vec3f(dot(n, t), dot(n, b), dot(n, n0)) * 0.5 + vec3f(0.5);
+        }
+        case 3u: {
+            let a = abs(r);
+            var axis = vec3f(0.0, 0.0, select(0.35, 1.0, r.z > 0.0));
+            if a.x >= a.y && a.x >= a.z {
+                axis = vec3f(select(0.35, 1.0, r.x > 0.0), 0.0, 0.0);
+            } else if a.y >= a.z {
+                axis = vec3f(0.0, select(0.35, 1.0, r.y > 0.0), 0.0);
+            }
+            return axis;
+        }
+        case 4u: {
+            return vec3f(sphere_map_uv_lecture(r), 0.0);
+        }
+        case 5u: {
+            if !has(FLAG_SPLAT) {
+                return vec3f(0.0);
+            }
+            let w0 = textureSample(splat_control, splat_control_sampler, in.mesh_uv);
+            let w = splat_weights(w0, vec4f(1.0), false);
+            return w.xyz + vec3f(w.w * 0.5);
+        }
+        default: {
+            return vec3f(1.0, 0.0, 1.0);
+        }
+    }
+}
+
 @fragment
 fn fs_main(in: VertexOut, @builtin(front_facing) front: bool) -> @location(0) vec4f {
     if has(FLAG_CLIP) && dot(frame.clip_plane.xyz, in.world_pos) + frame.clip_plane.w < 0.0 {
@@ -241,6 +287,9 @@ fn fs_main(in: VertexOut, @builtin(front_facing) front: bool) -> @location(0) ve
     var n = detail_normal(in, derivatives);
     if !front {
         n = -n;
+    }
+    if debug_mode() != 0u {
+        return vec4f(debug_color(debug_mode(), in, n), 1.0);
     }
     let mode = env_mode();
     var env = vec3f(0.0);

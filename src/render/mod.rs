@@ -12,7 +12,9 @@ use std::collections::HashMap;
 
 use wgpu::util::DeviceExt;
 
-pub use pipelines::{CullMode, SurfacePipelineKey, features, material_features, pass_features};
+pub use pipelines::{
+    CullMode, DebugView, SurfacePipelineKey, features, material_features, pass_features,
+};
 pub use uniforms::{FrameUniform, LightUniform, MaterialUniform, ObjectUniform};
 
 use crate::assets::{ColorSpace, Image, Mesh, Vertex};
@@ -152,6 +154,7 @@ pub struct Renderer {
     billboards: BillboardRenderer,
     flares: FlareRenderer,
     particles: ParticleRenderer,
+    debug_view: DebugView,
     white: GpuTexture,
     black_cube: GpuCubeTexture,
     /// Stand-ins bound when a material has no height map, normal map or splat layers.
@@ -407,6 +410,8 @@ struct DrawSpec<'a> {
     only: Option<usize>,
     /// The scene depth for soft particles (the main view's Blended pass).
     soft_depth: Option<&'a SoftDepth>,
+    /// Debug-view bits added to every surface pipeline's features (main view only).
+    debug: u32,
 }
 
 impl Renderer {
@@ -458,6 +463,7 @@ impl Renderer {
             billboards,
             flares,
             particles,
+            debug_view: DebugView::None,
             white,
             black_cube,
             zero_height,
@@ -469,6 +475,11 @@ impl Renderer {
     /// The GPU context.
     pub fn gpu(&self) -> &GpuContext {
         &self.gpu
+    }
+
+    /// What the main view shows: the shaded scene or one technique's math.
+    pub fn set_debug_view(&mut self, view: DebugView) {
+        self.debug_view = view;
     }
 
     /// Number of distinct surface pipelines built so far.
@@ -814,6 +825,7 @@ impl Renderer {
             projection.w_axis.z,
         ];
         frame.light_count[1] = u32::from(projection.w_axis.w == 1.0);
+        frame.light_count[2] = self.debug_view.code();
         // Particles run their fixed steps up to this frame's time (from the start if t went
         // back), in their own submissions before the frame's.
         for p in &mut scene.particles {
@@ -868,6 +880,16 @@ impl Renderer {
             false,
             light_count,
         );
+        if self.debug_view.surface_code() != 0 {
+            let debug = self.debug_view.surface_code() << features::DEBUG_SHIFT;
+            self.prepare_debug_pipelines(
+                scene,
+                target.format,
+                target.sample_count,
+                light_count,
+                debug,
+            );
+        }
         self.prepare_pipelines(scene, crate::gpu::COLOR_FORMAT, 1, true, light_count);
 
         // Probes: which faces are due, and their cameras.
@@ -992,6 +1014,7 @@ impl Renderer {
             capture: true,
             only: None,
             soft_depth: None,
+            debug: 0,
         };
         for (pi, face) in probe_jobs {
             let p = &scene.probes[pi];
@@ -1038,6 +1061,7 @@ impl Renderer {
                 capture: true,
                 only: Some(imp.object),
                 soft_depth: None,
+                debug: 0,
             };
             let mut pass = begin_pass(
                 &mut encoder,
@@ -1063,6 +1087,7 @@ impl Renderer {
             capture: false,
             only: None,
             soft_depth: None,
+            debug: self.debug_view.surface_code() << features::DEBUG_SHIFT,
         };
         let flare = flare_visible.then_some(scene.flare.as_ref()).flatten();
         for p in scene.particles.iter().filter(|p| p.system.visible) {
@@ -1194,6 +1219,32 @@ impl Renderer {
             .prepare(&self.gpu.device, format, sample_count);
     }
 
+    /// The main view's pipeline variants with a debug view's bits.
+    fn prepare_debug_pipelines(
+        &mut self,
+        scene: &GpuScene,
+        format: wgpu::TextureFormat,
+        sample_count: u32,
+        lights: usize,
+        debug: u32,
+    ) {
+        let sets: Vec<(u32, bool)> = scene
+            .materials
+            .iter()
+            .map(|m| (m.features, m.blended))
+            .collect();
+        for (material, blended) in sets {
+            self.pipeline(SurfacePipelineKey {
+                format,
+                sample_count,
+                cull: CullMode::Back,
+                mirrored: false,
+                blended,
+                features: pass_features(material, lights, false) | debug,
+            });
+        }
+    }
+
     /// Draws one stage of the frame into `pass`.
     fn draw_stage(
         &self,
@@ -1312,7 +1363,7 @@ impl Renderer {
         if material.blended != blended {
             return;
         }
-        let features = pass_features(material.features, spec.lights, spec.clip);
+        let features = pass_features(material.features, spec.lights, spec.clip) | spec.debug;
         if *bound != Some(features) {
             let key = SurfacePipelineKey {
                 format: spec.format,

@@ -30,6 +30,58 @@ pub mod features {
     pub const CLIP: u32 = 8192;
     /// The number of lights sits at this bit.
     pub const LIGHT_SHIFT: u32 = 16;
+    /// The debug view (`DebugView::code`, 3 bits) sits at this bit.
+    pub const DEBUG_SHIFT: u32 = 20;
+}
+
+/// What the main view shows instead of the shaded scene: the math behind a technique.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub enum DebugView {
+    /// The shaded scene.
+    #[default]
+    None,
+    /// World-space shading normals, `n · 0.5 + 0.5`.
+    WorldNormals,
+    /// Shading normals in the surface's tangent frame (flat = (0.5, 0.5, 1)).
+    TangentNormals,
+    /// The cube face the reflected view ray indexes, one colour per face (+x red, −x dark
+    /// red, +y green, −y dark green, +z blue, −z dark blue).
+    CubeFace,
+    /// The sphere-map coordinates of the reflected ray, `(u, v, 0)`.
+    SphereMapUv,
+    /// Splat weights of layers 0–2 as RGB (layer 3 adds grey).
+    SplatWeights,
+    /// Particles coloured by the grid cell they are in.
+    ParticleCells,
+    /// Billboards showing their basis: `right` on the left half, `up` on the right.
+    BillboardBases,
+}
+
+impl DebugView {
+    /// Every view, in menu order.
+    pub const ALL: [DebugView; 8] = [
+        DebugView::None,
+        DebugView::WorldNormals,
+        DebugView::TangentNormals,
+        DebugView::CubeFace,
+        DebugView::SphereMapUv,
+        DebugView::SplatWeights,
+        DebugView::ParticleCells,
+        DebugView::BillboardBases,
+    ];
+
+    /// Its code in the shaders (`FEATURES >> DEBUG_SHIFT`, `frame.light_count.z`).
+    pub fn code(self) -> u32 {
+        self as u32
+    }
+
+    /// The code when surfaces show it (particle and billboard views leave them shaded).
+    pub fn surface_code(self) -> u32 {
+        match self {
+            DebugView::ParticleCells | DebugView::BillboardBases => 0,
+            v => v.code(),
+        }
+    }
 }
 
 /// The feature bits a material needs (everything but lights and clipping).

@@ -120,6 +120,9 @@ pub struct Controls {
     pub impostor_angle: Option<f32>,
     /// Particle emission multiplier (rates and bursts; capacities grow to fit).
     pub particle_rate: f32,
+    /// What the view shows: the shaded scene or a technique's math (set on the renderer,
+    /// not on the scene).
+    pub debug: crate::render::DebugView,
 }
 
 impl Default for Controls {
@@ -133,6 +136,7 @@ impl Default for Controls {
             billboard_mode: None,
             impostor_angle: None,
             particle_rate: 1.0,
+            debug: crate::render::DebugView::None,
         }
     }
 }

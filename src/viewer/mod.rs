@@ -275,6 +275,7 @@ impl Viewer {
         let (Some(scene), Some(target)) = (v.scene.as_mut(), v.target.as_ref()) else {
             return Ok(());
         };
+        self.renderer.set_debug_view(v.controls.debug);
         if let Some(cam) = &self.user_camera {
             scene.data.camera = cam.camera;
             scene.data.camera_orbit_speed = 0.0;
@@ -659,6 +660,13 @@ fn technique_controls(ui: &mut egui::Ui, base: &SceneData, c: &mut Controls, sid
         }
     }
     let id = |name: &str| format!("{name} {side}");
+    egui::ComboBox::from_id_salt(id("debug"))
+        .selected_text(format!("view: {:?}", c.debug))
+        .show_ui(ui, |ui| {
+            for d in crate::render::DebugView::ALL {
+                ui.selectable_value(&mut c.debug, d, format!("{d:?}"));
+            }
+        });
     if Technique::Bump.present_in(base) {
         ui.add(egui::Slider::new(&mut c.bump_strength, 0.0..=4.0).text("bump strength ×"));
     }

@@ -23,6 +23,9 @@ struct BillboardParams {
 struct BillboardOut {
     @builtin(position) clip: vec4f,
     @location(0) uv: vec2f,
+    // The basis (right, up) for the "billboard bases" debug view.
+    @location(1) right: vec3f,
+    @location(2) up: vec3f,
 };
 
 @vertex
@@ -46,6 +49,8 @@ fn vs_billboard(@builtin(vertex_index) v: u32, @builtin(instance_index) i: u32) 
     var out: BillboardOut;
     out.clip = frame.view_proj * vec4f(world, 1.0);
     out.uv = vec2f(c.x, 1.0 - c.y);
+    out.right = b.right;
+    out.up = b.up;
     return out;
 }
 
@@ -54,6 +59,10 @@ fn fs_billboard(in: BillboardOut) -> @location(0) vec4f {
     let c = textureSample(billboard_texture, billboard_sampler, in.uv) * params.tint;
     if params.size.z > 0.0 && c.a < params.size.z {
         discard;
+    }
+    if frame.light_count.z == 7u {
+        // Debug view: right (left half) and up (right half) as colours.
+        return vec4f(select(in.up, in.right, in.uv.x < 0.5) * 0.5 + vec3f(0.5), 1.0);
     }
     return c;
 }

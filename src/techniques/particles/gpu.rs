@@ -73,6 +73,7 @@ struct ParticleLook {
     size_t: [f32; 4],
     sizes: [f32; 4],
     misc: [f32; 4],
+    debug: [f32; 4],
 }
 
 /// The hash table size of the neighbour grid: four times the capacity rounded up to a power of two,
@@ -158,6 +159,7 @@ fn look(s: &ParticleSystem) -> ParticleLook {
             s.soft,
             if s.disc { 1.0 } else { 0.0 },
         ],
+        debug: [s.neighbours.map_or(0.5, |n| n.radius), 0.0, 0.0, 0.0],
     }
 }
 
@@ -957,6 +959,6 @@ mod tests {
         assert_eq!(std::mem::size_of::<EmitterParams>(), 96);
         assert_eq!(std::mem::size_of::<SimParams>(), 7 * 16 + 4 * 96);
         assert_eq!(std::mem::size_of::<StepParams>(), 32);
-        assert_eq!(std::mem::size_of::<ParticleLook>(), 16 * 8);
+        assert_eq!(std::mem::size_of::<ParticleLook>(), 16 * 9);
     }
 }

@@ -14,6 +14,8 @@ struct ParticleLook {
     // x: spin (radians per second); y: 1 = read the slots through `draw_order`;
     // z: soft-particle fade distance (0 = off); w: 1 = the soft disc computed, not sampled.
     misc: vec4f,
+    // x: the grid cell size the "particle cells" debug view colours by.
+    debug: vec4f,
 };
 
 @group(1) @binding(0) var<storage, read> draw_particles: array<Particle>;
@@ -88,6 +90,12 @@ fn vs_particle(@builtin(vertex_index) v: u32, @builtin(instance_index) instance:
     out.clip = frame.view_proj * vec4f(world, 1.0);
     out.uv = vec2f(c.x, 1.0 - c.y);
     out.color = gradient_color(life_t);
+    if frame.light_count.z == 6u {
+        // Debug view: one colour per grid cell (the neighbour rule's cells).
+        let cell = vec3i(floor(centre / look.debug.x));
+        let h = bitcast<u32>(cell.x) * 73856093u ^ bitcast<u32>(cell.y) * 19349663u ^ bitcast<u32>(cell.z) * 83492791u;
+        out.color = vec4f(hash01(h), hash01(h ^ 0x5bd1e995u), hash01(h ^ 0x27d4eb2du), 1.0);
+    }
     out.view_depth = dot(world - frame.camera_pos.xyz, cam.forward);
     return out;
 }
