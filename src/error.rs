@@ -67,6 +67,9 @@ pub enum Error {
     /// A parameter is out of range (sizes, counts, names).
     #[error("{0}")]
     InvalidArgument(String),
+    /// The viewer could not open or drive its window.
+    #[error("window: {0}")]
+    Window(String),
 }
 
 impl Error {

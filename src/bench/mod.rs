@@ -500,22 +500,11 @@ impl Floors {
             pass.set_bind_group(0, group, &[]);
             pass.dispatch_workgroups(threads.div_ceil(64), 1, 1);
         } else {
-            let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
-                label: Some("floor render pass"),
-                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                    view: target.resolved_view(),
-                    depth_slice: None,
-                    resolve_target: None,
-                    ops: wgpu::Operations {
-                        load: wgpu::LoadOp::Clear(wgpu::Color::BLACK),
-                        store: wgpu::StoreOp::Store,
-                    },
-                })],
-                depth_stencil_attachment: None,
-                timestamp_writes: None,
-                occlusion_query_set: None,
-                multiview_mask: None,
-            });
+            let mut pass = crate::gpu::begin_color_pass(
+                &mut encoder,
+                "floor render pass",
+                target.resolved_view(),
+            );
             match kind {
                 FloorKind::ClearTriangle => {
                     pass.set_pipeline(&self.solid);

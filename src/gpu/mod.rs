@@ -7,8 +7,8 @@ mod target;
 mod texture;
 
 pub use target::{
-    OffscreenTarget, RgbaImage, depth_view, map_read, read_buffer, readback_texture,
-    readback_texture_layer,
+    OffscreenTarget, RgbaImage, begin_color_pass, depth_view, map_read, read_buffer,
+    readback_texture, readback_texture_layer,
 };
 pub use texture::{GpuTexture, SamplerOptions, TextureFilter, TextureWrap, generate_mip_chain};
 

@@ -538,22 +538,7 @@ impl Viewer {
             &screen,
         );
         {
-            let pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
-                label: Some("viewer ui pass"),
-                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                    view: &view,
-                    depth_slice: None,
-                    resolve_target: None,
-                    ops: wgpu::Operations {
-                        load: wgpu::LoadOp::Clear(wgpu::Color::BLACK),
-                        store: wgpu::StoreOp::Store,
-                    },
-                })],
-                depth_stencil_attachment: None,
-                timestamp_writes: None,
-                occlusion_query_set: None,
-                multiview_mask: None,
-            });
+            let pass = crate::gpu::begin_color_pass(&mut encoder, "viewer ui pass", &view);
             w.egui_renderer
                 .render(&mut pass.forget_lifetime(), &paint, &screen);
         }
@@ -579,13 +564,13 @@ impl Viewer {
         let window = Arc::new(
             event_loop
                 .create_window(attributes)
-                .map_err(|e| Error::Device(format!("cannot open a window: {e}")))?,
+                .map_err(|e| Error::Window(format!("cannot open one: {e}")))?,
         );
         let surface = self
             .gpu
             .instance
             .create_surface(window.clone())
-            .map_err(|e| Error::Device(format!("cannot draw into the window: {e}")))?;
+            .map_err(|e| Error::Window(format!("cannot draw into it: {e}")))?;
         let caps = surface.get_capabilities(&self.gpu.adapter);
         let format = caps
             .formats
@@ -823,8 +808,8 @@ impl ApplicationHandler for Viewer {
 pub fn run(gpu: &GpuContext, options: ViewOptions) -> Result<()> {
     let shown = load_named(&options.scene, options.allow_outside_assets)?;
     let event_loop = EventLoop::new().map_err(|e| {
-        Error::Device(format!(
-            "cannot open a window ({e}); set DISPLAY (e.g. `Xvfb :99 & DISPLAY=:99 mappa view`)"
+        Error::Window(format!(
+            "cannot open one ({e}); set DISPLAY (e.g. `Xvfb :99 & DISPLAY=:99 mappa view`)"
         ))
     })?;
     event_loop.set_control_flow(ControlFlow::Poll);
@@ -854,6 +839,6 @@ pub fn run(gpu: &GpuContext, options: ViewOptions) -> Result<()> {
     };
     event_loop
         .run_app(&mut viewer)
-        .map_err(|e| Error::Device(format!("window event loop: {e}")))?;
+        .map_err(|e| Error::Window(format!("event loop: {e}")))?;
     viewer.result
 }
