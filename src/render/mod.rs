@@ -412,6 +412,10 @@ struct DrawSpec<'a> {
     soft_depth: Option<&'a SoftDepth>,
     /// Debug-view bits added to every surface pipeline's features (main view only).
     debug: u32,
+    /// The particle-cells debug view (main view only).
+    debug_cells: bool,
+    /// The billboard-bases debug view (main view only).
+    debug_bases: bool,
 }
 
 impl Renderer {
@@ -825,7 +829,6 @@ impl Renderer {
             projection.w_axis.z,
         ];
         frame.light_count[1] = u32::from(projection.w_axis.w == 1.0);
-        frame.light_count[2] = self.debug_view.code();
         // Particles run their fixed steps up to this frame's time (from the start if t went
         // back), in their own submissions before the frame's.
         for p in &mut scene.particles {
@@ -1015,6 +1018,8 @@ impl Renderer {
             only: None,
             soft_depth: None,
             debug: 0,
+            debug_cells: false,
+            debug_bases: false,
         };
         for (pi, face) in probe_jobs {
             let p = &scene.probes[pi];
@@ -1062,6 +1067,8 @@ impl Renderer {
                 only: Some(imp.object),
                 soft_depth: None,
                 debug: 0,
+                debug_cells: false,
+                debug_bases: false,
             };
             let mut pass = begin_pass(
                 &mut encoder,
@@ -1088,6 +1095,8 @@ impl Renderer {
             only: None,
             soft_depth: None,
             debug: self.debug_view.surface_code() << features::DEBUG_SHIFT,
+            debug_cells: self.debug_view == DebugView::ParticleCells,
+            debug_bases: self.debug_view == DebugView::BillboardBases,
         };
         let flare = flare_visible.then_some(scene.flare.as_ref()).flatten();
         for p in scene.particles.iter().filter(|p| p.system.visible) {
@@ -1212,11 +1221,29 @@ impl Renderer {
             }
         }
         self.skybox.prepare(&self.gpu.device, format, sample_count);
-        self.billboards
-            .prepare(&self.gpu.device, format, sample_count);
+        let bases = !mirrored && self.debug_view == DebugView::BillboardBases;
+        let groups: Vec<&GpuBillboards> = scene
+            .billboard_groups
+            .iter()
+            .chain(&scene.impostor_billboards)
+            .collect();
+        self.billboards.prepare(
+            &self.gpu.device,
+            (format, sample_count),
+            &groups,
+            !scene.sprites.is_empty(),
+            bases,
+        );
         self.flares.prepare(&self.gpu.device, format, sample_count);
-        self.particles
-            .prepare(&self.gpu.device, format, sample_count);
+        let soft = !mirrored && scene.particles.iter().any(|p| p.system.soft > 0.0);
+        let cells = !mirrored && self.debug_view == DebugView::ParticleCells;
+        self.particles.prepare(
+            &self.gpu.device,
+            (format, sample_count),
+            &scene.particles,
+            soft,
+            cells,
+        );
     }
 
     /// The main view's pipeline variants with a debug view's bits.
@@ -1270,6 +1297,7 @@ impl Renderer {
                     spec.frame_group,
                     &scene.billboard_groups,
                     blended,
+                    spec.debug_bases,
                 );
                 if spec.only.is_none() {
                     self.billboards.draw_groups(
@@ -1278,6 +1306,7 @@ impl Renderer {
                         spec.frame_group,
                         &scene.impostor_billboards,
                         blended,
+                        spec.debug_bases,
                     );
                 }
                 if blended && spec.only.is_none() {
@@ -1287,6 +1316,7 @@ impl Renderer {
                         spec.frame_group,
                         &scene.particles,
                         spec.soft_depth,
+                        spec.debug_cells,
                     );
                 }
             }

@@ -70,7 +70,7 @@ impl DebugView {
         DebugView::BillboardBases,
     ];
 
-    /// Its code in the shaders (`FEATURES >> DEBUG_SHIFT`, `frame.light_count.z`).
+    /// Its code in the surface shader (`FEATURES >> DEBUG_SHIFT`).
     pub fn code(self) -> u32 {
         self as u32
     }

@@ -23,48 +23,80 @@ struct BillboardParams {
 struct BillboardOut {
     @builtin(position) clip: vec4f,
     @location(0) uv: vec2f,
-    // The basis (right, up) for the "billboard bases" debug view.
+};
+
+// Groups of single quads are drawn as 4-vertex strips (QUAD_STRIP, a pipeline constant);
+// crossed axial groups as lists of 6 vertices a quad.
+override QUAD_STRIP: bool = false;
+
+// One corner of an instance: its clip position, uv and the basis of its quad.
+struct BillboardCorner {
+    clip: vec4f,
+    uv: vec2f,
+    basis: Basis,
+};
+
+fn billboard_corner(v: u32, i: u32) -> BillboardCorner {
+    let centre = centres[i].xyz;
+    let cam = camera_axes();
+    var b = billboard_basis(BILLBOARD_MODE, centre, frame.camera_pos.xyz, cam.forward, cam.up, params.axis_mode.xyz);
+    var c = strip_corner(v);
+    if !QUAD_STRIP {
+        // Crossed axial: quads 0 and 1 cross at 90° about the axis; a third one lies across
+        // the axis (it is what remains visible when the group is seen along its axis).
+        let quads = max(u32(params.size.w + 0.5), 1u);
+        let k = v / 6u;
+        if quads > 1u && k == 1u {
+            b = Basis(b.normal, b.up, -b.right);
+        } else if quads > 1u && k == 2u {
+            b = Basis(b.right, b.normal, -b.up);
+        }
+        c = quad_corner(v);
+    }
+    let local = (c - vec2f(0.5)) * params.size.xy;
+    let lift = params.anchor.xy * params.size.xy;
+    let world = centre + b.right * local.x + b.up * local.y + params.axis_mode.xyz * lift.y + b.right * lift.x;
+    return BillboardCorner(frame.view_proj * vec4f(world, 1.0), vec2f(c.x, 1.0 - c.y), b);
+}
+
+@vertex
+fn vs_billboard(@builtin(vertex_index) v: u32, @builtin(instance_index) i: u32) -> BillboardOut {
+    let corner = billboard_corner(v, i);
+    return BillboardOut(corner.clip, corner.uv);
+}
+
+fn alpha_tested(uv: vec2f) -> vec4f {
+    let c = textureSample(billboard_texture, billboard_sampler, uv) * params.tint;
+    if params.size.z > 0.0 && c.a < params.size.z {
+        discard;
+    }
+    return c;
+}
+
+@fragment
+fn fs_billboard(in: BillboardOut) -> @location(0) vec4f {
+    return alpha_tested(in.uv);
+}
+
+// The "billboard bases" debug view: its own entry points, so the normal path carries no
+// extra varyings. Right (left half) and up (right half) as colours.
+struct BillboardBasisOut {
+    @builtin(position) clip: vec4f,
+    @location(0) uv: vec2f,
     @location(1) right: vec3f,
     @location(2) up: vec3f,
 };
 
 @vertex
-fn vs_billboard(@builtin(vertex_index) v: u32, @builtin(instance_index) i: u32) -> BillboardOut {
-    let centre = centres[i].xyz;
-    let cam = camera_axes();
-    var b = billboard_basis(BILLBOARD_MODE, centre, frame.camera_pos.xyz, cam.forward, cam.up, params.axis_mode.xyz);
-    // Crossed axial: quads 0 and 1 cross at 90° about the axis; a third one lies across
-    // the axis (it is what remains visible when the group is seen along its axis).
-    let quads = max(u32(params.size.w + 0.5), 1u);
-    let k = v / 6u;
-    if quads > 1u && k == 1u {
-        b = Basis(b.normal, b.up, -b.right);
-    } else if quads > 1u && k == 2u {
-        b = Basis(b.right, b.normal, -b.up);
-    }
-    let c = quad_corner(v);
-    let local = (c - vec2f(0.5)) * params.size.xy;
-    let lift = params.anchor.xy * params.size.xy;
-    let world = centre + b.right * local.x + b.up * local.y + params.axis_mode.xyz * lift.y + b.right * lift.x;
-    var out: BillboardOut;
-    out.clip = frame.view_proj * vec4f(world, 1.0);
-    out.uv = vec2f(c.x, 1.0 - c.y);
-    out.right = b.right;
-    out.up = b.up;
-    return out;
+fn vs_billboard_bases(@builtin(vertex_index) v: u32, @builtin(instance_index) i: u32) -> BillboardBasisOut {
+    let corner = billboard_corner(v, i);
+    return BillboardBasisOut(corner.clip, corner.uv, corner.basis.right, corner.basis.up);
 }
 
 @fragment
-fn fs_billboard(in: BillboardOut) -> @location(0) vec4f {
-    let c = textureSample(billboard_texture, billboard_sampler, in.uv) * params.tint;
-    if params.size.z > 0.0 && c.a < params.size.z {
-        discard;
-    }
-    if frame.light_count.z == 7u {
-        // Debug view: right (left half) and up (right half) as colours.
-        return vec4f(select(in.up, in.right, in.uv.x < 0.5) * 0.5 + vec3f(0.5), 1.0);
-    }
-    return c;
+fn fs_billboard_bases(in: BillboardBasisOut) -> @location(0) vec4f {
+    let c = alpha_tested(in.uv);
+    return vec4f(select(in.up, in.right, in.uv.x < 0.5) * 0.5 + vec3f(0.5), c.a);
 }
 
 // Sprites: 2D quads in pixels, mapped 1:1 (top-left origin, y down).

@@ -98,7 +98,9 @@ pub struct BillboardRenderer {
     sprite_layout: wgpu::BindGroupLayout,
     billboard_pipeline_layout: wgpu::PipelineLayout,
     sprite_pipeline_layout: wgpu::PipelineLayout,
-    pipelines: HashMap<(wgpu::TextureFormat, u32, PipelineKind), wgpu::RenderPipeline>,
+    /// By target format, samples, kind, the billboard-bases debug view and whether the
+    /// quads are 4-vertex strips (single-quad groups) or 6-vertex lists (crossed groups).
+    pipelines: HashMap<(wgpu::TextureFormat, u32, PipelineKind, bool, bool), wgpu::RenderPipeline>,
 }
 
 /// What a billboard/sprite pipeline draws; billboards are specialised by mode.
@@ -108,13 +110,6 @@ enum PipelineKind {
     Blend(u32),
     Sprite,
 }
-
-const MODES: [BillboardMode; 4] = [
-    BillboardMode::ScreenAligned,
-    BillboardMode::ViewPlane,
-    BillboardMode::Viewpoint,
-    BillboardMode::Axial,
-];
 
 fn entry(
     binding: u32,
@@ -204,83 +199,127 @@ impl BillboardRenderer {
         }
     }
 
-    /// Builds (once) the pipelines for a target.
-    pub fn prepare(&mut self, device: &wgpu::Device, format: wgpu::TextureFormat, samples: u32) {
-        let kinds = MODES
+    /// Builds (once) the pipelines `groups` and the sprites need on a target; `debug`: the
+    /// billboard-bases view.
+    pub fn prepare(
+        &mut self,
+        device: &wgpu::Device,
+        (format, samples): (wgpu::TextureFormat, u32),
+        groups: &[&GpuBillboards],
+        sprites: bool,
+        debug: bool,
+    ) {
+        let mut wanted: Vec<(PipelineKind, bool, bool)> = groups
             .iter()
-            .flat_map(|m| {
-                [
-                    PipelineKind::AlphaTest(m.shader_mode()),
-                    PipelineKind::Blend(m.shader_mode()),
-                ]
+            .map(|g| {
+                let kind = if g.blend {
+                    PipelineKind::Blend(g.mode)
+                } else {
+                    PipelineKind::AlphaTest(g.mode)
+                };
+                (kind, debug, g.quads == 1)
             })
-            .chain([PipelineKind::Sprite]);
-        for kind in kinds {
-            let BillboardRenderer {
-                shader,
-                billboard_pipeline_layout,
-                sprite_pipeline_layout,
-                pipelines,
-                ..
-            } = self;
-            pipelines.entry((format, samples, kind)).or_insert_with(|| {
-                let (layout, vs, fs) = match kind {
-                    PipelineKind::Sprite => (&*sprite_pipeline_layout, "vs_sprite", "fs_sprite"),
-                    _ => (&*billboard_pipeline_layout, "vs_billboard", "fs_billboard"),
-                };
-                let (depth_write, depth_compare, mode) = match kind {
-                    PipelineKind::AlphaTest(m) => (true, wgpu::CompareFunction::Less, m),
-                    PipelineKind::Blend(m) => (false, wgpu::CompareFunction::Less, m),
-                    PipelineKind::Sprite => (false, wgpu::CompareFunction::Always, 0),
-                };
-                let blend = (!matches!(kind, PipelineKind::AlphaTest(_)))
-                    .then_some(wgpu::BlendState::ALPHA_BLENDING);
-                let constants = [("BILLBOARD_MODE", mode as f64)];
-                let options = wgpu::PipelineCompilationOptions {
-                    constants: if kind == PipelineKind::Sprite {
-                        &[]
-                    } else {
-                        &constants
-                    },
-                    zero_initialize_workgroup_memory: false,
-                };
-                device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-                    label: Some(&format!("{kind:?} pipeline")),
-                    layout: Some(layout),
-                    vertex: wgpu::VertexState {
-                        module: shader,
-                        entry_point: Some(vs),
-                        compilation_options: options.clone(),
-                        buffers: &[],
-                    },
-                    // Quads are seen from both sides (mirrored views included).
-                    primitive: wgpu::PrimitiveState::default(),
-                    depth_stencil: Some(wgpu::DepthStencilState {
-                        format: DEPTH_FORMAT,
-                        depth_write_enabled: Some(depth_write),
-                        depth_compare: Some(depth_compare),
-                        stencil: Default::default(),
-                        bias: Default::default(),
-                    }),
-                    multisample: wgpu::MultisampleState {
-                        count: samples,
-                        ..Default::default()
-                    },
-                    fragment: Some(wgpu::FragmentState {
-                        module: shader,
-                        entry_point: Some(fs),
-                        compilation_options: options,
-                        targets: &[Some(wgpu::ColorTargetState {
-                            format,
-                            blend,
-                            write_mask: wgpu::ColorWrites::ALL,
-                        })],
-                    }),
-                    multiview_mask: None,
-                    cache: None,
-                })
-            });
+            .collect();
+        if sprites {
+            wanted.push((PipelineKind::Sprite, false, false));
         }
+        for (kind, debug, strip) in wanted {
+            if self
+                .pipelines
+                .contains_key(&(format, samples, kind, debug, strip))
+            {
+                continue;
+            }
+            let pipeline = self.build(device, (format, samples), kind, debug, strip);
+            self.pipelines
+                .insert((format, samples, kind, debug, strip), pipeline);
+        }
+    }
+
+    fn build(
+        &self,
+        device: &wgpu::Device,
+        (format, samples): (wgpu::TextureFormat, u32),
+        kind: PipelineKind,
+        debug: bool,
+        strip: bool,
+    ) -> wgpu::RenderPipeline {
+        let (layout, vs, fs) = match (kind, debug) {
+            (PipelineKind::Sprite, _) => (&self.sprite_pipeline_layout, "vs_sprite", "fs_sprite"),
+            (_, false) => (
+                &self.billboard_pipeline_layout,
+                "vs_billboard",
+                "fs_billboard",
+            ),
+            (_, true) => (
+                &self.billboard_pipeline_layout,
+                "vs_billboard_bases",
+                "fs_billboard_bases",
+            ),
+        };
+        let (depth_write, depth_compare, mode) = match kind {
+            PipelineKind::AlphaTest(m) => (true, wgpu::CompareFunction::Less, m),
+            PipelineKind::Blend(m) => (false, wgpu::CompareFunction::Less, m),
+            PipelineKind::Sprite => (false, wgpu::CompareFunction::Always, 0),
+        };
+        let blend = (!matches!(kind, PipelineKind::AlphaTest(_)))
+            .then_some(wgpu::BlendState::ALPHA_BLENDING);
+        let constants = [
+            ("BILLBOARD_MODE", mode as f64),
+            ("QUAD_STRIP", if strip { 1.0 } else { 0.0 }),
+        ];
+        let options = wgpu::PipelineCompilationOptions {
+            constants: if kind == PipelineKind::Sprite {
+                &[]
+            } else {
+                &constants
+            },
+            zero_initialize_workgroup_memory: false,
+        };
+        device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some(&format!(
+                "{kind:?} pipeline (strip {strip}, bases view {debug})"
+            )),
+            layout: Some(layout),
+            vertex: wgpu::VertexState {
+                module: &self.shader,
+                entry_point: Some(vs),
+                compilation_options: options.clone(),
+                buffers: &[],
+            },
+            // Quads are seen from both sides (mirrored views included).
+            primitive: wgpu::PrimitiveState {
+                topology: if strip {
+                    wgpu::PrimitiveTopology::TriangleStrip
+                } else {
+                    wgpu::PrimitiveTopology::TriangleList
+                },
+                ..Default::default()
+            },
+            depth_stencil: Some(wgpu::DepthStencilState {
+                format: DEPTH_FORMAT,
+                depth_write_enabled: Some(depth_write),
+                depth_compare: Some(depth_compare),
+                stencil: Default::default(),
+                bias: Default::default(),
+            }),
+            multisample: wgpu::MultisampleState {
+                count: samples,
+                ..Default::default()
+            },
+            fragment: Some(wgpu::FragmentState {
+                module: &self.shader,
+                entry_point: Some(fs),
+                compilation_options: options,
+                targets: &[Some(wgpu::ColorTargetState {
+                    format,
+                    blend,
+                    write_mask: wgpu::ColorWrites::ALL,
+                })],
+            }),
+            multiview_mask: None,
+            cache: None,
+        })
     }
 
     /// Uploads a billboard group showing `texture` (a scene texture or an impostor capture).
@@ -393,7 +432,8 @@ impl BillboardRenderer {
         GpuSprite { group }
     }
 
-    /// Draws the groups whose `blend` matches (call [`BillboardRenderer::prepare`] first).
+    /// Draws the groups whose `blend` matches (call [`BillboardRenderer::prepare`] first);
+    /// `debug`: the billboard-bases view.
     pub fn draw_groups(
         &self,
         pass: &mut wgpu::RenderPass<'_>,
@@ -401,6 +441,7 @@ impl BillboardRenderer {
         frame_group: &wgpu::BindGroup,
         groups: &[GpuBillboards],
         blend: bool,
+        debug: bool,
     ) {
         let mut bound = None;
         for g in groups.iter().filter(|g| g.blend == blend && g.count > 0) {
@@ -409,16 +450,19 @@ impl BillboardRenderer {
             } else {
                 PipelineKind::AlphaTest(g.mode)
             };
-            if bound != Some(kind) {
-                let Some(pipeline) = self.pipelines.get(&(target.0, target.1, kind)) else {
+            let strip = g.quads == 1;
+            if bound != Some((kind, strip)) {
+                let key = (target.0, target.1, kind, debug, strip);
+                let Some(pipeline) = self.pipelines.get(&key) else {
                     continue; // prepare() builds every kind
                 };
                 pass.set_pipeline(pipeline);
                 pass.set_bind_group(0, frame_group, &[]);
-                bound = Some(kind);
+                bound = Some((kind, strip));
             }
             pass.set_bind_group(1, &g.group, &[]);
-            pass.draw(0..6 * g.quads, 0..g.count);
+            let vertices = if strip { 4 } else { 6 * g.quads };
+            pass.draw(0..vertices, 0..g.count);
         }
     }
 
@@ -430,9 +474,9 @@ impl BillboardRenderer {
         frame_group: &wgpu::BindGroup,
         sprites: &[GpuSprite],
     ) {
-        let Some(pipeline) = self
-            .pipelines
-            .get(&(target.0, target.1, PipelineKind::Sprite))
+        let Some(pipeline) =
+            self.pipelines
+                .get(&(target.0, target.1, PipelineKind::Sprite, false, false))
         else {
             return;
         };

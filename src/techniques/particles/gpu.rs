@@ -149,16 +149,7 @@ fn look(s: &ParticleSystem) -> ParticleLook {
         colors: colors.map(|c| c.1.to_array()),
         size_t: sizes.map(|c| c.0),
         sizes: sizes.map(|c| c.1),
-        misc: [
-            s.spin,
-            if s.blend == ParticleBlend::Alpha {
-                1.0
-            } else {
-                0.0
-            },
-            s.soft,
-            if s.disc { 1.0 } else { 0.0 },
-        ],
+        misc: [s.spin, 0.0, s.soft, 0.0],
         debug: [s.neighbours.map_or(0.5, |n| n.radius), 0.0, 0.0, 0.0],
     }
 }
@@ -217,6 +208,23 @@ struct DrawKey {
     samples: u32,
     blend: ParticleBlend,
     soft: bool,
+    /// The soft disc computed in the shader (`SPRITE_DISC`).
+    disc: bool,
+    /// The particle-cells debug view (`DEBUG_CELLS`).
+    cells: bool,
+}
+
+impl DrawKey {
+    fn of(s: &ParticleSystem, target: (wgpu::TextureFormat, u32), soft: bool, cells: bool) -> Self {
+        DrawKey {
+            format: target.0,
+            samples: target.1,
+            blend: s.blend,
+            soft: soft && s.soft > 0.0,
+            disc: s.disc,
+            cells,
+        }
+    }
 }
 
 /// Shaders, layouts and pipelines shared by every particle system.
@@ -494,21 +502,23 @@ impl ParticleRenderer {
             .clone()
     }
 
-    /// Builds (once) the draw pipelines for a target.
-    pub fn prepare(&mut self, device: &wgpu::Device, format: wgpu::TextureFormat, samples: u32) {
-        for blend in [ParticleBlend::Additive, ParticleBlend::Alpha] {
-            for soft in [false, true] {
-                let key = DrawKey {
-                    format,
-                    samples,
-                    blend,
-                    soft,
-                };
-                if self.draws.contains_key(&key) {
-                    continue;
+    /// Builds (once) the draw pipelines `systems` need on a target: plain, and soft for the
+    /// systems with a fade distance when `soft`; `cells` for the particle-cells debug view.
+    pub fn prepare(
+        &mut self,
+        device: &wgpu::Device,
+        target: (wgpu::TextureFormat, u32),
+        systems: &[GpuParticles],
+        soft: bool,
+        cells: bool,
+    ) {
+        for s in systems {
+            for soft in [false, soft] {
+                let key = DrawKey::of(&s.system, target, soft, cells);
+                if !self.draws.contains_key(&key) {
+                    let pipeline = self.draw_pipeline(device, key);
+                    self.draws.insert(key, pipeline);
                 }
-                let pipeline = self.draw_pipeline(device, key);
-                self.draws.insert(key, pipeline);
             }
         }
     }
@@ -535,13 +545,23 @@ impl ParticleRenderer {
             },
             ParticleBlend::Alpha => wgpu::BlendState::ALPHA_BLENDING,
         };
+        let flag = |b: bool| if b { 1.0 } else { 0.0 };
+        let constants = [
+            ("SORTED", flag(key.blend == ParticleBlend::Alpha)),
+            ("SPRITE_DISC", flag(key.disc)),
+            ("DEBUG_CELLS", flag(key.cells)),
+        ];
+        let options = wgpu::PipelineCompilationOptions {
+            constants: &constants,
+            zero_initialize_workgroup_memory: false,
+        };
         device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
             label: Some(&format!("particle draw pipeline {key:?}")),
             layout: Some(layout),
             vertex: wgpu::VertexState {
                 module: &self.draw_shader,
                 entry_point: Some("vs_particle"),
-                compilation_options: Default::default(),
+                compilation_options: options.clone(),
                 buffers: &[],
             },
             // One 4-vertex strip per instance (4 vertex invocations a quad, not 6).
@@ -563,7 +583,7 @@ impl ParticleRenderer {
             fragment: Some(wgpu::FragmentState {
                 module: &self.draw_shader,
                 entry_point: Some(fs),
-                compilation_options: Default::default(),
+                compilation_options: options,
                 targets: &[Some(wgpu::ColorTargetState {
                     format: key.format,
                     blend: Some(blend),
@@ -599,8 +619,8 @@ impl ParticleRenderer {
         }
     }
 
-    /// Draws `systems` whose blend is `blend` (call [`ParticleRenderer::prepare`] first);
-    /// with `soft`, systems with a fade distance sample the scene depth.
+    /// Draws the visible `systems` (call [`ParticleRenderer::prepare`] first); with `soft`,
+    /// systems with a fade distance sample the scene depth; `cells`: the debug view.
     pub fn draw(
         &self,
         pass: &mut wgpu::RenderPass<'_>,
@@ -608,15 +628,11 @@ impl ParticleRenderer {
         frame_group: &wgpu::BindGroup,
         systems: &[GpuParticles],
         soft: Option<&SoftDepth>,
+        cells: bool,
     ) {
         for s in systems.iter().filter(|s| s.system.visible) {
             let soft_here = soft.filter(|_| s.system.soft > 0.0);
-            let key = DrawKey {
-                format: target.0,
-                samples: target.1,
-                blend: s.system.blend,
-                soft: soft_here.is_some(),
-            };
+            let key = DrawKey::of(&s.system, target, soft_here.is_some(), cells);
             let Some(pipeline) = self.draws.get(&key) else {
                 continue; // prepare() builds every key
             };

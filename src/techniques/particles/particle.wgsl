@@ -11,12 +11,20 @@ struct ParticleLook {
     // t and size of the four size stops.
     size_t: vec4f,
     sizes: vec4f,
-    // x: spin (radians per second); y: 1 = read the slots through `draw_order`;
-    // z: soft-particle fade distance (0 = off); w: 1 = the soft disc computed, not sampled.
+    // x: spin (radians per second); y: unused; z: soft-particle fade distance (0 = off);
+    // w: unused.
     misc: vec4f,
     // x: the grid cell size the "particle cells" debug view colours by.
     debug: vec4f,
 };
+
+// Pipeline constants (lavapipe runs both sides of a branch under a mask, so choices that are
+// the same for a whole draw are made when the pipeline is built): read the slots through the
+// back-to-front order (alpha systems), draw the soft disc rather than sample the texture,
+// colour by grid cell (the debug view).
+override SORTED: bool = false;
+override SPRITE_DISC: bool = false;
+override DEBUG_CELLS: bool = false;
 
 @group(1) @binding(0) var<storage, read> draw_particles: array<Particle>;
 @group(1) @binding(1) var<storage, read> draw_order: array<u32>;
@@ -65,7 +73,7 @@ struct ParticleOut {
 @vertex
 fn vs_particle(@builtin(vertex_index) v: u32, @builtin(instance_index) instance: u32) -> ParticleOut {
     var slot = instance;
-    if look.misc.y > 0.5 {
+    if SORTED {
         slot = draw_order[instance];
     }
     let p = draw_particles[slot];
@@ -90,7 +98,7 @@ fn vs_particle(@builtin(vertex_index) v: u32, @builtin(instance_index) instance:
     out.clip = frame.view_proj * vec4f(world, 1.0);
     out.uv = vec2f(c.x, 1.0 - c.y);
     out.color = gradient_color(life_t);
-    if frame.light_count.z == 6u {
+    if DEBUG_CELLS {
         // Debug view: one colour per grid cell (the neighbour rule's cells).
         let cell = vec3i(floor(centre / look.debug.x));
         let h = bitcast<u32>(cell.x) * 73856093u ^ bitcast<u32>(cell.y) * 19349663u ^ bitcast<u32>(cell.z) * 83492791u;
@@ -102,7 +110,7 @@ fn vs_particle(@builtin(vertex_index) v: u32, @builtin(instance_index) instance:
 
 // The sprite: the texture, or the soft disc (1 − r²)² the `soft_disc` texture holds.
 fn sprite(uv: vec2f) -> vec4f {
-    if look.misc.w > 0.5 {
+    if SPRITE_DISC {
         let d = uv * 2.0 - vec2f(1.0);
         let a = max(1.0 - dot(d, d), 0.0);
         return vec4f(1.0, 1.0, 1.0, a * a);
