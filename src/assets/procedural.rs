@@ -155,6 +155,42 @@ pub fn soft_disc(size: u32) -> Image {
     })
 }
 
+/// A tuft of grass on a transparent background: `blades` tapering blades rising from the
+/// bottom edge, leaning by a random amount, darker at the root.
+pub fn grass(size: u32, blades: u32, seed: u32) -> Image {
+    let s = size as f32;
+    let blades: Vec<(f32, f32, f32, f32)> = (0..blades.max(1))
+        .map(|k| {
+            let r = |n: u32| hash2(k as i32, n as i32, seed);
+            // Root position, lean, height, half-width at the root.
+            (
+                0.15 + 0.7 * r(1),
+                (r(2) - 0.5) * 0.5,
+                0.55 + 0.45 * r(3),
+                0.025 + 0.02 * r(4),
+            )
+        })
+        .collect();
+    Image::from_fn(size, size, ColorSpace::Srgb, |x, y| {
+        let u = (x as f32 + 0.5) / s;
+        // h: 0 at the bottom row, 1 at the top.
+        let h = 1.0 - (y as f32 + 0.5) / s;
+        for (k, &(root, lean, height, width)) in blades.iter().enumerate() {
+            if h > height {
+                continue;
+            }
+            let t = h / height;
+            let centre = root + lean * t * t;
+            if (u - centre).abs() < width * (1.0 - t) {
+                let shade = 0.55 + 0.45 * t;
+                let tone = 0.85 + 0.3 * hash2(k as i32, 7, seed);
+                return [0.16 * shade * tone, 0.42 * shade * tone, 0.08 * shade, 1.0];
+            }
+        }
+        [0.0, 0.0, 0.0, 0.0]
+    })
+}
+
 /// A flame sprite: a teardrop (round base, pointed top), white, its alpha falling from the
 /// base towards the tip and the rim.
 pub fn flame(size: u32) -> Image {
@@ -191,6 +227,17 @@ pub fn smoke_puff(size: u32, seed: u32) -> Image {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn grass_blades_rise_from_the_bottom_on_a_transparent_background() {
+        let img = grass(64, 10, 3);
+        let alpha = |x, y| img.texel_linear(x, y)[3];
+        let bottom = (0..64).filter(|&x| alpha(x, 63) > 0.5).count();
+        let top = (0..64).filter(|&x| alpha(x, 0) > 0.5).count();
+        assert!(bottom > 8, "blades have roots ({bottom} texels)");
+        assert!(top < bottom / 2, "blades taper ({top} at the top)");
+        assert_eq!(alpha(0, 0), 0.0, "transparent background");
+    }
 
     #[test]
     fn checker_alternates_cells() {

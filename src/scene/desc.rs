@@ -217,6 +217,9 @@ pub struct BurstDesc {
     pub count: u32,
 }
 
+fn default_blades() -> u32 {
+    12
+}
 fn default_emitter_angle() -> f32 {
     180.0
 }
@@ -715,6 +718,18 @@ pub enum ProceduralDesc {
         #[serde(default = "default_tex_size")]
         size: u32,
         /// Random seed (leaf clumps).
+        #[serde(default)]
+        seed: u32,
+    },
+    /// A tuft of grass blades with a transparent background (axial billboards).
+    Grass {
+        /// Side in texels.
+        #[serde(default = "default_tex_size")]
+        size: u32,
+        /// Number of blades.
+        #[serde(default = "default_blades")]
+        blades: u32,
+        /// Random seed.
         #[serde(default)]
         seed: u32,
     },

@@ -1266,6 +1266,7 @@ fn build_procedural(
         | ProceduralDesc::FbmHeight { size, .. }
         | ProceduralDesc::Environment { size, .. }
         | ProceduralDesc::Tree { size, .. }
+        | ProceduralDesc::Grass { size, .. }
         | ProceduralDesc::SoftDisc { size }
         | ProceduralDesc::Noise { size, .. } => size,
         ProceduralDesc::NormalFromHeight { ref height, .. }
@@ -1297,6 +1298,15 @@ fn build_procedural(
             b,
         } => procedural::noise(size, cells.clamp(1, size), seed, a, b),
         ProceduralDesc::Tree { size, seed } => procedural::tree(size, seed),
+        ProceduralDesc::Grass { size, blades, seed } => {
+            if blades == 0 || blades > 256 {
+                return Err(loc.error(
+                    p.span(),
+                    format!("textures.{name}.procedural.blades: expected 1..=256, got {blades}"),
+                ));
+            }
+            procedural::grass(size, blades, seed)
+        }
         ProceduralDesc::SoftDisc { size } => procedural::soft_disc(size),
         ProceduralDesc::BricksHeight {
             size,
