@@ -8,7 +8,7 @@
 // Each pipeline is specialised for one set of features (`render::ShaderFeatures`), so the
 // shader compiler drops every path a material does not use: bits 0-6 surface detail,
 // 8-10 the environment mode, 12 unlit, 13 the clip plane (mirror views), 16-19 the number
-// of lights, 20-22 a debug view.
+// of lights, 20-22 a debug view, 23-30 which lights are point lights.
 override FEATURES: u32 = 0u;
 
 const FLAG_BUMP: u32 = 1u;
@@ -31,6 +31,11 @@ fn env_mode() -> u32 {
 
 fn light_count() -> u32 {
     return min((FEATURES >> 16u) & 15u, MAX_LIGHTS);
+}
+
+// Whether light i is a point light (bits 23-30; clear = directional).
+fn is_point_light(i: u32) -> bool {
+    return ((FEATURES >> (23u + i)) & 1u) != 0u;
 }
 
 // The debug view (`render::DebugView::code`), bits 20-22: 0 = the shaded scene.
@@ -136,7 +141,7 @@ fn shade_blinn_phong(n: vec3f, p: vec3f, eye: vec3f, albedo: vec3f, ks: vec3f, s
         let light = frame.lights[i];
         var l: vec3f;
         var radiance = light.color.rgb;
-        if light.position.w == 0.0 {
+        if !is_point_light(i) {
             l = -normalize(light.position.xyz);
         } else {
             let d = light.position.xyz - p;

@@ -13,7 +13,8 @@ use std::collections::HashMap;
 use wgpu::util::DeviceExt;
 
 pub use pipelines::{
-    CullMode, DebugView, SurfacePipelineKey, features, material_features, pass_features,
+    CullMode, DebugView, SurfacePipelineKey, features, light_features, material_features,
+    pass_features,
 };
 pub use uniforms::{FrameUniform, LightUniform, MaterialUniform, ObjectUniform};
 
@@ -401,8 +402,8 @@ struct DrawSpec<'a> {
     exclude: Option<usize>,
     /// Discard fragments behind the frame's clip plane (mirror views).
     clip: bool,
-    /// Number of lights (a pipeline constant).
-    lights: usize,
+    /// The lights' feature bits (count and kinds: pipeline constants).
+    lights: u32,
     /// A capture pass: objects draw with their scene material (a mirror seen by a probe
     /// or another mirror shows its own surface, not its reflection).
     capture: bool,
@@ -875,7 +876,7 @@ impl Renderer {
             let far: Vec<glam::Vec3> = far.iter().map(|p| *p + imp.offset).collect();
             scene.impostor_billboards[k].set_centres(&gpu, &far);
         }
-        let light_count = lights.len();
+        let light_count = light_features(&lights);
         self.prepare_pipelines(
             scene,
             target.format,
@@ -1198,7 +1199,7 @@ impl Renderer {
         format: wgpu::TextureFormat,
         sample_count: u32,
         mirrored: bool,
-        lights: usize,
+        lights: u32,
     ) {
         let mut sets: Vec<(u32, bool)> = scene
             .materials
@@ -1252,7 +1253,7 @@ impl Renderer {
         scene: &GpuScene,
         format: wgpu::TextureFormat,
         sample_count: u32,
-        lights: usize,
+        lights: u32,
         debug: u32,
     ) {
         let sets: Vec<(u32, bool)> = scene

@@ -32,6 +32,20 @@ pub mod features {
     pub const LIGHT_SHIFT: u32 = 16;
     /// The debug view (`DebugView::code`, 3 bits) sits at this bit.
     pub const DEBUG_SHIFT: u32 = 20;
+    /// One bit per light from here (8 bits): set for a point light, clear for a
+    /// directional one, so each light's path is chosen when the pipeline is built.
+    pub const POINT_LIGHT_SHIFT: u32 = 23;
+}
+
+/// The light bits of a pass's features: how many lights, and which are point lights.
+pub fn light_features(lights: &[crate::math::Light]) -> u32 {
+    let mut f = (lights.len().min(15) as u32) << features::LIGHT_SHIFT;
+    for (i, l) in lights.iter().take(8).enumerate() {
+        if matches!(l, crate::math::Light::Point { .. }) {
+            f |= 1 << (features::POINT_LIGHT_SHIFT + i as u32);
+        }
+    }
+    f
 }
 
 /// What the main view shows instead of the shaded scene: the math behind a technique.
@@ -116,10 +130,10 @@ pub fn material_features(m: &MaterialData) -> u32 {
     f
 }
 
-/// A material's features in one pass: with `lights` lights and, for mirror views, the clip
-/// plane.
-pub fn pass_features(material: u32, lights: usize, clip: bool) -> u32 {
-    let mut f = material | ((lights.min(15) as u32) << features::LIGHT_SHIFT);
+/// A material's features in one pass: with the lights of `light_bits` ([`light_features`])
+/// and, for mirror views, the clip plane.
+pub fn pass_features(material: u32, light_bits: u32, clip: bool) -> u32 {
+    let mut f = material | light_bits;
     if clip {
         f |= features::CLIP;
     }
