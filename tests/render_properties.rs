@@ -265,6 +265,32 @@ fn lit_sphere_is_brightest_where_n_dot_l_is_largest() {
 fn gpu_shading_matches_the_cpu_blinn_phong_reference() {
     let direction = -Vec3::new(-0.6, 0.5, 0.8);
     let (data, material, lights) = lit_sphere(direction, 0.5);
+    compare_with_cpu_shading(data, material, lights);
+}
+
+#[test]
+fn gpu_shading_matches_the_cpu_reference_with_point_and_directional_lights() {
+    // A point light first and a directional one second: each light's kind is a pipeline
+    // constant, so a wrong index would shade the point light as directional.
+    let (mut data, material, _) = lit_sphere(Vec3::NEG_Z, 0.5);
+    let lights = vec![
+        Light::Point {
+            position: Vec3::new(1.6, 1.2, 2.2),
+            color: Vec3::new(1.0, 0.8, 0.6),
+            intensity: 2.5,
+            attenuation: Vec3::new(1.0, 0.2, 0.1),
+        },
+        Light::Directional {
+            direction: Vec3::new(0.4, -0.2, -1.0).normalize(),
+            color: Vec3::new(0.3, 0.4, 0.6),
+            intensity: 1.0,
+        },
+    ];
+    data.lights = lights.clone();
+    compare_with_cpu_shading(data, material, lights);
+}
+
+fn compare_with_cpu_shading(data: SceneData, material: PhongMaterial, lights: Vec<Light>) {
     let camera = data.camera;
     let ambient = data.ambient;
     let (w, h) = (128, 128);
