@@ -3,6 +3,7 @@
 //!
 //! Everything that renders takes a [`GpuContext`]; nothing here knows about scenes.
 
+pub mod layout;
 mod target;
 mod texture;
 

@@ -6,6 +6,9 @@ use glam::{Vec2, Vec3, Vec4};
 use wgpu::util::DeviceExt;
 
 use super::BillboardMode;
+use crate::gpu::layout::{
+    filtering_sampler, layout_entry, storage_buffer, texture_2d, uniform_buffer,
+};
 use crate::gpu::{DEPTH_FORMAT, GpuContext, GpuTexture};
 use crate::render::shaders;
 
@@ -111,43 +114,10 @@ enum PipelineKind {
     Sprite,
 }
 
-fn entry(
-    binding: u32,
-    visibility: wgpu::ShaderStages,
-    ty: wgpu::BindingType,
-) -> wgpu::BindGroupLayoutEntry {
-    wgpu::BindGroupLayoutEntry {
-        binding,
-        visibility,
-        ty,
-        count: None,
-    }
-}
-
-fn uniform() -> wgpu::BindingType {
-    wgpu::BindingType::Buffer {
-        ty: wgpu::BufferBindingType::Uniform,
-        has_dynamic_offset: false,
-        min_binding_size: None,
-    }
-}
-
 fn texture_entries() -> [wgpu::BindGroupLayoutEntry; 2] {
     [
-        entry(
-            2,
-            wgpu::ShaderStages::FRAGMENT,
-            wgpu::BindingType::Texture {
-                sample_type: wgpu::TextureSampleType::Float { filterable: true },
-                view_dimension: wgpu::TextureViewDimension::D2,
-                multisampled: false,
-            },
-        ),
-        entry(
-            3,
-            wgpu::ShaderStages::FRAGMENT,
-            wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
-        ),
+        layout_entry(2, wgpu::ShaderStages::FRAGMENT, texture_2d()),
+        layout_entry(3, wgpu::ShaderStages::FRAGMENT, filtering_sampler()),
     ]
 }
 
@@ -160,16 +130,8 @@ impl BillboardRenderer {
         let billboard_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("billboard layout"),
             entries: &[
-                entry(
-                    0,
-                    wgpu::ShaderStages::VERTEX,
-                    wgpu::BindingType::Buffer {
-                        ty: wgpu::BufferBindingType::Storage { read_only: true },
-                        has_dynamic_offset: false,
-                        min_binding_size: None,
-                    },
-                ),
-                entry(1, both, uniform()),
+                layout_entry(0, wgpu::ShaderStages::VERTEX, storage_buffer(true)),
+                layout_entry(1, both, uniform_buffer(false)),
                 tex,
                 samp,
             ],
@@ -177,7 +139,11 @@ impl BillboardRenderer {
         let [tex, samp] = texture_entries();
         let sprite_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("sprite layout"),
-            entries: &[tex, samp, entry(4, wgpu::ShaderStages::VERTEX, uniform())],
+            entries: &[
+                tex,
+                samp,
+                layout_entry(4, wgpu::ShaderStages::VERTEX, uniform_buffer(false)),
+            ],
         });
         let pipeline_layout = |label, layout| {
             device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {

@@ -11,6 +11,9 @@ use super::{
     ParticleSystem, emission_at,
 };
 use crate::error::{Error, Result};
+use crate::gpu::layout::{
+    bind_entries, filtering_sampler, layout_entry, storage_buffer, texture_2d, uniform_buffer,
+};
 use crate::gpu::{DEPTH_FORMAT, GpuContext};
 use crate::render::shaders;
 
@@ -255,21 +258,24 @@ pub struct ParticleRenderer {
     draws: HashMap<DrawKey, wgpu::RenderPipeline>,
 }
 
+fn depth_entry(multisampled: bool) -> wgpu::BindGroupLayoutEntry {
+    layout_entry(
+        0,
+        wgpu::ShaderStages::FRAGMENT,
+        wgpu::BindingType::Texture {
+            sample_type: wgpu::TextureSampleType::Depth,
+            view_dimension: wgpu::TextureViewDimension::D2,
+            multisampled,
+        },
+    )
+}
+
 fn storage(
     binding: u32,
     read_only: bool,
     visibility: wgpu::ShaderStages,
 ) -> wgpu::BindGroupLayoutEntry {
-    wgpu::BindGroupLayoutEntry {
-        binding,
-        visibility,
-        ty: wgpu::BindingType::Buffer {
-            ty: wgpu::BufferBindingType::Storage { read_only },
-            has_dynamic_offset: false,
-            min_binding_size: None,
-        },
-        count: None,
-    }
+    layout_entry(binding, visibility, storage_buffer(read_only))
 }
 
 fn uniform(
@@ -277,39 +283,7 @@ fn uniform(
     dynamic: bool,
     visibility: wgpu::ShaderStages,
 ) -> wgpu::BindGroupLayoutEntry {
-    wgpu::BindGroupLayoutEntry {
-        binding,
-        visibility,
-        ty: wgpu::BindingType::Buffer {
-            ty: wgpu::BufferBindingType::Uniform,
-            has_dynamic_offset: dynamic,
-            min_binding_size: None,
-        },
-        count: None,
-    }
-}
-
-fn depth_entry(multisampled: bool) -> wgpu::BindGroupLayoutEntry {
-    wgpu::BindGroupLayoutEntry {
-        binding: 0,
-        visibility: wgpu::ShaderStages::FRAGMENT,
-        ty: wgpu::BindingType::Texture {
-            sample_type: wgpu::TextureSampleType::Depth,
-            view_dimension: wgpu::TextureViewDimension::D2,
-            multisampled,
-        },
-        count: None,
-    }
-}
-
-fn entries<'a>(resources: &[(u32, wgpu::BindingResource<'a>)]) -> Vec<wgpu::BindGroupEntry<'a>> {
-    resources
-        .iter()
-        .map(|(binding, resource)| wgpu::BindGroupEntry {
-            binding: *binding,
-            resource: resource.clone(),
-        })
-        .collect()
+    layout_entry(binding, visibility, uniform_buffer(dynamic))
 }
 
 impl ParticleRenderer {
@@ -349,22 +323,8 @@ impl ParticleRenderer {
                 storage(0, true, vs),
                 storage(1, true, vs),
                 uniform(2, false, vs | wgpu::ShaderStages::FRAGMENT),
-                wgpu::BindGroupLayoutEntry {
-                    binding: 3,
-                    visibility: wgpu::ShaderStages::FRAGMENT,
-                    ty: wgpu::BindingType::Texture {
-                        sample_type: wgpu::TextureSampleType::Float { filterable: true },
-                        view_dimension: wgpu::TextureViewDimension::D2,
-                        multisampled: false,
-                    },
-                    count: None,
-                },
-                wgpu::BindGroupLayoutEntry {
-                    binding: 4,
-                    visibility: wgpu::ShaderStages::FRAGMENT,
-                    ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
-                    count: None,
-                },
+                layout_entry(3, wgpu::ShaderStages::FRAGMENT, texture_2d()),
+                layout_entry(4, wgpu::ShaderStages::FRAGMENT, filtering_sampler()),
             ],
         });
         let depth_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
@@ -611,7 +571,7 @@ impl ParticleRenderer {
         let group = gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("soft particle depth bind group"),
             layout,
-            entries: &entries(&[(0, wgpu::BindingResource::TextureView(depth))]),
+            entries: &bind_entries(&[(0, wgpu::BindingResource::TextureView(depth))]),
         });
         SoftDepth {
             group,
@@ -738,7 +698,7 @@ impl GpuParticles {
         let sim_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some(&format!("particles {label}: simulation bind group")),
             layout: &renderer.sim_layout,
-            entries: &entries(&[
+            entries: &bind_entries(&[
                 (0, particles.as_entire_binding()),
                 (1, sim_uniform.as_entire_binding()),
                 (2, step_binding),
@@ -773,7 +733,7 @@ impl GpuParticles {
             let group = device.create_bind_group(&wgpu::BindGroupDescriptor {
                 label: Some(&format!("particles {label}: sort bind group")),
                 layout: &renderer.sort_layout,
-                entries: &entries(&[
+                entries: &bind_entries(&[
                     (0, particles.as_entire_binding()),
                     (1, keys.as_entire_binding()),
                     (2, order.as_entire_binding()),
@@ -808,7 +768,7 @@ impl GpuParticles {
         let draw_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some(&format!("particles {label}: draw bind group")),
             layout: &renderer.draw_layout,
-            entries: &entries(&[
+            entries: &bind_entries(&[
                 (0, particles.as_entire_binding()),
                 (1, order_binding),
                 (2, look_buffer.as_entire_binding()),
