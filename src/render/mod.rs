@@ -312,6 +312,14 @@ impl GpuScene {
         crate::gpu::readback_texture(gpu, &i.target.texture, i.target.width, i.target.height)
     }
 
+    /// Whether a visible particle system fades near the scene (the main view then samples
+    /// its depth in the Blended pass).
+    fn has_soft_particles(&self) -> bool {
+        self.particles
+            .iter()
+            .any(|p| p.system.visible && p.system.soft > 0.0)
+    }
+
     /// The particle systems on the GPU, in `SceneData::particles` order.
     pub fn particles(&self) -> &[GpuParticles] {
         &self.particles
@@ -387,6 +395,17 @@ fn detail_inputs<'a>(
                 .map(|t| (t.image.width, t.image.height))
         }),
     }
+}
+
+/// Which passes a set of pipelines is prepared for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum PassKind {
+    /// The frame's own view (debug views and soft particles apply).
+    Main,
+    /// Probe faces and mirror views (reflected winding, clip plane).
+    Mirrored,
+    /// Impostor captures.
+    Capture,
 }
 
 /// How one pass draws the scene.
@@ -879,22 +898,16 @@ impl Renderer {
         let light_count = light_features(&lights);
         self.prepare_pipelines(
             scene,
-            target.format,
-            target.sample_count,
-            false,
+            (target.format, target.sample_count),
+            PassKind::Main,
             light_count,
         );
-        if self.debug_view.surface_code() != 0 {
-            let debug = self.debug_view.surface_code() << features::DEBUG_SHIFT;
-            self.prepare_debug_pipelines(
-                scene,
-                target.format,
-                target.sample_count,
-                light_count,
-                debug,
-            );
-        }
-        self.prepare_pipelines(scene, crate::gpu::COLOR_FORMAT, 1, true, light_count);
+        self.prepare_pipelines(
+            scene,
+            (crate::gpu::COLOR_FORMAT, 1),
+            PassKind::Mirrored,
+            light_count,
+        );
 
         // Probes: which faces are due, and their cameras.
         let mut probe_jobs = Vec::new();
@@ -993,7 +1006,12 @@ impl Renderer {
             impostor_jobs.push(k);
         }
         if !impostor_jobs.is_empty() {
-            self.prepare_pipelines(scene, crate::gpu::COLOR_FORMAT, 1, false, light_count);
+            self.prepare_pipelines(
+                scene,
+                (crate::gpu::COLOR_FORMAT, 1),
+                PassKind::Capture,
+                light_count,
+            );
         }
         let flare_visible = scene.flare.as_ref().is_some_and(|f| {
             let view_proj = projection * camera.view();
@@ -1100,8 +1118,8 @@ impl Renderer {
             debug_bases: self.debug_view == DebugView::BillboardBases,
         };
         let flare = flare_visible.then_some(scene.flare.as_ref()).flatten();
+        let forward = (camera.target - camera.position).normalize_or(glam::Vec3::NEG_Z);
         for p in scene.particles.iter().filter(|p| p.system.visible) {
-            let forward = (camera.target - camera.position).normalize_or(glam::Vec3::NEG_Z);
             p.record_sort(
                 &gpu,
                 &self.particles,
@@ -1113,10 +1131,7 @@ impl Renderer {
         // The main view is one pass, cut where a stage reads the depth written before it:
         // before Blended when soft particles sample it (that pass holds depth read-only), and
         // before LensFlare when a visible flare's visibility samples it.
-        let soft = scene
-            .particles
-            .iter()
-            .any(|p| p.system.visible && p.system.soft > 0.0);
+        let soft = scene.has_soft_particles();
         let stage_at = |stage| FRAME_ORDER.iter().position(|s| *s == stage);
         let mut cuts = Vec::new();
         cuts.extend(stage_at(FrameStage::Blended).filter(|_| soft));
@@ -1196,11 +1211,17 @@ impl Renderer {
     fn prepare_pipelines(
         &mut self,
         scene: &GpuScene,
-        format: wgpu::TextureFormat,
-        sample_count: u32,
-        mirrored: bool,
+        (format, sample_count): (wgpu::TextureFormat, u32),
+        kind: PassKind,
         lights: u32,
     ) {
+        let mirrored = kind == PassKind::Mirrored;
+        // Debug views and soft particles belong to the main view only.
+        let debug = if kind == PassKind::Main {
+            self.debug_view
+        } else {
+            DebugView::None
+        };
         let mut sets: Vec<(u32, bool)> = scene
             .materials
             .iter()
@@ -1217,12 +1238,12 @@ impl Renderer {
                     cull: CullMode::Back,
                     mirrored,
                     blended,
-                    features: pass_features(material, lights, clip),
+                    features: pass_features(material, lights, clip)
+                        | debug.surface_code() << features::DEBUG_SHIFT,
                 });
             }
         }
         self.skybox.prepare(&self.gpu.device, format, sample_count);
-        let bases = !mirrored && self.debug_view == DebugView::BillboardBases;
         let groups: Vec<&GpuBillboards> = scene
             .billboard_groups
             .iter()
@@ -1233,44 +1254,16 @@ impl Renderer {
             (format, sample_count),
             &groups,
             !scene.sprites.is_empty(),
-            bases,
+            debug == DebugView::BillboardBases,
         );
         self.flares.prepare(&self.gpu.device, format, sample_count);
-        let soft = !mirrored && scene.particles.iter().any(|p| p.system.soft > 0.0);
-        let cells = !mirrored && self.debug_view == DebugView::ParticleCells;
         self.particles.prepare(
             &self.gpu.device,
             (format, sample_count),
             &scene.particles,
-            soft,
-            cells,
+            kind == PassKind::Main && scene.has_soft_particles(),
+            debug == DebugView::ParticleCells,
         );
-    }
-
-    /// The main view's pipeline variants with a debug view's bits.
-    fn prepare_debug_pipelines(
-        &mut self,
-        scene: &GpuScene,
-        format: wgpu::TextureFormat,
-        sample_count: u32,
-        lights: u32,
-        debug: u32,
-    ) {
-        let sets: Vec<(u32, bool)> = scene
-            .materials
-            .iter()
-            .map(|m| (m.features, m.blended))
-            .collect();
-        for (material, blended) in sets {
-            self.pipeline(SurfacePipelineKey {
-                format,
-                sample_count,
-                cull: CullMode::Back,
-                mirrored: false,
-                blended,
-                features: pass_features(material, lights, false) | debug,
-            });
-        }
     }
 
     /// Draws one stage of the frame into `pass`.

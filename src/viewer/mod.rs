@@ -429,11 +429,9 @@ impl Viewer {
         if drag == egui::Vec2::ZERO && scroll == 0.0 {
             return;
         }
-        let base = self.shown.base.camera_at(self.time());
-        let cam = self
-            .user_camera
-            .get_or_insert_with(|| ViewCamera::from(base));
-        match self.camera_mode {
+        let mode = self.camera_mode;
+        let cam = self.user_camera_mut();
+        match mode {
             CameraMode::Orbit => {
                 cam.orbit(drag.x, drag.y);
                 cam.zoom(scroll / 50.0);
@@ -452,10 +450,14 @@ impl Viewer {
         if forward == 0.0 && right == 0.0 {
             return;
         }
+        self.user_camera_mut().fly(forward, right, dt);
+    }
+
+    /// The user's camera, taken over from the scene's camera at this time on first use.
+    fn user_camera_mut(&mut self) -> &mut ViewCamera {
         let base = self.shown.base.camera_at(self.time());
         self.user_camera
             .get_or_insert_with(|| ViewCamera::from(base))
-            .fly(forward, right, dt);
     }
 
     fn redraw(&mut self, event_loop: &ActiveEventLoop) -> Result<()> {

@@ -632,6 +632,8 @@ pub struct GpuParticles {
     sim_group: wgpu::BindGroup,
     draw_group: wgpu::BindGroup,
     sort: Option<SortBuffers>,
+    /// The update specialised for this system's forces.
+    update: wgpu::ComputePipeline,
     step: u64,
 }
 
@@ -647,7 +649,7 @@ impl GpuParticles {
             .validate()
             .map_err(|e| Error::InvalidArgument(format!("particles {:?}: {e}", system.name)))?;
         let device = &gpu.device;
-        renderer.update_pipeline(device, system);
+        let update = renderer.update_pipeline(device, system);
         let label = &system.name;
         let n = system.capacity as u64;
         let buffer = |what: &str, size: u64, usage: wgpu::BufferUsages| {
@@ -783,6 +785,7 @@ impl GpuParticles {
             sim_group,
             draw_group,
             sort,
+            update,
             step: 0,
         })
     }
@@ -795,7 +798,7 @@ impl GpuParticles {
     /// Runs the simulation to `target` steps: from where it is, or from the start when
     /// `target` is behind (the result depends only on the seed and the step).
     pub fn advance_to(&mut self, gpu: &GpuContext, renderer: &ParticleRenderer, target: u64) {
-        let update = &renderer.update_pipeline(&gpu.device, &self.system);
+        let update = &self.update;
         if target < self.step {
             let mut encoder = gpu
                 .device
