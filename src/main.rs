@@ -128,7 +128,8 @@ struct RenderArgs {
     #[arg(long)]
     no_msaa: bool,
     /// Show a technique's math instead of the shaded scene: world-normals, tangent-normals,
-    /// cube-face, sphere-map-uv, splat-weights, particle-cells or billboard-bases.
+    /// cube-face, sphere-map-uv, splat-weights, particle-cells, billboard-bases or
+    /// impostor-cells.
     #[arg(long, value_parser = parse_debug_view)]
     debug_view: Option<mappa::render::DebugView>,
     /// Accept asset paths outside the scene file's folder.
@@ -146,6 +147,7 @@ fn parse_debug_view(s: &str) -> std::result::Result<mappa::render::DebugView, St
         ("splat-weights", DebugView::SplatWeights),
         ("particle-cells", DebugView::ParticleCells),
         ("billboard-bases", DebugView::BillboardBases),
+        ("impostor-cells", DebugView::ImpostorCells),
     ];
     names
         .iter()
@@ -385,7 +387,7 @@ const TECHNIQUES: &[(&str, &str, &str)] = &[
     (
         "8",
         "impostors",
-        "captures, re-capture policy, real meshes near the eye (scene: forest; no atlas yet)",
+        "captures, re-capture policy, octahedral atlas, real meshes near the eye (scenes: forest, impostor-atlas)",
     ),
     ("9", "lens flares", "implemented (scene: lens-flare)"),
     (

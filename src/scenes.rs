@@ -94,6 +94,12 @@ pub const BUILTIN_SCENES: &[BuiltinScene] = &[
         assets: &[],
     },
     BuiltinScene {
+        name: "impostor-atlas",
+        techniques: "impostors from an octahedral atlas vs one capture (SPEC 8)",
+        toml: include_str!("../scenes/impostor-atlas.toml"),
+        assets: &[],
+    },
+    BuiltinScene {
         name: "lens-flare",
         techniques: "lens flare with depth-tested visibility (SPEC 9)",
         toml: include_str!("../scenes/lens-flare.toml"),

@@ -613,6 +613,24 @@ fn impostors_name_an_existing_object() {
 }
 
 #[test]
+fn bad_impostor_atlases_are_clear_errors() {
+    let object = "[[objects]]\nname = \"tree\"\nmesh = { kind = \"cube\" }\n";
+    let group = "[[impostors]]\nobject = \"tree\"\npositions = [[0.0, 0.0, 0.0]]\n";
+    assert_render_fails(
+        &format!("{BASE}{object}{group}atlas = 1\n"),
+        &["scene.toml:6:1", "impostors[0]", "atlas", "2..=16", "got 1"],
+    );
+    assert_render_fails(
+        &format!("{BASE}{object}{group}atlas = 16\nresolution = 1024\n"),
+        &["impostors[0]", "16384-texel atlas", "8192", "resolution to 512"],
+    );
+    assert_render_fails(
+        &format!("{BASE}{object}{group}atlas = 4\natlas_layout = \"cube\"\n"),
+        &["scene.toml", "atlas_layout", "hemisphere", "sphere"],
+    );
+}
+
+#[test]
 fn bad_particle_systems_are_clear_errors() {
     let emitter = "[[particles.emitters]]\nrate = 100.0\nlifetime = [1.0, 2.0]\n";
     assert_render_fails(

@@ -1,5 +1,6 @@
 //! Impostors on the GPU (SPEC §8): close to the real object from the capture direction,
-//! worse as the view turns away, repaired by a re-capture; one capture for all instances.
+//! worse as the view turns away, repaired by a re-capture; one capture for all instances;
+//! an octahedral atlas that needs no re-capture, each instance showing its own cell.
 
 mod common;
 
@@ -8,9 +9,10 @@ use glam::{Vec3, Vec4};
 use mappa::assets::Mesh;
 use mappa::gpu::RgbaImage;
 use mappa::math::{Camera, Light, Projection};
+use mappa::render::DebugView;
 use mappa::render::Renderer;
 use mappa::scene::{MaterialData, SceneData};
-use mappa::techniques::impostor::{ImpostorGroup, ImpostorSettings};
+use mappa::techniques::impostor::{AtlasLayout, ImpostorAtlas, ImpostorGroup, ImpostorSettings};
 
 const W: u32 = 128;
 const H: u32 = 128;
@@ -59,9 +61,17 @@ fn impostor_scene(cam: Camera, max_angle: f32, instances: Vec<Vec3>) -> SceneDat
             max_angle_deg: max_angle,
             max_distance_ratio: 10.0,
             resolution: 256,
+            atlas: None,
         },
         near_distance: 0.0,
     }];
+    data
+}
+
+fn atlas_scene(cam: Camera, atlas: ImpostorAtlas, instances: Vec<Vec3>) -> SceneData {
+    let mut data = impostor_scene(cam, 10.0, instances);
+    data.impostors[0].settings.atlas = Some(atlas);
+    data.impostors[0].settings.resolution = 128;
     data
 }
 
@@ -216,4 +226,153 @@ fn instances_near_the_eye_are_drawn_as_the_real_mesh() {
         half(&img, true),
         "the far one is an impostor"
     );
+}
+
+#[test]
+fn an_octahedral_atlas_shows_every_side_without_recapturing() {
+    let gpu = gpu();
+    let mut renderer = Renderer::new(&gpu).unwrap();
+    let angles = [0.0, 25.0, 60.0, 130.0, 215.0, 300.0];
+    let reference: Vec<RgbaImage> = angles
+        .iter()
+        .map(|&a| {
+            let mut s = renderer.prepare(model_scene(camera_at(a))).unwrap();
+            renderer.render_image(&mut s, 0.0, W, H, true).unwrap()
+        })
+        .collect();
+    // The single capture from 0°, never re-captured, for comparison.
+    let mut frozen = renderer
+        .prepare(impostor_scene(
+            camera_at(0.0),
+            180.0,
+            vec![Vec3::new(0.0, 0.5, 0.0)],
+        ))
+        .unwrap();
+    let atlas = ImpostorAtlas {
+        cells: 12,
+        layout: AtlasLayout::Hemisphere,
+    };
+    let mut with_atlas = renderer
+        .prepare(atlas_scene(
+            camera_at(0.0),
+            atlas,
+            vec![Vec3::new(0.0, 0.5, 0.0)],
+        ))
+        .unwrap();
+    let (mut single, mut atlas_errors) = (Vec::new(), Vec::new());
+    for (k, &angle) in angles.iter().enumerate() {
+        frozen.data.camera = camera_at(angle);
+        with_atlas.data.camera = camera_at(angle);
+        single.push(flip_mean(&reference[k], &draw(&mut renderer, &mut frozen)).0);
+        atlas_errors.push(flip_mean(&reference[k], &draw(&mut renderer, &mut with_atlas)).0);
+    }
+    assert_eq!(
+        with_atlas.impostor_captures(0),
+        Some(1),
+        "one atlas capture"
+    );
+    for (k, e) in atlas_errors.iter().enumerate() {
+        assert!(
+            *e < 0.12,
+            "atlas from {}°: FLIP {e} (single capture {})",
+            angles[k],
+            single[k]
+        );
+    }
+    // Away from the single capture's direction the atlas is far closer to the object.
+    for k in 2..angles.len() {
+        assert!(
+            atlas_errors[k] < single[k] * 0.5,
+            "{}°: atlas {} vs single {}",
+            angles[k],
+            atlas_errors[k],
+            single[k]
+        );
+    }
+    // The atlas holds 144 views: a transparent background and the object in every cell.
+    let image = with_atlas.read_impostor(&gpu, 0).unwrap();
+    assert_eq!(image.dimensions(), (12 * 128, 12 * 128));
+    for cell in atlas.cells() {
+        let covered = (0..128 * 128)
+            .map(|k| image.get_pixel(cell.x * 128 + k % 128, cell.y * 128 + k / 128)[3])
+            .filter(|&a| a == 255)
+            .count();
+        assert!(covered > 500, "cell {cell} covers {covered} texels");
+        assert_eq!(
+            image.get_pixel(cell.x * 128, cell.y * 128)[3],
+            0,
+            "cell {cell}"
+        );
+    }
+}
+
+#[test]
+fn each_impostor_shows_the_atlas_cell_of_its_own_direction() {
+    let gpu = gpu();
+    let mut renderer = Renderer::new(&gpu).unwrap();
+    renderer.set_debug_view(DebugView::ImpostorCells);
+    let (w, h) = (256u32, 256u32);
+    for layout in [AtlasLayout::Hemisphere, AtlasLayout::Sphere] {
+        let atlas = ImpostorAtlas { cells: 8, layout };
+        // A wide camera over a grid of spheres (a sphere covers its centre from every side);
+        // the eye is inside the grid's height range, so some are seen from below.
+        let cam = Camera {
+            position: Vec3::new(0.5, 2.0, 9.0),
+            target: Vec3::new(0.0, 0.0, 0.0),
+            up: Vec3::Y,
+            projection: Projection::Perspective { fov_y_deg: 100.0 },
+            near: 0.1,
+            far: 60.0,
+        };
+        let instances: Vec<Vec3> = (0..49)
+            .map(|k| {
+                let (i, j) = ((k % 7) as f32, (k / 7) as f32);
+                Vec3::new(i * 2.6 - 7.8, j * 1.2 - 1.6, -(i + j) * 0.7)
+            })
+            .collect();
+        let mut data = atlas_scene(cam, atlas, instances.clone());
+        data.objects[0].mesh = data.meshes.len();
+        data.meshes.push(Mesh::uv_sphere(0.45, 24, 12));
+        data.objects[0].rotation = glam::Quat::IDENTITY;
+        let mut scene = renderer.prepare(data).unwrap();
+        let img = renderer.render_image(&mut scene, 0.0, w, h, false).unwrap();
+        gpu.check_validation().expect("no validation errors");
+        let view_proj = cam.view_projection(w as f32 / h as f32);
+        let (mut checked, mut cells) = (0, std::collections::HashSet::new());
+        for centre in instances {
+            let ndc = view_proj.project_point3(centre);
+            if ndc.x.abs() > 0.95 || ndc.y.abs() > 0.95 || ndc.z > 1.0 {
+                continue;
+            }
+            let to_eye = (cam.position - centre).normalize();
+            // Skip directions within a hair of a cell border (CPU and GPU round alike
+            // only away from it).
+            let uv = mappa::techniques::impostor::octahedral_encode(to_eye, layout) * 8.0;
+            let on_border =
+                |x: f32| (x - x.round()).abs() < 1e-3 && (1.0..8.0).contains(&x.round());
+            if on_border(uv.x) || on_border(uv.y) {
+                continue;
+            }
+            let cell = atlas.cell_of(to_eye);
+            let px = ((ndc.x * 0.5 + 0.5) * w as f32) as u32;
+            let py = ((0.5 - ndc.y * 0.5) * h as f32) as u32;
+            let p = img.get_pixel(px, py);
+            let shown = [
+                (common::lin(p[0]) * 8.0 - 0.5).round() as u32,
+                (common::lin(p[1]) * 8.0 - 0.5).round() as u32,
+            ];
+            assert!(
+                common::lin(p[2]) > 0.9,
+                "{layout:?} {centre}: not an impostor pixel {p:?}"
+            );
+            assert_eq!(shown, [cell.x, cell.y], "{layout:?} instance at {centre}");
+            checked += 1;
+            cells.insert(cell);
+        }
+        assert!(
+            checked >= 30 && cells.len() >= 6,
+            "{layout:?}: {checked} instances, {} cells",
+            cells.len()
+        );
+    }
 }

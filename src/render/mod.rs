@@ -22,8 +22,8 @@ use crate::assets::{ColorSpace, Image, Mesh, Vertex};
 use crate::error::{Error, Result};
 use crate::gpu::{GpuContext, GpuTexture, OffscreenTarget, RgbaImage, SamplerOptions};
 use crate::scene::{EnvMapping, MaterialData, MirrorSettings, SceneData};
+use crate::techniques::billboard::{BillboardDebug, BillboardRenderer, GpuBillboards, GpuSprite};
 use crate::techniques::billboard::{BillboardGroup, BillboardMode};
-use crate::techniques::billboard::{BillboardRenderer, GpuBillboards, GpuSprite};
 use crate::techniques::dynamic_cube::{DynamicCube, ProbeState, face_projection, face_view};
 use crate::techniques::environment::{CubeFace, CubeImage, GpuCubeTexture};
 use crate::techniques::impostor::{ImpostorState, bounding_sphere, capture_camera, split_near_far};
@@ -195,8 +195,10 @@ pub struct GpuScene {
 struct Impostor {
     object: usize,
     settings: crate::techniques::impostor::ImpostorSettings,
+    /// The capture (one view, or an atlas of `cells²` views).
     target: MirrorTarget,
-    view: SceneView,
+    /// One frame uniform per captured view (atlas cells row by row).
+    views: Vec<SceneView>,
     /// Bounding-sphere centre relative to the model's position, and radius.
     offset: glam::Vec3,
     radius: f32,
@@ -434,8 +436,8 @@ struct DrawSpec<'a> {
     debug: u32,
     /// The particle-cells debug view (main view only).
     debug_cells: bool,
-    /// The billboard-bases debug view (main view only).
-    debug_bases: bool,
+    /// The billboard debug view (main view only).
+    billboard_debug: BillboardDebug,
 }
 
 impl Renderer {
@@ -645,8 +647,12 @@ impl Renderer {
             let (centre, radius) = bounding_sphere(&data.meshes[o.mesh], o.model_matrix(0.0));
             let offset = centre - o.position;
             let label = format!("impostor {k} ({})", o.name);
-            let size = g.settings.resolution.clamp(8, gpu.max_texture_side());
-            let target = MirrorTarget::new(gpu, size, size, &label);
+            let cells = g.settings.atlas.map_or(1, |a| a.cells.max(1));
+            let cell = g
+                .settings
+                .resolution
+                .clamp(8, (gpu.max_texture_side() / cells).max(8));
+            let target = MirrorTarget::new(gpu, cell * cells, cell * cells, &label);
             let quads = BillboardGroup {
                 texture: 0,
                 mode: BillboardMode::Viewpoint,
@@ -659,17 +665,18 @@ impl Renderer {
                 tint: glam::Vec4::ONE,
                 centres: g.centres.iter().map(|c| *c + offset).collect(),
             };
-            impostor_billboards.push(self.billboards.group(
-                gpu,
-                &quads,
-                (&target.view, &target.sampler),
-                &label,
-            ));
+            impostor_billboards.push(
+                self.billboards
+                    .group(gpu, &quads, (&target.view, &target.sampler), &label)
+                    .with_atlas(g.settings.atlas),
+            );
             let n = g.centres.len().max(1) as f32;
             impostors.push(Impostor {
                 object: g.object,
                 settings: g.settings,
-                view: SceneView::new(gpu, &self.layouts.frame, &label),
+                views: (0..cells * cells)
+                    .map(|c| SceneView::new(gpu, &self.layouts.frame, &format!("{label} view {c}")))
+                    .collect(),
                 target,
                 offset,
                 radius,
@@ -990,19 +997,25 @@ impl Renderer {
             imp.state.captures += 1;
             let model = &scene.data.objects[imp.object];
             let sphere_centre = model.position + imp.offset;
-            let cam = capture_camera(sphere_centre, imp.radius, dir);
-            // Shade for the real viewing distance (specular and reflections depend on it);
-            // the capture camera itself sits just outside the bounding sphere.
-            let shading_eye = sphere_centre + dir * distance;
-            let u = FrameUniform::from_matrices(
-                shading_eye,
-                cam.view(),
-                cam.projection_matrix(1.0),
-                ambient,
-                &lights,
-            );
-            gpu.queue
-                .write_buffer(&imp.view.buffer, 0, bytemuck::bytes_of(&u));
+            let directions: Vec<glam::Vec3> = match imp.settings.atlas {
+                Some(atlas) => atlas.cells().map(|c| atlas.cell_direction(c)).collect(),
+                None => vec![dir],
+            };
+            for (view, dir) in imp.views.iter().zip(directions) {
+                let cam = capture_camera(sphere_centre, imp.radius, dir);
+                // Shade for the real viewing distance (specular and reflections depend on
+                // it); the capture camera itself sits just outside the bounding sphere.
+                let shading_eye = sphere_centre + dir * distance;
+                let u = FrameUniform::from_matrices(
+                    shading_eye,
+                    cam.view(),
+                    cam.projection_matrix(1.0),
+                    ambient,
+                    &lights,
+                );
+                gpu.queue
+                    .write_buffer(&view.buffer, 0, bytemuck::bytes_of(&u));
+            }
             impostor_jobs.push(k);
         }
         if !impostor_jobs.is_empty() {
@@ -1038,7 +1051,7 @@ impl Renderer {
             soft_depth: None,
             debug: 0,
             debug_cells: false,
-            debug_bases: false,
+            billboard_debug: BillboardDebug::Off,
         };
         for (pi, face) in probe_jobs {
             let p = &scene.probes[pi];
@@ -1073,22 +1086,6 @@ impl Renderer {
         }
         for k in impostor_jobs {
             let imp = &scene.impostors[k];
-            let spec = DrawSpec {
-                frame_group: &imp.view.group,
-                format: crate::gpu::COLOR_FORMAT,
-                sample_count: 1,
-                cull: CullMode::Back,
-                mirrored: false,
-                exclude: None,
-                clip: false,
-                lights: light_count,
-                capture: true,
-                only: Some(imp.object),
-                soft_depth: None,
-                debug: 0,
-                debug_cells: false,
-                debug_bases: false,
-            };
             let mut pass = begin_pass(
                 &mut encoder,
                 "impostor capture pass",
@@ -1097,8 +1094,31 @@ impl Renderer {
                 Some(glam::Vec4::ZERO),
                 DepthAccess::Discard,
             );
-            for stage in [FrameStage::Opaque, FrameStage::Blended] {
-                self.draw_stage(&mut pass, scene, stage, &spec);
+            // Atlas cells are square viewports of the one target, row by row like `views`.
+            let cells = imp.settings.atlas.map_or(1, |a| a.cells.max(1));
+            let side = (imp.target.width / cells) as f32;
+            for (c, view) in imp.views.iter().enumerate() {
+                let (col, row) = ((c as u32 % cells) as f32, (c as u32 / cells) as f32);
+                pass.set_viewport(col * side, row * side, side, side, 0.0, 1.0);
+                let spec = DrawSpec {
+                    frame_group: &view.group,
+                    format: crate::gpu::COLOR_FORMAT,
+                    sample_count: 1,
+                    cull: CullMode::Back,
+                    mirrored: false,
+                    exclude: None,
+                    clip: false,
+                    lights: light_count,
+                    capture: true,
+                    only: Some(imp.object),
+                    soft_depth: None,
+                    debug: 0,
+                    debug_cells: false,
+                    billboard_debug: BillboardDebug::Off,
+                };
+                for stage in [FrameStage::Opaque, FrameStage::Blended] {
+                    self.draw_stage(&mut pass, scene, stage, &spec);
+                }
             }
         }
         let spec = DrawSpec {
@@ -1115,7 +1135,7 @@ impl Renderer {
             soft_depth: None,
             debug: self.debug_view.surface_code() << features::DEBUG_SHIFT,
             debug_cells: self.debug_view == DebugView::ParticleCells,
-            debug_bases: self.debug_view == DebugView::BillboardBases,
+            billboard_debug: self.debug_view.billboard_debug(),
         };
         let flare = flare_visible.then_some(scene.flare.as_ref()).flatten();
         let forward = (camera.target - camera.position).normalize_or(glam::Vec3::NEG_Z);
@@ -1254,7 +1274,7 @@ impl Renderer {
             (format, sample_count),
             &groups,
             !scene.sprites.is_empty(),
-            debug == DebugView::BillboardBases,
+            debug.billboard_debug(),
         );
         self.flares.prepare(&self.gpu.device, format, sample_count);
         self.particles.prepare(
@@ -1291,7 +1311,7 @@ impl Renderer {
                     spec.frame_group,
                     &scene.billboard_groups,
                     blended,
-                    spec.debug_bases,
+                    spec.billboard_debug,
                 );
                 if spec.only.is_none() {
                     self.billboards.draw_groups(
@@ -1300,7 +1320,7 @@ impl Renderer {
                         spec.frame_group,
                         &scene.impostor_billboards,
                         blended,
-                        spec.debug_bases,
+                        spec.billboard_debug,
                     );
                 }
                 if blended && spec.only.is_none() {

@@ -69,11 +69,14 @@ pub enum DebugView {
     ParticleCells,
     /// Billboards showing their basis: `right` on the left half, `up` on the right.
     BillboardBases,
+    /// Impostors of an octahedral atlas coloured by the cell each one shows:
+    /// `((column + 0.5) / cells, (row + 0.5) / cells, 1)`.
+    ImpostorCells,
 }
 
 impl DebugView {
     /// Every view, in menu order.
-    pub const ALL: [DebugView; 8] = [
+    pub const ALL: [DebugView; 9] = [
         DebugView::None,
         DebugView::WorldNormals,
         DebugView::TangentNormals,
@@ -82,18 +85,25 @@ impl DebugView {
         DebugView::SplatWeights,
         DebugView::ParticleCells,
         DebugView::BillboardBases,
+        DebugView::ImpostorCells,
     ];
 
-    /// Its code in the surface shader (`FEATURES >> DEBUG_SHIFT`).
-    pub fn code(self) -> u32 {
-        self as u32
-    }
-
-    /// The code when surfaces show it (particle and billboard views leave them shaded).
+    /// The code when surfaces show it (`FEATURES >> DEBUG_SHIFT`, 3 bits); particle,
+    /// billboard and impostor views leave surfaces shaded (0).
     pub fn surface_code(self) -> u32 {
         match self {
-            DebugView::ParticleCells | DebugView::BillboardBases => 0,
-            v => v.code(),
+            DebugView::ParticleCells | DebugView::BillboardBases | DebugView::ImpostorCells => 0,
+            v => v as u32,
+        }
+    }
+
+    /// What billboards and impostors show under this view.
+    pub fn billboard_debug(self) -> crate::techniques::billboard::BillboardDebug {
+        use crate::techniques::billboard::BillboardDebug;
+        match self {
+            DebugView::BillboardBases => BillboardDebug::Bases,
+            DebugView::ImpostorCells => BillboardDebug::AtlasCells,
+            _ => BillboardDebug::Off,
         }
     }
 }

@@ -20,6 +20,8 @@ pub const LIT_WGSL: &str = include_str!("lit.wgsl");
 pub const SKYBOX_WGSL: &str = include_str!("../techniques/skybox/skybox.wgsl");
 /// Billboard orientation (shared by billboards and particles).
 pub const BILLBOARD_BASIS_WGSL: &str = include_str!("../techniques/billboard/billboard_basis.wgsl");
+/// Octahedral direction map (impostor atlases).
+pub const OCTAHEDRAL_WGSL: &str = include_str!("../techniques/impostor/octahedral.wgsl");
 /// Billboards and sprites.
 pub const BILLBOARD_WGSL: &str = include_str!("../techniques/billboard/billboard.wgsl");
 /// The particle struct shared by the particle programs.
@@ -54,9 +56,16 @@ pub fn skybox_source() -> String {
     [FRAME_WGSL, SKYBOX_WGSL].join("\n")
 }
 
-/// The billboard and sprite shader: frame + billboard basis + billboard.
+/// The billboard, impostor and sprite shader: frame + billboard basis + octahedral map +
+/// billboard.
 pub fn billboard_source() -> String {
-    [FRAME_WGSL, BILLBOARD_BASIS_WGSL, BILLBOARD_WGSL].join("\n")
+    [
+        FRAME_WGSL,
+        BILLBOARD_BASIS_WGSL,
+        OCTAHEDRAL_WGSL,
+        BILLBOARD_WGSL,
+    ]
+    .join("\n")
 }
 
 /// The particle simulation: particle struct + simulation kernels.

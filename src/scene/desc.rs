@@ -321,9 +321,15 @@ pub struct ImpostorDesc {
     /// Distance ratio that triggers a new capture.
     #[serde(default = "default_distance_ratio")]
     pub max_distance_ratio: f32,
-    /// Capture side in texels.
+    /// Capture side in texels (of each atlas cell).
     #[serde(default = "default_impostor_resolution")]
     pub resolution: u32,
+    /// Cells per side of an octahedral atlas captured once (0 = one view, re-captured).
+    #[serde(default)]
+    pub atlas: u32,
+    /// Directions the atlas covers: `hemisphere` (from above, the default) or `sphere`.
+    #[serde(default)]
+    pub atlas_layout: crate::techniques::impostor::AtlasLayout,
     /// Instances nearer than this to the eye are drawn as the real mesh (0 = never).
     #[serde(default)]
     pub near_distance: f32,

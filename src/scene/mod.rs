@@ -22,7 +22,7 @@ use crate::techniques::dynamic_cube::ProbeSettings;
 use crate::techniques::environment::{
     CubeImage, CubeSource, ProceduralSky, SphereLayout, sphere_map_from_cube,
 };
-use crate::techniques::impostor::{ImpostorGroup, ImpostorSettings};
+use crate::techniques::impostor::{ImpostorAtlas, ImpostorGroup, ImpostorSettings};
 use crate::techniques::lens_flare::{FlareElement, LensFlare, default_elements};
 use crate::techniques::mirror::ReusePolicy;
 use crate::techniques::particles::ParticleSystem;
@@ -714,6 +714,9 @@ fn build(file: SceneFile, loc: &Locator, root: &AssetRoot) -> Result<SceneData> 
     })
 }
 
+/// The largest side (texels) of an impostor atlas a scene may ask for.
+const MAX_ATLAS_SIDE: u32 = 8192;
+
 fn build_impostors(
     g: &Spanned<desc::ImpostorDesc>,
     i: usize,
@@ -754,6 +757,27 @@ fn build_impostors(
             d.resolution
         )));
     }
+    let atlas = match d.atlas {
+        0 => None,
+        cells @ 2..=16 if cells * d.resolution <= MAX_ATLAS_SIDE => Some(ImpostorAtlas {
+            cells,
+            layout: d.atlas_layout,
+        }),
+        cells @ 2..=16 => {
+            return Err(err(format!(
+                "atlas: {cells} cells of {res}² texels make a {side}-texel atlas, over the \
+                 {MAX_ATLAS_SIDE} allowed; lower resolution to {} or fewer",
+                MAX_ATLAS_SIDE / cells,
+                res = d.resolution,
+                side = cells * d.resolution,
+            )));
+        }
+        cells => {
+            return Err(err(format!(
+                "atlas: expected 0 (one view) or 2..=16 cells per side, got {cells}"
+            )));
+        }
+    };
     let place = Placement {
         positions: &d.positions,
         scatter: d.scatter.as_ref(),
@@ -768,6 +792,7 @@ fn build_impostors(
             max_angle_deg: d.max_angle,
             max_distance_ratio: d.max_distance_ratio,
             resolution: d.resolution,
+            atlas,
         },
         near_distance: d.near_distance,
     })

@@ -1,5 +1,6 @@
 // Billboards (SPEC §7) and sprites. CPU twin: `techniques::billboard::billboard_basis`.
-// Prepended by the renderer: render/frame.wgsl, billboard_basis.wgsl.
+// Prepended by the renderer: render/frame.wgsl, billboard_basis.wgsl,
+// impostor/octahedral.wgsl.
 
 // The orientation mode, a pipeline constant (`BillboardMode::shader_mode`) so the compiler
 // keeps one branch of `billboard_basis`.
@@ -29,11 +30,20 @@ struct BillboardOut {
 // crossed axial groups as lists of 6 vertices a quad.
 override QUAD_STRIP: bool = false;
 
-// One corner of an instance: its clip position, uv and the basis of its quad.
+// Impostor atlases (pipeline constants): cells per side (0 = one captured view) and whether
+// they cover the upper hemisphere or the whole sphere of directions. Each instance shows the
+// cell nearest to its own direction to the eye, on a quad facing that cell's direction with
+// the capture camera's basis (`impostor::capture_camera`: up = world y, or z looking along y).
+override ATLAS_CELLS: u32 = 0u;
+override ATLAS_HEMISPHERE: bool = true;
+
+// One corner of an instance: its clip position, uv, the basis of its quad and (atlases)
+// the cell it shows.
 struct BillboardCorner {
     clip: vec4f,
     uv: vec2f,
     basis: Basis,
+    cell: vec2u,
 };
 
 fn billboard_corner(v: u32, i: u32) -> BillboardCorner {
@@ -53,10 +63,23 @@ fn billboard_corner(v: u32, i: u32) -> BillboardCorner {
         }
         c = quad_corner(v);
     }
+    var uv = vec2f(c.x, 1.0 - c.y);
+    var cell = vec2u(0u);
+    if ATLAS_CELLS > 0u {
+        var to_eye = frame.camera_pos.xyz - centre;
+        if dot(to_eye, to_eye) < 1e-12 {
+            to_eye = -cam.forward;
+        }
+        let cells = f32(ATLAS_CELLS);
+        cell = octahedral_cell(normalize(to_eye), ATLAS_CELLS, ATLAS_HEMISPHERE);
+        let captured = octahedral_decode((vec2f(cell) + vec2f(0.5)) / cells, ATLAS_HEMISPHERE);
+        b = keep_normal(captured, vec3f(0.0, 1.0, 0.0), vec3f(0.0, 0.0, 1.0));
+        uv = (vec2f(cell) + uv) / cells;
+    }
     let local = (c - vec2f(0.5)) * params.size.xy;
     let lift = params.anchor.xy * params.size.xy;
     let world = centre + b.right * local.x + b.up * local.y + params.axis_mode.xyz * lift.y + b.right * lift.x;
-    return BillboardCorner(frame.view_proj * vec4f(world, 1.0), vec2f(c.x, 1.0 - c.y), b);
+    return BillboardCorner(frame.view_proj * vec4f(world, 1.0), uv, b, cell);
 }
 
 @vertex
@@ -97,6 +120,27 @@ fn vs_billboard_bases(@builtin(vertex_index) v: u32, @builtin(instance_index) i:
 fn fs_billboard_bases(in: BillboardBasisOut) -> @location(0) vec4f {
     let c = alpha_tested(in.uv);
     return vec4f(select(in.up, in.right, in.uv.x < 0.5) * 0.5 + vec3f(0.5), c.a);
+}
+
+// The "impostor cells" debug view: each impostor coloured by the atlas cell it shows,
+// ((column + 0.5) / cells, (row + 0.5) / cells, 1), inside the captured silhouette.
+struct ImpostorCellOut {
+    @builtin(position) clip: vec4f,
+    @location(0) uv: vec2f,
+    @location(1) @interpolate(flat) cell: vec2u,
+};
+
+@vertex
+fn vs_impostor_cells(@builtin(vertex_index) v: u32, @builtin(instance_index) i: u32) -> ImpostorCellOut {
+    let corner = billboard_corner(v, i);
+    return ImpostorCellOut(corner.clip, corner.uv, corner.cell);
+}
+
+@fragment
+fn fs_impostor_cells(in: ImpostorCellOut) -> @location(0) vec4f {
+    let c = alpha_tested(in.uv);
+    let cells = f32(max(ATLAS_CELLS, 1u));
+    return vec4f((vec2f(in.cell) + vec2f(0.5)) / cells, 1.0, c.a);
 }
 
 // Sprites: 2D quads in pixels, mapped 1:1 (top-left origin, y down).

@@ -11,6 +11,7 @@ use crate::gpu::layout::{
 };
 use crate::gpu::{DEPTH_FORMAT, GpuContext, GpuTexture};
 use crate::render::shaders;
+use crate::techniques::impostor::{AtlasLayout, ImpostorAtlas};
 
 /// Instanced billboards sharing one texture and one mode.
 #[derive(Debug, Clone, PartialEq)]
@@ -67,11 +68,46 @@ pub struct GpuBillboards {
     count: u32,
     quads: u32,
     mode: u32,
+    /// An impostor atlas the texture holds (each instance shows its nearest cell).
+    atlas: Option<ImpostorAtlas>,
     /// Alpha-blended (drawn in the Blended stage) or alpha-tested (Opaque stage).
     pub blend: bool,
 }
 
 impl GpuBillboards {
+    /// Makes the group show an octahedral impostor atlas: its texture holds
+    /// `atlas.cells²` views and each instance picks the one nearest to its direction to
+    /// the eye (on a quad facing that view's direction).
+    pub fn with_atlas(mut self, atlas: Option<ImpostorAtlas>) -> Self {
+        self.atlas = atlas;
+        self
+    }
+
+    /// The pipeline this group draws with under the debug view `debug`.
+    fn key(
+        &self,
+        (format, samples): (wgpu::TextureFormat, u32),
+        debug: BillboardDebug,
+    ) -> PipelineKey {
+        let kind = if self.blend {
+            PipelineKind::Blend(self.mode)
+        } else {
+            PipelineKind::AlphaTest(self.mode)
+        };
+        let debug = match (debug, self.atlas) {
+            (BillboardDebug::AtlasCells, None) => BillboardDebug::Off,
+            (d, _) => d,
+        };
+        PipelineKey {
+            format,
+            samples,
+            kind,
+            debug,
+            strip: self.quads == 1,
+            atlas: self.atlas,
+        }
+    }
+
     /// Replaces the instances with `centres` (at most as many as the group was made with;
     /// extra ones are dropped).
     pub fn set_centres(&mut self, gpu: &GpuContext, centres: &[Vec3]) {
@@ -101,9 +137,7 @@ pub struct BillboardRenderer {
     sprite_layout: wgpu::BindGroupLayout,
     billboard_pipeline_layout: wgpu::PipelineLayout,
     sprite_pipeline_layout: wgpu::PipelineLayout,
-    /// By target format, samples, kind, the billboard-bases debug view and whether the
-    /// quads are 4-vertex strips (single-quad groups) or 6-vertex lists (crossed groups).
-    pipelines: HashMap<(wgpu::TextureFormat, u32, PipelineKind, bool, bool), wgpu::RenderPipeline>,
+    pipelines: HashMap<PipelineKey, wgpu::RenderPipeline>,
 }
 
 /// What a billboard/sprite pipeline draws; billboards are specialised by mode.
@@ -112,6 +146,32 @@ enum PipelineKind {
     AlphaTest(u32),
     Blend(u32),
     Sprite,
+}
+
+/// The debug views billboards take part in.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub enum BillboardDebug {
+    /// Shaded normally.
+    #[default]
+    Off,
+    /// The basis as colours (`render::DebugView::BillboardBases`).
+    Bases,
+    /// Impostor atlas groups coloured by the cell each instance shows
+    /// (`render::DebugView::ImpostorCells`); other groups are shaded normally.
+    AtlasCells,
+}
+
+/// Everything a billboard/sprite pipeline is specialised by: the target, the kind, the
+/// debug view, whether the quads are 4-vertex strips (single-quad groups) or 6-vertex lists
+/// (crossed groups), and the impostor atlas shown.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+struct PipelineKey {
+    format: wgpu::TextureFormat,
+    samples: u32,
+    kind: PipelineKind,
+    debug: BillboardDebug,
+    strip: bool,
+    atlas: Option<ImpostorAtlas>,
 }
 
 fn texture_entries() -> [wgpu::BindGroupLayoutEntry; 2] {
@@ -165,63 +225,58 @@ impl BillboardRenderer {
         }
     }
 
-    /// Builds (once) the pipelines `groups` and the sprites need on a target; `debug`: the
-    /// billboard-bases view.
+    /// Builds (once) the pipelines `groups` and the sprites need on a target under the
+    /// debug view `debug`.
     pub fn prepare(
         &mut self,
         device: &wgpu::Device,
-        (format, samples): (wgpu::TextureFormat, u32),
+        target: (wgpu::TextureFormat, u32),
         groups: &[&GpuBillboards],
         sprites: bool,
-        debug: bool,
+        debug: BillboardDebug,
     ) {
-        let mut wanted: Vec<(PipelineKind, bool, bool)> = groups
-            .iter()
-            .map(|g| {
-                let kind = if g.blend {
-                    PipelineKind::Blend(g.mode)
-                } else {
-                    PipelineKind::AlphaTest(g.mode)
-                };
-                (kind, debug, g.quads == 1)
-            })
-            .collect();
+        let mut wanted: Vec<PipelineKey> = groups.iter().map(|g| g.key(target, debug)).collect();
         if sprites {
-            wanted.push((PipelineKind::Sprite, false, false));
+            wanted.push(Self::sprite_key(target));
         }
-        for (kind, debug, strip) in wanted {
-            if self
-                .pipelines
-                .contains_key(&(format, samples, kind, debug, strip))
-            {
-                continue;
+        for key in wanted {
+            if !self.pipelines.contains_key(&key) {
+                let pipeline = self.build(device, key);
+                self.pipelines.insert(key, pipeline);
             }
-            let pipeline = self.build(device, (format, samples), kind, debug, strip);
-            self.pipelines
-                .insert((format, samples, kind, debug, strip), pipeline);
         }
     }
 
-    fn build(
-        &self,
-        device: &wgpu::Device,
-        (format, samples): (wgpu::TextureFormat, u32),
-        kind: PipelineKind,
-        debug: bool,
-        strip: bool,
-    ) -> wgpu::RenderPipeline {
-        let (layout, vs, fs) = match (kind, debug) {
-            (PipelineKind::Sprite, _) => (&self.sprite_pipeline_layout, "vs_sprite", "fs_sprite"),
-            (_, false) => (
-                &self.billboard_pipeline_layout,
-                "vs_billboard",
-                "fs_billboard",
-            ),
-            (_, true) => (
-                &self.billboard_pipeline_layout,
-                "vs_billboard_bases",
-                "fs_billboard_bases",
-            ),
+    fn sprite_key((format, samples): (wgpu::TextureFormat, u32)) -> PipelineKey {
+        PipelineKey {
+            format,
+            samples,
+            kind: PipelineKind::Sprite,
+            debug: BillboardDebug::Off,
+            strip: false,
+            atlas: None,
+        }
+    }
+
+    fn build(&self, device: &wgpu::Device, key: PipelineKey) -> wgpu::RenderPipeline {
+        let PipelineKey {
+            format,
+            samples,
+            kind,
+            debug,
+            strip,
+            atlas,
+        } = key;
+        let (vs, fs) = match (kind, debug) {
+            (PipelineKind::Sprite, _) => ("vs_sprite", "fs_sprite"),
+            (_, BillboardDebug::Off) => ("vs_billboard", "fs_billboard"),
+            (_, BillboardDebug::Bases) => ("vs_billboard_bases", "fs_billboard_bases"),
+            (_, BillboardDebug::AtlasCells) => ("vs_impostor_cells", "fs_impostor_cells"),
+        };
+        let layout = if kind == PipelineKind::Sprite {
+            &self.sprite_pipeline_layout
+        } else {
+            &self.billboard_pipeline_layout
         };
         let (depth_write, depth_compare, mode) = match kind {
             PipelineKind::AlphaTest(m) => (true, wgpu::CompareFunction::Less, m),
@@ -230,9 +285,15 @@ impl BillboardRenderer {
         };
         let blend = (!matches!(kind, PipelineKind::AlphaTest(_)))
             .then_some(wgpu::BlendState::ALPHA_BLENDING);
+        let flag = |b: bool| if b { 1.0 } else { 0.0 };
         let constants = [
             ("BILLBOARD_MODE", mode as f64),
-            ("QUAD_STRIP", if strip { 1.0 } else { 0.0 }),
+            ("QUAD_STRIP", flag(strip)),
+            ("ATLAS_CELLS", atlas.map_or(0.0, |a| a.cells as f64)),
+            (
+                "ATLAS_HEMISPHERE",
+                flag(atlas.is_none_or(|a| a.layout == AtlasLayout::Hemisphere)),
+            ),
         ];
         let options = wgpu::PipelineCompilationOptions {
             constants: if kind == PipelineKind::Sprite {
@@ -244,7 +305,7 @@ impl BillboardRenderer {
         };
         device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
             label: Some(&format!(
-                "{kind:?} pipeline (strip {strip}, bases view {debug})"
+                "{kind:?} pipeline (strip {strip}, {debug:?} view, atlas {atlas:?})"
             )),
             layout: Some(layout),
             vertex: wgpu::VertexState {
@@ -351,6 +412,7 @@ impl BillboardRenderer {
             count: g.centres.len() as u32,
             quads,
             mode: g.mode.shader_mode(),
+            atlas: None,
             blend: g.blend,
         }
     }
@@ -398,8 +460,8 @@ impl BillboardRenderer {
         GpuSprite { group }
     }
 
-    /// Draws the groups whose `blend` matches (call [`BillboardRenderer::prepare`] first);
-    /// `debug`: the billboard-bases view.
+    /// Draws the groups whose `blend` matches (call [`BillboardRenderer::prepare`] first)
+    /// under the debug view `debug`.
     pub fn draw_groups(
         &self,
         pass: &mut wgpu::RenderPass<'_>,
@@ -407,27 +469,21 @@ impl BillboardRenderer {
         frame_group: &wgpu::BindGroup,
         groups: &[GpuBillboards],
         blend: bool,
-        debug: bool,
+        debug: BillboardDebug,
     ) {
         let mut bound = None;
         for g in groups.iter().filter(|g| g.blend == blend && g.count > 0) {
-            let kind = if blend {
-                PipelineKind::Blend(g.mode)
-            } else {
-                PipelineKind::AlphaTest(g.mode)
-            };
-            let strip = g.quads == 1;
-            if bound != Some((kind, strip)) {
-                let key = (target.0, target.1, kind, debug, strip);
+            let key = g.key(target, debug);
+            if bound != Some(key) {
                 let Some(pipeline) = self.pipelines.get(&key) else {
                     continue; // prepare() builds every kind
                 };
                 pass.set_pipeline(pipeline);
                 pass.set_bind_group(0, frame_group, &[]);
-                bound = Some((kind, strip));
+                bound = Some(key);
             }
             pass.set_bind_group(1, &g.group, &[]);
-            let vertices = if strip { 4 } else { 6 * g.quads };
+            let vertices = if key.strip { 4 } else { 6 * g.quads };
             pass.draw(0..vertices, 0..g.count);
         }
     }
@@ -440,10 +496,7 @@ impl BillboardRenderer {
         frame_group: &wgpu::BindGroup,
         sprites: &[GpuSprite],
     ) {
-        let Some(pipeline) =
-            self.pipelines
-                .get(&(target.0, target.1, PipelineKind::Sprite, false, false))
-        else {
+        let Some(pipeline) = self.pipelines.get(&Self::sprite_key(target)) else {
             return;
         };
         if sprites.is_empty() {

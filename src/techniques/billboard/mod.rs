@@ -22,7 +22,9 @@
 
 mod gpu;
 
-pub use gpu::{BillboardGroup, BillboardRenderer, GpuBillboards, GpuSprite, Sprite};
+pub use gpu::{
+    BillboardDebug, BillboardGroup, BillboardRenderer, GpuBillboards, GpuSprite, Sprite,
+};
 
 use glam::Vec3;
 use serde::Deserialize;

@@ -13,8 +13,26 @@
 //! Limits: an impostor is right only from (near) its capture direction — parallax and the
 //! silhouette go wrong as the view turns, hence the re-capture; best for static, distant
 //! objects. The capture is orthographic, matching the flat billboard.
+//!
+//! **Octahedral atlas** (beyond a fixed ring of views): with [`ImpostorAtlas`] the object is
+//! captured once from `cells × cells` directions laid out on an octahedral map, all in one
+//! texture, and each instance picks, in the vertex shader, the cell whose direction is
+//! nearest to its own direction to the eye. Instances seen from different sides then show
+//! different views without any re-capture. The octahedral map of a unit direction `d`
+//! (y up) is `p = (d.x, d.z) / (|d.x| + |d.y| + |d.z|)`; for the whole sphere the lower
+//! half folds out over the corners, `p ← (1 − |p.yx|) · sign(p)` when `d.y < 0`; the
+//! hemisphere layout (objects seen from above only) keeps `d.y ≥ 0` and turns the diamond
+//! `|p.x| + |p.y| ≤ 1` by 45° to fill the square: `(p.x + p.y, p.x − p.y)`. Limits: the
+//! view jumps from one cell to the next as the direction crosses a cell border (blending
+//! the nearest cells would cost three texture taps a fragment), and the angle between a view
+//! and the cell shown reaches about 135° / cells with the hemisphere layout (17° at 8 cells)
+//! and 230° / cells with the whole sphere.
+//!
+//! WGSL twins: `octahedral.wgsl` (encode, decode, cell) and the atlas path of
+//! `billboard.wgsl`.
 
-use glam::{Mat4, Vec3};
+use glam::{Mat4, UVec2, Vec2, Vec3};
+use serde::Deserialize;
 
 use crate::assets::Mesh;
 use crate::math::{Camera, Projection};
@@ -26,8 +44,11 @@ pub struct ImpostorSettings {
     pub max_angle_deg: f32,
     /// Largest distance ratio (≥ 1) that keeps the capture.
     pub max_distance_ratio: f32,
-    /// Capture side in texels.
+    /// Capture side in texels (of each cell, with an atlas).
     pub resolution: u32,
+    /// Capture many directions once, into an octahedral atlas, instead of one re-captured
+    /// view.
+    pub atlas: Option<ImpostorAtlas>,
 }
 
 impl Default for ImpostorSettings {
@@ -36,7 +57,95 @@ impl Default for ImpostorSettings {
             max_angle_deg: 10.0,
             max_distance_ratio: 1.5,
             resolution: 256,
+            atlas: None,
         }
+    }
+}
+
+/// Which view directions an octahedral atlas covers.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum AtlasLayout {
+    /// Only directions from above the horizon (`d.y ≥ 0`): twice the cells there.
+    #[default]
+    Hemisphere,
+    /// Every direction.
+    Sphere,
+}
+
+/// An octahedral impostor atlas: `cells × cells` captures, one per direction.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct ImpostorAtlas {
+    /// Cells per side.
+    pub cells: u32,
+    /// Directions covered.
+    pub layout: AtlasLayout,
+}
+
+fn sign_not_zero(v: Vec2) -> Vec2 {
+    Vec2::new(
+        if v.x >= 0.0 { 1.0 } else { -1.0 },
+        if v.y >= 0.0 { 1.0 } else { -1.0 },
+    )
+}
+
+/// The octahedral map of a direction: a point of `[0, 1]²` (see the module docs). With
+/// [`AtlasLayout::Hemisphere`] directions below the horizon map to the horizon.
+pub fn octahedral_encode(d: Vec3, layout: AtlasLayout) -> Vec2 {
+    match layout {
+        AtlasLayout::Hemisphere => {
+            let h = Vec3::new(d.x, d.y.max(0.0), d.z);
+            let p = Vec2::new(h.x, h.z) / (h.x.abs() + h.y + h.z.abs()).max(1e-12);
+            Vec2::new(p.x + p.y, p.x - p.y) * 0.5 + Vec2::splat(0.5)
+        }
+        AtlasLayout::Sphere => {
+            let mut p = Vec2::new(d.x, d.z) / (d.x.abs() + d.y.abs() + d.z.abs()).max(1e-12);
+            if d.y < 0.0 {
+                p = (Vec2::ONE - Vec2::new(p.y.abs(), p.x.abs())) * sign_not_zero(p);
+            }
+            p * 0.5 + Vec2::splat(0.5)
+        }
+    }
+}
+
+/// The unit direction at a point of the octahedral map (inverse of [`octahedral_encode`]).
+pub fn octahedral_decode(uv: Vec2, layout: AtlasLayout) -> Vec3 {
+    let f = uv * 2.0 - Vec2::ONE;
+    match layout {
+        AtlasLayout::Hemisphere => {
+            let p = Vec2::new(f.x + f.y, f.x - f.y) * 0.5;
+            Vec3::new(p.x, 1.0 - p.x.abs() - p.y.abs(), p.y).normalize()
+        }
+        AtlasLayout::Sphere => {
+            let y = 1.0 - f.x.abs() - f.y.abs();
+            let p = if y < 0.0 {
+                (Vec2::ONE - Vec2::new(f.y.abs(), f.x.abs())) * sign_not_zero(f)
+            } else {
+                f
+            };
+            Vec3::new(p.x, y, p.y).normalize()
+        }
+    }
+}
+
+impl ImpostorAtlas {
+    /// The cell (column, row) a view direction falls in.
+    pub fn cell_of(&self, direction: Vec3) -> UVec2 {
+        let n = self.cells.max(1);
+        let uv = octahedral_encode(direction, self.layout).clamp(Vec2::ZERO, Vec2::ONE);
+        (uv * n as f32).as_uvec2().min(UVec2::splat(n - 1))
+    }
+
+    /// The direction a cell was captured from (its centre on the map).
+    pub fn cell_direction(&self, cell: UVec2) -> Vec3 {
+        let n = self.cells.max(1) as f32;
+        octahedral_decode((cell.as_vec2() + Vec2::splat(0.5)) / n, self.layout)
+    }
+
+    /// Every cell, row by row.
+    pub fn cells(&self) -> impl Iterator<Item = UVec2> + use<> {
+        let n = self.cells.max(1);
+        (0..n * n).map(move |k| UVec2::new(k % n, k / n))
     }
 }
 
@@ -109,7 +218,9 @@ pub struct ImpostorState {
 }
 
 impl ImpostorState {
-    /// Whether the view `(direction, distance)` needs a new capture under `settings`.
+    /// Whether the view `(direction, distance)` needs a new capture under `settings`. An
+    /// atlas is captured once: it holds every direction, and its orthographic views do not
+    /// depend on the distance.
     pub fn needs_capture(
         &self,
         direction: Vec3,
@@ -119,6 +230,9 @@ impl ImpostorState {
         let Some((d, r)) = self.captured else {
             return true;
         };
+        if settings.atlas.is_some() {
+            return false;
+        }
         let angle = d.dot(direction).clamp(-1.0, 1.0).acos().to_degrees();
         let ratio = (distance / r.max(1e-6)).max(r / distance.max(1e-6));
         angle > settings.max_angle_deg || ratio > settings.max_distance_ratio
@@ -162,6 +276,7 @@ mod tests {
             max_angle_deg: 10.0,
             max_distance_ratio: 1.5,
             resolution: 64,
+            atlas: None,
         };
         let mut st = ImpostorState::default();
         assert!(st.needs_capture(Vec3::Z, 10.0, &s));
@@ -175,5 +290,94 @@ mod tests {
         assert!(!st.needs_capture(Vec3::Z, 14.0, &s));
         assert!(st.needs_capture(Vec3::Z, 16.0, &s));
         assert!(st.needs_capture(Vec3::Z, 6.0, &s));
+    }
+
+    fn random_directions(n: usize) -> Vec<Vec3> {
+        let mut state = 0x2545_f491_u32;
+        let mut next = move || {
+            state ^= state << 13;
+            state ^= state >> 17;
+            state ^= state << 5;
+            state as f32 / u32::MAX as f32 * 2.0 - 1.0
+        };
+        (0..n)
+            .map(|_| Vec3::new(next(), next(), next()))
+            .filter(|v| v.length() > 0.1 && v.length() <= 1.0)
+            .map(Vec3::normalize)
+            .collect()
+    }
+
+    #[test]
+    fn octahedral_decode_inverts_encode_over_each_layouts_directions() {
+        for layout in [AtlasLayout::Sphere, AtlasLayout::Hemisphere] {
+            for d in random_directions(4000) {
+                let d = if layout == AtlasLayout::Hemisphere {
+                    Vec3::new(d.x, d.y.abs(), d.z)
+                } else {
+                    d
+                };
+                let uv = octahedral_encode(d, layout);
+                assert!(
+                    uv.cmpge(Vec2::ZERO).all() && uv.cmple(Vec2::ONE).all(),
+                    "{uv}"
+                );
+                let back = octahedral_decode(uv, layout);
+                assert!(back.distance(d) < 1e-5, "{layout:?}: {d} -> {uv} -> {back}");
+            }
+        }
+        // The poles and the horizon land where the layouts put them.
+        let c = octahedral_encode(Vec3::Y, AtlasLayout::Sphere);
+        assert!(c.distance(Vec2::splat(0.5)) < 1e-6);
+        let down = octahedral_encode(-Vec3::Y, AtlasLayout::Sphere);
+        assert!(
+            (down - Vec2::splat(0.5))
+                .abs()
+                .cmpge(Vec2::splat(0.5 - 1e-6))
+                .all()
+        );
+        let up = octahedral_encode(Vec3::Y, AtlasLayout::Hemisphere);
+        assert!(up.distance(Vec2::splat(0.5)) < 1e-6);
+        // The hemisphere's horizon is the square's border: no cell is wasted below it.
+        let side = octahedral_encode(Vec3::X, AtlasLayout::Hemisphere);
+        assert!(side.distance(Vec2::ONE) < 1e-6, "{side}");
+    }
+
+    #[test]
+    fn each_direction_falls_in_a_cell_whose_view_is_near_it() {
+        for layout in [AtlasLayout::Sphere, AtlasLayout::Hemisphere] {
+            let mut worst_by_size = Vec::new();
+            for cells in [4, 8, 16] {
+                let atlas = ImpostorAtlas { cells, layout };
+                // A cell's centre direction maps back into that cell.
+                for cell in atlas.cells() {
+                    assert_eq!(atlas.cell_of(atlas.cell_direction(cell)), cell);
+                }
+                let mut worst = 0.0f32;
+                for d in random_directions(4000) {
+                    let d = if layout == AtlasLayout::Hemisphere {
+                        Vec3::new(d.x, d.y.abs(), d.z)
+                    } else {
+                        d
+                    };
+                    let c = atlas.cell_direction(atlas.cell_of(d));
+                    worst = worst.max(c.dot(d).clamp(-1.0, 1.0).acos().to_degrees());
+                }
+                worst_by_size.push(worst);
+            }
+            // Finer atlases are closer: the error halves (about) with each doubling; measured
+            // about 135° / cells for the hemisphere (16.7° at 8) and 230° / cells for the
+            // whole sphere (28.6° at 8).
+            assert!(
+                worst_by_size[1] < worst_by_size[0] * 0.7
+                    && worst_by_size[2] < worst_by_size[1] * 0.7,
+                "{layout:?} {worst_by_size:?}"
+            );
+            let limit = if layout == AtlasLayout::Hemisphere {
+                18.0
+            } else {
+                30.0
+            };
+            assert!(worst_by_size[1] < limit, "{layout:?} {worst_by_size:?}");
+        }
     }
 }
