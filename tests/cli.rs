@@ -622,7 +622,12 @@ fn bad_impostor_atlases_are_clear_errors() {
     );
     assert_render_fails(
         &format!("{BASE}{object}{group}atlas = 16\nresolution = 1024\n"),
-        &["impostors[0]", "16384-texel atlas", "8192", "resolution to 512"],
+        &[
+            "impostors[0]",
+            "16384-texel atlas",
+            "8192",
+            "resolution to 512",
+        ],
     );
     assert_render_fails(
         &format!("{BASE}{object}{group}atlas = 4\natlas_layout = \"cube\"\n"),

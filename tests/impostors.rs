@@ -376,3 +376,60 @@ fn each_impostor_shows_the_atlas_cell_of_its_own_direction() {
         );
     }
 }
+
+#[test]
+fn capture_mip_levels_are_the_alpha_weighted_box_filter_of_the_level_above() {
+    let gpu = gpu();
+    let mut renderer = Renderer::new(&gpu).unwrap();
+    let atlas = ImpostorAtlas {
+        cells: 4,
+        layout: AtlasLayout::Sphere,
+    };
+    let mut scene = renderer
+        .prepare(atlas_scene(
+            camera_at(0.0),
+            atlas,
+            vec![Vec3::new(0.0, 0.5, 0.0)],
+        ))
+        .unwrap();
+    draw(&mut renderer, &mut scene);
+    let srgb = |v: f32| (mappa::assets::linear_to_srgb(v.clamp(0.0, 1.0)) * 255.0).round();
+    // 128-texel cells: levels 128, 64, 32, 16, 8, 4.
+    let mut above = scene.read_impostor_level(&gpu, 0, 0).unwrap().unwrap();
+    let mut levels = 1;
+    while let Some(level) = scene.read_impostor_level(&gpu, 0, levels).unwrap() {
+        assert_eq!(level.width() * 2, above.width(), "level {levels}");
+        let mut worst = 0.0f32;
+        for (x, y, p) in level.enumerate_pixels() {
+            let texel = |dx, dy| {
+                let q = above.get_pixel(2 * x + dx, 2 * y + dy);
+                [
+                    common::lin(q[0]),
+                    common::lin(q[1]),
+                    common::lin(q[2]),
+                    q[3] as f32 / 255.0,
+                ]
+            };
+            let want = mappa::gpu::downsample_alpha_weighted([
+                texel(0, 0),
+                texel(1, 0),
+                texel(0, 1),
+                texel(1, 1),
+            ]);
+            // Compare alpha always, colour where there is some coverage to weigh it.
+            worst = worst.max((want[3] * 255.0 - p[3] as f32).abs());
+            if want[3] > 0.0 {
+                for c in 0..3 {
+                    worst = worst.max((srgb(want[c]) - p[c] as f32).abs());
+                }
+            }
+        }
+        assert!(worst <= 1.0, "level {levels}: worst {worst} of 255");
+        above = level;
+        levels += 1;
+    }
+    assert_eq!(levels, 6, "mip levels of 128-texel cells");
+    // Every level keeps whole cells (4 texels each at the last): the box filter never
+    // mixes two cells' views.
+    assert_eq!(above.width(), 4 * atlas.cells);
+}

@@ -169,6 +169,17 @@ pub fn readback_texture_layer(
     width: u32,
     height: u32,
 ) -> Result<RgbaImage> {
+    readback_texture_level(gpu, texture, (0, layer), width, height)
+}
+
+/// As [`readback_texture`], for `(mip level, array layer)` of `width`×`height` texels.
+pub fn readback_texture_level(
+    gpu: &GpuContext,
+    texture: &wgpu::Texture,
+    (mip_level, layer): (u32, u32),
+    width: u32,
+    height: u32,
+) -> Result<RgbaImage> {
     let unpadded = width as usize * 4;
     let align = wgpu::COPY_BYTES_PER_ROW_ALIGNMENT as usize;
     let padded = unpadded.div_ceil(align) * align;
@@ -186,7 +197,7 @@ pub fn readback_texture_layer(
     encoder.copy_texture_to_buffer(
         wgpu::TexelCopyTextureInfo {
             texture,
-            mip_level: 0,
+            mip_level,
             origin: wgpu::Origin3d {
                 x: 0,
                 y: 0,

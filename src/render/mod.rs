@@ -26,7 +26,9 @@ use crate::techniques::billboard::{BillboardDebug, BillboardRenderer, GpuBillboa
 use crate::techniques::billboard::{BillboardGroup, BillboardMode};
 use crate::techniques::dynamic_cube::{DynamicCube, ProbeState, face_projection, face_view};
 use crate::techniques::environment::{CubeFace, CubeImage, GpuCubeTexture};
-use crate::techniques::impostor::{ImpostorState, bounding_sphere, capture_camera, split_near_far};
+use crate::techniques::impostor::{
+    ImpostorState, ImpostorTarget, bounding_sphere, capture_camera, split_near_far,
+};
 use crate::techniques::lens_flare::{FlareRenderer, GpuFlare};
 use crate::techniques::mirror::{CaptureKey, MirrorStats, MirrorTarget, reflection_matrix};
 use crate::techniques::particles::gpu::SoftDepth;
@@ -153,6 +155,8 @@ pub struct Renderer {
     pipelines: HashMap<SurfacePipelineKey, wgpu::RenderPipeline>,
     skybox: SkyboxRenderer,
     billboards: BillboardRenderer,
+    /// Mip chains of impostor captures.
+    mips: crate::gpu::MipGenerator,
     flares: FlareRenderer,
     particles: ParticleRenderer,
     debug_view: DebugView,
@@ -195,8 +199,8 @@ pub struct GpuScene {
 struct Impostor {
     object: usize,
     settings: crate::techniques::impostor::ImpostorSettings,
-    /// The capture (one view, or an atlas of `cells²` views).
-    target: MirrorTarget,
+    /// The capture (one view, or an atlas of `cells²` views), with its mip chain.
+    target: ImpostorTarget,
     /// One frame uniform per captured view (atlas cells row by row).
     views: Vec<SceneView>,
     /// Bounding-sphere centre relative to the model's position, and radius.
@@ -212,6 +216,9 @@ struct Impostor {
     /// many there are this frame.
     near_base: u32,
     near_count: u32,
+    /// The eye position the instances were last split and sorted for, and the near ones.
+    arranged_for: Option<glam::Vec3>,
+    near: Vec<glam::Vec3>,
 }
 
 /// A dynamic cube map on an object, with one frame uniform per face.
@@ -311,7 +318,27 @@ impl GpuScene {
             .impostors
             .get(group)
             .ok_or_else(|| Error::InvalidArgument(format!("no impostor group {group}")))?;
-        crate::gpu::readback_texture(gpu, &i.target.texture, i.target.width, i.target.height)
+        let side = i.target.side();
+        crate::gpu::readback_texture(gpu, &i.target.texture, side, side)
+    }
+
+    /// Reads back mip level `level` of impostor group `group`'s capture (`None` past its
+    /// last level).
+    pub fn read_impostor_level(
+        &self,
+        gpu: &GpuContext,
+        group: usize,
+        level: u32,
+    ) -> Result<Option<RgbaImage>> {
+        let i = self
+            .impostors
+            .get(group)
+            .ok_or_else(|| Error::InvalidArgument(format!("no impostor group {group}")))?;
+        if level >= i.target.texture.mip_level_count() {
+            return Ok(None);
+        }
+        let side = (i.target.side() >> level).max(1);
+        crate::gpu::readback_texture_level(gpu, &i.target.texture, (level, 0), side, side).map(Some)
     }
 
     /// Whether a visible particle system fades near the scene (the main view then samples
@@ -487,6 +514,7 @@ impl Renderer {
             pipelines: HashMap::new(),
             skybox,
             billboards,
+            mips: crate::gpu::MipGenerator::new(gpu),
             flares,
             particles,
             debug_view: DebugView::None,
@@ -652,7 +680,7 @@ impl Renderer {
                 .settings
                 .resolution
                 .clamp(8, (gpu.max_texture_side() / cells).max(8));
-            let target = MirrorTarget::new(gpu, cell * cells, cell * cells, &label);
+            let target = ImpostorTarget::new(gpu, cell, cells, &label);
             let quads = BillboardGroup {
                 texture: 0,
                 mode: BillboardMode::Viewpoint,
@@ -686,6 +714,8 @@ impl Renderer {
                 near_distance: g.near_distance,
                 near_base: 0,
                 near_count: 0,
+                arranged_for: None,
+                near: Vec::new(),
             });
         }
         let billboard_groups = data
@@ -875,14 +905,21 @@ impl Renderer {
             gpu.queue
                 .write_buffer(&scene.object_buffer, 0, bytemuck::cast_slice(&objects));
         }
-        // Impostor instances near the eye become real meshes; the rest stay billboards.
+        // Impostor instances near the eye become real meshes; the rest stay billboards,
+        // drawn front to back (alpha-tested quads overlap: lavapipe tests depth before the
+        // shader and skips what is hidden). Both depend on the eye only.
         for (k, imp) in scene.impostors.iter_mut().enumerate() {
-            if imp.near_distance <= 0.0 {
-                continue;
+            if imp.arranged_for != Some(camera.position) {
+                let (near, far) =
+                    split_near_far(&imp.positions, camera.position, imp.near_distance);
+                let far: Vec<glam::Vec3> = far.iter().map(|p| *p + imp.offset).collect();
+                scene.impostor_billboards[k].set_centres(&gpu, &far);
+                imp.near = near;
+                imp.arranged_for = Some(camera.position);
             }
             let model = &scene.data.objects[imp.object];
-            let (near, far) = split_near_far(&imp.positions, camera.position, imp.near_distance);
-            let near_models: Vec<ObjectUniform> = near
+            let near_models: Vec<ObjectUniform> = imp
+                .near
                 .iter()
                 .map(|p| {
                     ObjectUniform::new(
@@ -899,8 +936,6 @@ impl Renderer {
                 );
             }
             imp.near_count = near_models.len() as u32;
-            let far: Vec<glam::Vec3> = far.iter().map(|p| *p + imp.offset).collect();
-            scene.impostor_billboards[k].set_centres(&gpu, &far);
         }
         let light_count = light_features(&lights);
         self.prepare_pipelines(
@@ -1089,14 +1124,13 @@ impl Renderer {
             let mut pass = begin_pass(
                 &mut encoder,
                 "impostor capture pass",
-                (&imp.target.view, None),
+                (&imp.target.attachment, None),
                 &imp.target.depth_view,
                 Some(glam::Vec4::ZERO),
                 DepthAccess::Discard,
             );
             // Atlas cells are square viewports of the one target, row by row like `views`.
-            let cells = imp.settings.atlas.map_or(1, |a| a.cells.max(1));
-            let side = (imp.target.width / cells) as f32;
+            let (cells, side) = (imp.target.cells, imp.target.cell as f32);
             for (c, view) in imp.views.iter().enumerate() {
                 let (col, row) = ((c as u32 % cells) as f32, (c as u32 / cells) as f32);
                 pass.set_viewport(col * side, row * side, side, side, 0.0, 1.0);
@@ -1120,6 +1154,8 @@ impl Renderer {
                     self.draw_stage(&mut pass, scene, stage, &spec);
                 }
             }
+            drop(pass);
+            self.mips.record(&gpu, &mut encoder, &imp.target.texture);
         }
         let spec = DrawSpec {
             frame_group: &scene.main_view.group,

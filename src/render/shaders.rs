@@ -34,6 +34,8 @@ pub const PARTICLE_SORT_WGSL: &str = include_str!("../techniques/particles/sort.
 pub const PARTICLE_DRAW_WGSL: &str = include_str!("../techniques/particles/particle.wgsl");
 /// Lens flares (self-contained).
 pub const LENS_FLARE_WGSL: &str = include_str!("../techniques/lens_flare/lens_flare.wgsl");
+/// Mip-chain downsampling (self-contained).
+pub const MIPMAP_WGSL: &str = include_str!("../gpu/mipmap.wgsl");
 /// Benchmark floor passes (self-contained).
 pub const FLOOR_WGSL: &str = include_str!("../bench/floor.wgsl");
 
@@ -99,6 +101,7 @@ pub fn all_shader_sources() -> Vec<(&'static str, String)> {
         ("particle sort", particle_sort_source()),
         ("particle draw", particle_draw_source()),
         ("lens flare", LENS_FLARE_WGSL.to_string()),
+        ("mip downsample", MIPMAP_WGSL.to_string()),
         ("bench floor", FLOOR_WGSL.to_string()),
     ]
 }

@@ -31,6 +31,10 @@
 //! WGSL twins: `octahedral.wgsl` (encode, decode, cell) and the atlas path of
 //! `billboard.wgsl`.
 
+mod gpu;
+
+pub use gpu::ImpostorTarget;
+
 use glam::{Mat4, UVec2, Vec2, Vec3};
 use serde::Deserialize;
 
@@ -163,11 +167,15 @@ pub struct ImpostorGroup {
 }
 
 /// Splits instance positions into those nearer than `near_distance` to `eye` (drawn as the
-/// real mesh) and the rest (impostors).
+/// real mesh) and the rest (impostors), the latter sorted front to back (nearest first), so
+/// that overlapping alpha-tested quads are mostly rejected by the depth test before their
+/// texture is sampled.
 pub fn split_near_far(centres: &[Vec3], eye: Vec3, near_distance: f32) -> (Vec<Vec3>, Vec<Vec3>) {
-    centres
+    let (near, mut far): (Vec<Vec3>, Vec<Vec3>) = centres
         .iter()
-        .partition(|c| c.distance(eye) < near_distance)
+        .partition(|c| c.distance(eye) < near_distance);
+    far.sort_by(|a, b| a.distance_squared(eye).total_cmp(&b.distance_squared(eye)));
+    (near, far)
 }
 
 /// The bounding sphere of `mesh` under `model` (centre of the bounds, farthest vertex).
@@ -258,7 +266,7 @@ mod tests {
     }
 
     #[test]
-    fn near_instances_become_real_meshes() {
+    fn near_instances_become_real_meshes_and_far_ones_are_sorted_front_to_back() {
         let c = [
             Vec3::ZERO,
             Vec3::new(5.0, 0.0, 0.0),
@@ -268,6 +276,10 @@ mod tests {
         assert_eq!((near.len(), far.len()), (2, 1));
         let (near, far) = split_near_far(&c, Vec3::ZERO, 0.0);
         assert_eq!((near.len(), far.len()), (0, 3));
+        // Far ones come nearest first, whatever the input order.
+        let eye = Vec3::new(30.0, 0.0, 0.0);
+        let (_, far) = split_near_far(&c, eye, 0.0);
+        assert_eq!(far, vec![c[2], c[1], c[0]]);
     }
 
     #[test]

@@ -1,0 +1,79 @@
+//! An impostor's capture on the GPU.
+
+use crate::gpu::{COLOR_FORMAT, GpuContext, cell_mip_levels, depth_view};
+
+/// Where an impostor group's views are rendered: `cells × cells` square cells of `cell`
+/// texels (one cell without an atlas), with a mip chain (made by `gpu::MipGenerator` after
+/// each capture) that stops before the box filter would mix two cells, so far impostors
+/// are filtered instead of aliasing and read less memory.
+pub struct ImpostorTarget {
+    /// Colour texture, all levels.
+    pub texture: wgpu::Texture,
+    /// Level 0, the render attachment of the capture.
+    pub attachment: wgpu::TextureView,
+    /// Every level, sampled by the billboards.
+    pub view: wgpu::TextureView,
+    /// Depth for the capture.
+    pub depth_view: wgpu::TextureView,
+    /// Bilinear within the nearest mip level, clamped (a card faces the eye, so its level
+    /// hardly varies across it; trilinear filtering took 8 texel reads a fragment instead of
+    /// 4 and about 15 % more time in bench-impostors on lavapipe).
+    pub sampler: wgpu::Sampler,
+    /// Side of one cell in texels.
+    pub cell: u32,
+    /// Cells per side.
+    pub cells: u32,
+}
+
+impl ImpostorTarget {
+    /// Creates the target of `cells × cells` cells of `cell` texels.
+    pub fn new(gpu: &GpuContext, cell: u32, cells: u32, label: &str) -> Self {
+        let side = cell * cells;
+        let texture = gpu.device.create_texture(&wgpu::TextureDescriptor {
+            label: Some(&format!("{label} capture")),
+            size: wgpu::Extent3d {
+                width: side,
+                height: side,
+                depth_or_array_layers: 1,
+            },
+            mip_level_count: cell_mip_levels(cell),
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: COLOR_FORMAT,
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT
+                | wgpu::TextureUsages::TEXTURE_BINDING
+                | wgpu::TextureUsages::COPY_SRC,
+            view_formats: &[],
+        });
+        let attachment = texture.create_view(&wgpu::TextureViewDescriptor {
+            label: Some(&format!("{label} capture level 0")),
+            mip_level_count: Some(1),
+            ..Default::default()
+        });
+        let view = texture.create_view(&wgpu::TextureViewDescriptor {
+            label: Some(&format!("{label} capture view")),
+            ..Default::default()
+        });
+        let sampler = gpu.device.create_sampler(&wgpu::SamplerDescriptor {
+            label: Some(&format!("{label} capture sampler")),
+            mag_filter: wgpu::FilterMode::Linear,
+            min_filter: wgpu::FilterMode::Linear,
+            mipmap_filter: wgpu::MipmapFilterMode::Nearest,
+            ..Default::default()
+        });
+        ImpostorTarget {
+            depth_view: depth_view(gpu, side, side, 1, &format!("{label} capture depth")),
+            texture,
+            attachment,
+            view,
+            sampler,
+            cell,
+            cells,
+        }
+    }
+
+    /// Side of the whole texture in texels.
+    pub fn side(&self) -> u32 {
+        self.cell * self.cells
+    }
+}
