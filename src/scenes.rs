@@ -164,6 +164,18 @@ pub const BENCH_SCENES: &[BuiltinScene] = &[
         assets: &[],
     },
     BuiltinScene {
+        name: "bench-normal-peer",
+        techniques: "glmark2's bump-render=normals workload: 480 triangles, 11 % of the frame, object-space map",
+        toml: include_str!("../scenes/bench/bench-normal-peer.toml"),
+        assets: &[],
+    },
+    BuiltinScene {
+        name: "bench-bump-peer",
+        techniques: "glmark2's bump-render=height workload: 480 triangles, 11 % of the frame, bump-mapped",
+        toml: include_str!("../scenes/bench/bench-bump-peer.toml"),
+        assets: &[],
+    },
+    BuiltinScene {
         name: "bench-billboards",
         techniques: "100k view-plane billboards (vs the floor of 100k instanced quads)",
         toml: include_str!("../scenes/bench/bench-billboards.toml"),

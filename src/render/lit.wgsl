@@ -6,7 +6,9 @@
 // techniques/displacement/displacement.wgsl, techniques/splatting/splatting.wgsl.
 
 // Each pipeline is specialised for one set of features (`render::ShaderFeatures`), so the
-// shader compiler drops every path a material does not use: bits 0-6 surface detail,
+// shader compiler drops every path a material does not use: bits 0-6 surface detail, 7 a
+// base texture (on lavapipe a sample costs a texel-filtering routine a pixel, so a
+// material without a texture samples nothing),
 // 8-10 the environment mode, 12 unlit, 13 the clip plane (mirror views), 16-19 the number
 // of lights, 20-22 a debug view, 23-30 which lights are point lights.
 override FEATURES: u32 = 0u;
@@ -18,6 +20,7 @@ const FLAG_TWO_CHANNEL: u32 = 8u;
 const FLAG_DISPLACE: u32 = 16u;
 const FLAG_SPLAT: u32 = 32u;
 const FLAG_HEIGHT_BLEND: u32 = 64u;
+const FLAG_BASE_TEXTURE: u32 = 128u;
 const FLAG_UNLIT: u32 = 4096u;
 const FLAG_CLIP: u32 = 8192u;
 
@@ -231,6 +234,9 @@ fn surface_color(in: VertexOut) -> vec4f {
         let w = splat_weights(w0, vec4f(l0.a, l1.a, l2.a, l3.a), blend);
         let c = l0.rgb * w.x + l1.rgb * w.y + l2.rgb * w.z + l3.rgb * w.w;
         return vec4f(c, 1.0) * material.base_color;
+    }
+    if !has(FLAG_BASE_TEXTURE) {
+        return material.base_color;
     }
     return textureSample(base_texture, base_sampler, in.uv) * material.base_color;
 }

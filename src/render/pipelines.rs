@@ -22,6 +22,9 @@ pub mod features {
     pub const SPLAT: u32 = 32;
     /// Height-based splat blending.
     pub const HEIGHT_BLEND: u32 = 64;
+    /// The material has a base texture (without one the base colour is used as is, and
+    /// the fragment shader samples nothing for it).
+    pub const BASE_TEXTURE: u32 = 128;
     /// The environment mode (`EnvMapping::shader_mode`) sits at this bit.
     pub const ENV_SHIFT: u32 = 8;
     /// No lighting.
@@ -113,6 +116,9 @@ pub fn material_features(m: &MaterialData) -> u32 {
     use features::*;
     let d = &m.detail;
     let mut f = m.environment.shader_mode() << ENV_SHIFT;
+    if m.texture.is_some() {
+        f |= BASE_TEXTURE;
+    }
     if m.unlit {
         f |= UNLIT;
     }
