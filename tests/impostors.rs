@@ -75,6 +75,18 @@ fn atlas_scene(cam: Camera, atlas: ImpostorAtlas, instances: Vec<Vec3>) -> Scene
     data
 }
 
+/// One instance at the origin with a single capture from 0° that is never redone.
+fn frozen_capture(renderer: &mut Renderer) -> mappa::render::GpuScene {
+    let data = impostor_scene(camera_at(0.0), 180.0, vec![Vec3::new(0.0, 0.5, 0.0)]);
+    renderer.prepare(data).unwrap()
+}
+
+/// One instance at the origin showing `atlas`, seen from 0°.
+fn one_atlas_instance(renderer: &mut Renderer, atlas: ImpostorAtlas) -> mappa::render::GpuScene {
+    let data = atlas_scene(camera_at(0.0), atlas, vec![Vec3::new(0.0, 0.5, 0.0)]);
+    renderer.prepare(data).unwrap()
+}
+
 fn draw(renderer: &mut Renderer, scene: &mut mappa::render::GpuScene) -> RgbaImage {
     let img = renderer.render_image(scene, 0.0, W, H, true).unwrap();
     gpu().check_validation().expect("no validation errors");
@@ -92,13 +104,7 @@ fn the_impostor_matches_the_object_from_its_capture_direction_and_degrades_away_
     let reference: Vec<RgbaImage> = [0.0, 25.0, 60.0].iter().map(|&a| real(a)).collect();
     let mut renderer = Renderer::new(&gpu).unwrap();
     // Never re-capture: the capture from 0° is reused as the camera orbits.
-    let mut frozen = renderer
-        .prepare(impostor_scene(
-            camera_at(0.0),
-            180.0,
-            vec![Vec3::new(0.0, 0.5, 0.0)],
-        ))
-        .unwrap();
+    let mut frozen = frozen_capture(&mut renderer);
     let mut errors = Vec::new();
     for (k, angle) in [0.0, 25.0, 60.0].into_iter().enumerate() {
         frozen.data.camera = camera_at(angle);
@@ -241,24 +247,12 @@ fn an_octahedral_atlas_shows_every_side_without_recapturing() {
         })
         .collect();
     // The single capture from 0°, never re-captured, for comparison.
-    let mut frozen = renderer
-        .prepare(impostor_scene(
-            camera_at(0.0),
-            180.0,
-            vec![Vec3::new(0.0, 0.5, 0.0)],
-        ))
-        .unwrap();
+    let mut frozen = frozen_capture(&mut renderer);
     let atlas = ImpostorAtlas {
         cells: 12,
         layout: AtlasLayout::Hemisphere,
     };
-    let mut with_atlas = renderer
-        .prepare(atlas_scene(
-            camera_at(0.0),
-            atlas,
-            vec![Vec3::new(0.0, 0.5, 0.0)],
-        ))
-        .unwrap();
+    let mut with_atlas = one_atlas_instance(&mut renderer, atlas);
     let (mut single, mut atlas_errors) = (Vec::new(), Vec::new());
     for (k, &angle) in angles.iter().enumerate() {
         frozen.data.camera = camera_at(angle);
@@ -385,13 +379,7 @@ fn capture_mip_levels_are_the_alpha_weighted_box_filter_of_the_level_above() {
         cells: 4,
         layout: AtlasLayout::Sphere,
     };
-    let mut scene = renderer
-        .prepare(atlas_scene(
-            camera_at(0.0),
-            atlas,
-            vec![Vec3::new(0.0, 0.5, 0.0)],
-        ))
-        .unwrap();
+    let mut scene = one_atlas_instance(&mut renderer, atlas);
     draw(&mut renderer, &mut scene);
     let srgb = |v: f32| (mappa::assets::linear_to_srgb(v.clamp(0.0, 1.0)) * 255.0).round();
     // 128-texel cells: levels 128, 64, 32, 16, 8, 4.

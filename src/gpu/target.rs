@@ -120,6 +120,33 @@ impl OffscreenTarget {
     }
 }
 
+/// A [`COLOR_FORMAT`] texture rendered into at run time and then sampled (mirror images,
+/// probe cubes, impostor captures): `layers` array layers and `mips` levels of
+/// `width`×`height`, readable back (`COPY_SRC`).
+pub fn capture_texture(
+    gpu: &GpuContext,
+    label: &str,
+    (width, height, layers): (u32, u32, u32),
+    mips: u32,
+) -> wgpu::Texture {
+    gpu.device.create_texture(&wgpu::TextureDescriptor {
+        label: Some(label),
+        size: wgpu::Extent3d {
+            width,
+            height,
+            depth_or_array_layers: layers,
+        },
+        mip_level_count: mips,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format: COLOR_FORMAT,
+        usage: wgpu::TextureUsages::RENDER_ATTACHMENT
+            | wgpu::TextureUsages::TEXTURE_BINDING
+            | wgpu::TextureUsages::COPY_SRC,
+        view_formats: &[],
+    })
+}
+
 /// A depth attachment of `width`×`height` with `sample_count` samples.
 pub fn depth_view(
     gpu: &GpuContext,

@@ -18,7 +18,7 @@
 use glam::{Mat3, Mat4, Vec3};
 use serde::Deserialize;
 
-use crate::gpu::{COLOR_FORMAT, GpuContext};
+use crate::gpu::GpuContext;
 use crate::techniques::environment::CubeFace;
 
 /// When a probe re-renders its faces.
@@ -142,22 +142,8 @@ impl DynamicCube {
     /// Creates the targets for `settings`.
     pub fn new(gpu: &GpuContext, settings: ProbeSettings, label: &str) -> Self {
         let size = settings.size.clamp(1, gpu.max_texture_side());
-        let texture = gpu.device.create_texture(&wgpu::TextureDescriptor {
-            label: Some(&format!("{label} cube")),
-            size: wgpu::Extent3d {
-                width: size,
-                height: size,
-                depth_or_array_layers: 6,
-            },
-            mip_level_count: 1,
-            sample_count: 1,
-            dimension: wgpu::TextureDimension::D2,
-            format: COLOR_FORMAT,
-            usage: wgpu::TextureUsages::RENDER_ATTACHMENT
-                | wgpu::TextureUsages::TEXTURE_BINDING
-                | wgpu::TextureUsages::COPY_SRC,
-            view_formats: &[],
-        });
+        let texture =
+            crate::gpu::capture_texture(gpu, &format!("{label} cube"), (size, size, 6), 1);
         let cube_view = texture.create_view(&wgpu::TextureViewDescriptor {
             label: Some(&format!("{label} cube view")),
             dimension: Some(wgpu::TextureViewDimension::Cube),

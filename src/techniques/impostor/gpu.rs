@@ -1,6 +1,6 @@
 //! An impostor's capture on the GPU.
 
-use crate::gpu::{COLOR_FORMAT, GpuContext, cell_mip_levels, depth_view};
+use crate::gpu::{GpuContext, capture_texture, cell_mip_levels, depth_view};
 
 /// Where an impostor group's views are rendered: `cells × cells` square cells of `cell`
 /// texels (one cell without an atlas), with a mip chain (made by `gpu::MipGenerator` after
@@ -29,22 +29,12 @@ impl ImpostorTarget {
     /// Creates the target of `cells × cells` cells of `cell` texels.
     pub fn new(gpu: &GpuContext, cell: u32, cells: u32, label: &str) -> Self {
         let side = cell * cells;
-        let texture = gpu.device.create_texture(&wgpu::TextureDescriptor {
-            label: Some(&format!("{label} capture")),
-            size: wgpu::Extent3d {
-                width: side,
-                height: side,
-                depth_or_array_layers: 1,
-            },
-            mip_level_count: cell_mip_levels(cell),
-            sample_count: 1,
-            dimension: wgpu::TextureDimension::D2,
-            format: COLOR_FORMAT,
-            usage: wgpu::TextureUsages::RENDER_ATTACHMENT
-                | wgpu::TextureUsages::TEXTURE_BINDING
-                | wgpu::TextureUsages::COPY_SRC,
-            view_formats: &[],
-        });
+        let texture = capture_texture(
+            gpu,
+            &format!("{label} capture"),
+            (side, side, 1),
+            cell_mip_levels(cell),
+        );
         let attachment = texture.create_view(&wgpu::TextureViewDescriptor {
             label: Some(&format!("{label} capture level 0")),
             mip_level_count: Some(1),

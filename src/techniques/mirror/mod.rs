@@ -120,23 +120,8 @@ pub struct MirrorTarget {
 impl MirrorTarget {
     /// Creates a `width`×`height` target.
     pub fn new(gpu: &crate::gpu::GpuContext, width: u32, height: u32, label: &str) -> Self {
-        let size = wgpu::Extent3d {
-            width,
-            height,
-            depth_or_array_layers: 1,
-        };
-        let texture = gpu.device.create_texture(&wgpu::TextureDescriptor {
-            label: Some(&format!("{label} image")),
-            size,
-            mip_level_count: 1,
-            sample_count: 1,
-            dimension: wgpu::TextureDimension::D2,
-            format: crate::gpu::COLOR_FORMAT,
-            usage: wgpu::TextureUsages::RENDER_ATTACHMENT
-                | wgpu::TextureUsages::TEXTURE_BINDING
-                | wgpu::TextureUsages::COPY_SRC,
-            view_formats: &[],
-        });
+        let texture =
+            crate::gpu::capture_texture(gpu, &format!("{label} image"), (width, height, 1), 1);
         let view = texture.create_view(&wgpu::TextureViewDescriptor {
             label: Some(&format!("{label} image view")),
             ..Default::default()
