@@ -421,3 +421,38 @@ fn capture_mip_levels_are_the_alpha_weighted_box_filter_of_the_level_above() {
     // mixes two cells' views.
     assert_eq!(above.width(), 4 * atlas.cells);
 }
+
+#[test]
+fn an_impostor_on_its_card_trimmed_to_the_silhouette_matches_the_object() {
+    // A tree fills about half of its square card: the card is cut to the silhouette's
+    // rectangle, and the image must still land where the tree is.
+    let gpu = gpu();
+    let mut renderer = Renderer::new(&gpu).unwrap();
+    let with_tree = |mut data: SceneData| {
+        data.objects[0].mesh = data.meshes.len();
+        data.meshes.push(Mesh::tree(1.6, 12));
+        data.objects[0].rotation = glam::Quat::IDENTITY;
+        data.objects[0].position = Vec3::new(0.0, -0.3, 0.0);
+        data
+    };
+    let mut real = renderer
+        .prepare(with_tree(model_scene(camera_at(0.0))))
+        .unwrap();
+    let reference = draw(&mut renderer, &mut real);
+    let mut data = with_tree(impostor_scene(
+        camera_at(0.0),
+        10.0,
+        vec![Vec3::new(0.0, -0.3, 0.0)],
+    ));
+    data.objects[0].visible = false;
+    let mut impostor = renderer.prepare(data).unwrap();
+    let img = draw(&mut renderer, &mut impostor);
+    let (error, _) = flip_mean(&reference, &img);
+    assert!(error < 0.03, "trimmed impostor vs the tree: FLIP {error}");
+    // Same silhouette: the pixels that differ from the background are the same ones, but
+    // for the alpha-tested edge.
+    let bg = reference.get_pixel(0, 0).0;
+    let covered = |im: &RgbaImage| im.pixels().filter(|p| p.0 != bg).count() as f32;
+    let (a, b) = (covered(&reference), covered(&img));
+    assert!(a > 800.0 && (a - b).abs() < a * 0.08, "covered {a} vs {b}");
+}

@@ -22,12 +22,14 @@ use crate::assets::{ColorSpace, Image, Mesh, Vertex};
 use crate::error::{Error, Result};
 use crate::gpu::{GpuContext, GpuTexture, OffscreenTarget, RgbaImage, SamplerOptions};
 use crate::scene::{EnvMapping, MaterialData, MirrorSettings, SceneData};
-use crate::techniques::billboard::{BillboardDebug, BillboardRenderer, GpuBillboards, GpuSprite};
+use crate::techniques::billboard::{
+    BillboardDebug, BillboardRenderer, BillboardTexture, GpuBillboards, GpuSprite,
+};
 use crate::techniques::billboard::{BillboardGroup, BillboardMode};
 use crate::techniques::dynamic_cube::{DynamicCube, ProbeState, face_projection, face_view};
 use crate::techniques::environment::{CubeFace, CubeImage, GpuCubeTexture};
 use crate::techniques::impostor::{
-    ImpostorState, ImpostorTarget, bounding_sphere, capture_camera, split_near_far,
+    ImpostorState, ImpostorTarget, bounding_sphere, capture_camera, silhouette_rect, split_near_far,
 };
 use crate::techniques::lens_flare::{FlareRenderer, GpuFlare};
 use crate::techniques::mirror::{CaptureKey, MirrorStats, MirrorTarget, reflection_matrix};
@@ -693,11 +695,12 @@ impl Renderer {
                 tint: glam::Vec4::ONE,
                 centres: g.centres.iter().map(|c| *c + offset).collect(),
             };
-            impostor_billboards.push(
-                self.billboards
-                    .group(gpu, &quads, (&target.view, &target.sampler), &label)
-                    .with_atlas(g.settings.atlas),
-            );
+            let texture = BillboardTexture {
+                view: &target.view,
+                sampler: &target.sampler,
+                atlas: g.settings.atlas,
+            };
+            impostor_billboards.push(self.billboards.group(gpu, &quads, texture, &label));
             let n = g.centres.len().max(1) as f32;
             impostors.push(Impostor {
                 object: g.object,
@@ -724,8 +727,13 @@ impl Renderer {
             .enumerate()
             .map(|(i, g)| {
                 let t = &textures[g.texture];
+                let texture = BillboardTexture {
+                    view: &t.view,
+                    sampler: &t.sampler,
+                    atlas: None,
+                };
                 self.billboards
-                    .group(gpu, g, (&t.view, &t.sampler), &format!("billboards {i}"))
+                    .group(gpu, g, texture, &format!("billboards {i}"))
             })
             .collect();
         let sprites = data
@@ -1036,6 +1044,17 @@ impl Renderer {
                 Some(atlas) => atlas.cells().map(|c| atlas.cell_direction(c)).collect(),
                 None => vec![dir],
             };
+            // Cards trimmed to the object's silhouette in each view, 1.5 texels wider.
+            let mesh = &scene.data.meshes[model.mesh];
+            let margin = 1.5 / imp.target.cell as f32;
+            let rects: Vec<[f32; 4]> = directions
+                .iter()
+                .map(|d| {
+                    let sphere = (sphere_centre, imp.radius);
+                    silhouette_rect(mesh, models[imp.object], sphere, *d, margin)
+                })
+                .collect();
+            scene.impostor_billboards[k].set_card_rects(&gpu, &rects);
             for (view, dir) in imp.views.iter().zip(directions) {
                 let cam = capture_camera(sphere_centre, imp.radius, dir);
                 // Shade for the real viewing distance (specular and reflections depend on

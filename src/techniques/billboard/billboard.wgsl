@@ -20,6 +20,11 @@ struct BillboardParams {
 @group(1) @binding(1) var<uniform> params: BillboardParams;
 @group(1) @binding(2) var billboard_texture: texture_2d<f32>;
 @group(1) @binding(3) var billboard_sampler: sampler;
+// The part of the card each view's image covers, [x0, y0, x1, y1] as fractions of the card
+// (y up): one entry, or one per atlas cell. Impostor cards are trimmed to their object's
+// silhouette so the rest of the square is not rasterised (`impostor::silhouette_rect`);
+// other groups use the whole card, (0, 0, 1, 1).
+@group(1) @binding(5) var<storage, read> card_rects: array<vec4f>;
 
 struct BillboardOut {
     @builtin(position) clip: vec4f,
@@ -63,8 +68,8 @@ fn billboard_corner(v: u32, i: u32) -> BillboardCorner {
         }
         c = quad_corner(v);
     }
-    var uv = vec2f(c.x, 1.0 - c.y);
     var cell = vec2u(0u);
+    var view = 0u;
     if ATLAS_CELLS > 0u {
         var to_eye = frame.camera_pos.xyz - centre;
         if dot(to_eye, to_eye) < 1e-12 {
@@ -74,7 +79,13 @@ fn billboard_corner(v: u32, i: u32) -> BillboardCorner {
         cell = octahedral_cell(normalize(to_eye), ATLAS_CELLS, ATLAS_HEMISPHERE);
         let captured = octahedral_decode((vec2f(cell) + vec2f(0.5)) / cells, ATLAS_HEMISPHERE);
         b = keep_normal(captured, vec3f(0.0, 1.0, 0.0), vec3f(0.0, 0.0, 1.0));
-        uv = (vec2f(cell) + uv) / cells;
+        view = cell.y * ATLAS_CELLS + cell.x;
+    }
+    let rect = card_rects[view];
+    c = mix(rect.xy, rect.zw, c);
+    var uv = vec2f(c.x, 1.0 - c.y);
+    if ATLAS_CELLS > 0u {
+        uv = (vec2f(cell) + uv) / f32(ATLAS_CELLS);
     }
     let local = (c - vec2f(0.5)) * params.size.xy;
     let lift = params.anchor.xy * params.size.xy;

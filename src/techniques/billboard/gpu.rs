@@ -61,10 +61,25 @@ struct BillboardParams {
     tint: [f32; 4],
 }
 
+/// The image a billboard group shows: a scene texture or an impostor capture.
+#[derive(Clone, Copy)]
+pub struct BillboardTexture<'a> {
+    /// Every mip level.
+    pub view: &'a wgpu::TextureView,
+    /// Its sampler.
+    pub sampler: &'a wgpu::Sampler,
+    /// An octahedral impostor atlas the texture holds: `atlas.cells²` views, each instance
+    /// showing the one nearest to its direction to the eye (on a quad facing that view's
+    /// direction).
+    pub atlas: Option<ImpostorAtlas>,
+}
+
 /// One billboard group on the GPU.
 pub struct GpuBillboards {
     group: wgpu::BindGroup,
     centres: wgpu::Buffer,
+    /// The card part each view covers (see [`GpuBillboards::set_card_rects`]).
+    card_rects: wgpu::Buffer,
     count: u32,
     quads: u32,
     mode: u32,
@@ -75,12 +90,17 @@ pub struct GpuBillboards {
 }
 
 impl GpuBillboards {
-    /// Makes the group show an octahedral impostor atlas: its texture holds
-    /// `atlas.cells²` views and each instance picks the one nearest to its direction to
-    /// the eye (on a quad facing that view's direction).
-    pub fn with_atlas(mut self, atlas: Option<ImpostorAtlas>) -> Self {
-        self.atlas = atlas;
-        self
+    /// Trims the cards: `rects[view]` is the part `[x0, y0, x1, y1]` of the card (fractions,
+    /// y up) the image of view `view` covers (one view, or one per atlas cell, row by row;
+    /// extra entries are dropped). Outside it the image is transparent, so nothing changes
+    /// on screen but fewer pixels are rasterised.
+    pub fn set_card_rects(&self, gpu: &GpuContext, rects: &[[f32; 4]]) {
+        let capacity = (self.card_rects.size() / 16) as usize;
+        let rects = &rects[..rects.len().min(capacity)];
+        if !rects.is_empty() {
+            gpu.queue
+                .write_buffer(&self.card_rects, 0, bytemuck::cast_slice(rects));
+        }
     }
 
     /// The pipeline this group draws with under the debug view `debug`.
@@ -194,6 +214,7 @@ impl BillboardRenderer {
                 layout_entry(1, both, uniform_buffer(false)),
                 tex,
                 samp,
+                layout_entry(5, wgpu::ShaderStages::VERTEX, storage_buffer(true)),
             ],
         });
         let [tex, samp] = texture_entries();
@@ -354,7 +375,7 @@ impl BillboardRenderer {
         &self,
         gpu: &GpuContext,
         g: &BillboardGroup,
-        texture: (&wgpu::TextureView, &wgpu::Sampler),
+        texture: BillboardTexture<'_>,
         label: &str,
     ) -> GpuBillboards {
         let centres: Vec<[f32; 4]> = if g.centres.is_empty() {
@@ -384,6 +405,12 @@ impl BillboardRenderer {
             contents: bytemuck::bytes_of(&params),
             usage: wgpu::BufferUsages::UNIFORM,
         });
+        let views = texture.atlas.map_or(1, |a| (a.cells * a.cells).max(1)) as usize;
+        let card_rects = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some(&format!("{label} card rectangles")),
+            contents: bytemuck::cast_slice(&vec![[0.0f32, 0.0, 1.0, 1.0]; views]),
+            usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
+        });
         let group = device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some(&format!("{label} bind group")),
             layout: &self.billboard_layout,
@@ -398,21 +425,26 @@ impl BillboardRenderer {
                 },
                 wgpu::BindGroupEntry {
                     binding: 2,
-                    resource: wgpu::BindingResource::TextureView(texture.0),
+                    resource: wgpu::BindingResource::TextureView(texture.view),
                 },
                 wgpu::BindGroupEntry {
                     binding: 3,
-                    resource: wgpu::BindingResource::Sampler(texture.1),
+                    resource: wgpu::BindingResource::Sampler(texture.sampler),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 5,
+                    resource: card_rects.as_entire_binding(),
                 },
             ],
         });
         GpuBillboards {
             group,
             centres,
+            card_rects,
             count: g.centres.len() as u32,
             quads,
             mode: g.mode.shader_mode(),
-            atlas: None,
+            atlas: texture.atlas,
             blend: g.blend,
         }
     }

@@ -23,7 +23,8 @@
 mod gpu;
 
 pub use gpu::{
-    BillboardDebug, BillboardGroup, BillboardRenderer, GpuBillboards, GpuSprite, Sprite,
+    BillboardDebug, BillboardGroup, BillboardRenderer, BillboardTexture, GpuBillboards, GpuSprite,
+    Sprite,
 };
 
 use glam::Vec3;

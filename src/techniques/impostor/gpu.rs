@@ -15,9 +15,8 @@ pub struct ImpostorTarget {
     pub view: wgpu::TextureView,
     /// Depth for the capture.
     pub depth_view: wgpu::TextureView,
-    /// Bilinear within the nearest mip level, clamped (a card faces the eye, so its level
-    /// hardly varies across it; trilinear filtering took 8 texel reads a fragment instead of
-    /// 4 and about 15 % more time in bench-impostors on lavapipe).
+    /// Trilinear, clamped (bilinear in the nearest level alone was about 10 % cheaper on
+    /// lavapipe but showed a seam across a field of impostors where the level changes).
     pub sampler: wgpu::Sampler,
     /// Side of one cell in texels.
     pub cell: u32,
@@ -48,7 +47,7 @@ impl ImpostorTarget {
             label: Some(&format!("{label} capture sampler")),
             mag_filter: wgpu::FilterMode::Linear,
             min_filter: wgpu::FilterMode::Linear,
-            mipmap_filter: wgpu::MipmapFilterMode::Nearest,
+            mipmap_filter: wgpu::MipmapFilterMode::Linear,
             ..Default::default()
         });
         ImpostorTarget {

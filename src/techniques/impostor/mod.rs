@@ -9,6 +9,9 @@
 //!
 //! Instances nearer to the eye than `near_distance` are drawn as the real mesh instead (one
 //! instanced draw), the others as impostors: geometry where it shows, billboards far away.
+//! Far ones are drawn front to back ([`split_near_far`]) on cards trimmed to the object's
+//! silhouette in the view they show ([`silhouette_rect`]), so hidden and empty parts of the
+//! cards cost little fragment work; the captures have a mip chain (trilinear filtering).
 //!
 //! Limits: an impostor is right only from (near) its capture direction — parallax and the
 //! silhouette go wrong as the view turns, hence the re-capture; best for static, distant
@@ -216,6 +219,37 @@ pub fn capture_camera(centre: Vec3, radius: f32, direction: Vec3) -> Camera {
     }
 }
 
+/// The part of an impostor card the object covers when captured from `direction` by
+/// [`capture_camera`]: `[x0, y0, x1, y1]` as fractions of the card (the square of side `2r`
+/// around the sphere's centre; x along the camera's right, y up), widened by `margin` (a
+/// fraction of the card) and clamped to it. The card is drawn trimmed to this rectangle: the
+/// rest of the square is transparent, and not rasterising it saves fragment work (a standing
+/// tree fills about 57 % of its square). The rectangle bounds the projected vertices, so it
+/// holds the silhouette whatever the mesh's shape.
+pub fn silhouette_rect(
+    mesh: &Mesh,
+    model: Mat4,
+    (centre, radius): (Vec3, f32),
+    direction: Vec3,
+    margin: f32,
+) -> [f32; 4] {
+    let view = capture_camera(centre, radius, direction).view();
+    let to_view = view * model;
+    let (mut lo, mut hi) = (Vec2::splat(f32::INFINITY), Vec2::splat(f32::NEG_INFINITY));
+    for v in &mesh.vertices {
+        let q = to_view.transform_point3(Vec3::from(v.position));
+        lo = lo.min(Vec2::new(q.x, q.y));
+        hi = hi.max(Vec2::new(q.x, q.y));
+    }
+    if lo.x > hi.x {
+        return [0.0, 0.0, 1.0, 1.0];
+    }
+    let card = |p: Vec2| p / (2.0 * radius.max(1e-6)) + Vec2::splat(0.5);
+    let lo = (card(lo) - Vec2::splat(margin)).clamp(Vec2::ZERO, Vec2::ONE);
+    let hi = (card(hi) + Vec2::splat(margin)).clamp(Vec2::ZERO, Vec2::ONE);
+    [lo.x, lo.y, hi.x, hi.y]
+}
+
 /// Capture bookkeeping of one group.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct ImpostorState {
@@ -263,6 +297,44 @@ mod tests {
         assert!((edge.y - 1.0).abs() < 1e-4, "{edge}");
         let side = vp.project_point3(c + Vec3::Z * r);
         assert!((side.x.abs() - 1.0).abs() < 1e-4, "{side}");
+    }
+
+    #[test]
+    fn silhouette_rects_bound_the_object_on_its_card() {
+        // A sphere fills its card from every side.
+        let sphere = Mesh::uv_sphere(1.0, 32, 16);
+        let bounds = bounding_sphere(&sphere, Mat4::IDENTITY);
+        for d in [Vec3::X, Vec3::Y, Vec3::new(1.0, 1.0, -1.0).normalize()] {
+            let r = silhouette_rect(&sphere, Mat4::IDENTITY, bounds, d, 0.0);
+            assert!(
+                r.iter()
+                    .zip([0.0, 0.0, 1.0, 1.0])
+                    .all(|(a, b)| (a - b).abs() < 0.01),
+                "{r:?}"
+            );
+        }
+        // A tall thin cylinder: narrow from the side, a small square from above.
+        let stick = Mesh::cylinder(0.1, 2.0, 16);
+        let bounds = bounding_sphere(&stick, Mat4::IDENTITY);
+        let side = silhouette_rect(&stick, Mat4::IDENTITY, bounds, Vec3::Z, 0.0);
+        let w = side[2] - side[0];
+        assert!(
+            (w - 0.2 / (2.0 * bounds.1)).abs() < 0.01 && side[3] - side[1] > 0.98,
+            "{side:?}"
+        );
+        let top = silhouette_rect(&stick, Mat4::IDENTITY, bounds, Vec3::Y, 0.0);
+        assert!(top[2] - top[0] < 0.11 && top[3] - top[1] < 0.11, "{top:?}");
+        // The margin widens it, within the card.
+        let m = silhouette_rect(&stick, Mat4::IDENTITY, bounds, Vec3::Z, 0.05);
+        assert!((m[0] - (side[0] - 0.05)).abs() < 1e-5 && m[3] == 1.0);
+        // The y axis points up: a tree (trunk at the bottom) leans no way but up.
+        let tree = Mesh::tree(2.0, 12);
+        let bounds = bounding_sphere(&tree, Mat4::IDENTITY);
+        let r = silhouette_rect(&tree, Mat4::IDENTITY, bounds, Vec3::Z, 0.0);
+        assert!(
+            r[0] > 0.15 && r[2] < 0.85,
+            "a tree is narrower than its square: {r:?}"
+        );
     }
 
     #[test]
