@@ -5,6 +5,7 @@
 use crate::scene::{EnvMapping, SceneData};
 use crate::techniques::billboard::BillboardMode;
 use crate::techniques::dynamic_cube::RefreshPolicy;
+use crate::techniques::impostor::ImpostorAtlas;
 
 /// A technique that can be switched off in the viewer.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -118,6 +119,9 @@ pub struct Controls {
     pub billboard_mode: Option<BillboardMode>,
     /// Impostor re-capture angle, degrees.
     pub impostor_angle: Option<f32>,
+    /// Impostor views: one re-captured view (0 or 1) or an octahedral atlas of that many
+    /// cells per side, for every group (`None`: as the scene says).
+    pub impostor_atlas: Option<u32>,
     /// Particle emission multiplier (rates and bursts; capacities grow to fit).
     pub particle_rate: f32,
     /// What the view shows: the shaded scene or a technique's math (set on the renderer,
@@ -135,6 +139,7 @@ impl Default for Controls {
             mirror_reuse: None,
             billboard_mode: None,
             impostor_angle: None,
+            impostor_atlas: None,
             particle_rate: 1.0,
             debug: crate::render::DebugView::None,
         }
@@ -225,9 +230,18 @@ pub fn apply(base: &SceneData, controls: &Controls) -> SceneData {
     }
     if !on(Technique::Impostors) {
         data.impostors.clear();
-    } else if let Some(angle) = controls.impostor_angle {
+    } else {
         for g in &mut data.impostors {
-            g.settings.max_angle_deg = angle;
+            if let Some(angle) = controls.impostor_angle {
+                g.settings.max_angle_deg = angle;
+            }
+            if let Some(cells) = controls.impostor_atlas {
+                let layout = g.settings.atlas.map(|a| a.layout).unwrap_or_default();
+                g.settings.atlas = (cells >= 2).then_some(ImpostorAtlas {
+                    cells: cells.min(16),
+                    layout,
+                });
+            }
         }
     }
     if !on(Technique::LensFlare) {
@@ -261,5 +275,29 @@ mod tests {
         assert!(!Technique::Bump.present_in(&apply(&base, &c)));
         c.set(Technique::Bump, true);
         assert_eq!(c, Controls::default());
+    }
+
+    #[test]
+    fn the_impostor_views_control_switches_between_one_view_and_an_atlas() {
+        let base = crate::scenes::load_builtin("impostor-atlas").expect("scene");
+        assert_eq!(base.impostors[0].settings.atlas, None);
+        assert!(base.impostors[1].settings.atlas.is_some());
+        let c = Controls {
+            impostor_atlas: Some(8),
+            ..Controls::default()
+        };
+        for g in apply(&base, &c).impostors {
+            assert_eq!(g.settings.atlas.map(|a| a.cells), Some(8));
+        }
+        let c = Controls {
+            impostor_atlas: Some(0),
+            ..Controls::default()
+        };
+        assert!(
+            apply(&base, &c)
+                .impostors
+                .iter()
+                .all(|g| g.settings.atlas.is_none())
+        );
     }
 }

@@ -671,6 +671,18 @@ fn technique_controls(ui: &mut egui::Ui, base: &SceneData, c: &mut Controls, sid
         {
             c.impostor_angle = Some(angle);
         }
+        let mut cells = c.impostor_atlas.unwrap_or_else(|| {
+            base.impostors
+                .iter()
+                .find_map(|g| g.settings.atlas)
+                .map_or(0, |a| a.cells)
+        });
+        if ui
+            .add(egui::Slider::new(&mut cells, 0..=16).text("impostor atlas cells (0 = one view)"))
+            .changed()
+        {
+            c.impostor_atlas = Some(cells);
+        }
     }
     if Technique::Mirrors.present_in(base) {
         let (mut d, mut a) = c.mirror_reuse.unwrap_or((0.0, 0.0));
