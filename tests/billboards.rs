@@ -270,3 +270,44 @@ fn a_sprite_maps_its_image_one_to_one() {
     assert_eq!(img.get_pixel(9, 7).0, [0, 0, 0, 255]);
     assert_eq!(img.get_pixel(10 + w, 7).0, [0, 0, 0, 255]);
 }
+
+#[test]
+fn alpha_blended_billboards_of_a_group_are_drawn_back_to_front() {
+    // One group of two half-transparent view-plane cards, each half red (u < ½) and half
+    // blue, offset so that their halves overlap at the screen centre: card A (listed first)
+    // at z = +0.5, x = +0.25; card B at z = −0.5, x = −0.25. From +z the centre shows A's
+    // red half and B's blue half; from −z (the cards' right turns to −x) A's blue half and
+    // B's red half. The nearer card is drawn last, so red dominates the centre from both
+    // sides. In file order, blue would win from +z; front to back, blue would win from −z.
+    let mut halves = Vec::new();
+    for _y in 0..4 {
+        for x in 0..4 {
+            halves.extend(if x < 2 {
+                [255, 0, 0, 128]
+            } else {
+                [0, 0, 255, 128]
+            });
+        }
+    }
+    let texture = TextureData {
+        image: Image::from_rgba8(4, 4, halves, ColorSpace::Srgb),
+        ..white_texture()
+    };
+    let mut g = group(BillboardMode::ViewPlane, Vec3::ZERO, Vec2::splat(1.0));
+    g.blend = true;
+    g.cutoff = 0.0;
+    g.centres = vec![Vec3::new(0.25, 0.0, 0.5), Vec3::new(-0.25, 0.0, -0.5)];
+    let centre_colour = |eye: Vec3| {
+        let mut data = scene(camera(eye, Vec3::ZERO, Vec3::Y), vec![g.clone()]);
+        data.textures = vec![texture.clone()];
+        let img = render(data, 0.0, W, H, false);
+        img.get_pixel(W / 2, H / 2).0
+    };
+    for eye in [Vec3::new(0.0, 0.0, 4.0), Vec3::new(0.0, 0.0, -4.0)] {
+        let c = centre_colour(eye);
+        assert!(
+            c[0] > c[2] + 20,
+            "from {eye} the near card's red half is on top: {c:?}"
+        );
+    }
+}

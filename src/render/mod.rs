@@ -23,7 +23,7 @@ use crate::error::{Error, Result};
 use crate::gpu::{GpuContext, GpuTexture, OffscreenTarget, RgbaImage, SamplerOptions};
 use crate::scene::{EnvMapping, MaterialData, MirrorSettings, SceneData};
 use crate::techniques::billboard::{
-    BillboardDebug, BillboardRenderer, BillboardTexture, GpuBillboards, GpuSprite,
+    BillboardDebug, BillboardRenderer, BillboardTexture, GpuBillboards, GpuSprite, back_to_front,
 };
 use crate::techniques::billboard::{BillboardGroup, BillboardMode};
 use crate::techniques::dynamic_cube::{DynamicCube, ProbeState, face_projection, face_view};
@@ -944,6 +944,18 @@ impl Renderer {
                 );
             }
             imp.near_count = near_models.len() as u32;
+        }
+        // Alpha-blended billboards: each group's instances back to front (depth is not
+        // written), re-sorted when the eye moves.
+        for (g, desc) in scene
+            .billboard_groups
+            .iter_mut()
+            .zip(&scene.data.billboards)
+        {
+            if g.blend && g.sorted_for != Some(camera.position) {
+                g.set_centres(&gpu, &back_to_front(&desc.centres, camera.position));
+                g.sorted_for = Some(camera.position);
+            }
         }
         let light_count = light_features(&lights);
         self.prepare_pipelines(

@@ -87,6 +87,8 @@ pub struct GpuBillboards {
     atlas: Option<ImpostorAtlas>,
     /// Alpha-blended (drawn in the Blended stage) or alpha-tested (Opaque stage).
     pub blend: bool,
+    /// The eye position the instances were last ordered for (blended groups).
+    pub sorted_for: Option<Vec3>,
 }
 
 impl GpuBillboards {
@@ -446,6 +448,7 @@ impl BillboardRenderer {
             mode: g.mode.shader_mode(),
             atlas: texture.atlas,
             blend: g.blend,
+            sorted_for: None,
         }
     }
 

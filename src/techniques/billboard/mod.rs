@@ -30,6 +30,15 @@ pub use gpu::{
 use glam::Vec3;
 use serde::Deserialize;
 
+/// Instance positions ordered back to front from `eye` (farthest first), the order
+/// alpha-blended billboards of one group are drawn in: blending without depth writes is
+/// right only when what is behind is drawn first.
+pub fn back_to_front(centres: &[Vec3], eye: Vec3) -> Vec<Vec3> {
+    let mut sorted = centres.to_vec();
+    sorted.sort_by(|a, b| b.distance_squared(eye).total_cmp(&a.distance_squared(eye)));
+    sorted
+}
+
 /// How a billboard is oriented.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -131,6 +140,19 @@ pub fn billboard_basis(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn blended_instances_are_ordered_farthest_first() {
+        let c = [
+            Vec3::ZERO,
+            Vec3::new(0.0, 0.0, -5.0),
+            Vec3::new(0.0, 0.0, 2.0),
+        ];
+        let eye = Vec3::new(0.0, 0.0, 10.0);
+        assert_eq!(back_to_front(&c, eye), vec![c[1], c[0], c[2]]);
+        let behind = Vec3::new(0.0, 0.0, -10.0);
+        assert_eq!(back_to_front(&c, behind), vec![c[2], c[0], c[1]]);
+    }
 
     fn random_views() -> Vec<(BillboardView, Vec3)> {
         let mut seed = 12345u32;
