@@ -677,11 +677,13 @@ impl Renderer {
             let (centre, radius) = bounding_sphere(&data.meshes[o.mesh], o.model_matrix(0.0));
             let offset = centre - o.position;
             let label = format!("impostor {k} ({})", o.name);
-            let cells = g.settings.atlas.map_or(1, |a| a.cells.max(1));
-            let cell = g
-                .settings
-                .resolution
-                .clamp(8, (gpu.max_texture_side() / cells).max(8));
+            // At most MAX_ATLAS_SIDE texels a side (what scene files may ask for), whatever
+            // the caller built (the viewer's atlas control, say).
+            let cells = g.settings.atlas.map_or(1, |a| a.cells.clamp(1, 16));
+            let side = gpu
+                .max_texture_side()
+                .min(crate::techniques::impostor::MAX_ATLAS_SIDE);
+            let cell = g.settings.resolution.clamp(8, (side / cells).max(8));
             let target = ImpostorTarget::new(gpu, cell, cells, &label);
             let quads = BillboardGroup {
                 texture: 0,

@@ -22,7 +22,7 @@ use crate::techniques::dynamic_cube::ProbeSettings;
 use crate::techniques::environment::{
     CubeImage, CubeSource, ProceduralSky, SphereLayout, sphere_map_from_cube,
 };
-use crate::techniques::impostor::{ImpostorAtlas, ImpostorGroup, ImpostorSettings};
+use crate::techniques::impostor::{ImpostorAtlas, ImpostorGroup, ImpostorSettings, MAX_ATLAS_SIDE};
 use crate::techniques::lens_flare::{FlareElement, LensFlare, default_elements};
 use crate::techniques::mirror::ReusePolicy;
 use crate::techniques::particles::ParticleSystem;
@@ -713,9 +713,6 @@ fn build(file: SceneFile, loc: &Locator, root: &AssetRoot) -> Result<SceneData> 
         preview_time: scene.preview_time,
     })
 }
-
-/// The largest side (texels) of an impostor atlas a scene may ask for.
-const MAX_ATLAS_SIDE: u32 = 8192;
 
 fn build_impostors(
     g: &Spanned<desc::ImpostorDesc>,

@@ -69,6 +69,9 @@ impl Default for ImpostorSettings {
     }
 }
 
+/// The largest side (texels) of an impostor capture: `cells × resolution` of an atlas.
+pub const MAX_ATLAS_SIDE: u32 = 8192;
+
 /// Which view directions an octahedral atlas covers.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Deserialize)]
 #[serde(rename_all = "snake_case")]
