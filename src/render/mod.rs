@@ -29,7 +29,8 @@ use crate::techniques::billboard::{BillboardGroup, BillboardMode};
 use crate::techniques::dynamic_cube::{DynamicCube, ProbeState, face_projection, face_view};
 use crate::techniques::environment::{CubeFace, CubeImage, GpuCubeTexture};
 use crate::techniques::impostor::{
-    ImpostorState, ImpostorTarget, bounding_sphere, capture_camera, silhouette_rect, split_near_far,
+    ImpostorAtlas, ImpostorState, ImpostorTarget, bounding_sphere, capture_camera, silhouette_rect,
+    split_near_far,
 };
 use crate::techniques::lens_flare::{FlareRenderer, GpuFlare};
 use crate::techniques::mirror::{CaptureKey, MirrorStats, MirrorTarget, reflection_matrix};
@@ -679,11 +680,16 @@ impl Renderer {
             let label = format!("impostor {k} ({})", o.name);
             // At most MAX_ATLAS_SIDE texels a side (what scene files may ask for), whatever
             // the caller built (the viewer's atlas control, say).
-            let cells = g.settings.atlas.map_or(1, |a| a.cells.clamp(1, 16));
+            let mut settings = g.settings;
+            settings.atlas = settings.atlas.map(|a| ImpostorAtlas {
+                cells: a.cells.clamp(2, 16),
+                ..a
+            });
+            let cells = settings.atlas.map_or(1, |a| a.cells);
             let side = gpu
                 .max_texture_side()
                 .min(crate::techniques::impostor::MAX_ATLAS_SIDE);
-            let cell = g.settings.resolution.clamp(8, (side / cells).max(8));
+            let cell = settings.resolution.clamp(8, (side / cells).max(8));
             let target = ImpostorTarget::new(gpu, cell, cells, &label);
             let quads = BillboardGroup {
                 texture: 0,
@@ -700,13 +706,13 @@ impl Renderer {
             let texture = BillboardTexture {
                 view: &target.view,
                 sampler: &target.sampler,
-                atlas: g.settings.atlas,
+                atlas: settings.atlas,
             };
             impostor_billboards.push(self.billboards.group(gpu, &quads, texture, &label));
             let n = g.centres.len().max(1) as f32;
             impostors.push(Impostor {
                 object: g.object,
-                settings: g.settings,
+                settings,
                 views: (0..cells * cells)
                     .map(|c| SceneView::new(gpu, &self.layouts.frame, &format!("{label} view {c}")))
                     .collect(),
