@@ -10,7 +10,7 @@ use serde::Serialize;
 
 use crate::assets::procedural;
 use crate::error::Result;
-use crate::gpu::{COLOR_FORMAT, GpuContext, GpuTexture, OffscreenTarget, SamplerOptions};
+use crate::gpu::{GpuContext, GpuTexture, OffscreenTarget, SamplerOptions};
 use crate::render::{FrameTarget, Renderer};
 use crate::scene::SceneData;
 
@@ -350,27 +350,7 @@ impl Floors {
             crate::render::shaders::FLOOR_WGSL.to_string(),
         );
         let render = |label: &str, vs: &str, fs: &str| {
-            device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-                label: Some(label),
-                layout: None,
-                vertex: wgpu::VertexState {
-                    module: &shader,
-                    entry_point: Some(vs),
-                    compilation_options: Default::default(),
-                    buffers: &[],
-                },
-                primitive: Default::default(),
-                depth_stencil: None,
-                multisample: Default::default(),
-                fragment: Some(wgpu::FragmentState {
-                    module: &shader,
-                    entry_point: Some(fs),
-                    compilation_options: Default::default(),
-                    targets: &[Some(COLOR_FORMAT.into())],
-                }),
-                multiview_mask: None,
-                cache: None,
-            })
+            crate::gpu::plain_color_pipeline(device, label, None, &shader, (vs, fs))
         };
         let solid = render("floor: solid triangle", "vs_fullscreen", "fs_solid");
         let textured = render("floor: textured triangle", "vs_fullscreen", "fs_textured");

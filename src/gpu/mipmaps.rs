@@ -1,7 +1,7 @@
 //! Mip chains made on the GPU for textures rendered at run time (impostor captures), with
 //! an alpha-weighted 2×2 box filter (`mipmap.wgsl`).
 
-use super::{COLOR_FORMAT, GpuContext};
+use super::GpuContext;
 use crate::gpu::layout::{layout_entry, texture_2d};
 
 /// The alpha-weighted 2×2 box filter of one texel, as the GPU computes it:
@@ -37,7 +37,7 @@ pub fn cell_mip_levels(cell: u32) -> u32 {
     levels
 }
 
-/// Fills mip levels 1.. of [`COLOR_FORMAT`] textures from their level 0.
+/// Fills mip levels 1.. of [`COLOR_FORMAT`](super::COLOR_FORMAT) textures from their level 0.
 pub struct MipGenerator {
     layout: wgpu::BindGroupLayout,
     pipeline: wgpu::RenderPipeline,
@@ -61,27 +61,13 @@ impl MipGenerator {
             "mip shader",
             crate::render::shaders::MIPMAP_WGSL.to_string(),
         );
-        let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-            label: Some("mip downsample pipeline"),
-            layout: Some(&pipeline_layout),
-            vertex: wgpu::VertexState {
-                module: &shader,
-                entry_point: Some("vs_mip"),
-                compilation_options: Default::default(),
-                buffers: &[],
-            },
-            primitive: Default::default(),
-            depth_stencil: None,
-            multisample: Default::default(),
-            fragment: Some(wgpu::FragmentState {
-                module: &shader,
-                entry_point: Some("fs_mip"),
-                compilation_options: Default::default(),
-                targets: &[Some(COLOR_FORMAT.into())],
-            }),
-            multiview_mask: None,
-            cache: None,
-        });
+        let pipeline = super::plain_color_pipeline(
+            device,
+            "mip downsample pipeline",
+            Some(&pipeline_layout),
+            &shader,
+            ("vs_mip", "fs_mip"),
+        );
         MipGenerator { layout, pipeline }
     }
 

@@ -296,6 +296,39 @@ pub fn read_buffer(gpu: &GpuContext, source: &wgpu::Buffer, size: u64) -> Result
     Ok(bytes)
 }
 
+/// A pipeline that draws without vertex buffers, depth or blending into one
+/// [`COLOR_FORMAT`] target: `(vs, fs)` entry points of `module` (full-screen passes such
+/// as mip downsampling and the benchmark floors). `layout: None` derives it from the shader.
+pub fn plain_color_pipeline(
+    device: &wgpu::Device,
+    label: &str,
+    layout: Option<&wgpu::PipelineLayout>,
+    module: &wgpu::ShaderModule,
+    (vs, fs): (&str, &str),
+) -> wgpu::RenderPipeline {
+    device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+        label: Some(label),
+        layout,
+        vertex: wgpu::VertexState {
+            module,
+            entry_point: Some(vs),
+            compilation_options: Default::default(),
+            buffers: &[],
+        },
+        primitive: Default::default(),
+        depth_stencil: None,
+        multisample: Default::default(),
+        fragment: Some(wgpu::FragmentState {
+            module,
+            entry_point: Some(fs),
+            compilation_options: Default::default(),
+            targets: &[Some(COLOR_FORMAT.into())],
+        }),
+        multiview_mask: None,
+        cache: None,
+    })
+}
+
 /// A render pass on one colour view, cleared to black, without depth (floors, the viewer's
 /// panel).
 pub fn begin_color_pass<'e>(
