@@ -139,22 +139,14 @@ struct RenderArgs {
 
 fn parse_debug_view(s: &str) -> std::result::Result<mappa::render::DebugView, String> {
     use mappa::render::DebugView;
-    let names = [
-        ("world-normals", DebugView::WorldNormals),
-        ("tangent-normals", DebugView::TangentNormals),
-        ("cube-face", DebugView::CubeFace),
-        ("sphere-map-uv", DebugView::SphereMapUv),
-        ("splat-weights", DebugView::SplatWeights),
-        ("particle-cells", DebugView::ParticleCells),
-        ("billboard-bases", DebugView::BillboardBases),
-        ("impostor-cells", DebugView::ImpostorCells),
-    ];
-    names
+    // Every view but the shaded scene (the default without the flag).
+    let views = &DebugView::ALL[1..];
+    views
         .iter()
-        .find(|(n, _)| *n == s)
-        .map(|(_, v)| *v)
+        .copied()
+        .find(|v| v.name() == s)
         .ok_or_else(|| {
-            let all: Vec<_> = names.iter().map(|(n, _)| *n).collect();
+            let all: Vec<_> = views.iter().map(|v| v.name()).collect();
             format!("expected one of {}, got {s:?}", all.join(", "))
         })
 }

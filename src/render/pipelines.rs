@@ -91,6 +91,21 @@ impl DebugView {
         DebugView::ImpostorCells,
     ];
 
+    /// Its name on the command line (`mappa render --debug-view NAME`); `shaded` for none.
+    pub fn name(self) -> &'static str {
+        match self {
+            DebugView::None => "shaded",
+            DebugView::WorldNormals => "world-normals",
+            DebugView::TangentNormals => "tangent-normals",
+            DebugView::CubeFace => "cube-face",
+            DebugView::SphereMapUv => "sphere-map-uv",
+            DebugView::SplatWeights => "splat-weights",
+            DebugView::ParticleCells => "particle-cells",
+            DebugView::BillboardBases => "billboard-bases",
+            DebugView::ImpostorCells => "impostor-cells",
+        }
+    }
+
     /// The code when surfaces show it (`FEATURES >> DEBUG_SHIFT`, 3 bits); particle,
     /// billboard and impostor views leave surfaces shaded (0).
     pub fn surface_code(self) -> u32 {
