@@ -317,12 +317,8 @@ impl GpuScene {
 
     /// Reads back the current capture of impostor group `group`.
     pub fn read_impostor(&self, gpu: &GpuContext, group: usize) -> Result<RgbaImage> {
-        let i = self
-            .impostors
-            .get(group)
-            .ok_or_else(|| Error::InvalidArgument(format!("no impostor group {group}")))?;
-        let side = i.target.side();
-        crate::gpu::readback_texture(gpu, &i.target.texture, side, side)
+        self.read_impostor_level(gpu, group, 0)?
+            .ok_or_else(|| Error::Device("an impostor capture without level 0".into()))
     }
 
     /// Reads back mip level `level` of impostor group `group`'s capture (`None` past its
