@@ -4,7 +4,7 @@
 const MAX_LIGHTS: u32 = 8u;
 
 struct Light {
-    // xyz: direction the light travels (w = 0) or position (w = 1).
+    // xyz: unit direction the light travels (w = 0) or position (w = 1).
     position: vec4f,
     // rgb: colour * intensity.
     color: vec4f,
@@ -30,3 +30,10 @@ struct Frame {
 };
 
 @group(0) @binding(0) var<uniform> frame: Frame;
+
+// normalize(v) written as v * inverseSqrt(v.v): the same unit vector (NaN for a zero v, like
+// normalize), but on lavapipe a normalize() compiles to a square root and three divisions
+// and this to a square root, one division and three multiplications.
+fn unit(v: vec3f) -> vec3f {
+    return v * inverseSqrt(dot(v, v));
+}

@@ -137,26 +137,31 @@ fn vs_main(in: VertexIn, @builtin(instance_index) object: u32) -> VertexOut {
 }
 
 // c = ambient*albedo + sum att*I*(albedo*max(n.l,0) + ks*max(n.h,0)^shininess), h = normalize(l+v).
+// With d = eye - p, v = d/|d| and h = normalize(l |d| + d), so n.h = n.w / |w|: the same
+// vectors for two square roots and one division a light (on lavapipe a normalize is a
+// square root and three divisions).
 fn shade_blinn_phong(n: vec3f, p: vec3f, eye: vec3f, albedo: vec3f, ks: vec3f, shininess: f32) -> vec3f {
-    let v = normalize(eye - p);
+    let d = eye - p;
+    let eye_distance = length(d);
     var c = frame.ambient.rgb * albedo;
     for (var i = 0u; i < light_count(); i++) {
         let light = frame.lights[i];
         var l: vec3f;
         var radiance = light.color.rgb;
         if !is_point_light(i) {
-            l = -normalize(light.position.xyz);
+            l = -light.position.xyz; // unit length (normalised on the CPU)
         } else {
-            let d = light.position.xyz - p;
-            let dist = length(d);
+            let to_light = light.position.xyz - p;
+            let dist = length(to_light);
             let a = light.attenuation;
-            radiance = radiance / max(a.x + a.y * dist + a.z * dist * dist, 1e-6);
-            l = d / max(dist, 1e-6);
+            radiance = radiance * (1.0 / max(a.x + a.y * dist + a.z * dist * dist, 1e-6));
+            l = to_light * (1.0 / max(dist, 1e-6));
         }
         let ndl = dot(n, l);
         if ndl > 0.0 {
-            let h = normalize(l + v);
-            let spec = pow(max(dot(n, h), 0.0), shininess);
+            let w = l * eye_distance + d;
+            let ndh = dot(n, w) / max(length(w), 1e-30);
+            let spec = pow(max(ndh, 0.0), shininess);
             c += radiance * (albedo * ndl + ks * spec);
         }
     }
@@ -191,8 +196,8 @@ fn environment(mode: u32, n: vec3f, p: vec3f, clip_pos: vec4f) -> vec3f {
 // The shading normal: the interpolated normal, perturbed by displacement (recomputed from
 // the height field), bump mapping and/or the normal map, in that order.
 fn detail_normal(in: VertexOut, derivatives: array<vec3f, 2>) -> vec3f {
-    var n = normalize(in.normal);
-    let t = normalize(in.tangent.xyz - n * dot(n, in.tangent.xyz));
+    var n = unit(in.normal);
+    let t = unit(in.tangent.xyz - n * dot(n, in.tangent.xyz));
     let b = in.tangent.w * cross(n, t);
     let du = vec2f(material.texel.x, 0.0);
     let dv = vec2f(0.0, material.texel.y);
@@ -212,11 +217,17 @@ fn detail_normal(in: VertexOut, derivatives: array<vec3f, 2>) -> vec3f {
     }
     let two = has(FLAG_TWO_CHANNEL);
     if has(FLAG_NORMAL_TANGENT) {
-        let m = decode_normal(textureSample(normal_map, normal_sampler, in.uv).rgb, two);
+        let m = decode_normal_direction(textureSample(normal_map, normal_sampler, in.uv).rgb, two);
         n = tangent_to_world(m, t, b, n);
     } else if has(FLAG_NORMAL_OBJECT) {
-        let m = decode_normal(textureSample(normal_map, normal_sampler, in.uv).rgb, two);
-        n = normalize((objects[in.object].normal * vec4f(m, 0.0)).xyz);
+        let m = decode_normal_direction(textureSample(normal_map, normal_sampler, in.uv).rgb, two);
+        // Only the normal matrix's three columns: on lavapipe every storage read indexed by
+        // the flat object index is a per-pixel gather (it is not known to be the same across
+        // the SIMD lanes), so the fourth column is not read at all.
+        let o = in.object;
+        let world = objects[o].normal[0].xyz * m.x + objects[o].normal[1].xyz * m.y
+            + objects[o].normal[2].xyz * m.z;
+        n = unit(world);
     }
     return n;
 }
@@ -308,6 +319,8 @@ fn fs_main(in: VertexOut, @builtin(front_facing) front: bool) -> @location(0) ve
         env = environment(mode, n, in.world_pos, in.clip_pos);
     }
     var c = shade_blinn_phong(n, in.world_pos, frame.camera_pos.xyz, base.rgb, material.specular.rgb, material.specular.a);
-    c = mix(c, env, material.env.y);
+    if mode != 0u {
+        c = mix(c, env, material.env.y);
+    }
     return vec4f(c, base.a);
 }

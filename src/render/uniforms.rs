@@ -9,7 +9,8 @@ use crate::scene::{MAX_LIGHTS, MaterialData};
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, bytemuck::Pod, bytemuck::Zeroable)]
 pub struct LightUniform {
-    /// xyz direction (w = 0) or position (w = 1).
+    /// xyz unit direction the light travels (w = 0; normalised here, once, so the shader
+    /// does not per pixel) or position (w = 1).
     pub position: [f32; 4],
     /// rgb colour × intensity.
     pub color: [f32; 4],
@@ -25,7 +26,7 @@ impl From<&Light> for LightUniform {
                 color,
                 intensity,
             } => LightUniform {
-                position: direction.extend(0.0).into(),
+                position: direction.normalize_or_zero().extend(0.0).into(),
                 color: (color * intensity).extend(1.0).into(),
                 attenuation: [1.0, 0.0, 0.0, 0.0],
             },
@@ -197,3 +198,27 @@ const _: () = assert!(std::mem::size_of::<LightUniform>() == 48);
 const _: () = assert!(std::mem::size_of::<FrameUniform>() == 3 * 64 + 5 * 16 + 48 * MAX_LIGHTS);
 const _: () = assert!(std::mem::size_of::<ObjectUniform>() == 128);
 const _: () = assert!(std::mem::size_of::<MaterialUniform>() == 112);
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn directional_lights_reach_the_shader_with_unit_directions() {
+        // lit.wgsl uses the direction as is (no per-pixel normalize).
+        let light = Light::Directional {
+            direction: Vec3::new(-3.0, -4.0, 0.0),
+            color: Vec3::ONE,
+            intensity: 1.0,
+        };
+        let u = LightUniform::from(&light);
+        assert_eq!(u.position, [-0.6, -0.8, 0.0, 0.0]);
+        let point = Light::Point {
+            position: Vec3::new(2.0, 3.0, 4.0),
+            color: Vec3::ONE,
+            intensity: 1.0,
+            attenuation: Vec3::new(1.0, 0.0, 0.0),
+        };
+        assert_eq!(LightUniform::from(&point).position, [2.0, 3.0, 4.0, 1.0]);
+    }
+}

@@ -5,9 +5,10 @@
 fn bump_normal(n: vec3f, p_u: vec3f, p_v: vec3f, b_u: f32, b_v: f32) -> vec3f {
     let s = select(1.0, -1.0, dot(cross(p_u, p_v), n) < 0.0);
     let m = n - s * b_v * cross(n, p_u) + s * b_u * cross(n, p_v);
-    let len = length(m);
-    if len < 1e-8 {
+    // m / |m| through inverseSqrt: on lavapipe a square root and one division, not three.
+    let len2 = dot(m, m);
+    if len2 < 1e-16 {
         return n;
     }
-    return m / len;
+    return m * inverseSqrt(len2);
 }

@@ -13,7 +13,18 @@ fn decode_normal(texel: vec3f, two_channel: bool) -> vec3f {
     return t / len;
 }
 
+// decode_normal without its normalisation, for callers that normalise after a linear
+// transform (the direction is the same, a square root and three divisions cheaper);
+// a zero texel still decodes to +z.
+fn decode_normal_direction(texel: vec3f, two_channel: bool) -> vec3f {
+    var t = texel * 2.0 - 1.0;
+    if two_channel {
+        t.z = sqrt(max(1.0 - t.x * t.x - t.y * t.y, 0.0));
+    }
+    return select(t, vec3f(0.0, 0.0, 1.0), dot(t, t) < 1e-16);
+}
+
 // Tangent space -> world: N = normalize(T x + B y + n z).
 fn tangent_to_world(t: vec3f, tangent: vec3f, bitangent: vec3f, n: vec3f) -> vec3f {
-    return normalize(tangent * t.x + bitangent * t.y + n * t.z);
+    return unit(tangent * t.x + bitangent * t.y + n * t.z);
 }
