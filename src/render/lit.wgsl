@@ -112,8 +112,39 @@ fn height_at(uv: vec2f) -> f32 {
     return textureSampleLevel(height_map, height_sampler, uv, 0.0).r;
 }
 
+// VertexOut plus the object's normal matrix (columns, flat): the interface of pipelines
+// with object-space normal maps, whose fragments would otherwise read the matrix from
+// `objects` per pixel (on lavapipe a gather: the flat index is not known to be the same
+// across the SIMD lanes). Only those pipelines pay for the nine extra varyings.
+struct VertexOutObjectNormals {
+    @builtin(position) clip: vec4f,
+    @location(0) world_pos: vec3f,
+    @location(1) normal: vec3f,
+    @location(2) uv: vec2f,
+    @location(3) clip_pos: vec4f,
+    @location(4) base_world_pos: vec3f,
+    @location(5) tangent: vec4f,
+    @location(6) mesh_uv: vec2f,
+    @location(7) @interpolate(flat) object: u32,
+    @location(8) @interpolate(flat) normal_x: vec3f,
+    @location(9) @interpolate(flat) normal_y: vec3f,
+    @location(10) @interpolate(flat) normal_z: vec3f,
+};
+
 @vertex
 fn vs_main(in: VertexIn, @builtin(instance_index) object: u32) -> VertexOut {
+    return vertex(in, object);
+}
+
+@vertex
+fn vs_object_normals(in: VertexIn, @builtin(instance_index) object: u32) -> VertexOutObjectNormals {
+    let v = vertex(in, object);
+    let m = objects[object].normal;
+    return VertexOutObjectNormals(v.clip, v.world_pos, v.normal, v.uv, v.clip_pos, v.base_world_pos,
+        v.tangent, v.mesh_uv, v.object, m[0].xyz, m[1].xyz, m[2].xyz);
+}
+
+fn vertex(in: VertexIn, object: u32) -> VertexOut {
     let o = objects[object];
     let uv = in.uv * material.params.xy;
     var position = in.position;
@@ -195,7 +226,7 @@ fn environment(mode: u32, n: vec3f, p: vec3f, clip_pos: vec4f) -> vec3f {
 
 // The shading normal: the interpolated normal, perturbed by displacement (recomputed from
 // the height field), bump mapping and/or the normal map, in that order.
-fn detail_normal(in: VertexOut, derivatives: array<vec3f, 2>) -> vec3f {
+fn detail_normal(in: VertexOut, derivatives: array<vec3f, 2>, object_normal: mat3x3f) -> vec3f {
     var n = unit(in.normal);
     let t = unit(in.tangent.xyz - n * dot(n, in.tangent.xyz));
     let b = in.tangent.w * cross(n, t);
@@ -221,13 +252,7 @@ fn detail_normal(in: VertexOut, derivatives: array<vec3f, 2>) -> vec3f {
         n = tangent_to_world(m, t, b, n);
     } else if has(FLAG_NORMAL_OBJECT) {
         let m = decode_normal_direction(textureSample(normal_map, normal_sampler, in.uv).rgb, two);
-        // Only the normal matrix's three columns: on lavapipe every storage read indexed by
-        // the flat object index is a per-pixel gather (it is not known to be the same across
-        // the SIMD lanes), so the fourth column is not read at all.
-        let o = in.object;
-        let world = objects[o].normal[0].xyz * m.x + objects[o].normal[1].xyz * m.y
-            + objects[o].normal[2].xyz * m.z;
-        n = unit(world);
+        n = unit(object_normal * m);
     }
     return n;
 }
@@ -295,6 +320,21 @@ fn debug_color(mode: u32, in: VertexOut, n: vec3f) -> vec3f {
 
 @fragment
 fn fs_main(in: VertexOut, @builtin(front_facing) front: bool) -> @location(0) vec4f {
+    // Pipelines with object-space normal maps use fs_object_normals; this read is dead
+    // code everywhere else.
+    let m = objects[in.object].normal;
+    return fragment(in, front, mat3x3f(m[0].xyz, m[1].xyz, m[2].xyz));
+}
+
+@fragment
+fn fs_object_normals(in: VertexOutObjectNormals, @builtin(front_facing) front: bool) -> @location(0) vec4f {
+    let v = VertexOut(in.clip, in.world_pos, in.normal, in.uv, in.clip_pos, in.base_world_pos,
+        in.tangent, in.mesh_uv, in.object);
+    return fragment(v, front, mat3x3f(in.normal_x, in.normal_y, in.normal_z));
+}
+
+// The shaded fragment; `object_normal` maps object-space normals to world space.
+fn fragment(in: VertexOut, front: bool, object_normal: mat3x3f) -> vec4f {
     if has(FLAG_CLIP) && dot(frame.clip_plane.xyz, in.world_pos) + frame.clip_plane.w < 0.0 {
         discard;
     }
@@ -306,7 +346,7 @@ fn fs_main(in: VertexOut, @builtin(front_facing) front: bool) -> @location(0) ve
     if has(FLAG_DISPLACE) {
         derivatives = surface_derivatives(in.base_world_pos, in.uv);
     }
-    var n = detail_normal(in, derivatives);
+    var n = detail_normal(in, derivatives, object_normal);
     if !front {
         n = -n;
     }

@@ -208,6 +208,12 @@ pub(super) fn surface_pipeline(
     key: SurfacePipelineKey,
 ) -> wgpu::RenderPipeline {
     let label = format!("surface pipeline {key:?}");
+    // Object-space normal maps get the normal matrix as flat varyings (see lit.wgsl).
+    let (vs, fs) = if key.features & features::NORMAL_OBJECT != 0 {
+        ("vs_object_normals", "fs_object_normals")
+    } else {
+        ("vs_main", "fs_main")
+    };
     let constants = [("FEATURES", key.features as f64)];
     let options = wgpu::PipelineCompilationOptions {
         constants: &constants,
@@ -218,7 +224,7 @@ pub(super) fn surface_pipeline(
         layout: Some(layout),
         vertex: wgpu::VertexState {
             module: shader,
-            entry_point: Some("vs_main"),
+            entry_point: Some(vs),
             compilation_options: options.clone(),
             buffers: &[Some(VERTEX_LAYOUT)],
         },
@@ -249,7 +255,7 @@ pub(super) fn surface_pipeline(
         },
         fragment: Some(wgpu::FragmentState {
             module: shader,
-            entry_point: Some("fs_main"),
+            entry_point: Some(fs),
             compilation_options: options,
             targets: &[Some(wgpu::ColorTargetState {
                 format: key.format,
