@@ -244,7 +244,7 @@ fn detail_normal(in: VertexOut, derivatives: array<vec3f, 2>, object_normal: mat
         let k = material.detail.x * 0.5;
         let b_u = k * (height_at(in.uv + du) - height_at(in.uv - du));
         let b_v = k * (height_at(in.uv + dv) - height_at(in.uv - dv));
-        n = bump_normal(n, t, b, b_u, b_v);
+        n = bump_normal_orthonormal(n, t, b, b_u, b_v);
     }
     let two = has(FLAG_TWO_CHANNEL);
     if has(FLAG_NORMAL_TANGENT) {

@@ -36,6 +36,14 @@ pub fn bump_normal(n: Vec3, p_u: Vec3, p_v: Vec3, b_u: f32, b_v: f32) -> Vec3 {
     (n - s * b_v * n.cross(p_u) + s * b_u * n.cross(p_v)).normalize_or(n)
 }
 
+/// [`bump_normal`] for the orthonormal frame the renderer builds (`t`, `b = w (n × t)`,
+/// `n`, `w = ±1`): there `n × p_u = w·b`, `n × p_v = -w·t` and the handedness sign is `w`,
+/// so the slide's formula reduces to `normalize(n - b_u t - b_v b)`, the tangent-space
+/// `(-b_u, -b_v, 1)`, for fewer operations a pixel.
+pub fn bump_normal_orthonormal(n: Vec3, t: Vec3, b: Vec3, b_u: f32, b_v: f32) -> Vec3 {
+    (n - b_u * t - b_v * b).normalize_or(n)
+}
+
 /// Height (red channel, linear) at texel `(x, y)`, wrapping around the edges.
 pub fn height_at(height: &Image, x: i64, y: i64) -> f32 {
     let (w, h) = (height.width as i64, height.height as i64);
@@ -72,6 +80,31 @@ mod tests {
         assert!(
             n.x < 0.0 && (n - Vec3::new(-0.3, 1.0, 0.0).normalize()).length() < 1e-6,
             "{n}"
+        );
+    }
+
+    #[test]
+    fn the_orthonormal_form_is_the_slide_formula_in_either_handedness() {
+        let mut worst = 0.0f32;
+        for k in 0..200 {
+            let a = k as f32 * 0.37;
+            let n = Vec3::new(a.sin(), (a * 1.7).cos(), (a * 0.3).sin() + 0.2).normalize();
+            let guess = Vec3::new((a * 2.3).cos(), (a * 0.9).sin(), 0.5);
+            let t = (guess - n * n.dot(guess)).normalize();
+            for w in [1.0, -1.0] {
+                let b = w * n.cross(t);
+                let (b_u, b_v) = ((a * 1.3).sin() * 2.0, (a * 0.7).cos() * 2.0);
+                let slide = bump_normal(n, t, b, b_u, b_v);
+                let fast = bump_normal_orthonormal(n, t, b, b_u, b_v);
+                worst = worst.max((slide - fast).length());
+            }
+        }
+        assert!(worst < 1e-5, "{worst}");
+        // A mistaken sign on either term would be far off.
+        let (n, t, b) = (Vec3::Z, Vec3::X, -Vec3::Y);
+        assert!(
+            (bump_normal(n, t, b, 0.5, 0.5) - bump_normal_orthonormal(n, t, -b, 0.5, 0.5)).length()
+                > 0.1
         );
     }
 
