@@ -115,7 +115,9 @@ fn height_at(uv: vec2f) -> f32 {
 // VertexOut plus the object's normal matrix (columns, flat): the interface of pipelines
 // with object-space normal maps, whose fragments would otherwise read the matrix from
 // `objects` per pixel (on lavapipe a gather: the flat index is not known to be the same
-// across the SIMD lanes). Only those pipelines pay for the nine extra varyings.
+// across the SIMD lanes). Only those pipelines pay for the nine extra varyings. WGSL
+// interface structs cannot nest, so the fields up to `object` repeat VertexOut's, in its
+// order (fs_object_normals rebuilds a VertexOut from them).
 struct VertexOutObjectNormals {
     @builtin(position) clip: vec4f,
     @location(0) world_pos: vec3f,
