@@ -1107,14 +1107,16 @@ impl Renderer {
             .create_command_encoder(&wgpu::CommandEncoderDescriptor {
                 label: Some("frame encoder"),
             });
-        let capture = |frame_group, exclude, clip| DrawSpec {
+        // Off-screen views: probe faces and mirrors (reflected, without the object that
+        // carries them), impostor captures (only the captured object, unreflected).
+        let capture = |frame_group, exclude| DrawSpec {
             frame_group,
             format: crate::gpu::COLOR_FORMAT,
             sample_count: 1,
             cull: CullMode::Back,
             mirrored: true,
-            exclude: Some(exclude),
-            clip,
+            exclude,
+            clip: false,
             lights: light_count,
             capture: true,
             only: None,
@@ -1126,7 +1128,7 @@ impl Renderer {
         for (pi, face) in probe_jobs {
             let p = &scene.probes[pi];
             let layer = face.layer() as usize;
-            let spec = capture(&p.views[layer].group, p.object, false);
+            let spec = capture(&p.views[layer].group, Some(p.object));
             let mut pass = begin_pass(
                 &mut encoder,
                 "probe face pass",
@@ -1141,7 +1143,10 @@ impl Renderer {
         }
         for mi in mirror_jobs {
             let m = &scene.mirrors[mi];
-            let spec = capture(&m.view.group, m.object, true);
+            let spec = DrawSpec {
+                clip: true,
+                ..capture(&m.view.group, Some(m.object))
+            };
             let mut pass = begin_pass(
                 &mut encoder,
                 "mirror pass",
@@ -1170,20 +1175,9 @@ impl Renderer {
                 let (col, row) = ((c as u32 % cells) as f32, (c as u32 / cells) as f32);
                 pass.set_viewport(col * side, row * side, side, side, 0.0, 1.0);
                 let spec = DrawSpec {
-                    frame_group: &view.group,
-                    format: crate::gpu::COLOR_FORMAT,
-                    sample_count: 1,
-                    cull: CullMode::Back,
                     mirrored: false,
-                    exclude: None,
-                    clip: false,
-                    lights: light_count,
-                    capture: true,
                     only: Some(imp.object),
-                    soft_depth: None,
-                    debug: 0,
-                    debug_cells: false,
-                    billboard_debug: BillboardDebug::Off,
+                    ..capture(&view.group, None)
                 };
                 for stage in [FrameStage::Opaque, FrameStage::Blended] {
                     self.draw_stage(&mut pass, scene, stage, &spec);
