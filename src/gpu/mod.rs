@@ -5,10 +5,12 @@
 
 pub mod layout;
 mod mipmaps;
+mod quads;
 mod target;
 mod texture;
 
 pub use mipmaps::{MipGenerator, cell_mip_levels, downsample_alpha_weighted};
+pub use quads::QuadIndices;
 pub use target::{
     OffscreenTarget, RgbaImage, begin_color_pass, capture_texture, depth_view, map_read,
     plain_color_pipeline, read_buffer, readback_texture, readback_texture_layer,

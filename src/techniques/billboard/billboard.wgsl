@@ -31,9 +31,9 @@ struct BillboardOut {
     @location(0) uv: vec2f,
 };
 
-// Groups of single quads are drawn as 4-vertex strips (QUAD_STRIP, a pipeline constant);
-// crossed axial groups as lists of 6 vertices a quad.
-override QUAD_STRIP: bool = false;
+// Groups of single quads are drawn as one indexed quad list (QUAD_LIST, a pipeline constant;
+// `gpu::QuadIndices`), crossed axial groups as instances of 6 vertices a quad.
+override QUAD_LIST: bool = false;
 
 // Impostor atlases (pipeline constants): cells per side (0 = one captured view) and whether
 // they cover the upper hemisphere or the whole sphere of directions. Each instance shows the
@@ -56,7 +56,7 @@ fn billboard_corner(v: u32, i: u32) -> BillboardCorner {
     let cam = camera_axes();
     var b = billboard_basis(BILLBOARD_MODE, centre, frame.camera_pos.xyz, cam.forward, cam.up, params.axis_mode.xyz);
     var c = strip_corner(v);
-    if !QUAD_STRIP {
+    if !QUAD_LIST {
         // Crossed axial: quads 0 and 1 cross at 90° about the axis; a third one lies across
         // the axis (it is what remains visible when the group is seen along its axis).
         let quads = max(u32(params.size.w + 0.5), 1u);
@@ -93,9 +93,18 @@ fn billboard_corner(v: u32, i: u32) -> BillboardCorner {
     return BillboardCorner(frame.view_proj * vec4f(world, 1.0), uv, b, cell);
 }
 
+// The corner of a vertex: of quad `vertex / 4` in a quad list, of instance `instance` otherwise.
+fn vertex_corner(vertex: u32, instance: u32) -> BillboardCorner {
+    if QUAD_LIST {
+        let q = quad_vertex(vertex);
+        return billboard_corner(q.corner, q.quad);
+    }
+    return billboard_corner(vertex, instance);
+}
+
 @vertex
 fn vs_billboard(@builtin(vertex_index) v: u32, @builtin(instance_index) i: u32) -> BillboardOut {
-    let corner = billboard_corner(v, i);
+    let corner = vertex_corner(v, i);
     return BillboardOut(corner.clip, corner.uv);
 }
 
@@ -123,7 +132,7 @@ struct BillboardBasisOut {
 
 @vertex
 fn vs_billboard_bases(@builtin(vertex_index) v: u32, @builtin(instance_index) i: u32) -> BillboardBasisOut {
-    let corner = billboard_corner(v, i);
+    let corner = vertex_corner(v, i);
     return BillboardBasisOut(corner.clip, corner.uv, corner.basis.right, corner.basis.up);
 }
 
@@ -143,7 +152,7 @@ struct ImpostorCellOut {
 
 @vertex
 fn vs_impostor_cells(@builtin(vertex_index) v: u32, @builtin(instance_index) i: u32) -> ImpostorCellOut {
-    let corner = billboard_corner(v, i);
+    let corner = vertex_corner(v, i);
     return ImpostorCellOut(corner.clip, corner.uv, corner.cell);
 }
 

@@ -59,6 +59,17 @@ fn strip_corner(v: u32) -> vec2f {
     return vec2f(f32(v & 1u), f32((v >> 1u) & 1u));
 }
 
+// The quad and the corner (0..4, as `strip_corner` numbers them) of a vertex of an indexed
+// quad list (`gpu::QuadIndices`: vertex 4·quad + corner).
+struct QuadVertex {
+    quad: u32,
+    corner: u32,
+};
+
+fn quad_vertex(vertex: u32) -> QuadVertex {
+    return QuadVertex(vertex >> 2u, vertex & 3u);
+}
+
 
 // The camera's right, up and forward vectors in world space (rows of the view matrix).
 struct CameraAxes {

@@ -9,7 +9,7 @@ use super::BillboardMode;
 use crate::gpu::layout::{
     filtering_sampler, layout_entry, storage_buffer, texture_2d, uniform_buffer,
 };
-use crate::gpu::{DEPTH_FORMAT, GpuContext, GpuTexture};
+use crate::gpu::{DEPTH_FORMAT, GpuContext, GpuTexture, QuadIndices};
 use crate::render::shaders;
 use crate::techniques::impostor::{AtlasLayout, ImpostorAtlas};
 
@@ -125,7 +125,7 @@ impl GpuBillboards {
             samples,
             kind,
             debug,
-            strip: self.quads == 1,
+            quad_list: self.quads == 1,
             atlas: self.atlas,
         }
     }
@@ -160,6 +160,7 @@ pub struct BillboardRenderer {
     billboard_pipeline_layout: wgpu::PipelineLayout,
     sprite_pipeline_layout: wgpu::PipelineLayout,
     pipelines: HashMap<PipelineKey, wgpu::RenderPipeline>,
+    quads: QuadIndices,
 }
 
 /// What a billboard/sprite pipeline draws; billboards are specialised by mode.
@@ -184,15 +185,16 @@ pub enum BillboardDebug {
 }
 
 /// Everything a billboard/sprite pipeline is specialised by: the target, the kind, the
-/// debug view, whether the quads are 4-vertex strips (single-quad groups) or 6-vertex lists
-/// (crossed groups), and the impostor atlas shown.
+/// debug view, whether the quads are one indexed quad list (single-quad groups,
+/// [`QuadIndices`]) or instances of 6-vertex lists (crossed groups), and the impostor atlas
+/// shown.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 struct PipelineKey {
     format: wgpu::TextureFormat,
     samples: u32,
     kind: PipelineKind,
     debug: BillboardDebug,
-    strip: bool,
+    quad_list: bool,
     atlas: Option<ImpostorAtlas>,
 }
 
@@ -245,6 +247,7 @@ impl BillboardRenderer {
             billboard_layout,
             sprite_layout,
             pipelines: HashMap::new(),
+            quads: QuadIndices::new(device),
         }
     }
 
@@ -276,7 +279,7 @@ impl BillboardRenderer {
             samples,
             kind: PipelineKind::Sprite,
             debug: BillboardDebug::Off,
-            strip: false,
+            quad_list: false,
             atlas: None,
         }
     }
@@ -287,7 +290,7 @@ impl BillboardRenderer {
             samples,
             kind,
             debug,
-            strip,
+            quad_list,
             atlas,
         } = key;
         let (vs, fs) = match (kind, debug) {
@@ -311,7 +314,7 @@ impl BillboardRenderer {
         let flag = |b: bool| if b { 1.0 } else { 0.0 };
         let constants = [
             ("BILLBOARD_MODE", mode as f64),
-            ("QUAD_STRIP", flag(strip)),
+            ("QUAD_LIST", flag(quad_list)),
             ("ATLAS_CELLS", atlas.map_or(0.0, |a| a.cells as f64)),
             (
                 "ATLAS_HEMISPHERE",
@@ -328,7 +331,7 @@ impl BillboardRenderer {
         };
         device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
             label: Some(&format!(
-                "{kind:?} pipeline (strip {strip}, {debug:?} view, atlas {atlas:?})"
+                "{kind:?} pipeline (quad list {quad_list}, {debug:?} view, atlas {atlas:?})"
             )),
             layout: Some(layout),
             vertex: wgpu::VertexState {
@@ -339,11 +342,7 @@ impl BillboardRenderer {
             },
             // Quads are seen from both sides (mirrored views included).
             primitive: wgpu::PrimitiveState {
-                topology: if strip {
-                    wgpu::PrimitiveTopology::TriangleStrip
-                } else {
-                    wgpu::PrimitiveTopology::TriangleList
-                },
+                topology: wgpu::PrimitiveTopology::TriangleList,
                 ..Default::default()
             },
             depth_stencil: Some(wgpu::DepthStencilState {
@@ -518,8 +517,11 @@ impl BillboardRenderer {
                 bound = Some(key);
             }
             pass.set_bind_group(1, &g.group, &[]);
-            let vertices = if key.strip { 4 } else { 6 * g.quads };
-            pass.draw(0..vertices, 0..g.count);
+            if key.quad_list {
+                self.quads.draw(pass, g.count);
+            } else {
+                pass.draw(0..6 * g.quads, 0..g.count);
+            }
         }
     }
 

@@ -14,7 +14,7 @@ use crate::error::{Error, Result};
 use crate::gpu::layout::{
     bind_entries, filtering_sampler, layout_entry, storage_buffer, texture_2d, uniform_buffer,
 };
-use crate::gpu::{DEPTH_FORMAT, GpuContext};
+use crate::gpu::{DEPTH_FORMAT, GpuContext, QuadIndices};
 use crate::render::shaders;
 
 /// Steps recorded per submission (their parameters share one uniform buffer).
@@ -256,6 +256,7 @@ pub struct ParticleRenderer {
     soft_pipeline_layout: wgpu::PipelineLayout,
     soft_ms_pipeline_layout: wgpu::PipelineLayout,
     draws: HashMap<DrawKey, wgpu::RenderPipeline>,
+    quads: QuadIndices,
 }
 
 fn depth_entry(multisampled: bool) -> wgpu::BindGroupLayoutEntry {
@@ -427,6 +428,7 @@ impl ParticleRenderer {
             depth_layout,
             depth_ms_layout,
             draws: HashMap::new(),
+            quads: QuadIndices::new(device),
             sim_pipeline_layout,
             sim_shader,
         }
@@ -524,9 +526,9 @@ impl ParticleRenderer {
                 compilation_options: options.clone(),
                 buffers: &[],
             },
-            // One 4-vertex strip per instance (4 vertex invocations a quad, not 6).
+            // One quad a slot, in an indexed list (`QuadIndices`).
             primitive: wgpu::PrimitiveState {
-                topology: wgpu::PrimitiveTopology::TriangleStrip,
+                topology: wgpu::PrimitiveTopology::TriangleList,
                 ..Default::default()
             },
             depth_stencil: Some(wgpu::DepthStencilState {
@@ -602,7 +604,7 @@ impl ParticleRenderer {
             if let Some(d) = soft_here {
                 pass.set_bind_group(if d.multisampled { 3 } else { 2 }, &d.group, &[]);
             }
-            pass.draw(0..4, 0..s.system.capacity);
+            self.quads.draw(pass, s.system.capacity);
         }
     }
 }

@@ -1,5 +1,5 @@
-// Particles drawn as view-plane-aligned billboards (SPEC §7 mode 1, SPEC §10), instanced,
-// one 4-vertex strip per slot (dead slots are clipped away). Colour and size are gradients over
+// Particles drawn as view-plane-aligned billboards (SPEC §7 mode 1, SPEC §10), one quad
+// per slot in an indexed quad list (`gpu::QuadIndices`; dead slots are clipped away). Colour and size are gradients over
 // life (CPU twin: `techniques::particles::gradient`); alpha-blended systems read the
 // slots in the back-to-front order of sort.wgsl.
 // Prepended: render/frame.wgsl, billboard/billboard_basis.wgsl, particle_common.wgsl.
@@ -71,10 +71,12 @@ struct ParticleOut {
 };
 
 @vertex
-fn vs_particle(@builtin(vertex_index) v: u32, @builtin(instance_index) instance: u32) -> ParticleOut {
-    var slot = instance;
+fn vs_particle(@builtin(vertex_index) vertex: u32) -> ParticleOut {
+    let q = quad_vertex(vertex);
+    let v = q.corner;
+    var slot = q.quad;
     if SORTED {
-        slot = draw_order[instance];
+        slot = draw_order[q.quad];
     }
     let p = draw_particles[slot];
     var out: ParticleOut;
