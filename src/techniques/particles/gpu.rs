@@ -35,6 +35,7 @@ struct EmitterParams {
     axis: [f32; 4],
     half_size: [f32; 4],
     ranges: [f32; 4],
+    strata: [f32; 4],
 }
 
 #[repr(C)]
@@ -101,6 +102,7 @@ fn sim_params(s: &ParticleSystem) -> SimParams {
             axis: axis.extend(0.0).to_array(),
             half_size: e.half_size.extend(0.0).to_array(),
             ranges: [e.speed[0], e.speed[1], e.lifetime[0], e.lifetime[1]],
+            strata: e.stratum_extents().extend(0.0).to_array(),
         };
         shapes[k] = e.shape.code();
     }
@@ -937,8 +939,8 @@ mod tests {
 
     #[test]
     fn uniform_layouts_match_the_wgsl_sizes() {
-        assert_eq!(std::mem::size_of::<EmitterParams>(), 96);
-        assert_eq!(std::mem::size_of::<SimParams>(), 7 * 16 + 4 * 96);
+        assert_eq!(std::mem::size_of::<EmitterParams>(), 112);
+        assert_eq!(std::mem::size_of::<SimParams>(), 7 * 16 + 4 * 112);
         assert_eq!(std::mem::size_of::<StepParams>(), 32);
         assert_eq!(std::mem::size_of::<ParticleLook>(), 16 * 9);
     }

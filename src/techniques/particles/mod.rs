@@ -130,6 +130,23 @@ impl Default for Emitter {
 
 impl Emitter {
     /// An orthonormal frame `(e1, e2, direction)` around the direction.
+    /// The world size spanned by each of the three uniform numbers [`spawn`] maps to a point
+    /// of the shape (what [`stratified_unit_cube`] cuts by): a box's sides; a sphere's
+    /// diameter (z), a circle at three quarters of its radius (angle) and its radius; a
+    /// disc's radius and a circle at 0.7 of it; a cone's radius (distance along the
+    /// direction); nothing for a point.
+    pub fn stratum_extents(&self) -> Vec3 {
+        let r = self.radius;
+        let tau = std::f32::consts::TAU;
+        match self.shape {
+            EmitterShape::Point => Vec3::ZERO,
+            EmitterShape::Sphere => Vec3::new(2.0 * r, 0.75 * tau * r, r),
+            EmitterShape::Cone => Vec3::new(r, 0.0, 0.0),
+            EmitterShape::Box => self.half_size * 2.0,
+            EmitterShape::Disc => Vec3::new(r, 0.7 * tau * r, 0.0),
+        }
+    }
+
     pub fn frame(&self) -> (Vec3, Vec3, Vec3) {
         let axis = self.direction.normalize_or(Vec3::Y);
         let helper = if axis.y.abs() < 0.99 {
@@ -530,14 +547,77 @@ pub fn cone_direction(frame: (Vec3, Vec3, Vec3), cos_angle: f32, rng: &mut Rng) 
     frame.0 * (sin_t * phi.cos()) + frame.1 * (sin_t * phi.sin()) + frame.2 * cos_t
 }
 
-/// A new particle from emitter `e`: its position by shape, its velocity in the cone.
-pub fn spawn(e: &Emitter, rng: &mut Rng) -> Particle {
+/// Bits of the cell index [`stratified_unit_cube`] cuts the unit cube into: 2^21 cells.
+pub const STRATUM_BITS: u32 = 21;
+const STRATUM_CELLS: u32 = 1 << STRATUM_BITS;
+
+/// `floor(i · 2^21 / n)` in 32-bit arithmetic, as the shader computes it (`n < 2^21`).
+fn curve_start(i: u32, n: u32) -> u32 {
+    let high = i << 11;
+    ((high / n) << 10) + (((high % n) << 10) / n)
+}
+
+/// The cell `cell` of the unit cube cut in halves 21 times, each time across the axis whose
+/// side is longest in world units (`extents`, ties to the lower axis; an axis of extent 0
+/// is never cut): its integer coordinates and how many cuts each axis took. Cells with
+/// nearby indices are nearby in space, like a k-d tree's leaves in order.
+fn stratum_cell(cell: u32, extents: Vec3) -> ([u32; 3], [u32; 3]) {
+    let mut side = extents.to_array();
+    let mut coord = [0u32; 3];
+    let mut cuts = [0u32; 3];
+    for bit in (0..STRATUM_BITS).rev() {
+        let axis = if side[0] >= side[1] && side[0] >= side[2] {
+            0
+        } else if side[1] >= side[2] {
+            1
+        } else {
+            2
+        };
+        coord[axis] = coord[axis] * 2 + ((cell >> bit) & 1);
+        cuts[axis] += 1;
+        side[axis] *= 0.5;
+    }
+    (coord, cuts)
+}
+
+/// Stratified emission: the point of the unit cube that particle `i` of the `n` an emitter
+/// emits in one step starts from. The cube's 2^21 cells, ordered by [`stratum_cell`] (cuts
+/// across the longest side in world units first, so that index order is spatial order),
+/// are cut into `n` equal runs; particle `i` takes a uniformly random cell of run `i` and a
+/// uniformly random point in it. Each run has measure 1/n, so together the particles are a
+/// stratified sample of the uniform distribution (a burst covers its emitter evenly,
+/// without clumps or holes), and particles in consecutive slots start close together, which
+/// keeps a binning rasteriser's memory traffic local when they are drawn in slot order
+/// (BENCHMARKS.md, 2026-12-15). With `n = 1`, or `n ≥ 2^21`, the point is plainly uniform.
+/// `extents`: the world size each coordinate of the cube spans ([`Emitter::stratum_extents`]).
+/// Four random numbers; shader twin: `stratified_unit_cube` in simulate.wgsl.
+pub fn stratified_unit_cube(i: u32, n: u32, extents: Vec3, rng: &mut Rng) -> Vec3 {
+    let pick = rng.next_f32();
+    let cell = if n > 1 && n < STRATUM_CELLS && i < n {
+        let start = curve_start(i, n);
+        let run = curve_start(i + 1, n) - start;
+        start + ((pick * run as f32) as u32).min(run - 1)
+    } else {
+        ((pick * STRATUM_CELLS as f32) as u32).min(STRATUM_CELLS - 1)
+    };
+    let (coord, cuts) = stratum_cell(cell, extents);
+    let mut u = [0.0f32; 3];
+    for axis in 0..3 {
+        u[axis] = (coord[axis] as f32 + rng.next_f32()) / (1u32 << cuts[axis]) as f32;
+    }
+    Vec3::from(u)
+}
+
+/// A new particle from emitter `e`: its position by shape (from the stratified point of
+/// `stratum = (i, n)`, see [`stratified_unit_cube`]), its velocity in the cone.
+pub fn spawn(e: &Emitter, stratum: (u32, u32), rng: &mut Rng) -> Particle {
     let frame = e.frame();
     let cos_angle = e.angle.to_radians().cos();
     let dir = cone_direction(frame, cos_angle, rng);
     let speed = e.speed[0] + (e.speed[1] - e.speed[0]) * rng.next_f32();
     let lifetime = e.lifetime[0] + (e.lifetime[1] - e.lifetime[0]) * rng.next_f32();
-    let (a, b, c) = (rng.next_f32(), rng.next_f32(), rng.next_f32());
+    let u = stratified_unit_cube(stratum.0, stratum.1, e.stratum_extents(), rng);
+    let (a, b, c) = (u.x, u.y, u.z);
     let offset = match e.shape {
         EmitterShape::Point => Vec3::ZERO,
         EmitterShape::Sphere => {
@@ -665,8 +745,10 @@ pub fn step_particle(
     if j < emission.total && !p.alive() {
         let count = system.emitters.len().min(MAX_EMITTERS);
         let e = (1..count).fold(0, |e, k| if j >= emission.first[k] { k } else { e });
+        let end = emission.first.get(e + 1).copied().unwrap_or(emission.total);
+        let stratum = (j - emission.first[e], end - emission.first[e]);
         let mut rng = Rng::new(system.seed, slot, step as u32);
-        p = spawn(&system.emitters[e], &mut rng);
+        p = spawn(&system.emitters[e], stratum, &mut rng);
     }
     p
 }
@@ -824,7 +906,7 @@ mod tests {
             ..Emitter::default()
         };
         for _ in 0..500 {
-            let p = spawn(&e, &mut rng);
+            let p = spawn(&e, (0, 1), &mut rng);
             let v = Vec3::from(p.velocity);
             assert!(v.normalize().z >= 30f32.to_radians().cos() - 1e-5);
             let pos = Vec3::from(p.position);
@@ -841,10 +923,65 @@ mod tests {
             ..Emitter::default()
         };
         for _ in 0..500 {
-            assert!(Vec3::from(spawn(&sphere, &mut rng).position).length() <= 1.5 + 1e-5);
-            let b = Vec3::from(spawn(&boxed, &mut rng).position);
+            assert!(Vec3::from(spawn(&sphere, (0, 1), &mut rng).position).length() <= 1.5 + 1e-5);
+            let b = Vec3::from(spawn(&boxed, (0, 1), &mut rng).position);
             assert!(b.abs().cmple(Vec3::new(1.0, 2.0, 3.0)).all());
         }
+    }
+
+    #[test]
+    fn strata_runs_are_exact_and_cells_cut_the_longest_side_first() {
+        for n in [2u32, 3, 7, 1000, 100_000, 1_000_000, STRATUM_CELLS - 1] {
+            for i in [0, 1, n / 3, n - 1, n] {
+                let exact = (i as u64 * STRATUM_CELLS as u64 / n as u64) as u32;
+                assert_eq!(curve_start(i, n), exact, "i {i} of n {n}");
+            }
+        }
+        // A 4 x 1 x 1 box: the first three cuts halve x (the third on a tie), then y, z, x, …
+        let top = |cell: u32| stratum_cell(cell << (STRATUM_BITS - 5), Vec3::new(4.0, 1.0, 1.0));
+        assert_eq!(top(0b11000).0, [3 << 7, 0, 0]);
+        assert_eq!(top(0b00100).0, [1 << 6, 0, 0]);
+        assert_eq!(top(0b00010).0, [0, 1 << 5, 0]);
+        assert_eq!(top(0b00001).0, [0, 0, 1 << 5]);
+        assert_eq!(top(0).1, [9, 6, 6]);
+        // A flat shape is never cut across its missing axis.
+        assert_eq!(stratum_cell(12345, Vec3::new(1.0, 1.0, 0.0)).1, [11, 10, 0]);
+    }
+
+    #[test]
+    fn stratified_emission_covers_the_cube_evenly_and_keeps_neighbours_close() {
+        let n = 4096u32;
+        let points: Vec<Vec3> = (0..n)
+            .map(|i| stratified_unit_cube(i, n, Vec3::ONE, &mut Rng::new(1, i, 2)))
+            .collect();
+        // Each octant is one eighth of the curve: exactly n/8 particles, the first n/8 in the
+        // first octant (a plain random sample is off by about ±22 here).
+        let mut octants = [0u32; 8];
+        for p in &points {
+            assert!(p.cmpge(Vec3::ZERO).all() && p.cmplt(Vec3::ONE).all());
+            let o =
+                (p.x >= 0.5) as usize | ((p.y >= 0.5) as usize) << 1 | ((p.z >= 0.5) as usize) << 2;
+            octants[o] += 1;
+        }
+        assert_eq!(octants, [n / 8; 8]);
+        assert!(
+            points[..(n / 8) as usize]
+                .iter()
+                .all(|p| p.cmplt(Vec3::splat(0.5)).all())
+        );
+        // Consecutive particles start close together; unstratified ones (n = 1) do not.
+        let mean_step = |pts: &[Vec3]| {
+            pts.windows(2).map(|w| w[0].distance(w[1])).sum::<f32>() / (pts.len() - 1) as f32
+        };
+        let plain: Vec<Vec3> = (0..n)
+            .map(|i| stratified_unit_cube(0, 1, Vec3::ONE, &mut Rng::new(1, i, 2)))
+            .collect();
+        assert!(
+            mean_step(&points) < 0.25 * mean_step(&plain),
+            "{} vs {}",
+            mean_step(&points),
+            mean_step(&plain)
+        );
     }
 
     #[test]

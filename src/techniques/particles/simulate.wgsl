@@ -13,6 +13,8 @@ struct EmitterParams {
     half_size: vec4f,
     // speed min, speed max, lifetime min, lifetime max.
     ranges: vec4f,
+    // xyz: the world size each stratified number spans (`Emitter::stratum_extents`).
+    strata: vec4f,
 };
 
 struct SimParams {
@@ -71,16 +73,59 @@ fn next_random(state: ptr<function, u32>) -> f32 {
     return f32(*state >> 8u) * (1.0 / 16777216.0);
 }
 
-fn spawn(e: EmitterParams, shape: u32, rng: ptr<function, u32>) -> Particle {
+// floor(i · 2^21 / n) in 32-bit arithmetic (n < 2^21). CPU twin: `curve_start`.
+fn curve_start(i: u32, n: u32) -> u32 {
+    let high = i << 11u;
+    return ((high / n) << 10u) + (((high % n) << 10u) / n);
+}
+
+// Stratified emission: particle i of the n an emitter emits this step takes a random cell of
+// the i-th of n equal runs of the unit cube's 2^21 cells, ordered by cutting the longest side
+// (in world units, `extents`) in half first, and a random point in it. CPU twin:
+// `techniques::particles::stratified_unit_cube` (its doc says why).
+fn stratified_unit_cube(i: u32, n: u32, extents: vec3f, rng: ptr<function, u32>) -> vec3f {
+    let cells = 1u << 21u;
+    let pick = next_random(rng);
+    var cell = min(u32(pick * f32(cells)), cells - 1u);
+    if n > 1u && n < cells && i < n {
+        let start = curve_start(i, n);
+        let run = curve_start(i + 1u, n) - start;
+        cell = start + min(u32(pick * f32(run)), run - 1u);
+    }
+    var side = extents;
+    var coord = vec3u(0u);
+    var cuts = vec3u(0u);
+    for (var bit = 21u; bit > 0u; bit--) {
+        let b = (cell >> (bit - 1u)) & 1u;
+        if side.x >= side.y && side.x >= side.z {
+            coord.x = coord.x * 2u + b;
+            cuts.x += 1u;
+            side.x *= 0.5;
+        } else if side.y >= side.z {
+            coord.y = coord.y * 2u + b;
+            cuts.y += 1u;
+            side.y *= 0.5;
+        } else {
+            coord.z = coord.z * 2u + b;
+            cuts.z += 1u;
+            side.z *= 0.5;
+        }
+    }
+    let jitter = vec3f(next_random(rng), next_random(rng), next_random(rng));
+    return (vec3f(coord) + jitter) / vec3f(vec3u(1u) << cuts);
+}
+
+fn spawn(e: EmitterParams, shape: u32, stratum: vec2u, rng: ptr<function, u32>) -> Particle {
     let cos_t = 1.0 - next_random(rng) * (1.0 - e.e1.w);
     let sin_t = sqrt(max(1.0 - cos_t * cos_t, 0.0));
     let phi = TAU * next_random(rng);
     let dir = e.e1.xyz * (sin_t * cos(phi)) + e.e2.xyz * (sin_t * sin(phi)) + e.axis.xyz * cos_t;
     let speed = e.ranges.x + (e.ranges.y - e.ranges.x) * next_random(rng);
     let lifetime = e.ranges.z + (e.ranges.w - e.ranges.z) * next_random(rng);
-    let a = next_random(rng);
-    let b = next_random(rng);
-    let c = next_random(rng);
+    let u = stratified_unit_cube(stratum.x, stratum.y, e.strata.xyz, rng);
+    let a = u.x;
+    let b = u.y;
+    let c = u.z;
     var offset = vec3f(0.0);
     switch shape {
         case 1u: {
@@ -334,6 +379,11 @@ fn cs_spawn(@builtin(global_invocation_id) id: vec3u) {
             e = m;
         }
     }
+    var end = step_params.total;
+    if e < 3u {
+        end = step_params.first[e + 1u];
+    }
+    let stratum = vec2u(k - step_params.first[e], end - step_params.first[e]);
     var rng = pcg(sim.counts.z ^ pcg(slot ^ pcg(step_params.step)));
-    particles[slot] = spawn(sim.emitters[e], sim.shapes[e], &rng);
+    particles[slot] = spawn(sim.emitters[e], sim.shapes[e], stratum, &rng);
 }
