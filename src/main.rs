@@ -90,6 +90,10 @@ enum Command {
         /// Timed frames per row.
         #[arg(long, default_value_t = 60, value_parser = clap::value_parser!(u32).range(1..=100_000))]
         frames: u32,
+        /// Rounds the frames are split into; each round times every floor and scene in turn,
+        /// so the machine's drift reaches floors and scenes alike.
+        #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u32).range(1..=1000))]
+        rounds: u32,
         /// Target size, WIDTHxHEIGHT.
         #[arg(long, default_value = "800x600", value_parser = parse_size)]
         size: (u32, u32),
@@ -449,6 +453,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Bench {
             scenes,
             frames,
+            rounds,
             size,
             msaa,
             json,
@@ -467,6 +472,7 @@ fn run(cli: Cli) -> Result<()> {
             let gpu = GpuContext::new(adapter)?;
             let opts = BenchOptions {
                 frames: frames as usize,
+                rounds: rounds as usize,
                 width: size.0,
                 height: size.1,
                 msaa,

@@ -348,12 +348,14 @@ fn bench_reports_scenes_beside_the_floors_as_json() {
     let dir = tempfile::tempdir().unwrap();
     let out = mappa(
         &[
-            "bench", "basics", "--frames", "3", "--size", "128x128", "--json",
+            "bench", "basics", "--frames", "3", "--rounds", "2", "--size", "128x128", "--json",
         ],
         dir.path(),
     );
     assert!(out.status.success(), "{}", stderr(&out));
     let report: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON");
+    assert_eq!(report["frames"], 3);
+    assert_eq!(report["rounds"], 2, "three frames in two rounds");
     let entries = report["entries"].as_array().unwrap();
     let floors = entries.iter().filter(|e| e["kind"] == "floor").count();
     assert_eq!(
@@ -375,6 +377,13 @@ fn bench_reports_scenes_beside_the_floors_as_json() {
         table.contains("clear + full-screen triangle") && table.contains("basics"),
         "{table}"
     );
+    assert!(
+        table.contains("2 timed frames per row in 2 rounds"),
+        "{table}"
+    );
+    let out = mappa(&["bench", "basics", "--rounds", "0"], dir.path());
+    assert!(!out.status.success());
+    assert!(stderr(&out).contains("--rounds"), "{}", stderr(&out));
 }
 
 #[test]

@@ -19,6 +19,10 @@ use crate::scene::SceneData;
 pub struct BenchOptions {
     /// Timed frames per entry.
     pub frames: usize,
+    /// Rounds the timed frames are split into: each round times every floor and then every
+    /// scene in turn, so that the machine's slow drift (minutes) reaches floors and scenes
+    /// alike and their ratios hold.
+    pub rounds: usize,
     /// Untimed frames before timing.
     pub warmup: usize,
     /// Target width.
@@ -39,6 +43,7 @@ impl Default for BenchOptions {
     fn default() -> Self {
         BenchOptions {
             frames: 60,
+            rounds: 5,
             warmup: 5,
             width: 800,
             height: 600,
@@ -86,6 +91,8 @@ pub struct BenchReport {
     pub height: u32,
     /// Timed frames per entry.
     pub frames: usize,
+    /// Rounds they were split into.
+    pub rounds: usize,
     /// Rows, floors first.
     pub entries: Vec<BenchEntry>,
 }
@@ -106,20 +113,31 @@ pub fn median_p95(samples: &mut [f64]) -> (f64, f64) {
     (median, samples[rank - 1])
 }
 
+/// Runs `warmup` untimed frames, then times `count` frames, numbering them on from `*next`;
+/// appends the times (ms) to `samples`.
 fn time_frames(
-    opts: &BenchOptions,
+    warmup: usize,
+    count: usize,
+    next: &mut usize,
+    samples: &mut Vec<f64>,
     mut frame: impl FnMut(usize) -> Result<()>,
-) -> Result<(f64, f64)> {
-    for i in 0..opts.warmup {
-        frame(i)?;
+) -> Result<()> {
+    for _ in 0..warmup {
+        frame(*next)?;
+        *next += 1;
     }
-    let mut samples = Vec::with_capacity(opts.frames);
-    for i in 0..opts.frames.max(1) {
+    for _ in 0..count {
         let start = Instant::now();
-        frame(opts.warmup + i)?;
+        frame(*next)?;
+        *next += 1;
         samples.push(start.elapsed().as_secs_f64() * 1000.0);
     }
-    Ok(median_p95(&mut samples))
+    Ok(())
+}
+
+/// Timed frames of round `round` of `rounds`: `frames` split as evenly as whole frames allow.
+fn frames_in_round(frames: usize, rounds: usize, round: usize) -> usize {
+    frames / rounds + usize::from(round < frames % rounds)
 }
 
 /// A scene and the variants that measure what its techniques cost: with probes, the same
@@ -180,7 +198,37 @@ pub fn with_variants(name: &str, data: SceneData) -> Vec<(String, SceneData)> {
     out
 }
 
-/// Runs the floors, then every scene, and returns the report.
+/// What one row of the report times.
+enum RowWork {
+    Floor(FloorKind),
+    /// Scene `k`, rendered at frame `i` / 60 s.
+    Scene(usize),
+    /// Scene `k`'s particle systems, one fixed step per frame, nothing drawn.
+    ParticleUpdate(usize),
+}
+
+/// One row being measured: what it times, its frames so far and its samples.
+struct Row {
+    kind: EntryKind,
+    name: String,
+    work: RowWork,
+    next_frame: usize,
+    samples: Vec<f64>,
+}
+
+impl Row {
+    fn new(kind: EntryKind, name: String, work: RowWork) -> Self {
+        Row {
+            kind,
+            name,
+            work,
+            next_frame: 0,
+            samples: Vec::new(),
+        }
+    }
+}
+
+/// Runs the floors and every scene in `opts.rounds` rounds and returns the report.
 pub fn run(
     gpu: &GpuContext,
     scenes: Vec<(String, SceneData)>,
@@ -188,47 +236,71 @@ pub fn run(
 ) -> Result<BenchReport> {
     let target = OffscreenTarget::new(gpu, opts.width, opts.height, false)?;
     let floors = Floors::new(gpu, opts)?;
-    let mut entries = Vec::new();
-    let mut push = |kind, name: &str, (median_ms, p95_ms): (f64, f64)| {
-        entries.push(BenchEntry {
-            kind,
-            name: name.to_string(),
-            median_ms,
-            p95_ms,
-            ratio_to_clear: 0.0,
-        })
-    };
-    for floor in FloorKind::all(opts) {
-        let t = time_frames(opts, |_| floors.run(gpu, floor, &target))?;
-        push(EntryKind::Floor, &floor.label(opts), t);
-    }
+    let mut rows: Vec<Row> = FloorKind::all(opts)
+        .into_iter()
+        .map(|f| Row::new(EntryKind::Floor, f.label(opts), RowWork::Floor(f)))
+        .collect();
     let mut renderer = Renderer::new(gpu)?;
     let scene_target = OffscreenTarget::new(gpu, opts.width, opts.height, opts.msaa)?;
+    // Every scene stays prepared for the whole run; the update-only rows step a copy of
+    // their scene of their own, so that neither row moves the other's simulation.
+    let mut prepared = Vec::new();
     for (name, data) in scenes {
-        let mut scene = renderer.prepare(data)?;
-        let t = time_frames(opts, |i| {
-            renderer.render(
-                &mut scene,
-                i as f32 / 60.0,
-                &FrameTarget::offscreen(&scene_target),
-            )?;
-            gpu.wait_idle()
-        })?;
-        push(EntryKind::Scene, &name, t);
-        if !scene.data.particles.is_empty() {
-            // The simulation alone: one fixed step per timed frame, nothing drawn.
-            renderer.step_particles(&mut scene, 0)?;
-            let t = time_frames(opts, |i| {
-                renderer.step_particles(&mut scene, i as u64 + 1)?;
-                gpu.wait_idle()
-            })?;
-            push(
+        let particles = !data.particles.is_empty();
+        let copy = particles.then(|| data.clone());
+        let k = prepared.len();
+        prepared.push(renderer.prepare(data)?);
+        rows.push(Row::new(EntryKind::Scene, name.clone(), RowWork::Scene(k)));
+        if let Some(copy) = copy {
+            let mut updated = renderer.prepare(copy)?;
+            renderer.step_particles(&mut updated, 0)?;
+            let k = prepared.len();
+            prepared.push(updated);
+            rows.push(Row::new(
                 EntryKind::Scene,
-                &format!("{name}: particle update only"),
-                t,
-            );
+                format!("{name}: particle update only"),
+                RowWork::ParticleUpdate(k),
+            ));
         }
     }
+    let rounds = opts.rounds.clamp(1, opts.frames.max(1));
+    for round in 0..rounds {
+        let warmup = if round == 0 { opts.warmup } else { 0 };
+        let count = frames_in_round(opts.frames.max(1), rounds, round);
+        for row in &mut rows {
+            let (next, samples) = (&mut row.next_frame, &mut row.samples);
+            match row.work {
+                RowWork::Floor(floor) => time_frames(warmup, count, next, samples, |_| {
+                    floors.run(gpu, floor, &target)
+                })?,
+                RowWork::Scene(k) => time_frames(warmup, count, next, samples, |i| {
+                    renderer.render(
+                        &mut prepared[k],
+                        i as f32 / 60.0,
+                        &FrameTarget::offscreen(&scene_target),
+                    )?;
+                    gpu.wait_idle()
+                })?,
+                RowWork::ParticleUpdate(k) => time_frames(warmup, count, next, samples, |i| {
+                    renderer.step_particles(&mut prepared[k], i as u64 + 1)?;
+                    gpu.wait_idle()
+                })?,
+            }
+        }
+    }
+    let mut entries: Vec<BenchEntry> = rows
+        .into_iter()
+        .map(|mut row| {
+            let (median_ms, p95_ms) = median_p95(&mut row.samples);
+            BenchEntry {
+                kind: row.kind,
+                name: row.name,
+                median_ms,
+                p95_ms,
+                ratio_to_clear: 0.0,
+            }
+        })
+        .collect();
     let base = entries.first().map_or(1.0, |e| e.median_ms.max(1e-9));
     for e in &mut entries {
         e.ratio_to_clear = e.median_ms / base;
@@ -238,6 +310,7 @@ pub fn run(
         width: opts.width,
         height: opts.height,
         frames: opts.frames,
+        rounds,
         entries,
     })
 }
@@ -246,8 +319,8 @@ impl BenchReport {
     /// The report as an aligned text table.
     pub fn table(&self) -> String {
         let mut s = format!(
-            "mappa bench: {}\n{}x{}, {} timed frames per row (median / p95, ms)\n\n",
-            self.adapter, self.width, self.height, self.frames
+            "mappa bench: {}\n{}x{}, {} timed frames per row in {} rounds (median / p95, ms)\n\n",
+            self.adapter, self.width, self.height, self.frames, self.rounds
         );
         let width = self
             .entries
@@ -512,6 +585,17 @@ impl Floors {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn rounds_split_the_frames_evenly_and_completely() {
+        for (frames, rounds) in [(60, 5), (7, 3), (3, 5), (1, 1), (100, 7)] {
+            let split: Vec<usize> = (0..rounds)
+                .map(|r| frames_in_round(frames, rounds, r))
+                .collect();
+            assert_eq!(split.iter().sum::<usize>(), frames, "{frames} in {rounds}");
+            assert!(split.iter().max().unwrap() - split.iter().min().unwrap() <= 1);
+        }
+    }
 
     #[test]
     fn median_and_p95_by_nearest_rank() {
