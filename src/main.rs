@@ -491,7 +491,25 @@ fn run(cli: Cli) -> Result<()> {
     }
 }
 
+/// Keeps freed memory in the process for reuse. Mesa's lavapipe allocates its binned scene
+/// (tens of MB for 100k small triangles) afresh each frame; with glibc's defaults those blocks
+/// go back to the kernel and every frame page-faults them in again, which made the same
+/// frame's time depend on what ran before it (the 100k-quad bench floor: 48 or 64 ms).
+/// Blocks up to 64 MiB come from the heap, and up to 256 MiB of free heap is kept.
+#[cfg(all(target_os = "linux", target_env = "gnu"))]
+fn keep_freed_memory() {
+    // SAFETY: mallopt only sets allocator parameters; called before any other thread starts.
+    unsafe {
+        libc::mallopt(libc::M_MMAP_THRESHOLD, 64 << 20);
+        libc::mallopt(libc::M_TRIM_THRESHOLD, 256 << 20);
+    }
+}
+
+#[cfg(not(all(target_os = "linux", target_env = "gnu")))]
+fn keep_freed_memory() {}
+
 fn main() -> ExitCode {
+    keep_freed_memory();
     // Mesa's Vulkan drivers print "XDG_RUNTIME_DIR is invalid or not set" on headless
     // machines while probing for Wayland; mappa's commands are not Wayland clients, so
     // give them a harmless value to keep that noise out of the output.
