@@ -7,10 +7,11 @@
 //!
 //! Why not instances: Mesa's lavapipe runs the vertex stage once per instance, so a 4-vertex
 //! instance fills half of its 8 SIMD lanes and pays a pass through the vertex pipeline of its
-//! own. On the bench's 100,000 quads at 1920×1080 the same quads cost about 50 ms as one
-//! indexed list and 63–67 ms as instances (BENCHMARKS.md, 2026-12-15). One 16-bit index buffer
-//! of [`QuadIndices::QUADS_PER_DRAW`] quads serves any count: each draw starts at a base
-//! vertex of its own.
+//! own. The bench's 100,000 quads at 1920×1080 cost about 50 ms as one indexed list and
+//! 63–67 ms as instances while glibc returned lavapipe's per-frame memory to the kernel; with
+//! the CLI keeping it (`mallopt`), both cost the same (BENCHMARKS.md, 2026-12-15). One 16-bit
+//! index buffer of [`QuadIndices::QUADS_PER_DRAW`] quads serves any count: each draw starts
+//! at a base vertex of its own.
 
 use wgpu::util::DeviceExt;
 
