@@ -1,7 +1,7 @@
 // Particles drawn as view-plane-aligned billboards (SPEC §7 mode 1, SPEC §10), one quad
-// per slot in an indexed quad list (`gpu::QuadIndices`; dead slots are clipped away). Colour and size are gradients over
-// life (CPU twin: `techniques::particles::gradient`); alpha-blended systems read the
-// slots in the back-to-front order of sort.wgsl.
+// per slot in an indexed quad list (`gpu::QuadIndices`; dead slots are clipped away).
+// Colour and size are gradients over life (CPU twin: `techniques::particles::gradient`);
+// alpha-blended systems read the slots in the back-to-front order of sort.wgsl.
 // Prepended: render/frame.wgsl, billboard/billboard_basis.wgsl, particle_common.wgsl.
 
 struct ParticleLook {

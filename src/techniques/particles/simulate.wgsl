@@ -379,8 +379,10 @@ fn cs_spawn(@builtin(global_invocation_id) id: vec3u) {
             e = m;
         }
     }
+    // Emitter e's particles of this step are k in first[e]..first[e + 1] (the last one's
+    // run ends at the total; `first` holds MAX_EMITTERS = 4 entries).
     var end = step_params.total;
-    if e < 3u {
+    if e + 1u < 4u {
         end = step_params.first[e + 1u];
     }
     let stratum = vec2u(k - step_params.first[e], end - step_params.first[e]);
