@@ -160,8 +160,13 @@ fn vertex(in: VertexIn, object: u32) -> VertexOut {
     out.clip = frame.view_proj * world;
     out.world_pos = world.xyz;
     out.base_world_pos = (o.model * vec4f(in.position, 1.0)).xyz;
-    out.normal = (o.normal * vec4f(in.normal, 0.0)).xyz;
-    out.tangent = vec4f((o.model * vec4f(in.tangent.xyz, 0.0)).xyz, in.tangent.w);
+    // The tangent frame, unit and orthogonal at the vertex (Gram-Schmidt here, once a
+    // vertex); fragments use it as interpolated (`detail_normal`).
+    let n = unit((o.normal * vec4f(in.normal, 0.0)).xyz);
+    let t = (o.model * vec4f(in.tangent.xyz, 0.0)).xyz;
+    let t_perp = t - n * dot(n, t);
+    out.normal = n;
+    out.tangent = vec4f(t_perp * inverseSqrt(max(dot(t_perp, t_perp), 1e-30)), in.tangent.w);
     out.uv = uv;
     out.mesh_uv = in.uv;
     out.clip_pos = out.clip;
@@ -228,9 +233,13 @@ fn environment(mode: u32, n: vec3f, p: vec3f, clip_pos: vec4f) -> vec3f {
 
 // The shading normal: the interpolated normal, perturbed by displacement (recomputed from
 // the height field), bump mapping and/or the normal map, in that order.
+// The tangent frame (n, t, b = w n x t) is used as interpolated, not renormalised per pixel,
+// as MikkTSpace prescribes for the pixel stage: it is unit and orthogonal at the vertices
+// (`vertex`), and every path below normalises what it builds from it (on lavapipe each
+// normalisation is a square root and a division a pixel).
 fn detail_normal(in: VertexOut, derivatives: array<vec3f, 2>, object_normal: mat3x3f) -> vec3f {
-    var n = unit(in.normal);
-    let t = unit(in.tangent.xyz - n * dot(n, in.tangent.xyz));
+    var n = in.normal;
+    let t = in.tangent.xyz;
     let b = in.tangent.w * cross(n, t);
     let du = vec2f(material.texel.x, 0.0);
     let dv = vec2f(0.0, material.texel.y);
@@ -239,7 +248,7 @@ fn detail_normal(in: VertexOut, derivatives: array<vec3f, 2>, object_normal: mat
         let s = material.detail.y;
         let h_u = s * (height_at(in.uv + du) - height_at(in.uv - du)) / (2.0 * du.x);
         let h_v = s * (height_at(in.uv + dv) - height_at(in.uv - dv)) / (2.0 * dv.y);
-        n = displaced_normal(n, derivatives[0], derivatives[1], h_u, h_v);
+        n = displaced_normal(unit(n), derivatives[0], derivatives[1], h_u, h_v);
     }
     if has(FLAG_BUMP) {
         // b_u, b_v: central differences in texel space times the strength.
@@ -255,6 +264,8 @@ fn detail_normal(in: VertexOut, derivatives: array<vec3f, 2>, object_normal: mat
     } else if has(FLAG_NORMAL_OBJECT) {
         let m = decode_normal_direction(textureSample(normal_map, normal_sampler, in.uv).rgb, two);
         n = unit(object_normal * m);
+    } else if !has(FLAG_BUMP) && !has(FLAG_DISPLACE) {
+        n = unit(n);
     }
     return n;
 }
