@@ -11,7 +11,7 @@ use mappa::render::{GpuScene, Renderer};
 use mappa::scene::{SceneData, TextureData};
 use mappa::techniques::particles::{
     Attractor, Burst, CpuParticles, Emitter, EmitterShape, Forces, NeighbourRule, Particle,
-    ParticleBlend, ParticleSystem, Turbulence, gradient,
+    ParticleBlend, ParticleSystem, Turbulence, gradient, quad_corners,
 };
 
 use common::gpu;
@@ -480,4 +480,81 @@ fn soft_particles_fade_where_they_meet_the_scene_and_only_there() {
             red(&hard, 14)
         );
     }
+}
+
+#[test]
+fn precomputed_quads_match_the_cpu_corners_and_draw_the_vertex_stages_frame() {
+    // A spinning system with a size gradient, seen by a camera off the axes: the main view's
+    // quads come from cs_particle_corners once a frame.
+    let mut system = base_system();
+    system.spin = 1.7;
+    system.size = vec![(0.0, 0.05), (0.6, 0.2), (1.0, 0.1)];
+    let mut data = scene_with(vec![system.clone()]);
+    data.camera.position = Vec3::new(1.5, 1.0, 4.0);
+    data.camera.target = Vec3::new(0.2, -0.3, 0.0);
+    let (w, h, t) = (160u32, 120u32, 0.45);
+    let gpu = gpu();
+    let mut renderer = Renderer::new(&gpu).expect("renderer");
+    let mut scene = renderer.prepare(data.clone()).expect("prepare");
+    let precomputed = renderer
+        .render_image(&mut scene, t, w, h, false)
+        .expect("render");
+    let slots = scene.particles()[0].read_particles(&gpu).expect("slots");
+    let quads = scene.particles()[0]
+        .read_corners(&gpu)
+        .expect("corners")
+        .expect("2048 slots fit one binding");
+    gpu.check_validation().expect("no validation errors");
+
+    let camera = data.camera_at(t);
+    let view_proj = camera.projection_matrix(w as f32 / h as f32) * camera.view();
+    let v = camera.view();
+    let row = |r: usize| Vec3::new(v.col(0)[r], v.col(1)[r], v.col(2)[r]);
+    let view = mappa::techniques::billboard::BillboardView {
+        eye: camera.position,
+        forward: -row(2),
+        up: row(1),
+    };
+    let alive = slots.iter().filter(|p| p.alive()).count();
+    assert!(alive > 300, "the test needs live particles ({alive})");
+    for (slot, p) in slots.iter().enumerate() {
+        let gpu_clips = &quads.clips[4 * slot..4 * slot + 4];
+        if !p.alive() {
+            assert!(
+                gpu_clips.iter().all(|c| *c == [0.0, 0.0, -2.0, 1.0]),
+                "slot {slot}"
+            );
+            continue;
+        }
+        let corners = quad_corners(&system, slot as u32, p, &view);
+        for (k, (corner, got)) in corners.iter().zip(gpu_clips).enumerate() {
+            let want = view_proj * corner.extend(1.0);
+            let err = (Vec4::from(*got) - want).abs().max_element();
+            assert!(
+                err < 1e-4 * (1.0 + want.w.abs()),
+                "slot {slot} corner {k}: {got:?} vs {want}"
+            );
+        }
+        let want = gradient(&system.color, (p.age / p.lifetime).clamp(0.0, 1.0));
+        let err = (Vec4::from(quads.colors[slot]) - want).abs().max_element();
+        assert!(err < 1e-5, "slot {slot} colour");
+    }
+
+    // The quads the vertex stage computes itself (as capture views do) draw the same frame.
+    renderer.set_precomputed_particle_quads(false);
+    let mut scene = renderer.prepare(data).expect("prepare");
+    let vertex_stage = renderer
+        .render_image(&mut scene, t, w, h, false)
+        .expect("render");
+    let worst = precomputed
+        .pixels()
+        .zip(vertex_stage.pixels())
+        .flat_map(|(p, q)| (0..4).map(move |c| p[c].abs_diff(q[c])))
+        .max()
+        .unwrap_or(0);
+    assert!(worst <= 1, "the two paths differ by {worst}");
+    assert!(
+        precomputed.pixels().filter(|p| p[0] > 20).count() > 200,
+        "the particles must be visible"
+    );
 }

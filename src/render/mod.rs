@@ -1213,6 +1213,8 @@ impl Renderer {
                 forward,
             );
         }
+        self.particles
+            .record_corners(&mut encoder, &scene.main_view.group, &scene.particles);
         // The main view is one pass, cut where a stage reads the depth written before it:
         // before Blended when soft particles sample it (that pass holds depth read-only), and
         // before LensFlare when a visible flare's visibility samples it.
@@ -1346,8 +1348,11 @@ impl Renderer {
             &self.gpu.device,
             (format, sample_count),
             &scene.particles,
-            kind == PassKind::Main && scene.has_soft_particles(),
-            debug == DebugView::ParticleCells,
+            (
+                kind == PassKind::Main && scene.has_soft_particles(),
+                debug == DebugView::ParticleCells,
+                kind == PassKind::Main,
+            ),
         );
     }
 
@@ -1394,8 +1399,7 @@ impl Renderer {
                         target,
                         spec.frame_group,
                         &scene.particles,
-                        spec.soft_depth,
-                        spec.debug_cells,
+                        (spec.soft_depth, spec.debug_cells, !spec.capture),
                     );
                 }
             }
@@ -1493,6 +1497,13 @@ impl Renderer {
         pass.set_vertex_buffer(0, mesh.vertices.slice(..));
         pass.set_index_buffer(mesh.indices.slice(..), wgpu::IndexFormat::Uint32);
         pass.draw_indexed(0..mesh.index_count, 0, draw.instances);
+    }
+
+    /// Whether the main view draws particle quads computed once a frame by a compute pass
+    /// (the default; other views always compute them in the vertex stage). Off, the main
+    /// view does the same as the others: the images are the same, only the cost differs.
+    pub fn set_precomputed_particle_quads(&mut self, on: bool) {
+        self.particles.precomputed_corners = on;
     }
 
     /// Runs every particle system to `steps` fixed steps (from the start when it is
@@ -1708,9 +1719,12 @@ impl Layouts {
         };
         let frame = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("frame layout"),
+            // Compute: the particle quads of the main view (`ParticleRenderer::record_corners`).
             entries: &[uniform(
                 0,
-                wgpu::ShaderStages::VERTEX | wgpu::ShaderStages::FRAGMENT,
+                wgpu::ShaderStages::VERTEX
+                    | wgpu::ShaderStages::FRAGMENT
+                    | wgpu::ShaderStages::COMPUTE,
             )],
         });
         let objects = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {

@@ -217,10 +217,19 @@ struct DrawKey {
     disc: bool,
     /// The particle-cells debug view (`DEBUG_CELLS`).
     cells: bool,
+    /// The quads come from `cs_particle_corners` (`vs_particle_corners`), not from the
+    /// vertex stage's own arithmetic (`vs_particle`).
+    corners: bool,
 }
 
 impl DrawKey {
-    fn of(s: &ParticleSystem, target: (wgpu::TextureFormat, u32), soft: bool, cells: bool) -> Self {
+    fn of(
+        s: &ParticleSystem,
+        target: (wgpu::TextureFormat, u32),
+        soft: bool,
+        cells: bool,
+        corners: bool,
+    ) -> Self {
         DrawKey {
             format: target.0,
             samples: target.1,
@@ -228,6 +237,7 @@ impl DrawKey {
             soft: soft && s.soft > 0.0,
             disc: s.disc,
             cells,
+            corners: corners && !cells,
         }
     }
 }
@@ -253,6 +263,11 @@ pub struct ParticleRenderer {
     spawn: wgpu::ComputePipeline,
     sort_keys: wgpu::ComputePipeline,
     sort_step: wgpu::ComputePipeline,
+    corners_layout: wgpu::BindGroupLayout,
+    corners: wgpu::ComputePipeline,
+    /// Whether the main view draws the quads `cs_particle_corners` computed once a frame
+    /// (default) rather than computing them in the vertex stage, as other views do.
+    pub precomputed_corners: bool,
     draw_shader: wgpu::ShaderModule,
     draw_pipeline_layout: wgpu::PipelineLayout,
     soft_pipeline_layout: wgpu::PipelineLayout,
@@ -328,6 +343,18 @@ impl ParticleRenderer {
                 uniform(2, false, vs | wgpu::ShaderStages::FRAGMENT),
                 layout_entry(3, wgpu::ShaderStages::FRAGMENT, texture_2d()),
                 layout_entry(4, wgpu::ShaderStages::FRAGMENT, filtering_sampler()),
+                storage(5, true, vs),
+                storage(6, true, vs),
+            ],
+        });
+        // cs_particle_corners reads a system's slots and look, writes its quads.
+        let corners_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("particle corners layout"),
+            entries: &[
+                storage(0, true, cs),
+                uniform(2, false, cs),
+                storage(7, false, cs),
+                storage(8, false, cs),
             ],
         });
         let depth_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
@@ -366,6 +393,10 @@ impl ParticleRenderer {
         };
         let sim_pipeline_layout =
             layout("particle simulation pipeline layout", &[Some(&sim_layout)]);
+        let corners_pipeline_layout = layout(
+            "particle corners pipeline layout",
+            &[Some(frame_layout), Some(&corners_layout)],
+        );
         let sort_pipeline_layout = layout("particle sort pipeline layout", &[Some(&sort_layout)]);
         let compute =
             |label: &str, pl: &wgpu::PipelineLayout, module: &wgpu::ShaderModule, entry: &str| {
@@ -406,6 +437,14 @@ impl ParticleRenderer {
             updates: Default::default(),
             sort_keys: sort("cs_sort_keys"),
             sort_step: sort("cs_sort_step"),
+            corners: compute(
+                "particle cs_particle_corners",
+                &corners_pipeline_layout,
+                &draw_shader,
+                "cs_particle_corners",
+            ),
+            corners_layout,
+            precomputed_corners: true,
             draw_pipeline_layout: layout(
                 "particle draw pipeline layout",
                 &[Some(frame_layout), Some(&draw_layout)],
@@ -467,22 +506,50 @@ impl ParticleRenderer {
     }
 
     /// Builds (once) the draw pipelines `systems` need on a target: plain, and soft for the
-    /// systems with a fade distance when `soft`; `cells` for the particle-cells debug view.
+    /// systems with a fade distance when `soft`; `cells` for the particle-cells debug view;
+    /// `main_view`: also those that draw precomputed quads.
     pub fn prepare(
         &mut self,
         device: &wgpu::Device,
         target: (wgpu::TextureFormat, u32),
         systems: &[GpuParticles],
-        soft: bool,
-        cells: bool,
+        (soft, cells, main_view): (bool, bool, bool),
     ) {
         for s in systems {
             for soft in [false, soft] {
-                let key = DrawKey::of(&s.system, target, soft, cells);
-                if !self.draws.contains_key(&key) {
-                    let pipeline = self.draw_pipeline(device, key);
-                    self.draws.insert(key, pipeline);
+                for corners in [false, main_view && s.corners.is_some()] {
+                    let key = DrawKey::of(&s.system, target, soft, cells, corners);
+                    if !self.draws.contains_key(&key) {
+                        let pipeline = self.draw_pipeline(device, key);
+                        self.draws.insert(key, pipeline);
+                    }
                 }
+            }
+        }
+    }
+
+    /// Records `cs_particle_corners` for the visible systems that can draw precomputed
+    /// quads, for the view whose frame uniform `frame_group` binds (the main view), when
+    /// [`ParticleRenderer::precomputed_corners`] is on.
+    pub fn record_corners(
+        &self,
+        encoder: &mut wgpu::CommandEncoder,
+        frame_group: &wgpu::BindGroup,
+        systems: &[GpuParticles],
+    ) {
+        if !self.precomputed_corners {
+            return;
+        }
+        let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+            label: Some("particle corners pass"),
+            timestamp_writes: None,
+        });
+        pass.set_pipeline(&self.corners);
+        pass.set_bind_group(0, frame_group, &[]);
+        for s in systems.iter().filter(|s| s.system.visible) {
+            if let Some(c) = &s.corners {
+                pass.set_bind_group(1, &c.group, &[]);
+                pass.dispatch_workgroups(groups(s.system.capacity), 1, 1);
             }
         }
     }
@@ -524,7 +591,11 @@ impl ParticleRenderer {
             layout: Some(layout),
             vertex: wgpu::VertexState {
                 module: &self.draw_shader,
-                entry_point: Some("vs_particle"),
+                entry_point: Some(if key.corners {
+                    "vs_particle_corners"
+                } else {
+                    "vs_particle"
+                }),
                 compilation_options: options.clone(),
                 buffers: &[],
             },
@@ -584,19 +655,20 @@ impl ParticleRenderer {
     }
 
     /// Draws the visible `systems` (call [`ParticleRenderer::prepare`] first); with `soft`,
-    /// systems with a fade distance sample the scene depth; `cells`: the debug view.
+    /// systems with a fade distance sample the scene depth; `cells`: the debug view;
+    /// `main_view`: the view [`ParticleRenderer::record_corners`] computed the quads for.
     pub fn draw(
         &self,
         pass: &mut wgpu::RenderPass<'_>,
         target: (wgpu::TextureFormat, u32),
         frame_group: &wgpu::BindGroup,
         systems: &[GpuParticles],
-        soft: Option<&SoftDepth>,
-        cells: bool,
+        (soft, cells, main_view): (Option<&SoftDepth>, bool, bool),
     ) {
         for s in systems.iter().filter(|s| s.system.visible) {
             let soft_here = soft.filter(|_| s.system.soft > 0.0);
-            let key = DrawKey::of(&s.system, target, soft_here.is_some(), cells);
+            let corners = main_view && self.precomputed_corners && s.corners.is_some();
+            let key = DrawKey::of(&s.system, target, soft_here.is_some(), cells, corners);
             let Some(pipeline) = self.draws.get(&key) else {
                 continue; // prepare() builds every key
             };
@@ -617,6 +689,17 @@ pub struct SoftDepth {
     multisampled: bool,
 }
 
+/// A system's quads as `cs_particle_corners` writes them: four clip positions and one
+/// colour a slot (80 bytes), bound for the compute pass in `group`.
+struct CornerBuffers {
+    clips: wgpu::Buffer,
+    colors: wgpu::Buffer,
+    group: wgpu::BindGroup,
+}
+
+/// Bytes of precomputed quad a slot: four `vec4f` clip positions.
+const CORNER_CLIP_BYTES: u64 = 64;
+
 /// The sort's buffers (alpha-blended systems).
 struct SortBuffers {
     view: wgpu::Buffer,
@@ -636,6 +719,9 @@ pub struct GpuParticles {
     sim_group: wgpu::BindGroup,
     draw_group: wgpu::BindGroup,
     sort: Option<SortBuffers>,
+    /// Precomputed quads, for systems whose corner buffer fits one storage binding (up to
+    /// 2M slots at lavapipe's 128 MiB); larger systems compute them in the vertex stage.
+    corners: Option<CornerBuffers>,
     /// The update specialised for this system's forces.
     update: wgpu::ComputePipeline,
     step: u64,
@@ -771,6 +857,31 @@ impl GpuParticles {
             Some(s) => s.order.as_entire_binding(),
             None => cells.as_entire_binding(), // not read: the slots are drawn in order
         };
+        let binding_limit = device.limits().max_storage_buffer_binding_size;
+        let corners = (n * CORNER_CLIP_BYTES <= binding_limit).then(|| {
+            let clips = buffer("quad corners", n * CORNER_CLIP_BYTES, rw);
+            let colors = buffer("quad colours", n * 16, rw);
+            let group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some(&format!("particles {label}: corners bind group")),
+                layout: &renderer.corners_layout,
+                entries: &bind_entries(&[
+                    (0, particles.as_entire_binding()),
+                    (2, look_buffer.as_entire_binding()),
+                    (7, clips.as_entire_binding()),
+                    (8, colors.as_entire_binding()),
+                ]),
+            });
+            CornerBuffers {
+                clips,
+                colors,
+                group,
+            }
+        });
+        // Without precomputed quads the corner bindings are not read: stand-ins.
+        let (corner_binding, color_binding) = match &corners {
+            Some(c) => (c.clips.as_entire_binding(), c.colors.as_entire_binding()),
+            None => (accel.as_entire_binding(), accel.as_entire_binding()),
+        };
         let draw_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some(&format!("particles {label}: draw bind group")),
             layout: &renderer.draw_layout,
@@ -780,9 +891,12 @@ impl GpuParticles {
                 (2, look_buffer.as_entire_binding()),
                 (3, wgpu::BindingResource::TextureView(texture.0)),
                 (4, wgpu::BindingResource::Sampler(texture.1)),
+                (5, corner_binding),
+                (6, color_binding),
             ]),
         });
         Ok(GpuParticles {
+            corners,
             system: system.clone(),
             particles,
             steps,
@@ -925,6 +1039,30 @@ impl GpuParticles {
         let bytes = crate::gpu::read_buffer(gpu, &sort.order, sort.padded as u64 * 4)?;
         Ok(Some(bytemuck::pod_collect_to_vec(&bytes)))
     }
+
+    /// Reads the last precomputed quads back: four clip positions a slot (slot-major) and
+    /// one colour a slot; `None` for systems that compute them in the vertex stage.
+    pub fn read_corners(&self, gpu: &GpuContext) -> Result<Option<QuadCorners>> {
+        let Some(c) = &self.corners else {
+            return Ok(None);
+        };
+        let n = self.system.capacity as u64;
+        let clips = crate::gpu::read_buffer(gpu, &c.clips, n * CORNER_CLIP_BYTES)?;
+        let colors = crate::gpu::read_buffer(gpu, &c.colors, n * 16)?;
+        Ok(Some(QuadCorners {
+            clips: bytemuck::pod_collect_to_vec(&clips),
+            colors: bytemuck::pod_collect_to_vec(&colors),
+        }))
+    }
+}
+
+/// Precomputed particle quads read back ([`GpuParticles::read_corners`]).
+#[derive(Clone, Debug)]
+pub struct QuadCorners {
+    /// Clip positions, four a slot in `strip_corner` order: (0,0), (1,0), (0,1), (1,1).
+    pub clips: Vec<[f32; 4]>,
+    /// Colours, one a slot.
+    pub colors: Vec<[f32; 4]>,
 }
 
 #[cfg(test)]

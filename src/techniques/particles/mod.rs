@@ -36,7 +36,7 @@ pub mod gpu;
 use glam::{Vec3, Vec4};
 use serde::Deserialize;
 
-pub use gpu::{GpuParticles, ParticleRenderer};
+pub use gpu::{GpuParticles, ParticleRenderer, QuadCorners};
 
 /// Emitters per system.
 pub const MAX_EMITTERS: usize = 4;
@@ -795,6 +795,43 @@ impl CpuParticles {
     pub fn alive(&self) -> usize {
         self.particles.iter().filter(|p| p.alive()).count()
     }
+}
+
+/// A uniform value in [0, 1) from a 32-bit key (PCG's output permutation, top 24 bits). CPU
+/// twin of particle.wgsl's `hash01`.
+pub fn hash01(v: u32) -> f32 {
+    let h = v.wrapping_mul(747_796_405).wrapping_add(2_891_336_453);
+    let h = ((h >> ((h >> 28) + 4)) ^ h).wrapping_mul(277_803_737);
+    let h = (h >> 22) ^ h;
+    (h >> 8) as f32 * (1.0 / 16_777_216.0)
+}
+
+/// The angle (radians) by which the particle in `slot` turns its quad in the view plane:
+/// `spin · age` from a start angle hashed from its slot and lifetime.
+pub fn quad_angle(slot: u32, p: &Particle, spin: f32) -> f32 {
+    spin * p.age + std::f32::consts::TAU * hash01(slot ^ p.lifetime.to_bits())
+}
+
+/// The world corners of the view-plane quad of the particle in `slot` seen from `view`, in
+/// strip order ((0,0), (1,0), (0,1), (1,1) along right and up): the centre ± half the size
+/// over life along the view plane's axes turned by [`quad_angle`]. CPU twin of particle.wgsl's
+/// `particle_quad` + `quad_clip` (which `cs_particle_corners` evaluates once a frame).
+pub fn quad_corners(
+    system: &ParticleSystem,
+    slot: u32,
+    p: &Particle,
+    view: &crate::techniques::billboard::BillboardView,
+) -> [Vec3; 4] {
+    use crate::techniques::billboard::{BillboardMode, billboard_basis};
+    let centre = Vec3::from(p.position);
+    let b = billboard_basis(BillboardMode::ViewPlane, centre, view, Vec3::Y);
+    let life_t = (p.age / p.lifetime).clamp(0.0, 1.0);
+    let size = gradient(&system.size, life_t);
+    let (sin, cos) = quad_angle(slot, p, system.spin).sin_cos();
+    let right = (b.right * cos + b.up * sin) * size;
+    let up = (b.up * cos - b.right * sin) * size;
+    [(0.0, 0.0), (1.0, 0.0), (0.0, 1.0), (1.0, 1.0)]
+        .map(|(x, y): (f32, f32)| centre + right * (x - 0.5) + up * (y - 0.5))
 }
 
 /// A gradient's value at `t` (stops sorted by `t`; clamped outside them), evaluated as the

@@ -70,44 +70,109 @@ struct ParticleOut {
     @location(2) view_depth: f32,
 };
 
-@vertex
-fn vs_particle(@builtin(vertex_index) vertex: u32) -> ParticleOut {
-    let q = quad_vertex(vertex);
-    let v = q.corner;
-    var slot = q.quad;
-    if SORTED {
-        slot = draw_order[q.quad];
-    }
+// One particle's quad for the frame's camera: its centre and its two half-extents (right
+// and up, turned by the particle's angle and scaled by its size), and its colour.
+struct ParticleQuad {
+    alive: bool,
+    centre: vec3f,
+    right: vec3f,
+    up: vec3f,
+    color: vec4f,
+};
+
+fn particle_quad(slot: u32) -> ParticleQuad {
     let p = draw_particles[slot];
-    var out: ParticleOut;
-    if !particle_alive(p) {
-        // Behind the near plane: the whole quad is clipped.
-        out.clip = vec4f(0.0, 0.0, -2.0, 1.0);
-        return out;
-    }
+    var q: ParticleQuad;
+    q.alive = particle_alive(p);
     let age = p.pos_age.w;
     let life_t = clamp(age / p.vel_life.w, 0.0, 1.0);
-    let centre = p.pos_age.xyz;
+    q.centre = p.pos_age.xyz;
     let cam = camera_axes();
-    let b = billboard_basis(1u, centre, frame.camera_pos.xyz, cam.forward, cam.up, vec3f(0.0, 1.0, 0.0));
+    let b = billboard_basis(1u, q.centre, frame.camera_pos.xyz, cam.forward, cam.up, vec3f(0.0, 1.0, 0.0));
     // Each particle turns in the view plane from its own start angle.
     let angle = look.misc.x * age + 6.2831853 * hash01(slot ^ bitcast<u32>(p.vel_life.w));
-    let right = b.right * cos(angle) + b.up * sin(angle);
-    let up = b.up * cos(angle) - b.right * sin(angle);
-    let c = strip_corner(v);
-    let local = (c - vec2f(0.5)) * gradient_size(life_t);
-    let world = centre + right * local.x + up * local.y;
-    out.clip = frame.view_proj * vec4f(world, 1.0);
-    out.uv = vec2f(c.x, 1.0 - c.y);
-    out.color = gradient_color(life_t);
+    let size = gradient_size(life_t);
+    q.right = (b.right * cos(angle) + b.up * sin(angle)) * size;
+    q.up = (b.up * cos(angle) - b.right * sin(angle)) * size;
+    q.color = gradient_color(life_t);
+    return q;
+}
+
+// The clip position of corner `corner` (0..4, `strip_corner`) of a quad; a dead slot's
+// corners lie behind the near plane, so its whole quad is clipped.
+fn quad_clip(q: ParticleQuad, corner: u32) -> vec4f {
+    if !q.alive {
+        return vec4f(0.0, 0.0, -2.0, 1.0);
+    }
+    let c = strip_corner(corner) - vec2f(0.5);
+    return frame.view_proj * vec4f(q.centre + q.right * c.x + q.up * c.y, 1.0);
+}
+
+// Distance in front of the eye of a clip position: w for a perspective projection, from z
+// for an orthographic one (z = p22 z_view + p32, the terms `linear_depth` uses).
+fn clip_view_depth(clip: vec4f) -> f32 {
+    if frame.light_count.y == 1u {
+        return (frame.viewport.w - clip.z) / frame.viewport.z;
+    }
+    return clip.w;
+}
+
+fn particle_out(clip: vec4f, corner: u32, color: vec4f) -> ParticleOut {
+    let c = strip_corner(corner);
+    return ParticleOut(clip, vec2f(c.x, 1.0 - c.y), color, clip_view_depth(clip));
+}
+
+// The slot a quad of the list draws: in order, or back to front (alpha systems).
+fn drawn_slot(quad: u32) -> u32 {
+    if SORTED {
+        return draw_order[quad];
+    }
+    return quad;
+}
+
+@vertex
+fn vs_particle(@builtin(vertex_index) vertex: u32) -> ParticleOut {
+    let v = quad_vertex(vertex);
+    let slot = drawn_slot(v.quad);
+    let q = particle_quad(slot);
+    var color = q.color;
     if DEBUG_CELLS {
         // Debug view: one colour per grid cell (the neighbour rule's cells).
-        let cell = vec3i(floor(centre / look.debug.x));
+        let cell = vec3i(floor(q.centre / look.debug.x));
         let h = bitcast<u32>(cell.x) * 73856093u ^ bitcast<u32>(cell.y) * 19349663u ^ bitcast<u32>(cell.z) * 83492791u;
-        out.color = vec4f(hash01(h), hash01(h ^ 0x5bd1e995u), hash01(h ^ 0x27d4eb2du), 1.0);
+        color = vec4f(hash01(h), hash01(h ^ 0x5bd1e995u), hash01(h ^ 0x27d4eb2du), 1.0);
     }
-    out.view_depth = dot(world - frame.camera_pos.xyz, cam.forward);
-    return out;
+    return particle_out(quad_clip(q, v.corner), v.corner, color);
+}
+
+// The main view's quads, computed once a frame by cs_particle_corners (4 clip positions and
+// one colour a slot): lavapipe runs the vertex stage on one thread and each slot's four
+// corners would repeat the particle's arithmetic there; a compute pass spreads it over
+// every core, once a particle.
+@group(1) @binding(5) var<storage, read> corner_clips: array<vec4f>;
+@group(1) @binding(6) var<storage, read> quad_colors: array<vec4f>;
+
+@vertex
+fn vs_particle_corners(@builtin(vertex_index) vertex: u32) -> ParticleOut {
+    let v = quad_vertex(vertex);
+    let slot = drawn_slot(v.quad);
+    return particle_out(corner_clips[4u * slot + v.corner], v.corner, quad_colors[slot]);
+}
+
+@group(1) @binding(7) var<storage, read_write> out_corner_clips: array<vec4f>;
+@group(1) @binding(8) var<storage, read_write> out_quad_colors: array<vec4f>;
+
+@compute @workgroup_size(64)
+fn cs_particle_corners(@builtin(global_invocation_id) id: vec3u) {
+    let slot = id.x;
+    if slot >= arrayLength(&draw_particles) {
+        return;
+    }
+    let q = particle_quad(slot);
+    for (var k = 0u; k < 4u; k++) {
+        out_corner_clips[4u * slot + k] = quad_clip(q, k);
+    }
+    out_quad_colors[slot] = q.color;
 }
 
 // The sprite: the texture, or the soft disc (1 − r²)² the `soft_disc` texture holds.
