@@ -537,7 +537,12 @@ impl ParticleRenderer {
         frame_group: &wgpu::BindGroup,
         systems: &[GpuParticles],
     ) {
-        if !self.precomputed_corners {
+        let mut jobs = systems
+            .iter()
+            .filter(|s| s.system.visible)
+            .filter_map(|s| Some((s.corners.as_ref()?, s.system.capacity)))
+            .peekable();
+        if !self.precomputed_corners || jobs.peek().is_none() {
             return;
         }
         let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
@@ -546,11 +551,9 @@ impl ParticleRenderer {
         });
         pass.set_pipeline(&self.corners);
         pass.set_bind_group(0, frame_group, &[]);
-        for s in systems.iter().filter(|s| s.system.visible) {
-            if let Some(c) = &s.corners {
-                pass.set_bind_group(1, &c.group, &[]);
-                pass.dispatch_workgroups(groups(s.system.capacity), 1, 1);
-            }
+        for (corners, capacity) in jobs {
+            pass.set_bind_group(1, &corners.group, &[]);
+            pass.dispatch_workgroups(groups(capacity), 1, 1);
         }
     }
 

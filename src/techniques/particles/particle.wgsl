@@ -1,7 +1,9 @@
 // Particles drawn as view-plane-aligned billboards (SPEC §7 mode 1, SPEC §10), one quad
 // per slot in an indexed quad list (`gpu::QuadIndices`; dead slots are clipped away).
 // Colour and size are gradients over life (CPU twin: `techniques::particles::gradient`);
-// alpha-blended systems read the slots in the back-to-front order of sort.wgsl.
+// alpha-blended systems read the slots in the back-to-front order of sort.wgsl. The main
+// view draws quads cs_particle_corners computed once a frame (vs_particle_corners); other
+// views compute them in the vertex stage (vs_particle), with the same functions.
 // Prepended: render/frame.wgsl, billboard/billboard_basis.wgsl, particle_common.wgsl.
 
 struct ParticleLook {
