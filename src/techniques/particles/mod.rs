@@ -129,7 +129,6 @@ impl Default for Emitter {
 }
 
 impl Emitter {
-    /// An orthonormal frame `(e1, e2, direction)` around the direction.
     /// The world size spanned by each of the three uniform numbers [`spawn`] maps to a point
     /// of the shape (what [`stratified_unit_cube`] cuts by): a box's sides; a sphere's
     /// diameter (z), a circle at three quarters of its radius (angle) and its radius; a
@@ -147,6 +146,7 @@ impl Emitter {
         }
     }
 
+    /// An orthonormal frame `(e1, e2, direction)` around the direction.
     pub fn frame(&self) -> (Vec3, Vec3, Vec3) {
         let axis = self.direction.normalize_or(Vec3::Y);
         let helper = if axis.y.abs() < 0.99 {
@@ -797,13 +797,10 @@ impl CpuParticles {
     }
 }
 
-/// A uniform value in [0, 1) from a 32-bit key (PCG's output permutation, top 24 bits). CPU
-/// twin of particle.wgsl's `hash01`.
+/// A uniform value in [0, 1) from a 32-bit key: the top 24 bits of [`pcg`]. CPU twin of
+/// particle.wgsl's `hash01`.
 pub fn hash01(v: u32) -> f32 {
-    let h = v.wrapping_mul(747_796_405).wrapping_add(2_891_336_453);
-    let h = ((h >> ((h >> 28) + 4)) ^ h).wrapping_mul(277_803_737);
-    let h = (h >> 22) ^ h;
-    (h >> 8) as f32 * (1.0 / 16_777_216.0)
+    (pcg(v) >> 8) as f32 * (1.0 / 16_777_216.0)
 }
 
 /// The angle (radians) by which the particle in `slot` turns its quad in the view plane:

@@ -57,11 +57,9 @@ fn gradient_size(t: f32) -> f32 {
     return s;
 }
 
+// A uniform value in [0, 1): the top 24 bits of pcg. CPU twin: `techniques::particles::hash01`.
 fn hash01(v: u32) -> f32 {
-    var h = v * 747796405u + 2891336453u;
-    h = ((h >> ((h >> 28u) + 4u)) ^ h) * 277803737u;
-    h = (h >> 22u) ^ h;
-    return f32(h >> 8u) * (1.0 / 16777216.0);
+    return f32(pcg(v) >> 8u) * (1.0 / 16777216.0);
 }
 
 struct ParticleOut {

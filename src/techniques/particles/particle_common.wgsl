@@ -11,3 +11,11 @@ struct Particle {
 fn particle_alive(p: Particle) -> bool {
     return p.pos_age.w < p.vel_life.w;
 }
+
+// PCG hash (Jarzynski & Olano 2020), the generator of the simulation and the draw. CPU twin:
+// `techniques::particles::pcg`.
+fn pcg(v: u32) -> u32 {
+    let state = v * 747796405u + 2891336453u;
+    let word = ((state >> ((state >> 28u) + 4u)) ^ state) * 277803737u;
+    return (word >> 22u) ^ word;
+}

@@ -60,13 +60,6 @@ struct StepParams {
 const TAU: f32 = 6.28318530718;
 const NO_CELL: u32 = 0xffffffffu;
 
-// PCG hash (Jarzynski & Olano 2020).
-fn pcg(v: u32) -> u32 {
-    let state = v * 747796405u + 2891336453u;
-    let word = ((state >> ((state >> 28u) + 4u)) ^ state) * 277803737u;
-    return (word >> 22u) ^ word;
-}
-
 // A number in [0, 1) with 24 random bits; advances `state`.
 fn next_random(state: ptr<function, u32>) -> f32 {
     *state = pcg(*state);
