@@ -15,7 +15,8 @@
 
 use wgpu::util::DeviceExt;
 
-/// The shared index buffer of quad lists.
+/// The shared index buffer of quad lists (a clone shares the buffer).
+#[derive(Clone)]
 pub struct QuadIndices {
     buffer: wgpu::Buffer,
 }

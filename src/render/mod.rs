@@ -473,9 +473,11 @@ impl Renderer {
         let surface_shader =
             shaders::module(&gpu.device, "surface shader", shaders::surface_source());
         let skybox = SkyboxRenderer::new(gpu, &layouts.frame);
-        let billboards = BillboardRenderer::new(gpu, &layouts.frame);
+        // One index buffer draws the quad lists of billboard groups and particles.
+        let quads = crate::gpu::QuadIndices::new(&gpu.device);
+        let billboards = BillboardRenderer::new(gpu, &layouts.frame, quads.clone());
         let flares = FlareRenderer::new(gpu);
-        let particles = ParticleRenderer::new(gpu, &layouts.frame);
+        let particles = ParticleRenderer::new(gpu, &layouts.frame, quads);
         let surface_layout = gpu
             .device
             .create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {

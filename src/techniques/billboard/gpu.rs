@@ -206,8 +206,9 @@ fn texture_entries() -> [wgpu::BindGroupLayoutEntry; 2] {
 }
 
 impl BillboardRenderer {
-    /// Creates the shader and layouts; `frame_layout` is the renderer's group 0.
-    pub fn new(gpu: &GpuContext, frame_layout: &wgpu::BindGroupLayout) -> Self {
+    /// Creates the shader and layouts; `frame_layout` is the renderer's group 0, `quads` the
+    /// renderer's shared quad-list index buffer.
+    pub fn new(gpu: &GpuContext, frame_layout: &wgpu::BindGroupLayout, quads: QuadIndices) -> Self {
         let device = &gpu.device;
         let both = wgpu::ShaderStages::VERTEX | wgpu::ShaderStages::FRAGMENT;
         let [tex, samp] = texture_entries();
@@ -247,7 +248,7 @@ impl BillboardRenderer {
             billboard_layout,
             sprite_layout,
             pipelines: HashMap::new(),
-            quads: QuadIndices::new(device),
+            quads,
         }
     }
 

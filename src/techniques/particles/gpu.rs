@@ -306,8 +306,8 @@ fn uniform(
 
 impl ParticleRenderer {
     /// Compiles the simulation, sort and draw shaders; `frame_layout` is the renderer's
-    /// group 0.
-    pub fn new(gpu: &GpuContext, frame_layout: &wgpu::BindGroupLayout) -> Self {
+    /// group 0, `quads` the renderer's shared quad-list index buffer.
+    pub fn new(gpu: &GpuContext, frame_layout: &wgpu::BindGroupLayout, quads: QuadIndices) -> Self {
         let device = &gpu.device;
         let cs = wgpu::ShaderStages::COMPUTE;
         let sim_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
@@ -469,7 +469,7 @@ impl ParticleRenderer {
             depth_layout,
             depth_ms_layout,
             draws: HashMap::new(),
-            quads: QuadIndices::new(device),
+            quads,
             sim_pipeline_layout,
             sim_shader,
         }
