@@ -108,13 +108,15 @@ fn texels_arrive_unchanged_one_to_one() {
     let image = Image::from_rgba8(64, 64, bytes.clone(), ColorSpace::Srgb);
     let data = textured_quad_scene(image, SamplerOptions::nearest_exact(), 1.0, 2.0);
     let out = render(data, 0.0, 64, 64, false);
+    // Colour exactly; the material is opaque, so every pixel's alpha is 1 whatever the
+    // texel's (an opaque surface covers what is behind it).
     let mismatches = out
         .as_raw()
-        .iter()
-        .zip(&bytes)
-        .filter(|(a, b)| a != b)
+        .chunks_exact(4)
+        .zip(bytes.chunks_exact(4))
+        .filter(|(a, b)| a[..3] != b[..3] || a[3] != 255)
         .count();
-    assert_eq!(mismatches, 0, "{mismatches} bytes differ from the texture");
+    assert_eq!(mismatches, 0, "{mismatches} pixels differ from the texture");
 }
 
 #[test]

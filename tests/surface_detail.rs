@@ -5,13 +5,15 @@ mod common;
 use common::{gpu, lin, render};
 use glam::{Vec3, Vec4};
 use mappa::assets::{ColorSpace, Image, Mesh, Pixels, procedural};
-use mappa::gpu::{RgbaImage, SamplerOptions, TextureFilter, TextureWrap};
+use mappa::gpu::{
+    GpuTexture, RgbaImage, SamplerOptions, TextureFilter, TextureWrap, readback_texture,
+};
 use mappa::math::{Camera, Light, PhongMaterial, Projection, blinn_phong};
 use mappa::render::Renderer;
 use mappa::scene::{
     MaterialData, NormalMapData, NormalSpace, SceneData, SplatData, SurfaceDetail, TextureData,
 };
-use mappa::techniques::bump::bump_normal;
+use mappa::techniques::bump::{SlopeMapBuilder, bump_normal, height_slopes};
 use mappa::techniques::normal_map::{bake_normal_map, encode_normal};
 
 const N: u32 = 64;
@@ -210,6 +212,55 @@ fn a_height_ramp_along_u_tilts_the_shading_as_the_formula_says() {
             );
         }
     }
+}
+
+#[test]
+fn the_gpu_slope_map_is_the_cpu_central_differences_for_each_wrap() {
+    // A field with detail at every scale, 16-bit-ish values, 37 x 23 (odd, non-square).
+    let (w, h) = (37u32, 23u32);
+    let field = float_image(w, h, |x, y| {
+        let v = 0.5
+            + 0.3 * (x as f32 * 0.9).sin() * (y as f32 * 0.55).cos()
+            + 0.15 * ((x * 7 + y * 13) % 11) as f32 / 11.0;
+        [v, v, v, 1.0]
+    });
+    let gpu = gpu();
+    let builder = SlopeMapBuilder::new(&gpu);
+    for wrap in [TextureWrap::Repeat, TextureWrap::Clamp, TextureWrap::Mirror] {
+        let options = SamplerOptions {
+            wrap,
+            ..SamplerOptions::nearest_exact()
+        };
+        let texture = GpuTexture::new(&gpu, &field, &options, "slope test height").unwrap();
+        let slopes = builder
+            .build(&gpu, &texture, (w, h), &options, "slope test")
+            .unwrap();
+        let bytes = readback_texture(&gpu, &slopes.texture, w, h)
+            .unwrap()
+            .into_raw();
+        let expected = height_slopes(&field, wrap);
+        let mut worst = 0.0f32;
+        for (texel, want) in bytes.chunks_exact(4).zip(&expected) {
+            for (k, want) in want.iter().enumerate() {
+                let got = half::f16::from_le_bytes([texel[2 * k], texel[2 * k + 1]]).to_f32();
+                // Rg16Float keeps 11 significant bits.
+                worst = worst.max((got - want).abs() / want.abs().max(1e-3));
+            }
+        }
+        assert!(worst < 1.5e-3, "{wrap:?}: worst relative error {worst}");
+        // The edges: repeat reads the far side, clamp and mirror the edge texel itself.
+        let h_at = |x: u32, y: u32| field.texel_linear(x, y)[0];
+        let left = expected[(5 * w) as usize][0];
+        let far = (h_at(1, 5) - h_at(w - 1, 5)) * 0.5;
+        let edge = (h_at(1, 5) - h_at(0, 5)) * 0.5;
+        let want = if wrap == TextureWrap::Repeat {
+            far
+        } else {
+            edge
+        };
+        assert!((left - want).abs() < 1e-6, "{wrap:?}: {left} vs {want}");
+    }
+    gpu.check_validation().unwrap();
 }
 
 #[test]

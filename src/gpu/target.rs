@@ -304,7 +304,19 @@ pub fn plain_color_pipeline(
     label: &str,
     layout: Option<&wgpu::PipelineLayout>,
     module: &wgpu::ShaderModule,
+    entry_points: (&str, &str),
+) -> wgpu::RenderPipeline {
+    plain_pipeline(device, label, layout, module, entry_points, COLOR_FORMAT)
+}
+
+/// [`plain_color_pipeline`] drawing into a `format` target.
+pub fn plain_pipeline(
+    device: &wgpu::Device,
+    label: &str,
+    layout: Option<&wgpu::PipelineLayout>,
+    module: &wgpu::ShaderModule,
     (vs, fs): (&str, &str),
+    format: wgpu::TextureFormat,
 ) -> wgpu::RenderPipeline {
     device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
         label: Some(label),
@@ -322,7 +334,7 @@ pub fn plain_color_pipeline(
             module,
             entry_point: Some(fs),
             compilation_options: Default::default(),
-            targets: &[Some(COLOR_FORMAT.into())],
+            targets: &[Some(format.into())],
         }),
         multiview_mask: None,
         cache: None,

@@ -9,7 +9,8 @@
 // shader compiler drops every path a material does not use: bits 0-6 surface detail, 7 a
 // base texture (on lavapipe a sample costs a texel-filtering routine a pixel, so a
 // material without a texture samples nothing),
-// 8-10 the environment mode, 12 unlit, 13 the clip plane (mirror views), 16-19 the number
+// 8-10 the environment mode, 12 unlit, 13 the clip plane (mirror views), 14 an opaque
+// pipeline (alpha written as 1), 16-19 the number
 // of lights, 20-22 a debug view, 23-30 which lights are point lights.
 override FEATURES: u32 = 0u;
 
@@ -23,6 +24,7 @@ const FLAG_HEIGHT_BLEND: u32 = 64u;
 const FLAG_BASE_TEXTURE: u32 = 128u;
 const FLAG_UNLIT: u32 = 4096u;
 const FLAG_CLIP: u32 = 8192u;
+const FLAG_OPAQUE: u32 = 16384u;
 
 fn has(flag: u32) -> bool {
     return (FEATURES & flag) != 0u;
@@ -86,6 +88,12 @@ struct Material {
 @group(2) @binding(12) var splat_control_sampler: sampler;
 @group(2) @binding(13) var splat_layers: texture_2d_array<f32>;
 @group(2) @binding(14) var splat_layers_sampler: sampler;
+// The height map's slope map: central differences in texel space, ((h[x+1] - h[x-1]) / 2,
+// (h[y+1] - h[y-1]) / 2) per texel (techniques/bump/slopes.wgsl), with the height map's
+// filter and wrap. Bilinear filtering is linear, so one sample of it at uv is the central
+// difference of the filtered height at uv +- one texel: one texel read a pixel, not four.
+@group(2) @binding(15) var height_slopes: texture_2d<f32>;
+@group(2) @binding(16) var height_slopes_sampler: sampler;
 
 struct VertexIn {
     @location(0) position: vec3f,
@@ -110,6 +118,11 @@ struct VertexOut {
 
 fn height_at(uv: vec2f) -> f32 {
     return textureSampleLevel(height_map, height_sampler, uv, 0.0).r;
+}
+
+// (h(uv + du) - h(uv - du), h(uv + dv) - h(uv - dv)) / 2, one texel (du, dv) apart.
+fn height_slope_at(uv: vec2f) -> vec2f {
+    return textureSampleLevel(height_slopes, height_slopes_sampler, uv, 0.0).xy;
 }
 
 // VertexOut plus the object's normal matrix (columns, flat): the interface of pipelines
@@ -241,21 +254,21 @@ fn detail_normal(in: VertexOut, derivatives: array<vec3f, 2>, object_normal: mat
     var n = in.normal;
     let t = in.tangent.xyz;
     let b = in.tangent.w * cross(n, t);
-    let du = vec2f(material.texel.x, 0.0);
-    let dv = vec2f(0.0, material.texel.y);
+    var slope = vec2f(0.0);
+    if has(FLAG_DISPLACE) || has(FLAG_BUMP) {
+        slope = height_slope_at(in.uv);
+    }
     if has(FLAG_DISPLACE) {
-        // h_u, h_v per unit of u and v, by central differences.
+        // h_u, h_v per unit of u and v, by central differences (slope / texel size).
         let s = material.detail.y;
-        let h_u = s * (height_at(in.uv + du) - height_at(in.uv - du)) / (2.0 * du.x);
-        let h_v = s * (height_at(in.uv + dv) - height_at(in.uv - dv)) / (2.0 * dv.y);
+        let h_u = s * slope.x / material.texel.x;
+        let h_v = s * slope.y / material.texel.y;
         n = displaced_normal(unit(n), derivatives[0], derivatives[1], h_u, h_v);
     }
     if has(FLAG_BUMP) {
         // b_u, b_v: central differences in texel space times the strength.
-        let k = material.detail.x * 0.5;
-        let b_u = k * (height_at(in.uv + du) - height_at(in.uv - du));
-        let b_v = k * (height_at(in.uv + dv) - height_at(in.uv - dv));
-        n = bump_normal_orthonormal(n, t, b, b_u, b_v);
+        let k = material.detail.x;
+        n = bump_normal_orthonormal(n, t, b, k * slope.x, k * slope.y);
     }
     let two = has(FLAG_TWO_CHANNEL);
     if has(FLAG_NORMAL_TANGENT) {
@@ -353,7 +366,7 @@ fn fragment(in: VertexOut, front: bool, object_normal: mat3x3f) -> vec4f {
     }
     let base = surface_color(in);
     if has(FLAG_UNLIT) {
-        return base;
+        return vec4f(base.rgb, output_alpha(base.a));
     }
     var derivatives = array<vec3f, 2>(vec3f(0.0), vec3f(0.0));
     if has(FLAG_DISPLACE) {
@@ -375,5 +388,12 @@ fn fragment(in: VertexOut, front: bool, object_normal: mat3x3f) -> vec4f {
     if mode != 0u {
         c = mix(c, env, material.env.y);
     }
-    return vec4f(c, base.a);
+    return vec4f(c, output_alpha(base.a));
+}
+
+// The alpha a fragment writes: the surface's for blended pipelines; 1 for opaque ones,
+// which cover what is behind them whatever their texture's alpha (impostor captures read
+// it as coverage).
+fn output_alpha(a: f32) -> f32 {
+    return select(a, 1.0, has(FLAG_OPAQUE));
 }

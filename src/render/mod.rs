@@ -26,6 +26,7 @@ use crate::techniques::billboard::{
     BillboardDebug, BillboardRenderer, BillboardTexture, GpuBillboards, GpuSprite, back_to_front,
 };
 use crate::techniques::billboard::{BillboardGroup, BillboardMode};
+use crate::techniques::bump::SlopeMapBuilder;
 use crate::techniques::dynamic_cube::{DynamicCube, ProbeState, face_projection, face_view};
 use crate::techniques::environment::{CubeFace, CubeImage, GpuCubeTexture};
 use crate::techniques::impostor::{
@@ -167,6 +168,9 @@ pub struct Renderer {
     black_cube: GpuCubeTexture,
     /// Stand-ins bound when a material has no height map, normal map or splat layers.
     zero_height: GpuTexture,
+    zero_slopes: GpuTexture,
+    /// Makes the slope maps of height fields (bump mapping, displaced normals).
+    slopes: SlopeMapBuilder,
     flat_normal: GpuTexture,
     no_layers: GpuTexture,
 }
@@ -179,6 +183,8 @@ pub struct GpuScene {
     materials: Vec<GpuMaterial>,
     textures: Vec<GpuTexture>,
     layer_arrays: Vec<Option<GpuTexture>>,
+    /// The slope map of each texture that some material bumps or displaces with.
+    slope_maps: Vec<Option<GpuTexture>>,
     environment: Option<GpuCubeTexture>,
     sky_group: Option<wgpu::BindGroup>,
     main_view: SceneView,
@@ -404,6 +410,8 @@ struct MeshDraw {
 struct DetailInputs<'a> {
     /// The material's splat layers as one texture array.
     layers: Option<&'a GpuTexture>,
+    /// Its height map's slope map.
+    slopes: Option<&'a GpuTexture>,
     /// Its height map's size (texel spacing of the central differences).
     height_size: Option<(u32, u32)>,
 }
@@ -411,11 +419,15 @@ struct DetailInputs<'a> {
 /// The detail inputs of material `mi`.
 fn detail_inputs<'a>(
     data: &SceneData,
-    layer_arrays: &'a [Option<GpuTexture>],
+    (layer_arrays, slope_maps): (&'a [Option<GpuTexture>], &'a [Option<GpuTexture>]),
     mi: usize,
 ) -> DetailInputs<'a> {
+    let height_map = data.materials.get(mi).and_then(|m| m.detail.height_map);
     DetailInputs {
         layers: layer_arrays.get(mi).and_then(Option::as_ref),
+        slopes: height_map
+            .and_then(|i| slope_maps.get(i))
+            .and_then(Option::as_ref),
         height_size: data.materials.get(mi).and_then(|m| {
             m.detail
                 .height_map
@@ -503,6 +515,8 @@ impl Renderer {
         let nearest = SamplerOptions::nearest_exact();
         let zero = Image::from_rgba8(1, 1, vec![0, 0, 0, 255], ColorSpace::Linear);
         let zero_height = GpuTexture::new(gpu, &zero, &nearest, "zero height map")?;
+        let slopes = SlopeMapBuilder::new(gpu);
+        let zero_slopes = slopes.build(gpu, &zero_height, (1, 1), &nearest, "zero height map")?;
         let flat = Image::from_rgba8(1, 1, vec![128, 128, 255, 255], ColorSpace::Linear);
         let flat_normal = GpuTexture::new(gpu, &flat, &nearest, "flat normal map")?;
         let no_layers = GpuTexture::new_array(gpu, &[&white_image], &nearest, "no splat layers")?;
@@ -522,6 +536,8 @@ impl Renderer {
             white,
             black_cube,
             zero_height,
+            zero_slopes,
+            slopes,
             flat_normal,
             no_layers,
         })
@@ -596,12 +612,28 @@ impl Renderer {
                 None => Ok(None),
             })
             .collect::<Result<Vec<_>>>()?;
+        // One slope map per height field that a material bumps or displaces with.
+        let mut slope_maps: Vec<Option<GpuTexture>> = data.textures.iter().map(|_| None).collect();
+        for m in &data.materials {
+            let d = &m.detail;
+            let Some(i) = d.height_map else { continue };
+            if (d.bump_strength == 0.0 && d.displacement.is_none()) || slope_maps[i].is_some() {
+                continue;
+            }
+            let t = &data.textures[i];
+            let size = (t.image.width, t.image.height);
+            let label = format!("texture {}", t.name);
+            let map = self
+                .slopes
+                .build(gpu, &textures[i], size, &t.sampler, &label)?;
+            slope_maps[i] = Some(map);
+        }
         let mut materials = data
             .materials
             .iter()
             .enumerate()
             .map(|(mi, m)| {
-                let inputs = detail_inputs(&data, &layer_arrays, mi);
+                let inputs = detail_inputs(&data, (&layer_arrays, &slope_maps), mi);
                 self.material(m, &textures, env_cube, env_image(m), &inputs)
             })
             .collect::<Vec<_>>();
@@ -619,7 +651,7 @@ impl Renderer {
                     &textures,
                     (&cube.cube_view, &cube.sampler),
                     env_image(m),
-                    &detail_inputs(&data, &layer_arrays, o.material),
+                    &detail_inputs(&data, (&layer_arrays, &slope_maps), o.material),
                 ));
                 object_materials[i] = materials.len() - 1;
                 let views = CubeFace::ALL
@@ -647,7 +679,7 @@ impl Renderer {
                     &textures,
                     env_cube,
                     (&target.view, &target.sampler),
-                    &detail_inputs(&data, &layer_arrays, o.material),
+                    &detail_inputs(&data, (&layer_arrays, &slope_maps), o.material),
                 ));
                 object_materials[i] = materials.len() - 1;
                 mirrors.push(Mirror {
@@ -790,6 +822,7 @@ impl Renderer {
             materials,
             textures,
             layer_arrays,
+            slope_maps,
             environment,
             sky_group,
             main_view,
@@ -836,6 +869,7 @@ impl Renderer {
             .and_then(|sp| textures.get(sp.control))
             .unwrap_or(&self.white);
         let layers = inputs.layers.unwrap_or(&self.no_layers);
+        let slopes = inputs.slopes.unwrap_or(&self.zero_slopes);
         let uniform = MaterialUniform::new(m, inputs.height_size);
         let buffer = gpu
             .device
@@ -844,7 +878,7 @@ impl Renderer {
                 contents: bytemuck::bytes_of(&uniform),
                 usage: wgpu::BufferUsages::UNIFORM,
             });
-        // Bindings 0..=14 in layout order (see `Layouts::new` and `lit.wgsl`).
+        // Bindings 0..=16 in layout order (see `Layouts::new` and `lit.wgsl`).
         let resources = [
             buffer.as_entire_binding(),
             wgpu::BindingResource::TextureView(&texture.view),
@@ -861,6 +895,8 @@ impl Renderer {
             wgpu::BindingResource::Sampler(&control.sampler),
             wgpu::BindingResource::TextureView(&layers.view),
             wgpu::BindingResource::Sampler(&layers.sampler),
+            wgpu::BindingResource::TextureView(&slopes.view),
+            wgpu::BindingResource::Sampler(&slopes.sampler),
         ];
         let entries: Vec<wgpu::BindGroupEntry> = resources
             .into_iter()
@@ -1286,7 +1322,11 @@ impl Renderer {
             &scene.textures,
             (&env_cube.view, &env_cube.sampler),
             (&target.view, &target.sampler),
-            &detail_inputs(&scene.data, &scene.layer_arrays, object.material),
+            &detail_inputs(
+                &scene.data,
+                (&scene.layer_arrays, &scene.slope_maps),
+                object.material,
+            ),
         );
         let m = &mut scene.mirrors[mi];
         scene.materials[m.material] = group;
@@ -1768,6 +1808,8 @@ impl Layouts {
                 sampler(12),
                 texture(13, wgpu::TextureViewDimension::D2Array),
                 sampler(14),
+                texture(15, wgpu::TextureViewDimension::D2),
+                sampler(16),
             ],
         });
         Layouts {

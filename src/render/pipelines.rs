@@ -31,6 +31,10 @@ pub mod features {
     pub const UNLIT: u32 = 4096;
     /// Discard fragments behind the frame's clip plane (mirror views).
     pub const CLIP: u32 = 8192;
+    /// An opaque pipeline: fragments write alpha 1 (set from the key's `blended`, not
+    /// from the material's bits). On lavapipe a constant alpha also spares each pixel the
+    /// conversion and store of a computed one.
+    pub const OPAQUE: u32 = 16384;
     /// The number of lights sits at this bit.
     pub const LIGHT_SHIFT: u32 = 16;
     /// The debug view (`DebugView::code`, 3 bits) sits at this bit.
@@ -214,7 +218,8 @@ pub(super) fn surface_pipeline(
     } else {
         ("vs_main", "fs_main")
     };
-    let constants = [("FEATURES", key.features as f64)];
+    let opaque = if key.blended { 0 } else { features::OPAQUE };
+    let constants = [("FEATURES", (key.features | opaque) as f64)];
     let options = wgpu::PipelineCompilationOptions {
         constants: &constants,
         zero_initialize_workgroup_memory: false,
@@ -285,6 +290,8 @@ mod tests {
             ("FLAG_HEIGHT_BLEND", HEIGHT_BLEND),
             ("FLAG_UNLIT", UNLIT),
             ("FLAG_CLIP", CLIP),
+            ("FLAG_OPAQUE", OPAQUE),
+            ("FLAG_BASE_TEXTURE", BASE_TEXTURE),
         ] {
             let decl = format!("const {name}: u32 = {value}u;");
             assert!(src.contains(&decl), "lit.wgsl lacks `{decl}`");

@@ -36,6 +36,8 @@ pub const PARTICLE_DRAW_WGSL: &str = include_str!("../techniques/particles/parti
 pub const LENS_FLARE_WGSL: &str = include_str!("../techniques/lens_flare/lens_flare.wgsl");
 /// Mip-chain downsampling (self-contained).
 pub const MIPMAP_WGSL: &str = include_str!("../gpu/mipmap.wgsl");
+/// The height field's slope map (`bump::SlopeMapBuilder`).
+pub const SLOPES_WGSL: &str = include_str!("../techniques/bump/slopes.wgsl");
 /// Benchmark floor passes (self-contained).
 pub const FLOOR_WGSL: &str = include_str!("../bench/floor.wgsl");
 
@@ -102,6 +104,7 @@ pub fn all_shader_sources() -> Vec<(&'static str, String)> {
         ("particle draw", particle_draw_source()),
         ("lens flare", LENS_FLARE_WGSL.to_string()),
         ("mip downsample", MIPMAP_WGSL.to_string()),
+        ("height slopes", SLOPES_WGSL.to_string()),
         ("bench floor", FLOOR_WGSL.to_string()),
     ]
 }

@@ -15,11 +15,9 @@ fn bump_normal(n: vec3f, p_u: vec3f, p_v: vec3f, b_u: f32, b_v: f32) -> vec3f {
 
 // bump_normal for the renderer's orthonormal frame (t, b = w n x t, n; w = +-1), where it
 // reduces to normalize(n - b_u t - b_v b). CPU twin: `bump::bump_normal_orthonormal`.
+// No zero-length guard: in that frame |m|^2 = 1 + b_u^2 + b_v^2 >= 1 (as interpolated
+// across a triangle the frame is within a few percent of it), so m never vanishes.
 fn bump_normal_orthonormal(n: vec3f, t: vec3f, b: vec3f, b_u: f32, b_v: f32) -> vec3f {
     let m = n - b_u * t - b_v * b;
-    let len2 = dot(m, m);
-    if len2 < 1e-16 {
-        return n;
-    }
-    return m * inverseSqrt(len2);
+    return m * inverseSqrt(dot(m, m));
 }

@@ -21,9 +21,13 @@
 //! Limits: the lighting changes, not the outline nor self-shadowing; strong bumps look
 //! flat at grazing angles.
 
+mod slope_map;
+
 use glam::Vec3;
 
 use crate::assets::Image;
+use crate::gpu::TextureWrap;
+pub use slope_map::{SLOPE_FORMAT, SlopeMapBuilder};
 
 /// The slide's perturbed normal `normalize(n - b_v (n × p_u) + b_u (n × p_v))`, with
 /// `b_u`, `b_v` times the frame's handedness `sign((p_u × p_v)·n)` (see the module docs).
@@ -50,13 +54,43 @@ pub fn height_at(height: &Image, x: i64, y: i64) -> f32 {
     height.texel_linear(x.rem_euclid(w) as u32, y.rem_euclid(h) as u32)[0]
 }
 
+/// Height at texel `(x, y)`, indices past an edge wrapped as a sampler with `wrap` does
+/// for the texel next to the edge: repeat tiles, clamp and mirror reuse the edge texel.
+pub fn height_at_wrapped(height: &Image, x: i64, y: i64, wrap: TextureWrap) -> f32 {
+    match wrap {
+        TextureWrap::Repeat => height_at(height, x, y),
+        TextureWrap::Clamp | TextureWrap::Mirror => {
+            let x = x.clamp(0, height.width as i64 - 1) as u32;
+            let y = y.clamp(0, height.height as i64 - 1) as u32;
+            height.texel_linear(x, y)[0]
+        }
+    }
+}
+
 /// `(b_u, b_v)` at texel `(x, y)`: central differences of the height field in texel
 /// space (wrapping), times `strength`.
 pub fn height_gradient(height: &Image, x: u32, y: u32, strength: f32) -> (f32, f32) {
-    let (x, y) = (x as i64, y as i64);
-    let b_u = (height_at(height, x + 1, y) - height_at(height, x - 1, y)) * 0.5;
-    let b_v = (height_at(height, x, y + 1) - height_at(height, x, y - 1)) * 0.5;
+    let [b_u, b_v] = height_slope(height, x, y, TextureWrap::Repeat);
     (b_u * strength, b_v * strength)
+}
+
+/// The central differences `((h[x+1] - h[x-1]) / 2, (h[y+1] - h[y-1]) / 2)` at texel
+/// `(x, y)`, neighbours past an edge wrapped as `wrap` wraps them.
+pub fn height_slope(height: &Image, x: u32, y: u32, wrap: TextureWrap) -> [f32; 2] {
+    let (x, y) = (x as i64, y as i64);
+    let h = |x, y| height_at_wrapped(height, x, y, wrap);
+    [
+        (h(x + 1, y) - h(x - 1, y)) * 0.5,
+        (h(x, y + 1) - h(x, y - 1)) * 0.5,
+    ]
+}
+
+/// The slope map of `height`: [`height_slope`] at every texel, row by row (what
+/// [`SlopeMapBuilder`] makes on the GPU; WGSL twin `fs_slopes` in `slopes.wgsl`).
+pub fn height_slopes(height: &Image, wrap: TextureWrap) -> Vec<[f32; 2]> {
+    (0..height.height)
+        .flat_map(|y| (0..height.width).map(move |x| height_slope(height, x, y, wrap)))
+        .collect()
 }
 
 #[cfg(test)]
