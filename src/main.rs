@@ -100,6 +100,10 @@ enum Command {
         /// Render scenes with 4x MSAA.
         #[arg(long)]
         msaa: bool,
+        /// Write the scenes' linear shading into a non-sRGB target, skipping the sRGB encode
+        /// of every pixel (the work of peers whose framebuffer is not sRGB, like glmark2's).
+        #[arg(long, conflicts_with = "msaa")]
+        linear_output: bool,
         /// Print JSON instead of a table.
         #[arg(long)]
         json: bool,
@@ -456,6 +460,7 @@ fn run(cli: Cli) -> Result<()> {
             rounds,
             size,
             msaa,
+            linear_output,
             json,
             allow_outside_assets,
         } => {
@@ -476,6 +481,7 @@ fn run(cli: Cli) -> Result<()> {
                 width: size.0,
                 height: size.1,
                 msaa,
+                linear_output,
                 ..BenchOptions::default()
             };
             let report = run_bench(&gpu, loaded, &opts)?;

@@ -384,6 +384,29 @@ fn bench_reports_scenes_beside_the_floors_as_json() {
     let out = mappa(&["bench", "basics", "--rounds", "0"], dir.path());
     assert!(!out.status.success());
     assert!(stderr(&out).contains("--rounds"), "{}", stderr(&out));
+    // Linear output: the report says so; with MSAA it is a usage error.
+    let out = mappa(
+        &[
+            "bench",
+            "basics",
+            "--frames",
+            "2",
+            "--size",
+            "64x64",
+            "--linear-output",
+            "--json",
+        ],
+        dir.path(),
+    );
+    assert!(out.status.success(), "{}", stderr(&out));
+    let report: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON");
+    assert_eq!(report["linear_output"], true);
+    let out = mappa(
+        &["bench", "basics", "--linear-output", "--msaa"],
+        dir.path(),
+    );
+    assert!(!out.status.success());
+    assert!(stderr(&out).contains("--msaa"), "{}", stderr(&out));
 }
 
 #[test]

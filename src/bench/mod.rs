@@ -9,7 +9,7 @@ use std::time::Instant;
 use serde::Serialize;
 
 use crate::assets::procedural;
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::gpu::{GpuContext, GpuTexture, OffscreenTarget, SamplerOptions};
 use crate::render::{FrameTarget, Renderer};
 use crate::scene::SceneData;
@@ -31,6 +31,10 @@ pub struct BenchOptions {
     pub height: u32,
     /// Render scenes with 4× MSAA.
     pub msaa: bool,
+    /// Write scenes' shaded (linear) values into a `Rgba8Unorm` target, without the sRGB
+    /// encode of every pixel: the work of a peer whose framebuffer is not sRGB (glmark2
+    /// writes its lighting unconverted). The images are not for viewing; needs `msaa` off.
+    pub linear_output: bool,
     /// Quads drawn by the instanced-quad floor.
     pub quads: u32,
     /// Elements touched by the compute floor.
@@ -48,6 +52,7 @@ impl Default for BenchOptions {
             width: 800,
             height: 600,
             msaa: false,
+            linear_output: false,
             quads: 100_000,
             compute_elements: 1 << 20,
             particle_floors: vec![100_000, 1_000_000],
@@ -93,6 +98,8 @@ pub struct BenchReport {
     pub frames: usize,
     /// Rounds they were split into.
     pub rounds: usize,
+    /// Scenes wrote linear values, no sRGB encode ([`BenchOptions::linear_output`]).
+    pub linear_output: bool,
     /// Rows, floors first.
     pub entries: Vec<BenchEntry>,
 }
@@ -241,7 +248,30 @@ pub fn run(
         .map(|f| Row::new(EntryKind::Floor, f.label(opts), RowWork::Floor(f)))
         .collect();
     let mut renderer = Renderer::new(gpu)?;
+    if opts.linear_output && opts.msaa {
+        return Err(Error::InvalidArgument(
+            "bench: linear output and MSAA do not go together".into(),
+        ));
+    }
     let scene_target = OffscreenTarget::new(gpu, opts.width, opts.height, opts.msaa)?;
+    // The target's texture also has an Rgba8Unorm view format.
+    let linear_view = opts.linear_output.then(|| {
+        scene_target
+            .color
+            .create_view(&wgpu::TextureViewDescriptor {
+                label: Some("bench linear colour view"),
+                format: Some(wgpu::TextureFormat::Rgba8Unorm),
+                ..Default::default()
+            })
+    });
+    let frame_target = || match &linear_view {
+        Some(view) => FrameTarget {
+            color: view,
+            format: wgpu::TextureFormat::Rgba8Unorm,
+            ..FrameTarget::offscreen(&scene_target)
+        },
+        None => FrameTarget::offscreen(&scene_target),
+    };
     // Every scene stays prepared for the whole run; the update-only rows step a copy of
     // their scene of their own, so that neither row moves the other's simulation.
     let mut prepared = Vec::new();
@@ -274,11 +304,7 @@ pub fn run(
                     floors.run(gpu, floor, &target)
                 })?,
                 RowWork::Scene(k) => time_frames(warmup, count, next, samples, |i| {
-                    renderer.render(
-                        &mut prepared[k],
-                        i as f32 / 60.0,
-                        &FrameTarget::offscreen(&scene_target),
-                    )?;
+                    renderer.render(&mut prepared[k], i as f32 / 60.0, &frame_target())?;
                     gpu.wait_idle()
                 })?,
                 RowWork::ParticleUpdate(k) => time_frames(warmup, count, next, samples, |i| {
@@ -311,6 +337,7 @@ pub fn run(
         height: opts.height,
         frames: opts.frames,
         rounds,
+        linear_output: opts.linear_output,
         entries,
     })
 }
@@ -319,8 +346,17 @@ impl BenchReport {
     /// The report as an aligned text table.
     pub fn table(&self) -> String {
         let mut s = format!(
-            "mappa bench: {}\n{}x{}, {} timed frames per row in {} rounds (median / p95, ms)\n\n",
-            self.adapter, self.width, self.height, self.frames, self.rounds
+            "mappa bench: {}\n{}x{}, {} timed frames per row in {} rounds (median / p95, ms){}\n\n",
+            self.adapter,
+            self.width,
+            self.height,
+            self.frames,
+            self.rounds,
+            if self.linear_output {
+                ", scenes written linear (no sRGB encode)"
+            } else {
+                ""
+            }
         );
         let width = self
             .entries
