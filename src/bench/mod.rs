@@ -241,6 +241,11 @@ pub fn run(
     scenes: Vec<(String, SceneData)>,
     opts: &BenchOptions,
 ) -> Result<BenchReport> {
+    if opts.linear_output && opts.msaa {
+        return Err(Error::InvalidArgument(
+            "bench: linear output and MSAA do not go together".into(),
+        ));
+    }
     let target = OffscreenTarget::new(gpu, opts.width, opts.height, false)?;
     let floors = Floors::new(gpu, opts)?;
     let mut rows: Vec<Row> = FloorKind::all(opts)
@@ -248,11 +253,6 @@ pub fn run(
         .map(|f| Row::new(EntryKind::Floor, f.label(opts), RowWork::Floor(f)))
         .collect();
     let mut renderer = Renderer::new(gpu)?;
-    if opts.linear_output && opts.msaa {
-        return Err(Error::InvalidArgument(
-            "bench: linear output and MSAA do not go together".into(),
-        ));
-    }
     let scene_target = OffscreenTarget::new(gpu, opts.width, opts.height, opts.msaa)?;
     // The target's texture also has an Rgba8Unorm view format.
     let linear_view = opts.linear_output.then(|| {
