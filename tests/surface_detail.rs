@@ -233,7 +233,7 @@ fn the_gpu_slope_map_is_the_cpu_central_differences_for_each_wrap() {
         };
         let texture = GpuTexture::new(&gpu, &field, &options, "slope test height").unwrap();
         let slopes = builder
-            .build(&gpu, &texture, (w, h), &options, "slope test")
+            .build(&gpu, &texture, &options, "slope test")
             .unwrap();
         let bytes = readback_texture(&gpu, &slopes.texture, w, h)
             .unwrap()

@@ -428,12 +428,9 @@ fn detail_inputs<'a>(
         slopes: height_map
             .and_then(|i| slope_maps.get(i))
             .and_then(Option::as_ref),
-        height_size: data.materials.get(mi).and_then(|m| {
-            m.detail
-                .height_map
-                .and_then(|i| data.textures.get(i))
-                .map(|t| (t.image.width, t.image.height))
-        }),
+        height_size: height_map
+            .and_then(|i| data.textures.get(i))
+            .map(|t| (t.image.width, t.image.height)),
     }
 }
 
@@ -516,7 +513,7 @@ impl Renderer {
         let zero = Image::from_rgba8(1, 1, vec![0, 0, 0, 255], ColorSpace::Linear);
         let zero_height = GpuTexture::new(gpu, &zero, &nearest, "zero height map")?;
         let slopes = SlopeMapBuilder::new(gpu);
-        let zero_slopes = slopes.build(gpu, &zero_height, (1, 1), &nearest, "zero height map")?;
+        let zero_slopes = slopes.build(gpu, &zero_height, &nearest, "zero height map")?;
         let flat = Image::from_rgba8(1, 1, vec![128, 128, 255, 255], ColorSpace::Linear);
         let flat_normal = GpuTexture::new(gpu, &flat, &nearest, "flat normal map")?;
         let no_layers = GpuTexture::new_array(gpu, &[&white_image], &nearest, "no splat layers")?;
@@ -612,21 +609,19 @@ impl Renderer {
                 None => Ok(None),
             })
             .collect::<Result<Vec<_>>>()?;
-        // One slope map per height field that a material bumps or displaces with.
+        // One slope map per height field that a material's shader reads slopes of (its
+        // bump or displacement feature bits).
         let mut slope_maps: Vec<Option<GpuTexture>> = data.textures.iter().map(|_| None).collect();
         for m in &data.materials {
-            let d = &m.detail;
-            let Some(i) = d.height_map else { continue };
-            if (d.bump_strength == 0.0 && d.displacement.is_none()) || slope_maps[i].is_some() {
+            let reads_slopes = material_features(m) & (features::BUMP | features::DISPLACE) != 0;
+            let Some(i) = m.detail.height_map.filter(|_| reads_slopes) else {
                 continue;
+            };
+            if slope_maps[i].is_none() {
+                let t = &data.textures[i];
+                let label = format!("texture {}", t.name);
+                slope_maps[i] = Some(self.slopes.build(gpu, &textures[i], &t.sampler, &label)?);
             }
-            let t = &data.textures[i];
-            let size = (t.image.width, t.image.height);
-            let label = format!("texture {}", t.name);
-            let map = self
-                .slopes
-                .build(gpu, &textures[i], size, &t.sampler, &label)?;
-            slope_maps[i] = Some(map);
         }
         let mut materials = data
             .materials

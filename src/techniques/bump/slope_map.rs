@@ -64,13 +64,13 @@ impl SlopeMapBuilder {
         SlopeMapBuilder { layout, pipeline }
     }
 
-    /// The slope map of `height` (`width`×`height_px` texels, level 0 read), sampled with
-    /// the height map's filter and wrap and without mip levels (the shaders read level 0).
+    /// The slope map of `height` (its level 0, one texel for each of its texels), sampled
+    /// with the height map's filter and wrap and without mip levels (the shaders read
+    /// level 0).
     pub fn build(
         &self,
         gpu: &GpuContext,
         height: &GpuTexture,
-        (width, height_px): (u32, u32),
         sampler: &SamplerOptions,
         label: &str,
     ) -> Result<GpuTexture> {
@@ -78,9 +78,8 @@ impl SlopeMapBuilder {
         let texture = device.create_texture(&wgpu::TextureDescriptor {
             label: Some(&format!("{label} slope map")),
             size: wgpu::Extent3d {
-                width,
-                height: height_px,
                 depth_or_array_layers: 1,
+                ..height.texture.size()
             },
             mip_level_count: 1,
             sample_count: 1,
