@@ -36,7 +36,7 @@ pub enum Error {
     #[error("wgpu validation error(s):\n{0}")]
     Validation(String),
     /// A scene file is malformed or inconsistent.
-    #[error("{file}:{line}:{column}: {message}")]
+    #[error("{}:{line}:{column}: {message}", shown(file))]
     Scene {
         /// The scene file.
         file: PathBuf,
@@ -48,7 +48,7 @@ pub enum Error {
         message: String,
     },
     /// An asset (image, mesh) is missing, unreadable or corrupt.
-    #[error("{}: {message}", path.display())]
+    #[error("{}: {message}", shown(path))]
     Asset {
         /// The asset file.
         path: PathBuf,
@@ -56,7 +56,7 @@ pub enum Error {
         message: String,
     },
     /// Reading or writing a file failed.
-    #[error("{}: {source}", path.display())]
+    #[error("{}: {source}", shown(path))]
     Io {
         /// The file concerned.
         path: PathBuf,
@@ -70,6 +70,11 @@ pub enum Error {
     /// The viewer could not open or drive its window.
     #[error("window: {0}")]
     Window(String),
+}
+
+/// A path as printed in messages: control and direction-override characters escaped.
+fn shown(path: &std::path::Path) -> String {
+    crate::assets::escape_for_message(&path.display().to_string())
 }
 
 impl Error {

@@ -274,11 +274,16 @@ fn render(gpu: &GpuContext, args: &RenderArgs) -> Result<()> {
     check_output_path(&args.output)?;
     let (_, data) = load_scene_arg(&args.scene, args.allow_outside_assets)?;
     let start = args.time.unwrap_or(data.preview_time);
-    if !start.is_finite() {
-        return Err(Error::InvalidArgument(format!(
-            "--time: expected a number of seconds, got {start}"
-        )));
-    }
+    // Every frame's time is checked before the first is rendered: no partial sequence.
+    let last = start + (args.frames - 1) as f32 / args.fps;
+    data.check_time(start)
+        .and_then(|()| data.check_time(last))
+        .map_err(|m| {
+            Error::InvalidArgument(format!(
+                "--time {start} with {} frames at --fps {} (last frame at t = {last} s): {m}",
+                args.frames, args.fps
+            ))
+        })?;
     let mut renderer = Renderer::new(gpu)?;
     if let Some(view) = args.debug_view {
         renderer.set_debug_view(view);
@@ -514,8 +519,23 @@ fn keep_freed_memory() {
 #[cfg(not(all(target_os = "linux", target_env = "gnu")))]
 fn keep_freed_memory() {}
 
+/// Restores the default action of SIGPIPE (Rust ignores it), so that a closed stdout
+/// (`mappa list | head -c 1`) ends the program quietly, as it ends other command-line tools,
+/// instead of a "Broken pipe" panic in `println!`.
+#[cfg(all(target_os = "linux", target_env = "gnu"))]
+fn quiet_on_closed_pipe() {
+    // SAFETY: sets a signal disposition before any other thread starts.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
+}
+
+#[cfg(not(all(target_os = "linux", target_env = "gnu")))]
+fn quiet_on_closed_pipe() {}
+
 fn main() -> ExitCode {
     keep_freed_memory();
+    quiet_on_closed_pipe();
     // Mesa's Vulkan drivers print "XDG_RUNTIME_DIR is invalid or not set" on headless
     // machines while probing for Wayland; mappa's commands are not Wayland clients, so
     // give them a harmless value to keep that noise out of the output.
@@ -529,7 +549,14 @@ fn main() -> ExitCode {
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {e}");
+            // Names from a file (paths, URIs) may hold control or direction-override
+            // characters: print them escaped, keeping the message's own line breaks.
+            let text = e.to_string();
+            let lines: Vec<String> = text
+                .lines()
+                .map(mappa::assets::escape_for_message)
+                .collect();
+            eprintln!("error: {}", lines.join("\n"));
             ExitCode::from(e.exit_code() as u8)
         }
     }

@@ -501,7 +501,7 @@ fn surface_detail_settings_are_checked() {
         &format!(
             "{BASE}[textures.h]\npath = \"tiles.png\"\n[materials.m]\nnormal_map = \"h\"\nnormal_channels = 4\n"
         ),
-        &["scene.toml:7:19", "2 or 3"],
+        &["scene.toml:7:19", "normal_channels", "2..=3", "got 4"],
     );
     // Layers of different sizes are refused with both sizes named.
     assert_render_fails(
@@ -569,7 +569,12 @@ fn billboards_and_sprites_check_their_settings() {
         &format!(
             "{BASE}[textures.t]\npath = \"tiles.png\"\n[[billboards]]\ntexture = \"t\"\nsize = [0.0, 1.0]\npositions = [[0.0, 0.0, 0.0]]\n"
         ),
-        &["scene.toml:7:8", "billboards[0].size", "> 0"],
+        &[
+            "scene.toml:7:9",
+            "billboards[0].size[0]",
+            "(0, 1e6]",
+            "got 0.0",
+        ],
     );
     assert_render_fails(
         &format!("{BASE}[textures.t]\npath = \"tiles.png\"\n[[billboards]]\ntexture = \"t\"\n"),
@@ -632,7 +637,7 @@ fn a_flare_needs_a_light() {
         &format!(
             "{BASE}[[lights]]\nkind = \"directional\"\ndirection = [0.0, -1.0, 0.0]\n[lens_flare]\nlight = 0\nelements = [{{ t = 0.5, size = 0.0 }}]\n"
         ),
-        &["scene.toml:6:1", "elements[0].size"],
+        &["scene.toml:8:31", "elements[0].size", "(0, 1000]"],
     );
 }
 
@@ -650,7 +655,12 @@ fn bad_impostor_atlases_are_clear_errors() {
     let group = "[[impostors]]\nobject = \"tree\"\npositions = [[0.0, 0.0, 0.0]]\n";
     assert_render_fails(
         &format!("{BASE}{object}{group}atlas = 1\n"),
-        &["scene.toml:6:1", "impostors[0]", "atlas", "2..=16", "got 1"],
+        &[
+            "scene.toml:9:9",
+            "impostors[0].atlas",
+            "0..=16, not 1",
+            "got 1",
+        ],
     );
     assert_render_fails(
         &format!("{BASE}{object}{group}atlas = 16\nresolution = 1024\n"),
@@ -672,17 +682,22 @@ fn bad_particle_systems_are_clear_errors() {
     let emitter = "[[particles.emitters]]\nrate = 100.0\nlifetime = [1.0, 2.0]\n";
     assert_render_fails(
         &format!("{BASE}[[particles]]\ncapacity = 0\n{emitter}"),
-        &["scene.toml:3:1", "particles[0]", "capacity", "1..="],
+        &[
+            "scene.toml:4:12",
+            "particles[0].capacity",
+            "1..=4000000",
+            "got 0",
+        ],
     );
     assert_render_fails(
         &format!(
             "{BASE}[[particles]]\ncapacity = 500\n[[particles.emitters]]\nlifetime = [-1.0, 2.0]\n"
         ),
         &[
-            "scene.toml:3:1",
-            "particles[0]",
-            "emitters[0].lifetime",
-            "0 < min",
+            "scene.toml:6:13",
+            "particles[0].emitters[0].lifetime[0]",
+            "(0, 10000]",
+            "got -1.0",
         ],
     );
     assert_render_fails(
@@ -703,7 +718,7 @@ fn bad_particle_systems_are_clear_errors() {
     );
     assert_render_fails(
         &format!("{BASE}[[particles]]\npreset = \"explosion\"\namount = 0.0\n"),
-        &["particles[0]", "amount", "> 0"],
+        &["particles[0].amount", "(0, 1000]", "got 0.0"],
     );
 }
 

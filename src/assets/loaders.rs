@@ -1,6 +1,6 @@
 //! Mesh file loaders: Wavefront OBJ (tobj) and glTF 2.0 (gltf).
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use super::{AssetRoot, ColorSpace, Image, Mesh, Vertex};
 use crate::error::{Error, Result};
@@ -20,6 +20,16 @@ fn finish_mesh(mut mesh: Mesh, name: &Path, has_normals: bool, has_tangents: boo
     }
     mesh.validate()
         .map_err(|e| Error::asset(name, format!("unusable mesh: {e}")))?;
+    let dropped = mesh.drop_degenerate_triangles();
+    if mesh.indices.is_empty() {
+        return Err(Error::asset(
+            name,
+            format!(
+                "unusable mesh: all of its {dropped} triangles are degenerate (zero area or a \
+                 repeated vertex); expected at least one triangle with an area"
+            ),
+        ));
+    }
     if !has_normals {
         mesh.compute_smooth_normals();
     }
@@ -29,10 +39,25 @@ fn finish_mesh(mut mesh: Mesh, name: &Path, has_normals: bool, has_tangents: boo
     Ok(mesh)
 }
 
+/// Runs a third-party parser so that a panic inside it (a bug its input can trigger) becomes
+/// an error naming the file instead of unwinding into mappa's caller.
+fn guard_parser<T>(name: &Path, what: &str, parse: impl FnOnce() -> Result<T>) -> Result<T> {
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(parse)).unwrap_or_else(|_| {
+        Err(Error::asset(
+            name,
+            format!("the {what} parser failed on this file (it is malformed)"),
+        ))
+    })
+}
+
 /// Parses an OBJ file's bytes (all its objects merged into one mesh; `.mtl` files are
 /// ignored: materials come from the scene). Missing normals are computed, tangents are
 /// generated with MikkTSpace, and `v` is flipped to mappa's top-down convention.
 pub fn load_obj(bytes: &[u8], name: &Path) -> Result<Mesh> {
+    guard_parser(name, "OBJ", || obj_mesh(bytes, name))
+}
+
+fn obj_mesh(bytes: &[u8], name: &Path) -> Result<Mesh> {
     let options = tobj::LoadOptions {
         triangulate: true,
         single_index: true,
@@ -89,74 +114,45 @@ pub struct LoadedModel {
     pub base_color_texture: Option<Image>,
 }
 
-fn gltf_image(data: &gltf::image::Data, name: &Path) -> Result<Image> {
-    use gltf::image::Format;
-    let rgba: Vec<u8> = match data.format {
-        Format::R8G8B8A8 => data.pixels.clone(),
-        Format::R8G8B8 => data
-            .pixels
-            .chunks_exact(3)
-            .flat_map(|c| [c[0], c[1], c[2], 255])
-            .collect(),
-        Format::R8 => data.pixels.iter().flat_map(|&v| [v, v, v, 255]).collect(),
-        Format::R8G8 => data
-            .pixels
-            .chunks_exact(2)
-            .flat_map(|c| [c[0], c[0], c[0], c[1]])
-            .collect(),
-        other => {
-            return Err(Error::asset(
-                name,
-                format!("base colour texture format {other:?} is not supported (8-bit only)"),
-            ));
-        }
-    };
-    if rgba.len() != (data.width * data.height * 4) as usize {
-        return Err(Error::asset(name, "base colour texture has the wrong size"));
-    }
-    Ok(Image::from_rgba8(
-        data.width,
-        data.height,
-        rgba,
-        ColorSpace::Srgb,
-    ))
-}
-
-/// Parses a glTF 2.0 file (`.gltf` with its buffers, or `.glb`). External buffer and image
-/// URIs resolve through `root` (so they obey the same folder rule as the scene's own paths);
-/// `rel` is the file's path relative to `root`.
+/// Parses a glTF 2.0 file (`.gltf` with its buffers, or `.glb`). Every buffer and image URI
+/// is read through [`AssetRoot::read_uri`] (so it obeys the scene's folder rule); `rel` is
+/// the file's path relative to `root`. Accessors are checked against their views and
+/// buffers and their component types against the glTF specification before any is read;
+/// the node graph must be a forest (a node reached twice is an error, so cycles end).
 pub fn load_gltf(bytes: &[u8], root: &AssetRoot, rel: &str) -> Result<LoadedModel> {
     let name = root.display_path(rel);
-    let bad = |e: gltf::Error| Error::asset(&name, format!("not a valid glTF 2.0 file: {e}"));
-    let gltf = gltf::Gltf::from_slice(bytes).map_err(bad)?;
-    let parent = Path::new(rel).parent().unwrap_or(Path::new(""));
-    let mut uris = Vec::new();
-    for b in gltf.document.buffers() {
-        if let gltf::buffer::Source::Uri(uri) = b.source() {
-            uris.push(uri.to_string());
+    guard_parser(&name, "glTF", || gltf_model(bytes, root, rel, &name))
+}
+
+fn gltf_model(bytes: &[u8], root: &AssetRoot, rel: &str, name: &Path) -> Result<LoadedModel> {
+    let err = |m: String| Error::asset(name, m);
+    let gltf::Gltf { document, mut blob } = gltf::Gltf::from_slice_without_validation(bytes)
+        .map_err(|e| err(format!("not a valid glTF 2.0 file: {e}")))?;
+    validate_gltf(document.as_json())
+        .map_err(|m| err(format!("not a valid glTF 2.0 file: {m}")))?;
+    let mut buffers: Vec<Vec<u8>> = Vec::new();
+    for b in document.buffers() {
+        let data = match b.source() {
+            gltf::buffer::Source::Bin => blob.take().ok_or_else(|| {
+                err(format!(
+                    "buffer {} names the GLB binary chunk, which the file does not have",
+                    b.index()
+                ))
+            })?,
+            gltf::buffer::Source::Uri(uri) => root
+                .read_uri(rel, uri)
+                .map_err(|m| err(format!("buffer {}: {m}", b.index())))?,
+        };
+        if data.len() < b.length() {
+            return Err(err(format!(
+                "buffer {} holds {} bytes, fewer than its byteLength {}",
+                b.index(),
+                data.len(),
+                b.length()
+            )));
         }
+        buffers.push(data);
     }
-    for img in gltf.document.images() {
-        if let gltf::image::Source::Uri { uri, .. } = img.source() {
-            uris.push(uri.to_string());
-        }
-    }
-    for uri in uris.iter().filter(|u| !u.starts_with("data:")) {
-        let inner = parent.join(uri);
-        let inner = inner.to_string_lossy();
-        root.resolve(&inner)
-            .map_err(|m| Error::asset(&name, format!("external reference {uri:?}: {m}")))?;
-        if root.dir().is_none() {
-            return Err(Error::asset(
-                &name,
-                "built-in glTF files must be self-contained (.glb or data: URIs)",
-            ));
-        }
-    }
-    let base = root.dir().map(|d| d.join(parent));
-    let gltf::Gltf { document, blob } = gltf;
-    let buffers = gltf::import_buffers(&document, base.as_deref(), blob).map_err(bad)?;
-    let images = gltf::import_images(&document, base.as_deref(), &buffers).map_err(bad)?;
 
     let mut mesh = Mesh::default();
     let mut has_normals = true;
@@ -165,10 +161,18 @@ pub fn load_gltf(bytes: &[u8], root: &AssetRoot, rel: &str) -> Result<LoadedMode
     let scene = document
         .default_scene()
         .or_else(|| document.scenes().next())
-        .ok_or_else(|| Error::asset(&name, "the glTF file has no scene"))?;
+        .ok_or_else(|| err("the glTF file has no scene".into()))?;
+    let mut reached = vec![false; document.nodes().len()];
     let mut stack: Vec<(gltf::Node, glam::Mat4)> =
         scene.nodes().map(|n| (n, glam::Mat4::IDENTITY)).collect();
     while let Some((node, parent_tf)) = stack.pop() {
+        if std::mem::replace(&mut reached[node.index()], true) {
+            return Err(err(format!(
+                "node {} is reached twice in the node hierarchy (a cycle, or a child of two \
+                 parents); expected the nodes to form trees",
+                node.index()
+            )));
+        }
         let tf = parent_tf * glam::Mat4::from_cols_array_2d(&node.transform().matrix());
         let normal_tf = glam::Mat3::from_mat4(tf).inverse().transpose();
         for child in node.children() {
@@ -176,20 +180,64 @@ pub fn load_gltf(bytes: &[u8], root: &AssetRoot, rel: &str) -> Result<LoadedMode
         }
         let Some(gmesh) = node.mesh() else { continue };
         for prim in gmesh.primitives() {
+            let at = format!("mesh {} primitive {}", gmesh.index(), prim.index());
             if prim.mode() != gltf::mesh::Mode::Triangles {
-                return Err(Error::asset(
-                    &name,
-                    format!(
-                        "primitive mode {:?} is not supported (triangles only)",
-                        prim.mode()
-                    ),
-                ));
+                return Err(err(format!(
+                    "{at}: mode {:?} is not supported (triangles only)",
+                    prim.mode()
+                )));
             }
-            let reader = prim.reader(|b| buffers.get(b.index()).map(|d| &d.0[..]));
+            let position = prim
+                .get(&gltf::Semantic::Positions)
+                .ok_or_else(|| err(format!("{at} has no POSITION attribute")))?;
+            let checks = [
+                (
+                    Some(position),
+                    "POSITION",
+                    FLOAT_ONLY,
+                    gltf::accessor::Dimensions::Vec3,
+                ),
+                (
+                    prim.get(&gltf::Semantic::Normals),
+                    "NORMAL",
+                    FLOAT_ONLY,
+                    gltf::accessor::Dimensions::Vec3,
+                ),
+                (
+                    prim.get(&gltf::Semantic::Tangents),
+                    "TANGENT",
+                    FLOAT_ONLY,
+                    gltf::accessor::Dimensions::Vec4,
+                ),
+                (
+                    prim.get(&gltf::Semantic::TexCoords(0)),
+                    "TEXCOORD_0",
+                    TEXCOORD_TYPES,
+                    gltf::accessor::Dimensions::Vec2,
+                ),
+                (
+                    prim.indices(),
+                    "indices",
+                    INDEX_TYPES,
+                    gltf::accessor::Dimensions::Scalar,
+                ),
+            ];
+            for (accessor, what, types, dims) in checks {
+                if let Some(a) = accessor {
+                    check_accessor(&a, &buffers, types, dims)
+                        .map_err(|m| err(format!("{at}: {what} accessor {}: {m}", a.index())))?;
+                }
+            }
+            let reader = prim.reader(|b| buffers.get(b.index()).map(|d| &d[..]));
             let positions: Vec<[f32; 3]> = reader
                 .read_positions()
-                .ok_or_else(|| Error::asset(&name, "a primitive has no POSITION attribute"))?
+                .ok_or_else(|| err(format!("{at}: POSITION cannot be read")))?
                 .collect();
+            if mesh.vertices.len() + positions.len() > MAX_FILE_VERTICES {
+                return Err(err(format!(
+                    "more than the {MAX_FILE_VERTICES} vertices mappa accepts"
+                )));
+            }
             let normals: Option<Vec<[f32; 3]>> = reader.read_normals().map(|n| n.collect());
             let tangents: Option<Vec<[f32; 4]>> = reader.read_tangents().map(|t| t.collect());
             let uvs: Option<Vec<[f32; 2]>> =
@@ -224,25 +272,36 @@ pub fn load_gltf(bytes: &[u8], root: &AssetRoot, rel: &str) -> Result<LoadedMode
                     tangent: t3.normalize_or(glam::Vec3::X).extend(t[3]).into(),
                 });
             }
+            let count = positions.len() as u32;
             match reader.read_indices() {
-                Some(idx) => mesh.indices.extend(idx.into_u32().map(|i| base + i)),
-                None => mesh.indices.extend(base..base + positions.len() as u32),
+                Some(idx) => {
+                    for i in idx.into_u32() {
+                        if i >= count {
+                            return Err(err(format!(
+                                "{at}: index {i} is out of range (the primitive has {count} vertices)"
+                            )));
+                        }
+                        mesh.indices.push(base + i);
+                    }
+                }
+                None => mesh.indices.extend(base..base + count),
             }
             material.get_or_insert(prim.material());
         }
     }
-    let mesh = finish_mesh(mesh, &name, has_normals, has_tangents)?;
+    let mesh = finish_mesh(mesh, name, has_normals, has_tangents)?;
     let (base_color, base_color_texture) = match material {
         Some(m) => {
             let pbr = m.pbr_metallic_roughness();
             let texture = match pbr.base_color_texture() {
-                Some(info) => {
-                    let index = info.texture().source().index();
-                    let data = images
-                        .get(index)
-                        .ok_or_else(|| Error::asset(&name, "base colour image is missing"))?;
-                    Some(gltf_image(data, &name)?)
-                }
+                Some(info) => Some(gltf_image(
+                    &document,
+                    &info.texture().source(),
+                    &buffers,
+                    root,
+                    rel,
+                    name,
+                )?),
                 None => None,
             };
             (pbr.base_color_factor(), texture)
@@ -254,6 +313,168 @@ pub fn load_gltf(bytes: &[u8], root: &AssetRoot, rel: &str) -> Result<LoadedMode
         base_color,
         base_color_texture,
     })
+}
+
+use gltf::accessor::{DataType, Dimensions};
+
+/// The glTF crate's validation, after the one check it relies on without making it:
+/// `gltf-json` reads each primitive's POSITION accessor by index before it checks that the
+/// index exists (a panic on `"POSITION": 99`).
+fn validate_gltf(root: &gltf::json::Root) -> std::result::Result<(), String> {
+    use gltf::json::validation::Validate;
+    for (m, mesh) in root.meshes.iter().enumerate() {
+        for (p, prim) in mesh.primitives.iter().enumerate() {
+            for index in prim.attributes.values() {
+                if index.value() >= root.accessors.len() {
+                    return Err(format!(
+                        "meshes[{m}].primitives[{p}] names accessor {}, but the file has {}",
+                        index.value(),
+                        root.accessors.len()
+                    ));
+                }
+            }
+        }
+    }
+    let mut first = None;
+    root.validate(root, gltf::json::Path::new, &mut |path, error| {
+        first.get_or_insert_with(|| format!("{}: {error}", path()));
+    });
+    first.map_or(Ok(()), Err)
+}
+
+/// Component types the glTF 2.0 specification allows per attribute (without extensions):
+/// positions, normals and tangents are floats; texture coordinates floats or normalised
+/// unsigned bytes/shorts; indices unsigned integers.
+const FLOAT_ONLY: &[(DataType, bool)] = &[(DataType::F32, false)];
+const TEXCOORD_TYPES: &[(DataType, bool)] = &[
+    (DataType::F32, false),
+    (DataType::U8, true),
+    (DataType::U16, true),
+];
+const INDEX_TYPES: &[(DataType, bool)] = &[
+    (DataType::U8, false),
+    (DataType::U16, false),
+    (DataType::U32, false),
+];
+
+/// Checks that an accessor's elements lie inside its buffer view and the view inside its
+/// buffer, and that its type is one the specification allows for its use.
+fn check_accessor(
+    a: &gltf::Accessor,
+    buffers: &[Vec<u8>],
+    types: &[(DataType, bool)],
+    dims: Dimensions,
+) -> std::result::Result<(), String> {
+    if a.sparse().is_some() {
+        return Err("sparse accessors are not supported".into());
+    }
+    if !types.contains(&(a.data_type(), a.normalized())) || a.dimensions() != dims {
+        return Err(format!(
+            "{:?} {:?}{} is not allowed here; expected {dims:?} of {}",
+            a.dimensions(),
+            a.data_type(),
+            if a.normalized() { " (normalized)" } else { "" },
+            types
+                .iter()
+                .map(|(t, n)| format!("{t:?}{}", if *n { " normalized" } else { "" }))
+                .collect::<Vec<_>>()
+                .join(" or ")
+        ));
+    }
+    let view = a
+        .view()
+        .ok_or("has no bufferView (all-zero accessors are not supported)")?;
+    let buffer_len = buffers.get(view.buffer().index()).map_or(0, Vec::len);
+    let view_end = view.offset().checked_add(view.length());
+    if view_end.is_none_or(|end| end > buffer_len) {
+        return Err(format!(
+            "its bufferView {} (offset {}, byteLength {}) does not fit its buffer of {buffer_len} bytes",
+            view.index(),
+            view.offset(),
+            view.length()
+        ));
+    }
+    let element = a.size();
+    let stride = view.stride().unwrap_or(element);
+    if stride < element {
+        return Err(format!(
+            "byteStride {stride} is smaller than its {element}-byte elements"
+        ));
+    }
+    if a.count() > 0 {
+        let end = (a.count() - 1)
+            .checked_mul(stride)
+            .and_then(|n| n.checked_add(a.offset()))
+            .and_then(|n| n.checked_add(element));
+        if end.is_none_or(|end| end > view.length()) {
+            return Err(format!(
+                "{} elements of {element} bytes (stride {stride}, offset {}) do not fit its \
+                 bufferView {} of {} bytes",
+                a.count(),
+                a.offset(),
+                view.index(),
+                view.length()
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Decodes the image a glTF texture names: embedded in a buffer view, a data: URI, or a
+/// file next to the glTF file.
+fn gltf_image(
+    document: &gltf::Document,
+    image: &gltf::Image,
+    buffers: &[Vec<u8>],
+    root: &AssetRoot,
+    rel: &str,
+    name: &Path,
+) -> Result<Image> {
+    let label = format!("image {}", image.index());
+    // `Image::source` unwraps these two, which the file may lack.
+    let json = document
+        .as_json()
+        .images
+        .get(image.index())
+        .ok_or_else(|| Error::asset(name, format!("{label} does not exist")))?;
+    if json.buffer_view.is_some() && json.mime_type.is_none() {
+        return Err(Error::asset(
+            name,
+            format!(
+                "{label} is in a bufferView but has no mimeType; expected image/png or image/jpeg"
+            ),
+        ));
+    }
+    if json.buffer_view.is_none() && json.uri.is_none() {
+        return Err(Error::asset(
+            name,
+            format!("{label} has neither a bufferView nor a uri"),
+        ));
+    }
+    let bytes = match image.source() {
+        gltf::image::Source::View { view, .. } => {
+            let data = buffers
+                .get(view.buffer().index())
+                .map_or(&[][..], |d| &d[..]);
+            let range = view.offset()..view.offset().saturating_add(view.length());
+            data.get(range)
+                .ok_or_else(|| {
+                    Error::asset(
+                        name,
+                        format!(
+                            "{label}: its bufferView {} does not fit its buffer",
+                            view.index()
+                        ),
+                    )
+                })?
+                .to_vec()
+        }
+        gltf::image::Source::Uri { uri, .. } => root
+            .read_uri(rel, uri)
+            .map_err(|m| Error::asset(name, format!("{label}: {m}")))?,
+    };
+    let shown = PathBuf::from(format!("{} ({label})", name.display()));
+    Image::decode(&bytes, &shown, ColorSpace::Srgb)
 }
 
 #[cfg(test)]

@@ -330,12 +330,39 @@ impl Mesh {
         }
     }
 
-    /// Fills every vertex tangent with MikkTSpace (the standard normal-map tangent basis).
+    /// Removes the triangles that cover no area: a repeated index, or three positions on one
+    /// line or point (a zero cross product, as a zero scale makes them). Returns how many
+    /// were removed. Nothing can be drawn or given a tangent frame on them.
+    pub fn drop_degenerate_triangles(&mut self) -> usize {
+        let before = self.indices.len() / 3;
+        let vertices = &self.vertices;
+        let mut kept = Vec::with_capacity(self.indices.len());
+        for t in self.indices.chunks_exact(3) {
+            let p = [t[0], t[1], t[2]].map(|i| {
+                vertices
+                    .get(i as usize)
+                    .map(|v| glam::Vec3::from(v.position))
+            });
+            let [Some(a), Some(b), Some(c)] = p else {
+                continue;
+            };
+            let area2 = (b - a).cross(c - a).length_squared();
+            if t[0] != t[1] && t[1] != t[2] && t[0] != t[2] && area2 > 0.0 && area2.is_finite() {
+                kept.extend_from_slice(t);
+            }
+        }
+        self.indices = kept;
+        before - self.indices.len() / 3
+    }
+
+    /// Fills every vertex tangent with MikkTSpace (the standard normal-map tangent basis,
+    /// `bevy_mikktspace`: a safe implementation that gives the reference code's results).
     /// Vertices shared by several triangles take the last triangle's value, which is what
-    /// MikkTSpace gives anyway wherever the UV layout is continuous.
+    /// MikkTSpace gives anyway wherever the UV layout is continuous. Vertices MikkTSpace
+    /// gives no frame (degenerate UVs with no neighbour to borrow from) keep their tangent.
     pub fn generate_tangents(&mut self) {
         struct Geometry<'a>(&'a mut Mesh);
-        impl mikktspace::Geometry for Geometry<'_> {
+        impl bevy_mikktspace::Geometry for Geometry<'_> {
             fn num_faces(&self) -> usize {
                 self.0.indices.len() / 3
             }
@@ -351,15 +378,22 @@ impl Mesh {
             fn tex_coord(&self, face: usize, vert: usize) -> [f32; 2] {
                 self.0.vertices[self.0.indices[face * 3 + vert] as usize].uv
             }
-            fn set_tangent_encoded(&mut self, tangent: [f32; 4], face: usize, vert: usize) {
-                let i = self.0.indices[face * 3 + vert] as usize;
-                self.0.vertices[i].tangent = tangent;
+            fn set_tangent(
+                &mut self,
+                tangent_space: Option<bevy_mikktspace::TangentSpace>,
+                face: usize,
+                vert: usize,
+            ) {
+                if let Some(ts) = tangent_space {
+                    let i = self.0.indices[face * 3 + vert] as usize;
+                    self.0.vertices[i].tangent = ts.tangent_encoded();
+                }
             }
         }
-        if self.indices.len() >= 3 && self.indices.len().is_multiple_of(3) {
-            // MikkTSpace reports failure only for degenerate input; tangents then keep
-            // their defaults, which normal mapping tolerates.
-            let _ = mikktspace::generate_tangents(&mut Geometry(self));
+        if self.validate().is_ok() {
+            // Failure means degenerate input; tangents then keep their defaults, which
+            // normal mapping tolerates.
+            let _ = bevy_mikktspace::generate_tangents(&mut Geometry(self));
         }
     }
 }
@@ -443,5 +477,28 @@ mod tests {
             m.validate(),
             Err(MeshError::IndexOutOfRange { .. })
         ));
+    }
+
+    #[test]
+    fn degenerate_triangles_are_dropped_and_tangents_survive_them() {
+        let mut m = Mesh::cube(1.0);
+        let good = m.triangle_count();
+        // A repeated index, three equal positions, three collinear positions.
+        let v = m.vertices.len() as u32;
+        m.vertices.extend([m.vertices[0]; 3]);
+        m.vertices[v as usize + 2].position = [2.0, 2.0, 2.0];
+        m.indices.extend([0, 0, 1, v, v, v, v, v + 1, v + 2]);
+        m.vertices[v as usize + 1].position = [1.0, 1.0, 1.0];
+        m.vertices[v as usize].position = [0.0, 0.0, 0.0];
+        assert_eq!(m.drop_degenerate_triangles(), 3);
+        assert_eq!(m.triangle_count(), good);
+        // Tangent generation of a mesh whose every triangle collapsed does not panic.
+        let mut flat = Mesh::cube(1.0);
+        for v in &mut flat.vertices {
+            v.position = [0.0; 3];
+        }
+        flat.generate_tangents();
+        assert_eq!(flat.drop_degenerate_triangles(), 12);
+        assert!(flat.validate().is_err());
     }
 }

@@ -11,4 +11,4 @@ mod source;
 pub use image::{ColorSpace, Image, MAX_IMAGE_SIDE, Pixels, linear_to_srgb, srgb_to_linear};
 pub use loaders::{LoadedModel, load_gltf, load_obj};
 pub use mesh::{Mesh, MeshError, Vertex};
-pub use source::AssetRoot;
+pub use source::{AssetRoot, MAX_ASSET_BYTES, escape_for_message, read_regular_file};

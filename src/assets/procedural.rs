@@ -39,7 +39,13 @@ fn value_noise(x: f32, y: f32, period: i32, seed: u32) -> f32 {
 pub fn fbm(u: f32, v: f32, base_cells: u32, octaves: u32, seed: u32) -> f32 {
     let (mut sum, mut amp, mut total, mut cells) = (0.0, 0.5, 0.0, base_cells.max(1) as i32);
     for o in 0..octaves.max(1) {
-        sum += amp * value_noise(u * cells as f32, v * cells as f32, cells, seed + o);
+        sum += amp
+            * value_noise(
+                u * cells as f32,
+                v * cells as f32,
+                cells,
+                seed.wrapping_add(o),
+            );
         total += amp;
         amp *= 0.5;
         cells *= 2;
@@ -127,7 +133,7 @@ pub fn tree(size: u32, seed: u32) -> Image {
         let wobble = 0.06 * fbm(u, v, 6, 3, seed);
         let r = (dx * dx + dy * dy).sqrt();
         if r < 0.32 + wobble {
-            let shade = 0.55 + 0.45 * fbm(u, v, 12, 3, seed + 5);
+            let shade = 0.55 + 0.45 * fbm(u, v, 12, 3, seed.wrapping_add(5));
             let light = 0.8 + 0.4 * (0.38 - v).max(-0.3);
             let g = [
                 0.12 * shade * light,

@@ -86,19 +86,82 @@ impl AssetRoot {
         }
     }
 
-    /// Reads the bytes of `rel`, which must already have passed [`AssetRoot::resolve`].
+    /// Reads the bytes of `rel` after holding it to [`AssetRoot::resolve`]'s folder rule. Only
+    /// regular files are opened (a FIFO or a device would block or never end), and only up to
+    /// [`MAX_ASSET_BYTES`].
     pub fn read(&self, rel: &str) -> Result<Vec<u8>> {
+        let path = self
+            .resolve(rel)
+            .map_err(|m| Error::asset(self.display_path(rel), m))?;
         match self {
             AssetRoot::Embedded(files) => files
                 .iter()
                 .find(|(name, _)| *name == rel)
                 .map(|(_, bytes)| bytes.to_vec())
-                .ok_or_else(|| Error::asset(self.display_path(rel), "no such built-in asset")),
-            AssetRoot::Dir { root, .. } => {
-                let path = root.join(rel);
-                std::fs::read(&path).map_err(|e| Error::io(path, e))
-            }
+                .ok_or_else(|| Error::asset(path, "no such built-in asset")),
+            AssetRoot::Dir { .. } => read_regular_file(&path),
         }
+    }
+
+    /// Reads what a URI inside the asset file `referrer` (a path relative to the root, such
+    /// as a glTF file) names: a buffer or an image.
+    ///
+    /// - `data:` URIs are decoded in memory (base64 or percent-encoded payloads).
+    /// - Any other URI with a scheme (`file:`, `http:`, ...) is refused; `file:` is accepted
+    ///   only with `--allow-outside-assets`, and a relative `file:` path then resolves
+    ///   against `referrer`'s folder.
+    /// - A relative reference is percent-decoded once (RFC 3986), its query and fragment
+    ///   dropped, resolved against `referrer`'s folder and then held to the same rule as
+    ///   the scene's own paths (inside the scene's folder, links resolved).
+    ///
+    /// The error message names the URI as written and never describes a file outside the
+    /// folder (it is not opened).
+    pub fn read_uri(&self, referrer: &str, uri: &str) -> std::result::Result<Vec<u8>, String> {
+        let shown = escape_for_message(uri);
+        if let Some(payload) = strip_prefix_ignore_case(uri, "data:") {
+            return decode_data_uri(payload).map_err(|m| format!("URI {shown}: {m}"));
+        }
+        let folder = Path::new(referrer).parent().unwrap_or(Path::new(""));
+        if let Some(scheme) = uri_scheme(uri) {
+            let allow_outside = matches!(
+                self,
+                AssetRoot::Dir {
+                    allow_outside: true,
+                    ..
+                }
+            );
+            if !scheme.eq_ignore_ascii_case("file") {
+                return Err(format!(
+                    "URI {shown}: the scheme {scheme:?} is not supported; expected a path \
+                     relative to the file or a data: URI"
+                ));
+            }
+            if !allow_outside {
+                return Err(format!(
+                    "URI {shown}: file: URIs may point anywhere on the machine and are \
+                     refused; use a path relative to the file, or pass --allow-outside-assets"
+                ));
+            }
+            let path = file_uri_path(&uri[scheme.len() + 1..])
+                .ok_or_else(|| format!("URI {shown}: not a local file: URI"))?;
+            let full = match (path.is_absolute(), self.dir()) {
+                (true, _) | (false, None) => path,
+                (false, Some(root)) => root.join(folder).join(path),
+            };
+            return read_regular_file(&full).map_err(|e| format!("URI {shown}: {e}"));
+        }
+        let path_part = uri.split(['?', '#']).next().unwrap_or("");
+        let decoded = percent_encoding::percent_decode_str(path_part)
+            .decode_utf8()
+            .map_err(|_| format!("URI {shown}: not UTF-8 once percent-decoded"))?;
+        if decoded.contains('\0') {
+            return Err(format!("URI {shown}: contains a NUL character"));
+        }
+        let rel = folder.join(decoded.as_ref());
+        let rel = rel.to_string_lossy();
+        self.resolve(&rel)
+            .map_err(|m| format!("URI {shown}: {m}"))?;
+        self.read(&rel).map_err(|e| format!("URI {shown}: {e}"))
     }
 
     /// The folder on disk, when there is one.
@@ -107,6 +170,120 @@ impl AssetRoot {
             AssetRoot::Dir { root, .. } => Some(root),
             AssetRoot::Embedded(_) => None,
         }
+    }
+}
+
+/// Largest asset file mappa reads (images, meshes, glTF buffers), in bytes.
+pub const MAX_ASSET_BYTES: u64 = 1 << 30;
+
+/// Reads a file that must be a regular file (links followed) of at most
+/// [`MAX_ASSET_BYTES`]: FIFOs, devices and folders are refused before they are opened.
+pub fn read_regular_file(path: &Path) -> Result<Vec<u8>> {
+    use std::io::Read;
+    let meta = std::fs::metadata(path).map_err(|e| Error::io(path, e))?;
+    if !meta.is_file() {
+        return Err(Error::asset(
+            path,
+            "not a regular file (a folder, FIFO or device); expected a file",
+        ));
+    }
+    if meta.len() > MAX_ASSET_BYTES {
+        return Err(Error::asset(
+            path,
+            format!(
+                "the file is {} bytes; mappa reads files of at most {MAX_ASSET_BYTES} bytes",
+                meta.len()
+            ),
+        ));
+    }
+    let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
+    let mut bytes = Vec::with_capacity(meta.len() as usize);
+    file.take(MAX_ASSET_BYTES + 1)
+        .read_to_end(&mut bytes)
+        .map_err(|e| Error::io(path, e))?;
+    if bytes.len() as u64 > MAX_ASSET_BYTES {
+        return Err(Error::asset(
+            path,
+            "the file grew past the size limit while read",
+        ));
+    }
+    Ok(bytes)
+}
+
+/// A text with its control characters and bidirectional-override characters escaped
+/// (`\u{202e}`), so that a hostile name cannot rewrite the terminal line it is printed on.
+pub fn escape_for_message(text: &str) -> String {
+    let mut out = String::with_capacity(text.len());
+    for c in text.chars() {
+        if is_hidden_char(c) {
+            out.extend(c.escape_unicode());
+        } else {
+            out.push(c);
+        }
+    }
+    out
+}
+
+/// Control characters and the invisible formatting characters that reorder or hide text.
+pub fn is_hidden_char(c: char) -> bool {
+    c.is_control()
+        || matches!(c, '\u{200b}'..='\u{200f}' | '\u{202a}'..='\u{202e}' | '\u{2066}'..='\u{2069}' | '\u{feff}')
+}
+
+fn strip_prefix_ignore_case<'a>(text: &'a str, prefix: &str) -> Option<&'a str> {
+    let head = text.get(..prefix.len())?;
+    head.eq_ignore_ascii_case(prefix)
+        .then(|| &text[prefix.len()..])
+}
+
+/// The scheme of an absolute URI (RFC 3986: a letter, then letters, digits, `+`, `-`, `.`,
+/// then `:`), or `None` for a relative reference. One letter before the colon is taken as a
+/// scheme too (`c:/x` is not a relative path either).
+fn uri_scheme(uri: &str) -> Option<&str> {
+    let (scheme, _) = uri.split_once(':')?;
+    let mut chars = scheme.chars();
+    let first = chars.next()?;
+    (first.is_ascii_alphabetic()
+        && chars.all(|c| c.is_ascii_alphanumeric() || matches!(c, '+' | '-' | '.')))
+    .then_some(scheme)
+}
+
+/// The path of a `file:` URI without its scheme (`///abs`, `//localhost/abs`, `/abs` or a
+/// relative `rel`), percent-decoded; `None` for another host or a path that is not UTF-8.
+fn file_uri_path(rest: &str) -> Option<PathBuf> {
+    let path = match rest.strip_prefix("//") {
+        Some(after) => {
+            let (host, path) = after.split_at(after.find('/')?);
+            if !(host.is_empty() || host.eq_ignore_ascii_case("localhost")) {
+                return None;
+            }
+            path
+        }
+        None => rest,
+    };
+    let path = path.split(['?', '#']).next().unwrap_or("");
+    let decoded = percent_encoding::percent_decode_str(path)
+        .decode_utf8()
+        .ok()?;
+    (!decoded.is_empty() && !decoded.contains('\0')).then(|| PathBuf::from(decoded.as_ref()))
+}
+
+/// Decodes the part of a `data:` URI after `data:` (RFC 2397): `[mediatype][;base64],data`.
+fn decode_data_uri(payload: &str) -> std::result::Result<Vec<u8>, String> {
+    use base64::Engine;
+    let (header, data) = payload
+        .split_once(',')
+        .ok_or("a data: URI needs a comma before its data")?;
+    if header.to_ascii_lowercase().ends_with(";base64") {
+        let compact: String = data.chars().filter(|c| !c.is_ascii_whitespace()).collect();
+        base64::engine::general_purpose::STANDARD
+            .decode(compact.as_bytes())
+            .or_else(|_| {
+                base64::engine::general_purpose::STANDARD_NO_PAD.decode(compact.as_bytes())
+            })
+            .map_err(|e| format!("invalid base64 data: {e}"))
+    } else {
+        Ok(percent_encoding::percent_decode_str(data).collect())
     }
 }
 

@@ -24,6 +24,10 @@ pub struct OffscreenTarget {
     depth_view: wgpu::TextureView,
 }
 
+/// The most memory one offscreen target may take (colour, depth, multisampled planes and
+/// the readback buffer).
+pub const MAX_TARGET_BYTES: u64 = 4 << 30;
+
 impl OffscreenTarget {
     /// Creates a `width`×`height` target. `msaa` asks for 4 samples per pixel.
     pub fn new(gpu: &GpuContext, width: u32, height: u32, msaa: bool) -> Result<Self> {
@@ -31,6 +35,32 @@ impl OffscreenTarget {
         if width == 0 || height == 0 || width > max || height > max {
             return Err(Error::InvalidArgument(format!(
                 "image size {width}x{height} is out of range: each side must be 1..={max} pixels"
+            )));
+        }
+        // Colour, depth and the readback copy take 4 bytes a pixel each, and with MSAA the
+        // multisampled colour and depth 16 more: refused in one sentence beyond the limit,
+        // before the driver runs out of memory in the middle of a frame.
+        let pixels = u64::from(width) * u64::from(height);
+        let target_bytes = pixels * if msaa { 12 + 32 } else { 12 };
+        if target_bytes > MAX_TARGET_BYTES {
+            return Err(Error::InvalidArgument(format!(
+                "image size {width}x{height}{} needs about {} MiB of target memory; mappa's \
+                 limit is {} MiB (try a smaller --size{})",
+                if msaa { " with 4x MSAA" } else { "" },
+                target_bytes >> 20,
+                MAX_TARGET_BYTES >> 20,
+                if msaa { " or --no-msaa" } else { "" }
+            )));
+        }
+        // The readback copy is one buffer of 4 bytes a pixel (rows padded to 256 bytes).
+        let readback = u64::from(width.next_multiple_of(64)) * u64::from(height) * 4;
+        let max_buffer = gpu.device.limits().max_buffer_size;
+        if readback > max_buffer {
+            return Err(Error::InvalidArgument(format!(
+                "image size {width}x{height} needs a {} MiB readback buffer; this GPU allows \
+                 buffers of at most {} MiB (try a smaller --size)",
+                readback >> 20,
+                max_buffer >> 20
             )));
         }
         let sample_count = if msaa { 4 } else { 1 };

@@ -932,7 +932,11 @@ impl Renderer {
         ];
         frame.light_count[1] = u32::from(projection.w_axis.w == 1.0);
         // Particles run their fixed steps up to this frame's time (from the start if t went
-        // back), in their own submissions before the frame's.
+        // back), in their own submissions before the frame's; a time that would take more
+        // steps than the limit is refused before any is run.
+        for p in &scene.particles {
+            p.check_advance(t)?;
+        }
         for p in &mut scene.particles {
             let steps = p.system.steps_at(t);
             p.advance_to(&gpu, &self.particles, steps);

@@ -6,7 +6,9 @@
 
 pub mod desc;
 mod particles;
+pub mod ranges;
 
+use std::collections::BTreeMap;
 use std::ops::Range;
 use std::path::{Path, PathBuf};
 
@@ -292,6 +294,95 @@ pub struct SceneData {
 }
 
 impl SceneData {
+    /// Checks that the scene can be shown at time `t` (seconds): `t` finite and >= 0, and
+    /// every particle system's simulation from the start to `t` within
+    /// [`crate::techniques::particles::MAX_SIMULATION_STEPS`].
+    pub fn check_time(&self, t: f32) -> std::result::Result<(), String> {
+        self.particles
+            .iter()
+            .try_for_each(|p| p.check_steps(0, t))
+            .and_then(|()| {
+                (t.is_finite() && t >= 0.0)
+                    .then_some(())
+                    .ok_or_else(|| format!("expected a time of seconds >= 0, got {t}"))
+            })
+    }
+
+    /// The memory the scene will take once prepared (CPU copies and GPU resources, roughly:
+    /// every texture with its mip chain, meshes, billboard and impostor instances, impostor
+    /// captures, probe cubes, particle slots with their sort and quad buffers), by kind.
+    pub fn memory_estimate(&self) -> Vec<(&'static str, u64)> {
+        let mip = |bytes: u64| bytes + bytes / 3;
+        let image = |i: &Image| match &i.pixels {
+            crate::assets::Pixels::Rgba8(p) => p.len() as u64,
+            crate::assets::Pixels::RgbaF32(p) => p.len() as u64 * 4,
+        };
+        let textures: u64 = self.textures.iter().map(|t| 2 * mip(image(&t.image))).sum();
+        let environment = self.environment.as_ref().map_or(0, |e| {
+            e.cube.faces.iter().map(|f| 2 * mip(image(f))).sum::<u64>()
+        });
+        let meshes: u64 = self
+            .meshes
+            .iter()
+            .map(|m| 2 * (m.vertices.len() as u64 * 48 + m.indices.len() as u64 * 4))
+            .sum();
+        let billboards: u64 = self
+            .billboards
+            .iter()
+            .map(|b| b.centres.len() as u64 * BYTES_PER_INSTANCE)
+            .sum();
+        let impostors: u64 = self
+            .impostors
+            .iter()
+            .map(|g| {
+                let cells = g.settings.atlas.map_or(1, |a| u64::from(a.cells));
+                let side = cells * u64::from(g.settings.resolution);
+                g.centres.len() as u64 * BYTES_PER_INSTANCE + mip(side * side * 8)
+            })
+            .sum();
+        let probes: u64 = self
+            .objects
+            .iter()
+            .filter_map(|o| o.probe.as_ref())
+            .map(|p| mip(u64::from(p.size).pow(2) * 6 * 8))
+            .sum();
+        let particles: u64 = self
+            .particles
+            .iter()
+            .map(|p| u64::from(p.capacity) * BYTES_PER_PARTICLE)
+            .sum();
+        vec![
+            ("textures", textures + environment),
+            ("meshes", meshes),
+            ("billboards", billboards),
+            ("impostors", impostors),
+            ("probes", probes),
+            ("particles", particles),
+        ]
+    }
+
+    /// Refuses a scene whose [`SceneData::memory_estimate`] passes [`MAX_SCENE_BYTES`]
+    /// (each item can be in range while all of them together are more than a machine has).
+    pub fn check_memory(&self) -> std::result::Result<(), String> {
+        let parts = self.memory_estimate();
+        let total: u64 = parts.iter().map(|(_, b)| b).sum();
+        if total <= MAX_SCENE_BYTES {
+            return Ok(());
+        }
+        let mib = |b: u64| b.div_ceil(1 << 20);
+        let detail: Vec<String> = parts
+            .iter()
+            .filter(|(_, b)| *b > 0)
+            .map(|(what, b)| format!("{what} {} MiB", mib(*b)))
+            .collect();
+        Err(format!(
+            "the scene needs about {} MiB of memory ({}); mappa's limit is {} MiB",
+            mib(total),
+            detail.join(", "),
+            mib(MAX_SCENE_BYTES)
+        ))
+    }
+
     /// The camera at time `t` seconds.
     pub fn camera_at(&self, t: f32) -> Camera {
         self.camera.orbited(self.camera_orbit_speed * t)
@@ -385,6 +476,17 @@ impl SceneData {
     }
 }
 
+/// The most memory a scene may need ([`SceneData::memory_estimate`]).
+pub const MAX_SCENE_BYTES: u64 = 2 << 30;
+/// Estimated bytes per billboard or impostor instance (CPU position, GPU storage, sort keys
+/// and indices).
+const BYTES_PER_INSTANCE: u64 = 128;
+/// Estimated bytes per particle slot (state, precomputed quad, sort keys, grid).
+const BYTES_PER_PARTICLE: u64 = 192;
+
+/// Largest `camera.far / camera.near` accepted.
+pub const MAX_DEPTH_RATIO: f32 = 1.0e6;
+
 /// Turns a byte span into a located [`Error::Scene`].
 struct Locator<'a> {
     file: &'a Path,
@@ -409,7 +511,19 @@ impl Locator<'_> {
 /// Reads, validates and loads a scene file. Asset paths resolve in its folder; with
 /// `allow_outside_assets` they may leave it.
 pub fn load_scene_file(path: &Path, allow_outside_assets: bool) -> Result<SceneData> {
-    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    let bytes = crate::assets::read_regular_file(path)?;
+    let text = std::str::from_utf8(&bytes).map_err(|e| {
+        let valid = &bytes[..e.valid_up_to()];
+        let text = std::str::from_utf8(valid).unwrap_or_default();
+        Locator { file: path, text }.error(
+            text.len()..text.len(),
+            format!(
+                "the file is not UTF-8 text (invalid byte at offset {}); expected a TOML \
+                 scene in UTF-8",
+                e.valid_up_to()
+            ),
+        )
+    })?;
     let folder = path
         .parent()
         .filter(|p| !p.as_os_str().is_empty())
@@ -419,10 +533,11 @@ pub fn load_scene_file(path: &Path, allow_outside_assets: bool) -> Result<SceneD
         root: folder,
         allow_outside: allow_outside_assets,
     };
-    load_scene_str(&text, path, &root)
+    load_scene_str(text, path, &root)
 }
 
 /// Parses and loads scene text. `file` names it in errors; `root` resolves its assets.
+/// Every number is held to its range ([`ranges::FIELD_RANGES`]) before anything is built.
 pub fn load_scene_str(text: &str, file: &Path, root: &AssetRoot) -> Result<SceneData> {
     let loc = Locator { file, text };
     let parsed: SceneFile = toml::from_str(text).map_err(|e| {
@@ -433,6 +548,9 @@ pub fn load_scene_str(text: &str, file: &Path, root: &AssetRoot) -> Result<Scene
             None => loc.error(span, message),
         }
     })?;
+    let doc = toml::de::DeTable::parse(text)
+        .map_err(|e| loc.error(e.span().unwrap_or(0..0), e.message().trim().to_string()))?;
+    ranges::check_numbers(&doc).map_err(|e| loc.error(e.span, e.message))?;
     build(parsed, &loc, root)
 }
 
@@ -508,6 +626,40 @@ fn build(file: SceneFile, loc: &Locator, root: &AssetRoot) -> Result<SceneData> 
         impostors,
         particles,
     } = file;
+    // Instance counts are each in range; their total is held to the memory limit before
+    // any position is generated (the full estimate follows once everything is built).
+    let count = |positions: usize, scatter: Option<u32>, grid: Option<u32>| {
+        positions as u64 + u64::from(scatter.unwrap_or(0)) + u64::from(grid.unwrap_or(0))
+    };
+    let instances: u64 = billboards
+        .iter()
+        .map(|b| b.get_ref())
+        .map(|b| {
+            count(
+                b.positions.len(),
+                b.scatter.as_ref().map(|s| s.count),
+                b.grid.as_ref().map(|g| g.count),
+            )
+        })
+        .chain(impostors.iter().map(|g| g.get_ref()).map(|g| {
+            count(
+                g.positions.len(),
+                g.scatter.as_ref().map(|s| s.count),
+                g.grid.as_ref().map(|g| g.count),
+            )
+        }))
+        .sum();
+    if instances * BYTES_PER_INSTANCE > MAX_SCENE_BYTES {
+        return Err(loc.error(
+            0..0,
+            format!(
+                "billboards and impostors: {instances} instances in all need about {} MiB; \
+                 mappa's limit for a scene is {} MiB",
+                (instances * BYTES_PER_INSTANCE) >> 20,
+                MAX_SCENE_BYTES >> 20
+            ),
+        ));
+    }
     let environment = environment
         .map(|e| build_environment(&e, loc, root))
         .transpose()?;
@@ -536,24 +688,31 @@ fn build(file: SceneFile, loc: &Locator, root: &AssetRoot) -> Result<SceneData> 
 
     // Textures derived from other textures (normal maps baked from heights, splat control
     // maps) are built after the plain ones they read.
-    let derived = |t: &Spanned<TextureDesc>| {
-        matches!(
-            t.get_ref().procedural.as_ref().map(|p| p.get_ref()),
-            Some(
-                ProceduralDesc::NormalFromHeight { .. }
-                    | ProceduralDesc::SphereObjectNormals { .. }
-                    | ProceduralDesc::SplatControl { .. }
-            )
+    let derived_from: BTreeMap<&str, &str> = textures
+        .iter()
+        .filter_map(
+            |(name, t)| match t.get_ref().procedural.as_ref()?.get_ref() {
+                ProceduralDesc::NormalFromHeight { height, .. }
+                | ProceduralDesc::SphereObjectNormals { height, .. }
+                | ProceduralDesc::SplatControl { height, .. } => {
+                    Some((name.as_str(), height.as_str()))
+                }
+                _ => None,
+            },
         )
-    };
+        .collect();
     let mut texture_names = Vec::new();
     let mut texture_data: Vec<TextureData> = Vec::new();
     for pass in [false, true] {
-        for (name, t) in textures.iter().filter(|(_, t)| derived(t) == pass) {
+        for (name, t) in textures
+            .iter()
+            .filter(|(name, _)| derived_from.contains_key(name.as_str()) == pass)
+        {
             let sources = TextureSources {
                 environment: environment.as_ref(),
                 names: &texture_names,
                 built: &texture_data,
+                derived_from: &derived_from,
             };
             let built = build_texture(name, t, loc, root, &sources)?;
             texture_data.push(built);
@@ -675,7 +834,7 @@ fn build(file: SceneFile, loc: &Locator, root: &AssetRoot) -> Result<SceneData> 
             ),
         ));
     }
-    Ok(SceneData {
+    let data = SceneData {
         title: scene.title.unwrap_or_else(|| {
             loc.file
                 .file_stem()
@@ -711,7 +870,11 @@ fn build(file: SceneFile, loc: &Locator, root: &AssetRoot) -> Result<SceneData> 
         impostors,
         particles: particle_systems,
         preview_time: scene.preview_time,
-    })
+    };
+    data.check_time(data.preview_time)
+        .map_err(|m| loc.error(0..0, format!("scene.preview_time: {m}")))?;
+    data.check_memory().map_err(|m| loc.error(0..0, m))?;
+    Ok(data)
 }
 
 fn build_impostors(
@@ -738,40 +901,20 @@ fn build_impostors(
             "object: a probe or mirror cannot be an impostor model".into()
         ));
     }
-    if !(d.near_distance >= 0.0 && d.near_distance.is_finite()) {
-        return Err(err("near_distance: expected a number >= 0".into()));
-    }
-    let angle_ok = d.max_angle > 0.0 && d.max_angle.is_finite();
-    let ratio_ok = d.max_distance_ratio >= 1.0 && d.max_distance_ratio.is_finite();
-    if !(angle_ok && ratio_ok) {
-        return Err(err(
-            "max_angle must be > 0 and max_distance_ratio >= 1".into()
-        ));
-    }
-    if !(8..=2048).contains(&d.resolution) {
-        return Err(err(format!(
-            "resolution: expected 8..=2048, got {}",
-            d.resolution
-        )));
-    }
+    // `atlas` is 0 or 2..=MAX_ATLAS_CELLS (`ranges`); what remains is the product's limit.
     let atlas = match d.atlas {
         0 => None,
-        cells @ 2..=16 if cells * d.resolution <= MAX_ATLAS_SIDE => Some(ImpostorAtlas {
+        cells if cells * d.resolution <= MAX_ATLAS_SIDE => Some(ImpostorAtlas {
             cells,
             layout: d.atlas_layout,
         }),
-        cells @ 2..=16 => {
+        cells => {
             return Err(err(format!(
                 "atlas: {cells} cells of {res}² texels make a {side}-texel atlas, over the \
                  {MAX_ATLAS_SIDE} allowed; lower resolution to {} or fewer",
                 MAX_ATLAS_SIDE / cells,
                 res = d.resolution,
                 side = cells * d.resolution,
-            )));
-        }
-        cells => {
-            return Err(err(format!(
-                "atlas: expected 0 (one view) or 2..=16 cells per side, got {cells}"
             )));
         }
     };
@@ -820,12 +963,6 @@ fn build_lens_flare(
                     &format!("lens_flare.elements[{k}]"),
                     &[[e.t, e.size].as_slice(), &e.color].concat(),
                 )?;
-                if e.size <= 0.0 {
-                    return Err(loc.error(
-                        f.span(),
-                        format!("lens_flare.elements[{k}].size: expected a number > 0"),
-                    ));
-                }
                 out.push(FlareElement {
                     t: e.t,
                     size: e.size,
@@ -843,9 +980,6 @@ fn build_lens_flare(
         }
         None => default_elements(),
     };
-    if !(d.intensity.is_finite() && d.intensity >= 0.0) {
-        return Err(loc.error(f.span(), "lens_flare.intensity: expected a number >= 0"));
-    }
     Ok(LensFlare {
         light: d.light,
         intensity: d.intensity,
@@ -883,13 +1017,6 @@ fn build_billboards(
     let d = b.get_ref();
     let err = |m: String| loc.error(b.span(), format!("billboards[{i}]: {m}"));
     let texture = texture_index(&d.texture, &format!("billboards[{i}].texture"), names, loc)?;
-    let size = *d.size.get_ref();
-    if !(size[0] > 0.0 && size[1] > 0.0 && size[0].is_finite() && size[1].is_finite()) {
-        return Err(loc.error(
-            d.size.span(),
-            format!("billboards[{i}].size: expected two numbers > 0, got {size:?}"),
-        ));
-    }
     check_finite(
         loc,
         b.span(),
@@ -898,9 +1025,6 @@ fn build_billboards(
     )?;
     if Vec3::from(d.axis).length() < 1e-6 {
         return Err(err("axis: expected a non-zero vector".into()));
-    }
-    if !(2..=3).contains(&d.quads) {
-        return Err(err(format!("quads: expected 2 or 3, got {}", d.quads)));
     }
     let place = Placement {
         positions: &d.positions,
@@ -912,7 +1036,7 @@ fn build_billboards(
         texture,
         mode: d.mode,
         axis: Vec3::from(d.axis).normalize(),
-        size: Vec2::from(size),
+        size: Vec2::from(*d.size.get_ref()),
         anchor: Vec2::from(d.anchor),
         cutoff: if d.alpha == desc::AlphaDesc::Test {
             d.cutoff.clamp(0.0, 1.0)
@@ -939,24 +1063,9 @@ struct Placement<'a> {
 
 /// Instance positions from `positions`, `scatter` and `grid` together.
 fn placements(p: &Placement, field: &str, span: Range<usize>, loc: &Locator) -> Result<Vec<Vec3>> {
-    // A box of `count` instances: the count in range, the corners finite.
-    let check_box = |what: &str, count: u32, corners: [[f32; 3]; 2]| {
-        if !(1..=MAX_BILLBOARDS).contains(&count) {
-            return Err(loc.error(
-                span.clone(),
-                format!("{field}: {what}.count: expected 1..={MAX_BILLBOARDS}, got {count}"),
-            ));
-        }
-        check_finite(
-            loc,
-            span.clone(),
-            &format!("{field}.{what}"),
-            &corners.concat(),
-        )
-    };
+    // Counts and corners are held to their ranges (`ranges::FIELD_RANGES`) at parse time.
     let mut centres: Vec<Vec3> = p.positions.iter().map(|q| Vec3::from(*q)).collect();
     if let Some(sc) = p.scatter {
-        check_box("scatter", sc.count, [sc.min, sc.max])?;
         let (lo, hi) = (Vec3::from(sc.min), Vec3::from(sc.max));
         centres.extend((0..sc.count).map(|k| {
             let r = |axis: u32| procedural::hash2(k as i32, axis as i32, sc.seed);
@@ -964,7 +1073,6 @@ fn placements(p: &Placement, field: &str, span: Range<usize>, loc: &Locator) -> 
         }));
     }
     if let Some(g) = p.grid {
-        check_box("grid", g.count, [g.min, g.max])?;
         let (lo, hi) = (Vec3::from(g.min), Vec3::from(g.max));
         let side = (g.count as f64).sqrt().ceil() as u32;
         centres.extend((0..g.count).map(|k| {
@@ -1009,12 +1117,6 @@ fn build_sprite(
         &format!("sprites[{i}].position"),
         &d.position,
     )?;
-    if !(1..=64).contains(&d.scale) {
-        return Err(loc.error(
-            s.span(),
-            format!("sprites[{i}].scale: expected 1..=64, got {}", d.scale),
-        ));
-    }
     Ok(Sprite {
         texture,
         position: Vec2::from(d.position),
@@ -1035,12 +1137,6 @@ fn build_probe(
             "the object's material ({}) must have environment = \"cube\" to show its probe",
             material.name
         )));
-    }
-    if !(1..=2048).contains(&d.size) {
-        return Err(err(format!("size: expected 1..=2048, got {}", d.size)));
-    }
-    if d.every == 0 {
-        return Err(err("every: expected a whole number >= 1".into()));
     }
     Ok(ProbeSettings {
         refresh: d.refresh,
@@ -1065,12 +1161,6 @@ fn build_mirror(m: &Spanned<desc::MirrorDesc>, i: usize, loc: &Locator) -> Resul
     let normal = Vec3::from(d.normal);
     if normal.length() < 1e-6 {
         return Err(err("normal: expected a non-zero vector"));
-    }
-    if !(0.0..=1.0).contains(&d.reflectivity) {
-        return Err(err("reflectivity: expected 0..=1"));
-    }
-    if d.reuse_distance < 0.0 || d.reuse_angle < 0.0 {
-        return Err(err("reuse_distance and reuse_angle: expected numbers >= 0"));
     }
     Ok(MirrorSettings {
         normal: normal.normalize(),
@@ -1112,41 +1202,26 @@ fn build_camera(c: &desc::CameraDesc, loc: &Locator) -> Result<Camera> {
             "camera.up: must be non-zero and not parallel to the view direction",
         ));
     }
+    // Each end's own range is in `ranges`; what remains is how they relate. A depth range
+    // wider than MAX_DEPTH_RATIO leaves a 32-bit float depth buffer no precision to sort by.
     let near = *c.near.get_ref();
     let far = *c.far.get_ref();
-    if !(near > 0.0 && near.is_finite()) {
-        return Err(loc.error(
-            c.near.span(),
-            format!("camera.near: expected a number > 0, got {near}"),
-        ));
-    }
-    if !(far > near && far.is_finite()) {
+    if !(far > near && far / near <= MAX_DEPTH_RATIO) {
         return Err(loc.error(
             c.far.span(),
-            format!("camera.far: expected a number greater than near ({near}), got {far}"),
+            format!(
+                "camera.far: expected a number greater than near ({near}) and at most \
+                 {MAX_DEPTH_RATIO:e} times it, got {far}"
+            ),
         ));
     }
     let projection = match c.projection {
-        ProjectionKind::Perspective => {
-            let fov = *c.fov_y.get_ref();
-            if !(fov > 0.0 && fov < 180.0) {
-                return Err(loc.error(
-                    c.fov_y.span(),
-                    format!("camera.fov_y: expected degrees in (0, 180), got {fov}"),
-                ));
-            }
-            Projection::Perspective { fov_y_deg: fov }
-        }
-        ProjectionKind::Orthographic => {
-            let h = *c.ortho_height.get_ref();
-            if !(h > 0.0 && h.is_finite()) {
-                return Err(loc.error(
-                    c.ortho_height.span(),
-                    format!("camera.ortho_height: expected a number > 0, got {h}"),
-                ));
-            }
-            Projection::Orthographic { height: h }
-        }
+        ProjectionKind::Perspective => Projection::Perspective {
+            fov_y_deg: *c.fov_y.get_ref(),
+        },
+        ProjectionKind::Orthographic => Projection::Orthographic {
+            height: *c.ortho_height.get_ref(),
+        },
     };
     Ok(Camera {
         position,
@@ -1208,6 +1283,8 @@ struct TextureSources<'a> {
     environment: Option<&'a EnvironmentData>,
     names: &'a [String],
     built: &'a [TextureData],
+    /// Every texture made from another one: its name and the name it reads.
+    derived_from: &'a BTreeMap<&'a str, &'a str>,
 }
 
 impl TextureSources<'_> {
@@ -1272,13 +1349,36 @@ fn build_procedural(
 ) -> Result<Image> {
     let source = |height: &str| {
         sources.image(height).ok_or_else(|| {
-            loc.error(
-                p.span(),
+            let field = format!("textures.{name}.procedural.height");
+            let message = if sources.derived_from.contains_key(height) {
+                // Follow the chain of derived textures from here: a cycle comes back to a
+                // name already seen, otherwise it ends at a texture made from another.
+                let mut chain = vec![name, height];
+                while let Some(&next) = sources.derived_from.get(chain[chain.len() - 1]) {
+                    let seen = chain.contains(&next);
+                    chain.push(next);
+                    if seen {
+                        break;
+                    }
+                }
+                let shown = chain
+                    .iter()
+                    .map(|n| format!("{n:?}"))
+                    .collect::<Vec<_>>()
+                    .join(" -> ");
+                let last = chain[chain.len() - 1];
+                if chain[..chain.len() - 1].contains(&last) {
+                    format!("{field}: the textures form a cycle ({shown}); expected a texture loaded from a file or a plain procedural kind")
+                } else {
+                    format!("{field}: {height:?} is itself made from another texture ({shown}); expected a texture loaded from a file or a plain procedural kind")
+                }
+            } else {
                 format!(
-                    "textures.{name}.procedural.height: no plain texture named {height:?}; defined: {}",
+                    "{field}: no plain texture named {height:?}; defined: {}",
                     list(sources.names)
-                ),
-            )
+                )
+            };
+            loc.error(p.span(), message)
         })
     };
     let size = match *p.get_ref() {
@@ -1320,15 +1420,7 @@ fn build_procedural(
             b,
         } => procedural::noise(size, cells.clamp(1, size), seed, a, b),
         ProceduralDesc::Tree { size, seed } => procedural::tree(size, seed),
-        ProceduralDesc::Grass { size, blades, seed } => {
-            if blades == 0 || blades > 256 {
-                return Err(loc.error(
-                    p.span(),
-                    format!("textures.{name}.procedural.blades: expected 1..=256, got {blades}"),
-                ));
-            }
-            procedural::grass(size, blades, seed)
-        }
+        ProceduralDesc::Grass { size, blades, seed } => procedural::grass(size, blades, seed),
         ProceduralDesc::SoftDisc { size } => procedural::soft_disc(size),
         ProceduralDesc::BricksHeight {
             size,
@@ -1445,12 +1537,6 @@ fn build_material(
         None => None,
     };
     let channels = *d.normal_channels.get_ref();
-    if channels != 2 && channels != 3 {
-        return Err(loc.error(
-            d.normal_channels.span(),
-            format!("materials.{name}.normal_channels: expected 2 or 3, got {channels}"),
-        ));
-    }
     let normal_map = match &d.normal_map {
         Some(t) => Some(NormalMapData {
             texture: texture_ref(t, "normal_map")?,
@@ -1525,19 +1611,7 @@ fn build_material(
         None => None,
     };
     let reflectivity = *d.reflectivity.get_ref();
-    if !(0.0..=1.0).contains(&reflectivity) {
-        return Err(loc.error(
-            d.reflectivity.span(),
-            format!("materials.{name}.reflectivity: expected 0..=1, got {reflectivity}"),
-        ));
-    }
     let shininess = *d.shininess.get_ref();
-    if !(shininess >= 1.0 && shininess.is_finite()) {
-        return Err(loc.error(
-            d.shininess.span(),
-            format!("materials.{name}.shininess: expected a number >= 1, got {shininess}"),
-        ));
-    }
     check_finite(
         loc,
         m.span(),
@@ -1593,16 +1667,6 @@ fn build_environment(
     root: &AssetRoot,
 ) -> Result<EnvironmentData> {
     let span = e.source.span();
-    let size_ok = |size: u32| {
-        if (1..=4096).contains(&size) {
-            Ok(size)
-        } else {
-            Err(loc.error(
-                span.clone(),
-                format!("environment.source.size: expected 1..=4096, got {size}"),
-            ))
-        }
-    };
     let source = match e.source.get_ref() {
         EnvSourceDesc::Sky {
             size,
@@ -1632,7 +1696,7 @@ fn build_environment(
                     clouds: clouds.clamp(0.0, 1.0),
                     seed: *seed,
                 },
-                face_size: size_ok(*size)?,
+                face_size: *size,
             }
         }
         EnvSourceDesc::Faces { paths } => {
@@ -1676,7 +1740,7 @@ fn build_environment(
                 path,
                 ColorSpace::Srgb,
             )?,
-            face_size: size_ok(*size)?,
+            face_size: *size,
         },
     };
     let cube = source
@@ -1698,22 +1762,6 @@ fn build_mesh(
 ) -> Result<(Mesh, GltfMaterial)> {
     let span = o.get_ref().mesh.span();
     let err = |m: String| loc.error(span.clone(), format!("objects[{i}].mesh: {m}"));
-    let positive = |what: &str, v: f32| {
-        if v > 0.0 && v.is_finite() {
-            Ok(())
-        } else {
-            Err(err(format!("{what}: expected a number > 0, got {v}")))
-        }
-    };
-    let count = |what: &str, v: u32, min: u32| {
-        if (min..=MAX_SUBDIVISIONS).contains(&v) {
-            Ok(())
-        } else {
-            Err(err(format!(
-                "{what}: expected {min}..={MAX_SUBDIVISIONS}, got {v}"
-            )))
-        }
-    };
     let file = |path: &str| -> Result<(PathBuf, Vec<u8>)> {
         let full = root.resolve(path).map_err(|m| err(format!("path: {m}")))?;
         let bytes = root
@@ -1723,52 +1771,26 @@ fn build_mesh(
     };
     Ok(match o.get_ref().mesh.get_ref() {
         MeshDesc::Plane { size, subdivisions } => {
-            positive("size[0]", size[0])?;
-            positive("size[1]", size[1])?;
-            count("subdivisions", *subdivisions, 1)?;
             (Mesh::plane(size[0], size[1], *subdivisions), None)
         }
-        MeshDesc::Cube { size } => {
-            positive("size", *size)?;
-            (Mesh::cube(*size), None)
-        }
+        MeshDesc::Cube { size } => (Mesh::cube(*size), None),
         MeshDesc::Sphere {
             radius,
             segments,
             rings,
-        } => {
-            positive("radius", *radius)?;
-            count("segments", *segments, 3)?;
-            count("rings", *rings, 2)?;
-            (Mesh::uv_sphere(*radius, *segments, *rings), None)
-        }
+        } => (Mesh::uv_sphere(*radius, *segments, *rings), None),
         MeshDesc::Torus {
             major,
             minor,
             segments,
             sides,
-        } => {
-            positive("major", *major)?;
-            positive("minor", *minor)?;
-            count("segments", *segments, 3)?;
-            count("sides", *sides, 3)?;
-            (Mesh::torus(*major, *minor, *segments, *sides), None)
-        }
+        } => (Mesh::torus(*major, *minor, *segments, *sides), None),
         MeshDesc::Cylinder {
             radius,
             height,
             segments,
-        } => {
-            positive("radius", *radius)?;
-            positive("height", *height)?;
-            count("segments", *segments, 3)?;
-            (Mesh::cylinder(*radius, *height, *segments), None)
-        }
-        MeshDesc::Tree { height, segments } => {
-            positive("height", *height)?;
-            count("segments", *segments, 6)?;
-            (Mesh::tree(*height, *segments), None)
-        }
+        } => (Mesh::cylinder(*radius, *height, *segments), None),
+        MeshDesc::Tree { height, segments } => (Mesh::tree(*height, *segments), None),
         MeshDesc::Obj { path } => {
             let (full, bytes) = file(path)?;
             let mesh = load_obj(&bytes, &full).map_err(|e| err(e.to_string()))?;

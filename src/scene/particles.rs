@@ -5,7 +5,7 @@ use glam::{Vec3, Vec4};
 use toml::Spanned;
 
 use super::desc::{EmitterDesc, ParticlesDesc};
-use super::{Locator, TextureData, check_finite};
+use super::{Locator, TextureData};
 use crate::assets::procedural;
 use crate::error::Result;
 use crate::gpu::SamplerOptions;
@@ -140,18 +140,7 @@ pub(super) fn build_particles(
     let d = p.get_ref();
     let field = format!("particles[{i}]");
     let err = |m: String| loc.error(p.span(), format!("{field}: {m}"));
-    check_finite(
-        loc,
-        p.span(),
-        &field,
-        &[d.position.as_slice(), &[d.scale, d.amount]].concat(),
-    )?;
-    if !(d.scale > 0.0 && d.amount > 0.0) {
-        return Err(err(format!(
-            "scale and amount: expected numbers > 0, got {} and {}",
-            d.scale, d.amount
-        )));
-    }
+    // `position`, `scale` and `amount` are held to their ranges at parse time (`ranges`).
     let mut systems = match d.preset {
         Some(preset) => preset.systems(),
         None => {

@@ -69,6 +69,9 @@ impl Default for ImpostorSettings {
     }
 }
 
+/// The most cells per side of an octahedral atlas (`atlas` in a scene).
+pub const MAX_ATLAS_CELLS: u32 = 16;
+
 /// The largest side (texels) of an impostor capture: `cells × resolution` of an atlas.
 pub const MAX_ATLAS_SIDE: u32 = 8192;
 

@@ -916,6 +916,14 @@ impl GpuParticles {
         self.step
     }
 
+    /// Checks that [`GpuParticles::advance_to`] the step of time `t` stays within
+    /// [`super::MAX_SIMULATION_STEPS`] from where the simulation is.
+    pub fn check_advance(&self, t: f32) -> crate::Result<()> {
+        self.system
+            .check_steps(self.step, t)
+            .map_err(crate::Error::InvalidArgument)
+    }
+
     /// Runs the simulation to `target` steps: from where it is, or from the start when
     /// `target` is behind (the result depends only on the seed and the step).
     pub fn advance_to(&mut self, gpu: &GpuContext, renderer: &ParticleRenderer, target: u64) {

@@ -44,6 +44,9 @@ pub const MAX_EMITTERS: usize = 4;
 pub const MAX_STOPS: usize = 4;
 /// Most particles in one system (32 bytes each: 1M fits in one storage binding of 32 MiB).
 pub const MAX_CAPACITY: u32 = 4_000_000;
+/// Most fixed steps simulated for one frame (the simulation steps from where it is, or
+/// from 0, to a frame's time): 100 000 steps are 27 minutes at 60 steps a second.
+pub const MAX_SIMULATION_STEPS: u64 = 100_000;
 /// Fixed-point scale of the neighbour accumulation (1/4096).
 pub const NEIGHBOUR_SCALE: f32 = 4096.0;
 
@@ -424,6 +427,26 @@ impl ParticleSystem {
         }
         if !(self.soft.is_finite() && self.soft >= 0.0 && self.spin.is_finite()) {
             return Err("soft: expected a distance >= 0 (and spin a finite rate)".into());
+        }
+        Ok(())
+    }
+
+    /// Checks that reaching time `t` from step `from` (0: the start) takes at most
+    /// [`MAX_SIMULATION_STEPS`] fixed steps; the message says the steps needed and the limit.
+    pub fn check_steps(&self, from: u64, t: f32) -> Result<(), String> {
+        if !(t.is_finite() && t >= 0.0) {
+            return Err(format!("expected a time of seconds >= 0, got {t}"));
+        }
+        let target = self.steps_at(t);
+        let work = if target < from { target } else { target - from };
+        if work > MAX_SIMULATION_STEPS {
+            return Err(format!(
+                "particle system {:?}: reaching t = {t} s takes {work} simulation steps of {} s; \
+                 at most {MAX_SIMULATION_STEPS} are run at once (t <= {:.0} s from the start)",
+                self.name,
+                self.time_step,
+                MAX_SIMULATION_STEPS as f64 * self.time_step as f64
+            ));
         }
         Ok(())
     }
