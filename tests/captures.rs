@@ -338,3 +338,131 @@ fn the_mirror_image_is_reused_while_nothing_moves() {
     frame(&mut renderer, &mut scene, 0.0);
     assert_eq!(scene.mirror_stats(0).unwrap().renders, 3);
 }
+
+/// Unlit objects above an unlit mirror floor (reflectivity 1).
+const UNLIT_MIRROR: &str = r#"
+[scene]
+background = [0.1, 0.1, 0.2]
+[camera]
+position = [0.0, 3.0, 7.0]
+target = [0.0, 0.3, 0.0]
+[materials.floor]
+base_color = [0.0, 0.0, 0.0, 1.0]
+unlit = true
+[materials.red]
+base_color = [1.0, 0.1, 0.1, 1.0]
+unlit = true
+[materials.green]
+base_color = [0.1, 1.0, 0.1, 1.0]
+unlit = true
+[[objects]]
+name = "floor"
+mesh = { kind = "plane", size = [200.0, 200.0] }
+material = "floor"
+mirror = { reflectivity = 1.0 }
+"#;
+
+/// The unlit objects at heights `sign · h`.
+fn unlit_objects(sign: f32) -> String {
+    format!(
+        "[[objects]]\nmesh = {{ kind = \"cube\", size = 1.0 }}\nmaterial = \"red\"\n\
+         position = [-1.0, {}, 0.0]\nrotation = [0.0, 30.0, 0.0]\n\
+         [[objects]]\nmesh = {{ kind = \"sphere\", radius = 0.6 }}\nmaterial = \"green\"\n\
+         position = [1.2, {}, -1.0]\n",
+        0.9 * sign,
+        1.1 * sign
+    )
+}
+
+/// Reflection is not lighting: an unlit mirror shows the scene mirrored, exactly as the
+/// mirrored copies of the objects would look with no mirror at all.
+#[test]
+fn an_unlit_mirror_floor_equals_mirrored_copies_of_the_scene() {
+    let with_mirror = common::scene_from_toml(&format!("{UNLIT_MIRROR}{}", unlit_objects(1.0)));
+    let header = UNLIT_MIRROR.split("[[objects]]").next().unwrap();
+    let copies = common::scene_from_toml(&format!(
+        "{header}{}{}",
+        unlit_objects(1.0),
+        unlit_objects(-1.0)
+    ));
+    let a = common::render(with_mirror, 0.0, W, H, false);
+    let b = common::render(copies, 0.0, W, H, false);
+    let differing = count_differing(&a, &b);
+    assert!(
+        differing < (W * H / 50) as usize,
+        "{differing} pixels differ"
+    );
+    // The reflection is there: green below the horizon as well as above it.
+    let green = |p: &image::Rgba<u8>| p[1] > 200 && p[0] < 140 && p[2] < 140;
+    let green_rows: Vec<u32> = (0..H)
+        .filter(|&y| (0..W).any(|x| green(a.get_pixel(x, y))))
+        .collect();
+    assert!(green_rows.len() > 20, "{green_rows:?}");
+}
+
+/// A still camera in front of a mirror, with an orbiting light and a fire: the mirror must
+/// re-render as the light and flames change, so frame k of a sequence equals a fresh render
+/// of its time.
+const CHANGING_MIRROR: &str = r#"
+[scene]
+background = [0.05, 0.05, 0.08]
+[camera]
+position = [0.0, 1.5, 6.0]
+target = [0.0, 0.5, 0.0]
+[[lights]]
+kind = "point"
+position = [2.0, 2.0, 2.0]
+orbit = 120
+[materials.glass]
+base_color = [0.2, 0.2, 0.2, 1.0]
+[materials.red]
+base_color = [1.0, 0.3, 0.3, 1.0]
+[[objects]]
+name = "mirror"
+mesh = { kind = "plane", size = [8.0, 8.0] }
+material = "glass"
+rotation = [90.0, 0.0, 0.0]
+position = [0.0, 0.0, -1.0]
+mirror = { normal = [0.0, 1.0, 0.0] }
+[[objects]]
+mesh = { kind = "sphere", radius = 0.5 }
+material = "red"
+position = [0.8, 0.5, 0.5]
+[[particles]]
+preset = "fire"
+position = [-0.8, 0.0, 0.5]
+"#;
+
+#[test]
+fn a_sequence_frame_equals_a_fresh_render_of_its_time_in_front_of_a_mirror() {
+    let gpu = gpu();
+    let mut renderer = Renderer::new(&gpu).unwrap();
+    let mut scene = renderer
+        .prepare(common::scene_from_toml(CHANGING_MIRROR))
+        .unwrap();
+    let times = [1.0, 1.1, 1.2, 1.3];
+    for (k, &t) in times.iter().enumerate() {
+        let sequence = frame(&mut renderer, &mut scene, t);
+        let fresh = common::render(common::scene_from_toml(CHANGING_MIRROR), t, W, H, false);
+        assert_eq!(
+            count_differing(&sequence, &fresh),
+            0,
+            "frame {k} (t = {t}) differs from a fresh render"
+        );
+    }
+    let stats = scene.mirror_stats(0).unwrap();
+    assert_eq!((stats.renders, stats.reuses), (times.len() as u64, 0));
+
+    // Without the light's orbit and the fire, the same still camera reuses the image over
+    // time (nothing the mirror sees changes).
+    let still = CHANGING_MIRROR.replace("orbit = 120\n", "").replace(
+        "[[particles]]\npreset = \"fire\"\nposition = [-0.8, 0.0, 0.5]\n",
+        "",
+    );
+    let mut scene = renderer.prepare(common::scene_from_toml(&still)).unwrap();
+    for &t in &times {
+        frame(&mut renderer, &mut scene, t);
+    }
+    let stats = scene.mirror_stats(0).unwrap();
+    assert_eq!((stats.renders, stats.reuses), (1, times.len() as u64 - 1));
+}

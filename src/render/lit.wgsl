@@ -365,7 +365,9 @@ fn fragment(in: VertexOut, front: bool, object_normal: mat3x3f) -> vec4f {
         discard;
     }
     let base = surface_color(in);
-    if has(FLAG_UNLIT) {
+    let mode = env_mode();
+    // Unlit surfaces skip lighting, not reflection: c = mix(base, environment, k).
+    if has(FLAG_UNLIT) && mode == 0u {
         return vec4f(base.rgb, output_alpha(base.a));
     }
     var derivatives = array<vec3f, 2>(vec3f(0.0), vec3f(0.0));
@@ -379,12 +381,14 @@ fn fragment(in: VertexOut, front: bool, object_normal: mat3x3f) -> vec4f {
     if debug_mode() != 0u {
         return vec4f(debug_color(debug_mode(), in, n), 1.0);
     }
-    let mode = env_mode();
     var env = vec3f(0.0);
     if mode != 0u {
         env = environment(mode, n, in.world_pos, in.clip_pos);
     }
-    var c = shade_blinn_phong(n, in.world_pos, frame.camera_pos.xyz, base.rgb, material.specular.rgb, material.specular.a);
+    var c = base.rgb;
+    if !has(FLAG_UNLIT) {
+        c = shade_blinn_phong(n, in.world_pos, frame.camera_pos.xyz, base.rgb, material.specular.rgb, material.specular.a);
+    }
     if mode != 0u {
         c = mix(c, env, material.env.y);
     }

@@ -1035,6 +1035,9 @@ impl Renderer {
             .sum();
 
         // Mirrors: re-render unless the previous image may be reused.
+        let light_uniforms = FrameUniform::with_projection(&camera, projection, ambient, &lights);
+        let impostor_generation: u64 = scene.impostors.iter().map(|i| i.state.captures).sum();
+        let time_shows = scene.data.changes_with_time();
         let mut mirror_jobs = Vec::new();
         for mi in 0..scene.mirrors.len() {
             if (
@@ -1049,9 +1052,21 @@ impl Renderer {
             if n.dot(camera.position) + d < 0.0 {
                 (n, d) = (-n, -d); // face the viewer: what is behind the mirror is clipped
             }
+            // Everything but the camera that the reflected image depends on; the camera is
+            // judged by the reuse thresholds. Lights (orbits), ambient light and the debug
+            // view are in it whatever animates them; time itself whenever the scene shows
+            // anything that changes with time without a transform (particles), so that a
+            // reused image can never be told from a fresh one.
             let mut fingerprint: Vec<f32> = models.iter().flat_map(|m| m.to_cols_array()).collect();
             fingerprint.extend([n.x, n.y, n.z, d, target.width as f32, target.height as f32]);
             fingerprint.push(probe_generation as f32);
+            fingerprint.extend(ambient.to_array());
+            fingerprint.push(self.debug_view as u32 as f32);
+            fingerprint.push(impostor_generation as f32);
+            fingerprint.push(if time_shows { t } else { 0.0 });
+            // Compared bit for bit (light records hold integers too).
+            let mut fingerprint: Vec<u32> = fingerprint.iter().map(|v| v.to_bits()).collect();
+            fingerprint.extend(bytemuck::cast_slice::<_, u32>(&light_uniforms.lights));
             let key = CaptureKey {
                 eye: camera.position,
                 forward: (camera.target - camera.position).normalize_or_zero(),

@@ -308,6 +308,14 @@ impl SceneData {
             })
     }
 
+    /// Whether frames at different times differ with the camera, the lights and every
+    /// object's transform kept: true when the scene has a particle system (simulated
+    /// over time). Captures that are reused while the view stays (mirrors) re-render
+    /// whenever this holds and the time changed.
+    pub fn changes_with_time(&self) -> bool {
+        self.particles.iter().any(|p| p.visible)
+    }
+
     /// The memory the scene will take once prepared (CPU copies and GPU resources, roughly:
     /// every texture with its mip chain, meshes, billboard and impostor instances, impostor
     /// captures, probe cubes, particle slots with their sort and quad buffers), by kind.
@@ -1612,6 +1620,7 @@ fn build_material(
     };
     let reflectivity = *d.reflectivity.get_ref();
     let shininess = *d.shininess.get_ref();
+    unused_material_fields(name, d, loc)?;
     check_finite(
         loc,
         m.span(),
@@ -1641,6 +1650,78 @@ fn build_material(
             splat,
         },
     })
+}
+
+/// Refuses fields that a material's other fields make meaningless, so that nothing a scene
+/// says is silently ignored. (Fields with defaults count as given when the file names them:
+/// their span is not empty.)
+fn unused_material_fields(name: &str, d: &MaterialDesc, loc: &Locator) -> Result<()> {
+    let given = |span: &Range<usize>| !span.is_empty();
+    let env = *d.environment.get_ref();
+    let field = |f: &str| format!("materials.{name}.{f}");
+    if let Some(t) = &d.env_image
+        && !matches!(env, EnvMappingDesc::Sphere | EnvMappingDesc::Matcap)
+    {
+        return Err(loc.error(
+            t.span(),
+            format!(
+                "{}: only environment = \"sphere\" or \"matcap\" reads it; set one or remove it",
+                field("env_image")
+            ),
+        ));
+    }
+    if given(&d.reflectivity.span()) && env == EnvMappingDesc::None {
+        return Err(loc.error(
+            d.reflectivity.span(),
+            format!(
+                "{}: mixes in a reflection, but the material has no `environment`",
+                field("reflectivity")
+            ),
+        ));
+    }
+    if given(&d.normal_channels.span()) && d.normal_map.is_none() {
+        return Err(loc.error(
+            d.normal_channels.span(),
+            format!(
+                "{}: describes a `normal_map`, which the material does not have",
+                field("normal_channels")
+            ),
+        ));
+    }
+    if let Some(h) = &d.height_map
+        && *d.bump.get_ref() == 0.0
+        && d.displacement.is_none()
+    {
+        return Err(loc.error(
+            h.span(),
+            format!(
+                "{}: read only by `bump` (non-zero) or `displacement`; the material has neither",
+                field("height_map")
+            ),
+        ));
+    }
+    if d.unlit {
+        if given(&d.shininess.span()) {
+            return Err(loc.error(
+                d.shininess.span(),
+                format!(
+                    "{}: unlit materials have no specular lighting",
+                    field("shininess")
+                ),
+            ));
+        }
+        let detail = d.normal_map.is_some() || *d.bump.get_ref() != 0.0;
+        if detail && env == EnvMappingDesc::None {
+            return Err(loc.error(
+                d.normal_map.as_ref().map_or(d.bump.span(), |n| n.span()),
+                format!(
+                    "materials.{name}: `bump` and `normal_map` change the normal, which an unlit \
+                     material without an `environment` never reads"
+                ),
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// Reads and decodes the image `rel`, errors placed at `span` under `field`.

@@ -47,7 +47,7 @@ impl CubeSource {
     /// Builds the cube faces.
     pub fn build(&self) -> std::result::Result<CubeImage, String> {
         match self {
-            CubeSource::Faces(faces) => CubeImage::from_faces((**faces).clone()),
+            CubeSource::Faces(faces) => CubeImage::from_image_faces((**faces).clone()),
             CubeSource::Cross(image) => CubeImage::from_cross(image),
             CubeSource::Equirect { image, face_size } => {
                 CubeImage::from_equirect(image, *face_size)
@@ -92,6 +92,25 @@ fn crop(image: &Image, x0: u32, y0: u32, size: u32, rotate_180: bool) -> Image {
     }
 }
 
+/// The image mirrored left to right (column `x` becomes `width - 1 - x`).
+fn mirror_left_right(image: &Image) -> Image {
+    let (w, h) = (image.width as usize, image.height as usize);
+    fn flip<T: Copy>(d: &[T], w: usize, h: usize) -> Vec<T> {
+        (0..h)
+            .flat_map(|y| (0..w).rev().map(move |x| (y, x)))
+            .flat_map(|(y, x)| d[(y * w + x) * 4..(y * w + x) * 4 + 4].to_vec())
+            .collect()
+    }
+    let pixels = match &image.pixels {
+        Pixels::Rgba8(d) => Pixels::Rgba8(flip(d, w, h)),
+        Pixels::RgbaF32(d) => Pixels::RgbaF32(flip(d, w, h)),
+    };
+    Image {
+        pixels,
+        ..image.clone()
+    }
+}
+
 /// Where direction `d` falls in an equirectangular image: the centre column looks down
 /// -Z, `u` grows towards +X, the top row is +Y:
 /// `u = ½ + atan2(d_x, -d_z)/(2π)`, `v = arccos(d_y)/π`.
@@ -131,9 +150,30 @@ impl CubeImage {
         Ok(CubeImage { size, faces })
     }
 
-    /// Splits a cross image. Horizontal (4:3): row 1 holds -X, +Z, +X, -Z; +Y is above +Z
-    /// and -Y below it. Vertical (3:4): rows hold +Y; -X, +Z, +X; -Y; and -Z stored upside
-    /// down (rotated 180°), as vertical crosses usually are.
+    /// Six face images in the OpenGL/Vulkan cube-map convention (`px`, `nx`, `py`, `ny`,
+    /// `pz`, `nz`, each laid out for the specification's face table), as image sets are
+    /// authored and exported by cube-map tools. That table is left-handed: sampled with
+    /// mappa's right-handed world directions, such a set appears mirrored. mappa does what
+    /// three.js does for cube textures made from images (it negates the lookup's x): the
+    /// environment seen along world direction `d` is the set's texel at `(-d.x, d.y, d.z)`.
+    /// The faces are rearranged once here so that the renderer samples them with the plain
+    /// table like every other cube: stored +X is the file `nx` and stored -X the file `px`,
+    /// each face mirrored left to right (an exact permutation of texels). So `px` appears
+    /// towards world -X, `nx` towards +X, `py`/`ny` up/down, `pz` towards +Z and `nz`
+    /// towards -Z, every one unmirrored; mappa's own probes keep the plain table.
+    pub fn from_image_faces(files: [Image; 6]) -> std::result::Result<Self, String> {
+        let checked = Self::from_faces(files)?;
+        let [px, nx, py, ny, pz, nz] = checked.faces;
+        Ok(CubeImage {
+            size: checked.size,
+            faces: [nx, px, py, ny, pz, nz].map(|f| mirror_left_right(&f)),
+        })
+    }
+
+    /// A cross image in the same convention as [`CubeImage::from_image_faces`]. Horizontal
+    /// (4:3): row 1 holds -X, +Z, +X, -Z; +Y is above +Z and -Y below it. Vertical (3:4):
+    /// rows hold +Y; -X, +Z, +X; -Y; and -Z stored upside down (rotated 180°), as vertical
+    /// crosses usually are.
     pub fn from_cross(image: &Image) -> std::result::Result<Self, String> {
         let (w, h) = (image.width, image.height);
         let (s, tiles): (u32, [(u32, u32, bool); 6]) = if w * 3 == h * 4 && w % 4 == 0 {
@@ -169,7 +209,7 @@ impl CubeImage {
             ));
         };
         let faces = tiles.map(|(c, r, rot)| crop(image, c * s, r * s, s, rot));
-        Self::from_faces(faces)
+        Self::from_image_faces(faces)
     }
 
     /// Resamples a 2:1 equirectangular image (see [`equirect_uv`]) to faces of `size`.
@@ -392,8 +432,9 @@ mod tests {
         });
         let cube = CubeImage::from_cross(&img).unwrap();
         let id = |f: CubeFace| (cube.texel(f, 0, 0)[0] * 255.0).round() as u32;
-        assert_eq!(id(CubeFace::PosX), 2 * 16 + 1);
-        assert_eq!(id(CubeFace::NegX), 1);
+        // The +X tile of the (left-handed) set is seen towards world -X, and -X towards +X.
+        assert_eq!(id(CubeFace::PosX), 1);
+        assert_eq!(id(CubeFace::NegX), 2 * 16 + 1);
         assert_eq!(id(CubeFace::PosY), 16);
         assert_eq!(id(CubeFace::NegY), 16 + 2);
         assert_eq!(id(CubeFace::PosZ), 16 + 1);
@@ -408,10 +449,11 @@ mod tests {
             [x as f32 / 10.0, y as f32 / 10.0, 0.0, 1.0]
         });
         let cube = CubeImage::from_cross(&img).unwrap();
-        // -Z tile is column 1, rows 6..8, stored rotated: its (0,0) is the tile's last texel.
+        // -Z tile is column 1, rows 6..8, stored rotated: its (0,0) is the tile's last texel
+        // (3, 7) and its (1, 0) is (2, 7); mirrored left to right, the face starts with (2, 7).
         let t = cube.texel(CubeFace::NegZ, 0, 0);
         assert!(
-            (t[0] - 0.3).abs() < 0.005 && (t[1] - 0.7).abs() < 0.005,
+            (t[0] - 0.2).abs() < 0.005 && (t[1] - 0.7).abs() < 0.005,
             "{t:?}"
         );
     }

@@ -72,8 +72,9 @@ pub struct CaptureKey {
     /// Unit view direction.
     pub forward: Vec3,
     /// A fingerprint of everything else that changes the image (object transforms, plane,
-    /// target size); any difference forces a re-render.
-    pub scene: Vec<f32>,
+    /// target size, lights, time when the scene changes with it), compared bit for bit;
+    /// any difference forces a re-render.
+    pub scene: Vec<u32>,
 }
 
 impl ReusePolicy {
@@ -180,7 +181,7 @@ mod tests {
         let key = |x: f32, fx: f32, s: f32| CaptureKey {
             eye: Vec3::new(x, 0.0, 5.0),
             forward: Vec3::new(fx, 0.0, -1.0).normalize(),
-            scene: vec![s],
+            scene: vec![s.to_bits()],
         };
         assert!(policy.can_reuse(&key(0.0, 0.0, 1.0), &key(0.05, 0.0, 1.0)));
         assert!(
