@@ -200,6 +200,7 @@ fn malformed_gltf_files_are_errors_naming_the_file() {
         ("index-count-huge.gltf", "do not fit"),
         ("view-length-2e31.gltf", "does not fit its buffer"),
         ("position-unsigned-byte.gltf", "not allowed"),
+        ("accessor-count-zero.gltf", "count is 0"),
     ] {
         let bytes = std::fs::read(dir.join(file)).unwrap();
         let e = load_gltf(&bytes, &root(&dir, false), "model.gltf")

@@ -401,7 +401,11 @@ fn check_accessor(
             "byteStride {stride} is smaller than its {element}-byte elements"
         ));
     }
-    if a.count() > 0 {
+    // The specification requires count >= 1 (the glTF crate's reader underflows on 0).
+    if a.count() == 0 {
+        return Err("count is 0; expected at least 1 element".into());
+    }
+    {
         let end = (a.count() - 1)
             .checked_mul(stride)
             .and_then(|n| n.checked_add(a.offset()))
