@@ -82,6 +82,9 @@ enum Command {
         /// Accept asset paths outside the scene file's folder.
         #[arg(long)]
         allow_outside_assets: bool,
+        /// Start in fly mode (W A S D) instead of orbiting.
+        #[arg(long)]
+        fly: bool,
     },
     /// Time scenes beside floor passes measured in the same run.
     Bench {
@@ -414,6 +417,7 @@ fn run(cli: Cli) -> Result<()> {
             screenshot,
             after_frames,
             allow_outside_assets,
+            fly,
         } => {
             if let Some(path) = &screenshot {
                 check_output_path(path)?;
@@ -428,6 +432,7 @@ fn run(cli: Cli) -> Result<()> {
                     vsync: !no_vsync,
                     msaa: !no_msaa,
                     screenshot: screenshot.map(|p| (p, after_frames)),
+                    fly,
                 },
             )
         }
@@ -545,7 +550,22 @@ fn main() -> ExitCode {
         unsafe { std::env::set_var("XDG_RUNTIME_DIR", std::env::temp_dir()) };
     }
     env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("error")).init();
-    let cli = Cli::parse();
+    // `mappa view --help` lists the viewer's keyboard shortcuts after its options.
+    let shortcuts: String = std::iter::once("Keyboard and mouse in the viewer:".to_string())
+        .chain(
+            mappa::viewer::session::SHORTCUTS
+                .iter()
+                .map(|(keys, what)| format!("  {keys:<18} {what}")),
+        )
+        .collect::<Vec<_>>()
+        .join("\n");
+    let matches = <Cli as clap::CommandFactory>::command()
+        .mut_subcommand("view", |view| view.after_help(shortcuts))
+        .get_matches();
+    let cli = match <Cli as clap::FromArgMatches>::from_arg_matches(&matches) {
+        Ok(cli) => cli,
+        Err(e) => e.exit(),
+    };
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {

@@ -269,3 +269,139 @@ fn the_particle_cell_view_colours_particles_by_grid_cell() {
         .collect();
     assert!(distinct.len() > 20, "only {} colours", distinct.len());
 }
+
+/// A still scene (no animation), so the camera a screenshot reports is the user's only.
+const STILL_SCENE: &str = r#"
+[camera]
+position = [0.0, 2.0, 6.0]
+target = [0.0, 0.5, 0.0]
+[[lights]]
+kind = "directional"
+direction = [-1.0, -2.0, -1.0]
+[materials.red]
+base_color = [0.9, 0.2, 0.2, 1.0]
+[[objects]]
+mesh = { kind = "plane", size = [6.0, 6.0] }
+[[objects]]
+mesh = { kind = "cube" }
+material = "red"
+position = [0.0, 0.5, 0.0]
+"#;
+
+fn xdotool(display: &str, args: &[&str]) -> String {
+    let out = Command::new("xdotool")
+        .args(args)
+        .env("DISPLAY", display)
+        .output()
+        .expect("xdotool is not installed: scripts/test installs it (apt-get install -y xdotool)");
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+fn wait_for(what: &str, limit: Duration, mut ready: impl FnMut() -> bool) {
+    let start = Instant::now();
+    while !ready() {
+        assert!(
+            start.elapsed() < limit,
+            "{what} did not happen in {limit:?}"
+        );
+        std::thread::sleep(Duration::from_millis(200));
+    }
+}
+
+/// One viewer run in `dir` (fly mode), driven by xdotool: `drive` gets the display.
+fn drive_viewer(x: &Xvfb, dir: &Path, drive: impl FnOnce(&str)) -> String {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_mappa"))
+        .args([
+            "view",
+            "scene.toml",
+            "--fly",
+            "--size",
+            "900x560",
+            "--no-vsync",
+        ])
+        .current_dir(dir)
+        .env("DISPLAY", &x.display)
+        .env("XDG_RUNTIME_DIR", std::env::temp_dir())
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut window = String::new();
+    wait_for("the viewer's window", Duration::from_secs(120), || {
+        window = xdotool(&x.display, &["search", "--name", "mappa"]);
+        !window.trim().is_empty()
+    });
+    let id = window.lines().next().unwrap().trim().to_string();
+    xdotool(&x.display, &["windowfocus", &id]);
+    // Let the first frames (scene upload, pipelines) pass.
+    std::thread::sleep(Duration::from_secs(4));
+    drive(&x.display);
+    let _ = child.kill();
+    let out = child.wait_with_output().unwrap();
+    String::from_utf8_lossy(&out.stderr).into_owned()
+}
+
+/// The real window: typing in the path box in fly mode moves nothing and saves nothing,
+/// and F12 in a second run continues the numbering instead of replacing the first run's
+/// screenshots.
+#[test]
+fn typing_goes_to_the_panel_and_screenshots_are_never_overwritten() {
+    let x = Xvfb::start();
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("scene.toml"), STILL_SCENE).unwrap();
+    let shot = |n: u32| dir.path().join(format!("mappa-{n:04}.png"));
+    let key = |display: &str, k: &str| {
+        xdotool(display, &["key", k]);
+    };
+    let log = drive_viewer(&x, dir.path(), |display| {
+        xdotool(display, &["mousemove", "600", "300"]);
+        key(display, "F12");
+        wait_for("mappa-0001.png", Duration::from_secs(60), || {
+            shot(1).exists()
+        });
+        // The path box is the panel's first text field (fixed-width panel).
+        xdotool(display, &["mousemove", "100", "79", "click", "1"]);
+        std::thread::sleep(Duration::from_secs(2));
+        xdotool(display, &["type", "--delay", "120", "wwwwdddd"]);
+        key(display, "F12");
+        std::thread::sleep(Duration::from_secs(3));
+        assert!(!shot(2).exists(), "F12 fired while typing in the path box");
+        // Back in the view, F12 saves again.
+        xdotool(display, &["mousemove", "600", "400", "click", "1"]);
+        std::thread::sleep(Duration::from_secs(1));
+        key(display, "F12");
+        wait_for("mappa-0002.png", Duration::from_secs(60), || {
+            shot(2).exists()
+        });
+    });
+    let eyes: Vec<&str> = log
+        .lines()
+        .filter(|l| l.starts_with("wrote ./mappa-"))
+        .map(|l| l.split("eye at").nth(1).unwrap_or(""))
+        .collect();
+    assert_eq!(eyes.len(), 2, "{log}");
+    assert_eq!(eyes[0], eyes[1], "typing moved the camera:\n{log}");
+    let first = [
+        std::fs::read(shot(1)).unwrap(),
+        std::fs::read(shot(2)).unwrap(),
+    ];
+
+    let log = drive_viewer(&x, dir.path(), |display| {
+        xdotool(display, &["mousemove", "600", "300"]);
+        key(display, "F12");
+        wait_for("mappa-0003.png", Duration::from_secs(60), || {
+            shot(3).exists()
+        });
+    });
+    assert!(log.contains("wrote ./mappa-0003.png"), "{log}");
+    assert_eq!(
+        std::fs::read(shot(1)).unwrap(),
+        first[0],
+        "mappa-0001.png was replaced"
+    );
+    assert_eq!(
+        std::fs::read(shot(2)).unwrap(),
+        first[1],
+        "mappa-0002.png was replaced"
+    );
+}

@@ -8,8 +8,10 @@
 
 pub mod controls;
 pub mod reload;
+pub mod session;
 
-use std::path::PathBuf;
+use std::collections::VecDeque;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
@@ -28,6 +30,13 @@ use crate::scene::SceneData;
 use crate::scenes::{BUILTIN_SCENES, load_builtin};
 use controls::{Controls, Technique, apply};
 use reload::{Reload, SceneWatcher};
+use session::{AutoScale, KeyAction, key_action, next_screenshot_path, scene_fields};
+
+/// Frames kept for the panel's statistics.
+const FRAME_HISTORY: usize = 120;
+
+/// The panel's width in points (fixed, so the views keep their place as its content changes).
+const PANEL_WIDTH: f32 = 290.0;
 
 /// Where a font for the panel is looked for (egui has none built in here).
 const FONT_PATHS: &[&str] = &[
@@ -52,6 +61,8 @@ pub struct ViewOptions {
     pub msaa: bool,
     /// Save the view's image after this many frames, then exit.
     pub screenshot: Option<(PathBuf, u32)>,
+    /// Start in fly mode (WASD) instead of orbiting.
+    pub fly: bool,
 }
 
 /// The scene currently shown: where it came from, as loaded, and on the GPU per view.
@@ -75,17 +86,36 @@ struct ViewCamera {
     yaw: f32,
     pitch: f32,
     distance: f32,
+    /// The lowest orbit elevation: just above the target's horizon when the scene has a
+    /// floor below it (a one-sided plane vanishes seen from under it).
+    min_pitch: f32,
+}
+
+/// Whether the scene has a floor under `target`: an object whose mesh is flat in y (a
+/// plane), at or below the target's height.
+fn has_floor_below(scene: &SceneData, target: Vec3) -> bool {
+    scene.objects.iter().any(|o| {
+        let Some(mesh) = scene.meshes.get(o.mesh) else {
+            return false;
+        };
+        let (lo, hi) = mesh.bounds();
+        let model = o.model_matrix(0.0);
+        let (lo, hi) = (model.transform_point3(lo), model.transform_point3(hi));
+        (hi.y - lo.y).abs() < 1e-4 && lo.y <= target.y
+    })
 }
 
 impl ViewCamera {
-    fn from(camera: Camera) -> Self {
+    fn from(camera: Camera, floor: bool) -> Self {
         let d = camera.position - camera.target;
         let distance = d.length().max(1e-3);
+        let min_pitch = if floor { 0.03 } else { -1.5 };
         ViewCamera {
             camera,
             yaw: d.x.atan2(d.z),
-            pitch: (d.y / distance).clamp(-1.0, 1.0).asin(),
+            pitch: (d.y / distance).clamp(-1.0, 1.0).asin().max(min_pitch),
             distance,
+            min_pitch,
         }
     }
 
@@ -99,7 +129,7 @@ impl ViewCamera {
 
     fn orbit(&mut self, dx: f32, dy: f32) {
         self.yaw -= dx * 0.01;
-        self.pitch = (self.pitch + dy * 0.01).clamp(-1.5, 1.5);
+        self.pitch = (self.pitch + dy * 0.01).clamp(self.min_pitch, 1.5);
         self.camera.position = self.camera.target + self.direction() * self.distance;
     }
 
@@ -114,11 +144,11 @@ impl ViewCamera {
         self.camera.target = self.camera.position - self.direction() * self.distance;
     }
 
-    fn fly(&mut self, forward: f32, right: f32, dt: f32) {
-        let speed = self.distance.max(1.0) * dt;
+    fn fly(&mut self, forward: f32, right: f32, up: f32, dt: f32, fast: bool) {
+        let speed = self.distance.max(1.0) * dt * if fast { 4.0 } else { 1.0 };
         let f = -self.direction();
         let r = f.cross(Vec3::Y).normalize_or(Vec3::X);
-        let step = (f * forward + r * right) * speed;
+        let step = (f * forward + r * right + Vec3::Y * up) * speed;
         self.camera.position += step;
         self.camera.target += step;
     }
@@ -155,6 +185,29 @@ struct Windowed {
     egui_renderer: egui_wgpu::Renderer,
 }
 
+/// A line in the panel: what happened last (an error in red, anything else in green);
+/// each new one replaces the last.
+struct Message {
+    text: String,
+    error: bool,
+}
+
+impl Message {
+    fn info(text: impl Into<String>) -> Option<Message> {
+        Some(Message {
+            text: text.into(),
+            error: false,
+        })
+    }
+
+    fn error(text: impl Into<String>) -> Option<Message> {
+        Some(Message {
+            text: text.into(),
+            error: true,
+        })
+    }
+}
+
 /// The viewer's state.
 struct Viewer {
     gpu: GpuContext,
@@ -174,9 +227,20 @@ struct Viewer {
     paused_at: Option<f32>,
     scene_choice: String,
     path_text: String,
-    message: Option<String>,
+    message: Option<Message>,
     last_poll: Instant,
-    screenshots: u32,
+    /// The last frame times (ms), newest last, for the panel's statistics.
+    frame_times: VecDeque<f32>,
+    /// The render scale of the views (automatic or fixed).
+    scale: AutoScale,
+    /// When the user last touched the window (keys, pointer, wheel).
+    last_input: Instant,
+    panel_visible: bool,
+    help_open: bool,
+    /// F12 was pressed: the next frame renders at full resolution and is saved.
+    screenshot_due: bool,
+    /// The adapter's name when it is a software rasteriser.
+    software: Option<String>,
     /// The time the views were last drawn at (what a screenshot shows).
     drawn_at: f32,
     result: Result<()>,
@@ -222,6 +286,10 @@ impl Viewer {
     }
 
     fn show(&mut self, shown: Shown) {
+        (self.scene_choice, self.path_text) = scene_fields(&shown.name);
+        if let Some(w) = &self.windowed {
+            w.window.set_title(&format!("mappa — {}", shown.name));
+        }
         self.shown = shown;
         self.user_camera = None;
         self.start = Instant::now();
@@ -229,7 +297,37 @@ impl Viewer {
             v.applied = None;
             v.scene = None;
         }
-        self.message = None;
+        self.message = Message::info(format!("opened {}", self.shown.name));
+    }
+
+    /// Opens a built-in scene or a scene file; an error keeps the scene shown.
+    fn open(&mut self, name: &str) {
+        match load_named(name, self.options.allow_outside_assets) {
+            Ok(shown) => self.show(shown),
+            Err(e) => self.message = Message::error(e.to_string()),
+        }
+    }
+
+    /// F12: the left view, rendered at full resolution in the next frame, to the next free
+    /// `mappa-NNNN.png` in the working folder.
+    fn screenshot(&mut self) {
+        self.screenshot_due = true;
+    }
+
+    fn save_due_screenshot(&mut self) {
+        self.screenshot_due = false;
+        let path = next_screenshot_path(Path::new("."));
+        self.message = match self.save_screenshot(&path) {
+            Ok(()) => Message::info(format!("saved {}", path.display())),
+            Err(e) => Message::error(e.to_string()),
+        };
+    }
+
+    fn toggle_split(&mut self) {
+        self.split = !self.split;
+        if self.split && self.views.len() < 2 {
+            self.views.push(View::new(self.views[0].controls.clone()));
+        }
     }
 
     /// Re-uploads a view's scene when its controls changed.
@@ -259,14 +357,14 @@ impl Viewer {
                 Some(id) => w.egui_renderer.update_egui_texture_from_wgpu_texture(
                     &gpu.device,
                     &view,
-                    wgpu::FilterMode::Nearest,
+                    wgpu::FilterMode::Linear,
                     id,
                 ),
                 None => {
                     v.texture = Some(w.egui_renderer.register_native_texture(
                         &gpu.device,
                         &view,
-                        wgpu::FilterMode::Nearest,
+                        wgpu::FilterMode::Linear,
                     ))
                 }
             }
@@ -294,12 +392,20 @@ impl Viewer {
             .ok_or_else(|| Error::InvalidArgument("nothing drawn yet to save".into()))?;
         let image = target.read(&self.gpu)?;
         crate::output::write_png_atomic(&image, path)?;
+        let eye = self
+            .views
+            .first()
+            .and_then(|v| v.scene.as_ref())
+            .map_or(Vec3::ZERO, |s| s.data.camera.position);
         eprintln!(
-            "wrote {} ({}x{}, t = {:.4} s)",
+            "wrote {} ({}x{}, t = {:.4} s, eye at {:.4} {:.4} {:.4})",
             path.display(),
             image.width(),
             image.height(),
-            self.drawn_at
+            self.drawn_at,
+            eye.x,
+            eye.y,
+            eye.z
         );
         Ok(())
     }
@@ -319,84 +425,76 @@ impl Viewer {
                 for v in &mut self.views {
                     v.applied = None;
                 }
-                self.message = Some("reloaded".into());
+                self.message = Message::info("reloaded");
             }
             Reload::Failed(e) => {
-                self.message = Some(format!("reload failed, keeping the last good scene: {e}"));
+                self.message =
+                    Message::error(format!("reload failed, keeping the last good scene: {e}"));
             }
         }
     }
 
-    /// The panel; returns the view rectangle sizes wanted, in pixels.
+    /// The panel; returns the view rectangle sizes wanted, in pixels (at the render scale).
     fn ui(&mut self, ui: &mut egui::Ui, ppp: f32) -> Vec<(u32, u32)> {
         let mut switch_to: Option<String> = None;
-        egui::Panel::left("controls")
-            .default_size(270.0)
-            .show(ui, |ui| {
-                egui::ScrollArea::vertical().show(ui, |ui| {
-                    ui.heading("mappa");
-                    ui.label(format!("{:.2} ms / frame", self.frame_ms));
-                    ui.label(&self.shown.base.title);
-                    egui::ComboBox::from_label("scene")
-                        .selected_text(self.scene_choice.clone())
-                        .show_ui(ui, |ui| {
-                            for s in BUILTIN_SCENES {
-                                if ui
-                                    .selectable_label(self.scene_choice == s.name, s.name)
-                                    .clicked()
-                                {
-                                    self.scene_choice = s.name.to_string();
-                                    switch_to = Some(s.name.to_string());
-                                }
-                            }
-                        });
-                    ui.horizontal(|ui| {
-                        ui.text_edit_singleline(&mut self.path_text);
-                        if ui.button("open").clicked() {
-                            switch_to = Some(self.path_text.clone());
-                        }
-                    });
-                    if let Some(m) = &self.message {
-                        ui.colored_label(egui::Color32::from_rgb(255, 170, 90), m);
-                    }
-                    ui.separator();
-                    ui.horizontal(|ui| {
-                        ui.radio_value(&mut self.camera_mode, CameraMode::Orbit, "orbit");
-                        ui.radio_value(&mut self.camera_mode, CameraMode::Fly, "fly (WASD)");
-                    });
-                    let mut paused = self.paused_at.is_some();
-                    if ui.checkbox(&mut paused, "pause").changed() {
-                        self.paused_at = if paused { Some(self.time()) } else { None };
-                        if !paused {
-                            self.start = Instant::now();
-                        }
-                    }
-                    let split_changed = ui
-                        .checkbox(&mut self.split, "split view (left | right)")
-                        .changed();
-                    if split_changed && self.split && self.views.len() < 2 {
-                        self.views.push(View::new(self.views[0].controls.clone()));
-                    }
-                    let sides = if self.split { 2 } else { 1 };
-                    for k in 0..sides.min(self.views.len()) {
+        if self.panel_visible {
+            egui::Panel::left("controls")
+                .resizable(false)
+                .exact_size(PANEL_WIDTH)
+                .show(ui, |ui| {
+                    egui::ScrollArea::vertical().show(ui, |ui| {
+                        self.scene_box(ui, &mut switch_to);
                         ui.separator();
-                        if sides > 1 {
-                            ui.strong(if k == 0 { "left" } else { "right" });
+                        self.view_box(ui);
+                        let sides = if self.split { 2 } else { 1 };
+                        for k in 0..sides.min(self.views.len()) {
+                            ui.separator();
+                            if sides > 1 {
+                                ui.strong(if k == 0 { "left side" } else { "right side" });
+                            }
+                            technique_controls(
+                                ui,
+                                &self.shown.base,
+                                &mut self.views[k].controls,
+                                k,
+                            );
                         }
-                        technique_controls(ui, &self.shown.base, &mut self.views[k].controls, k);
-                    }
+                        ui.separator();
+                        self.statistics(ui);
+                    });
                 });
-            });
+        }
+        if self.help_open {
+            egui::Window::new("Keyboard shortcuts")
+                .collapsible(false)
+                .resizable(false)
+                .open(&mut self.help_open)
+                .show(ui.ctx(), |ui| {
+                    egui::Grid::new("shortcuts").striped(true).show(ui, |ui| {
+                        for (keys, what) in session::SHORTCUTS {
+                            ui.strong(*keys);
+                            ui.label(*what);
+                            ui.end_row();
+                        }
+                    });
+                });
+        }
         let mut sizes = Vec::new();
+        // Screenshots (--screenshot, F12) are always full resolution.
+        let full = self.screenshot_due || self.options.screenshot.is_some();
+        let scale = if full { 1.0 } else { self.scale.scale };
         egui::CentralPanel::default().show(ui, |ui| {
+            if !self.panel_visible && ui.button("show panel (H)").clicked() {
+                self.panel_visible = true;
+            }
             let avail = ui.available_size();
             let sides = if self.split { 2 } else { 1 };
             let each = egui::vec2((avail.x / sides as f32 - 4.0).max(16.0), avail.y.max(16.0));
             ui.horizontal(|ui| {
                 for k in 0..sides.min(self.views.len()) {
                     let px = (
-                        ((each.x * ppp) as u32).max(16),
-                        ((each.y * ppp) as u32).max(16),
+                        ((each.x * ppp * scale) as u32).max(16),
+                        ((each.y * ppp * scale) as u32).max(16),
                     );
                     sizes.push(px);
                     let response = match self.views[k].texture {
@@ -411,12 +509,173 @@ impl Viewer {
             });
         });
         if let Some(name) = switch_to {
-            match load_named(&name, self.options.allow_outside_assets) {
-                Ok(shown) => self.show(shown),
-                Err(e) => self.message = Some(e.to_string()),
-            }
+            self.open(&name);
         }
         sizes
+    }
+
+    /// The scene list, the path box and the last message.
+    fn scene_box(&mut self, ui: &mut egui::Ui, switch_to: &mut Option<String>) {
+        ui.horizontal(|ui| {
+            ui.heading("mappa");
+            if ui
+                .small_button("hide (H)")
+                .on_hover_text("hide the panel")
+                .clicked()
+            {
+                self.panel_visible = false;
+            }
+            if ui.small_button("keys (F1)").clicked() {
+                self.help_open = !self.help_open;
+            }
+        });
+        ui.label(&self.shown.base.title);
+        let selected = if self.scene_choice.is_empty() {
+            "(file)".to_string()
+        } else {
+            self.scene_choice.clone()
+        };
+        egui::ComboBox::from_label("built-in scene")
+            .selected_text(selected)
+            .show_ui(ui, |ui| {
+                for s in BUILTIN_SCENES {
+                    if ui
+                        .selectable_label(self.scene_choice == s.name, s.name)
+                        .on_hover_text(s.techniques)
+                        .clicked()
+                    {
+                        *switch_to = Some(s.name.to_string());
+                    }
+                }
+            });
+        ui.horizontal(|ui| {
+            let edit = ui.add(
+                egui::TextEdit::singleline(&mut self.path_text)
+                    .hint_text("path/to/scene.toml")
+                    .desired_width(PANEL_WIDTH - 70.0),
+            );
+            let entered = edit.lost_focus() && ui.input(|i| i.key_pressed(egui::Key::Enter));
+            let open = ui
+                .add_enabled(!self.path_text.trim().is_empty(), egui::Button::new("open"))
+                .on_hover_text(
+                    "open this scene file (Enter); a file dropped on the window opens too",
+                );
+            if (entered || open.clicked()) && !self.path_text.trim().is_empty() {
+                *switch_to = Some(self.path_text.trim().to_string());
+            }
+        });
+        // A fixed-height line, so a message never moves the controls below it.
+        let size = egui::vec2(PANEL_WIDTH - 16.0, 34.0);
+        ui.allocate_ui_with_layout(size, egui::Layout::top_down(egui::Align::Min), |ui| {
+            ui.set_min_size(size);
+            if let Some(m) = &self.message {
+                let colour = if m.error {
+                    egui::Color32::from_rgb(255, 110, 100)
+                } else {
+                    egui::Color32::from_rgb(140, 220, 140)
+                };
+                egui::ScrollArea::vertical()
+                    .id_salt("message")
+                    .max_height(size.y)
+                    .show(ui, |ui| ui.colored_label(colour, &m.text));
+            }
+        });
+    }
+
+    /// Camera, time, split view and render scale.
+    fn view_box(&mut self, ui: &mut egui::Ui) {
+        ui.horizontal(|ui| {
+            ui.label("camera");
+            ui.radio_value(&mut self.camera_mode, CameraMode::Orbit, "orbit")
+                .on_hover_text("drag turns about the target, the wheel zooms");
+            ui.radio_value(&mut self.camera_mode, CameraMode::Fly, "fly")
+                .on_hover_text("W A S D move, Q E down/up, Shift faster, drag looks");
+            if ui
+                .small_button("reset (R)")
+                .on_hover_text("the scene's own camera")
+                .clicked()
+            {
+                self.user_camera = None;
+            }
+        });
+        let mut paused = self.paused_at.is_some();
+        if ui.checkbox(&mut paused, "pause time").changed() {
+            self.paused_at = if paused { Some(self.time()) } else { None };
+            if !paused {
+                self.start = Instant::now();
+            }
+        }
+        let mut split = self.split;
+        if ui
+            .checkbox(&mut split, "split view (V): left | right")
+            .on_hover_text("two sides with their own settings, side by side")
+            .changed()
+        {
+            self.toggle_split();
+        }
+        ui.horizontal(|ui| {
+            ui.add_enabled(
+                !self.scale.enabled,
+                egui::Slider::new(&mut self.scale.scale, AutoScale::MIN..=1.0).text("render scale"),
+            )
+            .on_hover_text("the views' resolution relative to their size on screen");
+        });
+        ui.checkbox(&mut self.scale.enabled, "automatic scale")
+            .on_hover_text(format!(
+                "lower resolution while you interact and frames take over {} ms; full \
+                 resolution once still",
+                AutoScale::TARGET_MS
+            ));
+    }
+
+    /// Frame times (average, slowest, a graph) and the adapter.
+    fn statistics(&self, ui: &mut egui::Ui) {
+        let n = self.frame_times.len().max(1) as f32;
+        let mean = self.frame_times.iter().sum::<f32>() / n;
+        let worst = self.frame_times.iter().copied().fold(0.0, f32::max);
+        ui.label(format!(
+            "frame {mean:.1} ms average ({:.1} fps), slowest {worst:.1} ms; scale {:.2}",
+            1000.0 / mean.max(1e-3),
+            self.scale.scale
+        ));
+        let (rect, _) =
+            ui.allocate_exact_size(egui::vec2(PANEL_WIDTH - 20.0, 40.0), egui::Sense::hover());
+        let painter = ui.painter_at(rect);
+        painter.rect_filled(rect, 2.0, egui::Color32::from_gray(30));
+        let top = worst.max(AutoScale::TARGET_MS * 1.2);
+        let target_y = rect.bottom() - rect.height() * AutoScale::TARGET_MS / top;
+        painter.hline(
+            rect.x_range(),
+            target_y,
+            egui::Stroke::new(1.0, egui::Color32::from_gray(90)),
+        );
+        let points: Vec<egui::Pos2> = self
+            .frame_times
+            .iter()
+            .enumerate()
+            .map(|(i, ms)| {
+                egui::pos2(
+                    rect.left() + rect.width() * i as f32 / FRAME_HISTORY as f32,
+                    rect.bottom() - rect.height() * (ms / top).min(1.0),
+                )
+            })
+            .collect();
+        painter.add(egui::Shape::line(
+            points,
+            egui::Stroke::new(1.5, egui::Color32::from_rgb(120, 200, 255)),
+        ));
+        ui.small(format!(
+            "graph: the last {FRAME_HISTORY} frames; line at {} ms",
+            AutoScale::TARGET_MS
+        ));
+        if let Some(name) = &self.software {
+            ui.colored_label(
+                egui::Color32::from_rgb(255, 200, 120),
+                format!("software rendering: {name}"),
+            )
+            .on_hover_text("a CPU rasteriser: the automatic scale keeps the view interactive");
+        }
+        ui.small(self.gpu.summary().to_string());
     }
 
     fn camera_input(&mut self, ui: &egui::Ui, response: &egui::Response) {
@@ -429,6 +688,7 @@ impl Viewer {
         if drag == egui::Vec2::ZERO && scroll == 0.0 {
             return;
         }
+        self.last_input = Instant::now();
         let mode = self.camera_mode;
         let cam = self.user_camera_mut();
         match mode {
@@ -445,19 +705,24 @@ impl Viewer {
             return;
         }
         let held = |k| self.keys_down.contains(&k);
-        let forward = f32::from(held(KeyCode::KeyW)) - f32::from(held(KeyCode::KeyS));
-        let right = f32::from(held(KeyCode::KeyD)) - f32::from(held(KeyCode::KeyA));
-        if forward == 0.0 && right == 0.0 {
+        let axis = |plus, minus| f32::from(held(plus)) - f32::from(held(minus));
+        let forward = axis(KeyCode::KeyW, KeyCode::KeyS);
+        let right = axis(KeyCode::KeyD, KeyCode::KeyA);
+        let up = axis(KeyCode::KeyE, KeyCode::KeyQ);
+        let fast = held(KeyCode::ShiftLeft) || held(KeyCode::ShiftRight);
+        if forward == 0.0 && right == 0.0 && up == 0.0 {
             return;
         }
-        self.user_camera_mut().fly(forward, right, dt);
+        self.last_input = Instant::now();
+        self.user_camera_mut().fly(forward, right, up, dt, fast);
     }
 
     /// The user's camera, taken over from the scene's camera at this time on first use.
     fn user_camera_mut(&mut self) -> &mut ViewCamera {
         let base = self.shown.base.camera_at(self.time());
+        let floor = has_floor_below(&self.shown.base, base.target);
         self.user_camera
-            .get_or_insert_with(|| ViewCamera::from(base))
+            .get_or_insert_with(|| ViewCamera::from(base, floor))
     }
 
     fn redraw(&mut self, event_loop: &ActiveEventLoop) -> Result<()> {
@@ -474,6 +739,17 @@ impl Viewer {
         let dt = now.duration_since(self.last_frame).as_secs_f32();
         self.last_frame = now;
         self.frame_ms = self.frame_ms * 0.9 + dt * 1000.0 * 0.1;
+        if self.frames > 0 {
+            if self.frame_times.len() == FRAME_HISTORY {
+                self.frame_times.pop_front();
+            }
+            self.frame_times.push_back(dt * 1000.0);
+        }
+        // The automatic scale, except in frames that a screenshot saves.
+        if self.options.screenshot.is_none() && !self.screenshot_due {
+            let interacting = self.last_input.elapsed() < Duration::from_millis(400);
+            self.scale.update(dt * 1000.0, interacting);
+        }
         self.poll_reload();
         self.fly_keys(dt.min(0.1));
         let input = w.egui_state.take_egui_input(&w.window);
@@ -495,10 +771,13 @@ impl Viewer {
         textures.clear();
         for (k, size) in sizes.iter().enumerate() {
             if let Err(e) = self.render_view(k, *size, w) {
-                self.message = Some(e.to_string());
+                self.message = Message::error(e.to_string());
             }
         }
         self.frames += 1;
+        if self.screenshot_due {
+            self.save_due_screenshot();
+        }
         if let Some((path, after)) = &self.options.screenshot
             && self.frames >= *after
         {
@@ -642,31 +921,67 @@ fn technique_controls(ui: &mut egui::Ui, base: &SceneData, c: &mut Controls, sid
             continue;
         }
         let mut on = c.is_on(t);
-        if ui.checkbox(&mut on, t.label()).changed() {
+        if ui
+            .checkbox(&mut on, t.label())
+            .on_hover_text("switch the technique off to compare (the scene is re-prepared)")
+            .changed()
+        {
             c.set(t, on);
         }
     }
     let id = |name: &str| format!("{name} {side}");
-    egui::ComboBox::from_id_salt(id("debug"))
-        .selected_text(format!("view: {:?}", c.debug))
+    if !session::debug_applies(c.debug, base) {
+        c.debug = crate::render::DebugView::None;
+    }
+    egui::ComboBox::new(id("debug"), "debug view")
+        .selected_text(session::debug_label(c.debug))
         .show_ui(ui, |ui| {
             for d in crate::render::DebugView::ALL {
-                ui.selectable_value(&mut c.debug, d, format!("{d:?}"));
+                if session::debug_applies(d, base) {
+                    ui.selectable_value(&mut c.debug, d, session::debug_label(d))
+                        .on_hover_text(session::debug_legend(d).1);
+                }
             }
-        });
+        })
+        .response
+        .on_hover_text("the math behind the techniques instead of the shaded image");
+    let (swatches, meaning) = session::debug_legend(c.debug);
+    if c.debug != crate::render::DebugView::None {
+        ui.small(meaning);
+        if !swatches.is_empty() {
+            ui.horizontal_wrapped(|ui| {
+                for (rgb, name) in swatches {
+                    let (rect, _) =
+                        ui.allocate_exact_size(egui::vec2(12.0, 12.0), egui::Sense::hover());
+                    ui.painter().rect_filled(
+                        rect,
+                        2.0,
+                        egui::Color32::from_rgb(rgb[0], rgb[1], rgb[2]),
+                    );
+                    ui.small(*name);
+                }
+            });
+        }
+    }
     if Technique::Bump.present_in(base) {
-        ui.add(egui::Slider::new(&mut c.bump_strength, 0.0..=4.0).text("bump strength ×"));
+        ui.add(egui::Slider::new(&mut c.bump_strength, 0.0..=4.0).text("bump strength ×"))
+            .on_hover_text("multiplies each material's bump: n' = n − b_v(n×p_u) + b_u(n×p_v)");
     }
     if Technique::Displacement.present_in(base) {
-        ui.add(egui::Slider::new(&mut c.displacement_scale, 0.0..=3.0).text("displacement ×"));
+        ui.add(egui::Slider::new(&mut c.displacement_scale, 0.0..=3.0).text("displacement ×"))
+            .on_hover_text("multiplies each material's displacement: p' = p + n (scale·h + bias)");
     }
     if Technique::Particles.present_in(base) {
-        ui.add(egui::Slider::new(&mut c.particle_rate, 0.1..=3.0).text("emission ×"));
+        ui.add(egui::Slider::new(&mut c.particle_rate, 0.1..=3.0).text("emission ×"))
+            .on_hover_text("multiplies every emitter's rate and bursts");
     }
     if Technique::Impostors.present_in(base) {
         let mut angle = c.impostor_angle.unwrap_or(10.0);
         if ui
             .add(egui::Slider::new(&mut angle, 0.5..=60.0).text("impostor re-capture °"))
+            .on_hover_text(
+                "an impostor is captured again when the view direction turns by more than this",
+            )
             .changed()
         {
             c.impostor_angle = Some(angle);
@@ -679,6 +994,7 @@ fn technique_controls(ui: &mut egui::Ui, base: &SceneData, c: &mut Controls, sid
         });
         if ui
             .add(egui::Slider::new(&mut cells, 0..=16).text("impostor atlas cells (0 = one view)"))
+            .on_hover_text("N × N octahedral views captured once; each instance shows the nearest")
             .changed()
         {
             c.impostor_atlas = Some(cells);
@@ -688,8 +1004,10 @@ fn technique_controls(ui: &mut egui::Ui, base: &SceneData, c: &mut Controls, sid
         let (mut d, mut a) = c.mirror_reuse.unwrap_or((0.0, 0.0));
         let moved = ui
             .add(egui::Slider::new(&mut d, 0.0..=2.0).text("mirror reuse distance"))
+            .on_hover_text("the mirror's image is reused while the eye moved less than this and nothing it shows changed")
             .changed()
             | ui.add(egui::Slider::new(&mut a, 0.0..=20.0).text("mirror reuse °"))
+                .on_hover_text("… and the view turned less than this")
                 .changed();
         if moved {
             c.mirror_reuse = Some((d, a));
@@ -697,8 +1015,11 @@ fn technique_controls(ui: &mut egui::Ui, base: &SceneData, c: &mut Controls, sid
     }
     if Technique::Probes.present_in(base) {
         use crate::techniques::dynamic_cube::RefreshPolicy;
-        egui::ComboBox::from_id_salt(id("refresh"))
-            .selected_text(format!("{:?}", c.probe_refresh))
+        egui::ComboBox::new(id("refresh"), "probe refresh")
+            .selected_text(
+                c.probe_refresh
+                    .map_or("scene's".to_string(), |p| format!("{p:?}")),
+            )
             .show_ui(ui, |ui| {
                 ui.selectable_value(&mut c.probe_refresh, None, "scene's");
                 for p in [
@@ -713,8 +1034,11 @@ fn technique_controls(ui: &mut egui::Ui, base: &SceneData, c: &mut Controls, sid
     }
     if Technique::Billboards.present_in(base) {
         use crate::techniques::billboard::BillboardMode;
-        egui::ComboBox::from_id_salt(id("billboard"))
-            .selected_text(format!("{:?}", c.billboard_mode))
+        egui::ComboBox::new(id("billboard"), "billboard mode")
+            .selected_text(
+                c.billboard_mode
+                    .map_or("scene's".to_string(), |m| format!("{m:?}")),
+            )
             .show_ui(ui, |ui| {
                 ui.selectable_value(&mut c.billboard_mode, None, "scene's");
                 for m in [
@@ -783,24 +1107,46 @@ impl ApplicationHandler for Viewer {
                 }
             }
             WindowEvent::KeyboardInput { event, .. } => {
-                if let PhysicalKey::Code(code) = event.physical_key {
-                    match event.state {
-                        ElementState::Pressed => {
-                            if !self.keys_down.contains(&code) {
-                                self.keys_down.push(code);
-                            }
-                            if code == KeyCode::F12 && !event.repeat {
-                                self.screenshots += 1;
-                                let path =
-                                    PathBuf::from(format!("mappa-{:04}.png", self.screenshots));
-                                if let Err(e) = self.save_screenshot(&path) {
-                                    self.message = Some(e.to_string());
-                                }
-                            }
-                        }
-                        ElementState::Released => self.keys_down.retain(|k| *k != code),
-                    }
+                self.last_input = Instant::now();
+                let PhysicalKey::Code(code) = event.physical_key else {
+                    return;
+                };
+                if event.state == ElementState::Released {
+                    self.keys_down.retain(|k| *k != code);
+                    return;
                 }
+                let panel_has_keyboard = self
+                    .windowed
+                    .as_ref()
+                    .is_some_and(|w| w.egui_ctx.egui_wants_keyboard_input());
+                match key_action(code, event.repeat, panel_has_keyboard) {
+                    KeyAction::None => {}
+                    KeyAction::Hold => {
+                        if !self.keys_down.contains(&code) {
+                            self.keys_down.push(code);
+                        }
+                    }
+                    KeyAction::Screenshot => self.screenshot(),
+                    KeyAction::Help => self.help_open = !self.help_open,
+                    KeyAction::Escape => {
+                        if self.camera_mode == CameraMode::Fly {
+                            self.camera_mode = CameraMode::Orbit;
+                            self.keys_down.clear();
+                        } else {
+                            event_loop.exit();
+                        }
+                    }
+                    KeyAction::ResetCamera => self.user_camera = None,
+                    KeyAction::TogglePanel => self.panel_visible = !self.panel_visible,
+                    KeyAction::ToggleSplit => self.toggle_split(),
+                }
+            }
+            WindowEvent::DroppedFile(path) => {
+                self.last_input = Instant::now();
+                self.open(&path.to_string_lossy());
+            }
+            WindowEvent::CursorMoved { .. } | WindowEvent::MouseWheel { .. } => {
+                self.last_input = Instant::now();
             }
             WindowEvent::MouseInput {
                 button: MouseButton::Middle,
@@ -827,15 +1173,25 @@ pub fn run(gpu: &GpuContext, options: ViewOptions) -> Result<()> {
         ))
     })?;
     event_loop.set_control_flow(ControlFlow::Poll);
+    let (scene_choice, path_text) = scene_fields(&shown.name);
+    let info = gpu.adapter.get_info();
+    let software = (info.device_type == wgpu::DeviceType::Cpu).then(|| info.name.clone());
+    // A software rasteriser starts at half the side (a quarter of the pixels).
+    let scale = AutoScale::new(if software.is_some() { 0.5 } else { 1.0 });
+    let camera_mode = if options.fly {
+        CameraMode::Fly
+    } else {
+        CameraMode::Orbit
+    };
     let mut viewer = Viewer {
         gpu: gpu.clone(),
         renderer: Renderer::new(gpu)?,
-        scene_choice: shown.name.clone(),
-        path_text: String::from("scene.toml"),
+        scene_choice,
+        path_text,
         shown,
         views: vec![View::new(Controls::default())],
         split: false,
-        camera_mode: CameraMode::Orbit,
+        camera_mode,
         user_camera: None,
         keys_down: Vec::new(),
         windowed: None,
@@ -846,7 +1202,13 @@ pub fn run(gpu: &GpuContext, options: ViewOptions) -> Result<()> {
         paused_at: None,
         message: None,
         last_poll: Instant::now(),
-        screenshots: 0,
+        frame_times: VecDeque::with_capacity(FRAME_HISTORY),
+        scale,
+        last_input: Instant::now(),
+        panel_visible: true,
+        help_open: false,
+        screenshot_due: false,
+        software,
         drawn_at: 0.0,
         result: Ok(()),
         options,

@@ -1,0 +1,335 @@
+//! The viewer's decisions that do not need a window, as pure functions the tests call:
+//! where a screenshot goes, what a key does (and when the panel takes it), what the scene
+//! list and path box show, how the automatic render scale moves, and which debug views
+//! apply to a scene and what their colours mean.
+
+use std::path::{Path, PathBuf};
+
+use winit::keyboard::KeyCode;
+
+use crate::render::DebugView;
+use crate::scene::{EnvMapping, SceneData};
+use crate::scenes::BUILTIN_SCENES;
+
+/// The first `mappa-NNNN.png` in `dir` after the highest one already there, so a
+/// screenshot never replaces an earlier one (of this run or of an earlier one).
+pub fn next_screenshot_path(dir: &Path) -> PathBuf {
+    let highest = std::fs::read_dir(dir)
+        .into_iter()
+        .flatten()
+        .filter_map(|e| e.ok())
+        .filter_map(|e| {
+            let name = e.file_name();
+            let name = name.to_str()?;
+            name.strip_prefix("mappa-")?
+                .strip_suffix(".png")?
+                .parse::<u32>()
+                .ok()
+        })
+        .max()
+        .unwrap_or(0);
+    dir.join(format!("mappa-{:04}.png", highest + 1))
+}
+
+/// What a key press asks the viewer to do.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum KeyAction {
+    /// Nothing (the key is the panel's, or has no meaning).
+    None,
+    /// Hold for flying (W, A, S, D, Q, E, Shift): the key joins the held keys.
+    Hold,
+    /// F12: save the left view.
+    Screenshot,
+    /// F1: show or hide the shortcut list.
+    Help,
+    /// Esc: leave fly mode, or close the viewer when orbiting.
+    Escape,
+    /// R: back to the scene's own camera.
+    ResetCamera,
+    /// H: hide or show the panel.
+    TogglePanel,
+    /// V: split view on or off.
+    ToggleSplit,
+}
+
+/// The keyboard shortcuts, as the help overlay and `mappa view --help` list them.
+pub const SHORTCUTS: &[(&str, &str)] = &[
+    ("drag / wheel", "orbit about the target / zoom (orbit mode)"),
+    (
+        "W A S D",
+        "fly forward, left, back, right (fly mode); drag looks",
+    ),
+    ("Q / E", "fly down / up"),
+    ("Shift", "fly four times faster"),
+    ("middle button, R", "give the scene its own camera back"),
+    ("F12", "save the left view to the next free mappa-NNNN.png"),
+    ("H", "hide or show the panel"),
+    ("V", "split view on or off"),
+    ("F1", "show or hide this list"),
+    ("Esc", "leave fly mode; in orbit mode, close the viewer"),
+];
+
+/// The action of `code` pressed (`repeat`: held down). While the panel has keyboard focus
+/// (a text box), every key is the panel's: nothing flies, nothing is saved.
+pub fn key_action(code: KeyCode, repeat: bool, panel_has_keyboard: bool) -> KeyAction {
+    if panel_has_keyboard {
+        return KeyAction::None;
+    }
+    match code {
+        KeyCode::KeyW
+        | KeyCode::KeyA
+        | KeyCode::KeyS
+        | KeyCode::KeyD
+        | KeyCode::KeyQ
+        | KeyCode::KeyE
+        | KeyCode::ShiftLeft
+        | KeyCode::ShiftRight => KeyAction::Hold,
+        _ if repeat => KeyAction::None,
+        KeyCode::F12 => KeyAction::Screenshot,
+        KeyCode::F1 => KeyAction::Help,
+        KeyCode::Escape => KeyAction::Escape,
+        KeyCode::KeyR => KeyAction::ResetCamera,
+        KeyCode::KeyH => KeyAction::TogglePanel,
+        KeyCode::KeyV => KeyAction::ToggleSplit,
+        _ => KeyAction::None,
+    }
+}
+
+/// The scene list's selection and the path box's text once the scene `name` is shown,
+/// whichever of the two opened it: a built-in name selects itself and empties the box; a
+/// file leaves the list on "(file)" and puts its path in the box.
+pub fn scene_fields(name: &str) -> (String, String) {
+    if BUILTIN_SCENES.iter().any(|s| s.name == name) {
+        (name.to_string(), String::new())
+    } else {
+        (String::new(), name.to_string())
+    }
+}
+
+/// The automatic render scale of the 3D views: while the user interacts and frames are
+/// slower than [`AutoScale::TARGET_MS`], the views render at fewer pixels (the cost of a
+/// frame is about proportional to its pixels, so the side scales with the square root of
+/// the time ratio); once nothing happened for [`AutoScale::STILL_FRAMES`] frames they
+/// render at full resolution again.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AutoScale {
+    /// Whether the scale follows the frame times (else it stays at `scale`).
+    pub enabled: bool,
+    /// The side of the rendered views relative to their size on screen, in
+    /// [`AutoScale::MIN`]..=1.
+    pub scale: f32,
+    still: u32,
+}
+
+impl AutoScale {
+    /// The frame time aimed at while interacting: 10 frames a second.
+    pub const TARGET_MS: f32 = 100.0;
+    /// The smallest scale.
+    pub const MIN: f32 = 0.2;
+    /// Frames without input after which full resolution returns.
+    pub const STILL_FRAMES: u32 = 6;
+
+    /// Starts at `scale` (full resolution on a GPU; lower on a software rasteriser).
+    pub fn new(scale: f32) -> Self {
+        AutoScale {
+            enabled: true,
+            scale: scale.clamp(Self::MIN, 1.0),
+            still: 0,
+        }
+    }
+
+    /// The scale for the next frame, given the last frame's time and whether the user
+    /// interacted with it (dragging, flying, using the panel).
+    pub fn update(&mut self, frame_ms: f32, interacting: bool) -> f32 {
+        if !self.enabled {
+            return self.scale;
+        }
+        if interacting {
+            self.still = 0;
+            // Outside a band around the target (a dead zone, so the scale does not hunt).
+            if !(Self::TARGET_MS * 0.6..=Self::TARGET_MS * 1.1).contains(&frame_ms) {
+                let ratio = (Self::TARGET_MS / frame_ms.max(1.0)).sqrt();
+                // Smoothed: a third of the way to the scale that would meet the target.
+                let wanted = (self.scale * ratio).clamp(Self::MIN, 1.0);
+                self.scale += (wanted - self.scale) / 3.0;
+            }
+        } else {
+            self.still += 1;
+            if self.still >= Self::STILL_FRAMES {
+                self.scale = 1.0;
+            }
+        }
+        self.scale
+    }
+}
+
+/// A debug view's name in the panel.
+pub fn debug_label(view: DebugView) -> &'static str {
+    match view {
+        DebugView::None => "shaded",
+        DebugView::WorldNormals => "world normals",
+        DebugView::TangentNormals => "tangent-space normals",
+        DebugView::CubeFace => "cube face",
+        DebugView::SphereMapUv => "sphere-map UV",
+        DebugView::SplatWeights => "splat weights",
+        DebugView::ParticleCells => "particle grid cells",
+        DebugView::BillboardBases => "billboard bases",
+        DebugView::ImpostorCells => "impostor atlas cells",
+    }
+}
+
+/// Whether `view` shows anything in `scene` (the panel lists only those).
+pub fn debug_applies(view: DebugView, scene: &SceneData) -> bool {
+    let materials = || scene.materials.iter();
+    match view {
+        DebugView::None | DebugView::WorldNormals => true,
+        DebugView::TangentNormals => !scene.objects.is_empty(),
+        DebugView::CubeFace | DebugView::SphereMapUv => {
+            materials().any(|m| m.environment != EnvMapping::None)
+        }
+        DebugView::SplatWeights => materials().any(|m| m.detail.splat.is_some()),
+        DebugView::ParticleCells => !scene.particles.is_empty(),
+        DebugView::BillboardBases => !scene.billboards.is_empty(),
+        DebugView::ImpostorCells => scene.impostors.iter().any(|g| g.settings.atlas.is_some()),
+    }
+}
+
+/// What the colours of `view` encode: (colour as sRGB bytes, meaning) rows for a legend,
+/// and a sentence.
+pub fn debug_legend(view: DebugView) -> (&'static [([u8; 3], &'static str)], &'static str) {
+    const FACES: &[([u8; 3], &str)] = &[
+        ([255, 0, 0], "+X"),
+        ([160, 0, 0], "−X"),
+        ([0, 255, 0], "+Y"),
+        ([0, 160, 0], "−Y"),
+        ([0, 0, 255], "+Z"),
+        ([0, 0, 160], "−Z"),
+    ];
+    match view {
+        DebugView::None => (&[], "the shaded scene"),
+        DebugView::WorldNormals => (&[], "colour = n · 0.5 + 0.5 (x red, y green, z blue)"),
+        DebugView::TangentNormals => (
+            &[],
+            "the shading normal in the surface's tangent frame: flat is (0.5, 0.5, 1), pale blue",
+        ),
+        DebugView::CubeFace => (FACES, "the face the reflected ray r = 2(n·v)n − v indexes"),
+        DebugView::SphereMapUv => (
+            &[],
+            "(u, v) of the slide's sphere map of r: u = atan2(r_y, r_x)/2π + ½ in red, v = arccos(r_z)/π in green",
+        ),
+        DebugView::SplatWeights => (
+            &[],
+            "weights of layers 0, 1, 2 in red, green, blue; layer 3 adds grey",
+        ),
+        DebugView::ParticleCells => (
+            &[],
+            "each particle coloured by the neighbour-grid cell it falls in",
+        ),
+        DebugView::BillboardBases => (
+            &[],
+            "left half: the quad's right vector r, right half: its up vector u' (as n · 0.5 + 0.5)",
+        ),
+        DebugView::ImpostorCells => (
+            &[],
+            "each impostor coloured by the atlas cell it shows: red = column, green = row",
+        ),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn screenshots_continue_after_the_highest_existing_number() {
+        let dir = tempfile::tempdir().unwrap();
+        assert_eq!(
+            next_screenshot_path(dir.path()),
+            dir.path().join("mappa-0001.png")
+        );
+        for name in [
+            "mappa-0001.png",
+            "mappa-0007.png",
+            "other.png",
+            "mappa-x.png",
+        ] {
+            std::fs::write(dir.path().join(name), b"").unwrap();
+        }
+        assert_eq!(
+            next_screenshot_path(dir.path()),
+            dir.path().join("mappa-0008.png")
+        );
+    }
+
+    #[test]
+    fn keys_are_the_panels_while_it_has_the_keyboard() {
+        for code in [
+            KeyCode::KeyW,
+            KeyCode::KeyA,
+            KeyCode::F12,
+            KeyCode::KeyR,
+            KeyCode::Escape,
+        ] {
+            assert_eq!(key_action(code, false, true), KeyAction::None, "{code:?}");
+        }
+        assert_eq!(key_action(KeyCode::KeyW, false, false), KeyAction::Hold);
+        assert_eq!(key_action(KeyCode::KeyW, true, false), KeyAction::Hold);
+        assert_eq!(
+            key_action(KeyCode::F12, false, false),
+            KeyAction::Screenshot
+        );
+        assert_eq!(
+            key_action(KeyCode::F12, true, false),
+            KeyAction::None,
+            "held F12"
+        );
+        assert_eq!(key_action(KeyCode::F1, false, false), KeyAction::Help);
+    }
+
+    #[test]
+    fn either_route_to_a_scene_updates_both_fields() {
+        assert_eq!(scene_fields("fire"), ("fire".into(), String::new()));
+        assert_eq!(
+            scene_fields("my/scene.toml"),
+            (String::new(), "my/scene.toml".into())
+        );
+    }
+
+    #[test]
+    fn the_automatic_scale_lowers_under_slow_frames_and_returns_when_still() {
+        let mut s = AutoScale::new(1.0);
+        for _ in 0..30 {
+            s.update(400.0, true);
+        }
+        assert!(s.scale < 0.6, "{}", s.scale);
+        // With a frame costing 400 ms at full size (time ∝ pixels), it settles near the
+        // target.
+        for _ in 0..40 {
+            let ms = 400.0 * s.scale * s.scale;
+            s.update(ms, true);
+        }
+        let ms = 400.0 * s.scale * s.scale;
+        assert!((60.0..=110.0).contains(&ms), "{ms} ms at {}", s.scale);
+        for _ in 0..AutoScale::STILL_FRAMES {
+            s.update(400.0, false);
+        }
+        assert_eq!(s.scale, 1.0);
+        let mut fixed = AutoScale {
+            enabled: false,
+            ..AutoScale::new(0.5)
+        };
+        assert_eq!(fixed.update(1000.0, true), 0.5);
+    }
+
+    #[test]
+    fn debug_views_apply_only_where_their_technique_is() {
+        let basics = crate::scenes::load_builtin("basics").unwrap();
+        assert!(debug_applies(DebugView::WorldNormals, &basics));
+        assert!(!debug_applies(DebugView::SplatWeights, &basics));
+        let splat = crate::scenes::load_builtin("terrain-splat").unwrap();
+        assert!(debug_applies(DebugView::SplatWeights, &splat));
+        for v in DebugView::ALL {
+            assert!(!debug_label(v).is_empty() && !debug_legend(v).1.is_empty());
+        }
+    }
+}
