@@ -323,6 +323,28 @@ impl Viewer {
         };
     }
 
+    /// One line on the last frames: count, mean and median time, the views' pixels.
+    fn frame_summary(&self) -> String {
+        let mut times: Vec<f32> = self.frame_times.iter().copied().collect();
+        times.sort_by(f32::total_cmp);
+        let n = times.len().max(1);
+        let mean = times.iter().sum::<f32>() / n as f32;
+        let median = times.get(times.len() / 2).copied().unwrap_or(0.0);
+        let views: Vec<String> = self
+            .views
+            .iter()
+            .filter_map(|v| v.target.as_ref())
+            .map(|t| format!("{}x{}", t.width, t.height))
+            .collect();
+        format!(
+            "viewer: {} frames drawn; the last {}: mean {mean:.1} ms, median {median:.1} ms a frame; views {} ({})",
+            self.frames,
+            times.len(),
+            views.join(" + "),
+            if self.options.msaa { "4x MSAA" } else { "no MSAA" }
+        )
+    }
+
     fn toggle_split(&mut self) {
         self.split = !self.split;
         if self.split && self.views.len() < 2 {
@@ -1216,5 +1238,6 @@ pub fn run(gpu: &GpuContext, options: ViewOptions) -> Result<()> {
     event_loop
         .run_app(&mut viewer)
         .map_err(|e| Error::Window(format!("event loop: {e}")))?;
+    eprintln!("{}", viewer.frame_summary());
     viewer.result
 }
