@@ -14,10 +14,17 @@ fn wgsl_files(dir: &Path, out: &mut Vec<PathBuf>) {
     }
 }
 
+/// The renderer's programs and the viewer's.
+fn programs() -> Vec<(&'static str, String)> {
+    let mut all = mappa::render::shaders::all_shader_sources();
+    all.extend(mappa::viewer::shader_sources());
+    all
+}
+
 #[test]
 fn every_shader_program_validates() {
     let mut failures = Vec::new();
-    for (name, source) in mappa::render::shaders::all_shader_sources() {
+    for (name, source) in programs() {
         let module = match naga::front::wgsl::parse_str(&source) {
             Ok(m) => m,
             Err(e) => {
@@ -44,7 +51,7 @@ fn every_wgsl_file_is_compiled_by_some_program() {
         &mut files,
     );
     assert!(files.len() >= 4, "found only {files:?}");
-    let programs = mappa::render::shaders::all_shader_sources();
+    let programs = programs();
     for file in &files {
         let text = std::fs::read_to_string(file).expect("readable shader");
         assert!(

@@ -6,6 +6,7 @@
 //! that image in its central panel and draws the controls around it. A screenshot is the
 //! view's image read back, so it matches a headless render of the same scene and time.
 
+mod blit;
 pub mod controls;
 pub mod reload;
 pub mod session;
@@ -45,6 +46,11 @@ const FONT_PATHS: &[&str] = &[
     "/usr/share/fonts/dejavu/DejaVuSans.ttf",
     "/usr/share/fonts/truetype/liberation/LiberationSans-Regular.ttf",
 ];
+
+/// The viewer's own shader programs, by name (the tests validate them with the renderer's).
+pub fn shader_sources() -> Vec<(&'static str, String)> {
+    vec![("viewer blit", blit::BLIT_WGSL.to_string())]
+}
 
 /// How `mappa view` runs.
 #[derive(Debug, Clone)]
@@ -160,7 +166,10 @@ struct View {
     applied: Option<Controls>,
     scene: Option<GpuScene>,
     target: Option<OffscreenTarget>,
-    texture: Option<egui::TextureId>,
+    /// The target's image for the window blit.
+    blit_group: Option<wgpu::BindGroup>,
+    /// Where egui placed the view this frame (points).
+    rect: Option<egui::Rect>,
 }
 
 impl View {
@@ -170,7 +179,8 @@ impl View {
             applied: None,
             scene: None,
             target: None,
-            texture: None,
+            blit_group: None,
+            rect: None,
         }
     }
 }
@@ -183,6 +193,7 @@ struct Windowed {
     egui_ctx: egui::Context,
     egui_state: egui_winit::State,
     egui_renderer: egui_wgpu::Renderer,
+    blit: blit::ViewBlit,
 }
 
 /// A line in the panel: what happened last (an error in red, anything else in green);
@@ -341,7 +352,11 @@ impl Viewer {
             self.frames,
             times.len(),
             views.join(" + "),
-            if self.options.msaa { "4x MSAA" } else { "no MSAA" }
+            if self.options.msaa {
+                "4x MSAA"
+            } else {
+                "no MSAA"
+            }
         )
     }
 
@@ -374,22 +389,7 @@ impl Viewer {
         let v = &mut self.views[k];
         if v.target.as_ref().map(|t| (t.width, t.height)) != Some(size) {
             let target = OffscreenTarget::new(&gpu, size.0, size.1, msaa)?;
-            let view = target.unorm_view();
-            match v.texture {
-                Some(id) => w.egui_renderer.update_egui_texture_from_wgpu_texture(
-                    &gpu.device,
-                    &view,
-                    wgpu::FilterMode::Linear,
-                    id,
-                ),
-                None => {
-                    v.texture = Some(w.egui_renderer.register_native_texture(
-                        &gpu.device,
-                        &view,
-                        wgpu::FilterMode::Linear,
-                    ))
-                }
-            }
+            v.blit_group = Some(w.blit.bind(&gpu.device, &target.unorm_view()));
             v.target = Some(target);
         }
         let (Some(scene), Some(target)) = (v.scene.as_mut(), v.target.as_ref()) else {
@@ -505,31 +505,31 @@ impl Viewer {
         // Screenshots (--screenshot, F12) are always full resolution.
         let full = self.screenshot_due || self.options.screenshot.is_some();
         let scale = if full { 1.0 } else { self.scale.scale };
-        egui::CentralPanel::default().show(ui, |ui| {
-            if !self.panel_visible && ui.button("show panel (H)").clicked() {
-                self.panel_visible = true;
-            }
-            let avail = ui.available_size();
-            let sides = if self.split { 2 } else { 1 };
-            let each = egui::vec2((avail.x / sides as f32 - 4.0).max(16.0), avail.y.max(16.0));
-            ui.horizontal(|ui| {
-                for k in 0..sides.min(self.views.len()) {
-                    let px = (
-                        ((each.x * ppp * scale) as u32).max(16),
-                        ((each.y * ppp * scale) as u32).max(16),
-                    );
-                    sizes.push(px);
-                    let response = match self.views[k].texture {
-                        Some(id) => ui.add(
-                            egui::Image::new(egui::load::SizedTexture::new(id, each))
-                                .sense(egui::Sense::click_and_drag()),
-                        ),
-                        None => ui.allocate_response(each, egui::Sense::click_and_drag()),
-                    };
-                    self.camera_input(ui, &response);
+        egui::CentralPanel::default()
+            .frame(egui::Frame::NONE.inner_margin(8.0))
+            .show(ui, |ui| {
+                if !self.panel_visible && ui.button("show panel (H)").clicked() {
+                    self.panel_visible = true;
                 }
+                let avail = ui.available_size();
+                let sides = if self.split { 2 } else { 1 };
+                let each = egui::vec2((avail.x / sides as f32 - 4.0).max(16.0), avail.y.max(16.0));
+                ui.horizontal(|ui| {
+                    for k in 0..sides.min(self.views.len()) {
+                        let px = (
+                            ((each.x * ppp * scale) as u32).max(16),
+                            ((each.y * ppp * scale) as u32).max(16),
+                        );
+                        sizes.push(px);
+                        // The image itself is drawn under egui's pass (`blit`); egui only
+                        // lays the rectangle out and takes its pointer input.
+                        let (rect, response) =
+                            ui.allocate_exact_size(each, egui::Sense::click_and_drag());
+                        self.views[k].rect = Some(rect);
+                        self.camera_input(ui, &response);
+                    }
+                });
             });
-        });
         if let Some(name) = switch_to {
             self.open(&name);
         }
@@ -841,7 +841,60 @@ impl Viewer {
             &screen,
         );
         {
-            let pass = crate::gpu::begin_color_pass(&mut encoder, "viewer ui pass", &view);
+            // The views first, over the panels' background colour; egui's pass on top.
+            let fill = ctx.global_style().visuals.panel_fill.to_array();
+            let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some("viewer views pass"),
+                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                    view: &view,
+                    depth_slice: None,
+                    resolve_target: None,
+                    ops: wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(wgpu::Color {
+                            r: fill[0] as f64 / 255.0,
+                            g: fill[1] as f64 / 255.0,
+                            b: fill[2] as f64 / 255.0,
+                            a: 1.0,
+                        }),
+                        store: wgpu::StoreOp::Store,
+                    },
+                })],
+                depth_stencil_attachment: None,
+                timestamp_writes: None,
+                occlusion_query_set: None,
+                multiview_mask: None,
+            });
+            let (sw, sh) = (w.config.width as f32, w.config.height as f32);
+            let ppp = output.pixels_per_point;
+            for v in self.views.iter().take(sizes.len()) {
+                let (Some(group), Some(rect)) = (&v.blit_group, v.rect) else {
+                    continue;
+                };
+                let (x, y) = ((rect.min.x * ppp).max(0.0), (rect.min.y * ppp).max(0.0));
+                let width = (rect.width() * ppp).min(sw - x);
+                let height = (rect.height() * ppp).min(sh - y);
+                if width >= 1.0 && height >= 1.0 {
+                    w.blit.draw(&mut pass, group, [x, y, width, height]);
+                }
+            }
+        }
+        {
+            let pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some("viewer ui pass"),
+                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                    view: &view,
+                    depth_slice: None,
+                    resolve_target: None,
+                    ops: wgpu::Operations {
+                        load: wgpu::LoadOp::Load,
+                        store: wgpu::StoreOp::Store,
+                    },
+                })],
+                depth_stencil_attachment: None,
+                timestamp_writes: None,
+                occlusion_query_set: None,
+                multiview_mask: None,
+            });
             w.egui_renderer
                 .render(&mut pass.forget_lifetime(), &paint, &screen);
         }
@@ -918,11 +971,17 @@ impl Viewer {
             None,
             Some(self.gpu.max_texture_side() as usize),
         );
+        // No dithering: it only matters for gradients, and costs every panel pixel on a
+        // CPU rasteriser.
         let egui_renderer = egui_wgpu::Renderer::new(
             &self.gpu.device,
             format,
-            egui_wgpu::RendererOptions::default(),
+            egui_wgpu::RendererOptions {
+                dithering: false,
+                ..Default::default()
+            },
         );
+        let blit = blit::ViewBlit::new(&self.gpu.device, format);
         window.request_redraw();
         self.windowed = Some(Windowed {
             window,
@@ -931,6 +990,7 @@ impl Viewer {
             egui_ctx,
             egui_state,
             egui_renderer,
+            blit,
         });
         Ok(())
     }
