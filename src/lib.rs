@@ -10,7 +10,7 @@
 //! ([`gpu::OffscreenTarget`] or a window) → PNG.
 //!
 //! ## Technique index
-//! | SPEC section | technique | module |
+//! | docs/techniques.md | technique | module |
 //! |---|---|---|
 //! | conventions | camera, Blinn-Phong lighting | [`math`], `render/lit.wgsl` |
 //! | 2a, 2b | sphere, matcap and cube environment mapping | [`techniques::environment`] |

@@ -344,14 +344,14 @@ fn list(adapters: bool) -> Result<()> {
     for s in BENCH_SCENES {
         println!("  {:<14} {}", s.name, s.techniques);
     }
-    println!("\nTechniques (SPEC.md sections):");
+    println!("\nTechniques (docs/techniques.md sections):");
     for (section, name, status) in TECHNIQUES {
         println!("  {section:<4} {name:<40} {status}");
     }
     Ok(())
 }
 
-/// SPEC.md's techniques and whether this build implements them.
+/// docs/techniques.md's techniques and whether this build implements them.
 const TECHNIQUES: &[(&str, &str, &str)] = &[
     (
         "-",

@@ -1,4 +1,4 @@
-//! Billboards and sprites on the GPU against the CPU basis (SPEC §7).
+//! Billboards and sprites on the GPU against the CPU basis (techniques.md §7).
 
 mod common;
 

@@ -1,4 +1,4 @@
-//! Captures: dynamic cube maps (SPEC §2c) and planar mirrors (§2d), on the GPU.
+//! Captures: dynamic cube maps (techniques.md §2c) and planar mirrors (§2d), on the GPU.
 
 mod common;
 

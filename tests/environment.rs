@@ -1,4 +1,4 @@
-//! Environment mapping and skybox on the GPU, held against the CPU formulas (SPEC §2, §3).
+//! Environment mapping and skybox on the GPU, held against the CPU formulas (techniques.md §2, §3).
 
 mod common;
 

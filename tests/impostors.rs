@@ -1,4 +1,4 @@
-//! Impostors on the GPU (SPEC §8): close to the real object from the capture direction,
+//! Impostors on the GPU (techniques.md §8): close to the real object from the capture direction,
 //! worse as the view turns away, repaired by a re-capture; one capture for all instances;
 //! an octahedral atlas that needs no re-capture, each instance showing its own cell.
 

@@ -1,4 +1,4 @@
-//! Lens flares on the GPU (SPEC §9): element positions, depth-tested visibility, no flare
+//! Lens flares on the GPU (techniques.md §9): element positions, depth-tested visibility, no flare
 //! for a light behind the camera.
 
 mod common;

@@ -1,4 +1,4 @@
-//! Particle systems (SPEC §10): the compute shader against the CPU reference, emission and
+//! Particle systems (techniques.md §10): the compute shader against the CPU reference, emission and
 //! lifetimes, determinism, the neighbour rule, the GPU sort, colour over life, soft
 //! particles.
 

@@ -1,4 +1,4 @@
-//! Splatting, bump, normal and displacement mapping on the GPU (SPEC §1, 4, 5, 6).
+//! Splatting, bump, normal and displacement mapping on the GPU (techniques.md §1, 4, 5, 6).
 
 mod common;
 

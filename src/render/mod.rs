@@ -58,7 +58,7 @@ pub enum FrameStage {
     Overlay,
 }
 
-/// The frame's pass order (DESIGN.md). Techniques plug into one of these stages.
+/// The frame's pass order. Techniques plug into one of these stages.
 pub const FRAME_ORDER: [FrameStage; 6] = [
     FrameStage::Captures,
     FrameStage::Skybox,

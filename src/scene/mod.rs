@@ -51,7 +51,7 @@ pub struct TextureData {
     pub sampler: SamplerOptions,
 }
 
-/// Which environment a material reflects (SPEC §2).
+/// Which environment a material reflects (techniques.md §2).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
 pub enum EnvMapping {
     /// No reflection.
@@ -85,11 +85,11 @@ impl EnvMapping {
 pub struct EnvironmentData {
     /// The six faces.
     pub cube: CubeImage,
-    /// Draw it as the background (SPEC §3).
+    /// Draw it as the background (techniques.md §3).
     pub skybox: bool,
 }
 
-/// Space of a normal map (SPEC §5).
+/// Space of a normal map (techniques.md §5).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum NormalSpace {
     /// Re-oriented by the mesh's TBN frame.
@@ -109,7 +109,7 @@ pub struct NormalMapData {
     pub two_channel: bool,
 }
 
-/// Texture splatting on a material (SPEC §1).
+/// Texture splatting on a material (techniques.md §1).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SplatData {
     /// Control texture index.
@@ -123,7 +123,7 @@ pub struct SplatData {
 }
 
 /// Surface detail of a material: one height field for bump mapping and displacement, a
-/// normal map, splatting (SPEC §1, 4, 5, 6).
+/// normal map, splatting (techniques.md §1, 4, 5, 6).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct SurfaceDetail {
     /// Height field texture index (red channel, linear).
@@ -202,9 +202,9 @@ pub struct ObjectData {
     pub spin: Vec3,
     /// Orbit about the world Y axis through the origin, degrees per second.
     pub orbit: f32,
-    /// A dynamic cube map rendered from this object's centre (SPEC §2c).
+    /// A dynamic cube map rendered from this object's centre (techniques.md §2c).
     pub probe: Option<ProbeSettings>,
-    /// This object is a planar mirror (SPEC §2d).
+    /// This object is a planar mirror (techniques.md §2d).
     pub mirror: Option<MirrorSettings>,
     /// Drawn directly (models of impostors are not: only their captures show).
     pub visible: bool,
@@ -279,15 +279,15 @@ pub struct SceneData {
     pub meshes: Vec<Mesh>,
     /// Objects.
     pub objects: Vec<ObjectData>,
-    /// Instanced billboard groups (SPEC §7).
+    /// Instanced billboard groups (techniques.md §7).
     pub billboards: Vec<BillboardGroup>,
-    /// Sprites over the frame (SPEC §7).
+    /// Sprites over the frame (techniques.md §7).
     pub sprites: Vec<Sprite>,
-    /// A lens flare (SPEC §9).
+    /// A lens flare (techniques.md §9).
     pub lens_flare: Option<LensFlare>,
-    /// Impostor groups (SPEC §8).
+    /// Impostor groups (techniques.md §8).
     pub impostors: Vec<ImpostorGroup>,
-    /// Particle systems (SPEC §10).
+    /// Particle systems (techniques.md §10).
     pub particles: Vec<ParticleSystem>,
     /// The time the gallery and `mappa render` show by default, seconds.
     pub preview_time: f32,

@@ -10,31 +10,31 @@ use crate::techniques::impostor::ImpostorAtlas;
 /// A technique that can be switched off in the viewer.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Technique {
-    /// The skybox (SPEC §3).
+    /// The skybox (techniques.md §3).
     Skybox,
-    /// Cube, sphere and matcap environment mapping (SPEC §2a, 2b).
+    /// Cube, sphere and matcap environment mapping (techniques.md §2a, 2b).
     EnvironmentMaps,
-    /// Dynamic cube maps (SPEC §2c).
+    /// Dynamic cube maps (techniques.md §2c).
     Probes,
-    /// Planar mirrors (SPEC §2d).
+    /// Planar mirrors (techniques.md §2d).
     Mirrors,
-    /// Texture splatting (SPEC §1).
+    /// Texture splatting (techniques.md §1).
     Splatting,
-    /// Bump mapping (SPEC §4).
+    /// Bump mapping (techniques.md §4).
     Bump,
-    /// Normal mapping (SPEC §5).
+    /// Normal mapping (techniques.md §5).
     NormalMaps,
-    /// Displacement mapping (SPEC §6).
+    /// Displacement mapping (techniques.md §6).
     Displacement,
-    /// Billboards (SPEC §7).
+    /// Billboards (techniques.md §7).
     Billboards,
-    /// Sprites (SPEC §7).
+    /// Sprites (techniques.md §7).
     Sprites,
-    /// Impostors (SPEC §8).
+    /// Impostors (techniques.md §8).
     Impostors,
-    /// The lens flare (SPEC §9).
+    /// The lens flare (techniques.md §9).
     LensFlare,
-    /// Particle systems (SPEC §10).
+    /// Particle systems (techniques.md §10).
     Particles,
 }
 

@@ -1,4 +1,4 @@
-// Billboards (SPEC §7) and sprites. CPU twin: `techniques::billboard::billboard_basis`.
+// Billboards (techniques.md §7) and sprites. CPU twin: `techniques::billboard::billboard_basis`.
 // Prepended by the renderer: render/frame.wgsl, billboard_basis.wgsl,
 // impostor/octahedral.wgsl.
 

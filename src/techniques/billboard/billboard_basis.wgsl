@@ -1,4 +1,4 @@
-// Billboard orientation (SPEC §7), shared by billboards, impostors and particles.
+// Billboard orientation (techniques.md §7), shared by billboards, impostors and particles.
 // CPU twin: `techniques::billboard::billboard_basis`.
 
 struct Basis {

@@ -1,4 +1,4 @@
-//! Billboards (SPEC §7): textured quads oriented by a desired normal `n` and an up
+//! Billboards (techniques.md §7): textured quads oriented by a desired normal `n` and an up
 //! direction `u`; one of the two is kept and the other made perpendicular.
 //!
 //! With `n` kept: `r = normalize(u × n)`, `u' = n × r`. With the up kept (axial):

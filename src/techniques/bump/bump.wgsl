@@ -1,4 +1,4 @@
-// Bump mapping (SPEC §4). CPU twin: `techniques::bump::bump_normal`.
+// Bump mapping (techniques.md §4). CPU twin: `techniques::bump::bump_normal`.
 
 // n' = normalize(n - b_v (n x p_u) + b_u (n x p_v)), b_u and b_v times the frame's
 // handedness sign((p_u x p_v).n) so left-handed UV layouts tilt the right way.

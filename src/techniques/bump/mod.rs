@@ -1,4 +1,4 @@
-//! Bump mapping (SPEC §4): a height field `b(u, v)` over the surface perturbs the normal
+//! Bump mapping (techniques.md §4): a height field `b(u, v)` over the surface perturbs the normal
 //! per pixel, the geometry stays as it is (the silhouette does not change):
 //!
 //! `n' = normalize(n - b_v (n × p_u) + b_u (n × p_v))`

@@ -1,4 +1,4 @@
-// Displacement mapping (SPEC §6). CPU twins in `techniques/displacement/mod.rs`.
+// Displacement mapping (techniques.md §6). CPU twins in `techniques/displacement/mod.rs`.
 
 // The surface derivatives (P_u, P_v) of a triangle from screen-space derivatives of its
 // position and texture coordinates.

@@ -1,4 +1,4 @@
-//! Displacement mapping (SPEC §6): the vertex shader moves each vertex along its normal,
+//! Displacement mapping (techniques.md §6): the vertex shader moves each vertex along its normal,
 //! `P_new = P_old + h·N` with `h = scale·height(u, v) + bias` (height sampled with an
 //! explicit level of detail, as vertex shaders must). The stored mesh is never changed;
 //! the silhouette shows the deformation; the mesh must be dense enough to carry the

@@ -1,4 +1,4 @@
-//! Dynamic (real-time) cube maps (SPEC §2c): the environment of a reflective object is
+//! Dynamic (real-time) cube maps (techniques.md §2c): the environment of a reflective object is
 //! rendered six times from its centre (90° field of view, square faces, the object itself
 //! hidden) into a cube target that its material then samples with `r = reflect(-v, n)`.
 //!

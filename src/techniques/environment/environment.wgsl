@@ -1,4 +1,4 @@
-// Environment mapping formulas (SPEC §2). CPU twins in `techniques/environment/mod.rs`.
+// Environment mapping formulas (techniques.md §2). CPU twins in `techniques/environment/mod.rs`.
 // This file is a library: the renderer prepends it to the shaders that use it.
 
 const ENV_PI: f32 = 3.14159265358979;

@@ -1,4 +1,4 @@
-//! Environment mapping (SPEC §2): reflections emulated by indexing a map "at infinity" with
+//! Environment mapping (techniques.md §2): reflections emulated by indexing a map "at infinity" with
 //! the reflected direction `r = reflect(-v, n) = 2(n·v)n - v`.
 //!
 //! Limits (the lecture's): every reflected ray is assumed to start from one point, so

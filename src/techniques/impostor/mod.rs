@@ -1,4 +1,4 @@
-//! Impostors (SPEC §8): a billboard made on the fly. The object is rendered into an RGBA
+//! Impostors (techniques.md §8): a billboard made on the fly. The object is rendered into an RGBA
 //! texture with a transparent background by a camera fitted to its bounding sphere, and
 //! that texture is drawn on viewpoint-oriented billboards; every instance of the object
 //! shares the one capture.

@@ -1,4 +1,4 @@
-// Octahedral map of view directions for impostor atlases (SPEC §8), y up.
+// Octahedral map of view directions for impostor atlases (techniques.md §8), y up.
 // CPU twins: `techniques::impostor::{octahedral_encode, octahedral_decode, ImpostorAtlas}`.
 
 fn octahedral_sign(v: vec2f) -> vec2f {

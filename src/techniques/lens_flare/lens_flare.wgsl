@@ -1,4 +1,4 @@
-// Lens flares (SPEC §9). CPU twins in `techniques/lens_flare/mod.rs`.
+// Lens flares (techniques.md §9). CPU twins in `techniques/lens_flare/mod.rs`.
 // Self-contained: the flare pass needs only its own uniform.
 
 const EDGE_MARGIN: f32 = 0.2;

@@ -1,4 +1,4 @@
-//! Lens flares (SPEC §9): the glare of light reflecting inside the camera's lens. A glow at
+//! Lens flares (techniques.md §9): the glare of light reflecting inside the camera's lens. A glow at
 //! the light's screen position `L` and ghosts (discs, rings, hexagons) lie on the line from
 //! `L` through the screen centre `C`:
 //!

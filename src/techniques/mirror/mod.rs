@@ -1,4 +1,4 @@
-//! Planar mirrors (SPEC §2d): the scene is rendered from the viewer mirrored in the mirror's
+//! Planar mirrors (techniques.md §2d): the scene is rendered from the viewer mirrored in the mirror's
 //! plane into a texture, which the mirror's surface shows at projective texture coordinates
 //! taken from the main camera.
 //!

@@ -1,4 +1,4 @@
-//! Normal mapping (SPEC §5): the perturbed normal is precomputed and stored in a texture's
+//! Normal mapping (techniques.md §5): the perturbed normal is precomputed and stored in a texture's
 //! channels, `N = normalize(2·texel - 1)` (so `N_new = N_old + D` is baked in).
 //!
 //! - Tangent space: the texel is expressed in the TBN frame (tangent `T` along `+u`,

@@ -1,4 +1,4 @@
-// Normal mapping (SPEC §5). CPU twins in `techniques/normal_map/mod.rs`.
+// Normal mapping (techniques.md §5). CPU twins in `techniques/normal_map/mod.rs`.
 
 // N = normalize(2 texel - 1); two channels: z = sqrt(1 - x^2 - y^2).
 fn decode_normal(texel: vec3f, two_channel: bool) -> vec3f {

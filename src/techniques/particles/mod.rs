@@ -1,4 +1,4 @@
-//! Particle systems (SPEC §10): many small view-plane-aligned billboards animated on the GPU.
+//! Particle systems (techniques.md §10): many small view-plane-aligned billboards animated on the GPU.
 //!
 //! Every particle has a position, a velocity, an age and a lifetime; its colour, size and
 //! rotation are functions of its age (gradients over life, a spin rate). One fixed time

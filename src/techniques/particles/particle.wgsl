@@ -1,4 +1,4 @@
-// Particles drawn as view-plane-aligned billboards (SPEC §7 mode 1, SPEC §10), one quad
+// Particles drawn as view-plane-aligned billboards (techniques.md §7 mode 1, techniques.md §10), one quad
 // per slot in an indexed quad list (`gpu::QuadIndices`; dead slots are clipped away).
 // Colour and size are gradients over life (CPU twin: `techniques::particles::gradient`);
 // alpha-blended systems read the slots in the back-to-front order of sort.wgsl. The main

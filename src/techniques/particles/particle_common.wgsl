@@ -1,4 +1,4 @@
-// Particle storage shared by the simulation, the sort and the draw (SPEC §10).
+// Particle storage shared by the simulation, the sort and the draw (techniques.md §10).
 // CPU twin: `techniques::particles::Particle` (32 bytes).
 
 struct Particle {

@@ -1,4 +1,4 @@
-// Particle simulation, one fixed time step (SPEC §10). CPU twin: `techniques::particles`
+// Particle simulation, one fixed time step (techniques.md §10). CPU twin: `techniques::particles`
 // (`step_particle`, `spawn`, `curl_field`, `attraction`, `separation_fixed`); the tests
 // hold them against each other. Prepended: particle_common.wgsl.
 

@@ -1,5 +1,5 @@
 // Back-to-front order of an alpha-blended particle system, a bitonic sort on the GPU
-// (SPEC §10). Keys: the view depth of live particles, descending (dead ones last).
+// (techniques.md §10). Keys: the view depth of live particles, descending (dead ones last).
 // Prepended: particle_common.wgsl.
 
 struct SortView {

@@ -1,4 +1,4 @@
-//! Skybox (SPEC §3): the background as six textures on a unit cube with the observer at
+//! Skybox (techniques.md §3): the background as six textures on a unit cube with the observer at
 //! its centre, i.e. cube mapping seen directly.
 //!
 //! Lecture order: drawn first, with lighting, depth test, depth write and blending off, by a

@@ -1,4 +1,4 @@
-// Skybox (SPEC §3): a unit cube around the observer, textured with the environment cube
+// Skybox (techniques.md §3): a unit cube around the observer, textured with the environment cube
 // map and seen with the camera's rotation only. Drawn first, with depth test and write,
 // lighting and blending off. Prepended by `render/frame.wgsl` (the Frame uniform).
 

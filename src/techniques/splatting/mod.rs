@@ -1,4 +1,4 @@
-//! Multitexturing by texture splatting (SPEC §1): several textures combined in one pass,
+//! Multitexturing by texture splatting (techniques.md §1): several textures combined in one pass,
 //! mixed by a separate control ("splat") map whose channels — alpha included — are the
 //! weights of four layers:
 //!

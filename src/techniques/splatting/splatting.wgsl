@@ -1,4 +1,4 @@
-// Texture splatting (SPEC §1). CPU twin: `techniques::splatting::splat_weights`.
+// Texture splatting (techniques.md §1). CPU twin: `techniques::splatting::splat_weights`.
 
 const HEIGHT_BLEND_DEPTH: f32 = 0.2;
 
