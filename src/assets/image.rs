@@ -35,13 +35,19 @@ pub struct Image {
     pub color_space: ColorSpace,
 }
 
+/// Bytes of `width × height` RGBA8 texels, computed in `usize` (in `u32` the product
+/// overflows past 32768 × 32768).
+fn texel_bytes(width: u32, height: u32) -> usize {
+    width as usize * height as usize * 4
+}
+
 /// Largest side accepted for a loaded image (keeps absurd files from exhausting memory).
 pub const MAX_IMAGE_SIDE: u32 = 16384;
 
 impl Image {
     /// An 8-bit RGBA image from raw bytes (`width * height * 4` of them).
     pub fn from_rgba8(width: u32, height: u32, data: Vec<u8>, color_space: ColorSpace) -> Self {
-        debug_assert_eq!(data.len(), (width * height * 4) as usize);
+        debug_assert_eq!(data.len(), texel_bytes(width, height));
         Image {
             width,
             height,
@@ -58,7 +64,7 @@ impl Image {
         color_space: ColorSpace,
         mut f: impl FnMut(u32, u32) -> [f32; 4],
     ) -> Self {
-        let mut data = Vec::with_capacity((width * height * 4) as usize);
+        let mut data = Vec::with_capacity(texel_bytes(width, height));
         for y in 0..height {
             for x in 0..width {
                 let c = f(x, y);
@@ -137,7 +143,7 @@ impl Image {
 
     /// Texel `(x, y)` as linear RGBA floats (sRGB decoded when applicable).
     pub fn texel_linear(&self, x: u32, y: u32) -> [f32; 4] {
-        let i = ((y * self.width + x) * 4) as usize;
+        let i = (y as usize * self.width as usize + x as usize) * 4;
         match &self.pixels {
             Pixels::Rgba8(d) => {
                 let mut c = [0.0; 4];

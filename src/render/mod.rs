@@ -13,8 +13,7 @@ use std::collections::HashMap;
 use wgpu::util::DeviceExt;
 
 pub use pipelines::{
-    CullMode, DebugView, SurfacePipelineKey, features, light_features, material_features,
-    pass_features,
+    DebugView, SurfacePipelineKey, features, light_features, material_features, pass_features,
 };
 pub use uniforms::{FrameUniform, LightUniform, MaterialUniform, ObjectUniform};
 
@@ -451,7 +450,6 @@ struct DrawSpec<'a> {
     frame_group: &'a wgpu::BindGroup,
     format: wgpu::TextureFormat,
     sample_count: u32,
-    cull: CullMode,
     /// The view contains a reflection (see [`SurfacePipelineKey::mirrored`]).
     mirrored: bool,
     /// An object left out (the probe's or the mirror's own).
@@ -548,11 +546,6 @@ impl Renderer {
     /// What the main view shows: the shaded scene or one technique's math.
     pub fn set_debug_view(&mut self, view: DebugView) {
         self.debug_view = view;
-    }
-
-    /// Number of distinct surface pipelines built so far.
-    pub fn pipeline_count(&self) -> usize {
-        self.pipelines.len()
     }
 
     fn pipeline(&mut self, key: SurfacePipelineKey) -> &wgpu::RenderPipeline {
@@ -1005,12 +998,15 @@ impl Renderer {
             PassKind::Main,
             light_count,
         );
-        self.prepare_pipelines(
-            scene,
-            (crate::gpu::COLOR_FORMAT, 1),
-            PassKind::Mirrored,
-            light_count,
-        );
+        // Mirrored views (mirrors, probe faces) only where the scene has them.
+        if !scene.mirrors.is_empty() || !scene.probes.is_empty() {
+            self.prepare_pipelines(
+                scene,
+                (crate::gpu::COLOR_FORMAT, 1),
+                PassKind::Mirrored,
+                light_count,
+            );
+        }
 
         // Probes: which faces are due, and their cameras.
         let mut probe_jobs = Vec::new();
@@ -1165,7 +1161,6 @@ impl Renderer {
             frame_group,
             format: crate::gpu::COLOR_FORMAT,
             sample_count: 1,
-            cull: CullMode::Back,
             mirrored: true,
             exclude,
             clip: false,
@@ -1242,7 +1237,6 @@ impl Renderer {
             frame_group: &scene.main_view.group,
             format: target.format,
             sample_count: target.sample_count,
-            cull: CullMode::Back,
             mirrored: false,
             exclude: None,
             clip: false,
@@ -1378,7 +1372,6 @@ impl Renderer {
                 self.pipeline(SurfacePipelineKey {
                     format,
                     sample_count,
-                    cull: CullMode::Back,
                     mirrored,
                     blended,
                     features: pass_features(material, lights, clip)
@@ -1537,7 +1530,6 @@ impl Renderer {
             let key = SurfacePipelineKey {
                 format: spec.format,
                 sample_count: spec.sample_count,
-                cull: spec.cull,
                 mirrored: spec.mirrored,
                 blended,
                 features,

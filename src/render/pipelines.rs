@@ -175,17 +175,6 @@ pub fn pass_features(material: u32, light_bits: u32, clip: bool) -> u32 {
     f
 }
 
-/// Face culling of a variant.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum CullMode {
-    /// Cull back faces (counter-clockwise front faces).
-    Back,
-    /// Cull front faces.
-    Front,
-    /// Draw both sides.
-    None,
-}
-
 /// Everything that makes two surface pipelines differ.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub struct SurfacePipelineKey {
@@ -193,8 +182,6 @@ pub struct SurfacePipelineKey {
     pub format: wgpu::TextureFormat,
     /// MSAA samples.
     pub sample_count: u32,
-    /// Culling.
-    pub cull: CullMode,
     /// The view contains a reflection (mirror views, cube-map faces): screen-space winding
     /// is reversed, so front faces are the clockwise ones. Culling and the shader's
     /// `front_facing` then still mean what they mean in an ordinary view.
@@ -240,11 +227,8 @@ pub(super) fn surface_pipeline(
             } else {
                 wgpu::FrontFace::Ccw
             },
-            cull_mode: match key.cull {
-                CullMode::Back => Some(wgpu::Face::Back),
-                CullMode::Front => Some(wgpu::Face::Front),
-                CullMode::None => None,
-            },
+            // Every surface culls its back faces (front faces as `front_face` says).
+            cull_mode: Some(wgpu::Face::Back),
             ..Default::default()
         },
         depth_stencil: Some(wgpu::DepthStencilState {

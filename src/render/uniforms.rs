@@ -70,13 +70,8 @@ pub struct FrameUniform {
 }
 
 impl FrameUniform {
-    /// Fills the uniform for `camera` at `aspect`; lights past [`MAX_LIGHTS`] are ignored
-    /// (scene validation rejects them earlier).
-    pub fn new(camera: &Camera, aspect: f32, ambient: Vec3, lights: &[Light]) -> Self {
-        Self::with_projection(camera, camera.projection_matrix(aspect), ambient, lights)
-    }
-
-    /// As [`FrameUniform::new`] with an explicit projection.
+    /// Fills the uniform for `camera` with `projection`; lights past [`MAX_LIGHTS`] are
+    /// ignored (scene validation rejects them earlier).
     pub fn with_projection(
         camera: &Camera,
         projection: Mat4,

@@ -16,7 +16,7 @@ mod gpu;
 
 pub use gpu::{FlareRenderer, GpuFlare};
 
-use glam::{Mat4, Vec2, Vec3, Vec4};
+use glam::{Mat4, Vec2, Vec3};
 use serde::Deserialize;
 
 use crate::math::Light;
@@ -115,11 +115,6 @@ pub fn flare_centre(light: Vec2, t: f32) -> Vec2 {
 pub fn edge_fade(light: Vec2, margin: f32) -> f32 {
     let d = 1.0 - light.abs().max_element();
     (d / margin).clamp(0.0, 1.0)
-}
-
-/// The colour of a flare element is `color · intensity · visibility · edge_fade`.
-pub fn element_weight(color: Vec3, intensity: f32, visibility: f32, fade: f32) -> Vec4 {
-    (color * intensity * visibility * fade).extend(1.0)
 }
 
 /// The edge margin mappa uses.

@@ -911,11 +911,6 @@ impl GpuParticles {
         })
     }
 
-    /// Steps taken so far.
-    pub fn steps_taken(&self) -> u64 {
-        self.step
-    }
-
     /// Checks that [`GpuParticles::advance_to`] the step of time `t` stays within
     /// [`super::MAX_SIMULATION_STEPS`] from where the simulation is.
     pub fn check_advance(&self, t: f32) -> crate::Result<()> {
