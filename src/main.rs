@@ -344,66 +344,17 @@ fn list(adapters: bool) -> Result<()> {
     for s in BENCH_SCENES {
         println!("  {:<14} {}", s.name, s.techniques);
     }
-    println!("\nTechniques (docs/techniques.md sections):");
-    for (section, name, status) in TECHNIQUES {
-        println!("  {section:<4} {name:<40} {status}");
+    println!("\nTechniques (docs/techniques.md sections), all implemented:");
+    println!("  {:<4} {:<40} built-in scenes", "§", "technique");
+    println!(
+        "  {:<4} {:<40} basics",
+        "-", "Blinn-Phong lighting, textures, meshes"
+    );
+    for t in mappa::techniques::registry::REGISTRY {
+        println!("  {:<4} {:<40} {}", t.section, t.name, t.scenes.join(", "));
     }
     Ok(())
 }
-
-/// docs/techniques.md's techniques and whether this build implements them.
-const TECHNIQUES: &[(&str, &str, &str)] = &[
-    (
-        "-",
-        "Blinn-Phong lighting, textures, meshes",
-        "implemented (scene: basics)",
-    ),
-    (
-        "1",
-        "texture splatting",
-        "implemented (scene: terrain-splat)",
-    ),
-    ("2a", "sphere mapping", "implemented (scene: env-sphere)"),
-    ("2b", "cube mapping", "implemented (scene: env-cube)"),
-    (
-        "2c",
-        "dynamic cube maps",
-        "implemented (scene: env-dynamic)",
-    ),
-    ("2d", "planar mirrors", "implemented (scene: mirror)"),
-    ("3", "skybox", "implemented (scene: skybox)"),
-    (
-        "4",
-        "bump mapping",
-        "implemented (scene: bump-normal-displace)",
-    ),
-    (
-        "5",
-        "normal mapping",
-        "implemented (scenes: bump-normal-displace, normal-spaces)",
-    ),
-    (
-        "6",
-        "displacement mapping",
-        "implemented (scenes: bump-normal-displace, terrain-splat)",
-    ),
-    (
-        "7",
-        "billboards and sprites",
-        "implemented (scenes: billboards, hud)",
-    ),
-    (
-        "8",
-        "impostors",
-        "captures, re-capture policy, octahedral atlas, real meshes near the eye (scenes: forest, impostor-atlas)",
-    ),
-    ("9", "lens flares", "implemented (scene: lens-flare)"),
-    (
-        "10",
-        "particle systems",
-        "implemented on the GPU (scenes: fire, smoke, fountain, explosion, snow, particles-million)",
-    ),
-];
 
 fn run(cli: Cli) -> Result<()> {
     let adapter = cli.adapter.as_deref();

@@ -1,7 +1,7 @@
 //! The lecture's techniques, one folder each with its WGSL beside its Rust.
 //!
 //! Each module states its formula and limits, holds the CPU reference, and plugs into a
-//! [`crate::render::FrameStage`].
+//! [`crate::render::FrameStage`]. [`registry::REGISTRY`] lists them all.
 
 pub mod billboard;
 pub mod bump;
@@ -13,5 +13,6 @@ pub mod lens_flare;
 pub mod mirror;
 pub mod normal_map;
 pub mod particles;
+pub mod registry;
 pub mod skybox;
 pub mod splatting;

@@ -75,6 +75,25 @@ impl Technique {
         }
     }
 
+    /// Its name in [`crate::techniques::registry::REGISTRY`] (`switch`).
+    pub fn id(self) -> &'static str {
+        match self {
+            Technique::Skybox => "skybox",
+            Technique::EnvironmentMaps => "environment-maps",
+            Technique::Probes => "probes",
+            Technique::Mirrors => "mirrors",
+            Technique::Splatting => "splatting",
+            Technique::Bump => "bump",
+            Technique::NormalMaps => "normal-maps",
+            Technique::Displacement => "displacement",
+            Technique::Billboards => "billboards",
+            Technique::Sprites => "sprites",
+            Technique::Impostors => "impostors",
+            Technique::LensFlare => "lens-flare",
+            Technique::Particles => "particles",
+        }
+    }
+
     /// Whether `data` uses it.
     pub fn present_in(self, data: &SceneData) -> bool {
         let materials = || data.materials.iter();

@@ -1,0 +1,73 @@
+//! The registry of techniques is complete: every entry has a built-in scene that uses it, a
+//! golden image of that scene, a section in docs/techniques.md, a viewer switch that turns
+//! it off (the scene's data changes), and a line in `mappa list`.
+
+use std::path::Path;
+
+use mappa::scenes::{builtin, load_builtin};
+use mappa::techniques::registry::REGISTRY;
+use mappa::viewer::controls::{Controls, Technique, apply};
+
+#[test]
+fn every_registered_technique_has_its_scene_golden_docs_and_switch() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let docs = std::fs::read_to_string(root.join("docs/techniques.md")).unwrap();
+    let mut problems = Vec::new();
+    for t in REGISTRY {
+        let heading = |level: &str| format!("{level} {}. ", t.section);
+        if !docs.contains(&heading("##")) && !docs.contains(&heading("###")) {
+            problems.push(format!(
+                "{}: no section {} in docs/techniques.md",
+                t.name, t.section
+            ));
+        }
+        let Some(switch) = Technique::ALL.into_iter().find(|s| s.id() == t.switch) else {
+            problems.push(format!("{}: no viewer switch {:?}", t.name, t.switch));
+            continue;
+        };
+        if t.scenes.is_empty() {
+            problems.push(format!("{}: no built-in scene", t.name));
+        }
+        for scene in t.scenes {
+            if builtin(scene).is_none() {
+                problems.push(format!("{}: {scene} is not a built-in scene", t.name));
+                continue;
+            }
+            if !root.join(format!("tests/golden/{scene}.png")).exists() {
+                problems.push(format!("{}: no golden image of {scene}", t.name));
+            }
+            let data = load_builtin(scene).unwrap();
+            if !switch.present_in(&data) {
+                problems.push(format!("{}: {scene} does not use it", t.name));
+                continue;
+            }
+            let mut off = Controls::default();
+            off.set(switch, false);
+            let before = format!("{:?}", apply(&data, &Controls::default()));
+            if format!("{:?}", apply(&data, &off)) == before {
+                problems.push(format!(
+                    "{}: switching {:?} off changes nothing in {scene}",
+                    t.name, t.switch
+                ));
+            }
+        }
+    }
+    assert!(problems.is_empty(), "{problems:#?}");
+}
+
+#[test]
+fn mappa_list_prints_every_registered_technique() {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_mappa"))
+        .arg("list")
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    for t in REGISTRY {
+        assert!(
+            text.lines()
+                .any(|l| l.contains(t.name) && l.contains(t.scenes[0])),
+            "mappa list lacks {}:\n{text}",
+            t.name
+        );
+    }
+}
