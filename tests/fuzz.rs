@@ -13,6 +13,8 @@
 //! `MAPPA_FUZZ_SEED` picks another sequence (the default one is fixed, so CI is
 //! reproducible). A longer run: `MAPPA_FUZZ_SECONDS=1800 cargo test --test fuzz -- --nocapture`.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::mpsc;
@@ -238,18 +240,11 @@ fn manifest() -> PathBuf {
 /// The GLB's JSON chunk with its binary chunk moved into a data: URI (a `.gltf` seed).
 fn gltf_from_glb(glb: &[u8]) -> Vec<u8> {
     use base64::Engine;
-    let json_len = u32::from_le_bytes(glb[12..16].try_into().unwrap()) as usize;
-    let json = std::str::from_utf8(&glb[20..20 + json_len])
-        .unwrap()
-        .trim_end();
-    let bin_at = 20 + json_len;
-    let bin_len = u32::from_le_bytes(glb[bin_at..bin_at + 4].try_into().unwrap()) as usize;
-    let bin = &glb[bin_at + 8..bin_at + 8 + bin_len];
+    let (mut doc, bin) = common::glb_parts(glb);
     let uri = format!(
         "data:application/octet-stream;base64,{}",
         base64::engine::general_purpose::STANDARD.encode(bin)
     );
-    let mut doc: serde_json::Value = serde_json::from_str(json).unwrap();
     doc["buffers"][0]["uri"] = serde_json::Value::String(uri);
     serde_json::to_vec_pretty(&doc).unwrap()
 }

@@ -3,6 +3,8 @@
 //! silently wrong, and the messages that named such inputs. Each test failed before the fix
 //! it guards (see the regression inputs in tests/fuzz/regressions).
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -16,12 +18,7 @@ fn repo() -> PathBuf {
 
 /// The test GLB's JSON and binary chunks.
 fn crate_parts() -> (serde_json::Value, Vec<u8>) {
-    let glb = std::fs::read(repo().join("tests/assets/crate.glb")).unwrap();
-    let json_len = u32::from_le_bytes(glb[12..16].try_into().unwrap()) as usize;
-    let json = serde_json::from_slice(&glb[20..20 + json_len]).unwrap();
-    let at = 20 + json_len;
-    let bin_len = u32::from_le_bytes(glb[at..at + 4].try_into().unwrap()) as usize;
-    (json, glb[at + 8..at + 8 + bin_len].to_vec())
+    common::glb_parts(&std::fs::read(repo().join("tests/assets/crate.glb")).unwrap())
 }
 
 /// A folder layout: `outside/secret.bin` (+ `secret.png`) and `scene/` holding the glTF

@@ -93,13 +93,18 @@ impl AssetRoot {
         let path = self
             .resolve(rel)
             .map_err(|m| Error::asset(self.display_path(rel), m))?;
+        self.read_resolved(rel, &path)
+    }
+
+    /// Reads `rel` once [`AssetRoot::resolve`] gave `path` for it.
+    fn read_resolved(&self, rel: &str, path: &Path) -> Result<Vec<u8>> {
         match self {
             AssetRoot::Embedded(files) => files
                 .iter()
                 .find(|(name, _)| *name == rel)
                 .map(|(_, bytes)| bytes.to_vec())
                 .ok_or_else(|| Error::asset(path, "no such built-in asset")),
-            AssetRoot::Dir { .. } => read_regular_file(&path),
+            AssetRoot::Dir { .. } => read_regular_file(path),
         }
     }
 
@@ -159,9 +164,11 @@ impl AssetRoot {
         }
         let rel = folder.join(decoded.as_ref());
         let rel = rel.to_string_lossy();
-        self.resolve(&rel)
+        let path = self
+            .resolve(&rel)
             .map_err(|m| format!("URI {shown}: {m}"))?;
-        self.read(&rel).map_err(|e| format!("URI {shown}: {e}"))
+        self.read_resolved(&rel, &path)
+            .map_err(|e| format!("URI {shown}: {e}"))
     }
 
     /// The folder on disk, when there is one.

@@ -259,14 +259,22 @@ pub fn doc_table() -> String {
     out
 }
 
-/// Whether the dotted `path` (names, no indices) matches `pattern`.
+/// Whether the dotted `path` (names, no indices) matches `pattern` (without allocating:
+/// it runs once per number of a scene file).
 fn matches(pattern: &str, path: &[&str]) -> bool {
-    if let Some(rest) = pattern.strip_prefix("**.") {
-        let tail: Vec<&str> = rest.split('.').collect();
-        return path.len() >= tail.len() && path[path.len() - tail.len()..] == tail[..];
+    match pattern.strip_prefix("**.") {
+        Some(tail) => {
+            let n = tail.split('.').count();
+            n <= path.len() && tail.split('.').eq(path[path.len() - n..].iter().copied())
+        }
+        None => {
+            let mut parts = pattern.split('.');
+            let all = path
+                .iter()
+                .all(|s| parts.next().is_some_and(|p| p == "*" || p == *s));
+            all && parts.next().is_none()
+        }
     }
-    let parts: Vec<&str> = pattern.split('.').collect();
-    parts.len() == path.len() && parts.iter().zip(path).all(|(p, s)| *p == "*" || p == s)
 }
 
 /// The range of the field at `path`, if the table has one.

@@ -5,6 +5,8 @@
 //! hardware and its manual filtering path under a uniform branch and dithers, took about
 //! 55 ms for a 970×704 view, more than the basics scene itself (32 ms).
 
+use crate::gpu::layout::{bind_entries, filtering_sampler, layout_entry, texture_2d};
+
 /// The blit's WGSL.
 pub const BLIT_WGSL: &str = include_str!("blit.wgsl");
 
@@ -22,25 +24,12 @@ impl ViewBlit {
             label: Some("viewer blit shader"),
             source: wgpu::ShaderSource::Wgsl(BLIT_WGSL.into()),
         });
+        let fragment = wgpu::ShaderStages::FRAGMENT;
         let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("viewer blit layout"),
             entries: &[
-                wgpu::BindGroupLayoutEntry {
-                    binding: 0,
-                    visibility: wgpu::ShaderStages::FRAGMENT,
-                    ty: wgpu::BindingType::Texture {
-                        sample_type: wgpu::TextureSampleType::Float { filterable: true },
-                        view_dimension: wgpu::TextureViewDimension::D2,
-                        multisampled: false,
-                    },
-                    count: None,
-                },
-                wgpu::BindGroupLayoutEntry {
-                    binding: 1,
-                    visibility: wgpu::ShaderStages::FRAGMENT,
-                    ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
-                    count: None,
-                },
+                layout_entry(0, fragment, texture_2d()),
+                layout_entry(1, fragment, filtering_sampler()),
             ],
         });
         let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
@@ -87,16 +76,10 @@ impl ViewBlit {
         device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("viewer blit group"),
             layout: &self.layout,
-            entries: &[
-                wgpu::BindGroupEntry {
-                    binding: 0,
-                    resource: wgpu::BindingResource::TextureView(image),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 1,
-                    resource: wgpu::BindingResource::Sampler(&self.sampler),
-                },
-            ],
+            entries: &bind_entries(&[
+                (0, wgpu::BindingResource::TextureView(image)),
+                (1, wgpu::BindingResource::Sampler(&self.sampler)),
+            ]),
         })
     }
 

@@ -742,9 +742,9 @@ impl Viewer {
     /// The user's camera, taken over from the scene's camera at this time on first use.
     fn user_camera_mut(&mut self) -> &mut ViewCamera {
         let base = self.shown.base.camera_at(self.time());
-        let floor = has_floor_below(&self.shown.base, base.target);
+        let scene = &self.shown.base;
         self.user_camera
-            .get_or_insert_with(|| ViewCamera::from(base, floor))
+            .get_or_insert_with(|| ViewCamera::from(base, has_floor_below(scene, base.target)))
     }
 
     fn redraw(&mut self, event_loop: &ActiveEventLoop) -> Result<()> {

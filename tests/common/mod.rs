@@ -99,3 +99,12 @@ pub fn check_golden(name: &str, image: &RgbaImage, max_mean_flip: f32) {
 pub fn lin(v: u8) -> f32 {
     mappa::assets::srgb_to_linear(v as f32 / 255.0)
 }
+
+/// A GLB file's JSON chunk (parsed) and binary chunk.
+pub fn glb_parts(glb: &[u8]) -> (serde_json::Value, Vec<u8>) {
+    let json_len = u32::from_le_bytes(glb[12..16].try_into().unwrap()) as usize;
+    let json = serde_json::from_slice(&glb[20..20 + json_len]).unwrap();
+    let at = 20 + json_len;
+    let bin_len = u32::from_le_bytes(glb[at..at + 4].try_into().unwrap()) as usize;
+    (json, glb[at + 8..at + 8 + bin_len].to_vec())
+}
