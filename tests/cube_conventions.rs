@@ -111,6 +111,10 @@ fn image_faces_read_unmirrored_from_the_centre_in_all_six_directions() {
         let img = skybox(cube.clone(), centre_camera(*forward, *up), 32);
         let straight = mean_difference(&img, &files[k], false);
         let mirrored = mean_difference(&img, &files[k], true);
+        println!(
+            "{}: {straight:.3} levels from the file, {mirrored:.1} from its mirror",
+            FILES[k]
+        );
         assert!(
             straight < 1.0,
             "{}: the view differs from the file by {straight:.2} levels",
@@ -205,6 +209,7 @@ fn one_environment_as_faces_cross_and_equirect_renders_the_same() {
             "faces and cross differ looking {forward}"
         );
         let (flip, _) = common::flip_mean(&images[2], &images[0]);
+        println!("looking {forward}: faces vs equirect, mean FLIP {flip:.4}");
         assert!(
             flip < 0.03,
             "faces vs equirect looking {forward}: FLIP {flip}"
@@ -212,6 +217,7 @@ fn one_environment_as_faces_cross_and_equirect_renders_the_same() {
         // The convention matters: the faces' mirror image is far from the equirect's view.
         let mirrored = RgbaImage::from_fn(96, 96, |x, y| *images[0].get_pixel(95 - x, y));
         let (wrong, _) = common::flip_mean(&images[2], &mirrored);
+        println!("looking {forward}: the faces mirrored vs equirect, mean FLIP {wrong:.4}");
         assert!(
             wrong > 3.0 * flip.max(0.01),
             "looking {forward}: {wrong} vs {flip}"
