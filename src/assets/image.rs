@@ -81,8 +81,15 @@ impl Image {
         Image::from_rgba8(width, height, data, color_space)
     }
 
-    /// Decodes PNG, JPEG or Radiance HDR bytes. `name` is used in error messages.
+    /// Decodes PNG, JPEG or Radiance HDR bytes. `name` is used in error messages. A panic
+    /// inside the decoders (a bug a file could trigger) becomes an error naming the file.
     pub fn decode(bytes: &[u8], name: &Path, color_space: ColorSpace) -> Result<Self> {
+        super::guard_parser(name, "image", || {
+            Self::decode_unguarded(bytes, name, color_space)
+        })
+    }
+
+    fn decode_unguarded(bytes: &[u8], name: &Path, color_space: ColorSpace) -> Result<Self> {
         let reader = image::ImageReader::new(std::io::Cursor::new(bytes))
             .with_guessed_format()
             .map_err(|e| Error::asset(name, format!("cannot read image: {e}")))?;

@@ -2,7 +2,7 @@
 
 use std::path::{Path, PathBuf};
 
-use super::{AssetRoot, ColorSpace, Image, Mesh, Vertex};
+use super::{AssetRoot, ColorSpace, Image, Mesh, Vertex, guard_parser};
 use crate::error::{Error, Result};
 
 /// Largest vertex count accepted from a file.
@@ -37,17 +37,6 @@ fn finish_mesh(mut mesh: Mesh, name: &Path, has_normals: bool, has_tangents: boo
         mesh.generate_tangents();
     }
     Ok(mesh)
-}
-
-/// Runs a third-party parser so that a panic inside it (a bug its input can trigger) becomes
-/// an error naming the file instead of unwinding into mappa's caller.
-fn guard_parser<T>(name: &Path, what: &str, parse: impl FnOnce() -> Result<T>) -> Result<T> {
-    std::panic::catch_unwind(std::panic::AssertUnwindSafe(parse)).unwrap_or_else(|_| {
-        Err(Error::asset(
-            name,
-            format!("the {what} parser failed on this file (it is malformed)"),
-        ))
-    })
 }
 
 /// Parses an OBJ file's bytes (all its objects merged into one mesh; `.mtl` files are

@@ -8,7 +8,26 @@ mod mesh;
 pub mod procedural;
 mod source;
 
+use std::path::Path;
+
+use crate::error::{Error, Result};
+
 pub use image::{ColorSpace, Image, MAX_IMAGE_SIDE, Pixels, linear_to_srgb, srgb_to_linear};
 pub use loaders::{LoadedModel, load_gltf, load_obj};
 pub use mesh::{Mesh, MeshError, Vertex};
 pub use source::{AssetRoot, MAX_ASSET_BYTES, escape_for_message, read_regular_file};
+
+/// Runs a third-party parser so that a panic inside it (a bug its input can trigger) becomes
+/// an error naming the file instead of unwinding into mappa's caller.
+pub(crate) fn guard_parser<T>(
+    name: &Path,
+    what: &str,
+    parse: impl FnOnce() -> Result<T>,
+) -> Result<T> {
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(parse)).unwrap_or_else(|_| {
+        Err(Error::asset(
+            name,
+            format!("the {what} parser failed on this file (it is malformed)"),
+        ))
+    })
+}
