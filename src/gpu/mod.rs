@@ -277,3 +277,18 @@ impl GpuContext {
         self.device.limits().max_texture_dimension_2d
     }
 }
+
+/// A pipeline looked up at draw time that the renderer's prepare step must have built. A
+/// missing one is a bug (the draw would silently leave geometry out): a debug build stops
+/// on it (every GPU test draws through these lookups), a release build logs it and skips
+/// the draw.
+pub fn prepared<'a, T>(pipeline: Option<&'a T>, what: &str) -> Option<&'a T> {
+    debug_assert!(
+        pipeline.is_some(),
+        "no {what} pipeline was prepared for this draw"
+    );
+    if pipeline.is_none() {
+        log::error!("no {what} pipeline was prepared for this draw; it is skipped");
+    }
+    pipeline
+}

@@ -1534,8 +1534,9 @@ impl Renderer {
                 blended,
                 features,
             };
-            let Some(pipeline) = self.pipelines.get(&key) else {
-                return; // prepare_pipelines builds every key a pass can ask for
+            // prepare_pipelines builds every key a pass can ask for.
+            let Some(pipeline) = crate::gpu::prepared(self.pipelines.get(&key), "surface") else {
+                return;
             };
             pass.set_pipeline(pipeline);
             *bound = Some(features);

@@ -510,8 +510,10 @@ impl BillboardRenderer {
         for g in groups.iter().filter(|g| g.blend == blend && g.count > 0) {
             let key = g.key(target, debug);
             if bound != Some(key) {
-                let Some(pipeline) = self.pipelines.get(&key) else {
-                    continue; // prepare() builds every kind
+                // prepare() builds every kind.
+                let Some(pipeline) = crate::gpu::prepared(self.pipelines.get(&key), "billboard")
+                else {
+                    continue;
                 };
                 pass.set_pipeline(pipeline);
                 pass.set_bind_group(0, frame_group, &[]);
@@ -534,12 +536,14 @@ impl BillboardRenderer {
         frame_group: &wgpu::BindGroup,
         sprites: &[GpuSprite],
     ) {
-        let Some(pipeline) = self.pipelines.get(&Self::sprite_key(target)) else {
-            return;
-        };
         if sprites.is_empty() {
             return;
         }
+        let Some(pipeline) =
+            crate::gpu::prepared(self.pipelines.get(&Self::sprite_key(target)), "sprite")
+        else {
+            return;
+        };
         pass.set_pipeline(pipeline);
         pass.set_bind_group(0, frame_group, &[]);
         for s in sprites {

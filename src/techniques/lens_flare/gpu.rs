@@ -212,7 +212,8 @@ impl FlareRenderer {
         samples: u32,
     ) {
         let msaa = samples > 1;
-        let Some(pipeline) = self.visibility.get(&msaa) else {
+        let Some(pipeline) = crate::gpu::prepared(self.visibility.get(&msaa), "flare visibility")
+        else {
             return;
         };
         let group = gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
@@ -250,7 +251,7 @@ impl FlareRenderer {
         target: (wgpu::TextureFormat, u32),
         f: &GpuFlare,
     ) {
-        let Some(pipeline) = self.draw.get(&target) else {
+        let Some(pipeline) = crate::gpu::prepared(self.draw.get(&target), "flare") else {
             return;
         };
         let group = gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {

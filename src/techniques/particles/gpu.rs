@@ -672,8 +672,9 @@ impl ParticleRenderer {
             let soft_here = soft.filter(|_| s.system.soft > 0.0);
             let corners = main_view && self.precomputed_corners && s.corners.is_some();
             let key = DrawKey::of(&s.system, target, soft_here.is_some(), cells, corners);
-            let Some(pipeline) = self.draws.get(&key) else {
-                continue; // prepare() builds every key
+            // prepare() builds every key.
+            let Some(pipeline) = crate::gpu::prepared(self.draws.get(&key), "particle draw") else {
+                continue;
             };
             pass.set_pipeline(pipeline);
             pass.set_bind_group(0, frame_group, &[]);

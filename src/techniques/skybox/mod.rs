@@ -139,7 +139,9 @@ impl SkyboxRenderer {
         frame_group: &wgpu::BindGroup,
         sky_group: &wgpu::BindGroup,
     ) {
-        if let Some(pipeline) = self.pipelines.get(&(format, samples)) {
+        if let Some(pipeline) =
+            crate::gpu::prepared(self.pipelines.get(&(format, samples)), "skybox")
+        {
             pass.set_pipeline(pipeline);
             pass.set_bind_group(0, frame_group, &[]);
             pass.set_bind_group(1, sky_group, &[]);
