@@ -153,38 +153,33 @@ fn frames_in_round(frames: usize, rounds: usize, round: usize) -> usize {
 /// with impostors, every instance as a real mesh.
 pub fn with_variants(name: &str, data: SceneData) -> Vec<(String, SceneData)> {
     use crate::techniques::dynamic_cube::RefreshPolicy;
+    use crate::viewer::controls::{Controls, Technique, apply};
+    // The same switches as the viewer's panel (one mechanism turns a technique off).
+    let off = |t: Technique| {
+        let mut c = Controls::default();
+        c.set(t, false);
+        apply(&data, &c)
+    };
     let mut out = Vec::new();
-    if data.objects.iter().any(|o| o.probe.is_some()) {
-        let mut one_face = data.clone();
-        let mut off = data.clone();
-        for o in &mut one_face.objects {
-            if let Some(p) = &mut o.probe {
-                p.refresh = RefreshPolicy::OneFacePerFrame;
-            }
-        }
-        for o in &mut off.objects {
-            o.probe = None;
-        }
-        out.push((format!("{name} (probes: one face per frame)"), one_face));
-        out.push((format!("{name} (probes off)"), off));
+    if Technique::Probes.present_in(&data) {
+        let one_face = Controls {
+            probe_refresh: Some(RefreshPolicy::OneFacePerFrame),
+            ..Controls::default()
+        };
+        out.push((
+            format!("{name} (probes: one face per frame)"),
+            apply(&data, &one_face),
+        ));
+        out.push((format!("{name} (probes off)"), off(Technique::Probes)));
     }
-    if data.objects.iter().any(|o| o.mirror.is_some()) {
-        let mut off = data.clone();
-        for o in &mut off.objects {
-            o.mirror = None;
-        }
-        out.push((format!("{name} (mirror off)"), off));
+    if Technique::Mirrors.present_in(&data) {
+        out.push((format!("{name} (mirror off)"), off(Technique::Mirrors)));
     }
-    if data
-        .materials
-        .iter()
-        .any(|m| m.detail.displacement.is_some())
-    {
-        let mut off = data.clone();
-        for m in &mut off.materials {
-            m.detail.displacement = None;
-        }
-        out.push((format!("{name} (displacement off)"), off));
+    if Technique::Displacement.present_in(&data) {
+        out.push((
+            format!("{name} (displacement off)"),
+            off(Technique::Displacement),
+        ));
     }
     if !data.impostors.is_empty() {
         // Every impostor instance as a real copy of its model.
@@ -621,6 +616,38 @@ impl Floors {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn off_variants_are_the_viewer_switches_turned_off() {
+        let load = |n| crate::scenes::load_builtin(n).unwrap();
+        let variants = with_variants("mirror", load("mirror"));
+        let (_, off) = variants
+            .iter()
+            .find(|(n, _)| n == "mirror (mirror off)")
+            .unwrap();
+        assert!(off.objects.iter().all(|o| o.mirror.is_none()));
+        let variants = with_variants("env-dynamic", load("env-dynamic"));
+        let names: Vec<&str> = variants.iter().map(|(n, _)| n.as_str()).collect();
+        assert!(
+            names.contains(&"env-dynamic (probes: one face per frame)"),
+            "{names:?}"
+        );
+        let (_, off) = variants
+            .iter()
+            .find(|(n, _)| n == "env-dynamic (probes off)")
+            .unwrap();
+        assert!(off.objects.iter().all(|o| o.probe.is_none()));
+        let variants = with_variants("b", load("bump-normal-displace"));
+        let (_, off) = variants
+            .iter()
+            .find(|(n, _)| n == "b (displacement off)")
+            .unwrap();
+        assert!(
+            off.materials
+                .iter()
+                .all(|m| m.detail.displacement.is_none())
+        );
+    }
 
     #[test]
     fn rounds_split_the_frames_evenly_and_completely() {
