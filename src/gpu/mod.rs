@@ -292,3 +292,23 @@ pub fn prepared<'a, T>(pipeline: Option<&'a T>, what: &str) -> Option<&'a T> {
     }
     pipeline
 }
+
+/// The depth state of a pipeline drawing over the frame's depth buffer ([`DEPTH_FORMAT`]):
+/// written or not, compared with `compare` (`Always` declares the attachment and ignores it).
+pub fn depth_state(write: bool, compare: wgpu::CompareFunction) -> Option<wgpu::DepthStencilState> {
+    Some(wgpu::DepthStencilState {
+        format: DEPTH_FORMAT,
+        depth_write_enabled: Some(write),
+        depth_compare: Some(compare),
+        stencil: Default::default(),
+        bias: Default::default(),
+    })
+}
+
+/// Multisampling with `samples` samples a pixel (1: none).
+pub fn multisample(samples: u32) -> wgpu::MultisampleState {
+    wgpu::MultisampleState {
+        count: samples,
+        ..Default::default()
+    }
+}

@@ -1,7 +1,6 @@
 //! Surface pipeline variants, built on demand from a hashable key.
 
 use super::VERTEX_LAYOUT;
-use crate::gpu::DEPTH_FORMAT;
 use crate::scene::{MaterialData, NormalSpace};
 
 /// Bits of the surface shader's `FEATURES` override constant (`lit.wgsl` declares the same
@@ -231,17 +230,8 @@ pub(super) fn surface_pipeline(
             cull_mode: Some(wgpu::Face::Back),
             ..Default::default()
         },
-        depth_stencil: Some(wgpu::DepthStencilState {
-            format: DEPTH_FORMAT,
-            depth_write_enabled: Some(!key.blended),
-            depth_compare: Some(wgpu::CompareFunction::Less),
-            stencil: Default::default(),
-            bias: Default::default(),
-        }),
-        multisample: wgpu::MultisampleState {
-            count: key.sample_count,
-            ..Default::default()
-        },
+        depth_stencil: crate::gpu::depth_state(!key.blended, wgpu::CompareFunction::Less),
+        multisample: crate::gpu::multisample(key.sample_count),
         fragment: Some(wgpu::FragmentState {
             module: shader,
             entry_point: Some(fs),

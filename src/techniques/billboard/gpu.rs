@@ -9,7 +9,7 @@ use super::BillboardMode;
 use crate::gpu::layout::{
     filtering_sampler, layout_entry, storage_buffer, texture_2d, uniform_buffer,
 };
-use crate::gpu::{DEPTH_FORMAT, GpuContext, GpuTexture, QuadIndices};
+use crate::gpu::{GpuContext, GpuTexture, QuadIndices};
 use crate::render::shaders;
 use crate::techniques::impostor::{AtlasLayout, ImpostorAtlas};
 
@@ -346,17 +346,8 @@ impl BillboardRenderer {
                 topology: wgpu::PrimitiveTopology::TriangleList,
                 ..Default::default()
             },
-            depth_stencil: Some(wgpu::DepthStencilState {
-                format: DEPTH_FORMAT,
-                depth_write_enabled: Some(depth_write),
-                depth_compare: Some(depth_compare),
-                stencil: Default::default(),
-                bias: Default::default(),
-            }),
-            multisample: wgpu::MultisampleState {
-                count: samples,
-                ..Default::default()
-            },
+            depth_stencil: crate::gpu::depth_state(depth_write, depth_compare),
+            multisample: crate::gpu::multisample(samples),
             fragment: Some(wgpu::FragmentState {
                 module: &self.shader,
                 entry_point: Some(fs),

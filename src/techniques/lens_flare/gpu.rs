@@ -7,7 +7,7 @@ use glam::Mat4;
 use wgpu::util::DeviceExt;
 
 use super::{LensFlare, light_screen_position};
-use crate::gpu::{DEPTH_FORMAT, GpuContext};
+use crate::gpu::GpuContext;
 use crate::math::Light;
 use crate::render::shaders;
 
@@ -74,17 +74,8 @@ impl FlareRenderer {
                     buffers: &[],
                 },
                 primitive: wgpu::PrimitiveState::default(),
-                depth_stencil: Some(wgpu::DepthStencilState {
-                    format: DEPTH_FORMAT,
-                    depth_write_enabled: Some(false),
-                    depth_compare: Some(wgpu::CompareFunction::Always),
-                    stencil: Default::default(),
-                    bias: Default::default(),
-                }),
-                multisample: wgpu::MultisampleState {
-                    count: samples,
-                    ..Default::default()
-                },
+                depth_stencil: crate::gpu::depth_state(false, wgpu::CompareFunction::Always),
+                multisample: crate::gpu::multisample(samples),
                 fragment: Some(wgpu::FragmentState {
                     module: shader,
                     entry_point: Some("fs_flare"),

@@ -14,7 +14,7 @@ use crate::error::{Error, Result};
 use crate::gpu::layout::{
     bind_entries, filtering_sampler, layout_entry, storage_buffer, texture_2d, uniform_buffer,
 };
-use crate::gpu::{DEPTH_FORMAT, GpuContext, QuadIndices};
+use crate::gpu::{GpuContext, QuadIndices};
 use crate::render::shaders;
 
 /// Steps recorded per submission (their parameters share one uniform buffer).
@@ -607,17 +607,8 @@ impl ParticleRenderer {
                 topology: wgpu::PrimitiveTopology::TriangleList,
                 ..Default::default()
             },
-            depth_stencil: Some(wgpu::DepthStencilState {
-                format: DEPTH_FORMAT,
-                depth_write_enabled: Some(false),
-                depth_compare: Some(wgpu::CompareFunction::Less),
-                stencil: Default::default(),
-                bias: Default::default(),
-            }),
-            multisample: wgpu::MultisampleState {
-                count: key.samples,
-                ..Default::default()
-            },
+            depth_stencil: crate::gpu::depth_state(false, wgpu::CompareFunction::Less),
+            multisample: crate::gpu::multisample(key.samples),
             fragment: Some(wgpu::FragmentState {
                 module: &self.draw_shader,
                 entry_point: Some(fs),

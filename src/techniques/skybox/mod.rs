@@ -12,7 +12,7 @@
 
 use std::collections::HashMap;
 
-use crate::gpu::{DEPTH_FORMAT, GpuContext};
+use crate::gpu::GpuContext;
 use crate::render::shaders;
 use crate::techniques::environment::GpuCubeTexture;
 
@@ -103,17 +103,8 @@ impl SkyboxRenderer {
                 // Seen from inside: no culling.
                 primitive: wgpu::PrimitiveState::default(),
                 // Depth test and write off (the attachment is still declared).
-                depth_stencil: Some(wgpu::DepthStencilState {
-                    format: DEPTH_FORMAT,
-                    depth_write_enabled: Some(false),
-                    depth_compare: Some(wgpu::CompareFunction::Always),
-                    stencil: Default::default(),
-                    bias: Default::default(),
-                }),
-                multisample: wgpu::MultisampleState {
-                    count: samples,
-                    ..Default::default()
-                },
+                depth_stencil: crate::gpu::depth_state(false, wgpu::CompareFunction::Always),
+                multisample: crate::gpu::multisample(samples),
                 fragment: Some(wgpu::FragmentState {
                     module: shader,
                     entry_point: Some("fs_sky"),
