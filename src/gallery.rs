@@ -4,6 +4,7 @@
 use std::path::{Path, PathBuf};
 
 use crate::error::{Error, Result};
+use crate::mathml::html_escape;
 use crate::output::{write_atomic, write_png_atomic};
 use crate::render::Renderer;
 use crate::scenes::BUILTIN_SCENES;
@@ -23,20 +24,6 @@ pub struct GalleryEntry {
     pub image: PathBuf,
     /// Its size in pixels.
     pub size: (u32, u32),
-}
-
-/// Escapes text for HTML.
-pub fn html_escape(s: &str) -> String {
-    s.chars()
-        .map(|c| match c {
-            '&' => "&amp;".to_string(),
-            '<' => "&lt;".to_string(),
-            '>' => "&gt;".to_string(),
-            '"' => "&quot;".to_string(),
-            '\'' => "&#39;".to_string(),
-            c => c.to_string(),
-        })
-        .collect()
 }
 
 /// The HTML page for `entries` (image paths relative to the page): per scene its image

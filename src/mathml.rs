@@ -18,8 +18,22 @@ enum Node {
     Space,
 }
 
+/// Escapes text for HTML.
+pub fn html_escape(s: &str) -> String {
+    s.chars()
+        .map(|c| match c {
+            '&' => "&amp;".to_string(),
+            '<' => "&lt;".to_string(),
+            '>' => "&gt;".to_string(),
+            '"' => "&quot;".to_string(),
+            '\'' => "&#39;".to_string(),
+            c => c.to_string(),
+        })
+        .collect()
+}
+
 fn escape(s: &str) -> String {
-    crate::gallery::html_escape(s)
+    html_escape(s)
 }
 
 impl Node {

@@ -35,7 +35,7 @@ pub const PARTICLE_DRAW_WGSL: &str = include_str!("../techniques/particles/parti
 /// Lens flares (self-contained).
 pub const LENS_FLARE_WGSL: &str = include_str!("../techniques/lens_flare/lens_flare.wgsl");
 /// Mip-chain downsampling (self-contained).
-pub const MIPMAP_WGSL: &str = include_str!("../gpu/mipmap.wgsl");
+pub use crate::gpu::MIPMAP_WGSL;
 /// The height field's slope map (`bump::SlopeMapBuilder`).
 pub const SLOPES_WGSL: &str = include_str!("../techniques/bump/slopes.wgsl");
 /// Benchmark floor passes (self-contained).
@@ -109,10 +109,4 @@ pub fn all_shader_sources() -> Vec<(&'static str, String)> {
     ]
 }
 
-/// Compiles a composed source into a labelled module.
-pub fn module(device: &wgpu::Device, label: &str, source: String) -> wgpu::ShaderModule {
-    device.create_shader_module(wgpu::ShaderModuleDescriptor {
-        label: Some(label),
-        source: wgpu::ShaderSource::Wgsl(source.into()),
-    })
-}
+pub use crate::gpu::shader_module as module;
