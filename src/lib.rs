@@ -48,6 +48,7 @@ pub mod output;
 pub mod render;
 pub mod scene;
 pub mod scenes;
+pub mod shaders;
 pub mod techniques;
 pub mod viewer;
 

@@ -448,10 +448,10 @@ impl Floors {
     fn new(gpu: &GpuContext, opts: &BenchOptions) -> Result<Self> {
         use wgpu::util::DeviceExt;
         let device = &gpu.device;
-        let shader = crate::render::shaders::module(
+        let shader = crate::shaders::module(
             device,
             "bench floor shader",
-            crate::render::shaders::FLOOR_WGSL.to_string(),
+            crate::shaders::FLOOR_WGSL.to_string(),
         );
         let render = |label: &str, vs: &str, fs: &str| {
             crate::gpu::plain_color_pipeline(device, label, None, &shader, (vs, fs))

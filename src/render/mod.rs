@@ -5,7 +5,7 @@
 //! tests and the CLI, a window surface in the viewer).
 
 mod pipelines;
-pub mod shaders;
+pub use crate::shaders;
 mod uniforms;
 
 use std::collections::HashMap;

@@ -253,7 +253,7 @@ mod tests {
 
     #[test]
     fn wgsl_feature_constants_match_the_rust_ones() {
-        let src = crate::render::shaders::LIT_WGSL;
+        let src = crate::shaders::LIT_WGSL;
         for (name, value) in [
             ("FLAG_BUMP", BUMP),
             ("FLAG_NORMAL_TANGENT", NORMAL_TANGENT),

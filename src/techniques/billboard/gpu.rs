@@ -10,7 +10,7 @@ use crate::gpu::layout::{
     filtering_sampler, layout_entry, storage_buffer, texture_2d, uniform_buffer,
 };
 use crate::gpu::{GpuContext, GpuTexture, QuadIndices};
-use crate::render::shaders;
+use crate::shaders;
 use crate::techniques::impostor::{AtlasLayout, ImpostorAtlas};
 
 /// Instanced billboards sharing one texture and one mode.

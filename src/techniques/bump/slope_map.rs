@@ -48,10 +48,10 @@ impl SlopeMapBuilder {
             bind_group_layouts: &[Some(&layout)],
             immediate_size: 0,
         });
-        let shader = crate::render::shaders::module(
+        let shader = crate::shaders::module(
             device,
             "height slopes shader",
-            crate::render::shaders::SLOPES_WGSL.to_string(),
+            crate::shaders::SLOPES_WGSL.to_string(),
         );
         let pipeline = crate::gpu::plain_pipeline(
             device,

@@ -9,7 +9,7 @@ use wgpu::util::DeviceExt;
 use super::{LensFlare, light_screen_position};
 use crate::gpu::GpuContext;
 use crate::math::Light;
-use crate::render::shaders;
+use crate::shaders;
 
 #[repr(C)]
 #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]

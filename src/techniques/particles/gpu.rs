@@ -15,7 +15,7 @@ use crate::gpu::layout::{
     bind_entries, filtering_sampler, layout_entry, storage_buffer, texture_2d, uniform_buffer,
 };
 use crate::gpu::{GpuContext, QuadIndices};
-use crate::render::shaders;
+use crate::shaders;
 
 /// Steps recorded per submission (their parameters share one uniform buffer).
 const STEP_BATCH: u64 = 64;

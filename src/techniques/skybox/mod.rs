@@ -13,7 +13,7 @@
 use std::collections::HashMap;
 
 use crate::gpu::GpuContext;
-use crate::render::shaders;
+use crate::shaders;
 use crate::techniques::environment::GpuCubeTexture;
 
 /// Pipelines for the skybox, one per (colour format, sample count).

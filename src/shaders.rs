@@ -1,45 +1,46 @@
-//! WGSL sources as the renderer compiles them. WGSL has no `#include`, so shared pieces
+//! WGSL sources as the renderer and the techniques compile them (a module of its own, so
+//! that neither imports the other for its shaders). WGSL has no `#include`, so shared pieces
 //! (the frame uniform, technique formula libraries) are concatenated in front of the
 //! shaders that use them; `tests/wgsl.rs` validates exactly these composed sources.
 
 /// The per-frame uniform declaration shared by scene shaders.
-pub const FRAME_WGSL: &str = include_str!("frame.wgsl");
+pub const FRAME_WGSL: &str = include_str!("render/frame.wgsl");
 /// Environment mapping formulas (reflection, sphere map, matcap).
-pub const ENVIRONMENT_WGSL: &str = include_str!("../techniques/environment/environment.wgsl");
+pub const ENVIRONMENT_WGSL: &str = include_str!("techniques/environment/environment.wgsl");
 /// Bump mapping.
-pub const BUMP_WGSL: &str = include_str!("../techniques/bump/bump.wgsl");
+pub const BUMP_WGSL: &str = include_str!("techniques/bump/bump.wgsl");
 /// Normal mapping.
-pub const NORMAL_MAP_WGSL: &str = include_str!("../techniques/normal_map/normal_map.wgsl");
+pub const NORMAL_MAP_WGSL: &str = include_str!("techniques/normal_map/normal_map.wgsl");
 /// Displacement mapping.
-pub const DISPLACEMENT_WGSL: &str = include_str!("../techniques/displacement/displacement.wgsl");
+pub const DISPLACEMENT_WGSL: &str = include_str!("techniques/displacement/displacement.wgsl");
 /// Texture splatting.
-pub const SPLATTING_WGSL: &str = include_str!("../techniques/splatting/splatting.wgsl");
+pub const SPLATTING_WGSL: &str = include_str!("techniques/splatting/splatting.wgsl");
 /// Lit surfaces.
-pub const LIT_WGSL: &str = include_str!("lit.wgsl");
+pub const LIT_WGSL: &str = include_str!("render/lit.wgsl");
 /// The skybox.
-pub const SKYBOX_WGSL: &str = include_str!("../techniques/skybox/skybox.wgsl");
+pub const SKYBOX_WGSL: &str = include_str!("techniques/skybox/skybox.wgsl");
 /// Billboard orientation (shared by billboards and particles).
-pub const BILLBOARD_BASIS_WGSL: &str = include_str!("../techniques/billboard/billboard_basis.wgsl");
+pub const BILLBOARD_BASIS_WGSL: &str = include_str!("techniques/billboard/billboard_basis.wgsl");
 /// Octahedral direction map (impostor atlases).
-pub const OCTAHEDRAL_WGSL: &str = include_str!("../techniques/impostor/octahedral.wgsl");
+pub const OCTAHEDRAL_WGSL: &str = include_str!("techniques/impostor/octahedral.wgsl");
 /// Billboards and sprites.
-pub const BILLBOARD_WGSL: &str = include_str!("../techniques/billboard/billboard.wgsl");
+pub const BILLBOARD_WGSL: &str = include_str!("techniques/billboard/billboard.wgsl");
 /// The particle struct shared by the particle programs.
-pub const PARTICLE_COMMON_WGSL: &str = include_str!("../techniques/particles/particle_common.wgsl");
+pub const PARTICLE_COMMON_WGSL: &str = include_str!("techniques/particles/particle_common.wgsl");
 /// Particle simulation (compute).
-pub const PARTICLE_SIM_WGSL: &str = include_str!("../techniques/particles/simulate.wgsl");
+pub const PARTICLE_SIM_WGSL: &str = include_str!("techniques/particles/simulate.wgsl");
 /// Particle back-to-front sort (compute).
-pub const PARTICLE_SORT_WGSL: &str = include_str!("../techniques/particles/sort.wgsl");
+pub const PARTICLE_SORT_WGSL: &str = include_str!("techniques/particles/sort.wgsl");
 /// Particle draw.
-pub const PARTICLE_DRAW_WGSL: &str = include_str!("../techniques/particles/particle.wgsl");
+pub const PARTICLE_DRAW_WGSL: &str = include_str!("techniques/particles/particle.wgsl");
 /// Lens flares (self-contained).
-pub const LENS_FLARE_WGSL: &str = include_str!("../techniques/lens_flare/lens_flare.wgsl");
+pub const LENS_FLARE_WGSL: &str = include_str!("techniques/lens_flare/lens_flare.wgsl");
 /// Mip-chain downsampling (self-contained).
 pub use crate::gpu::MIPMAP_WGSL;
 /// The height field's slope map (`bump::SlopeMapBuilder`).
-pub const SLOPES_WGSL: &str = include_str!("../techniques/bump/slopes.wgsl");
+pub const SLOPES_WGSL: &str = include_str!("techniques/bump/slopes.wgsl");
 /// Benchmark floor passes (self-contained).
-pub const FLOOR_WGSL: &str = include_str!("../bench/floor.wgsl");
+pub const FLOOR_WGSL: &str = include_str!("bench/floor.wgsl");
 
 /// The lit surface shader: frame + technique libraries + lit.
 pub fn surface_source() -> String {
