@@ -1031,7 +1031,6 @@ impl Renderer {
             .sum();
 
         // Mirrors: re-render unless the previous image may be reused.
-        let light_uniforms = FrameUniform::with_projection(&camera, projection, ambient, &lights);
         let impostor_generation: u64 = scene.impostors.iter().map(|i| i.state.captures).sum();
         let time_shows = scene.data.changes_with_time();
         let mut mirror_jobs = Vec::new();
@@ -1062,7 +1061,8 @@ impl Renderer {
             fingerprint.push(if time_shows { t } else { 0.0 });
             // Compared bit for bit (light records hold integers too).
             let mut fingerprint: Vec<u32> = fingerprint.iter().map(|v| v.to_bits()).collect();
-            fingerprint.extend(bytemuck::cast_slice::<_, u32>(&light_uniforms.lights));
+            // The main view's uniform already holds this frame's lights as the GPU reads them.
+            fingerprint.extend(bytemuck::cast_slice::<_, u32>(&frame.lights));
             let key = CaptureKey {
                 eye: camera.position,
                 forward: (camera.target - camera.position).normalize_or_zero(),

@@ -298,14 +298,8 @@ impl SceneData {
     /// every particle system's simulation from the start to `t` within
     /// [`crate::techniques::particles::MAX_SIMULATION_STEPS`].
     pub fn check_time(&self, t: f32) -> std::result::Result<(), String> {
-        self.particles
-            .iter()
-            .try_for_each(|p| p.check_steps(0, t))
-            .and_then(|()| {
-                (t.is_finite() && t >= 0.0)
-                    .then_some(())
-                    .ok_or_else(|| format!("expected a time of seconds >= 0, got {t}"))
-            })
+        crate::techniques::particles::check_seconds(t)?;
+        self.particles.iter().try_for_each(|p| p.check_steps(0, t))
     }
 
     /// Whether frames at different times differ with the camera, the lights and every

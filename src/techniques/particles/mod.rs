@@ -434,9 +434,7 @@ impl ParticleSystem {
     /// Checks that reaching time `t` from step `from` (0: the start) takes at most
     /// [`MAX_SIMULATION_STEPS`] fixed steps; the message says the steps needed and the limit.
     pub fn check_steps(&self, from: u64, t: f32) -> Result<(), String> {
-        if !(t.is_finite() && t >= 0.0) {
-            return Err(format!("expected a time of seconds >= 0, got {t}"));
-        }
+        check_seconds(t)?;
         let target = self.steps_at(t);
         let work = if target < from { target } else { target - from };
         if work > MAX_SIMULATION_STEPS {
@@ -458,6 +456,15 @@ impl ParticleSystem {
             return 0;
         }
         (t as f64 / self.time_step as f64 + 1e-4).floor() as u64
+    }
+}
+
+/// Checks that `t` is a time a frame can be shown at: finite seconds >= 0.
+pub fn check_seconds(t: f32) -> Result<(), String> {
+    if t.is_finite() && t >= 0.0 {
+        Ok(())
+    } else {
+        Err(format!("expected a time of seconds >= 0, got {t}"))
     }
 }
 
