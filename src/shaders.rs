@@ -1,113 +1,211 @@
-//! WGSL sources as the renderer and the techniques compile them (a module of its own, so
-//! that neither imports the other for its shaders). WGSL has no `#include`, so shared pieces
-//! (the frame uniform, technique formula libraries) are concatenated in front of the
-//! shaders that use them; `tests/wgsl.rs` validates exactly these composed sources.
+//! WGSL programs, composed from files that say what they import.
+//!
+//! WGSL has no `#include`. Each `.wgsl` file under `src/` is embedded by the build script
+//! (`build.rs`) under its file name, and a file names what it needs in lines of the form
+//!
+//! ```text
+//! // #import frame
+//! // #import billboard_basis
+//! ```
+//!
+//! [`compose`] puts every import (recursively, each file once) in front of the file that
+//! asked for it, so a technique's WGSL lives in the technique's folder and nothing here
+//! lists shader files. The composed [`Program`] remembers which file each of its lines came
+//! from, so a naga error in it can name the file and line ([`Program::locate`]).
+//! `tests/wgsl.rs` composes and validates every program, and reads their constants and
+//! uniform layouts back against the Rust side.
 
-/// The per-frame uniform declaration shared by scene shaders.
-pub const FRAME_WGSL: &str = include_str!("render/frame.wgsl");
-/// Environment mapping formulas (reflection, sphere map, matcap).
-pub const ENVIRONMENT_WGSL: &str = include_str!("techniques/environment/environment.wgsl");
-/// Bump mapping.
-pub const BUMP_WGSL: &str = include_str!("techniques/bump/bump.wgsl");
-/// Normal mapping.
-pub const NORMAL_MAP_WGSL: &str = include_str!("techniques/normal_map/normal_map.wgsl");
-/// Displacement mapping.
-pub const DISPLACEMENT_WGSL: &str = include_str!("techniques/displacement/displacement.wgsl");
-/// Texture splatting.
-pub const SPLATTING_WGSL: &str = include_str!("techniques/splatting/splatting.wgsl");
-/// Lit surfaces.
-pub const LIT_WGSL: &str = include_str!("render/lit.wgsl");
-/// The skybox.
-pub const SKYBOX_WGSL: &str = include_str!("techniques/skybox/skybox.wgsl");
-/// Billboard orientation (shared by billboards and particles).
-pub const BILLBOARD_BASIS_WGSL: &str = include_str!("techniques/billboard/billboard_basis.wgsl");
-/// Octahedral direction map (impostor atlases).
-pub const OCTAHEDRAL_WGSL: &str = include_str!("techniques/impostor/octahedral.wgsl");
-/// Billboards and sprites.
-pub const BILLBOARD_WGSL: &str = include_str!("techniques/billboard/billboard.wgsl");
-/// The particle struct shared by the particle programs.
-pub const PARTICLE_COMMON_WGSL: &str = include_str!("techniques/particles/particle_common.wgsl");
-/// Particle simulation (compute).
-pub const PARTICLE_SIM_WGSL: &str = include_str!("techniques/particles/simulate.wgsl");
-/// Particle back-to-front sort (compute).
-pub const PARTICLE_SORT_WGSL: &str = include_str!("techniques/particles/sort.wgsl");
-/// Particle draw.
-pub const PARTICLE_DRAW_WGSL: &str = include_str!("techniques/particles/particle.wgsl");
-/// Lens flares (self-contained).
-pub const LENS_FLARE_WGSL: &str = include_str!("techniques/lens_flare/lens_flare.wgsl");
-/// Mip-chain downsampling (self-contained).
-pub use crate::gpu::MIPMAP_WGSL;
-/// The height field's slope map (`bump::SlopeMapBuilder`).
-pub const SLOPES_WGSL: &str = include_str!("techniques/bump/slopes.wgsl");
-/// Benchmark floor passes (self-contained).
-pub const FLOOR_WGSL: &str = include_str!("bench/floor.wgsl");
-
-/// The lit surface shader: frame + technique libraries + lit.
-pub fn surface_source() -> String {
-    [
-        FRAME_WGSL,
-        ENVIRONMENT_WGSL,
-        BUMP_WGSL,
-        NORMAL_MAP_WGSL,
-        DISPLACEMENT_WGSL,
-        SPLATTING_WGSL,
-        LIT_WGSL,
-    ]
-    .join("\n")
+/// One embedded WGSL file.
+#[derive(Debug, Clone, Copy)]
+pub struct WgslFile {
+    /// Its file stem, the name `// #import` uses (unique across `src/`).
+    pub name: &'static str,
+    /// Its path in the repository (`src/techniques/bump/bump.wgsl`).
+    pub path: &'static str,
+    /// Its text.
+    pub text: &'static str,
 }
 
-/// The skybox shader: frame + skybox.
-pub fn skybox_source() -> String {
-    [FRAME_WGSL, SKYBOX_WGSL].join("\n")
+/// Every `.wgsl` file under `src/`, in path order.
+pub const FILES: &[WgslFile] = include!(concat!(env!("OUT_DIR"), "/wgsl_files.rs"));
+
+/// The file named `name` (its stem).
+pub fn file(name: &str) -> Option<&'static WgslFile> {
+    FILES.iter().find(|f| f.name == name)
 }
 
-/// The billboard, impostor and sprite shader: frame + billboard basis + octahedral map +
-/// billboard.
-pub fn billboard_source() -> String {
-    [
-        FRAME_WGSL,
-        BILLBOARD_BASIS_WGSL,
-        OCTAHEDRAL_WGSL,
-        BILLBOARD_WGSL,
-    ]
-    .join("\n")
+/// The names a file imports, in order.
+pub fn imports(text: &str) -> impl Iterator<Item = &str> {
+    text.lines()
+        .filter_map(|l| l.trim().strip_prefix("// #import "))
+        .map(str::trim)
 }
 
-/// The particle simulation: particle struct + simulation kernels.
-pub fn particle_sim_source() -> String {
-    [PARTICLE_COMMON_WGSL, PARTICLE_SIM_WGSL].join("\n")
+/// A composed program: its source and where each of its lines came from.
+#[derive(Debug, Clone)]
+pub struct Program {
+    /// The entry file's name.
+    pub name: &'static str,
+    /// The WGSL handed to the compiler.
+    pub source: String,
+    /// (first line in `source`, 1-based; the file) for each file, in order.
+    pieces: Vec<(usize, &'static WgslFile)>,
 }
 
-/// The particle sort: particle struct + bitonic sort kernels.
-pub fn particle_sort_source() -> String {
-    [PARTICLE_COMMON_WGSL, PARTICLE_SORT_WGSL].join("\n")
+impl Program {
+    /// The file and line (1-based) that line `line` of [`Program::source`] came from.
+    pub fn locate(&self, line: usize) -> Option<(&'static str, usize)> {
+        let (first, file) = self.pieces.iter().rev().find(|(first, _)| *first <= line)?;
+        let within = line - first + 1;
+        (within <= file.text.lines().count()).then_some((file.path, within))
+    }
+
+    /// The files this program is made of, imports first.
+    pub fn files(&self) -> impl Iterator<Item = &'static WgslFile> + '_ {
+        self.pieces.iter().map(|(_, f)| *f)
+    }
 }
 
-/// The particle draw: frame + billboard basis (view-plane mode) + particle struct + draw.
-pub fn particle_draw_source() -> String {
-    [
-        FRAME_WGSL,
-        BILLBOARD_BASIS_WGSL,
-        PARTICLE_COMMON_WGSL,
-        PARTICLE_DRAW_WGSL,
-    ]
-    .join("\n")
+/// Composes the program whose entry file is named `entry`: its imports, depth first and
+/// each once, then the file itself. Fails on an unknown name or an import cycle.
+pub fn compose(entry: &str) -> Result<Program, String> {
+    fn visit(
+        name: &str,
+        from: &str,
+        stack: &mut Vec<&'static str>,
+        order: &mut Vec<&'static WgslFile>,
+    ) -> Result<(), String> {
+        let Some(file) = file(name) else {
+            return Err(format!(
+                "{from}: imports `{name}`, but no WGSL file has that name"
+            ));
+        };
+        if order.iter().any(|f| f.name == file.name) {
+            return Ok(());
+        }
+        if stack.contains(&file.name) {
+            return Err(format!(
+                "{}: import cycle {} -> {}",
+                file.path,
+                stack.join(" -> "),
+                file.name
+            ));
+        }
+        stack.push(file.name);
+        for import in imports(file.text) {
+            visit(import, file.path, stack, order)?;
+        }
+        stack.pop();
+        order.push(file);
+        Ok(())
+    }
+    let mut order = Vec::new();
+    visit(entry, "compose", &mut Vec::new(), &mut order)?;
+    let mut source = String::new();
+    let mut pieces = Vec::new();
+    let mut line = 1;
+    for file in &order {
+        pieces.push((line, *file));
+        source.push_str(file.text);
+        if !file.text.ends_with('\n') {
+            source.push('\n');
+        }
+        line += file.text.lines().count();
+    }
+    Ok(Program {
+        name: order.last().map_or("", |f| f.name),
+        source,
+        pieces,
+    })
 }
 
-/// Every shader program the crate builds, by name.
-pub fn all_shader_sources() -> Vec<(&'static str, String)> {
-    vec![
-        ("surface", surface_source()),
-        ("skybox", skybox_source()),
-        ("billboard", billboard_source()),
-        ("particle simulation", particle_sim_source()),
-        ("particle sort", particle_sort_source()),
-        ("particle draw", particle_draw_source()),
-        ("lens flare", LENS_FLARE_WGSL.to_string()),
-        ("mip downsample", MIPMAP_WGSL.to_string()),
-        ("height slopes", SLOPES_WGSL.to_string()),
-        ("bench floor", FLOOR_WGSL.to_string()),
-    ]
+/// The composed source of `entry`. The files are part of the binary and `tests/wgsl.rs`
+/// composes every program, so a failure here is a defect of the build, not of input.
+pub fn source(entry: &str) -> String {
+    match compose(entry) {
+        Ok(p) => p.source,
+        Err(e) => panic!("WGSL composition: {e}"),
+    }
 }
 
-pub use crate::gpu::shader_module as module;
+/// Whether a file is a program (it has an entry point) rather than a library.
+pub fn is_program(file: &WgslFile) -> bool {
+    ["@vertex", "@fragment", "@compute"]
+        .iter()
+        .any(|stage| file.text.contains(stage))
+}
+
+/// Every program in the crate, composed.
+pub fn programs() -> Vec<Program> {
+    FILES
+        .iter()
+        .filter(|f| is_program(f))
+        .filter_map(|f| compose(f.name).ok())
+        .collect()
+}
+
+/// Compiles the program whose entry file is `entry` (its stem) into a labelled module.
+pub fn module(device: &wgpu::Device, label: &str, entry: &str) -> wgpu::ShaderModule {
+    device.create_shader_module(wgpu::ShaderModuleDescriptor {
+        label: Some(label),
+        source: wgpu::ShaderSource::Wgsl(source(entry).into()),
+    })
+}
+
+/// Reading composed programs back with naga (unit tests only; naga is a dev-dependency).
+#[cfg(test)]
+pub(crate) mod layout {
+    /// The size naga's layouter gives struct `name` of program `entry`: the size a buffer
+    /// bound to it must have, which each `#[repr(C)]` twin is tested against.
+    pub fn struct_size(entry: &str, name: &str) -> usize {
+        let source = super::source(entry);
+        let module = naga::front::wgsl::parse_str(&source)
+            .unwrap_or_else(|e| panic!("{}", e.emit_to_string_with_path(&source, entry)));
+        let mut layouter = naga::proc::Layouter::default();
+        layouter.update(module.to_ctx()).expect("layouts");
+        let (handle, _) = module
+            .types
+            .iter()
+            .find(|(_, t)| t.name.as_deref() == Some(name))
+            .unwrap_or_else(|| panic!("{entry} declares no struct {name}"));
+        layouter[handle].size as usize
+    }
+
+    /// Asserts that each `(struct, Rust size)` of program `entry` has naga's size.
+    pub fn assert_sizes(entry: &str, structs: &[(&str, usize)]) {
+        for (name, rust) in structs {
+            assert_eq!(
+                struct_size(entry, name),
+                *rust,
+                "{entry}: WGSL struct {name} vs its Rust twin"
+            );
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_program_composes_and_lines_map_back_to_their_files() {
+        for f in FILES.iter().filter(|f| is_program(f)) {
+            let p = compose(f.name).unwrap_or_else(|e| panic!("{e}"));
+            for (i, line) in p.source.lines().enumerate() {
+                let (path, n) = p.locate(i + 1).expect("every line has a file");
+                let file = FILES.iter().find(|f| f.path == path).expect("a known file");
+                assert_eq!(file.text.lines().nth(n - 1), Some(line), "{path}:{n}");
+            }
+        }
+    }
+
+    #[test]
+    fn unknown_imports_are_named() {
+        let e = visit_unknown();
+        assert!(e.contains("no WGSL file has that name"), "{e}");
+    }
+
+    fn visit_unknown() -> String {
+        compose("no_such_file").expect_err("unknown")
+    }
+}

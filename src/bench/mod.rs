@@ -448,11 +448,7 @@ impl Floors {
     fn new(gpu: &GpuContext, opts: &BenchOptions) -> Result<Self> {
         use wgpu::util::DeviceExt;
         let device = &gpu.device;
-        let shader = crate::shaders::module(
-            device,
-            "bench floor shader",
-            crate::shaders::FLOOR_WGSL.to_string(),
-        );
+        let shader = crate::shaders::module(device, "bench floor shader", "floor");
         let render = |label: &str, vs: &str, fs: &str| {
             crate::gpu::plain_color_pipeline(device, label, None, &shader, (vs, fs))
         };
@@ -616,6 +612,14 @@ impl Floors {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_floor_grid_uniform_has_naga_s_size() {
+        crate::shaders::layout::assert_sizes(
+            "floor",
+            &[("QuadGrid", std::mem::size_of::<QuadGrid>())],
+        );
+    }
 
     #[test]
     fn off_variants_are_the_viewer_switches_turned_off() {

@@ -4,9 +4,6 @@
 use super::GpuContext;
 use crate::gpu::layout::{layout_entry, texture_2d};
 
-/// The mip downsample's WGSL (`mipmap.wgsl`).
-pub const MIPMAP_WGSL: &str = include_str!("mipmap.wgsl");
-
 /// The alpha-weighted 2×2 box filter of one texel, as the GPU computes it:
 /// `rgb = Σ a·rgb / Σ a`, `a = Σ a / 4` (transparent texels add no colour).
 pub fn downsample_alpha_weighted(texels: [[f32; 4]; 4]) -> [f32; 4] {
@@ -59,7 +56,7 @@ impl MipGenerator {
             bind_group_layouts: &[Some(&layout)],
             immediate_size: 0,
         });
-        let shader = super::shader_module(device, "mip shader", MIPMAP_WGSL.to_string());
+        let shader = crate::shaders::module(device, "mip shader", "mipmap");
         let pipeline = super::plain_color_pipeline(
             device,
             "mip downsample pipeline",

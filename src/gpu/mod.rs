@@ -9,7 +9,7 @@ mod quads;
 mod target;
 mod texture;
 
-pub use mipmaps::{MIPMAP_WGSL, MipGenerator, cell_mip_levels, downsample_alpha_weighted};
+pub use mipmaps::{MipGenerator, cell_mip_levels, downsample_alpha_weighted};
 pub use quads::QuadIndices;
 pub use target::{
     OffscreenTarget, RgbaImage, begin_color_pass, capture_texture, depth_view, map_read,
@@ -311,12 +311,4 @@ pub fn multisample(samples: u32) -> wgpu::MultisampleState {
         count: samples,
         ..Default::default()
     }
-}
-
-/// Compiles WGSL source into a labelled module.
-pub fn shader_module(device: &wgpu::Device, label: &str, source: String) -> wgpu::ShaderModule {
-    device.create_shader_module(wgpu::ShaderModuleDescriptor {
-        label: Some(label),
-        source: wgpu::ShaderSource::Wgsl(source.into()),
-    })
 }

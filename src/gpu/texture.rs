@@ -114,7 +114,7 @@ pub fn generate_mip_chain(image: &Image) -> Vec<Image> {
         }
         let w = (prev.width / 2).max(1);
         let h = (prev.height / 2).max(1);
-        let mut out = vec![0.0f32; (w * h * 4) as usize];
+        let mut out = vec![0.0f32; w as usize * h as usize * 4];
         for y in 0..h {
             for x in 0..w {
                 let mut acc = [0.0f32; 4];
@@ -126,7 +126,7 @@ pub fn generate_mip_chain(image: &Image) -> Vec<Image> {
                         acc[k] += t[k] * 0.25;
                     }
                 }
-                out[((y * w + x) * 4) as usize..][..4].copy_from_slice(&acc);
+                out[(y as usize * w as usize + x as usize) * 4..][..4].copy_from_slice(&acc);
             }
         }
         let next = match &image.pixels {

@@ -1,11 +1,15 @@
 // Lit surfaces: the lecture's Phong lighting model with the Blinn half vector, environment
 // reflections, and surface detail (splatting, bump, normal and displacement mapping).
 // CPU twins: `mappa::math::blinn_phong` and the technique modules.
-// Prepended by the renderer: render/frame.wgsl, techniques/environment/environment.wgsl,
-// techniques/bump/bump.wgsl, techniques/normal_map/normal_map.wgsl,
-// techniques/displacement/displacement.wgsl, techniques/splatting/splatting.wgsl.
+// #import frame
+// #import environment
+// #import bump
+// #import normal_map
+// #import displacement
+// #import splatting
 
-// Each pipeline is specialised for one set of features (`render::ShaderFeatures`), so the
+// Each pipeline is specialised for one set of features (`render::pipelines::features`; the
+// constants below are read back against those by tests/wgsl.rs), so the
 // shader compiler drops every path a material does not use: bits 0-6 surface detail, 7 a
 // base texture (on lavapipe a sample costs a texel-filtering routine a pixel, so a
 // material without a texture samples nothing),
@@ -25,27 +29,31 @@ const FLAG_BASE_TEXTURE: u32 = 128u;
 const FLAG_UNLIT: u32 = 4096u;
 const FLAG_CLIP: u32 = 8192u;
 const FLAG_OPAQUE: u32 = 16384u;
+const ENV_SHIFT: u32 = 8u;
+const LIGHT_SHIFT: u32 = 16u;
+const DEBUG_SHIFT: u32 = 20u;
+const POINT_LIGHT_SHIFT: u32 = 23u;
 
 fn has(flag: u32) -> bool {
     return (FEATURES & flag) != 0u;
 }
 
 fn env_mode() -> u32 {
-    return (FEATURES >> 8u) & 7u;
+    return (FEATURES >> ENV_SHIFT) & 7u;
 }
 
 fn light_count() -> u32 {
-    return min((FEATURES >> 16u) & 15u, MAX_LIGHTS);
+    return min((FEATURES >> LIGHT_SHIFT) & 15u, MAX_LIGHTS);
 }
 
 // Whether light i is a point light (bits 23-30; clear = directional).
 fn is_point_light(i: u32) -> bool {
-    return ((FEATURES >> (23u + i)) & 1u) != 0u;
+    return ((FEATURES >> (POINT_LIGHT_SHIFT + i)) & 1u) != 0u;
 }
 
 // The debug view (`render::DebugView::code`), bits 20-22: 0 = the shaded scene.
 fn debug_mode() -> u32 {
-    return (FEATURES >> 20u) & 7u;
+    return (FEATURES >> DEBUG_SHIFT) & 7u;
 }
 
 struct Object {

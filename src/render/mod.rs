@@ -477,8 +477,7 @@ impl Renderer {
     /// Creates the shared GPU state.
     pub fn new(gpu: &GpuContext) -> Result<Self> {
         let layouts = Layouts::new(&gpu.device);
-        let surface_shader =
-            shaders::module(&gpu.device, "surface shader", shaders::surface_source());
+        let surface_shader = shaders::module(&gpu.device, "surface shader", "lit");
         let skybox = SkyboxRenderer::new(gpu, &layouts.frame);
         // One index buffer draws the quad lists of billboard groups and particles.
         let quads = crate::gpu::QuadIndices::new(&gpu.device);

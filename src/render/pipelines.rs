@@ -246,31 +246,3 @@ pub(super) fn surface_pipeline(
         cache: None,
     })
 }
-
-#[cfg(test)]
-mod tests {
-    use super::features::*;
-
-    #[test]
-    fn wgsl_feature_constants_match_the_rust_ones() {
-        let src = crate::shaders::LIT_WGSL;
-        for (name, value) in [
-            ("FLAG_BUMP", BUMP),
-            ("FLAG_NORMAL_TANGENT", NORMAL_TANGENT),
-            ("FLAG_NORMAL_OBJECT", NORMAL_OBJECT),
-            ("FLAG_TWO_CHANNEL", TWO_CHANNEL),
-            ("FLAG_DISPLACE", DISPLACE),
-            ("FLAG_SPLAT", SPLAT),
-            ("FLAG_HEIGHT_BLEND", HEIGHT_BLEND),
-            ("FLAG_UNLIT", UNLIT),
-            ("FLAG_CLIP", CLIP),
-            ("FLAG_OPAQUE", OPAQUE),
-            ("FLAG_BASE_TEXTURE", BASE_TEXTURE),
-        ] {
-            let decl = format!("const {name}: u32 = {value}u;");
-            assert!(src.contains(&decl), "lit.wgsl lacks `{decl}`");
-        }
-        assert!(src.contains(&format!("(FEATURES >> {ENV_SHIFT}u) & 7u")));
-        assert!(src.contains(&format!("(FEATURES >> {LIGHT_SHIFT}u) & 15u")));
-    }
-}

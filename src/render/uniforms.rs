@@ -1,4 +1,5 @@
-//! `#[repr(C)]` uniform structs shared with `lit.wgsl` (layouts checked by size asserts).
+//! `#[repr(C)]` uniform structs shared with `lit.wgsl` and `frame.wgsl` (sizes checked
+//! against naga's layout of the WGSL structs).
 
 use glam::{Mat4, Vec3, Vec4};
 
@@ -215,5 +216,23 @@ mod tests {
             attenuation: Vec3::new(1.0, 0.0, 0.0),
         };
         assert_eq!(LightUniform::from(&point).position, [2.0, 3.0, 4.0, 1.0]);
+    }
+}
+
+#[cfg(test)]
+mod layout_tests {
+    use super::*;
+
+    #[test]
+    fn uniform_sizes_match_naga_layouts_of_the_wgsl_structs() {
+        crate::shaders::layout::assert_sizes(
+            "lit",
+            &[
+                ("Light", std::mem::size_of::<LightUniform>()),
+                ("Frame", std::mem::size_of::<FrameUniform>()),
+                ("Object", std::mem::size_of::<ObjectUniform>()),
+                ("Material", std::mem::size_of::<MaterialUniform>()),
+            ],
+        );
     }
 }

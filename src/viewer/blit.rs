@@ -7,9 +7,6 @@
 
 use crate::gpu::layout::{bind_entries, filtering_sampler, layout_entry, texture_2d};
 
-/// The blit's WGSL.
-pub const BLIT_WGSL: &str = include_str!("blit.wgsl");
-
 /// The copy pipeline for one surface format, and its sampler.
 pub struct ViewBlit {
     pipeline: wgpu::RenderPipeline,
@@ -20,10 +17,7 @@ pub struct ViewBlit {
 impl ViewBlit {
     /// The pipeline writing into `format` (the window surface's).
     pub fn new(device: &wgpu::Device, format: wgpu::TextureFormat) -> Self {
-        let shader = device.create_shader_module(wgpu::ShaderModuleDescriptor {
-            label: Some("viewer blit shader"),
-            source: wgpu::ShaderSource::Wgsl(BLIT_WGSL.into()),
-        });
+        let shader = crate::shaders::module(device, "viewer blit shader", "blit");
         let fragment = wgpu::ShaderStages::FRAGMENT;
         let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("viewer blit layout"),

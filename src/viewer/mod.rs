@@ -47,11 +47,6 @@ const FONT_PATHS: &[&str] = &[
     "/usr/share/fonts/truetype/liberation/LiberationSans-Regular.ttf",
 ];
 
-/// The viewer's own shader programs, by name (the tests validate them with the renderer's).
-pub fn shader_sources() -> Vec<(&'static str, String)> {
-    vec![("viewer blit", blit::BLIT_WGSL.to_string())]
-}
-
 /// How `mappa view` runs.
 #[derive(Debug, Clone)]
 pub struct ViewOptions {

@@ -1,6 +1,7 @@
 // Billboards (techniques.md §7) and sprites. CPU twin: `techniques::billboard::billboard_basis`.
-// Prepended by the renderer: render/frame.wgsl, billboard_basis.wgsl,
-// impostor/octahedral.wgsl.
+// #import frame
+// #import billboard_basis
+// #import octahedral
 
 // The orientation mode, a pipeline constant (`BillboardMode::shader_mode`) so the compiler
 // keeps one branch of `billboard_basis`.

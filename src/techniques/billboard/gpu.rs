@@ -239,7 +239,7 @@ impl BillboardRenderer {
             })
         };
         BillboardRenderer {
-            shader: shaders::module(device, "billboard shader", shaders::billboard_source()),
+            shader: shaders::module(device, "billboard shader", "billboard"),
             billboard_pipeline_layout: pipeline_layout(
                 "billboard pipeline layout",
                 &billboard_layout,
@@ -541,5 +541,18 @@ impl BillboardRenderer {
             pass.set_bind_group(1, &s.group, &[]);
             pass.draw(0..6, 0..1);
         }
+    }
+}
+
+#[cfg(test)]
+mod layout_tests {
+    use super::*;
+
+    #[test]
+    fn uniform_sizes_match_naga_layouts_of_the_wgsl_structs() {
+        crate::shaders::layout::assert_sizes(
+            "billboard",
+            &[("BillboardParams", std::mem::size_of::<BillboardParams>())],
+        );
     }
 }

@@ -48,11 +48,7 @@ impl SlopeMapBuilder {
             bind_group_layouts: &[Some(&layout)],
             immediate_size: 0,
         });
-        let shader = crate::shaders::module(
-            device,
-            "height slopes shader",
-            crate::shaders::SLOPES_WGSL.to_string(),
-        );
+        let shader = crate::shaders::module(device, "height slopes shader", "slopes");
         let pipeline = crate::gpu::plain_pipeline(
             device,
             "height slopes pipeline",

@@ -2,6 +2,7 @@
 //! pass of instanced element quads.
 
 use std::collections::HashMap;
+use std::sync::Mutex;
 
 use glam::Mat4;
 use wgpu::util::DeviceExt;
@@ -44,17 +45,17 @@ pub struct GpuFlare {
     elements: wgpu::Buffer,
     visibility: wgpu::Buffer,
     readback: wgpu::Buffer,
+    /// Bind groups made once and kept: the draw's per target kind, and the visibility
+    /// pass's for the last depth view it read (a new view, after a resize, replaces it).
+    draw_groups: Mutex<HashMap<(wgpu::TextureFormat, u32), wgpu::BindGroup>>,
+    visibility_group: Mutex<Option<(wgpu::TextureView, wgpu::BindGroup)>>,
 }
 
 impl FlareRenderer {
     /// Creates the shader.
     pub fn new(gpu: &GpuContext) -> Self {
         FlareRenderer {
-            shader: shaders::module(
-                &gpu.device,
-                "lens flare shader",
-                shaders::LENS_FLARE_WGSL.to_string(),
-            ),
+            shader: shaders::module(&gpu.device, "lens flare shader", "lens_flare"),
             draw: HashMap::new(),
             visibility: HashMap::new(),
         }
@@ -160,6 +161,8 @@ impl FlareRenderer {
             elements,
             visibility,
             readback,
+            draw_groups: Mutex::new(HashMap::new()),
+            visibility_group: Mutex::new(None),
         }
     }
 
@@ -207,30 +210,40 @@ impl FlareRenderer {
         else {
             return;
         };
-        let group = gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("lens flare visibility bind group"),
-            layout: &pipeline.get_bind_group_layout(0),
-            entries: &[
-                wgpu::BindGroupEntry {
-                    binding: 0,
-                    resource: f.uniform.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: if msaa { 4 } else { 3 },
-                    resource: wgpu::BindingResource::TextureView(depth),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 5,
-                    resource: f.visibility.as_entire_binding(),
-                },
-            ],
-        });
+        let mut cached = f
+            .visibility_group
+            .lock()
+            .unwrap_or_else(|poisoned| poisoned.into_inner());
+        if cached.as_ref().is_none_or(|(view, _)| view != depth) {
+            let group = gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("lens flare visibility bind group"),
+                layout: &pipeline.get_bind_group_layout(0),
+                entries: &[
+                    wgpu::BindGroupEntry {
+                        binding: 0,
+                        resource: f.uniform.as_entire_binding(),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: if msaa { 4 } else { 3 },
+                        resource: wgpu::BindingResource::TextureView(depth),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 5,
+                        resource: f.visibility.as_entire_binding(),
+                    },
+                ],
+            });
+            *cached = Some((depth.clone(), group));
+        }
+        let Some((_, group)) = cached.as_ref() else {
+            return;
+        };
         let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
             label: Some("lens flare visibility pass"),
             timestamp_writes: None,
         });
         pass.set_pipeline(pipeline);
-        pass.set_bind_group(0, &group, &[]);
+        pass.set_bind_group(0, group, &[]);
         pass.dispatch_workgroups(1, 1, 1);
     }
 
@@ -245,26 +258,32 @@ impl FlareRenderer {
         let Some(pipeline) = crate::gpu::prepared(self.draw.get(&target), "flare") else {
             return;
         };
-        let group = gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("lens flare bind group"),
-            layout: &pipeline.get_bind_group_layout(0),
-            entries: &[
-                wgpu::BindGroupEntry {
-                    binding: 0,
-                    resource: f.uniform.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 1,
-                    resource: f.elements.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 2,
-                    resource: f.visibility.as_entire_binding(),
-                },
-            ],
+        let mut groups = f
+            .draw_groups
+            .lock()
+            .unwrap_or_else(|poisoned| poisoned.into_inner());
+        let group = groups.entry(target).or_insert_with(|| {
+            gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("lens flare bind group"),
+                layout: &pipeline.get_bind_group_layout(0),
+                entries: &[
+                    wgpu::BindGroupEntry {
+                        binding: 0,
+                        resource: f.uniform.as_entire_binding(),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 1,
+                        resource: f.elements.as_entire_binding(),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 2,
+                        resource: f.visibility.as_entire_binding(),
+                    },
+                ],
+            })
         });
         pass.set_pipeline(pipeline);
-        pass.set_bind_group(0, &group, &[]);
+        pass.set_bind_group(0, &*group, &[]);
         pass.draw(0..6, 0..f.flare.elements.len() as u32);
     }
 }
@@ -282,5 +301,21 @@ impl GpuFlare {
         let bytes = crate::gpu::map_read(gpu, &self.readback)?;
         let v = f32::from_le_bytes([bytes[0], bytes[1], bytes[2], bytes[3]]);
         Ok(v)
+    }
+}
+
+#[cfg(test)]
+mod layout_tests {
+    use super::*;
+
+    #[test]
+    fn uniform_sizes_match_naga_layouts_of_the_wgsl_structs() {
+        crate::shaders::layout::assert_sizes(
+            "lens_flare",
+            &[
+                ("Flare", std::mem::size_of::<FlareUniform>()),
+                ("Element", std::mem::size_of::<ElementGpu>()),
+            ],
+        );
     }
 }

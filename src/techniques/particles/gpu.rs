@@ -369,21 +369,9 @@ impl ParticleRenderer {
             label: Some("particle empty layout"),
             entries: &[],
         });
-        let sim_shader = shaders::module(
-            device,
-            "particle simulation shader",
-            shaders::particle_sim_source(),
-        );
-        let sort_shader = shaders::module(
-            device,
-            "particle sort shader",
-            shaders::particle_sort_source(),
-        );
-        let draw_shader = shaders::module(
-            device,
-            "particle draw shader",
-            shaders::particle_draw_source(),
-        );
+        let sim_shader = shaders::module(device, "particle simulation shader", "simulate");
+        let sort_shader = shaders::module(device, "particle sort shader", "sort");
+        let draw_shader = shaders::module(device, "particle draw shader", "particle");
         let layout = |label: &str, groups: &[Option<&wgpu::BindGroupLayout>]| {
             device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
                 label: Some(label),
@@ -1075,9 +1063,18 @@ mod tests {
 
     #[test]
     fn uniform_layouts_match_the_wgsl_sizes() {
-        assert_eq!(std::mem::size_of::<EmitterParams>(), 112);
-        assert_eq!(std::mem::size_of::<SimParams>(), 7 * 16 + 4 * 112);
-        assert_eq!(std::mem::size_of::<StepParams>(), 32);
-        assert_eq!(std::mem::size_of::<ParticleLook>(), 16 * 9);
+        use crate::shaders::layout::assert_sizes;
+        use std::mem::size_of;
+        assert_sizes(
+            "simulate",
+            &[
+                ("EmitterParams", size_of::<EmitterParams>()),
+                ("SimParams", size_of::<SimParams>()),
+                ("StepParams", size_of::<StepParams>()),
+                ("Particle", size_of::<Particle>()),
+            ],
+        );
+        assert_sizes("sort", &[("SortView", size_of::<SortView>())]);
+        assert_sizes("particle", &[("ParticleLook", size_of::<ParticleLook>())]);
     }
 }

@@ -4,7 +4,9 @@
 // alpha-blended systems read the slots in the back-to-front order of sort.wgsl. The main
 // view draws quads cs_particle_corners computed once a frame (vs_particle_corners); other
 // views compute them in the vertex stage (vs_particle), with the same functions.
-// Prepended: render/frame.wgsl, billboard/billboard_basis.wgsl, particle_common.wgsl.
+// #import frame
+// #import billboard_basis
+// #import particle_common
 
 struct ParticleLook {
     // t of the four colour stops (unused stops repeat the last one).

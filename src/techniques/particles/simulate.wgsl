@@ -1,6 +1,7 @@
 // Particle simulation, one fixed time step (techniques.md §10). CPU twin: `techniques::particles`
 // (`step_particle`, `spawn`, `curl_field`, `attraction`, `separation_fixed`); the tests
-// hold them against each other. Prepended: particle_common.wgsl.
+// hold them against each other.
+// #import particle_common
 
 struct EmitterParams {
     // xyz: centre (apex of a cone); w: radius.

@@ -1,6 +1,6 @@
 // Back-to-front order of an alpha-blended particle system, a bitonic sort on the GPU
 // (techniques.md §10). Keys: the view depth of live particles, descending (dead ones last).
-// Prepended: particle_common.wgsl.
+// #import particle_common
 
 struct SortView {
     // xyz: eye; w: unused.

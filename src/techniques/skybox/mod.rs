@@ -55,7 +55,7 @@ impl SkyboxRenderer {
             bind_group_layouts: &[Some(frame_layout), Some(&group_layout)],
             immediate_size: 0,
         });
-        let shader = shaders::module(device, "skybox shader", shaders::skybox_source());
+        let shader = shaders::module(device, "skybox shader", "skybox");
         SkyboxRenderer {
             shader,
             layout,

@@ -1,6 +1,7 @@
 // Skybox (techniques.md §3): a unit cube around the observer, textured with the environment cube
 // map and seen with the camera's rotation only. Drawn first, with depth test and write,
-// lighting and blending off. Prepended by `render/frame.wgsl` (the Frame uniform).
+// lighting and blending off.
+// #import frame
 
 @group(1) @binding(0) var sky_cube: texture_cube<f32>;
 @group(1) @binding(1) var sky_sampler: sampler;
