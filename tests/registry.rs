@@ -6,7 +6,7 @@ use std::path::Path;
 
 use mappa::scenes::{builtin, load_builtin};
 use mappa::techniques::registry::REGISTRY;
-use mappa::viewer::controls::{Controls, Technique, apply};
+use mappa::viewer::controls::{Controls, apply};
 
 #[test]
 fn every_registered_technique_has_its_scene_golden_docs_and_switch() {
@@ -21,10 +21,7 @@ fn every_registered_technique_has_its_scene_golden_docs_and_switch() {
                 t.name, t.section
             ));
         }
-        let Some(switch) = Technique::ALL.into_iter().find(|s| s.id() == t.switch) else {
-            problems.push(format!("{}: no viewer switch {:?}", t.name, t.switch));
-            continue;
-        };
+        let switch = &t.switch;
         if t.scenes.is_empty() {
             problems.push(format!("{}: no built-in scene", t.name));
         }
@@ -47,7 +44,7 @@ fn every_registered_technique_has_its_scene_golden_docs_and_switch() {
             if format!("{:?}", apply(&data, &off)) == before {
                 problems.push(format!(
                     "{}: switching {:?} off changes nothing in {scene}",
-                    t.name, t.switch
+                    t.name, t.switch.id
                 ));
             }
         }

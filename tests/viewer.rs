@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command};
 use std::time::{Duration, Instant};
 
-use mappa::viewer::controls::{Controls, Technique, apply};
+use mappa::viewer::controls::{Controls, apply, switch};
 use mappa::viewer::reload::{Reload, SceneWatcher};
 
 /// An Xvfb server on a free display number, stopped on drop.
@@ -115,16 +115,17 @@ fn differing(a: &mappa::gpu::RgbaImage, b: &mappa::gpu::RgbaImage) -> usize {
 #[test]
 fn toggling_a_technique_changes_the_frame_and_toggling_back_restores_it() {
     for (scene, technique) in [
-        ("bump-normal-displace", Technique::Displacement),
-        ("bump-normal-displace", Technique::Bump),
-        ("skybox", Technique::Skybox),
-        ("env-cube", Technique::EnvironmentMaps),
-        ("mirror", Technique::Mirrors),
-        ("billboards", Technique::Billboards),
-        ("lens-flare", Technique::LensFlare),
-        ("fire", Technique::Particles),
+        ("bump-normal-displace", "displacement"),
+        ("bump-normal-displace", "bump"),
+        ("skybox", "skybox"),
+        ("env-cube", "environment-maps"),
+        ("mirror", "mirrors"),
+        ("billboards", "billboards"),
+        ("lens-flare", "lens-flare"),
+        ("fire", "particles"),
     ] {
         let base = mappa::scenes::load_builtin(scene).unwrap();
+        let technique = switch(technique).expect("a registered switch");
         assert!(technique.present_in(&base), "{scene} has no {technique:?}");
         let mut controls = Controls::default();
         let before = render(apply(&base, &controls));

@@ -153,15 +153,19 @@ fn frames_in_round(frames: usize, rounds: usize, round: usize) -> usize {
 /// with impostors, every instance as a real mesh.
 pub fn with_variants(name: &str, data: SceneData) -> Vec<(String, SceneData)> {
     use crate::techniques::dynamic_cube::RefreshPolicy;
-    use crate::viewer::controls::{Controls, Technique, apply};
-    // The same switches as the viewer's panel (one mechanism turns a technique off).
-    let off = |t: Technique| {
+    use crate::viewer::controls::{Controls, apply, switch};
+    // The registry's switches, as the viewer's panel turns them (one mechanism turns a
+    // technique off).
+    let uses = |id: &str| switch(id).is_some_and(|s| s.present_in(&data));
+    let off = |id: &str| {
         let mut c = Controls::default();
-        c.set(t, false);
+        if let Some(s) = switch(id) {
+            c.set(s, false);
+        }
         apply(&data, &c)
     };
     let mut out = Vec::new();
-    if Technique::Probes.present_in(&data) {
+    if uses("probes") {
         let one_face = Controls {
             probe_refresh: Some(RefreshPolicy::OneFacePerFrame),
             ..Controls::default()
@@ -170,16 +174,13 @@ pub fn with_variants(name: &str, data: SceneData) -> Vec<(String, SceneData)> {
             format!("{name} (probes: one face per frame)"),
             apply(&data, &one_face),
         ));
-        out.push((format!("{name} (probes off)"), off(Technique::Probes)));
+        out.push((format!("{name} (probes off)"), off("probes")));
     }
-    if Technique::Mirrors.present_in(&data) {
-        out.push((format!("{name} (mirror off)"), off(Technique::Mirrors)));
+    if uses("mirrors") {
+        out.push((format!("{name} (mirror off)"), off("mirrors")));
     }
-    if Technique::Displacement.present_in(&data) {
-        out.push((
-            format!("{name} (displacement off)"),
-            off(Technique::Displacement),
-        ));
+    if uses("displacement") {
+        out.push((format!("{name} (displacement off)"), off("displacement")));
     }
     if !data.impostors.is_empty() {
         // Every impostor instance as a real copy of its model.

@@ -1,6 +1,53 @@
-//! The one list of the lecture's techniques: `mappa list` prints it, the viewer's switches
-//! name their entry, and `tests/registry.rs` fails when an entry lacks a built-in scene, a
-//! golden image, a section in docs/techniques.md or a viewer switch that turns it off.
+//! The one list of the lecture's techniques. Each line says everything the rest of the
+//! program needs to present a technique: its docs section, name and formula, the built-in
+//! scenes that show it, and its [`Switch`] (whether a scene uses it, and how to turn it off).
+//! `mappa list` prints this list, the viewer's panel draws one checkbox per switch, the
+//! bench's "off" variants turn the same switches off, and `tests/registry.rs` fails when a
+//! line lacks a built-in scene, a golden image, a section in docs/techniques.md or a switch
+//! whose "off" changes the scene.
+
+use std::fmt;
+
+use crate::scene::{EnvMapping, SceneData};
+
+/// How the viewer and the bench turn a technique off: a pure function of the scene.
+#[derive(Clone, Copy)]
+pub struct Switch {
+    /// Its id (`"bump"`), used by the panel's state and the tests.
+    pub id: &'static str,
+    /// Its label in the panel.
+    pub label: &'static str,
+    /// Whether a scene uses the technique.
+    pub present: fn(&SceneData) -> bool,
+    /// Removes the technique from a scene (the rest stays as it is).
+    pub off: fn(&mut SceneData),
+}
+
+impl Switch {
+    /// Whether `data` uses the technique.
+    pub fn present_in(&self, data: &SceneData) -> bool {
+        (self.present)(data)
+    }
+
+    /// Turns the technique off in `data`.
+    pub fn turn_off(&self, data: &mut SceneData) {
+        (self.off)(data)
+    }
+}
+
+impl PartialEq for Switch {
+    fn eq(&self, other: &Self) -> bool {
+        self.id == other.id
+    }
+}
+
+impl Eq for Switch {}
+
+impl fmt::Debug for Switch {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}", self.id)
+    }
+}
 
 /// One technique as the project presents it.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -13,8 +60,8 @@ pub struct TechniqueInfo {
     pub formula: &'static str,
     /// Built-in scenes that show it; the first is its own.
     pub scenes: &'static [&'static str],
-    /// The viewer's switch that turns it off (`viewer::controls::Technique::id`).
-    pub switch: &'static str,
+    /// The switch that turns it off in the viewer and the bench.
+    pub switch: Switch,
     /// The module that implements it.
     pub module: &'static str,
 }
@@ -24,7 +71,7 @@ const fn technique(
     name: &'static str,
     formula: &'static str,
     scenes: &'static [&'static str],
-    switch: &'static str,
+    switch: Switch,
     module: &'static str,
 ) -> TechniqueInfo {
     TechniqueInfo {
@@ -37,6 +84,47 @@ const fn technique(
     }
 }
 
+/// Every distinct switch, in registry order (two techniques may share one).
+pub fn switches() -> Vec<&'static Switch> {
+    let mut out: Vec<&'static Switch> = Vec::new();
+    for t in REGISTRY {
+        if !out.iter().any(|s| s.id == t.switch.id) {
+            out.push(&t.switch);
+        }
+    }
+    out
+}
+
+/// The switch with id `id`.
+pub fn switch(id: &str) -> Option<&'static Switch> {
+    REGISTRY.iter().map(|t| &t.switch).find(|s| s.id == id)
+}
+
+/// Sphere maps, matcaps and cube maps share one switch (the materials' reflection).
+const ENVIRONMENT_MAPS: Switch = Switch {
+    id: "environment-maps",
+    label: "environment maps",
+    present: |d| {
+        d.materials
+            .iter()
+            .any(|m| is_environment_map(m.environment))
+    },
+    off: |d| {
+        for m in &mut d.materials {
+            if is_environment_map(m.environment) {
+                m.environment = EnvMapping::None;
+            }
+        }
+    },
+};
+
+fn is_environment_map(e: EnvMapping) -> bool {
+    matches!(
+        e,
+        EnvMapping::Cube | EnvMapping::Sphere | EnvMapping::Matcap
+    )
+}
+
 /// Every technique, in the lecture's order.
 pub const REGISTRY: &[TechniqueInfo] = &[
     technique(
@@ -44,7 +132,12 @@ pub const REGISTRY: &[TechniqueInfo] = &[
         "texture splatting",
         "c = Σ w_k layer_k(uv · tiling_k) / Σ w_k",
         &["terrain-splat"],
-        "splatting",
+        Switch {
+            id: "splatting",
+            label: "texture splatting",
+            present: |d| d.materials.iter().any(|m| m.detail.splat.is_some()),
+            off: |d| d.materials.iter_mut().for_each(|m| m.detail.splat = None),
+        },
         "techniques::splatting",
     ),
     technique(
@@ -52,7 +145,7 @@ pub const REGISTRY: &[TechniqueInfo] = &[
         "sphere mapping and matcap",
         "u = atan2(r_y, r_x)/2π + ½, v = arccos(r_z)/π",
         &["env-sphere"],
-        "environment-maps",
+        ENVIRONMENT_MAPS,
         "techniques::environment",
     ),
     technique(
@@ -60,7 +153,7 @@ pub const REGISTRY: &[TechniqueInfo] = &[
         "cube mapping",
         "r = 2(n·v)n − v; the largest |r_i| picks the face",
         &["env-cube", "env-sphere"],
-        "environment-maps",
+        ENVIRONMENT_MAPS,
         "techniques::environment",
     ),
     technique(
@@ -68,7 +161,12 @@ pub const REGISTRY: &[TechniqueInfo] = &[
         "dynamic cube maps",
         "six 90° views from the object's centre, refreshed by policy",
         &["env-dynamic"],
-        "probes",
+        Switch {
+            id: "probes",
+            label: "dynamic cube maps",
+            present: |d| d.objects.iter().any(|o| o.probe.is_some()),
+            off: |d| d.objects.iter_mut().for_each(|o| o.probe = None),
+        },
         "techniques::dynamic_cube",
     ),
     technique(
@@ -76,7 +174,12 @@ pub const REGISTRY: &[TechniqueInfo] = &[
         "planar mirrors",
         "R = I − 2nnᵀ, t = −2dn; clip n·p + d < 0",
         &["mirror"],
-        "mirrors",
+        Switch {
+            id: "mirrors",
+            label: "planar mirrors",
+            present: |d| d.objects.iter().any(|o| o.mirror.is_some()),
+            off: |d| d.objects.iter_mut().for_each(|o| o.mirror = None),
+        },
         "techniques::mirror",
     ),
     technique(
@@ -84,7 +187,16 @@ pub const REGISTRY: &[TechniqueInfo] = &[
         "skybox",
         "the environment cube seen with the camera's rotation only, drawn first",
         &["skybox", "env-cube"],
-        "skybox",
+        Switch {
+            id: "skybox",
+            label: "skybox",
+            present: |d| d.environment.as_ref().is_some_and(|e| e.skybox),
+            off: |d| {
+                if let Some(env) = &mut d.environment {
+                    env.skybox = false;
+                }
+            },
+        },
         "techniques::skybox",
     ),
     technique(
@@ -92,7 +204,16 @@ pub const REGISTRY: &[TechniqueInfo] = &[
         "bump mapping",
         "n' = n − b_v (n × p_u) + b_u (n × p_v)",
         &["bump-normal-displace"],
-        "bump",
+        Switch {
+            id: "bump",
+            label: "bump mapping",
+            present: |d| d.materials.iter().any(|m| m.detail.bump_strength != 0.0),
+            off: |d| {
+                d.materials
+                    .iter_mut()
+                    .for_each(|m| m.detail.bump_strength *= 0.0)
+            },
+        },
         "techniques::bump",
     ),
     technique(
@@ -100,7 +221,16 @@ pub const REGISTRY: &[TechniqueInfo] = &[
         "normal mapping",
         "N = normalize(2·texel − 1), turned by the tangent frame",
         &["normal-spaces", "bump-normal-displace"],
-        "normal-maps",
+        Switch {
+            id: "normal-maps",
+            label: "normal mapping",
+            present: |d| d.materials.iter().any(|m| m.detail.normal_map.is_some()),
+            off: |d| {
+                d.materials
+                    .iter_mut()
+                    .for_each(|m| m.detail.normal_map = None)
+            },
+        },
         "techniques::normal_map",
     ),
     technique(
@@ -108,7 +238,16 @@ pub const REGISTRY: &[TechniqueInfo] = &[
         "displacement mapping",
         "P' = P + (scale·h + bias) N",
         &["bump-normal-displace", "terrain-splat"],
-        "displacement",
+        Switch {
+            id: "displacement",
+            label: "displacement mapping",
+            present: |d| d.materials.iter().any(|m| m.detail.displacement.is_some()),
+            off: |d| {
+                d.materials
+                    .iter_mut()
+                    .for_each(|m| m.detail.displacement = None)
+            },
+        },
         "techniques::displacement",
     ),
     technique(
@@ -116,7 +255,12 @@ pub const REGISTRY: &[TechniqueInfo] = &[
         "billboards",
         "r = normalize(u × n), u' = n × r",
         &["billboards", "forest"],
-        "billboards",
+        Switch {
+            id: "billboards",
+            label: "billboards",
+            present: |d| !d.billboards.is_empty(),
+            off: |d| d.billboards.clear(),
+        },
         "techniques::billboard",
     ),
     technique(
@@ -124,7 +268,12 @@ pub const REGISTRY: &[TechniqueInfo] = &[
         "sprites",
         "2D images mapped 1:1 to pixels",
         &["hud"],
-        "sprites",
+        Switch {
+            id: "sprites",
+            label: "sprites",
+            present: |d| !d.sprites.is_empty(),
+            off: |d| d.sprites.clear(),
+        },
         "techniques::billboard",
     ),
     technique(
@@ -132,7 +281,12 @@ pub const REGISTRY: &[TechniqueInfo] = &[
         "impostors",
         "a capture re-made past an angle or distance ratio; octahedral atlases",
         &["forest", "impostor-atlas"],
-        "impostors",
+        Switch {
+            id: "impostors",
+            label: "impostors",
+            present: |d| !d.impostors.is_empty(),
+            off: |d| d.impostors.clear(),
+        },
         "techniques::impostor",
     ),
     technique(
@@ -140,7 +294,12 @@ pub const REGISTRY: &[TechniqueInfo] = &[
         "lens flares",
         "P_i = L + t_i (C − L), scaled by the light's depth-tested visibility",
         &["lens-flare"],
-        "lens-flare",
+        Switch {
+            id: "lens-flare",
+            label: "lens flare",
+            present: |d| d.lens_flare.is_some(),
+            off: |d| d.lens_flare = None,
+        },
         "techniques::lens_flare",
     ),
     technique(
@@ -155,7 +314,12 @@ pub const REGISTRY: &[TechniqueInfo] = &[
             "snow",
             "particles-million",
         ],
-        "particles",
+        Switch {
+            id: "particles",
+            label: "particles",
+            present: |d| !d.particles.is_empty(),
+            off: |d| d.particles.iter_mut().for_each(|p| p.visible = false),
+        },
         "techniques::particles",
     ),
 ];

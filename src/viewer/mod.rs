@@ -29,7 +29,7 @@ use crate::math::Camera;
 use crate::render::{FrameTarget, GpuScene, Renderer};
 use crate::scene::SceneData;
 use crate::scenes::{BUILTIN_SCENES, load_builtin};
-use controls::{Controls, Technique, apply};
+use controls::{Controls, apply};
 use reload::{Reload, SceneWatcher};
 use session::{AutoScale, KeyAction, key_action, next_screenshot_path, scene_fields};
 
@@ -993,13 +993,14 @@ impl Viewer {
 
 /// The panel's technique toggles and parameters for one side of the view.
 fn technique_controls(ui: &mut egui::Ui, base: &SceneData, c: &mut Controls, side: usize) {
-    for t in Technique::ALL {
+    let uses = |id: &str| controls::switch(id).is_some_and(|s| s.present_in(base));
+    for t in controls::switches() {
         if !t.present_in(base) {
             continue;
         }
         let mut on = c.is_on(t);
         if ui
-            .checkbox(&mut on, t.label())
+            .checkbox(&mut on, t.label)
             .on_hover_text("switch the technique off to compare (the scene is re-prepared)")
             .changed()
         {
@@ -1040,19 +1041,19 @@ fn technique_controls(ui: &mut egui::Ui, base: &SceneData, c: &mut Controls, sid
             });
         }
     }
-    if Technique::Bump.present_in(base) {
+    if uses("bump") {
         ui.add(egui::Slider::new(&mut c.bump_strength, 0.0..=4.0).text("bump strength ×"))
             .on_hover_text("multiplies each material's bump: n' = n − b_v(n×p_u) + b_u(n×p_v)");
     }
-    if Technique::Displacement.present_in(base) {
+    if uses("displacement") {
         ui.add(egui::Slider::new(&mut c.displacement_scale, 0.0..=3.0).text("displacement ×"))
             .on_hover_text("multiplies each material's displacement: p' = p + n (scale·h + bias)");
     }
-    if Technique::Particles.present_in(base) {
+    if uses("particles") {
         ui.add(egui::Slider::new(&mut c.particle_rate, 0.1..=3.0).text("emission ×"))
             .on_hover_text("multiplies every emitter's rate and bursts");
     }
-    if Technique::Impostors.present_in(base) {
+    if uses("impostors") {
         let mut angle = c.impostor_angle.unwrap_or(10.0);
         if ui
             .add(egui::Slider::new(&mut angle, 0.5..=60.0).text("impostor re-capture °"))
@@ -1077,7 +1078,7 @@ fn technique_controls(ui: &mut egui::Ui, base: &SceneData, c: &mut Controls, sid
             c.impostor_atlas = Some(cells);
         }
     }
-    if Technique::Mirrors.present_in(base) {
+    if uses("mirrors") {
         let (mut d, mut a) = c.mirror_reuse.unwrap_or((0.0, 0.0));
         let moved = ui
             .add(egui::Slider::new(&mut d, 0.0..=2.0).text("mirror reuse distance"))
@@ -1090,7 +1091,7 @@ fn technique_controls(ui: &mut egui::Ui, base: &SceneData, c: &mut Controls, sid
             c.mirror_reuse = Some((d, a));
         }
     }
-    if Technique::Probes.present_in(base) {
+    if uses("probes") {
         use crate::techniques::dynamic_cube::RefreshPolicy;
         egui::ComboBox::new(id("refresh"), "probe refresh")
             .selected_text(
@@ -1109,7 +1110,7 @@ fn technique_controls(ui: &mut egui::Ui, base: &SceneData, c: &mut Controls, sid
                 }
             });
     }
-    if Technique::Billboards.present_in(base) {
+    if uses("billboards") {
         use crate::techniques::billboard::BillboardMode;
         egui::ComboBox::new(id("billboard"), "billboard mode")
             .selected_text(
