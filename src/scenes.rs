@@ -70,6 +70,12 @@ pub const BUILTIN_SCENES: &[BuiltinScene] = &[
         assets: &[],
     },
     BuiltinScene {
+        name: "parallax",
+        techniques: "parallax occlusion mapping beside bump mapping (§11, 4)",
+        toml: include_str!("../scenes/parallax.toml"),
+        assets: &[],
+    },
+    BuiltinScene {
         name: "normal-spaces",
         techniques: "tangent- vs object-space normal maps (§5)",
         toml: include_str!("../scenes/normal-spaces.toml"),

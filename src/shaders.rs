@@ -171,6 +171,24 @@ pub(crate) mod layout {
         layouter[handle].size as usize
     }
 
+    /// The value of module-scope `const name` of program `entry` (a scalar literal).
+    pub fn constant(entry: &str, name: &str) -> f64 {
+        let source = super::source(entry);
+        let module = naga::front::wgsl::parse_str(&source)
+            .unwrap_or_else(|e| panic!("{}", e.emit_to_string_with_path(&source, entry)));
+        let (_, c) = module
+            .constants
+            .iter()
+            .find(|(_, c)| c.name.as_deref() == Some(name))
+            .unwrap_or_else(|| panic!("{entry} declares no const {name}"));
+        match module.global_expressions[c.init] {
+            naga::Expression::Literal(naga::Literal::U32(v)) => f64::from(v),
+            naga::Expression::Literal(naga::Literal::I32(v)) => f64::from(v),
+            naga::Expression::Literal(naga::Literal::F32(v)) => f64::from(v),
+            ref other => panic!("{entry}: const {name} is not a literal: {other:?}"),
+        }
+    }
+
     /// Asserts that each `(struct, Rust size)` of program `entry` has naga's size.
     pub fn assert_sizes(entry: &str, structs: &[(&str, usize)]) {
         for (name, rust) in structs {

@@ -68,3 +68,26 @@ fn mappa_list_prints_every_registered_technique() {
         );
     }
 }
+
+#[test]
+fn the_readme_table_is_the_registry() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("README.md");
+    let readme = std::fs::read_to_string(&path).unwrap();
+    let (begin, end) = ("<!-- techniques:begin -->\n", "<!-- techniques:end -->");
+    let start = readme
+        .find(begin)
+        .expect("README has the techniques markers")
+        + begin.len();
+    let stop = readme.find(end).expect("README has the end marker");
+    let table = mappa::techniques::registry::markdown_table();
+    if std::env::var("BLESS").is_ok_and(|v| v == "1") {
+        let updated = format!("{}{table}{}", &readme[..start], &readme[stop..]);
+        std::fs::write(&path, updated).unwrap();
+        return;
+    }
+    assert_eq!(
+        &readme[start..stop],
+        table,
+        "README's technique table is not the registry's; run with BLESS=1"
+    );
+}

@@ -361,8 +361,12 @@ fn typing_goes_to_the_panel_and_screenshots_are_never_overwritten() {
             shot(1).exists()
         });
         // The path box is the panel's first text field (fixed-width panel).
-        xdotool(display, &["mousemove", "100", "79", "click", "1"]);
-        std::thread::sleep(Duration::from_secs(2));
+        // Clicked twice, seconds apart: on a loaded machine a frame can take longer than
+        // one press and release, and egui must see the click to give the box the focus.
+        for _ in 0..2 {
+            xdotool(display, &["mousemove", "100", "79", "click", "1"]);
+            std::thread::sleep(Duration::from_secs(2));
+        }
         xdotool(display, &["type", "--delay", "120", "wwwwdddd"]);
         key(display, "F12");
         std::thread::sleep(Duration::from_secs(3));

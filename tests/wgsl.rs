@@ -130,6 +130,7 @@ fn constants_shared_with_rust_have_the_rust_values() {
         ("FLAG_SPLAT", f64::from(SPLAT)),
         ("FLAG_HEIGHT_BLEND", f64::from(HEIGHT_BLEND)),
         ("FLAG_BASE_TEXTURE", f64::from(BASE_TEXTURE)),
+        ("FLAG_PARALLAX", f64::from(PARALLAX)),
         ("FLAG_UNLIT", f64::from(UNLIT)),
         ("FLAG_CLIP", f64::from(CLIP)),
         ("FLAG_OPAQUE", f64::from(OPAQUE)),

@@ -7,6 +7,7 @@
 // #import normal_map
 // #import displacement
 // #import splatting
+// #import parallax
 
 // Each pipeline is specialised for one set of features (`render::pipelines::features`; the
 // constants below are read back against those by tests/wgsl.rs), so the
@@ -26,6 +27,7 @@ const FLAG_DISPLACE: u32 = 16u;
 const FLAG_SPLAT: u32 = 32u;
 const FLAG_HEIGHT_BLEND: u32 = 64u;
 const FLAG_BASE_TEXTURE: u32 = 128u;
+const FLAG_PARALLAX: u32 = 2048u;
 const FLAG_UNLIT: u32 = 4096u;
 const FLAG_CLIP: u32 = 8192u;
 const FLAG_OPAQUE: u32 = 16384u;
@@ -77,6 +79,8 @@ struct Material {
     splat_tiling: vec4f,
     // xy: one height-map texel in UV units.
     texel: vec4f,
+    // x: parallax depth (UV units); y: search steps; z: refinement halvings.
+    parallax: vec4f,
 };
 
 @group(1) @binding(0) var<storage, read> objects: array<Object>;
@@ -367,10 +371,27 @@ fn fs_object_normals(in: VertexOutObjectNormals, @builtin(front_facing) front: b
     return fragment(v, front, mat3x3f(in.normal_x, in.normal_y, in.normal_z));
 }
 
+// The lookups of a parallax-mapped surface, moved to where the view ray meets its carved
+// height field (`parallax_occlusion_uv`): the eye direction in the tangent frame as
+// interpolated (t, b = w n x t, n).
+fn parallax_lookup(in: VertexOut) -> vec2f {
+    let v = frame.camera_pos.xyz - in.world_pos;
+    let n = in.normal;
+    let t = in.tangent.xyz;
+    let b = in.tangent.w * cross(n, t);
+    let v_ts = normalize(vec3f(dot(v, t), dot(v, b), dot(v, n)));
+    let p = material.parallax;
+    return parallax_occlusion_uv(in.uv, v_ts, p.x, u32(p.y), u32(p.z));
+}
+
 // The shaded fragment; `object_normal` maps object-space normals to world space.
-fn fragment(in: VertexOut, front: bool, object_normal: mat3x3f) -> vec4f {
-    if has(FLAG_CLIP) && dot(frame.clip_plane.xyz, in.world_pos) + frame.clip_plane.w < 0.0 {
+fn fragment(surface: VertexOut, front: bool, object_normal: mat3x3f) -> vec4f {
+    if has(FLAG_CLIP) && dot(frame.clip_plane.xyz, surface.world_pos) + frame.clip_plane.w < 0.0 {
         discard;
+    }
+    var in = surface;
+    if has(FLAG_PARALLAX) {
+        in.uv = parallax_lookup(surface);
     }
     let base = surface_color(in);
     let mode = env_mode();

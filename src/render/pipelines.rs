@@ -24,6 +24,8 @@ pub mod features {
     /// The material has a base texture (without one the base colour is used as is, and
     /// the fragment shader samples nothing for it).
     pub const BASE_TEXTURE: u32 = 128;
+    /// Parallax occlusion mapping of the height map (the lookups move before shading).
+    pub const PARALLAX: u32 = 2048;
     /// The environment mode (`EnvMapping::shader_mode`) sits at this bit.
     pub const ENV_SHIFT: u32 = 8;
     /// No lighting.
@@ -154,6 +156,9 @@ pub fn material_features(m: &MaterialData) -> u32 {
     }
     if d.displacement.is_some() && d.height_map.is_some() {
         f |= DISPLACE;
+    }
+    if d.parallax.is_some() && d.height_map.is_some() {
+        f |= PARALLAX;
     }
     if let Some(sp) = d.splat {
         f |= SPLAT;

@@ -854,6 +854,9 @@ pub struct MaterialDesc {
     /// Texture splatting: four layers mixed by a control map.
     #[serde(default)]
     pub splat: Option<Spanned<SplatDesc>>,
+    /// Parallax occlusion mapping of the `height_map`.
+    #[serde(default)]
+    pub parallax: Option<Spanned<crate::techniques::parallax::ParallaxDesc>>,
 }
 
 fn default_bump() -> Spanned<f32> {

@@ -136,6 +136,8 @@ pub struct SurfaceDetail {
     pub normal_map: Option<NormalMapData>,
     /// Splatting.
     pub splat: Option<SplatData>,
+    /// Parallax occlusion mapping of the height map; `None` = off.
+    pub parallax: Option<crate::techniques::parallax::ParallaxSettings>,
 }
 
 /// A material ready for upload.
@@ -1538,6 +1540,18 @@ fn build_material(
         }
         None => None,
     };
+    let parallax = match &d.parallax {
+        Some(p) if height_map.is_none() => {
+            return Err(loc.error(
+                p.span(),
+                format!("materials.{name}.parallax: needs `height_map`"),
+            ));
+        }
+        Some(p) => Some(crate::techniques::parallax::ParallaxSettings::from(
+            *p.get_ref(),
+        )),
+        None => None,
+    };
     let channels = *d.normal_channels.get_ref();
     let normal_map = match &d.normal_map {
         Some(t) => Some(NormalMapData {
@@ -1642,6 +1656,7 @@ fn build_material(
             displacement,
             normal_map,
             splat,
+            parallax,
         },
     })
 }
@@ -1685,11 +1700,12 @@ fn unused_material_fields(name: &str, d: &MaterialDesc, loc: &Locator) -> Result
     if let Some(h) = &d.height_map
         && *d.bump.get_ref() == 0.0
         && d.displacement.is_none()
+        && d.parallax.is_none()
     {
         return Err(loc.error(
             h.span(),
             format!(
-                "{}: read only by `bump` (non-zero) or `displacement`; the material has neither",
+                "{}: read only by `bump` (non-zero), `displacement` or `parallax`; the material has none",
                 field("height_map")
             ),
         ));

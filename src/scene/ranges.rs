@@ -187,6 +187,15 @@ pub const FIELD_RANGES: &[FieldRange] = &[
     field("materials.*.normal_channels", closed(2.0, 3.0)),
     field("materials.*.uv_scale", closed(-1.0e4, 1.0e4)),
     field("materials.*.splat.tiling", above(0.0, 1.0e4)),
+    field("materials.*.parallax.depth", closed(0.0, 0.5)),
+    field(
+        "materials.*.parallax.steps",
+        closed(1.0, crate::techniques::parallax::MAX_STEPS as f64),
+    ),
+    field(
+        "materials.*.parallax.refine",
+        closed(0.0, crate::techniques::parallax::MAX_REFINE as f64),
+    ),
     field("objects.spin", RATE),
     field("objects.orbit", RATE),
     field("objects.mesh.size", LENGTH),

@@ -12,6 +12,7 @@ pub mod impostor;
 pub mod lens_flare;
 pub mod mirror;
 pub mod normal_map;
+pub mod parallax;
 pub mod particles;
 pub mod registry;
 pub mod skybox;

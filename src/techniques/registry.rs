@@ -84,6 +84,28 @@ const fn technique(
     }
 }
 
+/// The README's table of techniques and built-in scenes, made from [`REGISTRY`] (between
+/// `<!-- techniques:begin -->` and `<!-- techniques:end -->`; `tests/registry.rs` holds the
+/// two equal, and `BLESS=1` rewrites the README's copy).
+pub fn markdown_table() -> String {
+    let mut out = String::from(
+        "| § | technique | formula | built-in scenes |\n|---|---|---|---|\n\
+         | — | Blinn-Phong lighting, textures (mipmaps, anisotropy), OBJ/glTF meshes, depth | \
+         `c = k_a + Σ (k_d n·l + k_s (n·h)^s) I` | `basics` |\n",
+    );
+    for t in REGISTRY {
+        let scenes: Vec<String> = t.scenes.iter().map(|s| format!("`{s}`")).collect();
+        out.push_str(&format!(
+            "| {} | {} | `{}` | {} |\n",
+            t.section,
+            t.name,
+            t.formula.replace('|', "\\|"),
+            scenes.join(", ")
+        ));
+    }
+    out
+}
+
 /// Every distinct switch, in registry order (two techniques may share one).
 pub fn switches() -> Vec<&'static Switch> {
     let mut out: Vec<&'static Switch> = Vec::new();
@@ -249,6 +271,23 @@ pub const REGISTRY: &[TechniqueInfo] = &[
             },
         },
         "techniques::displacement",
+    ),
+    technique(
+        "11",
+        "parallax occlusion mapping",
+        "uv(s) = uv₀ − s·depth·(v_t, v_b)/v_n; first s ≥ 1 − h(uv(s)), then halvings",
+        &["parallax"],
+        Switch {
+            id: "parallax",
+            label: "parallax occlusion mapping",
+            present: |d| d.materials.iter().any(|m| m.detail.parallax.is_some()),
+            off: |d| {
+                d.materials
+                    .iter_mut()
+                    .for_each(|m| m.detail.parallax = None)
+            },
+        },
+        "techniques::parallax",
     ),
     technique(
         "7",
