@@ -40,6 +40,7 @@
 pub mod assets;
 pub mod bench;
 pub mod error;
+pub mod frame;
 pub mod gallery;
 pub mod gpu;
 pub mod math;

@@ -3,12 +3,14 @@
 //!
 //! Everything that renders takes a [`GpuContext`]; nothing here knows about scenes.
 
+mod capture;
 pub mod layout;
 mod mipmaps;
 mod quads;
 mod target;
 mod texture;
 
+pub use capture::{CaptureShape, CaptureTarget};
 pub use mipmaps::{MipGenerator, cell_mip_levels, downsample_alpha_weighted};
 pub use quads::QuadIndices;
 pub use target::{

@@ -19,6 +19,8 @@ pub use uniforms::{FrameUniform, LightUniform, MaterialUniform, ObjectUniform};
 
 use crate::assets::{ColorSpace, Image, Mesh, Vertex};
 use crate::error::{Error, Result};
+use crate::frame::{CaptureJob, FrameContext, SceneView};
+pub use crate::frame::{FRAME_ORDER, FrameStage};
 use crate::gpu::{GpuContext, GpuTexture, OffscreenTarget, RgbaImage, SamplerOptions};
 use crate::scene::{EnvMapping, MaterialData, MirrorSettings, SceneData};
 use crate::techniques::billboard::{
@@ -26,46 +28,14 @@ use crate::techniques::billboard::{
 };
 use crate::techniques::billboard::{BillboardGroup, BillboardMode};
 use crate::techniques::bump::SlopeMapBuilder;
-use crate::techniques::dynamic_cube::{DynamicCube, ProbeState, face_projection, face_view};
+use crate::techniques::dynamic_cube::{GpuProbe, ProbeState};
 use crate::techniques::environment::{CubeFace, CubeImage, GpuCubeTexture};
-use crate::techniques::impostor::{
-    ImpostorAtlas, ImpostorState, ImpostorTarget, bounding_sphere, capture_camera, silhouette_rect,
-    split_near_far,
-};
+use crate::techniques::impostor::{GpuImpostor, ImpostorAtlas, ImpostorParts, bounding_sphere};
 use crate::techniques::lens_flare::{FlareRenderer, GpuFlare};
-use crate::techniques::mirror::{CaptureKey, MirrorStats, MirrorTarget, reflection_matrix};
+use crate::techniques::mirror::{GpuMirror, MirrorStats};
 use crate::techniques::particles::gpu::SoftDepth;
 use crate::techniques::particles::{GpuParticles, ParticleRenderer};
 use crate::techniques::skybox::SkyboxRenderer;
-
-/// The stages of a frame, in the order they run. Captures render into their own targets
-/// (dynamic cube maps, mirror views, impostors) before the main pass; the others draw into
-/// the frame's target in this order.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum FrameStage {
-    /// Off-screen captures of the scene from other viewpoints.
-    Captures,
-    /// The background at infinity.
-    Skybox,
-    /// Lit, depth-tested, depth-writing surfaces.
-    Opaque,
-    /// Alpha-blended billboards and particles, depth test on, depth write off.
-    Blended,
-    /// Lens flare, additive, over the whole frame.
-    LensFlare,
-    /// 2D sprites and HUD, mapped 1:1 to pixels.
-    Overlay,
-}
-
-/// The frame's pass order. Techniques plug into one of these stages.
-pub const FRAME_ORDER: [FrameStage; 6] = [
-    FrameStage::Captures,
-    FrameStage::Skybox,
-    FrameStage::Opaque,
-    FrameStage::Blended,
-    FrameStage::LensFlare,
-    FrameStage::Overlay,
-];
 
 /// Where a frame goes: views of a colour and a depth attachment plus their format/samples.
 pub struct FrameTarget<'a> {
@@ -192,83 +162,34 @@ pub struct GpuScene {
     /// The material bind group each object draws with in the main view (probes and
     /// mirrors get their own; captures use `ObjectData::material`).
     object_materials: Vec<usize>,
-    probes: Vec<Probe>,
-    mirrors: Vec<Mirror>,
+    probes: Vec<GpuProbe>,
+    mirrors: Vec<GpuMirror>,
     billboard_groups: Vec<GpuBillboards>,
     sprites: Vec<GpuSprite>,
     flare: Option<GpuFlare>,
-    impostors: Vec<Impostor>,
+    impostors: Vec<GpuImpostor>,
     impostor_billboards: Vec<GpuBillboards>,
     particles: Vec<GpuParticles>,
 }
 
-/// An impostor group: its capture target and bookkeeping (its billboards are in
-/// `GpuScene::impostor_billboards`, same index).
-struct Impostor {
-    object: usize,
-    settings: crate::techniques::impostor::ImpostorSettings,
-    /// The capture (one view, or an atlas of `cells²` views), with its mip chain.
-    target: ImpostorTarget,
-    /// One frame uniform per captured view (atlas cells row by row).
-    views: Vec<SceneView>,
-    /// Bounding-sphere centre relative to the model's position, and radius.
-    offset: glam::Vec3,
-    radius: f32,
-    /// Centre of the instances (where the view direction is measured from).
-    centre: glam::Vec3,
-    state: ImpostorState,
-    /// Instance positions (of the model's position), and the near/far switch distance.
-    positions: Vec<glam::Vec3>,
-    near_distance: f32,
-    /// Where this group's near instances' transforms start in the object buffer, and how
-    /// many there are this frame.
-    near_base: u32,
-    near_count: u32,
-    /// The eye position the instances were last split and sorted for, and the near ones.
-    arranged_for: Option<glam::Vec3>,
-    near: Vec<glam::Vec3>,
-}
-
-/// A dynamic cube map on an object, with one frame uniform per face.
-struct Probe {
-    object: usize,
-    cube: DynamicCube,
-    views: Vec<SceneView>,
-}
-
-/// A planar mirror on an object.
-struct Mirror {
-    object: usize,
-    settings: MirrorSettings,
-    target: MirrorTarget,
-    view: SceneView,
-    material: usize,
-    last: Option<CaptureKey>,
-    stats: MirrorStats,
-}
-
-/// The stages a capture (probe face, mirror view) draws.
-const CAPTURE_STAGES: [FrameStage; 3] =
-    [FrameStage::Skybox, FrameStage::Opaque, FrameStage::Blended];
-
 impl GpuScene {
-    fn probe(&self, object: usize) -> Option<&Probe> {
+    fn probe(&self, object: usize) -> Option<&GpuProbe> {
         self.probes.iter().find(|p| p.object == object)
     }
 
-    fn mirror(&self, object: usize) -> Option<&Mirror> {
+    fn mirror(&self, object: usize) -> Option<&GpuMirror> {
         self.mirrors.iter().find(|m| m.object == object)
     }
 
     /// The refresh bookkeeping of the probe on `object`.
     pub fn probe_state(&self, object: usize) -> Option<&ProbeState> {
-        self.probe(object).map(|p| &p.cube.state)
+        self.probe(object).map(|p| &p.state)
     }
 
     /// Asks the probe on `object` to refresh at the next frame (on-demand policy).
     pub fn request_probe_refresh(&mut self, object: usize) {
         if let Some(p) = self.probes.iter_mut().find(|p| p.object == object) {
-            p.cube.state.request();
+            p.state.request();
         }
     }
 
@@ -282,8 +203,8 @@ impl GpuScene {
         let p = self
             .probe(object)
             .ok_or_else(|| Error::InvalidArgument(format!("object {object} has no probe")))?;
-        let size = p.cube.settings.size;
-        crate::gpu::readback_texture_layer(gpu, &p.cube.texture, face.layer(), size, size)
+        let size = p.settings.size;
+        crate::gpu::readback_texture_layer(gpu, &p.target.texture, face.layer(), size, size)
     }
 
     /// One line per capture: probe face renders and mirror renders/reuses so far.
@@ -293,9 +214,9 @@ impl GpuScene {
             format!(
                 "probe {:?}: {} face renders in {} frames ({:?})",
                 name(p.object),
-                p.cube.state.faces_rendered,
-                p.cube.state.frame,
-                p.cube.settings.refresh
+                p.state.faces_rendered,
+                p.state.frame,
+                p.settings.refresh
             )
         });
         let mirrors = self.mirrors.iter().map(|m| {
@@ -341,7 +262,7 @@ impl GpuScene {
         if level >= i.target.texture.mip_level_count() {
             return Ok(None);
         }
-        let side = (i.target.side() >> level).max(1);
+        let side = (i.side() >> level).max(1);
         crate::gpu::readback_texture_level(gpu, &i.target.texture, (level, 0), side, side).map(Some)
     }
 
@@ -368,33 +289,8 @@ impl GpuScene {
         let m = self
             .mirror(object)
             .ok_or_else(|| Error::InvalidArgument(format!("object {object} is not a mirror")))?;
-        crate::gpu::readback_texture(gpu, &m.target.texture, m.target.width, m.target.height)
-    }
-}
-
-/// One viewpoint's frame uniform (the main camera, a cube face, a mirror view).
-struct SceneView {
-    buffer: wgpu::Buffer,
-    group: wgpu::BindGroup,
-}
-
-impl SceneView {
-    fn new(gpu: &GpuContext, layout: &wgpu::BindGroupLayout, label: &str) -> Self {
-        let buffer = gpu.device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some(&format!("{label} frame uniform")),
-            size: std::mem::size_of::<FrameUniform>() as u64,
-            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
-            mapped_at_creation: false,
-        });
-        let group = gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some(&format!("{label} frame bind group")),
-            layout,
-            entries: &[wgpu::BindGroupEntry {
-                binding: 0,
-                resource: buffer.as_entire_binding(),
-            }],
-        });
-        SceneView { buffer, group }
+        let (w, h) = (m.target.shape.width, m.target.shape.height);
+        crate::gpu::readback_texture(gpu, &m.target.texture, w, h)
     }
 }
 
@@ -632,52 +528,38 @@ impl Renderer {
                 continue; // check_references rejected this already
             };
             if let Some(settings) = o.probe {
-                let cube = DynamicCube::new(gpu, settings, &format!("probe {}", o.name));
+                let label = format!("probe {}", o.name);
+                let probe = GpuProbe::new(gpu, i, settings, &self.layouts.frame, &label);
                 materials.push(self.material(
                     m,
                     &textures,
-                    (&cube.cube_view, &cube.sampler),
+                    (&probe.target.sampled, &probe.target.sampler),
                     env_image(m),
                     &detail_inputs(&data, (&layer_arrays, &slope_maps), o.material),
                 ));
                 object_materials[i] = materials.len() - 1;
-                let views = CubeFace::ALL
-                    .iter()
-                    .map(|f| {
-                        SceneView::new(
-                            gpu,
-                            &self.layouts.frame,
-                            &format!("probe {} face {}", o.name, f.name()),
-                        )
-                    })
-                    .collect();
-                probes.push(Probe {
-                    object: i,
-                    cube,
-                    views,
-                });
+                probes.push(probe);
             }
             if let Some(settings) = o.mirror {
                 let label = format!("mirror {}", o.name);
-                let target = MirrorTarget::new(gpu, 1, 1, &label);
+                let mirror = GpuMirror::new(
+                    gpu,
+                    i,
+                    settings,
+                    &self.layouts.frame,
+                    materials.len(),
+                    &label,
+                );
                 let surface = mirror_material(m, &settings);
                 materials.push(self.material(
                     &surface,
                     &textures,
                     env_cube,
-                    (&target.view, &target.sampler),
+                    (&mirror.target.sampled, &mirror.target.sampler),
                     &detail_inputs(&data, (&layer_arrays, &slope_maps), o.material),
                 ));
                 object_materials[i] = materials.len() - 1;
-                mirrors.push(Mirror {
-                    object: i,
-                    settings,
-                    target,
-                    view: SceneView::new(gpu, &self.layouts.frame, &label),
-                    material: materials.len() - 1,
-                    last: None,
-                    stats: MirrorStats::default(),
-                });
+                mirrors.push(mirror);
             }
         }
         let meshes = data
@@ -707,7 +589,21 @@ impl Renderer {
                 .max_texture_side()
                 .min(crate::techniques::impostor::MAX_ATLAS_SIDE);
             let cell = settings.resolution.clamp(8, (side / cells).max(8));
-            let target = ImpostorTarget::new(gpu, cell, cells, &label);
+            let imp = GpuImpostor::new(
+                gpu,
+                ImpostorParts {
+                    object: g.object,
+                    settings,
+                    cell,
+                    cells,
+                    offset,
+                    radius,
+                    positions: g.centres.clone(),
+                    near_distance: g.near_distance,
+                },
+                &self.layouts.frame,
+                &label,
+            );
             let quads = BillboardGroup {
                 texture: 0,
                 mode: BillboardMode::Viewpoint,
@@ -721,30 +617,12 @@ impl Renderer {
                 centres: g.centres.iter().map(|c| *c + offset).collect(),
             };
             let texture = BillboardTexture {
-                view: &target.view,
-                sampler: &target.sampler,
+                view: &imp.target.sampled,
+                sampler: &imp.target.sampler,
                 atlas: settings.atlas,
             };
             impostor_billboards.push(self.billboards.group(gpu, &quads, texture, &label));
-            let n = g.centres.len().max(1) as f32;
-            impostors.push(Impostor {
-                object: g.object,
-                settings,
-                views: (0..cells * cells)
-                    .map(|c| SceneView::new(gpu, &self.layouts.frame, &format!("{label} view {c}")))
-                    .collect(),
-                target,
-                offset,
-                radius,
-                centre: g.centres.iter().sum::<glam::Vec3>() / n + offset,
-                state: ImpostorState::default(),
-                positions: g.centres.clone(),
-                near_distance: g.near_distance,
-                near_base: 0,
-                near_count: 0,
-                arranged_for: None,
-                near: Vec::new(),
-            });
+            impostors.push(imp);
         }
         let billboard_groups = data
             .billboards
@@ -910,19 +788,7 @@ impl Renderer {
     /// then the main pass in [`FRAME_ORDER`].
     pub fn render(&mut self, scene: &mut GpuScene, t: f32, target: &FrameTarget) -> Result<()> {
         let gpu = self.gpu.clone();
-        let aspect = target.width as f32 / target.height as f32;
-        let camera = scene.data.camera_at(t);
-        let projection = camera.projection_matrix(aspect);
-        let (ambient, lights) = (scene.data.ambient, scene.data.lights_at(t));
-        let mut frame = FrameUniform::with_projection(&camera, projection, ambient, &lights);
-        // zw: the projection's depth terms, so soft particles can linearise scene depth.
-        frame.viewport = [
-            target.width as f32,
-            target.height as f32,
-            projection.z_axis.z,
-            projection.w_axis.z,
-        ];
-        frame.light_count[1] = u32::from(projection.w_axis.w == 1.0);
+        let ctx = self.frame_context(scene, t, target);
         // Particles run their fixed steps up to this frame's time (from the start if t went
         // back), in their own submissions before the frame's; a time that would take more
         // steps than the limit is refused before any is run.
@@ -933,64 +799,35 @@ impl Renderer {
             let steps = p.system.steps_at(t);
             p.advance_to(&gpu, &self.particles, steps);
         }
-        gpu.queue
-            .write_buffer(&scene.main_view.buffer, 0, bytemuck::bytes_of(&frame));
-        let models: Vec<glam::Mat4> = scene
-            .data
-            .objects
-            .iter()
-            .map(|o| o.model_matrix(t))
-            .collect();
-        let objects: Vec<ObjectUniform> = models.iter().map(|m| ObjectUniform::new(*m)).collect();
+        scene.main_view.write(&gpu, &ctx.frame);
+        let objects: Vec<ObjectUniform> =
+            ctx.models.iter().map(|m| ObjectUniform::new(*m)).collect();
         if !objects.is_empty() {
             gpu.queue
                 .write_buffer(&scene.object_buffer, 0, bytemuck::cast_slice(&objects));
         }
-        // Impostor instances near the eye become real meshes; the rest stay billboards,
-        // drawn front to back (alpha-tested quads overlap: lavapipe tests depth before the
-        // shader and skips what is hidden). Both depend on the eye only.
-        for (k, imp) in scene.impostors.iter_mut().enumerate() {
-            if imp.arranged_for != Some(camera.position) {
-                let (near, far) =
-                    split_near_far(&imp.positions, camera.position, imp.near_distance);
-                let far: Vec<glam::Vec3> = far.iter().map(|p| *p + imp.offset).collect();
-                scene.impostor_billboards[k].set_centres(&gpu, &far);
-                imp.near = near;
-                imp.arranged_for = Some(camera.position);
-            }
-            let model = &scene.data.objects[imp.object];
-            let near_models: Vec<ObjectUniform> = imp
-                .near
-                .iter()
-                .map(|p| {
-                    ObjectUniform::new(
-                        glam::Mat4::from_translation(*p - model.position) * models[imp.object],
-                    )
-                })
-                .collect();
-            if !near_models.is_empty() {
-                let offset = imp.near_base as u64 * std::mem::size_of::<ObjectUniform>() as u64;
-                gpu.queue.write_buffer(
-                    &scene.object_buffer,
-                    offset,
-                    bytemuck::cast_slice(&near_models),
-                );
-            }
-            imp.near_count = near_models.len() as u32;
+        for (imp, quads) in scene
+            .impostors
+            .iter_mut()
+            .zip(&mut scene.impostor_billboards)
+        {
+            let position = scene.data.objects[imp.object].position;
+            imp.arrange(&gpu, &ctx, position, quads, &scene.object_buffer);
         }
         // Alpha-blended billboards: each group's instances back to front (depth is not
         // written), re-sorted when the eye moves.
+        let eye = ctx.camera.position;
         for (g, desc) in scene
             .billboard_groups
             .iter_mut()
             .zip(&scene.data.billboards)
         {
-            if g.blend && g.sorted_for != Some(camera.position) {
-                g.set_centres(&gpu, &back_to_front(&desc.centres, camera.position));
-                g.sorted_for = Some(camera.position);
+            if g.blend && g.sorted_for != Some(eye) {
+                g.set_centres(&gpu, &back_to_front(&desc.centres, eye));
+                g.sorted_for = Some(eye);
             }
         }
-        let light_count = light_features(&lights);
+        let light_count = light_features(&ctx.lights);
         self.prepare_pipelines(
             scene,
             (target.format, target.sample_count),
@@ -1007,135 +844,24 @@ impl Renderer {
             );
         }
 
-        // Probes: which faces are due, and their cameras.
-        let mut probe_jobs = Vec::new();
-        for (pi, p) in scene.probes.iter_mut().enumerate() {
-            let centre = models[p.object].transform_point3(glam::Vec3::ZERO);
-            for face in p.cube.state.next_frame(&p.cube.settings) {
-                let view = face_view(face, centre);
-                let proj = face_projection(0.05, camera.far.max(1.0));
-                let u = FrameUniform::from_matrices(centre, view, proj, ambient, &lights);
-                gpu.queue.write_buffer(
-                    &p.views[face.layer() as usize].buffer,
-                    0,
-                    bytemuck::bytes_of(&u),
-                );
-                probe_jobs.push((pi, face));
-            }
+        // Captures, each technique deciding what is due: probe faces under their refresh
+        // policy, mirror views that may not be reused, impostors that turned too far.
+        for p in &mut scene.probes {
+            p.schedule(&gpu, &ctx);
         }
-        let probe_generation: u64 = scene
-            .probes
-            .iter()
-            .map(|p| p.cube.state.faces_rendered)
-            .sum();
-
-        // Mirrors: re-render unless the previous image may be reused.
-        let impostor_generation: u64 = scene.impostors.iter().map(|i| i.state.captures).sum();
-        let time_shows = scene.data.changes_with_time();
-        let mut mirror_jobs = Vec::new();
+        let reflected = self.reflected_fingerprint(scene, &ctx);
         for mi in 0..scene.mirrors.len() {
-            if (
-                scene.mirrors[mi].target.width,
-                scene.mirrors[mi].target.height,
-            ) != (target.width, target.height)
-            {
-                self.resize_mirror(scene, mi, target.width, target.height);
+            if scene.mirrors[mi].needs_resize(ctx.size) {
+                self.resize_mirror(scene, mi, ctx.size);
             }
-            let m = &mut scene.mirrors[mi];
-            let (mut n, mut d) = m.settings.world_plane(models[m.object]);
-            if n.dot(camera.position) + d < 0.0 {
-                (n, d) = (-n, -d); // face the viewer: what is behind the mirror is clipped
-            }
-            // Everything but the camera that the reflected image depends on; the camera is
-            // judged by the reuse thresholds. Lights (orbits), ambient light and the debug
-            // view are in it whatever animates them; time itself whenever the scene shows
-            // anything that changes with time without a transform (particles), so that a
-            // reused image can never be told from a fresh one.
-            let mut fingerprint: Vec<f32> = models.iter().flat_map(|m| m.to_cols_array()).collect();
-            fingerprint.extend([n.x, n.y, n.z, d, target.width as f32, target.height as f32]);
-            fingerprint.push(probe_generation as f32);
-            fingerprint.extend(ambient.to_array());
-            fingerprint.push(self.debug_view as u32 as f32);
-            fingerprint.push(impostor_generation as f32);
-            fingerprint.push(if time_shows { t } else { 0.0 });
-            // Compared bit for bit (light records hold integers too).
-            let mut fingerprint: Vec<u32> = fingerprint.iter().map(|v| v.to_bits()).collect();
-            // The main view's uniform already holds this frame's lights as the GPU reads them.
-            fingerprint.extend(bytemuck::cast_slice::<_, u32>(&frame.lights));
-            let key = CaptureKey {
-                eye: camera.position,
-                forward: (camera.target - camera.position).normalize_or_zero(),
-                scene: fingerprint,
-            };
-            if m.last
-                .as_ref()
-                .is_some_and(|old| m.settings.reuse.can_reuse(old, &key))
-            {
-                m.stats.reuses += 1;
-                continue;
-            }
-            m.stats.renders += 1;
-            m.last = Some(key);
-            let reflect = reflection_matrix(n, d);
-            let eye = reflect.transform_point3(camera.position);
-            let mut u = FrameUniform::from_matrices(
-                eye,
-                camera.view() * reflect,
-                projection,
-                ambient,
-                &lights,
-            );
-            u.clip_plane = [n.x, n.y, n.z, d];
-            gpu.queue
-                .write_buffer(&m.view.buffer, 0, bytemuck::bytes_of(&u));
-            mirror_jobs.push(mi);
+            scene.mirrors[mi].schedule(&gpu, &ctx, &reflected);
         }
-
-        // Impostors: a new capture when the view turned or moved too far from the last one.
-        let mut impostor_jobs = Vec::new();
-        for (k, imp) in scene.impostors.iter_mut().enumerate() {
-            let to_eye = camera.position - imp.centre;
-            let (dir, distance) = (to_eye.normalize_or(glam::Vec3::Z), to_eye.length());
-            if !imp.state.needs_capture(dir, distance, &imp.settings) {
-                continue;
-            }
-            imp.state.captured = Some((dir, distance));
-            imp.state.captures += 1;
+        for (imp, quads) in scene.impostors.iter_mut().zip(&scene.impostor_billboards) {
             let model = &scene.data.objects[imp.object];
-            let sphere_centre = model.position + imp.offset;
-            let directions: Vec<glam::Vec3> = match imp.settings.atlas {
-                Some(atlas) => atlas.cells().map(|c| atlas.cell_direction(c)).collect(),
-                None => vec![dir],
-            };
-            // Cards trimmed to the object's silhouette in each view, 1.5 texels wider.
             let mesh = &scene.data.meshes[model.mesh];
-            let margin = 1.5 / imp.target.cell as f32;
-            let rects: Vec<[f32; 4]> = directions
-                .iter()
-                .map(|d| {
-                    let sphere = (sphere_centre, imp.radius);
-                    silhouette_rect(mesh, models[imp.object], sphere, *d, margin)
-                })
-                .collect();
-            scene.impostor_billboards[k].set_card_rects(&gpu, &rects);
-            for (view, dir) in imp.views.iter().zip(directions) {
-                let cam = capture_camera(sphere_centre, imp.radius, dir);
-                // Shade for the real viewing distance (specular and reflections depend on
-                // it); the capture camera itself sits just outside the bounding sphere.
-                let shading_eye = sphere_centre + dir * distance;
-                let u = FrameUniform::from_matrices(
-                    shading_eye,
-                    cam.view(),
-                    cam.projection_matrix(1.0),
-                    ambient,
-                    &lights,
-                );
-                gpu.queue
-                    .write_buffer(&view.buffer, 0, bytemuck::bytes_of(&u));
-            }
-            impostor_jobs.push(k);
+            imp.schedule(&gpu, &ctx, (mesh, model.position), quads);
         }
-        if !impostor_jobs.is_empty() {
+        if scene.impostors.iter().any(|i| i.job().is_some()) {
             self.prepare_pipelines(
                 scene,
                 (crate::gpu::COLOR_FORMAT, 1),
@@ -1144,9 +870,9 @@ impl Renderer {
             );
         }
         let flare_visible = scene.flare.as_ref().is_some_and(|f| {
-            let view_proj = projection * camera.view();
+            let view_proj = ctx.projection * ctx.camera.view();
             self.flares
-                .update(&gpu, f, view_proj, &lights, (target.width, target.height))
+                .update(&gpu, f, view_proj, &ctx.lights, ctx.size)
         });
         let scene = &*scene;
         let mut encoder = gpu
@@ -1154,83 +880,15 @@ impl Renderer {
             .create_command_encoder(&wgpu::CommandEncoderDescriptor {
                 label: Some("frame encoder"),
             });
-        // Off-screen views: probe faces and mirrors (reflected, without the object that
-        // carries them), impostor captures (only the captured object, unreflected).
-        let capture = |frame_group, exclude| DrawSpec {
-            frame_group,
-            format: crate::gpu::COLOR_FORMAT,
-            sample_count: 1,
-            mirrored: true,
-            exclude,
-            clip: false,
-            lights: light_count,
-            capture: true,
-            only: None,
-            soft_depth: None,
-            debug: 0,
-            debug_cells: false,
-            billboard_debug: BillboardDebug::Off,
-        };
-        for (pi, face) in probe_jobs {
-            let p = &scene.probes[pi];
-            let layer = face.layer() as usize;
-            let spec = capture(&p.views[layer].group, Some(p.object));
-            let mut pass = begin_pass(
-                &mut encoder,
-                "probe face pass",
-                (&p.cube.face_views[layer], None),
-                &p.cube.depth_view,
-                Some(scene.data.background.extend(1.0)),
-                DepthAccess::Discard,
-            );
-            for stage in CAPTURE_STAGES {
-                self.draw_stage(&mut pass, scene, stage, &spec);
-            }
-        }
-        for mi in mirror_jobs {
-            let m = &scene.mirrors[mi];
-            let spec = DrawSpec {
-                clip: true,
-                ..capture(&m.view.group, Some(m.object))
-            };
-            let mut pass = begin_pass(
-                &mut encoder,
-                "mirror pass",
-                (&m.target.view, None),
-                &m.target.depth_view,
-                Some(scene.data.background.extend(1.0)),
-                DepthAccess::Discard,
-            );
-            for stage in CAPTURE_STAGES {
-                self.draw_stage(&mut pass, scene, stage, &spec);
-            }
-        }
-        for k in impostor_jobs {
-            let imp = &scene.impostors[k];
-            let mut pass = begin_pass(
-                &mut encoder,
-                "impostor capture pass",
-                (&imp.target.attachment, None),
-                &imp.target.depth_view,
-                Some(glam::Vec4::ZERO),
-                DepthAccess::Discard,
-            );
-            // Atlas cells are square viewports of the one target, row by row like `views`.
-            let (cells, side) = (imp.target.cells, imp.target.cell as f32);
-            for (c, view) in imp.views.iter().enumerate() {
-                let (col, row) = ((c as u32 % cells) as f32, (c as u32 / cells) as f32);
-                pass.set_viewport(col * side, row * side, side, side, 0.0, 1.0);
-                let spec = DrawSpec {
-                    mirrored: false,
-                    only: Some(imp.object),
-                    ..capture(&view.group, None)
-                };
-                for stage in [FrameStage::Opaque, FrameStage::Blended] {
-                    self.draw_stage(&mut pass, scene, stage, &spec);
-                }
-            }
-            drop(pass);
-            self.mips.record(&gpu, &mut encoder, &imp.target.texture);
+        let background = scene.data.background.extend(1.0);
+        let jobs = scene
+            .probes
+            .iter()
+            .flat_map(|p| p.jobs(background))
+            .chain(scene.mirrors.iter().filter_map(|m| m.job(background)))
+            .chain(scene.impostors.iter().filter_map(|i| i.job()));
+        for job in jobs {
+            self.record_capture(&mut encoder, scene, &job, light_count);
         }
         let spec = DrawSpec {
             frame_group: &scene.main_view.group,
@@ -1248,15 +906,9 @@ impl Renderer {
             billboard_debug: self.debug_view.billboard_debug(),
         };
         let flare = flare_visible.then_some(scene.flare.as_ref()).flatten();
-        let forward = (camera.target - camera.position).normalize_or(glam::Vec3::NEG_Z);
+        let forward = ctx.forward();
         for p in scene.particles.iter().filter(|p| p.system.visible) {
-            p.record_sort(
-                &gpu,
-                &self.particles,
-                &mut encoder,
-                camera.position,
-                forward,
-            );
+            p.record_sort(&gpu, &self.particles, &mut encoder, eye, forward);
         }
         self.particles
             .record_corners(&mut encoder, &scene.main_view.group, &scene.particles);
@@ -1314,11 +966,118 @@ impl Renderer {
         gpu.check_validation()
     }
 
+    /// What every technique reads this frame: the camera, projection, lights and object
+    /// transforms at `t`, and the main view's uniform.
+    fn frame_context(&self, scene: &GpuScene, t: f32, target: &FrameTarget) -> FrameContext {
+        let aspect = target.width as f32 / target.height as f32;
+        let camera = scene.data.camera_at(t);
+        let projection = camera.projection_matrix(aspect);
+        let (ambient, lights) = (scene.data.ambient, scene.data.lights_at(t));
+        let mut frame = FrameUniform::with_projection(&camera, projection, ambient, &lights);
+        // zw: the projection's depth terms, so soft particles can linearise scene depth.
+        frame.viewport = [
+            target.width as f32,
+            target.height as f32,
+            projection.z_axis.z,
+            projection.w_axis.z,
+        ];
+        frame.light_count[1] = u32::from(projection.w_axis.w == 1.0);
+        let models = scene
+            .data
+            .objects
+            .iter()
+            .map(|o| o.model_matrix(t))
+            .collect();
+        FrameContext {
+            t,
+            camera,
+            projection,
+            ambient,
+            lights,
+            models,
+            frame,
+            size: (target.width, target.height),
+        }
+    }
+
+    /// Everything but the camera that a reflected view (a mirror) shows, compared bit for
+    /// bit between frames: object transforms, the lights as the GPU reads them (orbits), the
+    /// ambient light, the debug view, the other captures made so far, and the time whenever
+    /// the scene shows something that changes with time without a transform (particles),
+    /// so that a reused image can never be told from a fresh one.
+    fn reflected_fingerprint(&self, scene: &GpuScene, ctx: &FrameContext) -> Vec<u32> {
+        let probe_generation: u64 = scene.probes.iter().map(|p| p.state.faces_rendered).sum();
+        let impostor_generation: u64 = scene.impostors.iter().map(|i| i.state.captures).sum();
+        let time = if scene.data.changes_with_time() {
+            ctx.t
+        } else {
+            0.0
+        };
+        let mut values: Vec<f32> = ctx.models.iter().flat_map(|m| m.to_cols_array()).collect();
+        values.push(probe_generation as f32);
+        values.extend(ctx.ambient.to_array());
+        values.push(self.debug_view as u32 as f32);
+        values.push(impostor_generation as f32);
+        values.push(time);
+        let mut bits: Vec<u32> = values.iter().map(|v| v.to_bits()).collect();
+        bits.extend(bytemuck::cast_slice::<_, u32>(&ctx.frame.lights));
+        bits
+    }
+
+    /// Records one technique's capture: a pass into its target, each view drawn with the
+    /// job's stages (skybox, surfaces, billboards, particles as the stages say), then the
+    /// target's mip chain when it has one.
+    fn record_capture(
+        &self,
+        encoder: &mut wgpu::CommandEncoder,
+        scene: &GpuScene,
+        job: &CaptureJob,
+        lights: u32,
+    ) {
+        let mut pass = begin_pass(
+            encoder,
+            job.label,
+            (job.color, None),
+            job.depth,
+            Some(job.clear),
+            DepthAccess::Discard,
+        );
+        for view in &job.views {
+            if let Some([x, y, w, h]) = view.viewport {
+                pass.set_viewport(x, y, w, h, 0.0, 1.0);
+            }
+            // Captures draw objects with their scene material: a mirror seen by a probe or
+            // another mirror shows its own surface, not its reflection.
+            let spec = DrawSpec {
+                frame_group: view.frame_group,
+                format: crate::gpu::COLOR_FORMAT,
+                sample_count: 1,
+                mirrored: job.mirrored,
+                exclude: job.exclude,
+                clip: job.clip,
+                lights,
+                capture: true,
+                only: job.only,
+                soft_depth: None,
+                debug: 0,
+                debug_cells: false,
+                billboard_debug: BillboardDebug::Off,
+            };
+            for &stage in job.stages {
+                self.draw_stage(&mut pass, scene, stage, &spec);
+            }
+        }
+        drop(pass);
+        if let Some(texture) = job.mips {
+            self.mips.record(&self.gpu, encoder, texture);
+        }
+    }
+
     /// Recreates mirror `mi`'s target at the main view's size and rebinds its surface.
-    fn resize_mirror(&self, scene: &mut GpuScene, mi: usize, width: u32, height: u32) {
+    fn resize_mirror(&self, scene: &mut GpuScene, mi: usize, size: (u32, u32)) {
         let object = &scene.data.objects[scene.mirrors[mi].object];
         let label = format!("mirror {}", object.name);
-        let target = MirrorTarget::new(&self.gpu, width, height, &label);
+        let target = GpuMirror::target(&self.gpu, size, &label);
         let surface = mirror_material(
             &scene.data.materials[object.material],
             &scene.mirrors[mi].settings,
@@ -1328,7 +1087,7 @@ impl Renderer {
             &surface,
             &scene.textures,
             (&env_cube.view, &env_cube.sampler),
-            (&target.view, &target.sampler),
+            (&target.sampled, &target.sampler),
             &detail_inputs(
                 &scene.data,
                 (&scene.layer_arrays, &scene.slope_maps),
@@ -1337,8 +1096,7 @@ impl Renderer {
         );
         let m = &mut scene.mirrors[mi];
         scene.materials[m.material] = group;
-        m.target = target;
-        m.last = None;
+        m.set_target(target);
     }
 
     /// Builds the pipeline variants a pass will use (one per material feature set, opaque

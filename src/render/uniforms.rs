@@ -1,135 +1,10 @@
 //! `#[repr(C)]` uniform structs shared with `lit.wgsl` and `frame.wgsl` (sizes checked
 //! against naga's layout of the WGSL structs).
 
-use glam::{Mat4, Vec3, Vec4};
+use glam::Vec4;
 
-use crate::math::{Camera, Light};
-use crate::scene::{MAX_LIGHTS, MaterialData};
-
-/// One light as the shader reads it.
-#[repr(C)]
-#[derive(Debug, Clone, Copy, Default, bytemuck::Pod, bytemuck::Zeroable)]
-pub struct LightUniform {
-    /// xyz unit direction the light travels (w = 0; normalised here, once, so the shader
-    /// does not per pixel) or position (w = 1).
-    pub position: [f32; 4],
-    /// rgb colour × intensity.
-    pub color: [f32; 4],
-    /// Attenuation coefficients (point lights).
-    pub attenuation: [f32; 4],
-}
-
-impl From<&Light> for LightUniform {
-    fn from(l: &Light) -> Self {
-        match *l {
-            Light::Directional {
-                direction,
-                color,
-                intensity,
-            } => LightUniform {
-                position: direction.normalize_or_zero().extend(0.0).into(),
-                color: (color * intensity).extend(1.0).into(),
-                attenuation: [1.0, 0.0, 0.0, 0.0],
-            },
-            Light::Point {
-                position,
-                color,
-                intensity,
-                attenuation,
-            } => LightUniform {
-                position: position.extend(1.0).into(),
-                color: (color * intensity).extend(1.0).into(),
-                attenuation: attenuation.extend(0.0).into(),
-            },
-        }
-    }
-}
-
-/// Per-frame data (group 0).
-#[repr(C)]
-#[derive(Debug, Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
-pub struct FrameUniform {
-    /// World → clip.
-    pub view_proj: [[f32; 4]; 4],
-    /// World → view.
-    pub view: [[f32; 4]; 4],
-    /// Projection × view rotation only (the skybox's camera at the origin).
-    pub sky_view_proj: [[f32; 4]; 4],
-    /// Eye position (w unused).
-    pub camera_pos: [f32; 4],
-    /// Ambient light.
-    pub ambient: [f32; 4],
-    /// World-space clip plane `(n, d)`: fragments with `n·p + d < 0` are discarded.
-    pub clip_plane: [f32; 4],
-    /// xy: target size in pixels (sprites); zw: projection terms `P[2][2]`, `P[3][2]` (soft
-    /// particles linearise depth with them).
-    pub viewport: [f32; 4],
-    /// x = number of lights used; y = 1 for an orthographic projection.
-    pub light_count: [u32; 4],
-    /// The lights.
-    pub lights: [LightUniform; MAX_LIGHTS],
-}
-
-impl FrameUniform {
-    /// Fills the uniform for `camera` with `projection`; lights past [`MAX_LIGHTS`] are
-    /// ignored (scene validation rejects them earlier).
-    pub fn with_projection(
-        camera: &Camera,
-        projection: Mat4,
-        ambient: Vec3,
-        lights: &[Light],
-    ) -> Self {
-        Self::from_matrices(camera.position, camera.view(), projection, ambient, lights)
-    }
-
-    /// From an eye position and explicit view and projection matrices (cube faces, mirror
-    /// views: their views may include a reflection). The sky sees the view's 3×3 part only.
-    pub fn from_matrices(
-        eye: Vec3,
-        view: Mat4,
-        projection: Mat4,
-        ambient: Vec3,
-        lights: &[Light],
-    ) -> Self {
-        let mut packed = [LightUniform::default(); MAX_LIGHTS];
-        for (slot, l) in packed.iter_mut().zip(lights) {
-            *slot = LightUniform::from(l);
-        }
-        let rotation = Mat4::from_mat3(glam::Mat3::from_mat4(view));
-        FrameUniform {
-            view_proj: (projection * view).to_cols_array_2d(),
-            view: view.to_cols_array_2d(),
-            sky_view_proj: (projection * rotation).to_cols_array_2d(),
-            camera_pos: eye.extend(1.0).into(),
-            ambient: ambient.extend(0.0).into(),
-            clip_plane: [0.0, 0.0, 0.0, 1.0],
-            viewport: [1.0, 1.0, 0.0, 0.0],
-            light_count: [lights.len().min(MAX_LIGHTS) as u32, 0, 0, 0],
-            lights: packed,
-        }
-    }
-}
-
-/// Per-object transform (group 1, storage array indexed by instance).
-#[repr(C)]
-#[derive(Debug, Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
-pub struct ObjectUniform {
-    /// Object → world.
-    pub model: [[f32; 4]; 4],
-    /// Inverse transpose of the model's 3×3, for normals.
-    pub normal: [[f32; 4]; 4],
-}
-
-impl ObjectUniform {
-    /// From a model matrix.
-    pub fn new(model: Mat4) -> Self {
-        let n = glam::Mat3::from_mat4(model).inverse().transpose();
-        ObjectUniform {
-            model: model.to_cols_array_2d(),
-            normal: Mat4::from_mat3(n).to_cols_array_2d(),
-        }
-    }
-}
+pub use crate::frame::{FrameUniform, LightUniform, ObjectUniform};
+use crate::scene::MaterialData;
 
 /// Material constants (group 2).
 #[repr(C)]
@@ -198,6 +73,8 @@ impl From<&MaterialData> for MaterialUniform {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::math::Light;
+    use glam::Vec3;
 
     #[test]
     fn directional_lights_reach_the_shader_with_unit_directions() {

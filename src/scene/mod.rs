@@ -26,6 +26,7 @@ use crate::techniques::environment::{
 };
 use crate::techniques::impostor::{ImpostorAtlas, ImpostorGroup, ImpostorSettings, MAX_ATLAS_SIDE};
 use crate::techniques::lens_flare::{FlareElement, LensFlare, default_elements};
+pub use crate::techniques::mirror::MirrorSettings;
 use crate::techniques::mirror::ReusePolicy;
 use crate::techniques::particles::ParticleSystem;
 use desc::{
@@ -210,27 +211,6 @@ pub struct ObjectData {
     pub mirror: Option<MirrorSettings>,
     /// Drawn directly (models of impostors are not: only their captures show).
     pub visible: bool,
-}
-
-/// A planar mirror on an object.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct MirrorSettings {
-    /// Normal in object space; the plane passes through the object's origin.
-    pub normal: Vec3,
-    /// Mix of the reflection over the object's shading.
-    pub reflectivity: f32,
-    /// When the previous image is reused.
-    pub reuse: ReusePolicy,
-}
-
-impl MirrorSettings {
-    /// The world plane `(n, d)` (unit `n`, `n·x + d = 0`) for the object's model matrix.
-    pub fn world_plane(&self, model: Mat4) -> (Vec3, f32) {
-        let n = (glam::Mat3::from_mat4(model).inverse().transpose() * self.normal)
-            .normalize_or(Vec3::Y);
-        let p = model.transform_point3(Vec3::ZERO);
-        (n, -n.dot(p))
-    }
 }
 
 impl ObjectData {

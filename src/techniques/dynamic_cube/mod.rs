@@ -15,10 +15,13 @@
 //! Limits: the map is exact only at the probe's centre (no parallax across the object), and
 //! the object does not reflect itself.
 
-use glam::{Mat3, Mat4, Vec3};
+use glam::{Mat3, Mat4, Vec3, Vec4};
 use serde::Deserialize;
 
-use crate::gpu::GpuContext;
+use crate::frame::{
+    CAPTURE_STAGES, CaptureJob, CaptureView, FrameContext, FrameUniform, SceneView,
+};
+use crate::gpu::{CaptureShape, CaptureTarget, GpuContext};
 use crate::techniques::environment::CubeFace;
 
 /// When a probe re-renders its faces.
@@ -120,63 +123,88 @@ impl ProbeState {
     }
 }
 
-/// The GPU side of a probe: a renderable cube texture with a depth buffer.
-pub struct DynamicCube {
-    /// The cube texture (6 layers), rendered into and sampled.
-    pub texture: wgpu::Texture,
-    /// `Cube` view for sampling.
-    pub cube_view: wgpu::TextureView,
-    /// One 2D view per face for rendering.
-    pub face_views: Vec<wgpu::TextureView>,
-    /// Depth buffer shared by the faces (cleared per face).
-    pub depth_view: wgpu::TextureView,
-    /// Linear, clamped sampler.
-    pub sampler: wgpu::Sampler,
-    /// Settings.
+/// A dynamic cube map on an object: its six-layer capture target, settings and refresh
+/// bookkeeping, and one frame uniform per face.
+pub struct GpuProbe {
+    /// The object that carries it.
+    pub object: usize,
+    /// The cube target (six layers, sampled as a cube).
+    pub target: CaptureTarget,
+    /// Settings (the size as clamped to the device).
     pub settings: ProbeSettings,
     /// Refresh bookkeeping.
     pub state: ProbeState,
+    /// One frame uniform per face, in layer order.
+    pub views: Vec<SceneView>,
+    /// The faces due this frame ([`GpuProbe::schedule`]).
+    due: Vec<CubeFace>,
 }
 
-impl DynamicCube {
-    /// Creates the targets for `settings`.
-    pub fn new(gpu: &GpuContext, settings: ProbeSettings, label: &str) -> Self {
+impl GpuProbe {
+    /// Creates the targets and face views for `settings`.
+    pub fn new(
+        gpu: &GpuContext,
+        object: usize,
+        settings: ProbeSettings,
+        frame_layout: &wgpu::BindGroupLayout,
+        label: &str,
+    ) -> Self {
         let size = settings.size.clamp(1, gpu.max_texture_side());
-        let texture =
-            crate::gpu::capture_texture(gpu, &format!("{label} cube"), (size, size, 6), 1);
-        let cube_view = texture.create_view(&wgpu::TextureViewDescriptor {
-            label: Some(&format!("{label} cube view")),
-            dimension: Some(wgpu::TextureViewDimension::Cube),
-            ..Default::default()
-        });
-        let face_views = CubeFace::ALL
+        let shape = CaptureShape {
+            width: size,
+            height: size,
+            layers: 6,
+            cube: true,
+            mips: 1,
+        };
+        let views = CubeFace::ALL
             .iter()
-            .map(|f| {
-                texture.create_view(&wgpu::TextureViewDescriptor {
-                    label: Some(&format!("{label} face {}", f.name())),
-                    dimension: Some(wgpu::TextureViewDimension::D2),
-                    base_array_layer: f.layer(),
-                    array_layer_count: Some(1),
-                    ..Default::default()
-                })
-            })
+            .map(|f| SceneView::new(gpu, frame_layout, &format!("{label} face {}", f.name())))
             .collect();
-        let depth_view = crate::gpu::depth_view(gpu, size, size, 1, &format!("{label} depth"));
-        let sampler = gpu.device.create_sampler(&wgpu::SamplerDescriptor {
-            label: Some(&format!("{label} sampler")),
-            mag_filter: wgpu::FilterMode::Linear,
-            min_filter: wgpu::FilterMode::Linear,
-            ..Default::default()
-        });
-        DynamicCube {
-            texture,
-            cube_view,
-            face_views,
-            depth_view,
-            sampler,
+        GpuProbe {
+            object,
+            target: CaptureTarget::new(gpu, shape, &format!("{label} cube")),
             settings: ProbeSettings { size, ..settings },
             state: ProbeState::default(),
+            views,
+            due: Vec::new(),
         }
+    }
+
+    /// Decides which faces this frame renders under the refresh policy and uploads their
+    /// cameras (90° views from the object's centre, far plane the main camera's).
+    pub fn schedule(&mut self, gpu: &GpuContext, ctx: &FrameContext) {
+        let centre = ctx.models[self.object].transform_point3(Vec3::ZERO);
+        self.due = self.state.next_frame(&self.settings);
+        for face in &self.due {
+            let view = face_view(*face, centre);
+            let proj = face_projection(0.05, ctx.camera.far.max(1.0));
+            let u = FrameUniform::from_matrices(centre, view, proj, ctx.ambient, &ctx.lights);
+            self.views[face.layer() as usize].write(gpu, &u);
+        }
+    }
+
+    /// One capture pass per face due, the object itself left out.
+    pub fn jobs(&self, background: Vec4) -> impl Iterator<Item = CaptureJob<'_>> {
+        self.due.iter().map(move |face| {
+            let layer = face.layer() as usize;
+            CaptureJob {
+                label: "probe face pass",
+                color: &self.target.attachments[layer],
+                depth: &self.target.depth_view,
+                clear: background,
+                views: vec![CaptureView {
+                    frame_group: &self.views[layer].group,
+                    viewport: None,
+                }],
+                stages: &CAPTURE_STAGES,
+                mirrored: true,
+                clip: false,
+                exclude: Some(self.object),
+                only: None,
+                mips: None,
+            }
+        })
     }
 }
 

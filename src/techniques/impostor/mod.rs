@@ -36,7 +36,7 @@
 
 mod gpu;
 
-pub use gpu::ImpostorTarget;
+pub use gpu::{GpuImpostor, ImpostorParts};
 
 use glam::{Mat4, UVec2, Vec2, Vec3};
 use serde::Deserialize;

@@ -18,6 +18,11 @@
 
 use glam::{Mat4, Vec3, Vec4};
 
+use crate::frame::{
+    CAPTURE_STAGES, CaptureJob, CaptureView, FrameContext, FrameUniform, SceneView,
+};
+use crate::gpu::{CaptureShape, CaptureTarget, GpuContext};
+
 /// `R = I - 2nnᵀ` with translation `-2dn`: the reflection in the plane `n·x + d = 0`
 /// (`n` normalised here).
 pub fn reflection_matrix(n: Vec3, d: f32) -> Mat4 {
@@ -92,6 +97,27 @@ impl ReusePolicy {
     }
 }
 
+/// A planar mirror on an object.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MirrorSettings {
+    /// Normal in object space; the plane passes through the object's origin.
+    pub normal: Vec3,
+    /// Mix of the reflection over the object's shading.
+    pub reflectivity: f32,
+    /// When the previous image is reused.
+    pub reuse: ReusePolicy,
+}
+
+impl MirrorSettings {
+    /// The world plane `(n, d)` (unit `n`, `n·x + d = 0`) for the object's model matrix.
+    pub fn world_plane(&self, model: Mat4) -> (Vec3, f32) {
+        let n = (glam::Mat3::from_mat4(model).inverse().transpose() * self.normal)
+            .normalize_or(Vec3::Y);
+        let p = model.transform_point3(Vec3::ZERO);
+        (n, -n.dot(p))
+    }
+}
+
 /// Renders and reuses of one mirror.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct MirrorStats {
@@ -101,47 +127,133 @@ pub struct MirrorStats {
     pub reuses: u64,
 }
 
-/// The mirror's render target: colour (sampled by the mirror surface) and depth, at the
-/// main view's size.
-pub struct MirrorTarget {
-    /// Colour texture.
-    pub texture: wgpu::Texture,
-    /// Its view (render target and sampled image).
-    pub view: wgpu::TextureView,
-    /// Depth view.
-    pub depth_view: wgpu::TextureView,
-    /// Linear, clamped sampler.
-    pub sampler: wgpu::Sampler,
-    /// Width in pixels.
-    pub width: u32,
-    /// Height in pixels.
-    pub height: u32,
+/// A planar mirror on the GPU: the object, its settings, the target its reflected view is
+/// drawn into (the main view's size), that view's frame uniform, the material bind group
+/// that shows the image, and the reuse bookkeeping.
+pub struct GpuMirror {
+    /// The object that is the mirror.
+    pub object: usize,
+    /// Its settings.
+    pub settings: MirrorSettings,
+    /// The reflected view's target.
+    pub target: CaptureTarget,
+    /// The reflected view's frame uniform.
+    pub view: SceneView,
+    /// Index of the material bind group (in the GPU scene's list) that samples `target`.
+    pub material: usize,
+    /// What the current image was made from.
+    pub last: Option<CaptureKey>,
+    /// Renders and reuses so far.
+    pub stats: MirrorStats,
+    /// Whether this frame re-renders the image ([`GpuMirror::schedule`]).
+    due: bool,
 }
 
-impl MirrorTarget {
-    /// Creates a `width`×`height` target.
-    pub fn new(gpu: &crate::gpu::GpuContext, width: u32, height: u32, label: &str) -> Self {
-        let texture =
-            crate::gpu::capture_texture(gpu, &format!("{label} image"), (width, height, 1), 1);
-        let view = texture.create_view(&wgpu::TextureViewDescriptor {
-            label: Some(&format!("{label} image view")),
-            ..Default::default()
-        });
-        let depth_view = crate::gpu::depth_view(gpu, width, height, 1, &format!("{label} depth"));
-        let sampler = gpu.device.create_sampler(&wgpu::SamplerDescriptor {
-            label: Some(&format!("{label} sampler")),
-            mag_filter: wgpu::FilterMode::Linear,
-            min_filter: wgpu::FilterMode::Linear,
-            ..Default::default()
-        });
-        MirrorTarget {
-            texture,
-            view,
-            depth_view,
-            sampler,
+impl GpuMirror {
+    /// A mirror whose target is 1×1 until the first frame sizes it.
+    pub fn new(
+        gpu: &GpuContext,
+        object: usize,
+        settings: MirrorSettings,
+        frame_layout: &wgpu::BindGroupLayout,
+        material: usize,
+        label: &str,
+    ) -> Self {
+        GpuMirror {
+            object,
+            settings,
+            target: Self::target(gpu, (1, 1), label),
+            view: SceneView::new(gpu, frame_layout, label),
+            material,
+            last: None,
+            stats: MirrorStats::default(),
+            due: false,
+        }
+    }
+
+    /// A reflection target of `size` pixels.
+    pub fn target(gpu: &GpuContext, (width, height): (u32, u32), label: &str) -> CaptureTarget {
+        let shape = CaptureShape {
             width,
             height,
+            layers: 1,
+            cube: false,
+            mips: 1,
+        };
+        CaptureTarget::new(gpu, shape, label)
+    }
+
+    /// Whether the target has another size than the main view's.
+    pub fn needs_resize(&self, size: (u32, u32)) -> bool {
+        (self.target.shape.width, self.target.shape.height) != size
+    }
+
+    /// Replaces the target (after a resize); the next frame renders.
+    pub fn set_target(&mut self, target: CaptureTarget) {
+        self.target = target;
+        self.last = None;
+    }
+
+    /// Decides whether this frame re-renders the image or reuses the last one, and uploads
+    /// the reflected camera when it renders. `scene` is the fingerprint of everything
+    /// besides the camera the image depends on (transforms, lights, ambient light, debug
+    /// view, other captures, time when the scene changes with it); the camera is judged
+    /// by the reuse thresholds.
+    pub fn schedule(&mut self, gpu: &GpuContext, ctx: &FrameContext, scene: &[u32]) {
+        let camera = &ctx.camera;
+        let (mut n, mut d) = self.settings.world_plane(ctx.models[self.object]);
+        if n.dot(camera.position) + d < 0.0 {
+            (n, d) = (-n, -d); // face the viewer: what is behind the mirror is clipped
         }
+        let own = [n.x, n.y, n.z, d, ctx.size.0 as f32, ctx.size.1 as f32];
+        let mut fingerprint: Vec<u32> = own.iter().map(|v| v.to_bits()).collect();
+        fingerprint.extend_from_slice(scene);
+        let key = CaptureKey {
+            eye: camera.position,
+            forward: (camera.target - camera.position).normalize_or_zero(),
+            scene: fingerprint,
+        };
+        self.due = !self
+            .last
+            .as_ref()
+            .is_some_and(|old| self.settings.reuse.can_reuse(old, &key));
+        if !self.due {
+            self.stats.reuses += 1;
+            return;
+        }
+        self.stats.renders += 1;
+        self.last = Some(key);
+        let reflect = reflection_matrix(n, d);
+        let eye = reflect.transform_point3(camera.position);
+        let mut u = FrameUniform::from_matrices(
+            eye,
+            camera.view() * reflect,
+            ctx.projection,
+            ctx.ambient,
+            &ctx.lights,
+        );
+        u.clip_plane = [n.x, n.y, n.z, d];
+        self.view.write(gpu, &u);
+    }
+
+    /// The reflected view's pass when this frame renders one.
+    pub fn job(&self, background: Vec4) -> Option<CaptureJob<'_>> {
+        self.due.then(|| CaptureJob {
+            label: "mirror pass",
+            color: self.target.attachment(),
+            depth: &self.target.depth_view,
+            clear: background,
+            views: vec![CaptureView {
+                frame_group: &self.view.group,
+                viewport: None,
+            }],
+            stages: &CAPTURE_STAGES,
+            mirrored: true,
+            clip: true,
+            exclude: Some(self.object),
+            only: None,
+            mips: None,
+        })
     }
 }
 
