@@ -1,0 +1,669 @@
+//! The scene on the GPU: meshes, materials (bind groups per feature set), textures and
+//! every technique's GPU state, uploaded once by [`Renderer::prepare`].
+
+use wgpu::util::DeviceExt;
+
+use super::{MaterialUniform, ObjectUniform, Renderer, features, material_features};
+use crate::assets::{Image, Mesh};
+use crate::error::{Error, Result};
+use crate::frame::SceneView;
+use crate::gpu::{GpuContext, GpuTexture, RgbaImage};
+use crate::scene::{EnvMapping, MaterialData, MirrorSettings, SceneData};
+use crate::techniques::billboard::{
+    BillboardGroup, BillboardMode, BillboardTexture, GpuBillboards, GpuSprite,
+};
+use crate::techniques::dynamic_cube::{GpuProbe, ProbeState};
+use crate::techniques::environment::{CubeFace, GpuCubeTexture};
+use crate::techniques::impostor::{GpuImpostor, ImpostorAtlas, ImpostorParts, bounding_sphere};
+use crate::techniques::lens_flare::GpuFlare;
+use crate::techniques::mirror::{GpuMirror, MirrorStats};
+use crate::techniques::particles::GpuParticles;
+
+/// A mesh on the GPU.
+pub struct GpuMesh {
+    pub(super) vertices: wgpu::Buffer,
+    pub(super) indices: wgpu::Buffer,
+    pub(super) index_count: u32,
+}
+
+impl GpuMesh {
+    /// Uploads `mesh` (which must pass [`Mesh::validate`]).
+    pub fn new(gpu: &GpuContext, mesh: &Mesh, label: &str) -> Result<Self> {
+        mesh.validate()
+            .map_err(|e| Error::InvalidArgument(format!("mesh {label}: {e}")))?;
+        let vertices = gpu
+            .device
+            .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some(&format!("{label} vertices")),
+                contents: bytemuck::cast_slice(&mesh.vertices),
+                usage: wgpu::BufferUsages::VERTEX,
+            });
+        let indices = gpu
+            .device
+            .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some(&format!("{label} indices")),
+                contents: bytemuck::cast_slice(&mesh.indices),
+                usage: wgpu::BufferUsages::INDEX,
+            });
+        Ok(GpuMesh {
+            vertices,
+            indices,
+            index_count: mesh.indices.len() as u32,
+        })
+    }
+}
+
+pub(super) struct GpuMaterial {
+    pub(super) bind_group: wgpu::BindGroup,
+    pub(super) blended: bool,
+    /// Its shader features (lights and clipping are added per pass).
+    pub(super) features: u32,
+}
+
+/// A scene uploaded to the GPU.
+pub struct GpuScene {
+    /// The CPU description it was made from (animation reads it every frame).
+    pub data: SceneData,
+    pub(super) meshes: Vec<GpuMesh>,
+    pub(super) materials: Vec<GpuMaterial>,
+    pub(super) textures: Vec<GpuTexture>,
+    pub(super) layer_arrays: Vec<Option<GpuTexture>>,
+    /// The slope map of each texture that some material bumps or displaces with.
+    pub(super) slope_maps: Vec<Option<GpuTexture>>,
+    pub(super) environment: Option<GpuCubeTexture>,
+    pub(super) sky_group: Option<wgpu::BindGroup>,
+    pub(super) main_view: SceneView,
+    pub(super) object_buffer: wgpu::Buffer,
+    pub(super) object_group: wgpu::BindGroup,
+    /// The material bind group each object draws with in the main view (probes and
+    /// mirrors get their own; captures use `ObjectData::material`).
+    pub(super) object_materials: Vec<usize>,
+    pub(super) probes: Vec<GpuProbe>,
+    pub(super) mirrors: Vec<GpuMirror>,
+    pub(super) billboard_groups: Vec<GpuBillboards>,
+    pub(super) sprites: Vec<GpuSprite>,
+    pub(super) flare: Option<GpuFlare>,
+    pub(super) impostors: Vec<GpuImpostor>,
+    pub(super) impostor_billboards: Vec<GpuBillboards>,
+    pub(super) particles: Vec<GpuParticles>,
+}
+
+impl GpuScene {
+    pub(super) fn probe(&self, object: usize) -> Option<&GpuProbe> {
+        self.probes.iter().find(|p| p.object == object)
+    }
+
+    pub(super) fn mirror(&self, object: usize) -> Option<&GpuMirror> {
+        self.mirrors.iter().find(|m| m.object == object)
+    }
+
+    /// The refresh bookkeeping of the probe on `object`.
+    pub fn probe_state(&self, object: usize) -> Option<&ProbeState> {
+        self.probe(object).map(|p| &p.state)
+    }
+
+    /// Asks the probe on `object` to refresh at the next frame (on-demand policy).
+    pub fn request_probe_refresh(&mut self, object: usize) {
+        if let Some(p) = self.probes.iter_mut().find(|p| p.object == object) {
+            p.state.request();
+        }
+    }
+
+    /// Reads back one face of the probe on `object`.
+    pub fn read_probe_face(
+        &self,
+        gpu: &GpuContext,
+        object: usize,
+        face: CubeFace,
+    ) -> Result<RgbaImage> {
+        let p = self
+            .probe(object)
+            .ok_or_else(|| Error::InvalidArgument(format!("object {object} has no probe")))?;
+        let size = p.settings.size;
+        crate::gpu::readback_texture_layer(gpu, &p.target.texture, face.layer(), size, size)
+    }
+
+    /// One line per capture: probe face renders and mirror renders/reuses so far.
+    pub fn capture_report(&self) -> Vec<String> {
+        let name = |i: usize| self.data.objects[i].name.clone();
+        let probes = self.probes.iter().map(|p| {
+            format!(
+                "probe {:?}: {} face renders in {} frames ({:?})",
+                name(p.object),
+                p.state.faces_rendered,
+                p.state.frame,
+                p.settings.refresh
+            )
+        });
+        let mirrors = self.mirrors.iter().map(|m| {
+            format!(
+                "mirror {:?}: {} renders, {} reuses",
+                name(m.object),
+                m.stats.renders,
+                m.stats.reuses
+            )
+        });
+        probes.chain(mirrors).collect()
+    }
+
+    /// The lens flare's visibility at the last frame (fraction of depth samples around the
+    /// light that saw it), when the scene has a flare.
+    pub fn flare_visibility(&self, gpu: &GpuContext) -> Option<Result<f32>> {
+        self.flare.as_ref().map(|f| f.read_visibility(gpu))
+    }
+
+    /// Captures made so far by impostor group `group`.
+    pub fn impostor_captures(&self, group: usize) -> Option<u64> {
+        self.impostors.get(group).map(|i| i.state.captures)
+    }
+
+    /// Reads back the current capture of impostor group `group`.
+    pub fn read_impostor(&self, gpu: &GpuContext, group: usize) -> Result<RgbaImage> {
+        self.read_impostor_level(gpu, group, 0)?
+            .ok_or_else(|| Error::Device("an impostor capture without level 0".into()))
+    }
+
+    /// Reads back mip level `level` of impostor group `group`'s capture (`None` past its
+    /// last level).
+    pub fn read_impostor_level(
+        &self,
+        gpu: &GpuContext,
+        group: usize,
+        level: u32,
+    ) -> Result<Option<RgbaImage>> {
+        let i = self
+            .impostors
+            .get(group)
+            .ok_or_else(|| Error::InvalidArgument(format!("no impostor group {group}")))?;
+        if level >= i.target.texture.mip_level_count() {
+            return Ok(None);
+        }
+        let side = (i.side() >> level).max(1);
+        crate::gpu::readback_texture_level(gpu, &i.target.texture, (level, 0), side, side).map(Some)
+    }
+
+    /// Whether a visible particle system fades near the scene (the main view then samples
+    /// its depth in the Blended pass).
+    pub(super) fn has_soft_particles(&self) -> bool {
+        self.particles
+            .iter()
+            .any(|p| p.system.visible && p.system.soft > 0.0)
+    }
+
+    /// The particle systems on the GPU, in `SceneData::particles` order.
+    pub fn particles(&self) -> &[GpuParticles] {
+        &self.particles
+    }
+
+    /// Renders and reuses of the mirror on `object`.
+    pub fn mirror_stats(&self, object: usize) -> Option<MirrorStats> {
+        self.mirror(object).map(|m| m.stats)
+    }
+
+    /// Reads back the current image of the mirror on `object`.
+    pub fn read_mirror_image(&self, gpu: &GpuContext, object: usize) -> Result<RgbaImage> {
+        let m = self
+            .mirror(object)
+            .ok_or_else(|| Error::InvalidArgument(format!("object {object} is not a mirror")))?;
+        let (w, h) = (m.target.shape.width, m.target.shape.height);
+        crate::gpu::readback_texture(gpu, &m.target.texture, w, h)
+    }
+}
+
+/// Per-material GPU inputs that are not plain scene textures.
+pub(super) struct DetailInputs<'a> {
+    /// The material's splat layers as one texture array.
+    pub(super) layers: Option<&'a GpuTexture>,
+    /// Its height map's slope map.
+    pub(super) slopes: Option<&'a GpuTexture>,
+    /// Its height map's size (texel spacing of the central differences).
+    pub(super) height_size: Option<(u32, u32)>,
+}
+
+/// The detail inputs of material `mi`.
+pub(super) fn detail_inputs<'a>(
+    data: &SceneData,
+    (layer_arrays, slope_maps): (&'a [Option<GpuTexture>], &'a [Option<GpuTexture>]),
+    mi: usize,
+) -> DetailInputs<'a> {
+    let height_map = data.materials.get(mi).and_then(|m| m.detail.height_map);
+    DetailInputs {
+        layers: layer_arrays.get(mi).and_then(Option::as_ref),
+        slopes: height_map
+            .and_then(|i| slope_maps.get(i))
+            .and_then(Option::as_ref),
+        height_size: height_map
+            .and_then(|i| data.textures.get(i))
+            .map(|t| (t.image.width, t.image.height)),
+    }
+}
+
+impl Renderer {
+    /// Uploads a scene.
+    pub fn prepare(&self, data: SceneData) -> Result<GpuScene> {
+        check_references(&data)?;
+        let gpu = &self.gpu;
+        let textures = data
+            .textures
+            .iter()
+            .map(|t| GpuTexture::new(gpu, &t.image, &t.sampler, &format!("texture {}", t.name)))
+            .collect::<Result<Vec<_>>>()?;
+        let environment = match &data.environment {
+            Some(env) => Some(GpuCubeTexture::new(gpu, &env.cube, "environment cube")?),
+            None => None,
+        };
+        let sky_group = match (&data.environment, &environment) {
+            (Some(env), Some(cube)) if env.skybox => Some(self.skybox.bind_group(gpu, cube)),
+            _ => None,
+        };
+        let env_cube = environment.as_ref().unwrap_or(&self.black_cube);
+        let env_cube = (&env_cube.view, &env_cube.sampler);
+        let env_image = |m: &MaterialData| {
+            let t = m
+                .env_image
+                .and_then(|i| textures.get(i))
+                .unwrap_or(&self.white);
+            (&t.view, &t.sampler)
+        };
+        // One texture array per splatting material (its four layers).
+        let layer_arrays = data
+            .materials
+            .iter()
+            .map(|m| match m.detail.splat {
+                Some(sp) => {
+                    let images: Vec<&Image> =
+                        sp.layers.iter().map(|&i| &data.textures[i].image).collect();
+                    let sampler = data.textures[sp.layers[0]].sampler;
+                    let label = format!("{} splat layers", m.name);
+                    GpuTexture::new_array(gpu, &images, &sampler, &label).map(Some)
+                }
+                None => Ok(None),
+            })
+            .collect::<Result<Vec<_>>>()?;
+        // One slope map per height field that a material's shader reads slopes of (its
+        // bump or displacement feature bits).
+        let mut slope_maps: Vec<Option<GpuTexture>> = data.textures.iter().map(|_| None).collect();
+        for m in &data.materials {
+            let reads_slopes = material_features(m) & (features::BUMP | features::DISPLACE) != 0;
+            let Some(i) = m.detail.height_map.filter(|_| reads_slopes) else {
+                continue;
+            };
+            if slope_maps[i].is_none() {
+                let t = &data.textures[i];
+                let label = format!("texture {}", t.name);
+                slope_maps[i] = Some(self.slopes.build(gpu, &textures[i], &t.sampler, &label)?);
+            }
+        }
+        let mut materials = data
+            .materials
+            .iter()
+            .enumerate()
+            .map(|(mi, m)| {
+                let inputs = detail_inputs(&data, (&layer_arrays, &slope_maps), mi);
+                self.material(m, &textures, env_cube, env_image(m), &inputs)
+            })
+            .collect::<Vec<_>>();
+        let mut object_materials: Vec<usize> = data.objects.iter().map(|o| o.material).collect();
+        let mut probes = Vec::new();
+        let mut mirrors = Vec::new();
+        for (i, o) in data.objects.iter().enumerate() {
+            let Some(m) = data.materials.get(o.material) else {
+                continue; // check_references rejected this already
+            };
+            if let Some(settings) = o.probe {
+                let label = format!("probe {}", o.name);
+                let probe = GpuProbe::new(gpu, i, settings, &self.layouts.frame, &label);
+                materials.push(self.material(
+                    m,
+                    &textures,
+                    (&probe.target.sampled, &probe.target.sampler),
+                    env_image(m),
+                    &detail_inputs(&data, (&layer_arrays, &slope_maps), o.material),
+                ));
+                object_materials[i] = materials.len() - 1;
+                probes.push(probe);
+            }
+            if let Some(settings) = o.mirror {
+                let label = format!("mirror {}", o.name);
+                let mirror = GpuMirror::new(
+                    gpu,
+                    i,
+                    settings,
+                    &self.layouts.frame,
+                    materials.len(),
+                    &label,
+                );
+                let surface = mirror_material(m, &settings);
+                materials.push(self.material(
+                    &surface,
+                    &textures,
+                    env_cube,
+                    (&mirror.target.sampled, &mirror.target.sampler),
+                    &detail_inputs(&data, (&layer_arrays, &slope_maps), o.material),
+                ));
+                object_materials[i] = materials.len() - 1;
+                mirrors.push(mirror);
+            }
+        }
+        let meshes = data
+            .meshes
+            .iter()
+            .enumerate()
+            .map(|(i, m)| GpuMesh::new(gpu, m, &format!("mesh {i}")))
+            .collect::<Result<Vec<_>>>()?;
+        let main_view = SceneView::new(gpu, &self.layouts.frame, "main view");
+        let flare = data.lens_flare.as_ref().map(|f| self.flares.flare(gpu, f));
+        let mut impostors = Vec::new();
+        let mut impostor_billboards = Vec::new();
+        for (k, g) in data.impostors.iter().enumerate() {
+            let o = &data.objects[g.object];
+            let (centre, radius) = bounding_sphere(&data.meshes[o.mesh], o.model_matrix(0.0));
+            let offset = centre - o.position;
+            let label = format!("impostor {k} ({})", o.name);
+            // At most MAX_ATLAS_SIDE texels a side (what scene files may ask for), whatever
+            // the caller built (the viewer's atlas control, say).
+            let mut settings = g.settings;
+            settings.atlas = settings.atlas.map(|a| ImpostorAtlas {
+                cells: a.cells.clamp(2, 16),
+                ..a
+            });
+            let cells = settings.atlas.map_or(1, |a| a.cells);
+            let side = gpu
+                .max_texture_side()
+                .min(crate::techniques::impostor::MAX_ATLAS_SIDE);
+            let cell = settings.resolution.clamp(8, (side / cells).max(8));
+            let imp = GpuImpostor::new(
+                gpu,
+                ImpostorParts {
+                    object: g.object,
+                    settings,
+                    cell,
+                    cells,
+                    offset,
+                    radius,
+                    positions: g.centres.clone(),
+                    near_distance: g.near_distance,
+                },
+                &self.layouts.frame,
+                &label,
+            );
+            let quads = BillboardGroup {
+                texture: 0,
+                mode: BillboardMode::Viewpoint,
+                axis: glam::Vec3::Y,
+                size: glam::Vec2::splat(2.0 * radius),
+                anchor: glam::Vec2::ZERO,
+                cutoff: 0.5,
+                blend: false,
+                quads: 1,
+                tint: glam::Vec4::ONE,
+                centres: g.centres.iter().map(|c| *c + offset).collect(),
+            };
+            let texture = BillboardTexture {
+                view: &imp.target.sampled,
+                sampler: &imp.target.sampler,
+                atlas: settings.atlas,
+            };
+            impostor_billboards.push(self.billboards.group(gpu, &quads, texture, &label));
+            impostors.push(imp);
+        }
+        let billboard_groups = data
+            .billboards
+            .iter()
+            .enumerate()
+            .map(|(i, g)| {
+                let t = &textures[g.texture];
+                let texture = BillboardTexture {
+                    view: &t.view,
+                    sampler: &t.sampler,
+                    atlas: None,
+                };
+                self.billboards
+                    .group(gpu, g, texture, &format!("billboards {i}"))
+            })
+            .collect();
+        let sprites = data
+            .sprites
+            .iter()
+            .map(|sp| {
+                let img = &data.textures[sp.texture].image;
+                self.billboards
+                    .sprite(gpu, sp, &textures[sp.texture], (img.width, img.height))
+            })
+            .collect();
+        // Room after the scene's objects for impostor instances drawn as real meshes.
+        let mut object_count = data.objects.len();
+        for imp in &mut impostors {
+            imp.near_base = object_count as u32;
+            if imp.near_distance > 0.0 {
+                object_count += imp.positions.len();
+            }
+        }
+        let object_count = object_count.max(1);
+        let object_buffer = gpu.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("object transforms"),
+            size: (object_count * std::mem::size_of::<ObjectUniform>()) as u64,
+            usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let object_group = gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("object bind group"),
+            layout: &self.layouts.objects,
+            entries: &[wgpu::BindGroupEntry {
+                binding: 0,
+                resource: object_buffer.as_entire_binding(),
+            }],
+        });
+        gpu.check_validation()?;
+        let particles = data
+            .particles
+            .iter()
+            .map(|p| {
+                let t = &textures[p.texture];
+                GpuParticles::new(gpu, &self.particles, p, (&t.view, &t.sampler))
+            })
+            .collect::<Result<Vec<_>>>()?;
+        gpu.check_validation()?;
+        Ok(GpuScene {
+            data,
+            meshes,
+            materials,
+            textures,
+            layer_arrays,
+            slope_maps,
+            environment,
+            sky_group,
+            main_view,
+            object_buffer,
+            object_group,
+            object_materials,
+            probes,
+            mirrors,
+            billboard_groups,
+            sprites,
+            flare,
+            impostors,
+            impostor_billboards,
+            particles,
+        })
+    }
+
+    /// The bind group of material `m`, reflecting `env_cube` and with `env_image` as its
+    /// sphere map / mirror image.
+    pub(super) fn material(
+        &self,
+        m: &MaterialData,
+        textures: &[GpuTexture],
+        env_cube: (&wgpu::TextureView, &wgpu::Sampler),
+        env_image: (&wgpu::TextureView, &wgpu::Sampler),
+        inputs: &DetailInputs,
+    ) -> GpuMaterial {
+        let gpu = &self.gpu;
+        let texture = m
+            .texture
+            .and_then(|i| textures.get(i))
+            .unwrap_or(&self.white);
+        let d = &m.detail;
+        let height = d
+            .height_map
+            .and_then(|i| textures.get(i))
+            .unwrap_or(&self.zero_height);
+        let normal = d
+            .normal_map
+            .and_then(|n| textures.get(n.texture))
+            .unwrap_or(&self.flat_normal);
+        let control = d
+            .splat
+            .and_then(|sp| textures.get(sp.control))
+            .unwrap_or(&self.white);
+        let layers = inputs.layers.unwrap_or(&self.no_layers);
+        let slopes = inputs.slopes.unwrap_or(&self.zero_slopes);
+        let uniform = MaterialUniform::new(m, inputs.height_size);
+        let buffer = gpu
+            .device
+            .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some(&format!("material {} uniform", m.name)),
+                contents: bytemuck::bytes_of(&uniform),
+                usage: wgpu::BufferUsages::UNIFORM,
+            });
+        // Bindings 0..=16 in layout order (see `Layouts::new` and `lit.wgsl`).
+        let resources = [
+            buffer.as_entire_binding(),
+            wgpu::BindingResource::TextureView(&texture.view),
+            wgpu::BindingResource::Sampler(&texture.sampler),
+            wgpu::BindingResource::TextureView(env_cube.0),
+            wgpu::BindingResource::Sampler(env_cube.1),
+            wgpu::BindingResource::TextureView(env_image.0),
+            wgpu::BindingResource::Sampler(env_image.1),
+            wgpu::BindingResource::TextureView(&height.view),
+            wgpu::BindingResource::Sampler(&height.sampler),
+            wgpu::BindingResource::TextureView(&normal.view),
+            wgpu::BindingResource::Sampler(&normal.sampler),
+            wgpu::BindingResource::TextureView(&control.view),
+            wgpu::BindingResource::Sampler(&control.sampler),
+            wgpu::BindingResource::TextureView(&layers.view),
+            wgpu::BindingResource::Sampler(&layers.sampler),
+            wgpu::BindingResource::TextureView(&slopes.view),
+            wgpu::BindingResource::Sampler(&slopes.sampler),
+        ];
+        let entries: Vec<wgpu::BindGroupEntry> = resources
+            .into_iter()
+            .enumerate()
+            .map(|(binding, resource)| wgpu::BindGroupEntry {
+                binding: binding as u32,
+                resource,
+            })
+            .collect();
+        let bind_group = gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some(&format!("material {} bind group", m.name)),
+            layout: &self.layouts.material,
+            entries: &entries,
+        });
+        GpuMaterial {
+            bind_group,
+            blended: m.base_color.w < 1.0,
+            features: material_features(m),
+        }
+    }
+
+    /// Recreates mirror `mi`'s target at the main view's size and rebinds its surface.
+    pub(super) fn resize_mirror(&self, scene: &mut GpuScene, mi: usize, size: (u32, u32)) {
+        let object = &scene.data.objects[scene.mirrors[mi].object];
+        let label = format!("mirror {}", object.name);
+        let target = GpuMirror::target(&self.gpu, size, &label);
+        let surface = mirror_material(
+            &scene.data.materials[object.material],
+            &scene.mirrors[mi].settings,
+        );
+        let env_cube = scene.environment.as_ref().unwrap_or(&self.black_cube);
+        let group = self.material(
+            &surface,
+            &scene.textures,
+            (&env_cube.view, &env_cube.sampler),
+            (&target.sampled, &target.sampler),
+            &detail_inputs(
+                &scene.data,
+                (&scene.layer_arrays, &scene.slope_maps),
+                object.material,
+            ),
+        );
+        let m = &mut scene.mirrors[mi];
+        scene.materials[m.material] = group;
+        m.set_target(target);
+    }
+}
+
+/// Checks that every index in `data` points at something (scene files are checked when
+/// parsed; this guards scenes built in code).
+pub(super) fn check_references(data: &SceneData) -> Result<()> {
+    let textures = data.textures.len();
+    for m in &data.materials {
+        let d = &m.detail;
+        let mut used: Vec<usize> = [
+            m.texture,
+            m.env_image,
+            d.height_map,
+            d.normal_map.map(|n| n.texture),
+        ]
+        .into_iter()
+        .flatten()
+        .collect();
+        if let Some(sp) = d.splat {
+            used.push(sp.control);
+            used.extend(sp.layers);
+        }
+        if let Some(&bad) = used.iter().find(|&&i| i >= textures) {
+            return Err(Error::InvalidArgument(format!(
+                "material {} refers to texture {bad}, but the scene has {textures}",
+                m.name
+            )));
+        }
+    }
+    let billboard_textures = data.billboards.iter().map(|b| b.texture);
+    let sprite_textures = data.sprites.iter().map(|sp| sp.texture);
+    if let Some(bad) = billboard_textures
+        .chain(sprite_textures)
+        .find(|&i| i >= textures)
+    {
+        return Err(Error::InvalidArgument(format!(
+            "a billboard group or sprite refers to texture {bad}, but the scene has {textures}"
+        )));
+    }
+    if let Some(p) = data.particles.iter().find(|p| p.texture >= textures) {
+        return Err(Error::InvalidArgument(format!(
+            "particle system {:?} refers to texture {}, but the scene has {textures}",
+            p.name, p.texture
+        )));
+    }
+    if let Some(g) = data
+        .impostors
+        .iter()
+        .find(|g| g.object >= data.objects.len())
+    {
+        return Err(Error::InvalidArgument(format!(
+            "an impostor group captures object {}, but the scene has {}",
+            g.object,
+            data.objects.len()
+        )));
+    }
+    for o in &data.objects {
+        if o.mesh >= data.meshes.len() || o.material >= data.materials.len() {
+            return Err(Error::InvalidArgument(format!(
+                "object {} refers to a mesh or material that does not exist",
+                o.name
+            )));
+        }
+    }
+    Ok(())
+}
+
+/// The surface of a mirror: its scene material showing the reflection image.
+pub(super) fn mirror_material(base: &MaterialData, settings: &MirrorSettings) -> MaterialData {
+    MaterialData {
+        name: format!("{} (mirror)", base.name),
+        environment: EnvMapping::Mirror,
+        reflectivity: settings.reflectivity,
+        env_image: None,
+        ..base.clone()
+    }
+}

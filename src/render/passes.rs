@@ -1,0 +1,399 @@
+//! How the render core draws the scene into a pass: the draw specification of a view, the
+//! pipeline variants a pass needs, the stages (surfaces, billboards, particles, sprites),
+//! and the recording of the captures techniques ask for.
+
+use super::{
+    DebugView, FrameStage, FrameTarget, GpuScene, Renderer, SurfacePipelineKey, features,
+    pass_features,
+};
+use crate::frame::CaptureJob;
+use crate::techniques::billboard::{BillboardDebug, GpuBillboards};
+use crate::techniques::particles::gpu::SoftDepth;
+
+/// One mesh draw: which material and mesh, and which object-buffer entries (instances).
+pub(super) struct MeshDraw {
+    pub(super) material: usize,
+    pub(super) mesh: usize,
+    pub(super) instances: std::ops::Range<u32>,
+}
+
+/// Which passes a set of pipelines is prepared for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) enum PassKind {
+    /// The frame's own view (debug views and soft particles apply).
+    Main,
+    /// Probe faces and mirror views (reflected winding, clip plane).
+    Mirrored,
+    /// Impostor captures.
+    Capture,
+}
+
+/// How one pass draws the scene.
+#[derive(Clone, Copy)]
+pub(super) struct DrawSpec<'a> {
+    pub(super) frame_group: &'a wgpu::BindGroup,
+    pub(super) format: wgpu::TextureFormat,
+    pub(super) sample_count: u32,
+    /// The view contains a reflection (see [`SurfacePipelineKey::mirrored`]).
+    pub(super) mirrored: bool,
+    /// An object left out (the probe's or the mirror's own).
+    pub(super) exclude: Option<usize>,
+    /// Discard fragments behind the frame's clip plane (mirror views).
+    pub(super) clip: bool,
+    /// The lights' feature bits (count and kinds: pipeline constants).
+    pub(super) lights: u32,
+    /// A capture pass: objects draw with their scene material (a mirror seen by a probe
+    /// or another mirror shows its own surface, not its reflection).
+    pub(super) capture: bool,
+    /// Draw only this object (impostor captures); otherwise every visible one.
+    pub(super) only: Option<usize>,
+    /// The scene depth for soft particles (the main view's Blended pass).
+    pub(super) soft_depth: Option<&'a SoftDepth>,
+    /// Debug-view bits added to every surface pipeline's features (main view only).
+    pub(super) debug: u32,
+    /// The particle-cells debug view (main view only).
+    pub(super) debug_cells: bool,
+    /// The billboard debug view (main view only).
+    pub(super) billboard_debug: BillboardDebug,
+}
+
+impl Renderer {
+    /// Records one technique's capture: a pass into its target, each view drawn with the
+    /// job's stages (skybox, surfaces, billboards, particles as the stages say), then the
+    /// target's mip chain when it has one.
+    pub(super) fn record_capture(
+        &self,
+        encoder: &mut wgpu::CommandEncoder,
+        scene: &GpuScene,
+        job: &CaptureJob,
+        lights: u32,
+    ) {
+        let mut pass = begin_pass(
+            encoder,
+            job.label,
+            (job.color, None),
+            job.depth,
+            Some(job.clear),
+            DepthAccess::Discard,
+        );
+        for view in &job.views {
+            if let Some([x, y, w, h]) = view.viewport {
+                pass.set_viewport(x, y, w, h, 0.0, 1.0);
+            }
+            // Captures draw objects with their scene material: a mirror seen by a probe or
+            // another mirror shows its own surface, not its reflection.
+            let spec = DrawSpec {
+                frame_group: view.frame_group,
+                format: crate::gpu::COLOR_FORMAT,
+                sample_count: 1,
+                mirrored: job.mirrored,
+                exclude: job.exclude,
+                clip: job.clip,
+                lights,
+                capture: true,
+                only: job.only,
+                soft_depth: None,
+                debug: 0,
+                debug_cells: false,
+                billboard_debug: BillboardDebug::Off,
+            };
+            for &stage in job.stages {
+                self.draw_stage(&mut pass, scene, stage, &spec);
+            }
+        }
+        drop(pass);
+        if let Some(texture) = job.mips {
+            self.mips.record(&self.gpu, encoder, texture);
+        }
+    }
+
+    /// Builds the pipeline variants a pass will use (one per material feature set, opaque
+    /// and blended, with and without the clip plane for mirrored views), before the pass
+    /// borrows them.
+    pub(super) fn prepare_pipelines(
+        &mut self,
+        scene: &GpuScene,
+        (format, sample_count): (wgpu::TextureFormat, u32),
+        kind: PassKind,
+        lights: u32,
+    ) {
+        let mirrored = kind == PassKind::Mirrored;
+        // Debug views and soft particles belong to the main view only.
+        let debug = if kind == PassKind::Main {
+            self.debug_view
+        } else {
+            DebugView::None
+        };
+        let mut sets: Vec<(u32, bool)> = scene
+            .materials
+            .iter()
+            .map(|m| (m.features, m.blended))
+            .collect();
+        sets.sort_unstable();
+        sets.dedup();
+        let clips: &[bool] = if mirrored { &[false, true] } else { &[false] };
+        for (material, blended) in sets {
+            for &clip in clips {
+                self.pipeline(SurfacePipelineKey {
+                    format,
+                    sample_count,
+                    mirrored,
+                    blended,
+                    features: pass_features(material, lights, clip)
+                        | debug.surface_code() << features::DEBUG_SHIFT,
+                });
+            }
+        }
+        self.skybox.prepare(&self.gpu.device, format, sample_count);
+        let groups: Vec<&GpuBillboards> = scene
+            .billboard_groups
+            .iter()
+            .chain(&scene.impostor_billboards)
+            .collect();
+        self.billboards.prepare(
+            &self.gpu.device,
+            (format, sample_count),
+            &groups,
+            !scene.sprites.is_empty(),
+            debug.billboard_debug(),
+        );
+        self.flares.prepare(&self.gpu.device, format, sample_count);
+        self.particles.prepare(
+            &self.gpu.device,
+            (format, sample_count),
+            &scene.particles,
+            (
+                kind == PassKind::Main && scene.has_soft_particles(),
+                debug == DebugView::ParticleCells,
+                kind == PassKind::Main,
+            ),
+        );
+    }
+
+    /// Draws one stage of the frame into `pass`.
+    pub(super) fn draw_stage(
+        &self,
+        pass: &mut wgpu::RenderPass<'_>,
+        scene: &GpuScene,
+        stage: FrameStage,
+        spec: &DrawSpec,
+    ) {
+        match stage {
+            FrameStage::Skybox => {
+                if let Some(sky) = &scene.sky_group {
+                    self.skybox
+                        .draw(pass, spec.format, spec.sample_count, spec.frame_group, sky);
+                }
+            }
+            FrameStage::Opaque | FrameStage::Blended => {
+                let blended = stage == FrameStage::Blended;
+                self.draw_surfaces(pass, scene, spec, blended);
+                let target = (spec.format, spec.sample_count);
+                self.billboards.draw_groups(
+                    pass,
+                    target,
+                    spec.frame_group,
+                    &scene.billboard_groups,
+                    blended,
+                    spec.billboard_debug,
+                );
+                if spec.only.is_none() {
+                    self.billboards.draw_groups(
+                        pass,
+                        target,
+                        spec.frame_group,
+                        &scene.impostor_billboards,
+                        blended,
+                        spec.billboard_debug,
+                    );
+                }
+                if blended && spec.only.is_none() {
+                    self.particles.draw(
+                        pass,
+                        target,
+                        spec.frame_group,
+                        &scene.particles,
+                        (spec.soft_depth, spec.debug_cells, !spec.capture),
+                    );
+                }
+            }
+            FrameStage::Overlay => {
+                let target = (spec.format, spec.sample_count);
+                self.billboards
+                    .draw_sprites(pass, target, spec.frame_group, &scene.sprites);
+            }
+            // Captures record their own passes before the main one; the lens flare has no
+            // technique yet and keeps its place in the order.
+            FrameStage::Captures | FrameStage::LensFlare => {}
+        }
+    }
+
+    fn draw_surfaces(
+        &self,
+        pass: &mut wgpu::RenderPass<'_>,
+        scene: &GpuScene,
+        spec: &DrawSpec,
+        blended: bool,
+    ) {
+        pass.set_bind_group(0, spec.frame_group, &[]);
+        pass.set_bind_group(1, &scene.object_group, &[]);
+        let mut bound: Option<u32> = None;
+        // The material object `i` draws with in this pass.
+        let material_of = |i: usize| {
+            if spec.capture {
+                scene.data.objects[i].material
+            } else {
+                scene.object_materials[i]
+            }
+        };
+        for (i, o) in scene.data.objects.iter().enumerate() {
+            let shown = match spec.only {
+                Some(only) => only == i,
+                None => o.visible,
+            };
+            if spec.exclude == Some(i) || !shown {
+                continue;
+            }
+            let instance = i as u32;
+            let draw = MeshDraw {
+                material: material_of(i),
+                mesh: o.mesh,
+                instances: instance..instance + 1,
+            };
+            self.draw_mesh(pass, scene, spec, blended, &mut bound, draw);
+        }
+        if spec.only.is_none() {
+            // Impostor instances near the eye, as one instanced draw of the real mesh.
+            for imp in scene.impostors.iter().filter(|imp| imp.near_count > 0) {
+                let draw = MeshDraw {
+                    material: material_of(imp.object),
+                    mesh: scene.data.objects[imp.object].mesh,
+                    instances: imp.near_base..imp.near_base + imp.near_count,
+                };
+                self.draw_mesh(pass, scene, spec, blended, &mut bound, draw);
+            }
+        }
+    }
+
+    /// Draws `draw` if its material belongs to this (opaque or blended) stage, binding the
+    /// pipeline for its features unless `bound` already is.
+    fn draw_mesh(
+        &self,
+        pass: &mut wgpu::RenderPass<'_>,
+        scene: &GpuScene,
+        spec: &DrawSpec,
+        blended: bool,
+        bound: &mut Option<u32>,
+        draw: MeshDraw,
+    ) {
+        let material = &scene.materials[draw.material];
+        if material.blended != blended {
+            return;
+        }
+        let features = pass_features(material.features, spec.lights, spec.clip) | spec.debug;
+        if *bound != Some(features) {
+            let key = SurfacePipelineKey {
+                format: spec.format,
+                sample_count: spec.sample_count,
+                mirrored: spec.mirrored,
+                blended,
+                features,
+            };
+            // prepare_pipelines builds every key a pass can ask for.
+            let Some(pipeline) = crate::gpu::prepared(self.pipelines.get(&key), "surface") else {
+                return;
+            };
+            pass.set_pipeline(pipeline);
+            *bound = Some(features);
+        }
+        let mesh = &scene.meshes[draw.mesh];
+        pass.set_bind_group(2, &material.bind_group, &[]);
+        pass.set_vertex_buffer(0, mesh.vertices.slice(..));
+        pass.set_index_buffer(mesh.indices.slice(..), wgpu::IndexFormat::Uint32);
+        pass.draw_indexed(0..mesh.index_count, 0, draw.instances);
+    }
+}
+
+/// What a pass does with the depth attachment.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) enum DepthAccess {
+    /// Written; dropped at the end of the pass.
+    Discard,
+    /// Written and stored: a later pass of the frame reads it.
+    Store,
+    /// Read-only (depth-tested, never written), so the pass may also sample it.
+    ReadOnly,
+}
+
+/// Begins a pass on `color` (with its resolve target) and `depth`: cleared to `background`
+/// and 1 when a background is given, else loaded.
+pub(super) fn begin_pass<'e>(
+    encoder: &'e mut wgpu::CommandEncoder,
+    label: &str,
+    color: (&wgpu::TextureView, Option<&wgpu::TextureView>),
+    depth: &wgpu::TextureView,
+    background: Option<glam::Vec4>,
+    depth_access: DepthAccess,
+) -> wgpu::RenderPass<'e> {
+    let (color_load, depth_load) = match background {
+        Some(bg) => (
+            wgpu::LoadOp::Clear(wgpu::Color {
+                r: bg.x as f64,
+                g: bg.y as f64,
+                b: bg.z as f64,
+                a: bg.w as f64,
+            }),
+            wgpu::LoadOp::Clear(1.0),
+        ),
+        None => (wgpu::LoadOp::Load, wgpu::LoadOp::Load),
+    };
+    let depth_ops = match depth_access {
+        DepthAccess::ReadOnly => None,
+        DepthAccess::Store | DepthAccess::Discard => Some(wgpu::Operations {
+            load: depth_load,
+            store: if depth_access == DepthAccess::Store {
+                wgpu::StoreOp::Store
+            } else {
+                wgpu::StoreOp::Discard
+            },
+        }),
+    };
+    encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+        label: Some(label),
+        color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+            view: color.0,
+            depth_slice: None,
+            resolve_target: color.1,
+            ops: wgpu::Operations {
+                load: color_load,
+                store: wgpu::StoreOp::Store,
+            },
+        })],
+        depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+            view: depth,
+            depth_ops,
+            stencil_ops: None,
+        }),
+        timestamp_writes: None,
+        occlusion_query_set: None,
+        multiview_mask: None,
+    })
+}
+
+/// A main-view pass on `target` (see [`begin_pass`]).
+pub(super) fn begin_scene_pass<'e>(
+    encoder: &'e mut wgpu::CommandEncoder,
+    label: &str,
+    target: &FrameTarget,
+    background: Option<glam::Vec3>,
+    depth_access: DepthAccess,
+) -> wgpu::RenderPass<'e> {
+    begin_pass(
+        encoder,
+        label,
+        (target.color, target.resolve),
+        target.depth,
+        background.map(|b| b.extend(1.0)),
+        depth_access,
+    )
+}
