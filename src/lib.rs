@@ -6,25 +6,16 @@
 //!
 //! ## Data flow
 //! scene file (TOML, [`scene`]) → assets (CPU meshes and images, [`assets`]) → GPU objects
-//! ([`render::GpuScene`]) → passes in [`render::FRAME_ORDER`] → a target
+//! ([`render::GpuScene`]) → a [`frame::FrameContext`] each technique reads → passes in
+//! [`render::FRAME_ORDER`] → a target
 //! ([`gpu::OffscreenTarget`] or a window) → PNG.
 //!
-//! ## Technique index
-//! | docs/techniques.md | technique | module |
-//! |---|---|---|
-//! | conventions | camera, Blinn-Phong lighting | [`math`], `render/lit.wgsl` |
-//! | 2a, 2b | sphere, matcap and cube environment mapping | [`techniques::environment`] |
-//! | 2c | dynamic cube maps | [`techniques::dynamic_cube`] |
-//! | 2d | planar mirrors | [`techniques::mirror`] |
-//! | 3 | skybox | [`techniques::skybox`] |
-//! | 1 | texture splatting | [`techniques::splatting`] |
-//! | 4, 5, 6 | bump, normal and displacement mapping | [`techniques::bump`], [`techniques::normal_map`], [`techniques::displacement`] |
-//! | 7 | billboards and sprites | [`techniques::billboard`] |
-//! | 8 | impostors | [`techniques::impostor`] |
-//! | 9 | lens flares | [`techniques::lens_flare`] |
-//! | 10 | particle systems | [`techniques::particles`] |
-//!
-//! Every technique plugs into a stage of [`render::FrameStage`].
+//! ## Techniques
+//! [`techniques::registry::REGISTRY`] lists every technique once (its docs/techniques.md
+//! section, formula, built-in scenes and the switch that turns it off); `mappa list` prints
+//! it. Each lives in its folder under `techniques`, with its WGSL beside its Rust. Captures
+//! (probes, mirrors, impostors) hand the core [`frame::CaptureJob`]s; everything plugs into
+//! a stage of [`frame::FrameStage`].
 //!
 //! ## Example
 //! ```no_run

@@ -1,6 +1,6 @@
-//! The renderer: GPU objects made from a [`SceneData`], and the frame's pass order.
+//! The renderer: GPU objects made from a [`SceneData`](crate::scene::SceneData), and the frame's pass order.
 //!
-//! Data flows one way: [`SceneData`] → [`GpuScene`] (uploaded once) → [`Renderer::render`]
+//! Data flows one way: [`SceneData`](crate::scene::SceneData) → [`GpuScene`] (uploaded once) → [`Renderer::render`]
 //! records the passes of [`FRAME_ORDER`] into any colour/depth views (an offscreen target in
 //! tests and the CLI, a window surface in the viewer).
 
