@@ -29,6 +29,7 @@
 //! ```
 
 pub mod assets;
+#[cfg(not(target_arch = "wasm32"))]
 pub mod bench;
 pub mod error;
 pub mod frame;

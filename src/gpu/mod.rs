@@ -71,6 +71,7 @@ impl From<&wgpu::AdapterInfo> for AdapterSummary {
 }
 
 /// Ranks adapters: real GPUs before software ones, native backends before GL.
+#[cfg(not(target_arch = "wasm32"))]
 fn adapter_rank(info: &wgpu::AdapterInfo) -> (u8, u8) {
     let kind = match info.device_type {
         wgpu::DeviceType::DiscreteGpu => 0,
@@ -86,6 +87,7 @@ fn adapter_rank(info: &wgpu::AdapterInfo) -> (u8, u8) {
     (kind, backend)
 }
 
+#[cfg(not(target_arch = "wasm32"))]
 fn new_instance(backends: wgpu::Backends) -> wgpu::Instance {
     let mut desc = wgpu::InstanceDescriptor::new_without_display_handle();
     desc.backends = backends;
@@ -97,6 +99,7 @@ fn new_instance(backends: wgpu::Backends) -> wgpu::Instance {
     wgpu::Instance::new(desc)
 }
 
+#[cfg(not(target_arch = "wasm32"))]
 /// Lists every adapter wgpu can see, best first.
 pub fn list_adapters() -> Vec<AdapterSummary> {
     enumerate(true)
@@ -106,6 +109,7 @@ pub fn list_adapters() -> Vec<AdapterSummary> {
         .collect()
 }
 
+#[cfg(not(target_arch = "wasm32"))]
 /// The adapters of the native backends (Vulkan, Metal, DX12), best first, with the instance
 /// that owns them. GL adapters come from a second instance, used when `with_gl` is set or
 /// when no native adapter exists: initialising GL through EGL is slow and prints warnings
@@ -156,6 +160,7 @@ impl std::fmt::Debug for GpuContext {
 }
 
 impl GpuContext {
+    #[cfg(not(target_arch = "wasm32"))]
     /// Opens a device. `wanted` (or, when `None`, the `MAPPA_ADAPTER` variable) selects an
     /// adapter by case-insensitive substring of its name or backend; otherwise the best one
     /// is taken: a hardware GPU when present, a software rasteriser (lavapipe) otherwise.
@@ -206,7 +211,29 @@ impl GpuContext {
         Self::from_adapter(instance, adapter)
     }
 
+    #[cfg(not(target_arch = "wasm32"))]
     fn from_adapter(instance: wgpu::Instance, adapter: wgpu::Adapter) -> Result<Self> {
+        pollster::block_on(Self::from_adapter_async(instance, adapter))
+    }
+
+    /// Opens a device in the browser: WebGPU's adapter (`navigator.gpu`), asked for
+    /// without blocking. Fails when the browser has no WebGPU.
+    #[cfg(target_arch = "wasm32")]
+    pub async fn new_web() -> Result<Self> {
+        let mut desc = wgpu::InstanceDescriptor::new_without_display_handle();
+        desc.backends = wgpu::Backends::BROWSER_WEBGPU;
+        let instance = wgpu::Instance::new(desc);
+        let adapter = instance
+            .request_adapter(&wgpu::RequestAdapterOptions::default())
+            .await
+            .map_err(|e| Error::NoAdapter {
+                details: format!("the browser gave no WebGPU adapter: {e}"),
+            })?;
+        Self::from_adapter_async(instance, adapter).await
+    }
+
+    /// The device and queue of `adapter`, with the features and limits mappa uses.
+    async fn from_adapter_async(instance: wgpu::Instance, adapter: wgpu::Adapter) -> Result<Self> {
         let adapter_limits = adapter.limits();
         let mut features = wgpu::Features::empty();
         for wanted in [
@@ -223,15 +250,17 @@ impl GpuContext {
             max_storage_buffer_binding_size: adapter_limits.max_storage_buffer_binding_size,
             ..wgpu::Limits::default()
         };
-        let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
-            label: Some("mappa device"),
-            required_features: features,
-            required_limits: limits,
-            experimental_features: wgpu::ExperimentalFeatures::disabled(),
-            memory_hints: wgpu::MemoryHints::Performance,
-            trace: wgpu::Trace::Off,
-        }))
-        .map_err(|e| Error::Device(e.to_string()))?;
+        let (device, queue) = adapter
+            .request_device(&wgpu::DeviceDescriptor {
+                label: Some("mappa device"),
+                required_features: features,
+                required_limits: limits,
+                experimental_features: wgpu::ExperimentalFeatures::disabled(),
+                memory_hints: wgpu::MemoryHints::Performance,
+                trace: wgpu::Trace::Off,
+            })
+            .await
+            .map_err(|e| Error::Device(e.to_string()))?;
         let errors = Arc::new(Mutex::new(Vec::new()));
         let sink = errors.clone();
         device.on_uncaptured_error(Arc::new(move |e: wgpu::Error| {

@@ -1,7 +1,7 @@
 //! The lecture's techniques, one folder each with its WGSL beside its Rust.
 //!
 //! Each module states its formula and limits, holds the CPU reference, and plugs into a
-//! [`crate::render::FrameStage`]. [`registry::REGISTRY`] lists them all.
+//! [`crate::frame::FrameStage`]. [`registry::REGISTRY`] lists them all.
 
 pub mod billboard;
 pub mod bump;

@@ -5,6 +5,7 @@
 
 use std::path::{Path, PathBuf};
 
+#[cfg(not(target_arch = "wasm32"))]
 use winit::keyboard::KeyCode;
 
 use crate::render::DebugView;
@@ -69,6 +70,7 @@ pub const SHORTCUTS: &[(&str, &str)] = &[
     ("Esc", "leave fly mode; in orbit mode, close the viewer"),
 ];
 
+#[cfg(not(target_arch = "wasm32"))]
 /// The action of `code` pressed (`repeat`: held down). While the panel has keyboard focus
 /// (a text box), every key is the panel's: nothing flies, nothing is saved.
 pub fn key_action(code: KeyCode, repeat: bool, panel_has_keyboard: bool) -> KeyAction {

@@ -1,0 +1,148 @@
+//! The panel's technique controls, shared by the window (`mappa view`) and the browser
+//! page: the registry's switches as checkboxes, the debug views that apply, and each
+//! technique's parameters, all editing a [`Controls`].
+
+use super::controls::{self, Controls};
+use super::session;
+use crate::scene::SceneData;
+
+/// The panel's technique toggles and parameters for one side of the view.
+pub fn technique_controls(ui: &mut egui::Ui, base: &SceneData, c: &mut Controls, side: usize) {
+    let uses = |id: &str| controls::switch(id).is_some_and(|s| s.present_in(base));
+    for t in controls::switches() {
+        if !t.present_in(base) {
+            continue;
+        }
+        let mut on = c.is_on(t);
+        if ui
+            .checkbox(&mut on, t.label)
+            .on_hover_text("switch the technique off to compare (the scene is re-prepared)")
+            .changed()
+        {
+            c.set(t, on);
+        }
+    }
+    let id = |name: &str| format!("{name} {side}");
+    if !session::debug_applies(c.debug, base) {
+        c.debug = crate::render::DebugView::None;
+    }
+    egui::ComboBox::new(id("debug"), "debug view")
+        .selected_text(session::debug_label(c.debug))
+        .show_ui(ui, |ui| {
+            for d in crate::render::DebugView::ALL {
+                if session::debug_applies(d, base) {
+                    ui.selectable_value(&mut c.debug, d, session::debug_label(d))
+                        .on_hover_text(session::debug_legend(d).1);
+                }
+            }
+        })
+        .response
+        .on_hover_text("the math behind the techniques instead of the shaded image");
+    let (swatches, meaning) = session::debug_legend(c.debug);
+    if c.debug != crate::render::DebugView::None {
+        ui.small(meaning);
+        if !swatches.is_empty() {
+            ui.horizontal_wrapped(|ui| {
+                for (rgb, name) in swatches {
+                    let (rect, _) =
+                        ui.allocate_exact_size(egui::vec2(12.0, 12.0), egui::Sense::hover());
+                    ui.painter().rect_filled(
+                        rect,
+                        2.0,
+                        egui::Color32::from_rgb(rgb[0], rgb[1], rgb[2]),
+                    );
+                    ui.small(*name);
+                }
+            });
+        }
+    }
+    if uses("bump") {
+        ui.add(egui::Slider::new(&mut c.bump_strength, 0.0..=4.0).text("bump strength ×"))
+            .on_hover_text("multiplies each material's bump: n' = n − b_v(n×p_u) + b_u(n×p_v)");
+    }
+    if uses("displacement") {
+        ui.add(egui::Slider::new(&mut c.displacement_scale, 0.0..=3.0).text("displacement ×"))
+            .on_hover_text("multiplies each material's displacement: p' = p + n (scale·h + bias)");
+    }
+    if uses("particles") {
+        ui.add(egui::Slider::new(&mut c.particle_rate, 0.1..=3.0).text("emission ×"))
+            .on_hover_text("multiplies every emitter's rate and bursts");
+    }
+    if uses("impostors") {
+        let mut angle = c.impostor_angle.unwrap_or(10.0);
+        if ui
+            .add(egui::Slider::new(&mut angle, 0.5..=60.0).text("impostor re-capture °"))
+            .on_hover_text(
+                "an impostor is captured again when the view direction turns by more than this",
+            )
+            .changed()
+        {
+            c.impostor_angle = Some(angle);
+        }
+        let mut cells = c.impostor_atlas.unwrap_or_else(|| {
+            base.impostors
+                .iter()
+                .find_map(|g| g.settings.atlas)
+                .map_or(0, |a| a.cells)
+        });
+        if ui
+            .add(egui::Slider::new(&mut cells, 0..=16).text("impostor atlas cells (0 = one view)"))
+            .on_hover_text("N × N octahedral views captured once; each instance shows the nearest")
+            .changed()
+        {
+            c.impostor_atlas = Some(cells);
+        }
+    }
+    if uses("mirrors") {
+        let (mut d, mut a) = c.mirror_reuse.unwrap_or((0.0, 0.0));
+        let moved = ui
+            .add(egui::Slider::new(&mut d, 0.0..=2.0).text("mirror reuse distance"))
+            .on_hover_text("the mirror's image is reused while the eye moved less than this and nothing it shows changed")
+            .changed()
+            | ui.add(egui::Slider::new(&mut a, 0.0..=20.0).text("mirror reuse °"))
+                .on_hover_text("… and the view turned less than this")
+                .changed();
+        if moved {
+            c.mirror_reuse = Some((d, a));
+        }
+    }
+    if uses("probes") {
+        use crate::techniques::dynamic_cube::RefreshPolicy;
+        egui::ComboBox::new(id("refresh"), "probe refresh")
+            .selected_text(
+                c.probe_refresh
+                    .map_or("scene's".to_string(), |p| format!("{p:?}")),
+            )
+            .show_ui(ui, |ui| {
+                ui.selectable_value(&mut c.probe_refresh, None, "scene's");
+                for p in [
+                    RefreshPolicy::EveryFrame,
+                    RefreshPolicy::EveryNFrames,
+                    RefreshPolicy::OneFacePerFrame,
+                    RefreshPolicy::OnDemand,
+                ] {
+                    ui.selectable_value(&mut c.probe_refresh, Some(p), format!("{p:?}"));
+                }
+            });
+    }
+    if uses("billboards") {
+        use crate::techniques::billboard::BillboardMode;
+        egui::ComboBox::new(id("billboard"), "billboard mode")
+            .selected_text(
+                c.billboard_mode
+                    .map_or("scene's".to_string(), |m| format!("{m:?}")),
+            )
+            .show_ui(ui, |ui| {
+                ui.selectable_value(&mut c.billboard_mode, None, "scene's");
+                for m in [
+                    BillboardMode::ScreenAligned,
+                    BillboardMode::ViewPlane,
+                    BillboardMode::Viewpoint,
+                    BillboardMode::Axial,
+                    BillboardMode::CrossedAxial,
+                ] {
+                    ui.selectable_value(&mut c.billboard_mode, Some(m), format!("{m:?}"));
+                }
+            });
+    }
+}
