@@ -6,8 +6,7 @@
 //! that image in its central panel and draws the controls around it. A screenshot is the
 //! view's image read back, so it matches a headless render of the same scene and time.
 
-#[cfg(not(target_arch = "wasm32"))]
-mod blit;
+pub mod blit;
 pub mod controls;
 pub mod panel;
 #[cfg(not(target_arch = "wasm32"))]

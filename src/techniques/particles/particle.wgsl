@@ -141,7 +141,7 @@ fn vs_particle(@builtin(vertex_index) vertex: u32) -> ParticleOut {
     if DEBUG_CELLS {
         // Debug view: one colour per grid cell (the neighbour rule's cells).
         let cell = vec3i(floor(q.centre / look.debug.x));
-        let h = bitcast<u32>(cell.x) * 73856093u ^ bitcast<u32>(cell.y) * 19349663u ^ bitcast<u32>(cell.z) * 83492791u;
+        let h = (bitcast<u32>(cell.x) * 73856093u) ^ (bitcast<u32>(cell.y) * 19349663u) ^ (bitcast<u32>(cell.z) * 83492791u);
         color = vec4f(hash01(h), hash01(h ^ 0x5bd1e995u), hash01(h ^ 0x27d4eb2du), 1.0);
     }
     return particle_out(quad_clip(q, v.corner), v.corner, color);

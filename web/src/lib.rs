@@ -1,0 +1,364 @@
+//! mappa in the browser: the library's `Renderer`, built-in scenes, techniques and WGSL,
+//! unchanged, drawing into a canvas through WebGPU.
+//!
+//! What the browser lacks is handled here, at the edge: the device is opened
+//! asynchronously (`GpuContext::new_web`), frames are driven by `requestAnimationFrame`,
+//! and the pixels of a still frame are read back with an asynchronous map (no blocking wait
+//! on the main thread). The page reads its URL: `?scene=NAME` (a built-in scene),
+//! `&time=T` (seconds; otherwise the scene's preview time, then running), `&size=WxH`
+//! (the canvas, default 800x600), `&still` (draw one frame at `time` and hand its pixels
+//! back as a PNG data URL in `#pixels`, for tests), `&off=ID,ID` (technique switches off).
+//! Without `navigator.gpu` the page says so and names browsers that have WebGPU.
+
+use std::cell::RefCell;
+use std::rc::Rc;
+
+use base64::Engine as _;
+use mappa::gpu::{GpuContext, OffscreenTarget};
+use mappa::render::{FrameTarget, GpuScene, Renderer};
+use mappa::viewer::blit::ViewBlit;
+use mappa::viewer::controls::{Controls, apply, switch};
+use wasm_bindgen::JsCast;
+use wasm_bindgen::prelude::*;
+
+/// What the URL asks for.
+struct PageOptions {
+    scene: String,
+    time: Option<f32>,
+    size: (u32, u32),
+    still: bool,
+    off: Vec<String>,
+}
+
+fn options(window: &web_sys::Window) -> Result<PageOptions, String> {
+    let search = window.location().search().map_err(js_text)?;
+    let params = web_sys::UrlSearchParams::new_with_str(&search).map_err(js_text)?;
+    let size = match params.get("size") {
+        Some(s) => {
+            let (w, h) = s
+                .split_once('x')
+                .ok_or_else(|| format!("size={s}: expected WIDTHxHEIGHT"))?;
+            let parse = |v: &str| {
+                v.parse::<u32>()
+                    .ok()
+                    .filter(|n| (1..=4096).contains(n))
+                    .ok_or_else(|| format!("size={s}: expected sides 1..=4096"))
+            };
+            (parse(w)?, parse(h)?)
+        }
+        None => (800, 600),
+    };
+    let time = match params.get("time") {
+        Some(t) => Some(
+            t.parse::<f32>()
+                .ok()
+                .filter(|v| v.is_finite() && (0.0..=1.0e4).contains(v))
+                .ok_or_else(|| format!("time={t}: expected seconds 0..=10000"))?,
+        ),
+        None => None,
+    };
+    Ok(PageOptions {
+        scene: params.get("scene").unwrap_or_else(|| "basics".into()),
+        time,
+        size,
+        still: params.has("still"),
+        off: params
+            .get("off")
+            .map(|o| o.split(',').map(str::to_string).collect())
+            .unwrap_or_default(),
+    })
+}
+
+fn js_text(v: JsValue) -> String {
+    v.as_string().unwrap_or_else(|| format!("{v:?}"))
+}
+
+fn element(id: &str) -> Option<web_sys::Element> {
+    web_sys::window()?.document()?.get_element_by_id(id)
+}
+
+/// Shows `text` in the page's status line (and the console).
+fn status(text: &str) {
+    web_sys::console::log_1(&text.into());
+    if let Some(e) = element("status") {
+        e.set_text_content(Some(text));
+    }
+}
+
+/// Entry point: runs the page, and shows any failure instead of a blank canvas.
+#[wasm_bindgen(start)]
+pub fn start() {
+    wasm_bindgen_futures::spawn_local(async {
+        if let Err(e) = run().await {
+            status(&e);
+            if let Some(p) = element("pixels") {
+                p.set_attribute("data-error", &e).ok();
+            }
+        }
+    });
+}
+
+/// The page's state between animation frames.
+struct Page {
+    gpu: GpuContext,
+    renderer: Renderer,
+    scene: GpuScene,
+    target: OffscreenTarget,
+    surface: wgpu::Surface<'static>,
+    blit: ViewBlit,
+    image: wgpu::BindGroup,
+    size: (u32, u32),
+}
+
+impl Page {
+    /// Renders time `t` into the offscreen target and, when `show`, into the canvas.
+    fn frame(&mut self, t: f32, show: bool) -> Result<(), String> {
+        self.renderer
+            .render(&mut self.scene, t, &FrameTarget::offscreen(&self.target))
+            .map_err(|e| e.to_string())?;
+        if !show {
+            return self.gpu.check_validation().map_err(|e| e.to_string());
+        }
+        let frame = match self.surface.get_current_texture() {
+            wgpu::CurrentSurfaceTexture::Success(f)
+            | wgpu::CurrentSurfaceTexture::Suboptimal(f) => f,
+            other => return Err(format!("the canvas gave no frame: {other:?}")),
+        };
+        let view = frame.texture.create_view(&wgpu::TextureViewDescriptor {
+            label: Some("canvas view"),
+            ..Default::default()
+        });
+        let mut encoder = self
+            .gpu
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("canvas encoder"),
+            });
+        {
+            let mut pass = mappa::gpu::begin_color_pass(&mut encoder, "canvas pass", &view);
+            let (w, h) = self.size;
+            self.blit
+                .draw(&mut pass, &self.image, [0.0, 0.0, w as f32, h as f32]);
+        }
+        self.gpu.queue.submit([encoder.finish()]);
+        self.gpu.queue.present(frame);
+        self.gpu.check_validation().map_err(|e| e.to_string())
+    }
+}
+
+async fn run() -> Result<(), String> {
+    let window = web_sys::window().ok_or("no window")?;
+    let opts = options(&window)?;
+    let gpu_api = js_sys::Reflect::get(&window.navigator(), &"gpu".into()).map_err(js_text)?;
+    if gpu_api.is_undefined() {
+        return Err(
+            "This page needs WebGPU, which this browser does not offer. \
+                    Chrome and Edge (113 or later), Firefox (141 or later on Windows) and \
+                    Safari (26 or later) have it."
+                .into(),
+        );
+    }
+    status(&format!("mappa: opening WebGPU for {} …", opts.scene));
+    let gpu = GpuContext::new_web().await.map_err(|e| e.to_string())?;
+    gpu.device.set_device_lost_callback(|reason, message| {
+        status(&format!(
+            "the WebGPU device was lost ({reason:?}): {message}"
+        ));
+    });
+    let document = window.document().ok_or("no document")?;
+    let canvas: web_sys::HtmlCanvasElement = document
+        .get_element_by_id("view")
+        .ok_or("the page has no canvas #view")?
+        .dyn_into()
+        .map_err(|_| "#view is not a canvas")?;
+    let (w, h) = opts.size;
+    canvas.set_width(w);
+    canvas.set_height(h);
+    let surface = gpu
+        .instance
+        .create_surface(wgpu::SurfaceTarget::Canvas(canvas))
+        .map_err(|e| e.to_string())?;
+    let caps = surface.get_capabilities(&gpu.adapter);
+    let format = caps
+        .formats
+        .iter()
+        .copied()
+        .find(|f| !f.is_srgb())
+        .ok_or("the canvas offers no format")?;
+    surface.configure(
+        &gpu.device,
+        &wgpu::SurfaceConfiguration {
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
+            format,
+            width: w,
+            height: h,
+            present_mode: wgpu::PresentMode::Fifo,
+            desired_maximum_frame_latency: 2,
+            alpha_mode: wgpu::CompositeAlphaMode::Opaque,
+            view_formats: vec![],
+            color_space: wgpu::SurfaceColorSpace::Auto,
+        },
+    );
+    let base = mappa::scenes::load_builtin(&opts.scene).map_err(|e| e.to_string())?;
+    let mut controls = Controls::default();
+    for id in &opts.off {
+        let s = switch(id).ok_or_else(|| format!("off={id}: no technique switch {id:?}"))?;
+        controls.set(s, false);
+    }
+    let data = apply(&base, &controls);
+    let time = opts.time.unwrap_or(data.preview_time);
+    let renderer = Renderer::new(&gpu).map_err(|e| e.to_string())?;
+    let scene = renderer.prepare(data).map_err(|e| e.to_string())?;
+    let target = OffscreenTarget::new(&gpu, w, h, true).map_err(|e| e.to_string())?;
+    let blit = ViewBlit::new(&gpu.device, format);
+    let image = blit.bind(&gpu.device, &target.unorm_view());
+    let mut page = Page {
+        gpu,
+        renderer,
+        scene,
+        target,
+        surface,
+        blit,
+        image,
+        size: (w, h),
+    };
+    let started = js_sys::Date::now();
+    // A still frame is read back, not presented: headless Chromium (SwiftShader) loses the
+    // device when a canvas is presented without a display.
+    page.frame(time, !opts.still)?;
+    let first = js_sys::Date::now() - started;
+    if let Some(e) = element("pixels") {
+        e.set_attribute("data-first-frame-ms", &format!("{first:.0}"))
+            .ok();
+    }
+    if opts.still {
+        let png = read_png(&page.gpu, &page.target, (w, h)).await?;
+        let url = format!(
+            "data:image/png;base64,{}",
+            base64::engine::general_purpose::STANDARD.encode(png)
+        );
+        if let Some(e) = element("still") {
+            e.set_attribute("src", &url).ok();
+        }
+        if let Some(e) = element("pixels") {
+            e.set_text_content(Some(&url));
+        }
+        status(&format!("{}: one frame at t = {time} s", opts.scene));
+        return Ok(());
+    }
+    status(&format!("{}: running", opts.scene));
+    animate(page, time);
+    Ok(())
+}
+
+/// The animation-frame callback, which asks for the next frame itself.
+type FrameCallback = Rc<RefCell<Option<Closure<dyn FnMut(f64)>>>>;
+
+/// Runs the scene's time forward with the browser's animation frames.
+fn animate(page: Page, start_time: f32) {
+    let page = Rc::new(RefCell::new(page));
+    let callback: FrameCallback = Rc::new(RefCell::new(None));
+    let next = callback.clone();
+    let origin = js_sys::Date::now();
+    *callback.borrow_mut() = Some(Closure::new(move |_: f64| {
+        let t = start_time + ((js_sys::Date::now() - origin) / 1000.0) as f32;
+        if let Err(e) = page.borrow_mut().frame(t, true) {
+            status(&e);
+            return;
+        }
+        if let (Some(window), Some(cb)) = (web_sys::window(), next.borrow().as_ref()) {
+            window
+                .request_animation_frame(cb.as_ref().unchecked_ref())
+                .ok();
+        }
+    }));
+    if let (Some(window), Some(cb)) = (web_sys::window(), callback.borrow().as_ref()) {
+        window
+            .request_animation_frame(cb.as_ref().unchecked_ref())
+            .ok();
+    }
+}
+
+/// Reads the target's resolved colour back without blocking: the buffer is mapped
+/// asynchronously and the future resolves when the browser has the bytes. Returns a PNG.
+async fn read_png(
+    gpu: &GpuContext,
+    target: &OffscreenTarget,
+    (w, h): (u32, u32),
+) -> Result<Vec<u8>, String> {
+    let unpadded = w as usize * 4;
+    let align = wgpu::COPY_BYTES_PER_ROW_ALIGNMENT as usize;
+    let padded = unpadded.div_ceil(align) * align;
+    let buffer = gpu.device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("page readback"),
+        size: (padded * h as usize) as u64,
+        usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
+        mapped_at_creation: false,
+    });
+    let mut encoder = gpu
+        .device
+        .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+            label: Some("page readback encoder"),
+        });
+    encoder.copy_texture_to_buffer(
+        target.color.as_image_copy(),
+        wgpu::TexelCopyBufferInfo {
+            buffer: &buffer,
+            layout: wgpu::TexelCopyBufferLayout {
+                offset: 0,
+                bytes_per_row: Some(padded as u32),
+                rows_per_image: Some(h),
+            },
+        },
+        wgpu::Extent3d {
+            width: w,
+            height: h,
+            depth_or_array_layers: 1,
+        },
+    );
+    gpu.queue.submit([encoder.finish()]);
+    let slice = buffer.slice(..);
+    let mut resolve_slot: Option<js_sys::Function> = None;
+    let promise = js_sys::Promise::new(&mut |resolve, _reject| resolve_slot = Some(resolve));
+    let resolve = resolve_slot.ok_or("no promise")?;
+    slice.map_async(wgpu::MapMode::Read, move |result| {
+        let outcome = match result {
+            Ok(()) => JsValue::TRUE,
+            Err(e) => JsValue::from_str(&e.to_string()),
+        };
+        resolve.call1(&JsValue::NULL, &outcome).ok();
+    });
+    let mapped = wasm_bindgen_futures::JsFuture::from(promise)
+        .await
+        .map_err(js_text)?;
+    if mapped != JsValue::TRUE {
+        let reported = gpu.check_validation().err().map(|e| e.to_string());
+        return Err(format!(
+            "the readback buffer could not be mapped: {}; WebGPU reported: {}",
+            js_text(mapped),
+            reported.as_deref().unwrap_or("nothing")
+        ));
+    }
+    let data = slice.get_mapped_range().map_err(|e| e.to_string())?;
+    let mut rgba = Vec::with_capacity(unpadded * h as usize);
+    for row in data.chunks(padded).take(h as usize) {
+        rgba.extend_from_slice(&row[..unpadded]);
+    }
+    drop(data);
+    buffer.unmap();
+    let image = image::RgbaImage::from_raw(w, h, rgba).ok_or("readback size")?;
+    let mut png = Vec::new();
+    image
+        .write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)
+        .map_err(|e| e.to_string())?;
+    Ok(png)
+}
+
+/// The built-in scenes, for the page's list.
+#[wasm_bindgen]
+pub fn scene_names() -> Vec<String> {
+    mappa::scenes::BUILTIN_SCENES
+        .iter()
+        .map(|s| s.name.to_string())
+        .collect()
+}
