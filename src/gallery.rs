@@ -32,6 +32,13 @@ pub struct GalleryEntry {
 /// reflows to one column on a phone. A small inline script reports in `#status` how many
 /// images loaded (and sets `data-loaded` / `data-errors` on `<body>` for tests).
 pub fn index_html(entries: &[GalleryEntry]) -> String {
+    index_html_with_live(entries, None)
+}
+
+/// [`index_html`], each image linked to its live page when `live` is the page of the
+/// browser build (relative to the gallery: `web/index.html`, which `scripts/demo` copies
+/// there when the web build is present).
+pub fn index_html_with_live(entries: &[GalleryEntry], live: Option<&str>) -> String {
     let mut body = String::new();
     for e in entries {
         let file = e
@@ -39,16 +46,28 @@ pub fn index_html(entries: &[GalleryEntry]) -> String {
             .file_name()
             .map(|f| f.to_string_lossy().into_owned())
             .unwrap_or_default();
-        body += &format!(
-            "<section id=\"{name}\">\n  <h2>{title}</h2>\n  \
-             <img src=\"{file}\" width=\"{w}\" height=\"{h}\" alt=\"{title}: {desc}\">\n  \
-             <div class=\"formula\">{math}</div>\n  <p>{desc}</p>\n  \
-             <p class=\"cmd\"><code>mappa render {name} -o {name}.png</code></p>\n</section>\n",
-            name = html_escape(&e.name),
+        let image = format!(
+            "<img src=\"{file}\" width=\"{w}\" height=\"{h}\" alt=\"{title}: {desc}\">",
             title = html_escape(&e.title),
             file = html_escape(&file),
             w = e.size.0,
             h = e.size.1,
+            desc = html_escape(&e.description),
+        );
+        let image = match live {
+            Some(page) => format!(
+                "<a href=\"{page}?scene={name}\" title=\"open it live (WebGPU)\">{image}</a>",
+                page = html_escape(page),
+                name = html_escape(&e.name),
+            ),
+            None => image,
+        };
+        body += &format!(
+            "<section id=\"{name}\">\n  <h2>{title}</h2>\n  {image}\n  \
+             <div class=\"formula\">{math}</div>\n  <p>{desc}</p>\n  \
+             <p class=\"cmd\"><code>mappa render {name} -o {name}.png</code></p>\n</section>\n",
+            name = html_escape(&e.name),
+            title = html_escape(&e.title),
             math = crate::mathml::formula_to_mathml(&e.formula),
             desc = html_escape(&e.description),
         );
@@ -112,7 +131,14 @@ pub fn write_gallery(
         });
         progress(i + 1, BUILTIN_SCENES.len(), builtin.name);
     }
-    write_atomic(&dir.join("index.html"), index_html(&entries).as_bytes())?;
+    let live = dir
+        .join("web/index.html")
+        .is_file()
+        .then_some("web/index.html");
+    write_atomic(
+        &dir.join("index.html"),
+        index_html_with_live(&entries, live).as_bytes(),
+    )?;
     Ok(entries)
 }
 
@@ -137,5 +163,8 @@ mod tests {
         ));
         assert!(html.contains("<math display=\"block\" alttext=\"n·l &gt; 0\">"));
         assert!(html.contains("<meta name=\"viewport\""));
+        assert!(!html.contains("<a href"));
+        let live = index_html_with_live(&entries, Some("web/index.html"));
+        assert!(live.contains("<a href=\"web/index.html?scene=basics\""));
     }
 }

@@ -146,6 +146,15 @@ fn chromium(url: &str) -> Browser {
 
 /// The page's outcome for `query`: its pixels and the milliseconds from navigation to them.
 fn page_frame(port: u16, reports: &Reports, query: &str) -> Result<(RgbaImage, f64), String> {
+    page_report(port, reports, query).map(|(img, ms, _)| (img, ms))
+}
+
+/// [`page_frame`] with the page's frame timings ("median,p95" ms, with `&frames=N`).
+fn page_report(
+    port: u16,
+    reports: &Reports,
+    query: &str,
+) -> Result<(RgbaImage, f64, String), String> {
     let url = format!("http://127.0.0.1:{port}/?{query}&report");
     let _browser = chromium(&url);
     let key = |kind: &str| format!("/report/{kind}?{query}&report");
@@ -159,7 +168,8 @@ fn page_frame(port: u16, reports: &Reports, query: &str) -> Result<(RgbaImage, f
             }
         }
         if let Some(text) = r.get(&key("pixels")) {
-            let (ms, url) = text.split_once('\n').ok_or("a malformed report")?;
+            let (head, url) = text.split_once('\n').ok_or("a malformed report")?;
+            let (ms, frames) = head.split_once(' ').unwrap_or((head, ""));
             let b64 = url
                 .strip_prefix("data:image/png;base64,")
                 .ok_or("not a PNG data URL")?;
@@ -169,7 +179,7 @@ fn page_frame(port: u16, reports: &Reports, query: &str) -> Result<(RgbaImage, f
             let img = image::load_from_memory(&png)
                 .map_err(|e| e.to_string())?
                 .into_rgba8();
-            return Ok((img, ms.parse().unwrap_or(f64::NAN)));
+            return Ok((img, ms.parse().unwrap_or(f64::NAN), frames.to_string()));
         }
     }
     Err(format!("{query}: no report within 180 s"))
@@ -254,4 +264,24 @@ fn switching_a_technique_off_through_the_page_changes_the_frame() {
     );
     let (mean, _) = common::flip_mean(&native_off, &off);
     assert!(mean < MAX_MEAN_FLIP, "mirror off: FLIP {mean}");
+}
+
+/// Figures for BENCHMARKS.md (not a check: no timed assertions): frame times of `basics`,
+/// `fire` and `mirror` at 800×600 in headless Chromium. Run with
+/// `cargo test --release --test web -- --ignored --nocapture`, beside
+/// `mappa bench basics fire mirror --msaa` for lavapipe in the same session.
+#[test]
+#[ignore]
+fn browser_frame_times() {
+    let (port, reports) = serve(dist());
+    for scene in ["basics", "fire", "mirror"] {
+        let still = format!("scene={scene}&time=1&size=800x600&still");
+        let (_, first) = page_frame(port, &reports, &still).expect("a frame");
+        let timed = format!("{still}&frames=30");
+        let (_, _, frames) = page_report(port, &reports, &timed).expect("a report");
+        eprintln!(
+            "{scene:<8} 800x600 4x MSAA: median,p95 = {frames} ms; \
+             page load to first pixels {first:.0} ms"
+        );
+    }
 }

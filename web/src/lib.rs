@@ -28,6 +28,7 @@ struct PageOptions {
     size: (u32, u32),
     still: bool,
     off: Vec<String>,
+    frames: u32,
 }
 
 fn options(window: &web_sys::Window) -> Result<PageOptions, String> {
@@ -62,6 +63,14 @@ fn options(window: &web_sys::Window) -> Result<PageOptions, String> {
         time,
         size,
         still: params.has("still"),
+        frames: match params.get("frames") {
+            Some(n) => n
+                .parse::<u32>()
+                .ok()
+                .filter(|n| (1..=1000).contains(n))
+                .ok_or_else(|| format!("frames={n}: expected 1..=1000"))?,
+            None => 0,
+        },
         off: params
             .get("off")
             .map(|o| o.split(',').map(str::to_string).collect())
@@ -223,8 +232,9 @@ async fn run() -> Result<(), String> {
         size: (w, h),
     };
     let started = js_sys::Date::now();
-    // A still frame is read back, not presented: headless Chromium (SwiftShader) loses the
-    // device when a canvas is presented without a display.
+    // A still frame is read back and shown as an image, not presented: this machine's
+    // Chromium (SwiftShader, no GPU, headless or under Xvfb) destroys the device at the
+    // first canvas present, so the canvas path is the one not tested here.
     page.frame(time, !opts.still)?;
     let first = js_sys::Date::now() - started;
     if let Some(e) = element("pixels") {
@@ -237,6 +247,12 @@ async fn run() -> Result<(), String> {
             "data:image/png;base64,{}",
             base64::engine::general_purpose::STANDARD.encode(png)
         );
+        if opts.frames > 0 {
+            let times = time_frames(&mut page, time, opts.frames).await?;
+            if let Some(e) = element("pixels") {
+                e.set_attribute("data-frames", &times).ok();
+            }
+        }
         if let Some(e) = element("still") {
             e.set_attribute("src", &url).ok();
         }
@@ -249,6 +265,29 @@ async fn run() -> Result<(), String> {
     status(&format!("{}: running", opts.scene));
     animate(page, time);
     Ok(())
+}
+
+/// Times `n` frames at 30 steps a second from `t`, each until the GPU has finished it
+/// (`onSubmittedWorkDone`): "median,p95" in milliseconds.
+async fn time_frames(page: &mut Page, t: f32, n: u32) -> Result<String, String> {
+    let mut ms = Vec::new();
+    for i in 0..n {
+        let start = js_sys::Date::now();
+        page.frame(t + i as f32 / 30.0, false)?;
+        let mut slot: Option<js_sys::Function> = None;
+        let promise = js_sys::Promise::new(&mut |resolve, _| slot = Some(resolve));
+        let resolve = slot.ok_or("no promise")?;
+        page.gpu.queue.on_submitted_work_done(move || {
+            resolve.call0(&JsValue::NULL).ok();
+        });
+        wasm_bindgen_futures::JsFuture::from(promise)
+            .await
+            .map_err(js_text)?;
+        ms.push(js_sys::Date::now() - start);
+    }
+    ms.sort_by(f64::total_cmp);
+    let at = |q: f64| ms[((ms.len() - 1) as f64 * q).round() as usize];
+    Ok(format!("{:.1},{:.1}", at(0.5), at(0.95)))
 }
 
 /// The animation-frame callback, which asks for the next frame itself.
