@@ -40,21 +40,26 @@ type Reports = Arc<Mutex<HashMap<String, String>>>;
 
 /// A static file server for `dist` that also takes the pages' reports.
 fn serve(dist: PathBuf) -> (u16, Reports) {
+    serve_with(dist, None)
+}
+
+/// [`serve`], with the files of `user` under `/user/` (scene files a test hands the page).
+fn serve_with(dist: PathBuf, user: Option<PathBuf>) -> (u16, Reports) {
     let listener = TcpListener::bind("127.0.0.1:0").expect("a local port");
     let port = listener.local_addr().expect("address").port();
     let reports: Reports = Arc::default();
     let sink = reports.clone();
     std::thread::spawn(move || {
         for stream in listener.incoming().flatten() {
-            let dist = dist.clone();
+            let (dist, user) = (dist.clone(), user.clone());
             let sink = sink.clone();
-            std::thread::spawn(move || answer(stream, &dist, &sink));
+            std::thread::spawn(move || answer(stream, &dist, user.as_deref(), &sink));
         }
     });
     (port, reports)
 }
 
-fn answer(stream: TcpStream, dist: &Path, reports: &Reports) {
+fn answer(stream: TcpStream, dist: &Path, user: Option<&Path>, reports: &Reports) {
     let mut reader = BufReader::new(stream);
     let mut line = String::new();
     if reader.read_line(&mut line).is_err() {
@@ -88,7 +93,11 @@ fn answer(stream: TcpStream, dist: &Path, reports: &Reports) {
         } else {
             path.trim_start_matches('/')
         };
-        match std::fs::read(dist.join(name)) {
+        let file = match (name.strip_prefix("user/"), user) {
+            (Some(rest), Some(dir)) => dir.join(rest),
+            _ => dist.join(name),
+        };
+        match std::fs::read(file) {
             Ok(bytes) if !name.contains("..") => {
                 let kind = match name.rsplit('.').next() {
                     Some("wasm") => "application/wasm",
@@ -284,4 +293,52 @@ fn browser_frame_times() {
              page load to first pixels {first:.0} ms"
         );
     }
+}
+
+/// A scene file with an error, given to the page by URL, gives the command line's message
+/// (file:line:column and what was expected); a scene naming an asset it was not given with
+/// is refused; a good one renders as natively.
+#[test]
+fn scene_files_given_to_the_page_get_the_command_line_s_checks() {
+    let dir = tempfile::tempdir().unwrap();
+    let bad = "[scene]\ntitle = \"bad\"\n\n[camera]\nfov_y = 500\n";
+    let outside = "[textures.t]\npath = \"../secret.png\"\n";
+    let good = "[scene]\ntitle = \"user scene\"\nbackground = [0.1, 0.2, 0.3]\n\n\
+                [materials.m]\nbase_color = [0.9, 0.3, 0.2, 1.0]\n\n\
+                [[objects]]\nmesh = { kind = \"sphere\", radius = 1.0 }\nmaterial = \"m\"\n\n\
+                [[lights]]\nkind = \"directional\"\ndirection = [-1.0, -1.0, -1.0]\n";
+    for (name, text) in [
+        ("bad.toml", bad),
+        ("outside.toml", outside),
+        ("good.toml", good),
+    ] {
+        std::fs::write(dir.path().join(name), text).unwrap();
+    }
+    let (port, reports) = serve_with(dist(), Some(dir.path().to_path_buf()));
+    let size = format!("size={}x{}&still", SIZE.0, SIZE.1);
+    // The command line's message for the same file.
+    let cli = Command::new(env!("CARGO_BIN_EXE_mappa"))
+        .args(["render", "bad.toml", "-o", "x.png"])
+        .current_dir(dir.path())
+        .output()
+        .unwrap();
+    let cli = String::from_utf8_lossy(&cli.stderr).into_owned();
+    let cli = cli
+        .trim()
+        .strip_prefix("error: ")
+        .unwrap_or(&cli)
+        .to_string();
+    let err = page_frame(port, &reports, &format!("src=user/bad.toml&{size}")).unwrap_err();
+    assert!(cli.starts_with("bad.toml:5:"), "{cli}");
+    assert!(err.ends_with(&cli), "browser: {err}\ncli: {cli}");
+    let err = page_frame(port, &reports, &format!("src=user/outside.toml&{size}")).unwrap_err();
+    assert!(
+        err.contains("is not among the files given with the scene"),
+        "{err}"
+    );
+    let query = format!("src=user/good.toml&time=0&{size}");
+    let (web, _) = page_frame(port, &reports, &query).expect("the good scene");
+    let native = common::render(common::scene_from_toml(good), 0.0, SIZE.0, SIZE.1, true);
+    let (mean, _) = common::flip_mean(&native, &web);
+    assert!(mean < MAX_MEAN_FLIP, "good.toml: FLIP {mean}");
 }

@@ -16,6 +16,9 @@ pub enum AssetRoot {
     },
     /// Files compiled into the binary (built-in scenes), by name.
     Embedded(&'static [(&'static str, &'static [u8])]),
+    /// Files a user handed over together (dropped or picked in the browser), by name: a
+    /// scene's paths resolve only among them.
+    Files(std::sync::Arc<Vec<(String, Vec<u8>)>>),
 }
 
 impl AssetRoot {
@@ -24,6 +27,7 @@ impl AssetRoot {
         match self {
             AssetRoot::Dir { root, .. } => root.join(rel),
             AssetRoot::Embedded(_) => PathBuf::from(format!("<built-in>/{rel}")),
+            AssetRoot::Files(_) => PathBuf::from(rel),
         }
     }
 
@@ -36,6 +40,17 @@ impl AssetRoot {
                     Ok(self.display_path(rel))
                 } else {
                     Err(format!("no built-in asset named {rel:?}"))
+                }
+            }
+            AssetRoot::Files(files) => {
+                if files.iter().any(|(name, _)| name == rel) {
+                    Ok(self.display_path(rel))
+                } else {
+                    let given: Vec<&str> = files.iter().map(|(n, _)| n.as_str()).collect();
+                    Err(format!(
+                        "{rel:?} is not among the files given with the scene ({})",
+                        given.join(", ")
+                    ))
                 }
             }
             AssetRoot::Dir {
@@ -104,6 +119,11 @@ impl AssetRoot {
                 .find(|(name, _)| *name == rel)
                 .map(|(_, bytes)| bytes.to_vec())
                 .ok_or_else(|| Error::asset(path, "no such built-in asset")),
+            AssetRoot::Files(files) => files
+                .iter()
+                .find(|(name, _)| name == rel)
+                .map(|(_, bytes)| bytes.clone())
+                .ok_or_else(|| Error::asset(path, "not among the files given with the scene")),
             AssetRoot::Dir { .. } => read_regular_file(path),
         }
     }
@@ -175,7 +195,7 @@ impl AssetRoot {
     pub fn dir(&self) -> Option<&Path> {
         match self {
             AssetRoot::Dir { root, .. } => Some(root),
-            AssetRoot::Embedded(_) => None,
+            AssetRoot::Embedded(_) | AssetRoot::Files(_) => None,
         }
     }
 }

@@ -29,6 +29,8 @@ struct PageOptions {
     still: bool,
     off: Vec<String>,
     frames: u32,
+    /// A scene file to fetch from the page's own server instead of a built-in scene.
+    src: Option<String>,
 }
 
 fn options(window: &web_sys::Window) -> Result<PageOptions, String> {
@@ -63,6 +65,7 @@ fn options(window: &web_sys::Window) -> Result<PageOptions, String> {
         time,
         size,
         still: params.has("still"),
+        src: params.get("src"),
         frames: match params.get("frames") {
             Some(n) => n
                 .parse::<u32>()
@@ -208,7 +211,14 @@ async fn run() -> Result<(), String> {
             color_space: wgpu::SurfaceColorSpace::Auto,
         },
     );
-    let base = mappa::scenes::load_builtin(&opts.scene).map_err(|e| e.to_string())?;
+    let base = match &opts.src {
+        Some(src) => {
+            let text = fetch_text(&window, src).await?;
+            let name = src.rsplit('/').next().unwrap_or(src).to_string();
+            scene_from_files(vec![(name, text.into_bytes())])?
+        }
+        None => mappa::scenes::load_builtin(&opts.scene).map_err(|e| e.to_string())?,
+    };
     let mut controls = Controls::default();
     for id in &opts.off {
         let s = switch(id).ok_or_else(|| format!("off={id}: no technique switch {id:?}"))?;
@@ -267,6 +277,74 @@ async fn run() -> Result<(), String> {
     Ok(())
 }
 
+/// The scene among `files` (the first `.toml`), its asset paths resolving only among the
+/// same files. An error reads as the command line's: `file:line:column: what was expected`.
+fn scene_from_files(files: Vec<(String, Vec<u8>)>) -> Result<mappa::scene::SceneData, String> {
+    let (name, bytes) = files
+        .iter()
+        .find(|(n, _)| n.ends_with(".toml"))
+        .ok_or("none of the files is a scene (.toml)")?;
+    let text = std::str::from_utf8(bytes).map_err(|e| format!("{name}: not UTF-8 text: {e}"))?;
+    let name = std::path::PathBuf::from(name);
+    let root = mappa::assets::AssetRoot::Files(std::sync::Arc::new(files.clone()));
+    mappa::scene::load_scene_str(text, &name, &root).map_err(|e| e.to_string())
+}
+
+/// The text at `url` (relative to the page), fetched without blocking.
+async fn fetch_text(window: &web_sys::Window, url: &str) -> Result<String, String> {
+    let response = wasm_bindgen_futures::JsFuture::from(window.fetch_with_str(url))
+        .await
+        .map_err(js_text)?;
+    let response: web_sys::Response = response.dyn_into().map_err(js_text)?;
+    if !response.ok() {
+        return Err(format!("{url}: HTTP {}", response.status()));
+    }
+    let text = wasm_bindgen_futures::JsFuture::from(response.text().map_err(js_text)?)
+        .await
+        .map_err(js_text)?;
+    text.as_string().ok_or_else(|| format!("{url}: not text"))
+}
+
+thread_local! {
+    /// The running page, for the file picker and drops (`open_files`).
+    static CURRENT: RefCell<Option<Rc<RefCell<Page>>>> = const { RefCell::new(None) };
+}
+
+/// Opens the scene a user dropped or picked (with its asset files): on success it replaces
+/// the running scene, on an error the page shows the message and keeps the last good scene.
+/// Returns whether the scene was opened.
+#[wasm_bindgen]
+pub fn open_files(names: Vec<String>, contents: Vec<js_sys::Uint8Array>) -> bool {
+    let files: Vec<(String, Vec<u8>)> = names
+        .into_iter()
+        .zip(contents.iter().map(|c| c.to_vec()))
+        .collect();
+    let data = match scene_from_files(files) {
+        Ok(d) => d,
+        Err(e) => {
+            status(&e);
+            return false;
+        }
+    };
+    let Some(page) = CURRENT.with(|c| c.borrow().clone()) else {
+        status("the page is not running a scene yet");
+        return false;
+    };
+    let mut page = page.borrow_mut();
+    let title = data.title.clone();
+    match page.renderer.prepare(data) {
+        Ok(scene) => {
+            page.scene = scene;
+            status(&format!("{title}: running"));
+            true
+        }
+        Err(e) => {
+            status(&e.to_string());
+            false
+        }
+    }
+}
+
 /// Times `n` frames at 30 steps a second from `t`, each until the GPU has finished it
 /// (`onSubmittedWorkDone`): "median,p95" in milliseconds.
 async fn time_frames(page: &mut Page, t: f32, n: u32) -> Result<String, String> {
@@ -296,6 +374,7 @@ type FrameCallback = Rc<RefCell<Option<Closure<dyn FnMut(f64)>>>>;
 /// Runs the scene's time forward with the browser's animation frames.
 fn animate(page: Page, start_time: f32) {
     let page = Rc::new(RefCell::new(page));
+    CURRENT.with(|c| *c.borrow_mut() = Some(page.clone()));
     let callback: FrameCallback = Rc::new(RefCell::new(None));
     let next = callback.clone();
     let origin = js_sys::Date::now();
