@@ -342,3 +342,73 @@ fn scene_files_given_to_the_page_get_the_command_line_s_checks() {
     let (mean, _) = common::flip_mean(&native, &web);
     assert!(mean < MAX_MEAN_FLIP, "good.toml: FLIP {mean}");
 }
+
+/// Dragging the page's camera (`&orbit=DX,DY`, the drag a mouse or a finger gives) turns the
+/// view as the viewer's orbit camera does for the same drag natively.
+#[test]
+fn the_page_s_orbit_camera_is_the_viewer_s() {
+    let (port, reports) = serve(dist());
+    let base = format!("scene=basics&time={TIME}&size={}x{}&still", SIZE.0, SIZE.1);
+    let (still, _) = page_frame(port, &reports, &base).expect("basics");
+    let (turned, _) =
+        page_frame(port, &reports, &format!("{base}&orbit=80,-30")).expect("basics, turned");
+    let differing = still
+        .pixels()
+        .zip(turned.pixels())
+        .filter(|(a, b)| a != b)
+        .count();
+    assert!(differing > 5000, "the drag changed only {differing} pixels");
+    let mut data = mappa::scenes::load_builtin("basics").unwrap();
+    let camera = data.camera_at(TIME);
+    let floor = mappa::viewer::session::has_floor_below(&data, camera.target);
+    let mut cam = mappa::viewer::session::ViewCamera::from(camera, floor);
+    cam.orbit(80.0, -30.0);
+    (data.camera, data.camera_orbit_speed) = (cam.camera, 0.0);
+    let native = common::render(data, TIME, SIZE.0, SIZE.1, true);
+    let (mean, _) = common::flip_mean(&native, &turned);
+    assert!(mean < MAX_MEAN_FLIP, "turned basics: FLIP {mean}");
+}
+
+/// The viewer's egui panel in the page: a click on its "planar mirrors" checkbox (where
+/// the panel's layout puts it, as a mouse would click it) switches the mirror off, and the
+/// view beside the panel is then the native render with the same switch off.
+#[test]
+fn a_click_on_the_page_s_panel_switches_a_technique_off() {
+    let (port, reports) = serve(dist());
+    let (w, h) = (800, 600);
+    let base = format!("scene=mirror&time={TIME}&size={w}x{h}&still&panel");
+    let (on, _) = page_frame(port, &reports, &base).expect("the page with its panel");
+    let (off, _) = page_frame(port, &reports, &format!("{base}&click=15,47")).expect("clicked");
+    // The view beside the panel (250 px wide, with a margin).
+    let view = |img: &RgbaImage| image::imageops::crop_imm(img, 260, 0, w - 260, h).to_image();
+    let native = |switch_off: bool| {
+        let data = mappa::scenes::load_builtin("mirror").unwrap();
+        let mut c = mappa::viewer::controls::Controls::default();
+        if switch_off {
+            c.set(mappa::viewer::controls::switch("mirrors").unwrap(), false);
+        }
+        view(&common::render(
+            mappa::viewer::controls::apply(&data, &c),
+            TIME,
+            w,
+            h,
+            true,
+        ))
+    };
+    let differing = view(&on)
+        .pixels()
+        .zip(view(&off).pixels())
+        .filter(|(a, b)| a != b)
+        .count();
+    assert!(
+        differing > 10_000,
+        "the click changed only {differing} pixels"
+    );
+    for (page, switched_off) in [(&on, false), (&off, true)] {
+        let (mean, _) = common::flip_mean(&native(switched_off), &view(page));
+        assert!(
+            mean < MAX_MEAN_FLIP,
+            "mirror off = {switched_off}: FLIP {mean} against the native view"
+        );
+    }
+}

@@ -8,6 +8,9 @@ use std::path::{Path, PathBuf};
 #[cfg(not(target_arch = "wasm32"))]
 use winit::keyboard::KeyCode;
 
+use glam::Vec3;
+
+use crate::math::Camera;
 use crate::render::DebugView;
 use crate::scene::{EnvMapping, SceneData};
 use crate::scenes::BUILTIN_SCENES;
@@ -235,6 +238,88 @@ pub fn debug_legend(view: DebugView) -> (&'static [([u8; 3], &'static str)], &'s
             &[],
             "each impostor coloured by the atlas cell it shows: red = column, green = row",
         ),
+    }
+}
+
+/// The user's camera once they touch it (until then the scene's own, animated one).
+#[derive(Debug, Clone, Copy)]
+pub struct ViewCamera {
+    /// The camera drawn.
+    pub camera: Camera,
+    yaw: f32,
+    pitch: f32,
+    distance: f32,
+    /// The lowest orbit elevation: just above the target's horizon when the scene has a
+    /// floor below it (a one-sided plane vanishes seen from under it).
+    min_pitch: f32,
+}
+
+/// Whether the scene has a floor under `target`: an object whose mesh is flat in y (a
+/// plane), at or below the target's height.
+pub fn has_floor_below(scene: &SceneData, target: Vec3) -> bool {
+    scene.objects.iter().any(|o| {
+        let Some(mesh) = scene.meshes.get(o.mesh) else {
+            return false;
+        };
+        let (lo, hi) = mesh.bounds();
+        let model = o.model_matrix(0.0);
+        let (lo, hi) = (model.transform_point3(lo), model.transform_point3(hi));
+        (hi.y - lo.y).abs() < 1e-4 && lo.y <= target.y
+    })
+}
+
+impl ViewCamera {
+    /// Takes over `camera`, orbiting its target (above the floor when `floor`).
+    pub fn from(camera: Camera, floor: bool) -> Self {
+        let d = camera.position - camera.target;
+        let distance = d.length().max(1e-3);
+        let min_pitch = if floor { 0.03 } else { -1.5 };
+        ViewCamera {
+            camera,
+            yaw: d.x.atan2(d.z),
+            pitch: (d.y / distance).clamp(-1.0, 1.0).asin().max(min_pitch),
+            distance,
+            min_pitch,
+        }
+    }
+
+    /// The unit direction from the target to the eye.
+    pub fn direction(&self) -> Vec3 {
+        Vec3::new(
+            self.pitch.cos() * self.yaw.sin(),
+            self.pitch.sin(),
+            self.pitch.cos() * self.yaw.cos(),
+        )
+    }
+
+    /// Orbits the target by a drag of (`dx`, `dy`) pixels.
+    pub fn orbit(&mut self, dx: f32, dy: f32) {
+        self.yaw -= dx * 0.01;
+        self.pitch = (self.pitch + dy * 0.01).clamp(self.min_pitch, 1.5);
+        self.camera.position = self.camera.target + self.direction() * self.distance;
+    }
+
+    /// Moves towards the target by `steps` wheel steps (10 % each).
+    pub fn zoom(&mut self, steps: f32) {
+        self.distance = (self.distance * (1.0 - steps * 0.1)).clamp(0.05, 1e5);
+        self.camera.position = self.camera.target + self.direction() * self.distance;
+    }
+
+    /// Turns the view about the eye (fly mode).
+    pub fn look(&mut self, dx: f32, dy: f32) {
+        self.yaw -= dx * 0.005;
+        self.pitch = (self.pitch + dy * 0.005).clamp(-1.5, 1.5);
+        self.camera.target = self.camera.position - self.direction() * self.distance;
+    }
+
+    /// Moves eye and target together (fly mode), `dt` seconds at the scene's scale.
+    pub fn fly(&mut self, forward: f32, right: f32, up: f32, dt: f32, fast: bool) {
+        let speed = self.distance.max(1.0) * dt * if fast { 4.0 } else { 1.0 };
+        let f = -self.direction();
+        let r = f.cross(Vec3::Y).normalize_or(Vec3::X);
+        let step = (f * forward + r * right + Vec3::Y * up) * speed;
+        self.camera.position += step;
+        self.camera.target += step;
     }
 }
 

@@ -18,13 +18,15 @@ use winit::window::{Window, WindowId};
 
 use crate::error::{Error, Result};
 use crate::gpu::{GpuContext, OffscreenTarget};
-use crate::math::Camera;
 use crate::render::{FrameTarget, GpuScene, Renderer};
 use crate::scene::SceneData;
 use crate::scenes::{BUILTIN_SCENES, load_builtin};
 use controls::{Controls, apply};
 use reload::{Reload, SceneWatcher};
-use session::{AutoScale, KeyAction, key_action, next_screenshot_path, scene_fields};
+use session::{
+    AutoScale, KeyAction, ViewCamera, has_floor_below, key_action, next_screenshot_path,
+    scene_fields,
+};
 
 /// Frames kept for the panel's statistics.
 const FRAME_HISTORY: usize = 120;
@@ -71,81 +73,6 @@ struct Shown {
 enum CameraMode {
     Orbit,
     Fly,
-}
-
-/// The user's camera once they touch it (until then the scene's own, animated one).
-#[derive(Debug, Clone, Copy)]
-struct ViewCamera {
-    camera: Camera,
-    yaw: f32,
-    pitch: f32,
-    distance: f32,
-    /// The lowest orbit elevation: just above the target's horizon when the scene has a
-    /// floor below it (a one-sided plane vanishes seen from under it).
-    min_pitch: f32,
-}
-
-/// Whether the scene has a floor under `target`: an object whose mesh is flat in y (a
-/// plane), at or below the target's height.
-fn has_floor_below(scene: &SceneData, target: Vec3) -> bool {
-    scene.objects.iter().any(|o| {
-        let Some(mesh) = scene.meshes.get(o.mesh) else {
-            return false;
-        };
-        let (lo, hi) = mesh.bounds();
-        let model = o.model_matrix(0.0);
-        let (lo, hi) = (model.transform_point3(lo), model.transform_point3(hi));
-        (hi.y - lo.y).abs() < 1e-4 && lo.y <= target.y
-    })
-}
-
-impl ViewCamera {
-    fn from(camera: Camera, floor: bool) -> Self {
-        let d = camera.position - camera.target;
-        let distance = d.length().max(1e-3);
-        let min_pitch = if floor { 0.03 } else { -1.5 };
-        ViewCamera {
-            camera,
-            yaw: d.x.atan2(d.z),
-            pitch: (d.y / distance).clamp(-1.0, 1.0).asin().max(min_pitch),
-            distance,
-            min_pitch,
-        }
-    }
-
-    fn direction(&self) -> Vec3 {
-        Vec3::new(
-            self.pitch.cos() * self.yaw.sin(),
-            self.pitch.sin(),
-            self.pitch.cos() * self.yaw.cos(),
-        )
-    }
-
-    fn orbit(&mut self, dx: f32, dy: f32) {
-        self.yaw -= dx * 0.01;
-        self.pitch = (self.pitch + dy * 0.01).clamp(self.min_pitch, 1.5);
-        self.camera.position = self.camera.target + self.direction() * self.distance;
-    }
-
-    fn zoom(&mut self, steps: f32) {
-        self.distance = (self.distance * (1.0 - steps * 0.1)).clamp(0.05, 1e5);
-        self.camera.position = self.camera.target + self.direction() * self.distance;
-    }
-
-    fn look(&mut self, dx: f32, dy: f32) {
-        self.yaw -= dx * 0.005;
-        self.pitch = (self.pitch + dy * 0.005).clamp(-1.5, 1.5);
-        self.camera.target = self.camera.position - self.direction() * self.distance;
-    }
-
-    fn fly(&mut self, forward: f32, right: f32, up: f32, dt: f32, fast: bool) {
-        let speed = self.distance.max(1.0) * dt * if fast { 4.0 } else { 1.0 };
-        let f = -self.direction();
-        let r = f.cross(Vec3::Y).normalize_or(Vec3::X);
-        let step = (f * forward + r * right + Vec3::Y * up) * speed;
-        self.camera.position += step;
-        self.camera.target += step;
-    }
 }
 
 /// One side of the (possibly split) view.

@@ -18,6 +18,7 @@ use mappa::gpu::{GpuContext, OffscreenTarget};
 use mappa::render::{FrameTarget, GpuScene, Renderer};
 use mappa::viewer::blit::ViewBlit;
 use mappa::viewer::controls::{Controls, apply, switch};
+use mappa::viewer::session::{ViewCamera, has_floor_below};
 use wasm_bindgen::JsCast;
 use wasm_bindgen::prelude::*;
 
@@ -31,6 +32,14 @@ struct PageOptions {
     frames: u32,
     /// A scene file to fetch from the page's own server instead of a built-in scene.
     src: Option<String>,
+    /// Draw the panel into a still frame too.
+    panel: bool,
+    /// Clicks into the panel (`x,y;x,y` pixels) before the frame is read back, as a mouse
+    /// would give them (tests drive the panel this way).
+    clicks: Vec<(f32, f32)>,
+    /// A drag of the orbit camera (`dx,dy` pixels) before the first frame, as a mouse
+    /// would give it.
+    orbit: Option<(f32, f32)>,
 }
 
 fn options(window: &web_sys::Window) -> Result<PageOptions, String> {
@@ -66,6 +75,29 @@ fn options(window: &web_sys::Window) -> Result<PageOptions, String> {
         size,
         still: params.has("still"),
         src: params.get("src"),
+        panel: params.has("panel"),
+        clicks: match params.get("click") {
+            Some(c) => c
+                .split(';')
+                .map(|p| {
+                    p.split_once(',')
+                        .and_then(|(x, y)| Some((x.parse::<f32>().ok()?, y.parse::<f32>().ok()?)))
+                        .filter(|(x, y)| x.is_finite() && y.is_finite())
+                        .ok_or_else(|| format!("click={c}: expected X,Y;X,Y"))
+                })
+                .collect::<Result<_, _>>()?,
+            None => Vec::new(),
+        },
+        orbit: match params.get("orbit") {
+            Some(o) => {
+                let parsed = o.split_once(',').and_then(|(x, y)| {
+                    let (x, y) = (x.parse::<f32>().ok()?, y.parse::<f32>().ok()?);
+                    (x.is_finite() && y.is_finite()).then_some((x, y))
+                });
+                Some(parsed.ok_or_else(|| format!("orbit={o}: expected DX,DY"))?)
+            }
+            None => None,
+        },
         frames: match params.get("frames") {
             Some(n) => n
                 .parse::<u32>()
@@ -120,16 +152,198 @@ struct Page {
     blit: ViewBlit,
     image: wgpu::BindGroup,
     size: (u32, u32),
+    /// The user's orbit camera once they drag (until then the scene's own, animated one).
+    user_camera: Option<ViewCamera>,
+    /// The scene's camera and its orbit speed as loaded (a reset goes back to them).
+    scene_camera: (mappa::math::Camera, f32),
+    /// The time of the last frame drawn.
+    last_time: f32,
+    /// The scene as loaded and the panel's controls over it (`controls::apply`).
+    base: mappa::scene::SceneData,
+    controls: Controls,
+    /// The viewer's panel, when the page has its font.
+    panel: Option<Panel>,
+}
+
+/// The viewer's egui panel in the page: the same `viewer::panel::technique_controls`, fed
+/// with the page's pointer events and drawn over the view.
+struct Panel {
+    ctx: egui::Context,
+    renderer: egui_wgpu::Renderer,
+    events: Vec<egui::Event>,
+    to_free: Vec<egui::TextureId>,
+}
+
+/// The still mode's composite (view and panel): plain bytes, as the canvas holds them.
+const COMPOSITE_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
+
+/// Width of the panel in CSS pixels.
+const PANEL_WIDTH: f32 = 250.0;
+
+impl Panel {
+    fn new(gpu: &GpuContext, format: wgpu::TextureFormat, font: Vec<u8>) -> Self {
+        let ctx = egui::Context::default();
+        let mut fonts = egui::FontDefinitions::empty();
+        fonts.font_data.insert(
+            "panel".into(),
+            std::sync::Arc::new(egui::FontData::from_owned(font)),
+        );
+        for family in [egui::FontFamily::Proportional, egui::FontFamily::Monospace] {
+            fonts
+                .families
+                .entry(family)
+                .or_default()
+                .push("panel".into());
+        }
+        ctx.set_fonts(fonts);
+        let renderer = egui_wgpu::Renderer::new(
+            &gpu.device,
+            format,
+            egui_wgpu::RendererOptions {
+                dithering: false,
+                ..Default::default()
+            },
+        );
+        Panel {
+            ctx,
+            renderer,
+            events: Vec::new(),
+            to_free: Vec::new(),
+        }
+    }
+
+    /// A click at (`x`, `y`): move, press, release, as a mouse gives it.
+    fn click(&mut self, x: f32, y: f32) {
+        let pos = egui::pos2(x, y);
+        self.events.push(egui::Event::PointerMoved(pos));
+        for pressed in [true, false] {
+            self.events.push(egui::Event::PointerButton {
+                pos,
+                button: egui::PointerButton::Primary,
+                pressed,
+                modifiers: egui::Modifiers::NONE,
+            });
+        }
+    }
 }
 
 impl Page {
-    /// Renders time `t` into the offscreen target and, when `show`, into the canvas.
-    fn frame(&mut self, t: f32, show: bool) -> Result<(), String> {
+    /// Runs the panel once (its queued events), re-preparing the scene when a control
+    /// changed; returns what to paint.
+    fn panel_pass(&mut self) -> Result<Option<(Vec<egui::ClippedPrimitive>, f32)>, String> {
+        let Some(panel) = &mut self.panel else {
+            return Ok(None);
+        };
+        let (w, h) = self.size;
+        let raw = egui::RawInput {
+            screen_rect: Some(egui::Rect::from_min_size(
+                egui::Pos2::ZERO,
+                egui::vec2(w as f32, h as f32),
+            )),
+            events: std::mem::take(&mut panel.events),
+            ..Default::default()
+        };
+        let mut controls = self.controls.clone();
+        let base = &self.base;
+        let output = panel.ctx.run_ui(raw, |ui| {
+            egui::Panel::left("controls")
+                .resizable(false)
+                .exact_size(PANEL_WIDTH)
+                .show(ui, |ui| {
+                    egui::ScrollArea::vertical().show(ui, |ui| {
+                        ui.heading(&base.title);
+                        ui.separator();
+                        mappa::viewer::panel::technique_controls(ui, base, &mut controls, 0);
+                    });
+                });
+        });
+        for (id, deltas) in &output.textures_delta.set {
+            for delta in deltas {
+                panel
+                    .renderer
+                    .update_texture(&self.gpu.device, &self.gpu.queue, *id, delta);
+            }
+        }
+        // Freed once this frame's paint is drawn (egui's rule).
+        panel
+            .to_free
+            .extend(output.textures_delta.free.iter().copied());
+        let paint = panel.ctx.tessellate(output.shapes, output.pixels_per_point);
+        if controls != self.controls {
+            self.controls = controls;
+            self.renderer.set_debug_view(self.controls.debug);
+            let data = apply(&self.base, &self.controls);
+            self.scene = self.renderer.prepare(data).map_err(|e| e.to_string())?;
+        }
+        Ok(Some((paint, output.pixels_per_point)))
+    }
+
+    /// Draws the panel's `paint` over `view` (the composite or the canvas).
+    fn draw_panel(
+        &mut self,
+        encoder: &mut wgpu::CommandEncoder,
+        view: &wgpu::TextureView,
+        (paint, ppp): &(Vec<egui::ClippedPrimitive>, f32),
+    ) -> Vec<wgpu::CommandBuffer> {
+        let Some(panel) = &mut self.panel else {
+            return Vec::new();
+        };
+        let screen = egui_wgpu::ScreenDescriptor {
+            size_in_pixels: [self.size.0, self.size.1],
+            pixels_per_point: *ppp,
+        };
+        let extra = panel.renderer.update_buffers(
+            &self.gpu.device,
+            &self.gpu.queue,
+            encoder,
+            paint,
+            &screen,
+        );
+        let pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+            label: Some("page panel pass"),
+            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                view,
+                depth_slice: None,
+                resolve_target: None,
+                ops: wgpu::Operations {
+                    load: wgpu::LoadOp::Load,
+                    store: wgpu::StoreOp::Store,
+                },
+            })],
+            depth_stencil_attachment: None,
+            timestamp_writes: None,
+            occlusion_query_set: None,
+            multiview_mask: None,
+        });
+        panel
+            .renderer
+            .render(&mut pass.forget_lifetime(), paint, &screen);
+        for id in std::mem::take(&mut panel.to_free) {
+            panel.renderer.free_texture(&id);
+        }
+        extra
+    }
+
+    /// Renders time `t` into the offscreen target and, when `show`, into the canvas with the
+    /// panel over it; otherwise returns the panel's paint for a composite.
+    fn frame(
+        &mut self,
+        t: f32,
+        show: bool,
+    ) -> Result<Option<(Vec<egui::ClippedPrimitive>, f32)>, String> {
+        let paint = self.panel_pass()?;
+        self.last_time = t;
+        let data = &mut self.scene.data;
+        match &self.user_camera {
+            Some(cam) => (data.camera, data.camera_orbit_speed) = (cam.camera, 0.0),
+            None => (data.camera, data.camera_orbit_speed) = self.scene_camera,
+        }
         self.renderer
             .render(&mut self.scene, t, &FrameTarget::offscreen(&self.target))
             .map_err(|e| e.to_string())?;
         if !show {
-            return self.gpu.check_validation().map_err(|e| e.to_string());
+            self.gpu.check_validation().map_err(|e| e.to_string())?;
+            return Ok(paint);
         }
         let frame = match self.surface.get_current_texture() {
             wgpu::CurrentSurfaceTexture::Success(f)
@@ -152,9 +366,54 @@ impl Page {
             self.blit
                 .draw(&mut pass, &self.image, [0.0, 0.0, w as f32, h as f32]);
         }
-        self.gpu.queue.submit([encoder.finish()]);
+        let extra = match &paint {
+            Some(p) => self.draw_panel(&mut encoder, &view, p),
+            None => Vec::new(),
+        };
+        self.gpu
+            .queue
+            .submit(extra.into_iter().chain([encoder.finish()]));
         self.gpu.queue.present(frame);
-        self.gpu.check_validation().map_err(|e| e.to_string())
+        self.gpu.check_validation().map_err(|e| e.to_string())?;
+        Ok(None)
+    }
+
+    /// The view with the panel's `paint` over it, in a texture of its own (the still mode's
+    /// screenshot of the page's canvas).
+    fn composite(&mut self, paint: &(Vec<egui::ClippedPrimitive>, f32)) -> wgpu::Texture {
+        let (w, h) = self.size;
+        let texture = self.gpu.device.create_texture(&wgpu::TextureDescriptor {
+            label: Some("page composite"),
+            size: wgpu::Extent3d {
+                width: w,
+                height: h,
+                depth_or_array_layers: 1,
+            },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: COMPOSITE_FORMAT,
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
+            view_formats: &[],
+        });
+        let view = texture.create_view(&wgpu::TextureViewDescriptor::default());
+        let blit = ViewBlit::new(&self.gpu.device, COMPOSITE_FORMAT);
+        let image = blit.bind(&self.gpu.device, &self.target.unorm_view());
+        let mut encoder = self
+            .gpu
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("page composite encoder"),
+            });
+        {
+            let mut pass = mappa::gpu::begin_color_pass(&mut encoder, "composite pass", &view);
+            blit.draw(&mut pass, &image, [0.0, 0.0, w as f32, h as f32]);
+        }
+        let extra = self.draw_panel(&mut encoder, &view, paint);
+        self.gpu
+            .queue
+            .submit(extra.into_iter().chain([encoder.finish()]));
+        texture
     }
 }
 
@@ -225,12 +484,32 @@ async fn run() -> Result<(), String> {
         controls.set(s, false);
     }
     let data = apply(&base, &controls);
+    let debug = controls.debug;
     let time = opts.time.unwrap_or(data.preview_time);
-    let renderer = Renderer::new(&gpu).map_err(|e| e.to_string())?;
+    let mut renderer = Renderer::new(&gpu).map_err(|e| e.to_string())?;
+    renderer.set_debug_view(debug);
     let scene = renderer.prepare(data).map_err(|e| e.to_string())?;
     let target = OffscreenTarget::new(&gpu, w, h, true).map_err(|e| e.to_string())?;
     let blit = ViewBlit::new(&gpu.device, format);
     let image = blit.bind(&gpu.device, &target.unorm_view());
+    let scene_camera = (scene.data.camera, scene.data.camera_orbit_speed);
+    // The panel: always on a live page, in a still frame only when asked for (`&panel`),
+    // and only with its font (`panel.ttf`, which scripts/web ships).
+    let wants_panel = !opts.still || opts.panel;
+    let panel = match wants_panel {
+        true => match fetch_bytes(&window, "panel.ttf").await {
+            Ok(font) => Some(Panel::new(
+                &gpu,
+                if opts.still { COMPOSITE_FORMAT } else { format },
+                font,
+            )),
+            Err(e) => {
+                status(&format!("no panel: {e}"));
+                None
+            }
+        },
+        false => None,
+    };
     let mut page = Page {
         gpu,
         renderer,
@@ -240,19 +519,48 @@ async fn run() -> Result<(), String> {
         blit,
         image,
         size: (w, h),
+        user_camera: None,
+        scene_camera,
+        last_time: time,
+        base,
+        controls,
+        panel,
     };
+    if let Some((dx, dy)) = opts.orbit {
+        let base = page.scene.data.camera_at(time);
+        let mut cam = ViewCamera::from(base, has_floor_below(&page.scene.data, base.target));
+        cam.orbit(dx, dy);
+        page.user_camera = Some(cam);
+    }
     let started = js_sys::Date::now();
     // A still frame is read back and shown as an image, not presented: this machine's
     // Chromium (SwiftShader, no GPU, headless or under Xvfb) destroys the device at the
     // first canvas present, so the canvas path is the one not tested here.
-    page.frame(time, !opts.still)?;
+    if opts.still && page.panel.is_some() {
+        // Lay the panel out once, then deliver the clicks, one pass each (a click lands on
+        // the widget the previous pass placed there).
+        page.panel_pass()?;
+        for &(x, y) in &opts.clicks {
+            if let Some(panel) = &mut page.panel {
+                panel.click(x, y);
+            }
+            page.panel_pass()?;
+        }
+    }
+    let paint = page.frame(time, !opts.still)?;
     let first = js_sys::Date::now() - started;
     if let Some(e) = element("pixels") {
         e.set_attribute("data-first-frame-ms", &format!("{first:.0}"))
             .ok();
     }
     if opts.still {
-        let png = read_png(&page.gpu, &page.target, (w, h)).await?;
+        let png = match &paint {
+            Some(paint) => {
+                let texture = page.composite(paint);
+                read_png(&page.gpu, &texture, (w, h)).await?
+            }
+            None => read_png(&page.gpu, &page.target.color, (w, h)).await?,
+        };
         let url = format!(
             "data:image/png;base64,{}",
             base64::engine::general_purpose::STANDARD.encode(png)
@@ -288,6 +596,21 @@ fn scene_from_files(files: Vec<(String, Vec<u8>)>) -> Result<mappa::scene::Scene
     let name = std::path::PathBuf::from(name);
     let root = mappa::assets::AssetRoot::Files(std::sync::Arc::new(files.clone()));
     mappa::scene::load_scene_str(text, &name, &root).map_err(|e| e.to_string())
+}
+
+/// The bytes at `url` (relative to the page), fetched without blocking.
+async fn fetch_bytes(window: &web_sys::Window, url: &str) -> Result<Vec<u8>, String> {
+    let response = wasm_bindgen_futures::JsFuture::from(window.fetch_with_str(url))
+        .await
+        .map_err(js_text)?;
+    let response: web_sys::Response = response.dyn_into().map_err(js_text)?;
+    if !response.ok() {
+        return Err(format!("{url}: HTTP {}", response.status()));
+    }
+    let buffer = wasm_bindgen_futures::JsFuture::from(response.array_buffer().map_err(js_text)?)
+        .await
+        .map_err(js_text)?;
+    Ok(js_sys::Uint8Array::new(&buffer).to_vec())
 }
 
 /// The text at `url` (relative to the page), fetched without blocking.
@@ -334,6 +657,8 @@ pub fn open_files(names: Vec<String>, contents: Vec<js_sys::Uint8Array>) -> bool
     let title = data.title.clone();
     match page.renderer.prepare(data) {
         Ok(scene) => {
+            page.scene_camera = (scene.data.camera, scene.data.camera_orbit_speed);
+            page.user_camera = None;
             page.scene = scene;
             status(&format!("{title}: running"));
             true
@@ -342,6 +667,43 @@ pub fn open_files(names: Vec<String>, contents: Vec<js_sys::Uint8Array>) -> bool
             status(&e.to_string());
             false
         }
+    }
+}
+
+/// The running page's orbit camera, taken over from the scene's camera at this time on
+/// first use (the viewer's `ViewCamera`, shared).
+fn with_camera(f: impl FnOnce(&mut ViewCamera)) {
+    let Some(page) = CURRENT.with(|c| c.borrow().clone()) else {
+        return;
+    };
+    let mut page = page.borrow_mut();
+    let page = &mut *page;
+    let cam = page.user_camera.get_or_insert_with(|| {
+        let data = &mut page.scene.data;
+        (data.camera, data.camera_orbit_speed) = page.scene_camera;
+        let base = data.camera_at(page.last_time);
+        ViewCamera::from(base, has_floor_below(data, base.target))
+    });
+    f(cam);
+}
+
+/// Orbits the camera by a drag of (`dx`, `dy`) CSS pixels (mouse, touch or pen).
+#[wasm_bindgen]
+pub fn orbit(dx: f32, dy: f32) {
+    with_camera(|c| c.orbit(dx, dy));
+}
+
+/// Zooms by `steps` wheel steps (positive: closer).
+#[wasm_bindgen]
+pub fn zoom(steps: f32) {
+    with_camera(|c| c.zoom(steps));
+}
+
+/// Gives the camera back to the scene.
+#[wasm_bindgen]
+pub fn reset_camera() {
+    if let Some(page) = CURRENT.with(|c| c.borrow().clone()) {
+        page.borrow_mut().user_camera = None;
     }
 }
 
@@ -401,7 +763,7 @@ fn animate(page: Page, start_time: f32) {
 /// asynchronously and the future resolves when the browser has the bytes. Returns a PNG.
 async fn read_png(
     gpu: &GpuContext,
-    target: &OffscreenTarget,
+    texture: &wgpu::Texture,
     (w, h): (u32, u32),
 ) -> Result<Vec<u8>, String> {
     let unpadded = w as usize * 4;
@@ -419,7 +781,7 @@ async fn read_png(
             label: Some("page readback encoder"),
         });
     encoder.copy_texture_to_buffer(
-        target.color.as_image_copy(),
+        texture.as_image_copy(),
         wgpu::TexelCopyBufferInfo {
             buffer: &buffer,
             layout: wgpu::TexelCopyBufferLayout {
