@@ -14,7 +14,7 @@ pub use capture::{CaptureShape, CaptureTarget};
 pub use mipmaps::{MipGenerator, cell_mip_levels, downsample_alpha_weighted};
 pub use quads::QuadIndices;
 pub use target::{
-    OffscreenTarget, RgbaImage, begin_color_pass, capture_texture, depth_view, map_read,
+    OffscreenTarget, Readback, RgbaImage, begin_color_pass, capture_texture, depth_view, map_read,
     plain_color_pipeline, plain_pipeline, read_buffer, readback_texture, readback_texture_layer,
     readback_texture_level,
 };

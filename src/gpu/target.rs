@@ -237,53 +237,87 @@ pub fn readback_texture_level(
     width: u32,
     height: u32,
 ) -> Result<RgbaImage> {
-    let unpadded = width as usize * 4;
-    let align = wgpu::COPY_BYTES_PER_ROW_ALIGNMENT as usize;
-    let padded = unpadded.div_ceil(align) * align;
-    let buffer = gpu.device.create_buffer(&wgpu::BufferDescriptor {
-        label: Some("readback buffer"),
-        size: (padded * height as usize) as u64,
-        usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
-        mapped_at_creation: false,
-    });
-    let mut encoder = gpu
-        .device
-        .create_command_encoder(&wgpu::CommandEncoderDescriptor {
-            label: Some("readback encoder"),
+    let readback = Readback::submit(gpu, texture, (mip_level, layer), (width, height));
+    let bytes = map_read(gpu, &readback.buffer)?;
+    readback.image(&bytes)
+}
+
+/// A texture level copied into a mappable buffer with rows padded to wgpu's alignment:
+/// submitted here, mapped by the caller (blocking natively, awaited in the browser).
+pub struct Readback {
+    /// The `MAP_READ` buffer the copy lands in.
+    pub buffer: wgpu::Buffer,
+    width: u32,
+    height: u32,
+    padded: usize,
+}
+
+impl Readback {
+    /// Records and submits the copy of `(mip_level, layer)` of `texture`, `width`×`height`
+    /// RGBA8 texels.
+    pub fn submit(
+        gpu: &GpuContext,
+        texture: &wgpu::Texture,
+        (mip_level, layer): (u32, u32),
+        (width, height): (u32, u32),
+    ) -> Readback {
+        let align = wgpu::COPY_BYTES_PER_ROW_ALIGNMENT as usize;
+        let padded = (width as usize * 4).div_ceil(align) * align;
+        let buffer = gpu.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("readback buffer"),
+            size: (padded * height as usize) as u64,
+            usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
+            mapped_at_creation: false,
         });
-    encoder.copy_texture_to_buffer(
-        wgpu::TexelCopyTextureInfo {
-            texture,
-            mip_level,
-            origin: wgpu::Origin3d {
-                x: 0,
-                y: 0,
-                z: layer,
+        let mut encoder = gpu
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("readback encoder"),
+            });
+        encoder.copy_texture_to_buffer(
+            wgpu::TexelCopyTextureInfo {
+                texture,
+                mip_level,
+                origin: wgpu::Origin3d {
+                    x: 0,
+                    y: 0,
+                    z: layer,
+                },
+                aspect: wgpu::TextureAspect::All,
             },
-            aspect: wgpu::TextureAspect::All,
-        },
-        wgpu::TexelCopyBufferInfo {
-            buffer: &buffer,
-            layout: wgpu::TexelCopyBufferLayout {
-                offset: 0,
-                bytes_per_row: Some(padded as u32),
-                rows_per_image: Some(height),
+            wgpu::TexelCopyBufferInfo {
+                buffer: &buffer,
+                layout: wgpu::TexelCopyBufferLayout {
+                    offset: 0,
+                    bytes_per_row: Some(padded as u32),
+                    rows_per_image: Some(height),
+                },
             },
-        },
-        wgpu::Extent3d {
+            wgpu::Extent3d {
+                width,
+                height,
+                depth_or_array_layers: 1,
+            },
+        );
+        gpu.queue.submit([encoder.finish()]);
+        Readback {
+            buffer,
             width,
             height,
-            depth_or_array_layers: 1,
-        },
-    );
-    gpu.queue.submit([encoder.finish()]);
-    let bytes = map_read(gpu, &buffer)?;
-    let mut pixels = Vec::with_capacity(unpadded * height as usize);
-    for row in bytes.chunks_exact(padded) {
-        pixels.extend_from_slice(&row[..unpadded]);
+            padded,
+        }
     }
-    RgbaImage::from_raw(width, height, pixels)
-        .ok_or_else(|| Error::Device("readback produced a buffer of the wrong size".into()))
+
+    /// The image in the mapped `bytes` (row padding removed).
+    pub fn image(&self, bytes: &[u8]) -> Result<RgbaImage> {
+        let unpadded = self.width as usize * 4;
+        let mut pixels = Vec::with_capacity(unpadded * self.height as usize);
+        for row in bytes.chunks_exact(self.padded).take(self.height as usize) {
+            pixels.extend_from_slice(&row[..unpadded]);
+        }
+        RgbaImage::from_raw(self.width, self.height, pixels)
+            .ok_or_else(|| Error::Device("readback produced a buffer of the wrong size".into()))
+    }
 }
 
 /// Maps a `MAP_READ` buffer (after the copies into it were submitted), waits for the GPU and

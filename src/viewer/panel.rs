@@ -2,6 +2,8 @@
 //! page: the registry's switches as checkboxes, the debug views that apply, and each
 //! technique's parameters, all editing a [`Controls`].
 
+use std::sync::Arc;
+
 use super::controls::{self, Controls};
 use super::session;
 use crate::scene::SceneData;
@@ -145,4 +147,21 @@ pub fn technique_controls(ui: &mut egui::Ui, base: &SceneData, c: &mut Controls,
                 }
             });
     }
+}
+
+/// The panel's fonts: one TrueType font (`bytes`) for text and monospace (egui's own fonts
+/// are not in this build; the window reads a system font, the page fetches one).
+pub fn fonts(bytes: Vec<u8>) -> egui::FontDefinitions {
+    let mut fonts = egui::FontDefinitions::empty();
+    fonts
+        .font_data
+        .insert("panel".into(), Arc::new(egui::FontData::from_owned(bytes)));
+    for family in [egui::FontFamily::Proportional, egui::FontFamily::Monospace] {
+        fonts
+            .families
+            .entry(family)
+            .or_default()
+            .push("panel".into());
+    }
+    fonts
 }

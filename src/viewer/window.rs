@@ -923,18 +923,7 @@ fn panel_fonts() -> Result<egui::FontDefinitions> {
                 FONT_PATHS.join(", ")
             ))
         })?;
-    let mut fonts = egui::FontDefinitions::empty();
-    fonts
-        .font_data
-        .insert("panel".into(), Arc::new(egui::FontData::from_owned(bytes)));
-    for family in [egui::FontFamily::Proportional, egui::FontFamily::Monospace] {
-        fonts
-            .families
-            .entry(family)
-            .or_default()
-            .push("panel".into());
-    }
-    Ok(fonts)
+    Ok(super::panel::fonts(bytes))
 }
 
 impl ApplicationHandler for Viewer {

@@ -183,19 +183,7 @@ const PANEL_WIDTH: f32 = 250.0;
 impl Panel {
     fn new(gpu: &GpuContext, format: wgpu::TextureFormat, font: Vec<u8>) -> Self {
         let ctx = egui::Context::default();
-        let mut fonts = egui::FontDefinitions::empty();
-        fonts.font_data.insert(
-            "panel".into(),
-            std::sync::Arc::new(egui::FontData::from_owned(font)),
-        );
-        for family in [egui::FontFamily::Proportional, egui::FontFamily::Monospace] {
-            fonts
-                .families
-                .entry(family)
-                .or_default()
-                .push("panel".into());
-        }
-        ctx.set_fonts(fonts);
+        ctx.set_fonts(mappa::viewer::panel::fonts(font));
         let renderer = egui_wgpu::Renderer::new(
             &gpu.device,
             format,
@@ -598,8 +586,9 @@ fn scene_from_files(files: Vec<(String, Vec<u8>)>) -> Result<mappa::scene::Scene
     mappa::scene::load_scene_str(text, &name, &root).map_err(|e| e.to_string())
 }
 
-/// The bytes at `url` (relative to the page), fetched without blocking.
-async fn fetch_bytes(window: &web_sys::Window, url: &str) -> Result<Vec<u8>, String> {
+/// The response to `url` (relative to the page), fetched without blocking; an HTTP error
+/// status is an error naming the URL.
+async fn fetch(window: &web_sys::Window, url: &str) -> Result<web_sys::Response, String> {
     let response = wasm_bindgen_futures::JsFuture::from(window.fetch_with_str(url))
         .await
         .map_err(js_text)?;
@@ -607,21 +596,21 @@ async fn fetch_bytes(window: &web_sys::Window, url: &str) -> Result<Vec<u8>, Str
     if !response.ok() {
         return Err(format!("{url}: HTTP {}", response.status()));
     }
+    Ok(response)
+}
+
+/// The bytes at `url`.
+async fn fetch_bytes(window: &web_sys::Window, url: &str) -> Result<Vec<u8>, String> {
+    let response = fetch(window, url).await?;
     let buffer = wasm_bindgen_futures::JsFuture::from(response.array_buffer().map_err(js_text)?)
         .await
         .map_err(js_text)?;
     Ok(js_sys::Uint8Array::new(&buffer).to_vec())
 }
 
-/// The text at `url` (relative to the page), fetched without blocking.
+/// The text at `url`.
 async fn fetch_text(window: &web_sys::Window, url: &str) -> Result<String, String> {
-    let response = wasm_bindgen_futures::JsFuture::from(window.fetch_with_str(url))
-        .await
-        .map_err(js_text)?;
-    let response: web_sys::Response = response.dyn_into().map_err(js_text)?;
-    if !response.ok() {
-        return Err(format!("{url}: HTTP {}", response.status()));
-    }
+    let response = fetch(window, url).await?;
     let text = wasm_bindgen_futures::JsFuture::from(response.text().map_err(js_text)?)
         .await
         .map_err(js_text)?;
@@ -766,37 +755,8 @@ async fn read_png(
     texture: &wgpu::Texture,
     (w, h): (u32, u32),
 ) -> Result<Vec<u8>, String> {
-    let unpadded = w as usize * 4;
-    let align = wgpu::COPY_BYTES_PER_ROW_ALIGNMENT as usize;
-    let padded = unpadded.div_ceil(align) * align;
-    let buffer = gpu.device.create_buffer(&wgpu::BufferDescriptor {
-        label: Some("page readback"),
-        size: (padded * h as usize) as u64,
-        usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
-        mapped_at_creation: false,
-    });
-    let mut encoder = gpu
-        .device
-        .create_command_encoder(&wgpu::CommandEncoderDescriptor {
-            label: Some("page readback encoder"),
-        });
-    encoder.copy_texture_to_buffer(
-        texture.as_image_copy(),
-        wgpu::TexelCopyBufferInfo {
-            buffer: &buffer,
-            layout: wgpu::TexelCopyBufferLayout {
-                offset: 0,
-                bytes_per_row: Some(padded as u32),
-                rows_per_image: Some(h),
-            },
-        },
-        wgpu::Extent3d {
-            width: w,
-            height: h,
-            depth_or_array_layers: 1,
-        },
-    );
-    gpu.queue.submit([encoder.finish()]);
+    let readback = mappa::gpu::Readback::submit(gpu, texture, (0, 0), (w, h));
+    let buffer = &readback.buffer;
     let slice = buffer.slice(..);
     let mut resolve_slot: Option<js_sys::Function> = None;
     let promise = js_sys::Promise::new(&mut |resolve, _reject| resolve_slot = Some(resolve));
@@ -820,13 +780,9 @@ async fn read_png(
         ));
     }
     let data = slice.get_mapped_range().map_err(|e| e.to_string())?;
-    let mut rgba = Vec::with_capacity(unpadded * h as usize);
-    for row in data.chunks(padded).take(h as usize) {
-        rgba.extend_from_slice(&row[..unpadded]);
-    }
+    let image = readback.image(&data).map_err(|e| e.to_string())?;
     drop(data);
     buffer.unmap();
-    let image = image::RgbaImage::from_raw(w, h, rgba).ok_or("readback size")?;
     let mut png = Vec::new();
     image
         .write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)
