@@ -85,7 +85,12 @@ fn options(window: &web_sys::Window) -> Result<PageOptions, String> {
                         .filter(|(x, y)| x.is_finite() && y.is_finite())
                         .ok_or_else(|| format!("click={c}: expected X,Y;X,Y"))
                 })
-                .collect::<Result<_, _>>()?,
+                .collect::<Result<Vec<_>, _>>()
+                .and_then(|clicks| {
+                    (clicks.len() <= 100)
+                        .then_some(clicks)
+                        .ok_or_else(|| format!("click={c}: at most 100 clicks"))
+                })?,
             None => Vec::new(),
         },
         orbit: match params.get("orbit") {
@@ -644,11 +649,16 @@ pub fn open_files(names: Vec<String>, contents: Vec<js_sys::Uint8Array>) -> bool
     };
     let mut page = page.borrow_mut();
     let title = data.title.clone();
-    match page.renderer.prepare(data) {
+    // The panel's switches start over for the new scene; its parameters keep their values.
+    let mut controls = page.controls.clone();
+    controls.off.clear();
+    match page.renderer.prepare(apply(&data, &controls)) {
         Ok(scene) => {
             page.scene_camera = (scene.data.camera, scene.data.camera_orbit_speed);
             page.user_camera = None;
             page.scene = scene;
+            page.base = data;
+            page.controls = controls;
             status(&format!("{title}: running"));
             true
         }
