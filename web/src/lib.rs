@@ -1,14 +1,20 @@
 //! mappa in the browser: the library's `Renderer`, built-in scenes, techniques and WGSL,
-//! unchanged, drawing into a canvas through WebGPU.
+//! unchanged, drawing into a canvas through WebGPU, with the viewer's panel
+//! (`viewer::panel`) and orbit camera (`viewer::session::ViewCamera`).
 //!
 //! What the browser lacks is handled here, at the edge: the device is opened
 //! asynchronously (`GpuContext::new_web`), frames are driven by `requestAnimationFrame`,
-//! and the pixels of a still frame are read back with an asynchronous map (no blocking wait
-//! on the main thread). The page reads its URL: `?scene=NAME` (a built-in scene),
-//! `&time=T` (seconds; otherwise the scene's preview time, then running), `&size=WxH`
-//! (the canvas, default 800x600), `&still` (draw one frame at `time` and hand its pixels
-//! back as a PNG data URL in `#pixels`, for tests), `&off=ID,ID` (technique switches off).
-//! Without `navigator.gpu` the page says so and names browsers that have WebGPU.
+//! pixels are read back with an asynchronous map (no blocking wait on the main thread), and
+//! a user's scene comes with its files from a picker, a drop or a URL (`AssetRoot::Files`).
+//!
+//! The page reads its URL: `?scene=NAME` (a built-in scene), `&src=URL` (a scene file from
+//! the page's own server), `&time=T` (seconds; otherwise the scene's preview time, then
+//! running), `&size=WxH` (default 800x600), `&off=ID,ID` (technique switches off),
+//! `&orbit=DX,DY` (a camera drag before the first frame). Tests add `&still` (one frame at
+//! `time`, handed back as a PNG data URL in `#pixels` and shown as an image), `&panel` (the
+//! panel in that frame), `&click=X,Y;X,Y` (clicks into the panel first) and `&frames=N`
+//! (time N frames). Without `navigator.gpu` the page says so and names browsers that have
+//! WebGPU; a lost device is reported in the status line.
 
 use std::cell::RefCell;
 use std::rc::Rc;
