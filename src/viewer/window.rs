@@ -793,26 +793,7 @@ impl Viewer {
                 }
             }
         }
-        {
-            let pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
-                label: Some("viewer ui pass"),
-                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                    view: &view,
-                    depth_slice: None,
-                    resolve_target: None,
-                    ops: wgpu::Operations {
-                        load: wgpu::LoadOp::Load,
-                        store: wgpu::StoreOp::Store,
-                    },
-                })],
-                depth_stencil_attachment: None,
-                timestamp_writes: None,
-                occlusion_query_set: None,
-                multiview_mask: None,
-            });
-            w.egui_renderer
-                .render(&mut pass.forget_lifetime(), &paint, &screen);
-        }
+        super::panel::paint_over(&w.egui_renderer, &mut encoder, &view, &paint, &screen);
         self.gpu
             .queue
             .submit(extra.into_iter().chain([encoder.finish()]));

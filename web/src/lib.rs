@@ -298,25 +298,7 @@ impl Page {
             paint,
             &screen,
         );
-        let pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
-            label: Some("page panel pass"),
-            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                view,
-                depth_slice: None,
-                resolve_target: None,
-                ops: wgpu::Operations {
-                    load: wgpu::LoadOp::Load,
-                    store: wgpu::StoreOp::Store,
-                },
-            })],
-            depth_stencil_attachment: None,
-            timestamp_writes: None,
-            occlusion_query_set: None,
-            multiview_mask: None,
-        });
-        panel
-            .renderer
-            .render(&mut pass.forget_lifetime(), paint, &screen);
+        mappa::viewer::panel::paint_over(&panel.renderer, encoder, view, paint, &screen);
         for id in std::mem::take(&mut panel.to_free) {
             panel.renderer.free_texture(&id);
         }
