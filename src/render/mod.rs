@@ -27,6 +27,7 @@ use crate::gpu::{GpuContext, GpuTexture, OffscreenTarget, RgbaImage, SamplerOpti
 use crate::techniques::billboard::{BillboardRenderer, back_to_front};
 use crate::techniques::bump::SlopeMapBuilder;
 use crate::techniques::environment::{CubeImage, GpuCubeTexture};
+use crate::techniques::impostor::GpuImpostor;
 use crate::techniques::lens_flare::FlareRenderer;
 use crate::techniques::particles::ParticleRenderer;
 use crate::techniques::skybox::SkyboxRenderer;
@@ -262,7 +263,7 @@ impl Renderer {
             let mesh = &scene.data.meshes[model.mesh];
             imp.schedule(&gpu, &ctx, (mesh, model.position), quads);
         }
-        if scene.impostors.iter().any(|i| i.job().is_some()) {
+        if scene.impostors.iter().any(GpuImpostor::is_due) {
             self.prepare_pipelines(
                 scene,
                 (crate::gpu::COLOR_FORMAT, 1),

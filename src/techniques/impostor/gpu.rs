@@ -112,6 +112,11 @@ impl GpuImpostor {
         }
     }
 
+    /// Whether this frame re-captures ([`GpuImpostor::schedule`] decided it).
+    pub fn is_due(&self) -> bool {
+        self.due
+    }
+
     /// Side of the whole capture in texels.
     pub fn side(&self) -> u32 {
         self.cell * self.cells
@@ -201,6 +206,9 @@ impl GpuImpostor {
     /// square viewport per atlas cell (row by row like `views`), then the mip chain.
     pub fn job(&self) -> Option<CaptureJob<'_>> {
         const STAGES: [FrameStage; 2] = [FrameStage::Opaque, FrameStage::Blended];
+        if !self.due {
+            return None;
+        }
         let side = self.cell as f32;
         let views = self
             .views
@@ -217,7 +225,7 @@ impl GpuImpostor {
                 }
             })
             .collect();
-        self.due.then(|| CaptureJob {
+        Some(CaptureJob {
             label: "impostor capture pass",
             color: self.target.attachment(),
             depth: &self.target.depth_view,
