@@ -6,6 +6,7 @@ use std::process::ExitCode;
 use clap::{Args, Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 
+use mappa::assets::escape_for_message;
 use mappa::bench::{BenchOptions, run as run_bench};
 use mappa::gpu::{GpuContext, list_adapters};
 use mappa::output::write_png_atomic;
@@ -209,14 +210,30 @@ fn parse_fps(s: &str) -> std::result::Result<f32, String> {
 /// A scene argument: an existing file, else a built-in name.
 fn load_scene_arg(arg: &str, allow_outside: bool) -> Result<(String, SceneData)> {
     let path = Path::new(arg);
-    if path.exists() {
+    let built_in = builtin(arg);
+    // A name that is both a built-in scene and something on disk: a file wins, anything else
+    // (a folder, say) gives way to the built-in scene; either way the choice is said.
+    if let (Some(_), true) = (built_in, path.exists()) {
+        if path.is_file() {
+            eprintln!(
+                "warning: {arg:?} names a built-in scene and a file here; using the file {}",
+                escape_for_message(&path.display().to_string())
+            );
+        } else {
+            eprintln!(
+                "warning: {arg:?} names a built-in scene and a folder here; using the built-in \
+                 scene (give a path such as ./{arg}/scene.toml for a file in the folder)"
+            );
+        }
+    }
+    if path.exists() && (path.is_file() || built_in.is_none()) {
         let name = path
             .file_stem()
             .map(|s| s.to_string_lossy().into_owned())
             .unwrap_or_else(|| arg.to_string());
         return Ok((name, load_scene_file(path, allow_outside)?));
     }
-    match builtin(arg) {
+    match built_in {
         Some(b) => Ok((b.name.to_string(), b.load()?)),
         None => {
             let names: Vec<_> = BUILTIN_SCENES
@@ -304,12 +321,15 @@ fn render(gpu: &GpuContext, args: &RenderArgs) -> Result<()> {
         ProgressStyle::with_template("{bar:40} {pos}/{len} frames  {elapsed} (eta {eta})")
             .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
+    // All or nothing: frames are staged beside their places and moved there at the end.
+    let mut frames = mappa::output::Sequence::default();
     for i in 0..args.frames {
         let t = start + i as f32 / args.fps;
         let image = renderer.render_image(&mut scene, t, w, h, !args.no_msaa)?;
-        write_png_atomic(&image, &frame_path(&args.output, i + 1))?;
+        frames.stage_png(&image, &frame_path(&args.output, i + 1))?;
         bar.inc(1);
     }
+    frames.commit()?;
     bar.finish();
     eprintln!(
         "wrote {} .. {}",

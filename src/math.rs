@@ -210,6 +210,13 @@ pub fn pixel_ray(camera: &Camera, px: f32, py: f32, width: u32, height: u32) -> 
     (near, (far - near).normalize())
 }
 
+/// The angle, in degrees within `[0, 360)`, that a rate of `rate_deg_per_s` turns in `t`
+/// seconds. The product is taken and reduced in f64, so that a large time (`--time 3e38`)
+/// gives a finite angle instead of an f32 product that overflows or loses every digit.
+pub fn turned_degrees(rate_deg_per_s: f32, t: f32) -> f32 {
+    (f64::from(rate_deg_per_s) * f64::from(t)).rem_euclid(360.0) as f32
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

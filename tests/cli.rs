@@ -777,3 +777,83 @@ fn a_particle_scene_renders_as_a_frame_sequence() {
     );
     assert_ne!(frames[1].as_raw(), frames[2].as_raw());
 }
+
+#[test]
+fn a_sequence_whose_frame_cannot_be_written_leaves_no_frame() {
+    let dir = tempfile::tempdir().unwrap();
+    // Frame 2's place is taken by a folder: the sequence fails, and frame 1 goes with it.
+    std::fs::create_dir(dir.path().join("seq_0002.png")).unwrap();
+    let o = mappa(
+        &[
+            "render", "basics", "-o", "seq.png", "--frames", "3", "--size", "32x24",
+        ],
+        dir.path(),
+    );
+    assert!(!o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("seq_0002.png"), "{}", stderr(&o));
+    let left: Vec<_> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(left, ["seq_0002.png"], "only the folder stays");
+}
+
+#[test]
+fn a_folder_named_like_a_built_in_scene_says_which_one_is_used() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::create_dir(dir.path().join("basics")).unwrap();
+    let o = mappa(
+        &["render", "basics", "-o", "b.png", "--size", "32x24"],
+        dir.path(),
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("names a built-in scene and a folder here; using the built-in scene"),
+        "{}",
+        stderr(&o)
+    );
+    // A file of that name is used, and that is said too.
+    std::fs::remove_dir(dir.path().join("basics")).unwrap();
+    std::fs::write(dir.path().join("basics"), "[scene]\ntitle = \"mine\"\n").unwrap();
+    let o = mappa(
+        &["render", "basics", "-o", "b.png", "--size", "32x24"],
+        dir.path(),
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("using the file basics"),
+        "{}",
+        stderr(&o)
+    );
+}
+
+#[test]
+fn a_huge_time_still_shows_an_orbiting_object() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(
+        dir.path().join("orbit.toml"),
+        "[scene]\nbackground = [0, 0, 0]\nambient = [1, 1, 1]\n\n[camera]\nposition = [0, 0, 6]\n\n\
+         [materials.white]\nunlit = true\n\n[[objects]]\nmesh = { kind = \"sphere\", radius = 2 }\n\
+         material = \"white\"\norbit = 90\nspin = [0, 3600, 0]\n",
+    )
+    .unwrap();
+    // t·rate in f32 is 3e38 · 90 = inf: the angle is reduced in f64 instead.
+    let o = mappa(
+        &[
+            "render",
+            "orbit.toml",
+            "-o",
+            "o.png",
+            "--time",
+            "3e38",
+            "--size",
+            "32x24",
+        ],
+        dir.path(),
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let image = image::open(dir.path().join("o.png")).unwrap().to_rgba8();
+    let lit = image.pixels().filter(|p| p[0] > 128).count();
+    // The sphere of radius 2 at the origin covers about a fifth of the view at any angle.
+    assert!(lit > 100, "only {lit} pixels show the sphere");
+}

@@ -194,7 +194,7 @@ fn malformed_gltf_files_are_errors_naming_the_file() {
         ("accessors-missing.gltf", "model.gltf"),
         ("node-cycle-self.gltf", "reached twice"),
         ("node-cycle-pair.gltf", "reached twice"),
-        ("index-count-huge.gltf", "do not fit"),
+        ("index-count-huge.gltf", "1333333333 triangles"),
         ("view-length-2e31.gltf", "does not fit its buffer"),
         ("position-unsigned-byte.gltf", "not allowed"),
         ("accessor-count-zero.gltf", "count is 0"),
@@ -425,4 +425,446 @@ fn command_line_times_and_sizes_are_refused_before_any_output() {
         let written: Vec<_> = std::fs::read_dir(dir.path()).unwrap().collect();
         assert!(written.is_empty(), "{args:?} left {written:?}");
     }
+}
+
+/// Builds, under `base`, a file whose real path is longer than PATH_MAX (4096 bytes) and a
+/// chain of two links that reaches it from `base/scene/<name>`: `scene/<name>` → `../mid2`
+/// → `mid/<names>/secret` where `mid` → `deep/<names>`. Every link's text is shorter than
+/// PATH_MAX; only the resolved path is too long, so `realpath` fails while `open` succeeds.
+#[cfg(all(target_os = "linux", target_env = "gnu"))]
+fn long_path_link(base: &Path, name: &str, contents: &[u8]) -> PathBuf {
+    use std::ffi::CString;
+    use std::os::unix::ffi::OsStrExt;
+    let level = "n".repeat(250);
+    // No path past PATH_MAX can be named: the folders are made one level at a time, each
+    // relative to the open folder above it.
+    std::fs::create_dir(base.join("deep")).unwrap();
+    let deep = CString::new(base.join("deep").as_os_str().as_bytes()).unwrap();
+    let step = CString::new(level.as_bytes()).unwrap();
+    let secret = CString::new("secret").unwrap();
+    // SAFETY: plain POSIX calls on NUL-terminated names and descriptors this function owns.
+    unsafe {
+        let mut dir = libc::open(deep.as_ptr(), libc::O_DIRECTORY | libc::O_RDONLY);
+        assert!(dir >= 0);
+        for _ in 0..17 {
+            assert_eq!(libc::mkdirat(dir, step.as_ptr(), 0o755), 0);
+            let next = libc::openat(dir, step.as_ptr(), libc::O_DIRECTORY | libc::O_RDONLY);
+            assert!(next >= 0);
+            libc::close(dir);
+            dir = next;
+        }
+        let file = libc::openat(
+            dir,
+            secret.as_ptr(),
+            libc::O_CREAT | libc::O_WRONLY,
+            0o644 as libc::c_uint,
+        );
+        assert!(file >= 0);
+        let written = libc::write(file, contents.as_ptr().cast(), contents.len());
+        assert_eq!(written, contents.len() as isize);
+        libc::close(file);
+        libc::close(dir);
+    }
+    let levels = |n: usize| vec![level.as_str(); n].join("/");
+    std::os::unix::fs::symlink(format!("deep/{}", levels(9)), base.join("mid")).unwrap();
+    std::os::unix::fs::symlink(format!("mid/{}/secret", levels(8)), base.join("mid2")).unwrap();
+    let scene = base.join("scene");
+    std::fs::create_dir_all(&scene).unwrap();
+    std::os::unix::fs::symlink("../mid2", scene.join(name)).unwrap();
+    scene
+}
+
+#[test]
+#[cfg(all(target_os = "linux", target_env = "gnu"))]
+fn a_link_to_a_path_longer_than_path_max_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let (_, bin) = crate_parts();
+    let scene = long_path_link(dir.path(), "secret.bin", &bin);
+    // The hostile layout works: the kernel opens the file, realpath cannot name it.
+    assert_eq!(std::fs::read(scene.join("secret.bin")).unwrap(), bin);
+    assert!(scene.join("secret.bin").canonicalize().is_err());
+
+    let e = root(&scene, false)
+        .read("secret.bin")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("cannot be resolved"), "{e}");
+    // The same file as a glTF buffer URI.
+    let gltf = gltf_with("secret.bin", None);
+    std::fs::write(scene.join("model.gltf"), &gltf).unwrap();
+    let e = load_gltf(&gltf, &root(&scene, false), "model.gltf")
+        .map(|_| ())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("buffer 0") && e.contains("cannot be resolved"),
+        "{e}"
+    );
+    // And as a scene's texture path, with the field named.
+    std::fs::write(
+        scene.join("scene.toml"),
+        "[textures.t]\npath = \"secret.bin\"\n",
+    )
+    .unwrap();
+    let e = load_scene_file(&scene.join("scene.toml"), false)
+        .map(|_| ())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("scene.toml:2:") && e.contains("cannot be resolved"),
+        "{e}"
+    );
+}
+
+#[test]
+fn bake_normal_reads_only_regular_files() {
+    let dir = tempfile::tempdir().unwrap();
+    let fifo = dir.path().join("pipe.png");
+    assert!(
+        Command::new("mkfifo")
+            .arg(&fifo)
+            .status()
+            .unwrap()
+            .success()
+    );
+    for input in [fifo.as_path(), Path::new("/dev/zero")] {
+        let out = Command::new(env!("CARGO_BIN_EXE_mappa"))
+            .arg("bake-normal")
+            .arg(input)
+            .arg("-o")
+            .arg(dir.path().join("out.png"))
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "{stderr}");
+        assert!(stderr.contains("not a regular file"), "{stderr}");
+        assert!(!dir.path().join("out.png").exists());
+    }
+}
+
+/// Every table kind of docs/scene-format.md, with `@` where a field is put, the dotted name
+/// the message must give that table, and one of its number fields (for a wrong type).
+const TABLE_KINDS: &[(&str, &str, Option<&str>)] = &[
+    ("[scene]\n@\n", "scene", Some("preview_time")),
+    ("[camera]\n@\n", "camera", Some("fov_y")),
+    (
+        "[[lights]]\nkind = \"directional\"\n@\n",
+        "lights[0]",
+        Some("intensity"),
+    ),
+    (
+        "[camera]\n[[lights]]\nkind = \"point\"\n@\n",
+        "lights[0]",
+        Some("intensity"),
+    ),
+    (
+        "[environment]\n@\nsource = { kind = \"sky\" }\n",
+        "environment",
+        None,
+    ),
+    (
+        "[environment]\nsource = { kind = \"sky\", @ }\n",
+        "environment.source",
+        Some("size"),
+    ),
+    (
+        "[environment]\nsource = { kind = \"equirect\", path = \"a.hdr\", @ }\n",
+        "environment.source",
+        Some("size"),
+    ),
+    (
+        "[environment]\nsource = { kind = \"faces\", paths = [], @ }\n",
+        "environment.source",
+        None,
+    ),
+    (
+        "[textures.t]\npath = \"a.png\"\n@\n",
+        "textures.t",
+        Some("anisotropy"),
+    ),
+    (
+        "[textures.t]\nprocedural = { kind = \"checker\", @ }\n",
+        "textures.t.procedural",
+        Some("size"),
+    ),
+    (
+        "[textures.t]\nprocedural = { kind = \"noise\", @ }\n",
+        "textures.t.procedural",
+        Some("cells"),
+    ),
+    ("[materials.m]\n@\n", "materials.m", Some("shininess")),
+    (
+        "[materials.m]\nparallax = { @ }\n",
+        "materials.m.parallax",
+        Some("steps"),
+    ),
+    (
+        "[materials.m]\ndisplacement = { @ }\n",
+        "materials.m.displacement",
+        Some("scale"),
+    ),
+    ("[[objects]]\n@\n", "objects[0]", Some("orbit")),
+    (
+        "[[objects]]\nmesh = { kind = \"plane\", @ }\n",
+        "objects[0].mesh",
+        Some("subdivisions"),
+    ),
+    (
+        "[[objects]]\nmesh = { kind = \"sphere\", @ }\n",
+        "objects[0].mesh",
+        Some("rings"),
+    ),
+    (
+        "[[objects]]\nmesh = { kind = \"torus\", @ }\n",
+        "objects[0].mesh",
+        Some("sides"),
+    ),
+    (
+        "[[objects]]\nmesh = { kind = \"gltf\", path = \"a.glb\", @ }\n",
+        "objects[0].mesh",
+        None,
+    ),
+    (
+        "[[objects]]\nprobe = { @ }\n",
+        "objects[0].probe",
+        Some("size"),
+    ),
+    (
+        "[[objects]]\nmirror = { @ }\n",
+        "objects[0].mirror",
+        Some("reflectivity"),
+    ),
+    (
+        "[[billboards]]\ntexture = \"t\"\n@\n",
+        "billboards[0]",
+        Some("cutoff"),
+    ),
+    (
+        "[[billboards]]\ntexture = \"t\"\nscatter = { @ }\n",
+        "billboards[0].scatter",
+        Some("count"),
+    ),
+    (
+        "[[sprites]]\ntexture = \"t\"\n@\n",
+        "sprites[0]",
+        Some("scale"),
+    ),
+    (
+        "[[impostors]]\nobject = \"o\"\n@\n",
+        "impostors[0]",
+        Some("resolution"),
+    ),
+    (
+        "[lens_flare]\nlight = 0\n@\n",
+        "lens_flare",
+        Some("intensity"),
+    ),
+    ("[[particles]]\n@\n", "particles[0]", Some("capacity")),
+    (
+        "[[particles]]\nturbulence = { @ }\n",
+        "particles[0].turbulence",
+        Some("frequency"),
+    ),
+    (
+        "[[particles]]\nneighbours = { @ }\n",
+        "particles[0].neighbours",
+        Some("radius"),
+    ),
+    (
+        "[[particles]]\n[[particles]]\n[[particles.emitters]]\n@\n",
+        "particles[1].emitters[0]",
+        Some("rate"),
+    ),
+];
+
+#[test]
+fn an_unknown_field_or_a_wrong_type_is_named_at_its_own_table_and_line() {
+    let root = root(&repo().join("tests/assets"), false);
+    for (template, table, number) in TABLE_KINDS {
+        let line = template[..template.find('@').unwrap()]
+            .matches('\n')
+            .count()
+            + 1;
+        let mut cases = vec![("bogus_field = 1", "bogus_field", "unknown field")];
+        if let Some(key) = number {
+            cases.push((
+                Box::leak(format!("{key} = \"x\"").into_boxed_str()),
+                key,
+                "invalid type",
+            ));
+        }
+        for (field, key, what) in cases {
+            let text = template.replace('@', field);
+            let e = load_scene_str(&text, Path::new("t.toml"), &root)
+                .map(|_| ())
+                .unwrap_err()
+                .to_string();
+            let place = format!("t.toml:{line}:");
+            let name = format!("{table}.{key}: {what}");
+            assert!(
+                e.contains(&place) && e.contains(&name),
+                "{text:?}: expected {place} … {name}, got {e}"
+            );
+        }
+    }
+}
+
+#[test]
+fn small_files_that_ask_for_big_memory_or_work_are_refused_before_it() {
+    let dir = repo().join("tests/fuzz/regressions");
+    for (file, expect) in [
+        // One 32 KB PNG whose header says 16384²: charged from the header, never decoded.
+        (
+            "faces-bomb.toml",
+            "the Png image is 16384x16384, 1.0 GiB once decoded",
+        ),
+        ("textures-bomb-12.toml", "over mappa's limit of 2.0 GiB"),
+        // The count is checked before any face is read.
+        (
+            "faces-100.toml",
+            "expected 6 images (+x, -x, +y, -y, +z, -z), found 100",
+        ),
+        ("plane-2048.toml", "objects[0].mesh: 8388608 triangles"),
+        (
+            "spheres-12.toml",
+            "mappa draws at most 4194304 triangles a frame",
+        ),
+        ("particles-work.toml", "100000 steps × about"),
+        (
+            "neighbours-wide.toml",
+            "lower capacity, neighbours.radius or the time",
+        ),
+    ] {
+        let e = load_scene_file(&dir.join(file), false)
+            .map(|_| ())
+            .expect_err(file)
+            .to_string();
+        assert!(e.contains(expect), "{file}: expected {expect:?} in {e}");
+    }
+    // A 16384×8192 HDR is within the side limit; its refusal names sizes and the limit.
+    let tmp = tempfile::tempdir().unwrap();
+    // Its header and the start of its first scanline (the decoder reads one to open it).
+    let mut hdr = b"#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n\n-Y 8192 +X 16384\n".to_vec();
+    hdr.extend(std::iter::repeat_n(0x80u8, 1 << 16));
+    std::fs::write(tmp.path().join("big.hdr"), hdr).unwrap();
+    std::fs::write(
+        tmp.path().join("s.toml"),
+        "[environment]\nsource = { kind = \"equirect\", path = \"big.hdr\", size = 256 }\n",
+    )
+    .unwrap();
+    let e = load_scene_file(&tmp.path().join("s.toml"), false)
+        .map(|_| ())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("16384x8192")
+            && e.contains("2.0 GiB")
+            && e.contains("limit")
+            && !e.contains("corrupt"),
+        "{e}"
+    );
+}
+
+#[test]
+fn a_gltf_index_buffer_instanced_by_many_nodes_is_refused_from_its_counts() {
+    // 75,000 u32 indices (300 KB) in one mesh, named by 1000 nodes: 25 million triangles.
+    let indices: Vec<u8> = (0..75_000u32).flat_map(|i| (i % 3).to_le_bytes()).collect();
+    let positions: Vec<u8> = [0.0f32, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0]
+        .iter()
+        .flat_map(|f| f.to_le_bytes())
+        .collect();
+    let mut bin = positions.clone();
+    bin.extend(&indices);
+    let uri = format!(
+        "data:application/octet-stream;base64,{}",
+        base64::engine::general_purpose::STANDARD.encode(&bin)
+    );
+    let doc = serde_json::json!({
+        "asset": {"version": "2.0"},
+        "scene": 0,
+        "scenes": [{"nodes": (0..1000).collect::<Vec<_>>()}],
+        "nodes": (0..1000).map(|_| serde_json::json!({"mesh": 0})).collect::<Vec<_>>(),
+        "meshes": [{"primitives": [{"attributes": {"POSITION": 0}, "indices": 1}]}],
+        "accessors": [
+            {"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3",
+             "min": [0, 0, 0], "max": [1, 1, 0]},
+            {"bufferView": 1, "componentType": 5125, "count": 75000, "type": "SCALAR"}
+        ],
+        "bufferViews": [
+            {"buffer": 0, "byteLength": positions.len()},
+            {"buffer": 0, "byteOffset": positions.len(), "byteLength": indices.len()}
+        ],
+        "buffers": [{"byteLength": bin.len(), "uri": uri}]
+    });
+    let bytes = serde_json::to_vec(&doc).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let e = load_gltf(&bytes, &root(dir.path(), false), "model.gltf")
+        .map(|_| ())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("25000000 triangles") && e.contains("limit"),
+        "{e}"
+    );
+}
+
+#[test]
+fn an_obj_with_more_faces_than_a_frame_draws_is_refused_before_parsing() {
+    let mut obj = String::from("v 0 0 0\nv 1 0 0\nv 0 1 0\n");
+    // 2.2 million quads: 4.4 million triangles, one more than the limit allows.
+    obj.push_str(&"f 1 2 3 1\n".repeat(2_200_000));
+    let e = load_obj(obj.as_bytes(), Path::new("big.obj"))
+        .map(|_| ())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("its face lines declare") && e.contains("4400000 triangles"),
+        "{e}"
+    );
+}
+
+#[test]
+fn numbers_are_held_to_their_ranges_as_the_gpu_sees_them() {
+    for (text, expect) in [
+        ("[camera]\nfov_y = 1e-320\n", "camera.fov_y"),
+        (
+            "[camera]\nprojection = \"orthographic\"\northo_height = 1e-300\n",
+            "camera.ortho_height",
+        ),
+        (
+            "[textures.t]\nprocedural = { kind = \"checker\" }\n[[billboards]]\ntexture = \"t\"\nsize = [1e-300, 1]\n",
+            "billboards[0].size[0]",
+        ),
+    ] {
+        let e = scene_error(text);
+        assert!(
+            e.contains(expect) && e.contains("32-bit float"),
+            "{text}: {e}"
+        );
+    }
+    let e = scene_error("[camera]\nposition = [1, 2, 3, 4]\n");
+    assert!(
+        e.contains("s.toml:2:")
+            && e.contains("camera.position: invalid length 4, expected an array of 3"),
+        "{e}"
+    );
+    for big in ["4294967296", "12345678901234567890"] {
+        let e = scene_error(&format!(
+            "[environment]\nsource = {{ kind = \"sky\", seed = {big} }}\n"
+        ));
+        assert!(
+            e.contains("environment.source.seed: expected 0..=4294967295"),
+            "{e}"
+        );
+    }
+    // glTF factors are held to the specification's ranges.
+    let (mut doc, bin) = crate_parts();
+    doc["materials"][0]["pbrMetallicRoughness"]["baseColorFactor"] =
+        serde_json::json!([1e39, -5, 1e39, 2]);
+    let glb = common::glb_from_parts(&doc, &bin);
+    let e = load_gltf(&glb, &root(&repo(), false), "model.glb")
+        .map(|_| ())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("baseColorFactor") && e.contains("0..=1"), "{e}");
 }

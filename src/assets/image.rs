@@ -44,6 +44,78 @@ fn texel_bytes(width: u32, height: u32) -> usize {
 /// Largest side accepted for a loaded image (keeps absurd files from exhausting memory).
 pub const MAX_IMAGE_SIDE: u32 = 16384;
 
+/// The most a decoder may allocate for one image outside a scene's budget (`mappa
+/// bake-normal`, glTF images before the scene charges them): the scene limit,
+/// [`crate::scene::MAX_SCENE_BYTES`].
+pub const MAX_DECODE_BYTES: u64 = 2 << 30;
+
+/// What an image file's header declares, read before any texel is decoded.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ImageHeader {
+    /// Width in texels.
+    pub width: u32,
+    /// Height in texels.
+    pub height: u32,
+    /// The file's format.
+    pub format: image::ImageFormat,
+    /// Whether the texels decode to 32-bit floats (HDR files, and 16-bit data images read
+    /// as linear) rather than 8-bit RGBA.
+    pub float: bool,
+}
+
+impl ImageHeader {
+    /// Bytes per decoded RGBA texel: 16 for floats, else 4.
+    pub fn bytes_per_texel(&self) -> u64 {
+        if self.float { 16 } else { 4 }
+    }
+
+    /// Bytes of the decoded RGBA image.
+    pub fn decoded_bytes(&self) -> u64 {
+        u64::from(self.width) * u64::from(self.height) * self.bytes_per_texel()
+    }
+
+    /// The refusal of an image that needs more than `limit` bytes once decoded.
+    pub fn over_limit(&self, limit: u64) -> String {
+        format!(
+            "the {:?} image is {}x{} and needs {} once decoded, over the image limit of {} \
+             (what is left of the scene's memory limit); use a smaller image",
+            self.format,
+            self.width,
+            self.height,
+            crate::scene::size_text(self.decoded_bytes()),
+            crate::scene::size_text(limit)
+        )
+    }
+}
+
+fn header(bytes: &[u8], name: &Path, color_space: ColorSpace) -> Result<ImageHeader> {
+    use image::ImageDecoder;
+    let reader = image::ImageReader::new(std::io::Cursor::new(bytes))
+        .with_guessed_format()
+        .map_err(|e| Error::asset(name, format!("cannot read image: {e}")))?;
+    let format = reader
+        .format()
+        .ok_or_else(|| Error::asset(name, "not a PNG, JPEG or HDR image (unrecognised header)"))?;
+    let decoder = reader
+        .into_decoder()
+        .map_err(|e| Error::asset(name, format!("corrupt {format:?} image: {e}")))?;
+    let (w, h) = decoder.dimensions();
+    if w == 0 || h == 0 || w > MAX_IMAGE_SIDE || h > MAX_IMAGE_SIDE {
+        return Err(Error::asset(
+            name,
+            format!("image is {w}x{h}; expected each side in 1..={MAX_IMAGE_SIDE}"),
+        ));
+    }
+    let sixteen_bit = decoder.color_type().bytes_per_pixel() > decoder.color_type().channel_count();
+    Ok(ImageHeader {
+        width: w,
+        height: h,
+        format,
+        float: format == image::ImageFormat::Hdr
+            || (sixteen_bit && color_space == ColorSpace::Linear),
+    })
+}
+
 impl Image {
     /// An 8-bit RGBA image from raw bytes (`width * height * 4` of them).
     pub fn from_rgba8(width: u32, height: u32, data: Vec<u8>, color_space: ColorSpace) -> Self {
@@ -83,30 +155,53 @@ impl Image {
 
     /// Decodes PNG, JPEG or Radiance HDR bytes. `name` is used in error messages. A panic
     /// inside the decoders (a bug a file could trigger) becomes an error naming the file.
+    /// The decoder may allocate at most [`MAX_DECODE_BYTES`]; see [`Image::decode_within`].
     pub fn decode(bytes: &[u8], name: &Path, color_space: ColorSpace) -> Result<Self> {
+        Self::decode_within(bytes, name, color_space, MAX_DECODE_BYTES)
+    }
+
+    /// [`Image::decode`] with the decoder's allocations held to `max_alloc` bytes: an image
+    /// whose header declares more is refused, with its size and the limit named, before any
+    /// texel is decoded.
+    pub fn decode_within(
+        bytes: &[u8],
+        name: &Path,
+        color_space: ColorSpace,
+        max_alloc: u64,
+    ) -> Result<Self> {
         super::guard_parser(name, "image", || {
-            Self::decode_unguarded(bytes, name, color_space)
+            Self::decode_unguarded(bytes, name, color_space, max_alloc)
         })
     }
 
-    fn decode_unguarded(bytes: &[u8], name: &Path, color_space: ColorSpace) -> Result<Self> {
-        let reader = image::ImageReader::new(std::io::Cursor::new(bytes))
-            .with_guessed_format()
-            .map_err(|e| Error::asset(name, format!("cannot read image: {e}")))?;
-        let format = reader.format().ok_or_else(|| {
-            Error::asset(name, "not a PNG, JPEG or HDR image (unrecognised header)")
-        })?;
-        let (w, h) = reader
-            .into_dimensions()
-            .map_err(|e| Error::asset(name, format!("corrupt {format:?} image: {e}")))?;
-        if w == 0 || h == 0 || w > MAX_IMAGE_SIDE || h > MAX_IMAGE_SIDE {
-            return Err(Error::asset(
-                name,
-                format!("image is {w}x{h}; expected each side in 1..={MAX_IMAGE_SIDE}"),
-            ));
+    /// Reads what an image's header declares (format, size, texel type) without decoding a
+    /// texel; sides outside `1..=`[`MAX_IMAGE_SIDE`] are refused.
+    pub fn read_header(bytes: &[u8], name: &Path, color_space: ColorSpace) -> Result<ImageHeader> {
+        super::guard_parser(name, "image", || header(bytes, name, color_space))
+    }
+
+    fn decode_unguarded(
+        bytes: &[u8],
+        name: &Path,
+        color_space: ColorSpace,
+        max_alloc: u64,
+    ) -> Result<Self> {
+        let header = header(bytes, name, color_space)?;
+        let format = header.format;
+        let needed = header.decoded_bytes();
+        if needed > max_alloc {
+            return Err(Error::asset(name, header.over_limit(max_alloc)));
         }
-        let decoded = image::load_from_memory_with_format(bytes, format)
-            .map_err(|e| Error::asset(name, format!("corrupt {format:?} image: {e}")))?;
+        let mut reader = image::ImageReader::with_format(std::io::Cursor::new(bytes), format);
+        let mut limits = image::Limits::default();
+        limits.max_image_width = Some(MAX_IMAGE_SIDE);
+        limits.max_image_height = Some(MAX_IMAGE_SIDE);
+        limits.max_alloc = Some(max_alloc);
+        reader.limits(limits);
+        let decoded = reader.decode().map_err(|e| match e {
+            image::ImageError::Limits(_) => Error::asset(name, header.over_limit(max_alloc)),
+            e => Error::asset(name, format!("corrupt {format:?} image: {e}")),
+        })?;
         let sixteen_bit = matches!(
             decoded.color(),
             image::ColorType::L16
@@ -142,10 +237,19 @@ impl Image {
         ))
     }
 
-    /// Reads and decodes an image file.
+    /// Reads and decodes an image file: a regular file of at most
+    /// [`super::MAX_ASSET_BYTES`] (a FIFO or a device is refused, not read).
     pub fn load(path: &Path, color_space: ColorSpace) -> Result<Self> {
-        let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+        let bytes = super::read_regular_file(path)?;
         Self::decode(&bytes, path, color_space)
+    }
+
+    /// Bytes of the texels as stored.
+    pub fn byte_len(&self) -> u64 {
+        match &self.pixels {
+            Pixels::Rgba8(p) => p.len() as u64,
+            Pixels::RgbaF32(p) => p.len() as u64 * 4,
+        }
     }
 
     /// Texel `(x, y)` as linear RGBA floats (sRGB decoded when applicable).

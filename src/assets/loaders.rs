@@ -5,19 +5,48 @@ use std::path::{Path, PathBuf};
 use super::{AssetRoot, ColorSpace, Image, Mesh, Vertex, guard_parser};
 use crate::error::{Error, Result};
 
-/// Largest vertex count accepted from a file.
-const MAX_FILE_VERTICES: usize = 16 << 20;
+/// What one mesh file may make: checked from what the file declares (glTF accessor counts
+/// times the nodes that instance them, OBJ face lines) before its elements are read.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct LoadLimits {
+    /// Vertices, all primitives and instances together.
+    pub vertices: u64,
+    /// Indices (three a triangle), likewise.
+    pub indices: u64,
+    /// Bytes the file's images may take once decoded, together.
+    pub image_bytes: u64,
+}
+
+impl Default for LoadLimits {
+    /// A file on its own: the scene's limits ([`crate::scene::MAX_SCENE_TRIANGLES`],
+    /// [`super::image::MAX_DECODE_BYTES`]).
+    fn default() -> Self {
+        let indices = 3 * crate::scene::MAX_SCENE_TRIANGLES;
+        LoadLimits {
+            vertices: indices,
+            indices,
+            image_bytes: super::image::MAX_DECODE_BYTES,
+        }
+    }
+}
+
+impl LoadLimits {
+    /// Refuses `vertices` and `indices` past the limits, naming what was counted.
+    fn check(&self, vertices: u64, indices: u64, counted: &str) -> std::result::Result<(), String> {
+        if vertices > self.vertices || indices > self.indices {
+            return Err(format!(
+                "{counted} declare {vertices} vertices and {} triangles; the limit left for \
+                 this file is {} vertices and {} triangles",
+                indices / 3,
+                self.vertices,
+                self.indices / 3
+            ));
+        }
+        Ok(())
+    }
+}
 
 fn finish_mesh(mut mesh: Mesh, name: &Path, has_normals: bool, has_tangents: bool) -> Result<Mesh> {
-    if mesh.vertices.len() > MAX_FILE_VERTICES {
-        return Err(Error::asset(
-            name,
-            format!(
-                "{} vertices is more than the {MAX_FILE_VERTICES} mappa accepts",
-                mesh.vertices.len()
-            ),
-        ));
-    }
     mesh.validate()
         .map_err(|e| Error::asset(name, format!("unusable mesh: {e}")))?;
     let dropped = mesh.drop_degenerate_triangles();
@@ -43,6 +72,28 @@ fn finish_mesh(mut mesh: Mesh, name: &Path, has_normals: bool, has_tangents: boo
 /// ignored: materials come from the scene). Missing normals are computed, tangents are
 /// generated with MikkTSpace, and `v` is flipped to mappa's top-down convention.
 pub fn load_obj(bytes: &[u8], name: &Path) -> Result<Mesh> {
+    load_obj_within(bytes, name, LoadLimits::default())
+}
+
+/// [`load_obj`] within `limits`: the face lines are counted (a face of `n` corners is
+/// `n - 2` triangles) and refused past the limits before the file is parsed.
+pub fn load_obj_within(bytes: &[u8], name: &Path, limits: LoadLimits) -> Result<Mesh> {
+    let triangles: u64 = bytes
+        .split(|&b| b == b'\n')
+        .filter_map(|line| {
+            let line = line.trim_ascii_start();
+            let rest = line.strip_prefix(b"f")?;
+            rest.first().is_some_and(u8::is_ascii_whitespace).then(|| {
+                rest.split(u8::is_ascii_whitespace)
+                    .filter(|t| !t.is_empty())
+                    .count()
+            })
+        })
+        .map(|corners| corners.saturating_sub(2) as u64)
+        .sum();
+    limits
+        .check(3 * triangles, 3 * triangles, "its face lines")
+        .map_err(|m| Error::asset(name, m))?;
     guard_parser(name, "OBJ", || obj_mesh(bytes, name))
 }
 
@@ -109,16 +160,70 @@ pub struct LoadedModel {
 /// buffers and their component types against the glTF specification before any is read;
 /// the node graph must be a forest (a node reached twice is an error, so cycles end).
 pub fn load_gltf(bytes: &[u8], root: &AssetRoot, rel: &str) -> Result<LoadedModel> {
-    let name = root.display_path(rel);
-    guard_parser(&name, "glTF", || gltf_model(bytes, root, rel, &name))
+    load_gltf_within(bytes, root, rel, LoadLimits::default())
 }
 
-fn gltf_model(bytes: &[u8], root: &AssetRoot, rel: &str, name: &Path) -> Result<LoadedModel> {
+/// [`load_gltf`] within `limits`: the vertex and index counts of every primitive times the
+/// nodes that instance it are summed from the accessors' declared counts and refused past
+/// the limits before any element is read; images decode within `limits.image_bytes`.
+pub fn load_gltf_within(
+    bytes: &[u8],
+    root: &AssetRoot,
+    rel: &str,
+    limits: LoadLimits,
+) -> Result<LoadedModel> {
+    let name = root.display_path(rel);
+    guard_parser(&name, "glTF", || {
+        gltf_model(bytes, root, rel, &name, limits)
+    })
+}
+
+/// The vertex and index counts the default scene's node trees declare: each node with a
+/// mesh counts that mesh's primitives once more. `None` when a node is reached twice (the
+/// walk itself reports that).
+fn declared_gltf_size(document: &gltf::Document) -> Option<(u64, u64)> {
+    let scene = document
+        .default_scene()
+        .or_else(|| document.scenes().next())?;
+    let mut reached = vec![false; document.nodes().len()];
+    let mut stack: Vec<gltf::Node> = scene.nodes().collect();
+    let (mut vertices, mut indices) = (0u64, 0u64);
+    while let Some(node) = stack.pop() {
+        if std::mem::replace(reached.get_mut(node.index())?, true) {
+            return None;
+        }
+        stack.extend(node.children());
+        for prim in node.mesh().iter().flat_map(|m| m.primitives()) {
+            let count = |s| prim.get(&s).map_or(0, |a: gltf::Accessor| a.count() as u64);
+            let v = count(gltf::Semantic::Positions);
+            vertices = vertices.saturating_add(v);
+            indices = indices.saturating_add(prim.indices().map_or(v, |a| a.count() as u64));
+        }
+    }
+    Some((vertices, indices))
+}
+
+fn gltf_model(
+    bytes: &[u8],
+    root: &AssetRoot,
+    rel: &str,
+    name: &Path,
+    limits: LoadLimits,
+) -> Result<LoadedModel> {
     let err = |m: String| Error::asset(name, m);
     let gltf::Gltf { document, mut blob } = gltf::Gltf::from_slice_without_validation(bytes)
         .map_err(|e| err(format!("not a valid glTF 2.0 file: {e}")))?;
     validate_gltf(document.as_json())
         .map_err(|m| err(format!("not a valid glTF 2.0 file: {m}")))?;
+    if let Some((vertices, indices)) = declared_gltf_size(&document) {
+        limits
+            .check(
+                vertices,
+                indices,
+                "its accessors, times the nodes that use them,",
+            )
+            .map_err(err)?;
+    }
     let mut buffers: Vec<Vec<u8>> = Vec::new();
     for b in document.buffers() {
         let data = match b.source() {
@@ -222,11 +327,6 @@ fn gltf_model(bytes: &[u8], root: &AssetRoot, rel: &str, name: &Path) -> Result<
                 .read_positions()
                 .ok_or_else(|| err(format!("{at}: POSITION cannot be read")))?
                 .collect();
-            if mesh.vertices.len() + positions.len() > MAX_FILE_VERTICES {
-                return Err(err(format!(
-                    "more than the {MAX_FILE_VERTICES} vertices mappa accepts"
-                )));
-            }
             let normals: Option<Vec<[f32; 3]>> = reader.read_normals().map(|n| n.collect());
             let tangents: Option<Vec<[f32; 4]>> = reader.read_tangents().map(|t| t.collect());
             let uvs: Option<Vec<[f32; 2]>> =
@@ -290,10 +390,20 @@ fn gltf_model(bytes: &[u8], root: &AssetRoot, rel: &str, name: &Path) -> Result<
                     root,
                     rel,
                     name,
+                    limits.image_bytes,
                 )?),
                 None => None,
             };
-            (pbr.base_color_factor(), texture)
+            let factor = pbr.base_color_factor();
+            // glTF 2.0: each component of baseColorFactor is in [0, 1].
+            if !factor.iter().all(|c| (0.0..=1.0).contains(c)) {
+                return Err(err(format!(
+                    "material {}: baseColorFactor {factor:?} is out of range; the glTF \
+                     specification expects each component in 0..=1",
+                    m.index().map_or("(default)".to_string(), |i| i.to_string())
+                )));
+            }
+            (factor, texture)
         }
         None => ([1.0; 4], None),
     };
@@ -422,6 +532,7 @@ fn gltf_image(
     root: &AssetRoot,
     rel: &str,
     name: &Path,
+    max_bytes: u64,
 ) -> Result<Image> {
     let label = format!("image {}", image.index());
     // `Image::source` unwraps these two, which the file may lack.
@@ -467,7 +578,7 @@ fn gltf_image(
             .map_err(|m| Error::asset(name, format!("{label}: {m}")))?,
     };
     let shown = PathBuf::from(format!("{} ({label})", name.display()));
-    Image::decode(&bytes, &shown, ColorSpace::Srgb)
+    Image::decode_within(&bytes, &shown, ColorSpace::Srgb, max_bytes)
 }
 
 #[cfg(test)]

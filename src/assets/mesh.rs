@@ -398,6 +398,85 @@ impl Mesh {
     }
 }
 
+/// Vertex and index counts of a mesh, known before it is built.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct MeshSize {
+    /// Vertices.
+    pub vertices: u64,
+    /// Indices (three a triangle).
+    pub indices: u64,
+}
+
+impl MeshSize {
+    /// The counts of [`Mesh::plane`] with `subdivisions` quads per side.
+    pub fn plane(subdivisions: u32) -> Self {
+        let s = u64::from(subdivisions.max(1));
+        MeshSize {
+            vertices: (s + 1) * (s + 1),
+            indices: 6 * s * s,
+        }
+    }
+
+    /// The counts of [`Mesh::cube`].
+    pub fn cube() -> Self {
+        MeshSize {
+            vertices: 24,
+            indices: 36,
+        }
+    }
+
+    /// The counts of [`Mesh::uv_sphere`] (one triangle a quad at each pole).
+    pub fn uv_sphere(segments: u32, rings: u32) -> Self {
+        let (seg, rings) = (u64::from(segments.max(3)), u64::from(rings.max(2)));
+        MeshSize {
+            vertices: (rings + 1) * (seg + 1),
+            indices: 6 * seg * (rings - 1),
+        }
+    }
+
+    /// The counts of [`Mesh::torus`].
+    pub fn torus(segments: u32, sides: u32) -> Self {
+        let (seg, sides) = (u64::from(segments.max(3)), u64::from(sides.max(3)));
+        MeshSize {
+            vertices: (seg + 1) * (sides + 1),
+            indices: 6 * seg * sides,
+        }
+    }
+
+    /// The counts of [`Mesh::cylinder`]: the side and two capped fans.
+    pub fn cylinder(segments: u32) -> Self {
+        let seg = u64::from(segments.max(3));
+        MeshSize {
+            vertices: 2 * (seg + 1) + 2 * (seg + 2),
+            indices: 6 * seg + 6 * seg,
+        }
+    }
+
+    /// The counts of [`Mesh::tree`]: a cylinder and two spheres.
+    pub fn tree(segments: u32) -> Self {
+        let seg = segments.clamp(6, 256);
+        let sphere = MeshSize::uv_sphere(seg, seg / 2);
+        let trunk = MeshSize::cylinder(seg);
+        MeshSize {
+            vertices: trunk.vertices + 2 * sphere.vertices,
+            indices: trunk.indices + 2 * sphere.indices,
+        }
+    }
+
+    /// The counts of a built mesh.
+    pub fn of(mesh: &Mesh) -> Self {
+        MeshSize {
+            vertices: mesh.vertices.len() as u64,
+            indices: mesh.indices.len() as u64,
+        }
+    }
+
+    /// Triangles.
+    pub fn triangles(&self) -> u64 {
+        self.indices / 3
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -500,5 +579,34 @@ mod tests {
         flat.generate_tangents();
         assert_eq!(flat.drop_degenerate_triangles(), 12);
         assert!(flat.validate().is_err());
+    }
+
+    #[test]
+    fn mesh_sizes_known_beforehand_are_those_built() {
+        let size = |m: &Mesh| MeshSize {
+            vertices: m.vertices.len() as u64,
+            indices: m.indices.len() as u64,
+        };
+        for s in [1, 2, 7] {
+            assert_eq!(size(&Mesh::plane(1.0, 1.0, s)), MeshSize::plane(s));
+        }
+        assert_eq!(size(&Mesh::cube(1.0)), MeshSize::cube());
+        for (seg, rings) in [(3, 2), (8, 5), (33, 17)] {
+            assert_eq!(
+                size(&Mesh::uv_sphere(1.0, seg, rings)),
+                MeshSize::uv_sphere(seg, rings)
+            );
+            assert_eq!(
+                size(&Mesh::torus(1.0, 0.3, seg, rings + 1)),
+                MeshSize::torus(seg, rings + 1)
+            );
+            assert_eq!(
+                size(&Mesh::cylinder(1.0, 1.0, seg)),
+                MeshSize::cylinder(seg)
+            );
+        }
+        for seg in [3, 6, 13, 300] {
+            assert_eq!(size(&Mesh::tree(2.0, seg)), MeshSize::tree(seg));
+        }
     }
 }

@@ -12,9 +12,14 @@ use std::path::Path;
 
 use crate::error::{Error, Result};
 
-pub use image::{ColorSpace, Image, MAX_IMAGE_SIDE, Pixels, linear_to_srgb, srgb_to_linear};
-pub use loaders::{LoadedModel, load_gltf, load_obj};
-pub use mesh::{Mesh, MeshError, Vertex};
+pub use image::{
+    ColorSpace, Image, ImageHeader, MAX_DECODE_BYTES, MAX_IMAGE_SIDE, Pixels, linear_to_srgb,
+    srgb_to_linear,
+};
+pub use loaders::{
+    LoadLimits, LoadedModel, load_gltf, load_gltf_within, load_obj, load_obj_within,
+};
+pub use mesh::{Mesh, MeshError, MeshSize, Vertex};
 pub use source::{AssetRoot, MAX_ASSET_BYTES, escape_for_message, read_regular_file};
 
 /// Runs a third-party parser so that a panic inside it (a bug its input can trigger) becomes

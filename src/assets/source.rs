@@ -87,16 +87,7 @@ impl AssetRoot {
                         }
                     }
                 }
-                // A symbolic link may still point outside: compare the real paths.
-                if let (Ok(real_root), Ok(real)) = (root.canonicalize(), full.canonicalize())
-                    && !real.starts_with(&real_root)
-                {
-                    return Err(format!(
-                        "asset path {rel:?} resolves outside the scene's folder (through a link); \
-                         pass --allow-outside-assets to permit it"
-                    ));
-                }
-                Ok(full)
+                confine(root, &full, rel)
             }
         }
     }
@@ -124,7 +115,19 @@ impl AssetRoot {
                 .find(|(name, _)| name == rel)
                 .map(|(_, bytes)| bytes.clone())
                 .ok_or_else(|| Error::asset(path, "not among the files given with the scene")),
-            AssetRoot::Dir { .. } => read_regular_file(path),
+            AssetRoot::Dir {
+                root,
+                allow_outside,
+            } => {
+                if *allow_outside {
+                    read_regular_file(path)
+                } else {
+                    let real_root = root.canonicalize().map_err(|e| {
+                        Error::asset(path, format!("the scene's folder cannot be resolved: {e}"))
+                    })?;
+                    read_file(path, Some(&real_root))
+                }
+            }
         }
     }
 
@@ -203,16 +206,105 @@ impl AssetRoot {
 /// Largest asset file mappa reads (images, meshes, glTF buffers), in bytes.
 pub const MAX_ASSET_BYTES: u64 = 1 << 30;
 
+/// Longest file name component accepted (Linux's `NAME_MAX`).
+pub const MAX_NAME_BYTES: usize = 255;
+/// Longest path accepted, as written and once resolved (Linux's `PATH_MAX`, 4096 with its NUL).
+pub const MAX_PATH_BYTES: usize = 4095;
+
+/// Holds `full` (the scene folder `root` joined with the relative path `rel`) to the folder
+/// rule once links are resolved, and returns its real path, which is what is opened.
+///
+/// No exception: a path that cannot be resolved (missing, a link loop, a component longer
+/// than [`MAX_NAME_BYTES`], a total longer than [`MAX_PATH_BYTES`] as written or as
+/// resolved through links) is refused with the reason, never opened unchecked. Hard links
+/// are not links in this sense: a hard link inside the folder is a regular file there, and
+/// is read (that is the documented boundary).
+fn confine(root: &Path, full: &Path, rel: &str) -> std::result::Result<PathBuf, String> {
+    let unresolvable = |why: String| {
+        format!(
+            "asset path {rel:?} cannot be resolved ({why}); a path that cannot be resolved is refused"
+        )
+    };
+    if let Some(long) = full
+        .components()
+        .map(|c| c.as_os_str().len())
+        .find(|&n| n > MAX_NAME_BYTES)
+    {
+        return Err(unresolvable(format!(
+            "a name of {long} bytes; at most {MAX_NAME_BYTES}"
+        )));
+    }
+    if full.as_os_str().len() > MAX_PATH_BYTES {
+        return Err(unresolvable(format!(
+            "{} bytes long; at most {MAX_PATH_BYTES}",
+            full.as_os_str().len()
+        )));
+    }
+    let real_root = root.canonicalize().map_err(|e| {
+        format!(
+            "the scene's folder {} cannot be resolved: {e}",
+            escape_for_message(&root.to_string_lossy())
+        )
+    })?;
+    let real = full
+        .canonicalize()
+        .map_err(|e| unresolvable(e.to_string()))?;
+    if real.as_os_str().len() > MAX_PATH_BYTES {
+        return Err(unresolvable(format!(
+            "its real path is {} bytes long; at most {MAX_PATH_BYTES}",
+            real.as_os_str().len()
+        )));
+    }
+    if !real.starts_with(&real_root) {
+        return Err(format!(
+            "asset path {rel:?} resolves outside the scene's folder (through a link); \
+             pass --allow-outside-assets to permit it"
+        ));
+    }
+    Ok(real)
+}
+
 /// Reads a file that must be a regular file (links followed) of at most
-/// [`MAX_ASSET_BYTES`]: FIFOs, devices and folders are refused before they are opened.
+/// [`MAX_ASSET_BYTES`]: FIFOs, devices and folders are refused without blocking (the file is
+/// opened non-blocking and its type is taken from the open file, not from a path that could
+/// change between a check and the open).
 pub fn read_regular_file(path: &Path) -> Result<Vec<u8>> {
+    read_file(path, None)
+}
+
+/// [`read_regular_file`], and where `inside` is given, the open file's own real path (read
+/// back from the kernel, `/proc/self/fd`) must lie inside that folder: a link swapped in
+/// after [`confine`] checked the path cannot lead the read outside.
+fn read_file(path: &Path, inside: Option<&Path>) -> Result<Vec<u8>> {
     use std::io::Read;
-    let meta = std::fs::metadata(path).map_err(|e| Error::io(path, e))?;
+    let mut options = std::fs::OpenOptions::new();
+    options.read(true);
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    {
+        use std::os::unix::fs::OpenOptionsExt;
+        // A FIFO's open blocks until a writer comes; non-blocking, it returns at once.
+        options.custom_flags(libc::O_NONBLOCK);
+    }
+    #[cfg(not(all(target_os = "linux", target_env = "gnu")))]
+    if !std::fs::metadata(path)
+        .map_err(|e| Error::io(path, e))?
+        .is_file()
+    {
+        return Err(Error::asset(
+            path,
+            "not a regular file (a folder, FIFO or device); expected a file",
+        ));
+    }
+    let file = options.open(path).map_err(|e| Error::io(path, e))?;
+    let meta = file.metadata().map_err(|e| Error::io(path, e))?;
     if !meta.is_file() {
         return Err(Error::asset(
             path,
             "not a regular file (a folder, FIFO or device); expected a file",
         ));
+    }
+    if let Some(folder) = inside {
+        check_open_file_inside(&file, path, folder)?;
     }
     if meta.len() > MAX_ASSET_BYTES {
         return Err(Error::asset(
@@ -223,7 +315,6 @@ pub fn read_regular_file(path: &Path) -> Result<Vec<u8>> {
             ),
         ));
     }
-    let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
     let mut bytes = Vec::with_capacity(meta.len() as usize);
     file.take(MAX_ASSET_BYTES + 1)
         .read_to_end(&mut bytes)
@@ -235,6 +326,27 @@ pub fn read_regular_file(path: &Path) -> Result<Vec<u8>> {
         ));
     }
     Ok(bytes)
+}
+
+/// Where the kernel can say which file an open descriptor is (Linux), that file must lie in
+/// `folder`; a descriptor whose path cannot be read back is refused too.
+fn check_open_file_inside(file: &std::fs::File, path: &Path, folder: &Path) -> Result<()> {
+    #[cfg(target_os = "linux")]
+    {
+        use std::os::fd::AsRawFd;
+        let real = std::fs::read_link(format!("/proc/self/fd/{}", file.as_raw_fd()))
+            .map_err(|e| Error::asset(path, format!("the opened file cannot be resolved: {e}")))?;
+        if !real.starts_with(folder) {
+            return Err(Error::asset(
+                path,
+                "the opened file lies outside the scene's folder (a link changed while it was \
+                 opened)",
+            ));
+        }
+    }
+    #[cfg(not(target_os = "linux"))]
+    let _ = (file, path, folder);
+    Ok(())
 }
 
 /// A text with its control characters and bidirectional-override characters escaped
@@ -318,26 +430,58 @@ fn decode_data_uri(payload: &str) -> std::result::Result<Vec<u8>, String> {
 mod tests {
     use super::*;
 
-    fn root(allow: bool) -> AssetRoot {
+    /// A scene folder holding `a.png` and `tex/a.png`, beside `outside.png`.
+    fn folder() -> (tempfile::TempDir, PathBuf) {
+        let dir = tempfile::tempdir().unwrap();
+        let scene = dir.path().join("scene");
+        std::fs::create_dir_all(scene.join("tex")).unwrap();
+        for f in [
+            scene.join("a.png"),
+            scene.join("tex/a.png"),
+            dir.path().join("outside.png"),
+        ] {
+            std::fs::write(f, b"x").unwrap();
+        }
+        (dir, scene)
+    }
+
+    fn root(dir: &Path, allow: bool) -> AssetRoot {
         AssetRoot::Dir {
-            root: PathBuf::from("/tmp/scene"),
+            root: dir.to_path_buf(),
             allow_outside: allow,
         }
     }
 
     #[test]
     fn paths_inside_the_folder_are_accepted() {
-        assert!(root(false).resolve("tex/a.png").is_ok());
-        assert!(root(false).resolve("tex/../a.png").is_ok());
-        assert!(root(false).resolve("./a.png").is_ok());
+        let (_dir, scene) = folder();
+        for good in ["tex/a.png", "tex/../a.png", "./a.png"] {
+            assert!(root(&scene, false).resolve(good).is_ok(), "{good}");
+        }
     }
 
     #[test]
     fn escaping_paths_are_refused_unless_allowed() {
-        for bad in ["../a.png", "tex/../../a.png", "/etc/passwd"] {
-            let e = root(false).resolve(bad).unwrap_err();
+        let (_dir, scene) = folder();
+        for bad in ["../outside.png", "tex/../../outside.png", "/etc/passwd"] {
+            let e = root(&scene, false).resolve(bad).unwrap_err();
             assert!(e.contains("--allow-outside-assets"), "{e}");
-            assert!(root(true).resolve(bad).is_ok());
+            assert!(root(&scene, true).resolve(bad).is_ok());
+        }
+    }
+
+    #[test]
+    fn a_path_that_cannot_be_resolved_is_refused() {
+        let (_dir, scene) = folder();
+        let long_name = "n".repeat(MAX_NAME_BYTES + 1);
+        let deep = vec!["d"; MAX_PATH_BYTES / 2 + 1].join("/");
+        for (bad, why) in [
+            ("missing.png", "No such file"),
+            (long_name.as_str(), "a name of 256 bytes"),
+            (deep.as_str(), "bytes long"),
+        ] {
+            let e = root(&scene, false).resolve(bad).unwrap_err();
+            assert!(e.contains("cannot be resolved") && e.contains(why), "{e}");
         }
     }
 }

@@ -76,6 +76,7 @@ pub struct ParticlesDesc {
     pub name: Option<String>,
     /// Moves every emitter (and the attractor) by this offset.
     #[serde(default)]
+    #[serde(deserialize_with = "crate::scene::exact::array")]
     pub position: [f32; 3],
     /// Scales the system in space (positions, speeds, accelerations, sizes).
     #[serde(default = "one")]
@@ -100,9 +101,11 @@ pub struct ParticlesDesc {
     pub sprite: Option<Spanned<String>>,
     /// Colour over life: `[t, r, g, b, a]` stops.
     #[serde(default)]
+    #[serde(deserialize_with = "crate::scene::exact::option_vec_of_arrays")]
     pub color: Option<Vec<[f32; 5]>>,
     /// Size over life: `[t, size]` stops.
     #[serde(default)]
+    #[serde(deserialize_with = "crate::scene::exact::option_vec_of_arrays")]
     pub size: Option<Vec<[f32; 2]>>,
     /// Rotation rate, degrees per second.
     #[serde(default)]
@@ -112,12 +115,14 @@ pub struct ParticlesDesc {
     pub soft: Option<f32>,
     /// Constant acceleration.
     #[serde(default)]
+    #[serde(deserialize_with = "crate::scene::exact::option_array")]
     pub gravity: Option<[f32; 3]>,
     /// Drag towards the wind's velocity, 1/s.
     #[serde(default)]
     pub drag: Option<f32>,
     /// The air's velocity.
     #[serde(default)]
+    #[serde(deserialize_with = "crate::scene::exact::option_array")]
     pub wind: Option<[f32; 3]>,
     /// `{ position, strength }`.
     #[serde(default)]
@@ -141,6 +146,7 @@ pub struct ParticlesDesc {
 #[serde(deny_unknown_fields)]
 pub struct AttractorDesc {
     /// Where it pulls to.
+    #[serde(deserialize_with = "crate::scene::exact::array")]
     pub position: [f32; 3],
     /// Strength (negative pushes).
     pub strength: f32,
@@ -179,9 +185,11 @@ pub struct EmitterDesc {
     pub shape: crate::techniques::particles::EmitterShape,
     /// Centre (apex of a cone), relative to the system's position.
     #[serde(default)]
+    #[serde(deserialize_with = "crate::scene::exact::array")]
     pub position: [f32; 3],
     /// Main direction of the initial velocity (disc normal, cone axis).
     #[serde(default = "default_up")]
+    #[serde(deserialize_with = "crate::scene::exact::array")]
     pub direction: [f32; 3],
     /// Half-angle of the velocity cone, degrees (180 = every direction).
     #[serde(default = "default_emitter_angle")]
@@ -191,12 +199,15 @@ pub struct EmitterDesc {
     pub radius: f32,
     /// Half extents of a box.
     #[serde(default)]
+    #[serde(deserialize_with = "crate::scene::exact::array")]
     pub half_size: [f32; 3],
     /// Initial speed `[min, max]`.
     #[serde(default = "ones2")]
+    #[serde(deserialize_with = "crate::scene::exact::array")]
     pub speed: [f32; 2],
     /// Lifetime `[min, max]`, seconds.
     #[serde(default = "ones2")]
+    #[serde(deserialize_with = "crate::scene::exact::array")]
     pub lifetime: [f32; 2],
     /// Particles per second.
     #[serde(default)]
@@ -254,6 +265,7 @@ pub struct FlareElementDesc {
     pub shape: crate::techniques::lens_flare::FlareShape,
     /// Linear colour.
     #[serde(default = "ones3")]
+    #[serde(deserialize_with = "crate::scene::exact::array")]
     pub color: [f32; 3],
 }
 
@@ -279,12 +291,15 @@ pub struct BillboardDesc {
     pub mode: crate::techniques::billboard::BillboardMode,
     /// World up / the axis of axial billboards.
     #[serde(default = "default_up")]
+    #[serde(deserialize_with = "crate::scene::exact::array")]
     pub axis: [f32; 3],
     /// Width and height.
     #[serde(default = "default_billboard_size")]
+    #[serde(deserialize_with = "crate::scene::exact::spanned_array")]
     pub size: Spanned<[f32; 2]>,
     /// Quad centre offset from the position, in units of size.
     #[serde(default)]
+    #[serde(deserialize_with = "crate::scene::exact::array")]
     pub anchor: [f32; 2],
     /// `"test"` or `"blend"`.
     #[serde(default)]
@@ -297,9 +312,11 @@ pub struct BillboardDesc {
     pub quads: u32,
     /// Colour multiplier.
     #[serde(default = "ones4")]
+    #[serde(deserialize_with = "crate::scene::exact::array")]
     pub tint: [f32; 4],
     /// Explicit positions.
     #[serde(default)]
+    #[serde(deserialize_with = "crate::scene::exact::vec_of_arrays")]
     pub positions: Vec<[f32; 3]>,
     /// Random positions in a box.
     #[serde(default)]
@@ -335,6 +352,7 @@ pub struct ImpostorDesc {
     pub near_distance: f32,
     /// Explicit positions.
     #[serde(default)]
+    #[serde(deserialize_with = "crate::scene::exact::vec_of_arrays")]
     pub positions: Vec<[f32; 3]>,
     /// Random positions in a box.
     #[serde(default)]
@@ -362,8 +380,10 @@ pub struct GridDesc {
     /// Number of instances.
     pub count: u32,
     /// First corner.
+    #[serde(deserialize_with = "crate::scene::exact::array")]
     pub min: [f32; 3],
     /// Opposite corner.
+    #[serde(deserialize_with = "crate::scene::exact::array")]
     pub max: [f32; 3],
 }
 
@@ -384,8 +404,10 @@ pub struct ScatterDesc {
     /// Number of instances.
     pub count: u32,
     /// Box corner.
+    #[serde(deserialize_with = "crate::scene::exact::array")]
     pub min: [f32; 3],
     /// Opposite corner.
+    #[serde(deserialize_with = "crate::scene::exact::array")]
     pub max: [f32; 3],
     /// Random seed.
     #[serde(default)]
@@ -400,6 +422,7 @@ pub struct SpriteDesc {
     pub texture: Spanned<String>,
     /// Top-left pixel.
     #[serde(default)]
+    #[serde(deserialize_with = "crate::scene::exact::array")]
     pub position: [f32; 2],
     /// Whole-number magnification.
     #[serde(default = "default_scale")]
@@ -425,9 +448,11 @@ pub struct SceneMeta {
     pub formula: String,
     /// Clear colour, linear RGB.
     #[serde(default = "default_background")]
+    #[serde(deserialize_with = "crate::scene::exact::array")]
     pub background: [f32; 3],
     /// Ambient light, linear RGB.
     #[serde(default = "default_ambient")]
+    #[serde(deserialize_with = "crate::scene::exact::array")]
     pub ambient: [f32; 3],
     /// Time (seconds) the gallery and `mappa render` show by default (particle scenes
     /// need some simulated time to fill up).
@@ -472,12 +497,15 @@ pub enum ProjectionKind {
 pub struct CameraDesc {
     /// Eye position.
     #[serde(default = "default_eye")]
+    #[serde(deserialize_with = "crate::scene::exact::spanned_array")]
     pub position: Spanned<[f32; 3]>,
     /// Point looked at.
     #[serde(default)]
+    #[serde(deserialize_with = "crate::scene::exact::array")]
     pub target: [f32; 3],
     /// Up direction.
     #[serde(default = "default_up")]
+    #[serde(deserialize_with = "crate::scene::exact::array")]
     pub up: [f32; 3],
     /// Projection.
     #[serde(default)]
@@ -541,9 +569,11 @@ pub enum LightDesc {
     /// Parallel light.
     Directional {
         /// Direction the light travels.
+        #[serde(deserialize_with = "crate::scene::exact::array")]
         direction: [f32; 3],
         /// Linear RGB.
         #[serde(default = "ones3")]
+        #[serde(deserialize_with = "crate::scene::exact::array")]
         color: [f32; 3],
         /// Multiplier.
         #[serde(default = "one")]
@@ -555,15 +585,18 @@ pub enum LightDesc {
     /// Point light.
     Point {
         /// Position.
+        #[serde(deserialize_with = "crate::scene::exact::array")]
         position: [f32; 3],
         /// Linear RGB.
         #[serde(default = "ones3")]
+        #[serde(deserialize_with = "crate::scene::exact::array")]
         color: [f32; 3],
         /// Multiplier.
         #[serde(default = "one")]
         intensity: f32,
         /// Constant, linear, quadratic attenuation.
         #[serde(default = "default_attenuation")]
+        #[serde(deserialize_with = "crate::scene::exact::array")]
         attenuation: [f32; 3],
         /// Orbit about the world's vertical axis, degrees per second (animations).
         #[serde(default)]
@@ -631,9 +664,11 @@ pub enum ProceduralDesc {
         cells: u32,
         /// First colour.
         #[serde(default = "ones3")]
+        #[serde(deserialize_with = "crate::scene::exact::array")]
         a: [f32; 3],
         /// Second colour.
         #[serde(default)]
+        #[serde(deserialize_with = "crate::scene::exact::array")]
         b: [f32; 3],
     },
     /// Running-bond bricks.
@@ -646,9 +681,11 @@ pub enum ProceduralDesc {
         rows: u32,
         /// Brick colour.
         #[serde(default = "default_brick")]
+        #[serde(deserialize_with = "crate::scene::exact::array")]
         brick: [f32; 3],
         /// Mortar colour.
         #[serde(default = "default_mortar")]
+        #[serde(deserialize_with = "crate::scene::exact::array")]
         mortar: [f32; 3],
         /// Mortar width, fraction of a row.
         #[serde(default = "default_mortar_width")]
@@ -758,9 +795,11 @@ pub enum ProceduralDesc {
         seed: u32,
         /// Colour at 0.
         #[serde(default)]
+        #[serde(deserialize_with = "crate::scene::exact::array")]
         a: [f32; 3],
         /// Colour at 1.
         #[serde(default = "ones3")]
+        #[serde(deserialize_with = "crate::scene::exact::array")]
         b: [f32; 3],
     },
 }
@@ -808,12 +847,14 @@ fn default_mortar_width() -> f32 {
 pub struct MaterialDesc {
     /// Linear RGBA, multiplied with the texture.
     #[serde(default = "ones4")]
+    #[serde(deserialize_with = "crate::scene::exact::array")]
     pub base_color: [f32; 4],
     /// Name of a texture in `[textures]`.
     #[serde(default)]
     pub texture: Option<Spanned<String>>,
     /// Specular reflectance.
     #[serde(default = "default_specular")]
+    #[serde(deserialize_with = "crate::scene::exact::array")]
     pub specular: [f32; 3],
     /// Specular exponent.
     #[serde(default = "default_shininess")]
@@ -823,6 +864,7 @@ pub struct MaterialDesc {
     pub unlit: bool,
     /// Texture coordinate scale (tiling).
     #[serde(default = "default_uv_scale")]
+    #[serde(deserialize_with = "crate::scene::exact::array")]
     pub uv_scale: [f32; 2],
     /// Environment reflection: `"none"`, `"cube"`, `"sphere"` or `"matcap"`.
     #[serde(default = "default_env_mapping")]
@@ -900,6 +942,7 @@ pub struct SplatDesc {
     pub layers: Spanned<Vec<String>>,
     /// UV tiling of each layer.
     #[serde(default = "default_tiling")]
+    #[serde(deserialize_with = "crate::scene::exact::array")]
     pub tiling: [f32; 4],
     /// Height-based blending (layer alpha = height).
     #[serde(default)]
@@ -955,18 +998,23 @@ pub enum EnvSourceDesc {
         size: u32,
         /// Colour straight up.
         #[serde(default = "default_zenith")]
+        #[serde(deserialize_with = "crate::scene::exact::array")]
         zenith: [f32; 3],
         /// Colour at the horizon.
         #[serde(default = "default_horizon")]
+        #[serde(deserialize_with = "crate::scene::exact::array")]
         horizon: [f32; 3],
         /// Colour below the horizon.
         #[serde(default = "default_ground")]
+        #[serde(deserialize_with = "crate::scene::exact::array")]
         ground: [f32; 3],
         /// Direction towards the sun.
         #[serde(default = "default_sun_dir")]
+        #[serde(deserialize_with = "crate::scene::exact::array")]
         sun_direction: [f32; 3],
         /// Sun colour.
         #[serde(default = "default_sun_color")]
+        #[serde(deserialize_with = "crate::scene::exact::array")]
         sun_color: [f32; 3],
         /// Sun angular radius, degrees.
         #[serde(default = "default_sun_size")]
@@ -1050,15 +1098,19 @@ pub struct ObjectDesc {
     pub material: Option<Spanned<String>>,
     /// Translation.
     #[serde(default)]
+    #[serde(deserialize_with = "crate::scene::exact::array")]
     pub position: [f32; 3],
     /// Rotation, Euler angles in degrees applied X, then Y, then Z.
     #[serde(default)]
+    #[serde(deserialize_with = "crate::scene::exact::array")]
     pub rotation: [f32; 3],
     /// Scale per axis.
     #[serde(default = "ones3")]
+    #[serde(deserialize_with = "crate::scene::exact::array")]
     pub scale: [f32; 3],
     /// Spin, degrees per second about X, Y, Z (animations).
     #[serde(default)]
+    #[serde(deserialize_with = "crate::scene::exact::array")]
     pub spin: [f32; 3],
     /// Orbit about the world's vertical axis through the origin, degrees per second.
     #[serde(default)]
@@ -1099,6 +1151,7 @@ fn default_probe_size() -> u32 {
 pub struct MirrorDesc {
     /// The mirror's normal in object space (default +Y, the plane mesh's normal).
     #[serde(default = "default_mirror_normal")]
+    #[serde(deserialize_with = "crate::scene::exact::array")]
     pub normal: [f32; 3],
     /// Mix of the reflection over the object's own shading.
     #[serde(default = "one")]
@@ -1129,6 +1182,7 @@ pub enum MeshDesc {
     Plane {
         /// Size along X and Z.
         #[serde(default = "default_plane_size")]
+        #[serde(deserialize_with = "crate::scene::exact::array")]
         size: [f32; 2],
         /// Quads per side.
         #[serde(default = "default_subdiv")]

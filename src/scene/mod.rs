@@ -4,7 +4,9 @@
 //! what was expected. Asset paths resolve relative to the scene file's folder and may not
 //! leave it unless the caller allows it.
 
+mod budget;
 pub mod desc;
+pub(crate) mod exact;
 mod particles;
 pub mod ranges;
 
@@ -15,10 +17,13 @@ use std::path::{Path, PathBuf};
 use glam::{EulerRot, Mat4, Quat, Vec2, Vec3, Vec4};
 use toml::Spanned;
 
-use crate::assets::{AssetRoot, ColorSpace, Image, Mesh, load_gltf, load_obj, procedural};
+use crate::assets::{
+    AssetRoot, ColorSpace, Image, LoadLimits, Mesh, MeshSize, load_gltf_within, load_obj_within,
+    procedural,
+};
 use crate::error::{Error, Result};
 use crate::gpu::SamplerOptions;
-use crate::math::{Camera, Light, Projection};
+use crate::math::{Camera, Light, Projection, turned_degrees};
 use crate::techniques::billboard::{BillboardGroup, BillboardMode, Sprite};
 use crate::techniques::dynamic_cube::ProbeSettings;
 use crate::techniques::environment::{
@@ -29,6 +34,8 @@ use crate::techniques::lens_flare::{FlareElement, LensFlare, default_elements};
 pub use crate::techniques::mirror::MirrorSettings;
 use crate::techniques::mirror::ReusePolicy;
 use crate::techniques::particles::ParticleSystem;
+use budget::{Budget, ImageCache};
+pub use budget::{MAX_SCENE_TRIANGLES, size_text};
 use desc::{
     ColorSpaceDesc, EnvMappingDesc, EnvSourceDesc, EnvironmentDesc, LightDesc, MaterialDesc,
     MeshDesc, ObjectDesc, ProceduralDesc, ProjectionKind, SceneFile, SphereLayoutDesc, TextureDesc,
@@ -216,14 +223,15 @@ pub struct ObjectData {
 impl ObjectData {
     /// Model matrix at time `t` seconds.
     pub fn model_matrix(&self, t: f32) -> Mat4 {
-        let s = self.spin * t;
+        let s = self.spin.to_array().map(|rate| turned_degrees(rate, t));
+        let s = Vec3::from(s);
         let spin = Quat::from_euler(
             EulerRot::XYZ,
             s.x.to_radians(),
             s.y.to_radians(),
             s.z.to_radians(),
         );
-        let orbit = Mat4::from_rotation_y((self.orbit * t).to_radians());
+        let orbit = Mat4::from_rotation_y(turned_degrees(self.orbit, t).to_radians());
         orbit
             * Mat4::from_scale_rotation_translation(self.scale, self.rotation * spin, self.position)
     }
@@ -297,18 +305,23 @@ impl SceneData {
     /// captures, probe cubes, particle slots with their sort and quad buffers), by kind.
     pub fn memory_estimate(&self) -> Vec<(&'static str, u64)> {
         let mip = |bytes: u64| bytes + bytes / 3;
-        let image = |i: &Image| match &i.pixels {
-            crate::assets::Pixels::Rgba8(p) => p.len() as u64,
-            crate::assets::Pixels::RgbaF32(p) => p.len() as u64 * 4,
-        };
-        let textures: u64 = self.textures.iter().map(|t| 2 * mip(image(&t.image))).sum();
+        let image = Image::byte_len;
+        let textures: u64 = self
+            .textures
+            .iter()
+            .map(|t| budget::texture_bytes(image(&t.image)))
+            .sum();
         let environment = self.environment.as_ref().map_or(0, |e| {
-            e.cube.faces.iter().map(|f| 2 * mip(image(f))).sum::<u64>()
+            e.cube
+                .faces
+                .iter()
+                .map(|f| budget::texture_bytes(image(f)))
+                .sum::<u64>()
         });
         let meshes: u64 = self
             .meshes
             .iter()
-            .map(|m| 2 * (m.vertices.len() as u64 * 48 + m.indices.len() as u64 * 4))
+            .map(|m| budget::mesh_bytes(m.vertices.len() as u64, m.indices.len() as u64))
             .sum();
         let billboards: u64 = self
             .billboards
@@ -369,7 +382,8 @@ impl SceneData {
 
     /// The camera at time `t` seconds.
     pub fn camera_at(&self, t: f32) -> Camera {
-        self.camera.orbited(self.camera_orbit_speed * t)
+        self.camera
+            .orbited(turned_degrees(self.camera_orbit_speed, t))
     }
 
     /// The lights at time `t` seconds (orbiting ones turned about the world Y axis).
@@ -379,7 +393,7 @@ impl SceneData {
             .enumerate()
             .map(|(i, l)| {
                 let speed = self.light_orbits.get(i).copied().unwrap_or(0.0);
-                let r = Quat::from_rotation_y((speed * t).to_radians());
+                let r = Quat::from_rotation_y(turned_degrees(speed, t).to_radians());
                 match *l {
                     Light::Directional {
                         direction,
@@ -524,17 +538,20 @@ pub fn load_scene_file(path: &Path, allow_outside_assets: bool) -> Result<SceneD
 /// Every number is held to its range ([`ranges::FIELD_RANGES`]) before anything is built.
 pub fn load_scene_str(text: &str, file: &Path, root: &AssetRoot) -> Result<SceneData> {
     let loc = Locator { file, text };
+    // Numbers first: a value out of its range is named with the range (`seed =
+    // 4294967296`: 0..=4294967295) before serde's type errors, which know only the type.
+    let doc = toml::de::DeTable::parse(text)
+        .map_err(|e| loc.error(e.span().unwrap_or(0..0), e.message().trim().to_string()))?;
+    ranges::check_numbers(&doc).map_err(|e| loc.error(e.span, e.message))?;
     let parsed: SceneFile = toml::from_str(text).map_err(|e| {
         let span = e.span().unwrap_or(0..0);
         let message = plain_types(e.message().trim());
+        let span = narrow_to_field(text, span, &message);
         match field_at(text, span.start) {
             Some(field) => loc.error(span, format!("{field}: {message}")),
             None => loc.error(span, message),
         }
     })?;
-    let doc = toml::de::DeTable::parse(text)
-        .map_err(|e| loc.error(e.span().unwrap_or(0..0), e.message().trim().to_string()))?;
-    ranges::check_numbers(&doc).map_err(|e| loc.error(e.span, e.message))?;
     build(parsed, &loc, root)
 }
 
@@ -542,49 +559,261 @@ pub fn load_scene_str(text: &str, file: &Path, root: &AssetRoot) -> Result<Scene
 fn plain_types(message: &str) -> String {
     message
         .replace("expected f32", "expected a number")
-        .replace("expected u32", "expected a whole number >= 0")
-        .replace("expected u16", "expected a whole number >= 0")
+        .replace("expected u32", "expected a whole number in 0..=4294967295")
+        .replace("expected u16", "expected a whole number in 0..=65535")
         .replace("expected a boolean", "expected true or false")
+        .replace("expected a sequence", "expected an array")
 }
 
-/// The dotted name of the field whose value starts at byte `offset` (`camera.fov_y`,
-/// `objects[2].mesh`), found from the table headers above it and the key on its line.
+/// The dotted name of the field whose key or value starts at byte `offset`
+/// (`camera.fov_y`, `objects[2].mesh.rings`), found from the table headers above it and the
+/// keys on its line; an offset on a header line names that header's table.
 fn field_at(text: &str, offset: usize) -> Option<String> {
     let offset = offset.min(text.len());
     let mut table: Option<String> = None;
     let mut counts: std::collections::HashMap<String, usize> = Default::default();
+    // The index of the last table of each array of tables, by its name.
+    let mut last_index: std::collections::HashMap<String, usize> = Default::default();
     let mut line_start = 0;
-    for line in text[..offset].split_inclusive('\n') {
+    for line in text.split_inclusive('\n') {
         let start = line_start;
         line_start += line.len();
-        if line_start > offset || !line.ends_with('\n') {
-            // The line holding `offset`: its key, if the offset is after `key =`.
-            let upto = &text[start..offset];
-            let key = upto.split_once('=').map(|(k, _)| k.trim().to_string());
-            return match (table, key) {
-                (Some(t), Some(k)) if !k.is_empty() => Some(format!("{t}.{k}")),
-                (None, Some(k)) if !k.is_empty() => Some(k),
-                (t, _) => t,
-            };
-        }
+        let holds_offset = offset < line_start || line_start == text.len();
         let t = line.trim();
         if let Some(name) = t
             .strip_prefix("[[")
             .and_then(|r| r.split_once("]]"))
             .map(|(n, _)| n.trim())
         {
-            let n = counts.entry(name.to_string()).or_insert(0);
+            // `[[particles.emitters]]` belongs to the last `[[particles]]`: named
+            // `particles[2].emitters[0]`, counted afresh under each parent.
+            let name = within_parent(name, &last_index);
+            let n = counts.entry(name.clone()).or_insert(0);
             table = Some(format!("{name}[{n}]"));
+            last_index.insert(name, *n);
             *n += 1;
         } else if let Some(name) = t
             .strip_prefix('[')
             .and_then(|r| r.split_once(']'))
             .map(|(n, _)| n.trim())
         {
-            table = Some(name.to_string());
+            table = Some(within_parent(name, &last_index));
+        } else if holds_offset {
+            // The line holding `offset`: the keys open before it (`key = `, inline tables
+            // on the way) and, when the offset is at a key itself, that key.
+            let upto = &text[start..offset];
+            let rest = &text[offset..start + line.len()];
+            let at_key = rest.split_once('=').map(|(k, _)| k.trim()).filter(|k| {
+                !k.is_empty()
+                    && k.chars()
+                        .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
+            });
+            let key = match (open_keys(upto), at_key) {
+                (Some(open), Some(k)) => Some(format!("{open}.{k}")),
+                (None, Some(k)) => Some(k.to_string()),
+                (open, None) => open,
+            };
+            return match (table, key) {
+                (Some(t), Some(k)) if !k.is_empty() => Some(format!("{t}.{k}")),
+                (None, Some(k)) if !k.is_empty() => Some(k),
+                (t, _) => t,
+            };
+        }
+        if holds_offset {
+            return table;
         }
     }
     table
+}
+
+/// The `key = value` pairs of one line starting at byte `at` of the text, as spans of the
+/// key and of the value (trimmed): the line's own pair and, when its value is an inline
+/// table `{ a = 1, b = [2, 3] }`, each pair inside it (commas inside brackets kept).
+fn key_values(line: &str, at: usize) -> Vec<(Range<usize>, Range<usize>)> {
+    let trimmed = |from: usize, to: usize| {
+        let piece = &line[from..to];
+        let lead = piece.len() - piece.trim_start().len();
+        at + from + lead..at + from + lead + piece.trim().len()
+    };
+    let Some(eq) = line.find('=') else {
+        return Vec::new();
+    };
+    let mut pairs = vec![(trimmed(0, eq), trimmed(eq + 1, line.len()))];
+    let value = &line[eq + 1..];
+    if let (Some(open), Some(close)) = (value.find('{'), value.rfind('}')) {
+        let (inner_from, inner_to) = (eq + 1 + open + 1, eq + 1 + close);
+        let mut depth = 0i32;
+        let mut piece_from = inner_from;
+        for (k, c) in line[inner_from..inner_to].char_indices() {
+            let k = inner_from + k;
+            match c {
+                '[' | '{' => depth += 1,
+                ']' | '}' => depth -= 1,
+                ',' if depth == 0 => {
+                    if let Some(e) = line[piece_from..k].find('=') {
+                        pairs.push((
+                            trimmed(piece_from, piece_from + e),
+                            trimmed(piece_from + e + 1, k),
+                        ));
+                    }
+                    piece_from = k + 1;
+                }
+                _ => {}
+            }
+        }
+        if let Some(e) = line[piece_from..inner_to].find('=') {
+            pairs.push((
+                trimmed(piece_from, piece_from + e),
+                trimmed(piece_from + e + 1, inner_to),
+            ));
+        }
+    }
+    pairs
+}
+
+/// The line [`narrow_to_field`] looks for.
+enum Wanted {
+    /// `key = ...`.
+    Key(String),
+    /// `... = value`, the value as written.
+    Value(String),
+    /// `... = [a, b, ...]` of this many elements.
+    ArrayOf(usize),
+}
+
+impl Wanted {
+    fn matches(&self, key: &str, value: &str) -> bool {
+        match self {
+            Wanted::Key(k) => key == k,
+            Wanted::Value(v) => value == v || value.trim_matches('\'') == v.trim_matches('"'),
+            Wanted::ArrayOf(n) => value
+                .strip_prefix('[')
+                .and_then(|v| v.strip_suffix(']'))
+                .is_some_and(|items| {
+                    items.split(',').filter(|i| !i.trim().is_empty()).count() == *n
+                }),
+        }
+    }
+}
+
+/// A header's dotted `name` with each prefix that is an array of tables given the index of
+/// its last table: `particles.emitters` after two `[[particles]]` is `particles[1].emitters`.
+fn within_parent(name: &str, last_index: &std::collections::HashMap<String, usize>) -> String {
+    let mut resolved = String::new();
+    let parts: Vec<&str> = name.split('.').map(str::trim).collect();
+    for (k, part) in parts.iter().enumerate() {
+        if k > 0 {
+            resolved.push('.');
+        }
+        resolved.push_str(part);
+        if k + 1 < parts.len()
+            && let Some(i) = last_index.get(&resolved)
+        {
+            resolved = format!("{resolved}[{i}]");
+        }
+    }
+    resolved
+}
+
+/// The dotted key whose value is open at the end of `line_start` (a line cut at an offset):
+/// `a = 1` gives `a`; `mesh = { kind = "x", rings = ` gives `mesh.rings` (inline tables are
+/// followed to any depth; commas inside arrays and strings do not end a pair).
+fn open_keys(line_start: &str) -> Option<String> {
+    let mut keys: Vec<String> = Vec::new();
+    let mut pending = String::new();
+    let (mut brackets, mut in_string) = (0u32, false);
+    for c in line_start.chars() {
+        match c {
+            '"' => in_string = !in_string,
+            _ if in_string => {}
+            '[' => brackets += 1,
+            ']' => brackets = brackets.saturating_sub(1),
+            _ if brackets > 0 => {}
+            '=' => keys.push(std::mem::take(&mut pending).trim().to_string()),
+            ',' | '}' => {
+                keys.pop();
+                pending.clear();
+            }
+            '{' => pending.clear(),
+            c => pending.push(c),
+        }
+    }
+    (!keys.is_empty() && keys.iter().all(|k| !k.is_empty())).then(|| keys.join("."))
+}
+
+/// Serde reports an error inside an internally tagged table (`[[lights]]`, meshes,
+/// sources, emitters: their `kind` picks the variant) at the whole table, having buffered
+/// it without positions (the span is the table's header, or the inline table). This finds
+/// the offending line between the span's start and the next table header from the
+/// message: the key of an unknown field (its key's span is returned), the one `key = value`
+/// whose value is the one the message quotes, or the one array of the length it names (the
+/// value's span); `span` itself when no single line matches.
+fn narrow_to_field(text: &str, span: Range<usize>, message: &str) -> Range<usize> {
+    // Only a span that is a whole table (its header, or an inline table) is narrowed: serde
+    // places errors in plain tables itself.
+    let whole_table = text
+        .get(span.clone())
+        .is_some_and(|t| t.starts_with('[') || t.starts_with('{'));
+    if !whole_table {
+        return span;
+    }
+    // The table's lines: from the line of the reported span to the next table header.
+    let start = text[..span.start.min(text.len())]
+        .rfind('\n')
+        .map_or(0, |k| k + 1);
+    let body_end = text[span.end.min(text.len())..]
+        .find("\n[")
+        .map_or(text.len(), |k| span.end + k);
+    let Some(inside) = text.get(start..body_end) else {
+        return span;
+    };
+    let quoted = |m: &str| {
+        let (_, rest) = m.split_once('`')?;
+        rest.split_once('`').map(|(q, _)| q.to_string())
+    };
+    let wanted = if let Some(rest) = message.strip_prefix("unknown field ") {
+        match quoted(rest) {
+            Some(key) => Wanted::Key(key),
+            None => return span,
+        }
+    } else if let Some(rest) = message.strip_prefix("invalid type: ") {
+        // `string "x"`, ``integer `5` ``, ``floating point `1.5` ``, ``boolean `true` ``.
+        match rest.strip_prefix("string ") {
+            Some(s) => Wanted::Value(s.split(", expected").next().unwrap_or("").to_string()),
+            None => match quoted(rest) {
+                Some(v) => Wanted::Value(v),
+                None => return span,
+            },
+        }
+    } else if let Some(rest) = message.strip_prefix("invalid length ") {
+        // `invalid length 4, expected an array of 3 numbers`: the array of 4 elements.
+        match rest.split(',').next().and_then(|n| n.parse().ok()) {
+            Some(n) => Wanted::ArrayOf(n),
+            None => return span,
+        }
+    } else {
+        return span;
+    };
+    let mut found = None;
+    let mut at = start;
+    for whole_line in inside.split_inclusive('\n') {
+        let line = whole_line.split('#').next().unwrap_or("");
+        for (key, value) in key_values(line, at) {
+            if wanted.matches(&text[key.clone()], &text[value.clone()]) {
+                if found.is_some() {
+                    return span;
+                }
+                // An unknown field is shown at its key, a wrong value at the value.
+                found = Some(if matches!(wanted, Wanted::Key(_)) {
+                    key
+                } else {
+                    value
+                });
+            }
+        }
+        at += whole_line.len();
+    }
+    found.unwrap_or(span)
 }
 
 fn check_finite(loc: &Locator, span: Range<usize>, what: &str, values: &[f32]) -> Result<()> {
@@ -596,6 +825,12 @@ fn check_finite(loc: &Locator, span: Range<usize>, what: &str, values: &[f32]) -
 }
 
 fn build(file: SceneFile, loc: &Locator, root: &AssetRoot) -> Result<SceneData> {
+    let mut loads = Loads {
+        root,
+        budget: Budget::new(MAX_SCENE_BYTES),
+        images: ImageCache::default(),
+        triangles: 0,
+    };
     let SceneFile {
         scene,
         camera,
@@ -645,7 +880,7 @@ fn build(file: SceneFile, loc: &Locator, root: &AssetRoot) -> Result<SceneData> 
         ));
     }
     let environment = environment
-        .map(|e| build_environment(&e, loc, root))
+        .map(|e| build_environment(&e, loc, &mut loads))
         .transpose()?;
     let camera_data = build_camera(&camera, loc)?;
     if lights.len() > MAX_LIGHTS {
@@ -698,7 +933,7 @@ fn build(file: SceneFile, loc: &Locator, root: &AssetRoot) -> Result<SceneData> 
                 built: &texture_data,
                 derived_from: &derived_from,
             };
-            let built = build_texture(name, t, loc, root, &sources)?;
+            let built = build_texture(name, t, loc, &mut loads, &sources)?;
             texture_data.push(built);
             texture_names.push(name.clone());
         }
@@ -719,7 +954,7 @@ fn build(file: SceneFile, loc: &Locator, root: &AssetRoot) -> Result<SceneData> 
             .name
             .clone()
             .unwrap_or_else(|| format!("object{i}"));
-        let (mesh, gltf_material) = build_mesh(o, i, loc, root)?;
+        let (mesh, gltf_material) = build_mesh(o, i, loc, &mut loads)?;
         let material = match (&o.get_ref().material, gltf_material) {
             (Some(m), _) => material_names
                 .iter()
@@ -1284,7 +1519,7 @@ fn build_texture(
     name: &str,
     t: &Spanned<TextureDesc>,
     loc: &Locator,
-    root: &AssetRoot,
+    loads: &mut Loads,
     sources: &TextureSources,
 ) -> Result<TextureData> {
     let d = t.get_ref();
@@ -1303,14 +1538,27 @@ fn build_texture(
     };
     let image = match (&d.path, &d.procedural) {
         (Some(path), None) => read_image(
-            root,
+            loads,
             loc,
             path.span(),
             &format!("textures.{name}.path"),
             path.get_ref(),
             color_space,
+            ImageUse::Texture,
         )?,
-        (None, Some(p)) => build_procedural(name, p, loc, sources)?,
+        (None, Some(p)) => {
+            let image = build_procedural(name, p, loc, sources)?;
+            // Procedural sides are at most MAX_PROCEDURAL_SIDE: charged once built, the
+            // budget is passed by at most one such texture.
+            loads
+                .budget
+                .charge(
+                    &format!("textures.{name}.procedural"),
+                    budget::texture_bytes(image.byte_len()),
+                )
+                .map_err(|m| loc.error(p.span(), m))?;
+            image
+        }
         _ => {
             return Err(loc.error(
                 t.span(),
@@ -1714,28 +1962,88 @@ fn unused_material_fields(name: &str, d: &MaterialDesc, loc: &Locator) -> Result
     Ok(())
 }
 
-/// Reads and decodes the image `rel`, errors placed at `span` under `field`.
+/// What a decoded image becomes, for its charge to the budget.
+#[derive(Clone, Copy)]
+enum ImageUse {
+    /// A texture or a cube face: a CPU and a GPU copy with mips.
+    Texture,
+    /// A source converted into something else (an equirect image made into cube faces,
+    /// which are charged on their own): the decoded image and the decoder's output.
+    Source,
+}
+
+/// The scene's folder, its budget and the images decoded so far, for one load.
+struct Loads<'a> {
+    root: &'a AssetRoot,
+    budget: Budget,
+    images: ImageCache,
+    /// Triangles of the meshes charged so far.
+    triangles: u64,
+}
+
+/// Reads and decodes the image `rel`, errors placed at `span` under `field`. Its header is
+/// read first and its decoded size charged to the budget, so an image the scene cannot hold
+/// is refused before a texel is decoded; a file decoded earlier in this load is shared.
 fn read_image(
-    root: &AssetRoot,
+    loads: &mut Loads,
     loc: &Locator,
     span: Range<usize>,
     field: &str,
     rel: &str,
     color_space: ColorSpace,
+    usage: ImageUse,
 ) -> Result<Image> {
-    let full = root
-        .resolve(rel)
-        .map_err(|m| loc.error(span.clone(), format!("{field}: {m}")))?;
+    let root = loads.root;
+    let at = |m: String| loc.error(span.clone(), m);
+    let real = root.resolve(rel).map_err(|m| at(format!("{field}: {m}")))?;
+    let charge = |header_bytes: u64| match usage {
+        ImageUse::Texture => budget::texture_bytes(header_bytes),
+        // While it is converted, the decoder's own (three-channel) output stands beside the
+        // RGBA image: up to 3/4 more.
+        ImageUse::Source => header_bytes + header_bytes * 3 / 4,
+    };
+    if let Some(image) = loads.images.get(&real, color_space) {
+        let image = image.clone();
+        loads
+            .budget
+            .charge(field, charge(image.byte_len()))
+            .map_err(at)?;
+        return Ok(image);
+    }
     let bytes = root
         .read(rel)
-        .map_err(|e| loc.error(span.clone(), format!("{field}: cannot read image: {e}")))?;
-    Image::decode(&bytes, &full, color_space).map_err(|e| loc.error(span, format!("{field}: {e}")))
+        .map_err(|e| at(format!("{field}: cannot read image: {e}")))?;
+    let name = root.display_path(rel);
+    let header =
+        Image::read_header(&bytes, &name, color_space).map_err(|e| at(format!("{field}: {e}")))?;
+    let decoded = header.decoded_bytes();
+    if decoded > loads.budget.remaining() {
+        return Err(at(format!(
+            "{field}: {}",
+            header.over_limit(loads.budget.remaining())
+        )));
+    }
+    loads.budget.charge(field, charge(decoded)).map_err(|m| {
+        at(format!(
+            "{m}; the {:?} image is {}x{}, {} once decoded",
+            header.format,
+            header.width,
+            header.height,
+            budget::size_text(decoded)
+        ))
+    })?;
+    // The decoder's own buffers: the decoded image and its rows, never what the header
+    // does not declare.
+    let image = Image::decode_within(&bytes, &name, color_space, decoded + (16 << 20))
+        .map_err(|e| at(format!("{field}: {e}")))?;
+    loads.images.insert(real, color_space, image.clone());
+    Ok(image)
 }
 
 fn build_environment(
     e: &EnvironmentDesc,
     loc: &Locator,
-    root: &AssetRoot,
+    loads: &mut Loads,
 ) -> Result<EnvironmentData> {
     let span = e.source.span();
     let source = match e.source.get_ref() {
@@ -1771,48 +2079,72 @@ fn build_environment(
             }
         }
         EnvSourceDesc::Faces { paths } => {
+            // The count is checked before any face is read: 100 paths are not decoded.
+            if paths.len() != 6 {
+                return Err(loc.error(
+                    span,
+                    format!(
+                        "environment.source.paths: expected 6 images (+x, -x, +y, -y, +z, -z), \
+                         found {}",
+                        paths.len()
+                    ),
+                ));
+            }
             let mut images = Vec::new();
             for (i, p) in paths.iter().enumerate() {
                 let field = format!("environment.source.paths[{i}]");
                 images.push(read_image(
-                    root,
+                    loads,
                     loc,
                     span.clone(),
                     &field,
                     p,
                     ColorSpace::Srgb,
+                    ImageUse::Texture,
                 )?);
             }
             let faces: [Image; 6] = images.try_into().map_err(|_| {
-                loc.error(
-                    span.clone(),
-                    "environment.source.paths: expected 6 images (+x, -x, +y, -y, +z, -z)",
-                )
+                loc.error(span.clone(), "environment.source.paths: expected 6 images")
             })?;
             CubeSource::Faces(Box::new(faces))
         }
-        EnvSourceDesc::Cross { path } => {
+        EnvSourceDesc::Cross { path } => CubeSource::Cross(read_image(
+            loads,
+            loc,
+            span.clone(),
+            "environment.source.path",
+            path,
+            ColorSpace::Srgb,
+            ImageUse::Texture,
+        )?),
+        EnvSourceDesc::Equirect { path, size } => {
             let field = "environment.source.path";
-            CubeSource::Cross(read_image(
-                root,
+            let image = read_image(
+                loads,
                 loc,
                 span.clone(),
                 field,
                 path,
                 ColorSpace::Srgb,
-            )?)
+                ImageUse::Source,
+            )?;
+            let texel = if matches!(image.pixels, crate::assets::Pixels::RgbaF32(_)) {
+                16
+            } else {
+                4
+            };
+            loads
+                .budget
+                .charge(
+                    "environment.source.size",
+                    budget::texture_bytes(6 * u64::from(*size).pow(2) * texel),
+                )
+                .map_err(|m| loc.error(span.clone(), m))?;
+            CubeSource::Equirect {
+                image,
+                face_size: *size,
+            }
         }
-        EnvSourceDesc::Equirect { path, size } => CubeSource::Equirect {
-            image: read_image(
-                root,
-                loc,
-                span.clone(),
-                "environment.source.path",
-                path,
-                ColorSpace::Srgb,
-            )?,
-            face_size: *size,
-        },
     };
     let cube = source
         .build()
@@ -1829,16 +2161,24 @@ fn build_mesh(
     o: &Spanned<ObjectDesc>,
     i: usize,
     loc: &Locator,
-    root: &AssetRoot,
+    loads: &mut Loads,
 ) -> Result<(Mesh, GltfMaterial)> {
+    let root = loads.root;
     let span = o.get_ref().mesh.span();
-    let err = |m: String| loc.error(span.clone(), format!("objects[{i}].mesh: {m}"));
+    let field = format!("objects[{i}].mesh");
+    let err = |m: String| loc.error(span.clone(), format!("{field}: {m}"));
+    // A procedural mesh is charged from its parameters before it is built.
+    if let Some(size) = declared_size(o.get_ref().mesh.get_ref()) {
+        loads
+            .charge_mesh(&field, size)
+            .map_err(|m| loc.error(span.clone(), m))?;
+    }
     let file = |path: &str| -> Result<(PathBuf, Vec<u8>)> {
-        let full = root.resolve(path).map_err(|m| err(format!("path: {m}")))?;
+        root.resolve(path).map_err(|m| err(format!("path: {m}")))?;
         let bytes = root
             .read(path)
             .map_err(|e| err(format!("path: cannot read mesh: {e}")))?;
-        Ok((full, bytes))
+        Ok((root.display_path(path), bytes))
     };
     Ok(match o.get_ref().mesh.get_ref() {
         MeshDesc::Plane { size, subdivisions } => {
@@ -1864,18 +2204,88 @@ fn build_mesh(
         MeshDesc::Tree { height, segments } => (Mesh::tree(*height, *segments), None),
         MeshDesc::Obj { path } => {
             let (full, bytes) = file(path)?;
-            let mesh = load_obj(&bytes, &full).map_err(|e| err(e.to_string()))?;
+            let mesh =
+                load_obj_within(&bytes, &full, loads.limits()).map_err(|e| err(e.to_string()))?;
+            loads
+                .charge_mesh(&field, MeshSize::of(&mesh))
+                .map_err(|m| loc.error(span.clone(), m))?;
             (mesh, None)
         }
         MeshDesc::Gltf { path } => {
             let (_, bytes) = file(path)?;
-            let model = load_gltf(&bytes, root, path).map_err(|e| err(e.to_string()))?;
+            let model = load_gltf_within(&bytes, root, path, loads.limits())
+                .map_err(|e| err(e.to_string()))?;
+            loads
+                .charge_mesh(&field, MeshSize::of(&model.mesh))
+                .map_err(|m| loc.error(span.clone(), m))?;
+            if let Some(image) = &model.base_color_texture {
+                loads
+                    .budget
+                    .charge(
+                        &format!("{field} base colour texture"),
+                        budget::texture_bytes(image.byte_len()),
+                    )
+                    .map_err(|m| loc.error(span.clone(), m))?;
+            }
             (
                 model.mesh,
                 Some((model.base_color, model.base_color_texture)),
             )
         }
     })
+}
+
+/// The vertex and index counts of a procedural mesh, from its parameters; `None` for files.
+fn declared_size(mesh: &MeshDesc) -> Option<MeshSize> {
+    Some(match *mesh {
+        MeshDesc::Plane { subdivisions, .. } => MeshSize::plane(subdivisions),
+        MeshDesc::Cube { .. } => MeshSize::cube(),
+        MeshDesc::Sphere {
+            segments, rings, ..
+        } => MeshSize::uv_sphere(segments, rings),
+        MeshDesc::Torus {
+            segments, sides, ..
+        } => MeshSize::torus(segments, sides),
+        MeshDesc::Cylinder { segments, .. } => MeshSize::cylinder(segments),
+        MeshDesc::Tree { segments, .. } => MeshSize::tree(segments),
+        MeshDesc::Obj { .. } | MeshDesc::Gltf { .. } => return None,
+    })
+}
+
+impl Loads<'_> {
+    /// Charges a mesh's memory to the budget and its triangles to the scene's triangle
+    /// limit ([`MAX_SCENE_TRIANGLES`]), the work every frame draws.
+    fn charge_mesh(&mut self, field: &str, size: MeshSize) -> std::result::Result<(), String> {
+        let triangles = self.triangles + size.triangles();
+        if triangles > MAX_SCENE_TRIANGLES {
+            let so_far = if self.triangles > 0 {
+                format!(" ({triangles} with the meshes before it)")
+            } else {
+                String::new()
+            };
+            return Err(format!(
+                "{field}: {} triangles{so_far}; mappa draws at most {MAX_SCENE_TRIANGLES} \
+                 triangles a frame (lower the mesh's segments, rings, sides or subdivisions, \
+                 or use a smaller file)",
+                size.triangles()
+            ));
+        }
+        self.budget
+            .charge(field, budget::mesh_bytes(size.vertices, size.indices))?;
+        self.triangles = triangles;
+        Ok(())
+    }
+
+    /// What a mesh file may still make: the triangles left under [`MAX_SCENE_TRIANGLES`]
+    /// and the bytes left in the budget.
+    fn limits(&self) -> LoadLimits {
+        let indices = 3 * (MAX_SCENE_TRIANGLES - self.triangles);
+        LoadLimits {
+            vertices: indices.min(self.budget.remaining() / 96),
+            indices,
+            image_bytes: self.budget.remaining(),
+        }
+    }
 }
 
 #[cfg(test)]
@@ -1889,6 +2299,13 @@ mod tests {
         assert_eq!(at("\"x\"").as_deref(), Some("camera.fov_y"));
         assert_eq!(at("{ kind").as_deref(), Some("objects[1].mesh"));
         assert_eq!(field_at("a = [1,\n", 6).as_deref(), Some("a"));
+        let inline = "[[objects]]\nmesh = { kind = \"x\", s = { a = [1, 2], b = 3 } }\n";
+        let at = |needle: &str| field_at(inline, inline.find(needle).unwrap());
+        assert_eq!(at("\"x\"").as_deref(), Some("objects[0].mesh.kind"));
+        assert_eq!(at("[1, 2]").as_deref(), Some("objects[0].mesh.s.a"));
+        assert_eq!(at("3 }").as_deref(), Some("objects[0].mesh.s.b"));
+        assert_eq!(at("kind").as_deref(), Some("objects[0].mesh.kind"));
+        assert_eq!(at("mesh").as_deref(), Some("objects[0].mesh"));
     }
 
     #[test]

@@ -362,6 +362,19 @@ fn walk_value<'a>(
             number_text(value.get_ref())
         ),
     };
+    // The GPU (and every later computation) holds the number as an f32: its range is
+    // checked on that value, and a non-zero request that rounds to zero or to a subnormal
+    // (flushed to zero on GPUs) is refused rather than silently made 0.
+    let gpu = number as f32;
+    let is_float = matches!(value.get_ref(), DeValue::Float(_));
+    if is_float && number != 0.0 && number.is_finite() && !gpu.is_normal() && gpu.is_finite() {
+        return Err(fail(format!(
+            "0 or a magnitude of at least {:e} (a 32-bit float, as the GPU holds it, \
+             rounds this to {gpu:e})",
+            f32::MIN_POSITIVE
+        )));
+    }
+    let number = if is_float { f64::from(gpu) } else { number };
     match range_of(names) {
         Some(rule) if !rule.range.contains(number) => Err(fail(rule.range.to_string())),
         None if !(number.is_finite() && number.abs() <= DEFAULT_LIMIT) => Err(fail(format!(
@@ -427,5 +440,23 @@ mod tests {
         let e = check("[[objects]]\norbit = inf\n").unwrap_err();
         assert!(e.message.contains("objects[0].orbit"), "{}", e.message);
         assert!(check("[camera]\nfov_y = 60\nnear = 0.1\n").is_ok());
+    }
+
+    #[test]
+    fn ranges_hold_for_the_f32_the_gpu_sees() {
+        // In range as f64, zero or subnormal as f32: refused, not rendered flat.
+        for text in [
+            "[camera]\nfov_y = 1e-320\n",
+            "[camera]\northo_height = 1e-300\n",
+            "[[billboards]]\nsize = [1e-300, 1]\n",
+            "[[objects]]\nposition = [1e-40, 0, 0]\n",
+        ] {
+            let e = check(text).unwrap_err();
+            assert!(e.message.contains("32-bit float"), "{text}: {}", e.message);
+        }
+        // Just under 180 as f64 is 180 as f32, which the open interval refuses.
+        let e = check("[camera]\nfov_y = 179.999999999\n").unwrap_err();
+        assert!(e.message.contains("expected (0, 180)"), "{}", e.message);
+        assert!(check("[[objects]]\nposition = [0.0, -0.0, 1e-30]\n").is_ok());
     }
 }

@@ -108,3 +108,29 @@ pub fn glb_parts(glb: &[u8]) -> (serde_json::Value, Vec<u8>) {
     let bin_len = u32::from_le_bytes(glb[at..at + 4].try_into().unwrap()) as usize;
     (json, glb[at + 8..at + 8 + bin_len].to_vec())
 }
+
+/// A GLB file from a JSON document and a binary chunk (each padded to 4 bytes, as the
+/// specification requires).
+#[allow(dead_code)]
+pub fn glb_from_parts(doc: &serde_json::Value, bin: &[u8]) -> Vec<u8> {
+    let mut json = serde_json::to_vec(doc).unwrap();
+    while !json.len().is_multiple_of(4) {
+        json.push(b' ');
+    }
+    let mut bin = bin.to_vec();
+    while !bin.len().is_multiple_of(4) {
+        bin.push(0);
+    }
+    let total = 12 + 8 + json.len() + 8 + bin.len();
+    let mut out = Vec::with_capacity(total);
+    out.extend(b"glTF");
+    out.extend(2u32.to_le_bytes());
+    out.extend((total as u32).to_le_bytes());
+    out.extend((json.len() as u32).to_le_bytes());
+    out.extend(b"JSON");
+    out.extend(&json);
+    out.extend((bin.len() as u32).to_le_bytes());
+    out.extend(b"BIN\0");
+    out.extend(&bin);
+    out
+}

@@ -47,6 +47,14 @@ pub const MAX_CAPACITY: u32 = 4_000_000;
 /// Most fixed steps simulated for one frame (the simulation steps from where it is, or
 /// from 0, to a frame's time): 100 000 steps are 27 minutes at 60 steps a second.
 pub const MAX_SIMULATION_STEPS: u64 = 100_000;
+/// The most particle visits ([`ParticleSystem::work_per_step`] × steps) one frame may need
+/// to reach its time: lavapipe on two cores runs about 25 million a second, so this takes
+/// about 24 s (docs/scene-format.md,
+/// "Untrusted files and limits").
+pub const MAX_SIMULATION_WORK: f64 = 6.0e8;
+/// The neighbour grid's cost a slot and step, in particle visits: 100,000 slots take
+/// 90 ms a step on lavapipe (two cores) against 40 ns a particle for a plain update.
+pub const NEIGHBOUR_GRID_VISITS: f64 = 24.0;
 /// Fixed-point scale of the neighbour accumulation (1/4096).
 pub const NEIGHBOUR_SCALE: f32 = 4096.0;
 
@@ -308,6 +316,38 @@ impl ParticleSystem {
             .sum()
     }
 
+    /// An estimate of the work of one simulation step, in particle visits (one visit: one
+    /// particle's update): every live particle is updated once; with a neighbour rule the
+    /// grid is rebuilt over every slot (clear, count, scan, scatter: measured on lavapipe
+    /// at [`NEIGHBOUR_GRID_VISITS`] visits a slot) and each live particle scans the
+    /// particles of the 27 grid cells around it. The live count is `N = min(capacity,
+    /// slots_needed)`; the scan is `N · min(N, N · 27h³ / V)`, with `V` the box the
+    /// particles can reach (every emitter's region grown on each side by its fastest speed
+    /// times its longest life, each side at least one cell `h`). Forces that gather the
+    /// particles (an attractor) can make the real scan longer: this bounds the typical
+    /// case, not every one.
+    pub fn work_per_step(&self) -> f64 {
+        let live = (self.capacity as f64).min(self.slots_needed() as f64);
+        let Some(rule) = self.neighbours else {
+            return live;
+        };
+        let h = rule.radius as f64;
+        let (mut lo, mut hi) = (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN));
+        for e in &self.emitters {
+            let reach = e.speed[0].abs().max(e.speed[1].abs()) * e.lifetime[1];
+            let half = Vec3::splat(e.radius).max(e.half_size) + Vec3::splat(reach);
+            lo = lo.min(e.position - half);
+            hi = hi.max(e.position + half);
+        }
+        let volume: f64 = (hi - lo)
+            .to_array()
+            .iter()
+            .map(|side| (*side as f64).max(h))
+            .product();
+        let per_particle = (live * 27.0 * h.powi(3) / volume).clamp(1.0, live);
+        live + self.capacity as f64 * NEIGHBOUR_GRID_VISITS + live * per_particle
+    }
+
     /// Checks the settings; the message names the field and what was expected.
     pub fn validate(&self) -> Result<(), String> {
         if self.capacity == 0 || self.capacity > MAX_CAPACITY {
@@ -432,7 +472,9 @@ impl ParticleSystem {
     }
 
     /// Checks that reaching time `t` from step `from` (0: the start) takes at most
-    /// [`MAX_SIMULATION_STEPS`] fixed steps; the message says the steps needed and the limit.
+    /// [`MAX_SIMULATION_STEPS`] fixed steps and at most [`MAX_SIMULATION_WORK`] particle
+    /// visits ([`ParticleSystem::work_per_step`], one step at least); the message says what
+    /// was needed, the limit and the fields to change.
     pub fn check_steps(&self, from: u64, t: f32) -> Result<(), String> {
         check_seconds(t)?;
         let target = self.steps_at(t);
@@ -444,6 +486,23 @@ impl ParticleSystem {
                 self.name,
                 self.time_step,
                 MAX_SIMULATION_STEPS as f64 * self.time_step as f64
+            ));
+        }
+        // At least one step: a system whose single step is too much is refused even where
+        // its first frame (t = 0) needs none, since every later frame needs one.
+        let visits = work.max(1) as f64 * self.work_per_step();
+        if visits > MAX_SIMULATION_WORK {
+            let cause = if self.neighbours.is_some() {
+                "lower capacity, neighbours.radius or the time"
+            } else {
+                "lower capacity or the time"
+            };
+            return Err(format!(
+                "particle system {:?}: reaching t = {t} s takes {work} steps × about {:.3e} \
+                 particle visits a step = {visits:.3e}; at most {MAX_SIMULATION_WORK:.0e} are \
+                 run at once ({cause})",
+                self.name,
+                self.work_per_step()
             ));
         }
         Ok(())
