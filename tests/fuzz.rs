@@ -4,10 +4,17 @@
 //! example (TOML), the test assets (OBJ, GLB, and the GLB rewritten as a `.gltf` with a
 //! data: URI buffer) and a PNG are mutated (bit flips, interesting bytes, cut, repeated and
 //! dropped ranges; in text, numbers replaced by extreme values and lines dropped or
-//! repeated) and loaded through the library's public loaders. Each case runs on a worker
-//! thread; one that takes longer than `CASE_LIMIT` fails the test as a hang. A failing
-//! input is written to `target/fuzz-failures/` to be kept in `tests/fuzz/regressions/`,
-//! whose every file is run first on each run.
+//! repeated) and loaded through the library's public loaders. The regressions include the
+//! amplification cases (a 32 KB PNG whose header says 16384², six faces or twelve textures
+//! naming it, 100 faces where 6 are expected, meshes and particle systems whose parameters
+//! ask for minutes of work).
+//!
+//! Every case runs in a child process (this test binary again, running only
+//! [`fuzz_child`]) under a memory ceiling ([`MEMORY_LIMIT`], RLIMIT_AS) and the parent's
+//! time limit ([`CASE_LIMIT`]): a case that aborts the child (a failed allocation, which no
+//! `catch_unwind` can catch) or hangs fails the test by name, and a fresh child takes the
+//! remaining cases. A failing input is written to `target/fuzz-failures/` to be kept in
+//! `tests/fuzz/regressions/`, whose every file is run first on each run.
 //!
 //! Budget: `MAPPA_FUZZ_SECONDS` (default 40) of mutated cases after the regressions;
 //! `MAPPA_FUZZ_SEED` picks another sequence (the default one is fixed, so CI is
@@ -15,7 +22,9 @@
 
 mod common;
 
+use std::io::{BufRead, Write};
 use std::path::{Path, PathBuf};
+use std::process::{Child, ChildStdin, Command, Stdio};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
@@ -23,9 +32,17 @@ use std::time::{Duration, Instant};
 use mappa::assets::{AssetRoot, ColorSpace, Image, load_gltf, load_obj};
 use mappa::scene::load_scene_str;
 
-/// A case slower than this is a hang (generous: the slowest built-in scene loads in a few
-/// seconds on a loaded 2-core machine).
+/// A case slower than this is a hang (generous: the slowest accepted case loads in about
+/// 20 s on a loaded 2-core machine).
 const CASE_LIMIT: Duration = Duration::from_secs(120);
+
+/// The child's address-space ceiling: a case that needs more aborts its child, and the
+/// test names it.
+const MEMORY_LIMIT: u64 = 4 << 30;
+
+/// The most an image case may decode to: what a scene can still hold for one texture
+/// (its CPU and GPU copies with mips are 8/3 of it, within the 2 GiB scene limit).
+const IMAGE_CASE_BYTES: u64 = 768 << 20;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Kind {
@@ -34,6 +51,10 @@ enum Kind {
     Gltf,
     Glb,
     Png,
+    /// The harness's own check: a case that asks for more memory than the ceiling.
+    Allocate,
+    /// The harness's own check: a case that never ends.
+    Hang,
 }
 
 impl Kind {
@@ -44,6 +65,8 @@ impl Kind {
             Kind::Gltf => "gltf",
             Kind::Glb => "glb",
             Kind::Png => "png",
+            Kind::Allocate => "allocate",
+            Kind::Hang => "hang",
         }
     }
 
@@ -54,6 +77,8 @@ impl Kind {
             "gltf" => Some(Kind::Gltf),
             "glb" => Some(Kind::Glb),
             "png" => Some(Kind::Png),
+            "allocate" => Some(Kind::Allocate),
+            "hang" => Some(Kind::Hang),
             _ => None,
         }
     }
@@ -82,7 +107,17 @@ fn run_case(case: &Case) -> bool {
         },
         Kind::Obj => load_obj(&case.bytes, name).is_ok(),
         Kind::Gltf | Kind::Glb => load_gltf(&case.bytes, &root, "fuzz.glb").is_ok(),
-        Kind::Png => Image::decode(&case.bytes, name, ColorSpace::Srgb).is_ok(),
+        Kind::Png => {
+            Image::decode_within(&case.bytes, name, ColorSpace::Srgb, IMAGE_CASE_BYTES).is_ok()
+        }
+        Kind::Allocate => {
+            // Twice the ceiling, touched so that it is really taken.
+            let big = vec![1u8; 2 * MEMORY_LIMIT as usize];
+            big.iter().step_by(4096).count() > 0
+        }
+        Kind::Hang => loop {
+            std::thread::sleep(Duration::from_secs(3600));
+        },
     }
 }
 
@@ -331,43 +366,166 @@ fn count_panics_quietly() {
     }));
 }
 
-/// Runs cases on a worker thread, one at a time, each within [`CASE_LIMIT`].
-fn run_all(cases: impl Iterator<Item = Case>, tally: &mut Tally, deadline: Option<Instant>) {
-    let (to_worker, work) = mpsc::sync_channel::<Case>(0);
-    let (to_main, results) = mpsc::channel::<(Case, std::thread::Result<bool>)>();
-    let worker = std::thread::spawn(move || {
-        for case in work {
-            let outcome = std::panic::catch_unwind(|| run_case(&case));
-            if to_main.send((case, outcome)).is_err() {
-                break;
+/// The child's answers start with this (libtest prints its own text around them).
+const ANSWER: &str = "@fuzz-case ";
+
+/// In a child started by [`Children`] (`MAPPA_FUZZ_CHILD` set): reads cases from standard
+/// input, a line each (`kind<TAB>folder<TAB>file holding the bytes`), and answers each with
+/// `@fuzz-case loaded|refused|panic`. Elsewhere it does nothing.
+#[test]
+fn fuzz_child() {
+    if std::env::var_os("MAPPA_FUZZ_CHILD").is_none() {
+        return;
+    }
+    count_panics_quietly();
+    let stdin = std::io::stdin();
+    let mut out = std::io::stdout();
+    for line in stdin.lock().lines() {
+        let Ok(line) = line else { break };
+        let mut parts = line.splitn(3, '\t');
+        let (Some(kind), Some(folder), Some(file)) = (parts.next(), parts.next(), parts.next())
+        else {
+            break;
+        };
+        let case = Case {
+            kind: Kind::of(Path::new(&format!("x.{kind}"))).expect("a known kind"),
+            bytes: std::fs::read(file).expect("the case file"),
+            folder: PathBuf::from(folder),
+            label: String::new(),
+        };
+        let before = PANICS.load(Ordering::SeqCst);
+        let outcome = std::panic::catch_unwind(|| run_case(&case));
+        let answer = match outcome {
+            _ if PANICS.load(Ordering::SeqCst) > before => "panic",
+            Ok(true) => "loaded",
+            Ok(false) => "refused",
+            Err(_) => "panic",
+        };
+        let _ = writeln!(out, "{ANSWER}{answer}");
+        let _ = out.flush();
+    }
+}
+
+/// One child process and the channel its answers arrive on.
+struct ChildRun {
+    child: Child,
+    input: ChildStdin,
+    answers: mpsc::Receiver<String>,
+}
+
+impl ChildRun {
+    /// This test binary again, running only [`fuzz_child`], with its address space held
+    /// to [`MEMORY_LIMIT`].
+    fn start() -> ChildRun {
+        let mut command = Command::new(std::env::current_exe().unwrap());
+        command
+            .args(["--exact", "fuzz_child", "--nocapture", "--test-threads=1"])
+            .env("MAPPA_FUZZ_CHILD", "1")
+            .stdin(Stdio::piped())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::null());
+        #[cfg(all(target_os = "linux", target_env = "gnu"))]
+        {
+            use std::os::unix::process::CommandExt;
+            // SAFETY: setrlimit is async-signal-safe; nothing else runs between fork and exec.
+            unsafe {
+                command.pre_exec(|| {
+                    let limit = libc::rlimit {
+                        rlim_cur: MEMORY_LIMIT,
+                        rlim_max: MEMORY_LIMIT,
+                    };
+                    if libc::setrlimit(libc::RLIMIT_AS, &limit) != 0 {
+                        return Err(std::io::Error::last_os_error());
+                    }
+                    Ok(())
+                });
             }
         }
-    });
-    for case in cases {
+        let mut child = command.spawn().expect("start a fuzz child");
+        let input = child.stdin.take().unwrap();
+        let output = child.stdout.take().unwrap();
+        let (send, answers) = mpsc::channel();
+        std::thread::spawn(move || {
+            for line in std::io::BufReader::new(output).lines() {
+                let Ok(line) = line else { break };
+                // The first answer follows libtest's `test fuzz_child ... ` on its line.
+                if let Some(at) = line.find(ANSWER)
+                    && send.send(line[at + ANSWER.len()..].to_string()).is_err()
+                {
+                    break;
+                }
+            }
+        });
+        ChildRun {
+            child,
+            input,
+            answers,
+        }
+    }
+
+    fn stop(mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+/// Runs cases in child processes, each within `limit` and [`MEMORY_LIMIT`].
+fn run_all(
+    cases: impl Iterator<Item = Case>,
+    tally: &mut Tally,
+    deadline: Option<Instant>,
+    limit: Duration,
+) {
+    let files = tempfile::tempdir().unwrap();
+    let mut run = ChildRun::start();
+    for (n, case) in cases.enumerate() {
         if deadline.is_some_and(|d| Instant::now() >= d) {
             break;
         }
         let label = format!("{} ({})", case.label, case.kind.extension());
-        let panics_before = PANICS.load(Ordering::SeqCst);
-        to_worker.send(case).unwrap();
-        let answer = results.recv_timeout(CASE_LIMIT);
-        let panicked = PANICS.load(Ordering::SeqCst) > panics_before;
-        match answer {
-            Ok((case, _)) if panicked => tally.failures.push(save_failure(&case, "panic")),
-            Ok((_, Ok(true))) => tally.loaded += 1,
-            Ok((_, Ok(false))) => tally.refused += 1,
-            Ok((case, Err(_))) => tally.failures.push(save_failure(&case, "panic")),
-            Err(_) => {
+        let file = files.path().join(format!("case{n}"));
+        std::fs::write(&file, &case.bytes).unwrap();
+        let line = format!(
+            "{}\t{}\t{}\n",
+            case.kind.extension(),
+            case.folder.display(),
+            file.display()
+        );
+        let sent = run
+            .input
+            .write_all(line.as_bytes())
+            .and_then(|()| run.input.flush());
+        let answer = match sent {
+            Ok(()) => run.answers.recv_timeout(limit),
+            Err(_) => Err(mpsc::RecvTimeoutError::Disconnected),
+        };
+        match answer.as_deref() {
+            Ok("loaded") => tally.loaded += 1,
+            Ok("refused") => tally.refused += 1,
+            Ok(_) => tally.failures.push(save_failure(&case, "panic")),
+            Err(mpsc::RecvTimeoutError::Timeout) => {
                 tally
                     .failures
-                    .push(format!("{label}: no answer in {CASE_LIMIT:?} (a hang)"));
-                // The worker is stuck: stop here, leaving it behind.
-                return;
+                    .push(format!("{label}: no answer in {limit:?} (a hang)"));
+                run.stop();
+                run = ChildRun::start();
+            }
+            Err(mpsc::RecvTimeoutError::Disconnected) => {
+                let status = run.child.wait().ok();
+                tally.failures.push(save_failure(
+                    &case,
+                    &format!(
+                        "the child process died ({}; an abort, or more than {} GiB of memory)",
+                        status.map_or("no status".to_string(), |s| s.to_string()),
+                        MEMORY_LIMIT >> 30
+                    ),
+                ));
+                run = ChildRun::start();
             }
         }
+        let _ = std::fs::remove_file(&file);
     }
-    drop(to_worker);
-    let _ = worker.join();
+    run.stop();
 }
 
 fn save_failure(case: &Case, what: &str) -> String {
@@ -396,12 +554,16 @@ fn hostile_inputs_give_errors_never_panics_or_hangs() {
     };
     let budget = Duration::from_secs(env_number("MAPPA_FUZZ_SECONDS", 40));
     let seed = env_number("MAPPA_FUZZ_SEED", 0x006d_6170_7061);
-    count_panics_quietly();
 
     let mut regression_tally = Tally::default();
     let regression_cases = regressions();
     let regression_count = regression_cases.len();
-    run_all(regression_cases.into_iter(), &mut regression_tally, None);
+    run_all(
+        regression_cases.into_iter(),
+        &mut regression_tally,
+        None,
+        CASE_LIMIT,
+    );
 
     let seeds = seeds();
     let mut rng = Rng(seed);
@@ -411,18 +573,18 @@ fn hostile_inputs_give_errors_never_panics_or_hangs() {
         let from = &seeds[rng.below(seeds.len())];
         Some(mutate(from, &mut rng))
     });
-    run_all(cases, &mut tally, Some(deadline));
+    run_all(cases, &mut tally, Some(deadline), CASE_LIMIT);
 
-    // Back to the default hook, so that this test's own assertions are shown.
-    drop(std::panic::take_hook());
     println!(
         "fuzz: {regression_count} regression files ({} loaded, {} refused); {} mutated cases \
-         in {budget:?} with seed {seed:#x} ({} loaded, {} refused)",
+         in {budget:?} with seed {seed:#x} ({} loaded, {} refused); each in a child process \
+         under {} GiB and {CASE_LIMIT:?}",
         regression_tally.loaded,
         regression_tally.refused,
         tally.loaded + tally.refused + tally.failures.len(),
         tally.loaded,
-        tally.refused
+        tally.refused,
+        MEMORY_LIMIT >> 30
     );
     let failures: Vec<_> = regression_tally
         .failures
@@ -438,4 +600,34 @@ fn hostile_inputs_give_errors_never_panics_or_hangs() {
         "the budget ran no mutated case"
     );
     assert!(failures.is_empty(), "failures:\n{failures:#?}");
+}
+
+#[test]
+fn the_memory_and_time_ceilings_stop_an_abort_and_a_hang() {
+    let case = |kind, label: &str| Case {
+        kind,
+        bytes: Vec::new(),
+        folder: manifest(),
+        label: label.to_string(),
+    };
+    let png = std::fs::read(manifest().join("docs/example/tiles.png")).unwrap();
+    let cases = vec![
+        case(Kind::Allocate, "eight GiB"),
+        case(Kind::Hang, "forever"),
+        Case {
+            bytes: png,
+            ..case(Kind::Png, "tiles.png")
+        },
+    ];
+    let mut tally = Tally::default();
+    run_all(cases.into_iter(), &mut tally, None, Duration::from_secs(5));
+    assert_eq!(tally.failures.len(), 2, "{:#?}", tally.failures);
+    assert!(
+        tally.failures[0].contains("eight GiB") && tally.failures[0].contains("child process died"),
+        "{}",
+        tally.failures[0]
+    );
+    assert!(tally.failures[1].contains("forever") && tally.failures[1].contains("a hang"));
+    // A fresh child takes the case after them.
+    assert_eq!(tally.loaded, 1);
 }

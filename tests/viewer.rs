@@ -10,14 +10,19 @@ use std::time::{Duration, Instant};
 use mappa::viewer::controls::{Controls, apply, switch};
 use mappa::viewer::reload::{Reload, SceneWatcher};
 
-/// An Xvfb server on a free display number, stopped on drop.
+/// An Xvfb server on a free display number, stopped on drop. It holds the process's one
+/// window turn while it lives: two viewers on lavapipe and two cores starve each other
+/// (each renders every frame on the CPU), so the window tests take turns.
 struct Xvfb {
     child: Child,
     display: String,
+    _turn: std::sync::MutexGuard<'static, ()>,
 }
 
 impl Xvfb {
     fn start() -> Xvfb {
+        static TURN: std::sync::Mutex<()> = std::sync::Mutex::new(());
+        let turn = TURN.lock().unwrap_or_else(|e| e.into_inner());
         for n in 90..140 {
             let socket = PathBuf::from(format!("/tmp/.X11-unix/X{n}"));
             let lock = PathBuf::from(format!("/tmp/.X{n}-lock"));
@@ -47,6 +52,7 @@ impl Xvfb {
             return Xvfb {
                 child,
                 display: format!(":{n}"),
+                _turn: turn,
             };
         }
         panic!("no free X display number in :90..:140");

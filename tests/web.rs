@@ -14,7 +14,7 @@ use std::io::{BufRead, BufReader, Read, Write};
 use std::net::{TcpListener, TcpStream};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
-use std::sync::{Arc, Mutex};
+use std::sync::{Arc, Mutex, MutexGuard};
 use std::time::{Duration, Instant};
 
 use base64::Engine as _;
@@ -27,6 +27,9 @@ const TIME: f32 = 1.0;
 const MAX_MEAN_FLIP: f32 = 0.05;
 
 fn dist() -> PathBuf {
+    // One build for all the tests that want it (in parallel each would start its own).
+    static BUILD: Mutex<()> = Mutex::new(());
+    let _built_once = BUILD.lock().unwrap_or_else(|e| e.into_inner());
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let dist = root.join("target/web/dist");
     if !dist.join("mappa_web_bg.wasm").exists() {
@@ -122,9 +125,20 @@ fn answer(stream: TcpStream, dist: &Path, user: Option<&Path>, reports: &Reports
 }
 
 /// A headless Chromium with its own profile folder; killed (and the folder removed) on drop.
+/// It holds the process's one browser turn ([`browser_turn`]) while it lives.
 struct Browser {
     child: Child,
     _profile: tempfile::TempDir,
+    _turn: MutexGuard<'static, ()>,
+}
+
+/// One browser at a time: the tests of this file run in parallel, and two SwiftShader
+/// Chromiums on two cores starve each other's pages past any deadline (a clean-clone run
+/// once waited 180 s for a state the same test reaches in 37 s alone). A test waits here for
+/// its turn, then for its page's states.
+fn browser_turn() -> MutexGuard<'static, ()> {
+    static TURN: Mutex<()> = Mutex::new(());
+    TURN.lock().unwrap_or_else(|e| e.into_inner())
 }
 
 impl Drop for Browser {
@@ -154,6 +168,7 @@ const CHROMIUM_FLAGS: &[&str] = &[
 ];
 
 fn chromium(url: &str) -> Browser {
+    let turn = browser_turn();
     let profile = tempfile::tempdir().expect("a profile folder");
     let child = Command::new("chromium")
         .args(CHROMIUM_FLAGS)
@@ -166,6 +181,7 @@ fn chromium(url: &str) -> Browser {
     Browser {
         child,
         _profile: profile,
+        _turn: turn,
     }
 }
 
@@ -403,6 +419,7 @@ impl DevTools {
     /// A headless Chromium showing `url` in a 1200×800 page at one device pixel per CSS
     /// pixel.
     fn open(url: &str) -> DevTools {
+        let turn = browser_turn();
         let profile = tempfile::tempdir().expect("a profile folder");
         let child = Command::new("chromium")
             .args(CHROMIUM_FLAGS)
@@ -415,6 +432,7 @@ impl DevTools {
         let browser = Browser {
             child,
             _profile: profile,
+            _turn: turn,
         };
         // Chromium writes its port and the browser's WebSocket path once it listens.
         let port_file = browser._profile.path().join("DevToolsActivePort");
