@@ -147,6 +147,10 @@ struct RenderArgs {
     /// Accept asset paths outside the scene file's folder.
     #[arg(long)]
     allow_outside_assets: bool,
+    /// Render without the techniques this adapter cannot run (each is named on stderr)
+    /// instead of refusing the scene.
+    #[arg(long)]
+    allow_missing_features: bool,
 }
 
 fn parse_debug_view(s: &str) -> std::result::Result<mappa::render::DebugView, String> {
@@ -292,7 +296,7 @@ fn check_output_path(output: &Path) -> Result<()> {
 
 fn render(gpu: &GpuContext, args: &RenderArgs) -> Result<()> {
     check_output_path(&args.output)?;
-    let (_, data) = load_scene_arg(&args.scene, args.allow_outside_assets)?;
+    let (_, mut data) = load_scene_arg(&args.scene, args.allow_outside_assets)?;
     let start = args.time.unwrap_or(data.preview_time);
     // Every frame's time is checked before the first is rendered: no partial sequence.
     let last = start + (args.frames - 1) as f32 / args.fps;
@@ -308,10 +312,30 @@ fn render(gpu: &GpuContext, args: &RenderArgs) -> Result<()> {
     if let Some(view) = args.debug_view {
         renderer.set_debug_view(view);
     }
+    let mut msaa = !args.no_msaa;
+    let missing = renderer.fit_to_adapter(&mut data, &mut msaa);
+    if !missing.is_empty() {
+        let adapter = gpu.adapter.get_info().name;
+        if !args.allow_missing_features {
+            return Err(Error::InvalidArgument(format!(
+                "{}: not as asked on this adapter ({adapter}): {}; pass \
+                 --allow-missing-features to render without it, or choose another adapter \
+                 (MAPPA_ADAPTER)",
+                args.scene,
+                missing.join("; ")
+            )));
+        }
+        for m in &missing {
+            eprintln!(
+                "warning: {} on {adapter}: {m}; rendered without it",
+                args.scene
+            );
+        }
+    }
     let mut scene = renderer.prepare(data)?;
     let (w, h) = args.size;
     if args.frames == 1 {
-        let image = renderer.render_image(&mut scene, start, w, h, !args.no_msaa)?;
+        let image = renderer.render_image(&mut scene, start, w, h, msaa)?;
         write_png_atomic(&image, &args.output)?;
         eprintln!("wrote {}", args.output.display());
         return Ok(());
@@ -325,7 +349,7 @@ fn render(gpu: &GpuContext, args: &RenderArgs) -> Result<()> {
     let mut frames = mappa::output::Sequence::default();
     for i in 0..args.frames {
         let t = start + i as f32 / args.fps;
-        let image = renderer.render_image(&mut scene, t, w, h, !args.no_msaa)?;
+        let image = renderer.render_image(&mut scene, t, w, h, msaa)?;
         frames.stage_png(&image, &frame_path(&args.output, i + 1))?;
         bar.inc(1);
     }

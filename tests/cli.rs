@@ -857,3 +857,40 @@ fn a_huge_time_still_shows_an_orbiting_object() {
     // The sphere of radius 2 at the origin covers about a fifth of the view at any angle.
     assert!(lit > 100, "only {lit} pixels show the sphere");
 }
+
+#[test]
+fn what_the_gl_backend_cannot_run_is_named_and_dropped_only_when_asked() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = |extra: &[&str]| {
+        let mut args = vec!["render", "lens-flare", "-o", "f.png", "--size", "32x24"];
+        args.extend_from_slice(extra);
+        Command::new(env!("CARGO_BIN_EXE_mappa"))
+            .args(&args)
+            .env("MAPPA_ADAPTER", "gl")
+            .current_dir(dir.path())
+            .output()
+            .unwrap()
+    };
+    let o = run(&["--no-msaa"]);
+    assert!(!o.status.success());
+    assert!(
+        stderr(&o).contains("the lens flare needs to read the depth buffer"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(
+        stderr(&o).contains("--allow-missing-features"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(!dir.path().join("f.png").exists());
+    // Asked for: the flare and MSAA are named, and the rest renders.
+    let o = run(&["--allow-missing-features"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("rendered without it") && stderr(&o).contains("4x MSAA"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(dir.path().join("f.png").exists());
+}

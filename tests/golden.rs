@@ -96,3 +96,69 @@ fn benchmark_scenes_load_and_render() {
         assert!(covered > 2000, "{} draws only {covered} pixels", s.name);
     }
 }
+
+/// wgpu's GL backend (Mesa's llvmpipe through EGL) draws every built-in scene as lavapipe's
+/// Vulkan does. Frames are single-sampled on both (4x MSAA resolves to a blank image on this
+/// GL, so `Renderer::fit_to_adapter` turns it off there), and what GL cannot run (the lens
+/// flare, soft particles) is taken out of both, so that the comparison is of the same frame.
+#[test]
+fn every_builtin_scene_renders_on_the_gl_backend_as_on_vulkan() {
+    let gl = mappa::gpu::GpuContext::new(Some("gl"))
+        .expect("wgpu's GL backend (scripts/ensure-deps installs Mesa's EGL and GL)");
+    assert_eq!(gl.adapter.get_info().backend, wgpu::Backend::Gl);
+    let vulkan = gpu();
+    let render = |gpu: &mappa::gpu::GpuContext, data: mappa::scene::SceneData| {
+        let t = data.preview_time;
+        let mut renderer = Renderer::new(gpu).unwrap();
+        let mut scene = renderer.prepare(data).unwrap();
+        let img = renderer
+            .render_image(&mut scene, t, 320, 192, false)
+            .unwrap();
+        gpu.check_validation().expect("no validation errors");
+        img
+    };
+    let mut worst = (0.0f32, "");
+    for s in BUILTIN_SCENES {
+        let mut data = load_builtin(s.name).unwrap();
+        let mut msaa = true;
+        let missing = Renderer::new(&gl)
+            .unwrap()
+            .fit_to_adapter(&mut data, &mut msaa);
+        assert!(!msaa, "GL frames are single-sampled");
+        assert!(missing.len() <= 3, "{}: {missing:?}", s.name);
+        let on_gl = render(&gl, data.clone());
+        let on_vulkan = render(&vulkan, data);
+        let (mean, diff) = common::flip_mean(&on_vulkan, &on_gl);
+        let golden = image::open(
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join(format!("tests/golden/{}.png", s.name)),
+        )
+        .unwrap()
+        .into_rgba8();
+        let (against_golden, _) = common::flip_mean(&golden, &on_gl);
+        println!(
+            "{}: mean FLIP GL against Vulkan {mean:.4}, against the (4x MSAA) golden {against_golden:.4}",
+            s.name
+        );
+        if mean > 0.02 {
+            let dir =
+                std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("target/golden-failures");
+            std::fs::create_dir_all(&dir).unwrap();
+            on_gl.save(dir.join(format!("{}-gl.png", s.name))).unwrap();
+            on_vulkan
+                .save(dir.join(format!("{}-vulkan.png", s.name)))
+                .unwrap();
+            diff.save(dir.join(format!("{}-gl-difference.png", s.name)))
+                .unwrap();
+        }
+        if mean > worst.0 {
+            worst = (mean, s.name);
+        }
+    }
+    assert!(
+        worst.0 <= 0.02,
+        "{}: GL differs from Vulkan by mean FLIP {}",
+        worst.1,
+        worst.0
+    );
+}

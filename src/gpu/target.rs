@@ -63,6 +63,14 @@ impl OffscreenTarget {
                 max_buffer >> 20
             )));
         }
+        if msaa && gpu.adapter.get_info().backend == wgpu::Backend::Gl {
+            // Measured on Mesa's llvmpipe GL: even a cleared frame resolves to white.
+            return Err(Error::InvalidArgument(
+                "4x MSAA resolves to a blank image on wgpu's GL backend (Mesa's llvmpipe); \
+                 render with --no-msaa"
+                    .into(),
+            ));
+        }
         let sample_count = if msaa { 4 } else { 1 };
         let size = wgpu::Extent3d {
             width,
@@ -79,8 +87,19 @@ impl OffscreenTarget {
             usage: wgpu::TextureUsages::RENDER_ATTACHMENT
                 | wgpu::TextureUsages::COPY_SRC
                 | wgpu::TextureUsages::TEXTURE_BINDING,
-            // The viewer shows the image through egui, which takes Rgba8Unorm views.
-            view_formats: &[wgpu::TextureFormat::Rgba8Unorm],
+            // The viewer shows the image through egui, which takes Rgba8Unorm views; GL
+            // (wgpu's downlevel VIEW_FORMATS) cannot reinterpret formats, and the command
+            // line's renders need no second view.
+            view_formats: if gpu
+                .adapter
+                .get_downlevel_capabilities()
+                .flags
+                .contains(wgpu::DownlevelFlags::VIEW_FORMATS)
+            {
+                &[wgpu::TextureFormat::Rgba8Unorm]
+            } else {
+                &[]
+            },
         });
         let msaa_view = msaa.then(|| {
             gpu.device

@@ -221,12 +221,24 @@ impl GpuTexture {
 
     /// A 2D texture array of `layers` (all of one size and pixel type), viewed as
     /// `D2Array`, with one sampler.
+    ///
+    /// A single layer is stored twice: wgpu's GL backend makes a one-layer texture a
+    /// `GL_TEXTURE_2D`, which a shader's `texture_2d_array` cannot read (it samples white),
+    /// so every array has at least two layers on every backend.
     pub fn new_array(
         gpu: &GpuContext,
         layers: &[&Image],
         sampler: &SamplerOptions,
         label: &str,
     ) -> Result<Self> {
+        let doubled;
+        let layers = match layers {
+            [one] => {
+                doubled = [*one, *one];
+                &doubled[..]
+            }
+            more => more,
+        };
         Self::new_layers(
             gpu,
             layers,

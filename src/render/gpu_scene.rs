@@ -239,6 +239,50 @@ pub(super) fn detail_inputs<'a>(
 }
 
 impl Renderer {
+    /// Fits a frame's request to this adapter: removes from `data` (and from `msaa`) what
+    /// the adapter cannot run and returns one sentence for each (none on Vulkan, Metal,
+    /// DX12 and WebGPU). A caller that may not drop them refuses the scene with these.
+    ///
+    /// On wgpu's GL backend:
+    /// - the lens flare's visibility pass reads the depth buffer with `textureLoad` in a
+    ///   compute shader, which the GLSL translation lacks (and GLSL has no multisampled
+    ///   shadow sampler to do it another way);
+    /// - soft particles read it the same way in their fragment shader (`soft` becomes 0);
+    /// - a 4× MSAA render resolves to a blank (white) image on Mesa's llvmpipe GL, even for
+    ///   a frame that is only cleared; single-sampled frames match Vulkan's (tests/golden.rs).
+    pub fn fit_to_adapter(&self, data: &mut SceneData, msaa: &mut bool) -> Vec<String> {
+        let mut missing = Vec::new();
+        if self.gpu.adapter.get_info().backend != wgpu::Backend::Gl {
+            return missing;
+        }
+        if data.lens_flare.take().is_some() {
+            missing.push(
+                "the lens flare needs to read the depth buffer in a compute shader \
+                 (textureLoad of a depth texture), which wgpu's GL backend cannot do"
+                    .to_string(),
+            );
+        }
+        let mut soft = false;
+        for p in &mut data.particles {
+            soft |= std::mem::take(&mut p.soft) > 0.0;
+        }
+        if soft {
+            missing.push(
+                "soft particles read the depth buffer in their fragment shader (textureLoad \
+                 of a depth texture), which wgpu's GL backend cannot do, so they are drawn hard"
+                    .to_string(),
+            );
+        }
+        if std::mem::replace(msaa, false) {
+            missing.push(
+                "4x MSAA (--no-msaa turns it off) resolves to a blank image on wgpu's GL \
+                 backend (Mesa's llvmpipe)"
+                    .to_string(),
+            );
+        }
+        missing
+    }
+
     /// Uploads a scene.
     pub fn prepare(&self, data: SceneData) -> Result<GpuScene> {
         check_references(&data)?;

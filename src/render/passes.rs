@@ -157,7 +157,11 @@ impl Renderer {
             !scene.sprites.is_empty(),
             debug.billboard_debug(),
         );
-        self.flares.prepare(&self.gpu.device, format, sample_count);
+        // No technique's pipeline is built for a scene that does not use it (the flare's
+        // visibility pass cannot be built at all on some backends).
+        if scene.flare.is_some() {
+            self.flares.prepare(&self.gpu.device, format, sample_count);
+        }
         self.particles.prepare(
             &self.gpu.device,
             (format, sample_count),
