@@ -1551,11 +1551,7 @@ fn build_texture(
             // Procedural sides are at most MAX_PROCEDURAL_SIDE: charged once built, the
             // budget is passed by at most one such texture.
             loads
-                .budget
-                .charge(
-                    &format!("textures.{name}.procedural"),
-                    budget::texture_bytes(image.byte_len()),
-                )
+                .charge_texture(&format!("textures.{name}.procedural"), &image)
                 .map_err(|m| loc.error(p.span(), m))?;
             image
         }
@@ -2220,11 +2216,7 @@ fn build_mesh(
                 .map_err(|m| loc.error(span.clone(), m))?;
             if let Some(image) = &model.base_color_texture {
                 loads
-                    .budget
-                    .charge(
-                        &format!("{field} base colour texture"),
-                        budget::texture_bytes(image.byte_len()),
-                    )
+                    .charge_texture(&format!("{field} base colour texture"), image)
                     .map_err(|m| loc.error(span.clone(), m))?;
             }
             (
@@ -2274,6 +2266,12 @@ impl Loads<'_> {
             .charge(field, budget::mesh_bytes(size.vertices, size.indices))?;
         self.triangles = triangles;
         Ok(())
+    }
+
+    /// Charges a decoded texture (its CPU and GPU copies with mips) to the budget.
+    fn charge_texture(&mut self, field: &str, image: &Image) -> std::result::Result<(), String> {
+        self.budget
+            .charge(field, budget::texture_bytes(image.byte_len()))
     }
 
     /// What a mesh file may still make: the triangles left under [`MAX_SCENE_TRIANGLES`]
