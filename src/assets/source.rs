@@ -102,8 +102,9 @@ impl AssetRoot {
         self.read_resolved(rel, &path)
     }
 
-    /// Reads `rel` once [`AssetRoot::resolve`] gave `path` for it.
-    fn read_resolved(&self, rel: &str, path: &Path) -> Result<Vec<u8>> {
+    /// Reads `rel` once [`AssetRoot::resolve`] gave `path` for it (a caller that needed the
+    /// resolved path itself reads through this, so the path is resolved once).
+    pub fn read_resolved(&self, rel: &str, path: &Path) -> Result<Vec<u8>> {
         match self {
             AssetRoot::Embedded(files) => files
                 .iter()

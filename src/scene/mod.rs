@@ -2007,7 +2007,7 @@ fn read_image(
         return Ok(image);
     }
     let bytes = root
-        .read(rel)
+        .read_resolved(rel, &real)
         .map_err(|e| at(format!("{field}: cannot read image: {e}")))?;
     let name = root.display_path(rel);
     let header =
@@ -2170,9 +2170,9 @@ fn build_mesh(
             .map_err(|m| loc.error(span.clone(), m))?;
     }
     let file = |path: &str| -> Result<(PathBuf, Vec<u8>)> {
-        root.resolve(path).map_err(|m| err(format!("path: {m}")))?;
+        let real = root.resolve(path).map_err(|m| err(format!("path: {m}")))?;
         let bytes = root
-            .read(path)
+            .read_resolved(path, &real)
             .map_err(|e| err(format!("path: cannot read mesh: {e}")))?;
         Ok((root.display_path(path), bytes))
     };
