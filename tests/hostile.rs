@@ -209,6 +209,14 @@ fn malformed_gltf_files_are_errors_naming_the_file() {
     }
 }
 
+/// The error of loading the scene file at `path` (which must fail).
+fn file_error(path: &Path) -> String {
+    load_scene_file(path, false)
+        .map(|_| ())
+        .expect_err(&format!("{} is refused", path.display()))
+        .to_string()
+}
+
 fn scene_error(text: &str) -> String {
     load_scene_str(text, Path::new("s.toml"), &AssetRoot::Embedded(&[]))
         .map(|_| ())
@@ -319,16 +327,10 @@ fn a_fifo_asset_is_refused_without_blocking() {
         "[textures.t]\npath = \"pipe.png\"\n",
     )
     .unwrap();
-    let e = load_scene_file(&dir.path().join("scene.toml"), false)
-        .map(|_| ())
-        .unwrap_err()
-        .to_string();
+    let e = file_error(&dir.path().join("scene.toml"));
     assert!(e.contains("not a regular file"), "{e}");
     // The scene file itself may not be a FIFO either.
-    let e = load_scene_file(&fifo, false)
-        .map(|_| ())
-        .unwrap_err()
-        .to_string();
+    let e = file_error(&fifo);
     assert!(e.contains("not a regular file"), "{e}");
 }
 
@@ -346,10 +348,7 @@ fn messages_name_cycles_escape_hidden_characters_and_locate_bad_utf8() {
     let dir = tempfile::tempdir().unwrap();
     let scene = dir.path().join("scene.toml");
     std::fs::write(&scene, b"[scene]\ntitle = \"ok\"\n[camera]\nfov_y = \xff\n").unwrap();
-    let e = load_scene_file(&scene, false)
-        .map(|_| ())
-        .unwrap_err()
-        .to_string();
+    let e = file_error(&scene);
     assert!(e.contains("scene.toml:4:9:") && e.contains("UTF-8"), "{e}");
 
     std::fs::write(
@@ -506,10 +505,7 @@ fn a_link_to_a_path_longer_than_path_max_is_refused() {
         "[textures.t]\npath = \"secret.bin\"\n",
     )
     .unwrap();
-    let e = load_scene_file(&scene.join("scene.toml"), false)
-        .map(|_| ())
-        .unwrap_err()
-        .to_string();
+    let e = file_error(&scene.join("scene.toml"));
     assert!(
         e.contains("scene.toml:2:") && e.contains("cannot be resolved"),
         "{e}"
@@ -735,10 +731,7 @@ fn small_files_that_ask_for_big_memory_or_work_are_refused_before_it() {
             "lower capacity, neighbours.radius or the time",
         ),
     ] {
-        let e = load_scene_file(&dir.join(file), false)
-            .map(|_| ())
-            .expect_err(file)
-            .to_string();
+        let e = file_error(&dir.join(file));
         assert!(e.contains(expect), "{file}: expected {expect:?} in {e}");
     }
     // A 16384×8192 HDR is within the side limit; its refusal names sizes and the limit.
@@ -752,10 +745,7 @@ fn small_files_that_ask_for_big_memory_or_work_are_refused_before_it() {
         "[environment]\nsource = { kind = \"equirect\", path = \"big.hdr\", size = 256 }\n",
     )
     .unwrap();
-    let e = load_scene_file(&tmp.path().join("s.toml"), false)
-        .map(|_| ())
-        .unwrap_err()
-        .to_string();
+    let e = file_error(&tmp.path().join("s.toml"));
     assert!(
         e.contains("16384x8192")
             && e.contains("2.0 GiB")

@@ -28,6 +28,15 @@ pub struct OffscreenTarget {
 /// the readback buffer).
 pub const MAX_TARGET_BYTES: u64 = 4 << 30;
 
+/// Why 4x MSAA is refused where [`msaa_resolves`] is false.
+pub const MSAA_BLANK_ON_GL: &str = "4x MSAA (--no-msaa turns it off) resolves to a blank image on wgpu's GL backend (Mesa's llvmpipe)";
+
+/// Whether a 4x MSAA target resolves to what was drawn on this adapter: not on wgpu's GL
+/// backend, where Mesa's llvmpipe resolves even a frame that is only cleared to white.
+pub fn msaa_resolves(gpu: &GpuContext) -> bool {
+    gpu.adapter.get_info().backend != wgpu::Backend::Gl
+}
+
 impl OffscreenTarget {
     /// Creates a `width`×`height` target. `msaa` asks for 4 samples per pixel.
     pub fn new(gpu: &GpuContext, width: u32, height: u32, msaa: bool) -> Result<Self> {
@@ -63,13 +72,10 @@ impl OffscreenTarget {
                 max_buffer >> 20
             )));
         }
-        if msaa && gpu.adapter.get_info().backend == wgpu::Backend::Gl {
-            // Measured on Mesa's llvmpipe GL: even a cleared frame resolves to white.
-            return Err(Error::InvalidArgument(
-                "4x MSAA resolves to a blank image on wgpu's GL backend (Mesa's llvmpipe); \
-                 render with --no-msaa"
-                    .into(),
-            ));
+        if msaa && !msaa_resolves(gpu) {
+            return Err(Error::InvalidArgument(format!(
+                "{MSAA_BLANK_ON_GL}; render with --no-msaa"
+            )));
         }
         let sample_count = if msaa { 4 } else { 1 };
         let size = wgpu::Extent3d {

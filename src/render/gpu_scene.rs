@@ -273,12 +273,8 @@ impl Renderer {
                     .to_string(),
             );
         }
-        if std::mem::replace(msaa, false) {
-            missing.push(
-                "4x MSAA (--no-msaa turns it off) resolves to a blank image on wgpu's GL \
-                 backend (Mesa's llvmpipe)"
-                    .to_string(),
-            );
+        if !crate::gpu::msaa_resolves(&self.gpu) && std::mem::replace(msaa, false) {
+            missing.push(crate::gpu::MSAA_BLANK_ON_GL.to_string());
         }
         missing
     }

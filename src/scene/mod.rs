@@ -305,17 +305,16 @@ impl SceneData {
     /// captures, probe cubes, particle slots with their sort and quad buffers), by kind.
     pub fn memory_estimate(&self) -> Vec<(&'static str, u64)> {
         let mip = |bytes: u64| bytes + bytes / 3;
-        let image = Image::byte_len;
         let textures: u64 = self
             .textures
             .iter()
-            .map(|t| budget::texture_bytes(image(&t.image)))
+            .map(|t| budget::texture_bytes(t.image.byte_len()))
             .sum();
         let environment = self.environment.as_ref().map_or(0, |e| {
             e.cube
                 .faces
                 .iter()
-                .map(|f| budget::texture_bytes(image(f)))
+                .map(|f| budget::texture_bytes(f.byte_len()))
                 .sum::<u64>()
         });
         let meshes: u64 = self
@@ -614,9 +613,8 @@ fn field_at(text: &str, offset: usize) -> Option<String> {
                 (open, None) => open,
             };
             return match (table, key) {
-                (Some(t), Some(k)) if !k.is_empty() => Some(format!("{t}.{k}")),
-                (None, Some(k)) if !k.is_empty() => Some(k),
-                (t, _) => t,
+                (Some(t), Some(k)) => Some(format!("{t}.{k}")),
+                (t, k) => t.or(k),
             };
         }
         if holds_offset {
