@@ -45,6 +45,11 @@ enum Command {
         /// Image size, WIDTHxHEIGHT.
         #[arg(long, default_value = "960x540", value_parser = parse_size)]
         size: (u32, u32),
+        /// A folder of glTF sample models (NAME/NAME.gltf beside
+        /// NAME/reference-screenshot.png or .jpg, as tests/assets/khronos holds them): adds a
+        /// "glTF conformance" section, each model beside its reference.
+        #[arg(long, value_name = "FOLDER")]
+        conformance: Option<PathBuf>,
     },
     /// Derive a tangent-space normal map from a height map (its red channel, linear):
     /// n' = normalize(-b_u, -b_v, 1), b = strength · central differences.
@@ -61,7 +66,7 @@ enum Command {
     /// Open a window on a scene (orbit/fly camera, a panel to toggle techniques and change
     /// their parameters, split view, F12 saves the view, live reload of scene files).
     View {
-        /// A scene file (.toml) or the name of a built-in scene.
+        /// A scene file (.toml), a glTF or OBJ file, or the name of a built-in scene.
         #[arg(default_value = "basics")]
         scene: String,
         /// Window size in logical pixels, WIDTHxHEIGHT.
@@ -119,8 +124,13 @@ enum Command {
 
 #[derive(Args, Debug)]
 struct RenderArgs {
-    /// A scene file (.toml) or the name of a built-in scene.
+    /// A scene file (.toml), a glTF or OBJ file (.gltf, .glb, .obj), or the name of a
+    /// built-in scene.
     scene: String,
+    /// For a glTF file: view from its camera N (0 = the first; without this option the
+    /// first camera, or a camera framing the model when the file has none).
+    #[arg(long, value_name = "N")]
+    camera: Option<usize>,
     /// Output PNG. With --frames N > 1, frames go to OUT_0001.png, OUT_0002.png, ...
     #[arg(short, long)]
     output: PathBuf,
@@ -211,9 +221,45 @@ fn parse_fps(s: &str) -> std::result::Result<f32, String> {
         .ok_or_else(|| format!("expected frames per second in (0, 10000], got {s:?}"))
 }
 
-/// A scene argument: an existing file, else a built-in name.
+/// A scene argument: an existing file, else a built-in name. The scene's warnings (what its
+/// files say that mappa does not draw) go to stderr, one line each.
 fn load_scene_arg(arg: &str, allow_outside: bool) -> Result<(String, SceneData)> {
+    let (name, data) = load_scene_arg_quietly(arg, allow_outside, None)?;
+    print_warnings(&data);
+    Ok((name, data))
+}
+
+fn print_warnings(data: &SceneData) {
+    for w in &data.warnings {
+        eprintln!("warning: {}", escape_for_message(w));
+    }
+}
+
+/// [`load_scene_arg`] without printing, with the camera of a glTF file to view from.
+fn load_scene_arg_quietly(
+    arg: &str,
+    allow_outside: bool,
+    camera: Option<usize>,
+) -> Result<(String, SceneData)> {
     let path = Path::new(arg);
+    if let Some(n) = camera
+        && !(mappa::scene::is_model_file(path) && path.is_file())
+    {
+        return Err(Error::InvalidArgument(format!(
+            "--camera {n}: picks a camera of a glTF file; {arg:?} is not one (a TOML scene \
+             has its own [camera])"
+        )));
+    }
+    if let Some(n) = camera {
+        let name = path
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_else(|| arg.to_string());
+        return Ok((
+            name,
+            mappa::scene::load_model_file(path, allow_outside, Some(n))?,
+        ));
+    }
     let built_in = builtin(arg);
     // A name that is both a built-in scene and something on disk: a file wins, anything else
     // (a folder, say) gives way to the built-in scene; either way the choice is said.
@@ -296,7 +342,9 @@ fn check_output_path(output: &Path) -> Result<()> {
 
 fn render(gpu: &GpuContext, args: &RenderArgs) -> Result<()> {
     check_output_path(&args.output)?;
-    let (_, mut data) = load_scene_arg(&args.scene, args.allow_outside_assets)?;
+    let (_, mut data) =
+        load_scene_arg_quietly(&args.scene, args.allow_outside_assets, args.camera)?;
+    print_warnings(&data);
     let start = args.time.unwrap_or(data.preview_time);
     // Every frame's time is checked before the first is rendered: no partial sequence.
     let last = start + (args.frames - 1) as f32 / args.fps;
@@ -437,15 +485,19 @@ fn run(cli: Cli) -> Result<()> {
             strength,
         } => bake_normal(&height, &output, strength),
         Command::Render(args) => render(&GpuContext::new(adapter)?, &args),
-        Command::Gallery { output, size } => {
+        Command::Gallery {
+            output,
+            size,
+            conformance,
+        } => {
             let gpu = GpuContext::new(adapter)?;
             let mut renderer = Renderer::new(&gpu)?;
             let bar = ProgressBar::new(BUILTIN_SCENES.len() as u64);
-            let entries = mappa::gallery::write_gallery(
+            let (entries, pairs) = mappa::gallery::write_gallery_with(
                 &mut renderer,
                 &output,
-                size.0,
-                size.1,
+                size,
+                conformance.as_deref(),
                 |done, _, name| {
                     bar.set_position(done as u64);
                     bar.set_message(name.to_string());
@@ -453,8 +505,9 @@ fn run(cli: Cli) -> Result<()> {
             )?;
             bar.finish_and_clear();
             eprintln!(
-                "wrote {} scene(s) and {}",
+                "wrote {} scene(s), {} conformance pair(s) and {}",
                 entries.len(),
+                pairs.len(),
                 output.join("index.html").display()
             );
             Ok(())

@@ -137,6 +137,46 @@ pub struct PhongMaterial {
     pub shininess: f32,
 }
 
+/// The Blinn-Phong terms `(albedo, k_s, shininess)` of a glTF metallic-roughness
+/// surface, mappa's stand-in for physically based shading:
+///
+/// - `albedo = base·(1 − metallic)` (metals have no diffuse term),
+/// - `k_s = mix(0.04, base, metallic)` (dielectrics reflect about 4 % at normal incidence,
+///   metals their base colour),
+/// - `shininess = 2/α² − 2` with `α = roughness²` (the exponent whose Blinn-Phong lobe
+///   matches a Beckmann distribution of that roughness), held to 1..=2048.
+///
+/// WGSL twin: `metallic_roughness_terms` in `render/lit.wgsl`.
+pub fn metallic_roughness_terms(base: Vec3, metallic: f32, roughness: f32) -> (Vec3, Vec3, f32) {
+    let m = metallic.clamp(0.0, 1.0);
+    let alpha = (roughness.clamp(0.0, 1.0) * roughness.clamp(0.0, 1.0)).max(1e-3);
+    let shininess = (2.0 / (alpha * alpha) - 2.0).clamp(1.0, 2048.0);
+    (base * (1.0 - m), Vec3::splat(0.04).lerp(base, m), shininess)
+}
+
+/// A material's texture-coordinate transform, glTF's `KHR_texture_transform` with mappa's
+/// `uv_scale` as its scale: `uv' = offset + R(rotation)·(scale ⊙ uv)`, where
+/// `R(θ) = [[cos θ, sin θ], [−sin θ, cos θ]]` (rows; the extension's matrix, which turns
+/// the UVs counter-clockwise in its top-down frame and so the image clockwise). WGSL twin
+/// in `vertex` of `render/lit.wgsl`.
+pub fn texture_transform(
+    uv: glam::Vec2,
+    scale: glam::Vec2,
+    rotation: f32,
+    offset: glam::Vec2,
+) -> glam::Vec2 {
+    let s = uv * scale;
+    let (sin, cos) = rotation.sin_cos();
+    offset + glam::Vec2::new(cos * s.x + sin * s.y, -sin * s.x + cos * s.y)
+}
+
+/// glTF's ambient occlusion of a texel's red channel `r` at `strength` (0..=1):
+/// `ao = 1 + strength·(r − 1)`, the factor of the ambient and environment terms (direct
+/// light is not occluded). WGSL twin: `occlusion_factor` in `render/lit.wgsl`.
+pub fn occlusion_factor(r: f32, strength: f32) -> f32 {
+    1.0 + strength * (r - 1.0)
+}
+
 /// Blinn-Phong shading of one point (the lecture's Phong model with the half vector):
 ///
 /// `c = ambient·albedo + Σ_lights att·I·(albedo·max(n·l, 0) + k_s·max(n·h, 0)^shininess)`,
@@ -220,6 +260,23 @@ pub fn turned_degrees(rate_deg_per_s: f32, t: f32) -> f32 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn texture_transform_is_the_extensions_matrix() {
+        // KHR_texture_transform: translation · rotation · scale with the rotation matrix
+        // [[cos, sin], [-sin, cos]]: a quarter turn takes (1, 0) to (0, -1), and the
+        // offset is added last.
+        let quarter = std::f32::consts::FRAC_PI_2;
+        let t = texture_transform(glam::Vec2::X, glam::Vec2::ONE, quarter, glam::Vec2::ZERO);
+        assert!((t - glam::Vec2::new(0.0, -1.0)).length() < 1e-6, "{t}");
+        let t = texture_transform(
+            glam::Vec2::new(1.0, 1.0),
+            glam::Vec2::new(2.0, 3.0),
+            0.0,
+            glam::Vec2::new(0.5, -0.5),
+        );
+        assert_eq!(t, glam::Vec2::new(2.5, 2.5));
+    }
 
     #[test]
     fn perspective_depth_is_zero_to_one() {

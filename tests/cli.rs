@@ -894,3 +894,83 @@ fn what_the_gl_backend_cannot_run_is_named_and_dropped_only_when_asked() {
     );
     assert!(dir.path().join("f.png").exists());
 }
+
+#[test]
+fn a_gltf_or_obj_file_renders_as_a_scene_and_says_what_it_ignores() {
+    let dir = tempfile::tempdir().unwrap();
+    let khronos = repo().join("tests/assets/khronos");
+    let model = khronos.join("BoxTextured/BoxTextured.gltf");
+    let out = mappa(
+        &[
+            "render",
+            &model.to_string_lossy(),
+            "-o",
+            "box.png",
+            "--size",
+            "96x64",
+        ],
+        dir.path(),
+    );
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert!(dir.path().join("box.png").is_file());
+    // A file using something mappa does not read: one warning line naming it, still drawn.
+    let (mut doc, bin) = {
+        let glb = std::fs::read(repo().join("tests/assets/crate.glb")).unwrap();
+        let json_len = u32::from_le_bytes(glb[12..16].try_into().unwrap()) as usize;
+        let doc: serde_json::Value = serde_json::from_slice(&glb[20..20 + json_len]).unwrap();
+        (doc, glb[20 + json_len + 8..].to_vec())
+    };
+    doc["extensionsUsed"] = serde_json::json!(["KHR_materials_sheen"]);
+    doc["buffers"][0]["uri"] = "crate.bin".into();
+    std::fs::write(dir.path().join("crate.bin"), &bin).unwrap();
+    std::fs::write(
+        dir.path().join("sheen.gltf"),
+        serde_json::to_vec(&doc).unwrap(),
+    )
+    .unwrap();
+    let out = mappa(
+        &["render", "sheen.gltf", "-o", "sheen.png", "--size", "32x32"],
+        dir.path(),
+    );
+    let said = stderr(&out);
+    assert!(out.status.success(), "{said}");
+    assert_eq!(
+        said.lines().filter(|l| l.starts_with("warning: ")).count(),
+        1,
+        "{said}"
+    );
+    assert!(
+        said.contains("warning: sheen.gltf: extensionsUsed: KHR_materials_sheen"),
+        "{said}"
+    );
+    // --camera belongs to glTF files, and to the cameras they have.
+    let out = mappa(
+        &["render", "basics", "-o", "x.png", "--camera", "0"],
+        dir.path(),
+    );
+    assert!(
+        !out.status.success() && stderr(&out).contains("--camera 0"),
+        "{}",
+        stderr(&out)
+    );
+    let out = mappa(
+        &["render", "sheen.gltf", "-o", "x.png", "--camera", "2"],
+        dir.path(),
+    );
+    assert!(!out.status.success(), "{}", stderr(&out));
+    assert!(stderr(&out).contains("0 camera(s)"), "{}", stderr(&out));
+    assert!(!dir.path().join("x.png").exists());
+    // An OBJ file too.
+    let out = mappa(
+        &[
+            "render",
+            &repo().join("tests/assets/gem.obj").to_string_lossy(),
+            "-o",
+            "gem.png",
+            "--size",
+            "32x32",
+        ],
+        dir.path(),
+    );
+    assert!(out.status.success(), "{}", stderr(&out));
+}

@@ -29,7 +29,9 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
-use mappa::assets::{AssetRoot, ColorSpace, Image, load_gltf, load_obj};
+use mappa::assets::{
+    AssetRoot, ColorSpace, Image, LoadLimits, load_gltf, load_obj, load_obj_model,
+};
 use mappa::scene::load_scene_str;
 
 /// A case slower than this is a hang (generous: the slowest accepted case loads in about
@@ -105,7 +107,12 @@ fn run_case(case: &Case) -> bool {
             Ok(text) => load_scene_str(text, Path::new("fuzz.toml"), &root).is_ok(),
             Err(_) => false,
         },
-        Kind::Obj => load_obj(&case.bytes, name).is_ok(),
+        Kind::Obj => {
+            let geometry = load_obj(&case.bytes, name).is_ok();
+            // With its materials: an `mtllib` goes through the folder rule.
+            load_obj_model(&case.bytes, &root, "fuzz.obj", LoadLimits::default()).is_ok()
+                && geometry
+        }
         Kind::Gltf | Kind::Glb => load_gltf(&case.bytes, &root, "fuzz.glb").is_ok(),
         Kind::Png => {
             Image::decode_within(&case.bytes, name, ColorSpace::Srgb, IMAGE_CASE_BYTES).is_ok()
@@ -320,6 +327,13 @@ fn seeds() -> Vec<Case> {
     let glb = std::fs::read(assets.join("crate.glb")).unwrap();
     add(Kind::Gltf, gltf_from_glb(&glb), &assets, "crate.gltf");
     add(Kind::Glb, glb, &assets, "crate.glb");
+    // Khronos sample models: per-primitive materials and samplers, COLOR_0 and
+    // KHR_materials-free files, EXT_mesh_gpu_instancing (each beside its buffers).
+    for model in ["TextureSettingsTest", "VertexColorTest", "SimpleInstancing"] {
+        let folder = assets.join("khronos").join(model);
+        let text = std::fs::read(folder.join(format!("{model}.gltf"))).unwrap();
+        add(Kind::Gltf, text, &folder, &format!("{model}.gltf"));
+    }
     add(
         Kind::Png,
         std::fs::read(example.join("tiles.png")).unwrap(),

@@ -39,14 +39,22 @@ fn the_gallery_page_loads_every_image_without_console_errors() {
     let gallery = dir.path().join("gallery");
     let gpu = common::gpu();
     let mut renderer = Renderer::new(&gpu).unwrap();
-    let entries =
-        mappa::gallery::write_gallery(&mut renderer, &gallery, 96, 54, |_, _, _| {}).unwrap();
+    let khronos = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/assets/khronos");
+    let (entries, pairs) = mappa::gallery::write_gallery_with(
+        &mut renderer,
+        &gallery,
+        (96, 54),
+        Some(&khronos),
+        |_, _, _| {},
+    )
+    .unwrap();
+    assert_eq!(pairs.len(), 8, "every sample model beside its reference");
     let page = format!("file://{}", gallery.join("index.html").display());
 
     let dom = chromium(&["--dump-dom", &page], dir.path());
     let html = String::from_utf8_lossy(&dom.stdout);
     let log = String::from_utf8_lossy(&dom.stderr);
-    let n = entries.len();
+    let n = entries.len() + 2 * pairs.len();
     assert!(
         html.contains(&format!("data-loaded=\"{n}/{n}\"")),
         "not every image loaded:\n{}",
@@ -64,8 +72,11 @@ fn the_gallery_page_loads_every_image_without_console_errors() {
         .collect();
     assert!(console_errors.is_empty(), "console: {console_errors:?}");
     assert!(
-        html.matches("<math display=\"block\"").count() >= n,
+        html.matches("<math display=\"block\"").count() >= entries.len(),
         "a formula per scene"
+    );
+    assert!(
+        html.contains("glTF conformance") && html.contains("khronos-BoxTextured-reference.png")
     );
 
     let shot = dir.path().join("shot.png");

@@ -127,11 +127,7 @@ fn gltf_uris_cannot_leave_the_scene_folder() {
         let file = gltf_with("data", Some(&image));
         let model = load_gltf(&file, &root(&l.scene, true), "model.gltf")
             .unwrap_or_else(|e| panic!("{image} with the flag: {e}"));
-        assert_eq!(
-            model.base_color_texture.unwrap().width,
-            32,
-            "the outside image"
-        );
+        assert_eq!(model.images[0].width, 32, "the outside image");
     }
 }
 

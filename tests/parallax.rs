@@ -35,6 +35,8 @@ fn nearest(name: &str, image: Image) -> TextureData {
         sampler: SamplerOptions {
             filter: TextureFilter::Nearest,
             wrap: TextureWrap::Repeat,
+            wrap_v: None,
+            minify: None,
             mipmaps: false,
             anisotropy: 1,
         },

@@ -65,6 +65,8 @@ fn data_texture(name: &str, image: Image, filter: TextureFilter) -> TextureData 
         sampler: SamplerOptions {
             filter,
             wrap: TextureWrap::Repeat,
+            wrap_v: None,
+            minify: None,
             mipmaps: false,
             anisotropy: 1,
         },
@@ -291,6 +293,8 @@ fn normal_detail(space: NormalSpace, two_channel: bool) -> SurfaceDetail {
             texture: 0,
             space,
             two_channel,
+            scale: 1.0,
+            green_down: false,
         }),
         ..SurfaceDetail::default()
     }

@@ -1002,4 +1002,19 @@ fn a_scene_chosen_in_the_page_gets_the_command_line_s_checks() {
     let native = common::render(scene, TIME, size.0, size.1, true);
     let mean = flip_against(&native, &opened.side_image(0), "chosen scene");
     assert!(mean < MAX_MEAN_FLIP, "the chosen scene: FLIP {mean}");
+
+    // A glTF file dropped with its buffer and image is a scene of its own, as
+    // `mappa render model.gltf` opens it.
+    let khronos = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/assets/khronos/BoxTextured");
+    let files =
+        ["BoxTextured.gltf", "BoxTextured0.bin", "CesiumLogoFlat.png"].map(|f| khronos.join(f));
+    page.drop_files(opened.side_centre(0), &files);
+    let model = live_report(&reports, &query, "the dropped model", |r| {
+        r.get("title") == "BoxTextured"
+    });
+    let scene = mappa::scene::load_model_file(&files[0], false, None).expect("BoxTextured");
+    let size = model.sides()[0].1;
+    let native = common::render(scene, TIME, size.0, size.1, true);
+    let mean = flip_against(&native, &model.side_image(0), "dropped glTF");
+    assert!(mean < MAX_MEAN_FLIP, "the dropped glTF: FLIP {mean}");
 }

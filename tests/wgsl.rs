@@ -121,6 +121,13 @@ fn wgsl_constants() -> BTreeMap<String, (f64, String)> {
 #[test]
 fn constants_shared_with_rust_have_the_rust_values() {
     use features::*;
+    let high = |bit: u64| {
+        assert!(
+            bit >> HIGH_SHIFT << HIGH_SHIFT == bit,
+            "{bit:#x} is not a high bit"
+        );
+        (bit >> HIGH_SHIFT) as f64
+    };
     let rust: &[(&str, f64)] = &[
         ("FLAG_BUMP", f64::from(BUMP)),
         ("FLAG_NORMAL_TANGENT", f64::from(NORMAL_TANGENT)),
@@ -134,6 +141,17 @@ fn constants_shared_with_rust_have_the_rust_values() {
         ("FLAG_UNLIT", f64::from(UNLIT)),
         ("FLAG_CLIP", f64::from(CLIP)),
         ("FLAG_OPAQUE", f64::from(OPAQUE)),
+        // Bits 32 and up reach the shader in FEATURES_HIGH.
+        ("FLAG_HI_EMISSIVE_MAP", high(EMISSIVE_MAP)),
+        ("FLAG_HI_OCCLUSION_MAP", high(OCCLUSION_MAP)),
+        ("FLAG_HI_ALPHA_MASK", high(ALPHA_MASK)),
+        ("FLAG_HI_DOUBLE_SIDED", high(DOUBLE_SIDED)),
+        ("FLAG_HI_METALLIC_ROUGHNESS", high(METALLIC_ROUGHNESS)),
+        (
+            "FLAG_HI_METALLIC_ROUGHNESS_MAP",
+            high(METALLIC_ROUGHNESS_MAP),
+        ),
+        ("FLAG_HI_VERTEX_EXTRA", high(VERTEX_EXTRA)),
         ("ENV_SHIFT", f64::from(ENV_SHIFT)),
         ("LIGHT_SHIFT", f64::from(LIGHT_SHIFT)),
         ("DEBUG_SHIFT", f64::from(DEBUG_SHIFT)),

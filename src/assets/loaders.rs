@@ -1,9 +1,14 @@
-//! Mesh file loaders: Wavefront OBJ (tobj) and glTF 2.0 (gltf).
+//! Mesh file loaders: Wavefront OBJ (tobj), and what every mesh file loader shares
+//! ([`LoadLimits`], [`finish_mesh`]); glTF 2.0 is in `gltf_file.rs`.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
-use super::{AssetRoot, ColorSpace, Image, Mesh, Vertex, guard_parser};
+use glam::Vec3;
+
+use super::model::{AlphaMode, LoadedModel, ModelMaterial, ModelPart, ModelTexture};
+use super::{AssetRoot, ColorSpace, Mesh, Vertex, guard_parser};
 use crate::error::{Error, Result};
+use crate::gpu::SamplerOptions;
 
 /// What one mesh file may make: checked from what the file declares (glTF accessor counts
 /// times the nodes that instance them, OBJ face lines) before its elements are read.
@@ -32,7 +37,12 @@ impl Default for LoadLimits {
 
 impl LoadLimits {
     /// Refuses `vertices` and `indices` past the limits, naming what was counted.
-    fn check(&self, vertices: u64, indices: u64, counted: &str) -> std::result::Result<(), String> {
+    pub(super) fn check(
+        &self,
+        vertices: u64,
+        indices: u64,
+        counted: &str,
+    ) -> std::result::Result<(), String> {
         if vertices > self.vertices || indices > self.indices {
             return Err(format!(
                 "{counted} declare {vertices} vertices and {} triangles; the limit left for \
@@ -46,7 +56,14 @@ impl LoadLimits {
     }
 }
 
-fn finish_mesh(mut mesh: Mesh, name: &Path, has_normals: bool, has_tangents: bool) -> Result<Mesh> {
+/// Validates a loaded mesh, drops its degenerate triangles (refusing a mesh that has no
+/// other), and computes what the file did not carry: smooth normals, MikkTSpace tangents.
+pub(super) fn finish_mesh(
+    mut mesh: Mesh,
+    name: &Path,
+    has_normals: bool,
+    has_tangents: bool,
+) -> Result<Mesh> {
     mesh.validate()
         .map_err(|e| Error::asset(name, format!("unusable mesh: {e}")))?;
     let dropped = mesh.drop_degenerate_triangles();
@@ -78,6 +95,31 @@ pub fn load_obj(bytes: &[u8], name: &Path) -> Result<Mesh> {
 /// [`load_obj`] within `limits`: the face lines are counted (a face of `n` corners is
 /// `n - 2` triangles) and refused past the limits before the file is parsed.
 pub fn load_obj_within(bytes: &[u8], name: &Path, limits: LoadLimits) -> Result<Mesh> {
+    count_obj_faces(bytes, name, limits)?;
+    guard_parser(name, "OBJ", || obj_mesh(bytes, name))
+}
+
+/// An OBJ file with its `.mtl` materials (every `mtllib` read beside the OBJ and every
+/// texture beside its `.mtl`, through `root`'s folder rule): one part per material, faces
+/// without one drawn white. The `.mtl` maps onto glTF's material model as three.js's
+/// MTLLoader reads it: `Kd` (sRGB) × `map_Kd` is the base colour, `d` (or `1 − Tr`) its
+/// alpha (blended below 1), `Ks` (sRGB) and `Ns` the Blinn-Phong specular terms, `Ke` the
+/// emissive colour, `map_Bump` / `bump` / `norm` a tangent-space normal map (what Blender
+/// writes there). Other statements are warned about by name.
+pub fn load_obj_model(
+    bytes: &[u8],
+    root: &AssetRoot,
+    rel: &str,
+    limits: LoadLimits,
+) -> Result<LoadedModel> {
+    let name = root.display_path(rel);
+    count_obj_faces(bytes, &name, limits)?;
+    guard_parser(&name, "OBJ", || obj_model(bytes, root, rel, &name, limits))
+}
+
+/// Refuses an OBJ whose face lines (a face of `n` corners is `n - 2` triangles) pass
+/// `limits`, before it is parsed.
+fn count_obj_faces(bytes: &[u8], name: &Path, limits: LoadLimits) -> Result<()> {
     let triangles: u64 = bytes
         .split(|&b| b == b'\n')
         .filter_map(|line| {
@@ -93,8 +135,253 @@ pub fn load_obj_within(bytes: &[u8], name: &Path, limits: LoadLimits) -> Result<
         .sum();
     limits
         .check(3 * triangles, 3 * triangles, "its face lines")
-        .map_err(|m| Error::asset(name, m))?;
-    guard_parser(name, "OBJ", || obj_mesh(bytes, name))
+        .map_err(|m| Error::asset(name, m))
+}
+
+fn obj_model(
+    bytes: &[u8],
+    root: &AssetRoot,
+    rel: &str,
+    name: &Path,
+    limits: LoadLimits,
+) -> Result<LoadedModel> {
+    let options = tobj::LoadOptions {
+        triangulate: true,
+        single_index: true,
+        ..Default::default()
+    };
+    // The first .mtl that cannot be read: the file is refused with it.
+    let failure: std::cell::RefCell<Option<String>> = Default::default();
+    let mtl_files: std::cell::RefCell<Vec<String>> = Default::default();
+    let (models, materials) =
+        tobj::load_obj_buf(&mut std::io::BufReader::new(bytes), &options, |mtl| {
+            let path = mtl.to_string_lossy().into_owned();
+            match root.read_beside(rel, &path) {
+                Ok(text) => {
+                    let folder = Path::new(rel).parent().unwrap_or(Path::new(""));
+                    let mtl_rel = folder.join(path.replace('\\', "/"));
+                    mtl_files
+                        .borrow_mut()
+                        .push(mtl_rel.to_string_lossy().into_owned());
+                    tobj::load_mtl_buf(&mut std::io::BufReader::new(&text[..]))
+                }
+                Err(m) => {
+                    failure.borrow_mut().get_or_insert(format!("mtllib {m}"));
+                    Err(tobj::LoadError::OpenFileFailed)
+                }
+            }
+        })
+        .map_err(|e| Error::asset(name, format!("not a valid OBJ file: {e}")))?;
+    if let Some(m) = failure.into_inner() {
+        return Err(Error::asset(name, m));
+    }
+    let materials = materials.map_err(|e| Error::asset(name, format!("its .mtl: {e}")))?;
+    // Textures name files beside the .mtl that names them (the first one's folder).
+    let mtl_rel = mtl_files
+        .into_inner()
+        .first()
+        .cloned()
+        .unwrap_or_else(|| rel.to_string());
+    let mut model = LoadedModel::default();
+    let mut remaining = limits.image_bytes;
+    let mut images: Vec<(String, ColorSpace, usize)> = Vec::new();
+    let mut texture = |file: &str,
+                       space: ColorSpace,
+                       what: &str,
+                       model: &mut LoadedModel|
+     -> Result<ModelTexture> {
+        // Options (`-bm 0.5`, `-s 2 2`) come before the file name, which is the last word.
+        let words: Vec<&str> = file.split_whitespace().collect();
+        let Some(path) = words.last() else {
+            return Err(Error::asset(name, format!("{what}: no file name")));
+        };
+        if words.len() > 1 {
+            model.warnings.push(format!(
+                "{what}: the options {:?} are not read",
+                words[..words.len() - 1].join(" ")
+            ));
+        }
+        if let Some(&(_, _, i)) = images.iter().find(|(p, s, _)| p == path && *s == space) {
+            return Ok(ModelTexture {
+                image: i,
+                sampler: SamplerOptions::default(),
+                uv_set: 0,
+            });
+        }
+        let bytes = root
+            .read_beside(&mtl_rel, path)
+            .map_err(|m| Error::asset(name, format!("{what}: {m}")))?;
+        let shown = root.display_path(&mtl_rel).with_file_name(path);
+        let mut image = super::gltf_file::decode_counted(&bytes, &shown, &mut remaining)?;
+        image.color_space = space;
+        model.images.push(image);
+        images.push((path.to_string(), space, model.images.len() - 1));
+        Ok(ModelTexture {
+            image: model.images.len() - 1,
+            sampler: SamplerOptions::default(),
+            uv_set: 0,
+        })
+    };
+    let srgb = |c: [f32; 3]| c.map(super::srgb_to_linear);
+    for m in &materials {
+        let what = format!("material {:?}", m.name);
+        let diffuse = srgb(m.diffuse.unwrap_or([1.0; 3]));
+        let alpha = m
+            .dissolve
+            .or_else(|| {
+                m.unknown_param
+                    .get("Tr")
+                    .and_then(|t| t.trim().parse::<f32>().ok())
+                    .map(|t| 1.0 - t)
+            })
+            .unwrap_or(1.0);
+        let finite = diffuse.iter().chain(&[alpha]).all(|v| v.is_finite());
+        if !finite || !(0.0..=1.0).contains(&alpha) {
+            return Err(Error::asset(
+                name,
+                format!("{what}: Kd and d must be finite, d in 0..=1"),
+            ));
+        }
+        let base_color_texture = match &m.diffuse_texture {
+            Some(t) => Some(texture(
+                t,
+                ColorSpace::Srgb,
+                &format!("{what} map_Kd"),
+                &mut model,
+            )?),
+            None => None,
+        };
+        let normal_file = m
+            .normal_texture
+            .clone()
+            .or_else(|| m.unknown_param.get("norm").cloned());
+        let normal = match normal_file {
+            Some(t) => Some((
+                texture(
+                    &t,
+                    ColorSpace::Linear,
+                    &format!("{what} normal map"),
+                    &mut model,
+                )?,
+                1.0,
+            )),
+            None => None,
+        };
+        let specular = Vec3::from(srgb(m.specular.unwrap_or([0.0; 3])));
+        let shininess = m.shininess.unwrap_or(32.0);
+        let emissive = srgb(m.emissive.unwrap_or([0.0; 3]));
+        if !specular.is_finite()
+            || !shininess.is_finite()
+            || !emissive.iter().all(|v| v.is_finite())
+        {
+            return Err(Error::asset(
+                name,
+                format!("{what}: Ks, Ns and Ke must be finite"),
+            ));
+        }
+        let mut ignored: Vec<&str> = [
+            (m.ambient.is_some(), "Ka"),
+            (m.ambient_texture.is_some(), "map_Ka"),
+            (m.specular_texture.is_some(), "map_Ks"),
+            (m.shininess_texture.is_some(), "map_Ns"),
+            (m.dissolve_texture.is_some(), "map_d"),
+            (m.optical_density.is_some(), "Ni"),
+            (m.illumination_model.is_some(), "illum"),
+        ]
+        .into_iter()
+        .filter_map(|(present, key)| present.then_some(key))
+        .collect();
+        let mut unknown: Vec<&str> = m
+            .unknown_param
+            .keys()
+            .map(String::as_str)
+            .filter(|k| !["Tr", "norm"].contains(k))
+            .collect();
+        unknown.sort_unstable();
+        ignored.extend(unknown);
+        if !ignored.is_empty() {
+            model
+                .warnings
+                .push(format!("{what}: {} not read", ignored.join(", ")));
+        }
+        model.materials.push(ModelMaterial {
+            name: m.name.clone(),
+            base_color: [diffuse[0], diffuse[1], diffuse[2], alpha],
+            base_color_texture,
+            phong: Some((specular, shininess)),
+            normal,
+            emissive,
+            alpha: if alpha < 1.0 {
+                AlphaMode::Blend
+            } else {
+                AlphaMode::Opaque
+            },
+            ..ModelMaterial::plain_white()
+        });
+    }
+    // Parts by material, in first-use order; faces without one share the default.
+    let mut parts: Vec<(Option<usize>, Mesh, bool)> = Vec::new();
+    for m in &models {
+        let key = m.mesh.material_id.filter(|&i| i < materials.len());
+        let (mesh, has_normals) = obj_part(&m.mesh);
+        match parts.iter_mut().find(|(k, _, _)| *k == key) {
+            Some((_, part, normals)) => {
+                super::mesh::append_mesh(part, &mesh);
+                *normals &= has_normals;
+            }
+            None => parts.push((key, mesh, has_normals)),
+        }
+    }
+    for (key, mesh, has_normals) in parts {
+        let mesh = finish_mesh(mesh, name, has_normals, false)?;
+        let material = match key {
+            Some(i) => i,
+            None => {
+                model.materials.push(ModelMaterial::plain_white());
+                model.materials.len() - 1
+            }
+        };
+        model.parts.push(ModelPart { mesh, material });
+    }
+    if model.parts.is_empty() {
+        return Err(Error::asset(
+            name,
+            "unusable mesh: the mesh has no triangles",
+        ));
+    }
+    Ok(model)
+}
+
+/// One tobj mesh as mappa's (v flipped to mappa's top-down convention), and whether it had
+/// its normals.
+fn obj_part(m: &tobj::Mesh) -> (Mesh, bool) {
+    let count = m.positions.len() / 3;
+    let has_normals = m.normals.len() == count * 3;
+    let mut mesh = Mesh::default();
+    for i in 0..count {
+        let normal = if has_normals {
+            [m.normals[3 * i], m.normals[3 * i + 1], m.normals[3 * i + 2]]
+        } else {
+            [0.0, 1.0, 0.0]
+        };
+        let uv = if m.texcoords.len() == count * 2 {
+            [m.texcoords[2 * i], 1.0 - m.texcoords[2 * i + 1]]
+        } else {
+            [0.0, 0.0]
+        };
+        mesh.vertices.push(Vertex {
+            position: [
+                m.positions[3 * i],
+                m.positions[3 * i + 1],
+                m.positions[3 * i + 2],
+            ],
+            normal,
+            uv,
+            tangent: [1.0, 0.0, 0.0, 1.0],
+        });
+    }
+    mesh.indices.extend(&m.indices);
+    (mesh, has_normals)
 }
 
 fn obj_mesh(bytes: &[u8], name: &Path) -> Result<Mesh> {
@@ -111,474 +398,11 @@ fn obj_mesh(bytes: &[u8], name: &Path) -> Result<Mesh> {
     let mut mesh = Mesh::default();
     let mut has_normals = true;
     for model in &models {
-        let m = &model.mesh;
-        let count = m.positions.len() / 3;
-        has_normals &= m.normals.len() == count * 3;
-        let base = mesh.vertices.len() as u32;
-        for i in 0..count {
-            let normal = if m.normals.len() == count * 3 {
-                [m.normals[3 * i], m.normals[3 * i + 1], m.normals[3 * i + 2]]
-            } else {
-                [0.0, 1.0, 0.0]
-            };
-            let uv = if m.texcoords.len() == count * 2 {
-                [m.texcoords[2 * i], 1.0 - m.texcoords[2 * i + 1]]
-            } else {
-                [0.0, 0.0]
-            };
-            mesh.vertices.push(Vertex {
-                position: [
-                    m.positions[3 * i],
-                    m.positions[3 * i + 1],
-                    m.positions[3 * i + 2],
-                ],
-                normal,
-                uv,
-                tangent: [1.0, 0.0, 0.0, 1.0],
-            });
-        }
-        mesh.indices.extend(m.indices.iter().map(|i| base + i));
+        let (part, normals) = obj_part(&model.mesh);
+        super::mesh::append_mesh(&mut mesh, &part);
+        has_normals &= normals;
     }
     finish_mesh(mesh, name, has_normals, false)
-}
-
-/// A glTF file's geometry (every mesh of the default scene, node transforms applied, merged)
-/// and its first material's base colour.
-#[derive(Debug, Clone)]
-pub struct LoadedModel {
-    /// The merged mesh.
-    pub mesh: Mesh,
-    /// `baseColorFactor` (linear RGBA).
-    pub base_color: [f32; 4],
-    /// `baseColorTexture`, when the material has one.
-    pub base_color_texture: Option<Image>,
-}
-
-/// Parses a glTF 2.0 file (`.gltf` with its buffers, or `.glb`). Every buffer and image URI
-/// is read through [`AssetRoot::read_uri`] (so it obeys the scene's folder rule); `rel` is
-/// the file's path relative to `root`. Accessors are checked against their views and
-/// buffers and their component types against the glTF specification before any is read;
-/// the node graph must be a forest (a node reached twice is an error, so cycles end).
-pub fn load_gltf(bytes: &[u8], root: &AssetRoot, rel: &str) -> Result<LoadedModel> {
-    load_gltf_within(bytes, root, rel, LoadLimits::default())
-}
-
-/// [`load_gltf`] within `limits`: the vertex and index counts of every primitive times the
-/// nodes that instance it are summed from the accessors' declared counts and refused past
-/// the limits before any element is read; images decode within `limits.image_bytes`.
-pub fn load_gltf_within(
-    bytes: &[u8],
-    root: &AssetRoot,
-    rel: &str,
-    limits: LoadLimits,
-) -> Result<LoadedModel> {
-    let name = root.display_path(rel);
-    guard_parser(&name, "glTF", || {
-        gltf_model(bytes, root, rel, &name, limits)
-    })
-}
-
-/// The vertex and index counts the default scene's node trees declare: each node with a
-/// mesh counts that mesh's primitives once more. `None` when a node is reached twice (the
-/// walk itself reports that).
-fn declared_gltf_size(document: &gltf::Document) -> Option<(u64, u64)> {
-    let scene = document
-        .default_scene()
-        .or_else(|| document.scenes().next())?;
-    let mut reached = vec![false; document.nodes().len()];
-    let mut stack: Vec<gltf::Node> = scene.nodes().collect();
-    let (mut vertices, mut indices) = (0u64, 0u64);
-    while let Some(node) = stack.pop() {
-        if std::mem::replace(reached.get_mut(node.index())?, true) {
-            return None;
-        }
-        stack.extend(node.children());
-        for prim in node.mesh().iter().flat_map(|m| m.primitives()) {
-            let count = |s| prim.get(&s).map_or(0, |a: gltf::Accessor| a.count() as u64);
-            let v = count(gltf::Semantic::Positions);
-            vertices = vertices.saturating_add(v);
-            indices = indices.saturating_add(prim.indices().map_or(v, |a| a.count() as u64));
-        }
-    }
-    Some((vertices, indices))
-}
-
-fn gltf_model(
-    bytes: &[u8],
-    root: &AssetRoot,
-    rel: &str,
-    name: &Path,
-    limits: LoadLimits,
-) -> Result<LoadedModel> {
-    let err = |m: String| Error::asset(name, m);
-    let gltf::Gltf { document, mut blob } = gltf::Gltf::from_slice_without_validation(bytes)
-        .map_err(|e| err(format!("not a valid glTF 2.0 file: {e}")))?;
-    validate_gltf(document.as_json())
-        .map_err(|m| err(format!("not a valid glTF 2.0 file: {m}")))?;
-    if let Some((vertices, indices)) = declared_gltf_size(&document) {
-        limits
-            .check(
-                vertices,
-                indices,
-                "its accessors, times the nodes that use them,",
-            )
-            .map_err(err)?;
-    }
-    let mut buffers: Vec<Vec<u8>> = Vec::new();
-    for b in document.buffers() {
-        let data = match b.source() {
-            gltf::buffer::Source::Bin => blob.take().ok_or_else(|| {
-                err(format!(
-                    "buffer {} names the GLB binary chunk, which the file does not have",
-                    b.index()
-                ))
-            })?,
-            gltf::buffer::Source::Uri(uri) => root
-                .read_uri(rel, uri)
-                .map_err(|m| err(format!("buffer {}: {m}", b.index())))?,
-        };
-        if data.len() < b.length() {
-            return Err(err(format!(
-                "buffer {} holds {} bytes, fewer than its byteLength {}",
-                b.index(),
-                data.len(),
-                b.length()
-            )));
-        }
-        buffers.push(data);
-    }
-
-    let mut mesh = Mesh::default();
-    let mut has_normals = true;
-    let mut has_tangents = true;
-    let mut material = None;
-    let scene = document
-        .default_scene()
-        .or_else(|| document.scenes().next())
-        .ok_or_else(|| err("the glTF file has no scene".into()))?;
-    let mut reached = vec![false; document.nodes().len()];
-    let mut stack: Vec<(gltf::Node, glam::Mat4)> =
-        scene.nodes().map(|n| (n, glam::Mat4::IDENTITY)).collect();
-    while let Some((node, parent_tf)) = stack.pop() {
-        if std::mem::replace(&mut reached[node.index()], true) {
-            return Err(err(format!(
-                "node {} is reached twice in the node hierarchy (a cycle, or a child of two \
-                 parents); expected the nodes to form trees",
-                node.index()
-            )));
-        }
-        let tf = parent_tf * glam::Mat4::from_cols_array_2d(&node.transform().matrix());
-        let normal_tf = glam::Mat3::from_mat4(tf).inverse().transpose();
-        for child in node.children() {
-            stack.push((child, tf));
-        }
-        let Some(gmesh) = node.mesh() else { continue };
-        for prim in gmesh.primitives() {
-            let at = format!("mesh {} primitive {}", gmesh.index(), prim.index());
-            if prim.mode() != gltf::mesh::Mode::Triangles {
-                return Err(err(format!(
-                    "{at}: mode {:?} is not supported (triangles only)",
-                    prim.mode()
-                )));
-            }
-            let position = prim
-                .get(&gltf::Semantic::Positions)
-                .ok_or_else(|| err(format!("{at} has no POSITION attribute")))?;
-            let checks = [
-                (
-                    Some(position),
-                    "POSITION",
-                    FLOAT_ONLY,
-                    gltf::accessor::Dimensions::Vec3,
-                ),
-                (
-                    prim.get(&gltf::Semantic::Normals),
-                    "NORMAL",
-                    FLOAT_ONLY,
-                    gltf::accessor::Dimensions::Vec3,
-                ),
-                (
-                    prim.get(&gltf::Semantic::Tangents),
-                    "TANGENT",
-                    FLOAT_ONLY,
-                    gltf::accessor::Dimensions::Vec4,
-                ),
-                (
-                    prim.get(&gltf::Semantic::TexCoords(0)),
-                    "TEXCOORD_0",
-                    TEXCOORD_TYPES,
-                    gltf::accessor::Dimensions::Vec2,
-                ),
-                (
-                    prim.indices(),
-                    "indices",
-                    INDEX_TYPES,
-                    gltf::accessor::Dimensions::Scalar,
-                ),
-            ];
-            for (accessor, what, types, dims) in checks {
-                if let Some(a) = accessor {
-                    check_accessor(&a, &buffers, types, dims)
-                        .map_err(|m| err(format!("{at}: {what} accessor {}: {m}", a.index())))?;
-                }
-            }
-            let reader = prim.reader(|b| buffers.get(b.index()).map(|d| &d[..]));
-            let positions: Vec<[f32; 3]> = reader
-                .read_positions()
-                .ok_or_else(|| err(format!("{at}: POSITION cannot be read")))?
-                .collect();
-            let normals: Option<Vec<[f32; 3]>> = reader.read_normals().map(|n| n.collect());
-            let tangents: Option<Vec<[f32; 4]>> = reader.read_tangents().map(|t| t.collect());
-            let uvs: Option<Vec<[f32; 2]>> =
-                reader.read_tex_coords(0).map(|t| t.into_f32().collect());
-            has_normals &= normals.as_ref().is_some_and(|n| n.len() == positions.len());
-            has_tangents &= tangents
-                .as_ref()
-                .is_some_and(|t| t.len() == positions.len());
-            let base = mesh.vertices.len() as u32;
-            for (i, p) in positions.iter().enumerate() {
-                let n = normals
-                    .as_ref()
-                    .and_then(|n| n.get(i))
-                    .copied()
-                    .unwrap_or([0.0, 1.0, 0.0]);
-                let t = tangents
-                    .as_ref()
-                    .and_then(|t| t.get(i))
-                    .copied()
-                    .unwrap_or([1.0, 0.0, 0.0, 1.0]);
-                let t3 = glam::Mat3::from_mat4(tf) * glam::Vec3::new(t[0], t[1], t[2]);
-                mesh.vertices.push(Vertex {
-                    position: tf.transform_point3(glam::Vec3::from(*p)).into(),
-                    normal: (normal_tf * glam::Vec3::from(n))
-                        .normalize_or(glam::Vec3::Y)
-                        .into(),
-                    uv: uvs
-                        .as_ref()
-                        .and_then(|u| u.get(i))
-                        .copied()
-                        .unwrap_or([0.0, 0.0]),
-                    tangent: t3.normalize_or(glam::Vec3::X).extend(t[3]).into(),
-                });
-            }
-            let count = positions.len() as u32;
-            match reader.read_indices() {
-                Some(idx) => {
-                    for i in idx.into_u32() {
-                        if i >= count {
-                            return Err(err(format!(
-                                "{at}: index {i} is out of range (the primitive has {count} vertices)"
-                            )));
-                        }
-                        mesh.indices.push(base + i);
-                    }
-                }
-                None => mesh.indices.extend(base..base + count),
-            }
-            material.get_or_insert(prim.material());
-        }
-    }
-    let mesh = finish_mesh(mesh, name, has_normals, has_tangents)?;
-    let (base_color, base_color_texture) = match material {
-        Some(m) => {
-            let pbr = m.pbr_metallic_roughness();
-            let texture = match pbr.base_color_texture() {
-                Some(info) => Some(gltf_image(
-                    &document,
-                    &info.texture().source(),
-                    &buffers,
-                    root,
-                    rel,
-                    name,
-                    limits.image_bytes,
-                )?),
-                None => None,
-            };
-            let factor = pbr.base_color_factor();
-            // glTF 2.0: each component of baseColorFactor is in [0, 1].
-            if !factor.iter().all(|c| (0.0..=1.0).contains(c)) {
-                return Err(err(format!(
-                    "material {}: baseColorFactor {factor:?} is out of range; the glTF \
-                     specification expects each component in 0..=1",
-                    m.index().map_or("(default)".to_string(), |i| i.to_string())
-                )));
-            }
-            (factor, texture)
-        }
-        None => ([1.0; 4], None),
-    };
-    Ok(LoadedModel {
-        mesh,
-        base_color,
-        base_color_texture,
-    })
-}
-
-use gltf::accessor::{DataType, Dimensions};
-
-/// The glTF crate's validation, after the one check it relies on without making it:
-/// `gltf-json` reads each primitive's POSITION accessor by index before it checks that the
-/// index exists (a panic on `"POSITION": 99`).
-fn validate_gltf(root: &gltf::json::Root) -> std::result::Result<(), String> {
-    use gltf::json::validation::Validate;
-    for (m, mesh) in root.meshes.iter().enumerate() {
-        for (p, prim) in mesh.primitives.iter().enumerate() {
-            for index in prim.attributes.values() {
-                if index.value() >= root.accessors.len() {
-                    return Err(format!(
-                        "meshes[{m}].primitives[{p}] names accessor {}, but the file has {}",
-                        index.value(),
-                        root.accessors.len()
-                    ));
-                }
-            }
-        }
-    }
-    let mut first = None;
-    root.validate(root, gltf::json::Path::new, &mut |path, error| {
-        first.get_or_insert_with(|| format!("{}: {error}", path()));
-    });
-    first.map_or(Ok(()), Err)
-}
-
-/// Component types the glTF 2.0 specification allows per attribute (without extensions):
-/// positions, normals and tangents are floats; texture coordinates floats or normalised
-/// unsigned bytes/shorts; indices unsigned integers.
-const FLOAT_ONLY: &[(DataType, bool)] = &[(DataType::F32, false)];
-const TEXCOORD_TYPES: &[(DataType, bool)] = &[
-    (DataType::F32, false),
-    (DataType::U8, true),
-    (DataType::U16, true),
-];
-const INDEX_TYPES: &[(DataType, bool)] = &[
-    (DataType::U8, false),
-    (DataType::U16, false),
-    (DataType::U32, false),
-];
-
-/// Checks that an accessor's elements lie inside its buffer view and the view inside its
-/// buffer, and that its type is one the specification allows for its use.
-fn check_accessor(
-    a: &gltf::Accessor,
-    buffers: &[Vec<u8>],
-    types: &[(DataType, bool)],
-    dims: Dimensions,
-) -> std::result::Result<(), String> {
-    if a.sparse().is_some() {
-        return Err("sparse accessors are not supported".into());
-    }
-    if !types.contains(&(a.data_type(), a.normalized())) || a.dimensions() != dims {
-        return Err(format!(
-            "{:?} {:?}{} is not allowed here; expected {dims:?} of {}",
-            a.dimensions(),
-            a.data_type(),
-            if a.normalized() { " (normalized)" } else { "" },
-            types
-                .iter()
-                .map(|(t, n)| format!("{t:?}{}", if *n { " normalized" } else { "" }))
-                .collect::<Vec<_>>()
-                .join(" or ")
-        ));
-    }
-    let view = a
-        .view()
-        .ok_or("has no bufferView (all-zero accessors are not supported)")?;
-    let buffer_len = buffers.get(view.buffer().index()).map_or(0, Vec::len);
-    let view_end = view.offset().checked_add(view.length());
-    if view_end.is_none_or(|end| end > buffer_len) {
-        return Err(format!(
-            "its bufferView {} (offset {}, byteLength {}) does not fit its buffer of {buffer_len} bytes",
-            view.index(),
-            view.offset(),
-            view.length()
-        ));
-    }
-    let element = a.size();
-    let stride = view.stride().unwrap_or(element);
-    if stride < element {
-        return Err(format!(
-            "byteStride {stride} is smaller than its {element}-byte elements"
-        ));
-    }
-    // The specification requires count >= 1 (the glTF crate's reader underflows on 0).
-    if a.count() == 0 {
-        return Err("count is 0; expected at least 1 element".into());
-    }
-    {
-        let end = (a.count() - 1)
-            .checked_mul(stride)
-            .and_then(|n| n.checked_add(a.offset()))
-            .and_then(|n| n.checked_add(element));
-        if end.is_none_or(|end| end > view.length()) {
-            return Err(format!(
-                "{} elements of {element} bytes (stride {stride}, offset {}) do not fit its \
-                 bufferView {} of {} bytes",
-                a.count(),
-                a.offset(),
-                view.index(),
-                view.length()
-            ));
-        }
-    }
-    Ok(())
-}
-
-/// Decodes the image a glTF texture names: embedded in a buffer view, a data: URI, or a
-/// file next to the glTF file.
-fn gltf_image(
-    document: &gltf::Document,
-    image: &gltf::Image,
-    buffers: &[Vec<u8>],
-    root: &AssetRoot,
-    rel: &str,
-    name: &Path,
-    max_bytes: u64,
-) -> Result<Image> {
-    let label = format!("image {}", image.index());
-    // `Image::source` unwraps these two, which the file may lack.
-    let json = document
-        .as_json()
-        .images
-        .get(image.index())
-        .ok_or_else(|| Error::asset(name, format!("{label} does not exist")))?;
-    if json.buffer_view.is_some() && json.mime_type.is_none() {
-        return Err(Error::asset(
-            name,
-            format!(
-                "{label} is in a bufferView but has no mimeType; expected image/png or image/jpeg"
-            ),
-        ));
-    }
-    if json.buffer_view.is_none() && json.uri.is_none() {
-        return Err(Error::asset(
-            name,
-            format!("{label} has neither a bufferView nor a uri"),
-        ));
-    }
-    let bytes = match image.source() {
-        gltf::image::Source::View { view, .. } => {
-            let data = buffers
-                .get(view.buffer().index())
-                .map_or(&[][..], |d| &d[..]);
-            let range = view.offset()..view.offset().saturating_add(view.length());
-            data.get(range)
-                .ok_or_else(|| {
-                    Error::asset(
-                        name,
-                        format!(
-                            "{label}: its bufferView {} does not fit its buffer",
-                            view.index()
-                        ),
-                    )
-                })?
-                .to_vec()
-        }
-        gltf::image::Source::Uri { uri, .. } => root
-            .read_uri(rel, uri)
-            .map_err(|m| Error::asset(name, format!("{label}: {m}")))?,
-    };
-    let shown = PathBuf::from(format!("{} ({label})", name.display()));
-    Image::decode_within(&bytes, &shown, ColorSpace::Srgb, max_bytes)
 }
 
 #[cfg(test)]
@@ -609,14 +433,5 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.starts_with("broken.obj:"), "{e}");
-    }
-
-    #[test]
-    fn garbage_is_not_a_gltf() {
-        let root = AssetRoot::Embedded(&[]);
-        let e = load_gltf(b"{ not json", &root, "x.gltf")
-            .unwrap_err()
-            .to_string();
-        assert!(e.contains("x.gltf") && e.contains("glTF"), "{e}");
     }
 }

@@ -14,7 +14,9 @@ pub struct Vertex {
     pub normal: [f32; 3],
     /// Texture coordinates (v down, as images are stored).
     pub uv: [f32; 2],
-    /// Tangent (xyz, along +u) and handedness sign `w` so that `bitangent = w * (n × t)`.
+    /// Tangent (xyz, along +u) and handedness sign `w` so that `bitangent = w * (n × t)`
+    /// points up the image (along -v), as the glTF specification defines it: a normal
+    /// map's green channel is the component along the bitangent.
     pub tangent: [f32; 4],
 }
 
@@ -25,6 +27,51 @@ pub struct Mesh {
     pub vertices: Vec<Vertex>,
     /// Three indices per triangle.
     pub indices: Vec<u32>,
+    /// Per-vertex colour and second UV set, one per vertex, or empty: meshes from files
+    /// with `COLOR_0` or `TEXCOORD_1` (a second vertex buffer; other meshes do not pay
+    /// for it).
+    pub extra: Vec<VertexExtra>,
+}
+
+/// What some files' vertices carry beyond [`Vertex`] (a second, 24-byte vertex stream).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct VertexExtra {
+    /// glTF's `COLOR_0` (linear RGBA, multiplied with the base colour); white without it.
+    pub color: [f32; 4],
+    /// glTF's `TEXCOORD_1` (v down, as images are stored); `TEXCOORD_0` without it.
+    pub uv1: [f32; 2],
+}
+
+/// Appends `mesh` to `to`, keeping the second vertex stream whole: when only one of them
+/// has one, the other's vertices get the stand-ins (white, `uv1 = uv`).
+pub(crate) fn append_mesh(to: &mut Mesh, mesh: &Mesh) {
+    let base = to.vertices.len() as u32;
+    if !mesh.extra.is_empty() && to.extra.is_empty() && !to.vertices.is_empty() {
+        to.extra = to.vertices.iter().map(VertexExtra::plain).collect();
+    }
+    if !to.extra.is_empty() {
+        if mesh.extra.is_empty() {
+            to.extra
+                .extend(mesh.vertices.iter().map(VertexExtra::plain));
+        } else {
+            to.extra.extend_from_slice(&mesh.extra);
+        }
+    } else if !mesh.extra.is_empty() {
+        to.extra = mesh.extra.clone();
+    }
+    to.vertices.extend_from_slice(&mesh.vertices);
+    to.indices.extend(mesh.indices.iter().map(|i| base + i));
+}
+
+impl VertexExtra {
+    /// The stand-in of a vertex without them: white, its first UV set.
+    pub fn plain(v: &Vertex) -> Self {
+        VertexExtra {
+            color: [1.0; 4],
+            uv1: v.uv,
+        }
+    }
 }
 
 /// Why a mesh is unusable.
@@ -47,6 +94,9 @@ pub enum MeshError {
     /// A position, normal or UV is NaN or infinite.
     #[error("vertex {0} has a non-finite attribute")]
     NonFinite(usize),
+    /// The second vertex stream does not have one entry per vertex.
+    #[error("{0} colours / second UVs for {1} vertices")]
+    ExtraCount(usize, usize),
 }
 
 impl Mesh {
@@ -75,6 +125,16 @@ impl Mesh {
                 .chain(&v.uv)
                 .all(|x| x.is_finite())
         }) {
+            return Err(MeshError::NonFinite(i));
+        }
+        if !self.extra.is_empty() && self.extra.len() != self.vertices.len() {
+            return Err(MeshError::ExtraCount(self.extra.len(), self.vertices.len()));
+        }
+        if let Some(i) = self
+            .extra
+            .iter()
+            .position(|e| !e.color.iter().chain(&e.uv1).all(|x| x.is_finite()))
+        {
             return Err(MeshError::NonFinite(i));
         }
         Ok(())
@@ -356,7 +416,10 @@ impl Mesh {
     }
 
     /// Fills every vertex tangent with MikkTSpace (the standard normal-map tangent basis,
-    /// `bevy_mikktspace`: a safe implementation that gives the reference code's results).
+    /// `bevy_mikktspace`: a safe implementation that gives the reference code's results)
+    /// on glTF's texture coordinates, so the frame is the one a glTF file would carry:
+    /// tangent along +u, bitangent `w (n × t)` up the image (green up, the OpenGL
+    /// convention of normal maps).
     /// Vertices shared by several triangles take the last triangle's value, which is what
     /// MikkTSpace gives anyway wherever the UV layout is continuous. Vertices MikkTSpace
     /// gives no frame (degenerate UVs with no neighbour to borrow from) keep their tangent.
@@ -376,7 +439,10 @@ impl Mesh {
                 self.0.vertices[self.0.indices[face * 3 + vert] as usize].normal
             }
             fn tex_coord(&self, face: usize, vert: usize) -> [f32; 2] {
-                self.0.vertices[self.0.indices[face * 3 + vert] as usize].uv
+                // MikkTSpace's bitangent follows its +v; glTF's runs up the image, and
+                // mappa's v runs down it (as glTF's does): so it is given 1 - v.
+                let [u, v] = self.0.vertices[self.0.indices[face * 3 + vert] as usize].uv;
+                [u, 1.0 - v]
             }
             fn set_tangent(
                 &mut self,
@@ -464,9 +530,10 @@ impl MeshSize {
     }
 
     /// The counts of a built mesh.
+    /// (A vertex with the 24-byte second stream counts as one and a half 48-byte ones.)
     pub fn of(mesh: &Mesh) -> Self {
         MeshSize {
-            vertices: mesh.vertices.len() as u64,
+            vertices: (mesh.vertices.len() + mesh.extra.len().div_ceil(2)) as u64,
             indices: mesh.indices.len() as u64,
         }
     }
@@ -525,14 +592,15 @@ mod tests {
     }
 
     #[test]
-    fn plane_tangents_follow_u() {
+    fn plane_tangents_follow_u_and_bitangents_run_up_the_image() {
         let m = Mesh::plane(1.0, 1.0, 2);
         for v in &m.vertices {
             let t = glam::Vec4::from(v.tangent);
             assert!((t.truncate() - glam::Vec3::X).length() < 1e-4, "{t}");
-            // bitangent = w (n × t) must follow +v, which is +Z here.
+            // bitangent = w (n × t) must run up the image (-v), which is -Z here (the
+            // grid's v grows along +Z).
             let b = t.w * glam::Vec3::from(v.normal).cross(t.truncate());
-            assert!((b - glam::Vec3::Z).length() < 1e-4, "{b}");
+            assert!((b + glam::Vec3::Z).length() < 1e-4, "{b}");
         }
     }
 

@@ -2,9 +2,11 @@
 //!
 //! Nothing here touches the GPU; [`crate::render`] uploads what this module produces.
 
+mod gltf_file;
 mod image;
 mod loaders;
 mod mesh;
+mod model;
 pub mod procedural;
 mod source;
 
@@ -12,14 +14,16 @@ use std::path::Path;
 
 use crate::error::{Error, Result};
 
+pub use gltf_file::{SUPPORTED_EXTENSIONS, load_gltf, load_gltf_within};
 pub use image::{
     ColorSpace, Image, ImageHeader, MAX_DECODE_BYTES, MAX_IMAGE_SIDE, Pixels, linear_to_srgb,
     srgb_to_linear,
 };
-pub use loaders::{
-    LoadLimits, LoadedModel, load_gltf, load_gltf_within, load_obj, load_obj_within,
+pub use loaders::{LoadLimits, load_obj, load_obj_model, load_obj_within};
+pub use mesh::{Mesh, MeshError, MeshSize, Vertex, VertexExtra};
+pub use model::{
+    AlphaMode, LoadedModel, ModelCamera, ModelMaterial, ModelPart, ModelTexture, UvTransform,
 };
-pub use mesh::{Mesh, MeshError, MeshSize, Vertex};
 pub use source::{AssetRoot, MAX_ASSET_BYTES, escape_for_message, read_regular_file};
 
 /// Runs a third-party parser so that a panic inside it (a bug its input can trigger) becomes

@@ -195,6 +195,22 @@ impl AssetRoot {
             .map_err(|e| format!("URI {shown}: {e}"))
     }
 
+    /// Reads `path` as a file beside `referrer` (an OBJ's `mtllib`, an `.mtl`'s texture):
+    /// a plain relative path, not a URI (backslashes, as Windows tools write them, are
+    /// folder separators), held to the folder rule like the scene's own paths.
+    pub fn read_beside(&self, referrer: &str, path: &str) -> std::result::Result<Vec<u8>, String> {
+        let shown = escape_for_message(path);
+        if path.contains('\0') {
+            return Err(format!("{shown}: contains a NUL character"));
+        }
+        let folder = Path::new(referrer).parent().unwrap_or(Path::new(""));
+        let rel = folder.join(path.replace('\\', "/"));
+        let rel = rel.to_string_lossy();
+        let real = self.resolve(&rel).map_err(|m| format!("{shown}: {m}"))?;
+        self.read_resolved(&rel, &real)
+            .map_err(|e| format!("{shown}: {e}"))
+    }
+
     /// The folder on disk, when there is one.
     pub fn dir(&self) -> Option<&Path> {
         match self {

@@ -33,10 +33,15 @@ pub enum TextureWrap {
 /// How a texture is sampled.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub struct SamplerOptions {
-    /// Filter for magnification, minification and between mip levels.
+    /// Filter for magnification (and minification and between mip levels unless
+    /// `minify` says otherwise).
     pub filter: TextureFilter,
-    /// Wrap mode on both axes.
+    /// Wrap mode along u (and v unless `wrap_v` says otherwise).
     pub wrap: TextureWrap,
+    /// Wrap mode along v when it differs (glTF's `wrapT`).
+    pub wrap_v: Option<TextureWrap>,
+    /// Minification and mip filters when they differ from `filter` (glTF's `minFilter`).
+    pub minify: Option<(TextureFilter, TextureFilter)>,
     /// Generate and use a mip chain.
     pub mipmaps: bool,
     /// Anisotropic filtering clamp, 1 (off) to 16; needs the linear filter.
@@ -48,6 +53,8 @@ impl Default for SamplerOptions {
         SamplerOptions {
             filter: TextureFilter::Linear,
             wrap: TextureWrap::Repeat,
+            wrap_v: None,
+            minify: None,
             mipmaps: true,
             anisotropy: 1,
         }
@@ -60,6 +67,8 @@ impl SamplerOptions {
         SamplerOptions {
             filter: TextureFilter::Nearest,
             wrap: TextureWrap::Clamp,
+            wrap_v: None,
+            minify: None,
             mipmaps: false,
             anisotropy: 1,
         }
@@ -73,7 +82,11 @@ impl SamplerOptions {
                 self.anisotropy
             ));
         }
-        if self.anisotropy > 1 && self.filter != TextureFilter::Linear {
+        let all_linear = self.filter == TextureFilter::Linear
+            && self.minify.is_none_or(|(min, mip)| {
+                min == TextureFilter::Linear && mip == TextureFilter::Linear
+            });
+        if self.anisotropy > 1 && !all_linear {
             return Err("anisotropy > 1 needs filter = \"linear\"".into());
         }
         Ok(())
@@ -81,23 +94,27 @@ impl SamplerOptions {
 
     /// The wgpu sampler descriptor.
     pub fn descriptor<'a>(&self, label: &'a str) -> wgpu::SamplerDescriptor<'a> {
-        let address = match self.wrap {
+        let address = |wrap| match wrap {
             TextureWrap::Repeat => wgpu::AddressMode::Repeat,
             TextureWrap::Clamp => wgpu::AddressMode::ClampToEdge,
             TextureWrap::Mirror => wgpu::AddressMode::MirrorRepeat,
         };
-        let (filter, mip) = match self.filter {
-            TextureFilter::Nearest => (wgpu::FilterMode::Nearest, wgpu::MipmapFilterMode::Nearest),
-            TextureFilter::Linear => (wgpu::FilterMode::Linear, wgpu::MipmapFilterMode::Linear),
+        let filter = |f| match f {
+            TextureFilter::Nearest => wgpu::FilterMode::Nearest,
+            TextureFilter::Linear => wgpu::FilterMode::Linear,
         };
+        let (min, mip) = self.minify.unwrap_or((self.filter, self.filter));
         wgpu::SamplerDescriptor {
             label: Some(label),
-            address_mode_u: address,
-            address_mode_v: address,
-            address_mode_w: address,
-            mag_filter: filter,
-            min_filter: filter,
-            mipmap_filter: mip,
+            address_mode_u: address(self.wrap),
+            address_mode_v: address(self.wrap_v.unwrap_or(self.wrap)),
+            address_mode_w: address(self.wrap),
+            mag_filter: filter(self.filter),
+            min_filter: filter(min),
+            mipmap_filter: match mip {
+                TextureFilter::Nearest => wgpu::MipmapFilterMode::Nearest,
+                TextureFilter::Linear => wgpu::MipmapFilterMode::Linear,
+            },
             anisotropy_clamp: self.anisotropy,
             ..Default::default()
         }

@@ -24,6 +24,10 @@ pub struct GpuMesh {
     pub(super) vertices: wgpu::Buffer,
     pub(super) indices: wgpu::Buffer,
     pub(super) index_count: u32,
+    /// The centre of its bounds (blended draws are sorted by its distance to the eye).
+    pub(super) centre: glam::Vec3,
+    /// The second vertex stream (`COLOR_0`, `TEXCOORD_1`), for meshes that have one.
+    pub(super) extra: Option<wgpu::Buffer>,
 }
 
 impl GpuMesh {
@@ -45,10 +49,21 @@ impl GpuMesh {
                 contents: bytemuck::cast_slice(&mesh.indices),
                 usage: wgpu::BufferUsages::INDEX,
             });
+        let (lo, hi) = mesh.bounds();
+        let extra = (!mesh.extra.is_empty()).then(|| {
+            gpu.device
+                .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                    label: Some(&format!("{label} colours and second UVs")),
+                    contents: bytemuck::cast_slice(&mesh.extra),
+                    usage: wgpu::BufferUsages::VERTEX,
+                })
+        });
         Ok(GpuMesh {
+            extra,
             vertices,
             indices,
             index_count: mesh.indices.len() as u32,
+            centre: (lo + hi) * 0.5,
         })
     }
 }
@@ -57,7 +72,7 @@ pub(super) struct GpuMaterial {
     pub(super) bind_group: wgpu::BindGroup,
     pub(super) blended: bool,
     /// Its shader features (lights and clipping are added per pass).
-    pub(super) features: u32,
+    pub(super) features: u64,
 }
 
 /// A scene uploaded to the GPU.
@@ -86,6 +101,9 @@ pub struct GpuScene {
     pub(super) impostors: Vec<GpuImpostor>,
     pub(super) impostor_billboards: Vec<GpuBillboards>,
     pub(super) particles: Vec<GpuParticles>,
+    /// The objects with blended materials, farthest from the main camera first (set each
+    /// frame by `Renderer::render`; captures draw them in the same order).
+    pub(super) blended_order: Vec<usize>,
 }
 
 impl GpuScene {
@@ -324,7 +342,8 @@ impl Renderer {
         // bump or displacement feature bits).
         let mut slope_maps: Vec<Option<GpuTexture>> = data.textures.iter().map(|_| None).collect();
         for m in &data.materials {
-            let reads_slopes = material_features(m) & (features::BUMP | features::DISPLACE) != 0;
+            let reads_slopes =
+                material_features(m) & u64::from(features::BUMP | features::DISPLACE) != 0;
             let Some(i) = m.detail.height_map.filter(|_| reads_slopes) else {
                 continue;
             };
@@ -525,6 +544,7 @@ impl Renderer {
             impostors,
             impostor_billboards,
             particles,
+            blended_order: Vec::new(),
         })
     }
 
@@ -556,6 +576,19 @@ impl Renderer {
             .splat
             .and_then(|sp| textures.get(sp.control))
             .unwrap_or(&self.white);
+        let emissive = m
+            .emissive_texture
+            .and_then(|i| textures.get(i))
+            .unwrap_or(&self.white);
+        let occlusion = m
+            .occlusion
+            .and_then(|(i, _)| textures.get(i))
+            .unwrap_or(&self.white);
+        let metal_rough = m
+            .metallic_roughness
+            .and_then(|mr| mr.texture)
+            .and_then(|i| textures.get(i))
+            .unwrap_or(&self.white);
         let layers = inputs.layers.unwrap_or(&self.no_layers);
         let slopes = inputs.slopes.unwrap_or(&self.zero_slopes);
         let uniform = MaterialUniform::new(m, inputs.height_size);
@@ -566,7 +599,7 @@ impl Renderer {
                 contents: bytemuck::bytes_of(&uniform),
                 usage: wgpu::BufferUsages::UNIFORM,
             });
-        // Bindings 0..=16 in layout order (see `Layouts::new` and `lit.wgsl`).
+        // Bindings 0..=22 in layout order (see `Layouts::new` and `lit.wgsl`).
         let resources = [
             buffer.as_entire_binding(),
             wgpu::BindingResource::TextureView(&texture.view),
@@ -585,6 +618,12 @@ impl Renderer {
             wgpu::BindingResource::Sampler(&layers.sampler),
             wgpu::BindingResource::TextureView(&slopes.view),
             wgpu::BindingResource::Sampler(&slopes.sampler),
+            wgpu::BindingResource::TextureView(&emissive.view),
+            wgpu::BindingResource::Sampler(&emissive.sampler),
+            wgpu::BindingResource::TextureView(&occlusion.view),
+            wgpu::BindingResource::Sampler(&occlusion.sampler),
+            wgpu::BindingResource::TextureView(&metal_rough.view),
+            wgpu::BindingResource::Sampler(&metal_rough.sampler),
         ];
         let entries: Vec<wgpu::BindGroupEntry> = resources
             .into_iter()
@@ -601,7 +640,7 @@ impl Renderer {
         });
         GpuMaterial {
             bind_group,
-            blended: m.base_color.w < 1.0,
+            blended: m.blended(),
             features: material_features(m),
         }
     }
@@ -644,6 +683,9 @@ pub(super) fn check_references(data: &SceneData) -> Result<()> {
             m.env_image,
             d.height_map,
             d.normal_map.map(|n| n.texture),
+            m.emissive_texture,
+            m.occlusion.map(|o| o.0),
+            m.metallic_roughness.and_then(|mr| mr.texture),
         ]
         .into_iter()
         .flatten()

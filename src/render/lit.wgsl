@@ -18,6 +18,15 @@
 // pipeline (alpha written as 1), 16-19 the number
 // of lights, 20-22 a debug view, 23-30 which lights are point lights.
 override FEATURES: u32 = 0u;
+// Bits 32 and up of the Rust key (`features::HIGH_SHIFT`): material maps and modes.
+override FEATURES_HIGH: u32 = 0u;
+const FLAG_HI_EMISSIVE_MAP: u32 = 1u;
+const FLAG_HI_OCCLUSION_MAP: u32 = 2u;
+const FLAG_HI_ALPHA_MASK: u32 = 4u;
+const FLAG_HI_DOUBLE_SIDED: u32 = 8u;
+const FLAG_HI_METALLIC_ROUGHNESS: u32 = 16u;
+const FLAG_HI_METALLIC_ROUGHNESS_MAP: u32 = 32u;
+const FLAG_HI_VERTEX_EXTRA: u32 = 64u;
 
 const FLAG_BUMP: u32 = 1u;
 const FLAG_NORMAL_TANGENT: u32 = 2u;
@@ -38,6 +47,10 @@ const POINT_LIGHT_SHIFT: u32 = 23u;
 
 fn has(flag: u32) -> bool {
     return (FEATURES & flag) != 0u;
+}
+
+fn has_high(flag: u32) -> bool {
+    return (FEATURES_HIGH & flag) != 0u;
 }
 
 fn env_mode() -> u32 {
@@ -81,6 +94,17 @@ struct Material {
     texel: vec4f,
     // x: parallax depth (UV units); y: search steps; z: refinement halvings.
     parallax: vec4f,
+    // rgb: emitted light (linear); a: the alpha cutoff of masked materials.
+    emissive: vec4f,
+    // xy: factors of the decoded normal map's x and y (glTF's scale, y negated for
+    // green-down maps); z: occlusion strength.
+    maps: vec4f,
+    // x: metallic, y: roughness factors (metallic-roughness materials).
+    metallic_roughness: vec4f,
+    // xy: cos and sin of the UV rotation; zw: the UV offset.
+    uv_transform: vec4f,
+    // The UV set (0 or 1) of the base colour, normal, occlusion and emissive maps.
+    uv_sets: vec4f,
 };
 
 @group(1) @binding(0) var<storage, read> objects: array<Object>;
@@ -106,6 +130,13 @@ struct Material {
 // difference of the filtered height at uv +- one texel: one texel read a pixel, not four.
 @group(2) @binding(15) var height_slopes: texture_2d<f32>;
 @group(2) @binding(16) var height_slopes_sampler: sampler;
+@group(2) @binding(17) var emissive_map: texture_2d<f32>;
+@group(2) @binding(18) var emissive_sampler: sampler;
+@group(2) @binding(19) var occlusion_map: texture_2d<f32>;
+@group(2) @binding(20) var occlusion_sampler: sampler;
+// glTF's metallicRoughnessTexture: blue metallic, green roughness.
+@group(2) @binding(21) var metallic_roughness_map: texture_2d<f32>;
+@group(2) @binding(22) var metallic_roughness_sampler: sampler;
 
 struct VertexIn {
     @location(0) position: vec3f,
@@ -173,7 +204,7 @@ fn vs_object_normals(in: VertexIn, @builtin(instance_index) object: u32) -> Vert
 
 fn vertex(in: VertexIn, object: u32) -> VertexOut {
     let o = objects[object];
-    let uv = in.uv * material.params.xy;
+    let uv = material_uv(in.uv);
     var position = in.position;
     // P_new = P_old + h N, h = scale * height + bias (explicit LOD in the vertex stage).
     if has(FLAG_DISPLACE) {
@@ -199,14 +230,70 @@ fn vertex(in: VertexIn, object: u32) -> VertexOut {
     return out;
 }
 
+// uv' = offset + R (scale * uv), R = [[cos, sin], [-sin, cos]] (KHR_texture_transform;
+// CPU twin `math::texture_transform`).
+fn material_uv(uv: vec2f) -> vec2f {
+    let s = uv * material.params.xy;
+    let r = material.uv_transform;
+    return vec2f(r.x * s.x + r.y * s.y, r.x * s.y - r.y * s.x) + r.zw;
+}
+
+// What the second vertex stream gives a fragment: COLOR_0 and the second UV set (the
+// material's transform applied); white and the first set for meshes without it.
+struct Extra {
+    color: vec4f,
+    uv1: vec2f,
+};
+
+struct VertexExtraIn {
+    @location(4) color: vec4f,
+    @location(5) uv1: vec2f,
+};
+
+// VertexOut plus the second stream (pipelines with `VERTEX_EXTRA` only).
+struct VertexOutExtra {
+    @builtin(position) clip: vec4f,
+    @location(0) world_pos: vec3f,
+    @location(1) normal: vec3f,
+    @location(2) uv: vec2f,
+    @location(3) clip_pos: vec4f,
+    @location(4) base_world_pos: vec3f,
+    @location(5) tangent: vec4f,
+    @location(6) mesh_uv: vec2f,
+    @location(7) @interpolate(flat) object: u32,
+    @location(8) color: vec4f,
+    @location(9) uv1: vec2f,
+};
+
+@vertex
+fn vs_extra(in: VertexIn, extra: VertexExtraIn, @builtin(instance_index) object: u32) -> VertexOutExtra {
+    let v = vertex(in, object);
+    return VertexOutExtra(v.clip, v.world_pos, v.normal, v.uv, v.clip_pos, v.base_world_pos,
+        v.tangent, v.mesh_uv, v.object, extra.color, material_uv(extra.uv1));
+}
+
+@fragment
+fn fs_extra(in: VertexOutExtra, @builtin(front_facing) front: bool) -> @location(0) vec4f {
+    let v = VertexOut(in.clip, in.world_pos, in.normal, in.uv, in.clip_pos, in.base_world_pos,
+        in.tangent, in.mesh_uv, in.object);
+    let m = objects[in.object].normal;
+    return fragment(v, Extra(in.color, in.uv1), front, mat3x3f(m[0].xyz, m[1].xyz, m[2].xyz));
+}
+
+// The UV a map of set `uv_set` (0 or 1) reads.
+fn set_uv(uv_set: f32, in: VertexOut, extra: Extra) -> vec2f {
+    return select(in.uv, extra.uv1, uv_set > 0.5);
+}
+
 // c = ambient*albedo + sum att*I*(albedo*max(n.l,0) + ks*max(n.h,0)^shininess), h = normalize(l+v).
 // With d = eye - p, v = d/|d| and h = normalize(l |d| + d), so n.h = n.w / |w|: the same
 // vectors for two square roots and one division a light (on lavapipe a normalize is a
 // square root and three divisions).
-fn shade_blinn_phong(n: vec3f, p: vec3f, eye: vec3f, albedo: vec3f, ks: vec3f, shininess: f32) -> vec3f {
+fn shade_blinn_phong(n: vec3f, p: vec3f, eye: vec3f, albedo: vec3f, ks: vec3f, shininess: f32, ao: f32) -> vec3f {
     let d = eye - p;
     let eye_distance = length(d);
-    var c = frame.ambient.rgb * albedo;
+    // The ambient term is the one occlusion darkens (`ao`, `occlusion_factor`).
+    var c = frame.ambient.rgb * ao * albedo;
     for (var i = 0u; i < light_count(); i++) {
         let light = frame.lights[i];
         var l: vec3f;
@@ -258,11 +345,12 @@ fn environment(mode: u32, n: vec3f, p: vec3f, clip_pos: vec4f) -> vec3f {
 
 // The shading normal: the interpolated normal, perturbed by displacement (recomputed from
 // the height field), bump mapping and/or the normal map, in that order.
-// The tangent frame (n, t, b = w n x t) is used as interpolated, not renormalised per pixel,
+// The tangent frame (n, t, b = w n x t: t along +u, b up the image, glTF's frame) is used
+// as interpolated, not renormalised per pixel,
 // as MikkTSpace prescribes for the pixel stage: it is unit and orthogonal at the vertices
 // (`vertex`), and every path below normalises what it builds from it (on lavapipe each
 // normalisation is a square root and a division a pixel).
-fn detail_normal(in: VertexOut, derivatives: array<vec3f, 2>, object_normal: mat3x3f) -> vec3f {
+fn detail_normal(in: VertexOut, normal_uv: vec2f, derivatives: array<vec3f, 2>, object_normal: mat3x3f) -> vec3f {
     var n = in.normal;
     let t = in.tangent.xyz;
     let b = in.tangent.w * cross(n, t);
@@ -278,14 +366,16 @@ fn detail_normal(in: VertexOut, derivatives: array<vec3f, 2>, object_normal: mat
         n = displaced_normal(unit(n), derivatives[0], derivatives[1], h_u, h_v);
     }
     if has(FLAG_BUMP) {
-        // b_u, b_v: central differences in texel space times the strength.
+        // b_u, b_v: central differences in texel space times the strength, along +u and
+        // +v (down the image), so the frame's axes are t and -b.
         let k = material.detail.x;
-        n = bump_normal_orthonormal(n, t, b, k * slope.x, k * slope.y);
+        n = bump_normal_orthonormal(n, t, -b, k * slope.x, k * slope.y);
     }
     let two = has(FLAG_TWO_CHANNEL);
     if has(FLAG_NORMAL_TANGENT) {
-        let m = decode_normal_direction(textureSample(normal_map, normal_sampler, in.uv).rgb, two);
-        n = tangent_to_world(m, t, b, n);
+        let m = decode_normal_direction(textureSample(normal_map, normal_sampler, normal_uv).rgb, two);
+        // glTF's scale on x and y, and the green axis's sign (`NormalMapData`).
+        n = tangent_to_world(m * vec3f(material.maps.xy, 1.0), t, b, n);
     } else if has(FLAG_NORMAL_OBJECT) {
         let m = decode_normal_direction(textureSample(normal_map, normal_sampler, in.uv).rgb, two);
         n = unit(object_normal * m);
@@ -296,7 +386,7 @@ fn detail_normal(in: VertexOut, derivatives: array<vec3f, 2>, object_normal: mat
 }
 
 // The surface colour: the base texture, or the splatted layers.
-fn surface_color(in: VertexOut) -> vec4f {
+fn surface_color(in: VertexOut, base_uv: vec2f) -> vec4f {
     if has(FLAG_SPLAT) {
         let w0 = textureSample(splat_control, splat_control_sampler, in.mesh_uv);
         let k = material.splat_tiling;
@@ -312,7 +402,7 @@ fn surface_color(in: VertexOut) -> vec4f {
     if !has(FLAG_BASE_TEXTURE) {
         return material.base_color;
     }
-    return textureSample(base_texture, base_sampler, in.uv) * material.base_color;
+    return textureSample(base_texture, base_sampler, base_uv) * material.base_color;
 }
 
 // The math behind the techniques, as colour (the viewer's debug views).
@@ -361,31 +451,31 @@ fn fs_main(in: VertexOut, @builtin(front_facing) front: bool) -> @location(0) ve
     // Pipelines with object-space normal maps use fs_object_normals; this read is dead
     // code everywhere else.
     let m = objects[in.object].normal;
-    return fragment(in, front, mat3x3f(m[0].xyz, m[1].xyz, m[2].xyz));
+    return fragment(in, Extra(vec4f(1.0), in.uv), front, mat3x3f(m[0].xyz, m[1].xyz, m[2].xyz));
 }
 
 @fragment
 fn fs_object_normals(in: VertexOutObjectNormals, @builtin(front_facing) front: bool) -> @location(0) vec4f {
     let v = VertexOut(in.clip, in.world_pos, in.normal, in.uv, in.clip_pos, in.base_world_pos,
         in.tangent, in.mesh_uv, in.object);
-    return fragment(v, front, mat3x3f(in.normal_x, in.normal_y, in.normal_z));
+    return fragment(v, Extra(vec4f(1.0), v.uv), front, mat3x3f(in.normal_x, in.normal_y, in.normal_z));
 }
 
 // The lookups of a parallax-mapped surface, moved to where the view ray meets its carved
-// height field (`parallax_occlusion_uv`): the eye direction in the tangent frame as
-// interpolated (t, b = w n x t, n).
+// height field (`parallax_occlusion_uv`): the eye direction in the texture's frame as
+// interpolated (+u = t, +v = -b, down the image, where b = w n x t runs up it; n).
 fn parallax_lookup(in: VertexOut) -> vec2f {
     let v = frame.camera_pos.xyz - in.world_pos;
     let n = in.normal;
     let t = in.tangent.xyz;
     let b = in.tangent.w * cross(n, t);
-    let v_ts = normalize(vec3f(dot(v, t), dot(v, b), dot(v, n)));
+    let v_ts = normalize(vec3f(dot(v, t), -dot(v, b), dot(v, n)));
     let p = material.parallax;
     return parallax_occlusion_uv(in.uv, v_ts, p.x, u32(p.y), u32(p.z));
 }
 
 // The shaded fragment; `object_normal` maps object-space normals to world space.
-fn fragment(surface: VertexOut, front: bool, object_normal: mat3x3f) -> vec4f {
+fn fragment(surface: VertexOut, extra: Extra, front: bool, object_normal: mat3x3f) -> vec4f {
     if has(FLAG_CLIP) && dot(frame.clip_plane.xyz, surface.world_pos) + frame.clip_plane.w < 0.0 {
         discard;
     }
@@ -393,17 +483,34 @@ fn fragment(surface: VertexOut, front: bool, object_normal: mat3x3f) -> vec4f {
     if has(FLAG_PARALLAX) {
         in.uv = parallax_lookup(surface);
     }
-    let base = surface_color(in);
+    // Without the second stream every map reads the first set (parallax-moved).
+    var second = extra;
+    if !has_high(FLAG_HI_VERTEX_EXTRA) {
+        second.uv1 = in.uv;
+    }
+    let base = surface_color(in, set_uv(material.uv_sets.x, in, second)) * second.color;
+    // Alpha test (glTF's MASK): the fragment is dropped, or kept opaque.
+    if has_high(FLAG_HI_ALPHA_MASK) && base.a < material.emissive.a {
+        discard;
+    }
+    var emitted = material.emissive.rgb;
+    if has_high(FLAG_HI_EMISSIVE_MAP) {
+        emitted *= textureSample(emissive_map, emissive_sampler, set_uv(material.uv_sets.w, in, second)).rgb;
+    }
+    var ao = 1.0;
+    if has_high(FLAG_HI_OCCLUSION_MAP) {
+        ao = occlusion_factor(textureSample(occlusion_map, occlusion_sampler, set_uv(material.uv_sets.z, in, second)).r, material.maps.z);
+    }
     let mode = env_mode();
     // Unlit surfaces skip lighting, not reflection: c = mix(base, environment, k).
     if has(FLAG_UNLIT) && mode == 0u {
-        return vec4f(base.rgb, output_alpha(base.a));
+        return vec4f(base.rgb + emitted, output_alpha(base.a));
     }
     var derivatives = array<vec3f, 2>(vec3f(0.0), vec3f(0.0));
     if has(FLAG_DISPLACE) {
         derivatives = surface_derivatives(in.base_world_pos, in.uv);
     }
-    var n = detail_normal(in, derivatives, object_normal);
+    var n = detail_normal(in, set_uv(material.uv_sets.y, in, second), derivatives, object_normal);
     if !front {
         n = -n;
     }
@@ -416,12 +523,44 @@ fn fragment(surface: VertexOut, front: bool, object_normal: mat3x3f) -> vec4f {
     }
     var c = base.rgb;
     if !has(FLAG_UNLIT) {
-        c = shade_blinn_phong(n, in.world_pos, frame.camera_pos.xyz, base.rgb, material.specular.rgb, material.specular.a);
+        var terms = BlinnPhongTerms(base.rgb, material.specular.rgb, material.specular.a);
+        if has_high(FLAG_HI_METALLIC_ROUGHNESS) {
+            var mr = material.metallic_roughness.xy;
+            if has_high(FLAG_HI_METALLIC_ROUGHNESS_MAP) {
+                let mr_uv = set_uv(material.metallic_roughness.z, in, second);
+                mr *= textureSample(metallic_roughness_map, metallic_roughness_sampler, mr_uv).bg;
+            }
+            terms = metallic_roughness_terms(base.rgb, mr.x, mr.y);
+        }
+        c = shade_blinn_phong(n, in.world_pos, frame.camera_pos.xyz, terms.albedo, terms.ks, terms.shininess, ao);
     }
     if mode != 0u {
-        c = mix(c, env, material.env.y);
+        // The environment is light from around the surface: occlusion darkens it too.
+        c = mix(c, env * ao, material.env.y);
     }
-    return vec4f(c, output_alpha(base.a));
+    return vec4f(c + emitted, output_alpha(base.a));
+}
+
+struct BlinnPhongTerms {
+    albedo: vec3f,
+    ks: vec3f,
+    shininess: f32,
+};
+
+// A metallic-roughness surface as Blinn-Phong terms: albedo = base (1 - m),
+// k_s = mix(0.04, base, m), shininess = 2 / a^2 - 2 with a = roughness^2, held to 1..=2048.
+// CPU twin: `math::metallic_roughness_terms`.
+fn metallic_roughness_terms(base: vec3f, metallic: f32, roughness: f32) -> BlinnPhongTerms {
+    let m = clamp(metallic, 0.0, 1.0);
+    let r = clamp(roughness, 0.0, 1.0);
+    let a = max(r * r, 1e-3);
+    let shininess = clamp(2.0 / (a * a) - 2.0, 1.0, 2048.0);
+    return BlinnPhongTerms(base * (1.0 - m), mix(vec3f(0.04), base, m), shininess);
+}
+
+// glTF's ambient occlusion: ao = 1 + strength (r - 1). CPU twin: `math::occlusion_factor`.
+fn occlusion_factor(r: f32, strength: f32) -> f32 {
+    return 1.0 + strength * (r - 1.0);
 }
 
 // The alpha a fragment writes: the surface's for blended pipelines; 1 for opaque ones,

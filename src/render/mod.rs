@@ -191,6 +191,7 @@ impl Renderer {
     pub fn render(&mut self, scene: &mut GpuScene, t: f32, target: &FrameTarget) -> Result<()> {
         let gpu = self.gpu.clone();
         let ctx = self.frame_context(scene, t, target);
+        scene.blended_order = blended_order(scene, &ctx);
         // Particles run their fixed steps up to this frame's time (from the start if t went
         // back), in their own submissions before the frame's; a time that would take more
         // steps than the limit is refused before any is run.
@@ -457,6 +458,45 @@ impl Renderer {
     }
 }
 
+/// The visible objects whose material blends, sorted back to front: by the distance from
+/// the main camera to the centre of each one's bounds at this frame (farthest first, ties
+/// in scene order). Correct for objects that do not overlap in depth; one object's own
+/// triangles keep their order.
+fn blended_order(scene: &GpuScene, ctx: &FrameContext) -> Vec<usize> {
+    let eye = ctx.camera.position;
+    let mut order: Vec<(f32, usize)> = scene
+        .data
+        .objects
+        .iter()
+        .enumerate()
+        .filter(|(i, o)| {
+            // The material of the main view and of captures (they differ for probes and
+            // mirrors); the draw itself skips the one that does not blend.
+            let main = scene
+                .object_materials
+                .get(*i)
+                .copied()
+                .unwrap_or(o.material);
+            [main, o.material]
+                .iter()
+                .any(|&m| scene.materials.get(m).is_some_and(|m| m.blended))
+        })
+        .map(|(i, o)| {
+            let centre = scene
+                .meshes
+                .get(o.mesh)
+                .map_or(glam::Vec3::ZERO, |m| m.centre);
+            let world = ctx
+                .models
+                .get(i)
+                .map_or(centre, |m| m.transform_point3(centre));
+            (world.distance_squared(eye), i)
+        })
+        .collect();
+    order.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
+    order.into_iter().map(|(_, i)| i).collect()
+}
+
 impl Layouts {
     fn new(device: &wgpu::Device) -> Self {
         let uniform = |binding, visibility| wgpu::BindGroupLayoutEntry {
@@ -536,6 +576,12 @@ impl Layouts {
                 sampler(14),
                 texture(15, wgpu::TextureViewDimension::D2),
                 sampler(16),
+                texture(17, wgpu::TextureViewDimension::D2),
+                sampler(18),
+                texture(19, wgpu::TextureViewDimension::D2),
+                sampler(20),
+                texture(21, wgpu::TextureViewDimension::D2),
+                sampler(22),
             ],
         });
         Layouts {
@@ -545,6 +591,13 @@ impl Layouts {
         }
     }
 }
+
+/// The layout of the second vertex stream, [`crate::assets::VertexExtra`] (locations 4, 5).
+pub const EXTRA_LAYOUT: wgpu::VertexBufferLayout<'static> = wgpu::VertexBufferLayout {
+    array_stride: std::mem::size_of::<crate::assets::VertexExtra>() as u64,
+    step_mode: wgpu::VertexStepMode::Vertex,
+    attributes: &wgpu::vertex_attr_array![4 => Float32x4, 5 => Float32x2],
+};
 
 /// The vertex layout of [`Vertex`].
 pub const VERTEX_LAYOUT: wgpu::VertexBufferLayout<'static> = wgpu::VertexBufferLayout {

@@ -124,10 +124,19 @@ impl Renderer {
         } else {
             DebugView::None
         };
-        let mut sets: Vec<(u32, bool)> = scene
+        // Every material, and with the second vertex stream where a mesh has one.
+        let any_extra = scene.meshes.iter().any(|m| m.extra.is_some());
+        let mut sets: Vec<(u64, bool)> = scene
             .materials
             .iter()
-            .map(|m| (m.features, m.blended))
+            .flat_map(|m| {
+                let with = any_extra && m.features & u64::from(features::NORMAL_OBJECT) == 0;
+                [
+                    Some((m.features, m.blended)),
+                    with.then_some((m.features | features::VERTEX_EXTRA, m.blended)),
+                ]
+            })
+            .flatten()
             .collect();
         sets.sort_unstable();
         sets.dedup();
@@ -140,7 +149,7 @@ impl Renderer {
                     mirrored,
                     blended,
                     features: pass_features(material, lights, clip)
-                        | debug.surface_code() << features::DEBUG_SHIFT,
+                        | u64::from(debug.surface_code() << features::DEBUG_SHIFT),
                 });
             }
         }
@@ -241,7 +250,7 @@ impl Renderer {
     ) {
         pass.set_bind_group(0, spec.frame_group, &[]);
         pass.set_bind_group(1, &scene.object_group, &[]);
-        let mut bound: Option<u32> = None;
+        let mut bound: Option<u64> = None;
         // The material object `i` draws with in this pass.
         let material_of = |i: usize| {
             if spec.capture {
@@ -250,7 +259,16 @@ impl Renderer {
                 scene.object_materials[i]
             }
         };
-        for (i, o) in scene.data.objects.iter().enumerate() {
+        // Blended surfaces back to front; opaque ones in scene order.
+        let all: Vec<usize>;
+        let order: &[usize] = if blended {
+            &scene.blended_order
+        } else {
+            all = (0..scene.data.objects.len()).collect();
+            &all
+        };
+        for &i in order {
+            let o = &scene.data.objects[i];
             let shown = match spec.only {
                 Some(only) => only == i,
                 None => o.visible,
@@ -287,14 +305,26 @@ impl Renderer {
         scene: &GpuScene,
         spec: &DrawSpec,
         blended: bool,
-        bound: &mut Option<u32>,
+        bound: &mut Option<u64>,
         draw: MeshDraw,
     ) {
         let material = &scene.materials[draw.material];
         if material.blended != blended {
             return;
         }
-        let features = pass_features(material.features, spec.lights, spec.clip) | spec.debug;
+        let mesh = &scene.meshes[draw.mesh];
+        // The second vertex stream is the mesh's (object-space normal maps do without it).
+        let extra = mesh
+            .extra
+            .as_ref()
+            .filter(|_| material.features & u64::from(features::NORMAL_OBJECT) == 0);
+        let extra_bit = if extra.is_some() {
+            features::VERTEX_EXTRA
+        } else {
+            0
+        };
+        let features = pass_features(material.features | extra_bit, spec.lights, spec.clip)
+            | u64::from(spec.debug);
         if *bound != Some(features) {
             let key = SurfacePipelineKey {
                 format: spec.format,
@@ -310,9 +340,11 @@ impl Renderer {
             pass.set_pipeline(pipeline);
             *bound = Some(features);
         }
-        let mesh = &scene.meshes[draw.mesh];
         pass.set_bind_group(2, &material.bind_group, &[]);
         pass.set_vertex_buffer(0, mesh.vertices.slice(..));
+        if let Some(extra) = extra {
+            pass.set_vertex_buffer(1, extra.slice(..));
+        }
         pass.set_index_buffer(mesh.indices.slice(..), wgpu::IndexFormat::Uint32);
         pass.draw_indexed(0..mesh.index_count, 0, draw.instances);
     }

@@ -1,6 +1,6 @@
 //! Surface pipeline variants, built on demand from a hashable key.
 
-use super::VERTEX_LAYOUT;
+use super::{EXTRA_LAYOUT, VERTEX_LAYOUT};
 use crate::scene::{MaterialData, NormalSpace};
 
 /// Bits of the surface shader's `FEATURES` override constant (`lit.wgsl` declares the same
@@ -43,6 +43,24 @@ pub mod features {
     /// One bit per light from here (8 bits): set for a point light, clear for a
     /// directional one, so each light's path is chosen when the pipeline is built.
     pub const POINT_LIGHT_SHIFT: u32 = 23;
+    /// Bits from here on reach the shader in a second constant, `FEATURES_HIGH`
+    /// (`features >> 32`): WGSL override constants are 32 bits.
+    pub const HIGH_SHIFT: u32 = 32;
+    /// An emissive texture multiplies the emissive colour.
+    pub const EMISSIVE_MAP: u64 = 1 << 32;
+    /// An occlusion texture scales the ambient and environment terms.
+    pub const OCCLUSION_MAP: u64 = 1 << 33;
+    /// Alpha test: fragments below the material's cutoff are dropped.
+    pub const ALPHA_MASK: u64 = 1 << 34;
+    /// Both sides drawn: the pipeline culls nothing.
+    pub const DOUBLE_SIDED: u64 = 1 << 35;
+    /// Metallic-roughness factors mapped onto Blinn-Phong per pixel.
+    pub const METALLIC_ROUGHNESS: u64 = 1 << 36;
+    /// A metallic-roughness texture multiplies the factors.
+    pub const METALLIC_ROUGHNESS_MAP: u64 = 1 << 37;
+    /// The mesh has the second vertex stream (`COLOR_0`, `TEXCOORD_1`): set per draw from
+    /// the mesh, not from the material.
+    pub const VERTEX_EXTRA: u64 = 1 << 38;
 }
 
 /// The light bits of a pass's features: how many lights, and which are point lights.
@@ -132,49 +150,68 @@ impl DebugView {
 }
 
 /// The feature bits a material needs (everything but lights and clipping).
-pub fn material_features(m: &MaterialData) -> u32 {
+pub fn material_features(m: &MaterialData) -> u64 {
     use features::*;
     let d = &m.detail;
-    let mut f = m.environment.shader_mode() << ENV_SHIFT;
+    let mut f = u64::from(m.environment.shader_mode() << ENV_SHIFT);
+    if m.emissive_texture.is_some() {
+        f |= EMISSIVE_MAP;
+    }
+    if m.occlusion.is_some() {
+        f |= OCCLUSION_MAP;
+    }
+    if matches!(m.alpha, crate::scene::AlphaMode::Mask { .. }) {
+        f |= ALPHA_MASK;
+    }
+    if m.double_sided {
+        f |= DOUBLE_SIDED;
+    }
+    if let Some(mr) = m.metallic_roughness {
+        f |= METALLIC_ROUGHNESS;
+        if mr.texture.is_some() {
+            f |= METALLIC_ROUGHNESS_MAP;
+        }
+    }
+    let mut low = 0;
     if m.texture.is_some() {
-        f |= BASE_TEXTURE;
+        low |= BASE_TEXTURE;
     }
     if m.unlit {
-        f |= UNLIT;
+        low |= UNLIT;
     }
     if d.bump_strength != 0.0 && d.height_map.is_some() {
-        f |= BUMP;
+        low |= BUMP;
     }
     if let Some(n) = d.normal_map {
-        f |= match n.space {
+        low |= match n.space {
             NormalSpace::Tangent => NORMAL_TANGENT,
             NormalSpace::Object => NORMAL_OBJECT,
         };
         if n.two_channel {
-            f |= TWO_CHANNEL;
+            low |= TWO_CHANNEL;
         }
     }
     if d.displacement.is_some() && d.height_map.is_some() {
-        f |= DISPLACE;
+        low |= DISPLACE;
     }
     if d.parallax.is_some() && d.height_map.is_some() {
-        f |= PARALLAX;
+        low |= PARALLAX;
     }
     if let Some(sp) = d.splat {
-        f |= SPLAT;
+        low |= SPLAT;
         if sp.height_blend {
-            f |= HEIGHT_BLEND;
+            low |= HEIGHT_BLEND;
         }
     }
-    f
+    f | u64::from(low)
 }
 
 /// A material's features in one pass: with the lights of `light_bits` ([`light_features`])
 /// and, for mirror views, the clip plane.
-pub fn pass_features(material: u32, light_bits: u32, clip: bool) -> u32 {
-    let mut f = material | light_bits;
+pub fn pass_features(material: u64, light_bits: u32, clip: bool) -> u64 {
+    let mut f = material | u64::from(light_bits);
     if clip {
-        f |= features::CLIP;
+        f |= u64::from(features::CLIP);
     }
     f
 }
@@ -192,8 +229,8 @@ pub struct SurfacePipelineKey {
     pub mirrored: bool,
     /// Alpha blending with depth writes off (materials with alpha < 1).
     pub blended: bool,
-    /// The shader's `FEATURES` (see [`features`]).
-    pub features: u32,
+    /// The shader's `FEATURES` (low 32 bits) and `FEATURES_HIGH` (see [`features`]).
+    pub features: u64,
 }
 
 pub(super) fn surface_pipeline(
@@ -204,13 +241,23 @@ pub(super) fn surface_pipeline(
 ) -> wgpu::RenderPipeline {
     let label = format!("surface pipeline {key:?}");
     // Object-space normal maps get the normal matrix as flat varyings (see lit.wgsl).
-    let (vs, fs) = if key.features & features::NORMAL_OBJECT != 0 {
+    let extra = key.features & features::VERTEX_EXTRA != 0;
+    let (vs, fs) = if key.features & u64::from(features::NORMAL_OBJECT) != 0 {
         ("vs_object_normals", "fs_object_normals")
+    } else if extra {
+        ("vs_extra", "fs_extra")
     } else {
         ("vs_main", "fs_main")
     };
+    let one: &[Option<wgpu::VertexBufferLayout>] = &[Some(VERTEX_LAYOUT)];
+    let two: &[Option<wgpu::VertexBufferLayout>] = &[Some(VERTEX_LAYOUT), Some(EXTRA_LAYOUT)];
     let opaque = if key.blended { 0 } else { features::OPAQUE };
-    let constants = [("FEATURES", (key.features | opaque) as f64)];
+    let low = key.features as u32 | opaque;
+    let high = (key.features >> features::HIGH_SHIFT) as u32;
+    let constants = [
+        ("FEATURES", f64::from(low)),
+        ("FEATURES_HIGH", f64::from(high)),
+    ];
     let options = wgpu::PipelineCompilationOptions {
         constants: &constants,
         zero_initialize_workgroup_memory: false,
@@ -222,7 +269,7 @@ pub(super) fn surface_pipeline(
             module: shader,
             entry_point: Some(vs),
             compilation_options: options.clone(),
-            buffers: &[Some(VERTEX_LAYOUT)],
+            buffers: if extra { two } else { one },
         },
         primitive: wgpu::PrimitiveState {
             topology: wgpu::PrimitiveTopology::TriangleList,
@@ -231,8 +278,9 @@ pub(super) fn surface_pipeline(
             } else {
                 wgpu::FrontFace::Ccw
             },
-            // Every surface culls its back faces (front faces as `front_face` says).
-            cull_mode: Some(wgpu::Face::Back),
+            // Surfaces cull their back faces (front faces as `front_face` says), unless
+            // the material is double-sided.
+            cull_mode: (key.features & features::DOUBLE_SIDED == 0).then_some(wgpu::Face::Back),
             ..Default::default()
         },
         depth_stencil: crate::gpu::depth_state(!key.blended, wgpu::CompareFunction::Less),

@@ -26,6 +26,18 @@ pub struct MaterialUniform {
     pub texel: [f32; 4],
     /// Parallax occlusion mapping: x depth (UV units), y steps, z refinement halvings.
     pub parallax: [f32; 4],
+    /// rgb emitted light (linear), a the alpha cutoff of masked materials.
+    pub emissive: [f32; 4],
+    /// x, y: factors of the decoded normal map's x and y (glTF's scale; y negated for
+    /// green-down maps); z: occlusion strength.
+    pub maps: [f32; 4],
+    /// x metallic, y roughness factors (metallic-roughness materials).
+    pub metallic_roughness: [f32; 4],
+    /// The UV rotation's cos and sin, and the UV offset (`math::texture_transform`).
+    pub uv_transform: [f32; 4],
+    /// The UV set (0 or 1) of the base colour, normal, occlusion and emissive maps (the
+    /// metallic-roughness map's is `metallic_roughness[2]`).
+    pub uv_sets: [f32; 4],
 }
 
 impl MaterialUniform {
@@ -66,6 +78,27 @@ impl From<&MaterialData> for MaterialUniform {
             splat_tiling: [1.0; 4],
             texel: [1.0, 1.0, 0.0, 0.0],
             parallax: [0.0; 4],
+            emissive: m
+                .emissive
+                .extend(match m.alpha {
+                    crate::scene::AlphaMode::Mask { cutoff } => cutoff,
+                    _ => 0.0,
+                })
+                .into(),
+            maps: {
+                let (scale, green) = m.detail.normal_map.map_or((1.0, 1.0), |n| {
+                    (n.scale, if n.green_down { -1.0 } else { 1.0 })
+                });
+                [scale, scale * green, m.occlusion.map_or(0.0, |o| o.1), 0.0]
+            },
+            metallic_roughness: m.metallic_roughness.map_or([0.0; 4], |mr| {
+                [mr.metallic, mr.roughness, m.uv_sets[4] as f32, 0.0]
+            }),
+            uv_transform: {
+                let (sin, cos) = m.uv_rotation.sin_cos();
+                [cos, sin, m.uv_offset.x, m.uv_offset.y]
+            },
+            uv_sets: [0, 1, 2, 3].map(|k| m.uv_sets[k] as f32),
         }
     }
 }

@@ -899,6 +899,75 @@ pub struct MaterialDesc {
     /// Parallax occlusion mapping of the `height_map`.
     #[serde(default)]
     pub parallax: Option<Spanned<crate::techniques::parallax::ParallaxDesc>>,
+    /// Texture coordinate offset, after `uv_scale` and `uv_rotation`.
+    #[serde(default)]
+    #[serde(deserialize_with = "crate::scene::exact::array")]
+    pub uv_offset: [f32; 2],
+    /// Texture coordinate rotation, degrees (glTF's `KHR_texture_transform`).
+    #[serde(default)]
+    pub uv_rotation: f32,
+    /// Multiplies the normal map's x and y (glTF's `normalTexture.scale`); needs
+    /// `normal_map`.
+    #[serde(default = "default_normal_scale")]
+    pub normal_scale: Spanned<f32>,
+    /// `"opengl"` (default: green up the image, as glTF and Blender) or `"directx"`
+    /// (green down); needs a tangent-space `normal_map`.
+    #[serde(default)]
+    pub normal_map_convention: Option<Spanned<NormalConventionDesc>>,
+    /// Emitted light, linear RGB, added to the shaded colour.
+    #[serde(default)]
+    #[serde(deserialize_with = "crate::scene::exact::array")]
+    pub emissive: [f32; 3],
+    /// Texture (sRGB) multiplying `emissive`.
+    #[serde(default)]
+    pub emissive_map: Option<Spanned<String>>,
+    /// Ambient-occlusion texture (red channel, a linear texture), on the ambient and
+    /// environment terms.
+    #[serde(default)]
+    pub occlusion_map: Option<Spanned<String>>,
+    /// How much of the occlusion applies, 0..=1 (default 1); needs `occlusion_map`.
+    #[serde(default = "default_occlusion_strength")]
+    pub occlusion_strength: Spanned<f32>,
+    /// `"opaque"`, `"mask"` or `"blend"` (default: `"blend"` when `base_color`'s alpha
+    /// is below 1, else `"opaque"`).
+    #[serde(default)]
+    pub alpha: Option<Spanned<MaterialAlphaDesc>>,
+    /// The alpha below which `alpha = "mask"` drops a fragment (default 0.5).
+    #[serde(default)]
+    pub alpha_cutoff: Option<Spanned<f32>>,
+    /// Draw both sides (no culling; back faces shade with their normal reversed).
+    #[serde(default)]
+    pub double_sided: bool,
+}
+
+fn default_normal_scale() -> Spanned<f32> {
+    Spanned::new(0..0, 1.0)
+}
+
+fn default_occlusion_strength() -> Spanned<f32> {
+    Spanned::new(0..0, 1.0)
+}
+
+/// Which way a normal map's green channel points.
+#[derive(Debug, Deserialize, Clone, Copy, PartialEq, Eq)]
+#[serde(rename_all = "lowercase")]
+pub enum NormalConventionDesc {
+    /// Up the image (glTF, Blender, OpenGL).
+    Opengl,
+    /// Down the image (DirectX, Unreal, 3ds Max).
+    Directx,
+}
+
+/// A material's `alpha` (glTF's `alphaMode`).
+#[derive(Debug, Deserialize, Clone, Copy, PartialEq, Eq)]
+#[serde(rename_all = "lowercase")]
+pub enum MaterialAlphaDesc {
+    /// Alpha ignored.
+    Opaque,
+    /// Alpha-tested against `alpha_cutoff`.
+    Mask,
+    /// Alpha-blended.
+    Blend,
 }
 
 fn default_bump() -> Spanned<f32> {

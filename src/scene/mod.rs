@@ -7,6 +7,10 @@
 mod budget;
 pub mod desc;
 pub(crate) mod exact;
+mod loads;
+mod locate;
+mod materials;
+mod models;
 mod particles;
 pub mod ranges;
 
@@ -17,10 +21,7 @@ use std::path::{Path, PathBuf};
 use glam::{EulerRot, Mat4, Quat, Vec2, Vec3, Vec4};
 use toml::Spanned;
 
-use crate::assets::{
-    AssetRoot, ColorSpace, Image, LoadLimits, Mesh, MeshSize, load_gltf_within, load_obj_within,
-    procedural,
-};
+use crate::assets::{AssetRoot, ColorSpace, Image, LoadLimits, Mesh, MeshSize, procedural};
 use crate::error::{Error, Result};
 use crate::gpu::SamplerOptions;
 use crate::math::{Camera, Light, Projection, turned_degrees};
@@ -35,11 +36,19 @@ pub use crate::techniques::mirror::MirrorSettings;
 use crate::techniques::mirror::ReusePolicy;
 use crate::techniques::particles::ParticleSystem;
 use budget::{Budget, ImageCache};
-pub use budget::{MAX_SCENE_TRIANGLES, size_text};
+pub use budget::{MAX_SCENE_TRIANGLES, size_text, texture_bytes};
 use desc::{
-    ColorSpaceDesc, EnvMappingDesc, EnvSourceDesc, EnvironmentDesc, LightDesc, MaterialDesc,
-    MeshDesc, ObjectDesc, ProceduralDesc, ProjectionKind, SceneFile, SphereLayoutDesc, TextureDesc,
+    ColorSpaceDesc, EnvSourceDesc, EnvironmentDesc, LightDesc, MeshDesc, ProceduralDesc,
+    ProjectionKind, SceneFile, SphereLayoutDesc, TextureDesc,
 };
+use loads::{Loads, TextureSources, build_environment, build_texture};
+use locate::{Locator, field_at, narrow_to_field, plain_types};
+use materials::build_material;
+pub use materials::{
+    AlphaMode, EnvMapping, MaterialData, MetallicRoughness, NormalMapData, NormalSpace, SplatData,
+    SurfaceDetail,
+};
+pub use models::{framing_camera, is_model_file, load_model_bytes, load_model_file};
 
 /// Most lights a scene may have (the shader's fixed array).
 pub const MAX_LIGHTS: usize = 8;
@@ -59,35 +68,6 @@ pub struct TextureData {
     pub sampler: SamplerOptions,
 }
 
-/// Which environment a material reflects (techniques.md §2).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
-pub enum EnvMapping {
-    /// No reflection.
-    #[default]
-    None,
-    /// The scene's cube map (or the object's dynamic probe) along `r`.
-    Cube,
-    /// A sphere-map image indexed with the slide's formula (world frame, pole on +Z).
-    Sphere,
-    /// A view-space sphere map ("matcap").
-    Matcap,
-    /// A planar mirror's reflection image at projective screen coordinates.
-    Mirror,
-}
-
-impl EnvMapping {
-    /// The mode number `lit.wgsl` switches on.
-    pub fn shader_mode(self) -> u32 {
-        match self {
-            EnvMapping::None => 0,
-            EnvMapping::Cube => 1,
-            EnvMapping::Sphere => 2,
-            EnvMapping::Matcap => 3,
-            EnvMapping::Mirror => 4,
-        }
-    }
-}
-
 /// The scene's environment: a cube map, optionally drawn as the skybox.
 #[derive(Debug, Clone, PartialEq)]
 pub struct EnvironmentData {
@@ -95,102 +75,6 @@ pub struct EnvironmentData {
     pub cube: CubeImage,
     /// Draw it as the background (techniques.md §3).
     pub skybox: bool,
-}
-
-/// Space of a normal map (techniques.md §5).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum NormalSpace {
-    /// Re-oriented by the mesh's TBN frame.
-    Tangent,
-    /// In the object's frame.
-    Object,
-}
-
-/// A normal map on a material.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct NormalMapData {
-    /// Index into [`SceneData::textures`].
-    pub texture: usize,
-    /// Tangent or object space.
-    pub space: NormalSpace,
-    /// Two channels (z rebuilt) instead of three.
-    pub two_channel: bool,
-}
-
-/// Texture splatting on a material (techniques.md §1).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct SplatData {
-    /// Control texture index.
-    pub control: usize,
-    /// The four layer texture indices (same size).
-    pub layers: [usize; 4],
-    /// Tiling of each layer.
-    pub tiling: [f32; 4],
-    /// Height-based blending with layer alpha as height.
-    pub height_blend: bool,
-}
-
-/// Surface detail of a material: one height field for bump mapping and displacement, a
-/// normal map, splatting (techniques.md §1, 4, 5, 6).
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct SurfaceDetail {
-    /// Height field texture index (red channel, linear).
-    pub height_map: Option<usize>,
-    /// Bump-mapping strength; 0 = off.
-    pub bump_strength: f32,
-    /// Displacement `(scale, bias)`; `None` = off.
-    pub displacement: Option<(f32, f32)>,
-    /// Normal map.
-    pub normal_map: Option<NormalMapData>,
-    /// Splatting.
-    pub splat: Option<SplatData>,
-    /// Parallax occlusion mapping of the height map; `None` = off.
-    pub parallax: Option<crate::techniques::parallax::ParallaxSettings>,
-}
-
-/// A material ready for upload.
-#[derive(Debug, Clone, PartialEq)]
-pub struct MaterialData {
-    /// Name in the scene.
-    pub name: String,
-    /// Linear RGBA multiplied with the texture.
-    pub base_color: Vec4,
-    /// Index into [`SceneData::textures`]; `None` = white.
-    pub texture: Option<usize>,
-    /// Specular reflectance.
-    pub specular: Vec3,
-    /// Specular exponent.
-    pub shininess: f32,
-    /// No lighting.
-    pub unlit: bool,
-    /// UV tiling.
-    pub uv_scale: Vec2,
-    /// Environment reflection.
-    pub environment: EnvMapping,
-    /// Mix factor `k` of the reflection: `c = mix(lit, environment, k)`.
-    pub reflectivity: f32,
-    /// Index into [`SceneData::textures`] of the sphere map / matcap image.
-    pub env_image: Option<usize>,
-    /// Bump, normal, displacement and splatting.
-    pub detail: SurfaceDetail,
-}
-
-impl Default for MaterialData {
-    fn default() -> Self {
-        MaterialData {
-            name: "default".into(),
-            base_color: Vec4::ONE,
-            texture: None,
-            specular: Vec3::splat(0.3),
-            shininess: 32.0,
-            unlit: false,
-            uv_scale: Vec2::ONE,
-            environment: EnvMapping::None,
-            reflectivity: 0.0,
-            env_image: None,
-            detail: SurfaceDetail::default(),
-        }
-    }
 }
 
 /// An object: a mesh, a material and a placement.
@@ -281,6 +165,9 @@ pub struct SceneData {
     pub particles: Vec<ParticleSystem>,
     /// The time the gallery and `mappa render` show by default, seconds.
     pub preview_time: f32,
+    /// What the scene's files say that mappa does not draw, one line each (the CLI prints
+    /// them on stderr, the viewer and the page in their panel).
+    pub warnings: Vec<String>,
 }
 
 impl SceneData {
@@ -320,7 +207,10 @@ impl SceneData {
         let meshes: u64 = self
             .meshes
             .iter()
-            .map(|m| budget::mesh_bytes(m.vertices.len() as u64, m.indices.len() as u64))
+            .map(|m| {
+                let size = MeshSize::of(m);
+                budget::mesh_bytes(size.vertices, size.indices)
+            })
             .sum();
         let billboards: u64 = self
             .billboards
@@ -469,6 +359,7 @@ impl SceneData {
             impostors: Vec::new(),
             particles: Vec::new(),
             preview_time: 0.0,
+            warnings: Vec::new(),
         }
     }
 }
@@ -484,30 +375,14 @@ const BYTES_PER_PARTICLE: u64 = 192;
 /// Largest `camera.far / camera.near` accepted.
 pub const MAX_DEPTH_RATIO: f32 = 1.0e6;
 
-/// Turns a byte span into a located [`Error::Scene`].
-struct Locator<'a> {
-    file: &'a Path,
-    text: &'a str,
-}
-
-impl Locator<'_> {
-    fn error(&self, span: Range<usize>, message: impl Into<String>) -> Error {
-        let offset = span.start.min(self.text.len());
-        let before = &self.text[..offset];
-        let line = before.matches('\n').count() + 1;
-        let column = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
-        Error::Scene {
-            file: self.file.to_path_buf(),
-            line,
-            column,
-            message: message.into(),
-        }
-    }
-}
-
 /// Reads, validates and loads a scene file. Asset paths resolve in its folder; with
 /// `allow_outside_assets` they may leave it.
+///
+/// A glTF or OBJ file ([`is_model_file`]) is a scene of its own ([`load_model_file`]).
 pub fn load_scene_file(path: &Path, allow_outside_assets: bool) -> Result<SceneData> {
+    if is_model_file(path) {
+        return load_model_file(path, allow_outside_assets, None);
+    }
     let bytes = crate::assets::read_regular_file(path)?;
     let text = std::str::from_utf8(&bytes).map_err(|e| {
         let valid = &bytes[..e.valid_up_to()];
@@ -521,16 +396,21 @@ pub fn load_scene_file(path: &Path, allow_outside_assets: bool) -> Result<SceneD
             ),
         )
     })?;
+    load_scene_str(text, path, &folder_of(path, allow_outside_assets))
+}
+
+/// The folder a scene or model file's assets resolve in: the file's own (`.` for a bare
+/// name); with `allow_outside_assets` they may leave it.
+fn folder_of(path: &Path, allow_outside_assets: bool) -> AssetRoot {
     let folder = path
         .parent()
         .filter(|p| !p.as_os_str().is_empty())
         .map(Path::to_path_buf)
         .unwrap_or_else(|| PathBuf::from("."));
-    let root = AssetRoot::Dir {
+    AssetRoot::Dir {
         root: folder,
         allow_outside: allow_outside_assets,
-    };
-    load_scene_str(text, path, &root)
+    }
 }
 
 /// Parses and loads scene text. `file` names it in errors; `root` resolves its assets.
@@ -552,266 +432,6 @@ pub fn load_scene_str(text: &str, file: &Path, root: &AssetRoot) -> Result<Scene
         }
     })?;
     build(parsed, &loc, root)
-}
-
-/// Names Rust types in serde's messages the way a scene author knows them.
-fn plain_types(message: &str) -> String {
-    message
-        .replace("expected f32", "expected a number")
-        .replace("expected u32", "expected a whole number in 0..=4294967295")
-        .replace("expected u16", "expected a whole number in 0..=65535")
-        .replace("expected a boolean", "expected true or false")
-        .replace("expected a sequence", "expected an array")
-}
-
-/// The dotted name of the field whose key or value starts at byte `offset`
-/// (`camera.fov_y`, `objects[2].mesh.rings`), found from the table headers above it and the
-/// keys on its line; an offset on a header line names that header's table.
-fn field_at(text: &str, offset: usize) -> Option<String> {
-    let offset = offset.min(text.len());
-    let mut table: Option<String> = None;
-    let mut counts: std::collections::HashMap<String, usize> = Default::default();
-    // The index of the last table of each array of tables, by its name.
-    let mut last_index: std::collections::HashMap<String, usize> = Default::default();
-    let mut line_start = 0;
-    for line in text.split_inclusive('\n') {
-        let start = line_start;
-        line_start += line.len();
-        let holds_offset = offset < line_start || line_start == text.len();
-        let t = line.trim();
-        if let Some(name) = t
-            .strip_prefix("[[")
-            .and_then(|r| r.split_once("]]"))
-            .map(|(n, _)| n.trim())
-        {
-            // `[[particles.emitters]]` belongs to the last `[[particles]]`: named
-            // `particles[2].emitters[0]`, counted afresh under each parent.
-            let name = within_parent(name, &last_index);
-            let n = counts.entry(name.clone()).or_insert(0);
-            table = Some(format!("{name}[{n}]"));
-            last_index.insert(name, *n);
-            *n += 1;
-        } else if let Some(name) = t
-            .strip_prefix('[')
-            .and_then(|r| r.split_once(']'))
-            .map(|(n, _)| n.trim())
-        {
-            table = Some(within_parent(name, &last_index));
-        } else if holds_offset {
-            // The line holding `offset`: the keys open before it (`key = `, inline tables
-            // on the way) and, when the offset is at a key itself, that key.
-            let upto = &text[start..offset];
-            let rest = &text[offset..start + line.len()];
-            let at_key = rest.split_once('=').map(|(k, _)| k.trim()).filter(|k| {
-                !k.is_empty()
-                    && k.chars()
-                        .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
-            });
-            let key = match (open_keys(upto), at_key) {
-                (Some(open), Some(k)) => Some(format!("{open}.{k}")),
-                (None, Some(k)) => Some(k.to_string()),
-                (open, None) => open,
-            };
-            return match (table, key) {
-                (Some(t), Some(k)) => Some(format!("{t}.{k}")),
-                (t, k) => t.or(k),
-            };
-        }
-        if holds_offset {
-            return table;
-        }
-    }
-    table
-}
-
-/// The `key = value` pairs of one line starting at byte `at` of the text, as spans of the
-/// key and of the value (trimmed): the line's own pair and, when its value is an inline
-/// table `{ a = 1, b = [2, 3] }`, each pair inside it (commas inside brackets kept).
-fn key_values(line: &str, at: usize) -> Vec<(Range<usize>, Range<usize>)> {
-    let trimmed = |from: usize, to: usize| {
-        let piece = &line[from..to];
-        let lead = piece.len() - piece.trim_start().len();
-        at + from + lead..at + from + lead + piece.trim().len()
-    };
-    let Some(eq) = line.find('=') else {
-        return Vec::new();
-    };
-    let mut pairs = vec![(trimmed(0, eq), trimmed(eq + 1, line.len()))];
-    let value = &line[eq + 1..];
-    if let (Some(open), Some(close)) = (value.find('{'), value.rfind('}')) {
-        let (inner_from, inner_to) = (eq + 1 + open + 1, eq + 1 + close);
-        let mut depth = 0i32;
-        let mut piece_from = inner_from;
-        for (k, c) in line[inner_from..inner_to].char_indices() {
-            let k = inner_from + k;
-            match c {
-                '[' | '{' => depth += 1,
-                ']' | '}' => depth -= 1,
-                ',' if depth == 0 => {
-                    if let Some(e) = line[piece_from..k].find('=') {
-                        pairs.push((
-                            trimmed(piece_from, piece_from + e),
-                            trimmed(piece_from + e + 1, k),
-                        ));
-                    }
-                    piece_from = k + 1;
-                }
-                _ => {}
-            }
-        }
-        if let Some(e) = line[piece_from..inner_to].find('=') {
-            pairs.push((
-                trimmed(piece_from, piece_from + e),
-                trimmed(piece_from + e + 1, inner_to),
-            ));
-        }
-    }
-    pairs
-}
-
-/// The line [`narrow_to_field`] looks for.
-enum Wanted {
-    /// `key = ...`.
-    Key(String),
-    /// `... = value`, the value as written.
-    Value(String),
-    /// `... = [a, b, ...]` of this many elements.
-    ArrayOf(usize),
-}
-
-impl Wanted {
-    fn matches(&self, key: &str, value: &str) -> bool {
-        match self {
-            Wanted::Key(k) => key == k,
-            Wanted::Value(v) => value == v || value.trim_matches('\'') == v.trim_matches('"'),
-            Wanted::ArrayOf(n) => value
-                .strip_prefix('[')
-                .and_then(|v| v.strip_suffix(']'))
-                .is_some_and(|items| {
-                    items.split(',').filter(|i| !i.trim().is_empty()).count() == *n
-                }),
-        }
-    }
-}
-
-/// A header's dotted `name` with each prefix that is an array of tables given the index of
-/// its last table: `particles.emitters` after two `[[particles]]` is `particles[1].emitters`.
-fn within_parent(name: &str, last_index: &std::collections::HashMap<String, usize>) -> String {
-    let mut resolved = String::new();
-    let parts: Vec<&str> = name.split('.').map(str::trim).collect();
-    for (k, part) in parts.iter().enumerate() {
-        if k > 0 {
-            resolved.push('.');
-        }
-        resolved.push_str(part);
-        if k + 1 < parts.len()
-            && let Some(i) = last_index.get(&resolved)
-        {
-            resolved = format!("{resolved}[{i}]");
-        }
-    }
-    resolved
-}
-
-/// The dotted key whose value is open at the end of `line_start` (a line cut at an offset):
-/// `a = 1` gives `a`; `mesh = { kind = "x", rings = ` gives `mesh.rings` (inline tables are
-/// followed to any depth; commas inside arrays and strings do not end a pair).
-fn open_keys(line_start: &str) -> Option<String> {
-    let mut keys: Vec<String> = Vec::new();
-    let mut pending = String::new();
-    let (mut brackets, mut in_string) = (0u32, false);
-    for c in line_start.chars() {
-        match c {
-            '"' => in_string = !in_string,
-            _ if in_string => {}
-            '[' => brackets += 1,
-            ']' => brackets = brackets.saturating_sub(1),
-            _ if brackets > 0 => {}
-            '=' => keys.push(std::mem::take(&mut pending).trim().to_string()),
-            ',' | '}' => {
-                keys.pop();
-                pending.clear();
-            }
-            '{' => pending.clear(),
-            c => pending.push(c),
-        }
-    }
-    (!keys.is_empty() && keys.iter().all(|k| !k.is_empty())).then(|| keys.join("."))
-}
-
-/// Serde reports an error inside an internally tagged table (`[[lights]]`, meshes,
-/// sources, emitters: their `kind` picks the variant) at the whole table, having buffered
-/// it without positions (the span is the table's header, or the inline table). This finds
-/// the offending line between the span's start and the next table header from the
-/// message: the key of an unknown field (its key's span is returned), the one `key = value`
-/// whose value is the one the message quotes, or the one array of the length it names (the
-/// value's span); `span` itself when no single line matches.
-fn narrow_to_field(text: &str, span: Range<usize>, message: &str) -> Range<usize> {
-    // Only a span that is a whole table (its header, or an inline table) is narrowed: serde
-    // places errors in plain tables itself.
-    let whole_table = text
-        .get(span.clone())
-        .is_some_and(|t| t.starts_with('[') || t.starts_with('{'));
-    if !whole_table {
-        return span;
-    }
-    // The table's lines: from the line of the reported span to the next table header.
-    let start = text[..span.start.min(text.len())]
-        .rfind('\n')
-        .map_or(0, |k| k + 1);
-    let body_end = text[span.end.min(text.len())..]
-        .find("\n[")
-        .map_or(text.len(), |k| span.end + k);
-    let Some(inside) = text.get(start..body_end) else {
-        return span;
-    };
-    let quoted = |m: &str| {
-        let (_, rest) = m.split_once('`')?;
-        rest.split_once('`').map(|(q, _)| q.to_string())
-    };
-    let wanted = if let Some(rest) = message.strip_prefix("unknown field ") {
-        match quoted(rest) {
-            Some(key) => Wanted::Key(key),
-            None => return span,
-        }
-    } else if let Some(rest) = message.strip_prefix("invalid type: ") {
-        // `string "x"`, ``integer `5` ``, ``floating point `1.5` ``, ``boolean `true` ``.
-        match rest.strip_prefix("string ") {
-            Some(s) => Wanted::Value(s.split(", expected").next().unwrap_or("").to_string()),
-            None => match quoted(rest) {
-                Some(v) => Wanted::Value(v),
-                None => return span,
-            },
-        }
-    } else if let Some(rest) = message.strip_prefix("invalid length ") {
-        // `invalid length 4, expected an array of 3 numbers`: the array of 4 elements.
-        match rest.split(',').next().and_then(|n| n.parse().ok()) {
-            Some(n) => Wanted::ArrayOf(n),
-            None => return span,
-        }
-    } else {
-        return span;
-    };
-    let mut found = None;
-    let mut at = start;
-    for whole_line in inside.split_inclusive('\n') {
-        let line = whole_line.split('#').next().unwrap_or("");
-        for (key, value) in key_values(line, at) {
-            if wanted.matches(&text[key.clone()], &text[value.clone()]) {
-                if found.is_some() {
-                    return span;
-                }
-                // An unknown field is shown at its key, a wrong value at the value.
-                found = Some(if matches!(wanted, Wanted::Key(_)) {
-                    key
-                } else {
-                    value
-                });
-            }
-        }
-        at += whole_line.len();
-    }
-    found.unwrap_or(span)
 }
 
 fn check_finite(loc: &Locator, span: Range<usize>, what: &str, values: &[f32]) -> Result<()> {
@@ -946,49 +566,52 @@ fn build(file: SceneFile, loc: &Locator, root: &AssetRoot) -> Result<SceneData> 
 
     let mut meshes = Vec::new();
     let mut object_data = Vec::new();
+    let mut warnings = Vec::new();
+    // Objects whose mesh file made several parts.
+    let mut multi_part: Vec<String> = Vec::new();
     for (i, o) in objects.iter().enumerate() {
         let name = o
             .get_ref()
             .name
             .clone()
             .unwrap_or_else(|| format!("object{i}"));
-        let (mesh, gltf_material) = build_mesh(o, i, loc, &mut loads)?;
-        let material = match (&o.get_ref().material, gltf_material) {
-            (Some(m), _) => material_names
-                .iter()
-                .position(|n| n == m.get_ref())
-                .filter(|&k| k > 0)
-                .ok_or_else(|| {
-                    loc.error(
-                        m.span(),
-                        format!(
-                            "objects[{i}].material: no material named {:?}; defined: {}",
-                            m.get_ref(),
-                            list(&material_names[1..])
-                        ),
-                    )
-                })?,
-            (None, Some((color, image))) => {
-                let texture = image.map(|image| {
-                    texture_data.push(TextureData {
-                        name: format!("{name} base colour"),
-                        image,
-                        sampler: SamplerOptions::default(),
-                    });
-                    texture_data.len() - 1
-                });
-                material_data.push(MaterialData {
-                    name: format!("{name} (glTF)"),
-                    base_color: Vec4::from(color),
-                    texture,
-                    ..MaterialData::default()
-                });
-                material_data.len() - 1
-            }
-            (None, None) => 0,
-        };
-        meshes.push(mesh);
         let d = o.get_ref();
+        let named = match &d.material {
+            Some(m) => Some(
+                material_names
+                    .iter()
+                    .position(|n| n == m.get_ref())
+                    .filter(|&k| k > 0)
+                    .ok_or_else(|| {
+                        loc.error(
+                            m.span(),
+                            format!(
+                                "objects[{i}].material: no material named {:?}; defined: {}",
+                                m.get_ref(),
+                                list(&material_names[1..])
+                            ),
+                        )
+                    })?,
+            ),
+            None => None,
+        };
+        // A mesh file brings its own materials, one part each; a material the object
+        // names replaces them all.
+        let parts = match models::build_mesh(o, i, loc, &mut loads)? {
+            models::MeshSource::Single(mesh) => vec![(mesh, named.unwrap_or(0))],
+            models::MeshSource::Model(model) => {
+                let file = match d.mesh.get_ref() {
+                    MeshDesc::Gltf { path } | MeshDesc::Obj { path } => path.clone(),
+                    _ => String::new(),
+                };
+                warnings.extend(model.warnings.iter().map(|w| format!("{file}: {w}")));
+                let parts = models::add_model(model, &name, &mut texture_data, &mut material_data);
+                match named {
+                    Some(m) => parts.into_iter().map(|(mesh, _)| (mesh, m)).collect(),
+                    None => parts,
+                }
+            }
+        };
         check_finite(
             loc,
             o.span(),
@@ -1002,40 +625,68 @@ fn build(file: SceneFile, loc: &Locator, root: &AssetRoot) -> Result<SceneData> 
             ]
             .concat(),
         )?;
-        let r = d.rotation.map(f32::to_radians);
-        let probe = match &d.probe {
-            Some(p) => Some(build_probe(p, i, loc, &material_data[material])?),
-            None => None,
-        };
-        let mirror = match &d.mirror {
-            Some(m) => Some(build_mirror(m, i, loc)?),
-            None => None,
-        };
-        if let (Some(_), Some(m)) = (&probe, &d.mirror) {
+        if parts.len() > 1
+            && let Some(span) = d
+                .probe
+                .as_ref()
+                .map(|p| p.span())
+                .or(d.mirror.as_ref().map(|m| m.span()))
+        {
             return Err(loc.error(
-                m.span(),
-                format!("objects[{i}]: an object cannot be both a probe and a mirror"),
+                span,
+                format!(
+                    "objects[{i}]: its mesh file has {} parts (one per material); a probe or \
+                     mirror is one surface: name one `material` for the whole object",
+                    parts.len()
+                ),
             ));
         }
-        object_data.push(ObjectData {
-            name,
-            mesh: meshes.len() - 1,
-            material,
-            position: Vec3::from(d.position),
-            rotation: Quat::from_euler(EulerRot::XYZ, r[0], r[1], r[2]),
-            scale: Vec3::from(d.scale),
-            spin: Vec3::from(d.spin),
-            orbit: d.orbit,
-            probe,
-            mirror,
-            visible: true,
-        });
+        let r = d.rotation.map(f32::to_radians);
+        let part_count = parts.len();
+        for (k, (mesh, material)) in parts.into_iter().enumerate() {
+            let probe = match &d.probe {
+                Some(p) => Some(build_probe(p, i, loc, &material_data[material])?),
+                None => None,
+            };
+            let mirror = match &d.mirror {
+                Some(m) => Some(build_mirror(m, i, loc)?),
+                None => None,
+            };
+            if let (Some(_), Some(m)) = (&probe, &d.mirror) {
+                return Err(loc.error(
+                    m.span(),
+                    format!("objects[{i}]: an object cannot be both a probe and a mirror"),
+                ));
+            }
+            meshes.push(mesh);
+            object_data.push(ObjectData {
+                // Parts after the first are `name#1`, `name#2`, ...
+                name: if k == 0 {
+                    name.clone()
+                } else {
+                    format!("{name}#{k}")
+                },
+                mesh: meshes.len() - 1,
+                material,
+                position: Vec3::from(d.position),
+                rotation: Quat::from_euler(EulerRot::XYZ, r[0], r[1], r[2]),
+                scale: Vec3::from(d.scale),
+                spin: Vec3::from(d.spin),
+                orbit: d.orbit,
+                probe,
+                mirror,
+                visible: true,
+            });
+        }
+        if part_count > 1 {
+            multi_part.push(name);
+        }
     }
 
     let impostors = impostors
         .iter()
         .enumerate()
-        .map(|(i, g)| build_impostors(g, i, &mut object_data, loc))
+        .map(|(i, g)| build_impostors(g, i, &mut object_data, &multi_part, loc))
         .collect::<Result<Vec<_>>>()?;
     let mut particle_systems = Vec::new();
     for (i, p) in particles.iter().enumerate() {
@@ -1087,6 +738,7 @@ fn build(file: SceneFile, loc: &Locator, root: &AssetRoot) -> Result<SceneData> 
         impostors,
         particles: particle_systems,
         preview_time: scene.preview_time,
+        warnings,
     };
     data.check_time(data.preview_time)
         .map_err(|m| loc.error(0..0, format!("scene.preview_time: {m}")))?;
@@ -1098,10 +750,18 @@ fn build_impostors(
     g: &Spanned<desc::ImpostorDesc>,
     i: usize,
     objects: &mut [ObjectData],
+    multi_part: &[String],
     loc: &Locator,
 ) -> Result<ImpostorGroup> {
     let d = g.get_ref();
     let err = |m: String| loc.error(g.span(), format!("impostors[{i}]: {m}"));
+    if multi_part.contains(&d.object) {
+        return Err(err(format!(
+            "object: {:?} has several parts (its mesh file's materials); an impostor captures \
+             one: name one `material` for the object",
+            d.object
+        )));
+    }
     let object = objects
         .iter()
         .position(|o| o.name == d.object)
@@ -1493,795 +1153,6 @@ fn build_light(l: &Spanned<LightDesc>, i: usize, loc: &Locator) -> Result<Light>
             }
         }
     })
-}
-
-/// What a procedural texture may be built from.
-struct TextureSources<'a> {
-    environment: Option<&'a EnvironmentData>,
-    names: &'a [String],
-    built: &'a [TextureData],
-    /// Every texture made from another one: its name and the name it reads.
-    derived_from: &'a BTreeMap<&'a str, &'a str>,
-}
-
-impl TextureSources<'_> {
-    fn image(&self, name: &str) -> Option<&Image> {
-        self.names
-            .iter()
-            .position(|n| n == name)
-            .map(|i| &self.built[i].image)
-    }
-}
-
-fn build_texture(
-    name: &str,
-    t: &Spanned<TextureDesc>,
-    loc: &Locator,
-    loads: &mut Loads,
-    sources: &TextureSources,
-) -> Result<TextureData> {
-    let d = t.get_ref();
-    let sampler = SamplerOptions {
-        filter: d.filter,
-        wrap: d.wrap,
-        mipmaps: d.mipmaps,
-        anisotropy: *d.anisotropy.get_ref(),
-    };
-    sampler
-        .validate()
-        .map_err(|m| loc.error(d.anisotropy.span(), format!("textures.{name}: {m}")))?;
-    let color_space = match d.color_space {
-        ColorSpaceDesc::Srgb => ColorSpace::Srgb,
-        ColorSpaceDesc::Linear => ColorSpace::Linear,
-    };
-    let image = match (&d.path, &d.procedural) {
-        (Some(path), None) => read_image(
-            loads,
-            loc,
-            path.span(),
-            &format!("textures.{name}.path"),
-            path.get_ref(),
-            color_space,
-            ImageUse::Texture,
-        )?,
-        (None, Some(p)) => {
-            let image = build_procedural(name, p, loc, sources)?;
-            // Procedural sides are at most MAX_PROCEDURAL_SIDE: charged once built, the
-            // budget is passed by at most one such texture.
-            loads
-                .charge_texture(&format!("textures.{name}.procedural"), &image)
-                .map_err(|m| loc.error(p.span(), m))?;
-            image
-        }
-        _ => {
-            return Err(loc.error(
-                t.span(),
-                format!("textures.{name}: expected exactly one of `path` and `procedural`"),
-            ));
-        }
-    };
-    Ok(TextureData {
-        name: name.to_string(),
-        image,
-        sampler,
-    })
-}
-
-fn build_procedural(
-    name: &str,
-    p: &Spanned<ProceduralDesc>,
-    loc: &Locator,
-    sources: &TextureSources,
-) -> Result<Image> {
-    let source = |height: &str| {
-        sources.image(height).ok_or_else(|| {
-            let field = format!("textures.{name}.procedural.height");
-            let message = if sources.derived_from.contains_key(height) {
-                // Follow the chain of derived textures from here: a cycle comes back to a
-                // name already seen, otherwise it ends at a texture made from another.
-                let mut chain = vec![name, height];
-                while let Some(&next) = sources.derived_from.get(chain[chain.len() - 1]) {
-                    let seen = chain.contains(&next);
-                    chain.push(next);
-                    if seen {
-                        break;
-                    }
-                }
-                let shown = chain
-                    .iter()
-                    .map(|n| format!("{n:?}"))
-                    .collect::<Vec<_>>()
-                    .join(" -> ");
-                let last = chain[chain.len() - 1];
-                if chain[..chain.len() - 1].contains(&last) {
-                    format!("{field}: the textures form a cycle ({shown}); expected a texture loaded from a file or a plain procedural kind")
-                } else {
-                    format!("{field}: {height:?} is itself made from another texture ({shown}); expected a texture loaded from a file or a plain procedural kind")
-                }
-            } else {
-                format!(
-                    "{field}: no plain texture named {height:?}; defined: {}",
-                    list(sources.names)
-                )
-            };
-            loc.error(p.span(), message)
-        })
-    };
-    let size = match *p.get_ref() {
-        ProceduralDesc::Checker { size, .. }
-        | ProceduralDesc::Bricks { size, .. }
-        | ProceduralDesc::BricksHeight { size, .. }
-        | ProceduralDesc::FbmHeight { size, .. }
-        | ProceduralDesc::Environment { size, .. }
-        | ProceduralDesc::Tree { size, .. }
-        | ProceduralDesc::Grass { size, .. }
-        | ProceduralDesc::SoftDisc { size }
-        | ProceduralDesc::Noise { size, .. } => size,
-        ProceduralDesc::NormalFromHeight { ref height, .. }
-        | ProceduralDesc::SphereObjectNormals { ref height, .. }
-        | ProceduralDesc::SplatControl { ref height, .. } => source(height)?.width,
-    };
-    if !(1..=MAX_PROCEDURAL_SIDE).contains(&size) {
-        return Err(loc.error(
-            p.span(),
-            format!(
-                "textures.{name}.procedural.size: expected 1..={MAX_PROCEDURAL_SIDE}, got {size}"
-            ),
-        ));
-    }
-    Ok(match *p.get_ref() {
-        ProceduralDesc::Checker { size, cells, a, b } => procedural::checker(size, cells, a, b),
-        ProceduralDesc::Bricks {
-            size,
-            rows,
-            brick,
-            mortar,
-            mortar_width,
-        } => procedural::bricks(size, rows.min(size), brick, mortar, mortar_width),
-        ProceduralDesc::Noise {
-            size,
-            cells,
-            seed,
-            a,
-            b,
-        } => procedural::noise(size, cells.clamp(1, size), seed, a, b),
-        ProceduralDesc::Tree { size, seed } => procedural::tree(size, seed),
-        ProceduralDesc::Grass { size, blades, seed } => procedural::grass(size, blades, seed),
-        ProceduralDesc::SoftDisc { size } => procedural::soft_disc(size),
-        ProceduralDesc::BricksHeight {
-            size,
-            rows,
-            mortar_width,
-        } => procedural::bricks_height(size, rows.min(size), mortar_width),
-        ProceduralDesc::FbmHeight {
-            size,
-            cells,
-            octaves,
-            seed,
-        } => procedural::fbm_height(size, cells.clamp(1, size), octaves.clamp(1, 12), seed),
-        ProceduralDesc::NormalFromHeight {
-            ref height,
-            strength,
-        } => crate::techniques::normal_map::bake_normal_map(source(height)?, strength),
-        ProceduralDesc::SphereObjectNormals {
-            ref height,
-            strength,
-        } => crate::techniques::normal_map::sphere_object_space_map(source(height)?, strength),
-        ProceduralDesc::SplatControl {
-            ref height,
-            extent,
-            height_scale,
-        } => crate::techniques::splatting::control_from_terrain(
-            source(height)?,
-            extent,
-            height_scale,
-        ),
-        ProceduralDesc::Environment { size, layout } => {
-            let env = sources.environment.ok_or_else(|| {
-                loc.error(
-                    p.span(),
-                    format!("textures.{name}.procedural: kind \"environment\" needs an [environment] table"),
-                )
-            })?;
-            let layout = match layout {
-                SphereLayoutDesc::Sphere => SphereLayout::Lecture,
-                SphereLayoutDesc::Matcap => SphereLayout::Matcap,
-            };
-            sphere_map_from_cube(&env.cube, size, layout)
-        }
-    })
-}
-
-fn build_material(
-    name: &str,
-    m: &Spanned<MaterialDesc>,
-    texture_names: &[String],
-    textures: &[TextureData],
-    loc: &Locator,
-) -> Result<MaterialData> {
-    let d = m.get_ref();
-    let texture_ref = |t: &Spanned<String>, field: &str| {
-        texture_index(t, &format!("materials.{name}.{field}"), texture_names, loc)
-    };
-    let texture = d
-        .texture
-        .as_ref()
-        .map(|t| texture_ref(t, "texture"))
-        .transpose()?;
-    let env_image = d
-        .env_image
-        .as_ref()
-        .map(|t| texture_ref(t, "env_image"))
-        .transpose()?;
-    let environment = match d.environment.get_ref() {
-        EnvMappingDesc::None => EnvMapping::None,
-        EnvMappingDesc::Cube => EnvMapping::Cube,
-        EnvMappingDesc::Sphere => EnvMapping::Sphere,
-        EnvMappingDesc::Matcap => EnvMapping::Matcap,
-    };
-    if matches!(environment, EnvMapping::Sphere | EnvMapping::Matcap) && env_image.is_none() {
-        return Err(loc.error(
-            d.environment.span(),
-            format!("materials.{name}.environment: sphere and matcap mapping need `env_image`, a texture name"),
-        ));
-    }
-    let height_map = d
-        .height_map
-        .as_ref()
-        .map(|t| texture_ref(t, "height_map"))
-        .transpose()?;
-    let bump_strength = *d.bump.get_ref();
-    if !bump_strength.is_finite() {
-        return Err(loc.error(
-            d.bump.span(),
-            format!("materials.{name}.bump: expected a finite number"),
-        ));
-    }
-    if bump_strength != 0.0 && height_map.is_none() {
-        return Err(loc.error(
-            d.bump.span(),
-            format!("materials.{name}.bump: needs `height_map`"),
-        ));
-    }
-    let displacement = match &d.displacement {
-        Some(disp) => {
-            let dd = disp.get_ref();
-            check_finite(
-                loc,
-                disp.span(),
-                &format!("materials.{name}.displacement"),
-                &[dd.scale, dd.bias],
-            )?;
-            if height_map.is_none() {
-                return Err(loc.error(
-                    disp.span(),
-                    format!("materials.{name}.displacement: needs `height_map`"),
-                ));
-            }
-            Some((dd.scale, dd.bias))
-        }
-        None => None,
-    };
-    let parallax = match &d.parallax {
-        Some(p) if height_map.is_none() => {
-            return Err(loc.error(
-                p.span(),
-                format!("materials.{name}.parallax: needs `height_map`"),
-            ));
-        }
-        Some(p) => Some(crate::techniques::parallax::ParallaxSettings::from(
-            *p.get_ref(),
-        )),
-        None => None,
-    };
-    let channels = *d.normal_channels.get_ref();
-    let normal_map = match &d.normal_map {
-        Some(t) => Some(NormalMapData {
-            texture: texture_ref(t, "normal_map")?,
-            space: match d.normal_space {
-                desc::NormalSpaceDesc::Tangent => NormalSpace::Tangent,
-                desc::NormalSpaceDesc::Object => NormalSpace::Object,
-            },
-            two_channel: channels == 2,
-        }),
-        None => None,
-    };
-    let splat = match &d.splat {
-        Some(sp) => {
-            let sd = sp.get_ref();
-            let control = texture_ref(&sd.control, "splat.control")?;
-            if sd.layers.get_ref().len() != 4 {
-                return Err(loc.error(
-                    sd.layers.span(),
-                    format!(
-                        "materials.{name}.splat.layers: expected exactly 4 texture names, got {}",
-                        sd.layers.get_ref().len()
-                    ),
-                ));
-            }
-            let mut layers = [0usize; 4];
-            for (k, layer) in sd.layers.get_ref().iter().enumerate() {
-                layers[k] = texture_names.iter().position(|n| n == layer).ok_or_else(|| {
-                    loc.error(
-                        sd.layers.span(),
-                        format!(
-                            "materials.{name}.splat.layers[{k}]: no texture named {layer:?}; defined: {}",
-                            list(texture_names)
-                        ),
-                    )
-                })?;
-            }
-            let first = &textures[layers[0]].image;
-            for (k, &l) in layers.iter().enumerate() {
-                let img = &textures[l].image;
-                let same_kind = std::mem::discriminant(&img.pixels)
-                    == std::mem::discriminant(&first.pixels)
-                    && img.color_space == first.color_space;
-                if (img.width, img.height) != (first.width, first.height) || !same_kind {
-                    return Err(loc.error(
-                        sd.layers.span(),
-                        format!(
-                            "materials.{name}.splat.layers: layers must share one size and pixel type; \
-                             {} is {}x{} but {} is {}x{}",
-                            sd.layers.get_ref()[0],
-                            first.width,
-                            first.height,
-                            sd.layers.get_ref()[k],
-                            img.width,
-                            img.height
-                        ),
-                    ));
-                }
-            }
-            check_finite(
-                loc,
-                sp.span(),
-                &format!("materials.{name}.splat.tiling"),
-                &sd.tiling,
-            )?;
-            Some(SplatData {
-                control,
-                layers,
-                tiling: sd.tiling,
-                height_blend: sd.height_blend,
-            })
-        }
-        None => None,
-    };
-    let reflectivity = *d.reflectivity.get_ref();
-    let shininess = *d.shininess.get_ref();
-    unused_material_fields(name, d, loc)?;
-    check_finite(
-        loc,
-        m.span(),
-        &format!("materials.{name}"),
-        &[d.base_color.as_slice(), &d.specular, &d.uv_scale].concat(),
-    )?;
-    Ok(MaterialData {
-        name: name.to_string(),
-        base_color: Vec4::from(d.base_color),
-        texture,
-        specular: Vec3::from(d.specular),
-        shininess,
-        unlit: d.unlit,
-        uv_scale: Vec2::from(d.uv_scale),
-        environment,
-        reflectivity: if environment == EnvMapping::None {
-            0.0
-        } else {
-            reflectivity
-        },
-        env_image,
-        detail: SurfaceDetail {
-            height_map,
-            bump_strength,
-            displacement,
-            normal_map,
-            splat,
-            parallax,
-        },
-    })
-}
-
-/// Refuses fields that a material's other fields make meaningless, so that nothing a scene
-/// says is silently ignored. (Fields with defaults count as given when the file names them:
-/// their span is not empty.)
-fn unused_material_fields(name: &str, d: &MaterialDesc, loc: &Locator) -> Result<()> {
-    let given = |span: &Range<usize>| !span.is_empty();
-    let env = *d.environment.get_ref();
-    let field = |f: &str| format!("materials.{name}.{f}");
-    if let Some(t) = &d.env_image
-        && !matches!(env, EnvMappingDesc::Sphere | EnvMappingDesc::Matcap)
-    {
-        return Err(loc.error(
-            t.span(),
-            format!(
-                "{}: only environment = \"sphere\" or \"matcap\" reads it; set one or remove it",
-                field("env_image")
-            ),
-        ));
-    }
-    if given(&d.reflectivity.span()) && env == EnvMappingDesc::None {
-        return Err(loc.error(
-            d.reflectivity.span(),
-            format!(
-                "{}: mixes in a reflection, but the material has no `environment`",
-                field("reflectivity")
-            ),
-        ));
-    }
-    if given(&d.normal_channels.span()) && d.normal_map.is_none() {
-        return Err(loc.error(
-            d.normal_channels.span(),
-            format!(
-                "{}: describes a `normal_map`, which the material does not have",
-                field("normal_channels")
-            ),
-        ));
-    }
-    if let Some(h) = &d.height_map
-        && *d.bump.get_ref() == 0.0
-        && d.displacement.is_none()
-        && d.parallax.is_none()
-    {
-        return Err(loc.error(
-            h.span(),
-            format!(
-                "{}: read only by `bump` (non-zero), `displacement` or `parallax`; the material has none",
-                field("height_map")
-            ),
-        ));
-    }
-    if d.unlit {
-        if given(&d.shininess.span()) {
-            return Err(loc.error(
-                d.shininess.span(),
-                format!(
-                    "{}: unlit materials have no specular lighting",
-                    field("shininess")
-                ),
-            ));
-        }
-        let detail = d.normal_map.is_some() || *d.bump.get_ref() != 0.0;
-        if detail && env == EnvMappingDesc::None {
-            return Err(loc.error(
-                d.normal_map.as_ref().map_or(d.bump.span(), |n| n.span()),
-                format!(
-                    "materials.{name}: `bump` and `normal_map` change the normal, which an unlit \
-                     material without an `environment` never reads"
-                ),
-            ));
-        }
-    }
-    Ok(())
-}
-
-/// What a decoded image becomes, for its charge to the budget.
-#[derive(Clone, Copy)]
-enum ImageUse {
-    /// A texture or a cube face: a CPU and a GPU copy with mips.
-    Texture,
-    /// A source converted into something else (an equirect image made into cube faces,
-    /// which are charged on their own): the decoded image and the decoder's output.
-    Source,
-}
-
-/// The scene's folder, its budget and the images decoded so far, for one load.
-struct Loads<'a> {
-    root: &'a AssetRoot,
-    budget: Budget,
-    images: ImageCache,
-    /// Triangles of the meshes charged so far.
-    triangles: u64,
-}
-
-/// Reads and decodes the image `rel`, errors placed at `span` under `field`. Its header is
-/// read first and its decoded size charged to the budget, so an image the scene cannot hold
-/// is refused before a texel is decoded; a file decoded earlier in this load is shared.
-fn read_image(
-    loads: &mut Loads,
-    loc: &Locator,
-    span: Range<usize>,
-    field: &str,
-    rel: &str,
-    color_space: ColorSpace,
-    usage: ImageUse,
-) -> Result<Image> {
-    let root = loads.root;
-    let at = |m: String| loc.error(span.clone(), m);
-    let real = root.resolve(rel).map_err(|m| at(format!("{field}: {m}")))?;
-    let charge = |header_bytes: u64| match usage {
-        ImageUse::Texture => budget::texture_bytes(header_bytes),
-        // While it is converted, the decoder's own (three-channel) output stands beside the
-        // RGBA image: up to 3/4 more.
-        ImageUse::Source => header_bytes + header_bytes * 3 / 4,
-    };
-    if let Some(image) = loads.images.get(&real, color_space) {
-        let image = image.clone();
-        loads
-            .budget
-            .charge(field, charge(image.byte_len()))
-            .map_err(at)?;
-        return Ok(image);
-    }
-    let bytes = root
-        .read_resolved(rel, &real)
-        .map_err(|e| at(format!("{field}: cannot read image: {e}")))?;
-    let name = root.display_path(rel);
-    let header =
-        Image::read_header(&bytes, &name, color_space).map_err(|e| at(format!("{field}: {e}")))?;
-    let decoded = header.decoded_bytes();
-    if decoded > loads.budget.remaining() {
-        return Err(at(format!(
-            "{field}: {}",
-            header.over_limit(loads.budget.remaining())
-        )));
-    }
-    loads.budget.charge(field, charge(decoded)).map_err(|m| {
-        at(format!(
-            "{m}; the {:?} image is {}x{}, {} once decoded",
-            header.format,
-            header.width,
-            header.height,
-            budget::size_text(decoded)
-        ))
-    })?;
-    // The decoder's own buffers: the decoded image and its rows, never what the header
-    // does not declare.
-    let image = Image::decode_within(&bytes, &name, color_space, decoded + (16 << 20))
-        .map_err(|e| at(format!("{field}: {e}")))?;
-    loads.images.insert(real, color_space, image.clone());
-    Ok(image)
-}
-
-fn build_environment(
-    e: &EnvironmentDesc,
-    loc: &Locator,
-    loads: &mut Loads,
-) -> Result<EnvironmentData> {
-    let span = e.source.span();
-    let source = match e.source.get_ref() {
-        EnvSourceDesc::Sky {
-            size,
-            zenith,
-            horizon,
-            ground,
-            sun_direction,
-            sun_color,
-            sun_size,
-            clouds,
-            seed,
-        } => {
-            if Vec3::from(*sun_direction).length() < 1e-6 {
-                return Err(loc.error(
-                    span,
-                    "environment.source.sun_direction: expected a non-zero vector",
-                ));
-            }
-            CubeSource::Sky {
-                sky: ProceduralSky {
-                    zenith: Vec3::from(*zenith),
-                    horizon: Vec3::from(*horizon),
-                    ground: Vec3::from(*ground),
-                    sun_direction: Vec3::from(*sun_direction),
-                    sun_color: Vec3::from(*sun_color),
-                    sun_size_deg: *sun_size,
-                    clouds: clouds.clamp(0.0, 1.0),
-                    seed: *seed,
-                },
-                face_size: *size,
-            }
-        }
-        EnvSourceDesc::Faces { paths } => {
-            // The count is checked before any face is read: 100 paths are not decoded.
-            if paths.len() != 6 {
-                return Err(loc.error(
-                    span,
-                    format!(
-                        "environment.source.paths: expected 6 images (+x, -x, +y, -y, +z, -z), \
-                         found {}",
-                        paths.len()
-                    ),
-                ));
-            }
-            let mut images = Vec::new();
-            for (i, p) in paths.iter().enumerate() {
-                let field = format!("environment.source.paths[{i}]");
-                images.push(read_image(
-                    loads,
-                    loc,
-                    span.clone(),
-                    &field,
-                    p,
-                    ColorSpace::Srgb,
-                    ImageUse::Texture,
-                )?);
-            }
-            let faces: [Image; 6] = images.try_into().map_err(|_| {
-                loc.error(span.clone(), "environment.source.paths: expected 6 images")
-            })?;
-            CubeSource::Faces(Box::new(faces))
-        }
-        EnvSourceDesc::Cross { path } => CubeSource::Cross(read_image(
-            loads,
-            loc,
-            span.clone(),
-            "environment.source.path",
-            path,
-            ColorSpace::Srgb,
-            ImageUse::Texture,
-        )?),
-        EnvSourceDesc::Equirect { path, size } => {
-            let field = "environment.source.path";
-            let image = read_image(
-                loads,
-                loc,
-                span.clone(),
-                field,
-                path,
-                ColorSpace::Srgb,
-                ImageUse::Source,
-            )?;
-            let texel = if matches!(image.pixels, crate::assets::Pixels::RgbaF32(_)) {
-                16
-            } else {
-                4
-            };
-            loads
-                .budget
-                .charge(
-                    "environment.source.size",
-                    budget::texture_bytes(6 * u64::from(*size).pow(2) * texel),
-                )
-                .map_err(|m| loc.error(span.clone(), m))?;
-            CubeSource::Equirect {
-                image,
-                face_size: *size,
-            }
-        }
-    };
-    let cube = source
-        .build()
-        .map_err(|m| loc.error(span, format!("environment.source: {m}")))?;
-    Ok(EnvironmentData {
-        cube,
-        skybox: e.skybox,
-    })
-}
-
-type GltfMaterial = Option<([f32; 4], Option<Image>)>;
-
-fn build_mesh(
-    o: &Spanned<ObjectDesc>,
-    i: usize,
-    loc: &Locator,
-    loads: &mut Loads,
-) -> Result<(Mesh, GltfMaterial)> {
-    let root = loads.root;
-    let span = o.get_ref().mesh.span();
-    let field = format!("objects[{i}].mesh");
-    let err = |m: String| loc.error(span.clone(), format!("{field}: {m}"));
-    // A procedural mesh is charged from its parameters before it is built.
-    if let Some(size) = declared_size(o.get_ref().mesh.get_ref()) {
-        loads
-            .charge_mesh(&field, size)
-            .map_err(|m| loc.error(span.clone(), m))?;
-    }
-    let file = |path: &str| -> Result<(PathBuf, Vec<u8>)> {
-        let real = root.resolve(path).map_err(|m| err(format!("path: {m}")))?;
-        let bytes = root
-            .read_resolved(path, &real)
-            .map_err(|e| err(format!("path: cannot read mesh: {e}")))?;
-        Ok((root.display_path(path), bytes))
-    };
-    Ok(match o.get_ref().mesh.get_ref() {
-        MeshDesc::Plane { size, subdivisions } => {
-            (Mesh::plane(size[0], size[1], *subdivisions), None)
-        }
-        MeshDesc::Cube { size } => (Mesh::cube(*size), None),
-        MeshDesc::Sphere {
-            radius,
-            segments,
-            rings,
-        } => (Mesh::uv_sphere(*radius, *segments, *rings), None),
-        MeshDesc::Torus {
-            major,
-            minor,
-            segments,
-            sides,
-        } => (Mesh::torus(*major, *minor, *segments, *sides), None),
-        MeshDesc::Cylinder {
-            radius,
-            height,
-            segments,
-        } => (Mesh::cylinder(*radius, *height, *segments), None),
-        MeshDesc::Tree { height, segments } => (Mesh::tree(*height, *segments), None),
-        MeshDesc::Obj { path } => {
-            let (full, bytes) = file(path)?;
-            let mesh =
-                load_obj_within(&bytes, &full, loads.limits()).map_err(|e| err(e.to_string()))?;
-            loads
-                .charge_mesh(&field, MeshSize::of(&mesh))
-                .map_err(|m| loc.error(span.clone(), m))?;
-            (mesh, None)
-        }
-        MeshDesc::Gltf { path } => {
-            let (_, bytes) = file(path)?;
-            let model = load_gltf_within(&bytes, root, path, loads.limits())
-                .map_err(|e| err(e.to_string()))?;
-            loads
-                .charge_mesh(&field, MeshSize::of(&model.mesh))
-                .map_err(|m| loc.error(span.clone(), m))?;
-            if let Some(image) = &model.base_color_texture {
-                loads
-                    .charge_texture(&format!("{field} base colour texture"), image)
-                    .map_err(|m| loc.error(span.clone(), m))?;
-            }
-            (
-                model.mesh,
-                Some((model.base_color, model.base_color_texture)),
-            )
-        }
-    })
-}
-
-/// The vertex and index counts of a procedural mesh, from its parameters; `None` for files.
-fn declared_size(mesh: &MeshDesc) -> Option<MeshSize> {
-    Some(match *mesh {
-        MeshDesc::Plane { subdivisions, .. } => MeshSize::plane(subdivisions),
-        MeshDesc::Cube { .. } => MeshSize::cube(),
-        MeshDesc::Sphere {
-            segments, rings, ..
-        } => MeshSize::uv_sphere(segments, rings),
-        MeshDesc::Torus {
-            segments, sides, ..
-        } => MeshSize::torus(segments, sides),
-        MeshDesc::Cylinder { segments, .. } => MeshSize::cylinder(segments),
-        MeshDesc::Tree { segments, .. } => MeshSize::tree(segments),
-        MeshDesc::Obj { .. } | MeshDesc::Gltf { .. } => return None,
-    })
-}
-
-impl Loads<'_> {
-    /// Charges a mesh's memory to the budget and its triangles to the scene's triangle
-    /// limit ([`MAX_SCENE_TRIANGLES`]), the work every frame draws.
-    fn charge_mesh(&mut self, field: &str, size: MeshSize) -> std::result::Result<(), String> {
-        let triangles = self.triangles + size.triangles();
-        if triangles > MAX_SCENE_TRIANGLES {
-            let so_far = if self.triangles > 0 {
-                format!(" ({triangles} with the meshes before it)")
-            } else {
-                String::new()
-            };
-            return Err(format!(
-                "{field}: {} triangles{so_far}; mappa draws at most {MAX_SCENE_TRIANGLES} \
-                 triangles a frame (lower the mesh's segments, rings, sides or subdivisions, \
-                 or use a smaller file)",
-                size.triangles()
-            ));
-        }
-        self.budget
-            .charge(field, budget::mesh_bytes(size.vertices, size.indices))?;
-        self.triangles = triangles;
-        Ok(())
-    }
-
-    /// Charges a decoded texture (its CPU and GPU copies with mips) to the budget.
-    fn charge_texture(&mut self, field: &str, image: &Image) -> std::result::Result<(), String> {
-        self.budget
-            .charge(field, budget::texture_bytes(image.byte_len()))
-    }
-
-    /// What a mesh file may still make: the triangles left under [`MAX_SCENE_TRIANGLES`]
-    /// and the bytes left in the budget.
-    fn limits(&self) -> LoadLimits {
-        let indices = 3 * (MAX_SCENE_TRIANGLES - self.triangles);
-        LoadLimits {
-            vertices: indices.min(self.budget.remaining() / 96),
-            indices,
-            image_bytes: self.budget.remaining(),
-        }
-    }
 }
 
 #[cfg(test)]

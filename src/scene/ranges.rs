@@ -186,6 +186,12 @@ pub const FIELD_RANGES: &[FieldRange] = &[
     field("materials.*.bump", closed(-1.0e4, 1.0e4)),
     field("materials.*.normal_channels", closed(2.0, 3.0)),
     field("materials.*.uv_scale", closed(-1.0e4, 1.0e4)),
+    field("materials.*.normal_scale", closed(-1.0e3, 1.0e3)),
+    field("materials.*.uv_offset", closed(-1.0e4, 1.0e4)),
+    field("materials.*.uv_rotation", closed(-3600.0, 3600.0)),
+    field("materials.*.emissive", COLOUR),
+    field("materials.*.occlusion_strength", UNIT),
+    field("materials.*.alpha_cutoff", UNIT),
     field("materials.*.splat.tiling", above(0.0, 1.0e4)),
     field("materials.*.parallax.depth", closed(0.0, 0.5)),
     field(

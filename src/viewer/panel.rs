@@ -149,6 +149,19 @@ pub fn technique_controls(
             ],
         );
     }
+    // What the scene's files say that mappa does not draw (the CLI prints the same lines).
+    if !base.warnings.is_empty() {
+        egui::CollapsingHeader::new(format!(
+            "{} warning(s) about the files",
+            base.warnings.len()
+        ))
+        .id_salt(id("warnings"))
+        .show(ui, |ui| {
+            for w in &base.warnings {
+                ui.small(w);
+            }
+        });
+    }
     rects
 }
 

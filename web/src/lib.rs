@@ -329,16 +329,24 @@ async fn time_frames(page: &mut Page, n: u32) -> Result<String, String> {
     Ok(format!("{:.1},{:.1}", at(0.5), at(0.95)))
 }
 
-/// The scene among `files` (the first `.toml`), its asset paths resolving only among the
-/// same files. An error reads as the command line's: `file:line:column: what was expected`.
+/// The scene among `files` (the first `.toml`, else the first glTF or OBJ file, opened as
+/// `mappa render model.glb` opens it), its asset paths resolving only among the same files.
+/// An error reads as the command line's: `file:line:column: what was expected`.
 fn scene_from_files(files: Vec<(String, Vec<u8>)>) -> Result<mappa::scene::SceneData, String> {
+    let root = mappa::assets::AssetRoot::Files(std::sync::Arc::new(files.clone()));
+    if !files.iter().any(|(n, _)| n.ends_with(".toml"))
+        && let Some((name, bytes)) = files
+            .iter()
+            .find(|(n, _)| mappa::scene::is_model_file(std::path::Path::new(n)))
+    {
+        return mappa::scene::load_model_bytes(bytes, &root, name, None).map_err(|e| e.to_string());
+    }
     let (name, bytes) = files
         .iter()
         .find(|(n, _)| n.ends_with(".toml"))
-        .ok_or("none of the files is a scene (.toml)")?;
+        .ok_or("none of the files is a scene (.toml) or a model (.gltf, .glb, .obj)")?;
     let text = std::str::from_utf8(bytes).map_err(|e| format!("{name}: not UTF-8 text: {e}"))?;
     let name = std::path::PathBuf::from(name);
-    let root = mappa::assets::AssetRoot::Files(std::sync::Arc::new(files.clone()));
     mappa::scene::load_scene_str(text, &name, &root).map_err(|e| e.to_string())
 }
 

@@ -382,6 +382,8 @@ impl GpuCubeTexture {
         let sampler = SamplerOptions {
             filter: TextureFilter::Linear,
             wrap: TextureWrap::Clamp,
+            wrap_v: None,
+            minify: None,
             mipmaps: true,
             anisotropy: 1,
         };

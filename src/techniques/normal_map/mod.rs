@@ -2,7 +2,9 @@
 //! channels, `N = normalize(2·texel - 1)` (so `N_new = N_old + D` is baked in).
 //!
 //! - Tangent space: the texel is expressed in the TBN frame (tangent `T` along `+u`,
-//!   bitangent `B = w (n × T)` along `+v`, normal `n`) and re-oriented by it:
+//!   bitangent `B = w (n × T)` up the image, i.e. along `-v` of mappa's and glTF's
+//!   top-down texture coordinates, normal `n`: the glTF specification's frame, in which
+//!   green is "up", the OpenGL convention) and re-oriented by it:
 //!   `N = normalize(T·x + B·y + n·z)`. Reusable across meshes; tangents come from the mesh
 //!   (glTF) or MikkTSpace. Two-channel maps drop `z` and rebuild it as `sqrt(1 - x² - y²)`.
 //! - Object space: the texel is the normal in the object's frame, transformed by the
@@ -39,13 +41,14 @@ pub fn tangent_to_world(t: Vec3, tangent: Vec3, bitangent: Vec3, n: Vec3) -> Vec
     (tangent * t.x + bitangent * t.y + n * t.z).normalize_or(n)
 }
 
-/// A tangent-space normal map of `height` (red channel): per texel
-/// `n' = bump_normal(ẑ, x̂, ŷ, b_u, b_v) = normalize(-b_u, -b_v, 1)` with the same central
-/// differences and `strength` as bump mapping. Linear (data) texels.
+/// A tangent-space normal map of `height` (red channel), green up the image: per texel
+/// `n' = bump_normal(ẑ, x̂, -ŷ, b_u, b_v) = normalize(-b_u, b_v, 1)` with the same central
+/// differences and `strength` as bump mapping (`b_v` is the slope down the image, `+v`,
+/// which is `-y` of the map's frame). Linear (data) texels.
 pub fn bake_normal_map(height: &Image, strength: f32) -> Image {
     Image::from_fn(height.width, height.height, ColorSpace::Linear, |x, y| {
         let (b_u, b_v) = height_gradient(height, x, y, strength);
-        let n = bump_normal(Vec3::Z, Vec3::X, Vec3::Y, b_u, b_v);
+        let n = bump_normal(Vec3::Z, Vec3::X, -Vec3::Y, b_u, b_v);
         let e = encode_normal(n);
         [e[0], e[1], e[2], 1.0]
     })
@@ -53,7 +56,7 @@ pub fn bake_normal_map(height: &Image, strength: f32) -> Image {
 
 /// An object-space normal map for mappa's UV sphere ([`crate::assets::Mesh::uv_sphere`]):
 /// the tangent-space map baked from `height` is turned into the object frame of the
-/// sphere at each texel (`T = ∂P/∂u`, `B = ∂P/∂v`, `n`, normalised), so on that sphere it
+/// sphere at each texel (`T = ∂P/∂u`, `B = -∂P/∂v`, up the image, `n`, normalised), so on that sphere it
 /// looks like the tangent-space map, and on any other mesh it is wrong (object-space maps
 /// are tied to one mesh).
 pub fn sphere_object_space_map(height: &Image, strength: f32) -> Image {
@@ -68,7 +71,8 @@ pub fn sphere_object_space_map(height: &Image, strength: f32) -> Image {
             theta.sin() * phi.cos(),
         );
         let t = Vec3::new(phi.cos(), 0.0, -phi.sin());
-        let b = Vec3::new(
+        // Up the image: against ∂P/∂v.
+        let b = -Vec3::new(
             theta.cos() * phi.sin(),
             -theta.sin(),
             theta.cos() * phi.cos(),
@@ -110,6 +114,22 @@ mod tests {
         let t = map.texel_linear(7, 7);
         let n = decode_normal([t[0], t[1], t[2]]);
         let expected = Vec3::new(-4.0 / 16.0, 0.0, 1.0).normalize();
+        assert!((n - expected).length() < 0.01, "{n} vs {expected}");
+    }
+
+    #[test]
+    fn baked_map_of_a_ramp_down_the_image_has_green_up() {
+        // Height rising down the image (+v): the normal tilts up the image, which is
+        // +green in the glTF (OpenGL) convention.
+        let ramp = Image::from_fn(16, 16, ColorSpace::Linear, |_, y| {
+            let v = y as f32 / 16.0;
+            [v, v, v, 1.0]
+        });
+        let map = bake_normal_map(&ramp, 4.0);
+        let t = map.texel_linear(7, 7);
+        assert!(t[1] > 0.55, "green {} should be above 0.5", t[1]);
+        let n = decode_normal([t[0], t[1], t[2]]);
+        let expected = Vec3::new(0.0, 4.0 / 16.0, 1.0).normalize();
         assert!((n - expected).length() < 0.01, "{n} vs {expected}");
     }
 }

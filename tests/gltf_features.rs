@@ -1,0 +1,211 @@
+//! What a glTF file says beyond its meshes: extensions (read, warned about or refused by
+//! name), its cameras and lights, instancing, texture transforms. Each file is the
+//! project's crate.glb with its JSON changed as the feature needs.
+
+mod common;
+
+use std::path::{Path, PathBuf};
+
+use glam::Vec3;
+use mappa::math::{Light, Projection};
+use mappa::scene::{SceneData, load_model_file};
+use serde_json::json;
+
+fn crate_parts() -> (serde_json::Value, Vec<u8>) {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/assets/crate.glb");
+    common::glb_parts(&std::fs::read(path).expect("crate.glb"))
+}
+
+/// Writes crate.glb with `change` applied to its JSON and opens it as a scene.
+fn open_changed(change: impl FnOnce(&mut serde_json::Value)) -> mappa::error::Result<SceneData> {
+    let (mut doc, bin) = crate_parts();
+    change(&mut doc);
+    let dir = tempfile::tempdir().expect("temp dir");
+    let path: PathBuf = dir.path().join("model.glb");
+    std::fs::write(&path, common::glb_from_parts(&doc, &bin)).expect("write");
+    load_model_file(&path, false, None)
+}
+
+#[test]
+fn extensions_are_read_warned_about_or_refused_by_name() {
+    let e = open_changed(|d| {
+        d["extensionsUsed"] = json!(["KHR_draco_mesh_compression"]);
+        d["extensionsRequired"] = json!(["KHR_draco_mesh_compression"]);
+    })
+    .expect_err("a required extension mappa lacks")
+    .to_string();
+    assert!(
+        e.contains("model.glb") && e.contains("KHR_draco_mesh_compression"),
+        "{e}"
+    );
+
+    let data = open_changed(|d| {
+        d["extensionsUsed"] = json!(["KHR_materials_clearcoat"]);
+        d["materials"][0]["extensions"] = json!({ "KHR_materials_clearcoat": {} });
+    })
+    .expect("an optional extension is drawn without");
+    let said = data.warnings.join("\n");
+    assert!(
+        said.contains("extensionsUsed: KHR_materials_clearcoat")
+            && said.contains("material 0: KHR_materials_clearcoat"),
+        "{said}"
+    );
+
+    // Formats mappa cannot decode are errors naming the image, not blank textures.
+    let e = open_changed(|d| d["images"][0]["mimeType"] = json!("image/webp"))
+        .expect_err("webp")
+        .to_string();
+    assert!(e.contains("image 0 is image/webp"), "{e}");
+    let e = open_changed(|d| {
+        d["extensionsUsed"] = json!(["KHR_texture_basisu"]);
+        d["textures"][0]["extensions"] = json!({ "KHR_texture_basisu": { "source": 0 } });
+    })
+    .expect_err("ktx2")
+    .to_string();
+    assert!(e.contains("KHR_texture_basisu"), "{e}");
+
+    // Features of the core specification mappa does not play: one warning each.
+    let data = open_changed(|d| {
+        d["animations"] = json!([{ "channels": [], "samplers": [] }]);
+    })
+    .expect("animated file");
+    assert!(
+        data.warnings.iter().any(|w| w.contains("animation")),
+        "{:?}",
+        data.warnings
+    );
+}
+
+#[test]
+fn the_files_camera_and_lights_are_the_scenes() {
+    let data = open_changed(|d| {
+        d["extensionsUsed"] = json!(["KHR_lights_punctual"]);
+        d["cameras"] = json!([{ "type": "perspective",
+            "perspective": { "yfov": 0.8, "znear": 0.1, "zfar": 50.0 } }]);
+        // The sun node turned 90° about X: its -Z points down (-Y).
+        d["extensions"] = json!({ "KHR_lights_punctual": { "lights": [
+            { "type": "directional", "color": [1.0, 0.5, 0.25], "intensity": 2.0 }
+        ] } });
+        let nodes = d["nodes"].as_array_mut().expect("nodes");
+        nodes.push(json!({ "camera": 0, "translation": [0.0, 1.0, 5.0] }));
+        nodes.push(
+            json!({ "extensions": { "KHR_lights_punctual": { "light": 0 } },
+            "rotation": [-0.70710677, 0.0, 0.0, 0.70710677] }),
+        );
+        d["scenes"][0]["nodes"] = json!([0, 1, 2]);
+    })
+    .expect("camera and light");
+    let c = data.camera;
+    assert!(
+        (c.position - Vec3::new(0.0, 1.0, 5.0)).length() < 1e-5,
+        "{c:?}"
+    );
+    assert!(
+        ((c.target - c.position).normalize() - Vec3::NEG_Z).length() < 1e-5,
+        "a glTF camera looks down its -Z: {c:?}"
+    );
+    let Projection::Perspective { fov_y_deg } = c.projection else {
+        panic!("perspective expected")
+    };
+    assert!((fov_y_deg - 0.8f32.to_degrees()).abs() < 1e-3);
+    assert_eq!(
+        data.lights.len(),
+        1,
+        "the file's light replaces the default rig"
+    );
+    let Light::Directional {
+        direction,
+        color,
+        intensity,
+    } = data.lights[0]
+    else {
+        panic!("directional expected")
+    };
+    assert!((direction - Vec3::NEG_Y).length() < 1e-5, "{direction}");
+    assert_eq!((color, intensity), (Vec3::new(1.0, 0.5, 0.25), 2.0));
+
+    // Without a camera: one that frames the bounds from the front, and the default rig.
+    let plain = open_changed(|_| {}).expect("plain");
+    assert!(plain.camera.position.z > plain.camera.target.z);
+    assert_eq!(plain.lights.len(), 2);
+}
+
+#[test]
+fn camera_numbers_past_the_files_are_refused() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/assets/khronos/MultiUVTest/MultiUVTest.gltf");
+    load_model_file(&path, false, Some(0)).expect("camera 0");
+    let e = load_model_file(&path, false, Some(1))
+        .expect_err("camera 1")
+        .to_string();
+    assert!(e.contains("--camera 1") && e.contains("1 camera(s)"), "{e}");
+}
+
+#[test]
+fn simple_instancing_draws_its_125_cubes_in_one_mesh() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/assets/khronos/SimpleInstancing/SimpleInstancing.gltf");
+    let data = load_model_file(&path, false, None).expect("SimpleInstancing");
+    assert!(data.warnings.is_empty(), "{:?}", data.warnings);
+    assert_eq!(data.meshes.len(), 1, "one part, one draw");
+    let mesh = &data.meshes[0];
+    // The file's cube is 24 vertices and 12 triangles; each instance is a copy, placed by
+    // its TRANSLATION, ROTATION and SCALE.
+    assert_eq!(mesh.triangle_count(), 125 * 12);
+    let centres: Vec<Vec3> = mesh
+        .vertices
+        .chunks(24)
+        .map(|c| c.iter().map(|v| Vec3::from(v.position)).sum::<Vec3>() / 24.0)
+        .collect();
+    assert_eq!(centres.len(), 125);
+    for (i, a) in centres.iter().enumerate() {
+        for b in &centres[i + 1..] {
+            assert!(a.distance(*b) > 1e-3, "two instances at {a}");
+        }
+    }
+}
+
+#[test]
+fn texture_transforms_reach_the_material() {
+    let data = open_changed(|d| {
+        d["extensionsUsed"] = json!(["KHR_texture_transform"]);
+        d["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"]["extensions"] =
+            json!({ "KHR_texture_transform": {
+                "offset": [0.25, 0.5], "rotation": 1.5707964, "scale": [2.0, 3.0] } });
+    })
+    .expect("transform");
+    assert!(data.warnings.is_empty(), "{:?}", data.warnings);
+    let m = data.materials.last().expect("material");
+    assert_eq!(m.uv_scale, glam::Vec2::new(2.0, 3.0));
+    assert_eq!(m.uv_offset, glam::Vec2::new(0.25, 0.5));
+    assert!((m.uv_rotation - std::f32::consts::FRAC_PI_2).abs() < 1e-6);
+    let e = open_changed(|d| {
+        d["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"]["extensions"] =
+            json!({ "KHR_texture_transform": { "scale": [1e9, 1.0] } });
+    })
+    .expect_err("an absurd scale")
+    .to_string();
+    assert!(
+        e.contains("KHR_texture_transform") && e.contains("scale"),
+        "{e}"
+    );
+}
+
+#[test]
+fn a_node_scaled_to_nothing_is_skipped_and_said() {
+    let data = open_changed(|d| {
+        let nodes = d["nodes"].as_array_mut().expect("nodes");
+        nodes.push(json!({ "mesh": 0, "scale": [0.0, 0.0, 0.0], "translation": [2.0, 0.0, 0.0] }));
+        d["scenes"][0]["nodes"] = json!([0, 1]);
+    })
+    .expect("one node still draws");
+    assert!(
+        data.warnings
+            .iter()
+            .any(|w| w.contains("nodes [1] have a zero scale")),
+        "{:?}",
+        data.warnings
+    );
+    let (_, hi) = data.meshes[0].bounds();
+    assert!(hi.x < 1.0, "the hidden copy at x = 2 is not in the mesh");
+}
