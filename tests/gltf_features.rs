@@ -209,3 +209,95 @@ fn a_node_scaled_to_nothing_is_skipped_and_said() {
     let (_, hi) = data.meshes[0].bounds();
     assert!(hi.x < 1.0, "the hidden copy at x = 2 is not in the mesh");
 }
+
+/// Appends `bytes` to the binary chunk (4-byte aligned) as a new buffer view; its index.
+fn add_view(
+    doc: &mut serde_json::Value,
+    bin: &mut Vec<u8>,
+    bytes: &[u8],
+    stride: Option<usize>,
+) -> usize {
+    while !bin.len().is_multiple_of(4) {
+        bin.push(0);
+    }
+    let mut view = json!({ "buffer": 0, "byteOffset": bin.len(), "byteLength": bytes.len() });
+    if let Some(s) = stride {
+        view["byteStride"] = json!(s);
+    }
+    bin.extend_from_slice(bytes);
+    doc["buffers"][0]["byteLength"] = json!(bin.len());
+    let views = doc["bufferViews"].as_array_mut().expect("views");
+    views.push(view);
+    views.len() - 1
+}
+
+fn open_parts(doc: &serde_json::Value, bin: &[u8]) -> mappa::error::Result<SceneData> {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let path = dir.path().join("model.glb");
+    std::fs::write(&path, common::glb_from_parts(doc, bin)).expect("write");
+    load_model_file(&path, false, None)
+}
+
+#[test]
+fn sparse_accessors_substitute_their_values() {
+    // Vertex 0 of the crate's positions moved by one sparse substitution (the crate node
+    // scales by 0.8 and lifts by 0.5): its top reaches 0.8 · 3 + 0.5 = 2.9.
+    let (mut doc, mut bin) = crate_parts();
+    let indices = add_view(&mut doc, &mut bin, &[0u8], None);
+    let values: Vec<u8> = [0.5f32, 3.0, 0.5]
+        .iter()
+        .flat_map(|f| f.to_le_bytes())
+        .collect();
+    let values = add_view(&mut doc, &mut bin, &values, None);
+    doc["accessors"][0]["sparse"] = json!({ "count": 1,
+        "indices": { "bufferView": indices, "componentType": 5121 },
+        "values": { "bufferView": values } });
+    doc["accessors"][0]["max"] = json!([0.5, 3.0, 0.5]);
+    let data = open_parts(&doc, &bin).expect("sparse positions");
+    let (_, hi) = data.meshes[0].bounds();
+    assert!((hi.y - 2.9).abs() < 1e-5, "{hi}");
+    // An index past the accessor's count is refused by name.
+    let mut bad = doc.clone();
+    bad["accessors"][0]["sparse"]["count"] = json!(25);
+    let e = open_parts(&bad, &bin)
+        .expect_err("count past the accessor's")
+        .to_string();
+    assert!(e.contains("sparse.count 25"), "{e}");
+}
+
+#[test]
+fn quantized_positions_decode_as_the_extension_says() {
+    // The crate's positions as normalised shorts, c = round(p · 32767): the extension
+    // decodes c / 32767, so the bounds stay those of the float file.
+    let (mut doc, mut bin) = crate_parts();
+    let view = &doc["bufferViews"][0];
+    let (offset, length) = (
+        view["byteOffset"].as_u64().unwrap_or(0) as usize,
+        view["byteLength"].as_u64().expect("length") as usize,
+    );
+    let floats: Vec<f32> = bin[offset..offset + length]
+        .chunks_exact(4)
+        .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+        .collect();
+    let mut shorts = Vec::new();
+    for p in floats.chunks_exact(3) {
+        for c in p {
+            shorts.extend(((c * 32767.0).round() as i16).to_le_bytes());
+        }
+        shorts.extend([0, 0]); // elements padded to 8 bytes (4-byte alignment)
+    }
+    let view = add_view(&mut doc, &mut bin, &shorts, Some(8));
+    doc["accessors"][0]["bufferView"] = json!(view);
+    doc["accessors"][0]["componentType"] = json!(5122);
+    doc["accessors"][0]["normalized"] = json!(true);
+    let e = open_parts(&doc, &bin)
+        .expect_err("shorts without the extension")
+        .to_string();
+    assert!(e.contains("not allowed"), "{e}");
+    doc["extensionsUsed"] = json!(["KHR_mesh_quantization"]);
+    doc["extensionsRequired"] = json!(["KHR_mesh_quantization"]);
+    let data = open_parts(&doc, &bin).expect("quantized positions");
+    let (lo, hi) = data.meshes[0].bounds();
+    assert!((lo - Vec3::new(-0.4, 0.1, -0.4)).length() < 1e-4, "{lo}");
+    assert!((hi - Vec3::new(0.4, 0.9, 0.4)).length() < 1e-4, "{hi}");
+}

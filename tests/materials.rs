@@ -274,3 +274,34 @@ fn a_directx_normal_map_is_its_opengl_twin_with_green_flipped() {
     let wrong = shot(directx, false);
     assert!(a != wrong, "the convention must matter");
 }
+
+#[test]
+fn a_texture_can_wrap_its_two_axes_differently() {
+    // uv_scale 2 over the quad: u runs 0..2 and repeats, v runs 0..2 and clamps, so the
+    // lower half (v > 1) repeats the image's last row down each column while the right
+    // half repeats the left one.
+    let text = quad("unlit = true\ntexture = \"checker\"\nuv_scale = [2, 2]", "").replace(
+        "color_space = \"linear\"",
+        "color_space = \"srgb\"\nwrap_v = \"clamp\"",
+    );
+    let image = shot(&text);
+    let row = |y: u32| {
+        (0..SIZE)
+            .map(|x| image.get_pixel(x, y).0)
+            .collect::<Vec<_>>()
+    };
+    let last = row(SIZE / 2 + 1);
+    for y in SIZE / 2 + 1..SIZE {
+        assert!(row(y) == last, "row {y} differs from the clamped edge row");
+    }
+    let left: Vec<_> = (0..SIZE / 2).map(|x| image.get_pixel(x, 8).0).collect();
+    let right: Vec<_> = (SIZE / 2..SIZE).map(|x| image.get_pixel(x, 8).0).collect();
+    assert!(left == right, "u repeats");
+    // And without wrap_v, v repeats as u does: the lower half is the upper half again.
+    let image = shot(
+        &quad("unlit = true\ntexture = \"checker\"\nuv_scale = [2, 2]", "")
+            .replace("color_space = \"linear\"", "color_space = \"srgb\""),
+    );
+    let (upper, lower) = (image.get_pixel(8, 8).0, image.get_pixel(8, SIZE / 2 + 8).0);
+    assert_eq!(upper, lower);
+}

@@ -23,6 +23,7 @@ pub const SUPPORTED_EXTENSIONS: &[&str] = &[
     "KHR_lights_punctual",
     "KHR_materials_emissive_strength",
     "KHR_materials_unlit",
+    "KHR_mesh_quantization",
     "KHR_texture_transform",
 ];
 
@@ -122,6 +123,9 @@ fn gltf_model(
     let gltf::Gltf { document, mut blob } = gltf::Gltf::from_slice_without_validation(bytes)
         .map_err(|e| err(format!("not a valid glTF 2.0 file: {e}")))?;
     let mut warnings = check_extensions(document.as_json()).map_err(err)?;
+    let quantized = document
+        .extensions_used()
+        .any(|e| e == "KHR_mesh_quantization");
     validate_gltf(document.as_json())
         .map_err(|m| err(format!("not a valid glTF 2.0 file: {m}")))?;
     if let Some((vertices, indices)) = declared_gltf_size(&document) {
@@ -237,7 +241,7 @@ fn gltf_model(
                     ignored_attributes.push(a);
                 }
             }
-            let mesh = primitive_mesh(&prim, &buffers, &at).map_err(err)?;
+            let mesh = primitive_mesh(&prim, &buffers, &at, quantized).map_err(err)?;
             let mesh = finish_mesh(mesh.0, name, mesh.1, mesh.2)
                 .map_err(|e| err(format!("{at}: {}", message_of(&e, name))))?;
             let key = prim.material().index();
@@ -480,7 +484,14 @@ fn primitive_mesh(
     prim: &gltf::Primitive,
     buffers: &[Vec<u8>],
     at: &str,
+    quantized: bool,
 ) -> std::result::Result<(Mesh, bool, bool), String> {
+    // KHR_mesh_quantization widens the component types of the vertex attributes.
+    let (position_types, normal_types, texcoord_types) = if quantized {
+        (QUANTIZED_POSITION, QUANTIZED_NORMAL, QUANTIZED_TEXCOORD)
+    } else {
+        (FLOAT_ONLY, FLOAT_ONLY, TEXCOORD_TYPES)
+    };
     if prim.mode() != gltf::mesh::Mode::Triangles {
         return Err(format!(
             "{at}: mode {:?} is not supported (triangles only)",
@@ -491,29 +502,29 @@ fn primitive_mesh(
         .get(&gltf::Semantic::Positions)
         .ok_or_else(|| format!("{at} has no POSITION attribute"))?;
     let checks = [
-        (Some(position), "POSITION", FLOAT_ONLY, Dimensions::Vec3),
+        (Some(position), "POSITION", position_types, Dimensions::Vec3),
         (
             prim.get(&gltf::Semantic::Normals),
             "NORMAL",
-            FLOAT_ONLY,
+            normal_types,
             Dimensions::Vec3,
         ),
         (
             prim.get(&gltf::Semantic::Tangents),
             "TANGENT",
-            FLOAT_ONLY,
+            normal_types,
             Dimensions::Vec4,
         ),
         (
             prim.get(&gltf::Semantic::TexCoords(0)),
             "TEXCOORD_0",
-            TEXCOORD_TYPES,
+            texcoord_types,
             Dimensions::Vec2,
         ),
         (
             prim.get(&gltf::Semantic::TexCoords(1)),
             "TEXCOORD_1",
-            TEXCOORD_TYPES,
+            texcoord_types,
             Dimensions::Vec2,
         ),
         (prim.indices(), "indices", INDEX_TYPES, Dimensions::Scalar),
@@ -534,13 +545,11 @@ fn primitive_mesh(
             .map_err(|m| format!("{at}: COLOR_0 accessor {}: {m}", a.index()))?;
     }
     let reader = prim.reader(|b| buffers.get(b.index()).map(|d| &d[..]));
-    let positions: Vec<[f32; 3]> = reader
-        .read_positions()
-        .ok_or_else(|| format!("{at}: POSITION cannot be read"))?
-        .collect();
-    let normals: Option<Vec<[f32; 3]>> = reader.read_normals().map(|n| n.collect());
-    let tangents: Option<Vec<[f32; 4]>> = reader.read_tangents().map(|t| t.collect());
-    let uvs: Option<Vec<[f32; 2]>> = reader.read_tex_coords(0).map(|t| t.into_f32().collect());
+    let positions: Vec<[f32; 3]> = attribute(prim, gltf::Semantic::Positions, buffers)
+        .ok_or_else(|| format!("{at}: POSITION cannot be read"))?;
+    let normals: Option<Vec<[f32; 3]>> = attribute(prim, gltf::Semantic::Normals, buffers);
+    let tangents: Option<Vec<[f32; 4]>> = attribute(prim, gltf::Semantic::Tangents, buffers);
+    let uvs: Option<Vec<[f32; 2]>> = attribute(prim, gltf::Semantic::TexCoords(0), buffers);
     let has_normals = normals.as_ref().is_some_and(|n| n.len() == positions.len());
     let has_tangents = tangents
         .as_ref()
@@ -555,7 +564,7 @@ fn primitive_mesh(
         });
     }
     let colors: Option<Vec<[f32; 4]>> = reader.read_colors(0).map(|c| c.into_rgba_f32().collect());
-    let uv1: Option<Vec<[f32; 2]>> = reader.read_tex_coords(1).map(|t| t.into_f32().collect());
+    let uv1: Option<Vec<[f32; 2]>> = attribute(prim, gltf::Semantic::TexCoords(1), buffers);
     if colors.is_some() || uv1.is_some() {
         mesh.extra = mesh
             .vertices
@@ -1213,7 +1222,12 @@ fn validate_gltf(root: &gltf::json::Root) -> std::result::Result<(), String> {
     }
     let mut first = None;
     root.validate(root, gltf::json::Path::new, &mut |path, error| {
-        first.get_or_insert_with(|| format!("{}: {error}", path()));
+        let path = path().to_string();
+        // `check_extensions` decided extensionsRequired by mappa's list; the crate's
+        // own is the extensions it types, a shorter one.
+        if !path.starts_with("extensionsRequired") {
+            first.get_or_insert_with(|| format!("{path}: {error}"));
+        }
     });
     first.map_or(Ok(()), Err)
 }
@@ -1233,6 +1247,110 @@ const INDEX_TYPES: &[(DataType, bool)] = &[
     (DataType::U32, false),
 ];
 
+/// The component types `KHR_mesh_quantization` allows: positions also (un)normalised
+/// 8- and 16-bit integers, normals and tangents normalised signed ones, texture
+/// coordinates any 8- or 16-bit integer.
+const QUANTIZED_POSITION: &[(DataType, bool)] = &[
+    (DataType::F32, false),
+    (DataType::I8, false),
+    (DataType::I8, true),
+    (DataType::U8, false),
+    (DataType::U8, true),
+    (DataType::I16, false),
+    (DataType::I16, true),
+    (DataType::U16, false),
+    (DataType::U16, true),
+];
+const QUANTIZED_NORMAL: &[(DataType, bool)] = &[
+    (DataType::F32, false),
+    (DataType::I8, true),
+    (DataType::I16, true),
+];
+const QUANTIZED_TEXCOORD: &[(DataType, bool)] = QUANTIZED_POSITION;
+
+/// A primitive's attribute `semantic` as floats ([`read_floats`]), when it has one.
+fn attribute<const N: usize>(
+    prim: &gltf::Primitive,
+    semantic: gltf::Semantic,
+    buffers: &[Vec<u8>],
+) -> Option<Vec<[f32; N]>>
+where
+    [f32; N]: gltf::accessor::Item,
+    [i8; N]: gltf::accessor::Item,
+    [u8; N]: gltf::accessor::Item,
+    [i16; N]: gltf::accessor::Item,
+    [u16; N]: gltf::accessor::Item,
+{
+    prim.get(&semantic).and_then(|a| read_floats(&a, buffers))
+}
+
+/// A checked accessor's elements as floats: normalised integers as the glTF specification
+/// decodes them (`max(c / 127, −1)` for signed bytes, `c / 255` for unsigned ones, the
+/// same with 32767 and 65535 for shorts), other integers as their value; sparse
+/// substitutions applied. `None` when its data cannot be read.
+fn read_floats<const N: usize>(a: &gltf::Accessor, buffers: &[Vec<u8>]) -> Option<Vec<[f32; N]>>
+where
+    [f32; N]: gltf::accessor::Item,
+    [i8; N]: gltf::accessor::Item,
+    [u8; N]: gltf::accessor::Item,
+    [i16; N]: gltf::accessor::Item,
+    [u16; N]: gltf::accessor::Item,
+{
+    let get = |b: gltf::Buffer| buffers.get(b.index()).map(|d| &d[..]);
+    let norm = a.normalized();
+    fn convert<T: Copy, const N: usize>(v: [T; N], f: impl Fn(T) -> f32) -> [f32; N] {
+        v.map(f)
+    }
+    Some(match a.data_type() {
+        DataType::F32 => gltf::accessor::Iter::<[f32; N]>::new(a.clone(), get)?.collect(),
+        DataType::I8 => gltf::accessor::Iter::<[i8; N]>::new(a.clone(), get)?
+            .map(|v| {
+                convert(v, |c| {
+                    if norm {
+                        (f32::from(c) / 127.0).max(-1.0)
+                    } else {
+                        f32::from(c)
+                    }
+                })
+            })
+            .collect(),
+        DataType::U8 => gltf::accessor::Iter::<[u8; N]>::new(a.clone(), get)?
+            .map(|v| {
+                convert(v, |c| {
+                    if norm {
+                        f32::from(c) / 255.0
+                    } else {
+                        f32::from(c)
+                    }
+                })
+            })
+            .collect(),
+        DataType::I16 => gltf::accessor::Iter::<[i16; N]>::new(a.clone(), get)?
+            .map(|v| {
+                convert(v, |c| {
+                    if norm {
+                        (f32::from(c) / 32767.0).max(-1.0)
+                    } else {
+                        f32::from(c)
+                    }
+                })
+            })
+            .collect(),
+        DataType::U16 => gltf::accessor::Iter::<[u16; N]>::new(a.clone(), get)?
+            .map(|v| {
+                convert(v, |c| {
+                    if norm {
+                        f32::from(c) / 65535.0
+                    } else {
+                        f32::from(c)
+                    }
+                })
+            })
+            .collect(),
+        DataType::U32 => return None,
+    })
+}
+
 /// Checks that an accessor's elements lie inside its buffer view and the view inside its
 /// buffer, and that its type is one the specification allows for its use.
 fn check_accessor(
@@ -1241,9 +1359,6 @@ fn check_accessor(
     types: &[(DataType, bool)],
     dims: Dimensions,
 ) -> std::result::Result<(), String> {
-    if a.sparse().is_some() {
-        return Err("sparse accessors are not supported".into());
-    }
     if !types.contains(&(a.data_type(), a.normalized())) || a.dimensions() != dims {
         return Err(format!(
             "{:?} {:?}{} is not allowed here; expected {dims:?} of {}",
@@ -1257,9 +1372,21 @@ fn check_accessor(
                 .join(" or ")
         ));
     }
-    let view = a
-        .view()
-        .ok_or("has no bufferView (all-zero accessors are not supported)")?;
+    // The specification requires count >= 1 (the glTF crate's reader underflows on 0).
+    if a.count() == 0 {
+        return Err("count is 0; expected at least 1 element".into());
+    }
+    if let Some(sparse) = a.sparse() {
+        check_sparse(&sparse, a, buffers)?;
+    }
+    let Some(view) = a.view() else {
+        // Without a view the elements are zeros, then the sparse substitutions.
+        return if a.sparse().is_some() {
+            Ok(())
+        } else {
+            Err("has neither a bufferView nor sparse values".into())
+        };
+    };
     let buffer_len = buffers.get(view.buffer().index()).map_or(0, Vec::len);
     let view_end = view.offset().checked_add(view.length());
     if view_end.is_none_or(|end| end > buffer_len) {
@@ -1277,10 +1404,6 @@ fn check_accessor(
             "byteStride {stride} is smaller than its {element}-byte elements"
         ));
     }
-    // The specification requires count >= 1 (the glTF crate's reader underflows on 0).
-    if a.count() == 0 {
-        return Err("count is 0; expected at least 1 element".into());
-    }
     let end = (a.count() - 1)
         .checked_mul(stride)
         .and_then(|n| n.checked_add(a.offset()))
@@ -1294,6 +1417,80 @@ fn check_accessor(
             view.index(),
             view.length()
         ));
+    }
+    Ok(())
+}
+
+/// A sparse accessor's substitutions: 1..=count of them, their indices (unsigned
+/// integers, each below the accessor's count, strictly increasing as the specification
+/// says) and values inside their buffer views.
+fn check_sparse(
+    sparse: &gltf::accessor::sparse::Sparse,
+    a: &gltf::Accessor,
+    buffers: &[Vec<u8>],
+) -> std::result::Result<(), String> {
+    let count = sparse.count();
+    if count == 0 || count > a.count() {
+        return Err(format!(
+            "sparse.count {count}: expected 1..={} (the accessor's count)",
+            a.count()
+        ));
+    }
+    let fits = |view: &gltf::buffer::View, offset: usize, bytes: Option<usize>, what: &str| {
+        let buffer_len = buffers.get(view.buffer().index()).map_or(0, Vec::len);
+        let view_ok = view
+            .offset()
+            .checked_add(view.length())
+            .is_some_and(|end| end <= buffer_len);
+        let data_ok = bytes
+            .and_then(|b| b.checked_add(offset))
+            .is_some_and(|end| end <= view.length());
+        if view_ok && data_ok {
+            Ok(())
+        } else {
+            Err(format!(
+                "sparse {what}: {count} elements at offset {offset} do not fit bufferView {}",
+                view.index()
+            ))
+        }
+    };
+    let indices = sparse.indices();
+    let size = indices.index_type().size();
+    fits(
+        &indices.view(),
+        indices.offset(),
+        count.checked_mul(size),
+        "indices",
+    )?;
+    let values = sparse.values();
+    fits(
+        &values.view(),
+        values.offset(),
+        count.checked_mul(a.size()),
+        "values",
+    )?;
+    // Strictly increasing and in range.
+    let view = indices.view();
+    let data = buffers
+        .get(view.buffer().index())
+        .and_then(|b| b.get(view.offset() + indices.offset()..))
+        .ok_or("sparse indices cannot be read")?;
+    let mut last: Option<u64> = None;
+    for k in 0..count {
+        let bytes = &data[k * size..(k + 1) * size];
+        let i = match size {
+            1 => u64::from(bytes[0]),
+            2 => u64::from(u16::from_le_bytes([bytes[0], bytes[1]])),
+            _ => u64::from(u32::from_le_bytes([bytes[0], bytes[1], bytes[2], bytes[3]])),
+        };
+        if i >= a.count() as u64 || last.is_some_and(|l| i <= l) {
+            return Err(format!(
+                "sparse index {i} (number {k}) is out of order or past the accessor's {} \
+                 elements; expected strictly increasing indices below it",
+                a.count()
+            ));
+        }
+        last = Some(i);
     }
     Ok(())
 }

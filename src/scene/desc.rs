@@ -638,6 +638,15 @@ pub struct TextureDesc {
     /// `"repeat"` (default), `"clamp"` or `"mirror"`.
     #[serde(default)]
     pub wrap: TextureWrap,
+    /// Wrap mode along v when it differs from `wrap` (glTF's `wrapT`).
+    #[serde(default)]
+    pub wrap_v: Option<TextureWrap>,
+    /// Minification filter when it differs from `filter` (glTF's `minFilter`).
+    #[serde(default)]
+    pub min_filter: Option<TextureFilter>,
+    /// Filter between mip levels when it differs from `filter`.
+    #[serde(default)]
+    pub mip_filter: Option<TextureFilter>,
     /// Generate mipmaps (default true).
     #[serde(default = "yes")]
     pub mipmaps: bool,

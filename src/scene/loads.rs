@@ -33,8 +33,13 @@ pub(super) fn build_texture(
     let sampler = SamplerOptions {
         filter: d.filter,
         wrap: d.wrap,
-        wrap_v: None,
-        minify: None,
+        wrap_v: d.wrap_v,
+        minify: (d.min_filter.is_some() || d.mip_filter.is_some()).then(|| {
+            (
+                d.min_filter.unwrap_or(d.filter),
+                d.mip_filter.unwrap_or(d.filter),
+            )
+        }),
         mipmaps: d.mipmaps,
         anisotropy: *d.anisotropy.get_ref(),
     };
