@@ -300,26 +300,7 @@ fn normal_tangent_mirror_test_is_lit_as_its_geometry_with_given_and_generated_ta
     // the file's TANGENT attribute and with it removed (mappa generates the frame), the
     // world-normal view of every mapped hemisphere must be a dome like its geometry twin:
     // x of the normal rising to the right, y rising upwards.
-    let dir = tempfile::tempdir().expect("temp dir");
-    let src = model_path("NormalTangentMirrorTest");
-    let folder = src.parent().expect("folder");
-    for f in std::fs::read_dir(folder).expect("model folder") {
-        let f = f.expect("entry").path();
-        std::fs::copy(&f, dir.path().join(f.file_name().expect("name"))).expect("copy");
-    }
-    let mut doc: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(&src).expect("gltf")).expect("json");
-    for mesh in doc["meshes"].as_array_mut().expect("meshes") {
-        for prim in mesh["primitives"].as_array_mut().expect("primitives") {
-            prim["attributes"]
-                .as_object_mut()
-                .expect("attributes")
-                .remove("TANGENT");
-        }
-    }
-    let stripped = dir.path().join("Stripped.gltf");
-    std::fs::write(&stripped, serde_json::to_vec(&doc).expect("json")).expect("write");
-
+    let (_dir, src, stripped) = normal_tangent_variants();
     let camera = front_camera(Vec3::new(0.0, -0.08, 0.0), 3.0);
     let view = |path: &Path| {
         let mut data = load_model_file(path, false, None).expect("model");
@@ -360,6 +341,98 @@ fn normal_tangent_mirror_test_is_lit_as_its_geometry_with_given_and_generated_ta
                 d.centre,
                 d.x_slope,
                 d.y_slope
+            );
+        }
+    }
+}
+
+/// NormalTangentMirrorTest as published, and a copy without its TANGENT attribute (so
+/// mappa generates the frame), in a temporary folder with the model's buffers and images.
+fn normal_tangent_variants() -> (tempfile::TempDir, PathBuf, PathBuf) {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let src = model_path("NormalTangentMirrorTest");
+    let folder = src.parent().expect("folder");
+    for f in std::fs::read_dir(folder).expect("model folder") {
+        let f = f.expect("entry").path();
+        std::fs::copy(&f, dir.path().join(f.file_name().expect("name"))).expect("copy");
+    }
+    let mut doc: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(&src).expect("gltf")).expect("json");
+    for mesh in doc["meshes"].as_array_mut().expect("meshes") {
+        for prim in mesh["primitives"].as_array_mut().expect("primitives") {
+            prim["attributes"]
+                .as_object_mut()
+                .expect("attributes")
+                .remove("TANGENT");
+        }
+    }
+    let stripped = dir.path().join("Stripped.gltf");
+    std::fs::write(&stripped, serde_json::to_vec(&doc).expect("json")).expect("write");
+    (dir, src, stripped)
+}
+
+#[test]
+fn normal_tangent_mirror_test_reflects_a_level_horizon_in_every_cell() {
+    // Every surface a mirror of the default sky (unlit, reflectivity 1), seen from the
+    // front at the horizon's height: in each hemisphere, real or normal-mapped, the sky
+    // is reflected above its centre and the ground below, left and right alike. A green
+    // channel read upside down puts the ground on top; a wrong frame on mirrored UVs
+    // tilts the horizon.
+    let (_dir, src, stripped) = normal_tangent_variants();
+    let camera = front_camera(Vec3::new(0.0, -0.08, 0.0), 3.0);
+    for (label, path) in [("given", &src), ("generated", &stripped)] {
+        let mut data = load_model_file(path, false, None).expect("model");
+        data.camera = camera;
+        let mut normals = data.clone();
+        normals.environment = None;
+        normals.background = Vec3::new(0.5, 0.5, 1.0);
+        let domes = domes(&render_view(normals, DebugView::WorldNormals));
+        for m in data.materials.iter_mut() {
+            m.environment = mappa::scene::EnvMapping::Cube;
+            m.reflectivity = 1.0;
+            m.unlit = true;
+            m.texture = None;
+            m.base_color = glam::Vec4::ONE;
+            m.metallic_roughness = None;
+        }
+        let image = render_view(data, DebugView::None);
+        keep(
+            &format!("NormalTangentMirrorTest-reflection-{label}"),
+            &image,
+        );
+        assert!(domes.len() >= 36, "{label}: {} hemispheres", domes.len());
+        for d in &domes {
+            let (cx, cy) = (d.centre.0.round() as i32, d.centre.1.round() as i32);
+            let mean = |dx0: i32, dy0: i32, dx1: i32, dy1: i32| {
+                let mut sum = Vec3::ZERO;
+                let mut n = 0.0;
+                for y in cy + dy0..cy + dy1 {
+                    for x in cx + dx0..cx + dx1 {
+                        let p = image.get_pixel(
+                            x.clamp(0, W as i32 - 1) as u32,
+                            y.clamp(0, H as i32 - 1) as u32,
+                        );
+                        sum += Vec3::new(common::lin(p[0]), common::lin(p[1]), common::lin(p[2]));
+                        n += 1.0;
+                    }
+                }
+                sum / n
+            };
+            // In image rows y grows downwards: "above" is negative dy.
+            let (above, below) = (mean(-3, -9, 4, -5), mean(-3, 6, 4, 10));
+            let (left, right) = (mean(-9, -2, -5, 3), mean(6, -2, 10, 3));
+            let sky = |c: Vec3| c.z > c.x;
+            assert!(
+                sky(above) && !sky(below),
+                "{label}: the hemisphere at {:?} reflects {above} above and {below} below; \
+                 expected sky above and ground below",
+                d.centre
+            );
+            assert!(
+                (left - right).abs().max_element() < 0.08,
+                "{label}: the hemisphere at {:?} reflects {left} on its left and {right} on \
+                 its right; a level horizon is the same on both sides",
+                d.centre
             );
         }
     }
