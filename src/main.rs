@@ -91,6 +91,9 @@ enum Command {
         /// Start in fly mode (W A S D) instead of orbiting.
         #[arg(long)]
         fly: bool,
+        /// For a glTF file: view from its camera N (0 = the first).
+        #[arg(long, value_name = "N")]
+        camera: Option<usize>,
     },
     /// Time scenes beside floor passes measured in the same run.
     Bench {
@@ -461,6 +464,7 @@ fn run(cli: Cli) -> Result<()> {
             after_frames,
             allow_outside_assets,
             fly,
+            camera,
         } => {
             if let Some(path) = &screenshot {
                 check_output_path(path)?;
@@ -476,6 +480,7 @@ fn run(cli: Cli) -> Result<()> {
                     msaa: !no_msaa,
                     screenshot: screenshot.map(|p| (p, after_frames)),
                     fly,
+                    camera,
                 },
             )
         }

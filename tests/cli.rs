@@ -960,6 +960,12 @@ fn a_gltf_or_obj_file_renders_as_a_scene_and_says_what_it_ignores() {
     assert!(!out.status.success(), "{}", stderr(&out));
     assert!(stderr(&out).contains("0 camera(s)"), "{}", stderr(&out));
     assert!(!dir.path().join("x.png").exists());
+    let out = mappa(&["view", "basics", "--camera", "1"], dir.path());
+    assert!(
+        !out.status.success() && stderr(&out).contains("--camera 1"),
+        "{}",
+        stderr(&out)
+    );
     // An OBJ file too.
     let out = mappa(
         &[

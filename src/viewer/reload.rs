@@ -23,6 +23,8 @@ pub enum Reload {
 pub struct SceneWatcher {
     path: PathBuf,
     allow_outside_assets: bool,
+    /// The glTF file's camera to view from (`mappa view model.glb --camera N`).
+    camera: Option<usize>,
     seen: Option<SystemTime>,
 }
 
@@ -36,8 +38,15 @@ impl SceneWatcher {
         SceneWatcher {
             path: path.to_path_buf(),
             allow_outside_assets,
+            camera: None,
             seen: modified(path),
         }
+    }
+
+    /// Loads a glTF file from its camera `camera` (each reload too).
+    pub fn with_camera(mut self, camera: Option<usize>) -> Self {
+        self.camera = camera;
+        self
     }
 
     /// The file watched.
@@ -47,7 +56,12 @@ impl SceneWatcher {
 
     /// Loads the file now.
     pub fn load(&self) -> Result<SceneData> {
-        load_scene_file(&self.path, self.allow_outside_assets)
+        match self.camera {
+            Some(n) => {
+                crate::scene::load_model_file(&self.path, self.allow_outside_assets, Some(n))
+            }
+            None => load_scene_file(&self.path, self.allow_outside_assets),
+        }
     }
 
     /// Checks the file; when its modification time changed, loads it.

@@ -58,6 +58,8 @@ pub struct ViewOptions {
     pub screenshot: Option<(PathBuf, u32)>,
     /// Start in fly mode (WASD) instead of orbiting.
     pub fly: bool,
+    /// For a glTF file: view from its camera N.
+    pub camera: Option<usize>,
 }
 
 /// The scene currently shown: where it came from, as loaded, and on the GPU per view.
@@ -145,7 +147,14 @@ struct Viewer {
     result: Result<()>,
 }
 
-fn load_named(name: &str, allow_outside: bool) -> Result<Shown> {
+fn load_named(name: &str, allow_outside: bool, camera: Option<usize>) -> Result<Shown> {
+    if let Some(n) = camera
+        && !crate::scene::is_model_file(Path::new(name))
+    {
+        return Err(Error::InvalidArgument(format!(
+            "--camera {n}: picks a camera of a glTF file; {name:?} is not one"
+        )));
+    }
     if let Ok(base) = load_builtin(name) {
         return Ok(Shown {
             name: name.to_string(),
@@ -161,7 +170,7 @@ fn load_named(name: &str, allow_outside: bool) -> Result<Shown> {
             names.join(", ")
         )));
     }
-    let watcher = SceneWatcher::new(&path, allow_outside);
+    let watcher = SceneWatcher::new(&path, allow_outside).with_camera(camera);
     let base = watcher.load()?;
     Ok(Shown {
         name: name.to_string(),
@@ -198,7 +207,8 @@ impl Viewer {
 
     /// Opens a built-in scene or a scene file; an error keeps the scene shown.
     fn open(&mut self, name: &str) {
-        match load_named(name, self.options.allow_outside_assets) {
+        // A file opened later (the path box, a drop) starts from its own first camera.
+        match load_named(name, self.options.allow_outside_assets, None) {
             Ok(shown) => self.show(shown),
             Err(e) => self.message = Message::error(e.to_string()),
         }
@@ -822,7 +832,7 @@ impl ApplicationHandler for Viewer {
 
 /// Opens the viewer and runs it until the window closes (or the screenshot is saved).
 pub fn run(gpu: &GpuContext, options: ViewOptions) -> Result<()> {
-    let shown = load_named(&options.scene, options.allow_outside_assets)?;
+    let shown = load_named(&options.scene, options.allow_outside_assets, options.camera)?;
     let event_loop = EventLoop::new().map_err(|e| {
         Error::Window(format!(
             "cannot open one ({e}); set DISPLAY (e.g. `Xvfb :99 & DISPLAY=:99 mappa view`)"
