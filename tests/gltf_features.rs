@@ -179,6 +179,14 @@ fn texture_transforms_reach_the_material() {
     assert_eq!(m.uv_scale, glam::Vec2::new(2.0, 3.0));
     assert_eq!(m.uv_offset, glam::Vec2::new(0.25, 0.5));
     assert!((m.uv_rotation - std::f32::consts::FRAC_PI_2).abs() < 1e-6);
+    // Its texCoord replaces the texture's own set.
+    let data = open_changed(|d| {
+        d["extensionsUsed"] = json!(["KHR_texture_transform"]);
+        d["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"]["extensions"] =
+            json!({ "KHR_texture_transform": { "texCoord": 1 } });
+    })
+    .expect("texCoord override");
+    assert_eq!(data.materials.last().expect("material").uv_sets[0], 1);
     let e = open_changed(|d| {
         d["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"]["extensions"] =
             json!({ "KHR_texture_transform": { "scale": [1e9, 1.0] } });

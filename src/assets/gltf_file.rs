@@ -1033,6 +1033,8 @@ fn model_material(m: &gltf::Material, images: &mut ImageSet) -> Result<ModelMate
         ),
     ];
     let mut uv_transform: Option<(&str, UvTransform)> = None;
+    // texCoord overrides by texture (the extension's texCoord replaces the info's).
+    let mut overrides: Vec<(&str, u32)> = Vec::new();
     for (what, ext) in &infos {
         let Some((t, tex_coord)) = texture_transform(ext.as_ref()).map_err(|e| {
             Error::asset(file, format!("{label} {what}: KHR_texture_transform: {e}"))
@@ -1040,11 +1042,15 @@ fn model_material(m: &gltf::Material, images: &mut ImageSet) -> Result<ModelMate
         else {
             continue;
         };
-        if let Some(n) = tex_coord.filter(|&n| n != 0) {
-            images.warnings.push(format!(
-                "{label} {what}: KHR_texture_transform's texCoord {n} is not read (mappa \
-                 reads TEXCOORD_0)"
-            ));
+        if let Some(n) = tex_coord {
+            if n > 1 {
+                images.warnings.push(format!(
+                    "{label} {what}: KHR_texture_transform's texCoord {n} is not read (mappa \
+                     reads TEXCOORD_0 and TEXCOORD_1)"
+                ));
+            } else {
+                overrides.push((what, n));
+            }
         }
         match uv_transform {
             None => uv_transform = Some((what, t)),
@@ -1140,6 +1146,19 @@ fn model_material(m: &gltf::Material, images: &mut ImageSet) -> Result<ModelMate
             ));
         }
     }
+    let set = |what: &str, t: Option<ModelTexture>| {
+        t.map(|mut t| {
+            if let Some(&(_, n)) = overrides.iter().find(|(w, _)| *w == what) {
+                t.uv_set = n;
+            }
+            t
+        })
+    };
+    let base_color_texture = set("baseColorTexture", base_color_texture);
+    let metallic_roughness_texture = set("metallicRoughnessTexture", metallic_roughness_texture);
+    let emissive_texture = set("emissiveTexture", emissive_texture);
+    let normal = normal.map(|(t, k)| (set("normalTexture", Some(t)).unwrap_or(t), k));
+    let occlusion = occlusion.map(|(t, k)| (set("occlusionTexture", Some(t)).unwrap_or(t), k));
     Ok(ModelMaterial {
         name,
         base_color: factor,
