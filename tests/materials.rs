@@ -305,3 +305,40 @@ fn a_texture_can_wrap_its_two_axes_differently() {
     let (upper, lower) = (image.get_pixel(8, 8).0, image.get_pixel(8, SIZE / 2 + 8).0);
     assert_eq!(upper, lower);
 }
+
+#[test]
+fn an_alpha_mask_edge_is_antialiased_under_msaa() {
+    // A soft disc's alpha cut at 0.5: single-sampled every pixel is the surface or the
+    // background; with 4× MSAA alpha becomes coverage and the circle's edge gets
+    // in-between pixels, as a triangle's edge does.
+    let text = quad(
+        "unlit = true\nbase_color = [1, 0, 0, 1]\ntexture = \"disc\"\nalpha = \"mask\"\nalpha_cutoff = 0.5",
+        "",
+    )
+    .replace(
+        "[textures.checker]",
+        "[textures.disc]\nprocedural = { kind = \"soft_disc\", size = 64 }\n[textures.checker]",
+    );
+    let between = |msaa: bool| {
+        let image = render(scene_from_toml(&text), 0.0, SIZE, SIZE, msaa);
+        let reds: Vec<u8> = image.pixels().map(|p| p[0]).collect();
+        (
+            reds.iter().filter(|&&r| r > 250).count(),
+            reds.iter().filter(|&&r| (30..220).contains(&r)).count(),
+        )
+    };
+    let (inside_1x, edge_1x) = between(false);
+    let (inside_4x, edge_4x) = between(true);
+    assert!(
+        inside_1x > 500 && inside_4x > 500,
+        "{inside_1x} {inside_4x} disc pixels"
+    );
+    assert_eq!(
+        edge_1x, 0,
+        "single-sampled, the test keeps or drops whole pixels"
+    );
+    assert!(
+        edge_4x > 40,
+        "only {edge_4x} antialiased edge pixels under MSAA"
+    );
+}

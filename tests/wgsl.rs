@@ -152,6 +152,7 @@ fn constants_shared_with_rust_have_the_rust_values() {
             high(METALLIC_ROUGHNESS_MAP),
         ),
         ("FLAG_HI_VERTEX_EXTRA", high(VERTEX_EXTRA)),
+        ("FLAG_HI_ALPHA_TO_COVERAGE", high(ALPHA_TO_COVERAGE)),
         ("ENV_SHIFT", f64::from(ENV_SHIFT)),
         ("LIGHT_SHIFT", f64::from(LIGHT_SHIFT)),
         ("DEBUG_SHIFT", f64::from(DEBUG_SHIFT)),

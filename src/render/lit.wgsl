@@ -27,6 +27,7 @@ const FLAG_HI_DOUBLE_SIDED: u32 = 8u;
 const FLAG_HI_METALLIC_ROUGHNESS: u32 = 16u;
 const FLAG_HI_METALLIC_ROUGHNESS_MAP: u32 = 32u;
 const FLAG_HI_VERTEX_EXTRA: u32 = 64u;
+const FLAG_HI_ALPHA_TO_COVERAGE: u32 = 128u;
 
 const FLAG_BUMP: u32 = 1u;
 const FLAG_NORMAL_TANGENT: u32 = 2u;
@@ -489,8 +490,14 @@ fn fragment(surface: VertexOut, extra: Extra, front: bool, object_normal: mat3x3
         second.uv1 = in.uv;
     }
     let base = surface_color(in, set_uv(material.uv_sets.x, in, second)) * second.color;
-    // Alpha test (glTF's MASK): the fragment is dropped, or kept opaque.
-    if has_high(FLAG_HI_ALPHA_MASK) && base.a < material.emissive.a {
+    // Alpha test (glTF's MASK): the fragment is dropped, or kept opaque. Multisampled,
+    // the test becomes coverage: alpha sharpened around the cutoff to one pixel's width,
+    // a = (alpha - cutoff) / fwidth(alpha) + 0.5, so the samples covered follow the
+    // cut-out's edge inside the pixel.
+    var coverage = 1.0;
+    if has_high(FLAG_HI_ALPHA_TO_COVERAGE) {
+        coverage = mask_coverage(base.a, material.emissive.a, fwidth(base.a));
+    } else if has_high(FLAG_HI_ALPHA_MASK) && base.a < material.emissive.a {
         discard;
     }
     var emitted = material.emissive.rgb;
@@ -504,7 +511,7 @@ fn fragment(surface: VertexOut, extra: Extra, front: bool, object_normal: mat3x3
     let mode = env_mode();
     // Unlit surfaces skip lighting, not reflection: c = mix(base, environment, k).
     if has(FLAG_UNLIT) && mode == 0u {
-        return vec4f(base.rgb + emitted, output_alpha(base.a));
+        return vec4f(base.rgb + emitted, output_alpha(base.a, coverage));
     }
     var derivatives = array<vec3f, 2>(vec3f(0.0), vec3f(0.0));
     if has(FLAG_DISPLACE) {
@@ -538,7 +545,13 @@ fn fragment(surface: VertexOut, extra: Extra, front: bool, object_normal: mat3x3
         // The environment is light from around the surface: occlusion darkens it too.
         c = mix(c, env * ao, material.env.y);
     }
-    return vec4f(c + emitted, output_alpha(base.a));
+    return vec4f(c + emitted, output_alpha(base.a, coverage));
+}
+
+// The coverage of an alpha-masked fragment under alpha to coverage: 0 below the cutoff by
+// more than half a pixel's change of alpha, 1 above it, linear between.
+fn mask_coverage(alpha: f32, cutoff: f32, width: f32) -> f32 {
+    return clamp((alpha - cutoff) / max(width, 1e-4) + 0.5, 0.0, 1.0);
 }
 
 struct BlinnPhongTerms {
@@ -565,7 +578,10 @@ fn occlusion_factor(r: f32, strength: f32) -> f32 {
 
 // The alpha a fragment writes: the surface's for blended pipelines; 1 for opaque ones,
 // which cover what is behind them whatever their texture's alpha (impostor captures read
-// it as coverage).
-fn output_alpha(a: f32) -> f32 {
+// it as coverage); the mask's coverage under alpha to coverage.
+fn output_alpha(a: f32, coverage: f32) -> f32 {
+    if has_high(FLAG_HI_ALPHA_TO_COVERAGE) {
+        return coverage;
+    }
     return select(a, 1.0, has(FLAG_OPAQUE));
 }

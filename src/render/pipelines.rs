@@ -61,6 +61,9 @@ pub mod features {
     /// The mesh has the second vertex stream (`COLOR_0`, `TEXCOORD_1`): set per draw from
     /// the mesh, not from the material.
     pub const VERTEX_EXTRA: u64 = 1 << 38;
+    /// The alpha test turned into coverage: set by the pipeline for alpha-masked
+    /// materials drawn multisampled (alpha to coverage), not by the material.
+    pub const ALPHA_TO_COVERAGE: u64 = 1 << 39;
 }
 
 /// The light bits of a pass's features: how many lights, and which are point lights.
@@ -252,8 +255,16 @@ pub(super) fn surface_pipeline(
     let one: &[Option<wgpu::VertexBufferLayout>] = &[Some(VERTEX_LAYOUT)];
     let two: &[Option<wgpu::VertexBufferLayout>] = &[Some(VERTEX_LAYOUT), Some(EXTRA_LAYOUT)];
     let opaque = if key.blended { 0 } else { features::OPAQUE };
-    let low = key.features as u32 | opaque;
-    let high = (key.features >> features::HIGH_SHIFT) as u32;
+    // Multisampled, an alpha test becomes coverage: the edge of a cut-out is
+    // antialiased like a triangle's.
+    let coverage = key.sample_count > 1 && key.features & features::ALPHA_MASK != 0;
+    let features = if coverage {
+        key.features | features::ALPHA_TO_COVERAGE
+    } else {
+        key.features
+    };
+    let low = features as u32 | opaque;
+    let high = (features >> features::HIGH_SHIFT) as u32;
     let constants = [
         ("FEATURES", f64::from(low)),
         ("FEATURES_HIGH", f64::from(high)),
@@ -284,7 +295,10 @@ pub(super) fn surface_pipeline(
             ..Default::default()
         },
         depth_stencil: crate::gpu::depth_state(!key.blended, wgpu::CompareFunction::Less),
-        multisample: crate::gpu::multisample(key.sample_count),
+        multisample: wgpu::MultisampleState {
+            alpha_to_coverage_enabled: coverage,
+            ..crate::gpu::multisample(key.sample_count)
+        },
         fragment: Some(wgpu::FragmentState {
             module: shader,
             entry_point: Some(fs),
