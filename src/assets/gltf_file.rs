@@ -1287,6 +1287,33 @@ const QUANTIZED_NORMAL: &[(DataType, bool)] = &[
 ];
 const QUANTIZED_TEXCOORD: &[(DataType, bool)] = QUANTIZED_POSITION;
 
+/// Integer elements as floats: normalised ones divided by the type's largest value and
+/// held to −1 below, the others as they are.
+fn integers<'s, T, const N: usize>(
+    a: &gltf::Accessor<'s>,
+    get: impl Clone + Fn(gltf::Buffer<'s>) -> Option<&'s [u8]>,
+    normalized: bool,
+    largest: f32,
+) -> Option<Vec<[f32; N]>>
+where
+    T: Copy + Into<f32>,
+    [T; N]: gltf::accessor::Item,
+{
+    let to_float = |c: T| {
+        let c: f32 = c.into();
+        if normalized {
+            (c / largest).max(-1.0)
+        } else {
+            c
+        }
+    };
+    Some(
+        gltf::accessor::Iter::<[T; N]>::new(a.clone(), get)?
+            .map(|v| v.map(to_float))
+            .collect(),
+    )
+}
+
 /// A primitive's attribute `semantic` as floats ([`read_floats`]), when it has one.
 fn attribute<const N: usize>(
     prim: &gltf::Primitive,
@@ -1317,55 +1344,12 @@ where
 {
     let get = |b: gltf::Buffer| buffers.get(b.index()).map(|d| &d[..]);
     let norm = a.normalized();
-    fn convert<T: Copy, const N: usize>(v: [T; N], f: impl Fn(T) -> f32) -> [f32; N] {
-        v.map(f)
-    }
     Some(match a.data_type() {
         DataType::F32 => gltf::accessor::Iter::<[f32; N]>::new(a.clone(), get)?.collect(),
-        DataType::I8 => gltf::accessor::Iter::<[i8; N]>::new(a.clone(), get)?
-            .map(|v| {
-                convert(v, |c| {
-                    if norm {
-                        (f32::from(c) / 127.0).max(-1.0)
-                    } else {
-                        f32::from(c)
-                    }
-                })
-            })
-            .collect(),
-        DataType::U8 => gltf::accessor::Iter::<[u8; N]>::new(a.clone(), get)?
-            .map(|v| {
-                convert(v, |c| {
-                    if norm {
-                        f32::from(c) / 255.0
-                    } else {
-                        f32::from(c)
-                    }
-                })
-            })
-            .collect(),
-        DataType::I16 => gltf::accessor::Iter::<[i16; N]>::new(a.clone(), get)?
-            .map(|v| {
-                convert(v, |c| {
-                    if norm {
-                        (f32::from(c) / 32767.0).max(-1.0)
-                    } else {
-                        f32::from(c)
-                    }
-                })
-            })
-            .collect(),
-        DataType::U16 => gltf::accessor::Iter::<[u16; N]>::new(a.clone(), get)?
-            .map(|v| {
-                convert(v, |c| {
-                    if norm {
-                        f32::from(c) / 65535.0
-                    } else {
-                        f32::from(c)
-                    }
-                })
-            })
-            .collect(),
+        DataType::I8 => integers::<i8, N>(a, get, norm, 127.0)?,
+        DataType::U8 => integers::<u8, N>(a, get, norm, 255.0)?,
+        DataType::I16 => integers::<i16, N>(a, get, norm, 32767.0)?,
+        DataType::U16 => integers::<u16, N>(a, get, norm, 65535.0)?,
         DataType::U32 => return None,
     })
 }

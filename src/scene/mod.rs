@@ -105,6 +105,24 @@ pub struct ObjectData {
 }
 
 impl ObjectData {
+    /// Mesh `mesh` with material `material` at the origin: identity transform, no spin or
+    /// orbit, drawn, neither a probe nor a mirror.
+    pub fn at_origin(name: &str, mesh: usize, material: usize) -> Self {
+        ObjectData {
+            name: name.to_string(),
+            mesh,
+            material,
+            position: Vec3::ZERO,
+            rotation: Quat::IDENTITY,
+            scale: Vec3::ONE,
+            spin: Vec3::ZERO,
+            orbit: 0.0,
+            probe: None,
+            mirror: None,
+            visible: true,
+        }
+    }
+
     /// Model matrix at time `t` seconds.
     pub fn model_matrix(&self, t: f32) -> Mat4 {
         let s = self.spin.to_array().map(|rate| turned_degrees(rate, t));
@@ -319,19 +337,11 @@ impl SceneData {
     ) -> &mut ObjectData {
         self.meshes.push(mesh);
         self.materials.push(material);
-        self.objects.push(ObjectData {
-            name: name.to_string(),
-            mesh: self.meshes.len() - 1,
-            material: self.materials.len() - 1,
-            position: Vec3::ZERO,
-            rotation: Quat::IDENTITY,
-            scale: Vec3::ONE,
-            spin: Vec3::ZERO,
-            orbit: 0.0,
-            probe: None,
-            mirror: None,
-            visible: true,
-        });
+        self.objects.push(ObjectData::at_origin(
+            name,
+            self.meshes.len() - 1,
+            self.materials.len() - 1,
+        ));
         let last = self.objects.len() - 1;
         &mut self.objects[last]
     }

@@ -134,7 +134,12 @@ pub(super) fn add_model(
     // Each image moves into its first texture; another sampler of it copies that one.
     let mut images: Vec<Option<crate::assets::Image>> = images.into_iter().map(Some).collect();
     let mut texture = |t: ModelTexture, textures: &mut Vec<TextureData>| -> usize {
-        if let Some((_, i)) = made.iter().find(|(m, _)| *m == t) {
+        // The texture is the image and its sampler; which UV set reads it is the
+        // material's business.
+        if let Some((_, i)) = made
+            .iter()
+            .find(|(m, _)| m.image == t.image && m.sampler == t.sampler)
+        {
             return *i;
         }
         let image = match images.get_mut(t.image).and_then(Option::take) {
@@ -333,23 +338,16 @@ pub fn load_model_bytes(
     let parts = add_model(model, &title, &mut data.textures, &mut data.materials);
     for (k, (mesh, material)) in parts.into_iter().enumerate() {
         data.meshes.push(mesh);
-        data.objects.push(ObjectData {
-            name: if k == 0 {
-                title.clone()
-            } else {
-                format!("{title}#{k}")
-            },
-            mesh: data.meshes.len() - 1,
+        let name = if k == 0 {
+            title.clone()
+        } else {
+            format!("{title}#{k}")
+        };
+        data.objects.push(ObjectData::at_origin(
+            &name,
+            data.meshes.len() - 1,
             material,
-            position: Vec3::ZERO,
-            rotation: glam::Quat::IDENTITY,
-            scale: Vec3::ONE,
-            spin: Vec3::ZERO,
-            orbit: 0.0,
-            probe: None,
-            mirror: None,
-            visible: true,
-        });
+        ));
     }
     data.check_memory().map_err(refuse)?;
     Ok(data)
