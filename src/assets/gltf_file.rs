@@ -178,6 +178,9 @@ fn gltf_model(
     let mut skinned = false;
     // Nodes with meshes whose transform has a zero scale.
     let mut flattened: Vec<usize> = Vec::new();
+    // Each primitive in its mesh's coordinates, finished (normals, tangents), by
+    // (mesh, primitive).
+    let mut finished: HashMap<(usize, usize), Mesh> = HashMap::new();
     let mut morphed = false;
     let mut ignored_attributes: Vec<String> = Vec::new();
     let mut reached = vec![false; document.nodes().len()];
@@ -241,9 +244,17 @@ fn gltf_model(
                     ignored_attributes.push(a);
                 }
             }
-            let mesh = primitive_mesh(&prim, &buffers, &at, quantized).map_err(err)?;
-            let mesh = finish_mesh(mesh.0, name, mesh.1, mesh.2)
-                .map_err(|e| err(format!("{at}: {}", message_of(&e, name))))?;
+            // A mesh that several nodes instance is read and finished once.
+            let mesh = match finished.entry((gmesh.index(), prim.index())) {
+                std::collections::hash_map::Entry::Occupied(e) => e.into_mut(),
+                std::collections::hash_map::Entry::Vacant(e) => {
+                    let (mesh, normals, tangents) =
+                        primitive_mesh(&prim, &buffers, &at, quantized).map_err(err)?;
+                    let mesh = finish_mesh(mesh, name, normals, tangents)
+                        .map_err(|e| err(format!("{at}: {}", message_of(&e, name))))?;
+                    e.insert(mesh)
+                }
+            };
             let key = prim.material().index();
             let part = match parts.iter().position(|(k, _)| *k == key) {
                 Some(i) => &mut parts[i].1,
@@ -255,10 +266,10 @@ fn gltf_model(
             match &instances {
                 Some(list) => {
                     for instance in list {
-                        append_transformed(&mut part.mesh, &mesh, tf * *instance);
+                        append_transformed(&mut part.mesh, mesh, tf * *instance);
                     }
                 }
-                None => append_transformed(&mut part.mesh, &mesh, tf),
+                None => append_transformed(&mut part.mesh, mesh, tf),
             }
         }
     }
