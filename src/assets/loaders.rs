@@ -85,9 +85,10 @@ pub(super) fn finish_mesh(
     Ok(mesh)
 }
 
-/// Parses an OBJ file's bytes (all its objects merged into one mesh; `.mtl` files are
-/// ignored: materials come from the scene). Missing normals are computed, tangents are
-/// generated with MikkTSpace, and `v` is flipped to mappa's top-down convention.
+/// Parses an OBJ file's geometry only (all its objects merged into one mesh, its
+/// `mtllib` not read: [`load_obj_model`] reads the materials too, and is what scenes
+/// use). Missing normals are computed, tangents are generated with MikkTSpace, and `v` is
+/// flipped to mappa's top-down convention.
 pub fn load_obj(bytes: &[u8], name: &Path) -> Result<Mesh> {
     load_obj_within(bytes, name, LoadLimits::default())
 }
