@@ -124,6 +124,22 @@ fn the_files_camera_and_lights_are_the_scenes() {
     assert!((direction - Vec3::NEG_Y).length() < 1e-5, "{direction}");
     assert_eq!((color, intensity), (Vec3::new(1.0, 0.5, 0.25), 2.0));
 
+    // A light out of the extension's ranges is refused by name.
+    let e = open_changed(|d| {
+        d["extensionsUsed"] = json!(["KHR_lights_punctual"]);
+        d["extensions"] = json!({ "KHR_lights_punctual": { "lights": [
+            { "type": "point", "intensity": -2.0 }
+        ] } });
+        d["nodes"]
+            .as_array_mut()
+            .expect("nodes")
+            .push(json!({ "extensions": { "KHR_lights_punctual": { "light": 0 } } }));
+        d["scenes"][0]["nodes"] = json!([0, 1]);
+    })
+    .expect_err("a negative intensity")
+    .to_string();
+    assert!(e.contains("light 0") && e.contains("intensity -2"), "{e}");
+
     // Without a camera: one that frames the bounds from the front, and the default rig.
     let plain = open_changed(|_| {}).expect("plain");
     assert!(plain.camera.position.z > plain.camera.target.z);

@@ -214,6 +214,19 @@ fn gltf_model(
             cameras.push(model_camera(&c, tf).map_err(err)?);
         }
         if let Some(l) = node.light() {
+            // The extension's ranges (colour 0..=1, intensity >= 0), intensity held to
+            // what the shading's f32 arithmetic stays finite with.
+            let (color, intensity) = (l.color(), l.intensity());
+            if !color.iter().all(|c| (0.0..=1.0).contains(c))
+                || !(0.0..=MAX_LIGHT_INTENSITY).contains(&intensity)
+            {
+                return Err(err(format!(
+                    "light {}: color {color:?} and intensity {intensity} are out of range; \
+                     expected each colour component in 0..=1 and an intensity in \
+                     0..={MAX_LIGHT_INTENSITY}",
+                    l.index()
+                )));
+            }
             let (light, warning) = model_light(&l, tf);
             lights.push(light);
             warnings.extend(warning);
@@ -666,6 +679,9 @@ fn model_camera(c: &gltf::Camera, tf: Mat4) -> std::result::Result<ModelCamera, 
         },
     })
 }
+
+/// The largest `KHR_lights_punctual` intensity accepted (a bright sun is about 1e5 lux).
+const MAX_LIGHT_INTENSITY: f32 = 1.0e7;
 
 /// A `KHR_lights_punctual` light at its node; spot lights become point lights (with a
 /// warning). Point lights fall off with the inverse square of distance, as the extension
