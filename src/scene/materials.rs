@@ -458,16 +458,8 @@ fn unused_material_fields(name: &str, d: &MaterialDesc, loc: &Locator) -> Result
             ),
         ));
     }
-    if given(&d.normal_channels.span()) && d.normal_map.is_none() {
-        return Err(loc.error(
-            d.normal_channels.span(),
-            format!(
-                "{}: describes a `normal_map`, which the material does not have",
-                field("normal_channels")
-            ),
-        ));
-    }
     let needs_normal_map = [
+        (&d.normal_channels.span(), "normal_channels"),
         (&d.normal_scale.span(), "normal_scale"),
         (
             &d.normal_map_convention.as_ref().map_or(0..0, |c| c.span()),
