@@ -158,7 +158,7 @@ pub fn metallic_roughness_terms(base: Vec3, metallic: f32, roughness: f32) -> (V
 /// `uv_scale` as its scale: `uv' = offset + R(rotation)·(scale ⊙ uv)`, where
 /// `R(θ) = [[cos θ, sin θ], [−sin θ, cos θ]]` (rows; the extension's matrix, which turns
 /// the UVs counter-clockwise in its top-down frame and so the image clockwise). WGSL twin
-/// in `vertex` of `render/lit.wgsl`.
+/// in `material_uv` of `render/lit.wgsl` (and `map_uv` for a texture's own transform).
 pub fn texture_transform(
     uv: glam::Vec2,
     scale: glam::Vec2,
@@ -168,6 +168,19 @@ pub fn texture_transform(
     let s = uv * scale;
     let (sin, cos) = rotation.sin_cos();
     offset + glam::Vec2::new(cos * s.x + sin * s.y, -sin * s.x + cos * s.y)
+}
+
+/// [`texture_transform`] as an affine map, `uv' = M·uv + offset` with `M = R(rotation)·S`:
+/// the form a texture's own transform reaches the shader in (`map_uv` in
+/// `render/lit.wgsl`).
+pub fn texture_transform_affine(
+    scale: glam::Vec2,
+    rotation: f32,
+    offset: glam::Vec2,
+) -> glam::Affine2 {
+    let (sin, cos) = rotation.sin_cos();
+    let rotate = glam::Mat2::from_cols(glam::Vec2::new(cos, -sin), glam::Vec2::new(sin, cos));
+    glam::Affine2::from_mat2_translation(rotate * glam::Mat2::from_diagonal(scale), offset)
 }
 
 /// glTF's ambient occlusion of a texel's red channel `r` at `strength` (0..=1):
@@ -260,6 +273,20 @@ pub fn turned_degrees(rate_deg_per_s: f32, t: f32) -> f32 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_affine_form_is_the_transform() {
+        let (s, r, o) = (glam::Vec2::new(2.0, 0.5), 0.7, glam::Vec2::new(0.1, -0.3));
+        let a = texture_transform_affine(s, r, o);
+        for uv in [
+            glam::Vec2::ZERO,
+            glam::Vec2::new(0.3, 0.8),
+            glam::Vec2::new(-2.0, 5.0),
+        ] {
+            let t = texture_transform(uv, s, r, o);
+            assert!(a.transform_point2(uv).distance(t) < 1e-5, "{uv}");
+        }
+    }
 
     #[test]
     fn texture_transform_is_the_extensions_matrix() {

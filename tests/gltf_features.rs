@@ -182,19 +182,29 @@ fn simple_instancing_draws_its_125_cubes_in_one_mesh() {
 }
 
 #[test]
-fn texture_transforms_reach_the_material() {
+fn texture_transforms_reach_each_texture() {
+    let transform = json!({ "KHR_texture_transform": {
+        "offset": [0.25, 0.5], "rotation": 1.5707964, "scale": [2.0, 3.0] } });
     let data = open_changed(|d| {
         d["extensionsUsed"] = json!(["KHR_texture_transform"]);
         d["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"]["extensions"] =
-            json!({ "KHR_texture_transform": {
-                "offset": [0.25, 0.5], "rotation": 1.5707964, "scale": [2.0, 3.0] } });
+            transform.clone();
     })
     .expect("transform");
     assert!(data.warnings.is_empty(), "{:?}", data.warnings);
     let m = data.materials.last().expect("material");
-    assert_eq!(m.uv_scale, glam::Vec2::new(2.0, 3.0));
-    assert_eq!(m.uv_offset, glam::Vec2::new(0.25, 0.5));
-    assert!((m.uv_rotation - std::f32::consts::FRAC_PI_2).abs() < 1e-6);
+    // The base colour's own; the material's shared transform stays identity.
+    let expected = mappa::math::texture_transform_affine(
+        glam::Vec2::new(2.0, 3.0),
+        std::f32::consts::FRAC_PI_2,
+        glam::Vec2::new(0.25, 0.5),
+    );
+    assert!(m.map_uv[0].abs_diff_eq(expected, 1e-6), "{:?}", m.map_uv[0]);
+    assert_eq!(m.map_uv[1..], [glam::Affine2::IDENTITY; 4]);
+    assert_eq!(
+        (m.uv_scale, m.uv_offset, m.uv_rotation),
+        (glam::Vec2::ONE, glam::Vec2::ZERO, 0.0)
+    );
     // Its texCoord replaces the texture's own set.
     let data = open_changed(|d| {
         d["extensionsUsed"] = json!(["KHR_texture_transform"]);
@@ -212,6 +222,118 @@ fn texture_transforms_reach_the_material() {
     assert!(
         e.contains("KHR_texture_transform") && e.contains("scale"),
         "{e}"
+    );
+}
+
+/// A unit quad facing +Z (UV (0, 0) at its top left, v down the image) seen by an
+/// orthographic camera that fills the image with it, written as `quad.gltf` beside
+/// `quad.bin`, with the materials, textures and images given.
+fn write_quad_gltf(dir: &Path, extensions: &[&str], material: serde_json::Value, images: &[&str]) {
+    let positions: [[f32; 3]; 4] = [[-1., 1., 0.], [1., 1., 0.], [-1., -1., 0.], [1., -1., 0.]];
+    let uvs: [[f32; 2]; 4] = [[0., 0.], [1., 0.], [0., 1.], [1., 1.]];
+    let indices: [u16; 6] = [0, 2, 1, 1, 2, 3];
+    let mut bin: Vec<u8> = Vec::new();
+    bin.extend(positions.iter().flatten().flat_map(|f| f.to_le_bytes()));
+    bin.extend(uvs.iter().flatten().flat_map(|f| f.to_le_bytes()));
+    bin.extend(indices.iter().flat_map(|i| i.to_le_bytes()));
+    std::fs::write(dir.join("quad.bin"), &bin).expect("bin");
+    let textures: Vec<_> = (0..images.len())
+        .map(|i| json!({ "source": i, "sampler": 0 }))
+        .collect();
+    let images: Vec<_> = images.iter().map(|uri| json!({ "uri": uri })).collect();
+    let doc = json!({
+        "asset": { "version": "2.0" },
+        "extensionsUsed": extensions,
+        "scene": 0,
+        "scenes": [{ "nodes": [0, 1] }],
+        "nodes": [
+            { "mesh": 0 },
+            { "camera": 0, "translation": [0.0, 0.0, 5.0] }
+        ],
+        "cameras": [{ "type": "orthographic",
+            "orthographic": { "xmag": 1.0, "ymag": 1.0, "znear": 0.1, "zfar": 10.0 } }],
+        "meshes": [{ "primitives": [{
+            "attributes": { "POSITION": 0, "TEXCOORD_0": 1 }, "indices": 2, "material": 0 }] }],
+        "materials": [material],
+        "textures": textures,
+        "images": images,
+        "samplers": [{ "magFilter": 9728, "minFilter": 9728 }],
+        "buffers": [{ "uri": "quad.bin", "byteLength": bin.len() }],
+        "bufferViews": [
+            { "buffer": 0, "byteOffset": 0, "byteLength": 48 },
+            { "buffer": 0, "byteOffset": 48, "byteLength": 32 },
+            { "buffer": 0, "byteOffset": 80, "byteLength": 12 }
+        ],
+        "accessors": [
+            { "bufferView": 0, "componentType": 5126, "count": 4, "type": "VEC3",
+              "min": [-1.0, -1.0, 0.0], "max": [1.0, 1.0, 0.0] },
+            { "bufferView": 1, "componentType": 5126, "count": 4, "type": "VEC2" },
+            { "bufferView": 2, "componentType": 5123, "count": 6, "type": "SCALAR" }
+        ]
+    });
+    std::fs::write(dir.join("quad.gltf"), doc.to_string()).expect("gltf");
+}
+
+#[test]
+fn each_texture_reads_through_its_own_transform() {
+    // An unlit quad whose base colour is a red checker and whose emissive map is a green
+    // one, each with its own KHR_texture_transform: every pixel's red channel shows the
+    // cell the base colour's transform of its UV names, and its green the cell the
+    // emissive's transform names (`math::texture_transform`, the extension's formula).
+    let dir = tempfile::tempdir().expect("temp dir");
+    for (name, channel) in [("red.png", 0), ("green.png", 1)] {
+        let checker = mappa::gpu::RgbaImage::from_fn(2, 2, |x, y| {
+            let mut p = [0, 0, 0, 255];
+            if (x + y) % 2 == 0 {
+                p[channel] = 255;
+            }
+            p.into()
+        });
+        checker.save(dir.path().join(name)).expect("png");
+    }
+    let (s0, r0, o0) = ([1.5f32, 0.75], 0.5f32, [0.1f32, 0.3]);
+    let (s1, r1, o1) = ([0.6f32, 2.0], -0.8f32, [0.2f32, -0.1]);
+    let info = |index: u32, s: [f32; 2], r: f32, o: [f32; 2]| {
+        json!({ "index": index, "extensions": { "KHR_texture_transform": {
+            "scale": s, "rotation": r, "offset": o } } })
+    };
+    write_quad_gltf(
+        dir.path(),
+        &["KHR_texture_transform", "KHR_materials_unlit"],
+        json!({
+            "pbrMetallicRoughness": { "baseColorTexture": info(0, s0, r0, o0) },
+            "emissiveTexture": info(1, s1, r1, o1),
+            "emissiveFactor": [1.0, 1.0, 1.0],
+            "extensions": { "KHR_materials_unlit": {} }
+        }),
+        &["red.png", "green.png"],
+    );
+    let data = load_model_file(&dir.path().join("quad.gltf"), false, None).expect("quad");
+    assert!(data.warnings.is_empty(), "{:?}", data.warnings);
+    const SIZE: u32 = 64;
+    let image = common::render(data, 0.0, SIZE, SIZE, false);
+    let cell = |c: f32| (c * 2.0).floor().rem_euclid(2.0) as u32;
+    let lit = |uv: glam::Vec2, s: [f32; 2], r: f32, o: [f32; 2]| {
+        let t = mappa::math::texture_transform(uv, s.into(), r, o.into());
+        (cell(t.x) + cell(t.y)) % 2 == 0
+    };
+    let (mut same, mut total) = (0, 0);
+    for y in 0..SIZE {
+        for x in 0..SIZE {
+            let uv = glam::Vec2::new(
+                (x as f32 + 0.5) / SIZE as f32,
+                (y as f32 + 0.5) / SIZE as f32,
+            );
+            let p = image.get_pixel(x, y);
+            total += 2;
+            same += usize::from(lit(uv, s0, r0, o0) == (p[0] > 127));
+            same += usize::from(lit(uv, s1, r1, o1) == (p[1] > 127));
+        }
+    }
+    // Pixels on a cell edge may round either way.
+    assert!(
+        same * 100 > total * 97,
+        "{same} of {total} channels show the expected cell"
     );
 }
 

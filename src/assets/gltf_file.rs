@@ -1032,18 +1032,11 @@ fn model_material(m: &gltf::Material, images: &mut ImageSet) -> Result<ModelMate
             "a number in 0..=10000",
         ));
     }
-    // KHR_texture_transform: mappa applies one transform to all of a material's
-    // textures, the first one given (base colour, metallic-roughness, normal, occlusion,
-    // emissive); a different one on another texture is a warning.
+    // KHR_texture_transform of each texture, in the order of `MaterialData::uv_sets`.
     let infos = [
         (
             "baseColorTexture",
             pbr.base_color_texture()
-                .and_then(|t| t.extensions().cloned()),
-        ),
-        (
-            "metallicRoughnessTexture",
-            pbr.metallic_roughness_texture()
                 .and_then(|t| t.extensions().cloned()),
         ),
         (
@@ -1058,11 +1051,16 @@ fn model_material(m: &gltf::Material, images: &mut ImageSet) -> Result<ModelMate
             "emissiveTexture",
             m.emissive_texture().and_then(|t| t.extensions().cloned()),
         ),
+        (
+            "metallicRoughnessTexture",
+            pbr.metallic_roughness_texture()
+                .and_then(|t| t.extensions().cloned()),
+        ),
     ];
-    let mut uv_transform: Option<(&str, UvTransform)> = None;
+    let mut uv_transforms = [None; 5];
     // texCoord overrides by texture (the extension's texCoord replaces the info's).
     let mut overrides: Vec<(&str, u32)> = Vec::new();
-    for (what, ext) in &infos {
+    for (k, (what, ext)) in infos.iter().enumerate() {
         let Some((t, tex_coord)) = texture_transform(ext.as_ref()).map_err(|e| {
             Error::asset(file, format!("{label} {what}: KHR_texture_transform: {e}"))
         })?
@@ -1079,14 +1077,7 @@ fn model_material(m: &gltf::Material, images: &mut ImageSet) -> Result<ModelMate
                 overrides.push((what, n));
             }
         }
-        match uv_transform {
-            None => uv_transform = Some((what, t)),
-            Some((first, u)) if u != t => images.warnings.push(format!(
-                "{label}: {what} has its own KHR_texture_transform; mappa applies {first}'s \
-                 to all of the material's textures"
-            )),
-            Some(_) => {}
-        }
+        uv_transforms[k] = Some(t);
     }
     let alpha = match m.alpha_mode() {
         gltf::material::AlphaMode::Opaque => AlphaMode::Opaque,
@@ -1201,7 +1192,7 @@ fn model_material(m: &gltf::Material, images: &mut ImageSet) -> Result<ModelMate
         alpha,
         double_sided: m.double_sided(),
         unlit: m.unlit(),
-        uv_transform: uv_transform.map(|(_, t)| t),
+        uv_transforms,
     })
 }
 

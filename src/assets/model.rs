@@ -69,8 +69,10 @@ pub struct ModelMaterial {
     pub double_sided: bool,
     /// `KHR_materials_unlit`.
     pub unlit: bool,
-    /// `KHR_texture_transform` of its textures (one for all of them).
-    pub uv_transform: Option<UvTransform>,
+    /// `KHR_texture_transform` of each texture, in the order of
+    /// [`crate::scene::MaterialData::uv_sets`]: base colour, normal, occlusion, emissive,
+    /// metallic-roughness.
+    pub uv_transforms: [Option<UvTransform>; 5],
 }
 
 /// glTF's `KHR_texture_transform`: `uv' = offset + R(rotation)·(scale ⊙ uv)`
@@ -104,7 +106,7 @@ impl Default for ModelMaterial {
             alpha: AlphaMode::Opaque,
             double_sided: false,
             unlit: false,
-            uv_transform: None,
+            uv_transforms: [None; 5],
         }
     }
 }

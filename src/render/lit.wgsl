@@ -106,6 +106,7 @@ struct Material {
     uv_transform: vec4f,
     // The UV set (0 or 1) of the base colour, normal, occlusion and emissive maps.
     uv_sets: vec4f,
+    map_uv: array<vec4f, 10>,
 };
 
 @group(1) @binding(0) var<storage, read> objects: array<Object>;
@@ -281,9 +282,14 @@ fn fs_extra(in: VertexOutExtra, @builtin(front_facing) front: bool) -> @location
     return fragment(v, Extra(in.color, in.uv1), front, mat3x3f(m[0].xyz, m[1].xyz, m[2].xyz));
 }
 
-// The UV a map of set `uv_set` (0 or 1) reads.
-fn set_uv(uv_set: f32, in: VertexOut, extra: Extra) -> vec2f {
-    return select(in.uv, extra.uv1, uv_set > 0.5);
+// The UV map `k` (base colour, normal, occlusion, emissive, metallic-roughness) of set
+// `uv_set` (0 or 1) reads: the set's UV, the material's transform applied, then the map's
+// own (glTF's per-texture KHR_texture_transform, `MaterialData::map_uv`; identity
+// elsewhere).
+fn map_uv(k: u32, uv_set: f32, in: VertexOut, extra: Extra) -> vec2f {
+    let uv = select(in.uv, extra.uv1, uv_set > 0.5);
+    let m = material.map_uv[2u * k];
+    return mat2x2f(m.xy, m.zw) * uv + material.map_uv[2u * k + 1u].xy;
 }
 
 // c = ambient*albedo + sum att*I*(albedo*max(n.l,0) + ks*max(n.h,0)^shininess), h = normalize(l+v).
@@ -489,7 +495,7 @@ fn fragment(surface: VertexOut, extra: Extra, front: bool, object_normal: mat3x3
     if !has_high(FLAG_HI_VERTEX_EXTRA) {
         second.uv1 = in.uv;
     }
-    let base = surface_color(in, set_uv(material.uv_sets.x, in, second)) * second.color;
+    let base = surface_color(in, map_uv(0u, material.uv_sets.x, in, second)) * second.color;
     // Alpha test (glTF's MASK): the fragment is dropped, or kept opaque. Multisampled,
     // the test becomes coverage: alpha sharpened around the cutoff to one pixel's width,
     // a = (alpha - cutoff) / fwidth(alpha) + 0.5, so the samples covered follow the
@@ -502,11 +508,11 @@ fn fragment(surface: VertexOut, extra: Extra, front: bool, object_normal: mat3x3
     }
     var emitted = material.emissive.rgb;
     if has_high(FLAG_HI_EMISSIVE_MAP) {
-        emitted *= textureSample(emissive_map, emissive_sampler, set_uv(material.uv_sets.w, in, second)).rgb;
+        emitted *= textureSample(emissive_map, emissive_sampler, map_uv(3u, material.uv_sets.w, in, second)).rgb;
     }
     var ao = 1.0;
     if has_high(FLAG_HI_OCCLUSION_MAP) {
-        ao = occlusion_factor(textureSample(occlusion_map, occlusion_sampler, set_uv(material.uv_sets.z, in, second)).r, material.maps.z);
+        ao = occlusion_factor(textureSample(occlusion_map, occlusion_sampler, map_uv(2u, material.uv_sets.z, in, second)).r, material.maps.z);
     }
     let mode = env_mode();
     // Unlit surfaces skip lighting, not reflection: c = mix(base, environment, k).
@@ -517,7 +523,7 @@ fn fragment(surface: VertexOut, extra: Extra, front: bool, object_normal: mat3x3
     if has(FLAG_DISPLACE) {
         derivatives = surface_derivatives(in.base_world_pos, in.uv);
     }
-    var n = detail_normal(in, set_uv(material.uv_sets.y, in, second), derivatives, object_normal);
+    var n = detail_normal(in, map_uv(1u, material.uv_sets.y, in, second), derivatives, object_normal);
     if !front {
         n = -n;
     }
@@ -534,7 +540,7 @@ fn fragment(surface: VertexOut, extra: Extra, front: bool, object_normal: mat3x3
         if has_high(FLAG_HI_METALLIC_ROUGHNESS) {
             var mr = material.metallic_roughness.xy;
             if has_high(FLAG_HI_METALLIC_ROUGHNESS_MAP) {
-                let mr_uv = set_uv(material.metallic_roughness.z, in, second);
+                let mr_uv = map_uv(4u, material.metallic_roughness.z, in, second);
                 mr *= textureSample(metallic_roughness_map, metallic_roughness_sampler, mr_uv).bg;
             }
             terms = metallic_roughness_terms(base.rgb, mr.x, mr.y);

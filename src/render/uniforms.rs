@@ -38,6 +38,10 @@ pub struct MaterialUniform {
     /// The UV set (0 or 1) of the base colour, normal, occlusion and emissive maps (the
     /// metallic-roughness map's is `metallic_roughness[2]`).
     pub uv_sets: [f32; 4],
+    /// Each map's own UV transform (`MaterialData::map_uv`: base colour, normal, occlusion,
+    /// emissive, metallic-roughness), two entries a map: the matrix's columns, then the
+    /// offset.
+    pub map_uv: [[f32; 4]; 10],
 }
 
 impl MaterialUniform {
@@ -99,6 +103,19 @@ impl From<&MaterialData> for MaterialUniform {
                 [cos, sin, m.uv_offset.x, m.uv_offset.y]
             },
             uv_sets: [0, 1, 2, 3].map(|k| m.uv_sets[k] as f32),
+            map_uv: std::array::from_fn(|i| {
+                let a = m.map_uv[i / 2];
+                if i % 2 == 0 {
+                    [
+                        a.matrix2.x_axis.x,
+                        a.matrix2.x_axis.y,
+                        a.matrix2.y_axis.x,
+                        a.matrix2.y_axis.y,
+                    ]
+                } else {
+                    [a.translation.x, a.translation.y, 0.0, 0.0]
+                }
+            }),
         }
     }
 }

@@ -124,6 +124,12 @@ pub struct MaterialData {
     /// reads: base colour, normal, occlusion, emissive, metallic-roughness. Meshes without
     /// a second set read the first for 1.
     pub uv_sets: [u32; 5],
+    /// Each map's own transform, in the order of `uv_sets`, applied after the material's
+    /// (`uv_scale`, `uv_rotation`, `uv_offset`): glTF's per-texture `KHR_texture_transform`
+    /// ([`crate::math::texture_transform_affine`]; glTF materials leave the material's
+    /// transform at identity). Identity in TOML scenes, whose one transform is the
+    /// material's.
+    pub map_uv: [glam::Affine2; 5],
     /// Environment reflection.
     pub environment: EnvMapping,
     /// Mix factor `k` of the reflection: `c = mix(lit, environment, k)`.
@@ -183,6 +189,7 @@ impl Default for MaterialData {
             uv_offset: Vec2::ZERO,
             uv_rotation: 0.0,
             uv_sets: [0; 5],
+            map_uv: [glam::Affine2::IDENTITY; 5],
             environment: EnvMapping::None,
             reflectivity: 0.0,
             env_image: None,
@@ -407,6 +414,7 @@ pub(super) fn build_material(
         uv_offset: Vec2::from(d.uv_offset),
         uv_rotation: d.uv_rotation.to_radians(),
         uv_sets: [0; 5],
+        map_uv: [glam::Affine2::IDENTITY; 5],
         environment,
         reflectivity: if environment == EnvMapping::None {
             0.0

@@ -207,10 +207,15 @@ pub(super) fn add_model(
             set(m.emissive_texture),
             set(m.metallic_roughness_texture),
         ];
-        if let Some(t) = m.uv_transform {
-            material.uv_scale = glam::Vec2::from(t.scale);
-            material.uv_rotation = t.rotation;
-            material.uv_offset = glam::Vec2::from(t.offset);
+        // Each texture's KHR_texture_transform is its own (the material's stays identity).
+        for (map, t) in material.map_uv.iter_mut().zip(&m.uv_transforms) {
+            if let Some(t) = t {
+                *map = crate::math::texture_transform_affine(
+                    glam::Vec2::from(t.scale),
+                    t.rotation,
+                    glam::Vec2::from(t.offset),
+                );
+            }
         }
         if m.unlit {
             // KHR_materials_unlit: the base colour as it is.
