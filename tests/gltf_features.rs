@@ -158,27 +158,114 @@ fn camera_numbers_past_the_files_are_refused() {
 }
 
 #[test]
-fn simple_instancing_draws_its_125_cubes_in_one_mesh() {
+fn simple_instancing_is_one_cube_drawn_125_times() {
     let path = Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("tests/assets/khronos/SimpleInstancing/SimpleInstancing.gltf");
     let data = load_model_file(&path, false, None).expect("SimpleInstancing");
     assert!(data.warnings.is_empty(), "{:?}", data.warnings);
     assert_eq!(data.meshes.len(), 1, "one part, one draw");
-    let mesh = &data.meshes[0];
-    // The file's cube is 24 vertices and 12 triangles; each instance is a copy, placed by
-    // its TRANSLATION, ROTATION and SCALE.
-    assert_eq!(mesh.triangle_count(), 125 * 12);
-    let centres: Vec<Vec3> = mesh
-        .vertices
-        .chunks(24)
-        .map(|c| c.iter().map(|v| Vec3::from(v.position)).sum::<Vec3>() / 24.0)
-        .collect();
-    assert_eq!(centres.len(), 125);
+    // The file's cube once, 24 vertices and 12 triangles, and one transform per instance
+    // (its TRANSLATION, ROTATION and SCALE), each in its own place.
+    assert_eq!(data.meshes[0].triangle_count(), 12);
+    let instances = &data.objects[0].instances;
+    assert_eq!(instances.len(), 125);
+    let centres: Vec<Vec3> = instances.iter().map(|m| m.w_axis.truncate()).collect();
     for (i, a) in centres.iter().enumerate() {
         for b in &centres[i + 1..] {
             assert!(a.distance(*b) > 1e-3, "two instances at {a}");
         }
     }
+}
+
+#[test]
+fn instanced_nodes_render_as_the_same_nodes_written_out() {
+    // crate.glb's cube placed three times (one of them mirrored by a negative scale): by
+    // EXT_mesh_gpu_instancing on its node, and as three child nodes with the same
+    // transforms (the specification's meaning of an instance: node transform × instance
+    // transform). Both must give the same image.
+    let (base, bin) = crate_parts();
+    let translations: [[f32; 3]; 3] = [[-1.6, 0.0, 0.0], [0.0, 0.2, -1.0], [1.6, 0.3, 0.0]];
+    let half = |deg: f32| (deg.to_radians() * 0.5).sin_cos();
+    let (sy, cy) = half(30.0);
+    let (sx, cx) = half(-25.0);
+    let rotations: [[f32; 4]; 3] = [[0.0, 0.0, 0.0, 1.0], [0.0, sy, 0.0, cy], [sx, 0.0, 0.0, cx]];
+    let scales: [[f32; 3]; 3] = [[1.0, 1.0, 1.0], [0.6, 1.3, 0.8], [-1.0, 1.0, 1.0]];
+    let camera = json!({ "camera": 0, "translation": [0.0, 1.2, 6.0] });
+    let cameras = json!([{ "type": "perspective",
+        "perspective": { "yfov": 0.8, "znear": 0.1, "zfar": 50.0, "aspectRatio": 1.0 } }]);
+    let node = json!({ "scale": [0.8, 0.8, 0.8], "translation": [0.0, 0.5, 0.0] });
+
+    let mut instanced = base.clone();
+    let mut data = bin.clone();
+    let mut add_accessor = |doc: &mut serde_json::Value, values: &[f32], kind: &str, count| {
+        let offset = data.len();
+        data.extend(values.iter().flat_map(|f| f.to_le_bytes()));
+        let views = doc["bufferViews"].as_array_mut().expect("views");
+        views.push(json!({ "buffer": 0, "byteOffset": offset, "byteLength": values.len() * 4 }));
+        let view = views.len() - 1;
+        let accessors = doc["accessors"].as_array_mut().expect("accessors");
+        accessors.push(
+            json!({ "bufferView": view, "componentType": 5126, "count": count,
+            "type": kind }),
+        );
+        accessors.len() - 1
+    };
+    let t = add_accessor(&mut instanced, translations.as_flattened(), "VEC3", 3);
+    let r = add_accessor(&mut instanced, rotations.as_flattened(), "VEC4", 3);
+    let sc = add_accessor(&mut instanced, scales.as_flattened(), "VEC3", 3);
+    instanced["buffers"][0]["byteLength"] = json!(data.len());
+    instanced["extensionsUsed"] = json!(["EXT_mesh_gpu_instancing"]);
+    let mut holder = node.clone();
+    holder["mesh"] = json!(0);
+    holder["extensions"] = json!({ "EXT_mesh_gpu_instancing": {
+        "attributes": { "TRANSLATION": t, "ROTATION": r, "SCALE": sc } } });
+    instanced["nodes"] = json!([holder, camera]);
+    instanced["scenes"] = json!([{ "nodes": [0, 1] }]);
+    instanced["cameras"] = cameras.clone();
+
+    let mut written = base.clone();
+    let mut parent = node.clone();
+    parent["children"] = json!([2, 3, 4]);
+    let mut nodes = vec![parent, camera];
+    for k in 0..3 {
+        nodes.push(json!({ "mesh": 0, "translation": translations[k],
+            "rotation": rotations[k], "scale": scales[k] }));
+    }
+    written["nodes"] = json!(nodes);
+    written["scenes"] = json!([{ "nodes": [0, 1] }]);
+    written["cameras"] = cameras;
+
+    let dir = tempfile::tempdir().expect("temp dir");
+    let open = |doc: &serde_json::Value, bin: &[u8], name: &str| {
+        let path = dir.path().join(name);
+        std::fs::write(&path, common::glb_from_parts(doc, bin)).expect("write");
+        load_model_file(&path, false, None).expect(name)
+    };
+    let a = open(&instanced, &data, "instanced.glb");
+    let b = open(&written, &bin, "written.glb");
+    assert!(a.warnings.is_empty(), "{:?}", a.warnings);
+    // Two instanced parts (the mirrored instance's mesh is mirrored once) against one
+    // mesh of three baked copies.
+    let counts: Vec<usize> = a.objects.iter().map(|o| o.instances.len()).collect();
+    assert_eq!(counts, [2, 1]);
+    assert_eq!(
+        b.meshes[0].triangle_count(),
+        3 * a.meshes[0].triangle_count()
+    );
+    const SIZE: u32 = 160;
+    let (ia, ib) = (
+        common::render(a, 0.0, SIZE, SIZE, false),
+        common::render(b, 0.0, SIZE, SIZE, false),
+    );
+    let differing = ia
+        .pixels()
+        .zip(ib.pixels())
+        .filter(|(p, q)| p.0.iter().zip(q.0).any(|(x, y)| x.abs_diff(y) > 8))
+        .count();
+    assert!(
+        differing * 500 < (SIZE * SIZE) as usize,
+        "{differing} pixels differ between the instanced and the written-out nodes"
+    );
 }
 
 #[test]

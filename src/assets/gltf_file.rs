@@ -110,7 +110,34 @@ fn check_extensions(root: &gltf::json::Root) -> std::result::Result<Vec<String>,
 #[derive(Default)]
 struct PartBuilder {
     mesh: Mesh,
+    instances: Vec<Mat4>,
 }
+
+/// What a part gathers: the primitives of one glTF material (`None`: the default
+/// material), and, for an instanced node, that node and whether its instances mirror.
+type PartKey = (Option<usize>, Option<(usize, bool)>);
+
+/// The part gathering `key`, made when it is first used.
+fn part_of(parts: &mut Vec<(PartKey, PartBuilder)>, key: PartKey) -> &mut PartBuilder {
+    let i = match parts.iter().position(|(k, _)| *k == key) {
+        Some(i) => i,
+        None => {
+            parts.push((key, PartBuilder::default()));
+            parts.len() - 1
+        }
+    };
+    &mut parts[i].1
+}
+
+/// The mirror that makes a mirroring instance transform `m` a turning one: `m · MIRROR`
+/// has a positive determinant, and `MIRROR` applied to the mesh (winding and tangent
+/// handedness reversed with it) gives back `m`'s image of it.
+const MIRROR: Mat4 = Mat4::from_cols(
+    glam::Vec4::NEG_X,
+    glam::Vec4::Y,
+    glam::Vec4::Z,
+    glam::Vec4::W,
+);
 
 fn gltf_model(
     bytes: &[u8],
@@ -171,8 +198,10 @@ fn gltf_model(
         .default_scene()
         .or_else(|| document.scenes().next())
         .ok_or_else(|| err("the glTF file has no scene".into()))?;
-    // Parts by glTF material index (`None`: the default material), in first-use order.
-    let mut parts: Vec<(Option<usize>, PartBuilder)> = Vec::new();
+    // Parts in first-use order.
+    let mut parts: Vec<(PartKey, PartBuilder)> = Vec::new();
+    // Instances left out for a zero scale, by node.
+    let mut flat_instances: Vec<usize> = Vec::new();
     let mut cameras = Vec::new();
     let mut lights = Vec::new();
     let mut skinned = false;
@@ -268,23 +297,41 @@ fn gltf_model(
                     e.insert(mesh)
                 }
             };
-            let key = prim.material().index();
-            let part = match parts.iter().position(|(k, _)| *k == key) {
-                Some(i) => &mut parts[i].1,
-                None => {
-                    parts.push((key, PartBuilder::default()));
-                    &mut parts.last_mut().expect("just pushed").1
-                }
+            let material = prim.material().index();
+            let Some(list) = &instances else {
+                append_transformed(&mut part_of(&mut parts, (material, None)).mesh, mesh, tf);
+                continue;
             };
-            match &instances {
-                Some(list) => {
-                    for instance in list {
-                        append_transformed(&mut part.mesh, mesh, tf * *instance);
-                    }
+            // EXT_mesh_gpu_instancing: the mesh once (twice if some instances mirror),
+            // drawn once per instance.
+            let placed: Vec<Mat4> = list.iter().map(|i| tf * *i).collect();
+            let det = |m: &Mat4| Mat3::from_mat4(*m).determinant();
+            if placed.iter().any(|m| det(m).abs() < 1e-30)
+                && !flat_instances.contains(&node.index())
+            {
+                flat_instances.push(node.index());
+            }
+            for mirrored in [false, true] {
+                let chosen: Vec<Mat4> = placed
+                    .iter()
+                    .filter(|m| det(m).abs() >= 1e-30 && (det(m) < 0.0) == mirrored)
+                    .map(|m| if mirrored { *m * MIRROR } else { *m })
+                    .collect();
+                if chosen.is_empty() {
+                    continue;
                 }
-                None => append_transformed(&mut part.mesh, mesh, tf),
+                let part = part_of(&mut parts, (material, Some((node.index(), mirrored))));
+                let own = if mirrored { MIRROR } else { Mat4::IDENTITY };
+                append_transformed(&mut part.mesh, mesh, own);
+                part.instances = chosen;
             }
         }
+    }
+    if !flat_instances.is_empty() {
+        warnings.push(format!(
+            "nodes {flat_instances:?}: EXT_mesh_gpu_instancing instances with a zero scale \
+             are not drawn"
+        ));
     }
     if !flattened.is_empty() {
         if parts.is_empty() {
@@ -327,15 +374,24 @@ fn gltf_model(
     };
     let mut materials = Vec::new();
     let mut model_parts = Vec::new();
-    for (key, part) in parts {
-        let material = match key.and_then(|i| document.materials().nth(i)) {
-            Some(m) => model_material(&m, &mut images)?,
-            None => ModelMaterial::default(),
+    // Each glTF material once, however many parts use it.
+    let mut made: Vec<Option<usize>> = Vec::new();
+    for ((key, _), part) in parts {
+        let material = match made.iter().position(|k| *k == key) {
+            Some(i) => i,
+            None => {
+                materials.push(match key.and_then(|i| document.materials().nth(i)) {
+                    Some(m) => model_material(&m, &mut images)?,
+                    None => ModelMaterial::default(),
+                });
+                made.push(key);
+                materials.len() - 1
+            }
         };
-        materials.push(material);
         model_parts.push(ModelPart {
             mesh: part.mesh,
-            material: materials.len() - 1,
+            material,
+            instances: part.instances,
         });
     }
     let decoded = images.decode_all()?;

@@ -342,7 +342,7 @@ fn obj_model(
                 model.materials.len() - 1
             }
         };
-        model.parts.push(ModelPart { mesh, material });
+        model.parts.push(ModelPart::single(mesh, material));
     }
     if model.parts.is_empty() {
         return Err(Error::asset(

@@ -3,7 +3,7 @@
 //! decoded images, its cameras and lights, and one warning per feature the file uses that
 //! mappa does not draw.
 
-use glam::Vec3;
+use glam::{Mat4, Vec3};
 
 use super::{Image, Mesh};
 use crate::gpu::SamplerOptions;
@@ -135,13 +135,57 @@ impl ModelMaterial {
 }
 
 /// One mesh with one material: all the primitives of the default scene that share a
-/// material, each with its node's transform applied.
+/// material, each with its node's transform applied; or the primitives of one node with
+/// `EXT_mesh_gpu_instancing` that share a material, drawn once per instance.
 #[derive(Debug, Clone)]
 pub struct ModelPart {
-    /// The geometry, in the file's scene coordinates.
+    /// The geometry: in the file's scene coordinates, or, for an instanced part, in its
+    /// node's mesh coordinates.
     pub mesh: Mesh,
     /// Index into [`LoadedModel::materials`].
     pub material: usize,
+    /// Where each instance of an instanced part is (node transform × instance transform,
+    /// each with a positive determinant: a mirroring one's mirror is in the mesh); empty
+    /// for a part drawn once as it is.
+    pub instances: Vec<Mat4>,
+}
+
+impl ModelPart {
+    /// A part drawn once as it is.
+    pub fn single(mesh: Mesh, material: usize) -> Self {
+        ModelPart {
+            mesh,
+            material,
+            instances: Vec::new(),
+        }
+    }
+
+    /// Its bounds in the file's scene coordinates, `(min, max)`, instances included.
+    pub fn bounds(&self) -> (Vec3, Vec3) {
+        let (lo, hi) = self.mesh.bounds();
+        if self.instances.is_empty() {
+            return (lo, hi);
+        }
+        let corners = (0..8).map(|k| {
+            Vec3::new(
+                if k & 1 == 0 { lo.x } else { hi.x },
+                if k & 2 == 0 { lo.y } else { hi.y },
+                if k & 4 == 0 { lo.z } else { hi.z },
+            )
+        });
+        let points = self
+            .instances
+            .iter()
+            .flat_map(|m| corners.clone().map(|c| m.transform_point3(c)));
+        points.fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(a, b), p| {
+            (a.min(p), b.max(p))
+        })
+    }
+
+    /// How many times it is drawn.
+    pub fn draws(&self) -> u64 {
+        (self.instances.len() as u64).max(1)
+    }
 }
 
 /// A camera of the file, placed by its node.
@@ -177,16 +221,7 @@ impl LoadedModel {
     pub fn bounds(&self) -> Option<(Vec3, Vec3)> {
         self.parts
             .iter()
-            .map(|p| p.mesh.bounds())
+            .map(ModelPart::bounds)
             .reduce(|a, b| (a.0.min(b.0), a.1.max(b.1)))
-    }
-
-    /// The one mesh of all parts together (for callers that want geometry only).
-    pub fn merged_mesh(&self) -> Mesh {
-        let mut mesh = Mesh::default();
-        for p in &self.parts {
-            super::mesh::append_mesh(&mut mesh, &p.mesh);
-        }
-        mesh
     }
 }

@@ -93,6 +93,12 @@ pub struct GpuScene {
     /// The material bind group each object draws with in the main view (probes and
     /// mirrors get their own; captures use `ObjectData::material`).
     pub(super) object_materials: Vec<usize>,
+    /// The object-buffer entries each object draws: its own, or its instances'
+    /// (`ObjectData::instances`, after the impostors' near instances).
+    pub(super) object_entries: Vec<std::ops::Range<u32>>,
+    /// The model matrix each instanced object's entries were last written for (they are
+    /// rewritten only when it changes).
+    pub(super) instances_written_for: Vec<Option<glam::Mat4>>,
     pub(super) probes: Vec<GpuProbe>,
     pub(super) mirrors: Vec<GpuMirror>,
     pub(super) billboard_groups: Vec<GpuBillboards>,
@@ -498,6 +504,20 @@ impl Renderer {
                 object_count += imp.positions.len();
             }
         }
+        // Then room for objects drawn once per instance.
+        let object_entries: Vec<std::ops::Range<u32>> = data
+            .objects
+            .iter()
+            .enumerate()
+            .map(|(i, o)| {
+                if o.instances.is_empty() {
+                    return i as u32..i as u32 + 1;
+                }
+                let base = object_count as u32;
+                object_count += o.instances.len();
+                base..object_count as u32
+            })
+            .collect();
         let object_count = object_count.max(1);
         let object_buffer = gpu.device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("object transforms"),
@@ -536,6 +556,8 @@ impl Renderer {
             object_buffer,
             object_group,
             object_materials,
+            instances_written_for: vec![None; object_entries.len()],
+            object_entries,
             probes,
             mirrors,
             billboard_groups,

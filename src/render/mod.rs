@@ -209,6 +209,29 @@ impl Renderer {
             gpu.queue
                 .write_buffer(&scene.object_buffer, 0, bytemuck::cast_slice(&objects));
         }
+        // Objects drawn once per instance: each instance placed by the object's transform,
+        // written again only when that moved.
+        for (((o, model), entries), written) in scene
+            .data
+            .objects
+            .iter()
+            .zip(&ctx.models)
+            .zip(&scene.object_entries)
+            .zip(&mut scene.instances_written_for)
+        {
+            if o.instances.is_empty() || *written == Some(*model) {
+                continue;
+            }
+            *written = Some(*model);
+            let placed: Vec<ObjectUniform> = o
+                .instances
+                .iter()
+                .map(|i| ObjectUniform::new(*model * *i))
+                .collect();
+            let offset = u64::from(entries.start) * std::mem::size_of::<ObjectUniform>() as u64;
+            gpu.queue
+                .write_buffer(&scene.object_buffer, offset, bytemuck::cast_slice(&placed));
+        }
         for (imp, quads) in scene
             .impostors
             .iter_mut()

@@ -276,11 +276,10 @@ impl Renderer {
             if spec.exclude == Some(i) || !shown {
                 continue;
             }
-            let instance = i as u32;
             let draw = MeshDraw {
                 material: material_of(i),
                 mesh: o.mesh,
-                instances: instance..instance + 1,
+                instances: scene.object_entries[i].clone(),
             };
             self.draw_mesh(pass, scene, spec, blended, &mut bound, draw);
         }

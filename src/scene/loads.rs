@@ -429,6 +429,43 @@ impl Loads<'_> {
         Ok(())
     }
 
+    /// Charges a mesh file's part: its mesh's memory once, with its instances' transforms,
+    /// and its triangles once per instance (each is drawn every frame).
+    pub(super) fn charge_part(
+        &mut self,
+        field: &str,
+        part: &crate::assets::ModelPart,
+    ) -> std::result::Result<(), String> {
+        let size = MeshSize::of(&part.mesh);
+        let drawn = MeshSize {
+            vertices: size.vertices,
+            indices: size.indices.saturating_mul(part.draws()),
+        };
+        let triangles = self.triangles.saturating_add(drawn.triangles());
+        if triangles > MAX_SCENE_TRIANGLES {
+            return Err(format!(
+                "{field}: {} triangles drawn ({} instances of {}){}; mappa draws at most \
+                 {MAX_SCENE_TRIANGLES} triangles a frame (use a smaller file)",
+                drawn.triangles(),
+                part.draws(),
+                size.triangles(),
+                if self.triangles > 0 {
+                    format!(" ({triangles} with the meshes before it)")
+                } else {
+                    String::new()
+                }
+            ));
+        }
+        self.budget
+            .charge(field, budget::mesh_bytes(size.vertices, size.indices))?;
+        self.budget.charge(
+            &format!("{field} instances"),
+            part.instances.len() as u64 * super::BYTES_PER_OBJECT,
+        )?;
+        self.triangles = triangles;
+        Ok(())
+    }
+
     /// Charges a decoded texture (its CPU and GPU copies with mips) to the budget.
     pub(super) fn charge_texture(
         &mut self,

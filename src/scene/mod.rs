@@ -102,6 +102,10 @@ pub struct ObjectData {
     pub mirror: Option<MirrorSettings>,
     /// Drawn directly (models of impostors are not: only their captures show).
     pub visible: bool,
+    /// Where each of its instances is, in the object's coordinates (glTF's
+    /// `EXT_mesh_gpu_instancing`, each with a positive determinant): drawn once per
+    /// instance, in one instanced draw, at `model_matrix(t) · instance`. Empty: drawn once.
+    pub instances: Vec<Mat4>,
 }
 
 impl ObjectData {
@@ -120,6 +124,7 @@ impl ObjectData {
             probe: None,
             mirror: None,
             visible: true,
+            instances: Vec::new(),
         }
     }
 
@@ -229,7 +234,12 @@ impl SceneData {
                 let size = MeshSize::of(m);
                 budget::mesh_bytes(size.vertices, size.indices)
             })
-            .sum();
+            .sum::<u64>()
+            + self
+                .objects
+                .iter()
+                .map(|o| o.instances.len() as u64 * BYTES_PER_OBJECT)
+                .sum::<u64>();
         let billboards: u64 = self
             .billboards
             .iter()
@@ -379,6 +389,9 @@ pub const MAX_SCENE_BYTES: u64 = 2 << 30;
 /// Estimated bytes per billboard or impostor instance (CPU position, GPU storage, sort keys
 /// and indices).
 const BYTES_PER_INSTANCE: u64 = 128;
+/// Bytes per instance of a mesh (`ObjectData::instances`: its CPU transform and its GPU
+/// object entry).
+const BYTES_PER_OBJECT: u64 = 192;
 /// Estimated bytes per particle slot (state, precomputed quad, sort keys, grid).
 const BYTES_PER_PARTICLE: u64 = 192;
 
@@ -608,7 +621,9 @@ fn build(file: SceneFile, loc: &Locator, root: &AssetRoot) -> Result<SceneData> 
         // A mesh file brings its own materials, one part each; a material the object
         // names replaces them all.
         let parts = match models::build_mesh(o, i, loc, &mut loads)? {
-            models::MeshSource::Single(mesh) => vec![(mesh, named.unwrap_or(0))],
+            models::MeshSource::Single(mesh) => {
+                vec![crate::assets::ModelPart::single(mesh, named.unwrap_or(0))]
+            }
             models::MeshSource::Model(model) => {
                 let file = match d.mesh.get_ref() {
                     MeshDesc::Gltf { path } | MeshDesc::Obj { path } => path.clone(),
@@ -617,7 +632,10 @@ fn build(file: SceneFile, loc: &Locator, root: &AssetRoot) -> Result<SceneData> 
                 warnings.extend(model.warnings.iter().map(|w| format!("{file}: {w}")));
                 let parts = models::add_model(model, &name, &mut texture_data, &mut material_data);
                 match named {
-                    Some(m) => parts.into_iter().map(|(mesh, _)| (mesh, m)).collect(),
+                    Some(m) => parts
+                        .into_iter()
+                        .map(|p| crate::assets::ModelPart { material: m, ..p })
+                        .collect(),
                     None => parts,
                 }
             }
@@ -635,7 +653,9 @@ fn build(file: SceneFile, loc: &Locator, root: &AssetRoot) -> Result<SceneData> 
             ]
             .concat(),
         )?;
-        if parts.len() > 1
+        // Several parts, or one drawn many times, are not one surface.
+        let several = parts.len() > 1 || parts.iter().any(|p| !p.instances.is_empty());
+        if several
             && let Some(span) = d
                 .probe
                 .as_ref()
@@ -645,15 +665,16 @@ fn build(file: SceneFile, loc: &Locator, root: &AssetRoot) -> Result<SceneData> 
             return Err(loc.error(
                 span,
                 format!(
-                    "objects[{i}]: its mesh file has {} parts (one per material); a probe or \
-                     mirror is one surface: name one `material` for the whole object",
-                    parts.len()
+                    "objects[{i}]: its mesh file has {} parts (one per material, or instanced \
+                     by EXT_mesh_gpu_instancing); a probe or mirror is one surface: name one \
+                     `material` for a file without instances",
+                    parts.iter().map(|p| p.draws()).sum::<u64>()
                 ),
             ));
         }
         let r = d.rotation.map(f32::to_radians);
-        let part_count = parts.len();
-        for (k, (mesh, material)) in parts.into_iter().enumerate() {
+        for (k, part) in parts.into_iter().enumerate() {
+            let material = part.material;
             let probe = match &d.probe {
                 Some(p) => Some(build_probe(p, i, loc, &material_data[material])?),
                 None => None,
@@ -668,7 +689,7 @@ fn build(file: SceneFile, loc: &Locator, root: &AssetRoot) -> Result<SceneData> 
                     format!("objects[{i}]: an object cannot be both a probe and a mirror"),
                 ));
             }
-            meshes.push(mesh);
+            meshes.push(part.mesh);
             object_data.push(ObjectData {
                 // Parts after the first are `name#1`, `name#2`, ...
                 name: if k == 0 {
@@ -686,9 +707,10 @@ fn build(file: SceneFile, loc: &Locator, root: &AssetRoot) -> Result<SceneData> 
                 probe,
                 mirror,
                 visible: true,
+                instances: part.instances,
             });
         }
-        if part_count > 1 {
+        if several {
             multi_part.push(name);
         }
     }
@@ -767,8 +789,8 @@ fn build_impostors(
     let err = |m: String| loc.error(g.span(), format!("impostors[{i}]: {m}"));
     if multi_part.contains(&d.object) {
         return Err(err(format!(
-            "object: {:?} has several parts (its mesh file's materials); an impostor captures \
-             one: name one `material` for the object",
+            "object: {:?} has several parts (its mesh file's materials or instances); an \
+             impostor captures one: name one `material` for a file without instances",
             d.object
         )));
     }

@@ -14,7 +14,8 @@ use super::{
     NormalSpace, ObjectData, SceneData, TextureData,
 };
 use crate::assets::{
-    AssetRoot, LoadedModel, Mesh, MeshSize, ModelTexture, load_gltf_within, load_obj_model,
+    AssetRoot, LoadedModel, Mesh, MeshSize, ModelPart, ModelTexture, load_gltf_within,
+    load_obj_model,
 };
 use crate::error::{Error, Result};
 use crate::math::{Camera, Light, Projection};
@@ -84,7 +85,7 @@ pub(super) fn build_mesh(
             .map_err(|e| err(e.to_string()))?;
             for part in &model.parts {
                 loads
-                    .charge_mesh(&field, MeshSize::of(&part.mesh))
+                    .charge_part(&field, part)
                     .map_err(|m| loc.error(span.clone(), m))?;
             }
             for (k, image) in model.images.iter().enumerate() {
@@ -122,7 +123,7 @@ pub(super) fn add_model(
     owner: &str,
     textures: &mut Vec<TextureData>,
     materials: &mut Vec<MaterialData>,
-) -> Vec<(Mesh, usize)> {
+) -> Vec<ModelPart> {
     let LoadedModel {
         parts,
         materials: model_materials,
@@ -227,7 +228,10 @@ pub(super) fn add_model(
     }
     parts
         .into_iter()
-        .map(|p| (p.mesh, first + p.material))
+        .map(|p| ModelPart {
+            material: first + p.material,
+            ..p
+        })
         .collect()
 }
 
@@ -293,9 +297,7 @@ pub fn load_model_bytes(
     };
     let refuse = |m: String| Error::asset(path, m);
     for part in &model.parts {
-        loads
-            .charge_mesh("the mesh", MeshSize::of(&part.mesh))
-            .map_err(refuse)?;
+        loads.charge_part("the mesh", part).map_err(refuse)?;
     }
     for (k, image) in model.images.iter().enumerate() {
         loads
@@ -341,18 +343,17 @@ pub fn load_model_bytes(
         skybox: true,
     });
     let parts = add_model(model, &title, &mut data.textures, &mut data.materials);
-    for (k, (mesh, material)) in parts.into_iter().enumerate() {
-        data.meshes.push(mesh);
+    for (k, part) in parts.into_iter().enumerate() {
+        data.meshes.push(part.mesh);
         let name = if k == 0 {
             title.clone()
         } else {
             format!("{title}#{k}")
         };
-        data.objects.push(ObjectData::at_origin(
-            &name,
-            data.meshes.len() - 1,
-            material,
-        ));
+        data.objects.push(ObjectData {
+            instances: part.instances,
+            ..ObjectData::at_origin(&name, data.meshes.len() - 1, part.material)
+        });
     }
     data.check_memory().map_err(refuse)?;
     Ok(data)
