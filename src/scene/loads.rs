@@ -487,3 +487,46 @@ impl Loads<'_> {
         }
     }
 }
+
+/// The scene's textures and their names, in file order, except that textures derived from
+/// other textures (normal maps baked from heights, splat control maps) are built after the
+/// plain ones they read.
+pub(super) fn build_textures(
+    textures: &BTreeMap<String, Spanned<TextureDesc>>,
+    environment: Option<&EnvironmentData>,
+    loc: &Locator,
+    loads: &mut Loads,
+) -> Result<(Vec<String>, Vec<TextureData>)> {
+    let derived_from: BTreeMap<&str, &str> = textures
+        .iter()
+        .filter_map(
+            |(name, t)| match t.get_ref().procedural.as_ref()?.get_ref() {
+                ProceduralDesc::NormalFromHeight { height, .. }
+                | ProceduralDesc::SphereObjectNormals { height, .. }
+                | ProceduralDesc::SplatControl { height, .. } => {
+                    Some((name.as_str(), height.as_str()))
+                }
+                _ => None,
+            },
+        )
+        .collect();
+    let mut texture_names = Vec::new();
+    let mut texture_data: Vec<TextureData> = Vec::new();
+    for pass in [false, true] {
+        for (name, t) in textures
+            .iter()
+            .filter(|(name, _)| derived_from.contains_key(name.as_str()) == pass)
+        {
+            let sources = TextureSources {
+                environment,
+                names: &texture_names,
+                built: &texture_data,
+                derived_from: &derived_from,
+            };
+            let built = build_texture(name, t, loc, loads, &sources)?;
+            texture_data.push(built);
+            texture_names.push(name.clone());
+        }
+    }
+    Ok((texture_names, texture_data))
+}

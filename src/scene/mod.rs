@@ -11,6 +11,7 @@ mod loads;
 mod locate;
 mod materials;
 mod models;
+mod objects;
 mod particles;
 pub mod ranges;
 
@@ -33,15 +34,14 @@ use crate::techniques::environment::{
 use crate::techniques::impostor::{ImpostorAtlas, ImpostorGroup, ImpostorSettings, MAX_ATLAS_SIDE};
 use crate::techniques::lens_flare::{FlareElement, LensFlare, default_elements};
 pub use crate::techniques::mirror::MirrorSettings;
-use crate::techniques::mirror::ReusePolicy;
 use crate::techniques::particles::ParticleSystem;
 use budget::{Budget, ImageCache};
 pub use budget::{MAX_SCENE_TRIANGLES, size_text, texture_bytes};
 use desc::{
-    ColorSpaceDesc, EnvSourceDesc, EnvironmentDesc, LightDesc, MeshDesc, ProceduralDesc,
-    ProjectionKind, SceneFile, SphereLayoutDesc, TextureDesc,
+    ColorSpaceDesc, EnvSourceDesc, EnvironmentDesc, LightDesc, ProceduralDesc, ProjectionKind,
+    SceneFile, SphereLayoutDesc, TextureDesc,
 };
-use loads::{Loads, TextureSources, build_environment, build_texture};
+use loads::{Loads, build_environment, build_textures};
 use locate::{Locator, field_at, narrow_to_field, plain_types};
 use materials::build_material;
 pub use materials::{
@@ -486,99 +486,16 @@ fn build(file: SceneFile, loc: &Locator, root: &AssetRoot) -> Result<SceneData> 
         impostors,
         particles,
     } = file;
-    // Instance counts are each in range; their total is held to the memory limit before
-    // any position is generated (the full estimate follows once everything is built).
-    let count = |positions: usize, scatter: Option<u32>, grid: Option<u32>| {
-        positions as u64 + u64::from(scatter.unwrap_or(0)) + u64::from(grid.unwrap_or(0))
-    };
-    let instances: u64 = billboards
-        .iter()
-        .map(|b| b.get_ref())
-        .map(|b| {
-            count(
-                b.positions.len(),
-                b.scatter.as_ref().map(|s| s.count),
-                b.grid.as_ref().map(|g| g.count),
-            )
-        })
-        .chain(impostors.iter().map(|g| g.get_ref()).map(|g| {
-            count(
-                g.positions.len(),
-                g.scatter.as_ref().map(|s| s.count),
-                g.grid.as_ref().map(|g| g.count),
-            )
-        }))
-        .sum();
-    if instances * BYTES_PER_INSTANCE > MAX_SCENE_BYTES {
-        return Err(loc.error(
-            0..0,
-            format!(
-                "billboards and impostors: {instances} instances in all need about {} MiB; \
-                 mappa's limit for a scene is {} MiB",
-                (instances * BYTES_PER_INSTANCE) >> 20,
-                MAX_SCENE_BYTES >> 20
-            ),
-        ));
-    }
+    check_instance_total(&billboards, &impostors, loc)?;
     let environment = environment
         .map(|e| build_environment(&e, loc, &mut loads))
         .transpose()?;
     let camera_data = build_camera(&camera, loc)?;
-    if lights.len() > MAX_LIGHTS {
-        return Err(loc.error(
-            lights[MAX_LIGHTS].span(),
-            format!(
-                "lights: at most {MAX_LIGHTS} are supported, found {}",
-                lights.len()
-            ),
-        ));
-    }
-    let light_orbits = lights
-        .iter()
-        .map(|l| match *l.get_ref() {
-            LightDesc::Directional { orbit, .. } | LightDesc::Point { orbit, .. } => orbit,
-        })
-        .collect::<Vec<_>>();
-    let lights = lights
-        .iter()
-        .enumerate()
-        .map(|(i, l)| build_light(l, i, loc))
-        .collect::<Result<Vec<_>>>()?;
+    let (lights, light_orbits) = build_lights(&lights, loc)?;
     let light_count = lights.len();
 
-    // Textures derived from other textures (normal maps baked from heights, splat control
-    // maps) are built after the plain ones they read.
-    let derived_from: BTreeMap<&str, &str> = textures
-        .iter()
-        .filter_map(
-            |(name, t)| match t.get_ref().procedural.as_ref()?.get_ref() {
-                ProceduralDesc::NormalFromHeight { height, .. }
-                | ProceduralDesc::SphereObjectNormals { height, .. }
-                | ProceduralDesc::SplatControl { height, .. } => {
-                    Some((name.as_str(), height.as_str()))
-                }
-                _ => None,
-            },
-        )
-        .collect();
-    let mut texture_names = Vec::new();
-    let mut texture_data: Vec<TextureData> = Vec::new();
-    for pass in [false, true] {
-        for (name, t) in textures
-            .iter()
-            .filter(|(name, _)| derived_from.contains_key(name.as_str()) == pass)
-        {
-            let sources = TextureSources {
-                environment: environment.as_ref(),
-                names: &texture_names,
-                built: &texture_data,
-                derived_from: &derived_from,
-            };
-            let built = build_texture(name, t, loc, &mut loads, &sources)?;
-            texture_data.push(built);
-            texture_names.push(name.clone());
-        }
-    }
+    let (texture_names, mut texture_data) =
+        build_textures(&textures, environment.as_ref(), loc, &mut loads)?;
 
     let mut material_names = vec![String::new()];
     let mut material_data = vec![MaterialData::default()];
@@ -587,133 +504,19 @@ fn build(file: SceneFile, loc: &Locator, root: &AssetRoot) -> Result<SceneData> 
         material_names.push(name.clone());
     }
 
-    let mut meshes = Vec::new();
-    let mut object_data = Vec::new();
-    let mut warnings = Vec::new();
-    // Objects whose mesh file made several parts.
-    let mut multi_part: Vec<String> = Vec::new();
-    for (i, o) in objects.iter().enumerate() {
-        let name = o
-            .get_ref()
-            .name
-            .clone()
-            .unwrap_or_else(|| format!("object{i}"));
-        let d = o.get_ref();
-        let named = match &d.material {
-            Some(m) => Some(
-                material_names
-                    .iter()
-                    .position(|n| n == m.get_ref())
-                    .filter(|&k| k > 0)
-                    .ok_or_else(|| {
-                        loc.error(
-                            m.span(),
-                            format!(
-                                "objects[{i}].material: no material named {:?}; defined: {}",
-                                m.get_ref(),
-                                list(&material_names[1..])
-                            ),
-                        )
-                    })?,
-            ),
-            None => None,
-        };
-        // A mesh file brings its own materials, one part each; a material the object
-        // names replaces them all.
-        let parts = match models::build_mesh(o, i, loc, &mut loads)? {
-            models::MeshSource::Single(mesh) => {
-                vec![crate::assets::ModelPart::single(mesh, named.unwrap_or(0))]
-            }
-            models::MeshSource::Model(model) => {
-                let file = match d.mesh.get_ref() {
-                    MeshDesc::Gltf { path } | MeshDesc::Obj { path } => path.clone(),
-                    _ => String::new(),
-                };
-                warnings.extend(model.warnings.iter().map(|w| format!("{file}: {w}")));
-                let parts = models::add_model(model, &name, &mut texture_data, &mut material_data);
-                match named {
-                    Some(m) => parts
-                        .into_iter()
-                        .map(|p| crate::assets::ModelPart { material: m, ..p })
-                        .collect(),
-                    None => parts,
-                }
-            }
-        };
-        check_finite(
-            loc,
-            o.span(),
-            &format!("objects[{i}] transform"),
-            &[
-                d.position.as_slice(),
-                &d.rotation,
-                &d.scale,
-                &d.spin,
-                &[d.orbit],
-            ]
-            .concat(),
-        )?;
-        // Several parts, or one drawn many times, are not one surface.
-        let several = parts.len() > 1 || parts.iter().any(|p| !p.instances.is_empty());
-        if several
-            && let Some(span) = d
-                .probe
-                .as_ref()
-                .map(|p| p.span())
-                .or(d.mirror.as_ref().map(|m| m.span()))
-        {
-            return Err(loc.error(
-                span,
-                format!(
-                    "objects[{i}]: its mesh file has {} parts (one per material, or instanced \
-                     by EXT_mesh_gpu_instancing); a probe or mirror is one surface: name one \
-                     `material` for a file without instances",
-                    parts.iter().map(|p| p.draws()).sum::<u64>()
-                ),
-            ));
-        }
-        let r = d.rotation.map(f32::to_radians);
-        for (k, part) in parts.into_iter().enumerate() {
-            let material = part.material;
-            let probe = match &d.probe {
-                Some(p) => Some(build_probe(p, i, loc, &material_data[material])?),
-                None => None,
-            };
-            let mirror = match &d.mirror {
-                Some(m) => Some(build_mirror(m, i, loc)?),
-                None => None,
-            };
-            if let (Some(_), Some(m)) = (&probe, &d.mirror) {
-                return Err(loc.error(
-                    m.span(),
-                    format!("objects[{i}]: an object cannot be both a probe and a mirror"),
-                ));
-            }
-            meshes.push(part.mesh);
-            object_data.push(ObjectData {
-                // Parts after the first are `name#1`, `name#2`, ...
-                name: if k == 0 {
-                    name.clone()
-                } else {
-                    format!("{name}#{k}")
-                },
-                mesh: meshes.len() - 1,
-                material,
-                position: Vec3::from(d.position),
-                rotation: Quat::from_euler(EulerRot::XYZ, r[0], r[1], r[2]),
-                scale: Vec3::from(d.scale),
-                spin: Vec3::from(d.spin),
-                orbit: d.orbit,
-                probe,
-                mirror,
-                visible: true,
-                instances: part.instances,
-            });
-        }
-        if several {
-            multi_part.push(name);
-        }
-    }
+    let objects::Objects {
+        meshes,
+        objects: mut object_data,
+        warnings,
+        multi_part,
+    } = objects::build_objects(
+        &objects,
+        loc,
+        &mut loads,
+        &mut texture_data,
+        &mut material_data,
+        &material_names,
+    )?;
 
     let impostors = impostors
         .iter()
@@ -776,6 +579,74 @@ fn build(file: SceneFile, loc: &Locator, root: &AssetRoot) -> Result<SceneData> 
         .map_err(|m| loc.error(0..0, format!("scene.preview_time: {m}")))?;
     data.check_memory().map_err(|m| loc.error(0..0, m))?;
     Ok(data)
+}
+
+/// Holds the billboards' and impostors' instance counts (each in range) together to the
+/// memory limit before any position is generated (the full estimate follows once
+/// everything is built).
+fn check_instance_total(
+    billboards: &[Spanned<desc::BillboardDesc>],
+    impostors: &[Spanned<desc::ImpostorDesc>],
+    loc: &Locator,
+) -> Result<()> {
+    let count = |positions: usize, scatter: Option<u32>, grid: Option<u32>| {
+        positions as u64 + u64::from(scatter.unwrap_or(0)) + u64::from(grid.unwrap_or(0))
+    };
+    let instances: u64 = billboards
+        .iter()
+        .map(|b| b.get_ref())
+        .map(|b| {
+            count(
+                b.positions.len(),
+                b.scatter.as_ref().map(|s| s.count),
+                b.grid.as_ref().map(|g| g.count),
+            )
+        })
+        .chain(impostors.iter().map(|g| g.get_ref()).map(|g| {
+            count(
+                g.positions.len(),
+                g.scatter.as_ref().map(|s| s.count),
+                g.grid.as_ref().map(|g| g.count),
+            )
+        }))
+        .sum();
+    if instances * BYTES_PER_INSTANCE > MAX_SCENE_BYTES {
+        return Err(loc.error(
+            0..0,
+            format!(
+                "billboards and impostors: {instances} instances in all need about {} MiB; \
+                 mappa's limit for a scene is {} MiB",
+                (instances * BYTES_PER_INSTANCE) >> 20,
+                MAX_SCENE_BYTES >> 20
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// The scene's lights, and each one's orbit speed about the world Y axis.
+fn build_lights(lights: &[Spanned<LightDesc>], loc: &Locator) -> Result<(Vec<Light>, Vec<f32>)> {
+    if lights.len() > MAX_LIGHTS {
+        return Err(loc.error(
+            lights[MAX_LIGHTS].span(),
+            format!(
+                "lights: at most {MAX_LIGHTS} are supported, found {}",
+                lights.len()
+            ),
+        ));
+    }
+    let light_orbits = lights
+        .iter()
+        .map(|l| match *l.get_ref() {
+            LightDesc::Directional { orbit, .. } | LightDesc::Point { orbit, .. } => orbit,
+        })
+        .collect::<Vec<_>>();
+    let built = lights
+        .iter()
+        .enumerate()
+        .map(|(i, l)| build_light(l, i, loc))
+        .collect::<Result<Vec<_>>>()?;
+    Ok((built, light_orbits))
 }
 
 fn build_impostors(
@@ -1030,54 +901,6 @@ fn build_sprite(
         texture,
         position: Vec2::from(d.position),
         scale: d.scale,
-    })
-}
-
-fn build_probe(
-    p: &Spanned<desc::ProbeDesc>,
-    i: usize,
-    loc: &Locator,
-    material: &MaterialData,
-) -> Result<ProbeSettings> {
-    let d = p.get_ref();
-    let err = |m: String| loc.error(p.span(), format!("objects[{i}].probe: {m}"));
-    if material.environment != EnvMapping::Cube {
-        return Err(err(format!(
-            "the object's material ({}) must have environment = \"cube\" to show its probe",
-            material.name
-        )));
-    }
-    Ok(ProbeSettings {
-        refresh: d.refresh,
-        every: d.every,
-        size: d.size,
-    })
-}
-
-fn build_mirror(m: &Spanned<desc::MirrorDesc>, i: usize, loc: &Locator) -> Result<MirrorSettings> {
-    let d = m.get_ref();
-    let err = |msg: &str| loc.error(m.span(), format!("objects[{i}].mirror: {msg}"));
-    check_finite(
-        loc,
-        m.span(),
-        &format!("objects[{i}].mirror"),
-        &[
-            d.normal.as_slice(),
-            &[d.reflectivity, d.reuse_distance, d.reuse_angle],
-        ]
-        .concat(),
-    )?;
-    let normal = Vec3::from(d.normal);
-    if normal.length() < 1e-6 {
-        return Err(err("normal: expected a non-zero vector"));
-    }
-    Ok(MirrorSettings {
-        normal: normal.normalize(),
-        reflectivity: d.reflectivity,
-        reuse: ReusePolicy {
-            max_distance: d.reuse_distance,
-            max_angle_deg: d.reuse_angle,
-        },
     })
 }
 
