@@ -48,8 +48,12 @@ pub struct LightUniform {
     pub position: [f32; 4],
     /// rgb colour × intensity.
     pub color: [f32; 4],
-    /// Attenuation coefficients (point lights).
+    /// Attenuation coefficients (point and spot lights); w: the cosine of a spot light's
+    /// inner angle (-1 otherwise).
     pub attenuation: [f32; 4],
+    /// A spot light's unit axis, w: the cosine of its outer angle (-2 otherwise, so
+    /// `math::spot_cone` is 1 everywhere).
+    pub spot: [f32; 4],
 }
 
 impl From<&Light> for LightUniform {
@@ -62,7 +66,8 @@ impl From<&Light> for LightUniform {
             } => LightUniform {
                 position: direction.normalize_or_zero().extend(0.0).into(),
                 color: (color * intensity).extend(1.0).into(),
-                attenuation: [1.0, 0.0, 0.0, 0.0],
+                attenuation: [1.0, 0.0, 0.0, -1.0],
+                spot: [0.0, 0.0, 0.0, -2.0],
             },
             Light::Point {
                 position,
@@ -72,7 +77,25 @@ impl From<&Light> for LightUniform {
             } => LightUniform {
                 position: position.extend(1.0).into(),
                 color: (color * intensity).extend(1.0).into(),
-                attenuation: attenuation.extend(0.0).into(),
+                attenuation: attenuation.extend(-1.0).into(),
+                spot: [0.0, 0.0, 0.0, -2.0],
+            },
+            Light::Spot {
+                position,
+                direction,
+                color,
+                intensity,
+                attenuation,
+                inner_deg,
+                outer_deg,
+            } => LightUniform {
+                position: position.extend(1.0).into(),
+                color: (color * intensity).extend(1.0).into(),
+                attenuation: attenuation.extend(inner_deg.to_radians().cos()).into(),
+                spot: direction
+                    .normalize_or(Vec3::NEG_Y)
+                    .extend(outer_deg.to_radians().cos())
+                    .into(),
             },
         }
     }
@@ -196,6 +219,13 @@ impl ObjectUniform {
             model: model.to_cols_array_2d(),
             normal: Mat4::from_mat3(n).to_cols_array_2d(),
         }
+    }
+
+    /// The same, with whether the object's surfaces look up the shadow maps (kept in the
+    /// normal matrix's unused `[0][3]`; the shader's `receives_shadows`).
+    pub fn receiving_shadows(mut self, receive: bool) -> Self {
+        self.normal[0][3] = if receive { 1.0 } else { 0.0 };
+        self
     }
 }
 

@@ -124,6 +124,43 @@ pub enum Light {
         /// Constant, linear and quadratic attenuation coefficients.
         attenuation: Vec3,
     },
+    /// A point light whose light leaves in a cone about `direction`: full inside
+    /// `inner_deg` of it, none outside `outer_deg`, [`spot_cone`] between.
+    Spot {
+        /// Position.
+        position: Vec3,
+        /// Unit axis of the cone (the way the light shines).
+        direction: Vec3,
+        /// Linear RGB colour.
+        color: Vec3,
+        /// Multiplier.
+        intensity: f32,
+        /// Constant, linear and quadratic attenuation coefficients.
+        attenuation: Vec3,
+        /// Half-angle of the fully lit cone, degrees.
+        inner_deg: f32,
+        /// Half-angle where the light ends, degrees (`inner_deg < outer_deg <= 90`).
+        outer_deg: f32,
+    },
+}
+
+impl Light {
+    /// Where the light is (`None` for a directional light).
+    pub fn position(&self) -> Option<Vec3> {
+        match *self {
+            Light::Directional { .. } => None,
+            Light::Point { position, .. } | Light::Spot { position, .. } => Some(position),
+        }
+    }
+}
+
+/// A spot light's cone factor for a point seen from the light at angle `θ` from its axis
+/// (`cos_angle = cos θ`): `t = clamp((cos θ − cos outer) / (cos inner − cos outer), 0, 1)`,
+/// factor `t²` (`KHR_lights_punctual`'s smooth falloff). WGSL twin: `spot_cone` in
+/// `render/lit.wgsl`.
+pub fn spot_cone(cos_angle: f32, cos_inner: f32, cos_outer: f32) -> f32 {
+    let t = ((cos_angle - cos_outer) / (cos_inner - cos_outer).max(1e-4)).clamp(0.0, 1.0);
+    t * t
 }
 
 /// Surface parameters of the Blinn-Phong model.
@@ -152,6 +189,15 @@ pub fn metallic_roughness_terms(base: Vec3, metallic: f32, roughness: f32) -> (V
     let alpha = (roughness.clamp(0.0, 1.0) * roughness.clamp(0.0, 1.0)).max(1e-3);
     let shininess = (2.0 / (alpha * alpha) - 2.0).clamp(1.0, 2048.0);
     (base * (1.0 - m), Vec3::splat(0.04).lerp(base, m), shininess)
+}
+
+/// The unit direction from `p` towards a light at `position` and the radiance it brings
+/// there, `I / (c + l·d + q·d²)`.
+fn point_radiance(position: Vec3, radiance: Vec3, attenuation: Vec3, p: Vec3) -> (Vec3, Vec3) {
+    let d = position - p;
+    let dist = d.length();
+    let att = 1.0 / (attenuation.x + attenuation.y * dist + attenuation.z * dist * dist).max(1e-6);
+    (d / dist.max(1e-6), radiance * att)
 }
 
 /// A material's texture-coordinate transform, glTF's `KHR_texture_transform` with mappa's
@@ -219,13 +265,23 @@ pub fn blinn_phong(
                 color,
                 intensity,
                 attenuation,
+            } => point_radiance(position, color * intensity, attenuation, p),
+            Light::Spot {
+                position,
+                direction,
+                color,
+                intensity,
+                attenuation,
+                inner_deg,
+                outer_deg,
             } => {
-                let d = position - p;
-                let dist = d.length();
-                let att = 1.0
-                    / (attenuation.x + attenuation.y * dist + attenuation.z * dist * dist)
-                        .max(1e-6);
-                (d / dist.max(1e-6), color * intensity * att)
+                let (l, radiance) = point_radiance(position, color * intensity, attenuation, p);
+                let cone = spot_cone(
+                    direction.dot(-l),
+                    inner_deg.to_radians().cos(),
+                    outer_deg.to_radians().cos(),
+                );
+                (l, radiance * cone)
             }
         };
         let ndl = n.dot(l);
@@ -261,6 +317,26 @@ pub fn pixel_ray(camera: &Camera, px: f32, py: f32, width: u32, height: u32) -> 
     let near = inv.project_point3(Vec3::new(ndc_x, ndc_y, 0.0));
     let far = inv.project_point3(Vec3::new(ndc_x, ndc_y, 1.0));
     (near, (far - near).normalize())
+}
+
+/// The eight corners of the box `lo..hi`.
+pub fn box_corners(lo: Vec3, hi: Vec3) -> [Vec3; 8] {
+    std::array::from_fn(|k| {
+        Vec3::new(
+            if k & 1 == 0 { lo.x } else { hi.x },
+            if k & 2 == 0 { lo.y } else { hi.y },
+            if k & 4 == 0 { lo.z } else { hi.z },
+        )
+    })
+}
+
+/// The box around `points`, `(min, max)` (infinite and inverted without points).
+pub fn bounds_of(points: impl IntoIterator<Item = Vec3>) -> (Vec3, Vec3) {
+    points
+        .into_iter()
+        .fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(a, b), p| {
+            (a.min(p), b.max(p))
+        })
 }
 
 /// The angle, in degrees within `[0, 360)`, that a rate of `rate_deg_per_s` turns in `t`

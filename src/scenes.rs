@@ -76,6 +76,12 @@ pub const BUILTIN_SCENES: &[BuiltinScene] = &[
         assets: &[],
     },
     BuiltinScene {
+        name: "shadows",
+        techniques: "shadow maps: cascades, spot and point lights, PCF and PCSS (§12)",
+        toml: include_str!("../scenes/shadows.toml"),
+        assets: &[],
+    },
+    BuiltinScene {
         name: "normal-spaces",
         techniques: "tangent- vs object-space normal maps (§5)",
         toml: include_str!("../scenes/normal-spaces.toml"),

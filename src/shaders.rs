@@ -189,6 +189,35 @@ pub(crate) mod layout {
         }
     }
 
+    /// The value of module-scope `const name` of program `entry`, an array of `vec2f`.
+    pub fn vec2_array(entry: &str, name: &str) -> Vec<[f32; 2]> {
+        let source = super::source(entry);
+        let module = naga::front::wgsl::parse_str(&source)
+            .unwrap_or_else(|e| panic!("{}", e.emit_to_string_with_path(&source, entry)));
+        let (_, c) = module
+            .constants
+            .iter()
+            .find(|(_, c)| c.name.as_deref() == Some(name))
+            .unwrap_or_else(|| panic!("{entry} declares no const {name}"));
+        let scalar = |h: naga::Handle<naga::Expression>| match module.global_expressions[h] {
+            naga::Expression::Literal(naga::Literal::F32(v)) => v,
+            ref other => panic!("{entry}: {name}: not an f32 literal: {other:?}"),
+        };
+        let naga::Expression::Compose { ref components, .. } = module.global_expressions[c.init]
+        else {
+            panic!("{entry}: const {name} is not an array");
+        };
+        components
+            .iter()
+            .map(|&v| match module.global_expressions[v] {
+                naga::Expression::Compose { ref components, .. } => {
+                    [scalar(components[0]), scalar(components[1])]
+                }
+                ref other => panic!("{entry}: {name}: not a vec2f: {other:?}"),
+            })
+            .collect()
+    }
+
     /// Asserts that each `(struct, Rust size)` of program `entry` has naga's size.
     pub fn assert_sizes(entry: &str, structs: &[(&str, usize)]) {
         for (name, rust) in structs {

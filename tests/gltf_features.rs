@@ -140,6 +140,41 @@ fn the_files_camera_and_lights_are_the_scenes() {
     .to_string();
     assert!(e.contains("light 0") && e.contains("intensity -2"), "{e}");
 
+    // A spot light keeps its cone (radians in the file, degrees in mappa) and points down
+    // its node's -Z; a range is warned about.
+    let spot = open_changed(|d| {
+        d["extensionsUsed"] = json!(["KHR_lights_punctual"]);
+        d["extensions"] = json!({ "KHR_lights_punctual": { "lights": [
+            { "type": "spot", "range": 10.0,
+              "spot": { "innerConeAngle": 0.3, "outerConeAngle": 0.6 } }
+        ] } });
+        d["nodes"].as_array_mut().expect("nodes").push(json!({
+            "extensions": { "KHR_lights_punctual": { "light": 0 } },
+            "translation": [0.0, 3.0, 0.0],
+            "rotation": [-0.70710677, 0.0, 0.0, 0.70710677] }));
+        d["scenes"][0]["nodes"] = json!([0, 1]);
+    })
+    .expect("spot light");
+    let Light::Spot {
+        position,
+        direction,
+        inner_deg,
+        outer_deg,
+        ..
+    } = spot.lights[0]
+    else {
+        panic!("spot expected: {:?}", spot.lights[0])
+    };
+    assert!((position - Vec3::new(0.0, 3.0, 0.0)).length() < 1e-5);
+    assert!((direction - Vec3::NEG_Y).length() < 1e-5, "{direction}");
+    assert!((inner_deg - 0.3f32.to_degrees()).abs() < 1e-3);
+    assert!((outer_deg - 0.6f32.to_degrees()).abs() < 1e-3);
+    assert!(
+        spot.warnings.iter().any(|w| w.contains("range")),
+        "{:?}",
+        spot.warnings
+    );
+
     // Without a camera: one that frames the bounds from the front, and the default rig.
     let plain = open_changed(|_| {}).expect("plain");
     assert!(plain.camera.position.z > plain.camera.target.z);

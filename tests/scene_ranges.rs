@@ -94,6 +94,11 @@ fn every_accepted_field_is_documented() {
             "[[lights]]\nkind = \"point\"\nzz = 1\n".into(),
             "[[lights]]",
         ),
+        ("[[lights]]\nkind = \"spot\"\nzz = 1\n".into(), "[[lights]]"),
+        (
+            "[[lights]]\nkind = \"point\"\nposition = [0, 1, 0]\nshadows = { zz = 1 }\n".into(),
+            "[[lights]]",
+        ),
         ("[environment]\nzz = 1\n".into(), "[environment]"),
         ("[textures.t]\nzz = 1\n".into(), "[textures.NAME]"),
         ("[materials.m]\nzz = 1\n".into(), "[materials.NAME]"),

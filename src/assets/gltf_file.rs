@@ -256,9 +256,14 @@ fn gltf_model(
                     l.index()
                 )));
             }
-            let (light, warning) = model_light(&l, tf);
-            lights.push(light);
-            warnings.extend(warning);
+            lights.push(model_light(&l, tf));
+            if let Some(range) = l.range() {
+                warnings.push(format!(
+                    "light {}: its range {range} is not applied (mappa's point and spot lights \
+                     fall off as 1/d² without a cut-off)",
+                    l.index()
+                ));
+            }
         }
         let Some(gmesh) = node.mesh() else { continue };
         // A zero scale (a way files hide a node) leaves no area to draw and no normal
@@ -742,35 +747,39 @@ const MAX_LIGHT_INTENSITY: f32 = 1.0e7;
 /// A `KHR_lights_punctual` light at its node; spot lights become point lights (with a
 /// warning). Point lights fall off with the inverse square of distance, as the extension
 /// says; `range` is not applied.
-fn model_light(l: &gltf::khr_lights_punctual::Light, tf: Mat4) -> (Light, Option<String>) {
+fn model_light(l: &gltf::khr_lights_punctual::Light, tf: Mat4) -> Light {
     let color = Vec3::from(l.color());
     let intensity = l.intensity();
     let position = tf.transform_point3(Vec3::ZERO);
-    let name = l
-        .name()
-        .map_or_else(|| format!("light {}", l.index()), str::to_string);
     match l.kind() {
-        gltf::khr_lights_punctual::Kind::Directional => (
-            Light::Directional {
+        gltf::khr_lights_punctual::Kind::Directional => Light::Directional {
+            direction: tf.transform_vector3(Vec3::NEG_Z).normalize_or(Vec3::NEG_Y),
+            color,
+            intensity,
+        },
+        gltf::khr_lights_punctual::Kind::Spot {
+            inner_cone_angle,
+            outer_cone_angle,
+        } => {
+            // The extension's angles (radians, 0 <= inner < outer <= π/2), as degrees.
+            let outer = outer_cone_angle.to_degrees().clamp(0.1, 90.0);
+            let inner = inner_cone_angle.to_degrees().clamp(0.0, outer - 0.05);
+            Light::Spot {
+                position,
                 direction: tf.transform_vector3(Vec3::NEG_Z).normalize_or(Vec3::NEG_Y),
                 color,
                 intensity,
-            },
-            None,
-        ),
-        kind => {
-            let warning = matches!(kind, gltf::khr_lights_punctual::Kind::Spot { .. })
-                .then(|| format!("{name}: spot lights are drawn as point lights (no cone)"));
-            (
-                Light::Point {
-                    position,
-                    color,
-                    intensity,
-                    attenuation: Vec3::new(0.0, 0.0, 1.0),
-                },
-                warning,
-            )
+                attenuation: Vec3::new(0.0, 0.0, 1.0),
+                inner_deg: inner,
+                outer_deg: outer,
+            }
         }
+        gltf::khr_lights_punctual::Kind::Point => Light::Point {
+            position,
+            color,
+            intensity,
+            attenuation: Vec3::new(0.0, 0.0, 1.0),
+        },
     }
 }
 

@@ -166,20 +166,12 @@ impl ModelPart {
         if self.instances.is_empty() {
             return (lo, hi);
         }
-        let corners = (0..8).map(|k| {
-            Vec3::new(
-                if k & 1 == 0 { lo.x } else { hi.x },
-                if k & 2 == 0 { lo.y } else { hi.y },
-                if k & 4 == 0 { lo.z } else { hi.z },
-            )
-        });
-        let points = self
-            .instances
-            .iter()
-            .flat_map(|m| corners.clone().map(|c| m.transform_point3(c)));
-        points.fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(a, b), p| {
-            (a.min(p), b.max(p))
-        })
+        let corners = crate::math::box_corners(lo, hi);
+        crate::math::bounds_of(
+            self.instances
+                .iter()
+                .flat_map(|m| corners.map(|c| m.transform_point3(c))),
+        )
     }
 
     /// How many times it is drawn.

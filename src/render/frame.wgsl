@@ -8,8 +8,11 @@ struct Light {
     position: vec4f,
     // rgb: colour * intensity.
     color: vec4f,
-    // x, y, z: constant, linear, quadratic attenuation (point lights).
+    // x, y, z: constant, linear, quadratic attenuation (point and spot lights); w: cos of a
+    // spot light's inner angle (-1 otherwise).
     attenuation: vec4f,
+    // A spot light's unit axis; w: cos of its outer angle (-2 otherwise: no cone).
+    spot: vec4f,
 };
 
 struct Frame {

@@ -99,6 +99,8 @@ pub struct GpuScene {
     /// The model matrix each instanced object's entries were last written for (they are
     /// rewritten only when it changes).
     pub(super) instances_written_for: Vec<Option<glam::Mat4>>,
+    /// The lights' shadow maps (techniques.md §12).
+    pub(super) shadows: crate::techniques::shadows::gpu::GpuShadows,
     pub(super) probes: Vec<GpuProbe>,
     pub(super) mirrors: Vec<GpuMirror>,
     pub(super) billboard_groups: Vec<GpuBillboards>,
@@ -119,6 +121,11 @@ impl GpuScene {
 
     pub(super) fn mirror(&self, object: usize) -> Option<&GpuMirror> {
         self.mirrors.iter().find(|m| m.object == object)
+    }
+
+    /// Shadow maps drawn so far (a still scene draws each once).
+    pub fn shadow_maps_drawn(&self) -> u64 {
+        self.shadows.maps_drawn
     }
 
     /// The refresh bookkeeping of the probe on `object`.
@@ -519,6 +526,12 @@ impl Renderer {
             })
             .collect();
         let object_count = object_count.max(1);
+        let shadows = crate::techniques::shadows::gpu::GpuShadows::new(
+            gpu,
+            &self.layouts.lighting,
+            &self.layouts.frame,
+            &data,
+        )?;
         let object_buffer = gpu.device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("object transforms"),
             size: (object_count * std::mem::size_of::<ObjectUniform>()) as u64,
@@ -557,6 +570,7 @@ impl Renderer {
             object_group,
             object_materials,
             instances_written_for: vec![None; object_entries.len()],
+            shadows,
             object_entries,
             probes,
             mirrors,

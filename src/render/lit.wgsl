@@ -8,6 +8,7 @@
 // #import displacement
 // #import splatting
 // #import parallax
+// #import shadows
 
 // Each pipeline is specialised for one set of features (`render::pipelines::features`; the
 // constants below are read back against those by tests/wgsl.rs), so the
@@ -28,6 +29,8 @@ const FLAG_HI_METALLIC_ROUGHNESS: u32 = 16u;
 const FLAG_HI_METALLIC_ROUGHNESS_MAP: u32 = 32u;
 const FLAG_HI_VERTEX_EXTRA: u32 = 64u;
 const FLAG_HI_ALPHA_TO_COVERAGE: u32 = 128u;
+const FLAG_HI_SHADOWS: u32 = 256u;
+const FLAG_HI_SHADOWS_PCSS: u32 = 512u;
 
 const FLAG_BUMP: u32 = 1u;
 const FLAG_NORMAL_TANGENT: u32 = 2u;
@@ -296,7 +299,8 @@ fn map_uv(k: u32, uv_set: f32, in: VertexOut, extra: Extra) -> vec2f {
 // With d = eye - p, v = d/|d| and h = normalize(l |d| + d), so n.h = n.w / |w|: the same
 // vectors for two square roots and one division a light (on lavapipe a normalize is a
 // square root and three divisions).
-fn shade_blinn_phong(n: vec3f, p: vec3f, eye: vec3f, albedo: vec3f, ks: vec3f, shininess: f32, ao: f32) -> vec3f {
+// `visible[i]`: what reaches p from light i through its shadow map (1 without shadows).
+fn shade_blinn_phong(n: vec3f, p: vec3f, eye: vec3f, albedo: vec3f, ks: vec3f, shininess: f32, ao: f32, visible: array<f32, MAX_LIGHTS>) -> vec3f {
     let d = eye - p;
     let eye_distance = length(d);
     // The ambient term is the one occlusion darkens (`ao`, `occlusion_factor`).
@@ -313,7 +317,9 @@ fn shade_blinn_phong(n: vec3f, p: vec3f, eye: vec3f, albedo: vec3f, ks: vec3f, s
             let a = light.attenuation;
             radiance = radiance * (1.0 / max(a.x + a.y * dist + a.z * dist * dist, 1e-6));
             l = to_light * (1.0 / max(dist, 1e-6));
+            radiance = radiance * spot_cone(dot(light.spot.xyz, -l), a.w, light.spot.w);
         }
+        radiance = radiance * visible[i];
         let ndl = dot(n, l);
         if ndl > 0.0 {
             let w = l * eye_distance + d;
@@ -323,6 +329,13 @@ fn shade_blinn_phong(n: vec3f, p: vec3f, eye: vec3f, albedo: vec3f, ks: vec3f, s
         }
     }
     return c;
+}
+
+// A spot light's cone: t = clamp((cos θ - cos outer) / (cos inner - cos outer), 0, 1), t²
+// (CPU twin `math::spot_cone`); 1 for point lights (cos outer = -2, cos inner = -1).
+fn spot_cone(cos_angle: f32, cos_inner: f32, cos_outer: f32) -> f32 {
+    let t = clamp((cos_angle - cos_outer) / max(cos_inner - cos_outer, 1e-4), 0.0, 1.0);
+    return t * t;
 }
 
 // The environment seen along the reflection of the view ray (or, for a planar mirror,
@@ -527,8 +540,25 @@ fn fragment(surface: VertexOut, extra: Extra, front: bool, object_normal: mat3x3
     if !front {
         n = -n;
     }
+    // What reaches this point from each light through its shadow map (techniques.md §12),
+    // looked up from the geometric normal (facing the viewer, as the shading normal does).
+    var visible = array<f32, MAX_LIGHTS>(1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0);
+    let geometric = select(-1.0, 1.0, front) * unit(in.normal);
+    if receives_shadows(in.object) {
+        for (var i = 0u; i < light_count(); i++) {
+            visible[i] = shadow_visibility(i, in.world_pos, geometric, in.clip.xy, has_high(FLAG_HI_SHADOWS_PCSS));
+        }
+    }
+    // Debug views keep cut-outs cut (their alpha is the coverage under alpha to coverage).
+    let cut = select(1.0, coverage, has_high(FLAG_HI_ALPHA_TO_COVERAGE));
+    if debug_mode() == 6u {
+        return vec4f(visible[0], visible[1], visible[2], cut);
+    }
+    if debug_mode() == 7u {
+        return vec4f(shadow_texels(in.world_pos, geometric), cut);
+    }
     if debug_mode() != 0u {
-        return vec4f(debug_color(debug_mode(), in, n), 1.0);
+        return vec4f(debug_color(debug_mode(), in, n), cut);
     }
     var env = vec3f(0.0);
     if mode != 0u {
@@ -545,13 +575,57 @@ fn fragment(surface: VertexOut, extra: Extra, front: bool, object_normal: mat3x3
             }
             terms = metallic_roughness_terms(base.rgb, mr.x, mr.y);
         }
-        c = shade_blinn_phong(n, in.world_pos, frame.camera_pos.xyz, terms.albedo, terms.ks, terms.shininess, ao);
+        c = shade_blinn_phong(n, in.world_pos, frame.camera_pos.xyz, terms.albedo, terms.ks, terms.shininess, ao, visible);
     }
     if mode != 0u {
         // The environment is light from around the surface: occlusion darkens it too.
         c = mix(c, env * ao, material.env.y);
     }
     return vec4f(c + emitted, output_alpha(base.a, coverage));
+}
+
+// Whether object `object`'s surfaces look up the shadow maps (pipelines of scenes with
+// shadows; the flag is `ObjectUniform::receiving_shadows`).
+fn receives_shadows(object: u32) -> bool {
+    return has_high(FLAG_HI_SHADOWS) && objects[object].normal[0].w > 0.5;
+}
+
+// The shadow-texels debug view: the first casting light's map texels at p as a checker,
+// tinted by the cascade or cube face that holds p.
+fn shadow_texels(p: vec3f, n: vec3f) -> vec3f {
+    let tints = array<vec3f, 6>(vec3f(1.0, 0.35, 0.35), vec3f(0.35, 1.0, 0.35),
+        vec3f(0.35, 0.35, 1.0), vec3f(1.0, 1.0, 0.35), vec3f(1.0, 0.35, 1.0), vec3f(0.35, 1.0, 1.0));
+    for (var i = 0u; i < light_count(); i++) {
+        if shadows.lights[i].info.x < 0.5 {
+            continue;
+        }
+        let c = shadow_coord(i, p, n);
+        if !c.found {
+            return vec3f(0.2);
+        }
+        let texel = floor(c.uv * shadows.lights[i].eye.w * shadows.atlas.x);
+        let odd = (i32(texel.x) + i32(texel.y)) & 1;
+        let k = c.layer - u32(shadows.lights[i].info.z);
+        return tints[min(k, 5u)] * select(1.0, 0.55, odd == 1);
+    }
+    return vec3f(0.2);
+}
+
+// A shadow caster's fragment (shadow maps' depth passes): alpha-tested and blended
+// materials cut at their cutoff (blended: 0.5), then the light depth plus the slope-scaled
+// bias, z + slope_bias * max(|dz/dx|, |dz/dy|) per map texel (frame.viewport.z).
+@fragment
+fn fs_shadow(in: VertexOut) -> @builtin(frag_depth) f32 {
+    let d = shadow_caster_depth(in.world_pos, in.clip.z);
+    let slope = max(abs(dpdx(d)), abs(dpdy(d)));
+    if has_high(FLAG_HI_ALPHA_MASK) || !has(FLAG_OPAQUE) {
+        let alpha = surface_color(in, in.uv).a;
+        let cutoff = select(0.5, material.emissive.a, has_high(FLAG_HI_ALPHA_MASK));
+        if alpha < cutoff {
+            discard;
+        }
+    }
+    return clamp(d + frame.viewport.z * slope, 0.0, 1.0);
 }
 
 // The coverage of an alpha-masked fragment under alpha to coverage: 0 below the cutoff by

@@ -71,6 +71,8 @@ struct Layouts {
     frame: wgpu::BindGroupLayout,
     objects: wgpu::BindGroupLayout,
     material: wgpu::BindGroupLayout,
+    /// Group 3: what lights a surface beyond the frame uniform (shadow maps).
+    lighting: wgpu::BindGroupLayout,
 }
 
 /// Owns the shaders, layouts and pipeline variants; renders [`GpuScene`]s.
@@ -79,6 +81,9 @@ pub struct Renderer {
     layouts: Layouts,
     surface_shader: wgpu::ShaderModule,
     surface_layout: wgpu::PipelineLayout,
+    /// The surface shader's layout without group 3, for the shadow maps' depth passes
+    /// (which draw into the maps group 3 samples).
+    caster_layout: wgpu::PipelineLayout,
     pipelines: HashMap<SurfacePipelineKey, wgpu::RenderPipeline>,
     skybox: SkyboxRenderer,
     billboards: BillboardRenderer,
@@ -117,6 +122,18 @@ impl Renderer {
                     Some(&layouts.frame),
                     Some(&layouts.objects),
                     Some(&layouts.material),
+                    Some(&layouts.lighting),
+                ],
+                immediate_size: 0,
+            });
+        let caster_layout = gpu
+            .device
+            .create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+                label: Some("shadow caster pipeline layout"),
+                bind_group_layouts: &[
+                    Some(&layouts.frame),
+                    Some(&layouts.objects),
+                    Some(&layouts.material),
                 ],
                 immediate_size: 0,
             });
@@ -145,6 +162,7 @@ impl Renderer {
             layouts,
             surface_shader,
             surface_layout,
+            caster_layout,
             pipelines: HashMap::new(),
             skybox,
             billboards,
@@ -177,11 +195,17 @@ impl Renderer {
             gpu,
             surface_shader,
             surface_layout,
+            caster_layout,
             pipelines,
             ..
         } = self;
+        let layout = if key.caster {
+            caster_layout
+        } else {
+            surface_layout
+        };
         pipelines.entry(key).or_insert_with(|| {
-            pipelines::surface_pipeline(&gpu.device, surface_layout, surface_shader, key)
+            pipelines::surface_pipeline(&gpu.device, layout, surface_shader, key)
         })
     }
 
@@ -203,8 +227,12 @@ impl Renderer {
             p.advance_to(&gpu, &self.particles, steps);
         }
         scene.main_view.write(&gpu, &ctx.frame);
-        let objects: Vec<ObjectUniform> =
-            ctx.models.iter().map(|m| ObjectUniform::new(*m)).collect();
+        let objects: Vec<ObjectUniform> = ctx
+            .models
+            .iter()
+            .zip(&scene.data.objects)
+            .map(|(m, o)| ObjectUniform::new(*m).receiving_shadows(o.receive_shadows))
+            .collect();
         if !objects.is_empty() {
             gpu.queue
                 .write_buffer(&scene.object_buffer, 0, bytemuck::cast_slice(&objects));
@@ -226,7 +254,7 @@ impl Renderer {
             let placed: Vec<ObjectUniform> = o
                 .instances
                 .iter()
-                .map(|i| ObjectUniform::new(*model * *i))
+                .map(|i| ObjectUniform::new(*model * *i).receiving_shadows(o.receive_shadows))
                 .collect();
             let offset = u64::from(entries.start) * std::mem::size_of::<ObjectUniform>() as u64;
             gpu.queue
@@ -295,6 +323,11 @@ impl Renderer {
                 light_count,
             );
         }
+        // Shadow maps whose light, view or casters changed since they were drawn.
+        let shadow_maps = scene.shadows.schedule(&gpu, &ctx, &scene.data);
+        if !shadow_maps.is_empty() {
+            self.prepare_caster_pipelines(scene);
+        }
         let flare_visible = scene.flare.as_ref().is_some_and(|f| {
             let view_proj = ctx.projection * ctx.camera.view();
             self.flares
@@ -306,6 +339,7 @@ impl Renderer {
             .create_command_encoder(&wgpu::CommandEncoderDescriptor {
                 label: Some("frame encoder"),
             });
+        self.record_shadow_maps(&mut encoder, scene, &shadow_maps);
         let background = scene.data.background.extend(1.0);
         let jobs = scene
             .probes
@@ -330,6 +364,8 @@ impl Renderer {
             debug: self.debug_view.surface_code() << features::DEBUG_SHIFT,
             debug_cells: self.debug_view == DebugView::ParticleCells,
             billboard_debug: self.debug_view.billboard_debug(),
+            shadows: passes::shadow_bits(scene),
+            caster: false,
         };
         let flare = flare_visible.then_some(scene.flare.as_ref()).flatten();
         let forward = ctx.forward();
@@ -611,6 +647,7 @@ impl Layouts {
             frame,
             objects,
             material,
+            lighting: crate::techniques::shadows::gpu::lighting_layout(device),
         }
     }
 }

@@ -55,6 +55,10 @@ pub(super) struct DrawSpec<'a> {
     pub(super) debug_cells: bool,
     /// The billboard debug view (main view only).
     pub(super) billboard_debug: BillboardDebug,
+    /// The shadow-map bits of every surface pipeline ([`shadow_bits`]).
+    pub(super) shadows: u64,
+    /// A shadow map's depth pass: only casters, depth only.
+    pub(super) caster: bool,
 }
 
 impl Renderer {
@@ -96,6 +100,8 @@ impl Renderer {
                 debug: 0,
                 debug_cells: false,
                 billboard_debug: BillboardDebug::Off,
+                shadows: shadow_bits(scene),
+                caster: false,
             };
             for &stage in job.stages {
                 self.draw_stage(&mut pass, scene, stage, &spec);
@@ -104,6 +110,67 @@ impl Renderer {
         drop(pass);
         if let Some(texture) = job.mips {
             self.mips.record(&self.gpu, encoder, texture);
+        }
+    }
+
+    /// Records the shadow maps `due` (`GpuShadows::schedule`): one depth-only pass a map,
+    /// cleared to the far plane, with the casters drawn from the light.
+    pub(super) fn record_shadow_maps(
+        &self,
+        encoder: &mut wgpu::CommandEncoder,
+        scene: &GpuScene,
+        due: &[usize],
+    ) {
+        for job in scene.shadows.jobs(due) {
+            let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some(&job.label),
+                color_attachments: &[],
+                depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                    view: job.depth,
+                    depth_ops: Some(wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(1.0),
+                        store: wgpu::StoreOp::Store,
+                    }),
+                    stencil_ops: None,
+                }),
+                timestamp_writes: None,
+                occlusion_query_set: None,
+                multiview_mask: None,
+            });
+            let size = job.size as f32;
+            pass.set_viewport(0.0, 0.0, size, size, 0.0, 1.0);
+            let spec = DrawSpec {
+                frame_group: job.frame_group,
+                format: crate::gpu::COLOR_FORMAT,
+                sample_count: 1,
+                mirrored: false,
+                exclude: None,
+                clip: false,
+                lights: 0,
+                capture: true,
+                only: None,
+                soft_depth: None,
+                debug: 0,
+                debug_cells: false,
+                billboard_debug: BillboardDebug::Off,
+                shadows: 0,
+                caster: true,
+            };
+            self.draw_surfaces(&mut pass, scene, &spec, false);
+        }
+    }
+
+    /// Builds the shadow casters' pipelines (one per material's caster features).
+    pub(super) fn prepare_caster_pipelines(&mut self, scene: &GpuScene) {
+        let mut sets: Vec<u64> = scene
+            .materials
+            .iter()
+            .map(|m| super::pipelines::caster_features(m.features, m.blended))
+            .collect();
+        sets.sort_unstable();
+        sets.dedup();
+        for features in sets {
+            self.pipeline(caster_key(features));
         }
     }
 
@@ -141,6 +208,7 @@ impl Renderer {
         sets.sort_unstable();
         sets.dedup();
         let clips: &[bool] = if mirrored { &[false, true] } else { &[false] };
+        let shadows = shadow_bits(scene);
         for (material, blended) in sets {
             for &clip in clips {
                 self.pipeline(SurfacePipelineKey {
@@ -149,7 +217,9 @@ impl Renderer {
                     mirrored,
                     blended,
                     features: pass_features(material, lights, clip)
+                        | shadows
                         | u64::from(debug.surface_code() << features::DEBUG_SHIFT),
+                    caster: false,
                 });
             }
         }
@@ -250,6 +320,9 @@ impl Renderer {
     ) {
         pass.set_bind_group(0, spec.frame_group, &[]);
         pass.set_bind_group(1, &scene.object_group, &[]);
+        if !spec.caster {
+            pass.set_bind_group(3, &scene.shadows.group, &[]);
+        }
         let mut bound: Option<u64> = None;
         // The material object `i` draws with in this pass.
         let material_of = |i: usize| {
@@ -273,7 +346,7 @@ impl Renderer {
                 Some(only) => only == i,
                 None => o.visible,
             };
-            if spec.exclude == Some(i) || !shown {
+            if spec.exclude == Some(i) || !shown || (spec.caster && !o.cast_shadows) {
                 continue;
             }
             let draw = MeshDraw {
@@ -283,7 +356,7 @@ impl Renderer {
             };
             self.draw_mesh(pass, scene, spec, blended, &mut bound, draw);
         }
-        if spec.only.is_none() {
+        if spec.only.is_none() && !spec.caster {
             // Impostor instances near the eye, as one instanced draw of the real mesh.
             for imp in scene.impostors.iter().filter(|imp| imp.near_count > 0) {
                 let draw = MeshDraw {
@@ -308,10 +381,27 @@ impl Renderer {
         draw: MeshDraw,
     ) {
         let material = &scene.materials[draw.material];
+        let mesh = &scene.meshes[draw.mesh];
+        if spec.caster {
+            // Every caster, opaque or blended, in one depth pass.
+            let key = caster_key(super::pipelines::caster_features(
+                material.features,
+                material.blended,
+            ));
+            let Some(pipeline) = crate::gpu::prepared(self.pipelines.get(&key), "caster") else {
+                return;
+            };
+            pass.set_pipeline(pipeline);
+            *bound = None;
+            pass.set_bind_group(2, &material.bind_group, &[]);
+            pass.set_vertex_buffer(0, mesh.vertices.slice(..));
+            pass.set_index_buffer(mesh.indices.slice(..), wgpu::IndexFormat::Uint32);
+            pass.draw_indexed(0..mesh.index_count, 0, draw.instances);
+            return;
+        }
         if material.blended != blended {
             return;
         }
-        let mesh = &scene.meshes[draw.mesh];
         // The second vertex stream is the mesh's (object-space normal maps do without it).
         let extra = mesh
             .extra
@@ -323,6 +413,7 @@ impl Renderer {
             0
         };
         let features = pass_features(material.features | extra_bit, spec.lights, spec.clip)
+            | spec.shadows
             | u64::from(spec.debug);
         if *bound != Some(features) {
             let key = SurfacePipelineKey {
@@ -331,6 +422,7 @@ impl Renderer {
                 mirrored: spec.mirrored,
                 blended,
                 features,
+                caster: false,
             };
             // prepare_pipelines builds every key a pass can ask for.
             let Some(pipeline) = crate::gpu::prepared(self.pipelines.get(&key), "surface") else {
@@ -431,4 +523,29 @@ pub(super) fn begin_scene_pass<'e>(
         background.map(|b| b.extend(1.0)),
         depth_access,
     )
+}
+
+/// The key of a shadow caster's pipeline with `features` ([`super::pipelines::caster_features`]).
+fn caster_key(features: u64) -> SurfacePipelineKey {
+    SurfacePipelineKey {
+        format: crate::gpu::COLOR_FORMAT,
+        sample_count: 1,
+        mirrored: false,
+        blended: false,
+        features,
+        caster: true,
+    }
+}
+
+/// The surface pipelines' shadow-map bits for `scene`: `SHADOWS` when a light casts, and
+/// `SHADOWS_PCSS` when one filters with PCSS.
+pub(super) fn shadow_bits(scene: &GpuScene) -> u64 {
+    let mut bits = 0;
+    if scene.shadows.casting() {
+        bits |= features::SHADOWS;
+    }
+    if scene.shadows.uses_pcss() {
+        bits |= features::SHADOWS_PCSS;
+    }
+    bits
 }

@@ -40,7 +40,7 @@ pub mod features {
     pub const LIGHT_SHIFT: u32 = 16;
     /// The debug view (`DebugView::code`, 3 bits) sits at this bit.
     pub const DEBUG_SHIFT: u32 = 20;
-    /// One bit per light from here (8 bits): set for a point light, clear for a
+    /// One bit per light from here (8 bits): set for a point or spot light, clear for a
     /// directional one, so each light's path is chosen when the pipeline is built.
     pub const POINT_LIGHT_SHIFT: u32 = 23;
     /// Bits from here on reach the shader in a second constant, `FEATURES_HIGH`
@@ -64,13 +64,35 @@ pub mod features {
     /// The alpha test turned into coverage: set by the pipeline for alpha-masked
     /// materials drawn multisampled (alpha to coverage), not by the material.
     pub const ALPHA_TO_COVERAGE: u64 = 1 << 39;
+    /// The scene's lights cast shadows: surfaces look their lights up in the shadow maps
+    /// (set per pass, techniques.md §12).
+    pub const SHADOWS: u64 = 1 << 40;
+    /// A light filters its shadows with PCSS: the blocker search, which reads the maps'
+    /// depths, is compiled in (set per pass; wgpu's GL backend cannot read depth).
+    pub const SHADOWS_PCSS: u64 = 1 << 41;
+}
+
+/// The features of a material's shadow caster pipeline: only what changes which
+/// fragments a caster covers (displacement; for alpha-masked and blended materials the
+/// alpha cut, which reads the base colour).
+pub fn caster_features(material: u64, blended: bool) -> u64 {
+    use features::*;
+    let cut = blended || material & ALPHA_MASK != 0;
+    let mut f = material & (u64::from(DISPLACE) | ALPHA_MASK);
+    if cut {
+        f |= material & u64::from(BASE_TEXTURE | SPLAT | HEIGHT_BLEND);
+    }
+    if !blended {
+        f |= u64::from(OPAQUE);
+    }
+    f
 }
 
 /// The light bits of a pass's features: how many lights, and which are point lights.
 pub fn light_features(lights: &[crate::math::Light]) -> u32 {
     let mut f = (lights.len().min(15) as u32) << features::LIGHT_SHIFT;
     for (i, l) in lights.iter().take(8).enumerate() {
-        if matches!(l, crate::math::Light::Point { .. }) {
+        if l.position().is_some() {
             f |= 1 << (features::POINT_LIGHT_SHIFT + i as u32);
         }
     }
@@ -101,11 +123,18 @@ pub enum DebugView {
     /// Impostors of an octahedral atlas coloured by the cell each one shows:
     /// `((column + 0.5) / cells, (row + 0.5) / cells, 1)`.
     ImpostorCells,
+    /// What reaches each surface from lights 0, 1 and 2 through their shadow maps, as red,
+    /// green and blue (1: lit, 0: in shadow; a light without shadows is 1).
+    ShadowMask,
+    /// The texels of the first shadow-casting light's map on the surfaces, as a checker
+    /// (large squares: the map is too coarse there), tinted by cascade (red, green, blue,
+    /// yellow) or cube face.
+    ShadowTexels,
 }
 
 impl DebugView {
     /// Every view, in menu order.
-    pub const ALL: [DebugView; 9] = [
+    pub const ALL: [DebugView; 11] = [
         DebugView::None,
         DebugView::WorldNormals,
         DebugView::TangentNormals,
@@ -115,6 +144,8 @@ impl DebugView {
         DebugView::ParticleCells,
         DebugView::BillboardBases,
         DebugView::ImpostorCells,
+        DebugView::ShadowMask,
+        DebugView::ShadowTexels,
     ];
 
     /// Its name on the command line (`mappa render --debug-view NAME`); `shaded` for none.
@@ -129,6 +160,8 @@ impl DebugView {
             DebugView::ParticleCells => "particle-cells",
             DebugView::BillboardBases => "billboard-bases",
             DebugView::ImpostorCells => "impostor-cells",
+            DebugView::ShadowMask => "shadow-mask",
+            DebugView::ShadowTexels => "shadow-texels",
         }
     }
 
@@ -137,6 +170,8 @@ impl DebugView {
     pub fn surface_code(self) -> u32 {
         match self {
             DebugView::ParticleCells | DebugView::BillboardBases | DebugView::ImpostorCells => 0,
+            DebugView::ShadowMask => 6,
+            DebugView::ShadowTexels => 7,
             v => v as u32,
         }
     }
@@ -234,6 +269,9 @@ pub struct SurfacePipelineKey {
     pub blended: bool,
     /// The shader's `FEATURES` (low 32 bits) and `FEATURES_HIGH` (see [`features`]).
     pub features: u64,
+    /// A shadow caster: depth only, into a shadow map ([`caster_features`]; `format`,
+    /// `sample_count`, `mirrored` and `blended` are ignored).
+    pub caster: bool,
 }
 
 pub(super) fn surface_pipeline(
@@ -242,6 +280,9 @@ pub(super) fn surface_pipeline(
     shader: &wgpu::ShaderModule,
     key: SurfacePipelineKey,
 ) -> wgpu::RenderPipeline {
+    if key.caster {
+        return caster_pipeline(device, layout, shader, key.features);
+    }
     let label = format!("surface pipeline {key:?}");
     // Object-space normal maps get the normal matrix as flat varyings (see lit.wgsl).
     let extra = key.features & features::VERTEX_EXTRA != 0;
@@ -308,6 +349,54 @@ pub(super) fn surface_pipeline(
                 blend: key.blended.then_some(wgpu::BlendState::ALPHA_BLENDING),
                 write_mask: wgpu::ColorWrites::ALL,
             })],
+        }),
+        multiview_mask: None,
+        cache: None,
+    })
+}
+
+/// A shadow caster's pipeline: the surface shader's vertex stage (so displaced surfaces
+/// cast their displaced silhouette) and `fs_shadow`, which cuts alpha-tested and blended
+/// materials and writes the map's depth with its slope bias. Both faces cast: a plane
+/// seen from behind still shadows.
+fn caster_pipeline(
+    device: &wgpu::Device,
+    layout: &wgpu::PipelineLayout,
+    shader: &wgpu::ShaderModule,
+    features: u64,
+) -> wgpu::RenderPipeline {
+    let constants = [
+        ("FEATURES", f64::from(features as u32)),
+        (
+            "FEATURES_HIGH",
+            f64::from((features >> features::HIGH_SHIFT) as u32),
+        ),
+    ];
+    let options = wgpu::PipelineCompilationOptions {
+        constants: &constants,
+        zero_initialize_workgroup_memory: false,
+    };
+    device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+        label: Some(&format!("shadow caster pipeline {features:#x}")),
+        layout: Some(layout),
+        vertex: wgpu::VertexState {
+            module: shader,
+            entry_point: Some("vs_main"),
+            compilation_options: options.clone(),
+            buffers: &[Some(VERTEX_LAYOUT)],
+        },
+        primitive: wgpu::PrimitiveState {
+            topology: wgpu::PrimitiveTopology::TriangleList,
+            cull_mode: None,
+            ..Default::default()
+        },
+        depth_stencil: crate::gpu::depth_state(true, wgpu::CompareFunction::Less),
+        multisample: crate::gpu::multisample(1),
+        fragment: Some(wgpu::FragmentState {
+            module: shader,
+            entry_point: Some("fs_shadow"),
+            compilation_options: options,
+            targets: &[],
         }),
         multiview_mask: None,
         cache: None,

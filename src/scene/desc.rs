@@ -5,6 +5,8 @@
 use std::collections::BTreeMap;
 
 use serde::Deserialize;
+
+use crate::techniques::shadows::ShadowDesc;
 use toml::Spanned;
 
 use crate::gpu::{TextureFilter, TextureWrap};
@@ -581,6 +583,9 @@ pub enum LightDesc {
         /// Orbit about the world's vertical axis, degrees per second (animations).
         #[serde(default)]
         orbit: f32,
+        /// Shadow maps (techniques.md §12).
+        #[serde(default)]
+        shadows: Option<ShadowDesc>,
     },
     /// Point light.
     Point {
@@ -601,7 +606,50 @@ pub enum LightDesc {
         /// Orbit about the world's vertical axis, degrees per second (animations).
         #[serde(default)]
         orbit: f32,
+        /// Shadow maps (techniques.md §12).
+        #[serde(default)]
+        shadows: Option<ShadowDesc>,
     },
+    /// Spot light: a point light limited to a cone.
+    Spot {
+        /// Position.
+        #[serde(deserialize_with = "crate::scene::exact::array")]
+        position: [f32; 3],
+        /// The cone's axis (the way the light shines).
+        #[serde(deserialize_with = "crate::scene::exact::array")]
+        direction: [f32; 3],
+        /// Half-angle of the fully lit cone, degrees.
+        #[serde(default = "default_inner_angle")]
+        inner_angle: f32,
+        /// Half-angle where the light ends, degrees.
+        #[serde(default = "default_outer_angle")]
+        outer_angle: f32,
+        /// Linear RGB.
+        #[serde(default = "ones3")]
+        #[serde(deserialize_with = "crate::scene::exact::array")]
+        color: [f32; 3],
+        /// Multiplier.
+        #[serde(default = "one")]
+        intensity: f32,
+        /// Constant, linear, quadratic attenuation.
+        #[serde(default = "default_attenuation")]
+        #[serde(deserialize_with = "crate::scene::exact::array")]
+        attenuation: [f32; 3],
+        /// Orbit about the world's vertical axis, degrees per second (animations).
+        #[serde(default)]
+        orbit: f32,
+        /// Shadow maps (techniques.md §12).
+        #[serde(default)]
+        shadows: Option<ShadowDesc>,
+    },
+}
+
+fn default_inner_angle() -> f32 {
+    20.0
+}
+
+fn default_outer_angle() -> f32 {
+    30.0
 }
 
 fn default_attenuation() -> [f32; 3] {
@@ -1199,6 +1247,12 @@ pub struct ObjectDesc {
     /// Make this object a planar mirror.
     #[serde(default)]
     pub mirror: Option<Spanned<MirrorDesc>>,
+    /// Drawn into the lights' shadow maps.
+    #[serde(default = "yes")]
+    pub cast_shadows: bool,
+    /// Darkened by the lights' shadow maps.
+    #[serde(default = "yes")]
+    pub receive_shadows: bool,
 }
 
 /// `probe = { ... }` of an object.

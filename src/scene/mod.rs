@@ -35,6 +35,7 @@ use crate::techniques::impostor::{ImpostorAtlas, ImpostorGroup, ImpostorSettings
 use crate::techniques::lens_flare::{FlareElement, LensFlare, default_elements};
 pub use crate::techniques::mirror::MirrorSettings;
 use crate::techniques::particles::ParticleSystem;
+pub use crate::techniques::shadows::ShadowSettings;
 use budget::{Budget, ImageCache};
 pub use budget::{MAX_SCENE_TRIANGLES, size_text, texture_bytes};
 use desc::{
@@ -106,6 +107,10 @@ pub struct ObjectData {
     /// `EXT_mesh_gpu_instancing`, each with a positive determinant): drawn once per
     /// instance, in one instanced draw, at `model_matrix(t) · instance`. Empty: drawn once.
     pub instances: Vec<Mat4>,
+    /// Drawn into the lights' shadow maps (techniques.md §12).
+    pub cast_shadows: bool,
+    /// Darkened by the lights' shadow maps.
+    pub receive_shadows: bool,
 }
 
 impl ObjectData {
@@ -125,6 +130,8 @@ impl ObjectData {
             mirror: None,
             visible: true,
             instances: Vec::new(),
+            cast_shadows: true,
+            receive_shadows: true,
         }
     }
 
@@ -166,6 +173,9 @@ pub struct SceneData {
     /// Orbit speed of each light about the world Y axis, degrees per second (missing
     /// entries are 0).
     pub light_orbits: Vec<f32>,
+    /// Each light's shadow maps (techniques.md §12), `None`: it casts none (missing
+    /// entries too).
+    pub light_shadows: Vec<Option<ShadowSettings>>,
     /// Environment cube map and skybox.
     pub environment: Option<EnvironmentData>,
     /// Textures.
@@ -212,7 +222,8 @@ impl SceneData {
 
     /// The memory the scene will take once prepared (CPU copies and GPU resources, roughly:
     /// every texture with its mip chain, meshes, billboard and impostor instances, impostor
-    /// captures, probe cubes, particle slots with their sort and quad buffers), by kind.
+    /// captures, probe cubes, particle slots with their sort and quad buffers, shadow maps),
+    /// by kind.
     pub fn memory_estimate(&self) -> Vec<(&'static str, u64)> {
         let mip = |bytes: u64| bytes + bytes / 3;
         let textures: u64 = self
@@ -272,6 +283,10 @@ impl SceneData {
             ("impostors", impostors),
             ("probes", probes),
             ("particles", particles),
+            (
+                "shadow maps",
+                crate::techniques::shadows::gpu::shadow_map_bytes(self),
+            ),
         ]
     }
 
@@ -332,6 +347,23 @@ impl SceneData {
                         intensity,
                         attenuation,
                     },
+                    Light::Spot {
+                        position,
+                        direction,
+                        color,
+                        intensity,
+                        attenuation,
+                        inner_deg,
+                        outer_deg,
+                    } => Light::Spot {
+                        position: r * position,
+                        direction: r * direction,
+                        color,
+                        intensity,
+                        attenuation,
+                        inner_deg,
+                        outer_deg,
+                    },
                 }
             })
             .collect()
@@ -368,6 +400,7 @@ impl SceneData {
             camera_orbit_speed: 0.0,
             lights: Vec::new(),
             light_orbits: Vec::new(),
+            light_shadows: Vec::new(),
             environment: None,
             textures: Vec::new(),
             materials: vec![MaterialData::default()],
@@ -491,7 +524,7 @@ fn build(file: SceneFile, loc: &Locator, root: &AssetRoot) -> Result<SceneData> 
         .map(|e| build_environment(&e, loc, &mut loads))
         .transpose()?;
     let camera_data = build_camera(&camera, loc)?;
-    let (lights, light_orbits) = build_lights(&lights, loc)?;
+    let (lights, (light_orbits, light_shadows)) = build_lights(&lights, loc)?;
     let light_count = lights.len();
 
     let (texture_names, mut texture_data) =
@@ -552,6 +585,7 @@ fn build(file: SceneFile, loc: &Locator, root: &AssetRoot) -> Result<SceneData> 
         camera_orbit_speed: camera.orbit_speed,
         lights,
         light_orbits,
+        light_shadows,
         environment,
         textures: texture_data,
         materials: material_data,
@@ -624,8 +658,11 @@ fn check_instance_total(
     Ok(())
 }
 
-/// The scene's lights, and each one's orbit speed about the world Y axis.
-fn build_lights(lights: &[Spanned<LightDesc>], loc: &Locator) -> Result<(Vec<Light>, Vec<f32>)> {
+/// Each light's orbit speed about the world Y axis and its shadows.
+type LightExtras = (Vec<f32>, Vec<Option<ShadowSettings>>);
+
+/// The scene's lights, each one's orbit speed and its shadows.
+fn build_lights(lights: &[Spanned<LightDesc>], loc: &Locator) -> Result<(Vec<Light>, LightExtras)> {
     if lights.len() > MAX_LIGHTS {
         return Err(loc.error(
             lights[MAX_LIGHTS].span(),
@@ -635,18 +672,20 @@ fn build_lights(lights: &[Spanned<LightDesc>], loc: &Locator) -> Result<(Vec<Lig
             ),
         ));
     }
-    let light_orbits = lights
+    let (light_orbits, light_shadows): LightExtras = lights
         .iter()
         .map(|l| match *l.get_ref() {
-            LightDesc::Directional { orbit, .. } | LightDesc::Point { orbit, .. } => orbit,
+            LightDesc::Directional { orbit, shadows, .. }
+            | LightDesc::Point { orbit, shadows, .. }
+            | LightDesc::Spot { orbit, shadows, .. } => (orbit, shadows.map(ShadowSettings::from)),
         })
-        .collect::<Vec<_>>();
+        .unzip();
     let built = lights
         .iter()
         .enumerate()
         .map(|(i, l)| build_light(l, i, loc))
         .collect::<Result<Vec<_>>>()?;
-    Ok((built, light_orbits))
+    Ok((built, (light_orbits, light_shadows)))
 }
 
 fn build_impostors(
@@ -1005,6 +1044,49 @@ fn build_light(l: &Spanned<LightDesc>, i: usize, loc: &Locator) -> Result<Light>
                 color: Vec3::from(color),
                 intensity,
                 attenuation: Vec3::from(attenuation),
+            }
+        }
+        LightDesc::Spot {
+            position,
+            direction,
+            color,
+            intensity,
+            attenuation,
+            inner_angle,
+            outer_angle,
+            ..
+        } => {
+            let all = [
+                position.as_slice(),
+                &direction,
+                &color,
+                &[intensity, inner_angle, outer_angle],
+                &attenuation,
+            ]
+            .concat();
+            check_finite(loc, l.span(), &format!("lights[{i}]"), &all)?;
+            if attenuation.iter().any(|&a| a < 0.0) || attenuation.iter().all(|&a| a == 0.0) {
+                return Err(bad(
+                    "attenuation: expected three coefficients >= 0, not all zero",
+                ));
+            }
+            let d = Vec3::from(direction);
+            if d.length() < 1e-6 {
+                return Err(bad("direction: expected a non-zero vector"));
+            }
+            if inner_angle >= outer_angle {
+                return Err(bad(&format!(
+                    "inner_angle {inner_angle} must be smaller than outer_angle {outer_angle}"
+                )));
+            }
+            Light::Spot {
+                position: Vec3::from(position),
+                direction: d.normalize(),
+                color: Vec3::from(color),
+                intensity,
+                attenuation: Vec3::from(attenuation),
+                inner_deg: inner_angle,
+                outer_deg: outer_angle,
             }
         }
     })

@@ -156,6 +156,8 @@ pub(super) fn build_objects(
                 mirror,
                 visible: true,
                 instances: part.instances,
+                cast_shadows: d.cast_shadows,
+                receive_shadows: d.receive_shadows,
             });
         }
         if several {

@@ -132,6 +132,10 @@ const fn field(field: &'static str, range: Interval) -> FieldRange {
 const SIDE: f64 = MAX_PROCEDURAL_SIDE as f64;
 const SUBDIVISIONS: f64 = MAX_SUBDIVISIONS as f64;
 const INSTANCES: f64 = MAX_BILLBOARDS as f64;
+const MIN_SHADOW_SIDE: f64 = crate::techniques::shadows::MIN_RESOLUTION as f64;
+const MAX_SHADOW_SIDE: f64 = crate::techniques::shadows::MAX_RESOLUTION as f64;
+const MAX_SHADOW_RADIUS: f64 = crate::techniques::shadows::MAX_RADIUS as f64;
+const MAX_CASCADES: f64 = crate::techniques::shadows::MAX_CASCADES as f64;
 
 /// Linear colour channels (HDR values above 1 are fine; negative light is not).
 const COLOUR: Interval = closed(0.0, 1000.0);
@@ -159,6 +163,19 @@ pub const FIELD_RANGES: &[FieldRange] = &[
     field("lights.intensity", closed(0.0, 1.0e4)),
     field("lights.attenuation", DISTANCE),
     field("lights.orbit", RATE),
+    field("lights.inner_angle", closed(0.0, 89.0)),
+    field("lights.outer_angle", above(0.0, 90.0)),
+    field(
+        "lights.shadows.resolution",
+        closed(MIN_SHADOW_SIDE, MAX_SHADOW_SIDE),
+    ),
+    field("lights.shadows.bias", closed(0.0, 100.0)),
+    field("lights.shadows.slope_bias", closed(0.0, 64.0)),
+    field("lights.shadows.normal_bias", closed(0.0, 16.0)),
+    field("lights.shadows.radius", closed(0.5, MAX_SHADOW_RADIUS)),
+    field("lights.shadows.cascades", closed(1.0, MAX_CASCADES)),
+    field("lights.shadows.light_size", closed(0.0, 100.0)),
+    field("lights.shadows.distance", closed(0.0, 1.0e6)),
     field("environment.source.size", closed(1.0, SIDE)),
     field("environment.source.zenith", COLOUR),
     field("environment.source.horizon", COLOUR),

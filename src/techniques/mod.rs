@@ -15,5 +15,6 @@ pub mod normal_map;
 pub mod parallax;
 pub mod particles;
 pub mod registry;
+pub mod shadows;
 pub mod skybox;
 pub mod splatting;

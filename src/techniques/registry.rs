@@ -361,4 +361,17 @@ pub const REGISTRY: &[TechniqueInfo] = &[
         },
         "techniques::particles",
     ),
+    technique(
+        "12",
+        "shadow maps",
+        "lit = z_light(p′) − bias ≤ depth_map(proj_light(p′)); cascades, cube faces, PCF, PCSS",
+        &["shadows"],
+        Switch {
+            id: "shadows",
+            label: "shadow maps",
+            present: |d| d.light_shadows.iter().any(Option::is_some),
+            off: |d| d.light_shadows.iter_mut().for_each(|s| *s = None),
+        },
+        "techniques::shadows",
+    ),
 ];

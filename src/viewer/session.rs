@@ -196,6 +196,8 @@ pub fn debug_label(view: DebugView) -> &'static str {
         DebugView::ParticleCells => "particle grid cells",
         DebugView::BillboardBases => "billboard bases",
         DebugView::ImpostorCells => "impostor atlas cells",
+        DebugView::ShadowMask => "shadow mask",
+        DebugView::ShadowTexels => "shadow-map texels",
     }
 }
 
@@ -212,6 +214,9 @@ pub fn debug_applies(view: DebugView, scene: &SceneData) -> bool {
         DebugView::ParticleCells => !scene.particles.is_empty(),
         DebugView::BillboardBases => !scene.billboards.is_empty(),
         DebugView::ImpostorCells => scene.impostors.iter().any(|g| g.settings.atlas.is_some()),
+        DebugView::ShadowMask | DebugView::ShadowTexels => {
+            scene.light_shadows.iter().any(Option::is_some)
+        }
     }
 }
 
@@ -253,6 +258,23 @@ pub fn debug_legend(view: DebugView) -> (&'static [([u8; 3], &'static str)], &'s
         DebugView::ImpostorCells => (
             &[],
             "each impostor coloured by the atlas cell it shows: red = column, green = row",
+        ),
+        DebugView::ShadowMask => (
+            &[
+                ([255, 0, 0], "light 0 reaches"),
+                ([0, 255, 0], "light 1 reaches"),
+                ([0, 0, 255], "light 2 reaches"),
+            ],
+            "what each light's shadow map lets through: lit = z(p′) − bias ≤ depth_map(proj(p′))",
+        ),
+        DebugView::ShadowTexels => (
+            &[
+                ([255, 90, 90], "cascade 0 / face +X"),
+                ([90, 255, 90], "cascade 1 / face −X"),
+                ([90, 90, 255], "cascade 2 / face +Y"),
+                ([255, 255, 90], "cascade 3 / face −Y"),
+            ],
+            "the first shadow-casting light's texels as a checker: squares larger than a pixel mean the map is coarse there",
         ),
     }
 }

@@ -96,7 +96,9 @@ pub fn default_elements() -> Vec<FlareElement> {
 pub fn light_screen_position(view_proj: Mat4, light: &Light) -> Option<(Vec2, f32)> {
     let clip = match *light {
         Light::Directional { direction, .. } => view_proj * (-direction).extend(0.0),
-        Light::Point { position, .. } => view_proj * position.extend(1.0),
+        Light::Point { position, .. } | Light::Spot { position, .. } => {
+            view_proj * position.extend(1.0)
+        }
     };
     if clip.w <= 1e-6 {
         return None;

@@ -1,0 +1,442 @@
+//! The GPU side of shadow maps: one depth texture array holding every map of every light
+//! that casts (a directional light's cascades, a spot light's map, a point light's six
+//! faces), the uniform the lookup reads (`shadows.wgsl`), the frame uniform of each map's
+//! view, and the decision of which maps are drawn again this frame.
+
+use glam::{Mat4, Vec3};
+
+use super::{ShadowSettings, ShadowView, layers_of, light_views};
+use crate::error::Result;
+use crate::frame::{FrameContext, FrameUniform, SceneView};
+use crate::gpu::GpuContext;
+use crate::math::{Light, bounds_of, box_corners};
+use crate::scene::MAX_LIGHTS;
+use crate::scene::SceneData;
+
+/// One light as `shadows.wgsl` reads it (`ShadowLight`).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct ShadowLightUniform {
+    /// World → light clip space of each map.
+    pub view_proj: [[[f32; 4]; 4]; 6],
+    /// x kind (0 none, 1 directional, 2 spot, 3 point), y filter, z first layer, w layers.
+    pub info: [f32; 4],
+    /// x bias (world), y normal offset (texels), z radius (texels), w PCSS light size.
+    pub bias: [f32; 4],
+    /// World units per unit of stored depth, per map (x for spot and point lights).
+    pub depth_range: [f32; 4],
+    /// World size of a texel, per map (x: at unit distance for spot and point lights).
+    pub texel: [f32; 4],
+    /// xyz the light's position; w the map's side over the array's side.
+    pub eye: [f32; 4],
+}
+
+/// Every light's shadows (`Shadows` in `shadows.wgsl`).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct ShadowUniform {
+    /// One entry per scene light (kind 0: casts none).
+    pub lights: [ShadowLightUniform; MAX_LIGHTS],
+    /// x the array's side in texels, y its inverse.
+    pub atlas: [f32; 4],
+}
+
+/// The maps of one casting light.
+struct LightMaps {
+    light: usize,
+    settings: ShadowSettings,
+    first: u32,
+    layers: u32,
+    /// What its maps were last drawn for (views and casters), so a still scene draws
+    /// them once.
+    drawn_for: Option<Vec<u32>>,
+}
+
+/// A map to draw this frame: the core records it as a depth-only pass of the casters.
+pub struct ShadowJob<'a> {
+    /// Pass label.
+    pub label: String,
+    /// The layer drawn into.
+    pub depth: &'a wgpu::TextureView,
+    /// The light's view of the scene (group 0).
+    pub frame_group: &'a wgpu::BindGroup,
+    /// The map's side (the viewport starts at the layer's corner).
+    pub size: u32,
+}
+
+/// Shadow maps, their uniform and the bind group lit surfaces read them through (group 3).
+pub struct GpuShadows {
+    /// Group 3 of the surface pipelines.
+    pub group: wgpu::BindGroup,
+    uniform: wgpu::Buffer,
+    layer_views: Vec<wgpu::TextureView>,
+    views: Vec<SceneView>,
+    lights: Vec<LightMaps>,
+    side: u32,
+    /// Each object's mesh bounds in its own coordinates (instances included).
+    object_bounds: Vec<(Vec3, Vec3)>,
+    /// Maps drawn so far (the reuse test's count).
+    pub maps_drawn: u64,
+}
+
+/// The layout of group 3: the uniform, and the map array with its comparison sampler.
+pub fn lighting_layout(device: &wgpu::Device) -> wgpu::BindGroupLayout {
+    let fragment = wgpu::ShaderStages::FRAGMENT;
+    let sampler = |binding| wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility: fragment,
+        ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Comparison),
+        count: None,
+    };
+    device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+        label: Some("lighting layout (shadow maps)"),
+        entries: &[
+            wgpu::BindGroupLayoutEntry {
+                binding: 0,
+                visibility: fragment,
+                ty: wgpu::BindingType::Buffer {
+                    ty: wgpu::BufferBindingType::Uniform,
+                    has_dynamic_offset: false,
+                    min_binding_size: None,
+                },
+                count: None,
+            },
+            wgpu::BindGroupLayoutEntry {
+                binding: 1,
+                visibility: fragment,
+                ty: wgpu::BindingType::Texture {
+                    sample_type: wgpu::TextureSampleType::Depth,
+                    view_dimension: wgpu::TextureViewDimension::D2Array,
+                    multisampled: false,
+                },
+                count: None,
+            },
+            sampler(2),
+        ],
+    })
+}
+
+/// The bytes the maps of `data`'s lights take (one array, the largest resolution's side).
+pub fn shadow_map_bytes(data: &SceneData) -> u64 {
+    let (side, layers) = array_size(data);
+    if layers == 0 {
+        return 0;
+    }
+    u64::from(side).pow(2) * u64::from(layers) * 4
+}
+
+/// The array's side and layer count for `data`'s casting lights.
+fn array_size(data: &SceneData) -> (u32, u32) {
+    let mut side = 0;
+    let mut layers = 0;
+    for (light, s) in data.lights.iter().zip(&data.light_shadows) {
+        if let Some(s) = s {
+            side = side.max(s.resolution);
+            layers += layers_of(light, s);
+        }
+    }
+    (side, layers)
+}
+
+/// Kind codes of `ShadowLight.info.x`.
+fn kind_code(light: &Light) -> f32 {
+    match light {
+        Light::Directional { .. } => 1.0,
+        Light::Spot { .. } => 2.0,
+        Light::Point { .. } => 3.0,
+    }
+}
+
+impl GpuShadows {
+    /// The maps of `data`'s casting lights (a 1×1 stand-in array when none casts).
+    pub fn new(
+        gpu: &GpuContext,
+        lighting: &wgpu::BindGroupLayout,
+        frame: &wgpu::BindGroupLayout,
+        data: &SceneData,
+    ) -> Result<Self> {
+        let (side, layers) = array_size(data);
+        let (side, layers) = (side.max(1), layers.max(1));
+        let texture = gpu.device.create_texture(&wgpu::TextureDescriptor {
+            label: Some("shadow maps"),
+            size: wgpu::Extent3d {
+                width: side,
+                height: side,
+                depth_or_array_layers: layers,
+            },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: crate::gpu::DEPTH_FORMAT,
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING,
+            view_formats: &[],
+        });
+        let array = texture.create_view(&wgpu::TextureViewDescriptor {
+            label: Some("shadow map array"),
+            dimension: Some(wgpu::TextureViewDimension::D2Array),
+            ..Default::default()
+        });
+
+        let layer_views: Vec<wgpu::TextureView> = (0..layers)
+            .map(|l| {
+                texture.create_view(&wgpu::TextureViewDescriptor {
+                    label: Some(&format!("shadow map layer {l}")),
+                    dimension: Some(wgpu::TextureViewDimension::D2),
+                    base_array_layer: l,
+                    array_layer_count: Some(1),
+                    ..Default::default()
+                })
+            })
+            .collect();
+        let views = (0..layers)
+            .map(|l| SceneView::new(gpu, frame, &format!("shadow map {l}")))
+            .collect();
+        let comparison = |label: &str, filter| {
+            gpu.device.create_sampler(&wgpu::SamplerDescriptor {
+                label: Some(label),
+                address_mode_u: wgpu::AddressMode::ClampToEdge,
+                address_mode_v: wgpu::AddressMode::ClampToEdge,
+                mag_filter: filter,
+                min_filter: filter,
+                compare: Some(wgpu::CompareFunction::LessEqual),
+                ..Default::default()
+            })
+        };
+        let compare = comparison("shadow comparison (bilinear)", wgpu::FilterMode::Linear);
+
+        let uniform = gpu.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("shadow uniform"),
+            size: std::mem::size_of::<ShadowUniform>() as u64,
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let group = gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("lighting bind group (shadow maps)"),
+            layout: lighting,
+            entries: &[
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: uniform.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: wgpu::BindingResource::TextureView(&array),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 2,
+                    resource: wgpu::BindingResource::Sampler(&compare),
+                },
+            ],
+        });
+        let mut lights = Vec::new();
+        let mut first = 0;
+        for (i, (light, s)) in data.lights.iter().zip(&data.light_shadows).enumerate() {
+            if let Some(s) = s {
+                let layers = layers_of(light, s);
+                lights.push(LightMaps {
+                    light: i,
+                    settings: *s,
+                    first,
+                    layers,
+                    drawn_for: None,
+                });
+                first += layers;
+            }
+        }
+        let object_bounds = data
+            .objects
+            .iter()
+            .map(|o| {
+                let (lo, hi) = data
+                    .meshes
+                    .get(o.mesh)
+                    .map_or((Vec3::ZERO, Vec3::ZERO), |m| m.bounds());
+                if o.instances.is_empty() {
+                    return (lo, hi);
+                }
+                bounds_of(
+                    o.instances
+                        .iter()
+                        .flat_map(|m| box_corners(lo, hi).map(|c| m.transform_point3(c))),
+                )
+            })
+            .collect();
+        let shadows = GpuShadows {
+            group,
+            uniform,
+            layer_views,
+            views,
+            lights,
+            side,
+            object_bounds,
+            maps_drawn: 0,
+        };
+        gpu.queue.write_buffer(
+            &shadows.uniform,
+            0,
+            bytemuck::bytes_of(&ShadowUniform {
+                lights: [ShadowLightUniform::default(); MAX_LIGHTS],
+                atlas: [side as f32, 1.0 / side as f32, 0.0, 0.0],
+            }),
+        );
+        Ok(shadows)
+    }
+
+    /// Whether any light casts shadows.
+    pub fn casting(&self) -> bool {
+        !self.lights.is_empty()
+    }
+
+    /// Whether a light filters with PCSS (whose blocker search the shader then compiles).
+    pub fn uses_pcss(&self) -> bool {
+        self.lights
+            .iter()
+            .any(|m| m.settings.filter == super::ShadowFilter::Pcss)
+    }
+
+    /// The world bounds of every drawn object at this frame (what the maps must reach).
+    fn scene_bounds(&self, data: &SceneData, models: &[Mat4]) -> (Vec3, Vec3) {
+        let mut lo = Vec3::INFINITY;
+        let mut hi = Vec3::NEG_INFINITY;
+        for ((o, (a, b)), m) in data.objects.iter().zip(&self.object_bounds).zip(models) {
+            if !o.visible {
+                continue;
+            }
+            for c in box_corners(*a, *b) {
+                let p = m.transform_point3(c);
+                lo = lo.min(p);
+                hi = hi.max(p);
+            }
+        }
+        if lo.x > hi.x {
+            (Vec3::splat(-1.0), Vec3::ONE)
+        } else {
+            (lo, hi)
+        }
+    }
+
+    /// This frame's maps: fitted to the frame's camera and lights, the uniform written, and
+    /// the maps whose views or casters changed since they were drawn returned as jobs
+    /// (every map of a light is drawn again together).
+    pub fn schedule(
+        &mut self,
+        gpu: &GpuContext,
+        ctx: &FrameContext,
+        data: &SceneData,
+    ) -> Vec<usize> {
+        if self.lights.is_empty() {
+            return Vec::new();
+        }
+        let bounds = self.scene_bounds(data, &ctx.models);
+        let aspect = ctx.size.0 as f32 / ctx.size.1.max(1) as f32;
+        let casters: Vec<u32> = data
+            .objects
+            .iter()
+            .zip(&ctx.models)
+            .filter(|(o, _)| o.cast_shadows && o.visible)
+            .flat_map(|(_, m)| m.to_cols_array())
+            .map(f32::to_bits)
+            .collect();
+        let mut uniform = ShadowUniform {
+            lights: [ShadowLightUniform::default(); MAX_LIGHTS],
+            atlas: [self.side as f32, 1.0 / self.side as f32, 0.0, 0.0],
+        };
+        let mut due = Vec::new();
+        for maps in &mut self.lights {
+            let Some(light) = ctx.lights.get(maps.light) else {
+                continue;
+            };
+            let s = maps.settings;
+            let views = light_views(light, &s, &ctx.camera, aspect, bounds);
+            let u = &mut uniform.lights[maps.light];
+            for (k, v) in views.iter().enumerate().take(6) {
+                u.view_proj[k] = v.view_proj.to_cols_array_2d();
+                if k < 4 {
+                    u.depth_range[k] = v.depth_range;
+                    u.texel[k] = v.texel;
+                }
+            }
+            u.info = [
+                kind_code(light),
+                s.filter.code() as f32,
+                maps.first as f32,
+                maps.layers as f32,
+            ];
+            u.bias = [s.bias, s.normal_bias, s.radius, s.light_size];
+            let eye = views.first().map_or(Vec3::ZERO, |v| v.eye);
+            u.eye = eye.extend(s.resolution as f32 / self.side as f32).into();
+            let mut key: Vec<u32> = views
+                .iter()
+                .flat_map(|v| v.view_proj.to_cols_array())
+                .map(f32::to_bits)
+                .collect();
+            key.extend(&casters);
+            if maps.drawn_for.as_ref() == Some(&key) {
+                continue;
+            }
+            maps.drawn_for = Some(key);
+            for (k, v) in views.iter().enumerate() {
+                let layer = maps.first as usize + k;
+                self.views[layer].write(gpu, &map_frame(v, &s));
+                due.push(layer);
+            }
+        }
+        gpu.queue
+            .write_buffer(&self.uniform, 0, bytemuck::bytes_of(&uniform));
+        self.maps_drawn += due.len() as u64;
+        due
+    }
+
+    /// The passes of the maps `due` ([`GpuShadows::schedule`]).
+    pub fn jobs<'a>(&'a self, due: &[usize]) -> Vec<ShadowJob<'a>> {
+        due.iter()
+            .map(|&layer| {
+                let size = self
+                    .lights
+                    .iter()
+                    .find(|m| (m.first..m.first + m.layers).contains(&(layer as u32)))
+                    .map_or(self.side, |m| m.settings.resolution);
+                ShadowJob {
+                    label: format!("shadow map {layer}"),
+                    depth: &self.layer_views[layer],
+                    frame_group: &self.views[layer].group,
+                    size,
+                }
+            })
+            .collect()
+    }
+}
+
+/// The frame uniform of one map's view: its matrix, camera_pos.w = 1 / far when the map
+/// stores distance (0: the rasterised depth), viewport.z the slope-scaled bias.
+fn map_frame(v: &ShadowView, s: &ShadowSettings) -> FrameUniform {
+    let mut f = FrameUniform::from_matrices(v.eye, Mat4::IDENTITY, v.view_proj, Vec3::ZERO, &[]);
+    f.camera_pos[3] = if v.distance_depth {
+        1.0 / v.depth_range
+    } else {
+        0.0
+    };
+    f.viewport = [s.resolution as f32, s.resolution as f32, s.slope_bias, 0.0];
+    f
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::shaders::layout;
+
+    #[test]
+    fn the_uniforms_and_the_disc_are_the_shaders() {
+        layout::assert_sizes(
+            "lit",
+            &[
+                ("ShadowLight", std::mem::size_of::<ShadowLightUniform>()),
+                ("Shadows", std::mem::size_of::<ShadowUniform>()),
+            ],
+        );
+        assert_eq!(
+            layout::vec2_array("lit", "POISSON_DISC"),
+            super::super::POISSON_DISC.to_vec()
+        );
+    }
+}

@@ -1,0 +1,207 @@
+// Shadow maps (techniques.md §12): the lookup a lit surface makes per light, and the depth
+// a caster writes into a map. CPU twins in `techniques::shadows` (`shadow_depth`,
+// `lit_by_texel`, `pcss_penumbra`, `pcf_tap`, `point_face`); mirrors `ShadowUniform`.
+// #import frame
+
+// The PCF / PCSS disc (`shadows::POISSON_DISC`).
+const POISSON_DISC = array<vec2f, 16>(
+    vec2f(0.582, -0.172), vec2f(-0.365, -0.332), vec2f(-0.752, 0.405), vec2f(0.842, 0.475),
+    vec2f(-0.270, 0.152), vec2f(0.290, 0.197), vec2f(0.005, -0.542), vec2f(0.442, -0.580),
+    vec2f(0.282, 0.910), vec2f(-0.036, 0.663), vec2f(-0.739, -0.480), vec2f(0.922, 0.052),
+    vec2f(0.062, -0.146), vec2f(-0.828, -0.042), vec2f(-0.389, -0.862), vec2f(0.022, -0.935)
+);
+
+struct ShadowLight {
+    // Directional: one per cascade; spot: [0]; point: one per cube face (`CubeFace` order).
+    view_proj: array<mat4x4f, 6>,
+    // x: kind (0 no shadows, 1 directional, 2 spot, 3 point); y: filter (0 hard, 1 pcf,
+    // 2 pcss); z: first layer of the map array; w: layers (cascades).
+    info: vec4f,
+    // x: bias (world units); y: normal offset (texels); z: filter radius (texels);
+    // w: PCSS light size.
+    bias: vec4f,
+    // World units per unit of stored depth: per cascade, or x (spot, point).
+    depth_range: vec4f,
+    // World size of a texel: per cascade, or x at unit distance (spot, point).
+    texel: vec4f,
+    // xyz: the light's position (spot, point); w: the map's side over the array's side.
+    eye: vec4f,
+};
+
+struct Shadows {
+    lights: array<ShadowLight, MAX_LIGHTS>,
+    // x: side of the map array (texels); y: 1 / side.
+    atlas: vec4f,
+};
+
+@group(3) @binding(0) var<uniform> shadows: Shadows;
+@group(3) @binding(1) var shadow_maps: texture_depth_2d_array;
+// Bilinear LessEqual comparisons: `z - bias <= stored` is 1 (`shadows::lit_by_texel`); at a
+// texel's centre, that texel's test alone. The maps are only ever compared, never read
+// (wgpu's GL backend can do nothing else with a depth texture).
+@group(3) @binding(2) var shadow_compare: sampler_comparison;
+
+// Depths at which PCSS's blocker search measures its blockers (`shadows::BLOCKER_STEPS`).
+const BLOCKER_STEPS: u32 = 8u;
+
+// Where a point is found in one light's maps.
+struct ShadowCoord {
+    // 0..1 in the light's own map (v down).
+    uv: vec2f,
+    layer: u32,
+    // The receiver's light depth, bias not yet subtracted.
+    depth: f32,
+    // World size of one texel at the receiver.
+    texel: f32,
+    // World units per unit of depth.
+    range: f32,
+    found: bool,
+};
+
+fn to_uv(q: vec4f) -> vec2f {
+    let ndc = q.xy / q.w;
+    return vec2f(ndc.x * 0.5 + 0.5, 0.5 - ndc.y * 0.5);
+}
+
+// The face of a point light's cube that shows direction v (`shadows::point_face`).
+fn point_face(v: vec3f) -> u32 {
+    let a = abs(v);
+    if a.x >= a.y && a.x >= a.z {
+        return select(1u, 0u, v.x >= 0.0);
+    }
+    if a.y >= a.z {
+        return select(3u, 2u, v.y >= 0.0);
+    }
+    return select(5u, 4u, v.z >= 0.0);
+}
+
+// Finds p, moved along its geometric normal n by the light's normal offset, in the light's
+// maps: a directional light's first cascade that holds it with the filter's margin, a
+// spot light's map, or the cube face of a point light.
+fn shadow_coord(i: u32, p: vec3f, n: vec3f) -> ShadowCoord {
+    var c: ShadowCoord;
+    c.found = false;
+    let kind = u32(shadows.lights[i].info.x);
+    let first = u32(shadows.lights[i].info.z);
+    if kind == 1u {
+        let side = shadows.lights[i].eye.w * shadows.atlas.x;
+        let margin = (shadows.lights[i].bias.z * 2.0 + 1.5) / side;
+        for (var k = 0u; k < u32(shadows.lights[i].info.w); k++) {
+            let moved = p + n * (shadows.lights[i].bias.y * shadows.lights[i].texel[k]);
+            let q = shadows.lights[i].view_proj[k] * vec4f(moved, 1.0);
+            let uv = to_uv(q);
+            if all(uv >= vec2f(margin)) && all(uv <= vec2f(1.0 - margin)) && q.z <= 1.0 {
+                c.uv = uv;
+                c.layer = first + k;
+                c.depth = q.z;
+                c.texel = shadows.lights[i].texel[k];
+                c.range = shadows.lights[i].depth_range[k];
+                c.found = true;
+                return c;
+            }
+        }
+        return c;
+    }
+    let eye = shadows.lights[i].eye.xyz;
+    let texel = shadows.lights[i].texel.x * length(p - eye);
+    let moved = p + n * (shadows.lights[i].bias.y * texel);
+    let v = moved - eye;
+    var face = 0u;
+    if kind == 3u {
+        face = point_face(v);
+    }
+    let q = shadows.lights[i].view_proj[face] * vec4f(moved, 1.0);
+    c.uv = to_uv(q);
+    c.layer = first + face;
+    c.depth = length(v) / shadows.lights[i].depth_range.x;
+    c.texel = texel;
+    c.range = shadows.lights[i].depth_range.x;
+    c.found = q.w > 0.0 && all(c.uv >= vec2f(0.0)) && all(c.uv <= vec2f(1.0));
+    return c;
+}
+
+// Interleaved gradient noise (Jimenez 2014): a per-pixel angle that turns the PCF disc.
+fn gradient_noise(pixel: vec2f) -> f32 {
+    return fract(52.9829189 * fract(dot(pixel, vec2f(0.06711056, 0.00583715))));
+}
+
+// `shadows::pcss_penumbra`: light_size * (d_receiver - d_blocker) / d_blocker.
+fn pcss_penumbra(d_receiver: f32, d_blocker: f32, light_size: f32) -> f32 {
+    return light_size * max(d_receiver - d_blocker, 0.0) / max(d_blocker, 1e-4);
+}
+
+// The fraction of light i that reaches p (geometric normal n) at screen pixel `pixel`:
+// `lit = z(p') - bias <= stored(p')`, filtered as the light says.
+// `pcss`: whether the pipeline has the blocker search (else PCSS lights filter as PCF).
+fn shadow_visibility(i: u32, p: vec3f, n: vec3f, pixel: vec2f, pcss: bool) -> f32 {
+    if shadows.lights[i].info.x < 0.5 {
+        return 1.0;
+    }
+    let c = shadow_coord(i, p, n);
+    if !c.found {
+        return 1.0;
+    }
+    let z = c.depth - shadows.lights[i].bias.x / c.range;
+    let uv = c.uv * shadows.lights[i].eye.w;
+    let kind_of_filter = u32(shadows.lights[i].info.y);
+    if kind_of_filter == 0u {
+        // The texel's centre: the bilinear weights are that texel's alone.
+        let side = shadows.atlas.x;
+        let centre = (floor(uv * side) + 0.5) / side;
+        return textureSampleCompareLevel(shadow_maps, shadow_compare, centre, c.layer, z);
+    }
+    let angle = 6.2831853 * gradient_noise(pixel);
+    let turn = mat2x2f(cos(angle), sin(angle), -sin(angle), cos(angle));
+    var radius = shadows.lights[i].bias.z;
+    if kind_of_filter == 2u && pcss {
+        // Blocker search from comparisons alone (`shadows::mean_blocker_depth`): F(z), the
+        // share of the disc's taps that store a depth below z, at depths z_j crowding
+        // towards the receiver; the blockers' mean depth is z - ∫₀^z F / F(z).
+        let search = shadows.lights[i].bias.z * shadows.atlas.y;
+        var below = 0.0;
+        var at_depth = 0.0;
+        var integral = 0.0;
+        for (var j = 1u; j <= BLOCKER_STEPS; j++) {
+            let t = 1.0 - f32(j) / f32(BLOCKER_STEPS);
+            let zj = z * (1.0 - t * t);
+            var f = 0.0;
+            for (var k = 0u; k < 16u; k += 2u) {
+                let at = uv + turn * POISSON_DISC[k] * search;
+                f += 1.0 - textureSampleCompareLevel(shadow_maps, shadow_compare, at, c.layer, zj);
+            }
+            f /= 8.0;
+            integral += 0.5 * (below + f) * (zj - at_depth);
+            below = f;
+            at_depth = zj;
+        }
+        if below < 1e-3 {
+            return 1.0;
+        }
+        let d_blocker = (z - integral / below) * c.range;
+        let d_receiver = z * c.range;
+        var width: f32;
+        if u32(shadows.lights[i].info.x) == 1u {
+            // A directional light's size is its angular diameter.
+            width = (d_receiver - d_blocker) * 2.0 * tan(radians(shadows.lights[i].bias.w) * 0.5);
+        } else {
+            width = pcss_penumbra(d_receiver, d_blocker, shadows.lights[i].bias.w);
+        }
+        radius = clamp(0.5 * width / c.texel, 0.5, 16.0);
+    }
+    var sum = 0.0;
+    for (var k = 0u; k < 16u; k++) {
+        let at = uv + turn * POISSON_DISC[k] * (radius * shadows.atlas.y);
+        sum += textureSampleCompareLevel(shadow_maps, shadow_compare, at, c.layer, z);
+    }
+    return sum / 16.0;
+}
+
+// The depth a caster at `world_pos` writes into the map being drawn (`shadows::shadow_depth`):
+// |p - light| / far when the frame's camera_pos.w holds 1 / far (spot, point), else the
+// rasterised depth (orthographic, linear already).
+fn shadow_caster_depth(world_pos: vec3f, raster_depth: f32) -> f32 {
+    if frame.camera_pos.w > 0.0 {
+        return length(world_pos - frame.camera_pos.xyz) * frame.camera_pos.w;
+    }
+    return raster_depth;
+}
