@@ -164,6 +164,18 @@ pub const BUILTIN_SCENES: &[BuiltinScene] = &[
 /// Scenes made for `mappa bench` (not in the gallery): loads named in issues' targets.
 pub const BENCH_SCENES: &[BuiltinScene] = &[
     BuiltinScene {
+        name: "bench-shadows",
+        techniques: "basics with its sun casting shadows: 2048² maps, 2 cascades, PCF (§12)",
+        toml: include_str!("../scenes/bench/bench-shadows.toml"),
+        assets: BASICS_ASSETS,
+    },
+    BuiltinScene {
+        name: "bench-shadows-point",
+        techniques: "basics with its point light casting shadows: six 1024² cube faces, PCF (§12)",
+        toml: include_str!("../scenes/bench/bench-shadows-point.toml"),
+        assets: BASICS_ASSETS,
+    },
+    BuiltinScene {
         name: "bench-normal",
         techniques: "normal-mapped 4096-triangle torus (peer: glmark2 bump-render=normals)",
         toml: include_str!("../scenes/bench/bench-normal.toml"),

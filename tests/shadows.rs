@@ -590,3 +590,42 @@ fn cascades_split_the_view_along_its_depth() {
         assert!(column.contains(&k), "cascade {k} is used: {column:?}");
     }
 }
+
+#[test]
+fn the_panels_bias_controls_bring_acne_and_take_it_away() {
+    // The viewer's sliders are `Controls::shadows`: on the built-in scene, the sun's biases
+    // at zero stripe the floor with its own shadow (many more pixels in the sun's shadow);
+    // back at the scene's values the image is the scene's again.
+    use mappa::viewer::controls::{Controls, apply};
+    let base = mappa::scenes::load_builtin("shadows").expect("scene");
+    let in_shadow = |data: SceneData| {
+        render(data, DebugView::ShadowMask)
+            .pixels()
+            .filter(|p| p[0] < 128)
+            .count()
+    };
+    let scene = base.light_shadows[0].expect("the sun casts");
+    let none = mappa::techniques::shadows::ShadowSettings {
+        bias: 0.0,
+        slope_bias: 0.0,
+        normal_bias: 0.0,
+        filter: ShadowFilter::Hard,
+        ..scene
+    };
+    let with = |s| {
+        apply(
+            &base,
+            &Controls {
+                shadows: vec![(0, s)],
+                ..Controls::default()
+            },
+        )
+    };
+    let (acne, clean) = (in_shadow(with(none)), in_shadow(with(scene)));
+    eprintln!("pixels in the sun's shadow: {acne} without bias, {clean} with the scene's");
+    assert!(
+        acne > clean + (SIZE * SIZE / 10) as usize,
+        "{acne} vs {clean}"
+    );
+    assert_eq!(clean, in_shadow(base));
+}

@@ -150,7 +150,8 @@ fn frames_in_round(frames: usize, rounds: usize, round: usize) -> usize {
 /// A scene and the variants that measure what its techniques cost: with probes, the same
 /// scene refreshing one face per frame and with the probes off (one view); with mirrors,
 /// the same scene with the mirrors off; with displacement, the same meshes undisplaced;
-/// with impostors, every instance as a real mesh.
+/// with impostors, every instance as a real mesh; with shadows, the same scene without
+/// them, and both with nothing moving (the maps reused after the first frame).
 pub fn with_variants(name: &str, data: SceneData) -> Vec<(String, SceneData)> {
     use crate::techniques::dynamic_cube::RefreshPolicy;
     use crate::viewer::controls::{Controls, apply, switch};
@@ -181,6 +182,23 @@ pub fn with_variants(name: &str, data: SceneData) -> Vec<(String, SceneData)> {
     }
     if uses("displacement") {
         out.push((format!("{name} (displacement off)"), off("displacement")));
+    }
+    if uses("shadows") {
+        out.push((format!("{name} (shadows off)"), off("shadows")));
+        // Nothing moves: the maps are drawn at the first frame and reused after it.
+        let mut still = data.clone();
+        still.camera_orbit_speed = 0.0;
+        still.light_orbits.iter_mut().for_each(|o| *o = 0.0);
+        for o in &mut still.objects {
+            o.spin = glam::Vec3::ZERO;
+            o.orbit = 0.0;
+        }
+        let mut still_off = still.clone();
+        crate::techniques::registry::switch("shadows")
+            .expect("a shadows switch")
+            .turn_off(&mut still_off);
+        out.push((format!("{name} (still)"), still));
+        out.push((format!("{name} (still, shadows off)"), still_off));
     }
     if !data.impostors.is_empty() {
         // Every impostor instance as a real copy of its model.

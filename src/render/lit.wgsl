@@ -30,7 +30,6 @@ const FLAG_HI_METALLIC_ROUGHNESS_MAP: u32 = 32u;
 const FLAG_HI_VERTEX_EXTRA: u32 = 64u;
 const FLAG_HI_ALPHA_TO_COVERAGE: u32 = 128u;
 const FLAG_HI_SHADOWS: u32 = 256u;
-const FLAG_HI_SHADOWS_PCSS: u32 = 512u;
 
 const FLAG_BUMP: u32 = 1u;
 const FLAG_NORMAL_TANGENT: u32 = 2u;
@@ -299,8 +298,17 @@ fn map_uv(k: u32, uv_set: f32, in: VertexOut, extra: Extra) -> vec2f {
 // With d = eye - p, v = d/|d| and h = normalize(l |d| + d), so n.h = n.w / |w|: the same
 // vectors for two square roots and one division a light (on lavapipe a normalize is a
 // square root and three divisions).
-// `visible[i]`: what reaches p from light i through its shadow map (1 without shadows).
-fn shade_blinn_phong(n: vec3f, p: vec3f, eye: vec3f, albedo: vec3f, ks: vec3f, shininess: f32, ao: f32, visible: array<f32, MAX_LIGHTS>) -> vec3f {
+// A light that reaches the surface (n.l > 0) is dimmed by its shadow map where `shadow`
+// says the surface receives shadows (techniques.md §12; looked up only there, since the
+// lookup is the dearest part of a shadowed frame).
+struct ShadowInput {
+    receive: bool,
+    // The geometric normal, facing the viewer (the lookup's normal offset).
+    geometric: vec3f,
+    pixel: vec2f,
+};
+
+fn shade_blinn_phong(n: vec3f, p: vec3f, eye: vec3f, albedo: vec3f, ks: vec3f, shininess: f32, ao: f32, shadow: ShadowInput) -> vec3f {
     let d = eye - p;
     let eye_distance = length(d);
     // The ambient term is the one occlusion darkens (`ao`, `occlusion_factor`).
@@ -319,9 +327,11 @@ fn shade_blinn_phong(n: vec3f, p: vec3f, eye: vec3f, albedo: vec3f, ks: vec3f, s
             l = to_light * (1.0 / max(dist, 1e-6));
             radiance = radiance * spot_cone(dot(light.spot.xyz, -l), a.w, light.spot.w);
         }
-        radiance = radiance * visible[i];
         let ndl = dot(n, l);
         if ndl > 0.0 {
+            if shadow.receive {
+                radiance = radiance * shadow_visibility(i, p, shadow.geometric, shadow.pixel);
+            }
             let w = l * eye_distance + d;
             let ndh = dot(n, w) / max(length(w), 1e-30);
             let spec = pow(max(ndh, 0.0), shininess);
@@ -540,19 +550,21 @@ fn fragment(surface: VertexOut, extra: Extra, front: bool, object_normal: mat3x3
     if !front {
         n = -n;
     }
-    // What reaches this point from each light through its shadow map (techniques.md §12),
-    // looked up from the geometric normal (facing the viewer, as the shading normal does).
-    var visible = array<f32, MAX_LIGHTS>(1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0);
-    let geometric = select(-1.0, 1.0, front) * unit(in.normal);
-    if receives_shadows(in.object) {
-        for (var i = 0u; i < light_count(); i++) {
-            visible[i] = shadow_visibility(i, in.world_pos, geometric, in.clip.xy, has_high(FLAG_HI_SHADOWS_PCSS));
-        }
-    }
+    // The shadow maps are looked up from the geometric normal (facing the viewer, as the
+    // shading normal does).
+    let shadow = ShadowInput(receives_shadows(in.object), select(-1.0, 1.0, front) * unit(in.normal), in.clip.xy);
+    let geometric = shadow.geometric;
     // Debug views keep cut-outs cut (their alpha is the coverage under alpha to coverage).
     let cut = select(1.0, coverage, has_high(FLAG_HI_ALPHA_TO_COVERAGE));
     if debug_mode() == 6u {
-        return vec4f(visible[0], visible[1], visible[2], cut);
+        // What reaches this point from lights 0, 1 and 2 through their shadow maps.
+        var visible = vec3f(1.0);
+        if shadow.receive {
+            for (var i = 0u; i < min(light_count(), 3u); i++) {
+                visible[i] = shadow_visibility(i, in.world_pos, geometric, in.clip.xy);
+            }
+        }
+        return vec4f(visible, cut);
     }
     if debug_mode() == 7u {
         return vec4f(shadow_texels(in.world_pos, geometric), cut);
@@ -575,7 +587,7 @@ fn fragment(surface: VertexOut, extra: Extra, front: bool, object_normal: mat3x3
             }
             terms = metallic_roughness_terms(base.rgb, mr.x, mr.y);
         }
-        c = shade_blinn_phong(n, in.world_pos, frame.camera_pos.xyz, terms.albedo, terms.ks, terms.shininess, ao, visible);
+        c = shade_blinn_phong(n, in.world_pos, frame.camera_pos.xyz, terms.albedo, terms.ks, terms.shininess, ao, shadow);
     }
     if mode != 0u {
         // The environment is light from around the surface: occlusion darkens it too.
@@ -596,7 +608,7 @@ fn shadow_texels(p: vec3f, n: vec3f) -> vec3f {
     let tints = array<vec3f, 6>(vec3f(1.0, 0.35, 0.35), vec3f(0.35, 1.0, 0.35),
         vec3f(0.35, 0.35, 1.0), vec3f(1.0, 1.0, 0.35), vec3f(1.0, 0.35, 1.0), vec3f(0.35, 1.0, 1.0));
     for (var i = 0u; i < light_count(); i++) {
-        if shadows.lights[i].info.x < 0.5 {
+        if shadow_kind(i) == 0u {
             continue;
         }
         let c = shadow_coord(i, p, n);

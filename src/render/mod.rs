@@ -364,7 +364,7 @@ impl Renderer {
             debug: self.debug_view.surface_code() << features::DEBUG_SHIFT,
             debug_cells: self.debug_view == DebugView::ParticleCells,
             billboard_debug: self.debug_view.billboard_debug(),
-            shadows: passes::shadow_bits(scene),
+            shadow_lights: scene.shadows.pipeline_code(),
             caster: false,
         };
         let flare = flare_visible.then_some(scene.flare.as_ref()).flatten();

@@ -55,8 +55,8 @@ pub(super) struct DrawSpec<'a> {
     pub(super) debug_cells: bool,
     /// The billboard debug view (main view only).
     pub(super) billboard_debug: BillboardDebug,
-    /// The shadow-map bits of every surface pipeline ([`shadow_bits`]).
-    pub(super) shadows: u64,
+    /// The shadow lookups of every surface pipeline (`SurfacePipelineKey::shadow_lights`).
+    pub(super) shadow_lights: u32,
     /// A shadow map's depth pass: only casters, depth only.
     pub(super) caster: bool,
 }
@@ -100,7 +100,7 @@ impl Renderer {
                 debug: 0,
                 debug_cells: false,
                 billboard_debug: BillboardDebug::Off,
-                shadows: shadow_bits(scene),
+                shadow_lights: scene.shadows.pipeline_code(),
                 caster: false,
             };
             for &stage in job.stages {
@@ -153,7 +153,7 @@ impl Renderer {
                 debug: 0,
                 debug_cells: false,
                 billboard_debug: BillboardDebug::Off,
-                shadows: 0,
+                shadow_lights: 0,
                 caster: true,
             };
             self.draw_surfaces(&mut pass, scene, &spec, false);
@@ -208,7 +208,8 @@ impl Renderer {
         sets.sort_unstable();
         sets.dedup();
         let clips: &[bool] = if mirrored { &[false, true] } else { &[false] };
-        let shadows = shadow_bits(scene);
+        let shadow_lights = scene.shadows.pipeline_code();
+        let shadows = shadow_bit(shadow_lights);
         for (material, blended) in sets {
             for &clip in clips {
                 self.pipeline(SurfacePipelineKey {
@@ -220,6 +221,7 @@ impl Renderer {
                         | shadows
                         | u64::from(debug.surface_code() << features::DEBUG_SHIFT),
                     caster: false,
+                    shadow_lights,
                 });
             }
         }
@@ -413,7 +415,7 @@ impl Renderer {
             0
         };
         let features = pass_features(material.features | extra_bit, spec.lights, spec.clip)
-            | spec.shadows
+            | shadow_bit(spec.shadow_lights)
             | u64::from(spec.debug);
         if *bound != Some(features) {
             let key = SurfacePipelineKey {
@@ -423,6 +425,7 @@ impl Renderer {
                 blended,
                 features,
                 caster: false,
+                shadow_lights: spec.shadow_lights,
             };
             // prepare_pipelines builds every key a pass can ask for.
             let Some(pipeline) = crate::gpu::prepared(self.pipelines.get(&key), "surface") else {
@@ -534,18 +537,15 @@ fn caster_key(features: u64) -> SurfacePipelineKey {
         blended: false,
         features,
         caster: true,
+        shadow_lights: 0,
     }
 }
 
-/// The surface pipelines' shadow-map bits for `scene`: `SHADOWS` when a light casts, and
-/// `SHADOWS_PCSS` when one filters with PCSS.
-pub(super) fn shadow_bits(scene: &GpuScene) -> u64 {
-    let mut bits = 0;
-    if scene.shadows.casting() {
-        bits |= features::SHADOWS;
+/// `features::SHADOWS` when the pass's lights look anything up in shadow maps.
+fn shadow_bit(shadow_lights: u32) -> u64 {
+    if shadow_lights != 0 {
+        features::SHADOWS
+    } else {
+        0
     }
-    if scene.shadows.uses_pcss() {
-        bits |= features::SHADOWS_PCSS;
-    }
-    bits
 }

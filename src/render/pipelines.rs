@@ -67,9 +67,6 @@ pub mod features {
     /// The scene's lights cast shadows: surfaces look their lights up in the shadow maps
     /// (set per pass, techniques.md §12).
     pub const SHADOWS: u64 = 1 << 40;
-    /// A light filters its shadows with PCSS: the blocker search, which reads the maps'
-    /// depths, is compiled in (set per pass; wgpu's GL backend cannot read depth).
-    pub const SHADOWS_PCSS: u64 = 1 << 41;
 }
 
 /// The features of a material's shadow caster pipeline: only what changes which
@@ -272,6 +269,10 @@ pub struct SurfacePipelineKey {
     /// A shadow caster: depth only, into a shadow map ([`caster_features`]; `format`,
     /// `sample_count`, `mirrored` and `blended` are ignored).
     pub caster: bool,
+    /// The shader's `SHADOW_LIGHTS`: each light's shadow kind and filter, four bits a
+    /// light (`GpuShadows::pipeline_code`), so a pipeline holds only the lookups its
+    /// lights make (llvmpipe runs both sides of a branch).
+    pub shadow_lights: u32,
 }
 
 pub(super) fn surface_pipeline(
@@ -309,6 +310,7 @@ pub(super) fn surface_pipeline(
     let constants = [
         ("FEATURES", f64::from(low)),
         ("FEATURES_HIGH", f64::from(high)),
+        ("SHADOW_LIGHTS", f64::from(key.shadow_lights)),
     ];
     let options = wgpu::PipelineCompilationOptions {
         constants: &constants,

@@ -31,6 +31,8 @@ pub struct Controls {
     pub impostor_atlas: Option<u32>,
     /// Particle emission multiplier (rates and bursts; capacities grow to fit).
     pub particle_rate: f32,
+    /// Shadow settings replacing a casting light's: (light index, settings).
+    pub shadows: Vec<(usize, crate::techniques::shadows::ShadowSettings)>,
     /// What the view shows: the shaded scene or a technique's math (set on the renderer,
     /// not on the scene).
     pub debug: crate::render::DebugView,
@@ -48,6 +50,7 @@ impl Default for Controls {
             impostor_angle: None,
             impostor_atlas: None,
             particle_rate: 1.0,
+            shadows: Vec::new(),
             debug: crate::render::DebugView::None,
         }
     }
@@ -113,6 +116,11 @@ pub fn apply(base: &SceneData, controls: &Controls) -> SceneData {
             });
         }
     }
+    for &(i, settings) in &controls.shadows {
+        if let Some(Some(s)) = data.light_shadows.get_mut(i) {
+            *s = settings;
+        }
+    }
     if controls.particle_rate != 1.0 {
         for p in &mut data.particles {
             crate::techniques::particles::presets::scale_amount(p, controls.particle_rate);
@@ -144,6 +152,26 @@ mod tests {
         assert!(!bump.present_in(&apply(&base, &c)));
         c.set(bump, true);
         assert_eq!(c, Controls::default());
+    }
+
+    #[test]
+    fn the_shadow_controls_replace_a_casting_lights_settings_only() {
+        use crate::techniques::shadows::ShadowFilter;
+        let base = crate::scenes::load_builtin("shadows").expect("scene");
+        let mut s = base.light_shadows[0].expect("the sun casts");
+        s.bias = 0.0;
+        s.filter = ShadowFilter::Hard;
+        let c = Controls {
+            shadows: vec![(0, s), (7, s)],
+            ..Controls::default()
+        };
+        let data = apply(&base, &c);
+        assert_eq!(data.light_shadows[0], Some(s));
+        assert_eq!(data.light_shadows[1..], base.light_shadows[1..]);
+        // Switched off, no light casts, whatever the settings.
+        let mut off = c.clone();
+        off.set(switch("shadows").expect("a shadows switch"), false);
+        assert!(apply(&base, &off).light_shadows.iter().all(Option::is_none));
     }
 
     #[test]

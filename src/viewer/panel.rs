@@ -105,6 +105,9 @@ pub fn technique_controls(
             c.impostor_atlas = Some(cells);
         }
     }
+    if uses("shadows") {
+        shadow_controls(ui, base, c, side);
+    }
     if uses("mirrors") {
         let (mut d, mut a) = c.mirror_reuse.unwrap_or((0.0, 0.0));
         let moved = ui
@@ -163,6 +166,64 @@ pub fn technique_controls(
         });
     }
     rects
+}
+
+/// Each casting light's shadow settings (techniques.md §12), in a section of its own: the
+/// biases (acne and peter-panning come and go with them), the filter and its radius, the
+/// map's resolution and a directional light's cascades.
+fn shadow_controls(ui: &mut egui::Ui, base: &SceneData, c: &mut Controls, side: usize) {
+    use crate::techniques::shadows::{
+        MAX_CASCADES, MAX_RADIUS, MAX_RESOLUTION, MIN_RESOLUTION, ShadowFilter,
+    };
+    for (i, scene) in base.light_shadows.iter().enumerate() {
+        let Some(scene) = scene else { continue };
+        let kind = match base.lights.get(i) {
+            Some(crate::math::Light::Directional { .. }) => "directional",
+            Some(crate::math::Light::Spot { .. }) => "spot",
+            _ => "point",
+        };
+        let current = c
+            .shadows
+            .iter()
+            .find(|(l, _)| *l == i)
+            .map_or(*scene, |(_, s)| *s);
+        let mut s = current;
+        egui::CollapsingHeader::new(format!("light {i} ({kind}) shadows"))
+            .id_salt(format!("shadows {i} {side}"))
+            .show(ui, |ui| {
+                ui.add(egui::Slider::new(&mut s.bias, 0.0..=0.5).text("bias"))
+                    .on_hover_text("lit = z(p′) − bias ≤ stored: too little shows acne, too much peter-panning");
+                ui.add(egui::Slider::new(&mut s.slope_bias, 0.0..=8.0).text("slope bias"))
+                    .on_hover_text("added to each caster's depth, times its depth change per map texel");
+                ui.add(egui::Slider::new(&mut s.normal_bias, 0.0..=4.0).text("normal offset"))
+                    .on_hover_text("the lookup moves along the surface's normal by this many map texels");
+                egui::ComboBox::new(format!("shadow filter {i} {side}"), "filter")
+                    .selected_text(format!("{:?}", s.filter))
+                    .show_ui(ui, |ui| {
+                        for f in [ShadowFilter::Hard, ShadowFilter::Pcf, ShadowFilter::Pcss] {
+                            ui.selectable_value(&mut s.filter, f, format!("{f:?}"));
+                        }
+                    });
+                ui.add(egui::Slider::new(&mut s.radius, 0.5..=MAX_RADIUS).text("radius"))
+                    .on_hover_text("the PCF disc's radius in map texels (PCSS: the blocker search's)");
+                if s.filter == ShadowFilter::Pcss {
+                    ui.add(egui::Slider::new(&mut s.light_size, 0.0..=5.0).text("light size"))
+                        .on_hover_text("PCSS: world units (spot, point), angular diameter in degrees (directional)");
+                }
+                ui.add(
+                    egui::Slider::new(&mut s.resolution, MIN_RESOLUTION..=MAX_RESOLUTION)
+                        .logarithmic(true)
+                        .text("resolution"),
+                );
+                if kind == "directional" {
+                    ui.add(egui::Slider::new(&mut s.cascades, 1..=MAX_CASCADES).text("cascades"));
+                }
+            });
+        if s != current {
+            c.shadows.retain(|(l, _)| *l != i);
+            c.shadows.push((i, s));
+        }
+    }
 }
 
 /// A list choosing one of `choices` for `value`, or "scene's" (`None`: what the scene file

@@ -44,6 +44,8 @@ pub struct ShadowUniform {
 /// The maps of one casting light.
 struct LightMaps {
     light: usize,
+    /// Its kind's code (1 directional, 2 spot, 3 point).
+    kind: u32,
     settings: ShadowSettings,
     first: u32,
     layers: u32,
@@ -235,6 +237,7 @@ impl GpuShadows {
                 let layers = layers_of(light, s);
                 lights.push(LightMaps {
                     light: i,
+                    kind: kind_code(light) as u32,
                     settings: *s,
                     first,
                     layers,
@@ -287,11 +290,16 @@ impl GpuShadows {
         !self.lights.is_empty()
     }
 
-    /// Whether a light filters with PCSS (whose blocker search the shader then compiles).
-    pub fn uses_pcss(&self) -> bool {
+    /// The surface shader's `SHADOW_LIGHTS` override: four bits a light (light `i` at bit
+    /// `4i`), bits 0-1 its kind (0 casts none, 1 directional, 2 spot, 3 point), bits 2-3
+    /// its filter ([`super::ShadowFilter::code`]). Pipelines are specialised by it, so a
+    /// light without shadows costs nothing and each light compiles only its filter.
+    pub fn pipeline_code(&self) -> u32 {
         self.lights
             .iter()
-            .any(|m| m.settings.filter == super::ShadowFilter::Pcss)
+            .filter(|m| m.light < MAX_LIGHTS)
+            .map(|m| (m.kind | m.settings.filter.code() << 2) << (4 * m.light))
+            .fold(0, |a, b| a | b)
     }
 
     /// The world bounds of every drawn object at this frame (what the maps must reach).

@@ -69,9 +69,14 @@ pub const MAX_RESOLUTION: u32 = 4096;
 pub const MAX_RADIUS: f32 = 16.0;
 
 /// The 16 taps of the PCF and PCSS disc, in the unit disc (a Poisson-disc set: no two
-/// closer than 0.38). WGSL twin: `POISSON_DISC` in `shadows.wgsl` (`tests/wgsl.rs` reads it
+/// closer than 0.38), the first four at its rim towards +x, +y, −x and −y (PCF's early
+/// out). WGSL twin: `POISSON_DISC` in `shadows.wgsl` (`tests/wgsl.rs` reads it
 /// back).
 pub const POISSON_DISC: [[f32; 2]; 16] = [
+    [0.922, 0.052],
+    [0.282, 0.910],
+    [-0.828, -0.042],
+    [0.022, -0.935],
     [0.582, -0.172],
     [-0.365, -0.332],
     [-0.752, 0.405],
@@ -80,14 +85,10 @@ pub const POISSON_DISC: [[f32; 2]; 16] = [
     [0.290, 0.197],
     [0.005, -0.542],
     [0.442, -0.580],
-    [0.282, 0.910],
     [-0.036, 0.663],
     [-0.739, -0.480],
-    [0.922, 0.052],
     [0.062, -0.146],
-    [-0.828, -0.042],
     [-0.389, -0.862],
-    [0.022, -0.935],
 ];
 
 /// How the shadow test is filtered.

@@ -5,10 +5,10 @@
 
 // The PCF / PCSS disc (`shadows::POISSON_DISC`).
 const POISSON_DISC = array<vec2f, 16>(
+    vec2f(0.922, 0.052), vec2f(0.282, 0.910), vec2f(-0.828, -0.042), vec2f(0.022, -0.935),
     vec2f(0.582, -0.172), vec2f(-0.365, -0.332), vec2f(-0.752, 0.405), vec2f(0.842, 0.475),
     vec2f(-0.270, 0.152), vec2f(0.290, 0.197), vec2f(0.005, -0.542), vec2f(0.442, -0.580),
-    vec2f(0.282, 0.910), vec2f(-0.036, 0.663), vec2f(-0.739, -0.480), vec2f(0.922, 0.052),
-    vec2f(0.062, -0.146), vec2f(-0.828, -0.042), vec2f(-0.389, -0.862), vec2f(0.022, -0.935)
+    vec2f(-0.036, 0.663), vec2f(-0.739, -0.480), vec2f(0.062, -0.146), vec2f(-0.389, -0.862)
 );
 
 struct ShadowLight {
@@ -43,6 +43,19 @@ struct Shadows {
 
 // Depths at which PCSS's blocker search measures its blockers (`shadows::BLOCKER_STEPS`).
 const BLOCKER_STEPS: u32 = 8u;
+
+// Each light's shadows, four bits a light (`GpuShadows::pipeline_code`): bits 0-1 the kind
+// (0 none, 1 directional, 2 spot, 3 point), bits 2-3 the filter (0 hard, 1 pcf, 2 pcss). A
+// pipeline constant, so each pipeline holds only the lookups its lights make.
+override SHADOW_LIGHTS: u32 = 0u;
+
+fn shadow_kind(i: u32) -> u32 {
+    return (SHADOW_LIGHTS >> (4u * i)) & 3u;
+}
+
+fn shadow_filter(i: u32) -> u32 {
+    return (SHADOW_LIGHTS >> (4u * i + 2u)) & 3u;
+}
 
 // Where a point is found in one light's maps.
 struct ShadowCoord {
@@ -81,7 +94,7 @@ fn point_face(v: vec3f) -> u32 {
 fn shadow_coord(i: u32, p: vec3f, n: vec3f) -> ShadowCoord {
     var c: ShadowCoord;
     c.found = false;
-    let kind = u32(shadows.lights[i].info.x);
+    let kind = shadow_kind(i);
     let first = u32(shadows.lights[i].info.z);
     if kind == 1u {
         let side = shadows.lights[i].eye.w * shadows.atlas.x;
@@ -132,9 +145,8 @@ fn pcss_penumbra(d_receiver: f32, d_blocker: f32, light_size: f32) -> f32 {
 
 // The fraction of light i that reaches p (geometric normal n) at screen pixel `pixel`:
 // `lit = z(p') - bias <= stored(p')`, filtered as the light says.
-// `pcss`: whether the pipeline has the blocker search (else PCSS lights filter as PCF).
-fn shadow_visibility(i: u32, p: vec3f, n: vec3f, pixel: vec2f, pcss: bool) -> f32 {
-    if shadows.lights[i].info.x < 0.5 {
+fn shadow_visibility(i: u32, p: vec3f, n: vec3f, pixel: vec2f) -> f32 {
+    if shadow_kind(i) == 0u {
         return 1.0;
     }
     let c = shadow_coord(i, p, n);
@@ -143,7 +155,7 @@ fn shadow_visibility(i: u32, p: vec3f, n: vec3f, pixel: vec2f, pcss: bool) -> f3
     }
     let z = c.depth - shadows.lights[i].bias.x / c.range;
     let uv = c.uv * shadows.lights[i].eye.w;
-    let kind_of_filter = u32(shadows.lights[i].info.y);
+    let kind_of_filter = shadow_filter(i);
     if kind_of_filter == 0u {
         // The texel's centre: the bilinear weights are that texel's alone.
         let side = shadows.atlas.x;
@@ -153,7 +165,7 @@ fn shadow_visibility(i: u32, p: vec3f, n: vec3f, pixel: vec2f, pcss: bool) -> f3
     let angle = 6.2831853 * gradient_noise(pixel);
     let turn = mat2x2f(cos(angle), sin(angle), -sin(angle), cos(angle));
     var radius = shadows.lights[i].bias.z;
-    if kind_of_filter == 2u && pcss {
+    if kind_of_filter == 2u {
         // Blocker search from comparisons alone (`shadows::mean_blocker_depth`): F(z), the
         // share of the disc's taps that store a depth below z, at depths z_j crowding
         // towards the receiver; the blockers' mean depth is z - ∫₀^z F / F(z).
@@ -180,7 +192,7 @@ fn shadow_visibility(i: u32, p: vec3f, n: vec3f, pixel: vec2f, pcss: bool) -> f3
         let d_blocker = (z - integral / below) * c.range;
         let d_receiver = z * c.range;
         var width: f32;
-        if u32(shadows.lights[i].info.x) == 1u {
+        if shadow_kind(i) == 1u {
             // A directional light's size is its angular diameter.
             width = (d_receiver - d_blocker) * 2.0 * tan(radians(shadows.lights[i].bias.w) * 0.5);
         } else {
@@ -188,8 +200,18 @@ fn shadow_visibility(i: u32, p: vec3f, n: vec3f, pixel: vec2f, pcss: bool) -> f3
         }
         radius = clamp(0.5 * width / c.texel, 0.5, 16.0);
     }
+    // The disc's first four taps lie at its rim in four directions: where they agree the
+    // pixel is taken to be wholly lit or wholly shadowed (most pixels are), and the other
+    // twelve are only taken in the penumbra.
     var sum = 0.0;
-    for (var k = 0u; k < 16u; k++) {
+    for (var k = 0u; k < 4u; k++) {
+        let at = uv + turn * POISSON_DISC[k] * (radius * shadows.atlas.y);
+        sum += textureSampleCompareLevel(shadow_maps, shadow_compare, at, c.layer, z);
+    }
+    if sum == 0.0 || sum == 4.0 {
+        return sum * 0.25;
+    }
+    for (var k = 4u; k < 16u; k++) {
         let at = uv + turn * POISSON_DISC[k] * (radius * shadows.atlas.y);
         sum += textureSampleCompareLevel(shadow_maps, shadow_compare, at, c.layer, z);
     }
