@@ -165,6 +165,18 @@ fn scene_bounds(data: &SceneData) -> (Vec3, Vec3) {
     )
 }
 
+/// Light 0's maps as the renderer fits them to `data`'s camera (square images).
+fn views_of(data: &SceneData) -> Vec<ShadowView> {
+    let settings = data.light_shadows[0].expect("light 0 casts");
+    light_views(
+        &data.lights[0],
+        &settings,
+        &data.camera,
+        1.0,
+        scene_bounds(data),
+    )
+}
+
 /// The world size of a shadow-map texel at `p`, in the map that holds it.
 fn texel_at(views: &[ShadowView], light: &Light, p: Vec3, resolution: u32) -> f32 {
     if let Light::Point { .. } = light {
@@ -186,7 +198,7 @@ fn agreement(data: &SceneData, mask: &RgbaImage) -> (usize, usize) {
     let caster = RayCaster::new(data);
     let light = data.lights[0];
     let settings = data.light_shadows[0].expect("the light casts");
-    let views = light_views(&light, &settings, &data.camera, 1.0, scene_bounds(data));
+    let views = views_of(data);
     let (mut agree, mut compared) = (0, 0);
     for y in 0..SIZE {
         for x in 0..SIZE {
@@ -354,15 +366,7 @@ fn a_cube_on_the_floor_casts_a_shadow_that_touches_its_base() {
                  [[objects]]\nmesh = {{ kind = \"cube\", size = 1.0 }}\nposition = [0.0, 0.5, 0.0]\n"
             ),
         );
-        let settings = data.light_shadows[0].expect("shadows");
-        let views = light_views(
-            &data.lights[0],
-            &settings,
-            &data.camera,
-            1.0,
-            scene_bounds(&data),
-        );
-        let texel = views[0].texel;
+        let texel = views_of(&data)[0].texel;
         let mask = render(data, DebugView::ShadowMask);
         let row = SIZE / 2;
         // The first floor pixel left of the base (x < -0.5) and the first in shadow.
@@ -552,14 +556,7 @@ fn cascades_split_the_view_along_its_depth() {
          shadows = { cascades = 4, resolution = 512 }\n\n\
          [[objects]]\nmesh = { kind = \"plane\", size = [40.0, 120.0] }\n",
     );
-    let settings = data.light_shadows[0].expect("shadows");
-    let views = light_views(
-        &data.lights[0],
-        &settings,
-        &data.camera,
-        1.0,
-        scene_bounds(&data),
-    );
+    let views = views_of(&data);
     assert!(
         views.windows(2).all(|w| w[0].texel < w[1].texel),
         "texels grow"

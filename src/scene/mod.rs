@@ -326,45 +326,21 @@ impl SceneData {
             .map(|(i, l)| {
                 let speed = self.light_orbits.get(i).copied().unwrap_or(0.0);
                 let r = Quat::from_rotation_y(turned_degrees(speed, t).to_radians());
-                match *l {
-                    Light::Directional {
-                        direction,
-                        color,
-                        intensity,
-                    } => Light::Directional {
-                        direction: r * direction,
-                        color,
-                        intensity,
-                    },
-                    Light::Point {
-                        position,
-                        color,
-                        intensity,
-                        attenuation,
-                    } => Light::Point {
-                        position: r * position,
-                        color,
-                        intensity,
-                        attenuation,
-                    },
+                // Positions and directions turn; colour, intensity and cone stay.
+                let mut turned = *l;
+                match &mut turned {
+                    Light::Directional { direction, .. } => *direction = r * *direction,
+                    Light::Point { position, .. } => *position = r * *position,
                     Light::Spot {
                         position,
                         direction,
-                        color,
-                        intensity,
-                        attenuation,
-                        inner_deg,
-                        outer_deg,
-                    } => Light::Spot {
-                        position: r * position,
-                        direction: r * direction,
-                        color,
-                        intensity,
-                        attenuation,
-                        inner_deg,
-                        outer_deg,
-                    },
+                        ..
+                    } => {
+                        *position = r * *position;
+                        *direction = r * *direction;
+                    }
                 }
+                turned
             })
             .collect()
     }
