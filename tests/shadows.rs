@@ -626,3 +626,82 @@ fn the_panels_bias_controls_bring_acne_and_take_it_away() {
     );
     assert_eq!(clean, in_shadow(base));
 }
+
+#[test]
+fn a_billboard_casts_its_cut_out_shape() {
+    // A viewpoint-oriented card of the procedural tree, 3 units above the floor, lit at
+    // 45°: from the light it faces the light, so its shadow is its alpha-tested shape
+    // stretched by 1/cos 45° on the floor (the share of its texels at or above the cutoff,
+    // times its area, times √2). The camera looks straight down; the shadow lies 3 units to
+    // the card's left, where nothing else is.
+    let height = 8.0;
+    let data = top_down(
+        height,
+        "[[lights]]\nkind = \"directional\"\ndirection = [-1.0, -1.0, 0.0]\n\
+         shadows = { filter = \"hard\", cascades = 1, resolution = 2048 }\n\n\
+         [textures.tree]\nprocedural = { kind = \"tree\", size = 256, seed = 2 }\n\n\
+         [[objects]]\nmesh = { kind = \"plane\", size = [16.0, 16.0] }\n\n\
+         [[billboards]]\ntexture = \"tree\"\nmode = \"viewpoint\"\nsize = [1.6, 1.6]\ncutoff = 0.5\n\
+         positions = [[0.0, 3.0, 0.0]]\n",
+    );
+    let image = &data.textures[data.billboards[0].texture].image;
+    let (w, h) = (image.width, image.height);
+    let opaque = (0..h)
+        .flat_map(|y| (0..w).map(move |x| (x, y)))
+        .filter(|&(x, y)| image.texel_linear(x, y)[3] >= 0.5)
+        .count();
+    let share = opaque as f32 / (w * h) as f32;
+    let expected_area = share * 1.6 * 1.6 * std::f32::consts::SQRT_2;
+    let mask = render(data, DebugView::ShadowMask);
+    keep("billboard-caster", &mask);
+    let pixel = height / SIZE as f32;
+    let shadowed = (0..SIZE)
+        .flat_map(|y| (0..SIZE).map(move |x| (x, y)))
+        .filter(|&(x, y)| ground_of(height, x, y).0 < -1.2 && visibility(&mask, x, y) < 0.5)
+        .count();
+    let area = shadowed as f32 * pixel * pixel;
+    eprintln!(
+        "the card's shadow: {area:.3} world units² against {expected_area:.3} ({share:.3} of its texels opaque)"
+    );
+    assert!(share > 0.2 && share < 0.9, "the tree is a cut-out: {share}");
+    assert!(
+        (area / expected_area - 1.0).abs() < 0.12,
+        "shadow {area} vs cut-out shape {expected_area}"
+    );
+}
+
+#[test]
+fn shadow_maps_are_charged_to_the_scene_before_anything_is_drawn() {
+    // Every number of `shadows = { ... }` has a range, refused by name with its line; and
+    // eight point lights of six 4096² maps each (3 GiB of depth) are past the scene's memory
+    // limit, refused naming the shadow maps before anything is uploaded.
+    let refused = |text: &str| {
+        mappa::scene::load_scene_str(
+            text,
+            std::path::Path::new("s.toml"),
+            &mappa::assets::AssetRoot::Embedded(&[]),
+        )
+        .expect_err(text)
+        .to_string()
+    };
+    let e = refused(
+        "[[lights]]\nkind = \"point\"\nposition = [0, 1, 0]\nshadows = { resolution = 8192 }\n",
+    );
+    assert!(e.contains("s.toml:4") && e.contains("resolution"), "{e}");
+    let e = refused(
+        "[[lights]]\nkind = \"directional\"\ndirection = [0, -1, 0]\nshadows = { cascades = 5 }\n",
+    );
+    assert!(e.contains("cascades"), "{e}");
+    let e = refused(
+        "[[lights]]\nkind = \"spot\"\nposition = [0, 1, 0]\ndirection = [0, -1, 0]\ninner_angle = 40\nouter_angle = 30\n",
+    );
+    assert!(
+        e.contains("inner_angle") && e.contains("outer_angle"),
+        "{e}"
+    );
+    let lights: String = (0..8)
+        .map(|i| format!("[[lights]]\nkind = \"point\"\nposition = [{i}, 1, 0]\nshadows = {{ resolution = 4096 }}\n"))
+        .collect();
+    let e = refused(&lights);
+    assert!(e.contains("shadow maps") && e.contains("MiB"), "{e}");
+}

@@ -157,6 +157,10 @@ impl Renderer {
                 caster: true,
             };
             self.draw_surfaces(&mut pass, scene, &spec, false);
+            self.billboards
+                .draw_casters(&mut pass, job.frame_group, &scene.billboard_groups);
+            self.billboards
+                .draw_casters(&mut pass, job.frame_group, &scene.impostor_billboards);
         }
     }
 
@@ -172,6 +176,12 @@ impl Renderer {
         for features in sets {
             self.pipeline(caster_key(features));
         }
+        let groups: Vec<&GpuBillboards> = scene
+            .billboard_groups
+            .iter()
+            .chain(&scene.impostor_billboards)
+            .collect();
+        self.billboards.prepare_casters(&self.gpu.device, &groups);
     }
 
     /// Builds the pipeline variants a pass will use (one per material feature set, opaque

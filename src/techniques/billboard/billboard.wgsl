@@ -2,6 +2,7 @@
 // #import frame
 // #import billboard_basis
 // #import octahedral
+// #import shadows
 
 // The orientation mode, a pipeline constant (`BillboardMode::shader_mode`) so the compiler
 // keeps one branch of `billboard_basis`.
@@ -50,6 +51,7 @@ struct BillboardCorner {
     uv: vec2f,
     basis: Basis,
     cell: vec2u,
+    world: vec3f,
 };
 
 fn billboard_corner(v: u32, i: u32) -> BillboardCorner {
@@ -91,7 +93,7 @@ fn billboard_corner(v: u32, i: u32) -> BillboardCorner {
     let local = (c - vec2f(0.5)) * params.size.xy;
     let lift = params.anchor.xy * params.size.xy;
     let world = centre + b.right * local.x + b.up * local.y + params.axis_mode.xyz * lift.y + b.right * lift.x;
-    return BillboardCorner(frame.view_proj * vec4f(world, 1.0), uv, b, cell);
+    return BillboardCorner(frame.view_proj * vec4f(world, 1.0), uv, b, cell, world);
 }
 
 // The corner of a vertex: of quad `vertex / 4` in a quad list, of instance `instance` otherwise.
@@ -120,6 +122,33 @@ fn alpha_tested(uv: vec2f) -> vec4f {
 @fragment
 fn fs_billboard(in: BillboardOut) -> @location(0) vec4f {
     return alpha_tested(in.uv);
+}
+
+// A billboard casting into a shadow map (techniques.md §12): the card faces the light as it
+// faces an eye, and its cut-out shape (alpha below the group's cutoff, or 0.5 for blended
+// groups) casts; the depth is the surfaces' caster depth (`shadow_caster_depth`) with the
+// map's slope bias.
+struct BillboardCasterOut {
+    @builtin(position) clip: vec4f,
+    @location(0) uv: vec2f,
+    @location(1) world: vec3f,
+};
+
+@vertex
+fn vs_billboard_caster(@builtin(vertex_index) v: u32, @builtin(instance_index) i: u32) -> BillboardCasterOut {
+    let corner = vertex_corner(v, i);
+    return BillboardCasterOut(corner.clip, corner.uv, corner.world);
+}
+
+@fragment
+fn fs_billboard_caster(in: BillboardCasterOut) -> @builtin(frag_depth) f32 {
+    let d = shadow_caster_depth(in.world, in.clip.z);
+    let slope = max(abs(dpdx(d)), abs(dpdy(d)));
+    let c = textureSample(billboard_texture, billboard_sampler, in.uv) * params.tint;
+    if c.a < select(0.5, params.size.z, params.size.z > 0.0) {
+        discard;
+    }
+    return clamp(d + frame.viewport.z * slope, 0.0, 1.0);
 }
 
 // The "billboard bases" debug view: its own entry points, so the normal path carries no

@@ -169,6 +169,8 @@ enum PipelineKind {
     AlphaTest(u32),
     Blend(u32),
     Sprite,
+    /// Depth only, into a shadow map (`vs_billboard_caster`, `fs_billboard_caster`).
+    Caster(u32),
 }
 
 /// The debug views billboards take part in.
@@ -296,6 +298,7 @@ impl BillboardRenderer {
         } = key;
         let (vs, fs) = match (kind, debug) {
             (PipelineKind::Sprite, _) => ("vs_sprite", "fs_sprite"),
+            (PipelineKind::Caster(_), _) => ("vs_billboard_caster", "fs_billboard_caster"),
             (_, BillboardDebug::Off) => ("vs_billboard", "fs_billboard"),
             (_, BillboardDebug::Bases) => ("vs_billboard_bases", "fs_billboard_bases"),
             (_, BillboardDebug::AtlasCells) => ("vs_impostor_cells", "fs_impostor_cells"),
@@ -309,9 +312,16 @@ impl BillboardRenderer {
             PipelineKind::AlphaTest(m) => (true, wgpu::CompareFunction::Less, m),
             PipelineKind::Blend(m) => (false, wgpu::CompareFunction::Less, m),
             PipelineKind::Sprite => (false, wgpu::CompareFunction::Always, 0),
+            PipelineKind::Caster(m) => (true, wgpu::CompareFunction::Less, m),
         };
-        let blend = (!matches!(kind, PipelineKind::AlphaTest(_)))
+        let caster = matches!(kind, PipelineKind::Caster(_));
+        let blend = matches!(kind, PipelineKind::Blend(_) | PipelineKind::Sprite)
             .then_some(wgpu::BlendState::ALPHA_BLENDING);
+        let colour = [Some(wgpu::ColorTargetState {
+            format,
+            blend,
+            write_mask: wgpu::ColorWrites::ALL,
+        })];
         let flag = |b: bool| if b { 1.0 } else { 0.0 };
         let constants = [
             ("BILLBOARD_MODE", mode as f64),
@@ -352,11 +362,7 @@ impl BillboardRenderer {
                 module: &self.shader,
                 entry_point: Some(fs),
                 compilation_options: options,
-                targets: &[Some(wgpu::ColorTargetState {
-                    format,
-                    blend,
-                    write_mask: wgpu::ColorWrites::ALL,
-                })],
+                targets: if caster { &[] } else { &colour },
             }),
             multiview_mask: None,
             cache: None,
@@ -510,6 +516,49 @@ impl BillboardRenderer {
                 pass.set_bind_group(0, frame_group, &[]);
                 bound = Some(key);
             }
+            pass.set_bind_group(1, &g.group, &[]);
+            if key.quad_list {
+                self.quads.draw(pass, g.count);
+            } else {
+                pass.draw(0..6 * g.quads, 0..g.count);
+            }
+        }
+    }
+
+    /// The key of `g`'s shadow caster pipeline.
+    fn caster_key(g: &GpuBillboards) -> PipelineKey {
+        PipelineKey {
+            kind: PipelineKind::Caster(g.mode),
+            ..g.key((crate::gpu::COLOR_FORMAT, 1), BillboardDebug::Off)
+        }
+    }
+
+    /// Builds (once) the shadow caster pipelines of `groups`.
+    pub fn prepare_casters(&mut self, device: &wgpu::Device, groups: &[&GpuBillboards]) {
+        for key in groups.iter().map(|g| Self::caster_key(g)) {
+            if !self.pipelines.contains_key(&key) {
+                let pipeline = self.build(device, key);
+                self.pipelines.insert(key, pipeline);
+            }
+        }
+    }
+
+    /// Draws `groups` into a shadow map's depth pass (techniques.md §12; call
+    /// [`BillboardRenderer::prepare_casters`] first): every group, alpha-tested or
+    /// blended, casts its cut-out shape.
+    pub fn draw_casters(
+        &self,
+        pass: &mut wgpu::RenderPass<'_>,
+        frame_group: &wgpu::BindGroup,
+        groups: &[GpuBillboards],
+    ) {
+        for g in groups.iter().filter(|g| g.count > 0) {
+            let key = Self::caster_key(g);
+            let Some(pipeline) = crate::gpu::prepared(self.pipelines.get(&key), "caster") else {
+                continue;
+            };
+            pass.set_pipeline(pipeline);
+            pass.set_bind_group(0, frame_group, &[]);
             pass.set_bind_group(1, &g.group, &[]);
             if key.quad_list {
                 self.quads.draw(pass, g.count);

@@ -77,6 +77,8 @@ pub struct GpuShadows {
     side: u32,
     /// Each object's mesh bounds in its own coordinates (instances included).
     object_bounds: Vec<(Vec3, Vec3)>,
+    /// The bounds of every billboard and impostor card, `None` without any.
+    card_bounds: Option<(Vec3, Vec3)>,
     /// Maps drawn so far (the reuse test's count).
     pub maps_drawn: u64,
 }
@@ -264,6 +266,26 @@ impl GpuShadows {
                 )
             })
             .collect();
+        // Cards reach a card's diagonal from their centres (impostors: their model's).
+        let radius_of = |object: usize| {
+            data.objects
+                .get(object)
+                .and_then(|o| data.meshes.get(o.mesh).map(|m| (m, o.scale.max_element())))
+                .map_or(1.0, |(m, scale)| {
+                    let (lo, hi) = m.bounds();
+                    (hi - lo).length() * scale.abs()
+                })
+        };
+        let cards = data
+            .billboards
+            .iter()
+            .flat_map(|g| g.centres.iter().map(move |c| (*c, g.size.length() * 1.5)))
+            .chain(data.impostors.iter().flat_map(|g| {
+                let r = radius_of(g.object);
+                g.centres.iter().map(move |c| (*c, r))
+            }))
+            .flat_map(|(c, r)| [c - Vec3::splat(r), c + Vec3::splat(r)]);
+        let card_bounds = Some(bounds_of(cards)).filter(|(lo, hi)| lo.x <= hi.x);
         let shadows = GpuShadows {
             group,
             uniform,
@@ -272,6 +294,7 @@ impl GpuShadows {
             lights,
             side,
             object_bounds,
+            card_bounds,
             maps_drawn: 0,
         };
         gpu.queue.write_buffer(
@@ -315,6 +338,10 @@ impl GpuShadows {
                 lo = lo.min(p);
                 hi = hi.max(p);
             }
+        }
+        if let Some((a, b)) = self.card_bounds {
+            lo = lo.min(a);
+            hi = hi.max(b);
         }
         if lo.x > hi.x {
             (Vec3::splat(-1.0), Vec3::ONE)
@@ -415,10 +442,20 @@ impl GpuShadows {
     }
 }
 
-/// The frame uniform of one map's view: its matrix, camera_pos.w = 1 / far when the map
-/// stores distance (0: the rasterised depth), viewport.z the slope-scaled bias.
+/// The frame uniform of one map's view: its matrices, camera_pos.w = 1 / far when the map
+/// stores distance (0: the rasterised depth), viewport.z the slope-scaled bias. A
+/// directional light's eye (which only billboards read, to face it) is far towards the
+/// light.
 fn map_frame(v: &ShadowView, s: &ShadowSettings) -> FrameUniform {
-    let mut f = FrameUniform::from_matrices(v.eye, Mat4::IDENTITY, v.view_proj, Vec3::ZERO, &[]);
+    let eye = if v.distance_depth {
+        v.eye
+    } else {
+        v.view.inverse().transform_point3(Vec3::Z * 1.0e4)
+    };
+    let projection = v.view_proj * v.view.inverse();
+    let mut f = FrameUniform::from_matrices(eye, v.view, projection, Vec3::ZERO, &[]);
+    // Exactly the matrix the lookup compares with.
+    f.view_proj = v.view_proj.to_cols_array_2d();
     f.camera_pos[3] = if v.distance_depth {
         1.0 / v.depth_range
     } else {

@@ -44,8 +44,11 @@
 //! receiver and soft far from it. The maps are only ever compared, never read, so every
 //! backend (wgpu's GL one too) runs every filter.
 //!
-//! Limits: billboards, impostors and particles neither cast nor receive; a caster's alpha
-//! test reads its first UV set; cascades have no blend band (a cascade's edge can show as
+//! Casters: meshes (displaced ones displaced, alpha-tested and blended ones cut out), and
+//! billboards and impostors, which turn to face the light as they face an eye and cast
+//! their cut-out shape. Limits: billboards, impostors, sprites and particles receive no
+//! shadows, and sprites and particles cast none; a mesh caster's alpha test reads its
+//! first UV set; cascades have no blend band (a cascade's edge can show as
 //! a change of softness); one shadow-map resolution per light. WGSL twin: `shadows.wgsl`
 //! (`shadow_visibility`, `shadow_caster_depth`); `tests/shadows.rs` holds the images to a
 //! ray caster that intersects the scene's triangles.
@@ -233,6 +236,8 @@ impl From<ShadowDesc> for ShadowSettings {
 pub struct ShadowView {
     /// World → light clip space.
     pub view_proj: Mat4,
+    /// World → the light's view (billboards turn to face it as they face an eye).
+    pub view: Mat4,
     /// The light's position (spot, point); unused for directional cascades.
     pub eye: Vec3,
     /// The map stores `|p − eye| · depth_scale` (spot, point) instead of the projection's
@@ -401,6 +406,7 @@ pub fn directional_cascade(
     );
     ShadowView {
         view_proj: projection * view,
+        view,
         eye: Vec3::ZERO,
         distance_depth: false,
         depth_range: far - near,
@@ -422,8 +428,10 @@ pub fn spot_view(
     let fov = (2.0 * outer_deg).clamp(2.0, 170.0).to_radians();
     let near = (reach * 1e-3).max(1e-3);
     let projection = Mat4::perspective_rh(fov, 1.0, near, reach);
+    let view = Mat4::look_to_rh(position, d, up);
     ShadowView {
-        view_proj: projection * Mat4::look_to_rh(position, d, up),
+        view_proj: projection * view,
+        view,
         eye: position,
         distance_depth: true,
         depth_range: reach,
@@ -438,6 +446,7 @@ pub fn point_views(position: Vec3, resolution: u32, reach: f32) -> [ShadowView; 
     let projection = face_projection(near, reach);
     CubeFace::ALL.map(|face| ShadowView {
         view_proj: projection * face_view(face, position),
+        view: face_view(face, position),
         eye: position,
         distance_depth: true,
         depth_range: reach,
