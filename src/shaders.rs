@@ -171,17 +171,26 @@ pub(crate) mod layout {
         layouter[handle].size as usize
     }
 
-    /// The value of module-scope `const name` of program `entry` (a scalar literal).
-    pub fn constant(entry: &str, name: &str) -> f64 {
+    /// Program `entry` parsed, and the expression that initialises its module-scope
+    /// `const name`.
+    fn parsed_constant(entry: &str, name: &str) -> (naga::Module, naga::Handle<naga::Expression>) {
         let source = super::source(entry);
         let module = naga::front::wgsl::parse_str(&source)
             .unwrap_or_else(|e| panic!("{}", e.emit_to_string_with_path(&source, entry)));
-        let (_, c) = module
+        let init = module
             .constants
             .iter()
             .find(|(_, c)| c.name.as_deref() == Some(name))
-            .unwrap_or_else(|| panic!("{entry} declares no const {name}"));
-        match module.global_expressions[c.init] {
+            .unwrap_or_else(|| panic!("{entry} declares no const {name}"))
+            .1
+            .init;
+        (module, init)
+    }
+
+    /// The value of module-scope `const name` of program `entry` (a scalar literal).
+    pub fn constant(entry: &str, name: &str) -> f64 {
+        let (module, init) = parsed_constant(entry, name);
+        match module.global_expressions[init] {
             naga::Expression::Literal(naga::Literal::U32(v)) => f64::from(v),
             naga::Expression::Literal(naga::Literal::I32(v)) => f64::from(v),
             naga::Expression::Literal(naga::Literal::F32(v)) => f64::from(v),
@@ -191,19 +200,12 @@ pub(crate) mod layout {
 
     /// The value of module-scope `const name` of program `entry`, an array of `vec2f`.
     pub fn vec2_array(entry: &str, name: &str) -> Vec<[f32; 2]> {
-        let source = super::source(entry);
-        let module = naga::front::wgsl::parse_str(&source)
-            .unwrap_or_else(|e| panic!("{}", e.emit_to_string_with_path(&source, entry)));
-        let (_, c) = module
-            .constants
-            .iter()
-            .find(|(_, c)| c.name.as_deref() == Some(name))
-            .unwrap_or_else(|| panic!("{entry} declares no const {name}"));
+        let (module, init) = parsed_constant(entry, name);
         let scalar = |h: naga::Handle<naga::Expression>| match module.global_expressions[h] {
             naga::Expression::Literal(naga::Literal::F32(v)) => v,
             ref other => panic!("{entry}: {name}: not an f32 literal: {other:?}"),
         };
-        let naga::Expression::Compose { ref components, .. } = module.global_expressions[c.init]
+        let naga::Expression::Compose { ref components, .. } = module.global_expressions[init]
         else {
             panic!("{entry}: const {name} is not an array");
         };

@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 use glam::Vec3;
 use mappa::gpu::RgbaImage;
 use mappa::math::{Camera, Projection};
-use mappa::render::{DebugView, Renderer};
+use mappa::render::DebugView;
 use mappa::scene::{SceneData, load_model_file};
 
 const W: u32 = 512;
@@ -52,15 +52,7 @@ fn pixel(camera: &Camera, x: f32, y: f32) -> (u32, u32) {
 }
 
 fn render_view(data: SceneData, debug: DebugView) -> RgbaImage {
-    let gpu = common::gpu();
-    let mut renderer = Renderer::new(&gpu).expect("renderer");
-    renderer.set_debug_view(debug);
-    let mut scene = renderer.prepare(data).expect("prepare");
-    let image = renderer
-        .render_image(&mut scene, 0.0, W, H, false)
-        .expect("render");
-    gpu.check_validation().expect("no wgpu validation errors");
-    image
+    common::render_view(data, debug, 0.0, W, H)
 }
 
 /// Saves `image` under target/gltf-models/ for a person to look at.

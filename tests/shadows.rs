@@ -139,15 +139,7 @@ fn scene(light: &str) -> SceneData {
 }
 
 fn render(data: SceneData, debug: DebugView) -> RgbaImage {
-    let gpu = common::gpu();
-    let mut renderer = Renderer::new(&gpu).expect("renderer");
-    renderer.set_debug_view(debug);
-    let mut scene = renderer.prepare(data).expect("prepare");
-    let image = renderer
-        .render_image(&mut scene, 0.0, SIZE, SIZE, false)
-        .expect("render");
-    gpu.check_validation().expect("no wgpu validation errors");
-    image
+    common::render_view(data, debug, 0.0, SIZE, SIZE)
 }
 
 fn keep(name: &str, image: &RgbaImage) {

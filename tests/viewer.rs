@@ -208,13 +208,7 @@ fn render_debug(
     view: mappa::render::DebugView,
     t: f32,
 ) -> mappa::gpu::RgbaImage {
-    let gpu = common::gpu();
-    let mut renderer = mappa::render::Renderer::new(&gpu).unwrap();
-    renderer.set_debug_view(view);
-    let mut scene = renderer.prepare(data).unwrap();
-    let img = renderer.render_image(&mut scene, t, 96, 96, false).unwrap();
-    gpu.check_validation().expect("no validation errors");
-    img
+    common::render_view(data, view, t, 96, 96)
 }
 
 fn linear(p: &image::Rgba<u8>) -> [f32; 3] {

@@ -617,7 +617,7 @@ fn shadow_texels(p: vec3f, n: vec3f) -> vec3f {
         }
         let texel = floor(c.uv * shadows.lights[i].eye.w * shadows.atlas.x);
         let odd = (i32(texel.x) + i32(texel.y)) & 1;
-        let k = c.layer - u32(shadows.lights[i].info.z);
+        let k = c.layer - u32(shadows.lights[i].info.x);
         return tints[min(k, 5u)] * select(1.0, 0.55, odd == 1);
     }
     return vec3f(0.2);

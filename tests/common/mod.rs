@@ -33,6 +33,27 @@ pub fn render(data: SceneData, t: f32, width: u32, height: u32, msaa: bool) -> R
     image
 }
 
+/// Renders `data` at time `t` single-sampled under the debug view `debug` and asserts wgpu
+/// reported no validation error.
+#[allow(dead_code)]
+pub fn render_view(
+    data: SceneData,
+    debug: mappa::render::DebugView,
+    t: f32,
+    width: u32,
+    height: u32,
+) -> RgbaImage {
+    let gpu = gpu();
+    let mut renderer = Renderer::new(&gpu).expect("renderer");
+    renderer.set_debug_view(debug);
+    let mut scene = renderer.prepare(data).expect("prepare");
+    let image = renderer
+        .render_image(&mut scene, t, width, height, false)
+        .expect("render");
+    gpu.check_validation().expect("no wgpu validation errors");
+    image
+}
+
 /// Parses a scene given as TOML text (no asset files).
 pub fn scene_from_toml(text: &str) -> SceneData {
     load_scene_str(text, Path::new("test.toml"), &AssetRoot::Embedded(&[])).expect("test scene")

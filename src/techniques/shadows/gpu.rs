@@ -19,7 +19,8 @@ use crate::scene::SceneData;
 pub struct ShadowLightUniform {
     /// World → light clip space of each map.
     pub view_proj: [[[f32; 4]; 4]; 6],
-    /// x kind (0 none, 1 directional, 2 spot, 3 point), y filter, z first layer, w layers.
+    /// x the first layer of the map array, y layers (cascades); zw unused (the kind and
+    /// the filter are the pipeline's `SHADOW_LIGHTS`).
     pub info: [f32; 4],
     /// x bias (world), y normal offset (texels), z radius (texels), w PCSS light size.
     pub bias: [f32; 4],
@@ -142,12 +143,12 @@ fn array_size(data: &SceneData) -> (u32, u32) {
     (side, layers)
 }
 
-/// Kind codes of `ShadowLight.info.x`.
-fn kind_code(light: &Light) -> f32 {
+/// A light's kind as `SHADOW_LIGHTS` codes it.
+fn kind_code(light: &Light) -> u32 {
     match light {
-        Light::Directional { .. } => 1.0,
-        Light::Spot { .. } => 2.0,
-        Light::Point { .. } => 3.0,
+        Light::Directional { .. } => 1,
+        Light::Spot { .. } => 2,
+        Light::Point { .. } => 3,
     }
 }
 
@@ -239,7 +240,7 @@ impl GpuShadows {
                 let layers = layers_of(light, s);
                 lights.push(LightMaps {
                     light: i,
-                    kind: kind_code(light) as u32,
+                    kind: kind_code(light),
                     settings: *s,
                     first,
                     layers,
@@ -391,12 +392,7 @@ impl GpuShadows {
                     u.texel[k] = v.texel;
                 }
             }
-            u.info = [
-                kind_code(light),
-                s.filter.code() as f32,
-                maps.first as f32,
-                maps.layers as f32,
-            ];
+            u.info = [maps.first as f32, maps.layers as f32, 0.0, 0.0];
             u.bias = [s.bias, s.normal_bias, s.radius, s.light_size];
             let eye = views.first().map_or(Vec3::ZERO, |v| v.eye);
             u.eye = eye.extend(s.resolution as f32 / self.side as f32).into();

@@ -14,8 +14,8 @@ const POISSON_DISC = array<vec2f, 16>(
 struct ShadowLight {
     // Directional: one per cascade; spot: [0]; point: one per cube face (`CubeFace` order).
     view_proj: array<mat4x4f, 6>,
-    // x: kind (0 no shadows, 1 directional, 2 spot, 3 point); y: filter (0 hard, 1 pcf,
-    // 2 pcss); z: first layer of the map array; w: layers (cascades).
+    // x: the first layer of the map array; y: layers (cascades); zw unused (the kind and
+    // the filter are SHADOW_LIGHTS').
     info: vec4f,
     // x: bias (world units); y: normal offset (texels); z: filter radius (texels);
     // w: PCSS light size.
@@ -95,11 +95,11 @@ fn shadow_coord(i: u32, p: vec3f, n: vec3f) -> ShadowCoord {
     var c: ShadowCoord;
     c.found = false;
     let kind = shadow_kind(i);
-    let first = u32(shadows.lights[i].info.z);
+    let first = u32(shadows.lights[i].info.x);
     if kind == 1u {
         let side = shadows.lights[i].eye.w * shadows.atlas.x;
         let margin = (shadows.lights[i].bias.z * 2.0 + 1.5) / side;
-        for (var k = 0u; k < u32(shadows.lights[i].info.w); k++) {
+        for (var k = 0u; k < u32(shadows.lights[i].info.y); k++) {
             let moved = p + n * (shadows.lights[i].bias.y * shadows.lights[i].texel[k]);
             let q = shadows.lights[i].view_proj[k] * vec4f(moved, 1.0);
             let uv = to_uv(q);
