@@ -330,6 +330,21 @@ pub fn box_corners(lo: Vec3, hi: Vec3) -> [Vec3; 8] {
     })
 }
 
+/// The box around the box `lo..hi` moved by each of `transforms` (infinite and inverted
+/// without transforms).
+pub fn bounds_under(
+    lo: Vec3,
+    hi: Vec3,
+    transforms: impl IntoIterator<Item = Mat4>,
+) -> (Vec3, Vec3) {
+    let corners = box_corners(lo, hi);
+    bounds_of(
+        transforms
+            .into_iter()
+            .flat_map(|m| corners.map(|c| m.transform_point3(c))),
+    )
+}
+
 /// The box around `points`, `(min, max)` (infinite and inverted without points).
 pub fn bounds_of(points: impl IntoIterator<Item = Vec3>) -> (Vec3, Vec3) {
     points

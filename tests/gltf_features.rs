@@ -434,10 +434,8 @@ fn each_texture_reads_through_its_own_transform() {
     assert!(data.warnings.is_empty(), "{:?}", data.warnings);
     const SIZE: u32 = 64;
     let image = common::render(data, 0.0, SIZE, SIZE, false);
-    let cell = |c: f32| (c * 2.0).floor().rem_euclid(2.0) as u32;
     let lit = |uv: glam::Vec2, s: [f32; 2], r: f32, o: [f32; 2]| {
-        let t = mappa::math::texture_transform(uv, s.into(), r, o.into());
-        (cell(t.x) + cell(t.y)) % 2 == 0
+        common::on_white_cell(mappa::math::texture_transform(uv, s.into(), r, o.into()))
     };
     let (mut same, mut total) = (0, 0);
     for y in 0..SIZE {

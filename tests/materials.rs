@@ -213,8 +213,7 @@ fn the_uv_transform_turns_scales_and_moves_the_lookup_as_its_formula_says() {
                 30f32.to_radians(),
                 glam::Vec2::new(0.1, 0.3),
             );
-            let cell = |c: f32| (c * 2.0).floor().rem_euclid(2.0) as u32;
-            let white = (cell(t.x) + cell(t.y)) % 2 == 0;
+            let white = common::on_white_cell(t);
             let shown = image.get_pixel(x, y)[0] > 127;
             total += 1;
             same += usize::from(white == shown);

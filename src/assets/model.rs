@@ -166,12 +166,7 @@ impl ModelPart {
         if self.instances.is_empty() {
             return (lo, hi);
         }
-        let corners = crate::math::box_corners(lo, hi);
-        crate::math::bounds_of(
-            self.instances
-                .iter()
-                .flat_map(|m| corners.map(|c| m.transform_point3(c))),
-        )
+        crate::math::bounds_under(lo, hi, self.instances.iter().copied())
     }
 
     /// How many times it is drawn.

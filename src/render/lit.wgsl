@@ -624,12 +624,10 @@ fn shadow_texels(p: vec3f, n: vec3f) -> vec3f {
 }
 
 // A shadow caster's fragment (shadow maps' depth passes): alpha-tested and blended
-// materials cut at their cutoff (blended: 0.5), then the light depth plus the slope-scaled
-// bias, z + slope_bias * max(|dz/dx|, |dz/dy|) per map texel (frame.viewport.z).
+// materials cut at their cutoff (blended: 0.5); the depth is `shadow_caster_depth`'s.
 @fragment
 fn fs_shadow(in: VertexOut) -> @builtin(frag_depth) f32 {
-    let d = shadow_caster_depth(in.world_pos, in.clip.z);
-    let slope = max(abs(dpdx(d)), abs(dpdy(d)));
+    let depth = shadow_caster_depth(in.world_pos, in.clip.z);
     if has_high(FLAG_HI_ALPHA_MASK) || !has(FLAG_OPAQUE) {
         let alpha = surface_color(in, in.uv).a;
         let cutoff = select(0.5, material.emissive.a, has_high(FLAG_HI_ALPHA_MASK));
@@ -637,7 +635,7 @@ fn fs_shadow(in: VertexOut) -> @builtin(frag_depth) f32 {
             discard;
         }
     }
-    return clamp(d + frame.viewport.z * slope, 0.0, 1.0);
+    return depth;
 }
 
 // The coverage of an alpha-masked fragment under alpha to coverage: 0 below the cutoff by

@@ -54,6 +54,14 @@ pub fn render_view(
     image
 }
 
+/// Whether texture coordinate `t` falls on a white cell of a 2×2 checker (texel (0, 0)
+/// white) sampled nearest with repeat.
+#[allow(dead_code)]
+pub fn on_white_cell(t: glam::Vec2) -> bool {
+    let cell = |c: f32| (c * 2.0).floor().rem_euclid(2.0) as u32;
+    (cell(t.x) + cell(t.y)) % 2 == 0
+}
+
 /// Parses a scene given as TOML text (no asset files).
 pub fn scene_from_toml(text: &str) -> SceneData {
     load_scene_str(text, Path::new("test.toml"), &AssetRoot::Embedded(&[])).expect("test scene")

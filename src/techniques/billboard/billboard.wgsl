@@ -126,8 +126,8 @@ fn fs_billboard(in: BillboardOut) -> @location(0) vec4f {
 
 // A billboard casting into a shadow map (techniques.md §12): the card faces the light as it
 // faces an eye, and its cut-out shape (alpha below the group's cutoff, or 0.5 for blended
-// groups) casts; the depth is the surfaces' caster depth (`shadow_caster_depth`) with the
-// map's slope bias.
+// groups) casts; the depth is the surfaces' caster depth (`shadow_caster_depth`, its slope
+// bias included).
 struct BillboardCasterOut {
     @builtin(position) clip: vec4f,
     @location(0) uv: vec2f,
@@ -142,13 +142,12 @@ fn vs_billboard_caster(@builtin(vertex_index) v: u32, @builtin(instance_index) i
 
 @fragment
 fn fs_billboard_caster(in: BillboardCasterOut) -> @builtin(frag_depth) f32 {
-    let d = shadow_caster_depth(in.world, in.clip.z);
-    let slope = max(abs(dpdx(d)), abs(dpdy(d)));
+    let depth = shadow_caster_depth(in.world, in.clip.z);
     let c = textureSample(billboard_texture, billboard_sampler, in.uv) * params.tint;
     if c.a < select(0.5, params.size.z, params.size.z > 0.0) {
         discard;
     }
-    return clamp(d + frame.viewport.z * slope, 0.0, 1.0);
+    return depth;
 }
 
 // The "billboard bases" debug view: its own entry points, so the normal path carries no

@@ -9,7 +9,7 @@ use super::{ShadowSettings, ShadowView, layers_of, light_views};
 use crate::error::Result;
 use crate::frame::{FrameContext, FrameUniform, SceneView};
 use crate::gpu::GpuContext;
-use crate::math::{Light, bounds_of, box_corners};
+use crate::math::{Light, bounds_of, bounds_under};
 use crate::scene::MAX_LIGHTS;
 use crate::scene::SceneData;
 
@@ -260,11 +260,7 @@ impl GpuShadows {
                 if o.instances.is_empty() {
                     return (lo, hi);
                 }
-                bounds_of(
-                    o.instances
-                        .iter()
-                        .flat_map(|m| box_corners(lo, hi).map(|c| m.transform_point3(c))),
-                )
+                bounds_under(lo, hi, o.instances.iter().copied())
             })
             .collect();
         // Cards reach a card's diagonal from their centres (impostors: their model's).
@@ -328,16 +324,12 @@ impl GpuShadows {
 
     /// The world bounds of every drawn object at this frame (what the maps must reach).
     fn scene_bounds(&self, data: &SceneData, models: &[Mat4]) -> (Vec3, Vec3) {
-        let mut lo = Vec3::INFINITY;
-        let mut hi = Vec3::NEG_INFINITY;
+        let (mut lo, mut hi) = (Vec3::INFINITY, Vec3::NEG_INFINITY);
         for ((o, (a, b)), m) in data.objects.iter().zip(&self.object_bounds).zip(models) {
-            if !o.visible {
-                continue;
-            }
-            for c in box_corners(*a, *b) {
-                let p = m.transform_point3(c);
+            if o.visible {
+                let (p, q) = bounds_under(*a, *b, [*m]);
                 lo = lo.min(p);
-                hi = hi.max(p);
+                hi = hi.max(q);
             }
         }
         if let Some((a, b)) = self.card_bounds {
@@ -443,12 +435,13 @@ impl GpuShadows {
 /// directional light's eye (which only billboards read, to face it) is far towards the
 /// light.
 fn map_frame(v: &ShadowView, s: &ShadowSettings) -> FrameUniform {
+    let to_world = v.view.inverse();
     let eye = if v.distance_depth {
         v.eye
     } else {
-        v.view.inverse().transform_point3(Vec3::Z * 1.0e4)
+        to_world.transform_point3(Vec3::Z * 1.0e4)
     };
-    let projection = v.view_proj * v.view.inverse();
+    let projection = v.view_proj * to_world;
     let mut f = FrameUniform::from_matrices(eye, v.view, projection, Vec3::ZERO, &[]);
     // Exactly the matrix the lookup compares with.
     f.view_proj = v.view_proj.to_cols_array_2d();

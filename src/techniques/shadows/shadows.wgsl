@@ -218,12 +218,17 @@ fn shadow_visibility(i: u32, p: vec3f, n: vec3f, pixel: vec2f) -> f32 {
     return sum / 16.0;
 }
 
-// The depth a caster at `world_pos` writes into the map being drawn (`shadows::shadow_depth`):
-// |p - light| / far when the frame's camera_pos.w holds 1 / far (spot, point), else the
-// rasterised depth (orthographic, linear already).
+// The depth a caster at `world_pos` writes into the map being drawn: its light depth
+// (`shadows::shadow_depth`: |p - light| / far when the frame's camera_pos.w holds 1 / far,
+// spot and point lights, else the rasterised depth, orthographic and linear already) plus
+// the slope-scaled bias, z + slope_bias * max(|dz/dx|, |dz/dy|) per map texel
+// (frame.viewport.z). Call it in uniform control flow (before a discard): it takes
+// derivatives.
 fn shadow_caster_depth(world_pos: vec3f, raster_depth: f32) -> f32 {
+    var d = raster_depth;
     if frame.camera_pos.w > 0.0 {
-        return length(world_pos - frame.camera_pos.xyz) * frame.camera_pos.w;
+        d = length(world_pos - frame.camera_pos.xyz) * frame.camera_pos.w;
     }
-    return raster_depth;
+    let slope = max(abs(dpdx(d)), abs(dpdy(d)));
+    return clamp(d + frame.viewport.z * slope, 0.0, 1.0);
 }
