@@ -277,6 +277,64 @@ fn hard_shadows_agree_with_a_ray_caster_for_every_light_kind() {
     }
 }
 
+/// The shadow-map debug view shows, on each map's tile, the depth of the surface the light
+/// sees through that texel: found here by casting the texel's ray from the light into the
+/// scene's triangles (nothing hit: 1, the cleared map). A wrong tile order, a flipped v or
+/// another depth convention fails it.
+#[test]
+fn the_shadow_map_view_shows_what_the_light_sees() {
+    use mappa::techniques::shadows::map_view::map_view_tile;
+    for (name, light, layers) in [
+        ("directional", SUN, 2),
+        ("spot", SPOT, 1),
+        ("point", POINT, 6),
+    ] {
+        let data = scene(light);
+        let image = render(data.clone(), DebugView::ShadowMap);
+        keep(&format!("map-{name}"), &image);
+        let caster = RayCaster::new(&data);
+        let views = views_of(&data);
+        assert_eq!(views.len(), layers, "{name}: maps");
+        let size = glam::Vec2::splat(SIZE as f32);
+        let (mut agree, mut compared, mut nearer) = (0, 0, 0);
+        for y in 0..SIZE {
+            for x in 0..SIZE {
+                let pixel = glam::Vec2::new(x as f32 + 0.5, y as f32 + 0.5);
+                // The view writes the depth itself as the sRGB byte.
+                let shown = f32::from(image.get_pixel(x, y)[0]) / 255.0;
+                let Some((k, uv)) = map_view_tile(pixel, size, layers as u32) else {
+                    // Off the tiles: the dark blue background.
+                    let [r, _, b, _] = image.get_pixel(x, y).0;
+                    assert!(b > r + 20, "{name}: ({x}, {y}) is off the tiles");
+                    continue;
+                };
+                let view = &views[k as usize];
+                let ndc = glam::Vec2::new(uv.x * 2.0 - 1.0, 1.0 - uv.y * 2.0);
+                let inverse = view.view_proj.inverse();
+                let a = inverse.project_point3(ndc.extend(0.0));
+                let b = inverse.project_point3(ndc.extend(1.0));
+                let dir = (b - a).normalize();
+                let expected = match caster.hit(a, dir, (b - a).length()) {
+                    // Steep surfaces store their slope bias too: not compared.
+                    Some((_, n)) if n.dot(dir).abs() < 0.3 => continue,
+                    Some((t, _)) => view.depth(a + dir * t),
+                    None => 1.0,
+                };
+                compared += 1;
+                agree += usize::from((shown - expected).abs() < 0.02);
+                nearer += usize::from(expected < 0.99);
+            }
+        }
+        let share = agree as f64 / compared.max(1) as f64;
+        eprintln!("{name}: {agree} of {compared} map pixels show the ray-cast depth");
+        assert!(
+            nearer > compared / 8,
+            "{name}: the maps show little ({nearer})"
+        );
+        assert!(share > 0.98, "{name}: {agree} of {compared}");
+    }
+}
+
 #[test]
 fn shadow_settings_reach_the_renderer() {
     let data = scene(SUN);
@@ -537,6 +595,109 @@ fn a_displaced_sphere_casts_its_displaced_silhouette() {
     );
 }
 
+/// The cascade the shadow-texels view's tint names (red, green, blue, yellow).
+fn cascade_tint(p: &image::Rgba<u8>) -> Option<u32> {
+    let c = [p[0], p[1], p[2]].map(f32::from);
+    let max = c.iter().copied().fold(0.0, f32::max);
+    match c.map(|v| v > 0.75 * max) {
+        [true, false, false] => Some(0),
+        [false, true, false] => Some(1),
+        [false, false, true] => Some(2),
+        [true, true, false] => Some(3),
+        _ => None,
+    }
+}
+
+#[test]
+fn the_cascades_blend_band_passes_pixels_on_as_its_twin_draws_them() {
+    // The long floor of the test above with two cascades: in the band at cascade 0's edge
+    // the share of its pixels looked up in cascade 1 falls from 1 at the edge to 0 at the
+    // band's inner side (`takes_next_cascade`'s chance, 1 − edge / band); outside the
+    // band and with no band, none is.
+    let scene_with = |blend: f32| {
+        common::scene_from_toml(&format!(
+            "[camera]\nposition = [0.0, 2.0, 0.0]\ntarget = [0.0, 1.2, -10.0]\nfov_y = 60\nfar = 60\n\n\
+             [[lights]]\nkind = \"directional\"\ndirection = [-0.3, -1.0, -0.2]\n\
+             shadows = {{ cascades = 2, resolution = 512, blend = {blend} }}\n\n\
+             [[objects]]\nmesh = {{ kind = \"plane\", size = [40.0, 120.0] }}\n"
+        ))
+    };
+    for blend in [0.3f32, 0.0] {
+        let data = scene_with(blend);
+        let settings = data.light_shadows[0].expect("casts");
+        let views = views_of(&data);
+        let image = render(data.clone(), DebugView::ShadowTexels);
+        keep(&format!("cascade-blend-{blend}"), &image);
+        let margin = (settings.radius * 2.0 + 1.5) / settings.resolution as f32;
+        // Per tenth of the chance: pixels, and those in cascade 1; and the band's outside.
+        let mut bins = [(0usize, 0usize); 10];
+        let (mut outside, mut outside_next) = (0, 0);
+        for y in 0..SIZE {
+            for x in 0..SIZE {
+                let (o, d) = pixel_ray(&data.camera, x as f32, y as f32, SIZE, SIZE);
+                if d.y > -1e-3 {
+                    continue;
+                }
+                let p = o + d * (-o.y / d.y);
+                let moved = p + Vec3::Y * settings.normal_bias * views[0].texel;
+                let (uv, _) = views[0].uv(moved);
+                let edge = (uv.min_element() - margin).min(1.0 - margin - uv.max_element());
+                let Some(k) = cascade_tint(image.get_pixel(x, y)) else {
+                    continue;
+                };
+                if edge < 0.0 {
+                    continue;
+                }
+                let chance = if edge < blend {
+                    1.0 - edge / blend
+                } else {
+                    0.0
+                };
+                if chance == 0.0 {
+                    outside += 1;
+                    outside_next += usize::from(k == 1);
+                } else {
+                    let bin = &mut bins[((chance * 10.0) as usize).min(9)];
+                    bin.0 += 1;
+                    bin.1 += usize::from(k == 1);
+                }
+            }
+        }
+        eprintln!(
+            "blend {blend}: outside the band {outside_next} of {outside} in cascade 1; bins {bins:?}"
+        );
+        assert!(
+            outside > 2000,
+            "blend {blend}: {outside} pixels of cascade 0"
+        );
+        assert!(
+            outside_next * 500 <= outside,
+            "blend {blend}: {outside_next} of {outside} pixels passed on outside the band"
+        );
+        if blend == 0.0 {
+            assert!(bins.iter().all(|b| b.0 == 0));
+            continue;
+        }
+        let mut checked = 0;
+        for (i, (n, next)) in bins.iter().enumerate() {
+            if *n < 150 {
+                continue;
+            }
+            checked += 1;
+            let share = *next as f32 / *n as f32;
+            let expected = (i as f32 + 0.5) / 10.0;
+            assert!(
+                (share - expected).abs() < 0.1,
+                "blend {blend}: chance {expected}: {next} of {n} passed on"
+            );
+        }
+        assert!(
+            checked >= 5,
+            "blend {blend}: only {checked} bins filled: {bins:?}"
+        );
+    }
+}
+
 #[test]
 fn cascades_split_the_view_along_its_depth() {
     // A long floor seen from a low camera: up the image's middle column (from near to
@@ -545,7 +706,7 @@ fn cascades_split_the_view_along_its_depth() {
     let data = common::scene_from_toml(
         "[camera]\nposition = [0.0, 2.0, 0.0]\ntarget = [0.0, 1.2, -10.0]\nfov_y = 60\nfar = 60\n\n\
          [[lights]]\nkind = \"directional\"\ndirection = [-0.3, -1.0, -0.2]\n\
-         shadows = { cascades = 4, resolution = 512 }\n\n\
+         shadows = { cascades = 4, resolution = 512, blend = 0 }\n\n\
          [[objects]]\nmesh = { kind = \"plane\", size = [40.0, 120.0] }\n",
     );
     let views = views_of(&data);
@@ -555,21 +716,9 @@ fn cascades_split_the_view_along_its_depth() {
     );
     let image = render(data, DebugView::ShadowTexels);
     keep("cascades", &image);
-    let cascade = |p: &image::Rgba<u8>| {
-        let c = [p[0], p[1], p[2]].map(f32::from);
-        let max = c.iter().copied().fold(0.0, f32::max);
-        let high = c.map(|v| v > 0.75 * max);
-        match high {
-            [true, false, false] => Some(0),
-            [false, true, false] => Some(1),
-            [false, false, true] => Some(2),
-            [true, true, false] => Some(3),
-            _ => None,
-        }
-    };
     let column: Vec<u32> = (0..SIZE)
         .rev()
-        .filter_map(|y| cascade(image.get_pixel(SIZE / 2, y)))
+        .filter_map(|y| cascade_tint(image.get_pixel(SIZE / 2, y)))
         .collect();
     assert!(
         column.windows(2).all(|w| w[0] <= w[1]),

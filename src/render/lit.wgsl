@@ -567,7 +567,7 @@ fn fragment(surface: VertexOut, extra: Extra, front: bool, object_normal: mat3x3
         return vec4f(visible, cut);
     }
     if debug_mode() == 7u {
-        return vec4f(shadow_texels(in.world_pos, geometric), cut);
+        return vec4f(shadow_texels(in.world_pos, geometric, in.clip.xy), cut);
     }
     if debug_mode() != 0u {
         return vec4f(debug_color(debug_mode(), in, n), cut);
@@ -603,15 +603,16 @@ fn receives_shadows(object: u32) -> bool {
 }
 
 // The shadow-texels debug view: the first casting light's map texels at p as a checker,
-// tinted by the cascade or cube face that holds p.
-fn shadow_texels(p: vec3f, n: vec3f) -> vec3f {
+// tinted by the cascade or cube face that holds p (at screen pixel `pixel`: in a blend
+// band the cascade is drawn per pixel).
+fn shadow_texels(p: vec3f, n: vec3f, pixel: vec2f) -> vec3f {
     let tints = array<vec3f, 6>(vec3f(1.0, 0.35, 0.35), vec3f(0.35, 1.0, 0.35),
         vec3f(0.35, 0.35, 1.0), vec3f(1.0, 1.0, 0.35), vec3f(1.0, 0.35, 1.0), vec3f(0.35, 1.0, 1.0));
     for (var i = 0u; i < light_count(); i++) {
         if shadow_kind(i) == 0u {
             continue;
         }
-        let c = shadow_coord(i, p, n);
+        let c = shadow_coord(i, p, n, cascade_noise(pixel));
         if !c.found {
             return vec3f(0.2);
         }

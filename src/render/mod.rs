@@ -30,6 +30,7 @@ use crate::techniques::environment::{CubeImage, GpuCubeTexture};
 use crate::techniques::impostor::GpuImpostor;
 use crate::techniques::lens_flare::FlareRenderer;
 use crate::techniques::particles::ParticleRenderer;
+use crate::techniques::shadows::map_view::ShadowMapView;
 use crate::techniques::skybox::SkyboxRenderer;
 
 /// Where a frame goes: views of a colour and a depth attachment plus their format/samples.
@@ -91,6 +92,8 @@ pub struct Renderer {
     mips: crate::gpu::MipGenerator,
     flares: FlareRenderer,
     particles: ParticleRenderer,
+    /// The shadow-map debug view, drawn over the frame.
+    shadow_map_view: ShadowMapView,
     debug_view: DebugView,
     white: GpuTexture,
     black_cube: GpuCubeTexture,
@@ -114,6 +117,7 @@ impl Renderer {
         let billboards = BillboardRenderer::new(gpu, &layouts.frame, quads.clone());
         let flares = FlareRenderer::new(gpu);
         let particles = ParticleRenderer::new(gpu, &layouts.frame, quads);
+        let shadow_map_view = ShadowMapView::new(gpu, &layouts.frame, &layouts.lighting);
         let surface_layout = gpu
             .device
             .create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
@@ -169,6 +173,7 @@ impl Renderer {
             mips: crate::gpu::MipGenerator::new(gpu),
             flares,
             particles,
+            shadow_map_view,
             debug_view: DebugView::None,
             white,
             black_cube,
@@ -328,6 +333,11 @@ impl Renderer {
         if !shadow_maps.is_empty() {
             self.prepare_caster_pipelines(scene);
         }
+        let map_view = self.debug_view == DebugView::ShadowMap && scene.shadows.casting();
+        if map_view {
+            self.shadow_map_view
+                .prepare(&gpu.device, (target.format, target.sample_count));
+        }
         let flare_visible = scene.flare.as_ref().is_some_and(|f| {
             let view_proj = ctx.projection * ctx.camera.view();
             self.flares
@@ -422,6 +432,14 @@ impl Renderer {
                     }
                     _ => self.draw_stage(&mut pass, scene, stage, &spec),
                 }
+            }
+            if last && map_view {
+                self.shadow_map_view.draw(
+                    &mut pass,
+                    (target.format, target.sample_count),
+                    &scene.main_view.group,
+                    &scene.shadows.group,
+                );
             }
         }
         gpu.queue.submit([encoder.finish()]);

@@ -127,11 +127,14 @@ pub enum DebugView {
     /// (large squares: the map is too coarse there), tinted by cascade (red, green, blue,
     /// yellow) or cube face.
     ShadowTexels,
+    /// The first shadow-casting light's depth maps over the whole frame, one tile per map
+    /// (cascades in order, or cube faces), stored depth as grey (black at the light).
+    ShadowMap,
 }
 
 impl DebugView {
     /// Every view, in menu order.
-    pub const ALL: [DebugView; 11] = [
+    pub const ALL: [DebugView; 12] = [
         DebugView::None,
         DebugView::WorldNormals,
         DebugView::TangentNormals,
@@ -143,6 +146,7 @@ impl DebugView {
         DebugView::ImpostorCells,
         DebugView::ShadowMask,
         DebugView::ShadowTexels,
+        DebugView::ShadowMap,
     ];
 
     /// Its name on the command line (`mappa render --debug-view NAME`); `shaded` for none.
@@ -159,14 +163,19 @@ impl DebugView {
             DebugView::ImpostorCells => "impostor-cells",
             DebugView::ShadowMask => "shadow-mask",
             DebugView::ShadowTexels => "shadow-texels",
+            DebugView::ShadowMap => "shadow-map",
         }
     }
 
     /// The code when surfaces show it (`FEATURES >> DEBUG_SHIFT`, 3 bits); particle,
-    /// billboard and impostor views leave surfaces shaded (0).
+    /// billboard and impostor views leave surfaces shaded (0), and so does the shadow-map
+    /// view, which is drawn over the frame.
     pub fn surface_code(self) -> u32 {
         match self {
-            DebugView::ParticleCells | DebugView::BillboardBases | DebugView::ImpostorCells => 0,
+            DebugView::ParticleCells
+            | DebugView::BillboardBases
+            | DebugView::ImpostorCells
+            | DebugView::ShadowMap => 0,
             DebugView::ShadowMask => 6,
             DebugView::ShadowTexels => 7,
             v => v as u32,

@@ -217,6 +217,8 @@ fn shadow_controls(ui: &mut egui::Ui, base: &SceneData, c: &mut Controls, side: 
                 );
                 if kind == "directional" {
                     ui.add(egui::Slider::new(&mut s.cascades, 1..=MAX_CASCADES).text("cascades"));
+                    ui.add(egui::Slider::new(&mut s.blend, 0.0..=0.5).text("cascade blend"))
+                        .on_hover_text("the band at a cascade's edge, as a share of its side, in which pixels pass to the next cascade");
                 }
             });
         if s != current {

@@ -198,6 +198,7 @@ pub fn debug_label(view: DebugView) -> &'static str {
         DebugView::ImpostorCells => "impostor atlas cells",
         DebugView::ShadowMask => "shadow mask",
         DebugView::ShadowTexels => "shadow-map texels",
+        DebugView::ShadowMap => "the light's depth maps",
     }
 }
 
@@ -214,7 +215,7 @@ pub fn debug_applies(view: DebugView, scene: &SceneData) -> bool {
         DebugView::ParticleCells => !scene.particles.is_empty(),
         DebugView::BillboardBases => !scene.billboards.is_empty(),
         DebugView::ImpostorCells => scene.impostors.iter().any(|g| g.settings.atlas.is_some()),
-        DebugView::ShadowMask | DebugView::ShadowTexels => {
+        DebugView::ShadowMask | DebugView::ShadowTexels | DebugView::ShadowMap => {
             scene.light_shadows.iter().any(Option::is_some)
         }
     }
@@ -275,6 +276,13 @@ pub fn debug_legend(view: DebugView) -> (&'static [([u8; 3], &'static str)], &'s
                 ([255, 255, 90], "cascade 3 / face −Y"),
             ],
             "the first shadow-casting light's texels as a checker: squares larger than a pixel mean the map is coarse there",
+        ),
+        DebugView::ShadowMap => (
+            &[
+                ([0, 0, 0], "at the light"),
+                ([255, 255, 255], "nothing drawn"),
+            ],
+            "the first shadow-casting light's maps as it sees the scene, stored depth as grey: cascades left to right, or cube faces +X −X +Y / −Y +Z −Z",
         ),
     }
 }

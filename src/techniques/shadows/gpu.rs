@@ -19,8 +19,8 @@ use crate::scene::SceneData;
 pub struct ShadowLightUniform {
     /// World → light clip space of each map.
     pub view_proj: [[[f32; 4]; 4]; 6],
-    /// x the first layer of the map array, y layers (cascades); zw unused (the kind and
-    /// the filter are the pipeline's `SHADOW_LIGHTS`).
+    /// x the first layer of the map array, y layers (cascades), z the cascades' blend
+    /// band; w unused (the kind and the filter are the pipeline's `SHADOW_LIGHTS`).
     pub info: [f32; 4],
     /// x bias (world), y normal offset (texels), z radius (texels), w PCSS light size.
     pub bias: [f32; 4],
@@ -384,7 +384,7 @@ impl GpuShadows {
                     u.texel[k] = v.texel;
                 }
             }
-            u.info = [maps.first as f32, maps.layers as f32, 0.0, 0.0];
+            u.info = [maps.first as f32, maps.layers as f32, s.blend, 0.0];
             u.bias = [s.bias, s.normal_bias, s.radius, s.light_size];
             let eye = views.first().map_or(Vec3::ZERO, |v| v.eye);
             u.eye = eye.extend(s.resolution as f32 / self.side as f32).into();

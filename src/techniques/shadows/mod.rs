@@ -48,12 +48,13 @@
 //! billboards and impostors, which turn to face the light as they face an eye and cast
 //! their cut-out shape. Limits: billboards, impostors, sprites and particles receive no
 //! shadows, and sprites and particles cast none; a mesh caster's alpha test reads its
-//! first UV set; cascades have no blend band (a cascade's edge can show as
-//! a change of softness); one shadow-map resolution per light. WGSL twin: `shadows.wgsl`
+//! first UV set; the cascades' blend band is dithered ([`takes_next_cascade`]),
+//! not a mix of two lookups; one shadow-map resolution per light. WGSL twin: `shadows.wgsl`
 //! (`shadow_visibility`, `shadow_caster_depth`); `tests/shadows.rs` holds the images to a
 //! ray caster that intersects the scene's triangles.
 
 pub mod gpu;
+pub mod map_view;
 
 use glam::{Mat4, Vec2, Vec3};
 use serde::Deserialize;
@@ -138,6 +139,9 @@ pub struct ShadowSettings {
     /// How far from the camera a directional light's cascades reach (world units; 0: the
     /// camera's far plane).
     pub distance: f32,
+    /// The blend band at a directional cascade's edge, as a share of its map's side
+    /// (0..=0.5; 0: none): [`takes_next_cascade`].
+    pub blend: f32,
 }
 
 impl Default for ShadowSettings {
@@ -152,6 +156,7 @@ impl Default for ShadowSettings {
             cascades: 2,
             light_size: 0.3,
             distance: 0.0,
+            blend: 0.1,
         }
     }
 }
@@ -187,6 +192,9 @@ pub struct ShadowDesc {
     /// Cascades' reach (directional lights), 0 = the camera's far plane.
     #[serde(default)]
     pub distance: f32,
+    /// The blend band at a cascade's edge, share of its side (directional lights).
+    #[serde(default = "defaults::blend")]
+    pub blend: f32,
 }
 
 mod defaults {
@@ -212,6 +220,9 @@ mod defaults {
     pub fn light_size() -> f32 {
         ShadowSettings::default().light_size
     }
+    pub fn blend() -> f32 {
+        ShadowSettings::default().blend
+    }
 }
 
 impl From<ShadowDesc> for ShadowSettings {
@@ -226,6 +237,7 @@ impl From<ShadowDesc> for ShadowSettings {
             cascades: d.cascades,
             light_size: d.light_size,
             distance: d.distance,
+            blend: d.blend,
         }
     }
 }
@@ -292,6 +304,17 @@ pub fn shadow_depth(view: &ShadowView, p: Vec3) -> f32 {
 /// depth units). WGSL twin: the comparison samplers' `LessEqual` in `shadows.wgsl`.
 pub fn lit_by_texel(z: f32, bias: f32, stored: f32) -> bool {
     z - bias <= stored
+}
+
+/// Whether a point found in a directional cascade, `edge` from the edge of the part of its
+/// map it may be looked up in (map units, 0..1), is looked up in the next cascade instead:
+/// inside the band of width `band` at the edge, with a chance that falls linearly from 1 at
+/// the edge to 0 at the band's inner side, drawn by the pixel's `noise` (0..1). Across the
+/// band the share of pixels in the next cascade goes from 1 to 0, so the change of texel
+/// size shows as a gradual dither instead of a line, and each pixel still makes one
+/// lookup (a blend of both cascades would make two). WGSL twin: `takes_next_cascade`.
+pub fn takes_next_cascade(edge: f32, band: f32, noise: f32) -> bool {
+    band > 0.0 && edge < band && noise * band >= edge
 }
 
 /// PCSS's penumbra, in the same units as `light_size`'s reach at the receiver: by similar

@@ -14,8 +14,8 @@ const POISSON_DISC = array<vec2f, 16>(
 struct ShadowLight {
     // Directional: one per cascade; spot: [0]; point: one per cube face (`CubeFace` order).
     view_proj: array<mat4x4f, 6>,
-    // x: the first layer of the map array; y: layers (cascades); zw unused (the kind and
-    // the filter are SHADOW_LIGHTS').
+    // x: the first layer of the map array; y: layers (cascades); z: the cascades' blend
+    // band (share of a map's side); w unused (the kind and the filter are SHADOW_LIGHTS').
     info: vec4f,
     // x: bias (world units); y: normal offset (texels); z: filter radius (texels);
     // w: PCSS light size.
@@ -88,10 +88,17 @@ fn point_face(v: vec3f) -> u32 {
     return select(5u, 4u, v.z >= 0.0);
 }
 
+// `shadows::takes_next_cascade`: in the band at a cascade's edge, the share of pixels
+// passed on to the next cascade falls from 1 at the edge to 0 at the band's inner side.
+fn takes_next_cascade(edge: f32, band: f32, noise: f32) -> bool {
+    return band > 0.0 && edge < band && noise * band >= edge;
+}
+
 // Finds p, moved along its geometric normal n by the light's normal offset, in the light's
-// maps: a directional light's first cascade that holds it with the filter's margin, a
-// spot light's map, or the cube face of a point light.
-fn shadow_coord(i: u32, p: vec3f, n: vec3f) -> ShadowCoord {
+// maps: a directional light's first cascade that holds it with the filter's margin (or,
+// in that cascade's blend band and as `noise` (0..1, per pixel) draws, the next one that
+// does), a spot light's map, or the cube face of a point light.
+fn shadow_coord(i: u32, p: vec3f, n: vec3f, noise: f32) -> ShadowCoord {
     var c: ShadowCoord;
     c.found = false;
     let kind = shadow_kind(i);
@@ -99,7 +106,11 @@ fn shadow_coord(i: u32, p: vec3f, n: vec3f) -> ShadowCoord {
     if kind == 1u {
         let side = shadows.lights[i].eye.w * shadows.atlas.x;
         let margin = (shadows.lights[i].bias.z * 2.0 + 1.5) / side;
-        for (var k = 0u; k < u32(shadows.lights[i].info.y); k++) {
+        let count = u32(shadows.lights[i].info.y);
+        // The cascade that holds p when the next one, chosen in the band, does not.
+        var held: ShadowCoord;
+        held.found = false;
+        for (var k = 0u; k < count; k++) {
             let moved = p + n * (shadows.lights[i].bias.y * shadows.lights[i].texel[k]);
             let q = shadows.lights[i].view_proj[k] * vec4f(moved, 1.0);
             let uv = to_uv(q);
@@ -110,10 +121,16 @@ fn shadow_coord(i: u32, p: vec3f, n: vec3f) -> ShadowCoord {
                 c.texel = shadows.lights[i].texel[k];
                 c.range = shadows.lights[i].depth_range[k];
                 c.found = true;
-                return c;
+                let edge = min(min(uv.x, uv.y) - margin, 1.0 - margin - max(uv.x, uv.y));
+                if held.found || k + 1u == count || !takes_next_cascade(edge, shadows.lights[i].info.z, noise) {
+                    return c;
+                }
+                held = c;
+            } else if held.found {
+                return held;
             }
         }
-        return c;
+        return held;
     }
     let eye = shadows.lights[i].eye.xyz;
     let texel = shadows.lights[i].texel.x * length(p - eye);
@@ -138,6 +155,12 @@ fn gradient_noise(pixel: vec2f) -> f32 {
     return fract(52.9829189 * fract(dot(pixel, vec2f(0.06711056, 0.00583715))));
 }
 
+// The per-pixel draw of the cascades' blend band: the disc's noise at another offset, so
+// the two patterns do not line up.
+fn cascade_noise(pixel: vec2f) -> f32 {
+    return gradient_noise(pixel + vec2f(17.0, 41.0));
+}
+
 // `shadows::pcss_penumbra`: light_size * (d_receiver - d_blocker) / d_blocker.
 fn pcss_penumbra(d_receiver: f32, d_blocker: f32, light_size: f32) -> f32 {
     return light_size * max(d_receiver - d_blocker, 0.0) / max(d_blocker, 1e-4);
@@ -149,7 +172,7 @@ fn shadow_visibility(i: u32, p: vec3f, n: vec3f, pixel: vec2f) -> f32 {
     if shadow_kind(i) == 0u {
         return 1.0;
     }
-    let c = shadow_coord(i, p, n);
+    let c = shadow_coord(i, p, n, cascade_noise(pixel));
     if !c.found {
         return 1.0;
     }
