@@ -308,11 +308,35 @@ struct ShadowInput {
     pixel: vec2f,
 };
 
+// What reaches p (shading normal n) from light k through its shadow map: 1 for a light
+// that casts none (a pipeline constant: no code), a surface that does not receive, or one
+// the light does not face.
+fn light_visibility(k: u32, n: vec3f, p: vec3f, shadow: ShadowInput) -> f32 {
+    if shadow_kind(k) == 0u || k >= light_count() || !shadow.receive {
+        return 1.0;
+    }
+    var l = -frame.lights[k].position.xyz;
+    if is_point_light(k) {
+        l = frame.lights[k].position.xyz - p;
+    }
+    if dot(n, l) <= 0.0 {
+        return 1.0;
+    }
+    return shadow_visibility(k, p, shadow.geometric, shadow.pixel);
+}
+
 fn shade_blinn_phong(n: vec3f, p: vec3f, eye: vec3f, albedo: vec3f, ks: vec3f, shininess: f32, ao: f32, shadow: ShadowInput) -> vec3f {
     let d = eye - p;
     let eye_distance = length(d);
     // The ambient term is the one occlusion darkens (`ao`, `occlusion_factor`).
     var c = frame.ambient.rgb * ao * albedo;
+    // The shadows are looked up before the light loop, each with a constant light index:
+    // inside the loop the index is a variable, and lavapipe then ran the lookup several
+    // times slower (BENCHMARKS.md, 2026-12-20: shadow lookups out of the light loop).
+    let visible_lo = vec4f(light_visibility(0u, n, p, shadow), light_visibility(1u, n, p, shadow),
+        light_visibility(2u, n, p, shadow), light_visibility(3u, n, p, shadow));
+    let visible_hi = vec4f(light_visibility(4u, n, p, shadow), light_visibility(5u, n, p, shadow),
+        light_visibility(6u, n, p, shadow), light_visibility(7u, n, p, shadow));
     for (var i = 0u; i < light_count(); i++) {
         let light = frame.lights[i];
         var l: vec3f;
@@ -329,9 +353,7 @@ fn shade_blinn_phong(n: vec3f, p: vec3f, eye: vec3f, albedo: vec3f, ks: vec3f, s
         }
         let ndl = dot(n, l);
         if ndl > 0.0 {
-            if shadow.receive {
-                radiance = radiance * shadow_visibility(i, p, shadow.geometric, shadow.pixel);
-            }
+            radiance = radiance * select(visible_hi[i & 3u], visible_lo[i & 3u], i < 4u);
             let w = l * eye_distance + d;
             let ndh = dot(n, w) / max(length(w), 1e-30);
             let spec = pow(max(ndh, 0.0), shininess);
