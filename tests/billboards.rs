@@ -50,6 +50,7 @@ fn group(mode: BillboardMode, centre: Vec3, size: Vec2) -> BillboardGroup {
         },
         tint: Vec4::ONE,
         centres: vec![centre],
+        cast_shadows: true,
     }
 }
 

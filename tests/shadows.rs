@@ -793,14 +793,20 @@ fn a_billboard_casts_its_cut_out_shape() {
         .count();
     let share = opaque as f32 / (w * h) as f32;
     let expected_area = share * 1.6 * 1.6 * std::f32::consts::SQRT_2;
-    let mask = render(data, DebugView::ShadowMask);
-    keep("billboard-caster", &mask);
+    let shadowed = |data: SceneData| {
+        let mask = render(data, DebugView::ShadowMask);
+        keep("billboard-caster", &mask);
+        (0..SIZE)
+            .flat_map(|y| (0..SIZE).map(move |x| (x, y)))
+            .filter(|&(x, y)| ground_of(height, x, y).0 < -1.2 && visibility(&mask, x, y) < 0.5)
+            .count()
+    };
+    // `cast_shadows = false` on the group: no shadow at all.
+    let mut silent = data.clone();
+    silent.billboards[0].cast_shadows = false;
+    assert_eq!(shadowed(silent), 0, "a group that casts none");
     let pixel = height / SIZE as f32;
-    let shadowed = (0..SIZE)
-        .flat_map(|y| (0..SIZE).map(move |x| (x, y)))
-        .filter(|&(x, y)| ground_of(height, x, y).0 < -1.2 && visibility(&mask, x, y) < 0.5)
-        .count();
-    let area = shadowed as f32 * pixel * pixel;
+    let area = shadowed(data) as f32 * pixel * pixel;
     eprintln!(
         "the card's shadow: {area:.3} world units² against {expected_area:.3} ({share:.3} of its texels opaque)"
     );

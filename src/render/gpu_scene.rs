@@ -470,6 +470,8 @@ impl Renderer {
                 quads: 1,
                 tint: glam::Vec4::ONE,
                 centres: g.centres.iter().map(|c| *c + offset).collect(),
+                // The cards stand for the model: they cast when it does.
+                cast_shadows: o.cast_shadows,
             };
             let texture = BillboardTexture {
                 view: &imp.target.sampled,

@@ -326,6 +326,9 @@ pub struct BillboardDesc {
     /// Positions on a regular grid over a rectangle, row by row.
     #[serde(default)]
     pub grid: Option<GridDesc>,
+    /// Whether the cards cast shadows.
+    #[serde(default = "yes")]
+    pub cast_shadows: bool,
 }
 
 /// `[[impostors]]`.

@@ -846,6 +846,7 @@ fn build_billboards(
         },
         tint: Vec4::from(d.tint),
         centres,
+        cast_shadows: d.cast_shadows,
     })
 }
 

@@ -39,6 +39,8 @@ pub struct BillboardGroup {
     pub tint: Vec4,
     /// Instance positions.
     pub centres: Vec<Vec3>,
+    /// Whether the cards cast their cut-out into shadow maps (techniques.md §12).
+    pub cast_shadows: bool,
 }
 
 /// A 2D image drawn 1:1 to pixels over the frame.
@@ -87,6 +89,8 @@ pub struct GpuBillboards {
     atlas: Option<ImpostorAtlas>,
     /// Alpha-blended (drawn in the Blended stage) or alpha-tested (Opaque stage).
     pub blend: bool,
+    /// Whether it is drawn into shadow maps.
+    pub cast_shadows: bool,
     /// The eye position the instances were last ordered for (blended groups).
     pub sorted_for: Option<Vec3>,
 }
@@ -445,6 +449,7 @@ impl BillboardRenderer {
             mode: g.mode.shader_mode(),
             atlas: texture.atlas,
             blend: g.blend,
+            cast_shadows: g.cast_shadows,
             sorted_for: None,
         }
     }
@@ -535,7 +540,11 @@ impl BillboardRenderer {
 
     /// Builds (once) the shadow caster pipelines of `groups`.
     pub fn prepare_casters(&mut self, device: &wgpu::Device, groups: &[&GpuBillboards]) {
-        for key in groups.iter().map(|g| Self::caster_key(g)) {
+        for key in groups
+            .iter()
+            .filter(|g| g.cast_shadows)
+            .map(|g| Self::caster_key(g))
+        {
             if !self.pipelines.contains_key(&key) {
                 let pipeline = self.build(device, key);
                 self.pipelines.insert(key, pipeline);
@@ -544,15 +553,15 @@ impl BillboardRenderer {
     }
 
     /// Draws `groups` into a shadow map's depth pass (techniques.md §12; call
-    /// [`BillboardRenderer::prepare_casters`] first): every group, alpha-tested or
-    /// blended, casts its cut-out shape.
+    /// [`BillboardRenderer::prepare_casters`] first): every group that casts, alpha-tested
+    /// or blended, casts its cut-out shape.
     pub fn draw_casters(
         &self,
         pass: &mut wgpu::RenderPass<'_>,
         frame_group: &wgpu::BindGroup,
         groups: &[GpuBillboards],
     ) {
-        for g in groups.iter().filter(|g| g.count > 0) {
+        for g in groups.iter().filter(|g| g.count > 0 && g.cast_shadows) {
             let key = Self::caster_key(g);
             let Some(pipeline) = crate::gpu::prepared(self.pipelines.get(&key), "caster") else {
                 continue;

@@ -276,11 +276,17 @@ impl GpuShadows {
         let cards = data
             .billboards
             .iter()
+            .filter(|g| g.cast_shadows)
             .flat_map(|g| g.centres.iter().map(move |c| (*c, g.size.length() * 1.5)))
-            .chain(data.impostors.iter().flat_map(|g| {
-                let r = radius_of(g.object);
-                g.centres.iter().map(move |c| (*c, r))
-            }))
+            .chain(
+                data.impostors
+                    .iter()
+                    .filter(|g| data.objects.get(g.object).is_some_and(|o| o.cast_shadows))
+                    .flat_map(|g| {
+                        let r = radius_of(g.object);
+                        g.centres.iter().map(move |c| (*c, r))
+                    }),
+            )
             .flat_map(|(c, r)| [c - Vec3::splat(r), c + Vec3::splat(r)]);
         let card_bounds = Some(bounds_of(cards)).filter(|(lo, hi)| lo.x <= hi.x);
         let shadows = GpuShadows {
