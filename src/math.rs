@@ -174,8 +174,8 @@ pub struct PhongMaterial {
     pub shininess: f32,
 }
 
-/// The Blinn-Phong terms `(albedo, k_s, shininess)` of a glTF metallic-roughness
-/// surface, mappa's stand-in for physically based shading:
+/// The Blinn-Phong terms `(albedo, k_s, shininess)` of a metallic-roughness surface shaded
+/// `shading = "phong"` (a stand-in for [`crate::techniques::pbr`], which `"pbr"` runs):
 ///
 /// - `albedo = base·(1 − metallic)` (metals have no diffuse term),
 /// - `k_s = mix(0.04, base, metallic)` (dielectrics reflect about 4 % at normal incidence,
@@ -236,6 +236,43 @@ pub fn occlusion_factor(r: f32, strength: f32) -> f32 {
     1.0 + strength * (r - 1.0)
 }
 
+/// The unit direction from `p` towards `light` and the radiance it brings there:
+/// `color·intensity` for a directional light, times `1/(c + l·d + q·d²)` for point and spot
+/// lights and a spot light's cone ([`spot_cone`]). WGSL twin: the head of the light loops
+/// in `render/lit.wgsl`.
+pub fn light_incidence(light: &Light, p: Vec3) -> (Vec3, Vec3) {
+    match *light {
+        Light::Directional {
+            direction,
+            color,
+            intensity,
+        } => (-direction.normalize_or_zero(), color * intensity),
+        Light::Point {
+            position,
+            color,
+            intensity,
+            attenuation,
+        } => point_radiance(position, color * intensity, attenuation, p),
+        Light::Spot {
+            position,
+            direction,
+            color,
+            intensity,
+            attenuation,
+            inner_deg,
+            outer_deg,
+        } => {
+            let (l, radiance) = point_radiance(position, color * intensity, attenuation, p);
+            let cone = spot_cone(
+                direction.dot(-l),
+                inner_deg.to_radians().cos(),
+                outer_deg.to_radians().cos(),
+            );
+            (l, radiance * cone)
+        }
+    }
+}
+
 /// Blinn-Phong shading of one point (the lecture's Phong model with the half vector):
 ///
 /// `c = ambient·albedo + Σ_lights att·I·(albedo·max(n·l, 0) + k_s·max(n·h, 0)^shininess)`,
@@ -254,36 +291,7 @@ pub fn blinn_phong(
     let v = (eye - p).normalize_or_zero();
     let mut c = ambient * material.albedo;
     for light in lights {
-        let (l, radiance) = match *light {
-            Light::Directional {
-                direction,
-                color,
-                intensity,
-            } => (-direction.normalize_or_zero(), color * intensity),
-            Light::Point {
-                position,
-                color,
-                intensity,
-                attenuation,
-            } => point_radiance(position, color * intensity, attenuation, p),
-            Light::Spot {
-                position,
-                direction,
-                color,
-                intensity,
-                attenuation,
-                inner_deg,
-                outer_deg,
-            } => {
-                let (l, radiance) = point_radiance(position, color * intensity, attenuation, p);
-                let cone = spot_cone(
-                    direction.dot(-l),
-                    inner_deg.to_radians().cos(),
-                    outer_deg.to_radians().cos(),
-                );
-                (l, radiance * cone)
-            }
-        };
+        let (l, radiance) = light_incidence(light, p);
         let ndl = n.dot(l);
         if ndl > 0.0 {
             let h = (l + v).normalize_or_zero();

@@ -82,6 +82,12 @@ pub const BUILTIN_SCENES: &[BuiltinScene] = &[
         assets: &[],
     },
     BuiltinScene {
+        name: "pbr",
+        techniques: "physically based shading: metallic across, roughness down (§13)",
+        toml: include_str!("../scenes/pbr.toml"),
+        assets: &[],
+    },
+    BuiltinScene {
         name: "normal-spaces",
         techniques: "tangent- vs object-space normal maps (§5)",
         toml: include_str!("../scenes/normal-spaces.toml"),

@@ -122,7 +122,12 @@ fn the_files_camera_and_lights_are_the_scenes() {
         panic!("directional expected")
     };
     assert!((direction - Vec3::NEG_Y).length() < 1e-5, "{direction}");
-    assert_eq!((color, intensity), (Vec3::new(1.0, 0.5, 0.25), 2.0));
+    // 2 lux as mappa's radiance E = I/π (its lights add π·f·E·(n·l)).
+    assert_eq!(color, Vec3::new(1.0, 0.5, 0.25));
+    assert!(
+        (intensity - 2.0 / std::f32::consts::PI).abs() < 1e-6,
+        "{intensity}"
+    );
 
     // A light out of the extension's ranges is refused by name.
     let e = open_changed(|d| {

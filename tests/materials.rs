@@ -175,6 +175,16 @@ fn material_fields_that_need_another_are_refused_by_name() {
             "occlusion_strength = 2\nocclusion_map = \"checker\"",
             "occlusion_strength",
         ),
+        // Physically based materials derive their specular from metallic and roughness.
+        ("shading = \"pbr\"\nshininess = 40", "shininess"),
+        ("shading = \"pbr\"\nspecular = [0.5, 0.5, 0.5]", "specular"),
+        ("shading = \"pbr\"\nunlit = true", "shading"),
+        ("shading = \"pbr\"\nmetallic = 1.5", "metallic"),
+        ("roughness = -0.1", "roughness"),
+        (
+            "shading = \"pbr\"\nmetallic_roughness_map = \"nothing\"",
+            "metallic_roughness_map",
+        ),
     ] {
         let text = quad(material, "");
         let e = mappa::scene::load_scene_str(
@@ -340,4 +350,68 @@ fn an_alpha_mask_edge_is_antialiased_under_msaa() {
         edge_4x > 40,
         "only {edge_4x} antialiased edge pixels under MSAA"
     );
+}
+
+#[test]
+fn a_metallic_roughness_map_half_metal_half_dielectric_shades_each_half_as_its_texel_says() {
+    // glTF's channels: blue multiplies metallic, green roughness. A checker of metal
+    // (metallic 1, roughness 0.5) and dielectric (0, 1) texels on a red quad, seen head-on
+    // by an orthographic camera under one sun: every pixel is one of the two colours
+    // `pbr::shade_pbr` gives, and each covers half the quad.
+    use mappa::techniques::pbr::{PbrSurface, shade_pbr};
+    let text = quad(
+        "shading = \"pbr\"\nbase_color = [0.8, 0.1, 0.1, 1]\nmetallic = 1\nroughness = 1\n\
+         metallic_roughness_map = \"mr\"",
+        "[[lights]]\nkind = \"directional\"\ndirection = [-0.2, -0.1, -1.0]\n",
+    )
+    .replace(
+        "[materials.m]",
+        "[textures.mr]\nprocedural = { kind = \"checker\", size = 64, cells = 2, a = [0.0, 0.5, 1.0], b = [0.0, 1.0, 0.0] }\n\
+         color_space = \"linear\"\nfilter = \"nearest\"\nmipmaps = false\n[materials.m]",
+    );
+    let data = scene_from_toml(&text);
+    let image = render(data.clone(), 0.0, SIZE, SIZE, false);
+    let base = Vec3::new(0.8, 0.1, 0.1);
+    // The point each pixel shows on the quad (the orthographic view is 2 units high), seen
+    // from the camera at (0, 0, 5).
+    let colour = |x: u32, y: u32, metallic, roughness| {
+        let to = |c: u32| (c as f32 + 0.5) / SIZE as f32 * 2.0 - 1.0;
+        let p = Vec3::new(to(x), -to(y), 0.0);
+        let s = PbrSurface {
+            base,
+            metallic,
+            roughness,
+        };
+        shade_pbr(
+            Vec3::Z,
+            p,
+            Vec3::new(0.0, 0.0, 5.0),
+            &data.lights,
+            Vec3::ZERO,
+            1.0,
+            &s,
+        )
+        .min(Vec3::ONE)
+    };
+    let (mut metal_px, mut dielectric_px, mut other) = (0, 0, 0);
+    for y in 0..SIZE {
+        for x in 0..SIZE {
+            let (metal, dielectric) = (colour(x, y, 1.0, 0.5), colour(x, y, 0.0, 1.0));
+            assert!(
+                (metal - dielectric).abs().max_element() > 0.05,
+                "{metal} vs {dielectric}"
+            );
+            let c = linear(&image, x, y);
+            if (c - metal).abs().max_element() < 0.01 {
+                metal_px += 1;
+            } else if (c - dielectric).abs().max_element() < 0.01 {
+                dielectric_px += 1;
+            } else {
+                other += 1;
+            }
+        }
+    }
+    let half = (SIZE * SIZE / 2) as i32;
+    eprintln!("metal {metal_px}, dielectric {dielectric_px}, neither {other}");
+    assert!((metal_px - half).abs() < half / 20 && (dielectric_px - half).abs() < half / 20);
 }

@@ -323,6 +323,78 @@ fn compare_with_cpu_shading(data: SceneData, material: PhongMaterial, lights: Ve
     );
 }
 
+/// glTF's metallic-roughness BRDF on the GPU against `pbr::shade_pbr` on the CPU, for a
+/// dielectric and a metal, smooth and rough, under a point and a directional light.
+#[test]
+fn gpu_pbr_shading_matches_the_cpu_reference() {
+    use mappa::scene::{MaterialData, MetallicRoughness};
+    use mappa::techniques::pbr::{PbrSurface, shade_pbr};
+    let (mut data, _, _) = lit_sphere(Vec3::NEG_Z, 0.5);
+    let lights = vec![
+        Light::Point {
+            position: Vec3::new(1.6, 1.2, 2.2),
+            color: Vec3::new(1.0, 0.8, 0.6),
+            intensity: 2.5,
+            attenuation: Vec3::new(1.0, 0.2, 0.1),
+        },
+        Light::Directional {
+            direction: Vec3::new(0.4, -0.2, -1.0).normalize(),
+            color: Vec3::new(0.3, 0.4, 0.6),
+            intensity: 1.0,
+        },
+    ];
+    data.lights = lights.clone();
+    let camera = data.camera;
+    let ambient = data.ambient;
+    for (metallic, roughness) in [(0.0, 0.35), (0.0, 0.8), (1.0, 0.35), (1.0, 0.8)] {
+        let surface = PbrSurface {
+            base: Vec3::new(0.8, 0.6, 0.3),
+            metallic,
+            roughness,
+        };
+        let mut scene = data.clone();
+        let sphere = scene.objects[0].material;
+        scene.materials[sphere] = MaterialData {
+            name: "pbr".into(),
+            base_color: surface.base.extend(1.0),
+            metallic_roughness: Some(MetallicRoughness {
+                metallic,
+                roughness,
+                texture: None,
+            }),
+            pbr: true,
+            ..MaterialData::default()
+        };
+        let (w, h) = (128, 128);
+        let img = render(scene, 0.0, w, h, false);
+        let (mut worst, mut total, mut count) = (0.0f32, 0.0f32, 0);
+        for (x, y, p) in img.enumerate_pixels() {
+            let (o, d) = pixel_ray(&camera, x as f32, y as f32, w, h);
+            let Some(t) = ray_sphere(o, d, Vec3::ZERO, 1.0) else {
+                continue;
+            };
+            let hit = o + d * t;
+            let n = hit.normalize();
+            if n.dot(-d) < 0.3 {
+                continue;
+            }
+            let expected = shade_pbr(n, hit, camera.position, &lights, ambient, 1.0, &surface);
+            let got = Vec3::new(lin(p[0]), lin(p[1]), lin(p[2]));
+            let err = (got - expected.min(Vec3::ONE)).abs().max_element();
+            worst = worst.max(err);
+            total += err;
+            count += 1;
+        }
+        let mean = total / count as f32;
+        eprintln!("metallic {metallic}, roughness {roughness}: worst {worst:.4}, mean {mean:.5}");
+        assert!(count > 3000, "only {count} sphere pixels");
+        assert!(
+            worst < 0.03 && mean < 0.004,
+            "metallic {metallic}, roughness {roughness}: worst {worst:.4}, mean {mean:.5}"
+        );
+    }
+}
+
 #[test]
 fn readback_handles_row_padding_at_odd_sizes() {
     // The linear value whose sRGB encoding is exactly 128.

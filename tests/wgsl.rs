@@ -154,6 +154,7 @@ fn constants_shared_with_rust_have_the_rust_values() {
         ("FLAG_HI_VERTEX_EXTRA", high(VERTEX_EXTRA)),
         ("FLAG_HI_ALPHA_TO_COVERAGE", high(ALPHA_TO_COVERAGE)),
         ("FLAG_HI_SHADOWS", high(SHADOWS)),
+        ("FLAG_HI_PBR", high(PBR)),
         ("ENV_SHIFT", f64::from(ENV_SHIFT)),
         ("LIGHT_SHIFT", f64::from(LIGHT_SHIFT)),
         ("DEBUG_SHIFT", f64::from(DEBUG_SHIFT)),
@@ -163,6 +164,11 @@ fn constants_shared_with_rust_have_the_rust_values() {
             "BLOCKER_STEPS",
             f64::from(mappa::techniques::shadows::BLOCKER_STEPS),
         ),
+        (
+            "DIELECTRIC_F0",
+            f64::from(mappa::techniques::pbr::DIELECTRIC_F0),
+        ),
+        ("MIN_ALPHA", f64::from(mappa::techniques::pbr::MIN_ALPHA)),
         (
             "MAP_VIEW_STEPS",
             f64::from(mappa::techniques::shadows::map_view::MAP_VIEW_STEPS),

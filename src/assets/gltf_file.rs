@@ -744,12 +744,14 @@ fn model_camera(c: &gltf::Camera, tf: Mat4) -> std::result::Result<ModelCamera, 
 /// The largest `KHR_lights_punctual` intensity accepted (a bright sun is about 1e5 lux).
 const MAX_LIGHT_INTENSITY: f32 = 1.0e7;
 
-/// A `KHR_lights_punctual` light at its node; spot lights become point lights (with a
-/// warning). Point lights fall off with the inverse square of distance, as the extension
-/// says; `range` is not applied.
+/// A `KHR_lights_punctual` light at its node. Point and spot lights fall off with the
+/// inverse square of distance, as the extension says; `range` is not applied. The
+/// intensity (lux, candela) is divided by π: mappa's lights add `π·f·E·(n·l)` (so that a
+/// white Lambert surface is as bright under both shading models, techniques.md §13), which
+/// with `E = I/π` is the specification's `f·I·(n·l)`.
 fn model_light(l: &gltf::khr_lights_punctual::Light, tf: Mat4) -> Light {
     let color = Vec3::from(l.color());
-    let intensity = l.intensity();
+    let intensity = l.intensity() / std::f32::consts::PI;
     let position = tf.transform_point3(Vec3::ZERO);
     match l.kind() {
         gltf::khr_lights_punctual::Kind::Directional => Light::Directional {

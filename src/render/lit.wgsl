@@ -9,6 +9,7 @@
 // #import splatting
 // #import parallax
 // #import shadows
+// #import pbr
 
 // Each pipeline is specialised for one set of features (`render::pipelines::features`; the
 // constants below are read back against those by tests/wgsl.rs), so the
@@ -30,6 +31,7 @@ const FLAG_HI_METALLIC_ROUGHNESS_MAP: u32 = 32u;
 const FLAG_HI_VERTEX_EXTRA: u32 = 64u;
 const FLAG_HI_ALPHA_TO_COVERAGE: u32 = 128u;
 const FLAG_HI_SHADOWS: u32 = 256u;
+const FLAG_HI_PBR: u32 = 512u;
 
 const FLAG_BUMP: u32 = 1u;
 const FLAG_NORMAL_TANGENT: u32 = 2u;
@@ -325,39 +327,80 @@ fn light_visibility(k: u32, n: vec3f, p: vec3f, shadow: ShadowInput) -> f32 {
     return shadow_visibility(k, p, shadow.geometric, shadow.pixel);
 }
 
+// Each light's shadow at p, looked up before the light loop with a constant light index:
+// inside the loop the index is a variable, and lavapipe then ran the lookup several times
+// slower (BENCHMARKS.md, 2026-12-20: shadow lookups out of the light loop).
+struct Visibilities {
+    lo: vec4f,
+    hi: vec4f,
+};
+
+fn visibilities(n: vec3f, p: vec3f, shadow: ShadowInput) -> Visibilities {
+    return Visibilities(
+        vec4f(light_visibility(0u, n, p, shadow), light_visibility(1u, n, p, shadow),
+            light_visibility(2u, n, p, shadow), light_visibility(3u, n, p, shadow)),
+        vec4f(light_visibility(4u, n, p, shadow), light_visibility(5u, n, p, shadow),
+            light_visibility(6u, n, p, shadow), light_visibility(7u, n, p, shadow)));
+}
+
+fn visible(v: Visibilities, i: u32) -> f32 {
+    return select(v.hi[i & 3u], v.lo[i & 3u], i < 4u);
+}
+
+// The unit direction from p towards light i and the radiance it brings there (CPU twin:
+// `math::light_incidence`).
+struct Incidence {
+    l: vec3f,
+    radiance: vec3f,
+};
+
+fn light_incidence(i: u32, p: vec3f) -> Incidence {
+    let light = frame.lights[i];
+    if !is_point_light(i) {
+        // Unit length (normalised on the CPU).
+        return Incidence(-light.position.xyz, light.color.rgb);
+    }
+    let to_light = light.position.xyz - p;
+    let dist = length(to_light);
+    let a = light.attenuation;
+    let l = to_light * (1.0 / max(dist, 1e-6));
+    let falloff = 1.0 / max(a.x + a.y * dist + a.z * dist * dist, 1e-6);
+    return Incidence(l, light.color.rgb * falloff * spot_cone(dot(light.spot.xyz, -l), a.w, light.spot.w));
+}
+
 fn shade_blinn_phong(n: vec3f, p: vec3f, eye: vec3f, albedo: vec3f, ks: vec3f, shininess: f32, ao: f32, shadow: ShadowInput) -> vec3f {
     let d = eye - p;
     let eye_distance = length(d);
     // The ambient term is the one occlusion darkens (`ao`, `occlusion_factor`).
     var c = frame.ambient.rgb * ao * albedo;
-    // The shadows are looked up before the light loop, each with a constant light index:
-    // inside the loop the index is a variable, and lavapipe then ran the lookup several
-    // times slower (BENCHMARKS.md, 2026-12-20: shadow lookups out of the light loop).
-    let visible_lo = vec4f(light_visibility(0u, n, p, shadow), light_visibility(1u, n, p, shadow),
-        light_visibility(2u, n, p, shadow), light_visibility(3u, n, p, shadow));
-    let visible_hi = vec4f(light_visibility(4u, n, p, shadow), light_visibility(5u, n, p, shadow),
-        light_visibility(6u, n, p, shadow), light_visibility(7u, n, p, shadow));
+    let seen = visibilities(n, p, shadow);
     for (var i = 0u; i < light_count(); i++) {
-        let light = frame.lights[i];
-        var l: vec3f;
-        var radiance = light.color.rgb;
-        if !is_point_light(i) {
-            l = -light.position.xyz; // unit length (normalised on the CPU)
-        } else {
-            let to_light = light.position.xyz - p;
-            let dist = length(to_light);
-            let a = light.attenuation;
-            radiance = radiance * (1.0 / max(a.x + a.y * dist + a.z * dist * dist, 1e-6));
-            l = to_light * (1.0 / max(dist, 1e-6));
-            radiance = radiance * spot_cone(dot(light.spot.xyz, -l), a.w, light.spot.w);
-        }
+        let light = light_incidence(i, p);
+        let l = light.l;
         let ndl = dot(n, l);
         if ndl > 0.0 {
-            radiance = radiance * select(visible_hi[i & 3u], visible_lo[i & 3u], i < 4u);
+            let radiance = light.radiance * visible(seen, i);
             let w = l * eye_distance + d;
             let ndh = dot(n, w) / max(length(w), 1e-30);
             let spec = pow(max(ndh, 0.0), shininess);
             c += radiance * (albedo * ndl + ks * spec);
+        }
+    }
+    return c;
+}
+
+// glTF's metallic-roughness surface (techniques.md §13; CPU twin `pbr::shade_pbr`): the
+// ambient as (c_diff + F0)·ambient, times `ao`, plus π·f·E·(n·l) per light, each dimmed by
+// its shadow map.
+fn shade_pbr(n: vec3f, p: vec3f, eye: vec3f, s: PbrSurface, ao: f32, shadow: ShadowInput) -> vec3f {
+    let v = unit(eye - p);
+    var c = frame.ambient.rgb * ao * (pbr_diffuse(s) + pbr_f0(s));
+    let seen = visibilities(n, p, shadow);
+    for (var i = 0u; i < light_count(); i++) {
+        let light = light_incidence(i, p);
+        let ndl = dot(n, light.l);
+        if ndl > 0.0 {
+            c += PBR_PI * pbr_brdf(n, v, light.l, s) * light.radiance * (ndl * visible(seen, i));
         }
     }
     return c;
@@ -601,15 +644,19 @@ fn fragment(surface: VertexOut, extra: Extra, front: bool, object_normal: mat3x3
     var c = base.rgb;
     if !has(FLAG_UNLIT) {
         var terms = BlinnPhongTerms(base.rgb, material.specular.rgb, material.specular.a);
-        if has_high(FLAG_HI_METALLIC_ROUGHNESS) {
-            var mr = material.metallic_roughness.xy;
-            if has_high(FLAG_HI_METALLIC_ROUGHNESS_MAP) {
-                let mr_uv = map_uv(4u, material.metallic_roughness.z, in, second);
-                mr *= textureSample(metallic_roughness_map, metallic_roughness_sampler, mr_uv).bg;
-            }
-            terms = metallic_roughness_terms(base.rgb, mr.x, mr.y);
+        var mr = material.metallic_roughness.xy;
+        if has_high(FLAG_HI_METALLIC_ROUGHNESS_MAP) {
+            let mr_uv = map_uv(4u, material.metallic_roughness.z, in, second);
+            mr *= textureSample(metallic_roughness_map, metallic_roughness_sampler, mr_uv).bg;
         }
-        c = shade_blinn_phong(n, in.world_pos, frame.camera_pos.xyz, terms.albedo, terms.ks, terms.shininess, ao, shadow);
+        if has_high(FLAG_HI_PBR) {
+            c = shade_pbr(n, in.world_pos, frame.camera_pos.xyz, PbrSurface(base.rgb, mr.x, mr.y), ao, shadow);
+        } else {
+            if has_high(FLAG_HI_METALLIC_ROUGHNESS) {
+                terms = metallic_roughness_terms(base.rgb, mr.x, mr.y);
+            }
+            c = shade_blinn_phong(n, in.world_pos, frame.camera_pos.xyz, terms.albedo, terms.ks, terms.shininess, ao, shadow);
+        }
     }
     if mode != 0u {
         // The environment is light from around the surface: occlusion darkens it too.

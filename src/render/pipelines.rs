@@ -67,6 +67,8 @@ pub mod features {
     /// The scene's lights cast shadows: surfaces look their lights up in the shadow maps
     /// (set per pass, techniques.md §12).
     pub const SHADOWS: u64 = 1 << 40;
+    /// Shaded by glTF's metallic-roughness BRDF instead of Blinn-Phong (techniques.md §13).
+    pub const PBR: u64 = 1 << 41;
 }
 
 /// The features of a material's shadow caster pipeline: only what changes which
@@ -215,6 +217,9 @@ pub fn material_features(m: &MaterialData) -> u64 {
         if mr.texture.is_some() {
             f |= METALLIC_ROUGHNESS_MAP;
         }
+    }
+    if m.pbr && !m.unlit {
+        f |= PBR;
     }
     let mut low = 0;
     if m.texture.is_some() {

@@ -998,6 +998,29 @@ pub struct MaterialDesc {
     /// Draw both sides (no culling; back faces shade with their normal reversed).
     #[serde(default)]
     pub double_sided: bool,
+    /// `"phong"` (default: Blinn-Phong with `specular` and `shininess`) or `"pbr"`
+    /// (glTF's metallic-roughness BRDF).
+    #[serde(default)]
+    pub shading: Option<Spanned<ShadingDesc>>,
+    /// Metallic, 0..=1 (default 0).
+    #[serde(default)]
+    pub metallic: Option<Spanned<f32>>,
+    /// Perceptual roughness, 0..=1 (default 0.5).
+    #[serde(default)]
+    pub roughness: Option<Spanned<f32>>,
+    /// Texture (linear) whose blue channel multiplies `metallic` and green `roughness`.
+    #[serde(default)]
+    pub metallic_roughness_map: Option<Spanned<String>>,
+}
+
+/// A material's `shading`.
+#[derive(Debug, Deserialize, Clone, Copy, PartialEq, Eq)]
+#[serde(rename_all = "lowercase")]
+pub enum ShadingDesc {
+    /// The lecture's Blinn-Phong model.
+    Phong,
+    /// glTF's metallic-roughness model (techniques.md §13).
+    Pbr,
 }
 
 fn default_normal_scale() -> Spanned<f32> {
@@ -1203,7 +1226,7 @@ fn default_sky_seed() -> u32 {
     1
 }
 
-fn default_specular() -> [f32; 3] {
+pub(super) fn default_specular() -> [f32; 3] {
     [0.3; 3]
 }
 fn default_shininess() -> Spanned<f32> {

@@ -151,10 +151,14 @@ pub struct MaterialData {
     /// Both sides are drawn: no back-face culling, and back faces shade with their normal
     /// (and so their tangent frame) reversed.
     pub double_sided: bool,
-    /// glTF's metallic-roughness model, shaded through its Blinn-Phong mapping per pixel
-    /// ([`crate::math::metallic_roughness_terms`]) in place of `specular` and
-    /// `shininess`; `None`: those two as they are.
+    /// glTF's metallic-roughness factors: shaded by their BRDF when `pbr`, else through
+    /// their Blinn-Phong mapping per pixel ([`crate::math::metallic_roughness_terms`]) in
+    /// place of `specular` and `shininess`; `None`: those two as they are.
     pub metallic_roughness: Option<MetallicRoughness>,
+    /// Shaded by glTF's metallic-roughness BRDF ([`crate::techniques::pbr`]) with
+    /// `metallic_roughness`'s factors (or metallic 0, roughness 0.5) instead of
+    /// Blinn-Phong.
+    pub pbr: bool,
 }
 
 /// A metallic-roughness surface: factors, and a texture that multiplies them (blue
@@ -200,6 +204,7 @@ impl Default for MaterialData {
             alpha: AlphaMode::Opaque,
             double_sided: false,
             metallic_roughness: None,
+            pbr: false,
         }
     }
 }
@@ -389,6 +394,22 @@ pub(super) fn build_material(
     let reflectivity = *d.reflectivity.get_ref();
     let shininess = *d.shininess.get_ref();
     unused_material_fields(name, d, loc)?;
+    let pbr = d.shading.as_ref().map(|s| *s.get_ref()) == Some(desc::ShadingDesc::Pbr);
+    let mr_texture = d
+        .metallic_roughness_map
+        .as_ref()
+        .map(|t| texture_ref(t, "metallic_roughness_map"))
+        .transpose()?;
+    // Under Blinn-Phong, metallic-roughness fields shade through their Blinn-Phong mapping
+    // (`math::metallic_roughness_terms`), so the two models can be compared on one material.
+    let metallic_roughness =
+        (pbr || d.metallic.is_some() || d.roughness.is_some() || mr_texture.is_some()).then(|| {
+            MetallicRoughness {
+                metallic: d.metallic.as_ref().map_or(0.0, |m| *m.get_ref()),
+                roughness: d.roughness.as_ref().map_or(0.5, |r| *r.get_ref()),
+                texture: mr_texture,
+            }
+        });
     check_finite(
         loc,
         m.span(),
@@ -435,7 +456,8 @@ pub(super) fn build_material(
         occlusion,
         alpha,
         double_sided: d.double_sided,
-        metallic_roughness: None,
+        metallic_roughness,
+        pbr,
     })
 }
 
@@ -529,6 +551,33 @@ fn unused_material_fields(name: &str, d: &MaterialDesc, loc: &Locator) -> Result
                 field("height_map")
             ),
         ));
+    }
+    if d.shading.as_ref().map(|s| *s.get_ref()) == Some(desc::ShadingDesc::Pbr) {
+        if given(&d.shininess.span()) {
+            return Err(loc.error(
+                d.shininess.span(),
+                format!(
+                    "{}: shading = \"pbr\" reads `roughness` instead; remove it or shade \"phong\"",
+                    field("shininess")
+                ),
+            ));
+        }
+        if d.specular != super::desc::default_specular() {
+            return Err(loc.error(
+                d.shading.as_ref().map_or(0..0, |s| s.span()),
+                format!(
+                    "{}: shading = \"pbr\" derives the specular colour from `metallic` and the base \
+                     colour; remove it or shade \"phong\"",
+                    field("specular")
+                ),
+            ));
+        }
+        if d.unlit {
+            return Err(loc.error(
+                d.shading.as_ref().map_or(0..0, |s| s.span()),
+                format!("{}: an unlit material is not shaded", field("shading")),
+            ));
+        }
     }
     if d.unlit {
         if given(&d.shininess.span()) {

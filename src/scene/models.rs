@@ -170,8 +170,9 @@ pub(super) fn add_model(
     let first = materials.len();
     for m in &model_materials {
         let (_, specular, shininess) = m.blinn_phong_terms();
-        // glTF's metallic-roughness is mapped per pixel (the factors times the texture);
-        // a `.mtl`'s Blinn-Phong terms are used as they are.
+        // glTF's metallic-roughness is shaded by its own BRDF (techniques.md §13), the
+        // factors times the texture per pixel; a `.mtl`'s Blinn-Phong terms are used as they
+        // are.
         let metallic_roughness = m.phong.is_none().then(|| super::MetallicRoughness {
             metallic: m.metallic,
             roughness: m.roughness,
@@ -197,6 +198,7 @@ pub(super) fn add_model(
             alpha: m.alpha,
             double_sided: m.double_sided,
             metallic_roughness,
+            pbr: metallic_roughness.is_some(),
             ..MaterialData::default()
         };
         material.detail.normal_map = normal_map;
@@ -223,6 +225,7 @@ pub(super) fn add_model(
             material.detail.normal_map = None;
             material.occlusion = None;
             material.metallic_roughness = None;
+            material.pbr = false;
         }
         materials.push(material);
     }

@@ -201,6 +201,8 @@ pub const FIELD_RANGES: &[FieldRange] = &[
     field("materials.*.specular", COLOUR),
     field("materials.*.shininess", closed(1.0, 1.0e4)),
     field("materials.*.reflectivity", UNIT),
+    field("materials.*.metallic", UNIT),
+    field("materials.*.roughness", UNIT),
     field("materials.*.bump", closed(-1.0e4, 1.0e4)),
     field("materials.*.normal_channels", closed(2.0, 3.0)),
     field("materials.*.uv_scale", closed(-1.0e4, 1.0e4)),

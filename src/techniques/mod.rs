@@ -14,6 +14,7 @@ pub mod mirror;
 pub mod normal_map;
 pub mod parallax;
 pub mod particles;
+pub mod pbr;
 pub mod registry;
 pub mod shadows;
 pub mod skybox;

@@ -374,4 +374,18 @@ pub const REGISTRY: &[TechniqueInfo] = &[
         },
         "techniques::shadows",
     ),
+    technique(
+        "13",
+        "physically based shading",
+        "f = (1 − F)·c_diff/π + F·D·V; GGX D, height-correlated Smith V, Schlick F",
+        &["pbr"],
+        Switch {
+            id: "pbr",
+            label: "physically based shading",
+            present: |d| d.materials.iter().any(|m| m.pbr),
+            // Metallic-roughness materials then shade through their Blinn-Phong stand-in.
+            off: |d| d.materials.iter_mut().for_each(|m| m.pbr = false),
+        },
+        "techniques::pbr",
+    ),
 ];
