@@ -64,7 +64,11 @@ fn centre_camera(forward: Vec3, up: Vec3) -> Camera {
 fn skybox(cube: CubeImage, cam: Camera, size: u32) -> RgbaImage {
     let mut data = SceneData::empty("cube");
     data.camera = cam;
-    data.environment = Some(EnvironmentData { cube, skybox: true });
+    data.environment = Some(EnvironmentData {
+        cube,
+        skybox: true,
+        lighting: true,
+    });
     render(data, 0.0, size, size, false)
 }
 
@@ -265,6 +269,7 @@ fn a_chrome_sphere_reflects_what_the_skybox_shows() {
         data.environment = Some(EnvironmentData {
             cube: cube.clone(),
             skybox: false,
+            lighting: true,
         });
         let chrome = MaterialData {
             name: "chrome".into(),

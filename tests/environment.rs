@@ -32,6 +32,7 @@ fn sky_scene(cam: Camera) -> SceneData {
     data.environment = Some(EnvironmentData {
         cube: CubeImage::debug(64),
         skybox: true,
+        lighting: true,
     });
     data
 }

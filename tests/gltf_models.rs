@@ -213,7 +213,7 @@ fn alpha_blend_mode_test_cuts_at_its_arrows_and_blends_its_blend_panel() {
                 wide_camera.target.y + (H as f32 / 2.0 - y as f32) / H as f32 * height
             })
     };
-    let stripes = |p: &[u8; 3]| p[1] > 90 && p[1] > p[0] + 20;
+    let stripes = |p: &[u8; 3]| p[1] > 90 && u16::from(p[1]) > u16::from(p[0]) + 20;
     let mut heights = Vec::new();
     for (panel, x) in [
         ("cutoff 0.25", 0.0),

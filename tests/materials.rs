@@ -388,6 +388,7 @@ fn a_metallic_roughness_map_half_metal_half_dielectric_shades_each_half_as_its_t
             Vec3::new(0.0, 0.0, 5.0),
             &data.lights,
             Vec3::ZERO,
+            None,
             1.0,
             &s,
         )

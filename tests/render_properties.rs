@@ -378,7 +378,16 @@ fn gpu_pbr_shading_matches_the_cpu_reference() {
             if n.dot(-d) < 0.3 {
                 continue;
             }
-            let expected = shade_pbr(n, hit, camera.position, &lights, ambient, 1.0, &surface);
+            let expected = shade_pbr(
+                n,
+                hit,
+                camera.position,
+                &lights,
+                ambient,
+                None,
+                1.0,
+                &surface,
+            );
             let got = Vec3::new(lin(p[0]), lin(p[1]), lin(p[2]));
             let err = (got - expected.min(Vec3::ONE)).abs().max_element();
             worst = worst.max(err);
@@ -393,6 +402,79 @@ fn gpu_pbr_shading_matches_the_cpu_reference() {
             "metallic {metallic}, roughness {roughness}: worst {worst:.4}, mean {mean:.5}"
         );
     }
+}
+
+/// The environment's diffuse light on a white dielectric sphere (no lights, no ambient):
+/// each pixel is `c_diff·E(n)/π` of the sky's nine harmonics, `Irradiance::at`, and the
+/// sphere is brighter towards the bright sky (+y) than towards the ground.
+#[test]
+fn gpu_environment_irradiance_matches_the_cpu_harmonics() {
+    use mappa::techniques::pbr::irradiance::Irradiance;
+    use mappa::techniques::pbr::{PbrSurface, shade_pbr};
+    let data = scene_from_toml(
+        "[scene]\nambient = [0, 0, 0]\nbackground = [0, 0, 0]\n\
+         [camera]\nposition = [0, 0, 4]\ntarget = [0, 0, 0]\nfov_y = 40\n\
+         [environment]\nsource = { kind = \"sky\", size = 64, sun_direction = [0.3, 0.6, 0.5], clouds = 0.3, seed = 3 }\n\
+         skybox = false\n\
+         [materials.white]\nshading = \"pbr\"\nbase_color = [0.9, 0.9, 0.9, 1]\nmetallic = 0\nroughness = 0.7\n\
+         [[objects]]\nmesh = { kind = \"sphere\", radius = 1.0, segments = 160, rings = 80 }\nmaterial = \"white\"\n",
+    );
+    let irradiance = Irradiance::from_cube(&data.environment.as_ref().expect("sky").cube);
+    let camera = data.camera;
+    let surface = PbrSurface {
+        base: Vec3::splat(0.9),
+        metallic: 0.0,
+        roughness: 0.7,
+    };
+    let (w, h) = (128, 128);
+    let img = render(data, 0.0, w, h, false);
+    let (mut worst, mut total, mut count) = (0.0f32, 0.0f32, 0);
+    let (mut top, mut bottom) = (0.0f32, 0.0f32);
+    for (x, y, p) in img.enumerate_pixels() {
+        let (o, d) = pixel_ray(&camera, x as f32, y as f32, w, h);
+        let Some(t) = ray_sphere(o, d, Vec3::ZERO, 1.0) else {
+            continue;
+        };
+        let hit = o + d * t;
+        let n = hit.normalize();
+        if n.dot(-d) < 0.3 {
+            continue;
+        }
+        let expected = shade_pbr(
+            n,
+            hit,
+            camera.position,
+            &[],
+            Vec3::ZERO,
+            Some(&irradiance),
+            1.0,
+            &surface,
+        );
+        let got = Vec3::new(lin(p[0]), lin(p[1]), lin(p[2]));
+        let err = (got - expected.min(Vec3::ONE)).abs().max_element();
+        worst = worst.max(err);
+        total += err;
+        count += 1;
+        if n.y > 0.8 {
+            top = top.max(got.length());
+        }
+        if n.y < -0.8 {
+            bottom = bottom.max(got.length());
+        }
+    }
+    let mean = total / count as f32;
+    eprintln!(
+        "environment irradiance: worst {worst:.4}, mean {mean:.5}; top {top:.3}, bottom {bottom:.3}"
+    );
+    assert!(count > 3000, "only {count} sphere pixels");
+    assert!(
+        worst < 0.02 && mean < 0.004,
+        "worst {worst:.4}, mean {mean:.5}"
+    );
+    assert!(
+        top > bottom * 1.2,
+        "lit from the sky: top {top}, bottom {bottom}"
+    );
 }
 
 #[test]

@@ -528,11 +528,13 @@ impl Renderer {
             })
             .collect();
         let object_count = object_count.max(1);
+        let environment_light = crate::techniques::pbr::gpu::GpuEnvironmentLight::new(gpu, &data);
         let shadows = crate::techniques::shadows::gpu::GpuShadows::new(
             gpu,
             &self.layouts.lighting,
             &self.layouts.frame,
             &data,
+            &[environment_light.entry()],
         )?;
         let object_buffer = gpu.device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("object transforms"),

@@ -390,11 +390,13 @@ fn shade_blinn_phong(n: vec3f, p: vec3f, eye: vec3f, albedo: vec3f, ks: vec3f, s
 }
 
 // glTF's metallic-roughness surface (techniques.md §13; CPU twin `pbr::shade_pbr`): the
-// ambient as (c_diff + F0)·ambient, times `ao`, plus π·f·E·(n·l) per light, each dimmed by
-// its shadow map.
+// light around it, c_diff·A(n) + F0·A(r) times `ao` (A: the environment's E/π, or the
+// uniform ambient without one; r the mirrored view), plus π·f·E·(n·l) per light, each
+// dimmed by its shadow map.
 fn shade_pbr(n: vec3f, p: vec3f, eye: vec3f, s: PbrSurface, ao: f32, shadow: ShadowInput) -> vec3f {
     let v = unit(eye - p);
-    var c = frame.ambient.rgb * ao * (pbr_diffuse(s) + pbr_f0(s));
+    let r = 2.0 * dot(n, v) * n - v;
+    var c = ao * (pbr_diffuse(s) * surrounding_light(n) + pbr_f0(s) * surrounding_light(r));
     let seen = visibilities(n, p, shadow);
     for (var i = 0u; i < light_count(); i++) {
         let light = light_incidence(i, p);

@@ -665,7 +665,15 @@ impl Layouts {
             frame,
             objects,
             material,
-            lighting: crate::techniques::shadows::gpu::lighting_layout(device),
+            // Shadow maps (bindings 0-2) and the environment's diffuse light (3).
+            lighting: device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+                label: Some("lighting layout (shadow maps, environment light)"),
+                entries: &[
+                    crate::techniques::shadows::gpu::lighting_entries(),
+                    crate::techniques::pbr::gpu::lighting_entries(),
+                ]
+                .concat(),
+            }),
         }
     }
 }

@@ -1137,6 +1137,9 @@ pub struct EnvironmentDesc {
     /// Draw it as the background (default true).
     #[serde(default = "yes")]
     pub skybox: bool,
+    /// Light `pbr` surfaces with it (default true).
+    #[serde(default = "yes")]
+    pub lighting: bool,
 }
 
 /// `source = { kind = "...", ... }`.

@@ -398,6 +398,7 @@ pub(super) fn build_environment(
     Ok(EnvironmentData {
         cube,
         skybox: e.skybox,
+        lighting: e.lighting,
     })
 }
 

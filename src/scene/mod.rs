@@ -76,6 +76,9 @@ pub struct EnvironmentData {
     pub cube: CubeImage,
     /// Draw it as the background (techniques.md §3).
     pub skybox: bool,
+    /// Its diffuse light reaches `pbr` surfaces (techniques.md §13) in place of the
+    /// scene's uniform `ambient`.
+    pub lighting: bool,
 }
 
 /// An object: a mesh, a material and a placement.

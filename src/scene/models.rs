@@ -344,6 +344,9 @@ pub fn load_model_bytes(
     data.environment = Some(EnvironmentData {
         cube: CubeImage::from_sky(&sky, DEFAULT_SKY_FACE),
         skybox: true,
+        // The sky is the background only: added to the key and fill lights it would
+        // wash the model out in a frame that is not tone mapped (techniques.md §13).
+        lighting: false,
     });
     let parts = add_model(model, &title, &mut data.textures, &mut data.materials);
     for (k, part) in parts.into_iter().enumerate() {

@@ -28,6 +28,9 @@
 //! lose the energy single scattering loses, up to about 40 % at `r = 1`), no HDR frame
 //! (highlights clip at 1). WGSL twin: `pbr.wgsl`.
 
+pub mod gpu;
+pub mod irradiance;
+
 use std::f32::consts::PI;
 
 use glam::Vec3;
@@ -130,19 +133,35 @@ pub fn directional_albedo(s: &PbrSurface, n_v: f32, steps: usize) -> Vec3 {
     sum
 }
 
-/// The colour of point `p` (unit normal `n`) seen from `eye`: the scene's `ambient` as a
-/// uniform environment (times `ao`) plus `π·f·E·(n·l)` per light. WGSL twin: `shade_pbr`.
+/// What a white Lambert surface facing `d` reflects of the light around it: the
+/// environment's `E(d)/π`, or without one the scene's `ambient` (a uniform environment).
+/// WGSL twin: `surrounding_light` in `pbr.wgsl`.
+pub fn surrounding_light(
+    d: Vec3,
+    ambient: Vec3,
+    environment: Option<&irradiance::Irradiance>,
+) -> Vec3 {
+    environment.map_or(ambient, |e| e.at(d))
+}
+
+/// The colour of point `p` (unit normal `n`) seen from `eye`: the light around it,
+/// `c_diff·A(n) + F0·A(r)` times `ao` ([`surrounding_light`] `A`, `r` the mirrored view),
+/// plus `π·f·E·(n·l)` per light. WGSL twin: `shade_pbr` in `render/lit.wgsl`.
+#[allow(clippy::too_many_arguments)]
 pub fn shade_pbr(
     n: Vec3,
     p: Vec3,
     eye: Vec3,
     lights: &[Light],
     ambient: Vec3,
+    environment: Option<&irradiance::Irradiance>,
     ao: f32,
     s: &PbrSurface,
 ) -> Vec3 {
     let v = (eye - p).normalize_or_zero();
-    let mut c = ambient * ao * (s.diffuse() + s.f0());
+    let r = 2.0 * n.dot(v) * n - v;
+    let around = |d| surrounding_light(d, ambient, environment);
+    let mut c = ao * (s.diffuse() * around(n) + s.f0() * around(r));
     for light in lights {
         let (l, radiance) = light_incidence(light, p);
         let n_l = n.dot(l);

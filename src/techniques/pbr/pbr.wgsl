@@ -61,3 +61,37 @@ fn pbr_brdf(n: vec3f, v: vec3f, l: vec3f, s: PbrSurface) -> vec3f {
     let specular = f * (ggx_distribution(max(dot(n, h), 0.0), alpha) * smith_visibility(n_v, n_l, alpha));
     return (vec3f(1.0) - f) * pbr_diffuse(s) / PBR_PI + specular;
 }
+
+// The environment's diffuse light (`pbr::gpu::EnvironmentLightUniform`): E(n)/π as nine
+// spherical-harmonic coefficients (`pbr::irradiance::Irradiance`).
+struct EnvironmentLight {
+    sh: array<vec4f, 9>,
+    // x: 1 when the scene has an environment.
+    info: vec4f,
+};
+
+@group(3) @binding(3) var<uniform> environment_light: EnvironmentLight;
+
+// The real harmonics of bands 0-2 (`irradiance::sh9`).
+fn sh9(d: vec3f) -> array<f32, 9> {
+    return array<f32, 9>(
+        0.282095,
+        0.488603 * d.y, 0.488603 * d.z, 0.488603 * d.x,
+        1.092548 * d.x * d.y, 1.092548 * d.y * d.z, 0.315392 * (3.0 * d.z * d.z - 1.0),
+        1.092548 * d.x * d.z, 0.546274 * (d.x * d.x - d.y * d.y));
+}
+
+// What a white Lambert surface with unit normal n reflects of the light around it
+// (`pbr::surrounding_light`): the environment's E(n)/π (`Irradiance::at`), or the scene's
+// uniform ambient without an environment.
+fn surrounding_light(n: vec3f) -> vec3f {
+    if environment_light.info.x < 0.5 {
+        return frame.ambient.rgb;
+    }
+    let y = sh9(n);
+    var c = vec3f(0.0);
+    for (var k = 0u; k < 9u; k++) {
+        c += environment_light.sh[k].xyz * y[k];
+    }
+    return max(c, vec3f(0.0));
+}

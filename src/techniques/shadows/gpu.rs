@@ -69,7 +69,8 @@ pub struct ShadowJob<'a> {
 
 /// Shadow maps, their uniform and the bind group lit surfaces read them through (group 3).
 pub struct GpuShadows {
-    /// Group 3 of the surface pipelines.
+    /// Group 3 of the surface pipelines: the maps' bindings and the other lighting
+    /// participants' (`others` of [`GpuShadows::new`]: the environment light).
     pub group: wgpu::BindGroup,
     uniform: wgpu::Buffer,
     layer_views: Vec<wgpu::TextureView>,
@@ -84,8 +85,9 @@ pub struct GpuShadows {
     pub maps_drawn: u64,
 }
 
-/// The layout of group 3: the uniform, and the map array with its comparison sampler.
-pub fn lighting_layout(device: &wgpu::Device) -> wgpu::BindGroupLayout {
+/// The shadow maps' entries of group 3 (bindings 0–2): the uniform, and the map array
+/// with its comparison sampler.
+pub fn lighting_entries() -> Vec<wgpu::BindGroupLayoutEntry> {
     let fragment = wgpu::ShaderStages::FRAGMENT;
     let sampler = |binding| wgpu::BindGroupLayoutEntry {
         binding,
@@ -93,32 +95,29 @@ pub fn lighting_layout(device: &wgpu::Device) -> wgpu::BindGroupLayout {
         ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Comparison),
         count: None,
     };
-    device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-        label: Some("lighting layout (shadow maps)"),
-        entries: &[
-            wgpu::BindGroupLayoutEntry {
-                binding: 0,
-                visibility: fragment,
-                ty: wgpu::BindingType::Buffer {
-                    ty: wgpu::BufferBindingType::Uniform,
-                    has_dynamic_offset: false,
-                    min_binding_size: None,
-                },
-                count: None,
+    vec![
+        wgpu::BindGroupLayoutEntry {
+            binding: 0,
+            visibility: fragment,
+            ty: wgpu::BindingType::Buffer {
+                ty: wgpu::BufferBindingType::Uniform,
+                has_dynamic_offset: false,
+                min_binding_size: None,
             },
-            wgpu::BindGroupLayoutEntry {
-                binding: 1,
-                visibility: fragment,
-                ty: wgpu::BindingType::Texture {
-                    sample_type: wgpu::TextureSampleType::Depth,
-                    view_dimension: wgpu::TextureViewDimension::D2Array,
-                    multisampled: false,
-                },
-                count: None,
+            count: None,
+        },
+        wgpu::BindGroupLayoutEntry {
+            binding: 1,
+            visibility: fragment,
+            ty: wgpu::BindingType::Texture {
+                sample_type: wgpu::TextureSampleType::Depth,
+                view_dimension: wgpu::TextureViewDimension::D2Array,
+                multisampled: false,
             },
-            sampler(2),
-        ],
-    })
+            count: None,
+        },
+        sampler(2),
+    ]
 }
 
 /// The bytes the maps of `data`'s lights take (one array, the largest resolution's side).
@@ -159,6 +158,7 @@ impl GpuShadows {
         lighting: &wgpu::BindGroupLayout,
         frame: &wgpu::BindGroupLayout,
         data: &SceneData,
+        others: &[wgpu::BindGroupEntry<'_>],
     ) -> Result<Self> {
         let (side, layers) = array_size(data);
         let (side, layers) = (side.max(1), layers.max(1));
@@ -215,23 +215,25 @@ impl GpuShadows {
             usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
+        let mut entries = vec![
+            wgpu::BindGroupEntry {
+                binding: 0,
+                resource: uniform.as_entire_binding(),
+            },
+            wgpu::BindGroupEntry {
+                binding: 1,
+                resource: wgpu::BindingResource::TextureView(&array),
+            },
+            wgpu::BindGroupEntry {
+                binding: 2,
+                resource: wgpu::BindingResource::Sampler(&compare),
+            },
+        ];
+        entries.extend_from_slice(others);
         let group = gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("lighting bind group (shadow maps)"),
+            label: Some("lighting bind group (shadow maps, environment light)"),
             layout: lighting,
-            entries: &[
-                wgpu::BindGroupEntry {
-                    binding: 0,
-                    resource: uniform.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 1,
-                    resource: wgpu::BindingResource::TextureView(&array),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 2,
-                    resource: wgpu::BindingResource::Sampler(&compare),
-                },
-            ],
+            entries: &entries,
         });
         let mut lights = Vec::new();
         let mut first = 0;
