@@ -3,7 +3,7 @@
 mod common;
 
 use common::{gpu, lin, render, scene_from_toml};
-use glam::Vec3;
+use glam::{Vec3, Vec4};
 use mappa::assets::{ColorSpace, Image, Mesh};
 use mappa::gpu::SamplerOptions;
 use mappa::math::{Camera, Light, PhongMaterial, Projection, blinn_phong, pixel_ray, ray_sphere};
@@ -475,6 +475,88 @@ fn gpu_environment_irradiance_matches_the_cpu_harmonics() {
         top > bottom * 1.2,
         "lit from the sky: top {top}, bottom {bottom}"
     );
+}
+
+/// The split-sum table the GPU fills at startup holds, at every texel's centre, the
+/// `(A, B)` that `split_sum::split_sum` integrates on the CPU (to the table's 16-bit
+/// floats); a table with its axes swapped would not.
+#[test]
+fn the_gpu_split_sum_table_is_the_cpu_integral() {
+    use mappa::techniques::pbr::split_sum::{
+        TABLE_SAMPLES, TABLE_SIDE, split_sum, table_coordinates,
+    };
+    let gpu = gpu();
+    let renderer = mappa::render::Renderer::new(&gpu).expect("renderer");
+    let table = renderer.brdf_table().read_back(&gpu).expect("table");
+    let mut worst = 0.0f32;
+    for y in 0..TABLE_SIDE {
+        for x in 0..TABLE_SIDE {
+            let (n_v, roughness) = table_coordinates(x, y);
+            let (a, b) = split_sum(n_v, roughness, TABLE_SAMPLES);
+            let [ga, gb] = table[(y * TABLE_SIDE + x) as usize];
+            worst = worst.max((ga - a).abs()).max((gb - b).abs());
+        }
+    }
+    eprintln!("split-sum table: worst difference {worst:.5}");
+    assert!(worst < 0.004, "worst {worst}");
+    // The corners: smooth and head-on reflects all (A ≈ 1, B ≈ 0); rough and grazing, little.
+    let [a, b] = table[(TABLE_SIDE - 1) as usize];
+    assert!(a > 0.95 && b < 0.02, "smooth, head-on: {a}, {b}");
+}
+
+/// The furnace test: a white metal sphere of any roughness in a uniform white environment
+/// (the ambient, no lights) is as bright as the environment everywhere, within 2 %: the
+/// energy single scattering loses at high roughness is given back. Without the
+/// compensation the same spheres would lose `1 − (A + B)` of it.
+#[test]
+fn a_white_metal_sphere_vanishes_in_a_white_furnace() {
+    use mappa::scene::MetallicRoughness;
+    use mappa::techniques::pbr::split_sum::{TABLE_SAMPLES, split_sum};
+    let furnace = 0.5;
+    for roughness in [0.1f32, 0.5, 1.0] {
+        let (mut data, _, _) = lit_sphere(Vec3::NEG_Z, 0.0);
+        data.lights.clear();
+        data.ambient = Vec3::splat(furnace);
+        let sphere = data.objects[0].material;
+        data.materials[sphere] = MaterialData {
+            name: "white metal".into(),
+            base_color: Vec4::ONE,
+            metallic_roughness: Some(MetallicRoughness {
+                metallic: 1.0,
+                roughness,
+                texture: None,
+            }),
+            pbr: true,
+            ..MaterialData::default()
+        };
+        let camera = data.camera;
+        let (w, h) = (96, 96);
+        let img = render(data, 0.0, w, h, false);
+        let (mut worst, mut count) = (0.0f32, 0);
+        let mut single_worst = 0.0f32;
+        for (x, y, p) in img.enumerate_pixels() {
+            let (o, d) = pixel_ray(&camera, x as f32, y as f32, w, h);
+            let Some(t) = ray_sphere(o, d, Vec3::ZERO, 1.0) else {
+                continue;
+            };
+            let n = (o + d * t).normalize();
+            if n.dot(-d) < 0.2 {
+                continue;
+            }
+            let got = Vec3::new(lin(p[0]), lin(p[1]), lin(p[2]));
+            worst = worst.max((got / furnace - Vec3::ONE).abs().max_element());
+            let (a, b) = split_sum(n.dot(-d), roughness, TABLE_SAMPLES);
+            single_worst = single_worst.max(1.0 - (a + b));
+            count += 1;
+        }
+        eprintln!(
+            "roughness {roughness}: worst {:.2} % off the furnace; single scattering alone would lose up to {:.1} %",
+            worst * 100.0,
+            single_worst * 100.0
+        );
+        assert!(count > 1500, "only {count} pixels");
+        assert!(worst < 0.02, "roughness {roughness}: {worst}");
+    }
 }
 
 #[test]

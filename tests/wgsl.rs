@@ -170,6 +170,14 @@ fn constants_shared_with_rust_have_the_rust_values() {
         ),
         ("MIN_ALPHA", f64::from(mappa::techniques::pbr::MIN_ALPHA)),
         (
+            "TABLE_SIDE",
+            f64::from(mappa::techniques::pbr::split_sum::TABLE_SIDE),
+        ),
+        (
+            "TABLE_SAMPLES",
+            f64::from(mappa::techniques::pbr::split_sum::TABLE_SAMPLES),
+        ),
+        (
             "MAP_VIEW_STEPS",
             f64::from(mappa::techniques::shadows::map_view::MAP_VIEW_STEPS),
         ),

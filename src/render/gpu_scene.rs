@@ -534,7 +534,11 @@ impl Renderer {
             &self.layouts.lighting,
             &self.layouts.frame,
             &data,
-            &[environment_light.entry()],
+            &[
+                [environment_light.entry()].as_slice(),
+                &self.brdf_table.entries(),
+            ]
+            .concat(),
         )?;
         let object_buffer = gpu.device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("object transforms"),

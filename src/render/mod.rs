@@ -94,6 +94,8 @@ pub struct Renderer {
     particles: ParticleRenderer,
     /// The shadow-map debug view, drawn over the frame.
     shadow_map_view: ShadowMapView,
+    /// The split-sum table of physically based shading (group 3 of every scene).
+    brdf_table: crate::techniques::pbr::gpu::BrdfTable,
     debug_view: DebugView,
     white: GpuTexture,
     black_cube: GpuCubeTexture,
@@ -118,6 +120,7 @@ impl Renderer {
         let flares = FlareRenderer::new(gpu);
         let particles = ParticleRenderer::new(gpu, &layouts.frame, quads);
         let shadow_map_view = ShadowMapView::new(gpu, &layouts.frame, &layouts.lighting);
+        let brdf_table = crate::techniques::pbr::gpu::BrdfTable::new(gpu);
         let surface_layout = gpu
             .device
             .create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
@@ -174,6 +177,7 @@ impl Renderer {
             flares,
             particles,
             shadow_map_view,
+            brdf_table,
             debug_view: DebugView::None,
             white,
             black_cube,
@@ -183,6 +187,11 @@ impl Renderer {
             flat_normal,
             no_layers,
         })
+    }
+
+    /// The split-sum table every scene's physically based surfaces read.
+    pub fn brdf_table(&self) -> &crate::techniques::pbr::gpu::BrdfTable {
+        &self.brdf_table
     }
 
     /// The GPU context.
@@ -665,7 +674,8 @@ impl Layouts {
             frame,
             objects,
             material,
-            // Shadow maps (bindings 0-2) and the environment's diffuse light (3).
+            // Shadow maps (bindings 0-2), the environment's diffuse light (3) and the
+            // split-sum table (4, 5).
             lighting: device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
                 label: Some("lighting layout (shadow maps, environment light)"),
                 entries: &[

@@ -1,6 +1,7 @@
-//! The GPU side of physically based shading: the environment's diffuse light
-//! ([`super::irradiance::Irradiance`]) as a uniform in the surfaces' lighting group
-//! (group 3, binding [`ENVIRONMENT_LIGHT_BINDING`]), beside the shadow maps.
+//! The GPU side of physically based shading, in the surfaces' lighting group (group 3,
+//! beside the shadow maps' bindings 0–2): the environment's diffuse light
+//! ([`super::irradiance::Irradiance`]) as a uniform (binding 3), and the split-sum table
+//! ([`super::split_sum`]) that a compute pass fills once per renderer (bindings 4, 5).
 
 use crate::gpu::GpuContext;
 use crate::scene::SceneData;
@@ -37,18 +38,172 @@ impl EnvironmentLightUniform {
     }
 }
 
-/// Group 3's entry for the environment light.
+/// Group 3's entries: the environment light, the split-sum table and its sampler.
 pub fn lighting_entries() -> Vec<wgpu::BindGroupLayoutEntry> {
-    vec![wgpu::BindGroupLayoutEntry {
-        binding: ENVIRONMENT_LIGHT_BINDING,
-        visibility: wgpu::ShaderStages::FRAGMENT,
-        ty: wgpu::BindingType::Buffer {
-            ty: wgpu::BufferBindingType::Uniform,
-            has_dynamic_offset: false,
-            min_binding_size: None,
+    let fragment = wgpu::ShaderStages::FRAGMENT;
+    vec![
+        wgpu::BindGroupLayoutEntry {
+            binding: ENVIRONMENT_LIGHT_BINDING,
+            visibility: fragment,
+            ty: wgpu::BindingType::Buffer {
+                ty: wgpu::BufferBindingType::Uniform,
+                has_dynamic_offset: false,
+                min_binding_size: None,
+            },
+            count: None,
         },
-        count: None,
-    }]
+        wgpu::BindGroupLayoutEntry {
+            binding: ENVIRONMENT_LIGHT_BINDING + 1,
+            visibility: fragment,
+            ty: wgpu::BindingType::Texture {
+                sample_type: wgpu::TextureSampleType::Float { filterable: true },
+                view_dimension: wgpu::TextureViewDimension::D2,
+                multisampled: false,
+            },
+            count: None,
+        },
+        wgpu::BindGroupLayoutEntry {
+            binding: ENVIRONMENT_LIGHT_BINDING + 2,
+            visibility: fragment,
+            ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
+            count: None,
+        },
+    ]
+}
+
+/// The split-sum table on the GPU: `TABLE_SIDE`² texels of `(A, B)` (RGBA16F, n·v
+/// across, roughness down), filled by `brdf_table.wgsl` when it is made.
+pub struct BrdfTable {
+    texture: wgpu::Texture,
+    view: wgpu::TextureView,
+    sampler: wgpu::Sampler,
+}
+
+impl BrdfTable {
+    /// Makes the table and submits the compute pass that fills it.
+    pub fn new(gpu: &GpuContext) -> Self {
+        let device = &gpu.device;
+        let side = super::split_sum::TABLE_SIDE;
+        let texture = device.create_texture(&wgpu::TextureDescriptor {
+            label: Some("split-sum table"),
+            size: wgpu::Extent3d {
+                width: side,
+                height: side,
+                depth_or_array_layers: 1,
+            },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: wgpu::TextureFormat::Rgba16Float,
+            usage: wgpu::TextureUsages::STORAGE_BINDING
+                | wgpu::TextureUsages::TEXTURE_BINDING
+                | wgpu::TextureUsages::COPY_SRC,
+            view_formats: &[],
+        });
+        let view = texture.create_view(&wgpu::TextureViewDescriptor {
+            label: Some("split-sum table view"),
+            ..Default::default()
+        });
+        let shader = crate::shaders::module(device, "split-sum table shader", "brdf_table");
+        let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+            label: Some("split-sum table pipeline"),
+            layout: None,
+            module: &shader,
+            entry_point: Some("cs_brdf_table"),
+            compilation_options: Default::default(),
+            cache: None,
+        });
+        let group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("split-sum table bind group"),
+            layout: &pipeline.get_bind_group_layout(0),
+            entries: &[wgpu::BindGroupEntry {
+                binding: 0,
+                resource: wgpu::BindingResource::TextureView(&view),
+            }],
+        });
+        let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
+            label: Some("split-sum table encoder"),
+        });
+        {
+            let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                label: Some("split-sum table pass"),
+                timestamp_writes: None,
+            });
+            pass.set_pipeline(&pipeline);
+            pass.set_bind_group(0, &group, &[]);
+            pass.dispatch_workgroups(side.div_ceil(8), side.div_ceil(8), 1);
+        }
+        gpu.queue.submit([encoder.finish()]);
+        let sampler = device.create_sampler(&wgpu::SamplerDescriptor {
+            label: Some("split-sum table sampler"),
+            address_mode_u: wgpu::AddressMode::ClampToEdge,
+            address_mode_v: wgpu::AddressMode::ClampToEdge,
+            mag_filter: wgpu::FilterMode::Linear,
+            min_filter: wgpu::FilterMode::Linear,
+            ..Default::default()
+        });
+        BrdfTable {
+            texture,
+            view,
+            sampler,
+        }
+    }
+
+    /// Its entries in group 3.
+    pub fn entries(&self) -> [wgpu::BindGroupEntry<'_>; 2] {
+        [
+            wgpu::BindGroupEntry {
+                binding: ENVIRONMENT_LIGHT_BINDING + 1,
+                resource: wgpu::BindingResource::TextureView(&self.view),
+            },
+            wgpu::BindGroupEntry {
+                binding: ENVIRONMENT_LIGHT_BINDING + 2,
+                resource: wgpu::BindingResource::Sampler(&self.sampler),
+            },
+        ]
+    }
+
+    /// Reads the table back, row by row: `(A, B)` per texel (tests).
+    #[cfg(not(target_arch = "wasm32"))]
+    pub fn read_back(&self, gpu: &GpuContext) -> crate::error::Result<Vec<[f32; 2]>> {
+        let side = super::split_sum::TABLE_SIDE;
+        // 8 bytes a texel: 32 texels make the 256-byte rows a copy needs.
+        let row = side * 8;
+        let buffer = gpu.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("split-sum table readback"),
+            size: u64::from(row * side),
+            usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
+            mapped_at_creation: false,
+        });
+        let mut encoder = gpu
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("split-sum table readback encoder"),
+            });
+        encoder.copy_texture_to_buffer(
+            self.texture.as_image_copy(),
+            wgpu::TexelCopyBufferInfo {
+                buffer: &buffer,
+                layout: wgpu::TexelCopyBufferLayout {
+                    offset: 0,
+                    bytes_per_row: Some(row),
+                    rows_per_image: Some(side),
+                },
+            },
+            wgpu::Extent3d {
+                width: side,
+                height: side,
+                depth_or_array_layers: 1,
+            },
+        );
+        gpu.queue.submit([encoder.finish()]);
+        let bytes = crate::gpu::map_read(gpu, &buffer)?;
+        let halves: &[half::f16] = bytemuck::cast_slice(&bytes);
+        Ok(halves
+            .chunks_exact(4)
+            .map(|t| [t[0].to_f32(), t[1].to_f32()])
+            .collect())
+    }
 }
 
 /// A scene's environment light on the GPU.

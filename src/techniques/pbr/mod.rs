@@ -30,6 +30,7 @@
 
 pub mod gpu;
 pub mod irradiance;
+pub mod split_sum;
 
 use std::f32::consts::PI;
 
@@ -145,8 +146,10 @@ pub fn surrounding_light(
 }
 
 /// The colour of point `p` (unit normal `n`) seen from `eye`: the light around it,
-/// `c_diff·A(n) + F0·A(r)` times `ao` ([`surrounding_light`] `A`, `r` the mirrored view),
-/// plus `π·f·E·(n·l)` per light. WGSL twin: `shade_pbr` in `render/lit.wgsl`.
+/// `c_diff·A(n) + S·A(r)` times `ao` ([`surrounding_light`] `A`, `r` the mirrored view,
+/// `S` the lobe's albedo from the split-sum table with the energy compensation,
+/// [`split_sum::specular_albedo`]), plus `π·f·E·(n·l)` per light. WGSL twin: `shade_pbr`
+/// in `render/lit.wgsl`.
 #[allow(clippy::too_many_arguments)]
 pub fn shade_pbr(
     n: Vec3,
@@ -161,7 +164,9 @@ pub fn shade_pbr(
     let v = (eye - p).normalize_or_zero();
     let r = 2.0 * n.dot(v) * n - v;
     let around = |d| surrounding_light(d, ambient, environment);
-    let mut c = ao * (s.diffuse() * around(n) + s.f0() * around(r));
+    let table = split_sum::split_sum(n.dot(v), s.roughness, split_sum::TABLE_SAMPLES);
+    let specular = split_sum::specular_albedo(s.f0(), table, true);
+    let mut c = ao * (s.diffuse() * around(n) + specular * around(r));
     for light in lights {
         let (l, radiance) = light_incidence(light, p);
         let n_l = n.dot(l);

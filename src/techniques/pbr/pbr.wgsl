@@ -1,5 +1,7 @@
 // Physically based shading (techniques.md §13): glTF's metallic-roughness BRDF,
-// f = (1 - F)·c_diff/π + F·D·V. CPU twins in `techniques::pbr`.
+// f = (1 - F)·c_diff/π + F·D·V, and the split-sum table's sampling. No bindings: the lit
+// shader reads the lighting through `pbr_light`, the table's compute pass imports this
+// alone. CPU twins in `techniques::pbr`.
 
 const PBR_PI: f32 = 3.14159265;
 // `pbr::DIELECTRIC_F0`, `pbr::MIN_ALPHA`.
@@ -55,43 +57,48 @@ fn pbr_brdf(n: vec3f, v: vec3f, l: vec3f, s: PbrSurface) -> vec3f {
     if n_l <= 0.0 || n_v <= 0.0 {
         return vec3f(0.0);
     }
-    let h = unit(l + v);
+    let h = normalize(l + v);
     let alpha = pbr_alpha(s);
     let f = schlick_fresnel(pbr_f0(s), dot(v, h));
     let specular = f * (ggx_distribution(max(dot(n, h), 0.0), alpha) * smith_visibility(n_v, n_l, alpha));
     return (vec3f(1.0) - f) * pbr_diffuse(s) / PBR_PI + specular;
 }
 
-// The environment's diffuse light (`pbr::gpu::EnvironmentLightUniform`): E(n)/π as nine
-// spherical-harmonic coefficients (`pbr::irradiance::Irradiance`).
-struct EnvironmentLight {
-    sh: array<vec4f, 9>,
-    // x: 1 when the scene has an environment.
-    info: vec4f,
-};
 
-@group(3) @binding(3) var<uniform> environment_light: EnvironmentLight;
-
-// The real harmonics of bands 0-2 (`irradiance::sh9`).
-fn sh9(d: vec3f) -> array<f32, 9> {
-    return array<f32, 9>(
-        0.282095,
-        0.488603 * d.y, 0.488603 * d.z, 0.488603 * d.x,
-        1.092548 * d.x * d.y, 1.092548 * d.y * d.z, 0.315392 * (3.0 * d.z * d.z - 1.0),
-        1.092548 * d.x * d.z, 0.546274 * (d.x * d.x - d.y * d.y));
+// The i-th of n points of the Hammersley set (`split_sum::hammersley`).
+fn hammersley(i: u32, n: u32) -> vec2f {
+    return vec2f(f32(i) / f32(n), f32(reverseBits(i)) * 2.3283064e-10);
 }
 
-// What a white Lambert surface with unit normal n reflects of the light around it
-// (`pbr::surrounding_light`): the environment's E(n)/π (`Irradiance::at`), or the scene's
-// uniform ambient without an environment.
-fn surrounding_light(n: vec3f) -> vec3f {
-    if environment_light.info.x < 0.5 {
-        return frame.ambient.rgb;
+// GGX's half vector around +z for a point of the unit square, with density D(h)·(n·h)
+// (`split_sum::ggx_half_vector`).
+fn ggx_half_vector(u: vec2f, alpha: f32) -> vec3f {
+    let a2 = alpha * alpha;
+    let cos2 = clamp((1.0 - u.y) / (1.0 + (a2 - 1.0) * u.y), 0.0, 1.0);
+    let c = sqrt(cos2);
+    let s = sqrt(1.0 - cos2);
+    let phi = 2.0 * PBR_PI * u.x;
+    return vec3f(s * cos(phi), s * sin(phi), c);
+}
+
+// The split-sum scale and bias (A, B) of the GGX lobe at n·v and roughness, from
+// `samples` half vectors (`split_sum::split_sum`).
+fn split_sum(n_v_in: f32, roughness: f32, samples: u32) -> vec2f {
+    let n_v = clamp(n_v_in, 1e-4, 1.0);
+    let r = clamp(roughness, 0.0, 1.0);
+    let alpha = max(r * r, MIN_ALPHA);
+    let v = vec3f(sqrt(1.0 - n_v * n_v), 0.0, n_v);
+    var ab = vec2f(0.0);
+    for (var i = 0u; i < samples; i++) {
+        let h = ggx_half_vector(hammersley(i, samples), alpha);
+        let v_h = dot(v, h);
+        let l = 2.0 * v_h * h - v;
+        if l.z <= 0.0 || v_h <= 0.0 {
+            continue;
+        }
+        let weight = smith_visibility(n_v, l.z, alpha) * 4.0 * v_h * l.z / h.z;
+        let fc = pow(1.0 - v_h, 5.0);
+        ab += vec2f(1.0 - fc, fc) * weight;
     }
-    let y = sh9(n);
-    var c = vec3f(0.0);
-    for (var k = 0u; k < 9u; k++) {
-        c += environment_light.sh[k].xyz * y[k];
-    }
-    return max(c, vec3f(0.0));
+    return ab / f32(samples);
 }

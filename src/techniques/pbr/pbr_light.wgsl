@@ -1,0 +1,56 @@
+// The light around a physically based surface (techniques.md §13): the environment's
+// irradiance harmonics and the split-sum table, group 3 bindings 3-5 beside the shadow
+// maps' 0-2. CPU twins in `techniques::pbr`.
+// #import frame
+// #import pbr
+
+// The environment's diffuse light (`pbr::gpu::EnvironmentLightUniform`): E(n)/π as nine
+// spherical-harmonic coefficients (`pbr::irradiance::Irradiance`).
+struct EnvironmentLight {
+    sh: array<vec4f, 9>,
+    // x: 1 when the scene has an environment.
+    info: vec4f,
+};
+
+@group(3) @binding(3) var<uniform> environment_light: EnvironmentLight;
+
+// The real harmonics of bands 0-2 (`irradiance::sh9`).
+fn sh9(d: vec3f) -> array<f32, 9> {
+    return array<f32, 9>(
+        0.282095,
+        0.488603 * d.y, 0.488603 * d.z, 0.488603 * d.x,
+        1.092548 * d.x * d.y, 1.092548 * d.y * d.z, 0.315392 * (3.0 * d.z * d.z - 1.0),
+        1.092548 * d.x * d.z, 0.546274 * (d.x * d.x - d.y * d.y));
+}
+
+// What a white Lambert surface with unit normal n reflects of the light around it
+// (`pbr::surrounding_light`): the environment's E(n)/π (`Irradiance::at`), or the scene's
+// uniform ambient without an environment.
+fn surrounding_light(n: vec3f) -> vec3f {
+    if environment_light.info.x < 0.5 {
+        return frame.ambient.rgb;
+    }
+    let y = sh9(n);
+    var c = vec3f(0.0);
+    for (var k = 0u; k < 9u; k++) {
+        c += environment_light.sh[k].xyz * y[k];
+    }
+    return max(c, vec3f(0.0));
+}
+
+// The split-sum table (`pbr::split_sum`, filled by `brdf_table.wgsl`): (A, B) at
+// (n·v, roughness), texel centres at (k + 0.5) / side.
+@group(3) @binding(4) var brdf_table: texture_2d<f32>;
+@group(3) @binding(5) var brdf_table_sampler: sampler;
+
+fn split_sum_at(n_v: f32, roughness: f32) -> vec2f {
+    return textureSampleLevel(brdf_table, brdf_table_sampler, vec2f(n_v, roughness), 0.0).xy;
+}
+
+// The specular part of the light around a surface per unit of it: F0·A + B, with the
+// energy single scattering loses given back, times 1 + F0·(1/(A + B) - 1)
+// (`split_sum::specular_albedo` with compensation).
+fn specular_albedo(f0: vec3f, ab: vec2f) -> vec3f {
+    let e = max(ab.x + ab.y, 1e-4);
+    return (f0 * ab.x + vec3f(ab.y)) * (vec3f(1.0) + f0 * (1.0 / e - 1.0));
+}
