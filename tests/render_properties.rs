@@ -275,7 +275,14 @@ fn gpu_shading_matches_the_cpu_reference_with_point_and_directional_lights() {
     // A point light first and a directional one second: each light's kind is a pipeline
     // constant, so a wrong index would shade the point light as directional.
     let (mut data, material, _) = lit_sphere(Vec3::NEG_Z, 0.5);
-    let lights = vec![
+    let lights = point_and_directional();
+    data.lights = lights.clone();
+    compare_with_cpu_shading(data, material, lights);
+}
+
+/// A point light first and a directional one second.
+fn point_and_directional() -> Vec<Light> {
+    vec![
         Light::Point {
             position: Vec3::new(1.6, 1.2, 2.2),
             color: Vec3::new(1.0, 0.8, 0.6),
@@ -287,14 +294,14 @@ fn gpu_shading_matches_the_cpu_reference_with_point_and_directional_lights() {
             color: Vec3::new(0.3, 0.4, 0.6),
             intensity: 1.0,
         },
-    ];
-    data.lights = lights.clone();
-    compare_with_cpu_shading(data, material, lights);
+    ]
 }
 
-fn compare_with_cpu_shading(data: SceneData, material: PhongMaterial, lights: Vec<Light>) {
+/// Renders `data` (a unit sphere at the origin) at 128² and compares each sphere pixel
+/// away from the silhouette with `expected(n, p)` (clipped to 1): `(worst, mean, pixels)`
+/// of the largest channel difference, in linear units.
+fn sphere_against(data: SceneData, expected: impl Fn(Vec3, Vec3) -> Vec3) -> (f32, f32, usize) {
     let camera = data.camera;
-    let ambient = data.ambient;
     let (w, h) = (128, 128);
     let img = render(data, 0.0, w, h, false);
     let (mut worst, mut total, mut count) = (0.0f32, 0.0f32, 0);
@@ -308,15 +315,21 @@ fn compare_with_cpu_shading(data: SceneData, material: PhongMaterial, lights: Ve
         if n.dot(-d) < 0.3 {
             continue; // silhouette: the tessellated sphere's edge differs from the ideal one
         }
-        let expected = blinn_phong(n, hit, camera.position, &lights, ambient, &material);
         let got = Vec3::new(lin(p[0]), lin(p[1]), lin(p[2]));
-        let err = (got - expected.min(Vec3::ONE)).abs().max_element();
+        let err = (got - expected(n, hit).min(Vec3::ONE)).abs().max_element();
         worst = worst.max(err);
         total += err;
         count += 1;
     }
+    (worst, total / count.max(1) as f32, count)
+}
+
+fn compare_with_cpu_shading(data: SceneData, material: PhongMaterial, lights: Vec<Light>) {
+    let (eye, ambient) = (data.camera.position, data.ambient);
+    let (worst, mean, count) = sphere_against(data, |n, p| {
+        blinn_phong(n, p, eye, &lights, ambient, &material)
+    });
     assert!(count > 3000, "only {count} sphere pixels");
-    let mean = total / count as f32;
     assert!(
         worst < 0.03 && mean < 0.004,
         "worst {worst:.4}, mean {mean:.5} (linear units)"
@@ -330,19 +343,7 @@ fn gpu_pbr_shading_matches_the_cpu_reference() {
     use mappa::scene::{MaterialData, MetallicRoughness};
     use mappa::techniques::pbr::{PbrSurface, shade_pbr};
     let (mut data, _, _) = lit_sphere(Vec3::NEG_Z, 0.5);
-    let lights = vec![
-        Light::Point {
-            position: Vec3::new(1.6, 1.2, 2.2),
-            color: Vec3::new(1.0, 0.8, 0.6),
-            intensity: 2.5,
-            attenuation: Vec3::new(1.0, 0.2, 0.1),
-        },
-        Light::Directional {
-            direction: Vec3::new(0.4, -0.2, -1.0).normalize(),
-            color: Vec3::new(0.3, 0.4, 0.6),
-            intensity: 1.0,
-        },
-    ];
+    let lights = point_and_directional();
     data.lights = lights.clone();
     let camera = data.camera;
     let ambient = data.ambient;
@@ -365,36 +366,9 @@ fn gpu_pbr_shading_matches_the_cpu_reference() {
             pbr: true,
             ..MaterialData::default()
         };
-        let (w, h) = (128, 128);
-        let img = render(scene, 0.0, w, h, false);
-        let (mut worst, mut total, mut count) = (0.0f32, 0.0f32, 0);
-        for (x, y, p) in img.enumerate_pixels() {
-            let (o, d) = pixel_ray(&camera, x as f32, y as f32, w, h);
-            let Some(t) = ray_sphere(o, d, Vec3::ZERO, 1.0) else {
-                continue;
-            };
-            let hit = o + d * t;
-            let n = hit.normalize();
-            if n.dot(-d) < 0.3 {
-                continue;
-            }
-            let expected = shade_pbr(
-                n,
-                hit,
-                camera.position,
-                &lights,
-                ambient,
-                None,
-                1.0,
-                &surface,
-            );
-            let got = Vec3::new(lin(p[0]), lin(p[1]), lin(p[2]));
-            let err = (got - expected.min(Vec3::ONE)).abs().max_element();
-            worst = worst.max(err);
-            total += err;
-            count += 1;
-        }
-        let mean = total / count as f32;
+        let (worst, mean, count) = sphere_against(scene, |n, p| {
+            shade_pbr(n, p, camera.position, &lights, ambient, None, 1.0, &surface)
+        });
         eprintln!("metallic {metallic}, roughness {roughness}: worst {worst:.4}, mean {mean:.5}");
         assert!(count > 3000, "only {count} sphere pixels");
         assert!(
@@ -405,8 +379,8 @@ fn gpu_pbr_shading_matches_the_cpu_reference() {
 }
 
 /// The environment's diffuse light on a white dielectric sphere (no lights, no ambient):
-/// each pixel is `c_diff·E(n)/π` of the sky's nine harmonics, `Irradiance::at`, and the
-/// sphere is brighter towards the bright sky (+y) than towards the ground.
+/// each pixel is `shade_pbr` with the sky's nine harmonics (`Irradiance::at`), which give
+/// more light from the bright sky (+y) than from the ground.
 #[test]
 fn gpu_environment_irradiance_matches_the_cpu_harmonics() {
     use mappa::techniques::pbr::irradiance::Irradiance;
@@ -420,60 +394,28 @@ fn gpu_environment_irradiance_matches_the_cpu_harmonics() {
          [[objects]]\nmesh = { kind = \"sphere\", radius = 1.0, segments = 160, rings = 80 }\nmaterial = \"white\"\n",
     );
     let irradiance = Irradiance::from_cube(&data.environment.as_ref().expect("sky").cube);
-    let camera = data.camera;
+    let eye = data.camera.position;
     let surface = PbrSurface {
         base: Vec3::splat(0.9),
         metallic: 0.0,
         roughness: 0.7,
     };
-    let (w, h) = (128, 128);
-    let img = render(data, 0.0, w, h, false);
-    let (mut worst, mut total, mut count) = (0.0f32, 0.0f32, 0);
-    let (mut top, mut bottom) = (0.0f32, 0.0f32);
-    for (x, y, p) in img.enumerate_pixels() {
-        let (o, d) = pixel_ray(&camera, x as f32, y as f32, w, h);
-        let Some(t) = ray_sphere(o, d, Vec3::ZERO, 1.0) else {
-            continue;
-        };
-        let hit = o + d * t;
-        let n = hit.normalize();
-        if n.dot(-d) < 0.3 {
-            continue;
-        }
-        let expected = shade_pbr(
-            n,
-            hit,
-            camera.position,
-            &[],
-            Vec3::ZERO,
-            Some(&irradiance),
-            1.0,
-            &surface,
-        );
-        let got = Vec3::new(lin(p[0]), lin(p[1]), lin(p[2]));
-        let err = (got - expected.min(Vec3::ONE)).abs().max_element();
-        worst = worst.max(err);
-        total += err;
-        count += 1;
-        if n.y > 0.8 {
-            top = top.max(got.length());
-        }
-        if n.y < -0.8 {
-            bottom = bottom.max(got.length());
-        }
-    }
-    let mean = total / count as f32;
+    let (worst, mean, count) = sphere_against(data, |n, p| {
+        shade_pbr(n, p, eye, &[], Vec3::ZERO, Some(&irradiance), 1.0, &surface)
+    });
+    let (top, bottom) = (irradiance.at(Vec3::Y), irradiance.at(Vec3::NEG_Y));
     eprintln!(
-        "environment irradiance: worst {worst:.4}, mean {mean:.5}; top {top:.3}, bottom {bottom:.3}"
+        "environment irradiance: worst {worst:.4}, mean {mean:.5}; E/π up {top}, down {bottom}"
     );
     assert!(count > 3000, "only {count} sphere pixels");
     assert!(
         worst < 0.02 && mean < 0.004,
         "worst {worst:.4}, mean {mean:.5}"
     );
+    // The sky's cube is read the right way up: more light from above than from the ground.
     assert!(
-        top > bottom * 1.2,
-        "lit from the sky: top {top}, bottom {bottom}"
+        top.length() > bottom.length() * 1.2,
+        "up {top}, down {bottom}"
     );
 }
 

@@ -150,6 +150,7 @@ fn frames_in_round(frames: usize, rounds: usize, round: usize) -> usize {
 /// A scene and the variants that measure what its techniques cost: with probes, the same
 /// scene refreshing one face per frame and with the probes off (one view); with mirrors,
 /// the same scene with the mirrors off; with displacement, the same meshes undisplaced;
+/// with physically based materials, the same ones through their Blinn-Phong stand-in;
 /// with impostors, every instance as a real mesh; with shadows, the same scene without
 /// them, and both with nothing moving (the maps reused after the first frame).
 pub fn with_variants(name: &str, data: SceneData) -> Vec<(String, SceneData)> {
@@ -182,6 +183,10 @@ pub fn with_variants(name: &str, data: SceneData) -> Vec<(String, SceneData)> {
     }
     if uses("displacement") {
         out.push((format!("{name} (displacement off)"), off("displacement")));
+    }
+    if uses("pbr") {
+        // The same materials through their Blinn-Phong stand-in.
+        out.push((format!("{name} (pbr off)"), off("pbr")));
     }
     if uses("shadows") {
         out.push((format!("{name} (shadows off)"), off("shadows")));

@@ -101,6 +101,8 @@ pub struct GpuScene {
     pub(super) instances_written_for: Vec<Option<glam::Mat4>>,
     /// The lights' shadow maps (techniques.md §12).
     pub(super) shadows: crate::techniques::shadows::gpu::GpuShadows,
+    /// Group 3 of the surface pipelines (`Layouts::lighting`).
+    pub(super) lighting_group: wgpu::BindGroup,
     pub(super) probes: Vec<GpuProbe>,
     pub(super) mirrors: Vec<GpuMirror>,
     pub(super) billboard_groups: Vec<GpuBillboards>,
@@ -529,17 +531,20 @@ impl Renderer {
             .collect();
         let object_count = object_count.max(1);
         let environment_light = crate::techniques::pbr::gpu::GpuEnvironmentLight::new(gpu, &data);
-        let shadows = crate::techniques::shadows::gpu::GpuShadows::new(
-            gpu,
-            &self.layouts.lighting,
-            &self.layouts.frame,
-            &data,
-            &[
-                [environment_light.entry()].as_slice(),
+        let shadows =
+            crate::techniques::shadows::gpu::GpuShadows::new(gpu, &self.layouts.frame, &data)?;
+        // Group 3, what lights a surface beyond the frame uniform: the shadow maps, the
+        // environment's diffuse light and the split-sum table.
+        let lighting_group = gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("lighting bind group (shadow maps, environment light, split-sum table)"),
+            layout: &self.layouts.lighting,
+            entries: &[
+                shadows.entries().as_slice(),
+                &[environment_light.entry()],
                 &self.brdf_table.entries(),
             ]
             .concat(),
-        )?;
+        });
         let object_buffer = gpu.device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("object transforms"),
             size: (object_count * std::mem::size_of::<ObjectUniform>()) as u64,
@@ -579,6 +584,7 @@ impl Renderer {
             object_materials,
             instances_written_for: vec![None; object_entries.len()],
             shadows,
+            lighting_group,
             object_entries,
             probes,
             mirrors,

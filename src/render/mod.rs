@@ -447,7 +447,7 @@ impl Renderer {
                     &mut pass,
                     (target.format, target.sample_count),
                     &scene.main_view.group,
-                    &scene.shadows.group,
+                    &scene.lighting_group,
                 );
             }
         }

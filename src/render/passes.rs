@@ -333,7 +333,7 @@ impl Renderer {
         pass.set_bind_group(0, spec.frame_group, &[]);
         pass.set_bind_group(1, &scene.object_group, &[]);
         if !spec.caster {
-            pass.set_bind_group(3, &scene.shadows.group, &[]);
+            pass.set_bind_group(3, &scene.lighting_group, &[]);
         }
         let mut bound: Option<u64> = None;
         // The material object `i` draws with in this pass.

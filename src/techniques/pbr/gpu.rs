@@ -40,40 +40,20 @@ impl EnvironmentLightUniform {
 
 /// Group 3's entries: the environment light, the split-sum table and its sampler.
 pub fn lighting_entries() -> Vec<wgpu::BindGroupLayoutEntry> {
+    use crate::gpu::layout::{filtering_sampler, layout_entry, texture_2d, uniform_buffer};
     let fragment = wgpu::ShaderStages::FRAGMENT;
     vec![
-        wgpu::BindGroupLayoutEntry {
-            binding: ENVIRONMENT_LIGHT_BINDING,
-            visibility: fragment,
-            ty: wgpu::BindingType::Buffer {
-                ty: wgpu::BufferBindingType::Uniform,
-                has_dynamic_offset: false,
-                min_binding_size: None,
-            },
-            count: None,
-        },
-        wgpu::BindGroupLayoutEntry {
-            binding: ENVIRONMENT_LIGHT_BINDING + 1,
-            visibility: fragment,
-            ty: wgpu::BindingType::Texture {
-                sample_type: wgpu::TextureSampleType::Float { filterable: true },
-                view_dimension: wgpu::TextureViewDimension::D2,
-                multisampled: false,
-            },
-            count: None,
-        },
-        wgpu::BindGroupLayoutEntry {
-            binding: ENVIRONMENT_LIGHT_BINDING + 2,
-            visibility: fragment,
-            ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
-            count: None,
-        },
+        layout_entry(ENVIRONMENT_LIGHT_BINDING, fragment, uniform_buffer(false)),
+        layout_entry(ENVIRONMENT_LIGHT_BINDING + 1, fragment, texture_2d()),
+        layout_entry(ENVIRONMENT_LIGHT_BINDING + 2, fragment, filtering_sampler()),
     ]
 }
 
 /// The split-sum table on the GPU: `TABLE_SIDE`² texels of `(A, B)` (RGBA16F, n·v
 /// across, roughness down), filled by `brdf_table.wgsl` when it is made.
 pub struct BrdfTable {
+    /// Read back by the tests (native only).
+    #[cfg_attr(target_arch = "wasm32", allow(dead_code))]
     texture: wgpu::Texture,
     view: wgpu::TextureView,
     sampler: wgpu::Sampler,

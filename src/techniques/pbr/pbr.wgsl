@@ -26,8 +26,9 @@ fn smith_visibility(n_v: f32, n_l: f32, alpha: f32) -> f32 {
 
 // Schlick's Fresnel (`pbr::schlick_fresnel`).
 fn schlick_fresnel(f0: vec3f, v_h: f32) -> vec3f {
-    let k = pow(1.0 - clamp(v_h, 0.0, 1.0), 5.0);
-    return f0 + (vec3f(1.0) - f0) * k;
+    let m = 1.0 - clamp(v_h, 0.0, 1.0);
+    let m2 = m * m;
+    return f0 + (vec3f(1.0) - f0) * (m2 * m2 * m);
 }
 
 // A metallic-roughness surface at one point (`pbr::PbrSurface`).

@@ -14,27 +14,19 @@ struct EnvironmentLight {
 
 @group(3) @binding(3) var<uniform> environment_light: EnvironmentLight;
 
-// The real harmonics of bands 0-2 (`irradiance::sh9`).
-fn sh9(d: vec3f) -> array<f32, 9> {
-    return array<f32, 9>(
-        0.282095,
-        0.488603 * d.y, 0.488603 * d.z, 0.488603 * d.x,
-        1.092548 * d.x * d.y, 1.092548 * d.y * d.z, 0.315392 * (3.0 * d.z * d.z - 1.0),
-        1.092548 * d.x * d.z, 0.546274 * (d.x * d.x - d.y * d.y));
-}
-
 // What a white Lambert surface with unit normal n reflects of the light around it
-// (`pbr::surrounding_light`): the environment's E(n)/π (`Irradiance::at`), or the scene's
-// uniform ambient without an environment.
+// (`pbr::surrounding_light`): the environment's E(n)/π, Σ c_k·Y_k(n) over the real
+// harmonics of bands 0-2 (`irradiance::sh9`, written out: an indexed array of them ran
+// slowly on lavapipe), or the scene's uniform ambient without an environment.
 fn surrounding_light(n: vec3f) -> vec3f {
     if environment_light.info.x < 0.5 {
         return frame.ambient.rgb;
     }
-    let y = sh9(n);
-    var c = vec3f(0.0);
-    for (var k = 0u; k < 9u; k++) {
-        c += environment_light.sh[k].xyz * y[k];
-    }
+    let c = environment_light.sh[0].xyz * 0.282095
+        + (environment_light.sh[1].xyz * n.y + environment_light.sh[2].xyz * n.z + environment_light.sh[3].xyz * n.x) * 0.488603
+        + (environment_light.sh[4].xyz * (n.x * n.y) + environment_light.sh[5].xyz * (n.y * n.z) + environment_light.sh[7].xyz * (n.x * n.z)) * 1.092548
+        + environment_light.sh[6].xyz * (0.315392 * (3.0 * n.z * n.z - 1.0))
+        + environment_light.sh[8].xyz * (0.546274 * (n.x * n.x - n.y * n.y));
     return max(c, vec3f(0.0));
 }
 

@@ -69,9 +69,9 @@ pub struct ShadowJob<'a> {
 
 /// Shadow maps, their uniform and the bind group lit surfaces read them through (group 3).
 pub struct GpuShadows {
-    /// Group 3 of the surface pipelines: the maps' bindings and the other lighting
-    /// participants' (`others` of [`GpuShadows::new`]: the environment light).
-    pub group: wgpu::BindGroup,
+    /// The map array as the lookups read it, and their comparison sampler.
+    array: wgpu::TextureView,
+    compare: wgpu::Sampler,
     uniform: wgpu::Buffer,
     layer_views: Vec<wgpu::TextureView>,
     views: Vec<SceneView>,
@@ -88,35 +88,24 @@ pub struct GpuShadows {
 /// The shadow maps' entries of group 3 (bindings 0–2): the uniform, and the map array
 /// with its comparison sampler.
 pub fn lighting_entries() -> Vec<wgpu::BindGroupLayoutEntry> {
+    use crate::gpu::layout::{layout_entry, uniform_buffer};
     let fragment = wgpu::ShaderStages::FRAGMENT;
-    let sampler = |binding| wgpu::BindGroupLayoutEntry {
-        binding,
-        visibility: fragment,
-        ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Comparison),
-        count: None,
-    };
     vec![
-        wgpu::BindGroupLayoutEntry {
-            binding: 0,
-            visibility: fragment,
-            ty: wgpu::BindingType::Buffer {
-                ty: wgpu::BufferBindingType::Uniform,
-                has_dynamic_offset: false,
-                min_binding_size: None,
-            },
-            count: None,
-        },
-        wgpu::BindGroupLayoutEntry {
-            binding: 1,
-            visibility: fragment,
-            ty: wgpu::BindingType::Texture {
+        layout_entry(0, fragment, uniform_buffer(false)),
+        layout_entry(
+            1,
+            fragment,
+            wgpu::BindingType::Texture {
                 sample_type: wgpu::TextureSampleType::Depth,
                 view_dimension: wgpu::TextureViewDimension::D2Array,
                 multisampled: false,
             },
-            count: None,
-        },
-        sampler(2),
+        ),
+        layout_entry(
+            2,
+            fragment,
+            wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Comparison),
+        ),
     ]
 }
 
@@ -153,13 +142,7 @@ fn kind_code(light: &Light) -> u32 {
 
 impl GpuShadows {
     /// The maps of `data`'s casting lights (a 1×1 stand-in array when none casts).
-    pub fn new(
-        gpu: &GpuContext,
-        lighting: &wgpu::BindGroupLayout,
-        frame: &wgpu::BindGroupLayout,
-        data: &SceneData,
-        others: &[wgpu::BindGroupEntry<'_>],
-    ) -> Result<Self> {
+    pub fn new(gpu: &GpuContext, frame: &wgpu::BindGroupLayout, data: &SceneData) -> Result<Self> {
         let (side, layers) = array_size(data);
         let (side, layers) = (side.max(1), layers.max(1));
         let texture = gpu.device.create_texture(&wgpu::TextureDescriptor {
@@ -214,26 +197,6 @@ impl GpuShadows {
             size: std::mem::size_of::<ShadowUniform>() as u64,
             usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
-        });
-        let mut entries = vec![
-            wgpu::BindGroupEntry {
-                binding: 0,
-                resource: uniform.as_entire_binding(),
-            },
-            wgpu::BindGroupEntry {
-                binding: 1,
-                resource: wgpu::BindingResource::TextureView(&array),
-            },
-            wgpu::BindGroupEntry {
-                binding: 2,
-                resource: wgpu::BindingResource::Sampler(&compare),
-            },
-        ];
-        entries.extend_from_slice(others);
-        let group = gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("lighting bind group (shadow maps, environment light)"),
-            layout: lighting,
-            entries: &entries,
         });
         let mut lights = Vec::new();
         let mut first = 0;
@@ -292,7 +255,8 @@ impl GpuShadows {
             .flat_map(|(c, r)| [c - Vec3::splat(r), c + Vec3::splat(r)]);
         let card_bounds = Some(bounds_of(cards)).filter(|(lo, hi)| lo.x <= hi.x);
         let shadows = GpuShadows {
-            group,
+            array,
+            compare,
             uniform,
             layer_views,
             views,
@@ -311,6 +275,24 @@ impl GpuShadows {
             }),
         );
         Ok(shadows)
+    }
+
+    /// Its entries in group 3 ([`lighting_entries`]' bindings 0–2).
+    pub fn entries(&self) -> [wgpu::BindGroupEntry<'_>; 3] {
+        [
+            wgpu::BindGroupEntry {
+                binding: 0,
+                resource: self.uniform.as_entire_binding(),
+            },
+            wgpu::BindGroupEntry {
+                binding: 1,
+                resource: wgpu::BindingResource::TextureView(&self.array),
+            },
+            wgpu::BindGroupEntry {
+                binding: 2,
+                resource: wgpu::BindingResource::Sampler(&self.compare),
+            },
+        ]
     }
 
     /// Whether any light casts shadows.

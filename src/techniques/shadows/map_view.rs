@@ -146,7 +146,7 @@ impl ShadowMapView {
     }
 
     /// Draws the maps over the whole target: `frame_group` is the main view's group 0,
-    /// `shadows_group` the scene's [`super::gpu::GpuShadows::group`].
+    /// `shadows_group` the scene's group 3 (the maps among its lighting).
     pub fn draw(
         &self,
         pass: &mut wgpu::RenderPass<'_>,
