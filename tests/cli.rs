@@ -368,6 +368,15 @@ fn bench_reports_scenes_beside_the_floors_as_json() {
         .expect("basics row");
     assert!(scene["median_ms"].as_f64().unwrap() > 0.0);
     assert!(scene["p95_ms"].as_f64().unwrap() >= scene["median_ms"].as_f64().unwrap());
+    assert!(
+        scene["prepare_ms"].as_f64().unwrap() > 0.0,
+        "a scene's load is timed"
+    );
+    let floor = entries
+        .iter()
+        .find(|e| e["kind"] == "floor")
+        .expect("a floor");
+    assert!(floor["prepare_ms"].is_null(), "a floor loads nothing");
     let out = mappa(
         &["bench", "basics", "--frames", "2", "--size", "64x64"],
         dir.path(),

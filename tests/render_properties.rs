@@ -383,8 +383,7 @@ fn gpu_pbr_shading_matches_the_cpu_reference() {
 /// more light from the bright sky (+y) than from the ground.
 #[test]
 fn gpu_environment_irradiance_matches_the_cpu_harmonics() {
-    use mappa::techniques::pbr::irradiance::Irradiance;
-    use mappa::techniques::pbr::{PbrSurface, shade_pbr};
+    use mappa::techniques::pbr::{EnvironmentReference, PbrSurface, shade_pbr};
     let data = scene_from_toml(
         "[scene]\nambient = [0, 0, 0]\nbackground = [0, 0, 0]\n\
          [camera]\nposition = [0, 0, 4]\ntarget = [0, 0, 0]\nfov_y = 40\n\
@@ -393,7 +392,8 @@ fn gpu_environment_irradiance_matches_the_cpu_harmonics() {
          [materials.white]\nshading = \"pbr\"\nbase_color = [0.9, 0.9, 0.9, 1]\nmetallic = 0\nroughness = 0.7\n\
          [[objects]]\nmesh = { kind = \"sphere\", radius = 1.0, segments = 160, rings = 80 }\nmaterial = \"white\"\n",
     );
-    let irradiance = Irradiance::from_cube(&data.environment.as_ref().expect("sky").cube);
+    let environment = EnvironmentReference::new(&data.environment.as_ref().expect("sky").cube, 32);
+    let irradiance = environment.irradiance;
     let eye = data.camera.position;
     let surface = PbrSurface {
         base: Vec3::splat(0.9),
@@ -401,7 +401,16 @@ fn gpu_environment_irradiance_matches_the_cpu_harmonics() {
         roughness: 0.7,
     };
     let (worst, mean, count) = sphere_against(data, |n, p| {
-        shade_pbr(n, p, eye, &[], Vec3::ZERO, Some(&irradiance), 1.0, &surface)
+        shade_pbr(
+            n,
+            p,
+            eye,
+            &[],
+            Vec3::ZERO,
+            Some(&environment),
+            1.0,
+            &surface,
+        )
     });
     let (top, bottom) = (irradiance.at(Vec3::Y), irradiance.at(Vec3::NEG_Y));
     eprintln!(
@@ -416,6 +425,172 @@ fn gpu_environment_irradiance_matches_the_cpu_harmonics() {
     assert!(
         top.length() > bottom.length() * 1.2,
         "up {top}, down {bottom}"
+    );
+}
+
+/// A cube of `side`² faces whose texels are `radiance` (0..1) of their direction.
+fn cube_of(
+    side: u32,
+    radiance: impl Fn(Vec3) -> Vec3,
+) -> mappa::techniques::environment::CubeImage {
+    use mappa::techniques::environment::{CubeFace, CubeImage, cube_face_direction};
+    let faces = CubeFace::ALL.map(|face| {
+        Image::from_fn(side, side, ColorSpace::Linear, |x, y| {
+            let uv = glam::Vec2::new(x as f32 + 0.5, y as f32 + 0.5) / side as f32;
+            radiance(cube_face_direction(face, uv))
+                .extend(1.0)
+                .to_array()
+        })
+    });
+    CubeImage::from_faces(faces).expect("cube")
+}
+
+/// The prefiltered cube the GPU draws when a scene loads holds, at every texel of every
+/// level, the GGX lobe integral `PrefilterReference::convolved` takes over the cube's
+/// texels (a different estimator: quadrature, not importance sampling); level 0 is the
+/// source. A level drawn at the wrong roughness, or a skipped level, would differ.
+#[test]
+fn the_gpu_prefiltered_cube_is_the_cpu_lobe_integral() {
+    use mappa::techniques::environment::{CubeFace, GpuCubeTexture, cube_face_direction};
+    use mappa::techniques::pbr::gpu::PrefilteredCube;
+    use mappa::techniques::pbr::prefilter::{self, PrefilterReference};
+    let gpu = gpu();
+    // A sky brighter upwards with a bright band towards +x: smooth and sharp detail.
+    let sky = |d: Vec3| {
+        Vec3::new(0.15, 0.2, 0.3)
+            + Vec3::new(0.5, 0.45, 0.35) * d.y.max(0.0)
+            + Vec3::splat(0.45) * f32::from(d.x > 0.6)
+    };
+    let cube = cube_of(64, sky);
+    let source = GpuCubeTexture::new(&gpu, &cube, "test sky").expect("cube");
+    let prefiltered = PrefilteredCube::new(&gpu, &source);
+    gpu.check_validation().expect("no validation error");
+    assert_eq!(prefiltered.side(), 64);
+    let coarse = PrefilterReference::new(&cube, 32);
+    let fine = PrefilterReference::new(&cube, 64);
+    for level in 0..prefilter::LEVELS {
+        let rho = prefilter::level_roughness(level);
+        let side = prefilter::level_side(64, level);
+        let faces = prefiltered.read_back(&gpu, level).expect("read back");
+        let step = (side / 8).max(1);
+        let (mut worst, mut total, mut count) = (0.0f32, 0.0f32, 0);
+        for (face, texels) in CubeFace::ALL.iter().zip(&faces) {
+            for y in (0..side).step_by(step as usize) {
+                for x in (0..side).step_by(step as usize) {
+                    let uv = glam::Vec2::new(x as f32 + 0.5, y as f32 + 0.5) / side as f32;
+                    let d = cube_face_direction(*face, uv);
+                    let reference = if level <= 1 { &fine } else { &coarse };
+                    let expected = reference.convolved(d, rho);
+                    let err = (texels[(y * side + x) as usize] - expected)
+                        .abs()
+                        .max_element();
+                    worst = worst.max(err);
+                    total += err;
+                    count += 1;
+                }
+            }
+        }
+        let mean = total / count as f32;
+        eprintln!(
+            "prefiltered level {level} (ρ {rho}): worst {worst:.4}, mean {mean:.4} over {count}"
+        );
+        assert!(
+            worst < 0.03 && mean < 0.01,
+            "level {level}: worst {worst}, mean {mean}"
+        );
+    }
+}
+
+/// Roughness blurs monotonically: across the horizon of a sky white above and black
+/// below, each level of the prefiltered cube rises more gently than the one before, as
+/// the CPU integral does (the edge width `1/slope`, in degrees, from the two texels
+/// either side of the horizon on the +X face, within 10 % of the CPU's at the same
+/// directions). A level drawn at the wrong roughness, or skipped, breaks the order.
+#[test]
+fn a_rougher_level_blurs_the_horizon_wider() {
+    use mappa::techniques::environment::GpuCubeTexture;
+    use mappa::techniques::pbr::gpu::PrefilteredCube;
+    use mappa::techniques::pbr::prefilter::{self, PrefilterReference};
+    let gpu = gpu();
+    let cube = cube_of(128, |d| Vec3::splat(f32::from(d.y > 0.0)));
+    let source = GpuCubeTexture::new(&gpu, &cube, "test horizon").expect("cube");
+    let prefiltered = PrefilteredCube::new(&gpu, &source);
+    let reference = PrefilterReference::new(&cube, 64);
+    let mut last = 0.0;
+    for level in 1..prefilter::LEVELS {
+        let rho = prefilter::level_roughness(level);
+        let side = prefilter::level_side(128, level);
+        // The +X face's middle column: row y looks at elevation atan(1 − 2(y + ½)/side)
+        // (the face's tc axis is −y); rows side/2 − 1 and side/2 straddle the horizon.
+        let faces = prefiltered.read_back(&gpu, level).expect("read back");
+        let (above, below) = (side / 2 - 1, side / 2);
+        let elevation = |y: u32| (1.0 - 2.0 * (y as f32 + 0.5) / side as f32).atan();
+        let direction = |y: u32| Vec3::new(1.0, elevation(y).tan(), 0.0).normalize();
+        let span = (elevation(above) - elevation(below)).to_degrees();
+        let got = span
+            / (faces[0][(above * side + side / 2) as usize].x
+                - faces[0][(below * side + side / 2) as usize].x);
+        let expected = span
+            / (reference.convolved(direction(above), rho).x
+                - reference.convolved(direction(below), rho).x);
+        eprintln!("level {level} (ρ {rho}): horizon width {got:.2}° (CPU {expected:.2}°)");
+        assert!(got > last * 1.2, "level {level}: {got}° after {last}°");
+        assert!(
+            (got / expected - 1.0).abs() < 0.1,
+            "level {level}: {got}° vs {expected}°"
+        );
+        last = got;
+    }
+}
+
+/// At roughness 0 a white metal is the lecture's mirror: a `pbr` sphere of metallic 1 and
+/// roughness 0 under a sky (no lights, no ambient) looks like §2b's chrome sphere
+/// (`environment = "cube"`, reflectivity 1) under the same sky, within a mean FLIP of
+/// 0.02 (the prefiltered cube's level 0 is the sky resampled once more). Roughness 0.5
+/// is visibly blurrier.
+#[test]
+fn a_smooth_white_metal_is_the_lectures_mirror_sphere() {
+    use common::flip_mean;
+    // Large enough that the mirror reads its sky near mip level 0, as level 0 of the
+    // prefiltered cube is (smaller, the mirror's mip chain and the metal's level 0 part).
+    const SIDE: u32 = 384;
+    let scene = |material: &str| {
+        scene_from_toml(&format!(
+            "[scene]\nambient = [0, 0, 0]\nbackground = [0, 0, 0]\n\
+             [camera]\nposition = [0, 0.4, 2.6]\ntarget = [0, 0, 0]\nfov_y = 50\n\
+             [environment]\nsource = {{ kind = \"sky\", size = 256, sun_direction = [0.3, 0.6, 0.5], clouds = 0.5, seed = 7 }}\n\
+             skybox = false\nlighting = true\n\
+             [materials.sphere]\n{material}\n\
+             [[objects]]\nmesh = {{ kind = \"sphere\", radius = 1.0, segments = 160, rings = 80 }}\nmaterial = \"sphere\"\n"
+        ))
+    };
+    let mirror = render(
+        scene("base_color = [1, 1, 1, 1]\nenvironment = \"cube\"\nreflectivity = 1"),
+        0.0,
+        SIDE,
+        SIDE,
+        false,
+    );
+    let metal = |roughness: f32| {
+        render(
+            scene(&format!(
+                "shading = \"pbr\"\nbase_color = [1, 1, 1, 1]\nmetallic = 1\nroughness = {roughness}"
+            )),
+            0.0,
+            SIDE,
+            SIDE,
+            false,
+        )
+    };
+    let (smooth, _) = flip_mean(&mirror, &metal(0.0));
+    let (rough, _) = flip_mean(&mirror, &metal(0.5));
+    eprintln!(
+        "mirror sphere against the pbr metal: roughness 0 FLIP {smooth:.4}, 0.5 FLIP {rough:.4}"
+    );
+    assert!(smooth < 0.02, "roughness 0: mean FLIP {smooth}");
+    assert!(
+        rough > 2.0 * smooth.max(0.01),
+        "roughness 0.5: mean FLIP {rough}"
     );
 }
 

@@ -83,6 +83,10 @@ pub struct BenchEntry {
     pub p95_ms: f64,
     /// Median divided by the median of the first floor (clear + full-screen triangle).
     pub ratio_to_clear: f64,
+    /// For a scene, the milliseconds `Renderer::prepare` took until the GPU was idle: its
+    /// uploads and the work done once per scene (mip chains, the environment's
+    /// prefiltering).
+    pub prepare_ms: Option<f64>,
 }
 
 /// A whole run.
@@ -240,6 +244,7 @@ struct Row {
     work: RowWork,
     next_frame: usize,
     samples: Vec<f64>,
+    prepare_ms: Option<f64>,
 }
 
 impl Row {
@@ -250,6 +255,7 @@ impl Row {
             work,
             next_frame: 0,
             samples: Vec::new(),
+            prepare_ms: None,
         }
     }
 }
@@ -298,8 +304,12 @@ pub fn run(
         let particles = !data.particles.is_empty();
         let copy = particles.then(|| data.clone());
         let k = prepared.len();
+        let start = Instant::now();
         prepared.push(renderer.prepare(data)?);
-        rows.push(Row::new(EntryKind::Scene, name.clone(), RowWork::Scene(k)));
+        gpu.wait_idle()?;
+        let mut row = Row::new(EntryKind::Scene, name.clone(), RowWork::Scene(k));
+        row.prepare_ms = Some(start.elapsed().as_secs_f64() * 1000.0);
+        rows.push(row);
         if let Some(copy) = copy {
             let mut updated = renderer.prepare(copy)?;
             renderer.step_particles(&mut updated, 0)?;
@@ -343,6 +353,7 @@ pub fn run(
                 median_ms,
                 p95_ms,
                 ratio_to_clear: 0.0,
+                prepare_ms: row.prepare_ms,
             }
         })
         .collect();
@@ -365,7 +376,7 @@ impl BenchReport {
     /// The report as an aligned text table.
     pub fn table(&self) -> String {
         let mut s = format!(
-            "mappa bench: {}\n{}x{}, {} timed frames per row in {} rounds (median / p95, ms){}\n\n",
+            "mappa bench: {}\n{}x{}, {} timed frames per row in {} rounds (median / p95, ms; prepare: the scene's load on the GPU, ms){}\n\n",
             self.adapter,
             self.width,
             self.height,
@@ -385,17 +396,18 @@ impl BenchReport {
             .unwrap_or(4)
             .max(4);
         s += &format!(
-            "{:<6} {:<width$} {:>10} {:>10} {:>9}\n",
-            "kind", "name", "median", "p95", "x clear"
+            "{:<6} {:<width$} {:>10} {:>10} {:>9} {:>9}\n",
+            "kind", "name", "median", "p95", "x clear", "prepare"
         );
         for e in &self.entries {
             let kind = match e.kind {
                 EntryKind::Floor => "floor",
                 EntryKind::Scene => "scene",
             };
+            let prepare = e.prepare_ms.map_or(String::new(), |ms| format!("{ms:.1}"));
             s += &format!(
-                "{:<6} {:<width$} {:>10.3} {:>10.3} {:>9.2}\n",
-                kind, e.name, e.median_ms, e.p95_ms, e.ratio_to_clear
+                "{:<6} {:<width$} {:>10.3} {:>10.3} {:>9.2} {:>9}\n",
+                kind, e.name, e.median_ms, e.p95_ms, e.ratio_to_clear, prepare
             );
         }
         s

@@ -42,6 +42,15 @@ pub fn texture_2d() -> wgpu::BindingType {
     }
 }
 
+/// A filterable float cube texture.
+pub fn texture_cube() -> wgpu::BindingType {
+    wgpu::BindingType::Texture {
+        sample_type: wgpu::TextureSampleType::Float { filterable: true },
+        view_dimension: wgpu::TextureViewDimension::Cube,
+        multisampled: false,
+    }
+}
+
 /// A filtering sampler.
 pub fn filtering_sampler() -> wgpu::BindingType {
     wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering)

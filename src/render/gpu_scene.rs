@@ -530,17 +530,20 @@ impl Renderer {
             })
             .collect();
         let object_count = object_count.max(1);
-        let environment_light = crate::techniques::pbr::gpu::GpuEnvironmentLight::new(gpu, &data);
+        let environment_light =
+            crate::techniques::pbr::gpu::GpuEnvironmentLight::new(gpu, &data, environment.as_ref());
         let shadows =
             crate::techniques::shadows::gpu::GpuShadows::new(gpu, &self.layouts.frame, &data)?;
         // Group 3, what lights a surface beyond the frame uniform: the shadow maps, the
         // environment's diffuse light and the split-sum table.
         let lighting_group = gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("lighting bind group (shadow maps, environment light, split-sum table)"),
+            label: Some(
+                "lighting bind group (shadow maps, environment light, split-sum table, prefiltered cube)",
+            ),
             layout: &self.layouts.lighting,
             entries: &[
                 shadows.entries().as_slice(),
-                &[environment_light.entry()],
+                &environment_light.entries(),
                 &self.brdf_table.entries(),
             ]
             .concat(),

@@ -390,14 +390,15 @@ fn shade_blinn_phong(n: vec3f, p: vec3f, eye: vec3f, albedo: vec3f, ks: vec3f, s
 }
 
 // glTF's metallic-roughness surface (techniques.md §13; CPU twin `pbr::shade_pbr`): the
-// light around it, c_diff·A(n) + S·A(r) times `ao` (A: the environment's E/π, or the
-// uniform ambient without one; r the mirrored view; S the lobe's albedo from the split-sum
+// light around it, c_diff·A(n) + S·L_pre(r, ρ) times `ao` (A: the environment's E/π;
+// L_pre: the environment prefiltered at the roughness ρ, along the mirrored view r; both
+// the uniform ambient without an environment; S the lobe's albedo from the split-sum
 // table, energy compensated), plus π·f·E·(n·l) per light, each dimmed by its shadow map.
 fn shade_pbr(n: vec3f, p: vec3f, eye: vec3f, s: PbrSurface, ao: f32, shadow: ShadowInput) -> vec3f {
     let v = unit(eye - p);
     let r = 2.0 * dot(n, v) * n - v;
     let specular = specular_albedo(pbr_f0(s), split_sum_at(dot(n, v), s.roughness));
-    var c = ao * (pbr_diffuse(s) * surrounding_light(n) + specular * surrounding_light(r));
+    var c = ao * (pbr_diffuse(s) * surrounding_light(n) + specular * surrounding_specular(r, s.roughness));
     let seen = visibilities(n, p, shadow);
     for (var i = 0u; i < light_count(); i++) {
         let light = light_incidence(i, p);

@@ -1,12 +1,16 @@
 //! The GPU side of physically based shading, in the surfaces' lighting group (group 3,
 //! beside the shadow maps' bindings 0–2): the environment's diffuse light
 //! ([`super::irradiance::Irradiance`]) as a uniform (binding 3), and the split-sum table
-//! ([`super::split_sum`]) that a compute pass fills once per renderer (bindings 4, 5).
+//! ([`super::split_sum`]) that a compute pass fills once per renderer (bindings 4, 5),
+//! and the environment's specular light ([`super::prefilter`]), a cube prefiltered per
+//! roughness by one render pass per face and level when a scene loads (bindings 6, 7).
 
 use crate::gpu::GpuContext;
 use crate::scene::SceneData;
 
 use super::irradiance::Irradiance;
+use super::prefilter;
+use crate::techniques::environment::GpuCubeTexture;
 
 /// The binding of the environment light in group 3 (after the shadow maps' 0–2).
 pub const ENVIRONMENT_LIGHT_BINDING: u32 = 3;
@@ -38,14 +42,19 @@ impl EnvironmentLightUniform {
     }
 }
 
-/// Group 3's entries: the environment light, the split-sum table and its sampler.
+/// Group 3's entries: the environment light, the split-sum table and its sampler, the
+/// prefiltered cube and its sampler.
 pub fn lighting_entries() -> Vec<wgpu::BindGroupLayoutEntry> {
-    use crate::gpu::layout::{filtering_sampler, layout_entry, texture_2d, uniform_buffer};
+    use crate::gpu::layout::{
+        filtering_sampler, layout_entry, texture_2d, texture_cube, uniform_buffer,
+    };
     let fragment = wgpu::ShaderStages::FRAGMENT;
     vec![
         layout_entry(ENVIRONMENT_LIGHT_BINDING, fragment, uniform_buffer(false)),
         layout_entry(ENVIRONMENT_LIGHT_BINDING + 1, fragment, texture_2d()),
         layout_entry(ENVIRONMENT_LIGHT_BINDING + 2, fragment, filtering_sampler()),
+        layout_entry(ENVIRONMENT_LIGHT_BINDING + 3, fragment, texture_cube()),
+        layout_entry(ENVIRONMENT_LIGHT_BINDING + 4, fragment, filtering_sampler()),
     ]
 }
 
@@ -186,14 +195,17 @@ impl BrdfTable {
     }
 }
 
-/// A scene's environment light on the GPU.
+/// A scene's environment light on the GPU: its harmonics and its prefiltered cube.
 pub struct GpuEnvironmentLight {
     buffer: wgpu::Buffer,
+    /// The specular light (black and unread without an environment that lights).
+    pub prefiltered: PrefilteredCube,
 }
 
 impl GpuEnvironmentLight {
-    /// Projects `data`'s environment and uploads it.
-    pub fn new(gpu: &GpuContext, data: &SceneData) -> Self {
+    /// Projects `data`'s environment, uploads it, and prefilters `cube` (its environment on
+    /// the GPU) when the environment lights.
+    pub fn new(gpu: &GpuContext, data: &SceneData, cube: Option<&GpuCubeTexture>) -> Self {
         use wgpu::util::DeviceExt;
         let buffer = gpu
             .device
@@ -202,15 +214,291 @@ impl GpuEnvironmentLight {
                 contents: bytemuck::bytes_of(&EnvironmentLightUniform::of(data)),
                 usage: wgpu::BufferUsages::UNIFORM,
             });
-        GpuEnvironmentLight { buffer }
+        let lights = data.environment.as_ref().is_some_and(|e| e.lighting);
+        let prefiltered = match cube.filter(|_| lights) {
+            Some(cube) => PrefilteredCube::new(gpu, cube),
+            None => PrefilteredCube::black(gpu),
+        };
+        GpuEnvironmentLight {
+            buffer,
+            prefiltered,
+        }
     }
 
-    /// Its entry in group 3.
-    pub fn entry(&self) -> wgpu::BindGroupEntry<'_> {
-        wgpu::BindGroupEntry {
-            binding: ENVIRONMENT_LIGHT_BINDING,
-            resource: self.buffer.as_entire_binding(),
+    /// Its entries in group 3.
+    pub fn entries(&self) -> [wgpu::BindGroupEntry<'_>; 3] {
+        let [cube, sampler] = self.prefiltered.entries();
+        [
+            wgpu::BindGroupEntry {
+                binding: ENVIRONMENT_LIGHT_BINDING,
+                resource: self.buffer.as_entire_binding(),
+            },
+            cube,
+            sampler,
+        ]
+    }
+}
+
+/// `PrefilterPass` in `prefilter.wgsl`: one face of one level.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct PrefilterPassUniform {
+    /// 0..6, +X −X +Y −Y +Z −Z.
+    pub face: u32,
+    /// The level's face side.
+    pub side: u32,
+    /// The source cube's face side.
+    pub source_side: f32,
+    /// The level's roughness.
+    pub roughness: f32,
+}
+
+/// The environment convolved with the GGX lobe of each roughness step
+/// ([`prefilter::LEVELS`] mip levels of RGBA16F), drawn when it is made.
+pub struct PrefilteredCube {
+    /// Read back by the tests (native only).
+    #[cfg_attr(target_arch = "wasm32", allow(dead_code))]
+    texture: wgpu::Texture,
+    view: wgpu::TextureView,
+    sampler: wgpu::Sampler,
+}
+
+impl PrefilteredCube {
+    fn texture(gpu: &GpuContext, side: u32, levels: u32) -> (wgpu::Texture, wgpu::TextureView) {
+        let texture = gpu.device.create_texture(&wgpu::TextureDescriptor {
+            label: Some("prefiltered environment cube"),
+            size: wgpu::Extent3d {
+                width: side,
+                height: side,
+                depth_or_array_layers: 6,
+            },
+            mip_level_count: levels,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: wgpu::TextureFormat::Rgba16Float,
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT
+                | wgpu::TextureUsages::TEXTURE_BINDING
+                | wgpu::TextureUsages::COPY_SRC,
+            view_formats: &[],
+        });
+        let view = texture.create_view(&wgpu::TextureViewDescriptor {
+            label: Some("prefiltered environment cube view"),
+            dimension: Some(wgpu::TextureViewDimension::Cube),
+            ..Default::default()
+        });
+        (texture, view)
+    }
+
+    fn sampler(gpu: &GpuContext) -> wgpu::Sampler {
+        gpu.device.create_sampler(&wgpu::SamplerDescriptor {
+            label: Some("prefiltered environment sampler"),
+            address_mode_u: wgpu::AddressMode::ClampToEdge,
+            address_mode_v: wgpu::AddressMode::ClampToEdge,
+            address_mode_w: wgpu::AddressMode::ClampToEdge,
+            mag_filter: wgpu::FilterMode::Linear,
+            min_filter: wgpu::FilterMode::Linear,
+            mipmap_filter: wgpu::MipmapFilterMode::Linear,
+            ..Default::default()
+        })
+    }
+
+    /// A one-texel black cube, for scenes whose environment does not light (the shader
+    /// reads the ambient instead).
+    pub fn black(gpu: &GpuContext) -> Self {
+        let (texture, view) = Self::texture(gpu, 1, 1);
+        // A new texture's contents are zero: nothing to upload.
+        PrefilteredCube {
+            texture,
+            view,
+            sampler: Self::sampler(gpu),
         }
+    }
+
+    /// Prefilters `source` (trilinear, with its mip chain): a pass per face and level.
+    pub fn new(gpu: &GpuContext, source: &GpuCubeTexture) -> Self {
+        use crate::gpu::layout::{filtering_sampler, layout_entry, texture_cube, uniform_buffer};
+        let device = &gpu.device;
+        let base = prefilter::base_side(source.size);
+        let (texture, view) = Self::texture(gpu, base, prefilter::LEVELS);
+        let fragment = wgpu::ShaderStages::FRAGMENT;
+        let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("prefilter layout"),
+            entries: &[
+                layout_entry(0, fragment, uniform_buffer(false)),
+                layout_entry(1, fragment, texture_cube()),
+                layout_entry(2, fragment, filtering_sampler()),
+            ],
+        });
+        let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("prefilter pipeline layout"),
+            bind_group_layouts: &[Some(&layout)],
+            immediate_size: 0,
+        });
+        let shader = crate::shaders::module(device, "prefilter shader", "prefilter");
+        let pipeline = crate::gpu::plain_pipeline(
+            device,
+            "prefilter pipeline",
+            Some(&pipeline_layout),
+            &shader,
+            ("vs_prefilter", "fs_prefilter"),
+            wgpu::TextureFormat::Rgba16Float,
+        );
+        // One uniform per pass, each at an offset the device can bind.
+        let stride = u64::from(device.limits().min_uniform_buffer_offset_alignment)
+            .max(std::mem::size_of::<PrefilterPassUniform>() as u64);
+        let passes: Vec<(u32, u32, PrefilterPassUniform)> = (0..prefilter::LEVELS)
+            .flat_map(|level| {
+                (0..6).map(move |face| {
+                    let side = prefilter::level_side(base, level);
+                    let uniform = PrefilterPassUniform {
+                        face,
+                        side,
+                        source_side: source.size as f32,
+                        roughness: prefilter::level_roughness(level),
+                    };
+                    (level, face, uniform)
+                })
+            })
+            .collect();
+        let mut bytes = vec![0u8; stride as usize * passes.len()];
+        for (i, (_, _, uniform)) in passes.iter().enumerate() {
+            let at = i * stride as usize;
+            bytes[at..at + std::mem::size_of::<PrefilterPassUniform>()]
+                .copy_from_slice(bytemuck::bytes_of(uniform));
+        }
+        use wgpu::util::DeviceExt;
+        let buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("prefilter passes"),
+            contents: &bytes,
+            usage: wgpu::BufferUsages::UNIFORM,
+        });
+        let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
+            label: Some("prefilter encoder"),
+        });
+        for (i, (level, face, _)) in passes.iter().enumerate() {
+            let group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("prefilter bind group"),
+                layout: &layout,
+                entries: &[
+                    wgpu::BindGroupEntry {
+                        binding: 0,
+                        resource: wgpu::BindingResource::Buffer(wgpu::BufferBinding {
+                            buffer: &buffer,
+                            offset: i as u64 * stride,
+                            size: wgpu::BufferSize::new(
+                                std::mem::size_of::<PrefilterPassUniform>() as u64,
+                            ),
+                        }),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 1,
+                        resource: wgpu::BindingResource::TextureView(&source.view),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 2,
+                        resource: wgpu::BindingResource::Sampler(&source.sampler),
+                    },
+                ],
+            });
+            let target = texture.create_view(&wgpu::TextureViewDescriptor {
+                label: Some("prefiltered level face"),
+                dimension: Some(wgpu::TextureViewDimension::D2),
+                base_mip_level: *level,
+                mip_level_count: Some(1),
+                base_array_layer: *face,
+                array_layer_count: Some(1),
+                ..Default::default()
+            });
+            let mut pass = crate::gpu::begin_color_pass(&mut encoder, "prefilter pass", &target);
+            pass.set_pipeline(&pipeline);
+            pass.set_bind_group(0, &group, &[]);
+            pass.draw(0..3, 0..1);
+        }
+        gpu.queue.submit([encoder.finish()]);
+        PrefilteredCube {
+            texture,
+            view,
+            sampler: Self::sampler(gpu),
+        }
+    }
+
+    /// Its face side at level 0.
+    pub fn side(&self) -> u32 {
+        self.texture.width()
+    }
+
+    /// Its entries in group 3 (the cube and its trilinear sampler).
+    pub fn entries(&self) -> [wgpu::BindGroupEntry<'_>; 2] {
+        [
+            wgpu::BindGroupEntry {
+                binding: ENVIRONMENT_LIGHT_BINDING + 3,
+                resource: wgpu::BindingResource::TextureView(&self.view),
+            },
+            wgpu::BindGroupEntry {
+                binding: ENVIRONMENT_LIGHT_BINDING + 4,
+                resource: wgpu::BindingResource::Sampler(&self.sampler),
+            },
+        ]
+    }
+
+    /// Reads level `level` back: per face, its texels row by row as linear RGB (tests).
+    #[cfg(not(target_arch = "wasm32"))]
+    pub fn read_back(
+        &self,
+        gpu: &GpuContext,
+        level: u32,
+    ) -> crate::error::Result<Vec<Vec<glam::Vec3>>> {
+        let side = prefilter::level_side(self.side(), level);
+        // 8 bytes a texel, rows padded to the 256 bytes a copy needs.
+        let row = (side * 8).next_multiple_of(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT);
+        let buffer = gpu.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("prefiltered cube readback"),
+            size: u64::from(row * side * 6),
+            usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
+            mapped_at_creation: false,
+        });
+        let mut encoder = gpu
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("prefiltered cube readback encoder"),
+            });
+        encoder.copy_texture_to_buffer(
+            wgpu::TexelCopyTextureInfo {
+                texture: &self.texture,
+                mip_level: level,
+                origin: wgpu::Origin3d::ZERO,
+                aspect: wgpu::TextureAspect::All,
+            },
+            wgpu::TexelCopyBufferInfo {
+                buffer: &buffer,
+                layout: wgpu::TexelCopyBufferLayout {
+                    offset: 0,
+                    bytes_per_row: Some(row),
+                    rows_per_image: Some(side),
+                },
+            },
+            wgpu::Extent3d {
+                width: side,
+                height: side,
+                depth_or_array_layers: 6,
+            },
+        );
+        gpu.queue.submit([encoder.finish()]);
+        let bytes = crate::gpu::map_read(gpu, &buffer)?;
+        Ok(bytes
+            .chunks_exact((row * side) as usize)
+            .map(|face| {
+                face.chunks_exact(row as usize)
+                    .flat_map(|r| {
+                        let halves: &[half::f16] = bytemuck::cast_slice(&r[..(side * 8) as usize]);
+                        halves
+                            .chunks_exact(4)
+                            .map(|t| glam::Vec3::new(t[0].to_f32(), t[1].to_f32(), t[2].to_f32()))
+                            .collect::<Vec<_>>()
+                    })
+                    .collect()
+            })
+            .collect())
     }
 }
 

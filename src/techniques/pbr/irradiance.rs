@@ -118,7 +118,7 @@ impl Irradiance {
 
 /// The solid angle of the texel of a `side`² cube face whose centre is in unit direction
 /// `d`: `(2/side)² / |q|³` with `q = d / max|d_i|` its point on the unit cube.
-fn texel_solid_angle(d: Vec3, side: u32) -> f32 {
+pub(crate) fn texel_solid_angle(d: Vec3, side: u32) -> f32 {
     let m = d.abs().max_element();
     let s = 2.0 / side as f32;
     s * s * m * m * m

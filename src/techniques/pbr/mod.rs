@@ -17,19 +17,23 @@
 //! `π·f·E·(n·l)`: the factor π makes a white Lambert surface facing the light as bright as
 //! Blinn-Phong's diffuse term, so a scene keeps its lights under both models (glTF's
 //! `KHR_lights_punctual` intensities are divided by π on import, which gives the
-//! specification's `f·I·(n·l)`). The scene's `ambient` adds `(c_diff + F0)·ambient`: its
-//! diffuse part is Lambert's integral over a uniform environment of that radiance; its
-//! specular part stands in for the lobe's integral (the split-sum table that will
-//! replace it makes it depend on roughness and the view, as [`directional_albedo`]
-//! measures).
+//! specification's `f·I·(n·l)`).
 //!
-//! Limits: no image-based lighting yet (an `environment` mixes its reflection in by
-//! `reflectivity` as under Blinn-Phong), no multiple-scattering compensation (rough metals
-//! lose the energy single scattering loses, up to about 40 % at `r = 1`), no HDR frame
-//! (highlights clip at 1). WGSL twin: `pbr.wgsl`.
+//! The light around the surface is the scene's environment map, read twice
+//! ([`surrounding_light`], [`prefilter`]): its irradiance `A(n) = E(n)/π` lights the
+//! diffuse part, and the environment prefiltered by the lobe of the surface's roughness,
+//! `L_pre(r, ρ)` along the mirrored view `r`, lights the specular part, scaled by the
+//! split-sum table's albedo `S` ([`split_sum`], with the multiple-scattering compensation):
+//! `c = ao·(c_diff·A(n) + S·L_pre(r, ρ)) + Σ π·f·E·(n·l)`. Without an environment (or with
+//! `lighting = false`) both are the scene's uniform `ambient`.
+//!
+//! Limits: no HDR frame yet (highlights and bright skies clip at 1); the prefiltered lobe
+//! is Karis's isotropic one (`n = v`), so grazing reflections stay round; a dynamic cube
+//! (`env-dynamic`) is not prefiltered. WGSL twin: `pbr.wgsl`, `pbr_light.wgsl`.
 
 pub mod gpu;
 pub mod irradiance;
+pub mod prefilter;
 pub mod split_sum;
 
 use std::f32::consts::PI;
@@ -145,11 +149,32 @@ pub fn surrounding_light(
     environment.map_or(ambient, |e| e.at(d))
 }
 
+/// The CPU twin of a scene's environment light: its irradiance harmonics and its
+/// prefiltered radiance.
+pub struct EnvironmentReference {
+    /// The diffuse light, `E(n)/π`.
+    pub irradiance: irradiance::Irradiance,
+    /// The specular light, `L_pre(r, ρ)`.
+    pub radiance: prefilter::PrefilterReference,
+}
+
+impl EnvironmentReference {
+    /// The light of `cube`, its prefiltered radiance integrated over faces of `side`²
+    /// texels ([`prefilter::PrefilterReference::new`]).
+    pub fn new(cube: &crate::techniques::environment::CubeImage, side: u32) -> Self {
+        EnvironmentReference {
+            irradiance: irradiance::Irradiance::from_cube(cube),
+            radiance: prefilter::PrefilterReference::new(cube, side),
+        }
+    }
+}
+
 /// The colour of point `p` (unit normal `n`) seen from `eye`: the light around it,
-/// `c_diff·A(n) + S·A(r)` times `ao` ([`surrounding_light`] `A`, `r` the mirrored view,
-/// `S` the lobe's albedo from the split-sum table with the energy compensation,
-/// [`split_sum::specular_albedo`]), plus `π·f·E·(n·l)` per light. WGSL twin: `shade_pbr`
-/// in `render/lit.wgsl`.
+/// `c_diff·A(n) + S·L_pre(r, ρ)` times `ao` (the module's formula: [`surrounding_light`]
+/// `A`, `L_pre` the environment's prefiltered radiance, both `ambient` without an
+/// environment; `r` the mirrored view, `S` [`split_sum::specular_albedo`] with the
+/// compensation), plus `π·f·E·(n·l)` per light. WGSL twin: `shade_pbr` in
+/// `render/lit.wgsl`.
 #[allow(clippy::too_many_arguments)]
 pub fn shade_pbr(
     n: Vec3,
@@ -157,16 +182,17 @@ pub fn shade_pbr(
     eye: Vec3,
     lights: &[Light],
     ambient: Vec3,
-    environment: Option<&irradiance::Irradiance>,
+    environment: Option<&EnvironmentReference>,
     ao: f32,
     s: &PbrSurface,
 ) -> Vec3 {
     let v = (eye - p).normalize_or_zero();
     let r = 2.0 * n.dot(v) * n - v;
-    let around = |d| surrounding_light(d, ambient, environment);
+    let diffuse_light = surrounding_light(n, ambient, environment.map(|e| &e.irradiance));
+    let specular_light = environment.map_or(ambient, |e| e.radiance.at(r, s.roughness));
     let table = split_sum::split_sum(n.dot(v), s.roughness, split_sum::TABLE_SAMPLES);
     let specular = split_sum::specular_albedo(s.f0(), table, true);
-    let mut c = ao * (s.diffuse() * around(n) + specular * around(r));
+    let mut c = ao * (s.diffuse() * diffuse_light + specular * specular_light);
     for light in lights {
         let (l, radiance) = light_incidence(light, p);
         let n_l = n.dot(l);

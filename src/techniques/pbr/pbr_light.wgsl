@@ -1,6 +1,6 @@
 // The light around a physically based surface (techniques.md §13): the environment's
-// irradiance harmonics and the split-sum table, group 3 bindings 3-5 beside the shadow
-// maps' 0-2. CPU twins in `techniques::pbr`.
+// irradiance harmonics, the split-sum table and the prefiltered cube, group 3 bindings 3-7
+// beside the shadow maps' 0-2. CPU twins in `techniques::pbr`.
 // #import frame
 // #import pbr
 
@@ -45,4 +45,26 @@ fn split_sum_at(n_v: f32, roughness: f32) -> vec2f {
 fn specular_albedo(f0: vec3f, ab: vec2f) -> vec3f {
     let e = max(ab.x + ab.y, 1e-4);
     return (f0 * ab.x + vec3f(ab.y)) * (vec3f(1.0) + f0 * (1.0 / e - 1.0));
+}
+
+// The environment prefiltered per roughness (`pbr::prefilter`, drawn by `prefilter.wgsl`):
+// level k holds roughness k / (PREFILTER_LEVELS - 1).
+@group(3) @binding(6) var prefiltered_environment: texture_cube<f32>;
+@group(3) @binding(7) var prefiltered_sampler: sampler;
+
+// `prefilter::LEVELS`.
+const PREFILTER_LEVELS: f32 = 6.0;
+
+// What a surface of `roughness` reflects along r per unit of its specular albedo: the
+// prefiltered cube at level roughness·(levels - 1), its two nearest levels mixed
+// (`PrefilterReference::at`), or the uniform ambient without an environment. The levels
+// are blurred by the lobe, not box-filtered, so no level stands for a minified level 0:
+// a smooth surface far away reads level 0 and may shimmer where a mirror's mip chain
+// would not.
+fn surrounding_specular(r: vec3f, roughness: f32) -> vec3f {
+    if environment_light.info.x < 0.5 {
+        return frame.ambient.rgb;
+    }
+    let lod = clamp(roughness, 0.0, 1.0) * (PREFILTER_LEVELS - 1.0);
+    return textureSampleLevel(prefiltered_environment, prefiltered_sampler, r, lod).rgb;
 }
