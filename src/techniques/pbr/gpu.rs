@@ -156,42 +156,8 @@ impl BrdfTable {
     #[cfg(not(target_arch = "wasm32"))]
     pub fn read_back(&self, gpu: &GpuContext) -> crate::error::Result<Vec<[f32; 2]>> {
         let side = super::split_sum::TABLE_SIDE;
-        // 8 bytes a texel: 32 texels make the 256-byte rows a copy needs.
-        let row = side * 8;
-        let buffer = gpu.device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("split-sum table readback"),
-            size: u64::from(row * side),
-            usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
-            mapped_at_creation: false,
-        });
-        let mut encoder = gpu
-            .device
-            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
-                label: Some("split-sum table readback encoder"),
-            });
-        encoder.copy_texture_to_buffer(
-            self.texture.as_image_copy(),
-            wgpu::TexelCopyBufferInfo {
-                buffer: &buffer,
-                layout: wgpu::TexelCopyBufferLayout {
-                    offset: 0,
-                    bytes_per_row: Some(row),
-                    rows_per_image: Some(side),
-                },
-            },
-            wgpu::Extent3d {
-                width: side,
-                height: side,
-                depth_or_array_layers: 1,
-            },
-        );
-        gpu.queue.submit([encoder.finish()]);
-        let bytes = crate::gpu::map_read(gpu, &buffer)?;
-        let halves: &[half::f16] = bytemuck::cast_slice(&bytes);
-        Ok(halves
-            .chunks_exact(4)
-            .map(|t| [t[0].to_f32(), t[1].to_f32()])
-            .collect())
+        let layers = read_rgba16f(gpu, &self.texture, 0, side, 1)?;
+        Ok(layers.concat().into_iter().map(|t| [t[0], t[1]]).collect())
     }
 }
 
@@ -449,57 +415,79 @@ impl PrefilteredCube {
         level: u32,
     ) -> crate::error::Result<Vec<Vec<glam::Vec3>>> {
         let side = prefilter::level_side(self.side(), level);
-        // 8 bytes a texel, rows padded to the 256 bytes a copy needs.
-        let row = (side * 8).next_multiple_of(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT);
-        let buffer = gpu.device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("prefiltered cube readback"),
-            size: u64::from(row * side * 6),
-            usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
-            mapped_at_creation: false,
-        });
-        let mut encoder = gpu
-            .device
-            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
-                label: Some("prefiltered cube readback encoder"),
-            });
-        encoder.copy_texture_to_buffer(
-            wgpu::TexelCopyTextureInfo {
-                texture: &self.texture,
-                mip_level: level,
-                origin: wgpu::Origin3d::ZERO,
-                aspect: wgpu::TextureAspect::All,
-            },
-            wgpu::TexelCopyBufferInfo {
-                buffer: &buffer,
-                layout: wgpu::TexelCopyBufferLayout {
-                    offset: 0,
-                    bytes_per_row: Some(row),
-                    rows_per_image: Some(side),
-                },
-            },
-            wgpu::Extent3d {
-                width: side,
-                height: side,
-                depth_or_array_layers: 6,
-            },
-        );
-        gpu.queue.submit([encoder.finish()]);
-        let bytes = crate::gpu::map_read(gpu, &buffer)?;
-        Ok(bytes
-            .chunks_exact((row * side) as usize)
+        let faces = read_rgba16f(gpu, &self.texture, level, side, 6)?;
+        Ok(faces
+            .into_iter()
             .map(|face| {
-                face.chunks_exact(row as usize)
-                    .flat_map(|r| {
-                        let halves: &[half::f16] = bytemuck::cast_slice(&r[..(side * 8) as usize]);
-                        halves
-                            .chunks_exact(4)
-                            .map(|t| glam::Vec3::new(t[0].to_f32(), t[1].to_f32(), t[2].to_f32()))
-                            .collect::<Vec<_>>()
-                    })
+                face.into_iter()
+                    .map(|t| glam::Vec3::new(t[0], t[1], t[2]))
                     .collect()
             })
             .collect())
     }
+}
+
+/// Reads `layers` layers of mip level `level` (`side`² texels) of an RGBA16F texture back:
+/// per layer, its texels row by row (tests).
+#[cfg(not(target_arch = "wasm32"))]
+fn read_rgba16f(
+    gpu: &GpuContext,
+    texture: &wgpu::Texture,
+    level: u32,
+    side: u32,
+    layers: u32,
+) -> crate::error::Result<Vec<Vec<[f32; 4]>>> {
+    // 8 bytes a texel, rows padded to the 256 bytes a copy needs.
+    let row = (side * 8).next_multiple_of(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT);
+    let buffer = gpu.device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("rgba16f texture readback"),
+        size: u64::from(row * side * layers),
+        usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
+        mapped_at_creation: false,
+    });
+    let mut encoder = gpu
+        .device
+        .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+            label: Some("rgba16f texture readback encoder"),
+        });
+    encoder.copy_texture_to_buffer(
+        wgpu::TexelCopyTextureInfo {
+            texture,
+            mip_level: level,
+            origin: wgpu::Origin3d::ZERO,
+            aspect: wgpu::TextureAspect::All,
+        },
+        wgpu::TexelCopyBufferInfo {
+            buffer: &buffer,
+            layout: wgpu::TexelCopyBufferLayout {
+                offset: 0,
+                bytes_per_row: Some(row),
+                rows_per_image: Some(side),
+            },
+        },
+        wgpu::Extent3d {
+            width: side,
+            height: side,
+            depth_or_array_layers: layers,
+        },
+    );
+    gpu.queue.submit([encoder.finish()]);
+    let bytes = crate::gpu::map_read(gpu, &buffer)?;
+    Ok(bytes
+        .chunks_exact((row * side) as usize)
+        .map(|layer| {
+            layer
+                .chunks_exact(row as usize)
+                .flat_map(|r| {
+                    let halves: &[half::f16] = bytemuck::cast_slice(&r[..(side * 8) as usize]);
+                    halves
+                        .chunks_exact(4)
+                        .map(|t| [t[0].to_f32(), t[1].to_f32(), t[2].to_f32(), t[3].to_f32()])
+                        .collect::<Vec<_>>()
+                })
+                .collect()
+        })
+        .collect())
 }
 
 #[cfg(test)]
