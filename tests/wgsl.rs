@@ -178,6 +178,14 @@ fn constants_shared_with_rust_have_the_rust_values() {
             f64::from(mappa::techniques::pbr::split_sum::TABLE_SAMPLES),
         ),
         (
+            "PREFILTER_SAMPLES",
+            f64::from(mappa::techniques::pbr::prefilter::SAMPLES),
+        ),
+        (
+            "PREFILTER_LEVELS",
+            f64::from(mappa::techniques::pbr::prefilter::LEVELS),
+        ),
+        (
             "MAP_VIEW_STEPS",
             f64::from(mappa::techniques::shadows::map_view::MAP_VIEW_STEPS),
         ),

@@ -497,6 +497,14 @@ mod tests {
     use crate::techniques::environment::CubeImage;
 
     #[test]
+    fn the_uniforms_are_their_wgsl_twins_size() {
+        crate::shaders::layout::assert_sizes(
+            "prefilter",
+            &[("PrefilterPass", std::mem::size_of::<PrefilterPassUniform>())],
+        );
+    }
+
+    #[test]
     fn an_environment_lights_only_when_it_says_so() {
         let mut data = SceneData::empty("sky");
         assert_eq!(EnvironmentLightUniform::of(&data).info[0], 0.0);
