@@ -535,7 +535,7 @@ impl Renderer {
         let shadows =
             crate::techniques::shadows::gpu::GpuShadows::new(gpu, &self.layouts.frame, &data)?;
         // Group 3, what lights a surface beyond the frame uniform: the shadow maps, the
-        // environment's diffuse light and the split-sum table.
+        // environment's diffuse light, the split-sum table and the prefiltered cube.
         let lighting_group = gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some(
                 "lighting bind group (shadow maps, environment light, split-sum table, prefiltered cube)",
