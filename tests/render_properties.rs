@@ -721,3 +721,146 @@ fn absurd_target_sizes_are_errors_not_panics() {
         assert!(err.to_string().contains("out of range"), "{err}");
     }
 }
+
+/// A row of HDR values per hue, `2^((x − 32)/4)` across: 1/256 to 181.
+fn hdr_ramp() -> (u32, u32, Vec<Vec3>) {
+    let hues = [
+        Vec3::ONE,
+        Vec3::new(1.0, 0.5, 0.2),
+        Vec3::new(0.1, 0.3, 1.0),
+        Vec3::new(1.0, 0.0, 0.0),
+        Vec3::new(0.0, 1.0, 0.2),
+        Vec3::new(0.9, 0.8, 0.05),
+    ];
+    let width = 64;
+    let texels = hues
+        .iter()
+        .flat_map(|h| (0..width).map(move |x| *h * 2f32.powf((x as f32 - 32.0) / 4.0)))
+        .collect();
+    (width, hues.len() as u32, texels)
+}
+
+/// The tone-mapping pass on the GPU, each mapper at two exposures, over [`hdr_ramp`]:
+/// every pixel is `ToneMapping::map` of its texel, sRGB-encoded, within one 8-bit step.
+#[test]
+fn the_gpu_tone_mapper_is_the_cpu_curve() {
+    use mappa::techniques::tonemap::gpu::ToneMapPass;
+    use mappa::techniques::tonemap::{ToneMapper, ToneMapping};
+    let gpu = gpu();
+    let (w, h, texels) = hdr_ramp();
+    let source = gpu.device.create_texture(&wgpu::TextureDescriptor {
+        label: Some("test HDR ramp"),
+        size: wgpu::Extent3d {
+            width: w,
+            height: h,
+            depth_or_array_layers: 1,
+        },
+        mip_level_count: 1,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format: wgpu::TextureFormat::Rgba32Float,
+        usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
+        view_formats: &[],
+    });
+    let rgba: Vec<f32> = texels.iter().flat_map(|c| [c.x, c.y, c.z, 1.0]).collect();
+    gpu.queue.write_texture(
+        source.as_image_copy(),
+        bytemuck::cast_slice(&rgba),
+        wgpu::TexelCopyBufferLayout {
+            offset: 0,
+            bytes_per_row: Some(w * 16),
+            rows_per_image: None,
+        },
+        source.size(),
+    );
+    let source_view = source.create_view(&Default::default());
+    let mut pass = ToneMapPass::new(&gpu);
+    let target = mappa::gpu::OffscreenTarget::new(&gpu, w, h, false).expect("target");
+    for mapper in ToneMapper::ALL {
+        for exposure in [0.0, -1.5] {
+            let mapping = ToneMapping { exposure, mapper };
+            let mut encoder = gpu.device.create_command_encoder(&Default::default());
+            let dest = (target.color_views().0, mappa::gpu::COLOR_FORMAT, 1);
+            pass.record(&gpu, &mut encoder, &source_view, dest, &mapping);
+            gpu.queue.submit([encoder.finish()]);
+            let image = target.read(&gpu).expect("read back");
+            let mut worst = 0i32;
+            for (i, texel) in texels.iter().enumerate() {
+                let expected = mapping
+                    .map(*texel)
+                    .to_array()
+                    .map(|c| (mappa::assets::linear_to_srgb(c) * 255.0).round() as i32);
+                let got = image.get_pixel(i as u32 % w, i as u32 / w).0;
+                for k in 0..3 {
+                    worst = worst.max((expected[k] - i32::from(got[k])).abs());
+                }
+            }
+            eprintln!("{mapper:?} at {exposure} EV: worst {worst} steps");
+            assert!(worst <= 1, "{mapper:?} at {exposure} EV: {worst} steps");
+        }
+    }
+    gpu.check_validation().expect("no wgpu validation errors");
+}
+
+/// An HDR sky whose sun is 12× white, looked at: under `none` its glow clips to one flat
+/// white disc; each tone mapper keeps a gradient there (far fewer clipped pixels).
+#[test]
+fn a_tone_mapper_keeps_the_detail_that_clipping_loses() {
+    let sky = |tonemap: &str| {
+        format!(
+            "[scene]\ntonemap = \"{tonemap}\"\n\
+             [environment]\nsource = {{ kind = \"sky\", size = 128, clouds = 0.0, \
+             sun_direction = [0.0, 0.3, -1.0], sun_color = [12.0, 11.0, 9.0] }}\n\
+             [camera]\nposition = [0.0, 0.0, 0.0]\ntarget = [0.0, 0.3, -1.0]\nfov_y = 60\n"
+        )
+    };
+    let clipped = |tonemap: &str| {
+        let image = render(scene_from_toml(&sky(tonemap)), 0.0, 96, 96, false);
+        image
+            .pixels()
+            .filter(|p| p.0[..3].iter().all(|&c| c >= 254))
+            .count()
+    };
+    let none = clipped("none");
+    assert!(
+        none > 200,
+        "the sun's glow should clip under none: {none} pixels"
+    );
+    for mapper in ["aces", "khronos-neutral", "agx"] {
+        let mapped = clipped(mapper);
+        eprintln!("clipped pixels: none {none}, {mapper} {mapped}");
+        assert!(
+            mapped * 4 < none,
+            "{mapper}: {mapped} clipped against {none}"
+        );
+    }
+}
+
+/// Exposure 0 and `none` draw straight into the sRGB target; the same scene through the
+/// HDR frame at an exposure of 2^-20 stops (the identity in every float) is the same
+/// image within the half floats' rounding (one 8-bit step). Single-sampled: under MSAA
+/// the half-float frame resolves its samples in linear light, which an sRGB target's
+/// resolve need not do, so edges may differ.
+#[test]
+fn the_hdr_path_at_identity_is_the_direct_image() {
+    let direct = mappa::scenes::load_builtin("basics").expect("basics scene");
+    assert!(direct.tone_mapping.is_identity());
+    let mut hdr = direct.clone();
+    hdr.tone_mapping.exposure = 2f32.powi(-20);
+    assert!(!hdr.tone_mapping.is_identity());
+    let (a, b) = (
+        render(direct, 0.0, 160, 120, false),
+        render(hdr, 0.0, 160, 120, false),
+    );
+    let (mut worst, mut total) = (0i32, 0i64);
+    for (p, q) in a.pixels().zip(b.pixels()) {
+        for k in 0..3 {
+            let d = (i32::from(p.0[k]) - i32::from(q.0[k])).abs();
+            worst = worst.max(d);
+            total += i64::from(d);
+        }
+    }
+    let mean = total as f64 / f64::from(160 * 120 * 3);
+    eprintln!("HDR path at identity: worst {worst} steps, mean {mean:.4}");
+    assert!(worst <= 1 && mean < 0.2, "worst {worst}, mean {mean}");
+}

@@ -121,6 +121,7 @@ fn wgsl_constants() -> BTreeMap<String, (f64, String)> {
 #[test]
 fn constants_shared_with_rust_have_the_rust_values() {
     use features::*;
+    use mappa::techniques::tonemap::{self, ToneMapper};
     let high = |bit: u64| {
         assert!(
             bit >> HIGH_SHIFT << HIGH_SHIFT == bit,
@@ -185,6 +186,20 @@ fn constants_shared_with_rust_have_the_rust_values() {
             "PREFILTER_LEVELS",
             f64::from(mappa::techniques::pbr::prefilter::LEVELS),
         ),
+        ("TONE_NONE", f64::from(ToneMapper::None.code())),
+        ("TONE_ACES", f64::from(ToneMapper::Aces.code())),
+        (
+            "TONE_KHRONOS_NEUTRAL",
+            f64::from(ToneMapper::KhronosNeutral.code()),
+        ),
+        ("TONE_AGX", f64::from(ToneMapper::Agx.code())),
+        ("NEUTRAL_START", f64::from(tonemap::NEUTRAL_START)),
+        (
+            "NEUTRAL_DESATURATION",
+            f64::from(tonemap::NEUTRAL_DESATURATION),
+        ),
+        ("AGX_MIN_EV", f64::from(tonemap::AGX_MIN_EV)),
+        ("AGX_MAX_EV", f64::from(tonemap::AGX_MAX_EV)),
         (
             "MAP_VIEW_STEPS",
             f64::from(mappa::techniques::shadows::map_view::MAP_VIEW_STEPS),

@@ -155,7 +155,7 @@ fn frames_in_round(frames: usize, rounds: usize, round: usize) -> usize {
 /// scene refreshing one face per frame and with the probes off (one view); with mirrors,
 /// the same scene with the mirrors off; with displacement, the same meshes undisplaced;
 /// with physically based materials, the same ones through their Blinn-Phong stand-in;
-/// with impostors, every instance as a real mesh; with shadows, the same scene without
+/// with a tone mapper, the same frame drawn straight into the sRGB target; with impostors, every instance as a real mesh; with shadows, the same scene without
 /// them, and both with nothing moving (the maps reused after the first frame).
 pub fn with_variants(name: &str, data: SceneData) -> Vec<(String, SceneData)> {
     use crate::techniques::dynamic_cube::RefreshPolicy;
@@ -191,6 +191,10 @@ pub fn with_variants(name: &str, data: SceneData) -> Vec<(String, SceneData)> {
     if uses("pbr") {
         // The same materials through their Blinn-Phong stand-in.
         out.push((format!("{name} (pbr off)"), off("pbr")));
+    }
+    if uses("tone-mapping") {
+        // Drawn straight into the sRGB target: the HDR frame and its pass are the difference.
+        out.push((format!("{name} (tone mapping off)"), off("tone-mapping")));
     }
     if uses("shadows") {
         out.push((format!("{name} (shadows off)"), off("shadows")));
@@ -687,6 +691,15 @@ mod tests {
                 .iter()
                 .all(|m| m.detail.displacement.is_none())
         );
+        let variants = with_variants("pbr", load("pbr"));
+        let (_, off) = variants
+            .iter()
+            .find(|(n, _)| n == "pbr (tone mapping off)")
+            .unwrap();
+        assert!(off.tone_mapping.is_identity());
+        // The Blinn-Phong stand-in keeps the frame's tone mapping: it measures the BRDF.
+        let (_, phong) = variants.iter().find(|(n, _)| n == "pbr (pbr off)").unwrap();
+        assert!(!phong.tone_mapping.is_identity());
     }
 
     #[test]

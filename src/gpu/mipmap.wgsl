@@ -3,13 +3,9 @@
 // from a transparent background (impostor captures) does not darken the edges.
 // CPU twin: `gpu::downsample_alpha_weighted`.
 
-@group(0) @binding(0) var mip_source: texture_2d<f32>;
+// #import fullscreen_triangle
 
-@vertex
-fn vs_mip(@builtin(vertex_index) i: u32) -> @builtin(position) vec4f {
-    let p = vec2f(f32((i << 1u) & 2u), f32(i & 2u));
-    return vec4f(p * 2.0 - 1.0, 0.0, 1.0);
-}
+@group(0) @binding(0) var mip_source: texture_2d<f32>;
 
 @fragment
 fn fs_mip(@builtin(position) pixel: vec4f) -> @location(0) vec4f {

@@ -62,7 +62,7 @@ impl MipGenerator {
             "mip downsample pipeline",
             Some(&pipeline_layout),
             &shader,
-            ("vs_mip", "fs_mip"),
+            ("vs_fullscreen_triangle", "fs_mip"),
         );
         MipGenerator { layout, pipeline }
     }

@@ -34,6 +34,7 @@ use crate::techniques::shadows::map_view::ShadowMapView;
 use crate::techniques::skybox::SkyboxRenderer;
 
 /// Where a frame goes: views of a colour and a depth attachment plus their format/samples.
+#[derive(Clone, Copy)]
 pub struct FrameTarget<'a> {
     /// Colour view drawn into (multisampled under MSAA).
     pub color: &'a wgpu::TextureView,
@@ -94,6 +95,8 @@ pub struct Renderer {
     particles: ParticleRenderer,
     /// The shadow-map debug view, drawn over the frame.
     shadow_map_view: ShadowMapView,
+    /// The HDR frame's attachments and its tone-mapping pass.
+    tone: crate::techniques::tonemap::gpu::ToneMapPass,
     /// The split-sum table of physically based shading (group 3 of every scene).
     brdf_table: crate::techniques::pbr::gpu::BrdfTable,
     debug_view: DebugView,
@@ -178,6 +181,7 @@ impl Renderer {
             particles,
             shadow_map_view,
             brdf_table,
+            tone: crate::techniques::tonemap::gpu::ToneMapPass::new(gpu),
             debug_view: DebugView::None,
             white,
             black_cube,
@@ -229,6 +233,21 @@ impl Renderer {
     pub fn render(&mut self, scene: &mut GpuScene, t: f32, target: &FrameTarget) -> Result<()> {
         let gpu = self.gpu.clone();
         let ctx = self.frame_context(scene, t, target);
+        // An HDR frame (techniques.md §14) draws into half floats that the tone-mapping
+        // pass maps into `target` at the end; debug views show values and skip it.
+        let mapping = scene.data.tone_mapping;
+        let hdr = (!mapping.is_identity() && self.debug_view == DebugView::None).then(|| {
+            self.tone
+                .attachments(&gpu, target.width, target.height, target.sample_count)
+        });
+        let hdr_target = hdr.as_ref().map(|a| FrameTarget {
+            color: &a.color,
+            resolve: a.resolve.as_ref(),
+            format: crate::techniques::tonemap::gpu::HDR_FORMAT,
+            ..*target
+        });
+        let output = target;
+        let target = hdr_target.as_ref().unwrap_or(output);
         scene.blended_order = blended_order(scene, &ctx);
         // Particles run their fixed steps up to this frame's time (from the start if t went
         // back), in their own submissions before the frame's; a time that would take more
@@ -450,6 +469,14 @@ impl Renderer {
                     &scene.lighting_group,
                 );
             }
+        }
+        if let Some(hdr) = &hdr {
+            let dest = match output.resolve {
+                Some(resolve) => (resolve, output.format, 1),
+                None => (output.color, output.format, output.sample_count),
+            };
+            self.tone
+                .record(&gpu, &mut encoder, hdr.resolved(), dest, &mapping);
         }
         gpu.queue.submit([encoder.finish()]);
         gpu.check_validation()

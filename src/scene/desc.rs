@@ -463,6 +463,12 @@ pub struct SceneMeta {
     /// need some simulated time to fill up).
     #[serde(default)]
     pub preview_time: f32,
+    /// Exposure of the HDR frame, stops (techniques.md §14).
+    #[serde(default)]
+    pub exposure: f32,
+    /// Tone mapper of the HDR frame.
+    #[serde(default)]
+    pub tonemap: crate::techniques::tonemap::ToneMapper,
 }
 
 fn default_background() -> [f32; 3] {
@@ -481,6 +487,8 @@ impl Default for SceneMeta {
             background: default_background(),
             ambient: default_ambient(),
             preview_time: 0.0,
+            exposure: 0.0,
+            tonemap: Default::default(),
         }
     }
 }

@@ -310,17 +310,25 @@ pub(super) fn build_environment(
                     "environment.source.sun_direction: expected a non-zero vector",
                 ));
             }
+            let sky = ProceduralSky {
+                zenith: Vec3::from(*zenith),
+                horizon: Vec3::from(*horizon),
+                ground: Vec3::from(*ground),
+                sun_direction: Vec3::from(*sun_direction),
+                sun_color: Vec3::from(*sun_color),
+                sun_size_deg: *sun_size,
+                clouds: clouds.clamp(0.0, 1.0),
+                seed: *seed,
+            };
+            // Six faces, float ones for an HDR sky, charged before they are evaluated.
+            let texel = if sky.is_hdr() { 16 } else { 4 };
+            let faces = 6 * u64::from(*size) * u64::from(*size) * texel;
+            loads
+                .budget
+                .charge("environment.source", super::budget::texture_bytes(faces))
+                .map_err(|m| loc.error(span.clone(), m))?;
             CubeSource::Sky {
-                sky: ProceduralSky {
-                    zenith: Vec3::from(*zenith),
-                    horizon: Vec3::from(*horizon),
-                    ground: Vec3::from(*ground),
-                    sun_direction: Vec3::from(*sun_direction),
-                    sun_color: Vec3::from(*sun_color),
-                    sun_size_deg: *sun_size,
-                    clouds: clouds.clamp(0.0, 1.0),
-                    seed: *seed,
-                },
+                sky,
                 face_size: *size,
             }
         }

@@ -36,6 +36,7 @@ use crate::techniques::lens_flare::{FlareElement, LensFlare, default_elements};
 pub use crate::techniques::mirror::MirrorSettings;
 use crate::techniques::particles::ParticleSystem;
 pub use crate::techniques::shadows::ShadowSettings;
+pub use crate::techniques::tonemap::ToneMapping;
 use budget::{Budget, ImageCache};
 pub use budget::{MAX_SCENE_TRIANGLES, size_text, texture_bytes};
 use desc::{
@@ -201,6 +202,8 @@ pub struct SceneData {
     pub particles: Vec<ParticleSystem>,
     /// The time the gallery and `mappa render` show by default, seconds.
     pub preview_time: f32,
+    /// Exposure and tone mapper of the frame (techniques.md §14).
+    pub tone_mapping: ToneMapping,
     /// What the scene's files say that mappa does not draw, one line each (the CLI prints
     /// them on stderr, the viewer and the page in their panel).
     pub warnings: Vec<String>,
@@ -391,6 +394,7 @@ impl SceneData {
             impostors: Vec::new(),
             particles: Vec::new(),
             preview_time: 0.0,
+            tone_mapping: ToneMapping::default(),
             warnings: Vec::new(),
         }
     }
@@ -586,6 +590,10 @@ fn build(file: SceneFile, loc: &Locator, root: &AssetRoot) -> Result<SceneData> 
         impostors,
         particles: particle_systems,
         preview_time: scene.preview_time,
+        tone_mapping: ToneMapping {
+            exposure: scene.exposure,
+            mapper: scene.tonemap,
+        },
         warnings,
     };
     data.check_time(data.preview_time)

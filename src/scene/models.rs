@@ -344,10 +344,16 @@ pub fn load_model_bytes(
     data.environment = Some(EnvironmentData {
         cube: CubeImage::from_sky(&sky, DEFAULT_SKY_FACE),
         skybox: true,
-        // The sky is the background only: added to the key and fill lights it would
-        // wash the model out in a frame that is not tone mapped (techniques.md §13).
-        lighting: false,
+        // The sky lights the materials too (metals reflect it, prefiltered by their
+        // roughness; techniques.md §13), in an HDR frame that Khronos PBR Neutral maps: the
+        // tone mapper made for glTF's base colours (§14), so the sky and the two lights
+        // together do not wash the model out.
+        lighting: true,
     });
+    data.tone_mapping = crate::techniques::tonemap::ToneMapping {
+        exposure: 0.0,
+        mapper: crate::techniques::tonemap::ToneMapper::KhronosNeutral,
+    };
     let parts = add_model(model, &title, &mut data.textures, &mut data.materials);
     for (k, part) in parts.into_iter().enumerate() {
         data.meshes.push(part.mesh);

@@ -135,6 +135,7 @@ const INSTANCES: f64 = MAX_BILLBOARDS as f64;
 const MIN_SHADOW_SIDE: f64 = crate::techniques::shadows::MIN_RESOLUTION as f64;
 const MAX_SHADOW_SIDE: f64 = crate::techniques::shadows::MAX_RESOLUTION as f64;
 const MAX_SHADOW_RADIUS: f64 = crate::techniques::shadows::MAX_RADIUS as f64;
+const EXPOSURE: f64 = crate::techniques::tonemap::MAX_EXPOSURE as f64;
 const MAX_CASCADES: f64 = crate::techniques::shadows::MAX_CASCADES as f64;
 
 /// Linear colour channels (HDR values above 1 are fine; negative light is not).
@@ -154,6 +155,7 @@ pub const FIELD_RANGES: &[FieldRange] = &[
     field("scene.background", COLOUR),
     field("scene.ambient", COLOUR),
     field("scene.preview_time", closed(0.0, 1.0e6)),
+    field("scene.exposure", closed(-EXPOSURE, EXPOSURE)),
     field("camera.fov_y", open(0.0, 180.0)),
     field("camera.ortho_height", LENGTH),
     field("camera.near", closed(1.0e-4, 1.0e5)),

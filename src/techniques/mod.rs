@@ -19,3 +19,4 @@ pub mod registry;
 pub mod shadows;
 pub mod skybox;
 pub mod splatting;
+pub mod tonemap;

@@ -388,4 +388,18 @@ pub const REGISTRY: &[TechniqueInfo] = &[
         },
         "techniques::pbr",
     ),
+    technique(
+        "14",
+        "HDR frame and tone mapping",
+        "c = T(2^EV · L); T: ACES (Hill), Khronos PBR Neutral, AgX",
+        &["pbr"],
+        Switch {
+            id: "tone-mapping",
+            label: "tone mapping",
+            present: |d| !d.tone_mapping.is_identity(),
+            // The frame is then drawn straight into the sRGB target, clipping at 1.
+            off: |d| d.tone_mapping = Default::default(),
+        },
+        "techniques::tonemap",
+    ),
 ];

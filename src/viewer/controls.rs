@@ -2,11 +2,12 @@
 //! loaded gives the scene drawn ([`apply`]). The panel edits a `Controls`; tests call the same
 //! function, so toggling a technique off and on again gives back the scene exactly.
 
-use crate::scene::SceneData;
+use crate::scene::{MetallicRoughness, SceneData};
 use crate::techniques::billboard::BillboardMode;
 use crate::techniques::dynamic_cube::RefreshPolicy;
 use crate::techniques::impostor::ImpostorAtlas;
 pub use crate::techniques::registry::{Switch, switch, switches};
+use crate::techniques::tonemap::{ToneMapper, ToneMapping};
 
 /// What the panel sets. Multipliers are relative to the scene file (1 = as loaded); `None`
 /// keeps the scene's own setting.
@@ -36,6 +37,15 @@ pub struct Controls {
     /// What the view shows: the shaded scene or a technique's math (set on the renderer,
     /// not on the scene).
     pub debug: crate::render::DebugView,
+    /// Exposure in stops, replacing the scene's (techniques.md §14).
+    pub exposure: Option<f32>,
+    /// Tone mapper, replacing the scene's.
+    pub tonemap: Option<ToneMapper>,
+    /// Metallic of every physically based material, replacing its factor (its
+    /// metallic-roughness map still multiplies it).
+    pub metallic: Option<f32>,
+    /// Roughness of every physically based material, replacing its factor.
+    pub roughness: Option<f32>,
 }
 
 impl Default for Controls {
@@ -52,6 +62,10 @@ impl Default for Controls {
             particle_rate: 1.0,
             shadows: Vec::new(),
             debug: crate::render::DebugView::None,
+            exposure: None,
+            tonemap: None,
+            metallic: None,
+            roughness: None,
         }
     }
 }
@@ -60,6 +74,28 @@ impl Controls {
     /// Whether `t` is on.
     pub fn is_on(&self, t: &Switch) -> bool {
         !self.off.contains(&t.id)
+    }
+
+    /// The frame's exposure and tone mapper for a scene loaded with `scene`'s.
+    pub fn tone_mapping(&self, scene: ToneMapping) -> ToneMapping {
+        if switch("tone-mapping").is_some_and(|s| !self.is_on(s)) {
+            return ToneMapping::default();
+        }
+        ToneMapping {
+            exposure: self.exposure.unwrap_or(scene.exposure),
+            mapper: self.tonemap.unwrap_or(scene.mapper),
+        }
+    }
+
+    /// Whether `self` and `other` differ only in what the renderer reads from the
+    /// prepared scene each frame (exposure, tone mapper), so no re-preparing is needed.
+    pub fn same_but_tone_mapping(&self, other: &Controls) -> bool {
+        let plain = |c: &Controls| Controls {
+            exposure: None,
+            tonemap: None,
+            ..c.clone()
+        };
+        plain(self) == plain(other)
     }
 
     /// Switches `t` on or off.
@@ -116,6 +152,25 @@ pub fn apply(base: &SceneData, controls: &Controls) -> SceneData {
             });
         }
     }
+    let replaces_factors = controls.metallic.is_some() || controls.roughness.is_some();
+    for m in data
+        .materials
+        .iter_mut()
+        .filter(|m| m.pbr && replaces_factors)
+    {
+        let factors = m.metallic_roughness.get_or_insert(MetallicRoughness {
+            metallic: 0.0,
+            roughness: 0.5,
+            texture: None,
+        });
+        if let Some(metallic) = controls.metallic {
+            factors.metallic = metallic.clamp(0.0, 1.0);
+        }
+        if let Some(roughness) = controls.roughness {
+            factors.roughness = roughness.clamp(0.0, 1.0);
+        }
+    }
+    data.tone_mapping = controls.tone_mapping(data.tone_mapping);
     for &(i, settings) in &controls.shadows {
         if let Some(Some(s)) = data.light_shadows.get_mut(i) {
             *s = settings;
@@ -152,6 +207,47 @@ mod tests {
         assert!(!bump.present_in(&apply(&base, &c)));
         c.set(bump, true);
         assert_eq!(c, Controls::default());
+    }
+
+    #[test]
+    fn the_tone_and_material_controls_replace_the_scenes_and_need_no_new_preparing() {
+        use crate::techniques::tonemap::ToneMapper;
+        let base = crate::scenes::load_builtin("pbr").expect("scene");
+        assert_eq!(base.tone_mapping.mapper, ToneMapper::KhronosNeutral);
+        let c = Controls {
+            exposure: Some(-1.0),
+            tonemap: Some(ToneMapper::Agx),
+            ..Controls::default()
+        };
+        let data = apply(&base, &c);
+        assert_eq!(data.tone_mapping.exposure, -1.0);
+        assert_eq!(data.tone_mapping.mapper, ToneMapper::Agx);
+        assert!(c.same_but_tone_mapping(&Controls::default()));
+        // The switch off wins over the controls.
+        let mut off = c.clone();
+        off.set(
+            switch("tone-mapping").expect("a tone-mapping switch"),
+            false,
+        );
+        assert!(apply(&base, &off).tone_mapping.is_identity());
+        assert!(off.tone_mapping(base.tone_mapping).is_identity());
+        // Metallic and roughness replace every pbr material's factors, and re-prepare.
+        let c = Controls {
+            roughness: Some(0.9),
+            ..Controls::default()
+        };
+        assert!(!c.same_but_tone_mapping(&Controls::default()));
+        let data = apply(&base, &c);
+        for (m, b) in data
+            .materials
+            .iter()
+            .zip(&base.materials)
+            .filter(|(m, _)| m.pbr)
+        {
+            let (f, g) = (m.metallic_roughness.expect("factors"), b.metallic_roughness);
+            assert_eq!(f.roughness, 0.9);
+            assert_eq!(Some(f.metallic), g.map(|g| g.metallic));
+        }
     }
 
     #[test]

@@ -68,6 +68,21 @@ pub fn technique_controls(
             });
         }
     }
+    tone_controls(ui, base, c, side);
+    if uses("pbr") {
+        override_slider(
+            ui,
+            &mut c.metallic,
+            "metallic",
+            "replaces every physically based material's metallic (0 dielectric, 1 metal)",
+        );
+        override_slider(
+            ui,
+            &mut c.roughness,
+            "roughness",
+            "replaces every physically based material's roughness (α = roughness²)",
+        );
+    }
     if uses("bump") {
         ui.add(egui::Slider::new(&mut c.bump_strength, 0.0..=4.0).text("bump strength ×"))
             .on_hover_text("multiplies each material's bump: n' = n − b_v(n×p_u) + b_u(n×p_v)");
@@ -226,6 +241,55 @@ fn shadow_controls(ui: &mut egui::Ui, base: &SceneData, c: &mut Controls, side: 
             c.shadows.push((i, s));
         }
     }
+}
+
+/// The HDR frame's exposure and tone mapper (techniques.md §14), for every scene: a Phong
+/// scene drawn at `none` can be tone mapped to compare.
+fn tone_controls(ui: &mut egui::Ui, base: &SceneData, c: &mut Controls, side: usize) {
+    use crate::techniques::tonemap::{MAX_EXPOSURE, ToneMapper};
+    let mut ev = c.exposure.unwrap_or(base.tone_mapping.exposure);
+    if ui
+        .add(egui::Slider::new(&mut ev, -MAX_EXPOSURE..=MAX_EXPOSURE).text("exposure (EV)"))
+        .on_hover_text("c = T(2^EV · L): each stop doubles the light before the tone mapper")
+        .changed()
+    {
+        c.exposure = Some(ev);
+    }
+    let shown = c.tonemap.unwrap_or(base.tone_mapping.mapper);
+    egui::ComboBox::new(format!("tonemap {side}"), "tone mapper")
+        .selected_text(shown.name())
+        .show_ui(ui, |ui| {
+            for mapper in ToneMapper::ALL {
+                if ui
+                    .selectable_label(shown == mapper, mapper.name())
+                    .clicked()
+                {
+                    c.tonemap = Some(mapper);
+                }
+            }
+        })
+        .response
+        .on_hover_text("none clips at 1; aces, khronos-neutral and agx map any brightness under 1");
+}
+
+/// A slider for a 0..=1 value that replaces the scene's once moved (`None` until then,
+/// and again after "scene's").
+fn override_slider(ui: &mut egui::Ui, value: &mut Option<f32>, label: &str, hover: &str) {
+    ui.horizontal(|ui| {
+        let mut v = value.unwrap_or(0.5);
+        let slider = egui::Slider::new(&mut v, 0.0..=1.0).text(label);
+        let slider = if value.is_none() {
+            slider.custom_formatter(|_, _| "scene's".into())
+        } else {
+            slider
+        };
+        if ui.add(slider).on_hover_text(hover).changed() {
+            *value = Some(v);
+        }
+        if value.is_some() && ui.small_button("scene's").clicked() {
+            *value = None;
+        }
+    });
 }
 
 /// A list choosing one of `choices` for `value`, or "scene's" (`None`: what the scene file

@@ -49,6 +49,14 @@ impl ViewSide {
         if self.applied.as_ref() == Some(&self.controls) && self.scene.is_some() {
             return Ok(());
         }
+        // Exposure and tone mapper are read by each frame: no re-preparing for them.
+        if let (Some(applied), Some(scene)) = (&self.applied, &mut self.scene)
+            && applied.same_but_tone_mapping(&self.controls)
+        {
+            scene.data.tone_mapping = self.controls.tone_mapping(base.tone_mapping);
+            self.applied = Some(self.controls.clone());
+            return Ok(());
+        }
         self.scene = Some(renderer.prepare(apply(base, &self.controls))?);
         self.applied = Some(self.controls.clone());
         Ok(())

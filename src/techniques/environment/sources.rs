@@ -250,18 +250,33 @@ impl CubeImage {
         Self::from_faces(faces)
     }
 
-    /// Evaluates `sky` at every texel direction.
+    /// Evaluates `sky` at every texel direction: 8-bit sRGB faces, or linear float ones
+    /// when the sky is HDR ([`ProceduralSky::is_hdr`]).
     pub fn from_sky(sky: &ProceduralSky, size: u32) -> Self {
         let size = size.clamp(1, 4096);
+        let at = |face, x: u32, y: u32| {
+            let uv = Vec2::new(
+                (x as f32 + 0.5) / size as f32,
+                (y as f32 + 0.5) / size as f32,
+            );
+            let c = sky.radiance(cube_face_direction(face, uv));
+            [c.x, c.y, c.z, 1.0]
+        };
         let faces = CubeFace::ALL.map(|face| {
-            Image::from_fn(size, size, ColorSpace::Srgb, |x, y| {
-                let uv = Vec2::new(
-                    (x as f32 + 0.5) / size as f32,
-                    (y as f32 + 0.5) / size as f32,
-                );
-                let c = sky.radiance(cube_face_direction(face, uv));
-                [c.x, c.y, c.z, 1.0]
-            })
+            if sky.is_hdr() {
+                Image {
+                    width: size,
+                    height: size,
+                    pixels: Pixels::RgbaF32(
+                        (0..size * size)
+                            .flat_map(|i| at(face, i % size, i / size))
+                            .collect(),
+                    ),
+                    color_space: ColorSpace::Linear,
+                }
+            } else {
+                Image::from_fn(size, size, ColorSpace::Srgb, |x, y| at(face, x, y))
+            }
         });
         CubeImage { size, faces }
     }
@@ -335,7 +350,17 @@ impl Default for ProceduralSky {
 }
 
 impl ProceduralSky {
-    /// Linear radiance seen along direction `d` (clamped to 1 for 8-bit faces).
+    /// Whether any of its colours is above 1: its faces are then float (HDR) images and
+    /// its radiance is not clamped, so a bright sun keeps its value through the HDR frame
+    /// and the prefiltered light (techniques.md §14).
+    pub fn is_hdr(&self) -> bool {
+        [self.zenith, self.horizon, self.ground, self.sun_color]
+            .iter()
+            .any(|c| c.max_element() > 1.0)
+    }
+
+    /// Linear radiance seen along direction `d` (clamped to 1 unless the sky
+    /// [`ProceduralSky::is_hdr`], for 8-bit faces).
     pub fn radiance(&self, d: Vec3) -> Vec3 {
         let d = d.normalize_or(Vec3::Y);
         let mut c = if d.y >= 0.0 {
@@ -359,7 +384,7 @@ impl ProceduralSky {
             let glow = (-(angle - self.sun_size_deg) / 6.0).exp() * 0.5;
             c += self.sun_color * glow;
         }
-        c.min(Vec3::ONE)
+        if self.is_hdr() { c } else { c.min(Vec3::ONE) }
     }
 }
 

@@ -306,7 +306,7 @@ impl PrefilteredCube {
             "prefilter pipeline",
             Some(&pipeline_layout),
             &shader,
-            ("vs_prefilter", "fs_prefilter"),
+            ("vs_fullscreen_triangle", "fs_prefilter"),
             wgpu::TextureFormat::Rgba16Float,
         );
         // One uniform per pass, each at an offset the device can bind.

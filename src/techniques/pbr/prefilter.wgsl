@@ -5,6 +5,7 @@
 // level whose texel is the sample's share of the sphere, 1/(N·pdf)). CPU reference:
 // `prefilter::PrefilterReference::convolved`.
 // #import pbr
+// #import fullscreen_triangle
 
 // `prefilter::SAMPLES`.
 const PREFILTER_SAMPLES: u32 = 64u;
@@ -33,12 +34,6 @@ fn cube_face_direction(face: u32, uv: vec2f) -> vec3f {
         vec3f(0.0, 0.0, -1.0), vec3f(0.0, -1.0, 0.0), vec3f(0.0, -1.0, 0.0));
     let st = 2.0 * uv - 1.0;
     return normalize(axis[face] + sc[face] * st.x + tc[face] * st.y);
-}
-
-@vertex
-fn vs_prefilter(@builtin(vertex_index) i: u32) -> @builtin(position) vec4f {
-    let p = vec2f(f32((i << 1u) & 2u), f32(i & 2u));
-    return vec4f(p * 2.0 - 1.0, 0.0, 1.0);
 }
 
 @fragment
