@@ -153,8 +153,9 @@ struct RenderArgs {
     #[arg(long)]
     no_msaa: bool,
     /// Show a technique's math instead of the shaded scene: world-normals, tangent-normals,
-    /// cube-face, sphere-map-uv, splat-weights, particle-cells, billboard-bases or
-    /// impostor-cells.
+    /// cube-face, sphere-map-uv, splat-weights, particle-cells, billboard-bases,
+    /// impostor-cells, shadow-mask, shadow-texels, shadow-map, roughness, metallic,
+    /// diffuse-light, specular-light or brdf-table.
     #[arg(long, value_parser = parse_debug_view)]
     debug_view: Option<mappa::render::DebugView>,
     /// Accept asset paths outside the scene file's folder.

@@ -864,3 +864,86 @@ fn the_hdr_path_at_identity_is_the_direct_image() {
     eprintln!("HDR path at identity: worst {worst} steps, mean {mean:.4}");
     assert!(worst <= 1 && mean < 0.2, "worst {worst}, mean {mean}");
 }
+
+/// The pixel at the centre of each of the `pbr` scene's spheres (the ray through it meets
+/// the sphere where n·v = 1), with the sphere's (metallic, roughness).
+fn pbr_sphere_centres(data: &SceneData, (w, h): (u32, u32)) -> Vec<((u32, u32), f32, f32)> {
+    let view_proj = data.camera.projection_matrix(w as f32 / h as f32) * data.camera.view();
+    data.objects
+        .iter()
+        .map(|o| {
+            let ndc = view_proj.project_point3(o.position);
+            let x = ((ndc.x * 0.5 + 0.5) * w as f32) as u32;
+            let y = ((0.5 - ndc.y * 0.5) * h as f32) as u32;
+            let mr = data.materials[o.material]
+                .metallic_roughness
+                .expect("pbr spheres have factors");
+            ((x, y), mr.metallic, mr.roughness)
+        })
+        .collect()
+}
+
+/// The physically based debug views: roughness and metallic show each sphere's factors;
+/// the split-sum table view shows the table at n·v = 1; and the diffuse and specular
+/// views add up to the scene shaded without its lights (the light around alone).
+#[test]
+fn the_pbr_debug_views_show_the_factors_and_split_the_light_around() {
+    use mappa::render::DebugView;
+    use mappa::techniques::pbr::split_sum::{TABLE_SAMPLES, split_sum};
+    let size = (200, 200);
+    let data = mappa::scenes::load_builtin("pbr").expect("pbr scene");
+    let centres = pbr_sphere_centres(&data, size);
+    assert_eq!(centres.len(), 25);
+    let view = |debug| common::render_view(data.clone(), debug, 0.0, size.0, size.1);
+    let (roughness, metallic, table) = (
+        view(DebugView::Roughness),
+        view(DebugView::Metallic),
+        view(DebugView::BrdfTable),
+    );
+    let srgb = |v: f32| (mappa::assets::linear_to_srgb(v) * 255.0).round() as i32;
+    for &((x, y), m, r) in &centres {
+        let (rp, mp) = (roughness.get_pixel(x, y).0, metallic.get_pixel(x, y).0);
+        assert!(
+            (i32::from(rp[0]) - srgb(r)).abs() <= 1,
+            "roughness {r} shows {rp:?}"
+        );
+        assert!(
+            (i32::from(mp[1]) - srgb(m)).abs() <= 1,
+            "metallic {m} shows {mp:?}"
+        );
+        let (a, b) = split_sum(1.0, r, TABLE_SAMPLES);
+        let tp = table.get_pixel(x, y).0;
+        let (ga, gb) = (lin(tp[0]), lin(tp[1]));
+        assert!(
+            (ga - a).abs() < 0.02 && (gb - b).abs() < 0.02,
+            "roughness {r}: table shows ({ga}, {gb}), the integral is ({a}, {b})"
+        );
+    }
+    // The light around alone: no lights, no tone mapping.
+    let mut around = data.clone();
+    around.lights.clear();
+    around.light_shadows.clear();
+    around.tone_mapping = Default::default();
+    let shaded = common::render_view(around, DebugView::None, 0.0, size.0, size.1);
+    let (diffuse, specular) = (
+        view(DebugView::DiffuseLight),
+        view(DebugView::SpecularLight),
+    );
+    let mut worst = 0.0f32;
+    for &((x, y), _, _) in &centres {
+        for (dx, dy) in [(0, 0), (-3, 0), (3, 0), (0, -3), (0, 3)] {
+            let (px, py) = ((x as i32 + dx) as u32, (y as i32 + dy) as u32);
+            let (d, s, c) = (
+                diffuse.get_pixel(px, py).0,
+                specular.get_pixel(px, py).0,
+                shaded.get_pixel(px, py).0,
+            );
+            for k in 0..3 {
+                let sum = (lin(d[k]) + lin(s[k])).min(1.0);
+                worst = worst.max((sum - lin(c[k])).abs());
+            }
+        }
+    }
+    eprintln!("diffuse + specular light against the lights-off image: worst {worst:.4}");
+    assert!(worst < 0.01, "worst {worst}");
+}

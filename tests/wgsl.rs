@@ -159,6 +159,10 @@ fn constants_shared_with_rust_have_the_rust_values() {
         ("ENV_SHIFT", f64::from(ENV_SHIFT)),
         ("LIGHT_SHIFT", f64::from(LIGHT_SHIFT)),
         ("DEBUG_SHIFT", f64::from(DEBUG_SHIFT)),
+        (
+            "PBR_DEBUG_SHIFT_HIGH",
+            f64::from(PBR_DEBUG_SHIFT - HIGH_SHIFT),
+        ),
         ("POINT_LIGHT_SHIFT", f64::from(POINT_LIGHT_SHIFT)),
         ("MAX_LIGHTS", mappa::scene::MAX_LIGHTS as f64),
         (

@@ -76,6 +76,13 @@ fn debug_mode() -> u32 {
     return (FEATURES >> DEBUG_SHIFT) & 7u;
 }
 
+// The physically based debug view (`DebugView::pbr_code`), bits 42-44 of the features.
+const PBR_DEBUG_SHIFT_HIGH: u32 = 10u;
+
+fn pbr_debug_mode() -> u32 {
+    return (FEATURES_HIGH >> PBR_DEBUG_SHIFT_HIGH) & 7u;
+}
+
 struct Object {
     model: mat4x4f,
     // Inverse transpose of the model matrix's upper 3x3, in a mat4 for alignment.
@@ -410,6 +417,32 @@ fn shade_pbr(n: vec3f, p: vec3f, eye: vec3f, s: PbrSurface, ao: f32, shadow: Sha
     return c;
 }
 
+// What a physically based debug view shows at a surface (`DebugView::pbr_code`): 1 its
+// roughness, 2 its metallic, 3 the light around's diffuse part, 4 its specular part (the
+// two terms of `shade_pbr` before the lights), 5 the split-sum table's (A, B).
+fn pbr_debug_color(mode: u32, n: vec3f, p: vec3f, eye: vec3f, s: PbrSurface, ao: f32) -> vec3f {
+    let v = unit(eye - p);
+    let ab = split_sum_at(dot(n, v), s.roughness);
+    switch mode {
+        case 1u: {
+            return vec3f(s.roughness);
+        }
+        case 2u: {
+            return vec3f(s.metallic);
+        }
+        case 3u: {
+            return ao * pbr_diffuse(s) * surrounding_light(n);
+        }
+        case 4u: {
+            let r = 2.0 * dot(n, v) * n - v;
+            return ao * specular_albedo(pbr_f0(s), ab) * surrounding_specular(r, s.roughness);
+        }
+        default: {
+            return vec3f(ab, 0.0);
+        }
+    }
+}
+
 // A spot light's cone: t = clamp((cos θ - cos outer) / (cos inner - cos outer), 0, 1), t²
 // (CPU twin `math::spot_cone`); 1 for point lights (cos outer = -2, cos inner = -1).
 fn spot_cone(cos_angle: f32, cos_inner: f32, cos_outer: f32) -> f32 {
@@ -652,6 +685,13 @@ fn fragment(surface: VertexOut, extra: Extra, front: bool, object_normal: mat3x3
         if has_high(FLAG_HI_METALLIC_ROUGHNESS_MAP) {
             let mr_uv = map_uv(4u, material.metallic_roughness.z, in, second);
             mr *= textureSample(metallic_roughness_map, metallic_roughness_sampler, mr_uv).bg;
+        }
+        if pbr_debug_mode() != 0u {
+            var shown = vec3f(0.0);
+            if has_high(FLAG_HI_PBR) {
+                shown = pbr_debug_color(pbr_debug_mode(), n, in.world_pos, frame.camera_pos.xyz, PbrSurface(base.rgb, mr.x, mr.y), ao);
+            }
+            return vec4f(shown, cut);
         }
         if has_high(FLAG_HI_PBR) {
             c = shade_pbr(n, in.world_pos, frame.camera_pos.xyz, PbrSurface(base.rgb, mr.x, mr.y), ao, shadow);

@@ -399,7 +399,7 @@ impl Renderer {
             capture: false,
             only: None,
             soft_depth: None,
-            debug: self.debug_view.surface_code() << features::DEBUG_SHIFT,
+            debug: self.debug_view.surface_features(),
             debug_cells: self.debug_view == DebugView::ParticleCells,
             billboard_debug: self.debug_view.billboard_debug(),
             shadow_lights: scene.shadows.pipeline_code(),

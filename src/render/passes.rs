@@ -50,7 +50,7 @@ pub(super) struct DrawSpec<'a> {
     /// The scene depth for soft particles (the main view's Blended pass).
     pub(super) soft_depth: Option<&'a SoftDepth>,
     /// Debug-view bits added to every surface pipeline's features (main view only).
-    pub(super) debug: u32,
+    pub(super) debug: u64,
     /// The particle-cells debug view (main view only).
     pub(super) debug_cells: bool,
     /// The billboard debug view (main view only).
@@ -229,7 +229,7 @@ impl Renderer {
                     blended,
                     features: pass_features(material, lights, clip)
                         | shadows
-                        | u64::from(debug.surface_code() << features::DEBUG_SHIFT),
+                        | debug.surface_features(),
                     caster: false,
                     shadow_lights,
                 });
@@ -426,7 +426,7 @@ impl Renderer {
         };
         let features = pass_features(material.features | extra_bit, spec.lights, spec.clip)
             | shadow_bit(spec.shadow_lights)
-            | u64::from(spec.debug);
+            | spec.debug;
         if *bound != Some(features) {
             let key = SurfacePipelineKey {
                 format: spec.format,

@@ -69,6 +69,8 @@ pub mod features {
     pub const SHADOWS: u64 = 1 << 40;
     /// Shaded by glTF's metallic-roughness BRDF instead of Blinn-Phong (techniques.md §13).
     pub const PBR: u64 = 1 << 41;
+    /// The physically based debug view (`DebugView::pbr_code`, 3 bits) sits at this bit.
+    pub const PBR_DEBUG_SHIFT: u32 = 42;
 }
 
 /// The features of a material's shadow caster pipeline: only what changes which
@@ -132,11 +134,22 @@ pub enum DebugView {
     /// The first shadow-casting light's depth maps over the whole frame, one tile per map
     /// (cascades in order, or cube faces), stored depth as grey (black at the light).
     ShadowMap,
+    /// Physically based surfaces' roughness as grey (others black).
+    Roughness,
+    /// Physically based surfaces' metallic as grey (others black).
+    Metallic,
+    /// The diffuse part of the light around physically based surfaces alone,
+    /// `ao·c_diff·A(n)` (techniques.md §13).
+    DiffuseLight,
+    /// The specular part of the light around them alone, `ao·S·L_pre(r, ρ)`.
+    SpecularLight,
+    /// The split-sum table's `(A, B)` at each pixel's `(n·v, roughness)`, as red and green.
+    BrdfTable,
 }
 
 impl DebugView {
     /// Every view, in menu order.
-    pub const ALL: [DebugView; 12] = [
+    pub const ALL: [DebugView; 17] = [
         DebugView::None,
         DebugView::WorldNormals,
         DebugView::TangentNormals,
@@ -149,6 +162,11 @@ impl DebugView {
         DebugView::ShadowMask,
         DebugView::ShadowTexels,
         DebugView::ShadowMap,
+        DebugView::Roughness,
+        DebugView::Metallic,
+        DebugView::DiffuseLight,
+        DebugView::SpecularLight,
+        DebugView::BrdfTable,
     ];
 
     /// Its name on the command line (`mappa render --debug-view NAME`); `shaded` for none.
@@ -166,6 +184,11 @@ impl DebugView {
             DebugView::ShadowMask => "shadow-mask",
             DebugView::ShadowTexels => "shadow-texels",
             DebugView::ShadowMap => "shadow-map",
+            DebugView::Roughness => "roughness",
+            DebugView::Metallic => "metallic",
+            DebugView::DiffuseLight => "diffuse-light",
+            DebugView::SpecularLight => "specular-light",
+            DebugView::BrdfTable => "brdf-table",
         }
     }
 
@@ -180,8 +203,28 @@ impl DebugView {
             | DebugView::ShadowMap => 0,
             DebugView::ShadowMask => 6,
             DebugView::ShadowTexels => 7,
+            v if v.pbr_code() != 0 => 0,
             v => v as u32,
         }
+    }
+
+    /// The code of the physically based views (`FEATURES >> PBR_DEBUG_SHIFT`, 3 bits; 0
+    /// for every other view).
+    pub fn pbr_code(self) -> u32 {
+        match self {
+            DebugView::Roughness => 1,
+            DebugView::Metallic => 2,
+            DebugView::DiffuseLight => 3,
+            DebugView::SpecularLight => 4,
+            DebugView::BrdfTable => 5,
+            _ => 0,
+        }
+    }
+
+    /// Its bits of a surface pipeline's features.
+    pub fn surface_features(self) -> u64 {
+        u64::from(self.surface_code() << features::DEBUG_SHIFT)
+            | u64::from(self.pbr_code()) << features::PBR_DEBUG_SHIFT
     }
 
     /// What billboards and impostors show under this view.

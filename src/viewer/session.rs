@@ -199,6 +199,11 @@ pub fn debug_label(view: DebugView) -> &'static str {
         DebugView::ShadowMask => "shadow mask",
         DebugView::ShadowTexels => "shadow-map texels",
         DebugView::ShadowMap => "the light's depth maps",
+        DebugView::Roughness => "roughness",
+        DebugView::Metallic => "metallic",
+        DebugView::DiffuseLight => "diffuse light around (IBL)",
+        DebugView::SpecularLight => "specular light around (IBL)",
+        DebugView::BrdfTable => "split-sum table (A, B)",
     }
 }
 
@@ -218,6 +223,11 @@ pub fn debug_applies(view: DebugView, scene: &SceneData) -> bool {
         DebugView::ShadowMask | DebugView::ShadowTexels | DebugView::ShadowMap => {
             scene.light_shadows.iter().any(Option::is_some)
         }
+        DebugView::Roughness
+        | DebugView::Metallic
+        | DebugView::DiffuseLight
+        | DebugView::SpecularLight
+        | DebugView::BrdfTable => materials().any(|m| m.pbr),
     }
 }
 
@@ -283,6 +293,32 @@ pub fn debug_legend(view: DebugView) -> (&'static [([u8; 3], &'static str)], &'s
                 ([255, 255, 255], "nothing drawn"),
             ],
             "the first shadow-casting light's maps as it sees the scene, stored depth as grey: cascades left to right, or cube faces +X −X +Y / −Y +Z −Z",
+        ),
+        DebugView::Roughness => (
+            &[([0, 0, 0], "smooth (0)"), ([255, 255, 255], "rough (1)")],
+            "each physically based surface's roughness ρ (α = ρ²), its map applied; Blinn-Phong surfaces are black",
+        ),
+        DebugView::Metallic => (
+            &[
+                ([0, 0, 0], "dielectric (0)"),
+                ([255, 255, 255], "metal (1)"),
+            ],
+            "each physically based surface's metallic, its map applied; Blinn-Phong surfaces are black",
+        ),
+        DebugView::DiffuseLight => (
+            &[],
+            "the environment's diffuse light alone: ao · c_diff · A(n), A from nine spherical harmonics (no lights, not tone mapped)",
+        ),
+        DebugView::SpecularLight => (
+            &[],
+            "the environment's specular light alone: ao · S · L_pre(r, ρ), the cube prefiltered at level 5ρ (no lights, not tone mapped)",
+        ),
+        DebugView::BrdfTable => (
+            &[
+                ([255, 0, 0], "A: F0's share"),
+                ([0, 255, 0], "B: the Fresnel bias"),
+            ],
+            "the split-sum table at each pixel's (n·v, roughness): the lobe's albedo is F0·A + B",
         ),
     }
 }
