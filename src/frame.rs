@@ -46,7 +46,7 @@ pub struct LightUniform {
     /// xyz unit direction the light travels (w = 0; normalised here, once, so the shader
     /// does not per pixel) or position (w = 1).
     pub position: [f32; 4],
-    /// rgb colour × intensity.
+    /// rgb colour × intensity; w: `1/range` of a point or spot light (0: no range).
     pub color: [f32; 4],
     /// Attenuation coefficients (point and spot lights); w: the cosine of a spot light's
     /// inner angle (-1 otherwise).
@@ -74,9 +74,10 @@ impl From<&Light> for LightUniform {
                 color,
                 intensity,
                 attenuation,
+                range,
             } => LightUniform {
                 position: position.extend(1.0).into(),
-                color: (color * intensity).extend(1.0).into(),
+                color: (color * intensity).extend(range.recip()).into(),
                 attenuation: attenuation.extend(-1.0).into(),
                 spot: [0.0, 0.0, 0.0, -2.0],
             },
@@ -86,11 +87,12 @@ impl From<&Light> for LightUniform {
                 color,
                 intensity,
                 attenuation,
+                range,
                 inner_deg,
                 outer_deg,
             } => LightUniform {
                 position: position.extend(1.0).into(),
-                color: (color * intensity).extend(1.0).into(),
+                color: (color * intensity).extend(range.recip()).into(),
                 attenuation: attenuation.extend(inner_deg.to_radians().cos()).into(),
                 spot: direction
                     .normalize_or(Vec3::NEG_Y)

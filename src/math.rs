@@ -123,6 +123,8 @@ pub enum Light {
         intensity: f32,
         /// Constant, linear and quadratic attenuation coefficients.
         attenuation: Vec3,
+        /// Where the light ends ([`range_window`]); `f32::INFINITY`: nowhere.
+        range: f32,
     },
     /// A point light whose light leaves in a cone about `direction`: full inside
     /// `inner_deg` of it, none outside `outer_deg`, [`spot_cone`] between.
@@ -137,6 +139,8 @@ pub enum Light {
         intensity: f32,
         /// Constant, linear and quadratic attenuation coefficients.
         attenuation: Vec3,
+        /// Where the light ends ([`range_window`]); `f32::INFINITY`: nowhere.
+        range: f32,
         /// Half-angle of the fully lit cone, degrees.
         inner_deg: f32,
         /// Half-angle where the light ends, degrees (`inner_deg < outer_deg <= 90`).
@@ -193,11 +197,27 @@ pub fn metallic_roughness_terms(base: Vec3, metallic: f32, roughness: f32) -> (V
 
 /// The unit direction from `p` towards a light at `position` and the radiance it brings
 /// there, `I / (c + l·d + q·d²)`.
-fn point_radiance(position: Vec3, radiance: Vec3, attenuation: Vec3, p: Vec3) -> (Vec3, Vec3) {
+fn point_radiance(
+    position: Vec3,
+    radiance: Vec3,
+    (attenuation, range): (Vec3, f32),
+    p: Vec3,
+) -> (Vec3, Vec3) {
     let d = position - p;
     let dist = d.length();
     let att = 1.0 / (attenuation.x + attenuation.y * dist + attenuation.z * dist * dist).max(1e-6);
-    (d / dist.max(1e-6), radiance * att)
+    (
+        d / dist.max(1e-6),
+        radiance * (att * range_window(dist, range)),
+    )
+}
+
+/// The cut-off of a light with a `range` (`KHR_lights_punctual`'s recommended window):
+/// `clamp(1 − (d/range)⁴, 0, 1)`, 1 for an infinite range. WGSL twin in
+/// `light_incidence` of `render/lit.wgsl` (which reads `1/range`, 0 for none).
+pub fn range_window(distance: f32, range: f32) -> f32 {
+    let x = distance / range;
+    (1.0 - x * x * x * x).clamp(0.0, 1.0)
 }
 
 /// A material's texture-coordinate transform, glTF's `KHR_texture_transform` with mappa's
@@ -252,17 +272,20 @@ pub fn light_incidence(light: &Light, p: Vec3) -> (Vec3, Vec3) {
             color,
             intensity,
             attenuation,
-        } => point_radiance(position, color * intensity, attenuation, p),
+            range,
+        } => point_radiance(position, color * intensity, (attenuation, range), p),
         Light::Spot {
             position,
             direction,
             color,
             intensity,
             attenuation,
+            range,
             inner_deg,
             outer_deg,
         } => {
-            let (l, radiance) = point_radiance(position, color * intensity, attenuation, p);
+            let (l, radiance) =
+                point_radiance(position, color * intensity, (attenuation, range), p);
             let cone = spot_cone(
                 direction.dot(-l),
                 inner_deg.to_radians().cos(),
@@ -371,6 +394,31 @@ pub fn turned_degrees(rate_deg_per_s: f32, t: f32) -> f32 {
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn the_range_window_is_khr_lights_punctuals_recommended_cut_off() {
+        // max(min(1 − (d/range)⁴, 1), 0): 1 at the light, 1 − 1/16 halfway, 0 from the
+        // range on; no range, no cut-off.
+        assert_eq!(range_window(0.0, 4.0), 1.0);
+        assert!((range_window(2.0, 4.0) - 0.9375).abs() < 1e-6);
+        assert_eq!(range_window(4.0, 4.0), 0.0);
+        assert_eq!(range_window(9.0, 4.0), 0.0);
+        assert_eq!(range_window(1.0e6, f32::INFINITY), 1.0);
+        let light = Light::Point {
+            position: Vec3::ZERO,
+            color: Vec3::ONE,
+            intensity: 1.0,
+            attenuation: Vec3::new(0.0, 0.0, 1.0),
+            range: 4.0,
+        };
+        // Inverse square times the window.
+        let (_, e) = light_incidence(&light, Vec3::new(2.0, 0.0, 0.0));
+        assert!((e.x - 0.9375 / 4.0).abs() < 1e-6, "{e}");
+        assert_eq!(
+            light_incidence(&light, Vec3::new(0.0, 5.0, 0.0)).1,
+            Vec3::ZERO
+        );
+    }
+
     use super::*;
 
     #[test]
@@ -467,6 +515,7 @@ mod tests {
             color: Vec3::ONE,
             intensity: 1.0,
             attenuation: Vec3::new(1.0, 0.0, 1.0),
+            range: f32::INFINITY,
         };
         let near = blinn_phong(Vec3::Y, Vec3::ZERO, Vec3::Y, &[light(1.0)], Vec3::ZERO, &m);
         let far = blinn_phong(Vec3::Y, Vec3::ZERO, Vec3::Y, &[light(3.0)], Vec3::ZERO, &m);

@@ -198,6 +198,7 @@ fn objects(data: &mut SceneData, side: f32) {
         color: Vec3::ONE,
         intensity: 3.0,
         attenuation: Vec3::new(1.0, 0.0, 0.1),
+        range: f32::INFINITY,
     }];
     data.ambient = Vec3::splat(0.2);
     let red = MaterialData {

@@ -145,8 +145,8 @@ fn the_files_camera_and_lights_are_the_scenes() {
     .to_string();
     assert!(e.contains("light 0") && e.contains("intensity -2"), "{e}");
 
-    // A spot light keeps its cone (radians in the file, degrees in mappa) and points down
-    // its node's -Z; a range is warned about.
+    // A spot light keeps its cone (radians in the file, degrees in mappa), points down
+    // its node's -Z and keeps its range.
     let spot = open_changed(|d| {
         d["extensionsUsed"] = json!(["KHR_lights_punctual"]);
         d["extensions"] = json!({ "KHR_lights_punctual": { "lights": [
@@ -165,6 +165,7 @@ fn the_files_camera_and_lights_are_the_scenes() {
         direction,
         inner_deg,
         outer_deg,
+        range,
         ..
     } = spot.lights[0]
     else {
@@ -174,11 +175,27 @@ fn the_files_camera_and_lights_are_the_scenes() {
     assert!((direction - Vec3::NEG_Y).length() < 1e-5, "{direction}");
     assert!((inner_deg - 0.3f32.to_degrees()).abs() < 1e-3);
     assert!((outer_deg - 0.6f32.to_degrees()).abs() < 1e-3);
+    assert_eq!(range, 10.0);
     assert!(
-        spot.warnings.iter().any(|w| w.contains("range")),
+        !spot.warnings.iter().any(|w| w.contains("range")),
         "{:?}",
         spot.warnings
     );
+    // A range the specification does not allow is refused by name.
+    let e = open_changed(|d| {
+        d["extensionsUsed"] = json!(["KHR_lights_punctual"]);
+        d["extensions"] = json!({ "KHR_lights_punctual": { "lights": [
+            { "type": "point", "range": 0.0 }
+        ] } });
+        d["nodes"]
+            .as_array_mut()
+            .expect("nodes")
+            .push(json!({ "extensions": { "KHR_lights_punctual": { "light": 0 } } }));
+        d["scenes"][0]["nodes"] = json!([0, 1]);
+    })
+    .expect_err("a zero range")
+    .to_string();
+    assert!(e.contains("light 0") && e.contains("range 0"), "{e}");
 
     // Without a camera: one that frames the bounds from the front, and the default rig.
     let plain = open_changed(|_| {}).expect("plain");

@@ -280,7 +280,8 @@ fn gpu_shading_matches_the_cpu_reference_with_point_and_directional_lights() {
     compare_with_cpu_shading(data, material, lights);
 }
 
-/// A point light first and a directional one second.
+/// A point light first and a directional one second. The point light's range (glTF's
+/// cut-off, 3.5) ends inside the sphere's far side: the window runs from 0.9 to 0 over it.
 fn point_and_directional() -> Vec<Light> {
     vec![
         Light::Point {
@@ -288,6 +289,7 @@ fn point_and_directional() -> Vec<Light> {
             color: Vec3::new(1.0, 0.8, 0.6),
             intensity: 2.5,
             attenuation: Vec3::new(1.0, 0.2, 0.1),
+            range: 3.5,
         },
         Light::Directional {
             direction: Vec3::new(0.4, -0.2, -1.0).normalize(),

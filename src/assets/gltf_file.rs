@@ -256,14 +256,16 @@ fn gltf_model(
                     l.index()
                 )));
             }
-            lights.push(model_light(&l, tf));
-            if let Some(range) = l.range() {
-                warnings.push(format!(
-                    "light {}: its range {range} is not applied (mappa's point and spot lights \
-                     fall off as 1/d² without a cut-off)",
+            // The specification's range is above 0; a light of type directional ignores it.
+            if let Some(range) = l.range()
+                && !(range > 0.0 && range.is_finite())
+            {
+                return Err(err(format!(
+                    "light {}: range {range} is out of range; expected a distance above 0",
                     l.index()
-                ));
+                )));
             }
+            lights.push(model_light(&l, tf));
         }
         let Some(gmesh) = node.mesh() else { continue };
         // A zero scale (a way files hide a node) leaves no area to draw and no normal
@@ -745,7 +747,9 @@ fn model_camera(c: &gltf::Camera, tf: Mat4) -> std::result::Result<ModelCamera, 
 const MAX_LIGHT_INTENSITY: f32 = 1.0e7;
 
 /// A `KHR_lights_punctual` light at its node. Point and spot lights fall off with the
-/// inverse square of distance, as the extension says; `range` is not applied. The
+/// inverse square of distance, as the extension says, times its recommended window
+/// `clamp(1 − (d/range)⁴, 0, 1)` where the light has a `range` (in world units: the node's
+/// scale does not stretch it). The
 /// intensity (lux, candela) is divided by π: mappa's lights add `π·f·E·(n·l)` (so that a
 /// white Lambert surface is as bright under both shading models, techniques.md §13), which
 /// with `E = I/π` is the specification's `f·I·(n·l)`.
@@ -753,6 +757,8 @@ fn model_light(l: &gltf::khr_lights_punctual::Light, tf: Mat4) -> Light {
     let color = Vec3::from(l.color());
     let intensity = l.intensity() / std::f32::consts::PI;
     let position = tf.transform_point3(Vec3::ZERO);
+    // Checked positive and finite by the caller; none is infinite.
+    let range = l.range().unwrap_or(f32::INFINITY);
     match l.kind() {
         gltf::khr_lights_punctual::Kind::Directional => Light::Directional {
             direction: tf.transform_vector3(Vec3::NEG_Z).normalize_or(Vec3::NEG_Y),
@@ -772,6 +778,7 @@ fn model_light(l: &gltf::khr_lights_punctual::Light, tf: Mat4) -> Light {
                 color,
                 intensity,
                 attenuation: Vec3::new(0.0, 0.0, 1.0),
+                range,
                 inner_deg: inner,
                 outer_deg: outer,
             }
@@ -781,6 +788,7 @@ fn model_light(l: &gltf::khr_lights_punctual::Light, tf: Mat4) -> Light {
             color,
             intensity,
             attenuation: Vec3::new(0.0, 0.0, 1.0),
+            range,
         },
     }
 }

@@ -6,7 +6,7 @@ const MAX_LIGHTS: u32 = 8u;
 struct Light {
     // xyz: unit direction the light travels (w = 0) or position (w = 1).
     position: vec4f,
-    // rgb: colour * intensity.
+    // rgb: colour * intensity; w: 1/range of a point or spot light (0: no range).
     color: vec4f,
     // x, y, z: constant, linear, quadratic attenuation (point and spot lights); w: cos of a
     // spot light's inner angle (-1 otherwise).

@@ -371,7 +371,12 @@ fn light_incidence(i: u32, p: vec3f) -> Incidence {
     let dist = length(to_light);
     let a = light.attenuation;
     let l = to_light * (1.0 / max(dist, 1e-6));
-    let falloff = 1.0 / max(a.x + a.y * dist + a.z * dist * dist, 1e-6);
+    // glTF's range cut-off, clamp(1 - (d/range)^4, 0, 1) (`math::range_window`), with
+    // 1/range in colour.w (0: no range, the window is 1).
+    let x = dist * light.color.w;
+    let x2 = x * x;
+    let window = clamp(1.0 - x2 * x2, 0.0, 1.0);
+    let falloff = window / max(a.x + a.y * dist + a.z * dist * dist, 1e-6);
     return Incidence(l, light.color.rgb * falloff * spot_cone(dot(light.spot.xyz, -l), a.w, light.spot.w));
 }
 

@@ -141,6 +141,7 @@ mod tests {
             color: Vec3::ONE,
             intensity: 1.0,
             attenuation: Vec3::new(1.0, 0.0, 0.0),
+            range: f32::INFINITY,
         };
         assert_eq!(LightUniform::from(&point).position, [2.0, 3.0, 4.0, 1.0]);
     }

@@ -614,6 +614,10 @@ pub enum LightDesc {
         #[serde(default = "default_attenuation")]
         #[serde(deserialize_with = "crate::scene::exact::array")]
         attenuation: [f32; 3],
+        /// Distance where the light ends (glTF's `range`): the falloff times
+        /// `clamp(1 − (d/range)⁴, 0, 1)`; none by default.
+        #[serde(default)]
+        range: Option<f32>,
         /// Orbit about the world's vertical axis, degrees per second (animations).
         #[serde(default)]
         orbit: f32,
@@ -646,6 +650,10 @@ pub enum LightDesc {
         #[serde(default = "default_attenuation")]
         #[serde(deserialize_with = "crate::scene::exact::array")]
         attenuation: [f32; 3],
+        /// Distance where the light ends (glTF's `range`): the falloff times
+        /// `clamp(1 − (d/range)⁴, 0, 1)`; none by default.
+        #[serde(default)]
+        range: Option<f32>,
         /// Orbit about the world's vertical axis, degrees per second (animations).
         #[serde(default)]
         orbit: f32,

@@ -1018,6 +1018,7 @@ fn build_light(l: &Spanned<LightDesc>, i: usize, loc: &Locator) -> Result<Light>
             color,
             intensity,
             attenuation,
+            range,
             ..
         } => {
             let all = [position.as_slice(), &color, &[intensity], &attenuation].concat();
@@ -1032,6 +1033,7 @@ fn build_light(l: &Spanned<LightDesc>, i: usize, loc: &Locator) -> Result<Light>
                 color: Vec3::from(color),
                 intensity,
                 attenuation: Vec3::from(attenuation),
+                range: range.unwrap_or(f32::INFINITY),
             }
         }
         LightDesc::Spot {
@@ -1040,6 +1042,7 @@ fn build_light(l: &Spanned<LightDesc>, i: usize, loc: &Locator) -> Result<Light>
             color,
             intensity,
             attenuation,
+            range,
             inner_angle,
             outer_angle,
             ..
@@ -1073,6 +1076,7 @@ fn build_light(l: &Spanned<LightDesc>, i: usize, loc: &Locator) -> Result<Light>
                 color: Vec3::from(color),
                 intensity,
                 attenuation: Vec3::from(attenuation),
+                range: range.unwrap_or(f32::INFINITY),
                 inner_deg: inner_angle,
                 outer_deg: outer_angle,
             }

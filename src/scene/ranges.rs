@@ -164,6 +164,7 @@ pub const FIELD_RANGES: &[FieldRange] = &[
     field("lights.color", COLOUR),
     field("lights.intensity", closed(0.0, 1.0e4)),
     field("lights.attenuation", DISTANCE),
+    field("lights.range", LENGTH),
     field("lights.orbit", RATE),
     field("lights.inner_angle", closed(0.0, 89.0)),
     field("lights.outer_angle", above(0.0, 90.0)),

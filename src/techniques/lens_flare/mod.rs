@@ -153,12 +153,14 @@ mod tests {
             color: Vec3::ONE,
             intensity: 1.0,
             attenuation: Vec3::X,
+            range: f32::INFINITY,
         };
         let behind = Light::Point {
             position: cam.position * 2.0,
             color: Vec3::ONE,
             intensity: 1.0,
             attenuation: Vec3::X,
+            range: f32::INFINITY,
         };
         assert!(light_screen_position(vp, &ahead).is_some());
         assert!(light_screen_position(vp, &behind).is_none());
