@@ -68,6 +68,7 @@ fn skybox(cube: CubeImage, cam: Camera, size: u32) -> RgbaImage {
         cube,
         skybox: true,
         lighting: true,
+        intensity: 1.0,
     });
     render(data, 0.0, size, size, false)
 }
@@ -270,6 +271,7 @@ fn a_chrome_sphere_reflects_what_the_skybox_shows() {
             cube: cube.clone(),
             skybox: false,
             lighting: true,
+            intensity: 1.0,
         });
         let chrome = MaterialData {
             name: "chrome".into(),

@@ -33,6 +33,7 @@ fn sky_scene(cam: Camera) -> SceneData {
         cube: CubeImage::debug(64),
         skybox: true,
         lighting: true,
+        intensity: 1.0,
     });
     data
 }

@@ -949,3 +949,36 @@ fn the_pbr_debug_views_show_the_factors_and_split_the_light_around() {
     eprintln!("diffuse + specular light against the lights-off image: worst {worst:.4}");
     assert!(worst < 0.01, "worst {worst}");
 }
+
+/// `[environment] intensity` scales the light around physically based surfaces, both its
+/// diffuse and its specular part, and nothing else (the skybox keeps its value).
+#[test]
+fn the_environments_intensity_scales_its_light_and_not_the_sky() {
+    use mappa::render::DebugView;
+    let size = (160, 160);
+    let full = mappa::scenes::load_builtin("pbr").expect("pbr scene");
+    let mut half = full.clone();
+    half.environment.as_mut().expect("a sky").intensity = 0.5;
+    let centres = pbr_sphere_centres(&full, size);
+    let mut worst = 0.0f32;
+    for debug in [DebugView::DiffuseLight, DebugView::SpecularLight] {
+        let a = common::render_view(full.clone(), debug, 0.0, size.0, size.1);
+        let b = common::render_view(half.clone(), debug, 0.0, size.0, size.1);
+        for &((x, y), _, _) in &centres {
+            let (p, q) = (a.get_pixel(x, y).0, b.get_pixel(x, y).0);
+            for k in 0..3 {
+                if lin(p[k]) < 1.0 {
+                    worst = worst.max((lin(p[k]) * 0.5 - lin(q[k])).abs());
+                }
+            }
+        }
+        // The sky in the corner is the same.
+        assert_eq!(
+            a.get_pixel(2, 2),
+            b.get_pixel(2, 2),
+            "{debug:?}: the skybox changed"
+        );
+    }
+    eprintln!("intensity 0.5 against half the light: worst {worst:.4}");
+    assert!(worst < 0.006, "worst {worst}");
+}

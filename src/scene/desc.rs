@@ -1156,6 +1156,12 @@ pub struct EnvironmentDesc {
     /// Light `pbr` surfaces with it (default true).
     #[serde(default = "yes")]
     pub lighting: bool,
+    /// Factor of that light (default 1).
+    #[serde(default = "one")]
+    pub intensity: f32,
+    /// Degrees the whole environment is turned about +Y when it loads (default 0).
+    #[serde(default)]
+    pub rotation: f32,
 }
 
 /// `source = { kind = "...", ... }`.

@@ -403,10 +403,17 @@ pub(super) fn build_environment(
     let cube = source
         .build()
         .map_err(|m| loc.error(span, format!("environment.source: {m}")))?;
+    // Turned once here, so the skybox, reflections and the light around all agree.
+    let cube = if e.rotation.rem_euclid(360.0) == 0.0 {
+        cube
+    } else {
+        cube.rotated_about_y(e.rotation)
+    };
     Ok(EnvironmentData {
         cube,
         skybox: e.skybox,
         lighting: e.lighting,
+        intensity: e.intensity,
     })
 }
 

@@ -80,6 +80,8 @@ pub struct EnvironmentData {
     /// Its diffuse light reaches `pbr` surfaces (techniques.md §13) in place of the
     /// scene's uniform `ambient`.
     pub lighting: bool,
+    /// The factor of that light (not of the skybox or of §2's reflections).
+    pub intensity: f32,
 }
 
 /// An object: a mesh, a material and a placement.

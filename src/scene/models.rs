@@ -349,6 +349,7 @@ pub fn load_model_bytes(
         // tone mapper made for glTF's base colours (§14), so the sky and the two lights
         // together do not wash the model out.
         lighting: true,
+        intensity: 1.0,
     });
     data.tone_mapping = crate::techniques::tonemap::ToneMapping {
         exposure: 0.0,

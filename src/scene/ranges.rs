@@ -180,6 +180,8 @@ pub const FIELD_RANGES: &[FieldRange] = &[
     field("lights.shadows.light_size", closed(0.0, 100.0)),
     field("lights.shadows.distance", closed(0.0, 1.0e6)),
     field("lights.shadows.blend", closed(0.0, 0.5)),
+    field("environment.intensity", closed(0.0, 1.0e4)),
+    field("environment.rotation", closed(-3600.0, 3600.0)),
     field("environment.source.size", closed(1.0, SIDE)),
     field("environment.source.zenith", COLOUR),
     field("environment.source.horizon", COLOUR),

@@ -281,6 +281,42 @@ impl CubeImage {
         CubeImage { size, faces }
     }
 
+    /// The same surroundings turned by `degrees` about +Y (counter-clockwise seen from
+    /// above, so what was seen along `d` is seen along `R·d`): each texel of direction
+    /// `d` reads this cube along `R⁻¹·d` ([`CubeImage::sample`], bilinear). Quarter turns
+    /// map texel centres onto texel centres and so move texels unchanged. Float faces stay
+    /// float, 8-bit ones 8-bit.
+    pub fn rotated_about_y(&self, degrees: f32) -> Self {
+        let back = glam::Quat::from_rotation_y(-degrees.to_radians());
+        let size = self.size;
+        let at = |face: CubeFace, x: u32, y: u32| {
+            let uv = Vec2::new(
+                (x as f32 + 0.5) / size as f32,
+                (y as f32 + 0.5) / size as f32,
+            );
+            self.sample(back * cube_face_direction(face, uv))
+        };
+        let faces = CubeFace::ALL.map(|face| {
+            let source = &self.faces[face as usize];
+            match source.pixels {
+                Pixels::RgbaF32(_) => Image {
+                    width: size,
+                    height: size,
+                    pixels: Pixels::RgbaF32(
+                        (0..size * size)
+                            .flat_map(|i| at(face, i % size, i / size))
+                            .collect(),
+                    ),
+                    color_space: source.color_space,
+                },
+                Pixels::Rgba8(_) => {
+                    Image::from_fn(size, size, source.color_space, |x, y| at(face, x, y))
+                }
+            }
+        });
+        CubeImage { size, faces }
+    }
+
     /// A debug cube: each face a distinct base colour with `u` in red and `v` in green
     /// gradients, so a sample tells both the face and the coordinates. Linear 8-bit.
     pub fn debug(size: u32) -> Self {
@@ -504,6 +540,40 @@ mod tests {
         let cube = CubeImage::from_equirect(&img, 8).unwrap();
         assert!(cube.texel(CubeFace::PosY, 4, 4)[0] > 0.99);
         assert!(cube.texel(CubeFace::NegY, 4, 4)[0] < 0.01);
+    }
+
+    #[test]
+    fn a_rotated_environment_shows_along_r_d_what_was_along_d() {
+        // An HDR sun towards +X: turned 90° about +Y (counter-clockwise from above) it is
+        // towards -Z, and every direction d of the old cube is R·d of the new one.
+        let sky = ProceduralSky {
+            sun_direction: Vec3::X,
+            sun_color: Vec3::splat(8.0),
+            clouds: 0.0,
+            ..ProceduralSky::default()
+        };
+        let cube = CubeImage::from_sky(&sky, 32);
+        for degrees in [90.0f32, -90.0, 37.0] {
+            let turned = cube.rotated_about_y(degrees);
+            let r = glam::Quat::from_rotation_y(degrees.to_radians());
+            for d in [
+                Vec3::X,
+                Vec3::new(0.3, 0.4, -0.8),
+                Vec3::new(-0.5, -0.2, 0.6),
+            ] {
+                let (a, b) = (cube.sample(d), turned.sample(r * d));
+                let tolerance = if degrees % 90.0 == 0.0 { 1e-4 } else { 0.15 };
+                for k in 0..3 {
+                    assert!(
+                        (a[k] - b[k]).abs() <= tolerance * a[k].max(1.0),
+                        "{degrees}°, {d}: {a:?} against {b:?}"
+                    );
+                }
+            }
+        }
+        let quarter = cube.rotated_about_y(90.0);
+        assert!(quarter.sample(Vec3::NEG_Z)[0] > 4.0, "the sun moved to -Z");
+        assert!(quarter.sample(Vec3::X)[0] < 2.0);
     }
 
     #[test]

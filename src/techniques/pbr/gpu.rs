@@ -22,7 +22,8 @@ pub struct EnvironmentLightUniform {
     /// [`Irradiance::coefficients`], one per entry (w unused).
     pub sh: [[f32; 4]; 9],
     /// x: 1 when the scene's environment lights `pbr` surfaces (its irradiance replaces
-    /// the uniform ambient).
+    /// the uniform ambient); y: its intensity (a factor of the coefficients already, and
+    /// of the prefiltered radiance in the shader).
     pub info: [f32; 4],
 }
 
@@ -33,8 +34,10 @@ impl EnvironmentLightUniform {
             Some(env) => {
                 let e = Irradiance::from_cube(&env.cube);
                 EnvironmentLightUniform {
-                    sh: e.coefficients.map(|c| c.extend(0.0).to_array()),
-                    info: [1.0, 0.0, 0.0, 0.0],
+                    sh: e
+                        .coefficients
+                        .map(|c| (c * env.intensity).extend(0.0).to_array()),
+                    info: [1.0, env.intensity, 0.0, 0.0],
                 }
             }
             None => EnvironmentLightUniform::default(),
@@ -512,6 +515,7 @@ mod tests {
             cube: CubeImage::debug(8),
             skybox: true,
             lighting: true,
+            intensity: 1.0,
         });
         let lit = EnvironmentLightUniform::of(&data);
         assert_eq!(lit.info[0], 1.0);

@@ -156,6 +156,8 @@ pub struct EnvironmentReference {
     pub irradiance: irradiance::Irradiance,
     /// The specular light, `L_pre(r, ρ)`.
     pub radiance: prefilter::PrefilterReference,
+    /// The factor of both (`[environment] intensity`).
+    pub intensity: f32,
 }
 
 impl EnvironmentReference {
@@ -165,6 +167,7 @@ impl EnvironmentReference {
         EnvironmentReference {
             irradiance: irradiance::Irradiance::from_cube(cube),
             radiance: prefilter::PrefilterReference::new(cube, side),
+            intensity: 1.0,
         }
     }
 }
@@ -188,8 +191,11 @@ pub fn shade_pbr(
 ) -> Vec3 {
     let v = (eye - p).normalize_or_zero();
     let r = 2.0 * n.dot(v) * n - v;
-    let diffuse_light = surrounding_light(n, ambient, environment.map(|e| &e.irradiance));
-    let specular_light = environment.map_or(ambient, |e| e.radiance.at(r, s.roughness));
+    let intensity = environment.map_or(1.0, |e| e.intensity);
+    let diffuse_light =
+        surrounding_light(n, ambient, environment.map(|e| &e.irradiance)) * intensity;
+    let specular_light =
+        environment.map_or(ambient, |e| e.radiance.at(r, s.roughness) * e.intensity);
     let table = split_sum::split_sum(n.dot(v), s.roughness, split_sum::TABLE_SAMPLES);
     let specular = split_sum::specular_albedo(s.f0(), table, true);
     let mut c = ao * (s.diffuse() * diffuse_light + specular * specular_light);

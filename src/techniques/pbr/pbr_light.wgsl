@@ -7,8 +7,9 @@
 // The environment's diffuse light (`pbr::gpu::EnvironmentLightUniform`): E(n)/π as nine
 // spherical-harmonic coefficients (`pbr::irradiance::Irradiance`).
 struct EnvironmentLight {
+    // Times the environment's intensity.
     sh: array<vec4f, 9>,
-    // x: 1 when the scene has an environment.
+    // x: 1 when the scene has an environment; y: its intensity.
     info: vec4f,
 };
 
@@ -66,5 +67,5 @@ fn surrounding_specular(r: vec3f, roughness: f32) -> vec3f {
         return frame.ambient.rgb;
     }
     let lod = clamp(roughness, 0.0, 1.0) * (PREFILTER_LEVELS - 1.0);
-    return textureSampleLevel(prefiltered_environment, prefiltered_sampler, r, lod).rgb;
+    return textureSampleLevel(prefiltered_environment, prefiltered_sampler, r, lod).rgb * environment_light.info.y;
 }
