@@ -982,3 +982,113 @@ fn the_environments_intensity_scales_its_light_and_not_the_sky() {
     eprintln!("intensity 0.5 against half the light: worst {worst:.4}");
     assert!(worst < 0.006, "worst {worst}");
 }
+
+/// A physically based object carrying a probe is lit by it: when its faces are drawn, the
+/// probe's cube is prefiltered per roughness like the scene's environment, and each level
+/// holds the CPU lobe integral of the faces just drawn; when a neighbour moves and the
+/// faces are drawn again, the levels follow (a rough ball reflects it, blurred).
+#[test]
+fn a_probe_lights_its_physically_based_object_prefiltered_each_refresh() {
+    use mappa::techniques::environment::{CubeFace, CubeImage, cube_face_direction};
+    use mappa::techniques::pbr::prefilter::{self, PrefilterReference};
+    let toml = r#"
+        [camera]
+        position = [0.0, 1.8, 6.0]
+        target = [0.0, 1.0, 0.0]
+        [environment]
+        source = { kind = "sky", size = 64, clouds = 0.0 }
+        [[lights]]
+        kind = "directional"
+        direction = [-0.4, -0.6, -0.7]
+        [textures.floor]
+        procedural = { kind = "checker", size = 64, cells = 8 }
+        [materials.floor]
+        texture = "floor"
+        uv_scale = [3.0, 3.0]
+        [materials.gold]
+        shading = "pbr"
+        base_color = [1.0, 0.8, 0.4, 1.0]
+        metallic = 1.0
+        roughness = 0.45
+        environment = "cube"
+        [materials.red]
+        base_color = [0.9, 0.1, 0.1, 1.0]
+        [[objects]]
+        mesh = { kind = "plane", size = [14.0, 14.0] }
+        material = "floor"
+        [[objects]]
+        mesh = { kind = "sphere", radius = 1.0 }
+        material = "gold"
+        position = [0.0, 1.0, 0.0]
+        probe = { refresh = "every_frame", size = 64 }
+        [[objects]]
+        mesh = { kind = "cube", size = 1.2 }
+        material = "red"
+        position = [2.2, 0.8, 0.0]
+        orbit = 45
+    "#;
+    let gpu = gpu();
+    let mut renderer = mappa::render::Renderer::new(&gpu).expect("renderer");
+    let mut scene = renderer.prepare(scene_from_toml(toml)).expect("prepare");
+    let mut levels_at = |t: f32| {
+        renderer
+            .render_image(&mut scene, t, 96, 72, false)
+            .expect("render");
+        let faces = CubeFace::ALL.map(|f| {
+            let img = scene.read_probe_face(&gpu, 1, f).expect("probe face");
+            Image::from_rgba8(img.width(), img.height(), img.into_raw(), ColorSpace::Srgb)
+        });
+        let cube = CubeImage::from_faces(faces).expect("probe cube");
+        let light = scene
+            .probe_light(1)
+            .expect("the gold ball is lit by its probe");
+        let levels: Vec<_> = (0..prefilter::LEVELS)
+            .map(|k| light.read_back(&gpu, k).expect("read back"))
+            .collect();
+        (cube, levels, light.side())
+    };
+    let (cube, levels, side) = levels_at(0.0);
+    gpu.check_validation().expect("no validation error");
+    assert_eq!(side, 64);
+    let reference = PrefilterReference::new(&cube, 32);
+    for level in 1..prefilter::LEVELS {
+        let rho = prefilter::level_roughness(level);
+        let level_side = prefilter::level_side(side, level);
+        let step = (level_side / 8).max(1);
+        let (mut worst, mut total, mut count) = (0.0f32, 0.0f32, 0);
+        for (face, texels) in CubeFace::ALL.iter().zip(&levels[level as usize]) {
+            for y in (0..level_side).step_by(step as usize) {
+                for x in (0..level_side).step_by(step as usize) {
+                    let uv = glam::Vec2::new(x as f32 + 0.5, y as f32 + 0.5) / level_side as f32;
+                    let d = cube_face_direction(*face, uv);
+                    let err = (texels[(y * level_side + x) as usize] - reference.convolved(d, rho))
+                        .abs()
+                        .max_element();
+                    worst = worst.max(err);
+                    total += err;
+                    count += 1;
+                }
+            }
+        }
+        let mean = total / count as f32;
+        eprintln!("probe level {level} (ρ {rho}): worst {worst:.4}, mean {mean:.4}");
+        assert!(
+            worst < 0.04 && mean < 0.015,
+            "level {level}: worst {worst}, mean {mean}"
+        );
+    }
+    // Two seconds later the cube has gone a quarter turn round: the faces were drawn again
+    // and so was every level.
+    let (_, later, _) = levels_at(2.0);
+    let moved = levels[2]
+        .iter()
+        .flatten()
+        .zip(later[2].iter().flatten())
+        .map(|(a, b)| (*a - *b).abs().max_element())
+        .fold(0.0f32, f32::max);
+    eprintln!("level 2 after the cube moved: largest change {moved:.3}");
+    assert!(
+        moved > 0.05,
+        "the prefiltered probe did not follow: {moved}"
+    );
+}

@@ -156,6 +156,7 @@ fn constants_shared_with_rust_have_the_rust_values() {
         ("FLAG_HI_ALPHA_TO_COVERAGE", high(ALPHA_TO_COVERAGE)),
         ("FLAG_HI_SHADOWS", high(SHADOWS)),
         ("FLAG_HI_PBR", high(PBR)),
+        ("FLAG_HI_PROBE_LIGHT", high(PROBE_LIGHT)),
         ("ENV_SHIFT", f64::from(ENV_SHIFT)),
         ("LIGHT_SHIFT", f64::from(LIGHT_SHIFT)),
         ("DEBUG_SHIFT", f64::from(DEBUG_SHIFT)),

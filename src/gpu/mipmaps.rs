@@ -67,19 +67,34 @@ impl MipGenerator {
         MipGenerator { layout, pipeline }
     }
 
-    /// Records one pass per level `1..texture.mip_level_count()`, each reading the level
-    /// above it.
+    /// Records one pass per level `1..texture.mip_level_count()` of each array layer (the
+    /// six faces of a probe's cube, or one atlas), each reading the level above it.
     pub fn record(
         &self,
         gpu: &GpuContext,
         encoder: &mut wgpu::CommandEncoder,
         texture: &wgpu::Texture,
     ) {
+        for layer in 0..texture.depth_or_array_layers() {
+            self.record_layer(gpu, encoder, texture, layer);
+        }
+    }
+
+    fn record_layer(
+        &self,
+        gpu: &GpuContext,
+        encoder: &mut wgpu::CommandEncoder,
+        texture: &wgpu::Texture,
+        layer: u32,
+    ) {
         let level_view = |level: u32| {
             texture.create_view(&wgpu::TextureViewDescriptor {
                 label: Some("mip level view"),
+                dimension: Some(wgpu::TextureViewDimension::D2),
                 base_mip_level: level,
                 mip_level_count: Some(1),
+                base_array_layer: layer,
+                array_layer_count: Some(1),
                 ..Default::default()
             })
         };

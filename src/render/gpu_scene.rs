@@ -156,6 +156,15 @@ impl GpuScene {
         crate::gpu::readback_texture_layer(gpu, &p.target.texture, face.layer(), size, size)
     }
 
+    /// The prefiltered cube of the probe on `object`, when it lights a physically based
+    /// object (tests read it back).
+    pub fn probe_light(
+        &self,
+        object: usize,
+    ) -> Option<&crate::techniques::pbr::gpu::PrefilteredCube> {
+        self.probe(object).and_then(|p| p.light())
+    }
+
     /// One line per capture: probe face renders and mirror renders/reuses so far.
     pub fn capture_report(&self) -> Vec<String> {
         let name = |i: usize| self.data.objects[i].name.clone();
@@ -386,14 +395,25 @@ impl Renderer {
             };
             if let Some(settings) = o.probe {
                 let label = format!("probe {}", o.name);
-                let probe = GpuProbe::new(gpu, i, settings, &self.layouts.frame, &label);
-                materials.push(self.material(
+                let probe = GpuProbe::new(gpu, i, settings, &self.layouts.frame, (&label, m.pbr));
+                // A physically based object reads its specular light from the probe's
+                // prefiltered cube, bound in place of the material's cube.
+                let cube = probe
+                    .light()
+                    .map_or((&probe.target.sampled, &probe.target.sampler), |l| {
+                        l.binding()
+                    });
+                let mut material = self.material(
                     m,
                     &textures,
-                    (&probe.target.sampled, &probe.target.sampler),
+                    cube,
                     env_image(m),
                     &detail_inputs(&data, (&layer_arrays, &slope_maps), o.material),
-                ));
+                );
+                if probe.light().is_some() {
+                    material.features |= features::PROBE_LIGHT;
+                }
+                materials.push(material);
                 object_materials[i] = materials.len() - 1;
                 probes.push(probe);
             }

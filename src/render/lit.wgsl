@@ -32,6 +32,9 @@ const FLAG_HI_VERTEX_EXTRA: u32 = 64u;
 const FLAG_HI_ALPHA_TO_COVERAGE: u32 = 128u;
 const FLAG_HI_SHADOWS: u32 = 256u;
 const FLAG_HI_PBR: u32 = 512u;
+// Bit 45: a physically based object lit by its own probe (its material's cube holds the
+// probe's prefiltered cube).
+const FLAG_HI_PROBE_LIGHT: u32 = 8192u;
 
 const FLAG_BUMP: u32 = 1u;
 const FLAG_NORMAL_TANGENT: u32 = 2u;
@@ -410,7 +413,7 @@ fn shade_pbr(n: vec3f, p: vec3f, eye: vec3f, s: PbrSurface, ao: f32, shadow: Sha
     let v = unit(eye - p);
     let r = 2.0 * dot(n, v) * n - v;
     let specular = specular_albedo(pbr_f0(s), split_sum_at(dot(n, v), s.roughness));
-    var c = ao * (pbr_diffuse(s) * surrounding_light(n) + specular * surrounding_specular(r, s.roughness));
+    var c = ao * (pbr_diffuse(s) * surrounding_light(n) + specular * specular_light(r, s.roughness));
     let seen = visibilities(n, p, shadow);
     for (var i = 0u; i < light_count(); i++) {
         let light = light_incidence(i, p);
@@ -420,6 +423,17 @@ fn shade_pbr(n: vec3f, p: vec3f, eye: vec3f, s: PbrSurface, ao: f32, shadow: Sha
         }
     }
     return c;
+}
+
+// The specular light along r of a surface of `roughness`: its own probe's prefiltered
+// cube (the material's cube, level roughness·(levels - 1)) for an object lit by its
+// probe, else the scene environment's (`surrounding_specular`).
+fn specular_light(r: vec3f, roughness: f32) -> vec3f {
+    if has_high(FLAG_HI_PROBE_LIGHT) {
+        let lod = clamp(roughness, 0.0, 1.0) * (PREFILTER_LEVELS - 1.0);
+        return textureSampleLevel(env_cube, env_cube_sampler, r, lod).rgb;
+    }
+    return surrounding_specular(r, roughness);
 }
 
 // What a physically based debug view shows at a surface (`DebugView::pbr_code`): 1 its
@@ -440,7 +454,7 @@ fn pbr_debug_color(mode: u32, n: vec3f, p: vec3f, eye: vec3f, s: PbrSurface, ao:
         }
         case 4u: {
             let r = 2.0 * dot(n, v) * n - v;
-            return ao * specular_albedo(pbr_f0(s), ab) * surrounding_specular(r, s.roughness);
+            return ao * specular_albedo(pbr_f0(s), ab) * specular_light(r, s.roughness);
         }
         default: {
             return vec3f(ab, 0.0);
@@ -680,7 +694,7 @@ fn fragment(surface: VertexOut, extra: Extra, front: bool, object_normal: mat3x3
         return vec4f(debug_color(debug_mode(), in, n), cut);
     }
     var env = vec3f(0.0);
-    if mode != 0u {
+    if mode != 0u && !has_high(FLAG_HI_PROBE_LIGHT) {
         env = environment(mode, n, in.world_pos, in.clip_pos);
     }
     var c = base.rgb;
@@ -707,8 +721,9 @@ fn fragment(surface: VertexOut, extra: Extra, front: bool, object_normal: mat3x3
             c = shade_blinn_phong(n, in.world_pos, frame.camera_pos.xyz, terms.albedo, terms.ks, terms.shininess, ao, shadow);
         }
     }
-    if mode != 0u {
-        // The environment is light from around the surface: occlusion darkens it too.
+    if mode != 0u && !has_high(FLAG_HI_PROBE_LIGHT) {
+        // The environment is light from around the surface: occlusion darkens it too. (An
+        // object lit by its probe reflects it through its specular lobe instead.)
         c = mix(c, env * ao, material.env.y);
     }
     return vec4f(c + emitted, output_alpha(base.a, coverage));

@@ -388,6 +388,10 @@ impl Renderer {
         for job in jobs {
             self.record_capture(&mut encoder, scene, &job, light_count);
         }
+        // Probes that light their object prefilter the faces just drawn.
+        for p in &scene.probes {
+            p.record_light(&gpu, &self.mips, &mut encoder);
+        }
         let spec = DrawSpec {
             frame_group: &scene.main_view.group,
             format: target.format,

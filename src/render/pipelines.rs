@@ -71,6 +71,10 @@ pub mod features {
     pub const PBR: u64 = 1 << 41;
     /// The physically based debug view (`DebugView::pbr_code`, 3 bits) sits at this bit.
     pub const PBR_DEBUG_SHIFT: u32 = 42;
+    /// A physically based object lit by its own probe: its specular light reads the
+    /// material's cube (the probe's, prefiltered) instead of the scene's (techniques.md
+    /// §2c, §13). Set by the scene for probe objects, not by the material.
+    pub const PROBE_LIGHT: u64 = 1 << 45;
 }
 
 /// The features of a material's shadow caster pipeline: only what changes which

@@ -12,8 +12,16 @@
 //! composed with a reflection (determinant -1) and triangle winding flips: capture passes
 //! use pipelines whose front faces are the clockwise ones.
 //!
+//! A physically based object carrying a probe is lit by it (techniques.md §13): whenever
+//! faces were redrawn, the cube's mip chain is rebuilt and the cube prefiltered per
+//! roughness ([`GpuProbe::record_light`], the scene environment's prefilter passes on
+//! the probe's cube, level 0 at most [`MAX_LIGHT_SIDE`]), and its specular light reads
+//! that cube instead of the scene's, so a rough object reflects its moving neighbours
+//! blurred.
+//!
 //! Limits: the map is exact only at the probe's centre (no parallax across the object), and
-//! the object does not reflect itself.
+//! the object does not reflect itself; a probe's diffuse light is still the scene
+//! environment's harmonics.
 
 use glam::{Mat3, Mat4, Vec3, Vec4};
 use serde::Deserialize;
@@ -23,6 +31,7 @@ use crate::frame::{
 };
 use crate::gpu::{CaptureShape, CaptureTarget, GpuContext};
 use crate::techniques::environment::CubeFace;
+use crate::techniques::pbr::gpu::{PrefilterPasses, PrefilteredCube};
 
 /// When a probe re-renders its faces.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Deserialize)]
@@ -138,16 +147,24 @@ pub struct GpuProbe {
     pub views: Vec<SceneView>,
     /// The faces due this frame ([`GpuProbe::schedule`]).
     due: Vec<CubeFace>,
+    /// The cube prefiltered per roughness, and its passes, when the object is
+    /// physically based.
+    light: Option<(PrefilteredCube, PrefilterPasses)>,
 }
 
+/// The largest level-0 face side of a probe's prefiltered cube: every refresh draws all
+/// its levels (6 faces × 6 levels, 64 samples a texel), so it stays small.
+pub const MAX_LIGHT_SIDE: u32 = 64;
+
 impl GpuProbe {
-    /// Creates the targets and face views for `settings`.
+    /// Creates the targets and face views for `settings`; `lights` (a physically based
+    /// object) adds the cube's mip chain and its prefiltered cube.
     pub fn new(
         gpu: &GpuContext,
         object: usize,
         settings: ProbeSettings,
         frame_layout: &wgpu::BindGroupLayout,
-        label: &str,
+        (label, lights): (&str, bool),
     ) -> Self {
         let size = settings.size.clamp(1, gpu.max_texture_side());
         let shape = CaptureShape {
@@ -155,19 +172,45 @@ impl GpuProbe {
             height: size,
             layers: 6,
             cube: true,
-            mips: 1,
+            mips: if lights { 32 - size.leading_zeros() } else { 1 },
         };
         let views = CubeFace::ALL
             .iter()
             .map(|f| SceneView::new(gpu, frame_layout, &format!("{label} face {}", f.name())))
             .collect();
+        let target = CaptureTarget::new(gpu, shape, &format!("{label} cube"));
+        let light = lights.then(|| {
+            let base = size.clamp(1, MAX_LIGHT_SIDE);
+            PrefilteredCube::of_dynamic(gpu, (&target.sampled, &target.sampler, size), base)
+        });
         GpuProbe {
             object,
-            target: CaptureTarget::new(gpu, shape, &format!("{label} cube")),
+            target,
             settings: ProbeSettings { size, ..settings },
             state: ProbeState::default(),
             views,
             due: Vec::new(),
+            light,
+        }
+    }
+
+    /// The prefiltered cube a physically based object reads its specular light from.
+    pub fn light(&self) -> Option<&PrefilteredCube> {
+        self.light.as_ref().map(|(cube, _)| cube)
+    }
+
+    /// After this frame's face passes: when faces were redrawn and the object is lit by
+    /// its probe, rebuilds the cube's mip chain (the prefilter reads coarser levels for
+    /// wider lobes) and prefilters it again.
+    pub fn record_light(
+        &self,
+        gpu: &GpuContext,
+        mips: &crate::gpu::MipGenerator,
+        encoder: &mut wgpu::CommandEncoder,
+    ) {
+        if let (Some((_, passes)), false) = (&self.light, self.due.is_empty()) {
+            mips.record(gpu, encoder, &self.target.texture);
+            passes.record(encoder);
         }
     }
 

@@ -283,112 +283,48 @@ impl PrefilteredCube {
         }
     }
 
-    /// Prefilters `source` (trilinear, with its mip chain): a pass per face and level.
+    /// Prefilters `source` (trilinear, with its mip chain): a pass per face and level,
+    /// drawn now.
     pub fn new(gpu: &GpuContext, source: &GpuCubeTexture) -> Self {
-        use crate::gpu::layout::{filtering_sampler, layout_entry, texture_cube, uniform_buffer};
-        let device = &gpu.device;
         let base = prefilter::base_side(source.size);
         let (texture, view) = Self::texture(gpu, base, prefilter::LEVELS);
-        let fragment = wgpu::ShaderStages::FRAGMENT;
-        let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("prefilter layout"),
-            entries: &[
-                layout_entry(0, fragment, uniform_buffer(false)),
-                layout_entry(1, fragment, texture_cube()),
-                layout_entry(2, fragment, filtering_sampler()),
-            ],
-        });
-        let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-            label: Some("prefilter pipeline layout"),
-            bind_group_layouts: &[Some(&layout)],
-            immediate_size: 0,
-        });
-        let shader = crate::shaders::module(device, "prefilter shader", "prefilter");
-        let pipeline = crate::gpu::plain_pipeline(
-            device,
-            "prefilter pipeline",
-            Some(&pipeline_layout),
-            &shader,
-            ("vs_fullscreen_triangle", "fs_prefilter"),
-            wgpu::TextureFormat::Rgba16Float,
-        );
-        // One uniform per pass, each at an offset the device can bind.
-        let stride = u64::from(device.limits().min_uniform_buffer_offset_alignment)
-            .max(std::mem::size_of::<PrefilterPassUniform>() as u64);
-        let passes: Vec<(u32, u32, PrefilterPassUniform)> = (0..prefilter::LEVELS)
-            .flat_map(|level| {
-                (0..6).map(move |face| {
-                    let side = prefilter::level_side(base, level);
-                    let uniform = PrefilterPassUniform {
-                        face,
-                        side,
-                        source_side: source.size as f32,
-                        roughness: prefilter::level_roughness(level),
-                    };
-                    (level, face, uniform)
-                })
-            })
-            .collect();
-        let mut bytes = vec![0u8; stride as usize * passes.len()];
-        for (i, (_, _, uniform)) in passes.iter().enumerate() {
-            let at = i * stride as usize;
-            bytes[at..at + std::mem::size_of::<PrefilterPassUniform>()]
-                .copy_from_slice(bytemuck::bytes_of(uniform));
-        }
-        use wgpu::util::DeviceExt;
-        let buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some("prefilter passes"),
-            contents: &bytes,
-            usage: wgpu::BufferUsages::UNIFORM,
-        });
-        let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
-            label: Some("prefilter encoder"),
-        });
-        for (i, (level, face, _)) in passes.iter().enumerate() {
-            let group = device.create_bind_group(&wgpu::BindGroupDescriptor {
-                label: Some("prefilter bind group"),
-                layout: &layout,
-                entries: &[
-                    wgpu::BindGroupEntry {
-                        binding: 0,
-                        resource: wgpu::BindingResource::Buffer(wgpu::BufferBinding {
-                            buffer: &buffer,
-                            offset: i as u64 * stride,
-                            size: wgpu::BufferSize::new(
-                                std::mem::size_of::<PrefilterPassUniform>() as u64,
-                            ),
-                        }),
-                    },
-                    wgpu::BindGroupEntry {
-                        binding: 1,
-                        resource: wgpu::BindingResource::TextureView(&source.view),
-                    },
-                    wgpu::BindGroupEntry {
-                        binding: 2,
-                        resource: wgpu::BindingResource::Sampler(&source.sampler),
-                    },
-                ],
+        let passes =
+            PrefilterPasses::new(gpu, (&source.view, &source.sampler, source.size), &texture);
+        let mut encoder = gpu
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("prefilter encoder"),
             });
-            let target = texture.create_view(&wgpu::TextureViewDescriptor {
-                label: Some("prefiltered level face"),
-                dimension: Some(wgpu::TextureViewDimension::D2),
-                base_mip_level: *level,
-                mip_level_count: Some(1),
-                base_array_layer: *face,
-                array_layer_count: Some(1),
-                ..Default::default()
-            });
-            let mut pass = crate::gpu::begin_color_pass(&mut encoder, "prefilter pass", &target);
-            pass.set_pipeline(&pipeline);
-            pass.set_bind_group(0, &group, &[]);
-            pass.draw(0..3, 0..1);
-        }
+        passes.record(&mut encoder);
         gpu.queue.submit([encoder.finish()]);
         PrefilteredCube {
             texture,
             view,
             sampler: Self::sampler(gpu),
         }
+    }
+
+    /// A cube of level-0 side `base` prefiltered from a cube drawn at run time (a dynamic
+    /// probe's `source`, `source_side`² faces with a mip chain), and the passes that
+    /// prefilter it again whenever the source's faces are redrawn.
+    pub fn of_dynamic(
+        gpu: &GpuContext,
+        (source, sampler, source_side): (&wgpu::TextureView, &wgpu::Sampler, u32),
+        base: u32,
+    ) -> (Self, PrefilterPasses) {
+        let (texture, view) = Self::texture(gpu, base, prefilter::LEVELS);
+        let passes = PrefilterPasses::new(gpu, (source, sampler, source_side), &texture);
+        let cube = PrefilteredCube {
+            texture,
+            view,
+            sampler: Self::sampler(gpu),
+        };
+        (cube, passes)
+    }
+
+    /// The cube view (every level) and its trilinear sampler.
+    pub fn binding(&self) -> (&wgpu::TextureView, &wgpu::Sampler) {
+        (&self.view, &self.sampler)
     }
 
     /// Its face side at level 0.
@@ -491,6 +427,128 @@ fn read_rgba16f(
                 .collect()
         })
         .collect())
+}
+
+/// The passes that draw every level and face of a [`PrefilteredCube`] from one source:
+/// made once, recorded whenever the source changes.
+pub struct PrefilterPasses {
+    pipeline: wgpu::RenderPipeline,
+    /// One (uniform offset, source) bind group and one target view per pass.
+    passes: Vec<(wgpu::BindGroup, wgpu::TextureView)>,
+}
+
+impl PrefilterPasses {
+    fn new(
+        gpu: &GpuContext,
+        (source, sampler, source_side): (&wgpu::TextureView, &wgpu::Sampler, u32),
+        texture: &wgpu::Texture,
+    ) -> Self {
+        use crate::gpu::layout::{filtering_sampler, layout_entry, texture_cube, uniform_buffer};
+        let device = &gpu.device;
+        let base = texture.width();
+        let fragment = wgpu::ShaderStages::FRAGMENT;
+        let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("prefilter layout"),
+            entries: &[
+                layout_entry(0, fragment, uniform_buffer(false)),
+                layout_entry(1, fragment, texture_cube()),
+                layout_entry(2, fragment, filtering_sampler()),
+            ],
+        });
+        let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("prefilter pipeline layout"),
+            bind_group_layouts: &[Some(&layout)],
+            immediate_size: 0,
+        });
+        let shader = crate::shaders::module(device, "prefilter shader", "prefilter");
+        let pipeline = crate::gpu::plain_pipeline(
+            device,
+            "prefilter pipeline",
+            Some(&pipeline_layout),
+            &shader,
+            ("vs_fullscreen_triangle", "fs_prefilter"),
+            wgpu::TextureFormat::Rgba16Float,
+        );
+        // One uniform per pass, each at an offset the device can bind.
+        let stride = u64::from(device.limits().min_uniform_buffer_offset_alignment)
+            .max(std::mem::size_of::<PrefilterPassUniform>() as u64);
+        let levels: Vec<(u32, u32, PrefilterPassUniform)> = (0..prefilter::LEVELS)
+            .flat_map(|level| {
+                (0..6).map(move |face| {
+                    let uniform = PrefilterPassUniform {
+                        face,
+                        side: prefilter::level_side(base, level),
+                        source_side: source_side as f32,
+                        roughness: prefilter::level_roughness(level),
+                    };
+                    (level, face, uniform)
+                })
+            })
+            .collect();
+        let mut bytes = vec![0u8; stride as usize * levels.len()];
+        for (i, (_, _, uniform)) in levels.iter().enumerate() {
+            let at = i * stride as usize;
+            bytes[at..at + std::mem::size_of::<PrefilterPassUniform>()]
+                .copy_from_slice(bytemuck::bytes_of(uniform));
+        }
+        use wgpu::util::DeviceExt;
+        let buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("prefilter passes"),
+            contents: &bytes,
+            usage: wgpu::BufferUsages::UNIFORM,
+        });
+        let passes = levels
+            .iter()
+            .enumerate()
+            .map(|(i, (level, face, _))| {
+                let group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+                    label: Some("prefilter bind group"),
+                    layout: &layout,
+                    entries: &[
+                        wgpu::BindGroupEntry {
+                            binding: 0,
+                            resource: wgpu::BindingResource::Buffer(wgpu::BufferBinding {
+                                buffer: &buffer,
+                                offset: i as u64 * stride,
+                                size: wgpu::BufferSize::new(
+                                    std::mem::size_of::<PrefilterPassUniform>() as u64,
+                                ),
+                            }),
+                        },
+                        wgpu::BindGroupEntry {
+                            binding: 1,
+                            resource: wgpu::BindingResource::TextureView(source),
+                        },
+                        wgpu::BindGroupEntry {
+                            binding: 2,
+                            resource: wgpu::BindingResource::Sampler(sampler),
+                        },
+                    ],
+                });
+                let target = texture.create_view(&wgpu::TextureViewDescriptor {
+                    label: Some("prefiltered level face"),
+                    dimension: Some(wgpu::TextureViewDimension::D2),
+                    base_mip_level: *level,
+                    mip_level_count: Some(1),
+                    base_array_layer: *face,
+                    array_layer_count: Some(1),
+                    ..Default::default()
+                });
+                (group, target)
+            })
+            .collect();
+        PrefilterPasses { pipeline, passes }
+    }
+
+    /// Records every pass (level by level, face by face).
+    pub fn record(&self, encoder: &mut wgpu::CommandEncoder) {
+        for (group, target) in &self.passes {
+            let mut pass = crate::gpu::begin_color_pass(encoder, "prefilter pass", target);
+            pass.set_pipeline(&self.pipeline);
+            pass.set_bind_group(0, group, &[]);
+            pass.draw(0..3, 0..1);
+        }
+    }
 }
 
 #[cfg(test)]
