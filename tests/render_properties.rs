@@ -447,13 +447,41 @@ fn cube_of(
     CubeImage::from_faces(faces).expect("cube")
 }
 
+/// One prefiltered level (`faces` of `side`² texels, linear) against `expected` at an
+/// 8 × 8 grid of texels a face: (worst, mean, texels compared) of the largest channel
+/// difference.
+fn level_against(
+    faces: &[Vec<Vec3>],
+    side: u32,
+    expected: impl Fn(Vec3) -> Vec3,
+) -> (f32, f32, usize) {
+    use mappa::techniques::environment::{CubeFace, cube_face_direction};
+    let step = (side / 8).max(1) as usize;
+    let (mut worst, mut total, mut count) = (0.0f32, 0.0f32, 0);
+    for (face, texels) in CubeFace::ALL.iter().zip(faces) {
+        for y in (0..side).step_by(step) {
+            for x in (0..side).step_by(step) {
+                let uv = glam::Vec2::new(x as f32 + 0.5, y as f32 + 0.5) / side as f32;
+                let d = cube_face_direction(*face, uv);
+                let err = (texels[(y * side + x) as usize] - expected(d))
+                    .abs()
+                    .max_element();
+                worst = worst.max(err);
+                total += err;
+                count += 1;
+            }
+        }
+    }
+    (worst, total / count.max(1) as f32, count)
+}
+
 /// The prefiltered cube the GPU draws when a scene loads holds, at every texel of every
 /// level, the GGX lobe integral `PrefilterReference::convolved` takes over the cube's
 /// texels (a different estimator: quadrature, not importance sampling); level 0 is the
 /// source. A level drawn at the wrong roughness, or a skipped level, would differ.
 #[test]
 fn the_gpu_prefiltered_cube_is_the_cpu_lobe_integral() {
-    use mappa::techniques::environment::{CubeFace, GpuCubeTexture, cube_face_direction};
+    use mappa::techniques::environment::GpuCubeTexture;
     use mappa::techniques::pbr::gpu::PrefilteredCube;
     use mappa::techniques::pbr::prefilter::{self, PrefilterReference};
     let gpu = gpu();
@@ -474,25 +502,8 @@ fn the_gpu_prefiltered_cube_is_the_cpu_lobe_integral() {
         let rho = prefilter::level_roughness(level);
         let side = prefilter::level_side(64, level);
         let faces = prefiltered.read_back(&gpu, level).expect("read back");
-        let step = (side / 8).max(1);
-        let (mut worst, mut total, mut count) = (0.0f32, 0.0f32, 0);
-        for (face, texels) in CubeFace::ALL.iter().zip(&faces) {
-            for y in (0..side).step_by(step as usize) {
-                for x in (0..side).step_by(step as usize) {
-                    let uv = glam::Vec2::new(x as f32 + 0.5, y as f32 + 0.5) / side as f32;
-                    let d = cube_face_direction(*face, uv);
-                    let reference = if level <= 1 { &fine } else { &coarse };
-                    let expected = reference.convolved(d, rho);
-                    let err = (texels[(y * side + x) as usize] - expected)
-                        .abs()
-                        .max_element();
-                    worst = worst.max(err);
-                    total += err;
-                    count += 1;
-                }
-            }
-        }
-        let mean = total / count as f32;
+        let reference = if level <= 1 { &fine } else { &coarse };
+        let (worst, mean, count) = level_against(&faces, side, |d| reference.convolved(d, rho));
         eprintln!(
             "prefiltered level {level} (ρ {rho}): worst {worst:.4}, mean {mean:.4} over {count}"
         );
@@ -989,7 +1000,7 @@ fn the_environments_intensity_scales_its_light_and_not_the_sky() {
 /// faces are drawn again, the levels follow (a rough ball reflects it, blurred).
 #[test]
 fn a_probe_lights_its_physically_based_object_prefiltered_each_refresh() {
-    use mappa::techniques::environment::{CubeFace, CubeImage, cube_face_direction};
+    use mappa::techniques::environment::{CubeFace, CubeImage};
     use mappa::techniques::pbr::prefilter::{self, PrefilterReference};
     let toml = r#"
         [camera]
@@ -1054,23 +1065,9 @@ fn a_probe_lights_its_physically_based_object_prefiltered_each_refresh() {
     for level in 1..prefilter::LEVELS {
         let rho = prefilter::level_roughness(level);
         let level_side = prefilter::level_side(side, level);
-        let step = (level_side / 8).max(1);
-        let (mut worst, mut total, mut count) = (0.0f32, 0.0f32, 0);
-        for (face, texels) in CubeFace::ALL.iter().zip(&levels[level as usize]) {
-            for y in (0..level_side).step_by(step as usize) {
-                for x in (0..level_side).step_by(step as usize) {
-                    let uv = glam::Vec2::new(x as f32 + 0.5, y as f32 + 0.5) / level_side as f32;
-                    let d = cube_face_direction(*face, uv);
-                    let err = (texels[(y * level_side + x) as usize] - reference.convolved(d, rho))
-                        .abs()
-                        .max_element();
-                    worst = worst.max(err);
-                    total += err;
-                    count += 1;
-                }
-            }
-        }
-        let mean = total / count as f32;
+        let (worst, mean, _) = level_against(&levels[level as usize], level_side, |d| {
+            reference.convolved(d, rho)
+        });
         eprintln!("probe level {level} (ρ {rho}): worst {worst:.4}, mean {mean:.4}");
         assert!(
             worst < 0.04 && mean < 0.015,

@@ -262,22 +262,13 @@ impl CubeImage {
             let c = sky.radiance(cube_face_direction(face, uv));
             [c.x, c.y, c.z, 1.0]
         };
-        let faces = CubeFace::ALL.map(|face| {
-            if sky.is_hdr() {
-                Image {
-                    width: size,
-                    height: size,
-                    pixels: Pixels::RgbaF32(
-                        (0..size * size)
-                            .flat_map(|i| at(face, i % size, i / size))
-                            .collect(),
-                    ),
-                    color_space: ColorSpace::Linear,
-                }
-            } else {
-                Image::from_fn(size, size, ColorSpace::Srgb, |x, y| at(face, x, y))
-            }
-        });
+        let (float, space) = if sky.is_hdr() {
+            (true, ColorSpace::Linear)
+        } else {
+            (false, ColorSpace::Srgb)
+        };
+        let faces =
+            CubeFace::ALL.map(|face| face_image(size, (float, space), |x, y| at(face, x, y)));
         CubeImage { size, faces }
     }
 
@@ -298,21 +289,8 @@ impl CubeImage {
         };
         let faces = CubeFace::ALL.map(|face| {
             let source = &self.faces[face as usize];
-            match source.pixels {
-                Pixels::RgbaF32(_) => Image {
-                    width: size,
-                    height: size,
-                    pixels: Pixels::RgbaF32(
-                        (0..size * size)
-                            .flat_map(|i| at(face, i % size, i / size))
-                            .collect(),
-                    ),
-                    color_space: source.color_space,
-                },
-                Pixels::Rgba8(_) => {
-                    Image::from_fn(size, size, source.color_space, |x, y| at(face, x, y))
-                }
-            }
+            let float = matches!(source.pixels, Pixels::RgbaF32(_));
+            face_image(size, (float, source.color_space), |x, y| at(face, x, y))
         });
         CubeImage { size, faces }
     }
@@ -340,6 +318,28 @@ impl CubeImage {
     pub fn sample(&self, d: Vec3) -> [f32; 4] {
         let (face, uv) = super::cube_face_uv(d);
         self.faces[face as usize].sample_bilinear(uv, false)
+    }
+}
+
+/// A `size`² face whose texel `(x, y)` is `at(x, y)` (linear RGBA): float texels when
+/// `float`, else 8-bit ones stored in `color_space`.
+fn face_image(
+    size: u32,
+    (float, color_space): (bool, ColorSpace),
+    at: impl Fn(u32, u32) -> [f32; 4],
+) -> Image {
+    if !float {
+        return Image::from_fn(size, size, color_space, at);
+    }
+    Image {
+        width: size,
+        height: size,
+        pixels: Pixels::RgbaF32(
+            (0..size * size)
+                .flat_map(|i| at(i % size, i / size))
+                .collect(),
+        ),
+        color_space,
     }
 }
 
