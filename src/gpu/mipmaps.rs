@@ -67,6 +67,13 @@ impl MipGenerator {
         MipGenerator { layout, pipeline }
     }
 
+    /// Whether this adapter can downsample each layer of a layered texture: wgpu's GL
+    /// backend cannot bind one layer of a layered texture as a sampled 2D view (a cube's
+    /// faces; a single-layer atlas is fine).
+    pub fn mips_layers(gpu: &GpuContext) -> bool {
+        gpu.adapter.get_info().backend != wgpu::Backend::Gl
+    }
+
     /// Records one pass per level `1..texture.mip_level_count()` of each array layer (the
     /// six faces of a probe's cube, or one atlas), each reading the level above it.
     pub fn record(

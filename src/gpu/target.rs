@@ -210,6 +210,23 @@ pub fn depth_view(
     sample_count: u32,
     label: &str,
 ) -> wgpu::TextureView {
+    // Sampled by the lens flare's visibility pass.
+    attachment_view(
+        gpu,
+        label,
+        (width, height, sample_count),
+        (DEPTH_FORMAT, wgpu::TextureUsages::TEXTURE_BINDING),
+    )
+}
+
+/// The view of a new one-level 2D render attachment of `width`×`height` with
+/// `sample_count` samples, in `format`, usable as `usage` besides.
+pub fn attachment_view(
+    gpu: &GpuContext,
+    label: &str,
+    (width, height, sample_count): (u32, u32, u32),
+    (format, usage): (wgpu::TextureFormat, wgpu::TextureUsages),
+) -> wgpu::TextureView {
     gpu.device
         .create_texture(&wgpu::TextureDescriptor {
             label: Some(label),
@@ -221,9 +238,8 @@ pub fn depth_view(
             mip_level_count: 1,
             sample_count,
             dimension: wgpu::TextureDimension::D2,
-            format: DEPTH_FORMAT,
-            // Sampled by the lens flare's visibility pass.
-            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING,
+            format,
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | usage,
             view_formats: &[],
         })
         .create_view(&wgpu::TextureViewDescriptor {

@@ -167,12 +167,15 @@ impl GpuProbe {
         (label, lights): (&str, bool),
     ) -> Self {
         let size = settings.size.clamp(1, gpu.max_texture_side());
+        // Without per-face mips (wgpu's GL backend) the prefilter reads the faces' level
+        // 0 for every lobe: noisier rough levels, the same light on average.
+        let mipped = lights && crate::gpu::MipGenerator::mips_layers(gpu);
         let shape = CaptureShape {
             width: size,
             height: size,
             layers: 6,
             cube: true,
-            mips: if lights { 32 - size.leading_zeros() } else { 1 },
+            mips: if mipped { 32 - size.leading_zeros() } else { 1 },
         };
         let views = CubeFace::ALL
             .iter()
@@ -209,6 +212,7 @@ impl GpuProbe {
         encoder: &mut wgpu::CommandEncoder,
     ) {
         if let (Some((_, passes)), false) = (&self.light, self.due.is_empty()) {
+            // A one-level target (no per-face mips on this adapter) records no mip pass.
             mips.record(gpu, encoder, &self.target.texture);
             passes.record(encoder);
         }

@@ -501,29 +501,19 @@ impl PrefilterPasses {
             .iter()
             .enumerate()
             .map(|(i, (level, face, _))| {
+                let uniform = wgpu::BufferBinding {
+                    buffer: &buffer,
+                    offset: i as u64 * stride,
+                    size: wgpu::BufferSize::new(std::mem::size_of::<PrefilterPassUniform>() as u64),
+                };
                 let group = device.create_bind_group(&wgpu::BindGroupDescriptor {
                     label: Some("prefilter bind group"),
                     layout: &layout,
-                    entries: &[
-                        wgpu::BindGroupEntry {
-                            binding: 0,
-                            resource: wgpu::BindingResource::Buffer(wgpu::BufferBinding {
-                                buffer: &buffer,
-                                offset: i as u64 * stride,
-                                size: wgpu::BufferSize::new(
-                                    std::mem::size_of::<PrefilterPassUniform>() as u64,
-                                ),
-                            }),
-                        },
-                        wgpu::BindGroupEntry {
-                            binding: 1,
-                            resource: wgpu::BindingResource::TextureView(source),
-                        },
-                        wgpu::BindGroupEntry {
-                            binding: 2,
-                            resource: wgpu::BindingResource::Sampler(sampler),
-                        },
-                    ],
+                    entries: &crate::gpu::layout::bind_entries(&[
+                        (0, wgpu::BindingResource::Buffer(uniform)),
+                        (1, wgpu::BindingResource::TextureView(source)),
+                        (2, wgpu::BindingResource::Sampler(sampler)),
+                    ]),
                 });
                 let target = texture.create_view(&wgpu::TextureViewDescriptor {
                     label: Some("prefiltered level face"),

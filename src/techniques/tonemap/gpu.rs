@@ -117,26 +117,8 @@ impl ToneMapPass {
         {
             return views.clone();
         }
-        let texture = |label: &str, sample_count: u32, usage: wgpu::TextureUsages| {
-            gpu.device
-                .create_texture(&wgpu::TextureDescriptor {
-                    label: Some(label),
-                    size: wgpu::Extent3d {
-                        width,
-                        height,
-                        depth_or_array_layers: 1,
-                    },
-                    mip_level_count: 1,
-                    sample_count,
-                    dimension: wgpu::TextureDimension::D2,
-                    format: HDR_FORMAT,
-                    usage: wgpu::TextureUsages::RENDER_ATTACHMENT | usage,
-                    view_formats: &[],
-                })
-                .create_view(&wgpu::TextureViewDescriptor {
-                    label: Some(label),
-                    ..Default::default()
-                })
+        let texture = |label: &str, samples: u32, usage: wgpu::TextureUsages| {
+            crate::gpu::attachment_view(gpu, label, (width, height, samples), (HDR_FORMAT, usage))
         };
         let resolved = texture(
             "HDR frame",
