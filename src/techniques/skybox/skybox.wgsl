@@ -29,7 +29,12 @@ fn cube_corner(i: u32) -> vec3f {
 fn vs_sky(@builtin(vertex_index) i: u32) -> SkyOut {
     let p = cube_corner(i);
     var out: SkyOut;
-    out.clip = frame.sky_view_proj * vec4f(p, 1.0);
+    // Depth halfway, z = w/2, whatever the camera's near and far planes: the cube's corners
+    // lie within √3 of the eye, nearer than the near plane of a camera framing a large
+    // model, which would clip the whole sky away. Only the eye plane (w > 0) clips now, as
+    // it must (depth is neither tested nor written).
+    let clip = frame.sky_view_proj * vec4f(p, 1.0);
+    out.clip = vec4f(clip.xy, 0.5 * clip.w, clip.w);
     out.direction = p;
     return out;
 }
