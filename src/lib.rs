@@ -32,6 +32,7 @@ pub mod assets;
 #[cfg(not(target_arch = "wasm32"))]
 pub mod bench;
 pub mod error;
+pub mod explain;
 pub mod frame;
 pub mod gallery;
 pub mod gpu;

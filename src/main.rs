@@ -95,6 +95,31 @@ enum Command {
         #[arg(long, value_name = "N")]
         camera: Option<usize>,
     },
+    /// Explain one pixel: what covers it, and each formula of docs/techniques.md that made
+    /// its colour, evaluated by the CPU reference from the inputs the GPU had there, with
+    /// the colour the CPU predicts beside the colour the GPU wrote (single-sampled frame).
+    Explain {
+        /// A scene file (.toml), a glTF or OBJ file, or the name of a built-in scene.
+        scene: String,
+        /// The pixel, X,Y (x from the left, y from the top, from 0).
+        #[arg(long, value_parser = parse_pixel)]
+        pixel: (u32, u32),
+        /// Time, seconds (default: the scene's `preview_time`).
+        #[arg(long)]
+        time: Option<f32>,
+        /// Frame size, WIDTHxHEIGHT.
+        #[arg(long, default_value = "960x540", value_parser = parse_size)]
+        size: (u32, u32),
+        /// Print JSON instead of text.
+        #[arg(long)]
+        json: bool,
+        /// For a glTF file: view from its camera N.
+        #[arg(long, value_name = "N")]
+        camera: Option<usize>,
+        /// Accept asset paths outside the scene file's folder.
+        #[arg(long)]
+        allow_outside_assets: bool,
+    },
     /// Time scenes beside floor passes measured in the same run.
     Bench {
         /// Built-in scene names or TOML files (default: every built-in scene).
@@ -195,6 +220,46 @@ fn parse_size(s: &str) -> std::result::Result<(u32, u32), String> {
             })
     };
     Ok((parse(w)?, parse(h)?))
+}
+
+fn parse_pixel(s: &str) -> std::result::Result<(u32, u32), String> {
+    let (x, y) = s
+        .split_once(',')
+        .ok_or_else(|| format!("expected X,Y (e.g. 480,270), got {s:?}"))?;
+    let parse = |v: &str| {
+        v.trim()
+            .parse::<u32>()
+            .map_err(|_| format!("expected X,Y as two whole numbers from 0, got {s:?}"))
+    };
+    Ok((parse(x)?, parse(y)?))
+}
+
+fn explain(
+    gpu: &GpuContext,
+    (scene, camera, allow_outside): (&str, Option<usize>, bool),
+    time: Option<f32>,
+    size: (u32, u32),
+    pixel: (u32, u32),
+    json: bool,
+) -> Result<()> {
+    let (_, mut data) = load_scene_arg_quietly(scene, allow_outside, camera)?;
+    print_warnings(&data);
+    let t = time.unwrap_or(data.preview_time);
+    data.check_time(t)
+        .map_err(|m| Error::InvalidArgument(format!("--time {t}: {m}")))?;
+    let mut renderer = Renderer::new(gpu)?;
+    let mut msaa = false;
+    for m in renderer.fit_to_adapter(&mut data, &mut msaa) {
+        eprintln!("warning: {scene}: {m}; explained without it");
+    }
+    let mut prepared = renderer.prepare(data)?;
+    let explanation = mappa::explain::explain(&mut renderer, &mut prepared, t, size, pixel)?;
+    if json {
+        println!("{:#}", explanation.to_json());
+    } else {
+        print!("{explanation}");
+    }
+    Ok(())
 }
 
 fn parse_strength(s: &str) -> std::result::Result<f32, String> {
@@ -491,6 +556,22 @@ fn run(cli: Cli) -> Result<()> {
             strength,
         } => bake_normal(&height, &output, strength),
         Command::Render(args) => render(&GpuContext::new(adapter)?, &args),
+        Command::Explain {
+            scene,
+            pixel,
+            time,
+            size,
+            json,
+            camera,
+            allow_outside_assets,
+        } => explain(
+            &GpuContext::new(adapter)?,
+            (&scene, camera, allow_outside_assets),
+            time,
+            size,
+            pixel,
+            json,
+        ),
         Command::Gallery {
             output,
             size,

@@ -989,3 +989,63 @@ fn a_gltf_or_obj_file_renders_as_a_scene_and_says_what_it_ignores() {
     );
     assert!(out.status.success(), "{}", stderr(&out));
 }
+
+#[test]
+fn explain_names_the_surface_and_its_formulas_and_predicts_the_pixel() {
+    let dir = tempfile::tempdir().unwrap();
+    // A pixel on the chrome sphere of env-cube (960x540): a cube-mapped reflection mixed
+    // into Blinn-Phong.
+    let out = mappa(&["explain", "env-cube", "--pixel", "380,250"], dir.path());
+    assert!(out.status.success(), "{}", stderr(&out));
+    let text = String::from_utf8_lossy(&out.stdout);
+    for expected in [
+        "covered by object 1 \"chrome sphere\"",
+        "§2b Cube environment map  [docs/techniques.md#2b-cube-mapping]",
+        "r = 2(n·v)n − v = ",
+        "face = +z",
+        "Blinn-Phong",
+        "§2 Reflection mixed in",
+        "0 step(s) apart",
+    ] {
+        assert!(text.contains(expected), "no {expected:?} in:\n{text}");
+    }
+    let json = mappa(
+        &[
+            "explain", "pbr", "--pixel", "480,270", "--json", "--size", "960x540",
+        ],
+        dir.path(),
+    );
+    assert!(json.status.success(), "{}", stderr(&json));
+    let v: serde_json::Value = serde_json::from_slice(&json.stdout).expect("JSON");
+    assert_eq!(v["covered"]["kind"], "surface");
+    assert!(v["difference"].as_u64().is_some_and(|d| d <= 2), "{v:#}");
+    let titles: Vec<&str> = v["steps"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter_map(|s| s["title"].as_str())
+        .collect();
+    assert!(titles.contains(&"Physically based shading"), "{titles:?}");
+    // Nothing is written: explain only prints.
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
+}
+
+#[test]
+fn explain_refuses_a_pixel_outside_the_frame_and_a_malformed_one() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = mappa(
+        &[
+            "explain", "basics", "--pixel", "960,10", "--size", "960x540",
+        ],
+        dir.path(),
+    );
+    assert!(!out.status.success());
+    let err = stderr(&out);
+    assert!(
+        err.contains("pixel 960,10 is outside the 960x540 frame"),
+        "{err}"
+    );
+    let out = mappa(&["explain", "basics", "--pixel", "12"], dir.path());
+    assert!(!out.status.success());
+    assert!(stderr(&out).contains("expected X,Y"), "{}", stderr(&out));
+}

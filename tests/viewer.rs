@@ -410,3 +410,38 @@ fn typing_goes_to_the_panel_and_screenshots_are_never_overwritten() {
         "mappa-0002.png was replaced"
     );
 }
+
+/// Probe mode in the real window: P, then a click on the view's centre (the red cube,
+/// which the camera looks at) pins that pixel; the viewer explains it every frame and
+/// says so once a pixel on stderr, with the CPU's colour beside the GPU's.
+#[test]
+fn the_probe_mode_explains_the_clicked_pixel() {
+    let x = Xvfb::start();
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("scene.toml"), STILL_SCENE).unwrap();
+    let log = drive_viewer(&x, dir.path(), |display| {
+        xdotool(display, &["mousemove", "600", "300"]);
+        xdotool(display, &["key", "p"]);
+        std::thread::sleep(Duration::from_secs(2));
+        // Clicked twice, seconds apart: egui must see a whole click on a slow frame.
+        for _ in 0..2 {
+            xdotool(display, &["mousemove", "591", "284", "click", "1"]);
+            std::thread::sleep(Duration::from_secs(4));
+        }
+    });
+    let probes: Vec<&str> = log.lines().filter(|l| l.starts_with("probe: ")).collect();
+    assert!(!probes.is_empty(), "no pixel was explained:\n{log}");
+    for line in probes {
+        assert!(
+            line.contains("object 1 \"object1\""),
+            "not the cube: {line}"
+        );
+        let steps: u32 = line
+            .rsplit(": ")
+            .next()
+            .and_then(|s| s.split(' ').next())
+            .and_then(|s| s.parse().ok())
+            .unwrap_or_else(|| panic!("no difference in {line}"));
+        assert!(steps <= 2, "{line}");
+    }
+}

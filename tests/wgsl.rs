@@ -157,6 +157,7 @@ fn constants_shared_with_rust_have_the_rust_values() {
         ("FLAG_HI_SHADOWS", high(SHADOWS)),
         ("FLAG_HI_PBR", high(PBR)),
         ("FLAG_HI_PROBE_LIGHT", high(PROBE_LIGHT)),
+        ("FLAG_HI_PIXEL_PROBE", high(PIXEL_PROBE)),
         ("ENV_SHIFT", f64::from(ENV_SHIFT)),
         ("LIGHT_SHIFT", f64::from(LIGHT_SHIFT)),
         ("DEBUG_SHIFT", f64::from(DEBUG_SHIFT)),

@@ -73,6 +73,8 @@ pub(super) struct GpuMaterial {
     pub(super) blended: bool,
     /// Its shader features (lights and clipping are added per pass).
     pub(super) features: u64,
+    /// Its uniform as uploaded (a pixel probe's CPU chain reads what the shader read).
+    pub(super) uniform: MaterialUniform,
 }
 
 /// A scene uploaded to the GPU.
@@ -715,6 +717,7 @@ impl Renderer {
             bind_group,
             blended: m.blended(),
             features: material_features(m),
+            uniform,
         }
     }
 

@@ -35,6 +35,8 @@ const FLAG_HI_PBR: u32 = 512u;
 // Bit 45: a physically based object lit by its own probe (its material's cube holds the
 // probe's prefiltered cube).
 const FLAG_HI_PROBE_LIGHT: u32 = 8192u;
+// A pixel probe's pipeline (`mappa explain`): fragments write one of `probe`'s records.
+const FLAG_HI_PIXEL_PROBE: u32 = 16384u;
 
 const FLAG_BUMP: u32 = 1u;
 const FLAG_NORMAL_TANGENT: u32 = 2u;
@@ -59,6 +61,27 @@ fn has(flag: u32) -> bool {
 
 fn has_high(flag: u32) -> bool {
     return (FEATURES_HIGH & flag) != 0u;
+}
+
+// What a pixel probe reads back (`render::probe`, `explain`): the fragment's inputs and the
+// intermediate values of its shading, one vec4 a record; a probe pass writes the record
+// `frame.light_count.z`, its bits in an RGBA32Uint target (renderable on every backend,
+// where RGBA32Float is not on GL). Other pipelines never write it (`record` is dead code
+// there: the bit is a pipeline constant). The numbers are `render::probe::record`'s.
+const PROBE_RECORDS: u32 = 26u;
+var<private> probe: array<vec4f, PROBE_RECORDS>;
+
+fn record(k: u32, value: vec4f) {
+    if has_high(FLAG_HI_PIXEL_PROBE) {
+        probe[k] = value;
+    }
+}
+
+// What a probe pipeline's entry point writes after the shading wrote `c`: the record this
+// pass reads back (record 11 is the shaded colour itself).
+fn probe_output(c: vec4f) -> vec4u {
+    probe[11] = c;
+    return bitcast<vec4u>(probe[min(frame.light_count.z, PROBE_RECORDS - 1u)]);
 }
 
 fn env_mode() -> u32 {
@@ -290,6 +313,15 @@ fn vs_extra(in: VertexIn, extra: VertexExtraIn, @builtin(instance_index) object:
 
 @fragment
 fn fs_extra(in: VertexOutExtra, @builtin(front_facing) front: bool) -> @location(0) vec4f {
+    return extra_fragment(in, front);
+}
+
+@fragment
+fn fs_extra_probe(in: VertexOutExtra, @builtin(front_facing) front: bool) -> @location(0) vec4u {
+    return probe_output(extra_fragment(in, front));
+}
+
+fn extra_fragment(in: VertexOutExtra, front: bool) -> vec4f {
     let v = VertexOut(in.clip, in.world_pos, in.normal, in.uv, in.clip_pos, in.base_world_pos,
         in.tangent, in.mesh_uv, in.object);
     let m = objects[in.object].normal;
@@ -389,6 +421,8 @@ fn shade_blinn_phong(n: vec3f, p: vec3f, eye: vec3f, albedo: vec3f, ks: vec3f, s
     // The ambient term is the one occlusion darkens (`ao`, `occlusion_factor`).
     var c = frame.ambient.rgb * ao * albedo;
     let seen = visibilities(n, p, shadow);
+    record(9u, seen.lo);
+    record(10u, seen.hi);
     for (var i = 0u; i < light_count(); i++) {
         let light = light_incidence(i, p);
         let l = light.l;
@@ -412,9 +446,17 @@ fn shade_blinn_phong(n: vec3f, p: vec3f, eye: vec3f, albedo: vec3f, ks: vec3f, s
 fn shade_pbr(n: vec3f, p: vec3f, eye: vec3f, s: PbrSurface, ao: f32, shadow: ShadowInput) -> vec3f {
     let v = unit(eye - p);
     let r = 2.0 * dot(n, v) * n - v;
-    let specular = specular_albedo(pbr_f0(s), split_sum_at(dot(n, v), s.roughness));
-    var c = ao * (pbr_diffuse(s) * surrounding_light(n) + specular * specular_light(r, s.roughness));
+    let ab = split_sum_at(dot(n, v), s.roughness);
+    let specular = specular_albedo(pbr_f0(s), ab);
+    let around = surrounding_light(n);
+    let along = specular_light(r, s.roughness);
+    record(15u, vec4f(around, 0.0));
+    record(16u, vec4f(along, 0.0));
+    record(17u, vec4f(ab, 0.0, 0.0));
+    var c = ao * (pbr_diffuse(s) * around + specular * along);
     let seen = visibilities(n, p, shadow);
+    record(9u, seen.lo);
+    record(10u, seen.hi);
     for (var i = 0u; i < light_count(); i++) {
         let light = light_incidence(i, p);
         let ndl = dot(n, light.l);
@@ -508,6 +550,7 @@ fn detail_normal(in: VertexOut, normal_uv: vec2f, derivatives: array<vec3f, 2>, 
     var slope = vec2f(0.0);
     if has(FLAG_DISPLACE) || has(FLAG_BUMP) {
         slope = height_slope_at(in.uv);
+        record(12u, vec4f(slope, 0.0, 0.0));
     }
     if has(FLAG_DISPLACE) {
         // h_u, h_v per unit of u and v, by central differences (slope / texel size).
@@ -524,11 +567,15 @@ fn detail_normal(in: VertexOut, normal_uv: vec2f, derivatives: array<vec3f, 2>, 
     }
     let two = has(FLAG_TWO_CHANNEL);
     if has(FLAG_NORMAL_TANGENT) {
-        let m = decode_normal_direction(textureSample(normal_map, normal_sampler, normal_uv).rgb, two);
+        let texel = textureSample(normal_map, normal_sampler, normal_uv);
+        record(13u, texel);
+        let m = decode_normal_direction(texel.rgb, two);
         // glTF's scale on x and y, and the green axis's sign (`NormalMapData`).
         n = tangent_to_world(m * vec3f(material.maps.xy, 1.0), t, b, n);
     } else if has(FLAG_NORMAL_OBJECT) {
-        let m = decode_normal_direction(textureSample(normal_map, normal_sampler, in.uv).rgb, two);
+        let texel = textureSample(normal_map, normal_sampler, in.uv);
+        record(13u, texel);
+        let m = decode_normal_direction(texel.rgb, two);
         n = unit(object_normal * m);
     } else if !has(FLAG_BUMP) && !has(FLAG_DISPLACE) {
         n = unit(n);
@@ -548,12 +595,21 @@ fn surface_color(in: VertexOut, base_uv: vec2f) -> vec4f {
         let blend = has(FLAG_HEIGHT_BLEND);
         let w = splat_weights(w0, vec4f(l0.a, l1.a, l2.a, l3.a), blend);
         let c = l0.rgb * w.x + l1.rgb * w.y + l2.rgb * w.z + l3.rgb * w.w;
+        record(18u, w0);
+        record(19u, l0);
+        record(20u, l1);
+        record(21u, l2);
+        record(22u, l3);
+        record(4u, vec4f(c, 1.0));
         return vec4f(c, 1.0) * material.base_color;
     }
     if !has(FLAG_BASE_TEXTURE) {
+        record(4u, vec4f(1.0));
         return material.base_color;
     }
-    return textureSample(base_texture, base_sampler, base_uv) * material.base_color;
+    let texel = textureSample(base_texture, base_sampler, base_uv);
+    record(4u, texel);
+    return texel * material.base_color;
 }
 
 // The math behind the techniques, as colour (the viewer's debug views).
@@ -599,6 +655,16 @@ fn debug_color(mode: u32, in: VertexOut, n: vec3f) -> vec3f {
 
 @fragment
 fn fs_main(in: VertexOut, @builtin(front_facing) front: bool) -> @location(0) vec4f {
+    return main_fragment(in, front);
+}
+
+// The pixel probes' entry points (`features::PIXEL_PROBE`): each runs its twin's shading.
+@fragment
+fn fs_main_probe(in: VertexOut, @builtin(front_facing) front: bool) -> @location(0) vec4u {
+    return probe_output(main_fragment(in, front));
+}
+
+fn main_fragment(in: VertexOut, front: bool) -> vec4f {
     // Pipelines with object-space normal maps use fs_object_normals; this read is dead
     // code everywhere else.
     let m = objects[in.object].normal;
@@ -607,6 +673,15 @@ fn fs_main(in: VertexOut, @builtin(front_facing) front: bool) -> @location(0) ve
 
 @fragment
 fn fs_object_normals(in: VertexOutObjectNormals, @builtin(front_facing) front: bool) -> @location(0) vec4f {
+    return object_normals_fragment(in, front);
+}
+
+@fragment
+fn fs_object_normals_probe(in: VertexOutObjectNormals, @builtin(front_facing) front: bool) -> @location(0) vec4u {
+    return probe_output(object_normals_fragment(in, front));
+}
+
+fn object_normals_fragment(in: VertexOutObjectNormals, front: bool) -> vec4f {
     let v = VertexOut(in.clip, in.world_pos, in.normal, in.uv, in.clip_pos, in.base_world_pos,
         in.tangent, in.mesh_uv, in.object);
     return fragment(v, Extra(vec4f(1.0), v.uv), front, mat3x3f(in.normal_x, in.normal_y, in.normal_z));
@@ -630,6 +705,11 @@ fn fragment(surface: VertexOut, extra: Extra, front: bool, object_normal: mat3x3
     if has(FLAG_CLIP) && dot(frame.clip_plane.xyz, surface.world_pos) + frame.clip_plane.w < 0.0 {
         discard;
     }
+    record(0u, vec4f(surface.world_pos, f32(surface.object)));
+    record(1u, vec4f(surface.normal, select(0.0, 1.0, front)));
+    record(2u, surface.tangent);
+    record(3u, vec4f(surface.uv, surface.mesh_uv));
+    record(14u, vec4f(surface.clip.xyz, surface.clip_pos.w));
     var in = surface;
     if has(FLAG_PARALLAX) {
         in.uv = parallax_lookup(surface);
@@ -640,6 +720,7 @@ fn fragment(surface: VertexOut, extra: Extra, front: bool, object_normal: mat3x3
         second.uv1 = in.uv;
     }
     let base = surface_color(in, map_uv(0u, material.uv_sets.x, in, second)) * second.color;
+    record(25u, second.color);
     // Alpha test (glTF's MASK): the fragment is dropped, or kept opaque. Multisampled,
     // the test becomes coverage: alpha sharpened around the cutoff to one pixel's width,
     // a = (alpha - cutoff) / fwidth(alpha) + 0.5, so the samples covered follow the
@@ -658,6 +739,7 @@ fn fragment(surface: VertexOut, extra: Extra, front: bool, object_normal: mat3x3
     if has_high(FLAG_HI_OCCLUSION_MAP) {
         ao = occlusion_factor(textureSample(occlusion_map, occlusion_sampler, map_uv(2u, material.uv_sets.z, in, second)).r, material.maps.z);
     }
+    record(6u, vec4f(emitted, coverage));
     let mode = env_mode();
     // Unlit surfaces skip lighting, not reflection: c = mix(base, environment, k).
     if has(FLAG_UNLIT) && mode == 0u {
@@ -666,11 +748,14 @@ fn fragment(surface: VertexOut, extra: Extra, front: bool, object_normal: mat3x3
     var derivatives = array<vec3f, 2>(vec3f(0.0), vec3f(0.0));
     if has(FLAG_DISPLACE) {
         derivatives = surface_derivatives(in.base_world_pos, in.uv);
+        record(23u, vec4f(derivatives[0], 0.0));
+        record(24u, vec4f(derivatives[1], 0.0));
     }
     var n = detail_normal(in, map_uv(1u, material.uv_sets.y, in, second), derivatives, object_normal);
     if !front {
         n = -n;
     }
+    record(5u, vec4f(n, ao));
     // The shadow maps are looked up from the geometric normal (facing the viewer, as the
     // shading normal does).
     let shadow = ShadowInput(receives_shadows(in.object), select(-1.0, 1.0, front) * unit(in.normal), in.clip.xy);
@@ -697,6 +782,7 @@ fn fragment(surface: VertexOut, extra: Extra, front: bool, object_normal: mat3x3
     if mode != 0u && !has_high(FLAG_HI_PROBE_LIGHT) {
         env = environment(mode, n, in.world_pos, in.clip_pos);
     }
+    record(7u, vec4f(env, f32(mode)));
     var c = base.rgb;
     if !has(FLAG_UNLIT) {
         var terms = BlinnPhongTerms(base.rgb, material.specular.rgb, material.specular.a);
@@ -705,6 +791,7 @@ fn fragment(surface: VertexOut, extra: Extra, front: bool, object_normal: mat3x3
             let mr_uv = map_uv(4u, material.metallic_roughness.z, in, second);
             mr *= textureSample(metallic_roughness_map, metallic_roughness_sampler, mr_uv).bg;
         }
+        record(8u, vec4f(mr, in.uv));
         if pbr_debug_mode() != 0u {
             var shown = vec3f(0.0);
             if has_high(FLAG_HI_PBR) {

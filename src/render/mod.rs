@@ -7,6 +7,7 @@
 mod gpu_scene;
 mod passes;
 mod pipelines;
+pub mod probe;
 pub use crate::shaders;
 mod uniforms;
 
@@ -408,6 +409,7 @@ impl Renderer {
             billboard_debug: self.debug_view.billboard_debug(),
             shadow_lights: scene.shadows.pipeline_code(),
             caster: false,
+            probe: false,
         };
         let flare = flare_visible.then_some(scene.flare.as_ref()).flatten();
         let forward = ctx.forward();

@@ -59,6 +59,9 @@ pub(super) struct DrawSpec<'a> {
     pub(super) shadow_lights: u32,
     /// A shadow map's depth pass: only casters, depth only.
     pub(super) caster: bool,
+    /// A pixel probe's pass (`super::probe`): every surface, blended ones too, drawn
+    /// opaque with `features::PIXEL_PROBE` into the records' RGBA32Uint target.
+    pub(super) probe: bool,
 }
 
 impl Renderer {
@@ -102,6 +105,7 @@ impl Renderer {
                 billboard_debug: BillboardDebug::Off,
                 shadow_lights: scene.shadows.pipeline_code(),
                 caster: false,
+                probe: false,
             };
             for &stage in job.stages {
                 self.draw_stage(&mut pass, scene, stage, &spec);
@@ -155,6 +159,7 @@ impl Renderer {
                 billboard_debug: BillboardDebug::Off,
                 shadow_lights: 0,
                 caster: true,
+                probe: false,
             };
             self.draw_surfaces(&mut pass, scene, &spec, false);
             self.billboards
@@ -323,7 +328,7 @@ impl Renderer {
         }
     }
 
-    fn draw_surfaces(
+    pub(super) fn draw_surfaces(
         &self,
         pass: &mut wgpu::RenderPass<'_>,
         scene: &GpuScene,
@@ -411,7 +416,7 @@ impl Renderer {
             pass.draw_indexed(0..mesh.index_count, 0, draw.instances);
             return;
         }
-        if material.blended != blended {
+        if material.blended != blended && !spec.probe {
             return;
         }
         // The second vertex stream is the mesh's (object-space normal maps do without it).
@@ -424,9 +429,11 @@ impl Renderer {
         } else {
             0
         };
+        let probe_bit = if spec.probe { features::PIXEL_PROBE } else { 0 };
         let features = pass_features(material.features | extra_bit, spec.lights, spec.clip)
             | shadow_bit(spec.shadow_lights)
-            | spec.debug;
+            | spec.debug
+            | probe_bit;
         if *bound != Some(features) {
             let key = SurfacePipelineKey {
                 format: spec.format,
@@ -552,7 +559,7 @@ fn caster_key(features: u64) -> SurfacePipelineKey {
 }
 
 /// `features::SHADOWS` when the pass's lights look anything up in shadow maps.
-fn shadow_bit(shadow_lights: u32) -> u64 {
+pub(super) fn shadow_bit(shadow_lights: u32) -> u64 {
     if shadow_lights != 0 {
         features::SHADOWS
     } else {

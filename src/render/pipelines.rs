@@ -75,6 +75,10 @@ pub mod features {
     /// material's cube (the probe's, prefiltered) instead of the scene's (techniques.md
     /// §2c, §13). Set by the scene for probe objects, not by the material.
     pub const PROBE_LIGHT: u64 = 1 << 45;
+    /// A pixel probe's pipeline (`mappa explain`, `render::probe`): the fragment writes
+    /// the record of its inputs and terms that the frame uniform's `light_count.z` names,
+    /// into a float target, instead of its colour. Never set in a frame's own passes.
+    pub const PIXEL_PROBE: u64 = 1 << 46;
 }
 
 /// The features of a material's shadow caster pipeline: only what changes which
@@ -348,12 +352,23 @@ pub(super) fn surface_pipeline(
     let label = format!("surface pipeline {key:?}");
     // Object-space normal maps get the normal matrix as flat varyings (see lit.wgsl).
     let extra = key.features & features::VERTEX_EXTRA != 0;
+    let probe = key.features & features::PIXEL_PROBE != 0;
     let (vs, fs) = if key.features & u64::from(features::NORMAL_OBJECT) != 0 {
-        ("vs_object_normals", "fs_object_normals")
+        (
+            "vs_object_normals",
+            if probe {
+                "fs_object_normals_probe"
+            } else {
+                "fs_object_normals"
+            },
+        )
     } else if extra {
-        ("vs_extra", "fs_extra")
+        (
+            "vs_extra",
+            if probe { "fs_extra_probe" } else { "fs_extra" },
+        )
     } else {
-        ("vs_main", "fs_main")
+        ("vs_main", if probe { "fs_main_probe" } else { "fs_main" })
     };
     let one: &[Option<wgpu::VertexBufferLayout>] = &[Some(VERTEX_LAYOUT)];
     let two: &[Option<wgpu::VertexBufferLayout>] = &[Some(VERTEX_LAYOUT), Some(EXTRA_LAYOUT)];

@@ -54,6 +54,8 @@ pub enum KeyAction {
     TogglePanel,
     /// V: split view on or off.
     ToggleSplit,
+    /// P: explain-this-pixel mode on or off (a click pins a pixel).
+    ToggleProbe,
 }
 
 /// The keyboard shortcuts, as the help overlay and `mappa view --help` list them.
@@ -72,6 +74,10 @@ pub const SHORTCUTS: &[(&str, &str)] = &[
     ("F12", "save the left view to the next free mappa-NNNN.png"),
     ("H", "hide or show the panel"),
     ("V", "split view on or off"),
+    (
+        "P",
+        "explain a pixel: a click pins it, the panel shows its formulas",
+    ),
     ("F1", "show or hide this list"),
     ("Esc", "leave fly mode; in orbit mode, close the viewer"),
 ];
@@ -94,6 +100,7 @@ pub const KEYS: &[(&str, KeyAction)] = &[
     ("KeyR", KeyAction::ResetCamera),
     ("KeyH", KeyAction::TogglePanel),
     ("KeyV", KeyAction::ToggleSplit),
+    ("KeyP", KeyAction::ToggleProbe),
 ];
 
 /// The action of the key named `code` (its `KeyboardEvent.code`) pressed (`repeat`: held
@@ -472,6 +479,7 @@ mod tests {
             K::KeyR,
             K::KeyH,
             K::KeyV,
+            K::KeyP,
         ];
         assert_eq!(winit.len(), KEYS.len());
         for (code, (name, action)) in winit.into_iter().zip(KEYS) {

@@ -97,6 +97,8 @@ pub struct ViewFrame<'a> {
 pub struct SplitViews {
     pub sides: Vec<ViewSide>,
     pub split: bool,
+    /// Explain-this-pixel mode (P): a click pins a pixel of a side.
+    pub probe: ProbeMode,
 }
 
 impl Default for SplitViews {
@@ -104,6 +106,34 @@ impl Default for SplitViews {
         SplitViews {
             sides: vec![ViewSide::new(Controls::default())],
             split: false,
+            probe: ProbeMode::default(),
+        }
+    }
+}
+
+/// The probe mode's state: whether a click pins a pixel, the pinned one (a side and where
+/// in it, 0..1 across and down, so it stays put when the render scale changes) and its
+/// latest explanation, redone every frame the side renders, so it follows the animation.
+/// Off, it costs nothing; on with a pixel pinned, one single-sampled frame of the side more
+/// a displayed frame, and the pixel probe's passes (`render::probe`).
+#[derive(Default)]
+pub struct ProbeMode {
+    pub on: bool,
+    pub pinned: Option<(usize, egui::Vec2)>,
+    pub explanation: Option<crate::explain::Explanation>,
+    pub error: Option<String>,
+    /// The view-projection the explained frame was drawn with (the overlay's vectors).
+    view_proj: Option<glam::Mat4>,
+    /// The last explanation announced on stderr (its pixel and side).
+    announced: Option<(usize, (u32, u32))>,
+}
+
+impl ProbeMode {
+    /// Probe mode on or off; off forgets the pinned pixel.
+    pub fn toggle(&mut self) {
+        self.on = !self.on;
+        if !self.on {
+            *self = ProbeMode::default();
         }
     }
 }
@@ -210,10 +240,106 @@ impl SplitViews {
                 out.push((px, response));
             }
         });
+        self.probe_input(ui, &out);
         for side in self.sides.iter_mut().skip(shown) {
             side.rect = None;
         }
         out
+    }
+
+    /// Probe mode's input and overlay: a click on a side pins the pixel under it; the
+    /// pinned point gets a marker and its vectors (`n`, `v`, `r`, each light's `l` and
+    /// `h`), projected with the camera the explained frame had.
+    fn probe_input(&mut self, ui: &egui::Ui, responses: &[((u32, u32), egui::Response)]) {
+        if !self.probe.on {
+            return;
+        }
+        for (k, (_, response)) in responses.iter().enumerate() {
+            if response.clicked()
+                && let Some(at) = response.interact_pointer_pos()
+            {
+                let r = response.rect;
+                let rel = (at - r.min) / r.size();
+                self.probe.pinned =
+                    Some((k, rel.clamp(egui::Vec2::ZERO, egui::Vec2::splat(0.999))));
+                self.probe.explanation = None;
+            }
+        }
+        let Some((k, rel)) = self.probe.pinned else {
+            return;
+        };
+        let Some(rect) = self.sides.get(k).and_then(|s| s.rect) else {
+            return;
+        };
+        let painter = ui.painter_at(rect);
+        let at = rect.min + rel * rect.size();
+        painter.circle_stroke(at, 5.0, egui::Stroke::new(2.0, egui::Color32::YELLOW));
+        let (Some(e), Some(view_proj)) = (&self.probe.explanation, self.probe.view_proj) else {
+            return;
+        };
+        let Some((p, _)) = e.position else {
+            return;
+        };
+        let to_screen = |w: glam::Vec3| {
+            let c = view_proj * w.extend(1.0);
+            (c.w > 1e-6).then(|| {
+                let ndc = c.truncate() / c.w;
+                rect.min + egui::vec2((ndc.x + 1.0) * 0.5, (1.0 - ndc.y) * 0.5) * rect.size()
+            })
+        };
+        let eye = view_proj
+            .inverse()
+            .project_point3(glam::Vec3::new(0.0, 0.0, 0.0));
+        let length = 0.25 * (eye - p).length().max(1e-3);
+        for (name, v) in &e.vectors {
+            let colour = match name.chars().next() {
+                Some('n') => egui::Color32::from_rgb(90, 160, 255),
+                Some('l') => egui::Color32::from_rgb(255, 220, 80),
+                Some('h') => egui::Color32::from_rgb(255, 150, 60),
+                Some('r') => egui::Color32::from_rgb(120, 230, 140),
+                _ => egui::Color32::WHITE,
+            };
+            if let (Some(a), Some(b)) = (to_screen(p), to_screen(p + *v * length)) {
+                painter.arrow(a, b - a, egui::Stroke::new(2.0, colour));
+                painter.text(
+                    b,
+                    egui::Align2::LEFT_BOTTOM,
+                    name,
+                    egui::FontId::proportional(13.0),
+                    colour,
+                );
+            }
+        }
+    }
+
+    /// The probe's panel section: the switch (P) and, for a pinned pixel, its explanation
+    /// (each stage's formula and values, its heading linking to docs/techniques.md).
+    pub fn probe_panel(&mut self, ui: &mut egui::Ui) {
+        let mut on = self.probe.on;
+        if ui
+            .checkbox(&mut on, "explain a pixel (P): click the view")
+            .on_hover_text(
+                "the formulas behind the pixel you click, evaluated by the CPU reference from \
+                 what the GPU had there, beside the colour the GPU wrote (mappa explain)",
+            )
+            .changed()
+        {
+            self.probe.toggle();
+        }
+        if !self.probe.on {
+            return;
+        }
+        if let Some(err) = &self.probe.error {
+            ui.colored_label(egui::Color32::from_rgb(255, 110, 100), err);
+        }
+        let Some(e) = &self.probe.explanation else {
+            ui.label("click a pixel of the view");
+            return;
+        };
+        egui::ScrollArea::vertical()
+            .id_salt("probe explanation")
+            .max_height(320.0)
+            .show(ui, |ui| probe_text(ui, e));
     }
 
     /// Renders side `k` at `size` pixels into its target (made or remade at that size).
@@ -240,7 +366,33 @@ impl SplitViews {
             }
         }
         f.renderer
-            .render(scene, f.time, &FrameTarget::offscreen(target))
+            .render(scene, f.time, &FrameTarget::offscreen(target))?;
+        if let (true, Some((pinned, rel))) = (self.probe.on, self.probe.pinned)
+            && pinned == k
+        {
+            let pixel = (
+                ((rel.x * size.0 as f32) as u32).min(size.0 - 1),
+                ((rel.y * size.1 as f32) as u32).min(size.1 - 1),
+            );
+            let aspect = size.0 as f32 / size.1 as f32;
+            self.probe.view_proj = Some(scene.data.camera_at(f.time).view_projection(aspect));
+            match crate::explain::explain_pixels(f.renderer, scene, f.time, size, &[pixel]) {
+                Ok(mut e) => {
+                    let e = e.pop();
+                    if let Some(e) = &e
+                        && self.probe.announced != Some((k, pixel))
+                    {
+                        // Once a pinned pixel: what the panel shows, in a line.
+                        eprintln!("probe: view {k} {}", e.summary());
+                        self.probe.announced = Some((k, pixel));
+                    }
+                    self.probe.explanation = e;
+                    self.probe.error = None;
+                }
+                Err(err) => self.probe.error = Some(err.to_string()),
+            }
+        }
+        Ok(())
     }
 
     /// Clears `view` (`size` pixels) to `fill` (egui's panel colour) and blits each shown
@@ -288,6 +440,37 @@ impl SplitViews {
             if width >= 1.0 && height >= 1.0 {
                 blit.draw(&mut pass, group, [x, y, width, height]);
             }
+        }
+    }
+}
+
+/// An explanation in the panel: what covers the pixel, each stage (its heading a link to
+/// its docs section), and the CPU's colour beside the GPU's.
+fn probe_text(ui: &mut egui::Ui, e: &crate::explain::Explanation) {
+    ui.label(e.summary());
+    if let Some((p, depth)) = e.position {
+        ui.monospace(format!(
+            "p = ({:.3}, {:.3}, {:.3}), depth {depth:.5}",
+            p.x, p.y, p.z
+        ));
+    }
+    for step in &e.steps {
+        let title = if step.section.is_empty() {
+            step.title.to_string()
+        } else {
+            format!("§{} {}", step.section, step.title)
+        };
+        match step.link() {
+            Some(link) => {
+                ui.hyperlink_to(egui::RichText::new(title).strong(), link);
+            }
+            None => {
+                ui.strong(title);
+            }
+        }
+        ui.label(egui::RichText::new(step.formula).italics());
+        for (k, v) in &step.values {
+            ui.monospace(format!("{k} = {v}"));
         }
     }
 }

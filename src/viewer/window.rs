@@ -329,6 +329,8 @@ impl Viewer {
                 self.view_box(ui);
                 self.views.side_controls(ui, &self.shown.base);
                 ui.separator();
+                self.views.probe_panel(ui);
+                ui.separator();
                 self.statistics(ui);
             });
         }
@@ -805,6 +807,7 @@ impl ApplicationHandler for Viewer {
                     KeyAction::ResetCamera => self.user_camera = None,
                     KeyAction::TogglePanel => self.panel_visible = !self.panel_visible,
                     KeyAction::ToggleSplit => self.views.toggle_split(),
+                    KeyAction::ToggleProbe => self.views.probe.toggle(),
                 }
             }
             WindowEvent::DroppedFile(path) => {

@@ -175,8 +175,13 @@ impl Page {
             KeyAction::ResetCamera => self.user_camera = None,
             KeyAction::TogglePanel => self.panel_visible = !self.panel_visible,
             KeyAction::ToggleSplit => self.views.toggle_split(),
-            // Flying, screenshots and closing are the window's.
-            KeyAction::Hold | KeyAction::Screenshot | KeyAction::Escape | KeyAction::None => {}
+            // Flying, screenshots, closing and the pixel probe (its readback blocks) are the
+            // window's.
+            KeyAction::Hold
+            | KeyAction::Screenshot
+            | KeyAction::Escape
+            | KeyAction::ToggleProbe
+            | KeyAction::None => {}
         }
     }
 

@@ -1,0 +1,478 @@
+//! `mappa explain`: why a pixel is the colour it is, in the lecture's terms.
+//!
+//! The frame is rendered, then the surface shader is run again at one pixel with
+//! [`crate::render::probe`], which reads back the fragment's inputs (world position,
+//! interpolated normal and tangent frame, UV, object-buffer entry) and the filtered texture
+//! samples it took. [`chain::predict`] evaluates the CPU reference of each stage from those
+//! inputs, formula by formula, and the colour it predicts (tone mapped and encoded as the
+//! frame is) is set beside the colour the GPU wrote. A pixel no surface covers is the
+//! skybox's (§3: the cube sampled along the view ray) or the background colour.
+//!
+//! Limits: the pixel is explained as the surfaces draw it; billboards, particles, the
+//! lens flare and sprites, drawn after them, are named when the scene has them (the
+//! predicted colour is then the surface's under them), not explained term by term yet.
+
+pub mod chain;
+
+use glam::{Vec3, Vec4, Vec4Swizzles};
+
+use crate::error::Result;
+use crate::render::probe::{PixelProbe, record};
+use crate::render::{GpuScene, Renderer};
+use crate::techniques::environment::cube_face_uv;
+
+/// One stage of the pixel's colour: its docs/techniques.md section, the formula, and the
+/// values it took here.
+#[derive(Debug, Clone)]
+pub struct Step {
+    /// The section number in docs/techniques.md ("" for the renderer's own glue).
+    pub section: &'static str,
+    /// What the stage is.
+    pub title: &'static str,
+    /// Its formula, as the docs write it.
+    pub formula: &'static str,
+    /// Its inputs and results at this pixel, by name.
+    pub values: Vec<(String, String)>,
+}
+
+impl Step {
+    fn new(
+        section: &'static str,
+        title: &'static str,
+        formula: &'static str,
+        values: Vec<(String, String)>,
+    ) -> Self {
+        Step {
+            section,
+            title,
+            formula,
+            values,
+        }
+    }
+
+    /// The link to its section of docs/techniques.md (the heading's anchor), if it has one.
+    pub fn link(&self) -> Option<String> {
+        let heading = docs_heading(self.section)?;
+        Some(format!("docs/techniques.md#{}", anchor(heading)))
+    }
+}
+
+/// The headings of docs/techniques.md's sections, by number (the explain test holds them
+/// to the file).
+pub const DOCS_HEADINGS: [(&str, &str); 18] = [
+    ("1", "1. Texture splatting (multitexturing)"),
+    ("2", "2. Environment mapping"),
+    ("2a", "2a. Sphere mapping"),
+    ("2b", "2b. Cube mapping"),
+    ("2c", "2c. Dynamic cube maps (probes)"),
+    ("2d", "2d. Planar mirrors"),
+    ("3", "3. Skybox"),
+    ("4", "4. Bump mapping"),
+    ("5", "5. Normal mapping"),
+    ("6", "6. Displacement mapping"),
+    ("7", "7. Billboards and sprites"),
+    ("8", "8. Impostors"),
+    ("9", "9. Lens flares"),
+    ("10", "10. Particle systems"),
+    ("11", "11. Parallax occlusion mapping"),
+    ("12", "12. Shadow maps"),
+    ("13", "13. Physically based shading"),
+    ("14", "14. HDR frame and tone mapping"),
+];
+
+fn docs_heading(number: &str) -> Option<&'static str> {
+    DOCS_HEADINGS
+        .iter()
+        .find(|(n, _)| *n == number)
+        .map(|(_, h)| *h)
+}
+
+/// GitHub's anchor of a heading: lower case, spaces to '-', other punctuation dropped.
+pub fn anchor(heading: &str) -> String {
+    heading
+        .to_lowercase()
+        .chars()
+        .filter_map(|c| match c {
+            ' ' => Some('-'),
+            c if c.is_alphanumeric() || c == '-' || c == '_' => Some(c),
+            _ => None,
+        })
+        .collect()
+}
+
+/// A cube map read along a direction: by the CPU's table and bilinear filter at level 0
+/// (where the CPU has the cube: the scene's, not a probe's capture) and by the GPU's
+/// sampler (the hardware's own face selection, filtered and mipmapped).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CubeLookup {
+    /// The direction read (the reflected view ray, or the view ray for the skybox).
+    pub r: Vec3,
+    /// The face the Vulkan table gives.
+    pub face: &'static str,
+    /// The CPU's texel.
+    pub cpu: Option<Vec3>,
+    /// The GPU's sample (for the skybox: the colour the frame holds, decoded).
+    pub gpu: Vec3,
+}
+
+/// What covers the pixel.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Covered {
+    /// A surface of object `object` (`SceneData::objects`).
+    Surface {
+        object: usize,
+        name: String,
+        material: String,
+        blended: bool,
+    },
+    /// No surface: the skybox's cube along the view ray.
+    Skybox,
+    /// No surface and no skybox: the background colour.
+    Background,
+}
+
+/// Why one pixel is its colour.
+#[derive(Debug, Clone)]
+pub struct Explanation {
+    pub pixel: (u32, u32),
+    pub size: (u32, u32),
+    pub time: f32,
+    pub covered: Covered,
+    /// The fragment's world position and window depth (surfaces).
+    pub position: Option<(Vec3, f32)>,
+    /// The cube face the view ray or the reflection reads, where one is read.
+    pub face: Option<&'static str>,
+    /// That cube's lookup, read twice.
+    pub cube_lookup: Option<CubeLookup>,
+    pub steps: Vec<Step>,
+    /// The colour the CPU chain predicts before tone mapping (linear RGB, alpha).
+    pub predicted_linear: Vec4,
+    /// The colour the GPU's fragment wrote before tone mapping (surfaces only).
+    pub gpu_linear: Option<Vec4>,
+    /// That colour tone mapped and encoded as the frame stores it.
+    pub gpu_encoded: Option<[u8; 4]>,
+    /// The tone mapping between them and the frame (`none` at 0 EV: none).
+    pub tone_mapping: String,
+    /// The predicted colour as the frame stores it (sRGB, 8 bits).
+    pub predicted: [u8; 4],
+    /// What the frame holds there.
+    pub written: [u8; 4],
+    /// Techniques of the scene drawn after the surfaces, which may cover this pixel.
+    pub drawn_after: Vec<&'static str>,
+    /// The unit vectors at the surface point (`n`, `v`, `r`, `l` and `h` per light).
+    pub vectors: Vec<(String, Vec3)>,
+}
+
+impl Explanation {
+    /// One line: the pixel, what covers it, the predicted and the written colour.
+    pub fn summary(&self) -> String {
+        let (x, y) = self.pixel;
+        let what = match &self.covered {
+            Covered::Surface {
+                object,
+                name,
+                material,
+                ..
+            } => {
+                format!("object {object} \"{name}\" (material \"{material}\")")
+            }
+            Covered::Skybox => "the skybox".to_string(),
+            Covered::Background => "the background".to_string(),
+        };
+        let [r, g, b, _] = self.predicted;
+        let [wr, wg, wb, _] = self.written;
+        format!(
+            "pixel {x},{y}: {what}; the CPU predicts ({r}, {g}, {b}), the GPU wrote ({wr}, {wg}, {wb}): {} step(s) apart",
+            self.difference()
+        )
+    }
+
+    /// The largest difference, in 8-bit steps, between the predicted and written colour's
+    /// RGB.
+    pub fn difference(&self) -> u8 {
+        (0..3)
+            .map(|c| self.predicted[c].abs_diff(self.written[c]))
+            .max()
+            .unwrap_or(0)
+    }
+
+    /// The largest difference, in 8-bit steps of the frame's encoding, between the CPU
+    /// chain's colour and the GPU fragment's (surfaces only): the twins held together at
+    /// this pixel, whatever is drawn over it later.
+    pub fn surface_difference(&self) -> Option<u8> {
+        self.gpu_encoded.map(|g| {
+            (0..3)
+                .map(|c| self.predicted[c].abs_diff(g[c]))
+                .max()
+                .unwrap_or(0)
+        })
+    }
+}
+
+/// Renders `scene` at `t` into a `size` frame (single-sampled) and explains `pixel`.
+pub fn explain(
+    renderer: &mut Renderer,
+    scene: &mut GpuScene,
+    t: f32,
+    size: (u32, u32),
+    pixel: (u32, u32),
+) -> Result<Explanation> {
+    let probe = renderer.probe_pixel(scene, t, size, pixel)?;
+    Ok(explain_probe(&probe, scene, t))
+}
+
+/// Renders `scene` at `t` once and explains each of `pixels`.
+pub fn explain_pixels(
+    renderer: &mut Renderer,
+    scene: &mut GpuScene,
+    t: f32,
+    size: (u32, u32),
+    pixels: &[(u32, u32)],
+) -> Result<Vec<Explanation>> {
+    let probes = renderer.probe_pixels(scene, t, size, pixels)?;
+    Ok(probes.iter().map(|p| explain_probe(p, scene, t)).collect())
+}
+
+/// The encoded colour the frame would hold for linear `c`: tone mapped, sRGB, 8 bits.
+fn encode(data: &crate::scene::SceneData, c: Vec4) -> [u8; 4] {
+    let mapped = data.tone_mapping.map(c.xyz());
+    let byte = |v: f32| (crate::assets::linear_to_srgb(v) * 255.0).round() as u8;
+    [
+        byte(mapped.x),
+        byte(mapped.y),
+        byte(mapped.z),
+        (c.w.clamp(0.0, 1.0) * 255.0).round() as u8,
+    ]
+}
+
+/// Explains a probed pixel of `scene` at `t`.
+pub fn explain_probe(probe: &PixelProbe, scene: &GpuScene, t: f32) -> Explanation {
+    let data = &scene.data;
+    let camera = data.camera_at(t);
+    let lights = data.lights_at(t);
+    let mut drawn_after = Vec::new();
+    if !data.billboards.is_empty() {
+        drawn_after.push("billboards (§7)");
+    }
+    if !data.impostors.is_empty() {
+        drawn_after.push("impostors (§8)");
+    }
+    if !data.particles.is_empty() {
+        drawn_after.push("particles (§10)");
+    }
+    if data.lens_flare.is_some() {
+        drawn_after.push("lens flare (§9)");
+    }
+    if !data.sprites.is_empty() {
+        drawn_after.push("sprites (§7)");
+    }
+    let tone_mapping = if data.tone_mapping.is_identity() {
+        "none".to_string()
+    } else {
+        format!(
+            "{} at {} EV",
+            data.tone_mapping.mapper.name(),
+            data.tone_mapping.exposure
+        )
+    };
+    let mut explanation = Explanation {
+        pixel: probe.pixel,
+        size: probe.size,
+        time: t,
+        covered: Covered::Background,
+        position: None,
+        face: None,
+        cube_lookup: None,
+        steps: Vec::new(),
+        predicted_linear: data.background.extend(1.0),
+        gpu_linear: None,
+        gpu_encoded: None,
+        tone_mapping,
+        predicted: [0; 4],
+        written: probe.written,
+        drawn_after,
+        vectors: Vec::new(),
+    };
+    if let Some(s) = probe.surface {
+        let object = &data.objects[s.object];
+        let model = object.model_matrix(t);
+        let normal_matrix = glam::Mat3::from_mat4(model).inverse().transpose();
+        let prediction = chain::predict(
+            probe,
+            &s,
+            &lights,
+            data.ambient,
+            camera.position,
+            normal_matrix,
+            // The scene's cube, which every object but a probe's own reflects.
+            data.environment
+                .as_ref()
+                .filter(|_| object.probe.is_none())
+                .map(|e| &e.cube),
+        );
+        let material = data
+            .materials
+            .get(object.material)
+            .map_or_else(String::new, |m| m.name.clone());
+        explanation.covered = Covered::Surface {
+            object: s.object,
+            name: object.name.clone(),
+            material,
+            blended: s.blended,
+        };
+        let at = probe.get(record::POSITION).xyz();
+        explanation.position = Some((at, probe.get(record::FRAGMENT).z));
+        explanation.face = prediction.reflection.map(|l| l.face);
+        explanation.cube_lookup = prediction.reflection;
+        explanation.steps = prediction.steps;
+        explanation.vectors = prediction.vectors;
+        explanation.predicted_linear = prediction.color;
+        explanation.gpu_linear = Some(probe.get(record::COLOR));
+    } else if let Some(env) = data.environment.as_ref().filter(|e| e.skybox) {
+        let (_, d) = crate::math::pixel_ray(
+            &camera,
+            probe.pixel.0 as f32,
+            probe.pixel.1 as f32,
+            probe.size.0,
+            probe.size.1,
+        );
+        let (face, uv) = cube_face_uv(d);
+        let texel = Vec4::from(env.cube.sample(d));
+        explanation.covered = Covered::Skybox;
+        explanation.face = Some(face.name());
+        explanation.steps.push(Step::new(
+            "3",
+            "Skybox",
+            "c = cube(d), d = the view ray through the pixel (the camera's rotation only)",
+            vec![
+                ("d".into(), chain::v3(d)),
+                ("face".into(), face.name().to_string()),
+                ("face uv".into(), format!("({:.4}, {:.4})", uv.x, uv.y)),
+                ("texel (CPU, bilinear, level 0)".into(), chain::v4(texel)),
+            ],
+        ));
+        explanation.predicted_linear = texel.xyz().extend(1.0);
+    }
+    explanation.predicted = encode(data, explanation.predicted_linear);
+    explanation.gpu_encoded = explanation.gpu_linear.map(|g| encode(data, g));
+    explanation
+}
+
+impl std::fmt::Display for Explanation {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let (x, y) = self.pixel;
+        writeln!(
+            f,
+            "pixel {x},{y} of a {}x{} frame at t = {} s",
+            self.size.0, self.size.1, self.time
+        )?;
+        match &self.covered {
+            Covered::Surface {
+                object,
+                name,
+                material,
+                blended,
+            } => {
+                let blend = if *blended { ", blended" } else { "" };
+                writeln!(
+                    f,
+                    "covered by object {object} \"{name}\", material \"{material}\"{blend}"
+                )?;
+            }
+            Covered::Skybox => writeln!(f, "covered by no surface: the skybox")?,
+            Covered::Background => writeln!(f, "covered by no surface: the background colour")?,
+        }
+        if let Some((p, depth)) = self.position {
+            writeln!(f, "  world position {}, depth {depth:.6}", chain::v3(p))?;
+        }
+        for step in &self.steps {
+            let section = if step.section.is_empty() {
+                String::new()
+            } else {
+                format!("§{} ", step.section)
+            };
+            let link = step.link().map(|l| format!("  [{l}]")).unwrap_or_default();
+            writeln!(f, "\n{section}{}{link}", step.title)?;
+            writeln!(f, "  {}", step.formula)?;
+            for (k, v) in &step.values {
+                writeln!(f, "    {k} = {v}")?;
+            }
+        }
+        writeln!(f)?;
+        if let Some(g) = self.gpu_linear {
+            writeln!(
+                f,
+                "colour before tone mapping: CPU {}  GPU {}",
+                chain::v4(self.predicted_linear),
+                chain::v4(g)
+            )?;
+        }
+        let [r, g, b, _] = self.predicted;
+        let [wr, wg, wb, _] = self.written;
+        writeln!(
+            f,
+            "tone mapping {}; the CPU predicts sRGB ({r}, {g}, {b}), the GPU wrote ({wr}, {wg}, {wb}): {} step(s) apart",
+            self.tone_mapping,
+            self.difference()
+        )?;
+        if !self.drawn_after.is_empty() {
+            writeln!(
+                f,
+                "drawn after the surfaces in this scene, and not in the prediction: {}",
+                self.drawn_after.join(", ")
+            )?;
+        }
+        Ok(())
+    }
+}
+
+impl Explanation {
+    /// The explanation as JSON (`mappa explain --json`).
+    pub fn to_json(&self) -> serde_json::Value {
+        let covered = match &self.covered {
+            Covered::Surface {
+                object,
+                name,
+                material,
+                blended,
+            } => serde_json::json!({
+                "kind": "surface", "object": object, "name": name,
+                "material": material, "blended": blended,
+            }),
+            Covered::Skybox => serde_json::json!({ "kind": "skybox" }),
+            Covered::Background => serde_json::json!({ "kind": "background" }),
+        };
+        let steps: Vec<serde_json::Value> = self
+            .steps
+            .iter()
+            .map(|s| {
+                let values: serde_json::Map<String, serde_json::Value> = s
+                    .values
+                    .iter()
+                    .map(|(k, v)| (k.clone(), serde_json::Value::from(v.as_str())))
+                    .collect();
+                serde_json::json!({
+                    "section": s.section, "title": s.title, "formula": s.formula,
+                    "docs": s.link(), "values": values,
+                })
+            })
+            .collect();
+        serde_json::json!({
+            "pixel": [self.pixel.0, self.pixel.1],
+            "size": [self.size.0, self.size.1],
+            "time": self.time,
+            "covered": covered,
+            "position": self.position.map(|(p, _)| p.to_array()),
+            "depth": self.position.map(|(_, d)| d),
+            "face": self.face,
+            "steps": steps,
+            "predicted_linear": self.predicted_linear.to_array(),
+            "gpu_linear": self.gpu_linear.map(|g| g.to_array()),
+            "tone_mapping": self.tone_mapping,
+            "predicted": self.predicted,
+            "written": self.written,
+            "difference": self.difference(),
+            "drawn_after": self.drawn_after,
+        })
+    }
+}

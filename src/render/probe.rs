@@ -1,0 +1,400 @@
+//! A pixel probe: what the surface shader read and computed at one pixel of the main view,
+//! read back so that `explain` can evaluate the CPU reference from the same inputs.
+//!
+//! The frame is rendered as usual (single-sampled, so one fragment makes the pixel); then
+//! the main view's surfaces are drawn again [`RECORDS`] times, each pass scissored to the
+//! pixels, into an RGBA32Uint target (each record's bits), with the pipelines'
+//! `features::PIXEL_PROBE` bit; each pass writes one record of `lit.wgsl`'s `probe` array
+//! (the frame uniform's `light_count.z` says which). Depth-tested like the main view, the nearest surface's fragment is the one
+//! each record comes from. The frame's own passes never carry the bit, so a frame that is
+//! not probed pays nothing for it.
+
+use super::passes::{DrawSpec, shadow_bit};
+use super::{FrameTarget, FrameUniform, GpuScene, MaterialUniform, Renderer, SurfacePipelineKey};
+use super::{features, light_features, pass_features};
+use crate::error::{Error, Result};
+use crate::frame::SceneView;
+use crate::gpu::OffscreenTarget;
+use crate::techniques::billboard::BillboardDebug;
+
+/// How many records a probe reads back (`lit.wgsl`'s `PROBE_RECORDS`).
+pub const RECORDS: usize = 26;
+
+/// The records of `lit.wgsl`'s `probe` array, by what each holds.
+pub mod record {
+    /// World position (xyz), object-buffer entry (w; -1 where no surface covers the pixel).
+    pub const POSITION: usize = 0;
+    /// The interpolated normal as interpolated (xyz), 1 for a front face (w).
+    pub const NORMAL: usize = 1;
+    /// The interpolated tangent (xyz) and its bitangent sign (w).
+    pub const TANGENT: usize = 2;
+    /// The material's UV (xy) and the mesh's own UV (zw), as interpolated.
+    pub const UV: usize = 3;
+    /// The base texture's filtered sample (white without one; the splatted layers' blend).
+    pub const BASE_TEXEL: usize = 4;
+    /// The shading normal after every technique that changes it (xyz), occlusion (w).
+    pub const SHADING_NORMAL: usize = 5;
+    /// The emitted light (rgb), the alpha mask's coverage (w).
+    pub const EMITTED: usize = 6;
+    /// The environment's sample (rgb), the environment mode (w).
+    pub const ENVIRONMENT: usize = 7;
+    /// Metallic and roughness after their map (xy), the UV after parallax (zw).
+    pub const METALLIC_ROUGHNESS: usize = 8;
+    /// What reaches the point from lights 0–3 through their shadow maps.
+    pub const VISIBILITY_LO: usize = 9;
+    /// The same for lights 4–7.
+    pub const VISIBILITY_HI: usize = 10;
+    /// The colour the fragment wrote (linear, before tone mapping).
+    pub const COLOR: usize = 11;
+    /// The height field's slope sample (xy, per texel).
+    pub const HEIGHT_SLOPE: usize = 12;
+    /// The normal map's filtered sample.
+    pub const NORMAL_TEXEL: usize = 13;
+    /// The fragment's window position (xy), depth (z) and clip w.
+    pub const FRAGMENT: usize = 14;
+    /// The light around a physically based surface: diffuse `A(n)` (rgb).
+    pub const IRRADIANCE: usize = 15;
+    /// Its prefiltered specular light along `r` (rgb).
+    pub const PREFILTERED: usize = 16;
+    /// The split-sum table's `(A, B)` at `(n·v, roughness)`.
+    pub const SPLIT_SUM: usize = 17;
+    /// The splat control map's weights.
+    pub const SPLAT_CONTROL: usize = 18;
+    /// The four splat layers' samples (18 + 1 ..= 18 + 4).
+    pub const SPLAT_LAYER_0: usize = 19;
+    /// The displaced surface's derivatives `p_u` (xyz) ...
+    pub const DERIVATIVE_U: usize = 23;
+    /// ... and `p_v` (xyz).
+    pub const DERIVATIVE_V: usize = 24;
+    /// The vertex colour (`COLOR_0`; white without one).
+    pub const VERTEX_COLOR: usize = 25;
+}
+
+/// What a pixel probe found at one pixel.
+#[derive(Debug, Clone)]
+pub struct PixelProbe {
+    /// The pixel (x right, y down).
+    pub pixel: (u32, u32),
+    /// The frame's size.
+    pub size: (u32, u32),
+    /// The records (`record::*`); all zero but `POSITION.w = -1` where no surface covers the pixel.
+    pub records: [[f32; 4]; RECORDS],
+    /// The colour the frame wrote there (sRGB, 8 bits).
+    pub written: [u8; 4],
+    /// The surface that covers the pixel, if one does.
+    pub surface: Option<ProbedSurface>,
+    /// The main view's frame uniform (camera, lights) as the shader read it.
+    pub frame: FrameUniform,
+}
+
+/// The surface a probe's fragment belongs to.
+#[derive(Debug, Clone, Copy)]
+pub struct ProbedSurface {
+    /// The scene object (`SceneData::objects`).
+    pub object: usize,
+    /// The object-buffer entry (an instance of it, or an impostor's near copy).
+    pub entry: u32,
+    /// The material bind group it drew with in the main view (a scene material, or the
+    /// probe's or mirror's own surface).
+    pub material: usize,
+    /// The material's uniform as uploaded.
+    pub uniform: MaterialUniform,
+    /// The pipeline's features (material, lights, shadows, second vertex stream).
+    pub features: u64,
+    /// Its material blends (the pixel shows it over what is behind).
+    pub blended: bool,
+}
+
+impl PixelProbe {
+    /// Record `k`.
+    pub fn get(&self, k: usize) -> glam::Vec4 {
+        glam::Vec4::from_array(self.records[k])
+    }
+}
+
+impl Renderer {
+    /// Renders `scene` at `t` into a `size` frame without MSAA and probes `pixel` of it.
+    pub fn probe_pixel(
+        &mut self,
+        scene: &mut GpuScene,
+        t: f32,
+        size: (u32, u32),
+        pixel: (u32, u32),
+    ) -> Result<PixelProbe> {
+        let mut probes = self.probe_pixels(scene, t, size, &[pixel])?;
+        probes
+            .pop()
+            .ok_or_else(|| Error::InvalidArgument("no pixel to probe".into()))
+    }
+
+    /// Renders `scene` at `t` once into a `size` frame without MSAA and probes each of
+    /// `pixels` in it.
+    pub fn probe_pixels(
+        &mut self,
+        scene: &mut GpuScene,
+        t: f32,
+        size: (u32, u32),
+        pixels: &[(u32, u32)],
+    ) -> Result<Vec<PixelProbe>> {
+        let (width, height) = size;
+        if let Some(&(x, y)) = pixels.iter().find(|(x, y)| *x >= width || *y >= height) {
+            return Err(Error::InvalidArgument(format!(
+                "pixel {x},{y} is outside the {width}x{height} frame (x must be 0..{width}, y 0..{height})"
+            )));
+        }
+        let target = OffscreenTarget::new(&self.gpu, width, height, false)?;
+        let frame_target = FrameTarget::offscreen(&target);
+        self.render(scene, t, &frame_target)?;
+        let image = target.read(&self.gpu)?;
+        let ctx = self.frame_context(scene, t, &frame_target);
+        let all = self.record_probe(scene, &ctx, size, pixels)?;
+        let mut probes = Vec::with_capacity(pixels.len());
+        for (&pixel, records) in pixels.iter().zip(all) {
+            let surface = (records[record::POSITION][3] >= 0.0)
+                .then(|| probed_surface(scene, &ctx, records[record::POSITION][3] as u32))
+                .flatten();
+            probes.push(PixelProbe {
+                pixel,
+                size,
+                records,
+                written: image.get_pixel(pixel.0, pixel.1).0,
+                surface,
+                frame: ctx.frame,
+            });
+        }
+        Ok(probes)
+    }
+
+    /// Draws the probe passes (one a record, scissored to the pixels' bounds) and reads
+    /// each pixel's records back.
+    fn record_probe(
+        &mut self,
+        scene: &GpuScene,
+        ctx: &crate::frame::FrameContext,
+        (width, height): (u32, u32),
+        pixels: &[(u32, u32)],
+    ) -> Result<Vec<[[f32; 4]; RECORDS]>> {
+        // The records' bits: RGBA32Float is not renderable on wgpu's GL backend.
+        const FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba32Uint;
+        let gpu = self.gpu.clone();
+        let lights = light_features(&ctx.lights);
+        let shadow_lights = scene.shadows.pipeline_code();
+        // Every material's probe pipeline, with the second vertex stream where meshes have it.
+        let any_extra = scene.meshes.iter().any(|m| m.extra.is_some());
+        let mut sets: Vec<u64> = scene
+            .materials
+            .iter()
+            .flat_map(|m| {
+                let with = any_extra && m.features & u64::from(features::NORMAL_OBJECT) == 0;
+                [
+                    Some(m.features),
+                    with.then_some(m.features | features::VERTEX_EXTRA),
+                ]
+            })
+            .flatten()
+            .collect();
+        sets.sort_unstable();
+        sets.dedup();
+        for material in sets {
+            self.pipeline(SurfacePipelineKey {
+                format: FORMAT,
+                sample_count: 1,
+                mirrored: false,
+                blended: false,
+                features: pass_features(material, lights, false)
+                    | shadow_bit(shadow_lights)
+                    | features::PIXEL_PROBE,
+                caster: false,
+                shadow_lights,
+            });
+        }
+        let size = wgpu::Extent3d {
+            width,
+            height,
+            depth_or_array_layers: 1,
+        };
+        let texture = |label: &str, format, usage| {
+            gpu.device.create_texture(&wgpu::TextureDescriptor {
+                label: Some(label),
+                size,
+                mip_level_count: 1,
+                sample_count: 1,
+                dimension: wgpu::TextureDimension::D2,
+                format,
+                usage,
+                view_formats: &[],
+            })
+        };
+        let color = texture(
+            "pixel probe records",
+            FORMAT,
+            wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
+        );
+        let depth = texture(
+            "pixel probe depth",
+            crate::gpu::DEPTH_FORMAT,
+            wgpu::TextureUsages::RENDER_ATTACHMENT,
+        );
+        let color_view = color.create_view(&wgpu::TextureViewDescriptor::default());
+        let depth_view = depth.create_view(&wgpu::TextureViewDescriptor::default());
+        // One frame uniform a record: the main view's, with the record's number in
+        // light_count.z.
+        let views: Vec<SceneView> = (0..RECORDS)
+            .map(|k| {
+                let view = SceneView::new(&gpu, &self.layouts.frame, &format!("pixel probe {k}"));
+                let mut frame = ctx.frame;
+                frame.light_count[2] = k as u32;
+                view.write(&gpu, &frame);
+                view
+            })
+            .collect();
+        const ROW: u64 = wgpu::COPY_BYTES_PER_ROW_ALIGNMENT as u64;
+        let readback = gpu.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("pixel probe readback"),
+            size: ROW * (RECORDS * pixels.len()).max(1) as u64,
+            usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
+            mapped_at_creation: false,
+        });
+        let mut encoder = gpu
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("pixel probe encoder"),
+            });
+        for (k, view) in views.iter().enumerate() {
+            let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some("pixel probe pass"),
+                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                    view: &color_view,
+                    depth_slice: None,
+                    resolve_target: None,
+                    ops: wgpu::Operations {
+                        // w = -1.0 in record 0: no surface.
+                        load: wgpu::LoadOp::Clear(wgpu::Color {
+                            r: 0.0,
+                            g: 0.0,
+                            b: 0.0,
+                            a: f64::from((-1.0f32).to_bits()),
+                        }),
+                        store: wgpu::StoreOp::Store,
+                    },
+                })],
+                depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                    view: &depth_view,
+                    depth_ops: Some(wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(1.0),
+                        store: wgpu::StoreOp::Discard,
+                    }),
+                    stencil_ops: None,
+                }),
+                timestamp_writes: None,
+                occlusion_query_set: None,
+                multiview_mask: None,
+            });
+            let (x0, y0) = pixels
+                .iter()
+                .fold((u32::MAX, u32::MAX), |(a, b), p| (a.min(p.0), b.min(p.1)));
+            let (x1, y1) = pixels
+                .iter()
+                .fold((0, 0), |(a, b), p| (a.max(p.0), b.max(p.1)));
+            if !pixels.is_empty() {
+                pass.set_scissor_rect(x0, y0, x1 - x0 + 1, y1 - y0 + 1);
+            }
+            let spec = DrawSpec {
+                frame_group: &view.group,
+                format: FORMAT,
+                sample_count: 1,
+                mirrored: false,
+                exclude: None,
+                clip: false,
+                lights,
+                capture: false,
+                only: None,
+                soft_depth: None,
+                debug: 0,
+                debug_cells: false,
+                billboard_debug: BillboardDebug::Off,
+                shadow_lights,
+                caster: false,
+                probe: true,
+            };
+            self.draw_surfaces(&mut pass, scene, &spec, false);
+            drop(pass);
+            for (i, &(x, y)) in pixels.iter().enumerate() {
+                encoder.copy_texture_to_buffer(
+                    wgpu::TexelCopyTextureInfo {
+                        texture: &color,
+                        mip_level: 0,
+                        origin: wgpu::Origin3d { x, y, z: 0 },
+                        aspect: wgpu::TextureAspect::All,
+                    },
+                    wgpu::TexelCopyBufferInfo {
+                        buffer: &readback,
+                        layout: wgpu::TexelCopyBufferLayout {
+                            offset: ROW * (i * RECORDS + k) as u64,
+                            bytes_per_row: Some(ROW as u32),
+                            rows_per_image: Some(1),
+                        },
+                    },
+                    wgpu::Extent3d {
+                        width: 1,
+                        height: 1,
+                        depth_or_array_layers: 1,
+                    },
+                );
+            }
+        }
+        gpu.queue.submit([encoder.finish()]);
+        gpu.check_validation()?;
+        let bytes = crate::gpu::map_read(&gpu, &readback)?;
+        let read = |at: usize| {
+            let b = &bytes[at..at + 4];
+            f32::from_bits(u32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+        };
+        Ok((0..pixels.len())
+            .map(|i| {
+                std::array::from_fn(|k| {
+                    let at = ROW as usize * (i * RECORDS + k);
+                    std::array::from_fn(|c| read(at + 4 * c))
+                })
+            })
+            .collect())
+    }
+}
+
+/// The surface whose fragment wrote object-buffer entry `entry`'s records.
+fn probed_surface(
+    scene: &GpuScene,
+    ctx: &crate::frame::FrameContext,
+    entry: u32,
+) -> Option<ProbedSurface> {
+    let object = scene.object_of_entry(entry)?;
+    let material = *scene.object_materials.get(object)?;
+    let m = scene.materials.get(material)?;
+    let mesh = scene.meshes.get(scene.data.objects.get(object)?.mesh)?;
+    let extra = mesh.extra.is_some() && m.features & u64::from(features::NORMAL_OBJECT) == 0;
+    let extra_bit = if extra { features::VERTEX_EXTRA } else { 0 };
+    let features = pass_features(m.features | extra_bit, light_features(&ctx.lights), false)
+        | shadow_bit(scene.shadows.pipeline_code());
+    Some(ProbedSurface {
+        object,
+        entry,
+        material,
+        uniform: m.uniform,
+        features,
+        blended: m.blended,
+    })
+}
+
+impl GpuScene {
+    /// The scene object whose draw fills object-buffer entry `entry`: its own, one of its
+    /// instances, or an impostor's near copy.
+    pub fn object_of_entry(&self, entry: u32) -> Option<usize> {
+        if let Some(i) = self.object_entries.iter().position(|r| r.contains(&entry)) {
+            return Some(i);
+        }
+        self.impostors
+            .iter()
+            .find(|imp| (imp.near_base..imp.near_base + imp.near_count).contains(&entry))
+            .map(|imp| imp.object)
+    }
+}

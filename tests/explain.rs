@@ -1,0 +1,372 @@
+//! `mappa explain` as a test (issue 29): at a grid of pixels of every built-in scene and of
+//! a glTF sample model, the CPU chain's colour equals the GPU's, and what the explanation
+//! says covers the pixel is what the scene's geometry says (a ray cast through the
+//! pixel centre against the scene's triangles, not the renderer's own code).
+
+mod common;
+
+use common::gpu;
+use glam::{Mat4, Vec3};
+use mappa::explain::{Covered, DOCS_HEADINGS, Explanation, anchor, explain_pixels};
+use mappa::render::Renderer;
+use mappa::scene::SceneData;
+
+/// 12 × 8 pixels spread evenly over a `w`×`h` frame.
+fn grid(w: u32, h: u32) -> Vec<(u32, u32)> {
+    let mut pixels = Vec::new();
+    for j in 0..8 {
+        for i in 0..12 {
+            pixels.push(((2 * i + 1) * w / 24, (2 * j + 1) * h / 16));
+        }
+    }
+    pixels
+}
+
+fn explain_scene(mut data: SceneData, pixels: &[(u32, u32)], size: (u32, u32)) -> Vec<Explanation> {
+    let gpu = gpu();
+    let mut renderer = Renderer::new(&gpu).expect("renderer");
+    let mut msaa = false;
+    let _ = renderer.fit_to_adapter(&mut data, &mut msaa);
+    let t = data.preview_time;
+    let mut scene = renderer.prepare(data).expect("prepare");
+    let out = explain_pixels(&mut renderer, &mut scene, t, size, pixels).expect("explain");
+    gpu.check_validation().expect("no wgpu validation errors");
+    out
+}
+
+/// The nearest triangle of any drawn object along the ray: (distance, object), and the
+/// distance of the nearest hit of any other object (to skip pixels where two surfaces
+/// meet within a hair).
+fn ray_cast(data: &SceneData, t: f32, o: Vec3, d: Vec3) -> Option<(f32, usize, f32)> {
+    let mut hits: Vec<(f32, usize)> = Vec::new();
+    for (i, object) in data.objects.iter().enumerate() {
+        if !object.visible {
+            continue;
+        }
+        let model = object.model_matrix(t);
+        let placements: Vec<Mat4> = if object.instances.is_empty() {
+            vec![model]
+        } else {
+            object.instances.iter().map(|m| model * *m).collect()
+        };
+        let mesh = &data.meshes[object.mesh];
+        for m in placements {
+            let p: Vec<Vec3> = mesh
+                .vertices
+                .iter()
+                .map(|v| m.transform_point3(Vec3::from(v.position)))
+                .collect();
+            let nearest = mesh
+                .indices
+                .chunks_exact(3)
+                .filter_map(|tri| {
+                    ray_triangle(
+                        o,
+                        d,
+                        p[tri[0] as usize],
+                        p[tri[1] as usize],
+                        p[tri[2] as usize],
+                    )
+                })
+                .fold(f32::INFINITY, f32::min);
+            if nearest.is_finite() {
+                hits.push((nearest, i));
+            }
+        }
+    }
+    hits.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let &(t0, first) = hits.first()?;
+    let other = hits
+        .iter()
+        .find(|(_, i)| *i != first)
+        .map_or(f32::INFINITY, |h| h.0);
+    Some((t0, first, other))
+}
+
+/// Möller–Trumbore, both faces.
+fn ray_triangle(o: Vec3, d: Vec3, a: Vec3, b: Vec3, c: Vec3) -> Option<f32> {
+    let (e1, e2) = (b - a, c - a);
+    let pv = d.cross(e2);
+    let det = e1.dot(pv);
+    if det.abs() < 1e-12 {
+        return None;
+    }
+    let inv = 1.0 / det;
+    let tv = o - a;
+    let u = tv.dot(pv) * inv;
+    if !(0.0..=1.0).contains(&u) {
+        return None;
+    }
+    let qv = tv.cross(e1);
+    let v = d.dot(qv) * inv;
+    if v < 0.0 || u + v > 1.0 {
+        return None;
+    }
+    let t = e2.dot(qv) * inv;
+    (t > 0.0).then_some(t)
+}
+
+/// Whether the scene's geometry as the CPU has it is where the GPU draws `object`: not
+/// displaced in the vertex stage, not cut out by alpha, not an impostor's model.
+fn geometry_is_exact(data: &SceneData, object: usize) -> bool {
+    let o = &data.objects[object];
+    let m = &data.materials[o.material];
+    m.detail.displacement.is_none()
+        && !matches!(m.alpha, mappa::scene::AlphaMode::Mask { .. })
+        && !m.blended()
+        && !data.impostors.iter().any(|g| g.object == object)
+}
+
+#[derive(Default)]
+struct Tally {
+    surfaces: usize,
+    compared_written: usize,
+    ray_checked: usize,
+    sky: usize,
+    /// |CPU texel − GPU sample| of each cube-mapped reflection the CPU can read.
+    cube_differences: Vec<f32>,
+}
+
+fn check(
+    name: &str,
+    data: &SceneData,
+    size: (u32, u32),
+    explanations: &[Explanation],
+    tally: &mut Tally,
+) {
+    let t = data.preview_time;
+    let camera = data.camera_at(t);
+    for e in explanations {
+        let (x, y) = e.pixel;
+        let at = format!("{name} pixel {x},{y}");
+        if let Some(diff) = e.surface_difference() {
+            tally.surfaces += 1;
+            assert!(
+                diff <= 2,
+                "{at}: the CPU chain's colour {:?} is {diff} steps from the GPU fragment's {:?}\n{e}",
+                e.predicted,
+                e.gpu_encoded
+            );
+        }
+        if e.drawn_after.is_empty() {
+            tally.compared_written += 1;
+            assert!(
+                e.difference() <= 2,
+                "{at}: predicted {:?}, the frame holds {:?}\n{e}",
+                e.predicted,
+                e.written
+            );
+        }
+        if e.covered == Covered::Skybox {
+            tally.sky += 1;
+        }
+        if let Some(mappa::explain::CubeLookup {
+            cpu: Some(cpu),
+            gpu,
+            ..
+        }) = e.cube_lookup
+        {
+            tally.cube_differences.push((cpu - gpu).abs().max_element());
+        }
+        let (o, d) = mappa::math::pixel_ray(&camera, x as f32, y as f32, size.0, size.1);
+        let hit = ray_cast(data, t, o, d);
+        match (&e.covered, hit) {
+            (Covered::Surface { object, .. }, Some((dist, first, other))) => {
+                let exact = geometry_is_exact(data, *object) && geometry_is_exact(data, first);
+                if exact && (other - dist) > 1e-3 * dist {
+                    tally.ray_checked += 1;
+                    assert_eq!(
+                        *object, first,
+                        "{at}: explained as object {object}, the ray meets object {first} first\n{e}"
+                    );
+                    let (p, _) = e.position.expect("a surface has a position");
+                    let expected = o + d * dist;
+                    assert!(
+                        p.distance(expected) <= 2e-3 * dist.max(1.0),
+                        "{at}: the fragment is at {p}, the ray meets the surface at {expected}"
+                    );
+                }
+            }
+            (Covered::Surface { object, .. }, None) => {
+                assert!(
+                    !geometry_is_exact(data, *object),
+                    "{at}: explained as object {object}, the ray meets nothing\n{e}"
+                );
+            }
+            (_, Some((_, first, _))) => {
+                assert!(
+                    !geometry_is_exact(data, first),
+                    "{at}: explained as {:?}, the ray meets object {first}",
+                    e.covered
+                );
+            }
+            (_, None) => {}
+        }
+    }
+}
+
+#[test]
+fn at_every_builtin_scene_the_cpu_chain_predicts_the_gpu() {
+    let size = (320, 180);
+    let pixels = grid(size.0, size.1);
+    let mut tally = Tally::default();
+    let mut titles_seen = std::collections::BTreeSet::new();
+    for scene in mappa::scenes::BUILTIN_SCENES {
+        if std::env::var("ONLY").is_ok_and(|o| o != scene.name) {
+            continue;
+        }
+        eprintln!("scene {}", scene.name);
+        let data = scene.load().expect("built-in scene");
+        let explanations = explain_scene(data.clone(), &pixels, size);
+        check(scene.name, &data, size, &explanations, &mut tally);
+        for e in &explanations {
+            for s in &e.steps {
+                titles_seen.insert(s.title);
+            }
+        }
+    }
+    eprintln!(
+        "{} surface pixels held to the GPU's fragment, {} to the frame, {} to the ray cast, {} sky pixels",
+        tally.surfaces, tally.compared_written, tally.ray_checked, tally.sky
+    );
+    // The grid reaches every stage the chain explains.
+    for title in [
+        "Texture splatting",
+        "Displacement mapping",
+        "Bump mapping",
+        "Normal mapping (tangent space)",
+        "Normal mapping (object space)",
+        "Parallax occlusion mapping",
+        "Cube environment map",
+        "Sphere map (the slide's)",
+        "Sphere map (view space, matcap)",
+        "Planar mirror",
+        "Blinn-Phong",
+        "Physically based shading",
+        "Skybox",
+        "Reflection mixed in",
+    ] {
+        assert!(
+            titles_seen.contains(title),
+            "no grid pixel of any built-in scene explains {title:?}: {titles_seen:?}"
+        );
+    }
+    assert!(
+        tally.ray_checked >= 200,
+        "only {} pixels held to the ray cast",
+        tally.ray_checked
+    );
+    // The CPU's cube lookup (the Vulkan table, bilinear at level 0) against the GPU
+    // sampler's own face selection: the same texels but where the GPU's mip level blurs
+    // (curved reflectors minify the sky); a face or an orientation wrong would be a
+    // different part of the sky or the ground.
+    let d = &mut tally.cube_differences;
+    d.sort_by(f32::total_cmp);
+    let near = d.iter().filter(|&&x| x <= 0.05).count();
+    eprintln!(
+        "cube lookups: {} compared, {near} within 0.05, median {:?}, worst {:?}",
+        d.len(),
+        d.get(d.len() / 2),
+        d.last()
+    );
+    assert!(d.len() >= 20, "only {} cube lookups compared", d.len());
+    assert!(
+        near * 10 >= d.len() * 9,
+        "{near} of {} cube lookups within 0.05: {d:?}",
+        d.len()
+    );
+}
+
+#[test]
+fn a_glb_sample_model_is_explained_as_the_gpu_draws_it() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/assets/khronos");
+    for model in [
+        "NormalTangentMirrorTest",
+        "VertexColorTest",
+        "TextureCoordinateTest",
+    ] {
+        let folder = root.join(model);
+        let file = std::fs::read_dir(&folder)
+            .expect("model folder")
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .find(|p| p.extension().is_some_and(|x| x == "gltf" || x == "glb"))
+            .expect("a glTF file");
+        let data = mappa::scene::load_model_file(&file, false, None).expect("model");
+        let size = (256, 256);
+        let pixels = grid(size.0, size.1);
+        let explanations = explain_scene(data.clone(), &pixels, size);
+        let mut tally = Tally::default();
+        check(model, &data, size, &explanations, &mut tally);
+        assert!(
+            tally.surfaces >= 10,
+            "{model}: only {} surface pixels",
+            tally.surfaces
+        );
+    }
+}
+
+/// A sphere's point whose normal bisects the view direction and `axis` reflects the view
+/// ray along `axis`: the explanation there must name that face of the cube, as the docs'
+/// table does (the face is the major axis of r, its sign the face's).
+#[test]
+fn the_chrome_sphere_reports_the_face_its_reflection_points_at() {
+    let data = mappa::scenes::load_builtin("env-cube").expect("env-cube");
+    let t = data.preview_time;
+    let camera = data.camera_at(t);
+    let sphere = data
+        .objects
+        .iter()
+        .find(|o| o.name == "chrome sphere")
+        .expect("chrome sphere");
+    let centre = sphere.model_matrix(t).transform_point3(Vec3::ZERO);
+    let radius = 0.9 * sphere.scale.x;
+    let size = (640, 480);
+    let view_proj = camera.view_projection(size.0 as f32 / size.1 as f32);
+    let mut pixels = Vec::new();
+    let axes = [(Vec3::X, "+x"), (Vec3::NEG_X, "-x"), (Vec3::Y, "+y")];
+    for (axis, _) in axes {
+        // Fixed point: n = normalize(v + axis), v from the point to the eye.
+        let mut p = centre + radius * (camera.position - centre).normalize();
+        for _ in 0..20 {
+            let v = (camera.position - p).normalize();
+            p = centre + radius * (v + axis).normalize();
+        }
+        let ndc = view_proj.project_point3(p);
+        pixels.push((
+            ((ndc.x * 0.5 + 0.5) * size.0 as f32) as u32,
+            ((0.5 - ndc.y * 0.5) * size.1 as f32) as u32,
+        ));
+    }
+    let explanations = explain_scene(data, &pixels, size);
+    for ((_, face), e) in axes.iter().zip(&explanations) {
+        assert!(
+            matches!(&e.covered, Covered::Surface { name, .. } if name == "chrome sphere"),
+            "pixel {:?} is not on the chrome sphere:\n{e}",
+            e.pixel
+        );
+        assert_eq!(e.face, Some(*face), "pixel {:?}:\n{e}", e.pixel);
+    }
+}
+
+#[test]
+fn every_section_an_explanation_links_to_is_a_heading_of_the_docs() {
+    let docs = std::fs::read_to_string(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/techniques.md"),
+    )
+    .expect("docs/techniques.md");
+    for (number, heading) in DOCS_HEADINGS {
+        assert!(
+            docs.lines()
+                .any(|l| l == format!("## {heading}") || l == format!("### {heading}")),
+            "docs/techniques.md has no heading \"{heading}\" (§{number})"
+        );
+    }
+    assert_eq!(
+        anchor("13. Physically based shading"),
+        "13-physically-based-shading"
+    );
+    assert_eq!(
+        anchor("1. Texture splatting (multitexturing)"),
+        "1-texture-splatting-multitexturing"
+    );
+}
