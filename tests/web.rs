@@ -332,6 +332,31 @@ fn browser_frame_times() {
     }
 }
 
+/// The live `fire` page (its canvas and panel, each animation frame) never lets one frame
+/// simulate more than `MAX_STEPS_PER_FRAME` particle steps: over its reports the scene's
+/// clock advances at most that many steps a frame drawn, however slow the frames are (on
+/// SwiftShader about a second each, which without the cap simulated 60 steps a frame).
+#[test]
+fn the_live_page_caps_the_particle_steps_of_a_frame() {
+    let (port, reports) = serve(dist());
+    let live = format!("scene=fire&time=1&size={}x{}", SIZE.0, SIZE.1);
+    let _page = DevTools::open(&format!("http://127.0.0.1:{port}/?{live}&report"));
+    let t = |r: &LiveReport| r.get("frame_t").parse::<f32>().expect("frame_t=");
+    let a = live_report(&reports, &live, "a frame", |r| r.frames() > 0);
+    let b = live_report(&reports, &live, "ten more frames", |r| {
+        r.frames() >= a.frames() + 10
+    });
+    let data = mappa::scenes::load_builtin("fire").unwrap();
+    let max = mappa::viewer::session::max_frame_advance(&data).expect("fire has particles");
+    let frames = (b.frames() - a.frames()) as f32;
+    // frame_t: the time the last frame drawn was drawn at.
+    assert!(
+        t(&b) - t(&a) <= frames * max + 1e-3,
+        "{} s of scene time over {frames} frames (at most {max} s a frame)",
+        t(&b) - t(&a)
+    );
+}
+
 /// Writes `bad.toml` (an out-of-range field on line 5) and `outside.toml` (a texture path
 /// leaving the folder) into `dir`; returns the command line's message for `bad.toml`.
 fn bad_scene_files(dir: &Path) -> String {

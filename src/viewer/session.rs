@@ -58,6 +58,38 @@ pub enum KeyAction {
     ToggleProbe,
 }
 
+/// The particle steps one displayed frame may simulate at most (the page; a frame that
+/// took long would otherwise make the next one simulate more steps, and take longer still).
+/// Past it, the scene's time runs slower than real time.
+pub const MAX_STEPS_PER_FRAME: u32 = 4;
+
+/// The most scene time one displayed frame may advance: [`MAX_STEPS_PER_FRAME`] steps of
+/// the scene's finest particle time step; no limit for a scene without particles.
+pub fn max_frame_advance(data: &crate::scene::SceneData) -> Option<f32> {
+    data.particles
+        .iter()
+        .map(|p| p.time_step)
+        .reduce(f32::min)
+        .map(|dt| dt * MAX_STEPS_PER_FRAME as f32)
+}
+
+/// This frame's scene time: `wanted` (the real clock's), but at most `max` past the last
+/// frame's `last`. Returns it and whether it was held back (time runs slower than real
+/// time). Going back (a restart) is never held.
+pub fn paced_time(last: Option<f32>, wanted: f32, max: Option<f32>) -> (f32, bool) {
+    match (last, max) {
+        (Some(last), Some(max)) if wanted > last + max => (last + max, true),
+        _ => (wanted, false),
+    }
+}
+
+/// The average and the slowest of `times` (ms), 0 for none: the frame statistics line of
+/// the window and the page.
+pub fn frame_time_summary(times: &[f32]) -> (f32, f32) {
+    let mean = times.iter().sum::<f32>() / times.len().max(1) as f32;
+    (mean, times.iter().copied().fold(0.0, f32::max))
+}
+
 /// The keyboard shortcuts, as the help overlay and `mappa view --help` list them.
 pub const SHORTCUTS: &[(&str, &str)] = &[
     ("drag / wheel", "orbit about the target / zoom (orbit mode)"),
@@ -422,6 +454,29 @@ impl ViewCamera {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_slow_frame_holds_scene_time_to_four_particle_steps() {
+        let fire = crate::scenes::load_builtin("fire").unwrap();
+        let dt = fire
+            .particles
+            .iter()
+            .map(|p| p.time_step)
+            .fold(f32::INFINITY, f32::min);
+        let max = max_frame_advance(&fire);
+        assert_eq!(max, Some(4.0 * dt));
+        // A second-long frame advances four steps, and the next starts from there.
+        let (t, held) = paced_time(Some(1.0), 2.0, max);
+        assert!(held && (t - (1.0 + 4.0 * dt)).abs() < 1e-6, "{t}");
+        // A quick frame, the first frame, a restart and a scene without particles: as asked.
+        assert_eq!(paced_time(Some(1.0), 1.0 + dt, max), (1.0 + dt, false));
+        assert_eq!(paced_time(None, 5.0, max), (5.0, false));
+        assert_eq!(paced_time(Some(5.0), 0.0, max), (0.0, false));
+        let basics = crate::scenes::load_builtin("basics").unwrap();
+        assert_eq!(max_frame_advance(&basics), None);
+        assert_eq!(frame_time_summary(&[10.0, 30.0]), (20.0, 30.0));
+        assert_eq!(frame_time_summary(&[]), (0.0, 0.0));
+    }
 
     #[test]
     fn screenshots_continue_after_the_highest_existing_number() {

@@ -446,9 +446,8 @@ impl Viewer {
 
     /// Frame times (average, slowest, a graph) and the adapter.
     fn statistics(&self, ui: &mut egui::Ui) {
-        let n = self.frame_times.len().max(1) as f32;
-        let mean = self.frame_times.iter().sum::<f32>() / n;
-        let worst = self.frame_times.iter().copied().fold(0.0, f32::max);
+        let times: Vec<f32> = self.frame_times.iter().copied().collect();
+        let (mean, worst) = super::session::frame_time_summary(&times);
         ui.label(format!(
             "frame {mean:.1} ms average ({:.1} fps), slowest {worst:.1} ms; scale {:.2}",
             1000.0 / mean.max(1e-3),

@@ -8,7 +8,10 @@ use mappa::scene::SceneData;
 use mappa::viewer::blit::ViewBlit;
 use mappa::viewer::controls::{Controls, apply};
 use mappa::viewer::panel::{SwitchRects, header, shortcuts_window, side_panel};
-use mappa::viewer::session::{KeyAction, ViewCamera, key_action, take_over};
+use mappa::viewer::session::{
+    KeyAction, MAX_STEPS_PER_FRAME, ViewCamera, frame_time_summary, key_action, max_frame_advance,
+    paced_time, take_over,
+};
 use mappa::viewer::views::{SplitViews, ViewFrame, orbit_input};
 
 use crate::io::now_ms;
@@ -25,11 +28,16 @@ const PAGE_KEYS: &[&str] = &[
     "F1",
 ];
 
-/// The scene's time: from `start` at the page's clock, or held.
+/// The scene's time: from `start` at the page's clock, or held; paced so that one
+/// displayed frame never simulates more than [`MAX_STEPS_PER_FRAME`] particle steps.
 pub struct Clock {
     start: f32,
     origin_ms: f64,
     paused_at: Option<f32>,
+    /// The last frame's time ([`Clock::tick`]).
+    pub last: Option<f32>,
+    /// The last frame was held back: time runs slower than real time.
+    pub slowed: bool,
 }
 
 impl Clock {
@@ -38,7 +46,26 @@ impl Clock {
             start,
             origin_ms: now_ms(),
             paused_at: paused.then_some(start),
+            last: None,
+            slowed: false,
         }
+    }
+
+    /// The time of the frame about to be drawn: [`Clock::now`], held to `max` past the
+    /// last frame's (`session::paced_time`); a held frame restarts the clock from there, so
+    /// a slow frame never makes the next one simulate more.
+    pub fn tick(&mut self, max: Option<f32>) -> f32 {
+        let wanted = self.now();
+        let (t, held) = if self.paused_at.is_some() {
+            (wanted, false)
+        } else {
+            paced_time(self.last, wanted, max)
+        };
+        if held {
+            (self.start, self.origin_ms) = (t, now_ms());
+        }
+        (self.last, self.slowed) = (Some(t), held);
+        t
     }
 
     pub fn now(&self) -> f32 {
@@ -124,7 +151,13 @@ pub struct Page {
     /// Frames drawn so far.
     pub frames: u64,
     pub layout: Layout,
+    /// The last frames' times, ms (the panel's statistics), and when the last one began.
+    frame_times: std::collections::VecDeque<f32>,
+    last_frame_ms: Option<f64>,
 }
+
+/// The frames the panel's statistics average over.
+const FRAME_HISTORY: usize = 60;
 
 impl Page {
     #[allow(clippy::too_many_arguments)]
@@ -156,6 +189,8 @@ impl Page {
             message: None,
             frames: 0,
             layout: Layout::default(),
+            frame_times: std::collections::VecDeque::with_capacity(FRAME_HISTORY),
+            last_frame_ms: None,
         }
     }
 
@@ -273,6 +308,26 @@ impl Page {
         }
         self.views.split_checkbox(ui);
         self.layout.switches = self.views.side_controls(ui, &self.base);
+        // What the scene shows and its formula, as the gallery has them, and how fast.
+        ui.separator();
+        ui.label(&self.base.description);
+        if !self.base.formula.is_empty() {
+            ui.label(egui::RichText::new(&self.base.formula).italics());
+        }
+        let times: Vec<f32> = self.frame_times.iter().copied().collect();
+        let (mean, worst) = frame_time_summary(&times);
+        ui.label(format!(
+            "frame {mean:.1} ms average ({:.1} fps), slowest {worst:.1} ms",
+            1000.0 / mean.max(1e-3)
+        ));
+        if self.clock.slowed {
+            ui.colored_label(
+                egui::Color32::from_rgb(255, 200, 120),
+                format!(
+                    "time runs slower than real time: particles take at most                      {MAX_STEPS_PER_FRAME} steps a frame"
+                ),
+            );
+        }
         if let Some((text, error)) = &self.message {
             ui.separator();
             let colour = if *error {
@@ -347,7 +402,15 @@ impl Page {
     /// (when there is one) runs over the queued input, each shown side renders, and egui
     /// paints over them. Without a panel the one side fills `view`.
     pub fn frame(&mut self, view: &wgpu::TextureView) -> Result<(), String> {
-        let t = self.clock.now();
+        let t = self.clock.tick(max_frame_advance(&self.base));
+        let now = now_ms();
+        if let Some(last) = self.last_frame_ms {
+            if self.frame_times.len() == FRAME_HISTORY {
+                self.frame_times.pop_front();
+            }
+            self.frame_times.push_back((now - last) as f32);
+        }
+        self.last_frame_ms = Some(now);
         let (w, h) = self.size;
         let ui_out = self.run_ui();
         let sizes = match &ui_out {
@@ -451,10 +514,12 @@ impl Page {
             .map(|s| s.controls.off.join("+"))
             .collect();
         format!(
-            "frames={} t={:.3} split={} panel={} camera={} sides={} switches={} off={} \
-             title={:?} message={:?}",
+            "frames={} t={:.3} frame_t={:.3} slowed={} split={} panel={} camera={} sides={} \
+             switches={} off={} title={:?} message={:?}",
             self.frames,
             self.clock.now(),
+            self.clock.last.unwrap_or_else(|| self.clock.now()),
+            self.clock.slowed,
             self.views.split,
             self.panel_visible,
             if self.user_camera.is_some() {
