@@ -60,13 +60,8 @@ fn ray_cast(data: &SceneData, t: f32, o: Vec3, d: Vec3) -> Option<(f32, usize, f
                 .indices
                 .chunks_exact(3)
                 .filter_map(|tri| {
-                    ray_triangle(
-                        o,
-                        d,
-                        p[tri[0] as usize],
-                        p[tri[1] as usize],
-                        p[tri[2] as usize],
-                    )
+                    let [a, b, c] = [0, 1, 2].map(|k| p[tri[k] as usize]);
+                    common::ray_triangle(o, d, a, b, c, f32::INFINITY)
                 })
                 .fold(f32::INFINITY, f32::min);
             if nearest.is_finite() {
@@ -81,29 +76,6 @@ fn ray_cast(data: &SceneData, t: f32, o: Vec3, d: Vec3) -> Option<(f32, usize, f
         .find(|(_, i)| *i != first)
         .map_or(f32::INFINITY, |h| h.0);
     Some((t0, first, other))
-}
-
-/// Möller–Trumbore, both faces.
-fn ray_triangle(o: Vec3, d: Vec3, a: Vec3, b: Vec3, c: Vec3) -> Option<f32> {
-    let (e1, e2) = (b - a, c - a);
-    let pv = d.cross(e2);
-    let det = e1.dot(pv);
-    if det.abs() < 1e-12 {
-        return None;
-    }
-    let inv = 1.0 / det;
-    let tv = o - a;
-    let u = tv.dot(pv) * inv;
-    if !(0.0..=1.0).contains(&u) {
-        return None;
-    }
-    let qv = tv.cross(e1);
-    let v = d.dot(qv) * inv;
-    if v < 0.0 || u + v > 1.0 {
-        return None;
-    }
-    let t = e2.dot(qv) * inv;
-    (t > 0.0).then_some(t)
 }
 
 /// Whether the scene's geometry as the CPU has it is where the GPU draws `object`: not

@@ -73,7 +73,7 @@ impl RayCaster {
             }
             for [a, b, c] in tris {
                 let limit = best.map_or(t_max, |b| b.0);
-                if let Some(t) = ray_triangle(origin, dir, *a, *b, *c, limit) {
+                if let Some(t) = common::ray_triangle(origin, dir, *a, *b, *c, limit) {
                     best = Some((t, (*b - *a).cross(*c - *a).normalize_or_zero()));
                 }
             }
@@ -100,29 +100,6 @@ fn ray_box(o: Vec3, d: Vec3, lo: Vec3, hi: Vec3, t_max: f32) -> bool {
     let near = a.min(b).max_element();
     let far = a.max(b).min_element();
     far >= near.max(0.0) && near <= t_max
-}
-
-/// Möller–Trumbore.
-fn ray_triangle(o: Vec3, d: Vec3, a: Vec3, b: Vec3, c: Vec3, t_max: f32) -> Option<f32> {
-    let (e1, e2) = (b - a, c - a);
-    let p = d.cross(e2);
-    let det = e1.dot(p);
-    if det.abs() < 1e-12 {
-        return None;
-    }
-    let inv = 1.0 / det;
-    let s = o - a;
-    let u = s.dot(p) * inv;
-    if !(0.0..=1.0).contains(&u) {
-        return None;
-    }
-    let q = s.cross(e1);
-    let v = d.dot(q) * inv;
-    if v < 0.0 || u + v > 1.0 {
-        return None;
-    }
-    let t = e2.dot(q) * inv;
-    (t > 0.0 && t < t_max).then_some(t)
 }
 
 /// A floor, a cube resting on it, a sphere and a tilted slab above it, lit by `light`

@@ -357,6 +357,58 @@ fn the_live_page_caps_the_particle_steps_of_a_frame() {
     );
 }
 
+/// Probe mode in the page: P, then a click on the view's centre pins that pixel; the page
+/// maps the probe's readback asynchronously and explains it, and its report names what
+/// covers the pixel (the object `mappa explain` finds there natively) and how far the CPU's
+/// colour is from the GPU's.
+#[test]
+fn the_page_s_probe_mode_explains_the_clicked_pixel() {
+    let (port, reports) = serve(dist());
+    let query = format!("scene=basics&time={TIME}&paused&size=800x600");
+    let mut page = DevTools::open(&format!("http://127.0.0.1:{port}/?{query}&report"));
+    let first = live_report(&reports, &query, "a frame", |r| r.frames() > 0);
+    assert_eq!(first.get("probe"), "none");
+    page.key("KeyP", "p", 80);
+    let on = live_report(&reports, &query, "two frames after P", |r| {
+        r.frames() >= first.frames() + 2
+    });
+    page.click(on.side_centre(0));
+    let explained = live_report(&reports, &query, "an explained pixel", |r| {
+        r.get("probe") != "none"
+    });
+    let token = explained.get("probe").to_string();
+    // What a person sees: the marker, the vectors and the panel's explanation.
+    let frames = Path::new(env!("CARGO_MANIFEST_DIR")).join("target/web-frames");
+    if std::fs::create_dir_all(&frames).is_ok() {
+        page.screenshot().save(frames.join("probe-page.png")).ok();
+    }
+    let (what, steps) = token.split_once(':').expect("WHAT:STEPS");
+    let steps: u32 = steps.parse().expect("steps");
+    assert!(
+        steps <= 2,
+        "the page's CPU and GPU colours differ by {steps}: {token}"
+    );
+    // The same pixel natively (the side's centre at its size).
+    let (_, size) = explained.sides()[0];
+    let data = mappa::scenes::load_builtin("basics").unwrap();
+    let gpu = common::gpu();
+    let mut renderer = mappa::render::Renderer::new(&gpu).unwrap();
+    let mut scene = renderer.prepare(data).unwrap();
+    let native = mappa::explain::explain(
+        &mut renderer,
+        &mut scene,
+        TIME,
+        size,
+        (size.0 / 2, size.1 / 2),
+    )
+    .unwrap();
+    let expected = match native.covered {
+        mappa::explain::Covered::Surface { object, .. } => format!("object{object}"),
+        other => panic!("natively the centre is {other:?}"),
+    };
+    assert_eq!(what, expected, "page {token}, natively:\n{native}");
+}
+
 /// Writes `bad.toml` (an out-of-range field on line 5) and `outside.toml` (a texture path
 /// leaving the folder) into `dir`; returns the command line's message for `bad.toml`.
 fn bad_scene_files(dir: &Path) -> String {

@@ -433,10 +433,7 @@ fn shade_blinn_phong(
                 ),
             ));
         } else {
-            values.push((
-                format!("light {i}"),
-                format!("l = {}, n·l = {ndl:.4} ≤ 0: no contribution", v3(l)),
-            ));
+            values.push(facing_away(i, l, ndl));
         }
     }
     values.push(("c".into(), v3(c)));
@@ -447,6 +444,14 @@ fn shade_blinn_phong(
         values,
     ));
     c
+}
+
+/// The line of a light the surface faces away from.
+fn facing_away(i: usize, l: Vec3, ndl: f32) -> (String, String) {
+    (
+        format!("light {i}"),
+        format!("l = {}, n·l = {ndl:.4} ≤ 0: no contribution", v3(l)),
+    )
 }
 
 /// `shade_pbr`: the light around, `ao·(c_diff·A(n) + S·L_pre(r, ρ))`, plus `π·f·E·(n·l)`
@@ -523,10 +528,7 @@ fn shade_pbr(
                 ),
             ));
         } else {
-            values.push((
-                format!("light {i}"),
-                format!("l = {}, n·l = {ndl:.4} ≤ 0: no contribution", v3(l)),
-            ));
+            values.push(facing_away(i, l, ndl));
         }
     }
     values.push(("c".into(), v3(c)));

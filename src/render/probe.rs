@@ -136,6 +136,22 @@ impl Renderer {
         size: (u32, u32),
         pixels: &[(u32, u32)],
     ) -> Result<Vec<PixelProbe>> {
+        let pending = self.submit_probe(scene, t, size, pixels)?;
+        let bytes = crate::gpu::map_read(&self.gpu, &pending.buffer)?;
+        Ok(pending.finish(scene, &bytes))
+    }
+
+    /// [`Renderer::probe_pixels`] up to its readback: the frame and the probe passes
+    /// submitted, each pixel's records and its colour in the frame copied into
+    /// [`PendingProbe::buffer`], which the caller maps (blocking natively, awaited in the
+    /// browser) and hands to [`PendingProbe::finish`].
+    pub fn submit_probe(
+        &mut self,
+        scene: &mut GpuScene,
+        t: f32,
+        size: (u32, u32),
+        pixels: &[(u32, u32)],
+    ) -> Result<PendingProbe> {
         let (width, height) = size;
         if let Some(&(x, y)) = pixels.iter().find(|(x, y)| *x >= width || *y >= height) {
             return Err(Error::InvalidArgument(format!(
@@ -145,35 +161,27 @@ impl Renderer {
         let target = OffscreenTarget::new(&self.gpu, width, height, false)?;
         let frame_target = FrameTarget::offscreen(&target);
         self.render(scene, t, &frame_target)?;
-        let image = target.read(&self.gpu)?;
         let ctx = self.frame_context(scene, t, &frame_target);
-        let all = self.record_probe(scene, &ctx, size, pixels)?;
-        let mut probes = Vec::with_capacity(pixels.len());
-        for (&pixel, records) in pixels.iter().zip(all) {
-            let surface = (records[record::POSITION][3] >= 0.0)
-                .then(|| probed_surface(scene, &ctx, records[record::POSITION][3] as u32))
-                .flatten();
-            probes.push(PixelProbe {
-                pixel,
-                size,
-                records,
-                written: image.get_pixel(pixel.0, pixel.1).0,
-                surface,
-                frame: ctx.frame,
-            });
-        }
-        Ok(probes)
+        let buffer = self.record_probe(scene, &ctx, size, pixels, &target.color)?;
+        Ok(PendingProbe {
+            buffer,
+            pixels: pixels.to_vec(),
+            size,
+            frame: ctx.frame,
+            light_bits: light_features(&ctx.lights),
+        })
     }
 
-    /// Draws the probe passes (one a record, scissored to the pixels' bounds) and reads
-    /// each pixel's records back.
+    /// Draws the probe passes (one a record, scissored to the pixels' bounds) and copies
+    /// each pixel's records, then its colour in `frame`, into a new readback buffer.
     fn record_probe(
         &mut self,
         scene: &GpuScene,
         ctx: &crate::frame::FrameContext,
         (width, height): (u32, u32),
         pixels: &[(u32, u32)],
-    ) -> Result<Vec<[[f32; 4]; RECORDS]>> {
+        frame: &wgpu::Texture,
+    ) -> Result<wgpu::Buffer> {
         // The records' bits: RGBA32Float is not renderable on wgpu's GL backend.
         const FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba32Uint;
         let gpu = self.gpu.clone();
@@ -248,10 +256,9 @@ impl Renderer {
                 view
             })
             .collect();
-        const ROW: u64 = wgpu::COPY_BYTES_PER_ROW_ALIGNMENT as u64;
         let readback = gpu.device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("pixel probe readback"),
-            size: ROW * (RECORDS * pixels.len()).max(1) as u64,
+            size: ROW * ((RECORDS + 1) * pixels.len()).max(1) as u64,
             usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
             mapped_at_creation: false,
         });
@@ -319,61 +326,109 @@ impl Renderer {
             };
             self.draw_surfaces(&mut pass, scene, &spec, false);
             drop(pass);
-            for (i, &(x, y)) in pixels.iter().enumerate() {
-                encoder.copy_texture_to_buffer(
-                    wgpu::TexelCopyTextureInfo {
-                        texture: &color,
-                        mip_level: 0,
-                        origin: wgpu::Origin3d { x, y, z: 0 },
-                        aspect: wgpu::TextureAspect::All,
-                    },
-                    wgpu::TexelCopyBufferInfo {
-                        buffer: &readback,
-                        layout: wgpu::TexelCopyBufferLayout {
-                            offset: ROW * (i * RECORDS + k) as u64,
-                            bytes_per_row: Some(ROW as u32),
-                            rows_per_image: Some(1),
-                        },
-                    },
-                    wgpu::Extent3d {
-                        width: 1,
-                        height: 1,
-                        depth_or_array_layers: 1,
-                    },
-                );
+            for (i, &pixel) in pixels.iter().enumerate() {
+                copy_texel(&mut encoder, (&color, pixel), (&readback, slot(i, k)));
             }
+        }
+        // The frame's colour of each pixel, after its records.
+        for (i, &pixel) in pixels.iter().enumerate() {
+            copy_texel(&mut encoder, (frame, pixel), (&readback, slot(i, RECORDS)));
         }
         gpu.queue.submit([encoder.finish()]);
         gpu.check_validation()?;
-        let bytes = crate::gpu::map_read(&gpu, &readback)?;
-        let read = |at: usize| {
-            let b = &bytes[at..at + 4];
-            f32::from_bits(u32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+        Ok(readback)
+    }
+}
+
+/// The readback buffer's bytes for pixel `i`'s record `k` (`RECORDS`: its colour).
+const ROW: u64 = wgpu::COPY_BYTES_PER_ROW_ALIGNMENT as u64;
+
+fn slot(i: usize, k: usize) -> u64 {
+    ROW * (i * (RECORDS + 1) + k) as u64
+}
+
+/// Copies the texel at `pixel` of `texture` to `offset` in `buffer`.
+fn copy_texel(
+    encoder: &mut wgpu::CommandEncoder,
+    (texture, (x, y)): (&wgpu::Texture, (u32, u32)),
+    (buffer, offset): (&wgpu::Buffer, u64),
+) {
+    encoder.copy_texture_to_buffer(
+        wgpu::TexelCopyTextureInfo {
+            texture,
+            mip_level: 0,
+            origin: wgpu::Origin3d { x, y, z: 0 },
+            aspect: wgpu::TextureAspect::All,
+        },
+        wgpu::TexelCopyBufferInfo {
+            buffer,
+            layout: wgpu::TexelCopyBufferLayout {
+                offset,
+                bytes_per_row: Some(ROW as u32),
+                rows_per_image: Some(1),
+            },
+        },
+        wgpu::Extent3d {
+            width: 1,
+            height: 1,
+            depth_or_array_layers: 1,
+        },
+    );
+}
+
+/// A pixel probe whose passes are submitted and whose readback is still to be mapped
+/// ([`Renderer::submit_probe`]).
+pub struct PendingProbe {
+    /// The `MAP_READ` buffer the records and colours land in.
+    pub buffer: wgpu::Buffer,
+    pixels: Vec<(u32, u32)>,
+    size: (u32, u32),
+    frame: FrameUniform,
+    light_bits: u32,
+}
+
+impl PendingProbe {
+    /// The probes, from `bytes` (the mapped [`PendingProbe::buffer`]) and the `scene` it
+    /// was submitted for.
+    pub fn finish(self, scene: &GpuScene, bytes: &[u8]) -> Vec<PixelProbe> {
+        let word = |at: usize| {
+            let b = bytes.get(at..at + 4).unwrap_or(&[0; 4]);
+            [b[0], b[1], b[2], b[3]]
         };
-        Ok((0..pixels.len())
-            .map(|i| {
-                std::array::from_fn(|k| {
-                    let at = ROW as usize * (i * RECORDS + k);
-                    std::array::from_fn(|c| read(at + 4 * c))
-                })
+        self.pixels
+            .iter()
+            .enumerate()
+            .map(|(i, &pixel)| {
+                let records: [[f32; 4]; RECORDS] = std::array::from_fn(|k| {
+                    let at = slot(i, k) as usize;
+                    std::array::from_fn(|c| f32::from_bits(u32::from_le_bytes(word(at + 4 * c))))
+                });
+                let entry = records[record::POSITION][3];
+                let surface = (entry >= 0.0)
+                    .then(|| probed_surface(scene, self.light_bits, entry as u32))
+                    .flatten();
+                PixelProbe {
+                    pixel,
+                    size: self.size,
+                    records,
+                    written: word(slot(i, RECORDS) as usize),
+                    surface,
+                    frame: self.frame,
+                }
             })
-            .collect())
+            .collect()
     }
 }
 
 /// The surface whose fragment wrote object-buffer entry `entry`'s records.
-fn probed_surface(
-    scene: &GpuScene,
-    ctx: &crate::frame::FrameContext,
-    entry: u32,
-) -> Option<ProbedSurface> {
+fn probed_surface(scene: &GpuScene, light_bits: u32, entry: u32) -> Option<ProbedSurface> {
     let object = scene.object_of_entry(entry)?;
     let material = *scene.object_materials.get(object)?;
     let m = scene.materials.get(material)?;
     let mesh = scene.meshes.get(scene.data.objects.get(object)?.mesh)?;
     let extra = mesh.extra.is_some() && m.features & u64::from(features::NORMAL_OBJECT) == 0;
     let extra_bit = if extra { features::VERTEX_EXTRA } else { 0 };
-    let features = pass_features(m.features | extra_bit, light_features(&ctx.lights), false)
+    let features = pass_features(m.features | extra_bit, light_bits, false)
         | shadow_bit(scene.shadows.pipeline_code());
     Some(ProbedSurface {
         object,

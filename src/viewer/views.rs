@@ -72,6 +72,11 @@ impl ViewSide {
         self.scene.as_ref()
     }
 
+    /// The same, to draw it again (the page's pixel probe).
+    pub fn scene_mut(&mut self) -> Option<&mut GpuScene> {
+        self.scene.as_mut()
+    }
+
     /// Takes `scene`, prepared from the scene as loaded with `controls` applied.
     pub fn install(&mut self, scene: GpuScene, controls: Controls) {
         self.scene = Some(scene);
@@ -135,6 +140,57 @@ impl ProbeMode {
         if !self.on {
             *self = ProbeMode::default();
         }
+    }
+
+    /// The pixel pinned on side `k` drawn at `size`, while the mode is on.
+    pub fn pixel(&self, k: usize, size: (u32, u32)) -> Option<(u32, u32)> {
+        let (side, rel) = self.pinned.filter(|_| self.on)?;
+        (side == k).then(|| {
+            (
+                ((rel.x * size.0 as f32) as u32).min(size.0.saturating_sub(1)),
+                ((rel.y * size.1 as f32) as u32).min(size.1.saturating_sub(1)),
+            )
+        })
+    }
+
+    /// Takes side `k`'s explanation (or the error that stopped it) of a frame drawn with
+    /// `view_proj`; the first one of a pinned pixel is also said on stderr natively (in the
+    /// browser, the page's report carries it).
+    pub fn explained(
+        &mut self,
+        k: usize,
+        result: Result<Option<crate::explain::Explanation>>,
+        view_proj: glam::Mat4,
+    ) {
+        match result {
+            Ok(e) => {
+                if let Some(e) = &e
+                    && self.announced != Some((k, e.pixel))
+                {
+                    #[cfg(not(target_arch = "wasm32"))]
+                    eprintln!("probe: view {k} {}", e.summary());
+                    self.announced = Some((k, e.pixel));
+                }
+                self.explanation = e;
+                self.error = None;
+            }
+            Err(err) => self.error = Some(err.to_string()),
+        }
+        self.view_proj = Some(view_proj);
+    }
+
+    /// A token for a test's report: `object{N}:{steps}`, `skybox:{steps}`,
+    /// `background:{steps}`, or `none` while nothing is explained.
+    pub fn report_token(&self) -> String {
+        let Some(e) = &self.explanation else {
+            return "none".into();
+        };
+        let what = match &e.covered {
+            crate::explain::Covered::Surface { object, .. } => format!("object{object}"),
+            crate::explain::Covered::Skybox => "skybox".into(),
+            crate::explain::Covered::Background => "background".into(),
+        };
+        format!("{what}:{}", e.difference())
     }
 }
 
@@ -367,30 +423,15 @@ impl SplitViews {
         }
         f.renderer
             .render(scene, f.time, &FrameTarget::offscreen(target))?;
-        if let (true, Some((pinned, rel))) = (self.probe.on, self.probe.pinned)
-            && pinned == k
-        {
-            let pixel = (
-                ((rel.x * size.0 as f32) as u32).min(size.0 - 1),
-                ((rel.y * size.1 as f32) as u32).min(size.1 - 1),
-            );
+        // The window explains the pinned pixel here; the page maps its readback
+        // asynchronously and hands the result to `ProbeMode::explained` itself.
+        #[cfg(not(target_arch = "wasm32"))]
+        if let Some(pixel) = self.probe.pixel(k, size) {
             let aspect = size.0 as f32 / size.1 as f32;
-            self.probe.view_proj = Some(scene.data.camera_at(f.time).view_projection(aspect));
-            match crate::explain::explain_pixels(f.renderer, scene, f.time, size, &[pixel]) {
-                Ok(mut e) => {
-                    let e = e.pop();
-                    if let Some(e) = &e
-                        && self.probe.announced != Some((k, pixel))
-                    {
-                        // Once a pinned pixel: what the panel shows, in a line.
-                        eprintln!("probe: view {k} {}", e.summary());
-                        self.probe.announced = Some((k, pixel));
-                    }
-                    self.probe.explanation = e;
-                    self.probe.error = None;
-                }
-                Err(err) => self.probe.error = Some(err.to_string()),
-            }
+            let view_proj = scene.data.camera_at(f.time).view_projection(aspect);
+            let result = crate::explain::explain_pixels(f.renderer, scene, f.time, size, &[pixel])
+                .map(|mut e| e.pop());
+            self.probe.explained(k, result, view_proj);
         }
         Ok(())
     }

@@ -163,3 +163,34 @@ pub fn glb_from_parts(doc: &serde_json::Value, bin: &[u8]) -> Vec<u8> {
     out.extend(&bin);
     out
 }
+
+/// The distance along `o + t·d` (0 < t < t_max) at which the ray meets triangle `a b c`,
+/// either face (Möller–Trumbore): the ray casts that tests hold the renderer to.
+pub fn ray_triangle(
+    o: glam::Vec3,
+    d: glam::Vec3,
+    a: glam::Vec3,
+    b: glam::Vec3,
+    c: glam::Vec3,
+    t_max: f32,
+) -> Option<f32> {
+    let (e1, e2) = (b - a, c - a);
+    let p = d.cross(e2);
+    let det = e1.dot(p);
+    if det.abs() < 1e-12 {
+        return None;
+    }
+    let inv = 1.0 / det;
+    let s = o - a;
+    let u = s.dot(p) * inv;
+    if !(0.0..=1.0).contains(&u) {
+        return None;
+    }
+    let q = s.cross(e1);
+    let v = d.dot(q) * inv;
+    if v < 0.0 || u + v > 1.0 {
+        return None;
+    }
+    let t = e2.dot(q) * inv;
+    (t > 0.0 && t < t_max).then_some(t)
+}

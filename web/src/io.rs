@@ -87,7 +87,18 @@ pub async fn read_image(
     readback: mappa::gpu::Readback,
     bgra: bool,
 ) -> Result<mappa::gpu::RgbaImage, String> {
-    let buffer = &readback.buffer;
+    let bytes = map_buffer(gpu, &readback.buffer).await?;
+    let mut image = readback.image(&bytes).map_err(|e| e.to_string())?;
+    if bgra {
+        for p in image.pixels_mut() {
+            p.0.swap(0, 2);
+        }
+    }
+    Ok(image)
+}
+
+/// The bytes of a `MAP_READ` buffer whose copies were submitted, mapped without blocking.
+pub async fn map_buffer(gpu: &GpuContext, buffer: &wgpu::Buffer) -> Result<Vec<u8>, String> {
     let slice = buffer.slice(..);
     let (promise, resolve) = promise()?;
     slice.map_async(wgpu::MapMode::Read, move |result| {
@@ -108,16 +119,12 @@ pub async fn read_image(
             reported.as_deref().unwrap_or("nothing")
         ));
     }
-    let data = slice.get_mapped_range().map_err(|e| e.to_string())?;
-    let mut image = readback.image(&data).map_err(|e| e.to_string())?;
-    drop(data);
+    let bytes = slice
+        .get_mapped_range()
+        .map_err(|e| e.to_string())?
+        .to_vec();
     buffer.unmap();
-    if bgra {
-        for p in image.pixels_mut() {
-            p.0.swap(0, 2);
-        }
-    }
-    Ok(image)
+    Ok(bytes)
 }
 
 /// `image` as a PNG data URL.

@@ -356,7 +356,7 @@ thread_local! {
 }
 
 /// Runs `f` on the running page, if there is one (and it is not drawing).
-fn with_page<R>(f: impl FnOnce(&mut Page) -> R) -> Option<R> {
+pub(crate) fn with_page<R>(f: impl FnOnce(&mut Page) -> R) -> Option<R> {
     let page = CURRENT.with(|c| c.borrow().clone())?;
     let mut page = page.try_borrow_mut().ok()?;
     Some(f(&mut page))

@@ -25,6 +25,7 @@ const PAGE_KEYS: &[&str] = &[
     "R, double click, middle button",
     "H",
     "V",
+    "P",
     "F1",
 ];
 
@@ -154,6 +155,8 @@ pub struct Page {
     /// The last frames' times, ms (the panel's statistics), and when the last one began.
     frame_times: std::collections::VecDeque<f32>,
     last_frame_ms: Option<f64>,
+    /// A pixel probe's readback is being mapped (one at a time).
+    probe_in_flight: std::rc::Rc<std::cell::Cell<bool>>,
 }
 
 /// The frames the panel's statistics average over.
@@ -191,6 +194,7 @@ impl Page {
             layout: Layout::default(),
             frame_times: std::collections::VecDeque::with_capacity(FRAME_HISTORY),
             last_frame_ms: None,
+            probe_in_flight: Default::default(),
         }
     }
 
@@ -210,13 +214,9 @@ impl Page {
             KeyAction::ResetCamera => self.user_camera = None,
             KeyAction::TogglePanel => self.panel_visible = !self.panel_visible,
             KeyAction::ToggleSplit => self.views.toggle_split(),
-            // Flying, screenshots, closing and the pixel probe (its readback blocks) are the
-            // window's.
-            KeyAction::Hold
-            | KeyAction::Screenshot
-            | KeyAction::Escape
-            | KeyAction::ToggleProbe
-            | KeyAction::None => {}
+            KeyAction::ToggleProbe => self.views.probe.toggle(),
+            // Flying, screenshots and closing are the window's.
+            KeyAction::Hold | KeyAction::Screenshot | KeyAction::Escape | KeyAction::None => {}
         }
     }
 
@@ -308,6 +308,8 @@ impl Page {
         }
         self.views.split_checkbox(ui);
         self.layout.switches = self.views.side_controls(ui, &self.base);
+        ui.separator();
+        self.views.probe_panel(ui);
         // What the scene shows and its formula, as the gallery has them, and how fast.
         ui.separator();
         ui.label(&self.base.description);
@@ -425,6 +427,7 @@ impl Page {
         };
         let ppp = ui_out.as_ref().map_or(1.0, |f| f.ppp);
         self.render_sides(&sizes, t)?;
+        self.start_probe(&sizes, t)?;
         self.layout.sides = self
             .views
             .sides
@@ -473,6 +476,57 @@ impl Page {
         self.gpu.check_validation().map_err(|e| e.to_string())
     }
 
+    /// Probe mode: the pinned pixel's probe submitted (when none is in flight), its
+    /// readback mapped asynchronously and explained when it lands ([`Page::finish_probe`]).
+    fn start_probe(&mut self, sizes: &[(u32, u32)], t: f32) -> Result<(), String> {
+        if self.probe_in_flight.get() {
+            return Ok(());
+        }
+        for (k, &size) in sizes.iter().enumerate() {
+            let Some(pixel) = self.views.probe.pixel(k, size) else {
+                continue;
+            };
+            let Some(scene) = self.views.sides[k].scene_mut() else {
+                continue;
+            };
+            let aspect = size.0 as f32 / size.1 as f32;
+            let view_proj = scene.data.camera_at(t).view_projection(aspect);
+            let pending = self
+                .renderer
+                .submit_probe(scene, t, size, &[pixel])
+                .map_err(|e| e.to_string())?;
+            self.probe_in_flight.set(true);
+            let (gpu, in_flight) = (self.gpu.clone(), self.probe_in_flight.clone());
+            wasm_bindgen_futures::spawn_local(async move {
+                let bytes = crate::io::map_buffer(&gpu, &pending.buffer).await;
+                crate::with_page(|p| p.finish_probe(k, (t, view_proj), pending, bytes));
+                in_flight.set(false);
+            });
+        }
+        Ok(())
+    }
+
+    /// Explains a pixel probe of side `k` (drawn at `t` with `view_proj`) from its mapped
+    /// readback.
+    fn finish_probe(
+        &mut self,
+        k: usize,
+        (t, view_proj): (f32, glam::Mat4),
+        pending: mappa::render::probe::PendingProbe,
+        bytes: Result<Vec<u8>, String>,
+    ) {
+        let Some(scene) = self.views.sides.get(k).and_then(|s| s.scene()) else {
+            return;
+        };
+        let result = bytes.map_err(mappa::Error::Device).map(|bytes| {
+            let probes = pending.finish(scene, &bytes);
+            probes
+                .first()
+                .map(|p| mappa::explain::explain_probe(p, scene, t))
+        });
+        self.views.probe.explained(k, result, view_proj);
+    }
+
     /// Renders the shown sides at time `t` without drawing them anywhere (frame timing).
     pub fn render_only(&mut self, t: f32) -> Result<(), String> {
         let sizes: Vec<(u32, u32)> = self.layout.sides.iter().map(|(_, size)| *size).collect();
@@ -514,12 +568,13 @@ impl Page {
             .map(|s| s.controls.off.join("+"))
             .collect();
         format!(
-            "frames={} t={:.3} frame_t={:.3} slowed={} split={} panel={} camera={} sides={} \
-             switches={} off={} title={:?} message={:?}",
+            "frames={} t={:.3} frame_t={:.3} slowed={} probe={} split={} panel={} camera={} \
+             sides={} switches={} off={} title={:?} message={:?}",
             self.frames,
             self.clock.now(),
             self.clock.last.unwrap_or_else(|| self.clock.now()),
             self.clock.slowed,
+            self.views.probe.report_token(),
             self.views.split,
             self.panel_visible,
             if self.user_camera.is_some() {
