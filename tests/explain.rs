@@ -97,6 +97,8 @@ struct Tally {
     sky: usize,
     /// |CPU texel − GPU sample| of each cube-mapped reflection the CPU can read.
     cube_differences: Vec<f32>,
+    /// Each shadow-map comparison explained.
+    shadows: Vec<mappa::explain::ShadowTest>,
 }
 
 fn check(
@@ -132,6 +134,7 @@ fn check(
         if e.covered == Covered::Skybox {
             tally.sky += 1;
         }
+        tally.shadows.extend(&e.shadows);
         if let Some(mappa::explain::CubeLookup {
             cpu: Some(cpu),
             gpu,
@@ -242,6 +245,37 @@ fn at_every_builtin_scene_the_cpu_chain_predicts_the_gpu() {
         d.last()
     );
     assert!(d.len() >= 20, "only {} cube lookups compared", d.len());
+    // §12: the lecture's comparison at the point's texel, z − bias ≤ stored, against what
+    // the GPU's filter let through (away from a hair's breadth of the stored depth). A
+    // hard filter is that comparison; PCF and PCSS average a disc around it, so they agree
+    // with it but at shadow edges.
+    let clear: Vec<_> = tally
+        .shadows
+        .iter()
+        .filter(|s| (s.depth - s.stored).abs() > 1e-3)
+        .collect();
+    let agree = clear
+        .iter()
+        .filter(|s| (s.visibility > 0.5) == s.lit_at_centre)
+        .count();
+    let shadowed = clear.iter().filter(|s| !s.lit_at_centre).count();
+    eprintln!(
+        "shadow comparisons: {} explained, {} clear of the stored depth, {agree} agree with the filter, {shadowed} in shadow",
+        tally.shadows.len(),
+        clear.len()
+    );
+    assert!(
+        clear.len() >= 20 && shadowed >= 3,
+        "too few shadow comparisons"
+    );
+    for s in clear.iter().filter(|s| s.filter == "hard") {
+        assert_eq!(s.visibility, f32::from(u8::from(s.lit_at_centre)), "{s:?}");
+    }
+    assert!(
+        agree * 100 >= clear.len() * 85,
+        "{agree} of {} agree",
+        clear.len()
+    );
     assert!(
         near * 10 >= d.len() * 9,
         "{near} of {} cube lookups within 0.05: {d:?}",

@@ -24,6 +24,8 @@ pub struct Prediction {
     pub reflection: Option<super::CubeLookup>,
     /// The unit vectors at the point: `n`, `v`, `r`, and `l`, `h` per light.
     pub vectors: Vec<(String, Vec3)>,
+    /// Lights 0 and 1's shadow-map comparisons at the point, where it is in their maps.
+    pub shadows: Vec<super::ShadowTest>,
 }
 
 fn has(f: u64, bit: u32) -> bool {
@@ -133,6 +135,7 @@ pub fn predict(
             steps,
             reflection: None,
             vectors: Vec::new(),
+            shadows: Vec::new(),
         };
     }
 
@@ -255,6 +258,7 @@ pub fn predict(
     let ao = r(record::SHADING_NORMAL).w;
     let vis = [r(record::VISIBILITY_LO), r(record::VISIBILITY_HI)];
     let visible = |i: usize| vis[i / 4][i % 4];
+    let shadows = shadow_tests(probe, s, &visible, &mut steps);
 
     let mut env = Vec3::ZERO;
     let mut reflection = None;
@@ -380,7 +384,70 @@ pub fn predict(
         steps,
         reflection,
         vectors,
+        shadows,
     }
+}
+
+/// §12 at the point for lights 0 and 1: where it is in the light's maps and the lecture's
+/// comparison `lit = z − bias ≤ stored` at that texel's centre (the stored depth found by
+/// bisection of the hardware comparison), beside the visibility the GPU's filter gave.
+fn shadow_tests(
+    probe: &PixelProbe,
+    s: &ProbedSurface,
+    visible: &dyn Fn(usize) -> f32,
+    steps: &mut Vec<Step>,
+) -> Vec<super::ShadowTest> {
+    let mut tests = Vec::new();
+    for i in 0..2 {
+        let at = probe.get(record::SHADOW_0 + 2 * i);
+        let test = probe.get(record::SHADOW_TEST_0 + 2 * i);
+        if test.w < 0.5 {
+            continue;
+        }
+        let filter = match (s.shadow_lights >> (4 * i + 2)) & 3 {
+            0 => "hard",
+            1 => "pcf",
+            _ => "pcss",
+        };
+        let t = super::ShadowTest {
+            light: i,
+            filter,
+            depth: test.x,
+            stored: test.y,
+            lit_at_centre: test.x <= test.y,
+            visibility: visible(i),
+        };
+        steps.push(Step::new(
+            "12",
+            "Shadow maps",
+            "lit = z_light(p') − bias ≤ depth_map(proj_light(p')), p' = p moved along its normal by the normal offset",
+            vec![
+                ("light".into(), i.to_string()),
+                (
+                    "proj_light(p'): map uv, layer".into(),
+                    format!("({:.4}, {:.4}), {}", at.x, at.y, at.z as u32),
+                ),
+                ("z_light(p')".into(), format!("{:.6}", at.w)),
+                ("bias (in depth units)".into(), format!("{:.6}", at.w - test.x)),
+                ("z − bias".into(), format!("{:.6}", test.x)),
+                (
+                    "stored depth at the texel's centre (by bisection)".into(),
+                    format!("{:.6}", test.y),
+                ),
+                (
+                    "comparison there".into(),
+                    (if t.lit_at_centre { "lit" } else { "in shadow" }).into(),
+                ),
+                ("a texel's world size".into(), format!("{:.5}", test.z)),
+                (
+                    format!("visibility through the {filter} filter (GPU)"),
+                    format!("{:.4}", t.visibility),
+                ),
+            ],
+        ));
+        tests.push(t);
+    }
+    tests
 }
 
 fn output_alpha(f: u64, a: f32, coverage: f32) -> f32 {

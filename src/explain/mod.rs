@@ -115,6 +115,23 @@ pub struct CubeLookup {
     pub gpu: Vec3,
 }
 
+/// One light's shadow-map comparison at the pixel (§12).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ShadowTest {
+    pub light: usize,
+    /// `hard`, `pcf` or `pcss`.
+    pub filter: &'static str,
+    /// The point's light depth less the bias.
+    pub depth: f32,
+    /// The depth the map stores at the point's texel (found by bisection of comparisons:
+    /// within 2⁻¹³).
+    pub stored: f32,
+    /// `depth ≤ stored`.
+    pub lit_at_centre: bool,
+    /// What the GPU's filter let through.
+    pub visibility: f32,
+}
+
 /// What covers the pixel.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Covered {
@@ -161,6 +178,8 @@ pub struct Explanation {
     pub drawn_after: Vec<&'static str>,
     /// The unit vectors at the surface point (`n`, `v`, `r`, `l` and `h` per light).
     pub vectors: Vec<(String, Vec3)>,
+    /// Lights 0 and 1's shadow-map comparisons, where the point is in their maps.
+    pub shadows: Vec<ShadowTest>,
 }
 
 impl Explanation {
@@ -292,6 +311,7 @@ pub fn explain_probe(probe: &PixelProbe, scene: &GpuScene, t: f32) -> Explanatio
         written: probe.written,
         drawn_after,
         vectors: Vec::new(),
+        shadows: Vec::new(),
     };
     if let Some(s) = probe.surface {
         let object = &data.objects[s.object];
@@ -326,6 +346,7 @@ pub fn explain_probe(probe: &PixelProbe, scene: &GpuScene, t: f32) -> Explanatio
         explanation.cube_lookup = prediction.reflection;
         explanation.steps = prediction.steps;
         explanation.vectors = prediction.vectors;
+        explanation.shadows = prediction.shadows;
         explanation.predicted_linear = prediction.color;
         explanation.gpu_linear = Some(probe.get(record::COLOR));
     } else if let Some(env) = data.environment.as_ref().filter(|e| e.skybox) {

@@ -68,7 +68,7 @@ fn has_high(flag: u32) -> bool {
 // `frame.light_count.z`, its bits in an RGBA32Uint target (renderable on every backend,
 // where RGBA32Float is not on GL). Other pipelines never write it (`record` is dead code
 // there: the bit is a pipeline constant). The numbers are `render::probe::record`'s.
-const PROBE_RECORDS: u32 = 26u;
+const PROBE_RECORDS: u32 = 30u;
 var<private> probe: array<vec4f, PROBE_RECORDS>;
 
 fn record(k: u32, value: vec4f) {
@@ -760,6 +760,10 @@ fn fragment(surface: VertexOut, extra: Extra, front: bool, object_normal: mat3x3
     // shading normal does).
     let shadow = ShadowInput(receives_shadows(in.object), select(-1.0, 1.0, front) * unit(in.normal), in.clip.xy);
     let geometric = shadow.geometric;
+    if has_high(FLAG_HI_PIXEL_PROBE) && shadow.receive {
+        probe_shadow(0u, in.world_pos, geometric, in.clip.xy);
+        probe_shadow(1u, in.world_pos, geometric, in.clip.xy);
+    }
     // Debug views keep cut-outs cut (their alpha is the coverage under alpha to coverage).
     let cut = select(1.0, coverage, has_high(FLAG_HI_ALPHA_TO_COVERAGE));
     if debug_mode() == 6u {
@@ -814,6 +818,25 @@ fn fragment(surface: VertexOut, extra: Extra, front: bool, object_normal: mat3x3
         c = mix(c, env * ao, material.env.y);
     }
     return vec4f(c + emitted, output_alpha(base.a, coverage));
+}
+
+// A pixel probe's records of light i's shadow map (lights 0 and 1, records 26 + 2i and
+// 27 + 2i): where p is found (uv, layer, its light depth z) and the lecture's comparison
+// at that texel's centre, `lit = z - bias <= stored`, the stored depth found by bisection
+// of comparisons (`stored_depth`).
+fn probe_shadow(i: u32, p: vec3f, n: vec3f, pixel: vec2f) {
+    if shadow_kind(i) == 0u || i >= light_count() {
+        return;
+    }
+    let c = shadow_coord(i, p, n, cascade_noise(pixel));
+    if !c.found {
+        return;
+    }
+    let z = c.depth - shadows.lights[i].bias.x / c.range;
+    let side = shadows.atlas.x;
+    let centre = (floor(c.uv * shadows.lights[i].eye.w * side) + 0.5) / side;
+    record(26u + 2u * i, vec4f(c.uv, f32(c.layer), c.depth));
+    record(27u + 2u * i, vec4f(z, stored_depth(centre, c.layer), c.texel, 1.0));
 }
 
 // Whether object `object`'s surfaces look up the shadow maps (pipelines of scenes with

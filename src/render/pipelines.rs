@@ -77,7 +77,8 @@ pub mod features {
     pub const PROBE_LIGHT: u64 = 1 << 45;
     /// A pixel probe's pipeline (`mappa explain`, `render::probe`): the fragment writes
     /// the record of its inputs and terms that the frame uniform's `light_count.z` names,
-    /// into a float target, instead of its colour. Never set in a frame's own passes.
+    /// as bits in an RGBA32Uint target, instead of its colour. Never set in a frame's own
+    /// passes.
     pub const PIXEL_PROBE: u64 = 1 << 46;
 }
 

@@ -18,7 +18,7 @@ use crate::gpu::OffscreenTarget;
 use crate::techniques::billboard::BillboardDebug;
 
 /// How many records a probe reads back (`lit.wgsl`'s `PROBE_RECORDS`).
-pub const RECORDS: usize = 26;
+pub const RECORDS: usize = 30;
 
 /// The records of `lit.wgsl`'s `probe` array, by what each holds.
 pub mod record {
@@ -68,6 +68,13 @@ pub mod record {
     pub const DERIVATIVE_V: usize = 24;
     /// The vertex colour (`COLOR_0`; white without one).
     pub const VERTEX_COLOR: usize = 25;
+    /// Light 0's shadow map at the point: uv (xy), layer (z), light depth (w); light 1's
+    /// at `SHADOW_0 + 2`.
+    pub const SHADOW_0: usize = 26;
+    /// Light 0's comparison: depth less the bias (x), the stored depth at the texel's
+    /// centre (y), a texel's world size (z), 1 where the point is in its maps (w); light 1's
+    /// at `SHADOW_TEST_0 + 2`.
+    pub const SHADOW_TEST_0: usize = 27;
 }
 
 /// What a pixel probe found at one pixel.
@@ -103,6 +110,8 @@ pub struct ProbedSurface {
     pub features: u64,
     /// Its material blends (the pixel shows it over what is behind).
     pub blended: bool,
+    /// The lights' shadow kinds and filters (`GpuShadows::pipeline_code`, 4 bits a light).
+    pub shadow_lights: u32,
 }
 
 impl PixelProbe {
@@ -437,6 +446,7 @@ fn probed_surface(scene: &GpuScene, light_bits: u32, entry: u32) -> Option<Probe
         uniform: m.uniform,
         features,
         blended: m.blended,
+        shadow_lights: scene.shadows.pipeline_code(),
     })
 }
 

@@ -6,8 +6,6 @@
 // `shadows::map_view` (`map_view_grid`, `map_view_tile`, `stored_depth_by_bisection`).
 // #import shadows
 
-// Bisection steps of a texel's stored depth: 2^-12 is finer than the 8-bit grey shown.
-const MAP_VIEW_STEPS: u32 = 12u;
 
 struct MapViewOut {
     @builtin(position) clip: vec4f,
@@ -29,22 +27,6 @@ fn map_view_grid(layers: u32) -> vec2u {
     return vec2u(c, (layers + c - 1u) / c);
 }
 
-// The stored depth of the texel at `uv` (in the array) of `layer`, found from comparisons
-// alone (the GL backend can do nothing else with a depth texture): `z ≤ stored` halves the
-// interval each step (`map_view::stored_depth_by_bisection`).
-fn stored_depth(uv: vec2f, layer: u32) -> f32 {
-    var lo = 0.0;
-    var hi = 1.0;
-    for (var s = 0u; s < MAP_VIEW_STEPS; s++) {
-        let mid = 0.5 * (lo + hi);
-        if textureSampleCompareLevel(shadow_maps, shadow_compare, uv, layer, mid) > 0.5 {
-            lo = mid;
-        } else {
-            hi = mid;
-        }
-    }
-    return 0.5 * (lo + hi);
-}
 
 // The linear value an sRGB target encodes as `s` (`assets::srgb_to_linear`), so a depth
 // shows as that much grey, not brightened by the encoding.

@@ -241,6 +241,26 @@ fn shadow_visibility(i: u32, p: vec3f, n: vec3f, pixel: vec2f) -> f32 {
     return sum / 16.0;
 }
 
+// Bisection steps of a texel's stored depth: 2^-12 is finer than the 8-bit grey shown.
+const MAP_VIEW_STEPS: u32 = 12u;
+
+// The stored depth of the texel at `uv` (in the array) of `layer`, found from comparisons
+// alone (the GL backend can do nothing else with a depth texture): `z ≤ stored` halves the
+// interval each step (`map_view::stored_depth_by_bisection`).
+fn stored_depth(uv: vec2f, layer: u32) -> f32 {
+    var lo = 0.0;
+    var hi = 1.0;
+    for (var s = 0u; s < MAP_VIEW_STEPS; s++) {
+        let mid = 0.5 * (lo + hi);
+        if textureSampleCompareLevel(shadow_maps, shadow_compare, uv, layer, mid) > 0.5 {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    return 0.5 * (lo + hi);
+}
+
 // The depth a caster at `world_pos` writes into the map being drawn: its light depth
 // (`shadows::shadow_depth`: |p - light| / far when the frame's camera_pos.w holds 1 / far,
 // spot and point lights, else the rasterised depth, orthographic and linear already) plus
