@@ -8,9 +8,10 @@
 //! frame is) is set beside the colour the GPU wrote. A pixel no surface covers is the
 //! skybox's (§3: the cube sampled along the view ray) or the background colour.
 //!
-//! Limits: the pixel is explained as the surfaces draw it; billboards, particles, the
-//! lens flare and sprites, drawn after them, are named when the scene has them (the
-//! predicted colour is then the surface's under them), not explained term by term yet.
+//! Limits: the pixel is explained as the opaque surfaces draw it; blended surfaces,
+//! billboards, particles, the lens flare and sprites, drawn after them, are named when the
+//! scene has them (the predicted colour is then the surface's under them), not explained
+//! term by term yet.
 
 pub mod chain;
 
@@ -135,12 +136,12 @@ pub struct ShadowTest {
 /// What covers the pixel.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Covered {
-    /// A surface of object `object` (`SceneData::objects`).
+    /// An opaque surface of object `object` (`SceneData::objects`); blended surfaces are
+    /// drawn over it (`Explanation::drawn_after`).
     Surface {
         object: usize,
         name: String,
         material: String,
-        blended: bool,
     },
     /// No surface: the skybox's cube along the view ray.
     Skybox,
@@ -270,6 +271,9 @@ pub fn explain_probe(probe: &PixelProbe, scene: &GpuScene, t: f32) -> Explanatio
     let camera = data.camera_at(t);
     let lights = data.lights_at(t);
     let mut drawn_after = Vec::new();
+    if data.materials.iter().any(|m| m.blended()) {
+        drawn_after.push("blended surfaces");
+    }
     if !data.billboards.is_empty() {
         drawn_after.push("billboards (§7)");
     }
@@ -338,7 +342,6 @@ pub fn explain_probe(probe: &PixelProbe, scene: &GpuScene, t: f32) -> Explanatio
             object: s.object,
             name: object.name.clone(),
             material,
-            blended: s.blended,
         };
         let at = probe.get(record::POSITION).xyz();
         explanation.position = Some((at, probe.get(record::FRAGMENT).z));
@@ -392,12 +395,10 @@ impl std::fmt::Display for Explanation {
                 object,
                 name,
                 material,
-                blended,
             } => {
-                let blend = if *blended { ", blended" } else { "" };
                 writeln!(
                     f,
-                    "covered by object {object} \"{name}\", material \"{material}\"{blend}"
+                    "covered by object {object} \"{name}\", material \"{material}\""
                 )?;
             }
             Covered::Skybox => writeln!(f, "covered by no surface: the skybox")?,
@@ -455,10 +456,8 @@ impl Explanation {
                 object,
                 name,
                 material,
-                blended,
             } => serde_json::json!({
-                "kind": "surface", "object": object, "name": name,
-                "material": material, "blended": blended,
+                "kind": "surface", "object": object, "name": name, "material": material,
             }),
             Covered::Skybox => serde_json::json!({ "kind": "skybox" }),
             Covered::Background => serde_json::json!({ "kind": "background" }),

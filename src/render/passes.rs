@@ -59,8 +59,8 @@ pub(super) struct DrawSpec<'a> {
     pub(super) shadow_lights: u32,
     /// A shadow map's depth pass: only casters, depth only.
     pub(super) caster: bool,
-    /// A pixel probe's pass (`super::probe`): every surface, blended ones too, drawn
-    /// opaque with `features::PIXEL_PROBE` into the records' RGBA32Uint target.
+    /// A pixel probe's pass (`super::probe`): the opaque surfaces, with
+    /// `features::PIXEL_PROBE`, into the records' RGBA32Uint target.
     pub(super) probe: bool,
 }
 
@@ -416,7 +416,7 @@ impl Renderer {
             pass.draw_indexed(0..mesh.index_count, 0, draw.instances);
             return;
         }
-        if material.blended != blended && !spec.probe {
+        if material.blended != blended {
             return;
         }
         // The second vertex stream is the mesh's (object-space normal maps do without it).

@@ -2,12 +2,12 @@
 //! read back so that `explain` can evaluate the CPU reference from the same inputs.
 //!
 //! The frame is rendered as usual (single-sampled, so one fragment makes the pixel); then
-//! the main view's surfaces are drawn again [`RECORDS`] times, each pass scissored to the
-//! pixels, into an RGBA32Uint target (each record's bits), with the pipelines'
+//! the main view's opaque surfaces are drawn again [`RECORDS`] times, each pass scissored
+//! to the pixels, into an RGBA32Uint target (each record's bits), with the pipelines'
 //! `features::PIXEL_PROBE` bit; each pass writes one record of `lit.wgsl`'s `probe` array
-//! (the frame uniform's `light_count.z` says which). Depth-tested like the main view, the nearest surface's fragment is the one
-//! each record comes from. The frame's own passes never carry the bit, so a frame that is
-//! not probed pays nothing for it.
+//! (the frame uniform's `light_count.z` says which). Depth-tested like the main view, the
+//! nearest opaque surface's fragment is the one each record comes from. The frame's own
+//! passes never carry the bit, so a frame that is not probed pays nothing for it.
 
 use super::passes::{DrawSpec, shadow_bit};
 use super::{FrameTarget, FrameUniform, GpuScene, MaterialUniform, Renderer, SurfacePipelineKey};
@@ -108,8 +108,6 @@ pub struct ProbedSurface {
     pub uniform: MaterialUniform,
     /// The pipeline's features (material, lights, shadows, second vertex stream).
     pub features: u64,
-    /// Its material blends (the pixel shows it over what is behind).
-    pub blended: bool,
     /// The lights' shadow kinds and filters (`GpuShadows::pipeline_code`, 4 bits a light).
     pub shadow_lights: u32,
 }
@@ -445,7 +443,6 @@ fn probed_surface(scene: &GpuScene, light_bits: u32, entry: u32) -> Option<Probe
         material,
         uniform: m.uniform,
         features,
-        blended: m.blended,
         shadow_lights: scene.shadows.pipeline_code(),
     })
 }
