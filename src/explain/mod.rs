@@ -237,8 +237,9 @@ pub fn explain(
     size: (u32, u32),
     pixel: (u32, u32),
 ) -> Result<Explanation> {
-    let probe = renderer.probe_pixel(scene, t, size, pixel)?;
-    Ok(explain_probe(&probe, scene, t))
+    explain_pixels(renderer, scene, t, size, &[pixel])?
+        .pop()
+        .ok_or_else(|| crate::Error::InvalidArgument("no pixel to explain".into()))
 }
 
 /// Renders `scene` at `t` once and explains each of `pixels`.

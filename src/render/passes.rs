@@ -206,22 +206,7 @@ impl Renderer {
         } else {
             DebugView::None
         };
-        // Every material, and with the second vertex stream where a mesh has one.
-        let any_extra = scene.meshes.iter().any(|m| m.extra.is_some());
-        let mut sets: Vec<(u64, bool)> = scene
-            .materials
-            .iter()
-            .flat_map(|m| {
-                let with = any_extra && m.features & u64::from(features::NORMAL_OBJECT) == 0;
-                [
-                    Some((m.features, m.blended)),
-                    with.then_some((m.features | features::VERTEX_EXTRA, m.blended)),
-                ]
-            })
-            .flatten()
-            .collect();
-        sets.sort_unstable();
-        sets.dedup();
+        let sets = material_feature_sets(scene);
         let clips: &[bool] = if mirrored { &[false, true] } else { &[false] };
         let shadow_lights = scene.shadows.pipeline_code();
         let shadows = shadow_bit(shadow_lights);
@@ -419,11 +404,7 @@ impl Renderer {
         if material.blended != blended {
             return;
         }
-        // The second vertex stream is the mesh's (object-space normal maps do without it).
-        let extra = mesh
-            .extra
-            .as_ref()
-            .filter(|_| material.features & u64::from(features::NORMAL_OBJECT) == 0);
+        let extra = extra_stream(mesh, material.features);
         let extra_bit = if extra.is_some() {
             features::VERTEX_EXTRA
         } else {
@@ -459,6 +440,36 @@ impl Renderer {
         pass.set_index_buffer(mesh.indices.slice(..), wgpu::IndexFormat::Uint32);
         pass.draw_indexed(0..mesh.index_count, 0, draw.instances);
     }
+}
+
+/// Every material's features and whether it blends, and the same with the second vertex
+/// stream where some mesh has one (the surface pipelines a pass may ask for), deduplicated.
+pub(super) fn material_feature_sets(scene: &GpuScene) -> Vec<(u64, bool)> {
+    let any_extra = scene.meshes.iter().any(|m| m.extra.is_some());
+    let mut sets: Vec<(u64, bool)> = scene
+        .materials
+        .iter()
+        .flat_map(|m| {
+            let with = any_extra && m.features & u64::from(features::NORMAL_OBJECT) == 0;
+            [
+                Some((m.features, m.blended)),
+                with.then_some((m.features | features::VERTEX_EXTRA, m.blended)),
+            ]
+        })
+        .flatten()
+        .collect();
+    sets.sort_unstable();
+    sets.dedup();
+    sets
+}
+
+/// The second vertex stream a draw of `mesh` binds with a material whose features are
+/// `material`: the mesh's, if it has one, but for object-space normal maps, which do
+/// without it.
+pub(super) fn extra_stream(mesh: &super::GpuMesh, material: u64) -> Option<&wgpu::Buffer> {
+    mesh.extra
+        .as_ref()
+        .filter(|_| material & u64::from(features::NORMAL_OBJECT) == 0)
 }
 
 /// What a pass does with the depth attachment.

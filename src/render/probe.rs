@@ -9,7 +9,7 @@
 //! nearest opaque surface's fragment is the one each record comes from. The frame's own
 //! passes never carry the bit, so a frame that is not probed pays nothing for it.
 
-use super::passes::{DrawSpec, shadow_bit};
+use super::passes::{DrawSpec, extra_stream, material_feature_sets, shadow_bit};
 use super::{FrameTarget, FrameUniform, GpuScene, MaterialUniform, Renderer, SurfacePipelineKey};
 use super::{features, light_features, pass_features};
 use crate::error::{Error, Result};
@@ -120,20 +120,6 @@ impl PixelProbe {
 }
 
 impl Renderer {
-    /// Renders `scene` at `t` into a `size` frame without MSAA and probes `pixel` of it.
-    pub fn probe_pixel(
-        &mut self,
-        scene: &mut GpuScene,
-        t: f32,
-        size: (u32, u32),
-        pixel: (u32, u32),
-    ) -> Result<PixelProbe> {
-        let mut probes = self.probe_pixels(scene, t, size, &[pixel])?;
-        probes
-            .pop()
-            .ok_or_else(|| Error::InvalidArgument("no pixel to probe".into()))
-    }
-
     /// Renders `scene` at `t` once into a `size` frame without MSAA and probes each of
     /// `pixels` in it.
     pub fn probe_pixels(
@@ -194,23 +180,9 @@ impl Renderer {
         let gpu = self.gpu.clone();
         let lights = light_features(&ctx.lights);
         let shadow_lights = scene.shadows.pipeline_code();
-        // Every material's probe pipeline, with the second vertex stream where meshes have it.
-        let any_extra = scene.meshes.iter().any(|m| m.extra.is_some());
-        let mut sets: Vec<u64> = scene
-            .materials
-            .iter()
-            .flat_map(|m| {
-                let with = any_extra && m.features & u64::from(features::NORMAL_OBJECT) == 0;
-                [
-                    Some(m.features),
-                    with.then_some(m.features | features::VERTEX_EXTRA),
-                ]
-            })
-            .flatten()
-            .collect();
-        sets.sort_unstable();
-        sets.dedup();
-        for material in sets {
+        // Every opaque material's probe pipeline (the probe draws no blended surface).
+        let opaque = material_feature_sets(scene).into_iter().filter(|(_, b)| !b);
+        for (material, _) in opaque {
             self.pipeline(SurfacePipelineKey {
                 format: FORMAT,
                 sample_count: 1,
@@ -223,35 +195,19 @@ impl Renderer {
                 shadow_lights,
             });
         }
-        let size = wgpu::Extent3d {
-            width,
-            height,
-            depth_or_array_layers: 1,
-        };
-        let texture = |label: &str, format, usage| {
-            gpu.device.create_texture(&wgpu::TextureDescriptor {
-                label: Some(label),
-                size,
-                mip_level_count: 1,
-                sample_count: 1,
-                dimension: wgpu::TextureDimension::D2,
-                format,
-                usage,
-                view_formats: &[],
-            })
-        };
-        let color = texture(
+        let at_size = (width, height, 1);
+        let color_view = crate::gpu::attachment_view(
+            &gpu,
             "pixel probe records",
-            FORMAT,
-            wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
+            at_size,
+            (FORMAT, wgpu::TextureUsages::COPY_SRC),
         );
-        let depth = texture(
+        let depth_view = crate::gpu::attachment_view(
+            &gpu,
             "pixel probe depth",
-            crate::gpu::DEPTH_FORMAT,
-            wgpu::TextureUsages::RENDER_ATTACHMENT,
+            at_size,
+            (crate::gpu::DEPTH_FORMAT, wgpu::TextureUsages::empty()),
         );
-        let color_view = color.create_view(&wgpu::TextureViewDescriptor::default());
-        let depth_view = depth.create_view(&wgpu::TextureViewDescriptor::default());
         // One frame uniform a record: the main view's, with the record's number in
         // light_count.z.
         let views: Vec<SceneView> = (0..RECORDS)
@@ -274,6 +230,13 @@ impl Renderer {
             .create_command_encoder(&wgpu::CommandEncoderDescriptor {
                 label: Some("pixel probe encoder"),
             });
+        // The pixels' bounds: each pass shades only there.
+        let (x0, y0) = pixels
+            .iter()
+            .fold((u32::MAX, u32::MAX), |(a, b), p| (a.min(p.0), b.min(p.1)));
+        let (x1, y1) = pixels
+            .iter()
+            .fold((0, 0), |(a, b), p| (a.max(p.0), b.max(p.1)));
         for (k, view) in views.iter().enumerate() {
             let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
                 label: Some("pixel probe pass"),
@@ -304,12 +267,6 @@ impl Renderer {
                 occlusion_query_set: None,
                 multiview_mask: None,
             });
-            let (x0, y0) = pixels
-                .iter()
-                .fold((u32::MAX, u32::MAX), |(a, b), p| (a.min(p.0), b.min(p.1)));
-            let (x1, y1) = pixels
-                .iter()
-                .fold((0, 0), |(a, b), p| (a.max(p.0), b.max(p.1)));
             if !pixels.is_empty() {
                 pass.set_scissor_rect(x0, y0, x1 - x0 + 1, y1 - y0 + 1);
             }
@@ -334,7 +291,11 @@ impl Renderer {
             self.draw_surfaces(&mut pass, scene, &spec, false);
             drop(pass);
             for (i, &pixel) in pixels.iter().enumerate() {
-                copy_texel(&mut encoder, (&color, pixel), (&readback, slot(i, k)));
+                copy_texel(
+                    &mut encoder,
+                    (color_view.texture(), pixel),
+                    (&readback, slot(i, k)),
+                );
             }
         }
         // The frame's colour of each pixel, after its records.
@@ -433,8 +394,11 @@ fn probed_surface(scene: &GpuScene, light_bits: u32, entry: u32) -> Option<Probe
     let material = *scene.object_materials.get(object)?;
     let m = scene.materials.get(material)?;
     let mesh = scene.meshes.get(scene.data.objects.get(object)?.mesh)?;
-    let extra = mesh.extra.is_some() && m.features & u64::from(features::NORMAL_OBJECT) == 0;
-    let extra_bit = if extra { features::VERTEX_EXTRA } else { 0 };
+    let extra_bit = if extra_stream(mesh, m.features).is_some() {
+        features::VERTEX_EXTRA
+    } else {
+        0
+    };
     let features = pass_features(m.features | extra_bit, light_bits, false)
         | shadow_bit(scene.shadows.pipeline_code());
     Some(ProbedSurface {

@@ -85,7 +85,7 @@ pub fn paced_time(last: Option<f32>, wanted: f32, max: Option<f32>) -> (f32, boo
 
 /// The average and the slowest of `times` (ms), 0 for none: the frame statistics line of
 /// the window and the page.
-pub fn frame_time_summary(times: &[f32]) -> (f32, f32) {
+pub fn frame_time_summary(times: &std::collections::VecDeque<f32>) -> (f32, f32) {
     let mean = times.iter().sum::<f32>() / times.len().max(1) as f32;
     (mean, times.iter().copied().fold(0.0, f32::max))
 }
@@ -474,8 +474,9 @@ mod tests {
         assert_eq!(paced_time(Some(5.0), 0.0, max), (0.0, false));
         let basics = crate::scenes::load_builtin("basics").unwrap();
         assert_eq!(max_frame_advance(&basics), None);
-        assert_eq!(frame_time_summary(&[10.0, 30.0]), (20.0, 30.0));
-        assert_eq!(frame_time_summary(&[]), (0.0, 0.0));
+        let times = std::collections::VecDeque::from([10.0, 30.0]);
+        assert_eq!(frame_time_summary(&times), (20.0, 30.0));
+        assert_eq!(frame_time_summary(&Default::default()), (0.0, 0.0));
     }
 
     #[test]

@@ -446,8 +446,7 @@ impl Viewer {
 
     /// Frame times (average, slowest, a graph) and the adapter.
     fn statistics(&self, ui: &mut egui::Ui) {
-        let times: Vec<f32> = self.frame_times.iter().copied().collect();
-        let (mean, worst) = super::session::frame_time_summary(&times);
+        let (mean, worst) = super::session::frame_time_summary(&self.frame_times);
         ui.label(format!(
             "frame {mean:.1} ms average ({:.1} fps), slowest {worst:.1} ms; scale {:.2}",
             1000.0 / mean.max(1e-3),

@@ -316,8 +316,7 @@ impl Page {
         if !self.base.formula.is_empty() {
             ui.label(egui::RichText::new(&self.base.formula).italics());
         }
-        let times: Vec<f32> = self.frame_times.iter().copied().collect();
-        let (mean, worst) = frame_time_summary(&times);
+        let (mean, worst) = frame_time_summary(&self.frame_times);
         ui.label(format!(
             "frame {mean:.1} ms average ({:.1} fps), slowest {worst:.1} ms",
             1000.0 / mean.max(1e-3)
