@@ -99,6 +99,12 @@ struct Tally {
     cube_differences: Vec<f32>,
     /// Each shadow-map comparison explained.
     shadows: Vec<mappa::explain::ShadowTest>,
+    /// Billboard and impostor cards explained, and those held to the ray cast.
+    cards: usize,
+    cards_ray_checked: usize,
+    /// Impostor atlas cells compared, and those where the CPU's equals the GPU's.
+    cells: usize,
+    cells_equal: usize,
 }
 
 fn check(
@@ -143,9 +149,40 @@ fn check(
         {
             tally.cube_differences.push((cpu - gpu).abs().max_element());
         }
+        // §7: the uv where the pixel ray meets the card by the CPU's basis is the GPU's
+        // (a basis turned wrong, or a flipped v, lands elsewhere on the card).
+        if let Some((cpu, gpu)) = e.card_uv {
+            tally.cards += 1;
+            let cpu = cpu.unwrap_or_else(|| panic!("{at}: the pixel ray misses the card\n{e}"));
+            assert!(
+                (cpu - gpu).abs().max_element() <= 2e-3,
+                "{at}: the CPU finds the card at uv {cpu}, the GPU drew uv {gpu}\n{e}"
+            );
+        }
+        if let Some((cpu, gpu)) = e.atlas_cell {
+            tally.cells += 1;
+            tally.cells_equal += usize::from(cpu == gpu);
+        }
         let (o, d) = mappa::math::pixel_ray(&camera, x as f32, y as f32, size.0, size.1);
         let hit = ray_cast(data, t, o, d);
         match (&e.covered, hit) {
+            (Covered::Billboard { .. } | Covered::Impostor { .. }, hit) => {
+                // The card's fragment lies on the pixel ray, nearer than the first
+                // surface the ray meets.
+                let (p, _) = e.position.expect("a card has a position");
+                let along = (p - o).dot(d);
+                assert!(
+                    (p - (o + d * along)).length() <= 2e-3 * along.max(1.0),
+                    "{at}: the card's fragment {p} is off the pixel ray\n{e}"
+                );
+                if let Some((dist, first, _)) = hit.filter(|h| geometry_is_exact(data, h.1)) {
+                    tally.cards_ray_checked += 1;
+                    assert!(
+                        along <= dist * (1.0 + 1e-3),
+                        "{at}: the card at distance {along} lies behind object {first} at {dist}\n{e}"
+                    );
+                }
+            }
             (Covered::Surface { object, .. }, Some((dist, first, other))) => {
                 let exact = geometry_is_exact(data, *object) && geometry_is_exact(data, first);
                 if exact && (other - dist) > 1e-3 * dist {
@@ -204,6 +241,23 @@ fn at_every_builtin_scene_the_cpu_chain_predicts_the_gpu() {
         "{} surface pixels held to the GPU's fragment, {} to the frame, {} to the ray cast, {} sky pixels",
         tally.surfaces, tally.compared_written, tally.ray_checked, tally.sky
     );
+    eprintln!(
+        "{} cards explained ({} held to the ray cast), atlas cells: {} of {} equal",
+        tally.cards, tally.cards_ray_checked, tally.cells_equal, tally.cells
+    );
+    assert!(
+        tally.cards >= 20,
+        "only {} card pixels explained",
+        tally.cards
+    );
+    // The CPU picks the cell nearest the direction from the card's centre to the eye; the
+    // GPU picks it per vertex from the same direction: they differ only on a cell border.
+    assert!(
+        tally.cells >= 3 && tally.cells_equal * 10 >= tally.cells * 9,
+        "atlas cells: {} of {} equal",
+        tally.cells_equal,
+        tally.cells
+    );
     // The grid reaches every stage the chain explains.
     for title in [
         "Texture splatting",
@@ -220,6 +274,10 @@ fn at_every_builtin_scene_the_cpu_chain_predicts_the_gpu() {
         "Physically based shading",
         "Skybox",
         "Reflection mixed in",
+        "Billboard basis",
+        "Billboard texel",
+        "Impostor (octahedral atlas)",
+        "Impostor (one capture)",
     ] {
         assert!(
             titles_seen.contains(title),
@@ -309,6 +367,56 @@ fn a_glb_sample_model_is_explained_as_the_gpu_draws_it() {
             tally.surfaces
         );
     }
+}
+
+/// §7's blended cards (no built-in scene has one): the billboards scene with every group
+/// `alpha = "blend"` and a translucent tint. Where one card lies over the ground, the
+/// chain's `α·c + (1 − α)·c_behind` is what the frame holds.
+#[test]
+fn a_blended_billboard_is_explained_as_its_blend_over_the_ground() {
+    let scenes = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
+    let text = std::fs::read_to_string(scenes.join("billboards.toml"))
+        .expect("billboards.toml")
+        .replace(
+            "texture = \"tree\"\n",
+            "texture = \"tree\"\nalpha = \"blend\"\ntint = [1.0, 0.9, 0.8, 0.6]\n",
+        );
+    let data = mappa::scene::load_scene_str(
+        &text,
+        &scenes.join("blended-billboards.toml"),
+        &mappa::assets::AssetRoot::Dir {
+            root: scenes.clone(),
+            allow_outside: false,
+        },
+    )
+    .expect("the blended billboards scene");
+    assert!(data.billboards.iter().all(|g| g.blend));
+    let size = (320, 180);
+    let mut pixels = grid(size.0, size.1);
+    // Around the five single trees' canopies, left to right.
+    for x in [64, 112, 160, 208, 255] {
+        pixels.extend((0..5).map(|k| (x + k % 2 * 4, 70 + 4 * k)));
+    }
+    let explanations = explain_scene(data.clone(), &pixels, size);
+    let mut tally = Tally::default();
+    check("blended billboards", &data, size, &explanations, &mut tally);
+    let blended: Vec<_> = explanations
+        .iter()
+        .filter(|e| {
+            e.steps
+                .iter()
+                .any(|s| s.title == "Alpha blending over what lies behind")
+        })
+        .collect();
+    let alone = blended.iter().filter(|e| e.drawn_after.is_empty()).count();
+    eprintln!(
+        "{} blended card pixels, {alone} with one card over the ground (held to the frame)",
+        blended.len()
+    );
+    assert!(
+        alone >= 10,
+        "only {alone} pixels of one blended card over the ground"
+    );
 }
 
 /// A sphere's point whose normal bisects the view direction and `axis` reflects the view

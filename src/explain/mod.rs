@@ -8,11 +8,16 @@
 //! frame is) is set beside the colour the GPU wrote. A pixel no surface covers is the
 //! skybox's (§3: the cube sampled along the view ray) or the background colour.
 //!
-//! Limits: the pixel is explained as the opaque surfaces draw it; blended surfaces,
-//! billboards, particles, the lens flare and sprites, drawn after them, are named when the
-//! scene has them (the predicted colour is then the surface's under them), not explained
-//! term by term yet.
+//! A billboard or impostor card in front of the surface is probed too (the nearest card
+//! fragment the frame keeps, and how many cover the pixel), and [`cards::predict`]
+//! explains it: its basis, where the pixel ray meets it, its texel × tint, the alpha test
+//! or the blend over what lies behind it, and which capture an impostor shows.
+//!
+//! Limits: blended surfaces, particles, the lens flare and sprites, drawn after the
+//! surfaces, are named when the scene has them (the predicted colour is then what lies
+//! under them), not explained term by term yet; nor are the layers behind a blended card.
 
+pub mod cards;
 pub mod chain;
 
 use glam::{Vec3, Vec4, Vec4Swizzles};
@@ -143,6 +148,17 @@ pub enum Covered {
         name: String,
         material: String,
     },
+    /// A card of billboard group `group` (`SceneData::billboards`), instance `instance`
+    /// of its centres.
+    Billboard { group: usize, instance: usize },
+    /// A card of impostor group `group` (`SceneData::impostors`), standing for instance
+    /// `instance` of object `object`.
+    Impostor {
+        group: usize,
+        object: usize,
+        name: String,
+        instance: usize,
+    },
     /// No surface: the skybox's cube along the view ray.
     Skybox,
     /// No surface and no skybox: the background colour.
@@ -165,18 +181,28 @@ pub struct Explanation {
     pub steps: Vec<Step>,
     /// The colour the CPU chain predicts before tone mapping (linear RGB, alpha).
     pub predicted_linear: Vec4,
-    /// The colour the GPU's fragment wrote before tone mapping (surfaces only).
+    /// The surface's colour as the CPU chain predicts it (linear; under a card, the
+    /// surface behind it).
+    pub surface_linear: Option<Vec4>,
+    /// That colour tone mapped and encoded as the frame stores it.
+    pub surface_encoded: Option<[u8; 4]>,
+    /// The colour the GPU's surface fragment wrote before tone mapping.
     pub gpu_linear: Option<Vec4>,
     /// That colour tone mapped and encoded as the frame stores it.
     pub gpu_encoded: Option<[u8; 4]>,
+    /// A card's uv where the pixel ray meets it by the CPU's basis, beside the GPU's.
+    pub card_uv: Option<(Option<glam::Vec2>, glam::Vec2)>,
+    /// An impostor card's atlas cell: the CPU's and the GPU's.
+    pub atlas_cell: Option<(glam::UVec2, glam::UVec2)>,
     /// The tone mapping between them and the frame (`none` at 0 EV: none).
     pub tone_mapping: String,
     /// The predicted colour as the frame stores it (sRGB, 8 bits).
     pub predicted: [u8; 4],
     /// What the frame holds there.
     pub written: [u8; 4],
-    /// Techniques of the scene drawn after the surfaces, which may cover this pixel.
-    pub drawn_after: Vec<&'static str>,
+    /// What the scene draws after what is explained, which may cover this pixel (or, for
+    /// a blended card, lies behind it) and is not in the prediction.
+    pub drawn_after: Vec<String>,
     /// The unit vectors at the surface point (`n`, `v`, `r`, `l` and `h` per light).
     pub vectors: Vec<(String, Vec3)>,
     /// Lights 0 and 1's shadow-map comparisons, where the point is in their maps.
@@ -196,6 +222,15 @@ impl Explanation {
             } => {
                 format!("object {object} \"{name}\" (material \"{material}\")")
             }
+            Covered::Billboard { group, instance } => {
+                format!("billboard group {group}, instance {instance}")
+            }
+            Covered::Impostor {
+                group,
+                name,
+                instance,
+                ..
+            } => format!("impostor group {group} (\"{name}\"), instance {instance}"),
             Covered::Skybox => "the skybox".to_string(),
             Covered::Background => "the background".to_string(),
         };
@@ -220,12 +255,8 @@ impl Explanation {
     /// chain's colour and the GPU fragment's (surfaces only): the twins held together at
     /// this pixel, whatever is drawn over it later.
     pub fn surface_difference(&self) -> Option<u8> {
-        self.gpu_encoded.map(|g| {
-            (0..3)
-                .map(|c| self.predicted[c].abs_diff(g[c]))
-                .max()
-                .unwrap_or(0)
-        })
+        let (cpu, gpu) = self.surface_encoded.zip(self.gpu_encoded)?;
+        (0..3).map(|c| cpu[c].abs_diff(gpu[c])).max()
     }
 }
 
@@ -271,25 +302,19 @@ pub fn explain_probe(probe: &PixelProbe, scene: &GpuScene, t: f32) -> Explanatio
     let data = &scene.data;
     let camera = data.camera_at(t);
     let lights = data.lights_at(t);
-    let mut drawn_after = Vec::new();
-    if data.materials.iter().any(|m| m.blended()) {
-        drawn_after.push("blended surfaces");
-    }
-    if !data.billboards.is_empty() {
-        drawn_after.push("billboards (§7)");
-    }
-    if !data.impostors.is_empty() {
-        drawn_after.push("impostors (§8)");
-    }
-    if !data.particles.is_empty() {
-        drawn_after.push("particles (§10)");
-    }
-    if data.lens_flare.is_some() {
-        drawn_after.push("lens flare (§9)");
-    }
-    if !data.sprites.is_empty() {
-        drawn_after.push("sprites (§7)");
-    }
+    let mut drawn_after: Vec<String> = Vec::new();
+    let mut after = |present: bool, what: &str| {
+        if present {
+            drawn_after.push(what.to_string());
+        }
+    };
+    after(
+        data.materials.iter().any(|m| m.blended()),
+        "blended surfaces",
+    );
+    after(!data.particles.is_empty(), "particles (§10)");
+    after(data.lens_flare.is_some(), "lens flare (§9)");
+    after(!data.sprites.is_empty(), "sprites (§7)");
     let tone_mapping = if data.tone_mapping.is_identity() {
         "none".to_string()
     } else {
@@ -309,8 +334,12 @@ pub fn explain_probe(probe: &PixelProbe, scene: &GpuScene, t: f32) -> Explanatio
         cube_lookup: None,
         steps: Vec::new(),
         predicted_linear: data.background.extend(1.0),
+        surface_linear: None,
+        surface_encoded: None,
         gpu_linear: None,
         gpu_encoded: None,
+        card_uv: None,
+        atlas_cell: None,
         tone_mapping,
         predicted: [0; 4],
         written: probe.written,
@@ -352,6 +381,7 @@ pub fn explain_probe(probe: &PixelProbe, scene: &GpuScene, t: f32) -> Explanatio
         explanation.vectors = prediction.vectors;
         explanation.shadows = prediction.shadows;
         explanation.predicted_linear = prediction.color;
+        explanation.surface_linear = Some(prediction.color);
         explanation.gpu_linear = Some(probe.get(record::COLOR));
     } else if let Some(env) = data.environment.as_ref().filter(|e| e.skybox) {
         let (_, d) = crate::math::pixel_ray(
@@ -378,8 +408,40 @@ pub fn explain_probe(probe: &PixelProbe, scene: &GpuScene, t: f32) -> Explanatio
         ));
         explanation.predicted_linear = texel.xyz().extend(1.0);
     }
-    explanation.predicted = encode(data, explanation.predicted_linear);
+    explanation.surface_encoded = explanation.surface_linear.map(|c| encode(data, c));
     explanation.gpu_encoded = explanation.gpu_linear.map(|g| encode(data, g));
+    if let Some(card) = probe
+        .billboard
+        .as_ref()
+        .and_then(|b| cards::predict(probe, b, scene, explanation.predicted_linear))
+    {
+        let blended = card
+            .steps
+            .iter()
+            .any(|s| s.title.starts_with("Alpha blending"));
+        if blended {
+            // What lies behind stays: it is c_behind.
+            explanation.steps.extend(card.steps);
+        } else {
+            // An alpha-tested card hides what is behind it.
+            explanation.steps = card.steps;
+            explanation.face = None;
+            explanation.cube_lookup = None;
+            explanation.shadows.clear();
+        }
+        if card.layers_behind {
+            explanation
+                .drawn_after
+                .push("billboard layers behind the nearest blended card (§7)".into());
+        }
+        explanation.covered = card.covered;
+        explanation.position = Some(card.position);
+        explanation.vectors = card.vectors;
+        explanation.predicted_linear = card.color;
+        explanation.card_uv = Some(card.uv);
+        explanation.atlas_cell = card.cell;
+    }
+    explanation.predicted = encode(data, explanation.predicted_linear);
     explanation
 }
 
@@ -402,6 +464,20 @@ impl std::fmt::Display for Explanation {
                     "covered by object {object} \"{name}\", material \"{material}\""
                 )?;
             }
+            Covered::Billboard { group, instance } => {
+                writeln!(f, "covered by billboard group {group}, instance {instance}")?;
+            }
+            Covered::Impostor {
+                group,
+                object,
+                name,
+                instance,
+            } => {
+                writeln!(
+                    f,
+                    "covered by impostor group {group}'s card of instance {instance} of object {object} \"{name}\""
+                )?;
+            }
             Covered::Skybox => writeln!(f, "covered by no surface: the skybox")?,
             Covered::Background => writeln!(f, "covered by no surface: the background colour")?,
         }
@@ -422,14 +498,19 @@ impl std::fmt::Display for Explanation {
             }
         }
         writeln!(f)?;
-        if let Some(g) = self.gpu_linear {
+        if let (Some(c), Some(g)) = (self.surface_linear, self.gpu_linear) {
             writeln!(
                 f,
-                "colour before tone mapping: CPU {}  GPU {}",
-                chain::v4(self.predicted_linear),
+                "the surface's colour before tone mapping: CPU {}  GPU {}",
+                chain::v4(c),
                 chain::v4(g)
             )?;
         }
+        writeln!(
+            f,
+            "the pixel's colour before tone mapping (CPU): {}",
+            chain::v4(self.predicted_linear)
+        )?;
         let [r, g, b, _] = self.predicted;
         let [wr, wg, wb, _] = self.written;
         writeln!(
@@ -460,6 +541,18 @@ impl Explanation {
             } => serde_json::json!({
                 "kind": "surface", "object": object, "name": name, "material": material,
             }),
+            Covered::Billboard { group, instance } => serde_json::json!({
+                "kind": "billboard", "group": group, "instance": instance,
+            }),
+            Covered::Impostor {
+                group,
+                object,
+                name,
+                instance,
+            } => serde_json::json!({
+                "kind": "impostor", "group": group, "object": object, "name": name,
+                "instance": instance,
+            }),
             Covered::Skybox => serde_json::json!({ "kind": "skybox" }),
             Covered::Background => serde_json::json!({ "kind": "background" }),
         };
@@ -488,7 +581,14 @@ impl Explanation {
             "face": self.face,
             "steps": steps,
             "predicted_linear": self.predicted_linear.to_array(),
+            "surface_linear": self.surface_linear.map(|g| g.to_array()),
             "gpu_linear": self.gpu_linear.map(|g| g.to_array()),
+            "card_uv": self.card_uv.map(|(cpu, gpu)| serde_json::json!({
+                "cpu": cpu.map(|c| c.to_array()), "gpu": gpu.to_array(),
+            })),
+            "atlas_cell": self.atlas_cell.map(|(cpu, gpu)| serde_json::json!({
+                "cpu": cpu.to_array(), "gpu": gpu.to_array(),
+            })),
             "tone_mapping": self.tone_mapping,
             "predicted": self.predicted,
             "written": self.written,

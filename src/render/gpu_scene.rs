@@ -112,6 +112,9 @@ pub struct GpuScene {
     pub(super) flare: Option<GpuFlare>,
     pub(super) impostors: Vec<GpuImpostor>,
     pub(super) impostor_billboards: Vec<GpuBillboards>,
+    /// What each impostor group's cards are, as a billboard group (their centres: every
+    /// instance; each frame draws the far ones).
+    pub(super) impostor_cards: Vec<BillboardGroup>,
     pub(super) particles: Vec<GpuParticles>,
     /// The objects with blended materials, farthest from the main camera first (set each
     /// frame by `Renderer::render`; captures draw them in the same order).
@@ -451,6 +454,7 @@ impl Renderer {
         let flare = data.lens_flare.as_ref().map(|f| self.flares.flare(gpu, f));
         let mut impostors = Vec::new();
         let mut impostor_billboards = Vec::new();
+        let mut impostor_cards = Vec::new();
         for (k, g) in data.impostors.iter().enumerate() {
             let o = &data.objects[g.object];
             let (centre, radius) = bounding_sphere(&data.meshes[o.mesh], o.model_matrix(0.0));
@@ -502,7 +506,9 @@ impl Renderer {
                 sampler: &imp.target.sampler,
                 atlas: settings.atlas,
             };
-            impostor_billboards.push(self.billboards.group(gpu, &quads, texture, &label));
+            let tag = (data.billboards.len() + k) as u32;
+            impostor_billboards.push(self.billboards.group(gpu, &quads, texture, (&label, tag)));
+            impostor_cards.push(quads);
             impostors.push(imp);
         }
         let billboard_groups = data
@@ -516,8 +522,8 @@ impl Renderer {
                     sampler: &t.sampler,
                     atlas: None,
                 };
-                self.billboards
-                    .group(gpu, g, texture, &format!("billboards {i}"))
+                let label = format!("billboards {i}");
+                self.billboards.group(gpu, g, texture, (&label, i as u32))
             })
             .collect();
         let sprites = data
@@ -618,6 +624,7 @@ impl Renderer {
             flare,
             impostors,
             impostor_billboards,
+            impostor_cards,
             particles,
             blended_order: Vec::new(),
         })

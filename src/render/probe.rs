@@ -15,10 +15,36 @@ use super::{features, light_features, pass_features};
 use crate::error::{Error, Result};
 use crate::frame::SceneView;
 use crate::gpu::OffscreenTarget;
-use crate::techniques::billboard::BillboardDebug;
+use crate::techniques::billboard::{
+    BillboardDebug, GpuBillboards, PROBE_COUNT_FORMAT, PROBE_RECORD_FORMAT, ProbeOutput,
+};
 
 /// How many records a probe reads back (`lit.wgsl`'s `PROBE_RECORDS`).
 pub const RECORDS: usize = 30;
+
+/// The records of the nearest billboard fragment (`billboard.wgsl`'s `fs_billboard_probe`).
+pub mod billboard_record {
+    /// The group's tag (its place among the scene's billboard groups, then its impostor
+    /// groups), the instance (in the order the GPU holds them), the quad, the atlas view.
+    pub const IDS: usize = 0;
+    /// The card's uv (xy), the window depth (z), 1 where a billboard covers the pixel (w).
+    pub const UV: usize = 1;
+    /// The texture's filtered sample, before the group's tint.
+    pub const TEXEL: usize = 2;
+    /// The instance's centre (xyz).
+    pub const CENTRE: usize = 3;
+    /// The fragment's world position (xyz).
+    pub const WORLD: usize = 4;
+    /// How many there are.
+    pub const COUNT: usize = 5;
+}
+
+/// Where pixel `i`'s slots lie in the readback: the surface records, the frame's colour,
+/// the billboard records, then how many billboard fragments cover the pixel.
+const COLOUR_SLOT: usize = RECORDS;
+const BILLBOARD_SLOT: usize = RECORDS + 1;
+const LAYERS_SLOT: usize = BILLBOARD_SLOT + billboard_record::COUNT;
+const SLOTS: usize = LAYERS_SLOT + 1;
 
 /// The records of `lit.wgsl`'s `probe` array, by what each holds.
 pub mod record {
@@ -92,6 +118,28 @@ pub struct PixelProbe {
     pub surface: Option<ProbedSurface>,
     /// The main view's frame uniform (camera, lights) as the shader read it.
     pub frame: FrameUniform,
+    /// The nearest billboard or impostor card fragment in front of the surface, if any.
+    pub billboard: Option<ProbedBillboard>,
+}
+
+/// The nearest billboard fragment (of a billboard group or an impostor group's cards) in
+/// front of the opaque surfaces at a probed pixel.
+#[derive(Debug, Clone, Copy)]
+pub struct ProbedBillboard {
+    /// The group's tag (`billboard_record::IDS`).
+    pub tag: usize,
+    /// The records (`billboard_record::*`).
+    pub records: [[f32; 4]; billboard_record::COUNT],
+    /// How many billboard fragments in front of the opaque surfaces cover the pixel (this
+    /// one among them).
+    pub layers: u32,
+}
+
+impl ProbedBillboard {
+    /// Record `k`.
+    pub fn get(&self, k: usize) -> glam::Vec4 {
+        glam::Vec4::from_array(self.records[k])
+    }
 }
 
 /// The surface a probe's fragment belongs to.
@@ -176,7 +224,7 @@ impl Renderer {
         frame: &wgpu::Texture,
     ) -> Result<wgpu::Buffer> {
         // The records' bits: RGBA32Float is not renderable on wgpu's GL backend.
-        const FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba32Uint;
+        const FORMAT: wgpu::TextureFormat = PROBE_RECORD_FORMAT;
         let gpu = self.gpu.clone();
         let lights = light_features(&ctx.lights);
         let shadow_lights = scene.shadows.pipeline_code();
@@ -221,7 +269,7 @@ impl Renderer {
             .collect();
         let readback = gpu.device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("pixel probe readback"),
-            size: ROW * ((RECORDS + 1) * pixels.len()).max(1) as u64,
+            size: ROW * (SLOTS * pixels.len()).max(1) as u64,
             usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
             mapped_at_creation: false,
         });
@@ -257,9 +305,10 @@ impl Renderer {
                 })],
                 depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
                     view: &depth_view,
+                    // Kept: the billboard passes test against the surfaces' depth.
                     depth_ops: Some(wgpu::Operations {
                         load: wgpu::LoadOp::Clear(1.0),
-                        store: wgpu::StoreOp::Discard,
+                        store: wgpu::StoreOp::Store,
                     }),
                     stencil_ops: None,
                 }),
@@ -300,19 +349,122 @@ impl Renderer {
         }
         // The frame's colour of each pixel, after its records.
         for (i, &pixel) in pixels.iter().enumerate() {
-            copy_texel(&mut encoder, (frame, pixel), (&readback, slot(i, RECORDS)));
+            copy_texel(
+                &mut encoder,
+                (frame, pixel),
+                (&readback, slot(i, COLOUR_SLOT)),
+            );
         }
+        self.record_billboard_probe(
+            scene,
+            &mut encoder,
+            BillboardProbeTargets {
+                views: &views,
+                records: &color_view,
+                depth: &depth_view,
+                scissor: (x0, y0, x1, y1),
+            },
+            pixels,
+            &readback,
+        );
         gpu.queue.submit([encoder.finish()]);
         gpu.check_validation()?;
         Ok(readback)
     }
+
+    /// The billboard and impostor cards in front of the surfaces' depth (`depth`, which
+    /// the surface passes left; the records go through their target `records`): one pass
+    /// counts the fragments that cover each pixel, then one pass a record finds the
+    /// nearest of them (depth-tested and written, so each later pass finds the same one
+    /// again) and writes that record; each pixel's records and count go into `readback`.
+    fn record_billboard_probe(
+        &mut self,
+        scene: &GpuScene,
+        encoder: &mut wgpu::CommandEncoder,
+        targets: BillboardProbeTargets<'_>,
+        pixels: &[(u32, u32)],
+        readback: &wgpu::Buffer,
+    ) {
+        let BillboardProbeTargets {
+            views,
+            records,
+            depth,
+            scissor: (x0, y0, x1, y1),
+        } = targets;
+        let groups: Vec<&GpuBillboards> = scene
+            .billboard_groups
+            .iter()
+            .chain(&scene.impostor_billboards)
+            .collect();
+        if groups.is_empty() || pixels.is_empty() {
+            return;
+        }
+        self.billboards.prepare_probe(&self.gpu.device, &groups);
+        let size = depth.texture().size();
+        let at_size = (size.width, size.height, 1);
+        let layers = crate::gpu::attachment_view(
+            &self.gpu,
+            "billboard probe layers",
+            at_size,
+            (PROBE_COUNT_FORMAT, wgpu::TextureUsages::COPY_SRC),
+        );
+        let passes = std::iter::once((&layers, ProbeOutput::Count, &views[0], LAYERS_SLOT)).chain(
+            views
+                .iter()
+                .take(billboard_record::COUNT)
+                .enumerate()
+                .map(|(k, v)| (records, ProbeOutput::Record, v, BILLBOARD_SLOT + k)),
+        );
+        for (target, output, view, at) in passes {
+            let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some("billboard probe pass"),
+                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                    view: target,
+                    depth_slice: None,
+                    resolve_target: None,
+                    ops: wgpu::Operations {
+                        // Zeros: no billboard (billboard_record::UV's w is 0).
+                        load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
+                        store: wgpu::StoreOp::Store,
+                    },
+                })],
+                depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                    view: depth,
+                    depth_ops: Some(wgpu::Operations {
+                        load: wgpu::LoadOp::Load,
+                        store: wgpu::StoreOp::Store,
+                    }),
+                    stencil_ops: None,
+                }),
+                timestamp_writes: None,
+                occlusion_query_set: None,
+                multiview_mask: None,
+            });
+            pass.set_scissor_rect(x0, y0, x1 - x0 + 1, y1 - y0 + 1);
+            self.billboards
+                .draw_probe(&mut pass, &view.group, &groups, output);
+            drop(pass);
+            for (i, &pixel) in pixels.iter().enumerate() {
+                copy_texel(encoder, (target.texture(), pixel), (readback, slot(i, at)));
+            }
+        }
+    }
 }
 
-/// The readback buffer's bytes for pixel `i`'s record `k` (`RECORDS`: its colour).
+/// What the billboard probe draws with: the surface passes' views (one frame uniform a
+/// pass), their records target and depth, and the scissor around the pixels (inclusive).
+struct BillboardProbeTargets<'a> {
+    views: &'a [SceneView],
+    records: &'a wgpu::TextureView,
+    depth: &'a wgpu::TextureView,
+    scissor: (u32, u32, u32, u32),
+}
+
+/// The readback buffer's offset of pixel `i`'s slot `k`.
 const ROW: u64 = wgpu::COPY_BYTES_PER_ROW_ALIGNMENT as u64;
 
 fn slot(i: usize, k: usize) -> u64 {
-    ROW * (i * (RECORDS + 1) + k) as u64
+    ROW * (i * SLOTS + k) as u64
 }
 
 /// Copies the texel at `pixel` of `texture` to `offset` in `buffer`.
@@ -367,10 +519,22 @@ impl PendingProbe {
             .iter()
             .enumerate()
             .map(|(i, &pixel)| {
-                let records: [[f32; 4]; RECORDS] = std::array::from_fn(|k| {
+                let record = |k: usize| -> [f32; 4] {
                     let at = slot(i, k) as usize;
                     std::array::from_fn(|c| f32::from_bits(u32::from_le_bytes(word(at + 4 * c))))
-                });
+                };
+                let records: [[f32; 4]; RECORDS] = std::array::from_fn(record);
+                let billboard: [[f32; 4]; billboard_record::COUNT] =
+                    std::array::from_fn(|k| record(BILLBOARD_SLOT + k));
+                let at = slot(i, LAYERS_SLOT) as usize;
+                let [a, b, ..] = word(at);
+                let layers = half::f16::from_le_bytes([a, b]).to_f32();
+                let billboard =
+                    (billboard[billboard_record::UV][3] == 1.0).then(|| ProbedBillboard {
+                        tag: billboard[billboard_record::IDS][0] as usize,
+                        records: billboard,
+                        layers: layers.round().max(1.0) as u32,
+                    });
                 let entry = records[record::POSITION][3];
                 let surface = (entry >= 0.0)
                     .then(|| probed_surface(scene, self.light_bits, entry as u32))
@@ -379,9 +543,10 @@ impl PendingProbe {
                     pixel,
                     size: self.size,
                     records,
-                    written: word(slot(i, RECORDS) as usize),
+                    written: word(slot(i, COLOUR_SLOT) as usize),
                     surface,
                     frame: self.frame,
+                    billboard,
                 }
             })
             .collect()
@@ -412,6 +577,26 @@ fn probed_surface(scene: &GpuScene, light_bits: u32, entry: u32) -> Option<Probe
 }
 
 impl GpuScene {
+    /// The cards a billboard probe's tag names: a billboard group of the scene, or impostor
+    /// group `k`'s cards with its impostor.
+    pub fn cards_of_tag(
+        &self,
+        tag: usize,
+    ) -> Option<(
+        &crate::techniques::billboard::BillboardGroup,
+        Option<(usize, &crate::techniques::impostor::GpuImpostor)>,
+    )> {
+        let n = self.data.billboards.len();
+        if tag < n {
+            return Some((&self.data.billboards[tag], None));
+        }
+        let k = tag - n;
+        Some((
+            self.impostor_cards.get(k)?,
+            Some((k, self.impostors.get(k)?)),
+        ))
+    }
+
     /// The scene object whose draw fills object-buffer entry `entry`: its own, one of its
     /// instances, or an impostor's near copy.
     pub fn object_of_entry(&self, entry: u32) -> Option<usize> {

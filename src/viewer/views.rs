@@ -179,14 +179,17 @@ impl ProbeMode {
         self.view_proj = Some(view_proj);
     }
 
-    /// A token for a test's report: `object{N}:{steps}`, `skybox:{steps}`,
-    /// `background:{steps}`, or `none` while nothing is explained.
+    /// A token for a test's report: `object{N}:{steps}`, `billboard{G}:{steps}`,
+    /// `impostor{G}:{steps}`, `skybox:{steps}`, `background:{steps}`, or `none` while
+    /// nothing is explained.
     pub fn report_token(&self) -> String {
         let Some(e) = &self.explanation else {
             return "none".into();
         };
         let what = match &e.covered {
             crate::explain::Covered::Surface { object, .. } => format!("object{object}"),
+            crate::explain::Covered::Billboard { group, .. } => format!("billboard{group}"),
+            crate::explain::Covered::Impostor { group, .. } => format!("impostor{group}"),
             crate::explain::Covered::Skybox => "skybox".into(),
             crate::explain::Covered::Background => "background".into(),
         };

@@ -13,7 +13,8 @@ struct BillboardParams {
     axis_mode: vec4f,
     // xy: size; z: alpha-test cutoff (0 = none); w: quads per instance (crossed axial).
     size: vec4f,
-    // xy: anchor offset of the quad centre, in units of size (0,0 = centred; 0,0.5 = bottom).
+    // xy: anchor offset of the quad centre, in units of size (0,0 = centred; 0,0.5 = bottom);
+    // z: the group's tag in the pixel probe's records.
     anchor: vec4f,
     tint: vec4f,
 };
@@ -52,6 +53,8 @@ struct BillboardCorner {
     basis: Basis,
     cell: vec2u,
     world: vec3f,
+    // The instance, its quad (crossed axial: 0..quads) and the atlas view it shows.
+    ids: vec3u,
 };
 
 fn billboard_corner(v: u32, i: u32) -> BillboardCorner {
@@ -59,11 +62,13 @@ fn billboard_corner(v: u32, i: u32) -> BillboardCorner {
     let cam = camera_axes();
     var b = billboard_basis(BILLBOARD_MODE, centre, frame.camera_pos.xyz, cam.forward, cam.up, params.axis_mode.xyz);
     var c = strip_corner(v);
+    var quad = 0u;
     if !QUAD_LIST {
         // Crossed axial: quads 0 and 1 cross at 90° about the axis; a third one lies across
         // the axis (it is what remains visible when the group is seen along its axis).
         let quads = max(u32(params.size.w + 0.5), 1u);
         let k = v / 6u;
+        quad = k;
         if quads > 1u && k == 1u {
             b = Basis(b.normal, b.up, -b.right);
         } else if quads > 1u && k == 2u {
@@ -93,7 +98,7 @@ fn billboard_corner(v: u32, i: u32) -> BillboardCorner {
     let local = (c - vec2f(0.5)) * params.size.xy;
     let lift = params.anchor.xy * params.size.xy;
     let world = centre + b.right * local.x + b.up * local.y + params.axis_mode.xyz * lift.y + b.right * lift.x;
-    return BillboardCorner(frame.view_proj * vec4f(world, 1.0), uv, b, cell, world);
+    return BillboardCorner(frame.view_proj * vec4f(world, 1.0), uv, b, cell, world, vec3u(i, quad, view));
 }
 
 // The corner of a vertex: of quad `vertex / 4` in a quad list, of instance `instance` otherwise.
@@ -148,6 +153,71 @@ fn fs_billboard_caster(in: BillboardCasterOut) -> @builtin(frag_depth) f32 {
         discard;
     }
     return depth;
+}
+
+// The pixel probe (`render::probe`, techniques.md §7 and §8): the nearest billboard
+// fragment at the probed pixels, and what it read. Its depth test keeps the nearest
+// fragment that covers the pixel: one the frame does not discard (the alpha test) and, in a
+// blended group (BLENDED, a pipeline constant), one whose alpha is not 0. It writes record
+// `frame.light_count.z` (`render::probe::billboard_record`) as bits into an RGBA32Uint
+// target: 0: the group's tag (`params.anchor.z`), instance, quad, atlas view; 1: uv,
+// window depth; 2: the texture's filtered sample, before the tint; 3: the instance's
+// centre; 4: the fragment's world position. The count entry point adds 1 a covering
+// fragment into a float target (additive blending, no depth writes): the layers at the pixel.
+override BLENDED: bool = false;
+
+struct BillboardProbeOut {
+    @builtin(position) clip: vec4f,
+    @location(0) uv: vec2f,
+    @location(1) world: vec3f,
+    @location(2) @interpolate(flat) centre: vec3f,
+    @location(3) @interpolate(flat) ids: vec3u,
+};
+
+@vertex
+fn vs_billboard_probe(@builtin(vertex_index) v: u32, @builtin(instance_index) i: u32) -> BillboardProbeOut {
+    let corner = vertex_corner(v, i);
+    return BillboardProbeOut(corner.clip, corner.uv, corner.world, centres[corner.ids.x].xyz, corner.ids);
+}
+
+// The texel a probed fragment read, or a discard where the frame draws nothing.
+fn probed_texel(uv: vec2f) -> vec4f {
+    let texel = textureSample(billboard_texture, billboard_sampler, uv);
+    let c = texel * params.tint;
+    if (params.size.z > 0.0 && c.a < params.size.z) || (BLENDED && c.a <= 0.0) {
+        discard;
+    }
+    return texel;
+}
+
+@fragment
+fn fs_billboard_probe(in: BillboardProbeOut) -> @location(0) vec4u {
+    let texel = probed_texel(in.uv);
+    var r: vec4f;
+    switch frame.light_count.z {
+        case 0u: {
+            r = vec4f(params.anchor.z, vec3f(in.ids));
+        }
+        case 1u: {
+            r = vec4f(in.uv, in.clip.z, 1.0);
+        }
+        case 2u: {
+            r = texel;
+        }
+        case 3u: {
+            r = vec4f(in.centre, 1.0);
+        }
+        default: {
+            r = vec4f(in.world, 1.0);
+        }
+    }
+    return bitcast<vec4u>(r);
+}
+
+@fragment
+fn fs_billboard_count(in: BillboardProbeOut) -> @location(0) vec4f {
+    _ = probed_texel(in.uv);
+    return vec4f(1.0);
 }
 
 // The "billboard bases" debug view: its own entry points, so the normal path carries no

@@ -175,7 +175,26 @@ enum PipelineKind {
     Sprite,
     /// Depth only, into a shadow map (`vs_billboard_caster`, `fs_billboard_caster`).
     Caster(u32),
+    /// The pixel probe's records of the nearest covering fragment (`fs_billboard_probe`;
+    /// blended or not), or its count of covering fragments.
+    Probe(u32, bool, ProbeOutput),
 }
+
+/// What a billboard probe pass writes ([`BillboardRenderer::draw_probe`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum ProbeOutput {
+    /// One record of the nearest fragment that covers the pixel ([`PROBE_RECORD_FORMAT`];
+    /// the record the frame uniform's `light_count.z` names), depth-tested and written.
+    Record,
+    /// 1 for each fragment in front of the depth ([`PROBE_COUNT_FORMAT`], added up; depth
+    /// not written).
+    Count,
+}
+
+/// The target format of [`ProbeOutput::Record`] passes.
+pub const PROBE_RECORD_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba32Uint;
+/// The target format of [`ProbeOutput::Count`] passes (blendable everywhere).
+pub const PROBE_COUNT_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba16Float;
 
 /// The debug views billboards take part in.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
@@ -272,7 +291,16 @@ impl BillboardRenderer {
         if sprites {
             wanted.push(Self::sprite_key(target));
         }
-        for key in wanted {
+        self.build_missing(device, wanted);
+    }
+
+    /// Builds the pipelines of `keys` not built yet.
+    fn build_missing(
+        &mut self,
+        device: &wgpu::Device,
+        keys: impl IntoIterator<Item = PipelineKey>,
+    ) {
+        for key in keys {
             if !self.pipelines.contains_key(&key) {
                 let pipeline = self.build(device, key);
                 self.pipelines.insert(key, pipeline);
@@ -303,6 +331,12 @@ impl BillboardRenderer {
         let (vs, fs) = match (kind, debug) {
             (PipelineKind::Sprite, _) => ("vs_sprite", "fs_sprite"),
             (PipelineKind::Caster(_), _) => ("vs_billboard_caster", "fs_billboard_caster"),
+            (PipelineKind::Probe(_, _, ProbeOutput::Record), _) => {
+                ("vs_billboard_probe", "fs_billboard_probe")
+            }
+            (PipelineKind::Probe(_, _, ProbeOutput::Count), _) => {
+                ("vs_billboard_probe", "fs_billboard_count")
+            }
             (_, BillboardDebug::Off) => ("vs_billboard", "fs_billboard"),
             (_, BillboardDebug::Bases) => ("vs_billboard_bases", "fs_billboard_bases"),
             (_, BillboardDebug::AtlasCells) => ("vs_impostor_cells", "fs_impostor_cells"),
@@ -317,10 +351,31 @@ impl BillboardRenderer {
             PipelineKind::Blend(m) => (false, wgpu::CompareFunction::Less, m),
             PipelineKind::Sprite => (false, wgpu::CompareFunction::Always, 0),
             PipelineKind::Caster(m) => (true, wgpu::CompareFunction::Less, m),
+            // Each record pass finds again the fragment at the depth the first one left.
+            PipelineKind::Probe(m, _, ProbeOutput::Record) => {
+                (true, wgpu::CompareFunction::LessEqual, m)
+            }
+            PipelineKind::Probe(m, _, ProbeOutput::Count) => {
+                (false, wgpu::CompareFunction::Less, m)
+            }
         };
         let caster = matches!(kind, PipelineKind::Caster(_));
-        let blend = matches!(kind, PipelineKind::Blend(_) | PipelineKind::Sprite)
-            .then_some(wgpu::BlendState::ALPHA_BLENDING);
+        let blend = match kind {
+            PipelineKind::Blend(_) | PipelineKind::Sprite => Some(wgpu::BlendState::ALPHA_BLENDING),
+            PipelineKind::Probe(_, _, ProbeOutput::Count) => {
+                let add = wgpu::BlendComponent {
+                    src_factor: wgpu::BlendFactor::One,
+                    dst_factor: wgpu::BlendFactor::One,
+                    operation: wgpu::BlendOperation::Add,
+                };
+                Some(wgpu::BlendState {
+                    color: add,
+                    alpha: add,
+                })
+            }
+            _ => None,
+        };
+        let blended = matches!(kind, PipelineKind::Probe(_, true, _));
         let colour = [Some(wgpu::ColorTargetState {
             format,
             blend,
@@ -335,6 +390,7 @@ impl BillboardRenderer {
                 "ATLAS_HEMISPHERE",
                 flag(atlas.is_none_or(|a| a.layout == AtlasLayout::Hemisphere)),
             ),
+            ("BLENDED", flag(blended)),
         ];
         let options = wgpu::PipelineCompilationOptions {
             constants: if kind == PipelineKind::Sprite {
@@ -373,13 +429,15 @@ impl BillboardRenderer {
         })
     }
 
-    /// Uploads a billboard group showing `texture` (a scene texture or an impostor capture).
+    /// Uploads a billboard group showing `texture` (a scene texture or an impostor capture),
+    /// labelled `label`; its `tag` is what the pixel probe's records call it (the scene's
+    /// billboard groups are 0.., its impostor groups follow).
     pub fn group(
         &self,
         gpu: &GpuContext,
         g: &BillboardGroup,
         texture: BillboardTexture<'_>,
-        label: &str,
+        (label, tag): (&str, u32),
     ) -> GpuBillboards {
         let centres: Vec<[f32; 4]> = if g.centres.is_empty() {
             vec![[0.0; 4]]
@@ -394,7 +452,7 @@ impl BillboardRenderer {
         let params = BillboardParams {
             axis_mode: g.axis.normalize_or(Vec3::Y).extend(0.0).to_array(),
             size: [g.size.x, g.size.y, g.cutoff, quads as f32],
-            anchor: [g.anchor.x, g.anchor.y, 0.0, 0.0],
+            anchor: [g.anchor.x, g.anchor.y, tag as f32, 0.0],
             tint: g.tint.to_array(),
         };
         let device = &gpu.device;
@@ -508,11 +566,28 @@ impl BillboardRenderer {
         blend: bool,
         debug: BillboardDebug,
     ) {
+        self.draw_keyed(
+            pass,
+            frame_group,
+            groups.iter().filter(|g| g.blend == blend),
+            |g| g.key(target, debug),
+        );
+    }
+
+    /// Draws each of `groups` that has instances with the pipeline `key_of` gives it
+    /// (prepared beforehand; one missing is reported by [`crate::gpu::prepared`] and
+    /// skipped), binding a pipeline only when it changes.
+    fn draw_keyed<'g>(
+        &self,
+        pass: &mut wgpu::RenderPass<'_>,
+        frame_group: &wgpu::BindGroup,
+        groups: impl Iterator<Item = &'g GpuBillboards>,
+        key_of: impl Fn(&GpuBillboards) -> PipelineKey,
+    ) {
         let mut bound = None;
-        for g in groups.iter().filter(|g| g.blend == blend && g.count > 0) {
-            let key = g.key(target, debug);
+        for g in groups.filter(|g| g.count > 0) {
+            let key = key_of(g);
             if bound != Some(key) {
-                // prepare() builds every kind.
                 let Some(pipeline) = crate::gpu::prepared(self.pipelines.get(&key), "billboard")
                 else {
                     continue;
@@ -530,6 +605,41 @@ impl BillboardRenderer {
         }
     }
 
+    /// The key of `g`'s probe pipeline writing `output`.
+    fn probe_key(g: &GpuBillboards, output: ProbeOutput) -> PipelineKey {
+        let format = match output {
+            ProbeOutput::Record => PROBE_RECORD_FORMAT,
+            ProbeOutput::Count => PROBE_COUNT_FORMAT,
+        };
+        PipelineKey {
+            kind: PipelineKind::Probe(g.mode, g.blend, output),
+            ..g.key((format, 1), BillboardDebug::Off)
+        }
+    }
+
+    /// Builds (once) the pixel probe's pipelines for `groups`.
+    pub fn prepare_probe(&mut self, device: &wgpu::Device, groups: &[&GpuBillboards]) {
+        let keys = groups.iter().flat_map(|g| {
+            [ProbeOutput::Record, ProbeOutput::Count].map(|output| Self::probe_key(g, output))
+        });
+        self.build_missing(device, keys.collect::<Vec<_>>());
+    }
+
+    /// Draws `groups` into a pixel probe pass writing `output` (call
+    /// [`BillboardRenderer::prepare_probe`] first); each fragment says which group it is
+    /// of by the tag the group was made with.
+    pub fn draw_probe(
+        &self,
+        pass: &mut wgpu::RenderPass<'_>,
+        frame_group: &wgpu::BindGroup,
+        groups: &[&GpuBillboards],
+        output: ProbeOutput,
+    ) {
+        self.draw_keyed(pass, frame_group, groups.iter().copied(), |g| {
+            Self::probe_key(g, output)
+        });
+    }
+
     /// The key of `g`'s shadow caster pipeline.
     fn caster_key(g: &GpuBillboards) -> PipelineKey {
         PipelineKey {
@@ -540,16 +650,12 @@ impl BillboardRenderer {
 
     /// Builds (once) the shadow caster pipelines of `groups`.
     pub fn prepare_casters(&mut self, device: &wgpu::Device, groups: &[&GpuBillboards]) {
-        for key in groups
+        let keys: Vec<PipelineKey> = groups
             .iter()
             .filter(|g| g.cast_shadows)
             .map(|g| Self::caster_key(g))
-        {
-            if !self.pipelines.contains_key(&key) {
-                let pipeline = self.build(device, key);
-                self.pipelines.insert(key, pipeline);
-            }
-        }
+            .collect();
+        self.build_missing(device, keys);
     }
 
     /// Draws `groups` into a shadow map's depth pass (techniques.md §12; call
@@ -561,20 +667,12 @@ impl BillboardRenderer {
         frame_group: &wgpu::BindGroup,
         groups: &[GpuBillboards],
     ) {
-        for g in groups.iter().filter(|g| g.count > 0 && g.cast_shadows) {
-            let key = Self::caster_key(g);
-            let Some(pipeline) = crate::gpu::prepared(self.pipelines.get(&key), "caster") else {
-                continue;
-            };
-            pass.set_pipeline(pipeline);
-            pass.set_bind_group(0, frame_group, &[]);
-            pass.set_bind_group(1, &g.group, &[]);
-            if key.quad_list {
-                self.quads.draw(pass, g.count);
-            } else {
-                pass.draw(0..6 * g.quads, 0..g.count);
-            }
-        }
+        self.draw_keyed(
+            pass,
+            frame_group,
+            groups.iter().filter(|g| g.cast_shadows),
+            Self::caster_key,
+        );
     }
 
     /// Draws the sprites over the frame.

@@ -24,7 +24,7 @@ mod gpu;
 
 pub use gpu::{
     BillboardDebug, BillboardGroup, BillboardRenderer, BillboardTexture, GpuBillboards, GpuSprite,
-    Sprite,
+    PROBE_COUNT_FORMAT, PROBE_RECORD_FORMAT, ProbeOutput, Sprite,
 };
 
 use glam::Vec3;
@@ -90,7 +90,9 @@ pub struct Basis {
     pub normal: Vec3,
 }
 
-fn keep_normal(n: Vec3, u: Vec3, fallback_up: Vec3) -> Basis {
+/// The basis that keeps the normal `n` and makes `u` perpendicular to it:
+/// `r = normalize(u × n)` (`fallback_up` where `u ∥ n`), `u′ = n × r`.
+pub fn keep_normal(n: Vec3, u: Vec3, fallback_up: Vec3) -> Basis {
     let mut r = u.cross(n);
     if r.length_squared() < 1e-12 {
         r = fallback_up.cross(n);
