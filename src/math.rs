@@ -158,6 +158,12 @@ impl Light {
     }
 }
 
+/// GLSL/WGSL's `smoothstep`: 0 below `e0`, 1 above `e1`, `t²(3 − 2t)` between.
+pub fn smoothstep(e0: f32, e1: f32, x: f32) -> f32 {
+    let t = ((x - e0) / (e1 - e0)).clamp(0.0, 1.0);
+    t * t * (3.0 - 2.0 * t)
+}
+
 /// A spot light's cone factor for a point seen from the light at angle `θ` from its axis
 /// (`cos_angle = cos θ`): `t = clamp((cos θ − cos outer) / (cos inner − cos outer), 0, 1)`,
 /// factor `t²` (`KHR_lights_punctual`'s smooth falloff). WGSL twin: `spot_cone` in

@@ -105,6 +105,9 @@ struct Tally {
     /// Impostor atlas cells compared, and those where the CPU's equals the GPU's.
     cells: usize,
     cells_equal: usize,
+    /// Pixels under the lens flare or a sprite held to the frame.
+    flare: usize,
+    sprites: usize,
 }
 
 fn check(
@@ -130,6 +133,8 @@ fn check(
         }
         if e.drawn_after.is_empty() {
             tally.compared_written += 1;
+            tally.flare += usize::from(e.steps.iter().any(|s| s.title == "Lens flare"));
+            tally.sprites += usize::from(e.sprite.is_some());
             assert!(
                 e.difference() <= 2,
                 "{at}: predicted {:?}, the frame holds {:?}\n{e}",
@@ -242,8 +247,21 @@ fn at_every_builtin_scene_the_cpu_chain_predicts_the_gpu() {
         tally.surfaces, tally.compared_written, tally.ray_checked, tally.sky
     );
     eprintln!(
-        "{} cards explained ({} held to the ray cast), atlas cells: {} of {} equal",
-        tally.cards, tally.cards_ray_checked, tally.cells_equal, tally.cells
+        "{} cards explained ({} held to the ray cast), atlas cells: {} of {} equal; {} flare and {} sprite pixels held to the frame",
+        tally.cards,
+        tally.cards_ray_checked,
+        tally.cells_equal,
+        tally.cells,
+        tally.flare,
+        tally.sprites
+    );
+    // The flare and the sprites are the frame's last stages: at their pixels the whole
+    // chain is held to what the frame holds.
+    assert!(
+        tally.flare >= 5 && tally.sprites >= 5,
+        "flare pixels {}, sprite pixels {}",
+        tally.flare,
+        tally.sprites
     );
     assert!(
         tally.cards >= 20,
@@ -278,6 +296,8 @@ fn at_every_builtin_scene_the_cpu_chain_predicts_the_gpu() {
         "Billboard texel",
         "Impostor (octahedral atlas)",
         "Impostor (one capture)",
+        "Lens flare",
+        "Sprite",
     ] {
         assert!(
             titles_seen.contains(title),

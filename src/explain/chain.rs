@@ -40,6 +40,10 @@ fn unit(v: Vec3) -> Vec3 {
     v * v.dot(v).sqrt().recip()
 }
 
+pub(super) fn v2(v: glam::Vec2) -> String {
+    format!("({:.4}, {:.4})", v.x, v.y)
+}
+
 pub(super) fn v3(v: Vec3) -> String {
     format!("({:.4}, {:.4}, {:.4})", v.x, v.y, v.z)
 }

@@ -13,12 +13,19 @@
 //! explains it: its basis, where the pixel ray meets it, its texel × tint, the alpha test
 //! or the blend over what lies behind it, and which capture an impostor shows.
 //!
-//! Limits: blended surfaces, particles, the lens flare and sprites, drawn after the
-//! surfaces, are named when the scene has them (the predicted colour is then what lies
-//! under them), not explained term by term yet; nor are the layers behind a blended card.
+//! Over them the lens flare ([`flare::predict`]: each element's centre and shape at the
+//! pixel, weighted by the visibility the GPU counted) and the sprites
+//! ([`sprites::predict`]: the texel at the pixel, blended over the frame) are added in the
+//! order the frame draws them.
+//!
+//! Limits: blended surfaces and particles are named when the scene has them (the
+//! predicted colour is then what lies under them), not explained term by term yet; nor
+//! are the layers behind a blended card.
 
 pub mod cards;
 pub mod chain;
+pub mod flare;
+pub mod sprites;
 
 use glam::{Vec3, Vec4, Vec4Swizzles};
 
@@ -200,6 +207,9 @@ pub struct Explanation {
     pub predicted: [u8; 4],
     /// What the frame holds there.
     pub written: [u8; 4],
+    /// The last sprite drawn over the pixel (its index in `SceneData::sprites`), over what
+    /// `covered` says.
+    pub sprite: Option<usize>,
     /// What the scene draws after what is explained, which may cover this pixel (or, for
     /// a blended card, lies behind it) and is not in the prediction.
     pub drawn_after: Vec<String>,
@@ -233,6 +243,10 @@ impl Explanation {
             } => format!("impostor group {group} (\"{name}\"), instance {instance}"),
             Covered::Skybox => "the skybox".to_string(),
             Covered::Background => "the background".to_string(),
+        };
+        let what = match self.sprite {
+            Some(k) => format!("sprite {k} over {what}"),
+            None => what,
         };
         let [r, g, b, _] = self.predicted;
         let [wr, wg, wb, _] = self.written;
@@ -313,8 +327,6 @@ pub fn explain_probe(probe: &PixelProbe, scene: &GpuScene, t: f32) -> Explanatio
         "blended surfaces",
     );
     after(!data.particles.is_empty(), "particles (§10)");
-    after(data.lens_flare.is_some(), "lens flare (§9)");
-    after(!data.sprites.is_empty(), "sprites (§7)");
     let tone_mapping = if data.tone_mapping.is_identity() {
         "none".to_string()
     } else {
@@ -343,6 +355,7 @@ pub fn explain_probe(probe: &PixelProbe, scene: &GpuScene, t: f32) -> Explanatio
         tone_mapping,
         predicted: [0; 4],
         written: probe.written,
+        sprite: None,
         drawn_after,
         vectors: Vec::new(),
         shadows: Vec::new(),
@@ -441,6 +454,16 @@ pub fn explain_probe(probe: &PixelProbe, scene: &GpuScene, t: f32) -> Explanatio
         explanation.card_uv = Some(card.uv);
         explanation.atlas_cell = card.cell;
     }
+    // The frame's last stages, in their order: the flare added, the sprites over it.
+    if let Some((color, step)) = flare::predict(probe, data, t, explanation.predicted_linear) {
+        explanation.steps.push(step);
+        explanation.predicted_linear = color;
+    }
+    if let Some(over) = sprites::predict(data, probe.pixel, explanation.predicted_linear) {
+        explanation.steps.extend(over.steps);
+        explanation.predicted_linear = over.color;
+        explanation.sprite = Some(over.top);
+    }
     explanation.predicted = encode(data, explanation.predicted_linear);
     explanation
 }
@@ -480,6 +503,9 @@ impl std::fmt::Display for Explanation {
             }
             Covered::Skybox => writeln!(f, "covered by no surface: the skybox")?,
             Covered::Background => writeln!(f, "covered by no surface: the background colour")?,
+        }
+        if let Some(k) = self.sprite {
+            writeln!(f, "under sprite {k}")?;
         }
         if let Some((p, depth)) = self.position {
             writeln!(f, "  world position {}, depth {depth:.6}", chain::v3(p))?;
@@ -593,6 +619,7 @@ impl Explanation {
             "predicted": self.predicted,
             "written": self.written,
             "difference": self.difference(),
+            "sprite": self.sprite,
             "drawn_after": self.drawn_after,
         })
     }

@@ -120,6 +120,9 @@ pub struct PixelProbe {
     pub frame: FrameUniform,
     /// The nearest billboard or impostor card fragment in front of the surface, if any.
     pub billboard: Option<ProbedBillboard>,
+    /// The lens flare's visibility in this frame (the fraction of its depth samples that
+    /// saw the light), when the scene has a flare.
+    pub flare_visibility: Option<f32>,
 }
 
 /// The nearest billboard fragment (of a billboard group or an impostor group's cards) in
@@ -269,7 +272,8 @@ impl Renderer {
             .collect();
         let readback = gpu.device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("pixel probe readback"),
-            size: ROW * (SLOTS * pixels.len()).max(1) as u64,
+            // Every pixel's slots, then the lens flare's visibility.
+            size: ROW * (SLOTS * pixels.len() + 1) as u64,
             usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
             mapped_at_creation: false,
         });
@@ -367,6 +371,9 @@ impl Renderer {
             pixels,
             &readback,
         );
+        if let Some(flare) = &scene.flare {
+            flare.copy_visibility(&mut encoder, (&readback, flare_slot(pixels.len())));
+        }
         gpu.queue.submit([encoder.finish()]);
         gpu.check_validation()?;
         Ok(readback)
@@ -467,6 +474,11 @@ fn slot(i: usize, k: usize) -> u64 {
     ROW * (i * SLOTS + k) as u64
 }
 
+/// The readback buffer's offset of the lens flare's visibility, after `pixels` pixels.
+fn flare_slot(pixels: usize) -> u64 {
+    ROW * (pixels * SLOTS) as u64
+}
+
 /// Copies the texel at `pixel` of `texture` to `offset` in `buffer`.
 fn copy_texel(
     encoder: &mut wgpu::CommandEncoder,
@@ -515,6 +527,9 @@ impl PendingProbe {
             let b = bytes.get(at..at + 4).unwrap_or(&[0; 4]);
             [b[0], b[1], b[2], b[3]]
         };
+        let flare_visibility = scene.flare.as_ref().map(|_| {
+            f32::from_le_bytes(word(flare_slot(self.pixels.len()) as usize)).clamp(0.0, 1.0)
+        });
         self.pixels
             .iter()
             .enumerate()
@@ -547,6 +562,7 @@ impl PendingProbe {
                     surface,
                     frame: self.frame,
                     billboard,
+                    flare_visibility,
                 }
             })
             .collect()

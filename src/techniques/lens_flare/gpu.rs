@@ -289,6 +289,15 @@ impl FlareRenderer {
 }
 
 impl GpuFlare {
+    /// Copies the last visibility (an `f32`) to `offset` of `buffer` (a multiple of 4).
+    pub fn copy_visibility(
+        &self,
+        encoder: &mut wgpu::CommandEncoder,
+        (buffer, offset): (&wgpu::Buffer, u64),
+    ) {
+        encoder.copy_buffer_to_buffer(&self.visibility, 0, buffer, offset, 4);
+    }
+
     /// Reads back the last visibility (0..1): the fraction of samples that saw the light.
     pub fn read_visibility(&self, gpu: &GpuContext) -> crate::Result<f32> {
         let mut encoder = gpu

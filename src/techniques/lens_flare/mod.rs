@@ -9,7 +9,8 @@
 //! and faded near the screen edges. A light behind the camera gives no flare.
 //!
 //! Positions are in normalised device coordinates (`C = (0, 0)`, y up). Sizes are fractions
-//! of the screen height. WGSL twin: `flare_centre` and `edge_fade` in `lens_flare.wgsl`;
+//! of the screen height. WGSL twin: `flare_centre`, `edge_fade`, the quad radius and the
+//! shapes of `fs_flare` (`element_radius`, `element_alpha`) in `lens_flare.wgsl`;
 //! the visibility samples run in a compute pass over the frame's depth buffer.
 
 mod gpu;
@@ -19,7 +20,7 @@ pub use gpu::{FlareRenderer, GpuFlare};
 use glam::{Mat4, Vec2, Vec3};
 use serde::Deserialize;
 
-use crate::math::Light;
+use crate::math::{Light, smoothstep};
 
 /// The shape of a flare element.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Deserialize)]
@@ -117,6 +118,29 @@ pub fn flare_centre(light: Vec2, t: f32) -> Vec2 {
 pub fn edge_fade(light: Vec2, margin: f32) -> f32 {
     let d = 1.0 - light.abs().max_element();
     (d / margin).clamp(0.0, 1.0)
+}
+
+/// The radius of an element's quad in NDC: `2·size` of the screen height vertically,
+/// divided by the aspect `width / height` horizontally (round shapes on any screen).
+pub fn element_radius(size: f32, aspect: f32) -> Vec2 {
+    2.0 * size * Vec2::new(1.0 / aspect.max(1e-6), 1.0)
+}
+
+/// An element's coverage at `local` (the quad's own coordinates, −1..1 across): the glow
+/// `(1 − r)³`, a disc soft from 0.8 to 1, a ring from 0.7–0.8 to 0.9–1, a hexagon whose
+/// edges soften from 0.85 to 0.95 (`lens_flare.wgsl`'s `fs_flare`).
+pub fn element_alpha(shape: FlareShape, local: Vec2) -> f32 {
+    let r = local.length();
+    match shape {
+        FlareShape::Glow => (1.0 - r).max(0.0).powi(3),
+        FlareShape::Disc => 1.0 - smoothstep(0.8, 1.0, r),
+        FlareShape::Ring => smoothstep(0.7, 0.8, r) * (1.0 - smoothstep(0.9, 1.0, r)),
+        FlareShape::Hexagon => {
+            let p = local.abs();
+            let hex = (p.x * 0.866_025_4 + p.y * 0.5).max(p.y);
+            1.0 - smoothstep(0.85, 0.95, hex)
+        }
+    }
 }
 
 /// The edge margin mappa uses.

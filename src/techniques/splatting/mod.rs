@@ -17,6 +17,7 @@
 use glam::Vec4;
 
 use crate::assets::{ColorSpace, Image};
+use crate::math::smoothstep;
 use crate::techniques::bump::height_gradient;
 
 /// Softness of height-based blending.
@@ -44,11 +45,6 @@ pub fn splat_weights(control: [f32; 4], heights: Option<[f32; 4]>) -> [f32; 4] {
 /// `Σ w_k · layer_k` (linear colours).
 pub fn splat_color(layers: [Vec4; 4], weights: [f32; 4]) -> Vec4 {
     layers.iter().zip(weights).map(|(l, w)| *l * w).sum()
-}
-
-fn smoothstep(e0: f32, e1: f32, x: f32) -> f32 {
-    let t = ((x - e0) / (e1 - e0)).clamp(0.0, 1.0);
-    t * t * (3.0 - 2.0 * t)
 }
 
 /// A control map (linear RGBA = sand, grass, rock, snow) for a terrain whose height map
