@@ -108,6 +108,9 @@ struct Tally {
     /// Pixels under the lens flare or a sprite held to the frame.
     flare: usize,
     sprites: usize,
+    /// Under particles: the steps between the chain and the frame, and how many
+    /// fragments the chain blended there.
+    particles: Vec<(u8, usize, String)>,
 }
 
 fn check(
@@ -131,7 +134,11 @@ fn check(
                 e.gpu_encoded
             );
         }
-        if e.drawn_after.is_empty() {
+        if e.drawn_after.is_empty() && e.particle_fragments > 0 {
+            tally
+                .particles
+                .push((e.difference(), e.particle_fragments, at.clone()));
+        } else if e.drawn_after.is_empty() {
             tally.compared_written += 1;
             tally.flare += usize::from(e.steps.iter().any(|s| s.title == "Lens flare"));
             tally.sprites += usize::from(e.sprite.is_some());
@@ -254,6 +261,40 @@ fn at_every_builtin_scene_the_cpu_chain_predicts_the_gpu() {
         tally.cells,
         tally.flare,
         tally.sprites
+    );
+    let mut steps: Vec<u8> = tally.particles.iter().map(|p| p.0).collect();
+    steps.sort_unstable();
+    let within = steps.iter().filter(|&&d| d <= 2).count();
+    let fragments: usize = tally.particles.iter().map(|p| p.1).sum();
+    eprintln!(
+        "particles: {} pixels ({fragments} fragments) held to the frame, {within} within 2 steps, median {:?}, worst {:?}, {} with at most 8 fragments",
+        steps.len(),
+        steps.get(steps.len() / 2),
+        tally.particles.iter().max_by_key(|p| p.0),
+        tally.particles.iter().filter(|p| p.1 <= 8).count()
+    );
+    // §10: every particle fragment at the pixel, walked in the order drawn, blended and
+    // stored as the frame stores it. Where a few fragments cover the pixel the chain is
+    // the frame; under dozens of faint ones (each moving the pixel by about one 8-bit
+    // step) the blend unit's own rounding of each adds up to a few steps.
+    let few: Vec<_> = tally.particles.iter().filter(|p| p.1 <= 8).collect();
+    for (d, n, at) in &few {
+        assert!(
+            *d <= 2,
+            "{at}: {n} particle fragments, {d} steps from the frame"
+        );
+    }
+    for (d, n, at) in &tally.particles {
+        assert!(
+            *d <= 8,
+            "{at}: {n} particle fragments, {d} steps from the frame"
+        );
+    }
+    assert!(
+        few.len() >= 15 && within * 4 >= steps.len() * 3,
+        "particle pixels: {} with few fragments, {within} of {} within 2 steps",
+        few.len(),
+        steps.len()
     );
     // The flare and the sprites are the frame's last stages: at their pixels the whole
     // chain is held to what the frame holds.

@@ -36,7 +36,7 @@ pub struct CardPrediction {
 }
 
 /// The camera as `billboard_basis.wgsl`'s `camera_axes` reads it from the view matrix.
-fn camera_view(probe: &PixelProbe) -> BillboardView {
+pub(super) fn camera_view(probe: &PixelProbe) -> BillboardView {
     let v = Mat4::from_cols_array_2d(&probe.frame.view);
     let row = |r: usize| Vec3::new(v.col(0)[r], v.col(1)[r], v.col(2)[r]);
     BillboardView {
@@ -146,7 +146,7 @@ pub fn predict(
     let size = group.size.max(Vec2::splat(1e-6));
     let lift = group.anchor * size;
     let origin = centre + axis * lift.y + basis.right * lift.x;
-    let (ro, rd) = pixel_ray(probe);
+    let (ro, rd) = pixel_ray(probe, (0.0, 0.0));
     let facing = rd.dot(basis.normal);
     let cpu = (facing.abs() > 1e-6).then(|| {
         let t = (origin - ro).dot(basis.normal) / facing;
@@ -255,12 +255,13 @@ pub fn predict(
     })
 }
 
-/// The ray through the probed pixel's centre, by the frame's own view-projection.
-fn pixel_ray(probe: &PixelProbe) -> (Vec3, Vec3) {
+/// The ray through the probed pixel's centre moved by `offset` pixels (x right, y down),
+/// by the frame's own view-projection.
+pub(super) fn pixel_ray(probe: &PixelProbe, offset: (f32, f32)) -> (Vec3, Vec3) {
     let inv = Mat4::from_cols_array_2d(&probe.frame.view_proj).inverse();
     let (w, h) = (probe.size.0.max(1) as f32, probe.size.1.max(1) as f32);
-    let ndc_x = (probe.pixel.0 as f32 + 0.5) / w * 2.0 - 1.0;
-    let ndc_y = 1.0 - (probe.pixel.1 as f32 + 0.5) / h * 2.0;
+    let ndc_x = (probe.pixel.0 as f32 + 0.5 + offset.0) / w * 2.0 - 1.0;
+    let ndc_y = 1.0 - (probe.pixel.1 as f32 + 0.5 + offset.1) / h * 2.0;
     let near = inv.project_point3(Vec3::new(ndc_x, ndc_y, 0.0));
     let far = inv.project_point3(Vec3::new(ndc_x, ndc_y, 1.0));
     (near, (far - near).normalize_or(Vec3::NEG_Z))

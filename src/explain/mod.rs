@@ -18,19 +18,23 @@
 //! ([`sprites::predict`]: the texel at the pixel, blended over the frame) are added in the
 //! order the frame draws them.
 //!
-//! Limits: blended surfaces and particles are named when the scene has them (the
-//! predicted colour is then what lies under them), not explained term by term yet; nor
-//! are the layers behind a blended card.
+//! The particles under them ([`particles::predict`]) are walked fragment by fragment from
+//! the slots the frame drew, where the caller read them back.
+//!
+//! Limits: blended surfaces (and particles not read back) are named when the scene has
+//! them (the predicted colour is then what lies under them), not explained term by term
+//! yet; nor are the layers behind a blended card.
 
 pub mod cards;
 pub mod chain;
 pub mod flare;
+pub mod particles;
 pub mod sprites;
 
 use glam::{Vec3, Vec4, Vec4Swizzles};
 
 use crate::error::Result;
-use crate::render::probe::{PixelProbe, record};
+use crate::render::probe::{ParticleState, PixelProbe, record};
 use crate::render::{GpuScene, Renderer};
 use crate::techniques::environment::cube_face_uv;
 
@@ -210,6 +214,8 @@ pub struct Explanation {
     /// The last sprite drawn over the pixel (its index in `SceneData::sprites`), over what
     /// `covered` says.
     pub sprite: Option<usize>,
+    /// Particle fragments blended at the pixel (techniques.md §10).
+    pub particle_fragments: usize,
     /// What the scene draws after what is explained, which may cover this pixel (or, for
     /// a blended card, lies behind it) and is not in the prediction.
     pub drawn_after: Vec<String>,
@@ -296,7 +302,11 @@ pub fn explain_pixels(
     pixels: &[(u32, u32)],
 ) -> Result<Vec<Explanation>> {
     let probes = renderer.probe_pixels(scene, t, size, pixels)?;
-    Ok(probes.iter().map(|p| explain_probe(p, scene, t)).collect())
+    let states = renderer.read_particle_states(scene, particles::MAX_EXPLAINED_SLOTS)?;
+    Ok(probes
+        .iter()
+        .map(|p| explain_probe(p, scene, t, Some(&states)))
+        .collect())
 }
 
 /// The encoded colour the frame would hold for linear `c`: tone mapped, sRGB, 8 bits.
@@ -311,8 +321,14 @@ fn encode(data: &crate::scene::SceneData, c: Vec4) -> [u8; 4] {
     ]
 }
 
-/// Explains a probed pixel of `scene` at `t`.
-pub fn explain_probe(probe: &PixelProbe, scene: &GpuScene, t: f32) -> Explanation {
+/// Explains a probed pixel of `scene` at `t`; the particles too where their slots as the
+/// frame drew them are given (`Renderer::read_particle_states`).
+pub fn explain_probe(
+    probe: &PixelProbe,
+    scene: &GpuScene,
+    t: f32,
+    particle_states: Option<&[ParticleState]>,
+) -> Explanation {
     let data = &scene.data;
     let camera = data.camera_at(t);
     let lights = data.lights_at(t);
@@ -326,7 +342,13 @@ pub fn explain_probe(probe: &PixelProbe, scene: &GpuScene, t: f32) -> Explanatio
         data.materials.iter().any(|m| m.blended()),
         "blended surfaces",
     );
-    after(!data.particles.is_empty(), "particles (§10)");
+    for (k, system) in data.particles.iter().enumerate() {
+        let explained = particle_states.is_some_and(|s| s.iter().any(|s| s.system == k));
+        after(
+            system.visible && !explained,
+            &format!("particles (§10) of system {k} \"{}\"", system.name),
+        );
+    }
     let tone_mapping = if data.tone_mapping.is_identity() {
         "none".to_string()
     } else {
@@ -356,6 +378,7 @@ pub fn explain_probe(probe: &PixelProbe, scene: &GpuScene, t: f32) -> Explanatio
         predicted: [0; 4],
         written: probe.written,
         sprite: None,
+        particle_fragments: 0,
         drawn_after,
         vectors: Vec::new(),
         shadows: Vec::new(),
@@ -423,6 +446,8 @@ pub fn explain_probe(probe: &PixelProbe, scene: &GpuScene, t: f32) -> Explanatio
     }
     explanation.surface_encoded = explanation.surface_linear.map(|c| encode(data, c));
     explanation.gpu_encoded = explanation.gpu_linear.map(|g| encode(data, g));
+    // The depth the opaque stage leaves (particles are tested against it).
+    let mut opaque_depth = explanation.position.map_or(1.0, |(_, d)| d);
     if let Some(card) = probe
         .billboard
         .as_ref()
@@ -437,6 +462,7 @@ pub fn explain_probe(probe: &PixelProbe, scene: &GpuScene, t: f32) -> Explanatio
             explanation.steps.extend(card.steps);
         } else {
             // An alpha-tested card hides what is behind it.
+            opaque_depth = card.position.1;
             explanation.steps = card.steps;
             explanation.face = None;
             explanation.cube_lookup = None;
@@ -453,6 +479,15 @@ pub fn explain_probe(probe: &PixelProbe, scene: &GpuScene, t: f32) -> Explanatio
         explanation.predicted_linear = card.color;
         explanation.card_uv = Some(card.uv);
         explanation.atlas_cell = card.cell;
+    }
+    if let Some(drawn) = particle_states.and_then(|states| {
+        let hdr = !data.tone_mapping.is_identity();
+        let below = (explanation.predicted_linear, opaque_depth);
+        particles::predict(probe, data, states, below, hdr)
+    }) {
+        explanation.steps.extend(drawn.steps);
+        explanation.predicted_linear = drawn.color;
+        explanation.particle_fragments = drawn.fragments;
     }
     // The frame's last stages, in their order: the flare added, the sprites over it.
     if let Some((color, step)) = flare::predict(probe, data, t, explanation.predicted_linear) {
@@ -503,6 +538,9 @@ impl std::fmt::Display for Explanation {
             }
             Covered::Skybox => writeln!(f, "covered by no surface: the skybox")?,
             Covered::Background => writeln!(f, "covered by no surface: the background colour")?,
+        }
+        if self.particle_fragments > 0 {
+            writeln!(f, "under {} particle fragment(s)", self.particle_fragments)?;
         }
         if let Some(k) = self.sprite {
             writeln!(f, "under sprite {k}")?;
@@ -620,6 +658,7 @@ impl Explanation {
             "written": self.written,
             "difference": self.difference(),
             "sprite": self.sprite,
+            "particle_fragments": self.particle_fragments,
             "drawn_after": self.drawn_after,
         })
     }

@@ -7,8 +7,9 @@ use glam::{Vec2, Vec4, Vec4Swizzles};
 
 use super::Step;
 use super::chain::v4;
-use crate::gpu::{TextureFilter, TextureWrap};
-use crate::scene::{SceneData, TextureData};
+use crate::assets::Image;
+use crate::gpu::{SamplerOptions, TextureFilter, TextureWrap};
+use crate::scene::SceneData;
 
 /// What the sprite chain found over a pixel.
 pub struct SpritePrediction {
@@ -20,13 +21,11 @@ pub struct SpritePrediction {
     pub steps: Vec<Step>,
 }
 
-/// The texel a filter reads at `uv` of `texture`'s level 0 (sprites are drawn 1:1 or
-/// magnified, so the sampler never minifies): the nearest texel, or the bilinear mix of
+/// The texel a filter reads at `uv` of `image` (one mip level: sprites are drawn 1:1 or
+/// magnified, so their sampler never minifies): the nearest texel, or the bilinear mix of
 /// the four around it, each axis wrapped by the sampler's mode.
-fn sample_level0(texture: &TextureData, uv: Vec2) -> Vec4 {
-    let image = &texture.image;
+pub(super) fn sample_image(image: &Image, options: &SamplerOptions, uv: Vec2) -> Vec4 {
     let (w, h) = (image.width.max(1) as i64, image.height.max(1) as i64);
-    let options = &texture.sampler;
     let wrap = |i: i64, n: i64, mode: TextureWrap| -> u32 {
         (match mode {
             TextureWrap::Repeat => i.rem_euclid(n),
@@ -72,7 +71,7 @@ pub fn predict(data: &SceneData, pixel: (u32, u32), below: Vec4) -> Option<Sprit
         if uv.cmplt(Vec2::ZERO).any() || uv.cmpge(Vec2::ONE).any() {
             continue;
         }
-        let s = sample_level0(texture, uv);
+        let s = sample_image(&texture.image, &texture.sampler, uv);
         let a = s.w;
         let out = (s.xyz() * a + color.xyz() * (1.0 - a)).extend(a + color.w * (1.0 - a));
         let texel =

@@ -592,6 +592,40 @@ fn probed_surface(scene: &GpuScene, light_bits: u32, entry: u32) -> Option<Probe
     })
 }
 
+/// One particle system's slots as the frame drew them (read back after it).
+#[derive(Debug, Clone)]
+pub struct ParticleState {
+    /// Its index in `SceneData::particles`.
+    pub system: usize,
+    /// Every slot.
+    pub particles: Vec<crate::techniques::particles::Particle>,
+    /// The back-to-front order the draw read (alpha systems).
+    pub order: Option<Vec<u32>>,
+}
+
+impl Renderer {
+    /// The slots and draw order of each visible particle system of `scene` with at most
+    /// `max_slots` slots, as its last frame drew them.
+    pub fn read_particle_states(
+        &self,
+        scene: &GpuScene,
+        max_slots: u32,
+    ) -> Result<Vec<ParticleState>> {
+        let mut states = Vec::new();
+        for (system, p) in scene.particles.iter().enumerate() {
+            if !p.system.visible || p.system.capacity > max_slots {
+                continue;
+            }
+            states.push(ParticleState {
+                system,
+                particles: p.read_particles(&self.gpu)?,
+                order: p.read_order(&self.gpu)?,
+            });
+        }
+        Ok(states)
+    }
+}
+
 impl GpuScene {
     /// The cards a billboard probe's tag names: a billboard group of the scene, or impostor
     /// group `k`'s cards with its impostor.

@@ -521,7 +521,7 @@ impl Page {
             let probes = pending.finish(scene, &bytes);
             probes
                 .first()
-                .map(|p| mappa::explain::explain_probe(p, scene, t))
+                .map(|p| mappa::explain::explain_probe(p, scene, t, None))
         });
         self.views.probe.explained(k, result, view_proj);
     }
