@@ -158,6 +158,27 @@ impl Light {
     }
 }
 
+/// Where the ray `o + s·d` meets the triangle `[a, b, c]` (Möller–Trumbore): its `s > 0`,
+/// from either side.
+pub fn ray_triangle(o: Vec3, d: Vec3, [a, b, c]: [Vec3; 3]) -> Option<f32> {
+    let (e1, e2) = (b - a, c - a);
+    let q = d.cross(e2);
+    let det = e1.dot(q);
+    if det.abs() < 1e-12 {
+        return None;
+    }
+    let f = 1.0 / det;
+    let w = o - a;
+    let u = f * w.dot(q);
+    let r = w.cross(e1);
+    let v = f * d.dot(r);
+    if u < 0.0 || v < 0.0 || u + v > 1.0 {
+        return None;
+    }
+    let s = f * e2.dot(r);
+    (s > 0.0).then_some(s)
+}
+
 /// GLSL/WGSL's `smoothstep`: 0 below `e0`, 1 above `e1`, `t²(3 − 2t)` between.
 pub fn smoothstep(e0: f32, e1: f32, x: f32) -> f32 {
     let t = ((x - e0) / (e1 - e0)).clamp(0.0, 1.0);

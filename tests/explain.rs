@@ -480,6 +480,49 @@ fn a_blended_billboard_is_explained_as_its_blend_over_the_ground() {
     );
 }
 
+/// glTF's blended materials (AlphaBlendModeTest's MatBlend panel, the Khronos sample): where
+/// one blended surface lies over the opaque bed, the chain's `α·c + (1 − α)·c_behind` of
+/// the two surfaces' chains is what the frame holds, and the blended fragment's own colour
+/// is the GPU's.
+#[test]
+fn a_blended_gltf_surface_is_explained_over_what_lies_behind_it() {
+    let file = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/assets/khronos/AlphaBlendModeTest/AlphaBlendModeTest.gltf");
+    let data = mappa::scene::load_model_file(&file, false, None).expect("model");
+    let size = (960, 540);
+    // The blend panel (the second from the left in the default view) and the grid.
+    let mut pixels = grid(size.0, size.1);
+    for y in (240..310).step_by(7) {
+        for x in (390..425).step_by(7) {
+            pixels.push((x, y));
+        }
+    }
+    let explanations = explain_scene(data.clone(), &pixels, size);
+    let mut tally = Tally::default();
+    check("AlphaBlendModeTest", &data, size, &explanations, &mut tally);
+    let blended: Vec<_> = explanations.iter().filter(|e| e.blended_surface).collect();
+    let alone = blended.iter().filter(|e| e.drawn_after.is_empty()).count();
+    let translucent = blended
+        .iter()
+        .filter(|e| {
+            e.steps.iter().any(|s| {
+                s.title == "Blended surface over what lies behind"
+                    && s.values.iter().any(|(k, v)| {
+                        k == "α" && v.parse::<f32>().is_ok_and(|a| a > 0.05 && a < 0.95)
+                    })
+            })
+        })
+        .count();
+    eprintln!(
+        "{} blended pixels, {alone} over the bed alone (held to the frame), {translucent} translucent",
+        blended.len()
+    );
+    assert!(
+        alone >= 20 && translucent >= 10,
+        "{alone} blended pixels alone, {translucent} translucent"
+    );
+}
+
 /// A sphere's point whose normal bisects the view direction and `axis` reflects the view
 /// ray along `axis`: the explanation there must name that face of the cube, as the docs'
 /// table does (the face is the major axis of r, its sign the face's).

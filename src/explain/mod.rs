@@ -21,13 +21,17 @@
 //! The particles under them ([`particles::predict`]) are walked fragment by fragment from
 //! the slots the frame drew, where the caller read them back.
 //!
-//! Limits: blended surfaces (and particles not read back) are named when the scene has
-//! them (the predicted colour is then what lies under them), not explained term by term
-//! yet; nor are the layers behind a blended card.
+//! The nearest blended surface in front of the opaque ones is probed too and its own
+//! chain blended over what lies behind it (`blend_surface`).
+//!
+//! Limits: the blended surfaces and cards behind the nearest blended one, and particles
+//! not read back, are named where the pixel has them (the prediction is then what lies
+//! under them), not explained term by term.
 
 pub mod cards;
 pub mod chain;
 pub mod flare;
+mod layers;
 pub mod particles;
 pub mod sprites;
 
@@ -216,6 +220,8 @@ pub struct Explanation {
     pub sprite: Option<usize>,
     /// Particle fragments blended at the pixel (techniques.md §10).
     pub particle_fragments: usize,
+    /// Whether `covered` is a blended surface, drawn over what lies behind it.
+    pub blended_surface: bool,
     /// What the scene draws after what is explained, which may cover this pixel (or, for
     /// a blended card, lies behind it) and is not in the prediction.
     pub drawn_after: Vec<String>,
@@ -331,17 +337,12 @@ pub fn explain_probe(
 ) -> Explanation {
     let data = &scene.data;
     let camera = data.camera_at(t);
-    let lights = data.lights_at(t);
     let mut drawn_after: Vec<String> = Vec::new();
     let mut after = |present: bool, what: &str| {
         if present {
             drawn_after.push(what.to_string());
         }
     };
-    after(
-        data.materials.iter().any(|m| m.blended()),
-        "blended surfaces",
-    );
     for (k, system) in data.particles.iter().enumerate() {
         let explained = particle_states.is_some_and(|s| s.iter().any(|s| s.system == k));
         after(
@@ -379,45 +380,21 @@ pub fn explain_probe(
         written: probe.written,
         sprite: None,
         particle_fragments: 0,
+        blended_surface: false,
         drawn_after,
         vectors: Vec::new(),
         shadows: Vec::new(),
     };
-    if let Some(s) = probe.surface {
-        let object = &data.objects[s.object];
-        let model = object.model_matrix(t);
-        let normal_matrix = glam::Mat3::from_mat4(model).inverse().transpose();
-        let prediction = chain::predict(
-            probe,
-            &s,
-            &lights,
-            data.ambient,
-            camera.position,
-            normal_matrix,
-            // The scene's cube, which every object but a probe's own reflects.
-            data.environment
-                .as_ref()
-                .filter(|_| object.probe.is_none())
-                .map(|e| &e.cube),
-        );
-        let material = data
-            .materials
-            .get(object.material)
-            .map_or_else(String::new, |m| m.name.clone());
-        explanation.covered = Covered::Surface {
-            object: s.object,
-            name: object.name.clone(),
-            material,
-        };
-        let at = probe.get(record::POSITION).xyz();
-        explanation.position = Some((at, probe.get(record::FRAGMENT).z));
-        explanation.face = prediction.reflection.map(|l| l.face);
-        explanation.cube_lookup = prediction.reflection;
-        explanation.steps = prediction.steps;
-        explanation.vectors = prediction.vectors;
-        explanation.shadows = prediction.shadows;
-        explanation.predicted_linear = prediction.color;
-        explanation.surface_linear = Some(prediction.color);
+    if let Some(surface) = explain_surface(probe, scene, t) {
+        explanation.covered = surface.covered;
+        explanation.position = Some(surface.position);
+        explanation.face = surface.prediction.reflection.map(|l| l.face);
+        explanation.cube_lookup = surface.prediction.reflection;
+        explanation.steps = surface.prediction.steps;
+        explanation.vectors = surface.prediction.vectors;
+        explanation.shadows = surface.prediction.shadows;
+        explanation.predicted_linear = surface.prediction.color;
+        explanation.surface_linear = Some(surface.prediction.color);
         explanation.gpu_linear = Some(probe.get(record::COLOR));
     } else if let Some(env) = data.environment.as_ref().filter(|e| e.skybox) {
         let (_, d) = crate::math::pixel_ray(
@@ -446,39 +423,33 @@ pub fn explain_probe(
     }
     explanation.surface_encoded = explanation.surface_linear.map(|c| encode(data, c));
     explanation.gpu_encoded = explanation.gpu_linear.map(|g| encode(data, g));
-    // The depth the opaque stage leaves (particles are tested against it).
-    let mut opaque_depth = explanation.position.map_or(1.0, |(_, d)| d);
-    if let Some(card) = probe
+    // The opaque stage's last: an alpha-tested card hides what is behind it. Then the
+    // blended stage, in its order: the blended surface, a blended card, the particles.
+    let card_blended = probe
         .billboard
         .as_ref()
-        .and_then(|b| cards::predict(probe, b, scene, explanation.predicted_linear))
-    {
-        let blended = card
-            .steps
-            .iter()
-            .any(|s| s.title.starts_with("Alpha blending"));
-        if blended {
-            // What lies behind stays: it is c_behind.
-            explanation.steps.extend(card.steps);
-        } else {
-            // An alpha-tested card hides what is behind it.
-            opaque_depth = card.position.1;
-            explanation.steps = card.steps;
-            explanation.face = None;
-            explanation.cube_lookup = None;
-            explanation.shadows.clear();
+        .and_then(|b| scene.cards_of_tag(b.tag))
+        .map(|(group, _)| group.blend);
+    // The depth the opaque stage leaves (blended surfaces and particles are tested
+    // against it).
+    let mut opaque_depth = explanation.position.map_or(1.0, |(_, d)| d);
+    if card_blended == Some(false) {
+        apply_card(&mut explanation, probe, scene);
+        opaque_depth = explanation.position.map_or(opaque_depth, |(_, d)| d);
+    }
+    if let Some(layer) = probe.blended_layer() {
+        blend_surface(&mut explanation, &layer, scene, (t, opaque_depth));
+    } else if card_blended == Some(true) {
+        // The probe's blended surfaces are those in front of the cards' depth.
+        let hidden = layers::blended_layers_in_front(scene, t, probe, opaque_depth);
+        if hidden > 0 {
+            explanation.drawn_after.push(format!(
+                "blended surfaces behind the blended card ({hidden} along the pixel's ray)"
+            ));
         }
-        if card.layers_behind {
-            explanation
-                .drawn_after
-                .push("billboard layers behind the nearest blended card (§7)".into());
-        }
-        explanation.covered = card.covered;
-        explanation.position = Some(card.position);
-        explanation.vectors = card.vectors;
-        explanation.predicted_linear = card.color;
-        explanation.card_uv = Some(card.uv);
-        explanation.atlas_cell = card.cell;
+    }
+    if card_blended == Some(true) {
+        apply_card(&mut explanation, probe, scene);
     }
     if let Some(drawn) = particle_states.and_then(|states| {
         let hdr = !data.tone_mapping.is_identity();
@@ -501,6 +472,154 @@ pub fn explain_probe(
     }
     explanation.predicted = encode(data, explanation.predicted_linear);
     explanation
+}
+
+/// A surface's explanation at a probed pixel: what it is, where, and the chain's stages.
+struct SurfaceExplained {
+    covered: Covered,
+    position: (Vec3, f32),
+    prediction: chain::Prediction,
+}
+
+/// The chain of the surface `probe`'s records belong to.
+fn explain_surface(probe: &PixelProbe, scene: &GpuScene, t: f32) -> Option<SurfaceExplained> {
+    let data = &scene.data;
+    let s = probe.surface?;
+    let object = data.objects.get(s.object)?;
+    let model = object.model_matrix(t);
+    let normal_matrix = glam::Mat3::from_mat4(model).inverse().transpose();
+    let prediction = chain::predict(
+        probe,
+        &s,
+        &data.lights_at(t),
+        data.ambient,
+        data.camera_at(t).position,
+        normal_matrix,
+        // The scene's cube, which every object but a probe's own reflects.
+        data.environment
+            .as_ref()
+            .filter(|_| object.probe.is_none())
+            .map(|e| &e.cube),
+    );
+    let material = data
+        .materials
+        .get(object.material)
+        .map_or_else(String::new, |m| m.name.clone());
+    Some(SurfaceExplained {
+        covered: Covered::Surface {
+            object: s.object,
+            name: object.name.clone(),
+            material,
+        },
+        position: (
+            probe.get(record::POSITION).xyz(),
+            probe.get(record::FRAGMENT).z,
+        ),
+        prediction,
+    })
+}
+
+/// The billboard or impostor card of `probe` over what `e` predicts so far.
+fn apply_card(e: &mut Explanation, probe: &PixelProbe, scene: &GpuScene) {
+    let Some(card) = probe
+        .billboard
+        .as_ref()
+        .and_then(|b| cards::predict(probe, b, scene, e.predicted_linear))
+    else {
+        return;
+    };
+    if scene
+        .cards_of_tag(card_tag(probe))
+        .is_some_and(|(group, _)| group.blend)
+    {
+        // What lies behind stays: it is c_behind.
+        e.steps.extend(card.steps);
+    } else {
+        e.steps = card.steps;
+        e.face = None;
+        e.cube_lookup = None;
+        e.shadows.clear();
+    }
+    if card.layers_behind {
+        e.drawn_after
+            .push("billboard layers behind the nearest blended card (§7)".into());
+    }
+    e.covered = card.covered;
+    e.position = Some(card.position);
+    e.vectors = card.vectors;
+    e.predicted_linear = card.color;
+    e.card_uv = Some(card.uv);
+    e.atlas_cell = card.cell;
+}
+
+/// An object's name for a step's values.
+fn covered_name(covered: &Covered) -> String {
+    match covered {
+        Covered::Surface { object, name, .. } => format!("object {object} \"{name}\""),
+        other => format!("{other:?}"),
+    }
+}
+
+fn card_tag(probe: &PixelProbe) -> usize {
+    probe.billboard.as_ref().map_or(usize::MAX, |b| b.tag)
+}
+
+/// The nearest blended surface `layer` (its own probe) blended over what `e` predicts so
+/// far, where it lies in front of the opaque stage's depth; more blended layers along the
+/// pixel's ray (counted on the scene's triangles) are named among what is left out.
+fn blend_surface(
+    e: &mut Explanation,
+    layer: &PixelProbe,
+    scene: &GpuScene,
+    (t, opaque_depth): (f32, f32),
+) {
+    let Some(surface) = explain_surface(layer, scene, t) else {
+        return;
+    };
+    if surface.position.1 >= opaque_depth {
+        return;
+    }
+    let eye = Vec4::from_array(layer.frame.camera_pos).xyz();
+    let layers = layers::blended_layers_in_front(scene, t, layer, opaque_depth);
+    let c = surface.prediction.color;
+    let below = e.predicted_linear;
+    let a = c.w;
+    let out = (c.xyz() * a + below.xyz() * (1.0 - a)).extend(a + below.w * (1.0 - a));
+    e.steps.extend(surface.prediction.steps);
+    e.steps.push(Step::new(
+        "",
+        "Blended surface over what lies behind",
+        "c_out = α·c + (1 − α)·c_behind (blended surfaces drawn after the opaque ones, back to front, without depth writes)",
+        vec![
+            ("blended surface".into(), covered_name(&surface.covered)),
+            ("α".into(), format!("{a:.4}")),
+            ("c_behind".into(), chain::v4(below)),
+            ("c_out".into(), chain::v4(out)),
+            (
+                "distance from the eye".into(),
+                format!("{:.4}", surface.position.0.distance(eye)),
+            ),
+            ("blended layers along the ray".into(), layers.to_string()),
+        ],
+    ));
+    if layers > 1 {
+        e.drawn_after.push(format!(
+            "blended surfaces behind the nearest ({layers} layers along the pixel's ray)"
+        ));
+    }
+    e.covered = surface.covered;
+    e.position = Some(surface.position);
+    e.vectors = surface.prediction.vectors;
+    e.shadows.extend(surface.prediction.shadows);
+    if surface.prediction.reflection.is_some() {
+        e.face = surface.prediction.reflection.map(|l| l.face);
+        e.cube_lookup = surface.prediction.reflection;
+    }
+    e.predicted_linear = out;
+    // The twins held together on the nearest surface: the blended one.
+    e.surface_linear = Some(c);
+    e.gpu_linear = Some(layer.get(record::COLOR));
+    e.blended_surface = true;
 }
 
 impl std::fmt::Display for Explanation {
@@ -659,6 +778,7 @@ impl Explanation {
             "difference": self.difference(),
             "sprite": self.sprite,
             "particle_fragments": self.particle_fragments,
+            "blended_surface": self.blended_surface,
             "drawn_after": self.drawn_after,
         })
     }

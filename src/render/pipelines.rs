@@ -414,7 +414,16 @@ pub(super) fn surface_pipeline(
             cull_mode: (key.features & features::DOUBLE_SIDED == 0).then_some(wgpu::Face::Back),
             ..Default::default()
         },
-        depth_stencil: crate::gpu::depth_state(!key.blended, wgpu::CompareFunction::Less),
+        // A probe's pipeline (blended materials' too) keeps the nearest fragment's records;
+        // its blended passes find the same fragment again in each (`render::probe`).
+        depth_stencil: crate::gpu::depth_state(
+            !key.blended || probe,
+            if probe && key.blended {
+                wgpu::CompareFunction::LessEqual
+            } else {
+                wgpu::CompareFunction::Less
+            },
+        ),
         multisample: wgpu::MultisampleState {
             alpha_to_coverage_enabled: coverage,
             ..crate::gpu::multisample(key.sample_count)
@@ -425,7 +434,7 @@ pub(super) fn surface_pipeline(
             compilation_options: options,
             targets: &[Some(wgpu::ColorTargetState {
                 format: key.format,
-                blend: key.blended.then_some(wgpu::BlendState::ALPHA_BLENDING),
+                blend: (key.blended && !probe).then_some(wgpu::BlendState::ALPHA_BLENDING),
                 write_mask: wgpu::ColorWrites::ALL,
             })],
         }),

@@ -40,11 +40,13 @@ pub mod billboard_record {
 }
 
 /// Where pixel `i`'s slots lie in the readback: the surface records, the frame's colour,
-/// the billboard records, then how many billboard fragments cover the pixel.
+/// the billboard records, how many billboard fragments cover the pixel, then the nearest
+/// blended surface's records.
 const COLOUR_SLOT: usize = RECORDS;
 const BILLBOARD_SLOT: usize = RECORDS + 1;
 const LAYERS_SLOT: usize = BILLBOARD_SLOT + billboard_record::COUNT;
-const SLOTS: usize = LAYERS_SLOT + 1;
+const BLENDED_SLOT: usize = LAYERS_SLOT + 1;
+const SLOTS: usize = BLENDED_SLOT + RECORDS;
 
 /// The records of `lit.wgsl`'s `probe` array, by what each holds.
 pub mod record {
@@ -123,6 +125,29 @@ pub struct PixelProbe {
     /// The lens flare's visibility in this frame (the fraction of its depth samples that
     /// saw the light), when the scene has a flare.
     pub flare_visibility: Option<f32>,
+    /// The nearest blended surface in front of the opaque ones, if any.
+    pub blended: Option<ProbedLayer>,
+}
+
+/// A blended surface's fragment at a probed pixel: its records (as `PixelProbe::records`)
+/// and what it belongs to.
+#[derive(Debug, Clone)]
+pub struct ProbedLayer {
+    pub records: [[f32; 4]; RECORDS],
+    pub surface: ProbedSurface,
+}
+
+impl PixelProbe {
+    /// The probe of the pixel's nearest blended surface: these records, that surface.
+    pub fn blended_layer(&self) -> Option<PixelProbe> {
+        let layer = self.blended.as_ref()?;
+        Some(PixelProbe {
+            records: layer.records,
+            surface: Some(layer.surface),
+            blended: None,
+            ..self.clone()
+        })
+    }
 }
 
 /// The nearest billboard fragment (of a billboard group or an impostor group's cards) in
@@ -213,6 +238,7 @@ impl Renderer {
             size,
             frame: ctx.frame,
             light_bits: light_features(&ctx.lights),
+            blended: scene.draws_blended_surfaces(),
         })
     }
 
@@ -231,14 +257,13 @@ impl Renderer {
         let gpu = self.gpu.clone();
         let lights = light_features(&ctx.lights);
         let shadow_lights = scene.shadows.pipeline_code();
-        // Every opaque material's probe pipeline (the probe draws no blended surface).
-        let opaque = material_feature_sets(scene).into_iter().filter(|(_, b)| !b);
-        for (material, _) in opaque {
+        // Every material's probe pipeline (opaque and blended).
+        for (material, blended) in material_feature_sets(scene) {
             self.pipeline(SurfacePipelineKey {
                 format: FORMAT,
                 sample_count: 1,
                 mirrored: false,
-                blended: false,
+                blended,
                 features: pass_features(material, lights, false)
                     | shadow_bit(shadow_lights)
                     | features::PIXEL_PROBE,
@@ -289,11 +314,72 @@ impl Renderer {
         let (x1, y1) = pixels
             .iter()
             .fold((0, 0), |(a, b), p| (a.max(p.0), b.max(p.1)));
-        for (k, view) in views.iter().enumerate() {
+        let targets = ProbeTargets {
+            views: &views,
+            records: &color_view,
+            depth: &depth_view,
+            scissor: (x0, y0, x1, y1),
+        };
+        let shading = (lights, shadow_lights);
+        self.record_surface_probe(
+            scene,
+            &mut encoder,
+            &targets,
+            shading,
+            false,
+            (pixels, &readback),
+        );
+        // The frame's colour of each pixel, after its records.
+        for (i, &pixel) in pixels.iter().enumerate() {
+            copy_texel(
+                &mut encoder,
+                (frame, pixel),
+                (&readback, slot(i, COLOUR_SLOT)),
+            );
+        }
+        // The cards write their depth, so the blended surfaces found next are those in
+        // front of the opaque stage's depth, alpha-tested cards included (a blended surface
+        // behind a blended card is missed; the explanation counts it on the triangles).
+        self.record_billboard_probe(scene, &mut encoder, &targets, pixels, &readback);
+        if scene.draws_blended_surfaces() {
+            self.record_surface_probe(
+                scene,
+                &mut encoder,
+                &targets,
+                shading,
+                true,
+                (pixels, &readback),
+            );
+        }
+        if let Some(flare) = &scene.flare {
+            flare.copy_visibility(&mut encoder, (&readback, flare_slot(pixels.len())));
+        }
+        gpu.queue.submit([encoder.finish()]);
+        gpu.check_validation()?;
+        Ok(readback)
+    }
+
+    /// One pass a record over the opaque surfaces (the depth cleared, the nearest
+    /// fragment's records into slots `0..RECORDS`) or, `blended`, over the blended ones in
+    /// front of the depth the earlier passes left (depth-tested less-or-equal and written,
+    /// so each pass finds the same nearest fragment again; its records into
+    /// `BLENDED_SLOT..`).
+    fn record_surface_probe(
+        &self,
+        scene: &GpuScene,
+        encoder: &mut wgpu::CommandEncoder,
+        targets: &ProbeTargets<'_>,
+        (lights, shadow_lights): (u32, u32),
+        blended: bool,
+        (pixels, readback): (&[(u32, u32)], &wgpu::Buffer),
+    ) {
+        let (x0, y0, x1, y1) = targets.scissor;
+        let first = if blended { BLENDED_SLOT } else { 0 };
+        for (k, view) in targets.views.iter().enumerate() {
             let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
                 label: Some("pixel probe pass"),
                 color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                    view: &color_view,
+                    view: targets.records,
                     depth_slice: None,
                     resolve_target: None,
                     ops: wgpu::Operations {
@@ -308,10 +394,14 @@ impl Renderer {
                     },
                 })],
                 depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
-                    view: &depth_view,
+                    view: targets.depth,
                     // Kept: the billboard passes test against the surfaces' depth.
                     depth_ops: Some(wgpu::Operations {
-                        load: wgpu::LoadOp::Clear(1.0),
+                        load: if blended {
+                            wgpu::LoadOp::Load
+                        } else {
+                            wgpu::LoadOp::Clear(1.0)
+                        },
                         store: wgpu::StoreOp::Store,
                     }),
                     stencil_ops: None,
@@ -325,7 +415,7 @@ impl Renderer {
             }
             let spec = DrawSpec {
                 frame_group: &view.group,
-                format: FORMAT,
+                format: PROBE_RECORD_FORMAT,
                 sample_count: 1,
                 mirrored: false,
                 exclude: None,
@@ -341,42 +431,16 @@ impl Renderer {
                 caster: false,
                 probe: true,
             };
-            self.draw_surfaces(&mut pass, scene, &spec, false);
+            self.draw_surfaces(&mut pass, scene, &spec, blended);
             drop(pass);
             for (i, &pixel) in pixels.iter().enumerate() {
                 copy_texel(
-                    &mut encoder,
-                    (color_view.texture(), pixel),
-                    (&readback, slot(i, k)),
+                    encoder,
+                    (targets.records.texture(), pixel),
+                    (readback, slot(i, first + k)),
                 );
             }
         }
-        // The frame's colour of each pixel, after its records.
-        for (i, &pixel) in pixels.iter().enumerate() {
-            copy_texel(
-                &mut encoder,
-                (frame, pixel),
-                (&readback, slot(i, COLOUR_SLOT)),
-            );
-        }
-        self.record_billboard_probe(
-            scene,
-            &mut encoder,
-            BillboardProbeTargets {
-                views: &views,
-                records: &color_view,
-                depth: &depth_view,
-                scissor: (x0, y0, x1, y1),
-            },
-            pixels,
-            &readback,
-        );
-        if let Some(flare) = &scene.flare {
-            flare.copy_visibility(&mut encoder, (&readback, flare_slot(pixels.len())));
-        }
-        gpu.queue.submit([encoder.finish()]);
-        gpu.check_validation()?;
-        Ok(readback)
     }
 
     /// The billboard and impostor cards in front of the surfaces' depth (`depth`, which
@@ -388,11 +452,11 @@ impl Renderer {
         &mut self,
         scene: &GpuScene,
         encoder: &mut wgpu::CommandEncoder,
-        targets: BillboardProbeTargets<'_>,
+        targets: &ProbeTargets<'_>,
         pixels: &[(u32, u32)],
         readback: &wgpu::Buffer,
     ) {
-        let BillboardProbeTargets {
+        let &ProbeTargets {
             views,
             records,
             depth,
@@ -458,9 +522,10 @@ impl Renderer {
     }
 }
 
-/// What the billboard probe draws with: the surface passes' views (one frame uniform a
-/// pass), their records target and depth, and the scissor around the pixels (inclusive).
-struct BillboardProbeTargets<'a> {
+/// What the probe's passes draw with: one frame uniform a record (its number in
+/// `light_count.z`), the records target and the depth, and the scissor around the pixels
+/// (inclusive).
+struct ProbeTargets<'a> {
     views: &'a [SceneView],
     records: &'a wgpu::TextureView,
     depth: &'a wgpu::TextureView,
@@ -517,6 +582,8 @@ pub struct PendingProbe {
     size: (u32, u32),
     frame: FrameUniform,
     light_bits: u32,
+    /// Whether the blended surfaces' records were drawn (`GpuScene::draws_blended_surfaces`).
+    blended: bool,
 }
 
 impl PendingProbe {
@@ -554,6 +621,15 @@ impl PendingProbe {
                 let surface = (entry >= 0.0)
                     .then(|| probed_surface(scene, self.light_bits, entry as u32))
                     .flatten();
+                let layer: [[f32; 4]; RECORDS] = std::array::from_fn(|k| record(BLENDED_SLOT + k));
+                let entry = layer[record::POSITION][3];
+                let blended = (self.blended && entry >= 0.0)
+                    .then(|| probed_surface(scene, self.light_bits, entry as u32))
+                    .flatten()
+                    .map(|surface| ProbedLayer {
+                        records: layer,
+                        surface,
+                    });
                 PixelProbe {
                     pixel,
                     size: self.size,
@@ -563,6 +639,7 @@ impl PendingProbe {
                     frame: self.frame,
                     billboard,
                     flare_visibility,
+                    blended,
                 }
             })
             .collect()
@@ -627,6 +704,15 @@ impl Renderer {
 }
 
 impl GpuScene {
+    /// Whether a visible object draws with a blended material.
+    pub fn draws_blended_surfaces(&self) -> bool {
+        self.data
+            .objects
+            .iter()
+            .zip(&self.object_materials)
+            .any(|(o, &m)| o.visible && self.materials.get(m).is_some_and(|m| m.blended))
+    }
+
     /// The cards a billboard probe's tag names: a billboard group of the scene, or impostor
     /// group `k`'s cards with its impostor.
     pub fn cards_of_tag(
