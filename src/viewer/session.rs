@@ -63,6 +63,15 @@ pub enum KeyAction {
 /// Past it, the scene's time runs slower than real time.
 pub const MAX_STEPS_PER_FRAME: u32 = 4;
 
+/// What the window's and the page's panels say while frames are held back by
+/// [`paced_time`].
+pub fn slowed_time_note() -> String {
+    format!(
+        "time runs slower than real time: particles take at most {MAX_STEPS_PER_FRAME} steps a \
+         frame"
+    )
+}
+
 /// The most scene time one displayed frame may advance: [`MAX_STEPS_PER_FRAME`] steps of
 /// the scene's finest particle time step; no limit for a scene without particles.
 pub fn max_frame_advance(data: &crate::scene::SceneData) -> Option<f32> {

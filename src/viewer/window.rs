@@ -23,8 +23,8 @@ use crate::scene::SceneData;
 use crate::scenes::{BUILTIN_SCENES, load_builtin};
 use reload::{Reload, SceneWatcher};
 use session::{
-    AutoScale, KeyAction, ViewCamera, next_screenshot_path, scene_fields, take_over,
-    winit_key_action,
+    AutoScale, KeyAction, MAX_STEPS_PER_FRAME, ViewCamera, max_frame_advance, next_screenshot_path,
+    paced_time, scene_fields, slowed_time_note, take_over, winit_key_action,
 };
 
 /// Frames kept for the panel's statistics.
@@ -144,6 +144,13 @@ struct Viewer {
     software: Option<String>,
     /// The time the views were last drawn at (what a screenshot shows).
     drawn_at: f32,
+    /// The time of the last frame drawn of the scene shown ([`Viewer::pace_time`]).
+    paced_last: Option<f32>,
+    /// The last frame was held back (`session::paced_time`): time runs slower than real
+    /// time.
+    slowed: bool,
+    /// How many frames were held back.
+    held_frames: u32,
     result: Result<()>,
 }
 
@@ -193,6 +200,34 @@ impl Viewer {
         }
     }
 
+    /// Restarts the clock so that [`Viewer::time`] reads `t` now.
+    fn restart_clock_at(&mut self, t: f32) {
+        let since = Duration::from_secs_f32((t - self.shown.base.preview_time).max(0.0));
+        self.start = Instant::now()
+            .checked_sub(since)
+            .unwrap_or_else(Instant::now);
+    }
+
+    /// The time of the frame about to be drawn: [`Viewer::time`], held to
+    /// `session::max_frame_advance` past the last drawn frame's, so that one displayed
+    /// frame simulates at most `MAX_STEPS_PER_FRAME` particle steps (a slow frame must not
+    /// make the next one simulate more, and be slower still). A held frame restarts the
+    /// clock from its time. Paused time and `--screenshot`'s fixed steps are not held.
+    fn pace_time(&mut self) -> f32 {
+        let wanted = self.time();
+        let (t, held) = if self.paused_at.is_some() || self.options.screenshot.is_some() {
+            (wanted, false)
+        } else {
+            paced_time(self.paced_last, wanted, max_frame_advance(&self.shown.base))
+        };
+        if held {
+            self.restart_clock_at(t);
+        }
+        (self.paced_last, self.slowed) = (Some(t), held);
+        self.held_frames += u32::from(held);
+        t
+    }
+
     fn show(&mut self, shown: Shown) {
         (self.scene_choice, self.path_text) = scene_fields(&shown.name);
         if let Some(w) = &self.windowed {
@@ -201,6 +236,8 @@ impl Viewer {
         self.shown = shown;
         self.user_camera = None;
         self.start = Instant::now();
+        // The new scene's first frame is not held back to the old one's time.
+        self.paced_last = None;
         self.views.forget_scenes();
         self.message = Message::info(format!("opened {}", self.shown.name));
     }
@@ -244,8 +281,9 @@ impl Viewer {
             .map(|t| format!("{}x{}", t.width, t.height))
             .collect();
         format!(
-            "viewer: {} frames drawn; the last {}: mean {mean:.1} ms, median {median:.1} ms a frame; views {} ({})",
+            "viewer: {} frames drawn ({} held back to {MAX_STEPS_PER_FRAME} particle steps); the last {}: mean {mean:.1} ms, median {median:.1} ms a frame; views {} ({})",
             self.frames,
+            self.held_frames,
             times.len(),
             views.join(" + "),
             if self.options.msaa {
@@ -257,8 +295,7 @@ impl Viewer {
     }
 
     /// Renders side `k` of the view at `size` pixels into its target.
-    fn render_view(&mut self, k: usize, size: (u32, u32), w: &Windowed) -> Result<()> {
-        let t = self.time();
+    fn render_view(&mut self, k: usize, size: (u32, u32), t: f32, w: &Windowed) -> Result<()> {
         self.drawn_at = t;
         self.views.render(
             k,
@@ -423,9 +460,11 @@ impl Viewer {
         });
         let mut paused = self.paused_at.is_some();
         if ui.checkbox(&mut paused, "pause time").changed() {
-            self.paused_at = if paused { Some(self.time()) } else { None };
+            let now = self.time();
+            self.paused_at = paused.then_some(now);
             if !paused {
-                self.start = Instant::now();
+                // Time goes on from where it was held.
+                self.restart_clock_at(now);
             }
         }
         self.views.split_checkbox(ui);
@@ -482,6 +521,10 @@ impl Viewer {
             "graph: the last {FRAME_HISTORY} frames; line at {} ms",
             AutoScale::TARGET_MS
         ));
+        if self.slowed {
+            ui.colored_label(egui::Color32::from_rgb(255, 200, 120), slowed_time_note())
+                .on_hover_text("a frame that took long does not make the next one simulate more");
+        }
         if let Some(name) = &self.software {
             ui.colored_label(
                 egui::Color32::from_rgb(255, 200, 120),
@@ -574,8 +617,10 @@ impl Viewer {
         }
         let to_free = std::mem::take(&mut textures.free);
         textures.clear();
+        // Both sides of a split view show the same time.
+        let t = self.pace_time();
         for (k, size) in sizes.iter().enumerate() {
-            if let Err(e) = self.render_view(k, *size, w) {
+            if let Err(e) = self.render_view(k, *size, t, w) {
                 self.message = Message::error(e.to_string());
             }
         }
@@ -876,6 +921,9 @@ pub fn run(gpu: &GpuContext, options: ViewOptions) -> Result<()> {
         screenshot_due: false,
         software,
         drawn_at: 0.0,
+        paced_last: None,
+        slowed: false,
+        held_frames: 0,
         result: Ok(()),
         options,
     };

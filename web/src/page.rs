@@ -9,8 +9,8 @@ use mappa::viewer::blit::ViewBlit;
 use mappa::viewer::controls::{Controls, apply};
 use mappa::viewer::panel::{SwitchRects, header, shortcuts_window, side_panel};
 use mappa::viewer::session::{
-    KeyAction, MAX_STEPS_PER_FRAME, ViewCamera, frame_time_summary, key_action, max_frame_advance,
-    paced_time, take_over,
+    KeyAction, ViewCamera, frame_time_summary, key_action, max_frame_advance, paced_time,
+    slowed_time_note, take_over,
 };
 use mappa::viewer::views::{SplitViews, ViewFrame, orbit_input};
 
@@ -30,7 +30,8 @@ const PAGE_KEYS: &[&str] = &[
 ];
 
 /// The scene's time: from `start` at the page's clock, or held; paced so that one
-/// displayed frame never simulates more than [`MAX_STEPS_PER_FRAME`] particle steps.
+/// displayed frame never simulates more than
+/// [`MAX_STEPS_PER_FRAME`](mappa::viewer::session::MAX_STEPS_PER_FRAME) particle steps.
 pub struct Clock {
     start: f32,
     origin_ms: f64,
@@ -322,12 +323,7 @@ impl Page {
             1000.0 / mean.max(1e-3)
         ));
         if self.clock.slowed {
-            ui.colored_label(
-                egui::Color32::from_rgb(255, 200, 120),
-                format!(
-                    "time runs slower than real time: particles take at most                      {MAX_STEPS_PER_FRAME} steps a frame"
-                ),
-            );
+            ui.colored_label(egui::Color32::from_rgb(255, 200, 120), slowed_time_note());
         }
         if let Some((text, error)) = &self.message {
             ui.separator();
