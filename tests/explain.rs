@@ -395,11 +395,91 @@ fn at_every_builtin_scene_the_cpu_chain_predicts_the_gpu() {
         "{agree} of {} agree",
         clear.len()
     );
+    // §12's filters, tap by tap (check_filter_taps); the penumbrae are rare on the grid,
+    // and crossed on purpose in a_shadow_filter_s_taps_give_its_penumbra.
+    let (filtered, partial, pcss) = check_filter_taps(&tally.shadows);
+    eprintln!(
+        "shadow filters: {filtered} explained tap by tap ({pcss} PCSS with blockers), {partial} in a penumbra"
+    );
+    assert!(
+        filtered >= 20 && pcss >= 1,
+        "too few filtered shadow lookups"
+    );
     assert!(
         near * 10 >= d.len() * 9,
         "{near} of {} cube lookups within 0.05: {d:?}",
         d.len()
     );
+}
+
+/// §12's PCF and PCSS filters, tap by tap, at every lookup of `shadows` that the shading
+/// took: the disc the CPU turns (2π × the pixel's gradient noise) and sizes (the light's
+/// radius; PCSS: the penumbra of the blockers found) is the one the GPU took, and what the
+/// CPU makes of the 16 comparisons (the rim's early out, else their mean) is what the GPU's
+/// filter let through. Returns how many were checked, how many lie in a penumbra (neither
+/// 0 nor 1) and how many are PCSS lookups that found blockers.
+fn check_filter_taps(shadows: &[mappa::explain::ShadowTest]) -> (usize, usize, usize) {
+    let filtered: Vec<_> = shadows
+        .iter()
+        .filter(|s| s.looked_up)
+        .filter_map(|s| s.taps.map(|t| (s, t)))
+        .collect();
+    let tau = std::f32::consts::TAU;
+    for (s, t) in &filtered {
+        let turn = (t.angle.0 - t.angle.1).rem_euclid(tau);
+        assert!(
+            turn.min(tau - turn) < 1e-3,
+            "disc turn {:?}: {s:?}",
+            t.angle
+        );
+        assert!(
+            (t.radius.0 - t.radius.1).abs() <= 1e-3 * t.radius.1.abs().max(1.0),
+            "disc radius {:?}: {s:?}",
+            t.radius
+        );
+        assert!(
+            (t.visibility - s.visibility).abs() <= 1e-5,
+            "taps give {}, the filter {}: {s:?}",
+            t.visibility,
+            s.visibility
+        );
+    }
+    let partial = filtered
+        .iter()
+        .filter(|(_, t)| t.visibility > 0.0 && t.visibility < 1.0)
+        .count();
+    let pcss = filtered.iter().filter(|(_, t)| t.blocker.is_some()).count();
+    (filtered.len(), partial, pcss)
+}
+
+/// Rows of `shadows` that cross the spot light's PCSS shadow of the cube and the point
+/// light's PCF shadows of the columns: every filtered lookup there explained tap by tap
+/// (`check_filter_taps`), dozens of them in a penumbra.
+#[test]
+fn a_shadow_filter_s_taps_give_its_penumbra() {
+    let data = mappa::scenes::load_builtin("shadows").expect("shadows");
+    let size = (960, 540);
+    let pixels: Vec<(u32, u32)> = [335, 345, 355, 390, 400]
+        .into_iter()
+        .flat_map(|y| (440..900).step_by(2).map(move |x| (x, y)))
+        .collect();
+    let explained = explain_scene(data, &pixels, size);
+    let shadows: Vec<_> = explained.iter().flat_map(|e| e.shadows.clone()).collect();
+    let (filtered, partial, pcss) = check_filter_taps(&shadows);
+    let by_light = |light: usize| {
+        shadows
+            .iter()
+            .filter(|s| s.light == light && s.looked_up && s.taps.is_some())
+            .filter(|s| s.visibility > 0.0 && s.visibility < 1.0)
+            .count()
+    };
+    eprintln!(
+        "{filtered} filtered lookups across penumbrae: {partial} in a penumbra ({pcss} PCSS \
+         with blockers); in a penumbra, by light: {:?}",
+        (0..3).map(by_light).collect::<Vec<_>>()
+    );
+    assert!(partial >= 20, "only {partial} lookups in a penumbra");
+    assert!(pcss >= 20, "only {pcss} PCSS lookups found blockers");
 }
 
 #[test]

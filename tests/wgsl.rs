@@ -167,6 +167,15 @@ fn constants_shared_with_rust_have_the_rust_values() {
         ),
         ("POINT_LIGHT_SHIFT", f64::from(POINT_LIGHT_SHIFT)),
         ("MAX_LIGHTS", mappa::scene::MAX_LIGHTS as f64),
+        ("PROBE_RECORDS", mappa::render::probe::RECORDS as f64),
+        (
+            "PROBE_SHADOW_0",
+            mappa::render::probe::record::SHADOW_0 as f64,
+        ),
+        (
+            "PROBE_FILTER_0",
+            mappa::render::probe::record::FILTER_0 as f64,
+        ),
         (
             "BLOCKER_STEPS",
             f64::from(mappa::techniques::shadows::BLOCKER_STEPS),

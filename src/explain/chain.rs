@@ -15,6 +15,9 @@ use crate::techniques::environment::{
     cube_face_uv, matcap_uv, reflect_view, sphere_map_uv_lecture,
 };
 use crate::techniques::pbr::{self, PbrSurface};
+use crate::techniques::shadows::{
+    ShadowSettings, gradient_noise, pcf_tap, pcf_visibility, pcss_radius,
+};
 
 /// What the chain predicts: the surface's colour (linear, alpha), and its stages.
 pub struct Prediction {
@@ -24,7 +27,7 @@ pub struct Prediction {
     pub reflection: Option<super::CubeLookup>,
     /// The unit vectors at the point: `n`, `v`, `r`, and `l`, `h` per light.
     pub vectors: Vec<(String, Vec3)>,
-    /// Lights 0 and 1's shadow-map comparisons at the point, where it is in their maps.
+    /// Each casting light's shadow-map comparison at the point, where it is in its maps.
     pub shadows: Vec<super::ShadowTest>,
 }
 
@@ -62,18 +65,25 @@ fn decode_direction(texel: Vec3, two: bool) -> Vec3 {
     if t.dot(t) < 1e-16 { Vec3::Z } else { t }
 }
 
+/// The scene's lights at the frame: each light, the ambient term, each light's shadows.
+pub struct Lighting<'a> {
+    pub lights: &'a [Light],
+    pub ambient: Vec3,
+    pub shadows: &'a [Option<ShadowSettings>],
+}
+
 /// Evaluates the surface stages at the probed fragment.
 pub fn predict(
     probe: &PixelProbe,
     s: &ProbedSurface,
-    lights: &[Light],
-    ambient: Vec3,
+    lighting: &Lighting<'_>,
     eye: Vec3,
     object_normal: glam::Mat3,
     env_cube: Option<&crate::techniques::environment::CubeImage>,
 ) -> Prediction {
     let f = s.features;
     let m = &s.uniform;
+    let (lights, ambient) = (lighting.lights, lighting.ambient);
     let r = |k| probe.get(k);
     let mut steps = Vec::new();
     let p = r(record::POSITION).xyz();
@@ -262,7 +272,13 @@ pub fn predict(
     let ao = r(record::SHADING_NORMAL).w;
     let vis = [r(record::VISIBILITY_LO), r(record::VISIBILITY_HI)];
     let visible = |i: usize| vis[i / 4][i % 4];
-    let shadows = shadow_tests(probe, s, &visible, &mut steps);
+    // `light_visibility`: a light the shading normal faces away from is not looked up.
+    let faces = |i: usize| {
+        lights
+            .get(i)
+            .is_some_and(|light| n.dot(crate::math::light_incidence(light, p).0) > 0.0)
+    };
+    let shadows = shadow_tests(probe, s, lighting, (&visible, &faces), &mut steps);
 
     let mut env = Vec3::ZERO;
     let mut reflection = None;
@@ -392,17 +408,19 @@ pub fn predict(
     }
 }
 
-/// §12 at the point for lights 0 and 1: where it is in the light's maps and the lecture's
-/// comparison `lit = z − bias ≤ stored` at that texel's centre (the stored depth found by
-/// bisection of the hardware comparison), beside the visibility the GPU's filter gave.
+/// §12 at the point for every light that casts shadows: where it is in the light's maps
+/// and the lecture's comparison `lit = z − bias ≤ stored` at that texel's centre (the
+/// stored depth found by bisection of the hardware comparison), beside the visibility the
+/// GPU's filter gave; for PCF and PCSS, the filter's disc and taps ([`filter_taps`]).
 fn shadow_tests(
     probe: &PixelProbe,
     s: &ProbedSurface,
-    visible: &dyn Fn(usize) -> f32,
+    lighting: &Lighting<'_>,
+    (visible, faces): (&dyn Fn(usize) -> f32, &dyn Fn(usize) -> bool),
     steps: &mut Vec<Step>,
 ) -> Vec<super::ShadowTest> {
     let mut tests = Vec::new();
-    for i in 0..2 {
+    for i in 0..crate::scene::MAX_LIGHTS {
         let at = probe.get(record::SHADOW_0 + 2 * i);
         let test = probe.get(record::SHADOW_TEST_0 + 2 * i);
         if test.w < 0.5 {
@@ -413,6 +431,8 @@ fn shadow_tests(
             1 => "pcf",
             _ => "pcss",
         };
+        let settings = lighting.shadows.get(i).copied().flatten();
+        let directional = (s.shadow_lights >> (4 * i)) & 3 == 1;
         let t = super::ShadowTest {
             light: i,
             filter,
@@ -420,6 +440,10 @@ fn shadow_tests(
             stored: test.y,
             lit_at_centre: test.x <= test.y,
             visibility: visible(i),
+            looked_up: faces(i),
+            taps: settings
+                .filter(|_| filter != "hard")
+                .map(|settings| filter_taps(probe, i, (settings, directional), test.z)),
         };
         steps.push(Step::new(
             "12",
@@ -449,9 +473,104 @@ fn shadow_tests(
                 ),
             ],
         ));
+        if let Some(taps) = &t.taps {
+            steps.push(filter_step(i, filter, taps));
+        }
         tests.push(t);
     }
     tests
+}
+
+/// Light `i`'s PCF / PCSS filter at the pixel from its records: the disc's turn beside its
+/// CPU twin (`2π·gradient_noise` of the pixel's centre), its radius beside the CPU's (the
+/// light's `radius`; for PCSS [`pcss_radius`] of the blockers' distance the GPU found), and
+/// [`pcf_visibility`] of the GPU's 16 comparisons. `texel`: a texel's world size at the
+/// point.
+fn filter_taps(
+    probe: &PixelProbe,
+    i: usize,
+    (settings, directional): (ShadowSettings, bool),
+    texel: f32,
+) -> super::FilterTaps {
+    let disc = probe.get(record::FILTER_0 + 5 * i);
+    let taps: [f32; 16] = std::array::from_fn(|k| probe.get(record::TAPS_0 + 5 * i + k / 4)[k % 4]);
+    let pixel = glam::Vec2::new(probe.pixel.0 as f32 + 0.5, probe.pixel.1 as f32 + 0.5);
+    let angle = std::f32::consts::TAU * gradient_noise(pixel);
+    let blocker = (disc.z >= 0.0).then_some((disc.z, disc.w));
+    let pcss = settings.filter == crate::techniques::shadows::ShadowFilter::Pcss;
+    let radius = match (pcss, blocker) {
+        (false, _) => settings.radius,
+        (true, Some((blocker, receiver))) => {
+            pcss_radius(receiver, blocker, (settings.light_size, directional), texel)
+        }
+        // No blocker: wholly lit, no tap taken.
+        (true, None) => -1.0,
+    };
+    super::FilterTaps {
+        // The GPU reads its turn off the matrix: −π..π.
+        angle: (disc.x.rem_euclid(std::f32::consts::TAU), angle),
+        radius: (disc.y, radius),
+        blocker: blocker.filter(|_| pcss),
+        visibility: if radius < 0.0 {
+            1.0
+        } else {
+            pcf_visibility(&taps)
+        },
+        taps,
+    }
+}
+
+/// The step that shows a filter's disc and taps.
+fn filter_step(i: usize, filter: &str, f: &super::FilterTaps) -> Step {
+    let mut values = vec![
+        ("light".into(), i.to_string()),
+        (
+            "θ = 2π·IGN(pixel): GPU, CPU".into(),
+            format!("{:.4}, {:.4}", f.angle.0, f.angle.1),
+        ),
+        (
+            "disc radius r (texels): GPU, CPU".into(),
+            format!("{:.3}, {:.3}", f.radius.0, f.radius.1),
+        ),
+    ];
+    if let Some((blocker, receiver)) = f.blocker {
+        values.push((
+            "blockers' mean distance, receiver's (PCSS)".into(),
+            format!("{blocker:.4}, {receiver:.4}"),
+        ));
+    }
+    if f.radius.1 < 0.0 {
+        values.push(("taps".into(), "none: no blocker, wholly lit".into()));
+    } else {
+        let rim: f32 = f.taps[..4].iter().sum();
+        let all = !(rim == 0.0 || rim == 4.0);
+        for (k, value) in f.taps.iter().enumerate() {
+            let d = pcf_tap(k, f.angle.1, f.radius.1);
+            let taken = k < 4 || all;
+            values.push((
+                format!("tap {k} at ({:+.2}, {:+.2}) texels", d.x, d.y),
+                if taken {
+                    format!("{value:.4}")
+                } else {
+                    format!("{value:.4} (not taken: the rim agrees)")
+                },
+            ));
+        }
+    }
+    values.push((
+        "visibility from the taps (CPU)".into(),
+        format!("{:.4}", f.visibility),
+    ));
+    Step::new(
+        "12",
+        if filter == "pcss" {
+            "Shadow filter: PCSS"
+        } else {
+            "Shadow filter: PCF"
+        },
+        "vis = the mean of the comparisons at uv + R(θ)·d_k·r (k < 16), or of the rim's four (k < 4) where they agree",
+        values,
+    )
 }
 
 fn output_alpha(f: u64, a: f32, coverage: f32) -> f32 {

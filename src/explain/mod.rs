@@ -149,7 +149,29 @@ pub struct ShadowTest {
     pub stored: f32,
     /// `depth ≤ stored`.
     pub lit_at_centre: bool,
-    /// What the GPU's filter let through.
+    /// What the GPU's filter let through (1 where it was not looked up).
+    pub visibility: f32,
+    /// Whether the shading looked the map up: the shading normal faces the light
+    /// (`light_visibility`; a surface facing away is dark without it).
+    pub looked_up: bool,
+    /// PCF and PCSS: the filter's disc and taps.
+    pub taps: Option<FilterTaps>,
+}
+
+/// What a PCF or PCSS filter took at the pixel (§12), the GPU's beside the CPU's.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FilterTaps {
+    /// The disc's turn, radians: the GPU's, and `2π·gradient_noise` of the pixel's centre.
+    pub angle: (f32, f32),
+    /// The disc's radius, texels: the GPU's, and the CPU's (the light's `radius`; for
+    /// PCSS, `pcss_radius` of the blockers' distance); −1 where PCSS found no blocker.
+    pub radius: (f32, f32),
+    /// PCSS: the blockers' mean distance from the light and the receiver's.
+    pub blocker: Option<(f32, f32)>,
+    /// The 16 comparisons at the disc's taps (`shadows::POISSON_DISC`, turned and scaled).
+    pub taps: [f32; 16],
+    /// `shadows::pcf_visibility` of the taps: what the filter makes of them (1 without a
+    /// blocker).
     pub visibility: f32,
 }
 
@@ -227,7 +249,7 @@ pub struct Explanation {
     pub drawn_after: Vec<String>,
     /// The unit vectors at the surface point (`n`, `v`, `r`, `l` and `h` per light).
     pub vectors: Vec<(String, Vec3)>,
-    /// Lights 0 and 1's shadow-map comparisons, where the point is in their maps.
+    /// Each casting light's shadow-map comparison, where the point is in its maps.
     pub shadows: Vec<ShadowTest>,
 }
 
@@ -491,8 +513,11 @@ fn explain_surface(probe: &PixelProbe, scene: &GpuScene, t: f32) -> Option<Surfa
     let prediction = chain::predict(
         probe,
         &s,
-        &data.lights_at(t),
-        data.ambient,
+        &chain::Lighting {
+            lights: &data.lights_at(t),
+            ambient: data.ambient,
+            shadows: &data.light_shadows,
+        },
         data.camera_at(t).position,
         normal_matrix,
         // The scene's cube, which every object but a probe's own reflects.

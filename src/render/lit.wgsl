@@ -68,7 +68,10 @@ fn has_high(flag: u32) -> bool {
 // `frame.light_count.z`, its bits in an RGBA32Uint target (renderable on every backend,
 // where RGBA32Float is not on GL). Other pipelines never write it (`record` is dead code
 // there: the bit is a pipeline constant). The numbers are `render::probe::record`'s.
-const PROBE_RECORDS: u32 = 30u;
+const PROBE_RECORDS: u32 = 82u;
+// Where light i's shadow-map records (two a light) and filter records (five) begin.
+const PROBE_SHADOW_0: u32 = 26u;
+const PROBE_FILTER_0: u32 = 42u;
 var<private> probe: array<vec4f, PROBE_RECORDS>;
 
 fn record(k: u32, value: vec4f) {
@@ -761,8 +764,9 @@ fn fragment(surface: VertexOut, extra: Extra, front: bool, object_normal: mat3x3
     let shadow = ShadowInput(receives_shadows(in.object), select(-1.0, 1.0, front) * unit(in.normal), in.clip.xy);
     let geometric = shadow.geometric;
     if has_high(FLAG_HI_PIXEL_PROBE) && shadow.receive {
-        probe_shadow(0u, in.world_pos, geometric, in.clip.xy);
-        probe_shadow(1u, in.world_pos, geometric, in.clip.xy);
+        for (var i = 0u; i < MAX_LIGHTS; i++) {
+            probe_shadow(i, in.world_pos, geometric, in.clip.xy);
+        }
     }
     // Debug views keep cut-outs cut (their alpha is the coverage under alpha to coverage).
     let cut = select(1.0, coverage, has_high(FLAG_HI_ALPHA_TO_COVERAGE));
@@ -820,12 +824,25 @@ fn fragment(surface: VertexOut, extra: Extra, front: bool, object_normal: mat3x3
     return vec4f(c + emitted, output_alpha(base.a, coverage));
 }
 
-// A pixel probe's records of light i's shadow map (lights 0 and 1, records 26 + 2i and
-// 27 + 2i): where p is found (uv, layer, its light depth z) and the lecture's comparison
-// at that texel's centre, `lit = z - bias <= stored`, the stored depth found by bisection
-// of comparisons (`stored_depth`).
+// A pixel probe's records of light i's shadow map, every light up to MAX_LIGHTS (the
+// probe draws the passes of casting lights only). Records PROBE_SHADOW_0 + 2i and the
+// next: where p is found (uv, layer, its light depth z) and the lecture's comparison at
+// that texel's centre, `lit = z - bias <= stored`, the stored depth found by bisection of
+// comparisons (`stored_depth`). Records PROBE_FILTER_0 + 5i and the next four: what its
+// PCF / PCSS filter took (`shadow_taps`). The costly ones are computed only in the pass
+// that reads them back.
 fn probe_shadow(i: u32, p: vec3f, n: vec3f, pixel: vec2f) {
     if shadow_kind(i) == 0u || i >= light_count() {
+        return;
+    }
+    let probed = frame.light_count.z;
+    let filter_records = PROBE_FILTER_0 + 5u * i;
+    if probed >= filter_records && probed < filter_records + 5u {
+        let taken = shadow_taps(i, p, n, pixel);
+        record(filter_records, taken.disc);
+        for (var g = 0u; g < 4u; g++) {
+            record(filter_records + 1u + g, taken.taps[g]);
+        }
         return;
     }
     let c = shadow_coord(i, p, n, cascade_noise(pixel));
@@ -833,10 +850,12 @@ fn probe_shadow(i: u32, p: vec3f, n: vec3f, pixel: vec2f) {
         return;
     }
     let z = c.depth - shadows.lights[i].bias.x / c.range;
-    let side = shadows.atlas.x;
-    let centre = (floor(c.uv * shadows.lights[i].eye.w * side) + 0.5) / side;
-    record(26u + 2u * i, vec4f(c.uv, f32(c.layer), c.depth));
-    record(27u + 2u * i, vec4f(z, stored_depth(centre, c.layer), c.texel, 1.0));
+    record(PROBE_SHADOW_0 + 2u * i, vec4f(c.uv, f32(c.layer), c.depth));
+    if probed == PROBE_SHADOW_0 + 2u * i + 1u {
+        let side = shadows.atlas.x;
+        let centre = (floor(c.uv * shadows.lights[i].eye.w * side) + 0.5) / side;
+        record(PROBE_SHADOW_0 + 2u * i + 1u, vec4f(z, stored_depth(centre, c.layer), c.texel, 1.0));
+    }
 }
 
 // Whether object `object`'s surfaces look up the shadow maps (pipelines of scenes with

@@ -19,8 +19,9 @@ use crate::techniques::billboard::{
     BillboardDebug, GpuBillboards, PROBE_COUNT_FORMAT, PROBE_RECORD_FORMAT, ProbeOutput,
 };
 
-/// How many records a probe reads back (`lit.wgsl`'s `PROBE_RECORDS`).
-pub const RECORDS: usize = 30;
+/// How many records a probe reads back (`lit.wgsl`'s `PROBE_RECORDS`): 26 of the surface,
+/// two of each light's shadow map, then five of each light's shadow filter.
+pub const RECORDS: usize = record::FILTER_0 + 5 * crate::scene::MAX_LIGHTS;
 
 /// The records of the nearest billboard fragment (`billboard.wgsl`'s `fs_billboard_probe`).
 pub mod billboard_record {
@@ -96,13 +97,19 @@ pub mod record {
     pub const DERIVATIVE_V: usize = 24;
     /// The vertex colour (`COLOR_0`; white without one).
     pub const VERTEX_COLOR: usize = 25;
-    /// Light 0's shadow map at the point: uv (xy), layer (z), light depth (w); light 1's
-    /// at `SHADOW_0 + 2`.
+    /// Light 0's shadow map at the point: uv (xy), layer (z), light depth (w); light `i`'s
+    /// at `SHADOW_0 + 2i`.
     pub const SHADOW_0: usize = 26;
     /// Light 0's comparison: depth less the bias (x), the stored depth at the texel's
-    /// centre (y), a texel's world size (z), 1 where the point is in its maps (w); light 1's
-    /// at `SHADOW_TEST_0 + 2`.
+    /// centre (y), a texel's world size (z), 1 where the point is in its maps (w); light
+    /// `i`'s at `SHADOW_TEST_0 + 2i`.
     pub const SHADOW_TEST_0: usize = 27;
+    /// Light 0's PCF / PCSS disc: its turn (radians, x), its radius (texels, y; −1 where
+    /// PCSS found no blocker), the blockers' and the receiver's distance from the light
+    /// (PCSS, z and w; −1 for PCF); light `i`'s at `FILTER_0 + 5i`.
+    pub const FILTER_0: usize = SHADOW_0 + 2 * crate::scene::MAX_LIGHTS;
+    /// Light 0's 16 taps' comparisons, four a record (`FILTER_0 + 1` to `FILTER_0 + 4`).
+    pub const TAPS_0: usize = FILTER_0 + 1;
 }
 
 /// What a pixel probe found at one pixel.
@@ -376,6 +383,9 @@ impl Renderer {
         let (x0, y0, x1, y1) = targets.scissor;
         let first = if blended { BLENDED_SLOT } else { 0 };
         for (k, view) in targets.views.iter().enumerate() {
+            if !record_drawn(k, shadow_lights) {
+                continue;
+            }
             let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
                 label: Some("pixel probe pass"),
                 color_attachments: &[Some(wgpu::RenderPassColorAttachment {
@@ -519,6 +529,22 @@ impl Renderer {
                 copy_texel(encoder, (target.texture(), pixel), (readback, slot(i, at)));
             }
         }
+    }
+}
+
+/// Whether the probe draws record `k`: every surface record, the shadow-map records of the
+/// lights that cast shadows and the filter records of those that filter (`shadow_lights`,
+/// `GpuShadows::pipeline_code`: 4 bits a light, its map's kind in the low two, its filter
+/// in the high two); the others stay zero, "not in its maps".
+fn record_drawn(k: usize, shadow_lights: u32) -> bool {
+    let bits = |light: usize| (shadow_lights >> (4 * light)) & 15;
+    if k < record::SHADOW_0 {
+        true
+    } else if k < record::FILTER_0 {
+        bits((k - record::SHADOW_0) / 2) & 3 != 0
+    } else {
+        let b = bits((k - record::FILTER_0) / 5);
+        b & 3 != 0 && b >> 2 != 0
     }
 }
 

@@ -570,6 +570,45 @@ pub fn pcf_tap(k: usize, angle: f32, radius: f32) -> Vec2 {
     Vec2::new(c * x - s * y, s * x + c * y) * radius
 }
 
+/// Interleaved gradient noise (Jimenez 2014) at screen pixel `pixel` (the fragment's
+/// centre, `x + 0.5`): `fract(52.9829189 · fract(0.06711056 x + 0.00583715 y))`, 0..1. The
+/// PCF disc turns by `2π` times it. WGSL twin: `gradient_noise` in `shadows.wgsl`.
+pub fn gradient_noise(pixel: Vec2) -> f32 {
+    let fract = |x: f32| x - x.floor();
+    fract(52.982_918 * fract(pixel.dot(Vec2::new(0.067_110_56, 0.005_837_15))))
+}
+
+/// PCSS's disc radius in texels: half the penumbra a light of `light_size` casts at the
+/// receiver ([`pcss_penumbra`]; for a directional light, whose size is its angular
+/// diameter in degrees, `(d_receiver − d_blocker) · 2 tan(size / 2)`) over a texel's world
+/// size there, within `0.5..=16`. WGSL twin: `pcss_radius` in `shadows.wgsl`.
+pub fn pcss_radius(
+    d_receiver: f32,
+    d_blocker: f32,
+    (light_size, directional): (f32, bool),
+    texel: f32,
+) -> f32 {
+    let width = if directional {
+        (d_receiver - d_blocker) * 2.0 * (light_size.to_radians() * 0.5).tan()
+    } else {
+        pcss_penumbra(d_receiver, d_blocker, light_size)
+    };
+    (0.5 * width / texel).clamp(0.5, MAX_RADIUS)
+}
+
+/// What PCF and PCSS make of the disc's 16 comparisons (`taps`, each 0..1): where the
+/// first four, at the rim, agree (all 0 or all 1) the pixel is wholly shadowed or lit and
+/// the other twelve are not taken; otherwise the mean of all 16. WGSL twin: the last loop
+/// of `shadow_visibility`.
+pub fn pcf_visibility(taps: &[f32; 16]) -> f32 {
+    let rim: f32 = taps[..4].iter().sum();
+    if rim == 0.0 || rim == 4.0 {
+        rim * 0.25
+    } else {
+        taps.iter().sum::<f32>() / 16.0
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -687,6 +726,47 @@ mod tests {
                     "{a:?} {b:?}"
                 );
             }
+        }
+    }
+
+    #[test]
+    fn the_filter_takes_the_rim_where_it_agrees_and_every_tap_elsewhere() {
+        let mut taps = [0.0; 16];
+        // The rim wholly shadowed: the inner taps are not taken.
+        taps[4..].fill(1.0);
+        assert_eq!(pcf_visibility(&taps), 0.0);
+        taps[..4].fill(1.0);
+        taps[4..].fill(0.0);
+        assert_eq!(pcf_visibility(&taps), 1.0);
+        // The rim split: the mean of all 16.
+        taps[0] = 0.5;
+        assert_eq!(pcf_visibility(&taps), 3.5 / 16.0);
+    }
+
+    #[test]
+    fn pcss_radius_is_half_the_penumbra_in_texels_within_its_range() {
+        // A 0.3-wide light, blockers halfway: a penumbra of 0.3, 15 texels of 0.01.
+        assert!((pcss_radius(4.0, 2.0, (0.3, false), 0.01) - 15.0).abs() < 1e-4);
+        // A sun of 2°: (d_r − d_b)·2 tan(1°) = 0.0698 wide, 8.7 texels of 0.004.
+        let sun = pcss_radius(12.0, 10.0, (2.0, true), 0.004);
+        assert!((sun - 0.5 * 2.0 * 2.0 * 1f32.to_radians().tan() / 0.004).abs() < 1e-3);
+        // Contact: at least half a texel; far: at most MAX_RADIUS.
+        assert_eq!(pcss_radius(2.0, 2.0, (0.3, false), 0.01), 0.5);
+        assert_eq!(pcss_radius(100.0, 1.0, (5.0, false), 0.01), MAX_RADIUS);
+    }
+
+    #[test]
+    fn gradient_noise_spreads_over_the_unit_interval() {
+        let values: Vec<f32> = (0..64)
+            .flat_map(|y| (0..64).map(move |x| Vec2::new(x as f32 + 0.5, y as f32 + 0.5)))
+            .map(gradient_noise)
+            .collect();
+        assert!(values.iter().all(|v| (0.0..1.0).contains(v)));
+        // Each tenth of the interval holds about a tenth of the pixels.
+        for k in 0..10 {
+            let share = values.iter().filter(|&&v| (v * 10.0) as usize == k).count() as f32
+                / values.len() as f32;
+            assert!((share - 0.1).abs() < 0.03, "tenth {k}: {share}");
         }
     }
 }

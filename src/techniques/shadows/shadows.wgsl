@@ -166,6 +166,61 @@ fn pcss_penumbra(d_receiver: f32, d_blocker: f32, light_size: f32) -> f32 {
     return light_size * max(d_receiver - d_blocker, 0.0) / max(d_blocker, 1e-4);
 }
 
+// PCSS's disc radius, texels (`shadows::pcss_radius`): half the penumbra that light i's
+// size casts at the receiver (distance d_receiver from the light, blockers at d_blocker),
+// over the texel's world size, within 0.5..16. A directional light's size is its
+// angular diameter.
+fn pcss_radius(i: u32, d_receiver: f32, d_blocker: f32, texel: f32) -> f32 {
+    var width: f32;
+    if shadow_kind(i) == 1u {
+        width = (d_receiver - d_blocker) * 2.0 * tan(radians(shadows.lights[i].bias.w) * 0.5);
+    } else {
+        width = pcss_penumbra(d_receiver, d_blocker, shadows.lights[i].bias.w);
+    }
+    return clamp(0.5 * width / texel, 0.5, 16.0);
+}
+
+// PCSS's blocker search from comparisons alone (`shadows::mean_blocker_depth`): F(z), the
+// share of the search disc's taps (every other one of the disc) that store a depth below z,
+// at depths z_j crowding towards the receiver; the blockers' mean depth is
+// z - ∫₀^z F / F(z). Returns it in world units, or -1 where no tap found a blocker.
+fn blocker_distance(i: u32, c: ShadowCoord, uv: vec2f, z: f32, turn: mat2x2f) -> f32 {
+    let search = shadows.lights[i].bias.z * shadows.atlas.y;
+    var below = 0.0;
+    var at_depth = 0.0;
+    var integral = 0.0;
+    for (var j = 1u; j <= BLOCKER_STEPS; j++) {
+        let t = 1.0 - f32(j) / f32(BLOCKER_STEPS);
+        let zj = z * (1.0 - t * t);
+        var f = 0.0;
+        for (var k = 0u; k < 16u; k += 2u) {
+            let at = uv + turn * POISSON_DISC[k] * search;
+            f += 1.0 - textureSampleCompareLevel(shadow_maps, shadow_compare, at, c.layer, zj);
+        }
+        f /= 8.0;
+        integral += 0.5 * (below + f) * (zj - at_depth);
+        below = f;
+        at_depth = zj;
+    }
+    if below < 1e-3 {
+        return -1.0;
+    }
+    return (z - integral / below) * c.range;
+}
+
+// The disc's tap k (`shadows::pcf_tap`): the comparison at uv moved by the disc's point k,
+// turned by `turn`, `radius` texels out.
+fn disc_tap(c: ShadowCoord, uv: vec2f, turn: mat2x2f, k: u32, radius: f32, z: f32) -> f32 {
+    let at = uv + turn * POISSON_DISC[k] * (radius * shadows.atlas.y);
+    return textureSampleCompareLevel(shadow_maps, shadow_compare, at, c.layer, z);
+}
+
+// The turn of the disc at screen pixel `pixel`: 2π × its gradient noise.
+fn disc_turn(pixel: vec2f) -> mat2x2f {
+    let angle = 6.2831853 * gradient_noise(pixel);
+    return mat2x2f(cos(angle), sin(angle), -sin(angle), cos(angle));
+}
+
 // The fraction of light i that reaches p (geometric normal n) at screen pixel `pixel`:
 // `lit = z(p') - bias <= stored(p')`, filtered as the light says.
 fn shadow_visibility(i: u32, p: vec3f, n: vec3f, pixel: vec2f) -> f32 {
@@ -185,60 +240,67 @@ fn shadow_visibility(i: u32, p: vec3f, n: vec3f, pixel: vec2f) -> f32 {
         let centre = (floor(uv * side) + 0.5) / side;
         return textureSampleCompareLevel(shadow_maps, shadow_compare, centre, c.layer, z);
     }
-    let angle = 6.2831853 * gradient_noise(pixel);
-    let turn = mat2x2f(cos(angle), sin(angle), -sin(angle), cos(angle));
+    let turn = disc_turn(pixel);
     var radius = shadows.lights[i].bias.z;
     if kind_of_filter == 2u {
-        // Blocker search from comparisons alone (`shadows::mean_blocker_depth`): F(z), the
-        // share of the disc's taps that store a depth below z, at depths z_j crowding
-        // towards the receiver; the blockers' mean depth is z - ∫₀^z F / F(z).
-        let search = shadows.lights[i].bias.z * shadows.atlas.y;
-        var below = 0.0;
-        var at_depth = 0.0;
-        var integral = 0.0;
-        for (var j = 1u; j <= BLOCKER_STEPS; j++) {
-            let t = 1.0 - f32(j) / f32(BLOCKER_STEPS);
-            let zj = z * (1.0 - t * t);
-            var f = 0.0;
-            for (var k = 0u; k < 16u; k += 2u) {
-                let at = uv + turn * POISSON_DISC[k] * search;
-                f += 1.0 - textureSampleCompareLevel(shadow_maps, shadow_compare, at, c.layer, zj);
-            }
-            f /= 8.0;
-            integral += 0.5 * (below + f) * (zj - at_depth);
-            below = f;
-            at_depth = zj;
-        }
-        if below < 1e-3 {
+        let d_blocker = blocker_distance(i, c, uv, z, turn);
+        if d_blocker < 0.0 {
             return 1.0;
         }
-        let d_blocker = (z - integral / below) * c.range;
-        let d_receiver = z * c.range;
-        var width: f32;
-        if shadow_kind(i) == 1u {
-            // A directional light's size is its angular diameter.
-            width = (d_receiver - d_blocker) * 2.0 * tan(radians(shadows.lights[i].bias.w) * 0.5);
-        } else {
-            width = pcss_penumbra(d_receiver, d_blocker, shadows.lights[i].bias.w);
-        }
-        radius = clamp(0.5 * width / c.texel, 0.5, 16.0);
+        radius = pcss_radius(i, z * c.range, d_blocker, c.texel);
     }
     // The disc's first four taps lie at its rim in four directions: where they agree the
     // pixel is taken to be wholly lit or wholly shadowed (most pixels are), and the other
-    // twelve are only taken in the penumbra.
+    // twelve are only taken in the penumbra (`shadows::pcf_visibility`).
     var sum = 0.0;
     for (var k = 0u; k < 4u; k++) {
-        let at = uv + turn * POISSON_DISC[k] * (radius * shadows.atlas.y);
-        sum += textureSampleCompareLevel(shadow_maps, shadow_compare, at, c.layer, z);
+        sum += disc_tap(c, uv, turn, k, radius, z);
     }
     if sum == 0.0 || sum == 4.0 {
         return sum * 0.25;
     }
     for (var k = 4u; k < 16u; k++) {
-        let at = uv + turn * POISSON_DISC[k] * (radius * shadows.atlas.y);
-        sum += textureSampleCompareLevel(shadow_maps, shadow_compare, at, c.layer, z);
+        sum += disc_tap(c, uv, turn, k, radius, z);
     }
     return sum / 16.0;
+}
+
+// What light i's PCF / PCSS filter works with at p (pixel probes, `explain`): the disc's
+// turn (radians), its radius (texels; -1 where PCSS found no blocker and takes no tap),
+// the blockers' mean distance and the receiver's (PCSS; -1 for PCF), and all 16 taps'
+// comparisons, four a vec4 (the filter takes the first four, the rest only where those
+// disagree).
+struct ShadowTaps {
+    disc: vec4f,
+    taps: array<vec4f, 4>,
+};
+
+fn shadow_taps(i: u32, p: vec3f, n: vec3f, pixel: vec2f) -> ShadowTaps {
+    var out: ShadowTaps;
+    let c = shadow_coord(i, p, n, cascade_noise(pixel));
+    if shadow_kind(i) == 0u || shadow_filter(i) == 0u || !c.found {
+        return out;
+    }
+    let z = c.depth - shadows.lights[i].bias.x / c.range;
+    let uv = c.uv * shadows.lights[i].eye.w;
+    let turn = disc_turn(pixel);
+    // The turn the taps take, read off its matrix (so the CPU checks the one used).
+    let angle = atan2(turn[0].y, turn[0].x);
+    var radius = shadows.lights[i].bias.z;
+    var blocker = -1.0;
+    var receiver = -1.0;
+    if shadow_filter(i) == 2u {
+        blocker = blocker_distance(i, c, uv, z, turn);
+        receiver = z * c.range;
+        radius = select(-1.0, pcss_radius(i, receiver, blocker, c.texel), blocker >= 0.0);
+    }
+    out.disc = vec4f(angle, radius, blocker, receiver);
+    if radius > 0.0 {
+        for (var k = 0u; k < 16u; k++) {
+            out.taps[k / 4u][k % 4u] = disc_tap(c, uv, turn, k, radius, z);
+        }
+    }
+    return out;
 }
 
 // Bisection steps of a texel's stored depth: 2^-12 is finer than the 8-bit grey shown.
