@@ -321,14 +321,24 @@ fn browser_frame_times() {
              page load to first pixels {first:.0} ms"
         );
         // The live page: its canvas with the panel, presented each animation frame, over
-        // ten seconds of its clock (its once-a-second report included).
+        // ten seconds of real time (its once-a-second report included; the scene's own
+        // clock runs slower where the page holds particle steps back).
         let live = format!("scene={scene}&time=1&size=800x600");
         let _page = DevTools::open(&format!("http://127.0.0.1:{port}/?{live}&report"));
         let a = live_report(&reports, &live, "a frame", |r| r.frames() > 0);
+        let since = std::time::Instant::now();
+        let b = live_report(&reports, &live, "ten seconds", |_| {
+            since.elapsed().as_secs_f32() > 10.0
+        });
+        let wall = since.elapsed().as_secs_f32();
         let t = |r: &LiveReport| r.get("t").parse::<f32>().expect("t=");
-        let b = live_report(&reports, &live, "ten seconds", |r| t(r) > t(&a) + 10.0);
-        let ms = 1000.0 * (t(&b) - t(&a)) / (b.frames() - a.frames()) as f32;
-        eprintln!("{scene:<8} live page 800x600 with its panel: {ms:.0} ms a frame");
+        let frames = (b.frames() - a.frames()).max(1) as f32;
+        eprintln!(
+            "{scene:<8} live page 800x600 with its panel: {:.0} ms a frame ({frames} frames \
+             in {wall:.1} s; scene time {:.2} s)",
+            1000.0 * wall / frames,
+            t(&b) - t(&a)
+        );
     }
 }
 
@@ -382,8 +392,7 @@ fn the_page_s_probe_mode_explains_the_clicked_pixel() {
     if std::fs::create_dir_all(&frames).is_ok() {
         page.screenshot().save(frames.join("probe-page.png")).ok();
     }
-    let (what, steps) = token.split_once(':').expect("WHAT:STEPS");
-    let steps: u32 = steps.parse().expect("steps");
+    let (what, steps, _) = probe_token(&token);
     assert!(
         steps <= 2,
         "the page's CPU and GPU colours differ by {steps}: {token}"
@@ -407,6 +416,89 @@ fn the_page_s_probe_mode_explains_the_clicked_pixel() {
         other => panic!("natively the centre is {other:?}"),
     };
     assert_eq!(what, expected, "page {token}, natively:\n{native}");
+}
+
+/// A probe's report token `WHAT:STEPS:FRAGMENTS` (`ViewProbe::report_token`): what covers
+/// the pixel, the CPU's colour's steps from the GPU's, the particle fragments blended.
+fn probe_token(token: &str) -> (&str, u32, usize) {
+    let mut parts = token.split(':');
+    let what = parts.next().expect("WHAT");
+    let steps = parts.next().and_then(|s| s.parse().ok()).expect("STEPS");
+    let fragments = parts
+        .next()
+        .and_then(|s| s.parse().ok())
+        .expect("FRAGMENTS");
+    (what, steps, fragments)
+}
+
+/// The page reads the particles' slots back with its probe, as `mappa explain` does: at a
+/// pixel of `fire` where natively particle fragments are blended, the page's explanation
+/// blends them too, and its colour is the GPU's within what the native test allows there.
+#[test]
+fn the_page_s_probe_explains_the_particles_at_the_pixel() {
+    let (port, reports) = serve(dist());
+    let query = format!("scene=fire&time={TIME}&paused&size=800x600");
+    let mut page = DevTools::open(&format!("http://127.0.0.1:{port}/?{query}&report"));
+    let first = live_report(&reports, &query, "a frame", |r| r.frames() > 0);
+    let (rect, size) = first.sides()[0];
+    // Natively, at the side's size: the pixel nearest the centre with the most fragments.
+    let data = mappa::scenes::load_builtin("fire").unwrap();
+    let gpu = common::gpu();
+    let mut renderer = mappa::render::Renderer::new(&gpu).unwrap();
+    let mut scene = renderer.prepare(data).unwrap();
+    let pixels: Vec<(u32, u32)> = (1..8)
+        .flat_map(|j| (1..8).map(move |i| (size.0 * i / 8, size.1 * j / 8)))
+        .collect();
+    let native =
+        mappa::explain::explain_pixels(&mut renderer, &mut scene, TIME, size, &pixels).unwrap();
+    let best = native
+        .iter()
+        .filter(|e| e.particle_fragments >= 4)
+        .min_by_key(|e| {
+            let (dx, dy) = (
+                e.pixel.0.abs_diff(size.0 / 2),
+                e.pixel.1.abs_diff(size.1 / 2),
+            );
+            dx * dx + dy * dy
+        })
+        .expect("a pixel of fire with particles natively");
+    page.key("KeyP", "p", 80);
+    let on = live_report(&reports, &query, "two frames after P", |r| {
+        r.frames() >= first.frames() + 2
+    });
+    // The pixel's centre on the canvas (the side's rectangle holds its `size` pixels).
+    let (cx, cy) = on.canvas_at();
+    page.click((
+        cx + rect.0 + (best.pixel.0 as f32 + 0.5) * rect.2 / size.0 as f32,
+        cy + rect.1 + (best.pixel.1 as f32 + 0.5) * rect.3 / size.1 as f32,
+    ));
+    let explained = live_report(&reports, &query, "an explained pixel", |r| {
+        r.get("probe") != "none"
+    });
+    let token = explained.get("probe").to_string();
+    let frames = Path::new(env!("CARGO_MANIFEST_DIR")).join("target/web-frames");
+    if std::fs::create_dir_all(&frames).is_ok() {
+        page.screenshot()
+            .save(frames.join("probe-fire-page.png"))
+            .ok();
+    }
+    let (_, steps, fragments) = probe_token(&token);
+    eprintln!(
+        "fire at {:?}: the page {token}; natively {} fragments, {} steps",
+        best.pixel,
+        best.particle_fragments,
+        best.difference()
+    );
+    assert!(
+        fragments > 0,
+        "the page blends no particle at {:?} (natively {}): {token}",
+        best.pixel,
+        best.particle_fragments
+    );
+    assert!(
+        steps <= 8,
+        "the page's CPU and GPU colours differ by {steps}: {token}\nnatively:\n{best}"
+    );
 }
 
 /// Writes `bad.toml` (an out-of-range field on line 5) and `outside.toml` (a texture path

@@ -16,7 +16,7 @@ pub use quads::QuadIndices;
 pub use target::{
     MSAA_BLANK_ON_GL, OffscreenTarget, Readback, RgbaImage, attachment_view, begin_color_pass,
     capture_texture, depth_view, map_read, msaa_resolves, plain_color_pipeline, plain_pipeline,
-    read_buffer, readback_texture, readback_texture_layer, readback_texture_level,
+    read_buffer, readback_texture, readback_texture_layer, readback_texture_level, staging_copy,
 };
 pub use texture::{GpuTexture, SamplerOptions, TextureFilter, TextureWrap, generate_mip_chain};
 

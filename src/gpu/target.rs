@@ -381,20 +381,32 @@ pub fn map_read(gpu: &GpuContext, buffer: &wgpu::Buffer) -> Result<Vec<u8>> {
     Ok(bytes)
 }
 
-/// Copies the first `size` bytes of a `COPY_SRC` buffer back to the CPU.
-pub fn read_buffer(gpu: &GpuContext, source: &wgpu::Buffer, size: u64) -> Result<Vec<u8>> {
+/// A `MAP_READ` buffer (at least 4 bytes) that `encoder` fills with the first `size` bytes
+/// of a `COPY_SRC` buffer, to be mapped once the encoder is submitted.
+pub fn staging_copy(
+    gpu: &GpuContext,
+    encoder: &mut wgpu::CommandEncoder,
+    (source, size): (&wgpu::Buffer, u64),
+    label: &str,
+) -> wgpu::Buffer {
     let staging = gpu.device.create_buffer(&wgpu::BufferDescriptor {
-        label: Some("buffer readback"),
+        label: Some(label),
         size: size.max(4),
         usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
         mapped_at_creation: false,
     });
+    encoder.copy_buffer_to_buffer(source, 0, &staging, 0, size);
+    staging
+}
+
+/// Copies the first `size` bytes of a `COPY_SRC` buffer back to the CPU.
+pub fn read_buffer(gpu: &GpuContext, source: &wgpu::Buffer, size: u64) -> Result<Vec<u8>> {
     let mut encoder = gpu
         .device
         .create_command_encoder(&wgpu::CommandEncoderDescriptor {
             label: Some("buffer readback encoder"),
         });
-    encoder.copy_buffer_to_buffer(source, 0, &staging, 0, size);
+    let staging = staging_copy(gpu, &mut encoder, (source, size), "buffer readback");
     gpu.queue.submit([encoder.finish()]);
     let mut bytes = map_read(gpu, &staging)?;
     bytes.truncate(size as usize);

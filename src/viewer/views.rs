@@ -179,9 +179,10 @@ impl ProbeMode {
         self.view_proj = Some(view_proj);
     }
 
-    /// A token for a test's report: `object{N}:{steps}`, `billboard{G}:{steps}`,
-    /// `impostor{G}:{steps}`, `skybox:{steps}`, `background:{steps}`, or `none` while
-    /// nothing is explained.
+    /// A token for a test's report: `object{N}`, `billboard{G}`, `impostor{G}`, `skybox`
+    /// or `background`, then `:{steps}` (the CPU's colour from the GPU's) and
+    /// `:{fragments}` (the particle fragments blended), or `none` while nothing is
+    /// explained.
     pub fn report_token(&self) -> String {
         let Some(e) = &self.explanation else {
             return "none".into();
@@ -193,7 +194,7 @@ impl ProbeMode {
             crate::explain::Covered::Skybox => "skybox".into(),
             crate::explain::Covered::Background => "background".into(),
         };
-        format!("{what}:{}", e.difference())
+        format!("{what}:{}:{}", e.difference(), e.particle_fragments)
     }
 }
 

@@ -490,11 +490,25 @@ impl Page {
                 .renderer
                 .submit_probe(scene, t, size, &[pixel])
                 .map_err(|e| e.to_string())?;
+            // The particles' slots as this frame drew them, mapped with the probe's records.
+            let particles = self
+                .renderer
+                .submit_particle_reads(scene, mappa::explain::particles::MAX_EXPLAINED_SLOTS);
             self.probe_in_flight.set(true);
             let (gpu, in_flight) = (self.gpu.clone(), self.probe_in_flight.clone());
             wasm_bindgen_futures::spawn_local(async move {
                 let bytes = crate::io::map_buffer(&gpu, &pending.buffer).await;
-                crate::with_page(|p| p.finish_probe(k, (t, view_proj), pending, bytes));
+                let mut slots = Vec::new();
+                for buffer in particles.buffers() {
+                    match crate::io::map_buffer(&gpu, buffer).await {
+                        Ok(b) => slots.push(b),
+                        Err(e) => web_sys::console::warn_1(
+                            &format!("particle slots not read back: {e}").into(),
+                        ),
+                    }
+                }
+                let states = particles.finish(&slots);
+                crate::with_page(|p| p.finish_probe(k, (t, view_proj), (pending, bytes), &states));
                 in_flight.set(false);
             });
         }
@@ -502,13 +516,13 @@ impl Page {
     }
 
     /// Explains a pixel probe of side `k` (drawn at `t` with `view_proj`) from its mapped
-    /// readback.
+    /// readback and the particle systems' slots read back with it.
     fn finish_probe(
         &mut self,
         k: usize,
         (t, view_proj): (f32, glam::Mat4),
-        pending: mappa::render::probe::PendingProbe,
-        bytes: Result<Vec<u8>, String>,
+        (pending, bytes): (mappa::render::probe::PendingProbe, Result<Vec<u8>, String>),
+        particles: &[mappa::render::probe::ParticleState],
     ) {
         let Some(scene) = self.views.sides.get(k).and_then(|s| s.scene()) else {
             return;
@@ -517,7 +531,7 @@ impl Page {
             let probes = pending.finish(scene, &bytes);
             probes
                 .first()
-                .map(|p| mappa::explain::explain_probe(p, scene, t, None))
+                .map(|p| mappa::explain::explain_probe(p, scene, t, Some(particles)))
         });
         self.views.probe.explained(k, result, view_proj);
     }

@@ -1016,6 +1016,35 @@ impl GpuParticles {
         Ok(bytemuck::pod_collect_to_vec(&bytes))
     }
 
+    /// Copies the slots and the last back-to-front order (alpha-blended systems) into
+    /// mappable buffers in `encoder`: what [`GpuParticles::read_particles`] and
+    /// [`GpuParticles::read_order`] read, for a caller that maps them later (the page maps
+    /// asynchronously). Returns the buffers and how many bytes of each hold the state.
+    pub fn copy_state(
+        &self,
+        gpu: &GpuContext,
+        encoder: &mut wgpu::CommandEncoder,
+    ) -> ((wgpu::Buffer, u64), Option<(wgpu::Buffer, u64)>) {
+        let size = self.system.capacity as u64 * std::mem::size_of::<Particle>() as u64;
+        let slots = crate::gpu::staging_copy(
+            gpu,
+            encoder,
+            (&self.particles, size),
+            "particle slots readback",
+        );
+        let order = self.sort.as_ref().map(|sort| {
+            let size = sort.padded as u64 * 4;
+            let buffer = crate::gpu::staging_copy(
+                gpu,
+                encoder,
+                (&sort.order, size),
+                "particle order readback",
+            );
+            (buffer, size)
+        });
+        ((slots, size), order)
+    }
+
     /// Reads the last back-to-front order (slot indices; the padding and dead slots last),
     /// for alpha-blended systems.
     pub fn read_order(&self, gpu: &GpuContext) -> Result<Option<Vec<u32>>> {
