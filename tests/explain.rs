@@ -482,6 +482,62 @@ fn a_shadow_filter_s_taps_give_its_penumbra() {
     assert!(pcss >= 20, "only {pcss} PCSS lookups found blockers");
 }
 
+/// Probe mode off costs the frame nothing: the probe's record writes are compiled only
+/// into pipelines with `features::PIXEL_PROBE` (a pipeline constant), and frames, with or
+/// without MSAA, build none of them; explaining a pixel builds them beside the frame's,
+/// and a frame after it builds nothing more.
+#[test]
+fn frames_draw_with_no_probe_pipeline_until_a_pixel_is_explained() {
+    let probe = mappa::render::features::PIXEL_PROBE;
+    let gpu = gpu();
+    for name in [
+        "basics",
+        "shadows",
+        "pbr",
+        "billboards",
+        "fire",
+        "terrain-splat",
+    ] {
+        let data = mappa::scenes::load_builtin(name).expect("built-in");
+        let t = data.preview_time;
+        let mut renderer = Renderer::new(&gpu).expect("renderer");
+        let mut scene = renderer.prepare(data).expect("prepare");
+        let probes = |r: &Renderer| {
+            r.surface_pipeline_keys()
+                .iter()
+                .filter(|k| k.features & probe != 0)
+                .count()
+        };
+        for msaa in [false, true] {
+            renderer
+                .render_image(&mut scene, t, 160, 90, msaa)
+                .expect("render");
+        }
+        let frame_pipelines = renderer.surface_pipeline_keys().len();
+        assert!(frame_pipelines > 0, "{name}: no surface pipeline");
+        assert_eq!(
+            probes(&renderer),
+            0,
+            "{name}: a frame built a probe pipeline"
+        );
+        explain_pixels(&mut renderer, &mut scene, t, (160, 90), &[(80, 45)]).expect("explain");
+        assert!(
+            probes(&renderer) > 0,
+            "{name}: the probe built no probe pipeline"
+        );
+        let after = renderer.surface_pipeline_keys().len();
+        renderer
+            .render_image(&mut scene, t, 160, 90, false)
+            .expect("render");
+        assert_eq!(
+            renderer.surface_pipeline_keys().len(),
+            after,
+            "{name}: the frame after the probe built another pipeline"
+        );
+    }
+    gpu.check_validation().expect("no wgpu validation errors");
+}
+
 #[test]
 fn a_glb_sample_model_is_explained_as_the_gpu_draws_it() {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/assets/khronos");

@@ -209,6 +209,13 @@ impl Renderer {
         self.debug_view = view;
     }
 
+    /// The keys of the surface pipelines built so far: the variants the frames and the
+    /// probes drew with (`tests/explain.rs`: a frame builds none with
+    /// `features::PIXEL_PROBE`).
+    pub fn surface_pipeline_keys(&self) -> Vec<SurfacePipelineKey> {
+        self.pipelines.keys().copied().collect()
+    }
+
     fn pipeline(&mut self, key: SurfacePipelineKey) -> &wgpu::RenderPipeline {
         let Renderer {
             gpu,
