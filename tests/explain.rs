@@ -235,6 +235,7 @@ fn at_every_builtin_scene_the_cpu_chain_predicts_the_gpu() {
     let pixels = grid(size.0, size.1);
     let mut tally = Tally::default();
     let mut titles_seen = std::collections::BTreeSet::new();
+    let mut sections_seen = std::collections::BTreeSet::new();
     for scene in mappa::scenes::BUILTIN_SCENES {
         if std::env::var("ONLY").is_ok_and(|o| o != scene.name) {
             continue;
@@ -246,6 +247,7 @@ fn at_every_builtin_scene_the_cpu_chain_predicts_the_gpu() {
         for e in &explanations {
             for s in &e.steps {
                 titles_seen.insert(s.title);
+                sections_seen.insert(s.section);
             }
         }
     }
@@ -339,11 +341,28 @@ fn at_every_builtin_scene_the_cpu_chain_predicts_the_gpu() {
         "Impostor (one capture)",
         "Lens flare",
         "Sprite",
+        "Particles",
+        "Shadow maps",
+        "Shadow filter: PCF",
+        "Shadow filter: PCSS",
+        "Dynamic cube map (the object's own probe)",
+        "Tone mapping",
     ] {
         assert!(
             titles_seen.contains(title),
             "no grid pixel of any built-in scene explains {title:?}: {titles_seen:?}"
         );
+    }
+    // Every registered technique is explained at some grid pixel, under its own section.
+    if std::env::var("ONLY").is_err() {
+        for t in mappa::techniques::registry::REGISTRY {
+            assert!(
+                sections_seen.contains(t.section),
+                "no grid pixel explains §{} ({}): sections seen {sections_seen:?}",
+                t.section,
+                t.name
+            );
+        }
     }
     assert!(
         tally.ray_checked >= 200,

@@ -72,6 +72,13 @@ pub struct Lighting<'a> {
     pub shadows: &'a [Option<ShadowSettings>],
 }
 
+/// What a cube-mapped surface reflects: the scene's cube (where the CPU has it), or its
+/// own dynamic probe's (§2c: rendered on the GPU, so the CPU has no texels of it).
+pub struct Reflected<'a> {
+    pub cube: Option<&'a crate::techniques::environment::CubeImage>,
+    pub own_probe: bool,
+}
+
 /// Evaluates the surface stages at the probed fragment.
 pub fn predict(
     probe: &PixelProbe,
@@ -79,8 +86,9 @@ pub fn predict(
     lighting: &Lighting<'_>,
     eye: Vec3,
     object_normal: glam::Mat3,
-    env_cube: Option<&crate::techniques::environment::CubeImage>,
+    reflected: Reflected<'_>,
 ) -> Prediction {
+    let env_cube = reflected.cube;
     let f = s.features;
     let m = &s.uniform;
     let (lights, ambient) = (lighting.lights, lighting.ambient);
@@ -302,11 +310,19 @@ pub fn predict(
                     cpu,
                     gpu: env,
                 });
-                (
-                    "2b",
-                    "Cube environment map",
-                    "face = the largest |r_i|, (u, v) = ((sc/|ma| + 1)/2, (tc/|ma| + 1)/2)",
-                )
+                if reflected.own_probe {
+                    (
+                        "2c",
+                        "Dynamic cube map (the object's own probe)",
+                        "six 90° views from the object's centre; face = the largest |r_i|, (u, v) = ((sc/|ma| + 1)/2, (tc/|ma| + 1)/2)",
+                    )
+                } else {
+                    (
+                        "2b",
+                        "Cube environment map",
+                        "face = the largest |r_i|, (u, v) = ((sc/|ma| + 1)/2, (tc/|ma| + 1)/2)",
+                    )
+                }
             }
             2 => {
                 let suv = sphere_map_uv_lecture(rv);

@@ -492,8 +492,35 @@ pub fn explain_probe(
         explanation.predicted_linear = over.color;
         explanation.sprite = Some(over.top);
     }
+    if !data.tone_mapping.is_identity() {
+        explanation.steps.push(tone_mapping_step(
+            data.tone_mapping,
+            explanation.predicted_linear,
+        ));
+    }
     explanation.predicted = encode(data, explanation.predicted_linear);
     explanation
+}
+
+/// §14, the frame's last pass: the HDR colour the stages left, exposed and mapped.
+fn tone_mapping_step(mapping: crate::techniques::tonemap::ToneMapping, c: Vec4) -> Step {
+    Step::new(
+        "14",
+        "Tone mapping",
+        "c_display = clamp(tonemap(2^EV · c), 0, 1), then sRGB-encoded into the 8-bit target",
+        vec![
+            ("c (HDR)".into(), chain::v4(c)),
+            (
+                "EV, 2^EV".into(),
+                format!("{:+.2}, {:.4}", mapping.exposure, mapping.scale()),
+            ),
+            ("tone mapper".into(), mapping.mapper.name().into()),
+            (
+                "c_display (linear)".into(),
+                chain::v4(mapping.map(c.xyz()).extend(c.w)),
+            ),
+        ],
+    )
 }
 
 /// A surface's explanation at a probed pixel: what it is, where, and the chain's stages.
@@ -520,11 +547,15 @@ fn explain_surface(probe: &PixelProbe, scene: &GpuScene, t: f32) -> Option<Surfa
         },
         data.camera_at(t).position,
         normal_matrix,
-        // The scene's cube, which every object but a probe's own reflects.
-        data.environment
-            .as_ref()
-            .filter(|_| object.probe.is_none())
-            .map(|e| &e.cube),
+        chain::Reflected {
+            // The scene's cube, which every object but a probe's own reflects.
+            cube: data
+                .environment
+                .as_ref()
+                .filter(|_| object.probe.is_none())
+                .map(|e| &e.cube),
+            own_probe: object.probe.is_some(),
+        },
     );
     let material = data
         .materials
