@@ -97,7 +97,8 @@ enum Command {
     },
     /// Explain one pixel: what covers it, and each formula of docs/techniques.md that made
     /// its colour, evaluated by the CPU reference from the inputs the GPU had there, with
-    /// the colour the CPU predicts beside the colour the GPU wrote (single-sampled frame).
+    /// the colour the CPU predicts beside the colour the GPU wrote (single-sampled frame;
+    /// --msaa sets the 4x MSAA frame's colour beside it).
     Explain {
         /// A scene file (.toml), a glTF or OBJ file, or the name of a built-in scene.
         scene: String,
@@ -113,6 +114,10 @@ enum Command {
         /// Print JSON instead of text.
         #[arg(long)]
         json: bool,
+        /// Also render the frame with 4x MSAA and show its colour at the pixel beside the
+        /// explained single-sampled one (they differ where the pixel's samples meet an edge).
+        #[arg(long)]
+        msaa: bool,
         /// For a glTF file: view from its camera N.
         #[arg(long, value_name = "N")]
         camera: Option<usize>,
@@ -237,10 +242,8 @@ fn parse_pixel(s: &str) -> std::result::Result<(u32, u32), String> {
 fn explain(
     gpu: &GpuContext,
     (scene, camera, allow_outside): (&str, Option<usize>, bool),
-    time: Option<f32>,
-    size: (u32, u32),
-    pixel: (u32, u32),
-    json: bool,
+    (time, size, pixel): (Option<f32>, (u32, u32), (u32, u32)),
+    (with_msaa, json): (bool, bool),
 ) -> Result<()> {
     let (_, mut data) = load_scene_arg_quietly(scene, allow_outside, camera)?;
     print_warnings(&data);
@@ -248,12 +251,26 @@ fn explain(
     data.check_time(t)
         .map_err(|m| Error::InvalidArgument(format!("--time {t}: {m}")))?;
     let mut renderer = Renderer::new(gpu)?;
-    let mut msaa = false;
-    for m in renderer.fit_to_adapter(&mut data, &mut msaa) {
+    // The explained frame is single-sampled; --msaa adds a second one where it resolves.
+    for m in renderer.fit_to_adapter(&mut data, &mut false) {
         eprintln!("warning: {scene}: {m}; explained without it");
     }
+    let msaa = with_msaa && mappa::gpu::msaa_resolves(gpu);
+    if with_msaa && !msaa {
+        eprintln!(
+            "warning: --msaa: 4x MSAA resolves to a blank image on wgpu's GL backend (Mesa's llvmpipe); no MSAA frame is shown"
+        );
+    }
     let mut prepared = renderer.prepare(data)?;
-    let explanation = mappa::explain::explain(&mut renderer, &mut prepared, t, size, pixel)?;
+    let mut explanation = mappa::explain::explain(&mut renderer, &mut prepared, t, size, pixel)?;
+    if msaa {
+        mappa::explain::add_msaa_frame(
+            &mut renderer,
+            &mut prepared,
+            (t, size),
+            std::slice::from_mut(&mut explanation),
+        )?;
+    }
     if json {
         println!("{:#}", explanation.to_json());
     } else {
@@ -562,15 +579,14 @@ fn run(cli: Cli) -> Result<()> {
             time,
             size,
             json,
+            msaa,
             camera,
             allow_outside_assets,
         } => explain(
             &GpuContext::new(adapter)?,
             (&scene, camera, allow_outside_assets),
-            time,
-            size,
-            pixel,
-            json,
+            (time, size, pixel),
+            (msaa, json),
         ),
         Command::Gallery {
             output,

@@ -1011,7 +1011,7 @@ fn explain_names_the_surface_and_its_formulas_and_predicts_the_pixel() {
     }
     let json = mappa(
         &[
-            "explain", "pbr", "--pixel", "480,270", "--json", "--size", "960x540",
+            "explain", "pbr", "--pixel", "480,270", "--json", "--size", "960x540", "--msaa",
         ],
         dir.path(),
     );
@@ -1019,6 +1019,12 @@ fn explain_names_the_surface_and_its_formulas_and_predicts_the_pixel() {
     let v: serde_json::Value = serde_json::from_slice(&json.stdout).expect("JSON");
     assert_eq!(v["covered"]["kind"], "surface");
     assert!(v["difference"].as_u64().is_some_and(|d| d <= 2), "{v:#}");
+    // Inside a sphere the 4x MSAA frame holds the explained colour too.
+    assert_eq!(v["msaa_frame"].as_array().map(Vec::len), Some(4), "{v:#}");
+    assert!(
+        v["msaa_difference"].as_u64().is_some_and(|d| d <= 2),
+        "{v:#}"
+    );
     let titles: Vec<&str> = v["steps"]
         .as_array()
         .unwrap()

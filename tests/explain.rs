@@ -34,11 +34,10 @@ fn explain_scene(mut data: SceneData, pixels: &[(u32, u32)], size: (u32, u32)) -
     out
 }
 
-/// The nearest triangle of any drawn object along the ray: (distance, object), and the
-/// distance of the nearest hit of any other object (to skip pixels where two surfaces
-/// meet within a hair).
-fn ray_cast(data: &SceneData, t: f32, o: Vec3, d: Vec3) -> Option<(f32, usize, f32)> {
-    let mut hits: Vec<(f32, usize)> = Vec::new();
+/// Every drawn object's (and instance's) nearest triangle along the ray, nearest first:
+/// (distance, object, (placement, triangle)).
+fn ray_hits(data: &SceneData, t: f32, o: Vec3, d: Vec3) -> Vec<(f32, usize, (usize, usize))> {
+    let mut hits = Vec::new();
     for (i, object) in data.objects.iter().enumerate() {
         if !object.visible {
             continue;
@@ -50,7 +49,7 @@ fn ray_cast(data: &SceneData, t: f32, o: Vec3, d: Vec3) -> Option<(f32, usize, f
             object.instances.iter().map(|m| model * *m).collect()
         };
         let mesh = &data.meshes[object.mesh];
-        for m in placements {
+        for (k, m) in placements.into_iter().enumerate() {
             let p: Vec<Vec3> = mesh
                 .vertices
                 .iter()
@@ -59,21 +58,30 @@ fn ray_cast(data: &SceneData, t: f32, o: Vec3, d: Vec3) -> Option<(f32, usize, f
             let nearest = mesh
                 .indices
                 .chunks_exact(3)
-                .filter_map(|tri| {
+                .enumerate()
+                .filter_map(|(n, tri)| {
                     let [a, b, c] = [0, 1, 2].map(|k| p[tri[k] as usize]);
-                    common::ray_triangle(o, d, a, b, c, f32::INFINITY)
+                    common::ray_triangle(o, d, a, b, c, f32::INFINITY).map(|h| (h, n))
                 })
-                .fold(f32::INFINITY, f32::min);
-            if nearest.is_finite() {
-                hits.push((nearest, i));
+                .min_by(|a, b| a.0.total_cmp(&b.0));
+            if let Some((h, n)) = nearest {
+                hits.push((h, i, (k, n)));
             }
         }
     }
     hits.sort_by(|a, b| a.0.total_cmp(&b.0));
-    let &(t0, first) = hits.first()?;
+    hits
+}
+
+/// The nearest triangle of any drawn object along the ray: (distance, object), and the
+/// distance of the nearest hit of any other object (to skip pixels where two surfaces
+/// meet within a hair).
+fn ray_cast(data: &SceneData, t: f32, o: Vec3, d: Vec3) -> Option<(f32, usize, f32)> {
+    let hits = ray_hits(data, t, o, d);
+    let &(t0, first, _) = hits.first()?;
     let other = hits
         .iter()
-        .find(|(_, i)| *i != first)
+        .find(|(_, i, _)| *i != first)
         .map_or(f32::INFINITY, |h| h.0);
     Some((t0, first, other))
 }
@@ -741,5 +749,94 @@ fn every_section_an_explanation_links_to_is_a_heading_of_the_docs() {
     assert_eq!(
         anchor("1. Texture splatting (multitexturing)"),
         "1-texture-splatting-multitexturing"
+    );
+}
+
+/// Vulkan's standard locations of a pixel's 4 samples, from its top-left corner (the
+/// Vulkan specification's table "Standard sample locations"; D3D's are the same).
+const STANDARD_4_SAMPLES: [(f32, f32); 4] = [
+    (0.375, 0.125),
+    (0.875, 0.375),
+    (0.125, 0.625),
+    (0.625, 0.875),
+];
+
+#[test]
+fn the_msaa_frame_is_the_explained_one_wherever_the_samples_meet_one_surface() {
+    let size = (320, 180);
+    let pixels: Vec<(u32, u32)> = (0..size.1 / 8)
+        .flat_map(|j| (0..size.0 / 8).map(move |i| (8 * i + 3, 8 * j + 3)))
+        .collect();
+    let (mut inside, mut inside_equal, mut edges, mut edges_apart) = (0, 0, 0, 0);
+    for name in ["basics", "shadows"] {
+        let mut data = mappa::scenes::load_builtin(name).expect("built-in scene");
+        let gpu = gpu();
+        let mut renderer = Renderer::new(&gpu).expect("renderer");
+        let mut msaa = true;
+        let _ = renderer.fit_to_adapter(&mut data, &mut msaa);
+        assert!(msaa, "{name}: this adapter resolves no MSAA");
+        let t = data.preview_time;
+        let mut scene = renderer.prepare(data).expect("prepare");
+        let mut explanations =
+            explain_pixels(&mut renderer, &mut scene, t, size, &pixels).expect("explain");
+        mappa::explain::add_msaa_frame(&mut renderer, &mut scene, (t, size), &mut explanations)
+            .expect("the MSAA frame");
+        gpu.check_validation().expect("no wgpu validation errors");
+        let geometry = &scene.data;
+        let camera = geometry.camera_at(t);
+        for e in &explanations {
+            let (x, y) = e.pixel;
+            let msaa = e.msaa_frame.expect("every pixel has its MSAA colour");
+            let steps = e.msaa_difference().expect("and its difference");
+            // The triangle each sample's ray meets first: (object, (placement, triangle));
+            // None where it meets none, or two within a hair.
+            let triangle_at = |sx: f32, sy: f32| {
+                let (o, d) = mappa::math::pixel_ray(
+                    &camera,
+                    x as f32 + sx - 0.5,
+                    y as f32 + sy - 0.5,
+                    size.0,
+                    size.1,
+                );
+                let hits = ray_hits(geometry, t, o, d);
+                let &(t0, object, triangle) = hits.first()?;
+                let apart = hits.get(1).is_none_or(|h| h.0 - t0 > 1e-3 * t0.max(1.0));
+                apart.then_some((object, triangle))
+            };
+            let centre = triangle_at(0.5, 0.5);
+            let samples = STANDARD_4_SAMPLES.map(|(sx, sy)| triangle_at(sx, sy));
+            let one_surface = matches!(&e.covered, Covered::Surface { object, .. }
+                if Some(*object) == centre.map(|c| c.0) && geometry_is_exact(geometry, *object))
+                && samples.iter().all(|s| *s == centre)
+                && e.drawn_after.is_empty()
+                && e.difference() <= 2;
+            if one_surface {
+                inside += 1;
+                // The resolved colour is the one shading of the pixel's centre, which the
+                // chain predicts.
+                let predicted = (0..3).map(|c| msaa[c].abs_diff(e.predicted[c])).max();
+                inside_equal += usize::from(steps <= 2 && predicted <= Some(3));
+            } else if samples.iter().any(|s| *s != samples[0]) {
+                edges += 1;
+                edges_apart += usize::from(steps > 2);
+            }
+        }
+    }
+    eprintln!(
+        "{inside} pixels whose samples meet one surface, {inside_equal} within 2/255; \
+         {edges} on edges, {edges_apart} more than 2/255 apart"
+    );
+    assert!(inside >= 500, "only {inside} pixels inside one surface");
+    // Measured: 824 of 825; the one apart lies by the displaced sphere's silhouette in
+    // `shadows`, whose displaced samples the ray cast of its flat triangles cannot see.
+    assert!(
+        inside_equal as f64 >= 0.995 * inside as f64,
+        "the MSAA frame differs from the explained one inside surfaces: {inside_equal} of {inside}"
+    );
+    // Where the samples meet different surfaces the resolve mixes them: the frame is
+    // multisampled, and the explanation of the centre alone does not predict it.
+    assert!(
+        edges_apart >= 10,
+        "only {edges_apart} of {edges} edge pixels differ: was the MSAA frame multisampled?"
     );
 }

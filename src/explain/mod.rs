@@ -251,6 +251,10 @@ pub struct Explanation {
     pub vectors: Vec<(String, Vec3)>,
     /// Each casting light's shadow-map comparison, where the point is in its maps.
     pub shadows: Vec<ShadowTest>,
+    /// What the same frame rendered with 4x MSAA holds at the pixel, where it was asked for
+    /// ([`add_msaa_frame`]): the explanation is of the single-sampled frame, whose one
+    /// sample sits at the pixel's centre.
+    pub msaa_frame: Option<[u8; 4]>,
 }
 
 impl Explanation {
@@ -299,6 +303,13 @@ impl Explanation {
             .unwrap_or(0)
     }
 
+    /// The largest difference, in 8-bit steps, between the 4x MSAA frame's RGB and the
+    /// single-sampled frame's, where the MSAA frame was rendered.
+    pub fn msaa_difference(&self) -> Option<u8> {
+        let msaa = self.msaa_frame?;
+        (0..3).map(|c| msaa[c].abs_diff(self.written[c])).max()
+    }
+
     /// The largest difference, in 8-bit steps of the frame's encoding, between the CPU
     /// chain's colour and the GPU fragment's (surfaces only): the twins held together at
     /// this pixel, whatever is drawn over it later.
@@ -335,6 +346,28 @@ pub fn explain_pixels(
         .iter()
         .map(|p| explain_probe(p, scene, t, Some(&states)))
         .collect())
+}
+
+/// Renders the frame of `explanations` again with 4x MSAA and sets each one's
+/// `msaa_frame` to what that frame holds at its pixel. Where the four samples of a pixel
+/// all meet the surface that covers its centre, the resolved colour is that surface's
+/// (shaded once per pixel, at the centre) and equals the explained one; where they meet
+/// several surfaces (an edge) it is their samples' mean, which the explanation does not
+/// predict.
+pub fn add_msaa_frame(
+    renderer: &mut Renderer,
+    scene: &mut GpuScene,
+    (t, size): (f32, (u32, u32)),
+    explanations: &mut [Explanation],
+) -> Result<()> {
+    let frame = renderer.render_image(scene, t, size.0, size.1, true)?;
+    for e in explanations {
+        let (x, y) = e.pixel;
+        if x < frame.width() && y < frame.height() {
+            e.msaa_frame = Some(frame.get_pixel(x, y).0);
+        }
+    }
+    Ok(())
 }
 
 /// The encoded colour the frame would hold for linear `c`: tone mapped, sRGB, 8 bits.
@@ -406,6 +439,7 @@ pub fn explain_probe(
         drawn_after,
         vectors: Vec::new(),
         shadows: Vec::new(),
+        msaa_frame: None,
     };
     if let Some(surface) = explain_surface(probe, scene, t) {
         explanation.covered = surface.covered;
@@ -758,6 +792,17 @@ impl std::fmt::Display for Explanation {
             self.tone_mapping,
             self.difference()
         )?;
+        if let (Some([r, g, b, _]), Some(d)) = (self.msaa_frame, self.msaa_difference()) {
+            let why = if d > 2 {
+                " (its four samples do not all meet what covers the pixel's centre: an edge)"
+            } else {
+                ""
+            };
+            writeln!(
+                f,
+                "the 4x MSAA frame holds sRGB ({r}, {g}, {b}): {d} step(s) from the single-sampled one{why}"
+            )?;
+        }
         if !self.drawn_after.is_empty() {
             writeln!(
                 f,
@@ -836,6 +881,8 @@ impl Explanation {
             "particle_fragments": self.particle_fragments,
             "blended_surface": self.blended_surface,
             "drawn_after": self.drawn_after,
+            "msaa_frame": self.msaa_frame,
+            "msaa_difference": self.msaa_difference(),
         })
     }
 }
