@@ -284,27 +284,20 @@ fn at_every_builtin_scene_the_cpu_chain_predicts_the_gpu() {
         tally.particles.iter().filter(|p| p.1 <= 8).count()
     );
     // §10: every particle fragment at the pixel, walked in the order drawn, blended and
-    // stored as the frame stores it. Where a few fragments cover the pixel the chain is
-    // the frame; under dozens of faint ones (each moving the pixel by about one 8-bit
-    // step) the blend unit's own rounding of each adds up to a few steps.
-    let few: Vec<_> = tally.particles.iter().filter(|p| p.1 <= 8).collect();
-    for (d, n, at) in &few {
+    // stored as the frame's target stores it, by the adapter's own sRGB conversions
+    // (`gpu::SrgbStore`): with the exact transfer function instead, lavapipe's pixels
+    // under dozens of faint fragments drift up to 6 steps away (50 of 64 within 2).
+    for (d, n, at) in &tally.particles {
         assert!(
             *d <= 2,
             "{at}: {n} particle fragments, {d} steps from the frame"
         );
     }
-    for (d, n, at) in &tally.particles {
-        assert!(
-            *d <= 8,
-            "{at}: {n} particle fragments, {d} steps from the frame"
-        );
-    }
     assert!(
-        few.len() >= 15 && within * 4 >= steps.len() * 3,
-        "particle pixels: {} with few fragments, {within} of {} within 2 steps",
-        few.len(),
-        steps.len()
+        steps.len() >= 40 && tally.particles.iter().filter(|p| p.1 > 8).count() >= 20,
+        "particle pixels: {} in all, {} under more than 8 fragments",
+        steps.len(),
+        tally.particles.iter().filter(|p| p.1 > 8).count()
     );
     // The flare and the sprites are the frame's last stages: at their pixels the whole
     // chain is held to what the frame holds.

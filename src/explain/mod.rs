@@ -233,6 +233,8 @@ pub struct Explanation {
     pub atlas_cell: Option<(glam::UVec2, glam::UVec2)>,
     /// The tone mapping between them and the frame (`none` at 0 EV: none).
     pub tone_mapping: String,
+    /// How the frame's target stores sRGB bytes (the adapter's conversions).
+    pub srgb: crate::gpu::SrgbStore,
     /// The predicted colour as the frame stores it (sRGB, 8 bits).
     pub predicted: [u8; 4],
     /// What the frame holds there.
@@ -370,14 +372,14 @@ pub fn add_msaa_frame(
     Ok(())
 }
 
-/// The encoded colour the frame would hold for linear `c`: tone mapped, sRGB, 8 bits.
-fn encode(data: &crate::scene::SceneData, c: Vec4) -> [u8; 4] {
+/// The encoded colour the frame would hold for linear `c`: tone mapped, then stored as the
+/// target's sRGB conversion `srgb` stores it, 8 bits.
+fn encode(data: &crate::scene::SceneData, c: Vec4, srgb: crate::gpu::SrgbStore) -> [u8; 4] {
     let mapped = data.tone_mapping.map(c.xyz());
-    let byte = |v: f32| (crate::assets::linear_to_srgb(v) * 255.0).round() as u8;
     [
-        byte(mapped.x),
-        byte(mapped.y),
-        byte(mapped.z),
+        srgb.encode(mapped.x),
+        srgb.encode(mapped.y),
+        srgb.encode(mapped.z),
         (c.w.clamp(0.0, 1.0) * 255.0).round() as u8,
     ]
 }
@@ -431,6 +433,7 @@ pub fn explain_probe(
         card_uv: None,
         atlas_cell: None,
         tone_mapping,
+        srgb: probe.srgb,
         predicted: [0; 4],
         written: probe.written,
         sprite: None,
@@ -477,8 +480,10 @@ pub fn explain_probe(
         ));
         explanation.predicted_linear = texel.xyz().extend(1.0);
     }
-    explanation.surface_encoded = explanation.surface_linear.map(|c| encode(data, c));
-    explanation.gpu_encoded = explanation.gpu_linear.map(|g| encode(data, g));
+    explanation.surface_encoded = explanation
+        .surface_linear
+        .map(|c| encode(data, c, probe.srgb));
+    explanation.gpu_encoded = explanation.gpu_linear.map(|g| encode(data, g, probe.srgb));
     // The opaque stage's last: an alpha-tested card hides what is behind it. Then the
     // blended stage, in its order: the blended surface, a blended card, the particles.
     let card_blended = probe
@@ -532,7 +537,7 @@ pub fn explain_probe(
             explanation.predicted_linear,
         ));
     }
-    explanation.predicted = encode(data, explanation.predicted_linear);
+    explanation.predicted = encode(data, explanation.predicted_linear, probe.srgb);
     explanation
 }
 
@@ -788,8 +793,9 @@ impl std::fmt::Display for Explanation {
         let [wr, wg, wb, _] = self.written;
         writeln!(
             f,
-            "tone mapping {}; the CPU predicts sRGB ({r}, {g}, {b}), the GPU wrote ({wr}, {wg}, {wb}): {} step(s) apart",
+            "tone mapping {}; stored by {}; the CPU predicts sRGB ({r}, {g}, {b}), the GPU wrote ({wr}, {wg}, {wb}): {} step(s) apart",
             self.tone_mapping,
+            self.srgb.name(),
             self.difference()
         )?;
         if let (Some([r, g, b, _]), Some(d)) = (self.msaa_frame, self.msaa_difference()) {
@@ -874,6 +880,7 @@ impl Explanation {
                 "cpu": cpu.to_array(), "gpu": gpu.to_array(),
             })),
             "tone_mapping": self.tone_mapping,
+            "srgb_store": self.srgb.name(),
             "predicted": self.predicted,
             "written": self.written,
             "difference": self.difference(),

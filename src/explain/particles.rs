@@ -4,14 +4,15 @@
 //! the frame draws it, its view-plane quad (`quad_corners`), where the pixel ray meets it
 //! and the uv there, the depth test against the scene, the sprite × the colour over life,
 //! the soft fade, and the blend, each fragment's result stored as the frame's format
-//! stores it (8-bit sRGB rounds every blend; the HDR frame rounds to half floats).
+//! stores it (an 8-bit sRGB target rounds every blend, by the adapter's own conversions,
+//! `gpu::SrgbStore`; the HDR frame rounds to half floats).
 
 use glam::{Mat4, Vec2, Vec3, Vec4, Vec4Swizzles};
 
 use super::Step;
 use super::cards::{camera_view, pixel_ray};
 use super::chain::{v3, v4};
-use crate::assets::{linear_to_srgb, srgb_to_linear};
+use crate::gpu::SrgbStore;
 use crate::render::probe::{ParticleState, PixelProbe};
 use crate::scene::{SceneData, TextureData};
 use crate::techniques::particles::{ParticleBlend, ParticleSystem, gradient, quad_corners};
@@ -29,17 +30,18 @@ pub struct ParticlePrediction {
     pub fragments: usize,
 }
 
-/// How the frame's target stores a colour after each blend.
-fn store(c: Vec4, hdr: bool) -> Vec4 {
+/// How the frame's target stores a colour after each blend: an 8-bit sRGB byte by the
+/// adapter's own conversions (`srgb`: llvmpipe's approximate ones add up over dozens of
+/// blends), or for the HDR frame a half float.
+fn store(c: Vec4, hdr: bool, srgb: SrgbStore) -> Vec4 {
     if hdr {
         return Vec4::from_array(c.to_array().map(|v| half::f16::from_f32(v).to_f32()));
     }
-    let byte = |v: f32| (v.clamp(0.0, 1.0) * 255.0).round() / 255.0;
     Vec4::new(
-        srgb_to_linear(byte(linear_to_srgb(c.x))),
-        srgb_to_linear(byte(linear_to_srgb(c.y))),
-        srgb_to_linear(byte(linear_to_srgb(c.z))),
-        byte(c.w),
+        srgb.store(c.x),
+        srgb.store(c.y),
+        srgb.store(c.z),
+        (c.w.clamp(0.0, 1.0) * 255.0).round() / 255.0,
     )
 }
 
@@ -142,7 +144,7 @@ pub fn predict(
         p32 / (scene_depth + p22)
     };
     let rays = [(0.0, 0.0), (1.0, 0.0), (0.0, 1.0)].map(|(dx, dy)| pixel_ray(probe, (dx, dy)));
-    let mut color = store(below, hdr);
+    let mut color = store(below, hdr, probe.srgb);
     let mut steps = Vec::new();
     let mut fragments = 0;
     for state in states {
@@ -201,6 +203,7 @@ pub fn predict(
                     }
                 },
                 hdr,
+                probe.srgb,
             );
             hits.push(Fragment {
                 slot,
@@ -231,6 +234,14 @@ pub fn predict(
                 },
             ),
             ("fragments at the pixel".into(), hits.len().to_string()),
+            (
+                "each blend stored as".into(),
+                if hdr {
+                    "half floats (the HDR frame)".to_string()
+                } else {
+                    format!("8-bit sRGB by {}", probe.srgb.name())
+                },
+            ),
         ];
         // The strongest few, in the order drawn.
         let mut strongest: Vec<&Fragment> = hits.iter().collect();

@@ -7,12 +7,14 @@ mod capture;
 pub mod layout;
 mod mipmaps;
 mod quads;
+mod srgb_store;
 mod target;
 mod texture;
 
 pub use capture::{CaptureShape, CaptureTarget};
 pub use mipmaps::{MipGenerator, cell_mip_levels, downsample_alpha_weighted};
 pub use quads::QuadIndices;
+pub use srgb_store::SrgbStore;
 pub use target::{
     MSAA_BLANK_ON_GL, OffscreenTarget, Readback, RgbaImage, attachment_view, begin_color_pass,
     capture_texture, depth_view, map_read, msaa_resolves, plain_color_pipeline, plain_pipeline,

@@ -134,6 +134,8 @@ pub struct PixelProbe {
     pub flare_visibility: Option<f32>,
     /// The nearest blended surface in front of the opaque ones, if any.
     pub blended: Option<ProbedLayer>,
+    /// How the frame's 8-bit sRGB target converts what it stores and blending reads.
+    pub srgb: crate::gpu::SrgbStore,
 }
 
 /// A blended surface's fragment at a probed pixel: its records (as `PixelProbe::records`)
@@ -246,6 +248,7 @@ impl Renderer {
             frame: ctx.frame,
             light_bits: light_features(&ctx.lights),
             blended: scene.draws_blended_surfaces(),
+            srgb: crate::gpu::SrgbStore::of(&self.gpu),
         })
     }
 
@@ -610,6 +613,7 @@ pub struct PendingProbe {
     light_bits: u32,
     /// Whether the blended surfaces' records were drawn (`GpuScene::draws_blended_surfaces`).
     blended: bool,
+    srgb: crate::gpu::SrgbStore,
 }
 
 impl PendingProbe {
@@ -666,6 +670,7 @@ impl PendingProbe {
                     billboard,
                     flare_visibility,
                     blended,
+                    srgb: self.srgb,
                 }
             })
             .collect()
