@@ -244,6 +244,7 @@ fn at_every_builtin_scene_the_cpu_chain_predicts_the_gpu() {
     let mut tally = Tally::default();
     let mut titles_seen = std::collections::BTreeSet::new();
     let mut sections_seen = std::collections::BTreeSet::new();
+    let mut explained = 0;
     for scene in mappa::scenes::BUILTIN_SCENES {
         if std::env::var("ONLY").is_ok_and(|o| o != scene.name) {
             continue;
@@ -251,6 +252,7 @@ fn at_every_builtin_scene_the_cpu_chain_predicts_the_gpu() {
         eprintln!("scene {}", scene.name);
         let data = scene.load().expect("built-in scene");
         let explanations = explain_scene(data.clone(), &pixels, size);
+        explained += explanations.len();
         check(scene.name, &data, size, &explanations, &mut tally);
         for e in &explanations {
             for s in &e.steps {
@@ -262,6 +264,13 @@ fn at_every_builtin_scene_the_cpu_chain_predicts_the_gpu() {
     eprintln!(
         "{} surface pixels held to the GPU's fragment, {} to the frame, {} to the ray cast, {} sky pixels",
         tally.surfaces, tally.compared_written, tally.ray_checked, tally.sky
+    );
+    // Nothing the built-in scenes draw is left out of the prediction: every pixel of the
+    // grid, with its particles or without, is held to the frame.
+    assert_eq!(
+        tally.compared_written + tally.particles.len(),
+        explained,
+        "pixels explained with something drawn after them left out"
     );
     eprintln!(
         "{} cards explained ({} held to the ray cast), atlas cells: {} of {} equal; {} flare and {} sprite pixels held to the frame",
@@ -286,7 +295,9 @@ fn at_every_builtin_scene_the_cpu_chain_predicts_the_gpu() {
     // §10: every particle fragment at the pixel, walked in the order drawn, blended and
     // stored as the frame's target stores it, by the adapter's own sRGB conversions
     // (`gpu::SrgbStore`): with the exact transfer function instead, lavapipe's pixels
-    // under dozens of faint fragments drift up to 6 steps away (50 of 64 within 2).
+    // under dozens of faint fragments drift up to 6 steps away (50 of the 64 pixels of the
+    // five smaller particle scenes within 2). particles-million's million slots are walked
+    // too.
     for (d, n, at) in &tally.particles {
         assert!(
             *d <= 2,
@@ -294,7 +305,7 @@ fn at_every_builtin_scene_the_cpu_chain_predicts_the_gpu() {
         );
     }
     assert!(
-        steps.len() >= 40 && tally.particles.iter().filter(|p| p.1 > 8).count() >= 20,
+        steps.len() >= 100 && tally.particles.iter().filter(|p| p.1 > 8).count() >= 40,
         "particle pixels: {} in all, {} under more than 8 fragments",
         steps.len(),
         tally.particles.iter().filter(|p| p.1 > 8).count()

@@ -17,9 +17,14 @@ use crate::render::probe::{ParticleState, PixelProbe};
 use crate::scene::{SceneData, TextureData};
 use crate::techniques::particles::{ParticleBlend, ParticleSystem, gradient, quad_corners};
 
-/// The most slots of one system the CPU walks for a pixel; a larger system is named among
-/// what the explanation leaves out.
-pub const MAX_EXPLAINED_SLOTS: u32 = 1 << 17;
+/// The most slots of one system the CPU walks for a pixel (`particles-million`'s million
+/// among them: 32 MB read back and walked in about a second); a larger system is named
+/// among what the explanation leaves out.
+pub const MAX_EXPLAINED_SLOTS: u32 = 1 << 20;
+
+/// The browser page's bound: it reads the slots back every probed frame, on a software
+/// GPU, so it walks systems of at most 131,072 slots.
+pub const MAX_EXPLAINED_SLOTS_IN_PAGE: u32 = 1 << 17;
 
 /// What the particle chain found over a pixel.
 pub struct ParticlePrediction {

@@ -491,9 +491,10 @@ impl Page {
                 .submit_probe(scene, t, size, &[pixel])
                 .map_err(|e| e.to_string())?;
             // The particles' slots as this frame drew them, mapped with the probe's records.
-            let particles = self
-                .renderer
-                .submit_particle_reads(scene, mappa::explain::particles::MAX_EXPLAINED_SLOTS);
+            let particles = self.renderer.submit_particle_reads(
+                scene,
+                mappa::explain::particles::MAX_EXPLAINED_SLOTS_IN_PAGE,
+            );
             self.probe_in_flight.set(true);
             let (gpu, in_flight) = (self.gpu.clone(), self.probe_in_flight.clone());
             wasm_bindgen_futures::spawn_local(async move {
