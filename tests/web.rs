@@ -342,6 +342,46 @@ fn browser_frame_times() {
     }
 }
 
+/// Issue 28's browser figure: the `pbr` scene's frame in headless Chromium against the same
+/// scene with `off=pbr` (every material through its Blinn-Phong stand-in, as
+/// `mappa bench pbr` pairs them), the two alternated round by round so the machine's
+/// drift reaches both (five rounds). Run with `cargo test --test web -- --ignored
+/// --nocapture browser_pbr_frame` after `scripts/web`.
+#[test]
+#[ignore]
+fn browser_pbr_frame_against_phong() {
+    let (port, reports) = serve(dist());
+    let median = |r: &str| -> f64 {
+        r.split(',')
+            .next()
+            .and_then(|m| m.trim().parse().ok())
+            .expect("median ms")
+    };
+    let mut ratios = Vec::new();
+    for round in 0..5 {
+        let mut ms = [0.0; 2];
+        for (k, extra) in ["", "&off=pbr"].iter().enumerate() {
+            // The round in the query too: reports are kept by their query.
+            let query =
+                format!("scene=pbr&time=1&size=800x600&still&frames=30{extra}&round={round}");
+            let (_, _, frames) = page_report(port, &reports, &query).expect("a report");
+            ms[k] = median(&frames);
+        }
+        eprintln!(
+            "round {round}: pbr {:.1} ms, pbr off (Blinn-Phong) {:.1} ms: {:.3}x",
+            ms[0],
+            ms[1],
+            ms[0] / ms[1]
+        );
+        ratios.push(ms[0] / ms[1]);
+    }
+    ratios.sort_by(f64::total_cmp);
+    eprintln!(
+        "pbr / Blinn-Phong in the page, median of 5 rounds: {:.3}x (from {:.3}x to {:.3}x)",
+        ratios[2], ratios[0], ratios[4]
+    );
+}
+
 /// The live `fire` page (its canvas and panel, each animation frame) never lets one frame
 /// simulate more than `MAX_STEPS_PER_FRAME` particle steps: over its reports the scene's
 /// clock advances at most that many steps a frame drawn, however slow the frames are (on
