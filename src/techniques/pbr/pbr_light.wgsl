@@ -19,16 +19,17 @@ struct EnvironmentLight {
 // (`pbr::surrounding_light`): the environment's E(n)/π, Σ c_k·Y_k(n) over the real
 // harmonics of bands 0-2 (`irradiance::sh9`, written out: an indexed array of them ran
 // slowly on lavapipe), or the scene's uniform ambient without an environment.
+// Both are computed and one selected, with no branch on the uniform: lavapipe inlines a
+// uniform that a branch reads into a new variant of the shader, and with this one it
+// compiled a variant every frame (BENCHMARKS.md, 2026-12-22: 7.9 s a frame with Mesa's
+// shader cache off, 115-150 ms with it on, 47-69 ms without the branch).
 fn surrounding_light(n: vec3f) -> vec3f {
-    if environment_light.info.x < 0.5 {
-        return frame.ambient.rgb;
-    }
     let c = environment_light.sh[0].xyz * 0.282095
         + (environment_light.sh[1].xyz * n.y + environment_light.sh[2].xyz * n.z + environment_light.sh[3].xyz * n.x) * 0.488603
         + (environment_light.sh[4].xyz * (n.x * n.y) + environment_light.sh[5].xyz * (n.y * n.z) + environment_light.sh[7].xyz * (n.x * n.z)) * 1.092548
         + environment_light.sh[6].xyz * (0.315392 * (3.0 * n.z * n.z - 1.0))
         + environment_light.sh[8].xyz * (0.546274 * (n.x * n.x - n.y * n.y));
-    return max(c, vec3f(0.0));
+    return select(max(c, vec3f(0.0)), frame.ambient.rgb, environment_light.info.x < 0.5);
 }
 
 // The split-sum table (`pbr::split_sum`, filled by `brdf_table.wgsl`): (A, B) at
@@ -61,11 +62,9 @@ const PREFILTER_LEVELS: f32 = 6.0;
 // (`PrefilterReference::at`), or the uniform ambient without an environment. The levels
 // are blurred by the lobe, not box-filtered, so no level stands for a minified level 0:
 // a smooth surface far away reads level 0 and may shimmer where a mirror's mip chain
-// would not.
+// would not. Selected without a branch, as `surrounding_light`.
 fn surrounding_specular(r: vec3f, roughness: f32) -> vec3f {
-    if environment_light.info.x < 0.5 {
-        return frame.ambient.rgb;
-    }
     let lod = clamp(roughness, 0.0, 1.0) * (PREFILTER_LEVELS - 1.0);
-    return textureSampleLevel(prefiltered_environment, prefiltered_sampler, r, lod).rgb * environment_light.info.y;
+    let c = textureSampleLevel(prefiltered_environment, prefiltered_sampler, r, lod).rgb * environment_light.info.y;
+    return select(c, frame.ambient.rgb, environment_light.info.x < 0.5);
 }
