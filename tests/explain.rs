@@ -6,7 +6,7 @@
 mod common;
 
 use common::gpu;
-use glam::{Mat4, Vec3};
+use glam::Vec3;
 use mappa::explain::{Covered, DOCS_HEADINGS, Explanation, anchor, explain_pixels};
 use mappa::render::Renderer;
 use mappa::scene::SceneData;
@@ -42,14 +42,8 @@ fn ray_hits(data: &SceneData, t: f32, o: Vec3, d: Vec3) -> Vec<(f32, usize, (usi
         if !object.visible {
             continue;
         }
-        let model = object.model_matrix(t);
-        let placements: Vec<Mat4> = if object.instances.is_empty() {
-            vec![model]
-        } else {
-            object.instances.iter().map(|m| model * *m).collect()
-        };
         let mesh = &data.meshes[object.mesh];
-        for (k, m) in placements.into_iter().enumerate() {
+        for (k, m) in object.placements(t).into_iter().enumerate() {
             let p: Vec<Vec3> = mesh
                 .vertices
                 .iter()

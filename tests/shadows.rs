@@ -7,7 +7,7 @@
 
 mod common;
 
-use glam::{Mat4, Vec3};
+use glam::Vec3;
 use mappa::gpu::RgbaImage;
 use mappa::math::{Light, pixel_ray};
 use mappa::render::{DebugView, Renderer};
@@ -29,14 +29,7 @@ impl RayCaster {
             .filter(|o| o.visible)
             .map(|o| {
                 let mesh = &data.meshes[o.mesh];
-                let models: Vec<Mat4> = if o.instances.is_empty() {
-                    vec![o.model_matrix(0.0)]
-                } else {
-                    o.instances
-                        .iter()
-                        .map(|i| o.model_matrix(0.0) * *i)
-                        .collect()
-                };
+                let models = o.placements(0.0);
                 let mut tris = Vec::new();
                 for m in models {
                     for t in mesh.indices.chunks_exact(3) {

@@ -15,8 +15,9 @@ use crate::techniques::environment::{
     cube_face_uv, matcap_uv, reflect_view, sphere_map_uv_lecture,
 };
 use crate::techniques::pbr::{self, PbrSurface};
+use crate::techniques::shadows::gpu::{code_filter, code_kind};
 use crate::techniques::shadows::{
-    ShadowSettings, gradient_noise, pcf_tap, pcf_visibility, pcss_radius,
+    ShadowSettings, gradient_noise, pcf_tap, pcf_visibility, pcss_radius, rim_agrees,
 };
 
 /// What the chain predicts: the surface's colour (linear, alpha), and its stages.
@@ -442,13 +443,13 @@ fn shadow_tests(
         if test.w < 0.5 {
             continue;
         }
-        let filter = match (s.shadow_lights >> (4 * i + 2)) & 3 {
+        let filter = match code_filter(s.shadow_lights, i) {
             0 => "hard",
             1 => "pcf",
             _ => "pcss",
         };
         let settings = lighting.shadows.get(i).copied().flatten();
-        let directional = (s.shadow_lights >> (4 * i)) & 3 == 1;
+        let directional = code_kind(s.shadow_lights, i) == 1;
         let t = super::ShadowTest {
             light: i,
             filter,
@@ -558,8 +559,7 @@ fn filter_step(i: usize, filter: &str, f: &super::FilterTaps) -> Step {
     if f.radius.1 < 0.0 {
         values.push(("taps".into(), "none: no blocker, wholly lit".into()));
     } else {
-        let rim: f32 = f.taps[..4].iter().sum();
-        let all = !(rim == 0.0 || rim == 4.0);
+        let all = !rim_agrees(&f.taps);
         for (k, value) in f.taps.iter().enumerate() {
             let d = pcf_tap(k, f.angle.1, f.radius.1);
             let taken = k < 4 || all;

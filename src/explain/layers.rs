@@ -31,13 +31,7 @@ pub(super) fn blended_layers_in_front(
         let Some(mesh) = data.meshes.get(object.mesh) else {
             continue;
         };
-        let model = object.model_matrix(t);
-        let placements: Vec<Mat4> = if object.instances.is_empty() {
-            vec![model]
-        } else {
-            object.instances.iter().map(|m| model * *m).collect()
-        };
-        for m in placements {
+        for m in object.placements(t) {
             let p: Vec<Vec3> = mesh
                 .vertices
                 .iter()

@@ -299,17 +299,13 @@ impl Explanation {
     /// The largest difference, in 8-bit steps, between the predicted and written colour's
     /// RGB.
     pub fn difference(&self) -> u8 {
-        (0..3)
-            .map(|c| self.predicted[c].abs_diff(self.written[c]))
-            .max()
-            .unwrap_or(0)
+        steps_apart(self.predicted, self.written)
     }
 
     /// The largest difference, in 8-bit steps, between the 4x MSAA frame's RGB and the
     /// single-sampled frame's, where the MSAA frame was rendered.
     pub fn msaa_difference(&self) -> Option<u8> {
-        let msaa = self.msaa_frame?;
-        (0..3).map(|c| msaa[c].abs_diff(self.written[c])).max()
+        Some(steps_apart(self.msaa_frame?, self.written))
     }
 
     /// The largest difference, in 8-bit steps of the frame's encoding, between the CPU
@@ -317,8 +313,13 @@ impl Explanation {
     /// this pixel, whatever is drawn over it later.
     pub fn surface_difference(&self) -> Option<u8> {
         let (cpu, gpu) = self.surface_encoded.zip(self.gpu_encoded)?;
-        (0..3).map(|c| cpu[c].abs_diff(gpu[c])).max()
+        Some(steps_apart(cpu, gpu))
     }
+}
+
+/// The largest difference of two encoded colours' RGB, in 8-bit steps.
+fn steps_apart(a: [u8; 4], b: [u8; 4]) -> u8 {
+    (0..3).map(|c| a[c].abs_diff(b[c])).max().unwrap_or(0)
 }
 
 /// Renders `scene` at `t` into a `size` frame (single-sampled) and explains `pixel`.

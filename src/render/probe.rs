@@ -540,14 +540,14 @@ impl Renderer {
 /// `GpuShadows::pipeline_code`: 4 bits a light, its map's kind in the low two, its filter
 /// in the high two); the others stay zero, "not in its maps".
 fn record_drawn(k: usize, shadow_lights: u32) -> bool {
-    let bits = |light: usize| (shadow_lights >> (4 * light)) & 15;
+    use crate::techniques::shadows::gpu::{code_filter, code_kind};
     if k < record::SHADOW_0 {
         true
     } else if k < record::FILTER_0 {
-        bits((k - record::SHADOW_0) / 2) & 3 != 0
+        code_kind(shadow_lights, (k - record::SHADOW_0) / 2) != 0
     } else {
-        let b = bits((k - record::FILTER_0) / 5);
-        b & 3 != 0 && b >> 2 != 0
+        let light = (k - record::FILTER_0) / 5;
+        code_kind(shadow_lights, light) != 0 && code_filter(shadow_lights, light) != 0
     }
 }
 

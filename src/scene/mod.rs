@@ -155,6 +155,17 @@ impl ObjectData {
         orbit
             * Mat4::from_scale_rotation_translation(self.scale, self.rotation * spin, self.position)
     }
+
+    /// Where the object is drawn at time `t`: its model matrix, or that matrix times each of
+    /// its instances' (one draw per instance).
+    pub fn placements(&self, t: f32) -> Vec<Mat4> {
+        let model = self.model_matrix(t);
+        if self.instances.is_empty() {
+            vec![model]
+        } else {
+            self.instances.iter().map(|m| model * *m).collect()
+        }
+    }
 }
 
 /// A scene with every asset loaded: what the renderer uploads.

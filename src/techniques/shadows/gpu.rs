@@ -420,6 +420,18 @@ impl GpuShadows {
     }
 }
 
+/// Light `i`'s map kind in a [`GpuShadows::pipeline_code`]: 0 casts none, 1 directional,
+/// 2 spot, 3 point (WGSL twin: `shadow_kind`).
+pub fn code_kind(code: u32, i: usize) -> u32 {
+    (code >> (4 * i)) & 3
+}
+
+/// Light `i`'s filter in a [`GpuShadows::pipeline_code`]: [`super::ShadowFilter::code`]
+/// (WGSL twin: `shadow_filter`).
+pub fn code_filter(code: u32, i: usize) -> u32 {
+    (code >> (4 * i + 2)) & 3
+}
+
 /// The frame uniform of one map's view: its matrices, camera_pos.w = 1 / far when the map
 /// stores distance (0: the rasterised depth), viewport.z the slope-scaled bias. A
 /// directional light's eye (which only billboards read, to face it) is far towards the

@@ -601,12 +601,18 @@ pub fn pcss_radius(
 /// the other twelve are not taken; otherwise the mean of all 16. WGSL twin: the last loop
 /// of `shadow_visibility`.
 pub fn pcf_visibility(taps: &[f32; 16]) -> f32 {
-    let rim: f32 = taps[..4].iter().sum();
-    if rim == 0.0 || rim == 4.0 {
-        rim * 0.25
+    if rim_agrees(taps) {
+        taps[..4].iter().sum::<f32>() * 0.25
     } else {
         taps.iter().sum::<f32>() / 16.0
     }
+}
+
+/// Whether the disc's first four comparisons, at its rim, agree (all 0 or all 1), so that
+/// [`pcf_visibility`] takes no other tap.
+pub fn rim_agrees(taps: &[f32; 16]) -> bool {
+    let rim: f32 = taps[..4].iter().sum();
+    rim == 0.0 || rim == 4.0
 }
 
 #[cfg(test)]
