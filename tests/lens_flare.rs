@@ -10,7 +10,9 @@ use mappa::gpu::RgbaImage;
 use mappa::math::{Camera, Light, Projection, pixel_ray};
 use mappa::render::Renderer;
 use mappa::scene::{MaterialData, SceneData};
-use mappa::techniques::lens_flare::{FlareElement, FlareShape, LensFlare, flare_centre};
+use mappa::techniques::lens_flare::{
+    FlareElement, FlareShape, LensFlare, VISIBILITY_READING, flare_centre,
+};
 
 const W: u32 = 128;
 const H: u32 = 128;
@@ -93,7 +95,10 @@ fn run(data: SceneData) -> (RgbaImage, f32) {
     let mut scene = renderer.prepare(data).unwrap();
     let img = renderer.render_image(&mut scene, 0.0, W, H, false).unwrap();
     gpu.check_validation().expect("no validation errors");
-    let vis = scene.flare_visibility(&gpu).unwrap().unwrap();
+    let vis = renderer
+        .read_stage_reading(&scene, VISIBILITY_READING)
+        .expect("the scene has a flare")
+        .unwrap();
     (img, vis)
 }
 

@@ -2,6 +2,8 @@
 //! golden image of that scene, a section in docs/techniques.md, a viewer switch that turns
 //! it off (the scene's data changes), and a line in `mappa list`.
 
+mod common;
+
 use std::path::Path;
 
 use mappa::scenes::{builtin, load_builtin};
@@ -90,4 +92,46 @@ fn the_readme_table_is_the_registry() {
         table,
         "README's technique table is not the registry's; run with BLESS=1"
     );
+}
+
+/// Every technique that draws at a stage of the frame through `frame::stage` (the render
+/// core names none of them) is a registry line, its scenes make its part, and its switch
+/// turned off removes it (no pipeline of it is built for a scene that does not use it).
+#[test]
+fn every_stage_participant_is_registered_and_built_only_for_the_scenes_that_use_it() {
+    let gpu = common::gpu();
+    let mut renderer = mappa::render::Renderer::new(&gpu).unwrap();
+    let ids = renderer.stage_participant_ids();
+    assert!(
+        ids.contains(&"skybox") && ids.contains(&"lens-flare"),
+        "{ids:?}"
+    );
+    let mut problems = Vec::new();
+    for id in ids {
+        let Some(t) = REGISTRY.iter().find(|t| t.switch.id == id) else {
+            problems.push(format!(
+                "stage participant {id}: no registry line has its switch"
+            ));
+            continue;
+        };
+        for scene in t.scenes {
+            let data = load_builtin(scene).unwrap();
+            let mut off = Controls::default();
+            off.set(&t.switch, false);
+            let without = apply(&data, &off);
+            let on = renderer.prepare(data).unwrap();
+            if !renderer.stage_participants_used(&on).contains(&id) {
+                problems.push(format!("{id}: {scene} does not build it"));
+            }
+            let mut without = renderer.prepare(without).unwrap();
+            if renderer.stage_participants_used(&without).contains(&id) {
+                problems.push(format!("{id}: {scene} builds it with its switch off"));
+            }
+            renderer
+                .render_image(&mut without, 0.0, 64, 48, false)
+                .unwrap();
+        }
+    }
+    gpu.check_validation().expect("no validation errors");
+    assert!(problems.is_empty(), "{problems:#?}");
 }

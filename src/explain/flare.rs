@@ -10,7 +10,8 @@ use super::chain::{v2, v4};
 use crate::render::probe::PixelProbe;
 use crate::scene::SceneData;
 use crate::techniques::lens_flare::{
-    EDGE_MARGIN, edge_fade, element_alpha, element_radius, flare_centre, light_screen_position,
+    EDGE_MARGIN, VISIBILITY_READING, edge_fade, element_alpha, element_radius, flare_centre,
+    light_screen_position,
 };
 
 /// The flare added over `below` (the linear colour the chain predicts under it) at the
@@ -18,7 +19,7 @@ use crate::techniques::lens_flare::{
 /// the camera, or no element reaches the pixel.
 pub fn predict(probe: &PixelProbe, data: &SceneData, t: f32, below: Vec4) -> Option<(Vec4, Step)> {
     let flare = data.lens_flare.as_ref()?;
-    let visibility = probe.flare_visibility?;
+    let visibility = probe.reading(VISIBILITY_READING)?.clamp(0.0, 1.0);
     let lights = data.lights_at(t);
     let view_proj = Mat4::from_cols_array_2d(&probe.frame.view_proj);
     let (l, _) = light_screen_position(view_proj, lights.get(flare.light)?)?;

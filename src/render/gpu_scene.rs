@@ -7,6 +7,7 @@ use super::{MaterialUniform, ObjectUniform, Renderer, features, material_feature
 use crate::assets::{Image, Mesh};
 use crate::error::{Error, Result};
 use crate::frame::SceneView;
+use crate::frame::stage::{ErasedPart, SceneInputs, StageReading};
 use crate::gpu::{GpuContext, GpuTexture, RgbaImage};
 use crate::scene::{EnvMapping, MaterialData, MirrorSettings, SceneData};
 use crate::techniques::billboard::{
@@ -15,7 +16,6 @@ use crate::techniques::billboard::{
 use crate::techniques::dynamic_cube::{GpuProbe, ProbeState};
 use crate::techniques::environment::{CubeFace, GpuCubeTexture};
 use crate::techniques::impostor::{GpuImpostor, ImpostorAtlas, ImpostorParts, bounding_sphere};
-use crate::techniques::lens_flare::GpuFlare;
 use crate::techniques::mirror::{GpuMirror, MirrorStats};
 use crate::techniques::particles::GpuParticles;
 
@@ -88,7 +88,9 @@ pub struct GpuScene {
     /// The slope map of each texture that some material bumps or displaces with.
     pub(super) slope_maps: Vec<Option<GpuTexture>>,
     pub(super) environment: Option<GpuCubeTexture>,
-    pub(super) sky_group: Option<wgpu::BindGroup>,
+    /// Each stage participant's part (`Renderer::stages`, in its order), `None` where the
+    /// scene does not use it.
+    pub(super) stage_parts: Vec<Option<ErasedPart>>,
     pub(super) main_view: SceneView,
     pub(super) object_buffer: wgpu::Buffer,
     pub(super) object_group: wgpu::BindGroup,
@@ -109,7 +111,6 @@ pub struct GpuScene {
     pub(super) mirrors: Vec<GpuMirror>,
     pub(super) billboard_groups: Vec<GpuBillboards>,
     pub(super) sprites: Vec<GpuSprite>,
-    pub(super) flare: Option<GpuFlare>,
     pub(super) impostors: Vec<GpuImpostor>,
     pub(super) impostor_billboards: Vec<GpuBillboards>,
     /// What each impostor group's cards are, as a billboard group (their centres: every
@@ -191,12 +192,6 @@ impl GpuScene {
             )
         });
         probes.chain(mirrors).collect()
-    }
-
-    /// The lens flare's visibility at the last frame (fraction of depth samples around the
-    /// light that saw it), when the scene has a flare.
-    pub fn flare_visibility(&self, gpu: &GpuContext) -> Option<Result<f32>> {
-        self.flare.as_ref().map(|f| f.read_visibility(gpu))
     }
 
     /// Captures made so far by impostor group `group`.
@@ -290,24 +285,20 @@ impl Renderer {
     /// the adapter cannot run and returns one sentence for each (none on Vulkan, Metal,
     /// DX12 and WebGPU). A caller that may not drop them refuses the scene with these.
     ///
-    /// On wgpu's GL backend:
-    /// - the lens flare's visibility pass reads the depth buffer with `textureLoad` in a
-    ///   compute shader, which the GLSL translation lacks (and GLSL has no multisampled
-    ///   shadow sampler to do it another way);
+    /// Each stage participant removes what it cannot run (`StageParticipant::fit_to_adapter`:
+    /// on wgpu's GL backend, the lens flare). And on wgpu's GL backend:
     /// - soft particles read it the same way in their fragment shader (`soft` becomes 0);
     /// - a 4× MSAA render resolves to a blank (white) image on Mesa's llvmpipe GL, even for
     ///   a frame that is only cleared; single-sampled frames match Vulkan's (tests/golden.rs).
     pub fn fit_to_adapter(&self, data: &mut SceneData, msaa: &mut bool) -> Vec<String> {
-        let mut missing = Vec::new();
-        if self.gpu.adapter.get_info().backend != wgpu::Backend::Gl {
+        let backend = self.gpu.adapter.get_info().backend;
+        let mut missing: Vec<String> = self
+            .stages
+            .iter()
+            .filter_map(|s| s.fit_to_adapter(data, backend))
+            .collect();
+        if backend != wgpu::Backend::Gl {
             return missing;
-        }
-        if data.lens_flare.take().is_some() {
-            missing.push(
-                "the lens flare needs to read the depth buffer in a compute shader \
-                 (textureLoad of a depth texture), which wgpu's GL backend cannot do"
-                    .to_string(),
-            );
         }
         let mut soft = false;
         for p in &mut data.particles {
@@ -326,6 +317,58 @@ impl Renderer {
         missing
     }
 
+    /// The stage participants' readings of `scene` (`frame::stage::StageReading`), in the
+    /// participants' order.
+    pub(super) fn stage_readings<'a>(&self, scene: &'a GpuScene) -> Vec<StageReading<'a>> {
+        self.stages
+            .iter()
+            .zip(&scene.stage_parts)
+            .filter_map(|(s, part)| part.as_ref().map(|p| s.readings(&**p)))
+            .flatten()
+            .collect()
+    }
+
+    /// The ids of the stage participants (`techniques::registry::stage_participants`), in
+    /// their order.
+    pub fn stage_participant_ids(&self) -> Vec<&'static str> {
+        self.stages.iter().map(|s| s.id()).collect()
+    }
+
+    /// The ids of the stage participants `scene` uses (those that made a part for it).
+    pub fn stage_participants_used(&self, scene: &GpuScene) -> Vec<&'static str> {
+        self.stages
+            .iter()
+            .zip(&scene.stage_parts)
+            .filter(|(_, part)| part.is_some())
+            .map(|(s, _)| s.id())
+            .collect()
+    }
+
+    /// Reads back the stage reading `name` of `scene` as the last frame left it (the lens
+    /// flare's `VISIBILITY_READING`, say), when the scene has it.
+    pub fn read_stage_reading(&self, scene: &GpuScene, name: &str) -> Option<Result<f32>> {
+        let readings = self.stage_readings(scene);
+        let reading = readings.iter().find(|r| r.name == name)?;
+        let readback = self.gpu.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("stage reading readback"),
+            size: 4,
+            usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
+            mapped_at_creation: false,
+        });
+        let mut encoder = self
+            .gpu
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("stage reading copy"),
+            });
+        encoder.copy_buffer_to_buffer(reading.buffer, 0, &readback, 0, 4);
+        self.gpu.queue.submit([encoder.finish()]);
+        Some(crate::gpu::map_read(&self.gpu, &readback).map(|bytes| {
+            let word: [u8; 4] = std::array::from_fn(|i| bytes.get(i).copied().unwrap_or(0));
+            f32::from_le_bytes(word)
+        }))
+    }
+
     /// Uploads a scene.
     pub fn prepare(&self, data: SceneData) -> Result<GpuScene> {
         check_references(&data)?;
@@ -339,10 +382,16 @@ impl Renderer {
             Some(env) => Some(GpuCubeTexture::new(gpu, &env.cube, "environment cube")?),
             None => None,
         };
-        let sky_group = match (&data.environment, &environment) {
-            (Some(env), Some(cube)) if env.skybox => Some(self.skybox.bind_group(gpu, cube)),
-            _ => None,
+        let inputs = SceneInputs {
+            gpu,
+            data: &data,
+            environment: environment.as_ref(),
         };
+        let stage_parts = self
+            .stages
+            .iter()
+            .map(|s| s.upload(&inputs))
+            .collect::<Result<Vec<_>>>()?;
         let env_cube = environment.as_ref().unwrap_or(&self.black_cube);
         let env_cube = (&env_cube.view, &env_cube.sampler);
         let env_image = |m: &MaterialData| {
@@ -451,7 +500,6 @@ impl Renderer {
             .map(|(i, m)| GpuMesh::new(gpu, m, &format!("mesh {i}")))
             .collect::<Result<Vec<_>>>()?;
         let main_view = SceneView::new(gpu, &self.layouts.frame, "main view");
-        let flare = data.lens_flare.as_ref().map(|f| self.flares.flare(gpu, f));
         let mut impostors = Vec::new();
         let mut impostor_billboards = Vec::new();
         let mut impostor_cards = Vec::new();
@@ -608,7 +656,7 @@ impl Renderer {
             layer_arrays,
             slope_maps,
             environment,
-            sky_group,
+            stage_parts,
             main_view,
             object_buffer,
             object_group,
@@ -621,7 +669,6 @@ impl Renderer {
             mirrors,
             billboard_groups,
             sprites,
-            flare,
             impostors,
             impostor_billboards,
             impostor_cards,

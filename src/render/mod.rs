@@ -23,16 +23,15 @@ pub use uniforms::{FrameUniform, LightUniform, MaterialUniform, ObjectUniform};
 use crate::assets::{ColorSpace, Image, Vertex};
 use crate::error::{Error, Result};
 use crate::frame::FrameContext;
+use crate::frame::stage::{ErasedStage, StageSetup};
 pub use crate::frame::{FRAME_ORDER, FrameStage};
 use crate::gpu::{GpuContext, GpuTexture, OffscreenTarget, RgbaImage, SamplerOptions};
 use crate::techniques::billboard::{BillboardRenderer, back_to_front};
 use crate::techniques::bump::SlopeMapBuilder;
 use crate::techniques::environment::{CubeImage, GpuCubeTexture};
 use crate::techniques::impostor::GpuImpostor;
-use crate::techniques::lens_flare::FlareRenderer;
 use crate::techniques::particles::ParticleRenderer;
 use crate::techniques::shadows::map_view::ShadowMapView;
-use crate::techniques::skybox::SkyboxRenderer;
 
 /// Where a frame goes: views of a colour and a depth attachment plus their format/samples.
 #[derive(Clone, Copy)]
@@ -88,11 +87,12 @@ pub struct Renderer {
     /// (which draw into the maps group 3 samples).
     caster_layout: wgpu::PipelineLayout,
     pipelines: HashMap<SurfacePipelineKey, wgpu::RenderPipeline>,
-    skybox: SkyboxRenderer,
+    /// The techniques that draw at a stage (`techniques::registry::stage_participants`);
+    /// each scene holds their parts in the same order (`GpuScene::stage_parts`).
+    stages: Vec<Box<dyn ErasedStage>>,
     billboards: BillboardRenderer,
     /// Mip chains of impostor captures.
     mips: crate::gpu::MipGenerator,
-    flares: FlareRenderer,
     particles: ParticleRenderer,
     /// The shadow-map debug view, drawn over the frame.
     shadow_map_view: ShadowMapView,
@@ -117,11 +117,13 @@ impl Renderer {
     pub fn new(gpu: &GpuContext) -> Result<Self> {
         let layouts = Layouts::new(&gpu.device);
         let surface_shader = shaders::module(&gpu.device, "surface shader", "lit");
-        let skybox = SkyboxRenderer::new(gpu, &layouts.frame);
+        let stages = crate::techniques::registry::stage_participants(&StageSetup {
+            gpu,
+            frame_layout: &layouts.frame,
+        });
         // One index buffer draws the quad lists of billboard groups and particles.
         let quads = crate::gpu::QuadIndices::new(&gpu.device);
         let billboards = BillboardRenderer::new(gpu, &layouts.frame, quads.clone());
-        let flares = FlareRenderer::new(gpu);
         let particles = ParticleRenderer::new(gpu, &layouts.frame, quads);
         let shadow_map_view = ShadowMapView::new(gpu, &layouts.frame, &layouts.lighting);
         let brdf_table = crate::techniques::pbr::gpu::BrdfTable::new(gpu);
@@ -175,10 +177,9 @@ impl Renderer {
             surface_layout,
             caster_layout,
             pipelines: HashMap::new(),
-            skybox,
+            stages,
             billboards,
             mips: crate::gpu::MipGenerator::new(gpu),
-            flares,
             particles,
             shadow_map_view,
             brdf_table,
@@ -374,11 +375,13 @@ impl Renderer {
             self.shadow_map_view
                 .prepare(&gpu.device, (target.format, target.sample_count));
         }
-        let flare_visible = scene.flare.as_ref().is_some_and(|f| {
-            let view_proj = ctx.projection * ctx.camera.view();
-            self.flares
-                .update(&gpu, f, view_proj, &ctx.lights, ctx.size)
-        });
+        // The stage participants that draw in the main view this frame.
+        let drawn: Vec<bool> = self
+            .stages
+            .iter()
+            .zip(&scene.stage_parts)
+            .map(|(s, part)| part.as_ref().is_some_and(|p| s.update(&gpu, &**p, &ctx)))
+            .collect();
         let scene = &*scene;
         let mut encoder = gpu
             .device
@@ -417,8 +420,8 @@ impl Renderer {
             shadow_lights: scene.shadows.pipeline_code(),
             caster: false,
             probe: false,
+            stages_drawn: &drawn,
         };
-        let flare = flare_visible.then_some(scene.flare.as_ref()).flatten();
         let forward = ctx.forward();
         for p in scene.particles.iter().filter(|p| p.system.visible) {
             p.record_sort(&gpu, &self.particles, &mut encoder, eye, forward);
@@ -427,12 +430,24 @@ impl Renderer {
             .record_corners(&mut encoder, &scene.main_view.group, &scene.particles);
         // The main view is one pass, cut where a stage reads the depth written before it:
         // before Blended when soft particles sample it (that pass holds depth read-only), and
-        // before LensFlare when a visible flare's visibility samples it.
+        // before the stage of a participant drawn this frame that reads it (its reads are
+        // recorded between the two passes).
         let soft = scene.has_soft_particles();
-        let stage_at = |stage| FRAME_ORDER.iter().position(|s| *s == stage);
-        let mut cuts = Vec::new();
-        cuts.extend(stage_at(FrameStage::Blended).filter(|_| soft));
-        cuts.extend(stage_at(FrameStage::LensFlare).filter(|_| flare.is_some()));
+        let reads_depth_at = |stage: FrameStage| -> Vec<usize> {
+            (0..self.stages.len())
+                .filter(|&i| drawn[i] && self.stages[i].reads_depth())
+                .filter(|&i| self.stages[i].stage() == stage)
+                .collect()
+        };
+        let mut cuts: Vec<usize> = FRAME_ORDER
+            .iter()
+            .enumerate()
+            .filter(|&(_, &stage)| {
+                (stage == FrameStage::Blended && soft) || !reads_depth_at(stage).is_empty()
+            })
+            .map(|(k, _)| k)
+            .collect();
+        cuts.retain(|&k| k > 0);
         let bounds: Vec<usize> = std::iter::once(0)
             .chain(cuts)
             .chain(std::iter::once(FRAME_ORDER.len()))
@@ -445,14 +460,21 @@ impl Renderer {
             let stages = &FRAME_ORDER[range[0]..range[1]];
             let last = k + 2 == bounds.len();
             let reads_depth = soft && stages.first() == Some(&FrameStage::Blended);
-            if let (Some(f), Some(FrameStage::LensFlare)) = (flare, stages.first()) {
-                self.flares.record_visibility(
-                    &gpu,
-                    &mut encoder,
-                    f,
-                    target.depth,
-                    target.sample_count,
-                );
+            if k > 0 {
+                for i in stages
+                    .first()
+                    .map(|&s| reads_depth_at(s))
+                    .unwrap_or_default()
+                {
+                    if let Some(part) = &scene.stage_parts[i] {
+                        self.stages[i].record_depth_read(
+                            &gpu,
+                            &mut encoder,
+                            &**part,
+                            (target.depth, target.sample_count),
+                        );
+                    }
+                }
             }
             let access = match (reads_depth, last) {
                 (true, _) => DepthAccess::ReadOnly,
@@ -466,13 +488,7 @@ impl Renderer {
                 ..spec
             };
             for &stage in stages {
-                match (stage, flare) {
-                    (FrameStage::LensFlare, Some(f)) => {
-                        self.flares
-                            .draw(&gpu, &mut pass, (target.format, target.sample_count), f)
-                    }
-                    _ => self.draw_stage(&mut pass, scene, stage, &spec),
-                }
+                self.draw_stage(&mut pass, scene, stage, &spec);
             }
             if last && map_view {
                 self.shadow_map_view.draw(

@@ -7,6 +7,7 @@ use super::{
     pass_features,
 };
 use crate::frame::CaptureJob;
+use crate::frame::stage::StagePass;
 use crate::techniques::billboard::{BillboardDebug, GpuBillboards};
 use crate::techniques::particles::gpu::SoftDepth;
 
@@ -62,6 +63,10 @@ pub(super) struct DrawSpec<'a> {
     /// A pixel probe's pass (`super::probe`): the opaque surfaces, with
     /// `features::PIXEL_PROBE`, into the records' RGBA32Uint target.
     pub(super) probe: bool,
+    /// Which stage participants (`Renderer::stages`) draw in this pass: in the main view
+    /// those whose `update` said so this frame, in captures those with a part that draw
+    /// in captures; empty for passes that draw no stage.
+    pub(super) stages_drawn: &'a [bool],
 }
 
 impl Renderer {
@@ -75,6 +80,7 @@ impl Renderer {
         job: &CaptureJob,
         lights: u32,
     ) {
+        let drawn = self.stages_in_captures(scene);
         let mut pass = begin_pass(
             encoder,
             job.label,
@@ -106,6 +112,7 @@ impl Renderer {
                 shadow_lights: scene.shadows.pipeline_code(),
                 caster: false,
                 probe: false,
+                stages_drawn: &drawn,
             };
             for &stage in job.stages {
                 self.draw_stage(&mut pass, scene, stage, &spec);
@@ -160,6 +167,7 @@ impl Renderer {
                 shadow_lights: 0,
                 caster: true,
                 probe: false,
+                stages_drawn: &[],
             };
             self.draw_surfaces(&mut pass, scene, &spec, false);
             self.billboards
@@ -225,7 +233,13 @@ impl Renderer {
                 });
             }
         }
-        self.skybox.prepare(&self.gpu.device, format, sample_count);
+        // No participant's pipeline is built for a scene that does not use it (the lens
+        // flare's visibility pass cannot be built at all on some backends).
+        for (stage, part) in self.stages.iter_mut().zip(&scene.stage_parts) {
+            if part.is_some() && (kind == PassKind::Main || stage.in_captures()) {
+                stage.prepare(&self.gpu.device, (format, sample_count));
+            }
+        }
         let groups: Vec<&GpuBillboards> = scene
             .billboard_groups
             .iter()
@@ -238,11 +252,6 @@ impl Renderer {
             !scene.sprites.is_empty(),
             debug.billboard_debug(),
         );
-        // No technique's pipeline is built for a scene that does not use it (the flare's
-        // visibility pass cannot be built at all on some backends).
-        if scene.flare.is_some() {
-            self.flares.prepare(&self.gpu.device, format, sample_count);
-        }
         self.particles.prepare(
             &self.gpu.device,
             (format, sample_count),
@@ -263,13 +272,22 @@ impl Renderer {
         stage: FrameStage,
         spec: &DrawSpec,
     ) {
-        match stage {
-            FrameStage::Skybox => {
-                if let Some(sky) = &scene.sky_group {
-                    self.skybox
-                        .draw(pass, spec.format, spec.sample_count, spec.frame_group, sky);
-                }
+        let view = StagePass {
+            frame_group: spec.frame_group,
+            format: spec.format,
+            sample_count: spec.sample_count,
+        };
+        for ((participant, part), &drawn) in self
+            .stages
+            .iter()
+            .zip(&scene.stage_parts)
+            .zip(spec.stages_drawn)
+        {
+            if let (true, Some(part)) = (drawn && participant.stage() == stage, part) {
+                participant.draw(&self.gpu, pass, &**part, &view);
             }
+        }
+        match stage {
             FrameStage::Opaque | FrameStage::Blended => {
                 let blended = stage == FrameStage::Blended;
                 self.draw_surfaces(pass, scene, spec, blended);
@@ -307,10 +325,20 @@ impl Renderer {
                 self.billboards
                     .draw_sprites(pass, target, spec.frame_group, &scene.sprites);
             }
-            // Captures record their own passes before the main one; the lens flare has no
-            // technique yet and keeps its place in the order.
-            FrameStage::Captures | FrameStage::LensFlare => {}
+            // Captures record their own passes before the main one; the others draw only
+            // participants.
+            FrameStage::Captures | FrameStage::Skybox | FrameStage::LensFlare => {}
         }
+    }
+
+    /// Which stage participants a capture draws: those the scene uses that draw in
+    /// captures.
+    pub(super) fn stages_in_captures(&self, scene: &GpuScene) -> Vec<bool> {
+        self.stages
+            .iter()
+            .zip(&scene.stage_parts)
+            .map(|(s, part)| part.is_some() && s.in_captures())
+            .collect()
     }
 
     pub(super) fn draw_surfaces(

@@ -129,9 +129,9 @@ pub struct PixelProbe {
     pub frame: FrameUniform,
     /// The nearest billboard or impostor card fragment in front of the surface, if any.
     pub billboard: Option<ProbedBillboard>,
-    /// The lens flare's visibility in this frame (the fraction of its depth samples that
-    /// saw the light), when the scene has a flare.
-    pub flare_visibility: Option<f32>,
+    /// The stage participants' readings in this frame (`frame::stage::StageReading`), by
+    /// name, copied in the same submission as the records.
+    pub readings: Vec<(&'static str, f32)>,
     /// The nearest blended surface in front of the opaque ones, if any.
     pub blended: Option<ProbedLayer>,
     /// How the frame's 8-bit sRGB target converts what it stores and blending reads.
@@ -202,6 +202,14 @@ impl PixelProbe {
     pub fn get(&self, k: usize) -> glam::Vec4 {
         glam::Vec4::from_array(self.records[k])
     }
+
+    /// The stage reading named `name` in this frame, when the scene has it.
+    pub fn reading(&self, name: &str) -> Option<f32> {
+        self.readings
+            .iter()
+            .find(|(n, _)| *n == name)
+            .map(|&(_, v)| v)
+    }
 }
 
 impl Renderer {
@@ -249,6 +257,7 @@ impl Renderer {
             light_bits: light_features(&ctx.lights),
             blended: scene.draws_blended_surfaces(),
             srgb: crate::gpu::SrgbStore::of(&self.gpu),
+            readings: self.stage_readings(scene).iter().map(|r| r.name).collect(),
         })
     }
 
@@ -267,6 +276,7 @@ impl Renderer {
         let gpu = self.gpu.clone();
         let lights = light_features(&ctx.lights);
         let shadow_lights = scene.shadows.pipeline_code();
+        let readings = self.stage_readings(scene);
         // Every material's probe pipeline (opaque and blended).
         for (material, blended) in material_feature_sets(scene) {
             self.pipeline(SurfacePipelineKey {
@@ -307,8 +317,8 @@ impl Renderer {
             .collect();
         let readback = gpu.device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("pixel probe readback"),
-            // Every pixel's slots, then the lens flare's visibility.
-            size: ROW * (SLOTS * pixels.len() + 1) as u64,
+            // Every pixel's slots, then one row a stage participant's reading.
+            size: ROW * (SLOTS * pixels.len() + readings.len()) as u64,
             usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
             mapped_at_creation: false,
         });
@@ -361,8 +371,9 @@ impl Renderer {
                 (pixels, &readback),
             );
         }
-        if let Some(flare) = &scene.flare {
-            flare.copy_visibility(&mut encoder, (&readback, flare_slot(pixels.len())));
+        for (k, reading) in readings.iter().enumerate() {
+            let at = reading_slot(pixels.len(), k);
+            encoder.copy_buffer_to_buffer(reading.buffer, 0, &readback, at, 4);
         }
         gpu.queue.submit([encoder.finish()]);
         gpu.check_validation()?;
@@ -443,6 +454,7 @@ impl Renderer {
                 shadow_lights,
                 caster: false,
                 probe: true,
+                stages_drawn: &[],
             };
             self.draw_surfaces(&mut pass, scene, &spec, blended);
             drop(pass);
@@ -568,9 +580,9 @@ fn slot(i: usize, k: usize) -> u64 {
     ROW * (i * SLOTS + k) as u64
 }
 
-/// The readback buffer's offset of the lens flare's visibility, after `pixels` pixels.
-fn flare_slot(pixels: usize) -> u64 {
-    ROW * (pixels * SLOTS) as u64
+/// The readback buffer's offset of the `k`th stage reading, after `pixels` pixels.
+fn reading_slot(pixels: usize, k: usize) -> u64 {
+    ROW * (pixels * SLOTS + k) as u64
 }
 
 /// Copies the texel at `pixel` of `texture` to `offset` in `buffer`.
@@ -614,6 +626,8 @@ pub struct PendingProbe {
     /// Whether the blended surfaces' records were drawn (`GpuScene::draws_blended_surfaces`).
     blended: bool,
     srgb: crate::gpu::SrgbStore,
+    /// The names of the stage readings copied after the pixels' slots, in order.
+    readings: Vec<&'static str>,
 }
 
 impl PendingProbe {
@@ -624,9 +638,15 @@ impl PendingProbe {
             let b = bytes.get(at..at + 4).unwrap_or(&[0; 4]);
             [b[0], b[1], b[2], b[3]]
         };
-        let flare_visibility = scene.flare.as_ref().map(|_| {
-            f32::from_le_bytes(word(flare_slot(self.pixels.len()) as usize)).clamp(0.0, 1.0)
-        });
+        let readings: Vec<(&'static str, f32)> = self
+            .readings
+            .iter()
+            .enumerate()
+            .map(|(k, &name)| {
+                let at = reading_slot(self.pixels.len(), k) as usize;
+                (name, f32::from_le_bytes(word(at)))
+            })
+            .collect();
         self.pixels
             .iter()
             .enumerate()
@@ -668,7 +688,7 @@ impl PendingProbe {
                     surface,
                     frame: self.frame,
                     billboard,
-                    flare_visibility,
+                    readings: readings.clone(),
                     blended,
                     srgb: self.srgb,
                 }

@@ -403,3 +403,15 @@ pub const REGISTRY: &[TechniqueInfo] = &[
         "techniques::tonemap",
     ),
 ];
+
+/// The techniques that draw at a stage of the frame, in the order they draw within one
+/// stage: the render core's whole list of them (`crate::frame::stage`). Each one's id is
+/// its switch's in [`REGISTRY`] (`tests/registry.rs`).
+pub fn stage_participants(
+    setup: &crate::frame::stage::StageSetup,
+) -> Vec<Box<dyn crate::frame::stage::ErasedStage>> {
+    vec![
+        Box::new(super::skybox::SkyboxRenderer::new(setup)),
+        Box::new(super::lens_flare::FlareRenderer::new(setup.gpu)),
+    ]
+}

@@ -8,8 +8,12 @@ use glam::Mat4;
 use wgpu::util::DeviceExt;
 
 use super::{LensFlare, light_screen_position};
+use crate::error::Result;
+use crate::frame::stage::{SceneInputs, StageParticipant, StagePass, StageReading};
+use crate::frame::{FrameContext, FrameStage};
 use crate::gpu::GpuContext;
 use crate::math::Light;
+use crate::scene::SceneData;
 use crate::shaders;
 
 #[repr(C)]
@@ -30,6 +34,10 @@ struct ElementGpu {
 /// Radius of the visibility samples around the light, pixels.
 pub const SAMPLE_RADIUS: f32 = 6.0;
 
+/// The name of the flare's [`StageReading`]: the fraction (0..1) of the depth samples
+/// around the light that saw it, in the last frame.
+pub const VISIBILITY_READING: &str = "lens flare visibility";
+
 /// Shader and pipelines of lens flares.
 pub struct FlareRenderer {
     shader: wgpu::ShaderModule,
@@ -44,7 +52,6 @@ pub struct GpuFlare {
     uniform: wgpu::Buffer,
     elements: wgpu::Buffer,
     visibility: wgpu::Buffer,
-    readback: wgpu::Buffer,
     /// Bind groups made once and kept: the draw's per target kind, and the visibility
     /// pass's for the last depth view it read (a new view, after a resize, replaces it).
     draw_groups: Mutex<HashMap<(wgpu::TextureFormat, u32), wgpu::BindGroup>>,
@@ -62,7 +69,7 @@ impl FlareRenderer {
     }
 
     /// Builds (once) the pipelines for a target.
-    pub fn prepare(&mut self, device: &wgpu::Device, format: wgpu::TextureFormat, samples: u32) {
+    fn build(&mut self, device: &wgpu::Device, format: wgpu::TextureFormat, samples: u32) {
         let shader = &self.shader;
         self.draw.entry((format, samples)).or_insert_with(|| {
             device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
@@ -122,7 +129,7 @@ impl FlareRenderer {
     }
 
     /// Uploads `flare`.
-    pub fn flare(&self, gpu: &GpuContext, flare: &LensFlare) -> GpuFlare {
+    fn flare(&self, gpu: &GpuContext, flare: &LensFlare) -> GpuFlare {
         let device = &gpu.device;
         let elements: Vec<ElementGpu> = flare
             .elements
@@ -149,25 +156,18 @@ impl FlareRenderer {
             usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
             mapped_at_creation: false,
         });
-        let readback = device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("lens flare visibility readback"),
-            size: 16,
-            usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
-            mapped_at_creation: false,
-        });
         GpuFlare {
             flare: flare.clone(),
             uniform,
             elements,
             visibility,
-            readback,
             draw_groups: Mutex::new(HashMap::new()),
             visibility_group: Mutex::new(None),
         }
     }
 
     /// Writes this frame's uniform; `false` when the light is behind the camera (no flare).
-    pub fn update(
+    fn write_uniform(
         &self,
         gpu: &GpuContext,
         f: &GpuFlare,
@@ -197,7 +197,7 @@ impl FlareRenderer {
     }
 
     /// Records the visibility samples over `depth` (multisampled when `samples > 1`).
-    pub fn record_visibility(
+    fn record_visibility(
         &self,
         gpu: &GpuContext,
         encoder: &mut wgpu::CommandEncoder,
@@ -248,7 +248,7 @@ impl FlareRenderer {
     }
 
     /// Draws the elements additively (after [`FlareRenderer::record_visibility`]).
-    pub fn draw(
+    fn draw_elements(
         &self,
         gpu: &GpuContext,
         pass: &mut wgpu::RenderPass<'_>,
@@ -288,28 +288,81 @@ impl FlareRenderer {
     }
 }
 
-impl GpuFlare {
-    /// Copies the last visibility (an `f32`) to `offset` of `buffer` (a multiple of 4).
-    pub fn copy_visibility(
-        &self,
-        encoder: &mut wgpu::CommandEncoder,
-        (buffer, offset): (&wgpu::Buffer, u64),
-    ) {
-        encoder.copy_buffer_to_buffer(&self.visibility, 0, buffer, offset, 4);
+/// The flare at [`FrameStage::LensFlare`], in the main view only: its visibility pass reads
+/// the depth the surfaces wrote (so the core ends the main pass before it), then its
+/// elements are added over the frame.
+impl StageParticipant for FlareRenderer {
+    type Part = GpuFlare;
+
+    fn id(&self) -> &'static str {
+        "lens-flare"
     }
 
-    /// Reads back the last visibility (0..1): the fraction of samples that saw the light.
-    pub fn read_visibility(&self, gpu: &GpuContext) -> crate::Result<f32> {
-        let mut encoder = gpu
-            .device
-            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
-                label: Some("lens flare visibility copy"),
-            });
-        encoder.copy_buffer_to_buffer(&self.visibility, 0, &self.readback, 0, 16);
-        gpu.queue.submit([encoder.finish()]);
-        let bytes = crate::gpu::map_read(gpu, &self.readback)?;
-        let v = f32::from_le_bytes([bytes[0], bytes[1], bytes[2], bytes[3]]);
-        Ok(v)
+    fn stage(&self) -> FrameStage {
+        FrameStage::LensFlare
+    }
+
+    fn in_captures(&self) -> bool {
+        false
+    }
+
+    /// On wgpu's GL backend the visibility pass cannot be built: it reads the depth buffer
+    /// with `textureLoad` in a compute shader, which the GLSL translation lacks (and GLSL
+    /// has no multisampled shadow sampler to do it another way).
+    fn fit_to_adapter(&self, data: &mut SceneData, backend: wgpu::Backend) -> Option<String> {
+        (backend == wgpu::Backend::Gl && data.lens_flare.take().is_some()).then(|| {
+            "the lens flare needs to read the depth buffer in a compute shader \
+             (textureLoad of a depth texture), which wgpu's GL backend cannot do"
+                .to_string()
+        })
+    }
+
+    fn upload(&self, inputs: &SceneInputs) -> Result<Option<GpuFlare>> {
+        Ok(inputs
+            .data
+            .lens_flare
+            .as_ref()
+            .map(|f| self.flare(inputs.gpu, f)))
+    }
+
+    fn prepare(&mut self, device: &wgpu::Device, (format, samples): (wgpu::TextureFormat, u32)) {
+        self.build(device, format, samples);
+    }
+
+    fn update(&self, gpu: &GpuContext, f: &GpuFlare, ctx: &FrameContext) -> bool {
+        let view_proj = ctx.projection * ctx.camera.view();
+        self.write_uniform(gpu, f, view_proj, &ctx.lights, ctx.size)
+    }
+
+    fn reads_depth(&self) -> bool {
+        true
+    }
+
+    fn record_depth_read(
+        &self,
+        gpu: &GpuContext,
+        encoder: &mut wgpu::CommandEncoder,
+        f: &GpuFlare,
+        (depth, samples): (&wgpu::TextureView, u32),
+    ) {
+        self.record_visibility(gpu, encoder, f, depth, samples);
+    }
+
+    fn draw(
+        &self,
+        gpu: &GpuContext,
+        pass: &mut wgpu::RenderPass<'_>,
+        f: &GpuFlare,
+        view: &StagePass,
+    ) {
+        self.draw_elements(gpu, pass, (view.format, view.sample_count), f);
+    }
+
+    fn readings<'a>(&self, f: &'a GpuFlare) -> Vec<StageReading<'a>> {
+        vec![StageReading {
+            name: VISIBILITY_READING,
+            buffer: &f.visibility,
+        }]
     }
 }
 

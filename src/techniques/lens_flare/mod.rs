@@ -15,7 +15,7 @@
 
 mod gpu;
 
-pub use gpu::{FlareRenderer, GpuFlare};
+pub use gpu::{FlareRenderer, GpuFlare, VISIBILITY_READING};
 
 use glam::{Mat4, Vec2, Vec3};
 use serde::Deserialize;

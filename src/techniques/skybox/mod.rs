@@ -12,6 +12,9 @@
 
 use std::collections::HashMap;
 
+use crate::error::Result;
+use crate::frame::FrameStage;
+use crate::frame::stage::{SceneInputs, StageParticipant, StagePass, StageSetup};
 use crate::gpu::GpuContext;
 use crate::shaders;
 use crate::techniques::environment::GpuCubeTexture;
@@ -27,8 +30,8 @@ pub struct SkyboxRenderer {
 
 impl SkyboxRenderer {
     /// Creates the shader and layouts; `frame_layout` is the renderer's group 0.
-    pub fn new(gpu: &GpuContext, frame_layout: &wgpu::BindGroupLayout) -> Self {
-        let device = &gpu.device;
+    pub fn new(setup: &StageSetup) -> Self {
+        let (device, frame_layout) = (&setup.gpu.device, setup.frame_layout);
         let group_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("skybox layout"),
             entries: &[
@@ -81,9 +84,35 @@ impl SkyboxRenderer {
             ],
         })
     }
+}
 
-    /// Builds (once) the pipeline for a target.
-    pub fn prepare(&mut self, device: &wgpu::Device, format: wgpu::TextureFormat, samples: u32) {
+/// The sky at [`FrameStage::Skybox`], in the main view and in every capture that draws that
+/// stage (mirror views, probe faces), for a scene whose environment says `skybox`.
+impl StageParticipant for SkyboxRenderer {
+    /// The bind group of the scene's environment cube.
+    type Part = wgpu::BindGroup;
+
+    fn id(&self) -> &'static str {
+        "skybox"
+    }
+
+    fn stage(&self) -> FrameStage {
+        FrameStage::Skybox
+    }
+
+    fn in_captures(&self) -> bool {
+        true
+    }
+
+    fn upload(&self, inputs: &SceneInputs) -> Result<Option<wgpu::BindGroup>> {
+        let shown = inputs.data.environment.as_ref().is_some_and(|e| e.skybox);
+        Ok(inputs
+            .environment
+            .filter(|_| shown)
+            .map(|cube| self.bind_group(inputs.gpu, cube)))
+    }
+
+    fn prepare(&mut self, device: &wgpu::Device, (format, samples): (wgpu::TextureFormat, u32)) {
         let SkyboxRenderer {
             shader,
             layout,
@@ -121,20 +150,17 @@ impl SkyboxRenderer {
         });
     }
 
-    /// Draws the sky (call [`SkyboxRenderer::prepare`] for this target first).
-    pub fn draw(
+    fn draw(
         &self,
+        _gpu: &GpuContext,
         pass: &mut wgpu::RenderPass<'_>,
-        format: wgpu::TextureFormat,
-        samples: u32,
-        frame_group: &wgpu::BindGroup,
         sky_group: &wgpu::BindGroup,
+        view: &StagePass,
     ) {
-        if let Some(pipeline) =
-            crate::gpu::prepared(self.pipelines.get(&(format, samples)), "skybox")
-        {
+        let target = (view.format, view.sample_count);
+        if let Some(pipeline) = crate::gpu::prepared(self.pipelines.get(&target), "skybox") {
             pass.set_pipeline(pipeline);
-            pass.set_bind_group(0, frame_group, &[]);
+            pass.set_bind_group(0, view.frame_group, &[]);
             pass.set_bind_group(1, sky_group, &[]);
             pass.draw(0..36, 0..1);
         }

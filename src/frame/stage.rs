@@ -1,0 +1,236 @@
+//! Draw stages as registered participants: a technique that draws into one
+//! [`FrameStage`] of the main pass (and, if it says so, of the captures that draw that stage)
+//! implements [`StageParticipant`] in its own folder and adds one line to
+//! `techniques::registry::stage_participants`; the render core holds the list, uploads each
+//! one's per-scene part with the scene, and calls it at its stage without naming it.
+//!
+//! A participant is two things with different lifetimes: the participant itself (its
+//! shader and pipelines, one per target kind, made once per renderer) and its
+//! [`StageParticipant::Part`] (what one scene needs: bind groups, buffers), made by
+//! [`StageParticipant::upload`] for a scene that uses the technique and `None` otherwise, so
+//! a scene without it builds none of its pipelines. The core keeps parts type-erased
+//! ([`ErasedStage`]); the one downcast is here, and a part always reaches the participant
+//! that made it.
+//!
+//! Limits: a participant draws whole-frame work at one stage with its own pipelines; it
+//! cannot change how the scene's surfaces are shaded (that is a surface function under a
+//! feature bit, see ARCHITECTURE.md) or ask for views of the scene (a [`super::CaptureJob`]).
+
+use std::any::Any;
+
+use super::{FrameContext, FrameStage};
+use crate::error::Result;
+use crate::gpu::GpuContext;
+use crate::scene::SceneData;
+use crate::techniques::environment::GpuCubeTexture;
+
+/// What a participant is made from, once per renderer.
+pub struct StageSetup<'a> {
+    /// The GPU.
+    pub gpu: &'a GpuContext,
+    /// Group 0 of every scene pipeline: the frame uniform ([`super::FrameUniform`]).
+    pub frame_layout: &'a wgpu::BindGroupLayout,
+}
+
+/// What a participant's per-scene part is made from.
+pub struct SceneInputs<'a> {
+    /// The GPU.
+    pub gpu: &'a GpuContext,
+    /// The scene.
+    pub data: &'a SceneData,
+    /// The scene's environment cube on the GPU, when it has one.
+    pub environment: Option<&'a GpuCubeTexture>,
+}
+
+/// The pass a participant draws into, and the view it draws for.
+#[derive(Clone, Copy)]
+pub struct StagePass<'a> {
+    /// The view's frame bind group (group 0).
+    pub frame_group: &'a wgpu::BindGroup,
+    /// The colour attachment's format.
+    pub format: wgpu::TextureFormat,
+    /// Its samples per pixel.
+    pub sample_count: u32,
+}
+
+/// A value a participant keeps in a GPU buffer (its first 4 bytes, an `f32`) that tests and
+/// the pixel probe read back: the probe copies it in the same submission as its records.
+pub struct StageReading<'a> {
+    /// Its name, unique among the participants (`"lens flare visibility"`).
+    pub name: &'static str,
+    /// The buffer whose first 4 bytes hold it (usage `COPY_SRC`).
+    pub buffer: &'a wgpu::Buffer,
+}
+
+/// A technique that draws at one stage of the frame (see the module's documentation).
+pub trait StageParticipant: 'static {
+    /// What one scene needs of it on the GPU.
+    type Part: 'static;
+
+    /// Its registry switch's id (`tests/registry.rs` holds each to a registry line).
+    fn id(&self) -> &'static str;
+
+    /// The stage it draws in.
+    fn stage(&self) -> FrameStage;
+
+    /// Whether captures that draw its stage (mirror views, probe faces) draw it too;
+    /// otherwise it draws in the main view only.
+    fn in_captures(&self) -> bool;
+
+    /// Removes from `data` what an adapter of `backend` cannot run, with one sentence why
+    /// (`Renderer::fit_to_adapter` gathers them); `None` when it runs everywhere.
+    fn fit_to_adapter(&self, _data: &mut SceneData, _backend: wgpu::Backend) -> Option<String> {
+        None
+    }
+
+    /// The scene's part, or `None` when the scene does not use the technique.
+    fn upload(&self, inputs: &SceneInputs) -> Result<Option<Self::Part>>;
+
+    /// Builds (once) its pipelines for a target kind, before a pass of that kind is
+    /// recorded (only for scenes that have a part).
+    fn prepare(&mut self, device: &wgpu::Device, target: (wgpu::TextureFormat, u32));
+
+    /// Once a frame, before anything is recorded: uploads what the frame changes and says
+    /// whether the main view draws it this frame.
+    fn update(&self, _gpu: &GpuContext, _part: &Self::Part, _ctx: &FrameContext) -> bool {
+        true
+    }
+
+    /// Whether it reads the depth the stages before it wrote: the core then ends the main
+    /// pass before its stage and calls [`StageParticipant::record_depth_read`] between.
+    fn reads_depth(&self) -> bool {
+        false
+    }
+
+    /// Records its reads of the main view's depth (`samples` per pixel), between passes.
+    fn record_depth_read(
+        &self,
+        _gpu: &GpuContext,
+        _encoder: &mut wgpu::CommandEncoder,
+        _part: &Self::Part,
+        (_depth, _samples): (&wgpu::TextureView, u32),
+    ) {
+    }
+
+    /// Draws into `pass` (prepared for its target kind).
+    fn draw(
+        &self,
+        gpu: &GpuContext,
+        pass: &mut wgpu::RenderPass<'_>,
+        part: &Self::Part,
+        view: &StagePass,
+    );
+
+    /// The values it keeps on the GPU for reading back.
+    fn readings<'a>(&self, _part: &'a Self::Part) -> Vec<StageReading<'a>> {
+        Vec::new()
+    }
+}
+
+/// A scene's part of a participant, as the core stores it.
+pub type ErasedPart = Box<dyn Any>;
+
+/// [`StageParticipant`] with its part type-erased, so the core can keep a list of them.
+/// Every [`StageParticipant`] is one; a part of another type is ignored (it cannot occur:
+/// the core hands each participant the parts it made).
+pub trait ErasedStage {
+    /// [`StageParticipant::id`].
+    fn id(&self) -> &'static str;
+    /// [`StageParticipant::stage`].
+    fn stage(&self) -> FrameStage;
+    /// [`StageParticipant::in_captures`].
+    fn in_captures(&self) -> bool;
+    /// [`StageParticipant::fit_to_adapter`].
+    fn fit_to_adapter(&self, data: &mut SceneData, backend: wgpu::Backend) -> Option<String>;
+    /// [`StageParticipant::upload`].
+    fn upload(&self, inputs: &SceneInputs) -> Result<Option<ErasedPart>>;
+    /// [`StageParticipant::prepare`].
+    fn prepare(&mut self, device: &wgpu::Device, target: (wgpu::TextureFormat, u32));
+    /// [`StageParticipant::update`].
+    fn update(&self, gpu: &GpuContext, part: &dyn Any, ctx: &FrameContext) -> bool;
+    /// [`StageParticipant::reads_depth`].
+    fn reads_depth(&self) -> bool;
+    /// [`StageParticipant::record_depth_read`].
+    fn record_depth_read(
+        &self,
+        gpu: &GpuContext,
+        encoder: &mut wgpu::CommandEncoder,
+        part: &dyn Any,
+        depth: (&wgpu::TextureView, u32),
+    );
+    /// [`StageParticipant::draw`].
+    fn draw(
+        &self,
+        gpu: &GpuContext,
+        pass: &mut wgpu::RenderPass<'_>,
+        part: &dyn Any,
+        view: &StagePass,
+    );
+    /// [`StageParticipant::readings`].
+    fn readings<'a>(&self, part: &'a dyn Any) -> Vec<StageReading<'a>>;
+}
+
+impl<T: StageParticipant> ErasedStage for T {
+    fn id(&self) -> &'static str {
+        StageParticipant::id(self)
+    }
+
+    fn stage(&self) -> FrameStage {
+        StageParticipant::stage(self)
+    }
+
+    fn in_captures(&self) -> bool {
+        StageParticipant::in_captures(self)
+    }
+
+    fn fit_to_adapter(&self, data: &mut SceneData, backend: wgpu::Backend) -> Option<String> {
+        StageParticipant::fit_to_adapter(self, data, backend)
+    }
+
+    fn upload(&self, inputs: &SceneInputs) -> Result<Option<ErasedPart>> {
+        Ok(StageParticipant::upload(self, inputs)?.map(|p| Box::new(p) as ErasedPart))
+    }
+
+    fn prepare(&mut self, device: &wgpu::Device, target: (wgpu::TextureFormat, u32)) {
+        StageParticipant::prepare(self, device, target)
+    }
+
+    fn update(&self, gpu: &GpuContext, part: &dyn Any, ctx: &FrameContext) -> bool {
+        part.downcast_ref::<T::Part>()
+            .is_some_and(|p| StageParticipant::update(self, gpu, p, ctx))
+    }
+
+    fn reads_depth(&self) -> bool {
+        StageParticipant::reads_depth(self)
+    }
+
+    fn record_depth_read(
+        &self,
+        gpu: &GpuContext,
+        encoder: &mut wgpu::CommandEncoder,
+        part: &dyn Any,
+        depth: (&wgpu::TextureView, u32),
+    ) {
+        if let Some(p) = part.downcast_ref::<T::Part>() {
+            StageParticipant::record_depth_read(self, gpu, encoder, p, depth);
+        }
+    }
+
+    fn draw(
+        &self,
+        gpu: &GpuContext,
+        pass: &mut wgpu::RenderPass<'_>,
+        part: &dyn Any,
+        view: &StagePass,
+    ) {
+        if let Some(p) = part.downcast_ref::<T::Part>() {
+            StageParticipant::draw(self, gpu, pass, p, view);
+        }
+    }
+
+    fn readings<'a>(&self, part: &'a dyn Any) -> Vec<StageReading<'a>> {
+        part.downcast_ref::<T::Part>()
+            .map(|p| StageParticipant::readings(self, p))
+            .unwrap_or_default()
+    }
+}
