@@ -103,7 +103,9 @@ fn every_stage_participant_is_registered_and_built_only_for_the_scenes_that_use_
     let mut renderer = mappa::render::Renderer::new(&gpu).unwrap();
     let ids = renderer.stage_participant_ids();
     assert!(
-        ids.contains(&"skybox") && ids.contains(&"lens-flare"),
+        ["skybox", "lens-flare", "sprites"]
+            .iter()
+            .all(|id| ids.contains(id)),
         "{ids:?}"
     );
     let mut problems = Vec::new();

@@ -40,6 +40,8 @@ pub struct SceneInputs<'a> {
     pub data: &'a SceneData,
     /// The scene's environment cube on the GPU, when it has one.
     pub environment: Option<&'a GpuCubeTexture>,
+    /// The scene's textures on the GPU (`SceneData::textures`, in its order).
+    pub textures: &'a [crate::gpu::GpuTexture],
 }
 
 /// The pass a participant draws into, and the view it draws for.

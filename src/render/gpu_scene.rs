@@ -11,7 +11,7 @@ use crate::frame::stage::{ErasedPart, SceneInputs, StageReading};
 use crate::gpu::{GpuContext, GpuTexture, RgbaImage};
 use crate::scene::{EnvMapping, MaterialData, MirrorSettings, SceneData};
 use crate::techniques::billboard::{
-    BillboardGroup, BillboardMode, BillboardTexture, GpuBillboards, GpuSprite,
+    BillboardGroup, BillboardMode, BillboardTexture, GpuBillboards,
 };
 use crate::techniques::dynamic_cube::{GpuProbe, ProbeState};
 use crate::techniques::environment::{CubeFace, GpuCubeTexture};
@@ -110,7 +110,6 @@ pub struct GpuScene {
     pub(super) probes: Vec<GpuProbe>,
     pub(super) mirrors: Vec<GpuMirror>,
     pub(super) billboard_groups: Vec<GpuBillboards>,
-    pub(super) sprites: Vec<GpuSprite>,
     pub(super) impostors: Vec<GpuImpostor>,
     pub(super) impostor_billboards: Vec<GpuBillboards>,
     /// What each impostor group's cards are, as a billboard group (their centres: every
@@ -386,6 +385,7 @@ impl Renderer {
             gpu,
             data: &data,
             environment: environment.as_ref(),
+            textures: &textures,
         };
         let stage_parts = self
             .stages
@@ -574,15 +574,6 @@ impl Renderer {
                 self.billboards.group(gpu, g, texture, (&label, i as u32))
             })
             .collect();
-        let sprites = data
-            .sprites
-            .iter()
-            .map(|sp| {
-                let img = &data.textures[sp.texture].image;
-                self.billboards
-                    .sprite(gpu, sp, &textures[sp.texture], (img.width, img.height))
-            })
-            .collect();
         // Room after the scene's objects for impostor instances drawn as real meshes.
         let mut object_count = data.objects.len();
         for imp in &mut impostors {
@@ -668,7 +659,6 @@ impl Renderer {
             probes,
             mirrors,
             billboard_groups,
-            sprites,
             impostors,
             impostor_billboards,
             impostor_cards,

@@ -1,5 +1,6 @@
 //! How the render core draws the scene into a pass: the draw specification of a view, the
-//! pipeline variants a pass needs, the stages (surfaces, billboards, particles, sprites),
+//! pipeline variants a pass needs, the stages (surfaces, billboards, particles; the stage
+//! participants at theirs),
 //! and the recording of the captures techniques ask for.
 
 use super::{
@@ -249,7 +250,6 @@ impl Renderer {
             &self.gpu.device,
             (format, sample_count),
             &groups,
-            !scene.sprites.is_empty(),
             debug.billboard_debug(),
         );
         self.particles.prepare(
@@ -320,14 +320,12 @@ impl Renderer {
                     );
                 }
             }
-            FrameStage::Overlay => {
-                let target = (spec.format, spec.sample_count);
-                self.billboards
-                    .draw_sprites(pass, target, spec.frame_group, &scene.sprites);
-            }
             // Captures record their own passes before the main one; the others draw only
             // participants.
-            FrameStage::Captures | FrameStage::Skybox | FrameStage::LensFlare => {}
+            FrameStage::Captures
+            | FrameStage::Skybox
+            | FrameStage::LensFlare
+            | FrameStage::Overlay => {}
         }
     }
 

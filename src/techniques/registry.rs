@@ -413,5 +413,6 @@ pub fn stage_participants(
     vec![
         Box::new(super::skybox::SkyboxRenderer::new(setup)),
         Box::new(super::lens_flare::FlareRenderer::new(setup.gpu)),
+        Box::new(super::billboard::SpriteRenderer::new(setup)),
     ]
 }

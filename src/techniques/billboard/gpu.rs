@@ -1,4 +1,4 @@
-//! Billboard and sprite pipelines and per-group GPU objects.
+//! Billboard pipelines and per-group GPU objects (sprites' are in `sprites.rs`).
 
 use std::collections::HashMap;
 
@@ -9,7 +9,7 @@ use super::BillboardMode;
 use crate::gpu::layout::{
     filtering_sampler, layout_entry, storage_buffer, texture_2d, uniform_buffer,
 };
-use crate::gpu::{GpuContext, GpuTexture, QuadIndices};
+use crate::gpu::{GpuContext, QuadIndices};
 use crate::shaders;
 use crate::techniques::impostor::{AtlasLayout, ImpostorAtlas};
 
@@ -151,28 +151,20 @@ impl GpuBillboards {
     }
 }
 
-/// One sprite on the GPU.
-pub struct GpuSprite {
-    group: wgpu::BindGroup,
-}
-
-/// Shader, layouts and pipelines for billboards and sprites.
+/// Shader, layouts and pipelines for billboards.
 pub struct BillboardRenderer {
     shader: wgpu::ShaderModule,
     billboard_layout: wgpu::BindGroupLayout,
-    sprite_layout: wgpu::BindGroupLayout,
     billboard_pipeline_layout: wgpu::PipelineLayout,
-    sprite_pipeline_layout: wgpu::PipelineLayout,
     pipelines: HashMap<PipelineKey, wgpu::RenderPipeline>,
     quads: QuadIndices,
 }
 
-/// What a billboard/sprite pipeline draws; billboards are specialised by mode.
+/// What a billboard pipeline draws; billboards are specialised by mode.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 enum PipelineKind {
     AlphaTest(u32),
     Blend(u32),
-    Sprite,
     /// Depth only, into a shadow map (`vs_billboard_caster`, `fs_billboard_caster`).
     Caster(u32),
     /// The pixel probe's records of the nearest covering fragment (`fs_billboard_probe`;
@@ -209,7 +201,7 @@ pub enum BillboardDebug {
     AtlasCells,
 }
 
-/// Everything a billboard/sprite pipeline is specialised by: the target, the kind, the
+/// Everything a billboard pipeline is specialised by: the target, the kind, the
 /// debug view, whether the quads are one indexed quad list (single-quad groups,
 /// [`QuadIndices`]) or instances of 6-vertex lists (crossed groups), and the impostor atlas
 /// shown.
@@ -247,15 +239,6 @@ impl BillboardRenderer {
                 layout_entry(5, wgpu::ShaderStages::VERTEX, storage_buffer(true)),
             ],
         });
-        let [tex, samp] = texture_entries();
-        let sprite_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("sprite layout"),
-            entries: &[
-                tex,
-                samp,
-                layout_entry(4, wgpu::ShaderStages::VERTEX, uniform_buffer(false)),
-            ],
-        });
         let pipeline_layout = |label, layout| {
             device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
                 label: Some(label),
@@ -269,28 +252,21 @@ impl BillboardRenderer {
                 "billboard pipeline layout",
                 &billboard_layout,
             ),
-            sprite_pipeline_layout: pipeline_layout("sprite pipeline layout", &sprite_layout),
             billboard_layout,
-            sprite_layout,
             pipelines: HashMap::new(),
             quads,
         }
     }
 
-    /// Builds (once) the pipelines `groups` and the sprites need on a target under the
-    /// debug view `debug`.
+    /// Builds (once) the pipelines `groups` need on a target under the debug view `debug`.
     pub fn prepare(
         &mut self,
         device: &wgpu::Device,
         target: (wgpu::TextureFormat, u32),
         groups: &[&GpuBillboards],
-        sprites: bool,
         debug: BillboardDebug,
     ) {
-        let mut wanted: Vec<PipelineKey> = groups.iter().map(|g| g.key(target, debug)).collect();
-        if sprites {
-            wanted.push(Self::sprite_key(target));
-        }
+        let wanted: Vec<PipelineKey> = groups.iter().map(|g| g.key(target, debug)).collect();
         self.build_missing(device, wanted);
     }
 
@@ -308,17 +284,6 @@ impl BillboardRenderer {
         }
     }
 
-    fn sprite_key((format, samples): (wgpu::TextureFormat, u32)) -> PipelineKey {
-        PipelineKey {
-            format,
-            samples,
-            kind: PipelineKind::Sprite,
-            debug: BillboardDebug::Off,
-            quad_list: false,
-            atlas: None,
-        }
-    }
-
     fn build(&self, device: &wgpu::Device, key: PipelineKey) -> wgpu::RenderPipeline {
         let PipelineKey {
             format,
@@ -329,7 +294,6 @@ impl BillboardRenderer {
             atlas,
         } = key;
         let (vs, fs) = match (kind, debug) {
-            (PipelineKind::Sprite, _) => ("vs_sprite", "fs_sprite"),
             (PipelineKind::Caster(_), _) => ("vs_billboard_caster", "fs_billboard_caster"),
             (PipelineKind::Probe(_, _, ProbeOutput::Record), _) => {
                 ("vs_billboard_probe", "fs_billboard_probe")
@@ -341,15 +305,10 @@ impl BillboardRenderer {
             (_, BillboardDebug::Bases) => ("vs_billboard_bases", "fs_billboard_bases"),
             (_, BillboardDebug::AtlasCells) => ("vs_impostor_cells", "fs_impostor_cells"),
         };
-        let layout = if kind == PipelineKind::Sprite {
-            &self.sprite_pipeline_layout
-        } else {
-            &self.billboard_pipeline_layout
-        };
+        let layout = &self.billboard_pipeline_layout;
         let (depth_write, depth_compare, mode) = match kind {
             PipelineKind::AlphaTest(m) => (true, wgpu::CompareFunction::Less, m),
             PipelineKind::Blend(m) => (false, wgpu::CompareFunction::Less, m),
-            PipelineKind::Sprite => (false, wgpu::CompareFunction::Always, 0),
             PipelineKind::Caster(m) => (true, wgpu::CompareFunction::Less, m),
             // Each record pass finds again the fragment at the depth the first one left.
             PipelineKind::Probe(m, _, ProbeOutput::Record) => {
@@ -361,7 +320,7 @@ impl BillboardRenderer {
         };
         let caster = matches!(kind, PipelineKind::Caster(_));
         let blend = match kind {
-            PipelineKind::Blend(_) | PipelineKind::Sprite => Some(wgpu::BlendState::ALPHA_BLENDING),
+            PipelineKind::Blend(_) => Some(wgpu::BlendState::ALPHA_BLENDING),
             PipelineKind::Probe(_, _, ProbeOutput::Count) => {
                 let add = wgpu::BlendComponent {
                     src_factor: wgpu::BlendFactor::One,
@@ -393,11 +352,7 @@ impl BillboardRenderer {
             ("BLENDED", flag(blended)),
         ];
         let options = wgpu::PipelineCompilationOptions {
-            constants: if kind == PipelineKind::Sprite {
-                &[]
-            } else {
-                &constants
-            },
+            constants: &constants,
             zero_initialize_workgroup_memory: false,
         };
         device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
@@ -510,49 +465,6 @@ impl BillboardRenderer {
             cast_shadows: g.cast_shadows,
             sorted_for: None,
         }
-    }
-
-    /// Uploads a sprite of `width`×`height` texels.
-    pub fn sprite(
-        &self,
-        gpu: &GpuContext,
-        s: &Sprite,
-        texture: &GpuTexture,
-        size: (u32, u32),
-    ) -> GpuSprite {
-        let scale = s.scale.max(1) as f32;
-        let rect = [
-            s.position.x,
-            s.position.y,
-            size.0 as f32 * scale,
-            size.1 as f32 * scale,
-        ];
-        let buffer = gpu
-            .device
-            .create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                label: Some("sprite rectangle"),
-                contents: bytemuck::cast_slice(&rect),
-                usage: wgpu::BufferUsages::UNIFORM,
-            });
-        let group = gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("sprite bind group"),
-            layout: &self.sprite_layout,
-            entries: &[
-                wgpu::BindGroupEntry {
-                    binding: 2,
-                    resource: wgpu::BindingResource::TextureView(&texture.view),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 3,
-                    resource: wgpu::BindingResource::Sampler(&texture.sampler),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 4,
-                    resource: buffer.as_entire_binding(),
-                },
-            ],
-        });
-        GpuSprite { group }
     }
 
     /// Draws the groups whose `blend` matches (call [`BillboardRenderer::prepare`] first)
@@ -673,30 +585,6 @@ impl BillboardRenderer {
             groups.iter().filter(|g| g.cast_shadows),
             Self::caster_key,
         );
-    }
-
-    /// Draws the sprites over the frame.
-    pub fn draw_sprites(
-        &self,
-        pass: &mut wgpu::RenderPass<'_>,
-        target: (wgpu::TextureFormat, u32),
-        frame_group: &wgpu::BindGroup,
-        sprites: &[GpuSprite],
-    ) {
-        if sprites.is_empty() {
-            return;
-        }
-        let Some(pipeline) =
-            crate::gpu::prepared(self.pipelines.get(&Self::sprite_key(target)), "sprite")
-        else {
-            return;
-        };
-        pass.set_pipeline(pipeline);
-        pass.set_bind_group(0, frame_group, &[]);
-        for s in sprites {
-            pass.set_bind_group(1, &s.group, &[]);
-            pass.draw(0..6, 0..1);
-        }
     }
 }
 

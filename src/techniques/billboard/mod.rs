@@ -21,11 +21,13 @@
 //! WGSL twin: `billboard_basis` in `billboard.wgsl`.
 
 mod gpu;
+mod sprites;
 
 pub use gpu::{
-    BillboardDebug, BillboardGroup, BillboardRenderer, BillboardTexture, GpuBillboards, GpuSprite,
+    BillboardDebug, BillboardGroup, BillboardRenderer, BillboardTexture, GpuBillboards,
     PROBE_COUNT_FORMAT, PROBE_RECORD_FORMAT, ProbeOutput, Sprite,
 };
+pub use sprites::{GpuSprite, SpriteRenderer};
 
 use glam::Vec3;
 use serde::Deserialize;
