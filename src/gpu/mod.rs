@@ -345,3 +345,87 @@ pub fn multisample(samples: u32) -> wgpu::MultisampleState {
         ..Default::default()
     }
 }
+
+/// Pipelines with no vertex buffers that draw over the frame, its depth neither tested
+/// nor written (the skybox, sprites, the lens flare, the shadow-map view): one shader's
+/// entry points, one colour target, triangles seen from both sides; one pipeline per
+/// target kind (colour format, samples a pixel), built by [`OverFramePipelines::prepare`].
+pub struct OverFramePipelines {
+    label: &'static str,
+    layout: Option<wgpu::PipelineLayout>,
+    shader: wgpu::ShaderModule,
+    entry_points: (&'static str, &'static str),
+    blend: Option<wgpu::BlendState>,
+    built: std::collections::HashMap<(wgpu::TextureFormat, u32), wgpu::RenderPipeline>,
+}
+
+impl OverFramePipelines {
+    /// The pipelines of `shader`'s `entry_points` (vertex, fragment) under `layout`
+    /// (`None`: derived from the shader), their colour blended by `blend` (`None`:
+    /// replaced), labelled `label`.
+    pub fn new(
+        label: &'static str,
+        layout: Option<wgpu::PipelineLayout>,
+        shader: wgpu::ShaderModule,
+        entry_points: (&'static str, &'static str),
+        blend: Option<wgpu::BlendState>,
+    ) -> Self {
+        OverFramePipelines {
+            label,
+            layout,
+            shader,
+            entry_points,
+            blend,
+            built: std::collections::HashMap::new(),
+        }
+    }
+
+    /// Builds (once) the pipeline for a target of `format` with `samples` samples a pixel.
+    pub fn prepare(
+        &mut self,
+        device: &wgpu::Device,
+        (format, samples): (wgpu::TextureFormat, u32),
+    ) {
+        let OverFramePipelines {
+            label,
+            layout,
+            shader,
+            entry_points: (vs, fs),
+            blend,
+            built,
+        } = self;
+        built.entry((format, samples)).or_insert_with(|| {
+            device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+                label: Some(label),
+                layout: layout.as_ref(),
+                vertex: wgpu::VertexState {
+                    module: shader,
+                    entry_point: Some(vs),
+                    compilation_options: Default::default(),
+                    buffers: &[],
+                },
+                primitive: wgpu::PrimitiveState::default(),
+                depth_stencil: depth_state(false, wgpu::CompareFunction::Always),
+                multisample: multisample(samples),
+                fragment: Some(wgpu::FragmentState {
+                    module: shader,
+                    entry_point: Some(fs),
+                    compilation_options: Default::default(),
+                    targets: &[Some(wgpu::ColorTargetState {
+                        format,
+                        blend: *blend,
+                        write_mask: wgpu::ColorWrites::ALL,
+                    })],
+                }),
+                multiview_mask: None,
+                cache: None,
+            })
+        });
+    }
+
+    /// The pipeline for a target kind, which [`OverFramePipelines::prepare`] must have
+    /// built ([`prepared`]).
+    pub fn get(&self, target: (wgpu::TextureFormat, u32)) -> Option<&wgpu::RenderPipeline> {
+        prepared(self.built.get(&target), self.label)
+    }
+}

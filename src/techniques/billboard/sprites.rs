@@ -6,16 +6,14 @@
 //!
 //! Limits: drawn in the main view only (captures and mirrors show no HUD); no rotation.
 
-use std::collections::HashMap;
-
 use wgpu::util::DeviceExt;
 
 use super::Sprite;
 use crate::error::{Error, Result};
 use crate::frame::FrameStage;
 use crate::frame::stage::{SceneInputs, StageParticipant, StagePass, StageSetup};
-use crate::gpu::GpuContext;
 use crate::gpu::layout::{filtering_sampler, layout_entry, texture_2d, uniform_buffer};
+use crate::gpu::{GpuContext, OverFramePipelines};
 use crate::shaders;
 
 /// One sprite on the GPU: its texture and its rectangle in pixels.
@@ -25,10 +23,9 @@ pub struct GpuSprite {
 
 /// The sprites' shader, layout and pipelines (one per target kind).
 pub struct SpriteRenderer {
-    shader: wgpu::ShaderModule,
     layout: wgpu::BindGroupLayout,
-    pipeline_layout: wgpu::PipelineLayout,
-    pipelines: HashMap<(wgpu::TextureFormat, u32), wgpu::RenderPipeline>,
+    /// Over everything, alpha-blended: depth neither tested nor written.
+    pipelines: OverFramePipelines,
 }
 
 impl SpriteRenderer {
@@ -49,10 +46,14 @@ impl SpriteRenderer {
             immediate_size: 0,
         });
         SpriteRenderer {
-            shader: shaders::module(device, "sprite shader", "billboard"),
             layout,
-            pipeline_layout,
-            pipelines: HashMap::new(),
+            pipelines: OverFramePipelines::new(
+                "sprite pipeline",
+                Some(pipeline_layout),
+                shaders::module(device, "sprite shader", "billboard"),
+                ("vs_sprite", "fs_sprite"),
+                Some(wgpu::BlendState::ALPHA_BLENDING),
+            ),
         }
     }
 
@@ -140,41 +141,8 @@ impl StageParticipant for SpriteRenderer {
         Ok(Some(sprites))
     }
 
-    fn prepare(&mut self, device: &wgpu::Device, (format, samples): (wgpu::TextureFormat, u32)) {
-        let SpriteRenderer {
-            shader,
-            pipeline_layout,
-            pipelines,
-            ..
-        } = self;
-        pipelines.entry((format, samples)).or_insert_with(|| {
-            device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-                label: Some("sprite pipeline"),
-                layout: Some(pipeline_layout),
-                vertex: wgpu::VertexState {
-                    module: shader,
-                    entry_point: Some("vs_sprite"),
-                    compilation_options: Default::default(),
-                    buffers: &[],
-                },
-                primitive: wgpu::PrimitiveState::default(),
-                // Over everything: depth neither tested nor written.
-                depth_stencil: crate::gpu::depth_state(false, wgpu::CompareFunction::Always),
-                multisample: crate::gpu::multisample(samples),
-                fragment: Some(wgpu::FragmentState {
-                    module: shader,
-                    entry_point: Some("fs_sprite"),
-                    compilation_options: Default::default(),
-                    targets: &[Some(wgpu::ColorTargetState {
-                        format,
-                        blend: Some(wgpu::BlendState::ALPHA_BLENDING),
-                        write_mask: wgpu::ColorWrites::ALL,
-                    })],
-                }),
-                multiview_mask: None,
-                cache: None,
-            })
-        });
+    fn prepare(&mut self, device: &wgpu::Device, target: (wgpu::TextureFormat, u32)) {
+        self.pipelines.prepare(device, target);
     }
 
     fn draw(
@@ -184,8 +152,7 @@ impl StageParticipant for SpriteRenderer {
         sprites: &Vec<GpuSprite>,
         view: &StagePass,
     ) {
-        let target = (view.format, view.sample_count);
-        let Some(pipeline) = crate::gpu::prepared(self.pipelines.get(&target), "sprite") else {
+        let Some(pipeline) = self.pipelines.get((view.format, view.sample_count)) else {
             return;
         };
         pass.set_pipeline(pipeline);

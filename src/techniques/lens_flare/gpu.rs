@@ -11,7 +11,7 @@ use super::{LensFlare, light_screen_position};
 use crate::error::Result;
 use crate::frame::stage::{SceneInputs, StageParticipant, StagePass, StageReading};
 use crate::frame::{FrameContext, FrameStage};
-use crate::gpu::GpuContext;
+use crate::gpu::{GpuContext, OverFramePipelines};
 use crate::math::Light;
 use crate::scene::SceneData;
 use crate::shaders;
@@ -41,7 +41,8 @@ pub const VISIBILITY_READING: &str = "lens flare visibility";
 /// Shader and pipelines of lens flares.
 pub struct FlareRenderer {
     shader: wgpu::ShaderModule,
-    draw: HashMap<(wgpu::TextureFormat, u32), wgpu::RenderPipeline>,
+    /// The elements, added over the frame.
+    draw: OverFramePipelines,
     visibility: HashMap<bool, wgpu::ComputePipeline>,
 }
 
@@ -61,55 +62,37 @@ pub struct GpuFlare {
 impl FlareRenderer {
     /// Creates the shader.
     pub fn new(gpu: &GpuContext) -> Self {
+        let shader = shaders::module(&gpu.device, "lens flare shader", "lens_flare");
+        // Additive colour; the frame's alpha is kept.
+        let add = wgpu::BlendState {
+            color: wgpu::BlendComponent {
+                src_factor: wgpu::BlendFactor::One,
+                dst_factor: wgpu::BlendFactor::One,
+                operation: wgpu::BlendOperation::Add,
+            },
+            alpha: wgpu::BlendComponent {
+                src_factor: wgpu::BlendFactor::Zero,
+                dst_factor: wgpu::BlendFactor::One,
+                operation: wgpu::BlendOperation::Add,
+            },
+        };
         FlareRenderer {
-            shader: shaders::module(&gpu.device, "lens flare shader", "lens_flare"),
-            draw: HashMap::new(),
+            draw: OverFramePipelines::new(
+                "lens flare pipeline",
+                None,
+                shader.clone(),
+                ("vs_flare", "fs_flare"),
+                Some(add),
+            ),
+            shader,
             visibility: HashMap::new(),
         }
     }
 
     /// Builds (once) the pipelines for a target.
     fn build(&mut self, device: &wgpu::Device, format: wgpu::TextureFormat, samples: u32) {
+        self.draw.prepare(device, (format, samples));
         let shader = &self.shader;
-        self.draw.entry((format, samples)).or_insert_with(|| {
-            device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-                label: Some("lens flare pipeline"),
-                layout: None,
-                vertex: wgpu::VertexState {
-                    module: shader,
-                    entry_point: Some("vs_flare"),
-                    compilation_options: Default::default(),
-                    buffers: &[],
-                },
-                primitive: wgpu::PrimitiveState::default(),
-                depth_stencil: crate::gpu::depth_state(false, wgpu::CompareFunction::Always),
-                multisample: crate::gpu::multisample(samples),
-                fragment: Some(wgpu::FragmentState {
-                    module: shader,
-                    entry_point: Some("fs_flare"),
-                    compilation_options: Default::default(),
-                    targets: &[Some(wgpu::ColorTargetState {
-                        format,
-                        // Additive colour; the frame's alpha is kept.
-                        blend: Some(wgpu::BlendState {
-                            color: wgpu::BlendComponent {
-                                src_factor: wgpu::BlendFactor::One,
-                                dst_factor: wgpu::BlendFactor::One,
-                                operation: wgpu::BlendOperation::Add,
-                            },
-                            alpha: wgpu::BlendComponent {
-                                src_factor: wgpu::BlendFactor::Zero,
-                                dst_factor: wgpu::BlendFactor::One,
-                                operation: wgpu::BlendOperation::Add,
-                            },
-                        }),
-                        write_mask: wgpu::ColorWrites::ALL,
-                    })],
-                }),
-                multiview_mask: None,
-                cache: None,
-            })
-        });
         for msaa in [false, true] {
             self.visibility.entry(msaa).or_insert_with(|| {
                 device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
@@ -255,7 +238,7 @@ impl FlareRenderer {
         target: (wgpu::TextureFormat, u32),
         f: &GpuFlare,
     ) {
-        let Some(pipeline) = crate::gpu::prepared(self.draw.get(&target), "flare") else {
+        let Some(pipeline) = self.draw.get(target) else {
             return;
         };
         let mut groups = f

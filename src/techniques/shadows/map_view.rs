@@ -6,11 +6,9 @@
 //! by bisection from comparisons ([`stored_depth_by_bisection`]), since the maps are only
 //! ever compared. WGSL twin: `shadow_map_view.wgsl`.
 
-use std::collections::HashMap;
-
 use glam::{UVec2, Vec2};
 
-use crate::gpu::GpuContext;
+use crate::gpu::{GpuContext, OverFramePipelines};
 use crate::shaders;
 
 /// Bisection steps of a texel's stored depth (`MAP_VIEW_STEPS` in the WGSL).
@@ -72,10 +70,8 @@ pub fn stored_depth_by_bisection(lit: impl Fn(f32) -> bool, steps: u32) -> f32 {
 /// (group 0) and the shadow maps (group 3, the surfaces' own bind group); groups 1 and 2
 /// are empty.
 pub struct ShadowMapView {
-    shader: wgpu::ShaderModule,
-    layout: wgpu::PipelineLayout,
     empty: wgpu::BindGroup,
-    pipelines: HashMap<(wgpu::TextureFormat, u32), wgpu::RenderPipeline>,
+    pipelines: OverFramePipelines,
 }
 
 impl ShadowMapView {
@@ -106,43 +102,20 @@ impl ShadowMapView {
             immediate_size: 0,
         });
         ShadowMapView {
-            shader: shaders::module(device, "shadow-map view shader", "shadow_map_view"),
-            layout,
             empty,
-            pipelines: HashMap::new(),
+            pipelines: OverFramePipelines::new(
+                "shadow-map view pipeline",
+                Some(layout),
+                shaders::module(device, "shadow-map view shader", "shadow_map_view"),
+                ("vs_map_view", "fs_map_view"),
+                None,
+            ),
         }
     }
 
     /// Builds (once) the pipeline for a target.
     pub fn prepare(&mut self, device: &wgpu::Device, target: (wgpu::TextureFormat, u32)) {
-        let (shader, layout) = (&self.shader, &self.layout);
-        self.pipelines.entry(target).or_insert_with(|| {
-            device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-                label: Some("shadow-map view pipeline"),
-                layout: Some(layout),
-                vertex: wgpu::VertexState {
-                    module: shader,
-                    entry_point: Some("vs_map_view"),
-                    compilation_options: Default::default(),
-                    buffers: &[],
-                },
-                primitive: wgpu::PrimitiveState::default(),
-                depth_stencil: crate::gpu::depth_state(false, wgpu::CompareFunction::Always),
-                multisample: crate::gpu::multisample(target.1),
-                fragment: Some(wgpu::FragmentState {
-                    module: shader,
-                    entry_point: Some("fs_map_view"),
-                    compilation_options: Default::default(),
-                    targets: &[Some(wgpu::ColorTargetState {
-                        format: target.0,
-                        blend: None,
-                        write_mask: wgpu::ColorWrites::ALL,
-                    })],
-                }),
-                multiview_mask: None,
-                cache: None,
-            })
-        });
+        self.pipelines.prepare(device, target);
     }
 
     /// Draws the maps over the whole target: `frame_group` is the main view's group 0,
@@ -154,8 +127,7 @@ impl ShadowMapView {
         frame_group: &wgpu::BindGroup,
         shadows_group: &wgpu::BindGroup,
     ) {
-        let Some(pipeline) = crate::gpu::prepared(self.pipelines.get(&target), "shadow-map view")
-        else {
+        let Some(pipeline) = self.pipelines.get(target) else {
             return;
         };
         pass.set_pipeline(pipeline);

@@ -10,22 +10,19 @@
 //! Limits: the sky is infinitely far (no parallax); for an orthographic main camera the
 //! sky is seen through the same orthographic projection, so it shows a small patch.
 
-use std::collections::HashMap;
-
 use crate::error::Result;
 use crate::frame::FrameStage;
 use crate::frame::stage::{SceneInputs, StageParticipant, StagePass, StageSetup};
-use crate::gpu::GpuContext;
+use crate::gpu::{GpuContext, OverFramePipelines};
 use crate::shaders;
 use crate::techniques::environment::GpuCubeTexture;
 
 /// Pipelines for the skybox, one per (colour format, sample count).
 pub struct SkyboxRenderer {
-    shader: wgpu::ShaderModule,
-    layout: wgpu::PipelineLayout,
     /// Layout of the sky's bind group (cube texture + sampler).
     pub group_layout: wgpu::BindGroupLayout,
-    pipelines: HashMap<(wgpu::TextureFormat, u32), wgpu::RenderPipeline>,
+    /// Seen from inside (no culling), depth test and write off.
+    pipelines: OverFramePipelines,
 }
 
 impl SkyboxRenderer {
@@ -60,10 +57,14 @@ impl SkyboxRenderer {
         });
         let shader = shaders::module(device, "skybox shader", "skybox");
         SkyboxRenderer {
-            shader,
-            layout,
             group_layout,
-            pipelines: HashMap::new(),
+            pipelines: OverFramePipelines::new(
+                "skybox pipeline",
+                Some(layout),
+                shader,
+                ("vs_sky", "fs_sky"),
+                None,
+            ),
         }
     }
 
@@ -112,42 +113,8 @@ impl StageParticipant for SkyboxRenderer {
             .map(|cube| self.bind_group(inputs.gpu, cube)))
     }
 
-    fn prepare(&mut self, device: &wgpu::Device, (format, samples): (wgpu::TextureFormat, u32)) {
-        let SkyboxRenderer {
-            shader,
-            layout,
-            pipelines,
-            ..
-        } = self;
-        pipelines.entry((format, samples)).or_insert_with(|| {
-            device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-                label: Some("skybox pipeline"),
-                layout: Some(layout),
-                vertex: wgpu::VertexState {
-                    module: shader,
-                    entry_point: Some("vs_sky"),
-                    compilation_options: Default::default(),
-                    buffers: &[],
-                },
-                // Seen from inside: no culling.
-                primitive: wgpu::PrimitiveState::default(),
-                // Depth test and write off (the attachment is still declared).
-                depth_stencil: crate::gpu::depth_state(false, wgpu::CompareFunction::Always),
-                multisample: crate::gpu::multisample(samples),
-                fragment: Some(wgpu::FragmentState {
-                    module: shader,
-                    entry_point: Some("fs_sky"),
-                    compilation_options: Default::default(),
-                    targets: &[Some(wgpu::ColorTargetState {
-                        format,
-                        blend: None,
-                        write_mask: wgpu::ColorWrites::ALL,
-                    })],
-                }),
-                multiview_mask: None,
-                cache: None,
-            })
-        });
+    fn prepare(&mut self, device: &wgpu::Device, target: (wgpu::TextureFormat, u32)) {
+        self.pipelines.prepare(device, target);
     }
 
     fn draw(
@@ -157,8 +124,7 @@ impl StageParticipant for SkyboxRenderer {
         sky_group: &wgpu::BindGroup,
         view: &StagePass,
     ) {
-        let target = (view.format, view.sample_count);
-        if let Some(pipeline) = crate::gpu::prepared(self.pipelines.get(&target), "skybox") {
+        if let Some(pipeline) = self.pipelines.get((view.format, view.sample_count)) {
             pass.set_pipeline(pipeline);
             pass.set_bind_group(0, view.frame_group, &[]);
             pass.set_bind_group(1, sky_group, &[]);
