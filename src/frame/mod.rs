@@ -234,6 +234,54 @@ impl ObjectUniform {
     }
 }
 
+/// What the main view shows instead of the shaded scene: the math behind a technique
+/// (its methods, the pipeline bits and labels, are the render core's: `render::pipelines`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub enum DebugView {
+    /// The shaded scene.
+    #[default]
+    None,
+    /// World-space shading normals, `n · 0.5 + 0.5`.
+    WorldNormals,
+    /// Shading normals in the surface's tangent frame (flat = (0.5, 0.5, 1)).
+    TangentNormals,
+    /// The cube face the reflected view ray indexes, one colour per face (+x red, −x dark
+    /// red, +y green, −y dark green, +z blue, −z dark blue).
+    CubeFace,
+    /// The sphere-map coordinates of the reflected ray, `(u, v, 0)`.
+    SphereMapUv,
+    /// Splat weights of layers 0–2 as RGB (layer 3 adds grey).
+    SplatWeights,
+    /// Particles coloured by the grid cell they are in.
+    ParticleCells,
+    /// Billboards showing their basis: `right` on the left half, `up` on the right.
+    BillboardBases,
+    /// Impostors of an octahedral atlas coloured by the cell each one shows:
+    /// `((column + 0.5) / cells, (row + 0.5) / cells, 1)`.
+    ImpostorCells,
+    /// What reaches each surface from lights 0, 1 and 2 through their shadow maps, as red,
+    /// green and blue (1: lit, 0: in shadow; a light without shadows is 1).
+    ShadowMask,
+    /// The texels of the first shadow-casting light's map on the surfaces, as a checker
+    /// (large squares: the map is too coarse there), tinted by cascade (red, green, blue,
+    /// yellow) or cube face.
+    ShadowTexels,
+    /// The first shadow-casting light's depth maps over the whole frame, one tile per map
+    /// (cascades in order, or cube faces), stored depth as grey (black at the light).
+    ShadowMap,
+    /// Physically based surfaces' roughness as grey (others black).
+    Roughness,
+    /// Physically based surfaces' metallic as grey (others black).
+    Metallic,
+    /// The diffuse part of the light around physically based surfaces alone,
+    /// `ao·c_diff·A(n)` (techniques.md §13).
+    DiffuseLight,
+    /// The specular part of the light around them alone, `ao·S·L_pre(r, ρ)`.
+    SpecularLight,
+    /// The split-sum table's `(A, B)` at each pixel's `(n·v, roughness)`, as red and green.
+    BrdfTable,
+}
+
 /// What a frame is drawn for, computed once by the renderer and read by every technique.
 pub struct FrameContext {
     /// Time in seconds.
@@ -252,6 +300,8 @@ pub struct FrameContext {
     pub frame: FrameUniform,
     /// The main target's size in pixels.
     pub size: (u32, u32),
+    /// What the main view shows.
+    pub debug_view: DebugView,
 }
 
 impl FrameContext {

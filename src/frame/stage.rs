@@ -30,6 +30,9 @@ pub struct StageSetup<'a> {
     pub gpu: &'a GpuContext,
     /// Group 0 of every scene pipeline: the frame uniform ([`super::FrameUniform`]).
     pub frame_layout: &'a wgpu::BindGroupLayout,
+    /// Group 3 of the surface pipelines: what lights a surface beyond the frame uniform
+    /// (the shadow maps, the environment's light).
+    pub lighting_layout: &'a wgpu::BindGroupLayout,
 }
 
 /// What a participant's per-scene part is made from.
@@ -42,6 +45,8 @@ pub struct SceneInputs<'a> {
     pub environment: Option<&'a GpuCubeTexture>,
     /// The scene's textures on the GPU (`SceneData::textures`, in its order).
     pub textures: &'a [crate::gpu::GpuTexture],
+    /// The scene's group 3 ([`StageSetup::lighting_layout`]).
+    pub lighting_group: &'a wgpu::BindGroup,
 }
 
 /// The pass a participant draws into, and the view it draws for.
@@ -89,11 +94,13 @@ pub trait StageParticipant: 'static {
     fn upload(&self, inputs: &SceneInputs) -> Result<Option<Self::Part>>;
 
     /// Builds (once) its pipelines for a target kind, before a pass of that kind is
-    /// recorded (only for scenes that have a part).
+    /// recorded: for the main view when it draws this frame, for captures when the scene
+    /// has a part and it draws in captures.
     fn prepare(&mut self, device: &wgpu::Device, target: (wgpu::TextureFormat, u32));
 
-    /// Once a frame, before anything is recorded: uploads what the frame changes and says
-    /// whether the main view draws it this frame.
+    /// Once a frame, before anything is recorded or prepared: uploads what the frame
+    /// changes and says whether the main view draws it this frame (`ctx.debug_view` says
+    /// what the main view shows).
     fn update(&self, _gpu: &GpuContext, _part: &Self::Part, _ctx: &FrameContext) -> bool {
         true
     }

@@ -381,17 +381,6 @@ impl Renderer {
             Some(env) => Some(GpuCubeTexture::new(gpu, &env.cube, "environment cube")?),
             None => None,
         };
-        let inputs = SceneInputs {
-            gpu,
-            data: &data,
-            environment: environment.as_ref(),
-            textures: &textures,
-        };
-        let stage_parts = self
-            .stages
-            .iter()
-            .map(|s| s.upload(&inputs))
-            .collect::<Result<Vec<_>>>()?;
         let env_cube = environment.as_ref().unwrap_or(&self.black_cube);
         let env_cube = (&env_cube.view, &env_cube.sampler);
         let env_image = |m: &MaterialData| {
@@ -615,6 +604,18 @@ impl Renderer {
             ]
             .concat(),
         });
+        let inputs = SceneInputs {
+            gpu,
+            data: &data,
+            environment: environment.as_ref(),
+            textures: &textures,
+            lighting_group: &lighting_group,
+        };
+        let stage_parts = self
+            .stages
+            .iter()
+            .map(|s| s.upload(&inputs))
+            .collect::<Result<Vec<_>>>()?;
         let object_buffer = gpu.device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("object transforms"),
             size: (object_count * std::mem::size_of::<ObjectUniform>()) as u64,

@@ -31,7 +31,6 @@ use crate::techniques::bump::SlopeMapBuilder;
 use crate::techniques::environment::{CubeImage, GpuCubeTexture};
 use crate::techniques::impostor::GpuImpostor;
 use crate::techniques::particles::ParticleRenderer;
-use crate::techniques::shadows::map_view::ShadowMapView;
 
 /// Where a frame goes: views of a colour and a depth attachment plus their format/samples.
 #[derive(Clone, Copy)]
@@ -94,8 +93,6 @@ pub struct Renderer {
     /// Mip chains of impostor captures.
     mips: crate::gpu::MipGenerator,
     particles: ParticleRenderer,
-    /// The shadow-map debug view, drawn over the frame.
-    shadow_map_view: ShadowMapView,
     /// The HDR frame's attachments and its tone-mapping pass.
     tone: crate::techniques::tonemap::gpu::ToneMapPass,
     /// The split-sum table of physically based shading (group 3 of every scene).
@@ -120,12 +117,12 @@ impl Renderer {
         let stages = crate::techniques::registry::stage_participants(&StageSetup {
             gpu,
             frame_layout: &layouts.frame,
+            lighting_layout: &layouts.lighting,
         });
         // One index buffer draws the quad lists of billboard groups and particles.
         let quads = crate::gpu::QuadIndices::new(&gpu.device);
         let billboards = BillboardRenderer::new(gpu, &layouts.frame, quads.clone());
         let particles = ParticleRenderer::new(gpu, &layouts.frame, quads);
-        let shadow_map_view = ShadowMapView::new(gpu, &layouts.frame, &layouts.lighting);
         let brdf_table = crate::techniques::pbr::gpu::BrdfTable::new(gpu);
         let surface_layout = gpu
             .device
@@ -181,7 +178,6 @@ impl Renderer {
             billboards,
             mips: crate::gpu::MipGenerator::new(gpu),
             particles,
-            shadow_map_view,
             brdf_table,
             tone: crate::techniques::tonemap::gpu::ToneMapPass::new(gpu),
             debug_view: DebugView::None,
@@ -323,11 +319,19 @@ impl Renderer {
                 g.sorted_for = Some(eye);
             }
         }
+        // The stage participants that draw in the main view this frame.
+        let drawn: Vec<bool> = self
+            .stages
+            .iter()
+            .zip(&scene.stage_parts)
+            .map(|(s, part)| part.as_ref().is_some_and(|p| s.update(&gpu, &**p, &ctx)))
+            .collect();
+        let in_captures = self.stages_in_captures(scene);
         let light_count = light_features(&ctx.lights);
         self.prepare_pipelines(
             scene,
             (target.format, target.sample_count),
-            PassKind::Main,
+            (PassKind::Main, &drawn),
             light_count,
         );
         // Mirrored views (mirrors, probe faces) only where the scene has them.
@@ -335,7 +339,7 @@ impl Renderer {
             self.prepare_pipelines(
                 scene,
                 (crate::gpu::COLOR_FORMAT, 1),
-                PassKind::Mirrored,
+                (PassKind::Mirrored, &in_captures),
                 light_count,
             );
         }
@@ -361,7 +365,7 @@ impl Renderer {
             self.prepare_pipelines(
                 scene,
                 (crate::gpu::COLOR_FORMAT, 1),
-                PassKind::Capture,
+                (PassKind::Capture, &in_captures),
                 light_count,
             );
         }
@@ -370,18 +374,6 @@ impl Renderer {
         if !shadow_maps.is_empty() {
             self.prepare_caster_pipelines(scene);
         }
-        let map_view = self.debug_view == DebugView::ShadowMap && scene.shadows.casting();
-        if map_view {
-            self.shadow_map_view
-                .prepare(&gpu.device, (target.format, target.sample_count));
-        }
-        // The stage participants that draw in the main view this frame.
-        let drawn: Vec<bool> = self
-            .stages
-            .iter()
-            .zip(&scene.stage_parts)
-            .map(|(s, part)| part.as_ref().is_some_and(|p| s.update(&gpu, &**p, &ctx)))
-            .collect();
         let scene = &*scene;
         let mut encoder = gpu
             .device
@@ -490,14 +482,6 @@ impl Renderer {
             for &stage in stages {
                 self.draw_stage(&mut pass, scene, stage, &spec);
             }
-            if last && map_view {
-                self.shadow_map_view.draw(
-                    &mut pass,
-                    (target.format, target.sample_count),
-                    &scene.main_view.group,
-                    &scene.lighting_group,
-                );
-            }
         }
         if let Some(hdr) = &hdr {
             let dest = match output.resolve {
@@ -542,6 +526,7 @@ impl Renderer {
             models,
             frame,
             size: (target.width, target.height),
+            debug_view: self.debug_view,
         }
     }
 

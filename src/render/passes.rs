@@ -200,12 +200,13 @@ impl Renderer {
 
     /// Builds the pipeline variants a pass will use (one per material feature set, opaque
     /// and blended, with and without the clip plane for mirrored views), before the pass
-    /// borrows them.
+    /// borrows them, and the pipelines of the stage participants `stages_drawn` says they
+    /// draw.
     pub(super) fn prepare_pipelines(
         &mut self,
         scene: &GpuScene,
         (format, sample_count): (wgpu::TextureFormat, u32),
-        kind: PassKind,
+        (kind, stages_drawn): (PassKind, &[bool]),
         lights: u32,
     ) {
         let mirrored = kind == PassKind::Mirrored;
@@ -234,10 +235,12 @@ impl Renderer {
                 });
             }
         }
-        // No participant's pipeline is built for a scene that does not use it (the lens
-        // flare's visibility pass cannot be built at all on some backends).
-        for (stage, part) in self.stages.iter_mut().zip(&scene.stage_parts) {
-            if part.is_some() && (kind == PassKind::Main || stage.in_captures()) {
+        // Only the participants these passes draw (`stages_drawn`, see
+        // `DrawSpec::stages_drawn`): none for a scene that does not use it (the lens flare's
+        // visibility pass cannot be built at all on some backends), and a debug view's
+        // only while it is shown.
+        for (stage, &drawn) in self.stages.iter_mut().zip(stages_drawn) {
+            if drawn {
                 stage.prepare(&self.gpu.device, (format, sample_count));
             }
         }

@@ -414,5 +414,6 @@ pub fn stage_participants(
         Box::new(super::skybox::SkyboxRenderer::new(setup)),
         Box::new(super::lens_flare::FlareRenderer::new(setup.gpu)),
         Box::new(super::billboard::SpriteRenderer::new(setup)),
+        Box::new(super::shadows::map_view::ShadowMapView::new(setup)),
     ]
 }

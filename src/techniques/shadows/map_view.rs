@@ -8,6 +8,9 @@
 
 use glam::{UVec2, Vec2};
 
+use crate::error::Result;
+use crate::frame::stage::{SceneInputs, StageParticipant, StagePass, StageSetup};
+use crate::frame::{DebugView, FrameContext, FrameStage};
 use crate::gpu::{GpuContext, OverFramePipelines};
 use crate::shaders;
 
@@ -76,12 +79,9 @@ pub struct ShadowMapView {
 
 impl ShadowMapView {
     /// Creates the shader and layout over the frame and lighting layouts.
-    pub fn new(
-        gpu: &GpuContext,
-        frame: &wgpu::BindGroupLayout,
-        lighting: &wgpu::BindGroupLayout,
-    ) -> Self {
-        let device = &gpu.device;
+    pub fn new(setup: &StageSetup) -> Self {
+        let device = &setup.gpu.device;
+        let (frame, lighting) = (setup.frame_layout, setup.lighting_layout);
         let empty_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("shadow-map view empty layout"),
             entries: &[],
@@ -112,29 +112,60 @@ impl ShadowMapView {
             ),
         }
     }
+}
 
-    /// Builds (once) the pipeline for a target.
-    pub fn prepare(&mut self, device: &wgpu::Device, target: (wgpu::TextureFormat, u32)) {
+/// The view at [`FrameStage::Overlay`], over everything the frame drew, when the main view
+/// shows [`DebugView::ShadowMap`] and a light of the scene casts shadows.
+impl StageParticipant for ShadowMapView {
+    /// The scene's group 3 (the maps among its lighting).
+    type Part = wgpu::BindGroup;
+
+    fn id(&self) -> &'static str {
+        "shadows"
+    }
+
+    fn stage(&self) -> FrameStage {
+        FrameStage::Overlay
+    }
+
+    fn in_captures(&self) -> bool {
+        false
+    }
+
+    fn upload(&self, inputs: &SceneInputs) -> Result<Option<wgpu::BindGroup>> {
+        let data = inputs.data;
+        let casting = data
+            .lights
+            .iter()
+            .zip(&data.light_shadows)
+            .any(|(_, s)| s.is_some());
+        Ok(casting.then(|| inputs.lighting_group.clone()))
+    }
+
+    fn prepare(&mut self, device: &wgpu::Device, target: (wgpu::TextureFormat, u32)) {
         self.pipelines.prepare(device, target);
     }
 
-    /// Draws the maps over the whole target: `frame_group` is the main view's group 0,
-    /// `shadows_group` the scene's group 3 (the maps among its lighting).
-    pub fn draw(
+    fn update(&self, _gpu: &GpuContext, _part: &wgpu::BindGroup, ctx: &FrameContext) -> bool {
+        ctx.debug_view == DebugView::ShadowMap
+    }
+
+    /// Draws the maps over the whole target.
+    fn draw(
         &self,
+        _gpu: &GpuContext,
         pass: &mut wgpu::RenderPass<'_>,
-        target: (wgpu::TextureFormat, u32),
-        frame_group: &wgpu::BindGroup,
-        shadows_group: &wgpu::BindGroup,
+        lighting: &wgpu::BindGroup,
+        view: &StagePass,
     ) {
-        let Some(pipeline) = self.pipelines.get(target) else {
+        let Some(pipeline) = self.pipelines.get((view.format, view.sample_count)) else {
             return;
         };
         pass.set_pipeline(pipeline);
-        pass.set_bind_group(0, frame_group, &[]);
+        pass.set_bind_group(0, view.frame_group, &[]);
         pass.set_bind_group(1, &self.empty, &[]);
         pass.set_bind_group(2, &self.empty, &[]);
-        pass.set_bind_group(3, shadows_group, &[]);
+        pass.set_bind_group(3, lighting, &[]);
         pass.draw(0..3, 0..1);
     }
 }
