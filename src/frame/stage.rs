@@ -69,20 +69,25 @@ pub struct StageReading<'a> {
     pub buffer: &'a wgpu::Buffer,
 }
 
+/// Where a participant draws, and what it is called.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct StagePlace {
+    /// Its registry switch's id (`tests/registry.rs` holds each to a registry line).
+    pub id: &'static str,
+    /// The stage it draws in.
+    pub stage: FrameStage,
+    /// Whether captures that draw its stage (mirror views, probe faces) draw it too;
+    /// otherwise it draws in the main view only.
+    pub in_captures: bool,
+}
+
 /// A technique that draws at one stage of the frame (see the module's documentation).
 pub trait StageParticipant: 'static {
     /// What one scene needs of it on the GPU.
     type Part: 'static;
 
-    /// Its registry switch's id (`tests/registry.rs` holds each to a registry line).
-    fn id(&self) -> &'static str;
-
-    /// The stage it draws in.
-    fn stage(&self) -> FrameStage;
-
-    /// Whether captures that draw its stage (mirror views, probe faces) draw it too;
-    /// otherwise it draws in the main view only.
-    fn in_captures(&self) -> bool;
+    /// Where it draws.
+    const PLACE: StagePlace;
 
     /// Removes from `data` what an adapter of `backend` cannot run, with one sentence why
     /// (`Renderer::fit_to_adapter` gathers them); `None` when it runs everywhere.
@@ -143,11 +148,11 @@ pub type ErasedPart = Box<dyn Any>;
 /// Every [`StageParticipant`] is one; a part of another type is ignored (it cannot occur:
 /// the core hands each participant the parts it made).
 pub trait ErasedStage {
-    /// [`StageParticipant::id`].
+    /// [`StagePlace::id`].
     fn id(&self) -> &'static str;
-    /// [`StageParticipant::stage`].
+    /// [`StagePlace::stage`].
     fn stage(&self) -> FrameStage;
-    /// [`StageParticipant::in_captures`].
+    /// [`StagePlace::in_captures`].
     fn in_captures(&self) -> bool;
     /// [`StageParticipant::fit_to_adapter`].
     fn fit_to_adapter(&self, data: &mut SceneData, backend: wgpu::Backend) -> Option<String>;
@@ -181,15 +186,15 @@ pub trait ErasedStage {
 
 impl<T: StageParticipant> ErasedStage for T {
     fn id(&self) -> &'static str {
-        StageParticipant::id(self)
+        T::PLACE.id
     }
 
     fn stage(&self) -> FrameStage {
-        StageParticipant::stage(self)
+        T::PLACE.stage
     }
 
     fn in_captures(&self) -> bool {
-        StageParticipant::in_captures(self)
+        T::PLACE.in_captures
     }
 
     fn fit_to_adapter(&self, data: &mut SceneData, backend: wgpu::Backend) -> Option<String> {

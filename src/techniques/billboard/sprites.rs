@@ -11,7 +11,7 @@ use wgpu::util::DeviceExt;
 use super::Sprite;
 use crate::error::{Error, Result};
 use crate::frame::FrameStage;
-use crate::frame::stage::{SceneInputs, StageParticipant, StagePass, StageSetup};
+use crate::frame::stage::{SceneInputs, StageParticipant, StagePass, StagePlace, StageSetup};
 use crate::gpu::layout::{filtering_sampler, layout_entry, texture_2d, uniform_buffer};
 use crate::gpu::{GpuContext, OverFramePipelines};
 use crate::shaders;
@@ -105,17 +105,11 @@ impl SpriteRenderer {
 impl StageParticipant for SpriteRenderer {
     type Part = Vec<GpuSprite>;
 
-    fn id(&self) -> &'static str {
-        "sprites"
-    }
-
-    fn stage(&self) -> FrameStage {
-        FrameStage::Overlay
-    }
-
-    fn in_captures(&self) -> bool {
-        false
-    }
+    const PLACE: StagePlace = StagePlace {
+        id: "sprites",
+        stage: FrameStage::Overlay,
+        in_captures: false,
+    };
 
     fn upload(&self, inputs: &SceneInputs) -> Result<Option<Vec<GpuSprite>>> {
         let data = inputs.data;

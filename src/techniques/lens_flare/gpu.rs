@@ -9,7 +9,7 @@ use wgpu::util::DeviceExt;
 
 use super::{LensFlare, light_screen_position};
 use crate::error::Result;
-use crate::frame::stage::{SceneInputs, StageParticipant, StagePass, StageReading};
+use crate::frame::stage::{SceneInputs, StageParticipant, StagePass, StagePlace, StageReading};
 use crate::frame::{FrameContext, FrameStage};
 use crate::gpu::{GpuContext, OverFramePipelines};
 use crate::math::Light;
@@ -277,17 +277,11 @@ impl FlareRenderer {
 impl StageParticipant for FlareRenderer {
     type Part = GpuFlare;
 
-    fn id(&self) -> &'static str {
-        "lens-flare"
-    }
-
-    fn stage(&self) -> FrameStage {
-        FrameStage::LensFlare
-    }
-
-    fn in_captures(&self) -> bool {
-        false
-    }
+    const PLACE: StagePlace = StagePlace {
+        id: "lens-flare",
+        stage: FrameStage::LensFlare,
+        in_captures: false,
+    };
 
     /// On wgpu's GL backend the visibility pass cannot be built: it reads the depth buffer
     /// with `textureLoad` in a compute shader, which the GLSL translation lacks (and GLSL

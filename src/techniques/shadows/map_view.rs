@@ -9,7 +9,7 @@
 use glam::{UVec2, Vec2};
 
 use crate::error::Result;
-use crate::frame::stage::{SceneInputs, StageParticipant, StagePass, StageSetup};
+use crate::frame::stage::{SceneInputs, StageParticipant, StagePass, StagePlace, StageSetup};
 use crate::frame::{DebugView, FrameContext, FrameStage};
 use crate::gpu::{GpuContext, OverFramePipelines};
 use crate::shaders;
@@ -120,17 +120,11 @@ impl StageParticipant for ShadowMapView {
     /// The scene's group 3 (the maps among its lighting).
     type Part = wgpu::BindGroup;
 
-    fn id(&self) -> &'static str {
-        "shadows"
-    }
-
-    fn stage(&self) -> FrameStage {
-        FrameStage::Overlay
-    }
-
-    fn in_captures(&self) -> bool {
-        false
-    }
+    const PLACE: StagePlace = StagePlace {
+        id: "shadows",
+        stage: FrameStage::Overlay,
+        in_captures: false,
+    };
 
     fn upload(&self, inputs: &SceneInputs) -> Result<Option<wgpu::BindGroup>> {
         let data = inputs.data;

@@ -12,7 +12,7 @@
 
 use crate::error::Result;
 use crate::frame::FrameStage;
-use crate::frame::stage::{SceneInputs, StageParticipant, StagePass, StageSetup};
+use crate::frame::stage::{SceneInputs, StageParticipant, StagePass, StagePlace, StageSetup};
 use crate::gpu::{GpuContext, OverFramePipelines};
 use crate::shaders;
 use crate::techniques::environment::GpuCubeTexture;
@@ -93,17 +93,11 @@ impl StageParticipant for SkyboxRenderer {
     /// The bind group of the scene's environment cube.
     type Part = wgpu::BindGroup;
 
-    fn id(&self) -> &'static str {
-        "skybox"
-    }
-
-    fn stage(&self) -> FrameStage {
-        FrameStage::Skybox
-    }
-
-    fn in_captures(&self) -> bool {
-        true
-    }
+    const PLACE: StagePlace = StagePlace {
+        id: "skybox",
+        stage: FrameStage::Skybox,
+        in_captures: true,
+    };
 
     fn upload(&self, inputs: &SceneInputs) -> Result<Option<wgpu::BindGroup>> {
         let shown = inputs.data.environment.as_ref().is_some_and(|e| e.skybox);
