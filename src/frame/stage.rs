@@ -148,12 +148,8 @@ pub type ErasedPart = Box<dyn Any>;
 /// Every [`StageParticipant`] is one; a part of another type is ignored (it cannot occur:
 /// the core hands each participant the parts it made).
 pub trait ErasedStage {
-    /// [`StagePlace::id`].
-    fn id(&self) -> &'static str;
-    /// [`StagePlace::stage`].
-    fn stage(&self) -> FrameStage;
-    /// [`StagePlace::in_captures`].
-    fn in_captures(&self) -> bool;
+    /// [`StageParticipant::PLACE`].
+    fn place(&self) -> StagePlace;
     /// [`StageParticipant::fit_to_adapter`].
     fn fit_to_adapter(&self, data: &mut SceneData, backend: wgpu::Backend) -> Option<String>;
     /// [`StageParticipant::upload`].
@@ -185,16 +181,8 @@ pub trait ErasedStage {
 }
 
 impl<T: StageParticipant> ErasedStage for T {
-    fn id(&self) -> &'static str {
-        T::PLACE.id
-    }
-
-    fn stage(&self) -> FrameStage {
-        T::PLACE.stage
-    }
-
-    fn in_captures(&self) -> bool {
-        T::PLACE.in_captures
+    fn place(&self) -> StagePlace {
+        T::PLACE
     }
 
     fn fit_to_adapter(&self, data: &mut SceneData, backend: wgpu::Backend) -> Option<String> {

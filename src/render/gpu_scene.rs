@@ -330,7 +330,7 @@ impl Renderer {
     /// The ids of the stage participants (`techniques::registry::stage_participants`), in
     /// their order.
     pub fn stage_participant_ids(&self) -> Vec<&'static str> {
-        self.stages.iter().map(|s| s.id()).collect()
+        self.stages.iter().map(|s| s.place().id).collect()
     }
 
     /// The ids of the stage participants `scene` uses (those that made a part for it).
@@ -339,7 +339,7 @@ impl Renderer {
             .iter()
             .zip(&scene.stage_parts)
             .filter(|(_, part)| part.is_some())
-            .map(|(s, _)| s.id())
+            .map(|(s, _)| s.place().id)
             .collect()
     }
 

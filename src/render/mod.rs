@@ -389,7 +389,7 @@ impl Renderer {
             .chain(scene.mirrors.iter().filter_map(|m| m.job(background)))
             .chain(scene.impostors.iter().filter_map(|i| i.job()));
         for job in jobs {
-            self.record_capture(&mut encoder, scene, &job, light_count);
+            self.record_capture(&mut encoder, scene, &job, (light_count, &in_captures));
         }
         // Probes that light their object prefilter the faces just drawn.
         for p in &scene.probes {
@@ -425,21 +425,25 @@ impl Renderer {
         // before the stage of a participant drawn this frame that reads it (its reads are
         // recorded between the two passes).
         let soft = scene.has_soft_particles();
-        let reads_depth_at = |stage: FrameStage| -> Vec<usize> {
-            (0..self.stages.len())
-                .filter(|&i| drawn[i] && self.stages[i].reads_depth())
-                .filter(|&i| self.stages[i].stage() == stage)
-                .collect()
+        let depth_readers: Vec<usize> = (0..self.stages.len())
+            .filter(|&i| drawn[i] && self.stages[i].reads_depth())
+            .collect();
+        let readers_at = |stage: FrameStage| {
+            let stages = &self.stages;
+            depth_readers
+                .iter()
+                .copied()
+                .filter(move |&i| stages[i].place().stage == stage)
         };
-        let mut cuts: Vec<usize> = FRAME_ORDER
+        let cuts: Vec<usize> = FRAME_ORDER
             .iter()
             .enumerate()
+            .skip(1)
             .filter(|&(_, &stage)| {
-                (stage == FrameStage::Blended && soft) || !reads_depth_at(stage).is_empty()
+                (stage == FrameStage::Blended && soft) || readers_at(stage).next().is_some()
             })
             .map(|(k, _)| k)
             .collect();
-        cuts.retain(|&k| k > 0);
         let bounds: Vec<usize> = std::iter::once(0)
             .chain(cuts)
             .chain(std::iter::once(FRAME_ORDER.len()))
@@ -452,12 +456,10 @@ impl Renderer {
             let stages = &FRAME_ORDER[range[0]..range[1]];
             let last = k + 2 == bounds.len();
             let reads_depth = soft && stages.first() == Some(&FrameStage::Blended);
-            if k > 0 {
-                for i in stages
-                    .first()
-                    .map(|&s| reads_depth_at(s))
-                    .unwrap_or_default()
-                {
+            // A pass after the first begins at a cut: its first stage's readers read the
+            // depth the passes before it wrote.
+            if let (true, Some(&first)) = (k > 0, stages.first()) {
+                for i in readers_at(first) {
                     if let Some(part) = &scene.stage_parts[i] {
                         self.stages[i].record_depth_read(
                             &gpu,

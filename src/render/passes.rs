@@ -73,15 +73,15 @@ pub(super) struct DrawSpec<'a> {
 impl Renderer {
     /// Records one technique's capture: a pass into its target, each view drawn with the
     /// job's stages (skybox, surfaces, billboards, particles as the stages say), then the
-    /// target's mip chain when it has one.
+    /// target's mip chain when it has one; `stages_drawn`: the stage participants captures
+    /// draw (`Renderer::stages_in_captures`).
     pub(super) fn record_capture(
         &self,
         encoder: &mut wgpu::CommandEncoder,
         scene: &GpuScene,
         job: &CaptureJob,
-        lights: u32,
+        (lights, stages_drawn): (u32, &[bool]),
     ) {
-        let drawn = self.stages_in_captures(scene);
         let mut pass = begin_pass(
             encoder,
             job.label,
@@ -113,7 +113,7 @@ impl Renderer {
                 shadow_lights: scene.shadows.pipeline_code(),
                 caster: false,
                 probe: false,
-                stages_drawn: &drawn,
+                stages_drawn,
             };
             for &stage in job.stages {
                 self.draw_stage(&mut pass, scene, stage, &spec);
@@ -286,7 +286,7 @@ impl Renderer {
             .zip(&scene.stage_parts)
             .zip(spec.stages_drawn)
         {
-            if let (true, Some(part)) = (drawn && participant.stage() == stage, part) {
+            if let (true, Some(part)) = (drawn && participant.place().stage == stage, part) {
                 participant.draw(&self.gpu, pass, &**part, &view);
             }
         }
@@ -338,7 +338,7 @@ impl Renderer {
         self.stages
             .iter()
             .zip(&scene.stage_parts)
-            .map(|(s, part)| part.is_some() && s.in_captures())
+            .map(|(s, part)| part.is_some() && s.place().in_captures)
             .collect()
     }
 

@@ -239,6 +239,11 @@ impl SceneData {
         self.particles.iter().any(|p| p.visible)
     }
 
+    /// Whether a light of the scene casts shadows (has a `shadows` table).
+    pub fn casts_shadows(&self) -> bool {
+        self.light_shadows.iter().any(Option::is_some)
+    }
+
     /// The memory the scene will take once prepared (CPU copies and GPU resources, roughly:
     /// every texture with its mip chain, meshes, billboard and impostor instances, impostor
     /// captures, probe cubes, particle slots with their sort and quad buffers, shadow maps),

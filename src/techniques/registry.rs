@@ -369,7 +369,7 @@ pub const REGISTRY: &[TechniqueInfo] = &[
         Switch {
             id: "shadows",
             label: "shadow maps",
-            present: |d| d.light_shadows.iter().any(Option::is_some),
+            present: SceneData::casts_shadows,
             off: |d| d.light_shadows.iter_mut().for_each(|s| *s = None),
         },
         "techniques::shadows",

@@ -269,7 +269,7 @@ pub fn debug_applies(view: DebugView, scene: &SceneData) -> bool {
         DebugView::BillboardBases => !scene.billboards.is_empty(),
         DebugView::ImpostorCells => scene.impostors.iter().any(|g| g.settings.atlas.is_some()),
         DebugView::ShadowMask | DebugView::ShadowTexels | DebugView::ShadowMap => {
-            scene.light_shadows.iter().any(Option::is_some)
+            scene.casts_shadows()
         }
         DebugView::Roughness
         | DebugView::Metallic

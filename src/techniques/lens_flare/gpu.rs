@@ -89,28 +89,6 @@ impl FlareRenderer {
         }
     }
 
-    /// Builds (once) the pipelines for a target.
-    fn build(&mut self, device: &wgpu::Device, format: wgpu::TextureFormat, samples: u32) {
-        self.draw.prepare(device, (format, samples));
-        let shader = &self.shader;
-        for msaa in [false, true] {
-            self.visibility.entry(msaa).or_insert_with(|| {
-                device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-                    label: Some("lens flare visibility"),
-                    layout: None,
-                    module: shader,
-                    entry_point: Some(if msaa {
-                        "cs_visibility_msaa"
-                    } else {
-                        "cs_visibility"
-                    }),
-                    compilation_options: Default::default(),
-                    cache: None,
-                })
-            });
-        }
-    }
-
     /// Uploads `flare`.
     fn flare(&self, gpu: &GpuContext, flare: &LensFlare) -> GpuFlare {
         let device = &gpu.device;
@@ -302,8 +280,27 @@ impl StageParticipant for FlareRenderer {
             .map(|f| self.flare(inputs.gpu, f)))
     }
 
-    fn prepare(&mut self, device: &wgpu::Device, (format, samples): (wgpu::TextureFormat, u32)) {
-        self.build(device, format, samples);
+    /// The elements' pipeline for the target, and the visibility passes (single- and
+    /// multisampled depth).
+    fn prepare(&mut self, device: &wgpu::Device, target: (wgpu::TextureFormat, u32)) {
+        self.draw.prepare(device, target);
+        let shader = &self.shader;
+        for msaa in [false, true] {
+            self.visibility.entry(msaa).or_insert_with(|| {
+                device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                    label: Some("lens flare visibility"),
+                    layout: None,
+                    module: shader,
+                    entry_point: Some(if msaa {
+                        "cs_visibility_msaa"
+                    } else {
+                        "cs_visibility"
+                    }),
+                    compilation_options: Default::default(),
+                    cache: None,
+                })
+            });
+        }
     }
 
     fn update(&self, gpu: &GpuContext, f: &GpuFlare, ctx: &FrameContext) -> bool {

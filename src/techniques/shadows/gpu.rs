@@ -295,11 +295,6 @@ impl GpuShadows {
         ]
     }
 
-    /// Whether any light casts shadows.
-    pub fn casting(&self) -> bool {
-        !self.lights.is_empty()
-    }
-
     /// The surface shader's `SHADOW_LIGHTS` override: four bits a light (light `i` at bit
     /// `4i`), bits 0-1 its kind (0 casts none, 1 directional, 2 spot, 3 point), bits 2-3
     /// its filter ([`super::ShadowFilter::code`]). Pipelines are specialised by it, so a

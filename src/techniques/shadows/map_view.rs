@@ -127,13 +127,10 @@ impl StageParticipant for ShadowMapView {
     };
 
     fn upload(&self, inputs: &SceneInputs) -> Result<Option<wgpu::BindGroup>> {
-        let data = inputs.data;
-        let casting = data
-            .lights
-            .iter()
-            .zip(&data.light_shadows)
-            .any(|(_, s)| s.is_some());
-        Ok(casting.then(|| inputs.lighting_group.clone()))
+        Ok(inputs
+            .data
+            .casts_shadows()
+            .then(|| inputs.lighting_group.clone()))
     }
 
     fn prepare(&mut self, device: &wgpu::Device, target: (wgpu::TextureFormat, u32)) {
