@@ -359,8 +359,14 @@ fn bench_reports_scenes_beside_the_floors_as_json() {
     let entries = report["entries"].as_array().unwrap();
     let floors = entries.iter().filter(|e| e["kind"] == "floor").count();
     assert_eq!(
-        floors, 6,
-        "four floors plus two particle-slot compute floors"
+        floors, 8,
+        "six floors (two of them depth comparisons) plus two particle-slot compute floors"
+    );
+    assert!(
+        entries
+            .iter()
+            .any(|e| e["name"] == "full-screen triangle, 4 depth comparisons a pixel (2048²)"),
+        "PCF's least work is a floor"
     );
     let scene = entries
         .iter()

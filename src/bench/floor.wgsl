@@ -31,6 +31,37 @@ fn fs_textured(in: VertexOut) -> @location(0) vec4f {
     return textureSample(floor_texture, floor_sampler, in.uv * 4.0);
 }
 
+// The least work of a shadow lookup: `n` bilinear depth comparisons (`LessEqual`, as the
+// shadow maps are compared) per pixel in a 2048² depth map cleared to 0.5, each at the
+// pixel's place in the map moved 1.5 texels in one of four directions (PCF's first four
+// taps; the reference depth varies across the screen so that about half pass).
+@group(0) @binding(0) var floor_depth: texture_depth_2d;
+@group(0) @binding(1) var floor_compare: sampler_comparison;
+
+const COMPARISON_OFFSETS = array<vec2f, 4>(
+    vec2f(1.5, 0.0), vec2f(0.0, 1.5), vec2f(-1.5, 0.0), vec2f(0.0, -1.5)
+);
+
+fn depth_comparisons(uv: vec2f, n: u32) -> vec4f {
+    let texel = 1.0 / vec2f(textureDimensions(floor_depth));
+    var sum = 0.0;
+    for (var k = 0u; k < n; k++) {
+        let at = uv + COMPARISON_OFFSETS[k] * texel;
+        sum += textureSampleCompareLevel(floor_depth, floor_compare, at, uv.x);
+    }
+    return vec4f(vec3f(sum / f32(n)), 1.0);
+}
+
+@fragment
+fn fs_one_comparison(in: VertexOut) -> @location(0) vec4f {
+    return depth_comparisons(in.uv, 1u);
+}
+
+@fragment
+fn fs_four_comparisons(in: VertexOut) -> @location(0) vec4f {
+    return depth_comparisons(in.uv, 4u);
+}
+
 // Instanced quads on a square grid of side ceil(sqrt(count)), each 6 vertices, no buffers.
 struct QuadGrid {
     side: u32,

@@ -422,6 +422,9 @@ impl BenchReport {
 enum FloorKind {
     ClearTriangle,
     TexturedTriangle,
+    /// A full-screen triangle taking this many (1 or 4) bilinear depth comparisons per
+    /// pixel in a 2048² map: the least a shadow lookup reads (hard: one, PCF: four).
+    DepthComparisons(u32),
     InstancedQuads,
     Compute,
     /// The minimal compute pass over this many 32-byte particle slots.
@@ -434,6 +437,8 @@ impl FloorKind {
         let mut kinds = vec![
             FloorKind::ClearTriangle,
             FloorKind::TexturedTriangle,
+            FloorKind::DepthComparisons(1),
+            FloorKind::DepthComparisons(4),
             FloorKind::InstancedQuads,
             FloorKind::Compute,
         ];
@@ -449,12 +454,23 @@ impl FloorKind {
         match self {
             FloorKind::ClearTriangle => "clear + full-screen triangle".into(),
             FloorKind::TexturedTriangle => "textured full-screen triangle".into(),
+            FloorKind::DepthComparisons(1) => {
+                format!("full-screen triangle, 1 depth comparison a pixel ({COMPARED_MAP_SIDE}²)")
+            }
+            FloorKind::DepthComparisons(n) => {
+                format!(
+                    "full-screen triangle, {n} depth comparisons a pixel ({COMPARED_MAP_SIDE}²)"
+                )
+            }
             FloorKind::InstancedQuads => format!("{} instanced quads", opts.quads),
             FloorKind::Compute => format!("compute pass over {} floats", opts.compute_elements),
             FloorKind::ParticleSlots(n) => format!("compute pass over {n} particle slots (32 B)"),
         }
     }
 }
+
+/// Side of the depth map the comparison floors read (the size of `bench-shadows`' maps).
+const COMPARED_MAP_SIDE: u32 = 2048;
 
 /// Largest particle floor (one dispatch of 64-thread groups).
 const MAX_FLOOR_SLOTS: u32 = 64 * 65535;
@@ -473,6 +489,9 @@ struct Floors {
     solid: wgpu::RenderPipeline,
     textured: wgpu::RenderPipeline,
     texture_group: wgpu::BindGroup,
+    one_comparison: wgpu::RenderPipeline,
+    four_comparisons: wgpu::RenderPipeline,
+    comparison_group: wgpu::BindGroup,
     quads: wgpu::RenderPipeline,
     quad_group: wgpu::BindGroup,
     quad_count: u32,
@@ -482,6 +501,7 @@ struct Floors {
     slots: wgpu::ComputePipeline,
     slots_group: wgpu::BindGroup,
     _texture: GpuTexture,
+    _compared_map: wgpu::Texture,
 }
 
 impl Floors {
@@ -511,6 +531,18 @@ impl Floors {
                 },
             ],
         });
+        let (compared_map, comparison_layout, comparison_group) = compared_depth_map(gpu);
+        let comparisons = |label: &str, fs: &str| {
+            crate::gpu::plain_color_pipeline(
+                device,
+                label,
+                Some(&comparison_layout),
+                &shader,
+                ("vs_fullscreen", fs),
+            )
+        };
+        let one_comparison = comparisons("floor: one depth comparison", "fs_one_comparison");
+        let four_comparisons = comparisons("floor: four depth comparisons", "fs_four_comparisons");
         let quad_count = opts.quads.max(1);
         let side = (quad_count as f64).sqrt().ceil() as u32;
         let grid = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
@@ -590,6 +622,9 @@ impl Floors {
             solid,
             textured,
             texture_group,
+            one_comparison,
+            four_comparisons,
+            comparison_group,
             quads,
             quad_group,
             quad_count,
@@ -597,6 +632,7 @@ impl Floors {
             compute_group,
             compute_elements,
             _texture: texture,
+            _compared_map: compared_map,
         })
     }
 
@@ -635,6 +671,16 @@ impl Floors {
                     pass.set_bind_group(0, &self.texture_group, &[]);
                     pass.draw(0..3, 0..1);
                 }
+                FloorKind::DepthComparisons(n) => {
+                    let pipeline = if n == 1 {
+                        &self.one_comparison
+                    } else {
+                        &self.four_comparisons
+                    };
+                    pass.set_pipeline(pipeline);
+                    pass.set_bind_group(0, &self.comparison_group, &[]);
+                    pass.draw(0..3, 0..1);
+                }
                 FloorKind::InstancedQuads => {
                     pass.set_pipeline(&self.quads);
                     pass.set_bind_group(0, &self.quad_group, &[]);
@@ -647,6 +693,98 @@ impl Floors {
         gpu.wait_idle()?;
         gpu.check_validation()
     }
+}
+
+/// The comparison floors' depth map ([`COMPARED_MAP_SIDE`]², cleared to 0.5 by a pass of
+/// its own), their pipeline layout and its bind group: the map and a bilinear `LessEqual`
+/// comparison sampler, as the shadow maps are sampled.
+fn compared_depth_map(gpu: &GpuContext) -> (wgpu::Texture, wgpu::PipelineLayout, wgpu::BindGroup) {
+    let device = &gpu.device;
+    let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+        label: Some("floor comparison bind group layout"),
+        entries: &[
+            wgpu::BindGroupLayoutEntry {
+                binding: 0,
+                visibility: wgpu::ShaderStages::FRAGMENT,
+                ty: wgpu::BindingType::Texture {
+                    sample_type: wgpu::TextureSampleType::Depth,
+                    view_dimension: wgpu::TextureViewDimension::D2,
+                    multisampled: false,
+                },
+                count: None,
+            },
+            wgpu::BindGroupLayoutEntry {
+                binding: 1,
+                visibility: wgpu::ShaderStages::FRAGMENT,
+                ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Comparison),
+                count: None,
+            },
+        ],
+    });
+    let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+        label: Some("floor comparison pipeline layout"),
+        bind_group_layouts: &[Some(&layout)],
+        immediate_size: 0,
+    });
+    let map = device.create_texture(&wgpu::TextureDescriptor {
+        label: Some("floor compared depth map"),
+        size: wgpu::Extent3d {
+            width: COMPARED_MAP_SIDE,
+            height: COMPARED_MAP_SIDE,
+            depth_or_array_layers: 1,
+        },
+        mip_level_count: 1,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format: crate::gpu::DEPTH_FORMAT,
+        usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING,
+        view_formats: &[],
+    });
+    let view = map.create_view(&wgpu::TextureViewDescriptor {
+        label: Some("floor compared depth map view"),
+        ..Default::default()
+    });
+    let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
+        label: Some("floor compared depth map clear"),
+    });
+    encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+        label: Some("floor compared depth map clear pass"),
+        color_attachments: &[],
+        depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+            view: &view,
+            depth_ops: Some(wgpu::Operations {
+                load: wgpu::LoadOp::Clear(0.5),
+                store: wgpu::StoreOp::Store,
+            }),
+            stencil_ops: None,
+        }),
+        timestamp_writes: None,
+        occlusion_query_set: None,
+        multiview_mask: None,
+    });
+    gpu.queue.submit([encoder.finish()]);
+    let sampler = device.create_sampler(&wgpu::SamplerDescriptor {
+        label: Some("floor comparison sampler"),
+        mag_filter: wgpu::FilterMode::Linear,
+        min_filter: wgpu::FilterMode::Linear,
+        compare: Some(wgpu::CompareFunction::LessEqual),
+        ..Default::default()
+    });
+    let group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+        label: Some("floor comparison bind group"),
+        layout: &layout,
+        entries: &[
+            wgpu::BindGroupEntry {
+                binding: 0,
+                resource: wgpu::BindingResource::TextureView(&view),
+            },
+            wgpu::BindGroupEntry {
+                binding: 1,
+                resource: wgpu::BindingResource::Sampler(&sampler),
+            },
+        ],
+    });
+    (map, pipeline_layout, group)
 }
 
 #[cfg(test)]
