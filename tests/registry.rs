@@ -137,3 +137,161 @@ fn every_stage_participant_is_registered_and_built_only_for_the_scenes_that_use_
     gpu.check_validation().expect("no validation errors");
     assert!(problems.is_empty(), "{problems:#?}");
 }
+
+/// The frame output (`techniques::registry::frame_output`, through which the main view
+/// reaches its target; the render core names no technique for it) is a registry line: the
+/// frames of its scenes pass through it and it changes them, with its switch off or under a
+/// debug view (raw values) none does.
+#[test]
+fn the_frame_output_is_registered_and_takes_only_the_frames_that_use_it() {
+    let gpu = common::gpu();
+    let mut renderer = mappa::render::Renderer::new(&gpu).unwrap();
+    let id = renderer.frame_output_id();
+    let t = REGISTRY
+        .iter()
+        .find(|t| t.switch.id == id)
+        .unwrap_or_else(|| panic!("frame output {id}: no registry line has its switch"));
+    assert!(!t.scenes.is_empty(), "{id} has a built-in scene");
+    for scene in t.scenes {
+        let data = load_builtin(scene).unwrap();
+        let mut off = Controls::default();
+        off.set(&t.switch, false);
+        let mut on = renderer.prepare(data.clone()).unwrap();
+        let mut without = renderer.prepare(apply(&data, &off)).unwrap();
+        assert!(renderer.frame_output_takes(&on), "{id} takes {scene}");
+        assert!(
+            !renderer.frame_output_takes(&without),
+            "{id} takes {scene} with its switch off"
+        );
+        let through = renderer.render_image(&mut on, 0.0, 64, 48, false).unwrap();
+        let direct = renderer
+            .render_image(&mut without, 0.0, 64, 48, false)
+            .unwrap();
+        // Where the direct frame did not clip, the frame through the output is the CPU's
+        // curve of it (`ToneMapping::map`), within the 8-bit steps both were stored in.
+        let (mut unclipped, mut agree, mut changed) = (0, 0, 0);
+        for (a, b) in through.pixels().zip(direct.pixels()) {
+            changed += usize::from(a != b);
+            if b.0[..3].iter().any(|&c| c >= 250) {
+                continue;
+            }
+            unclipped += 1;
+            let linear =
+                b.0.map(|c| mappa::assets::srgb_to_linear(f32::from(c) / 255.0));
+            let mapped = data
+                .tone_mapping
+                .map(glam::Vec3::new(linear[0], linear[1], linear[2]));
+            let close = (0..3).all(|k| {
+                let expected = mappa::assets::linear_to_srgb(mapped[k]) * 255.0;
+                (expected - f32::from(a.0[k])).abs() <= 3.0
+            });
+            agree += usize::from(close);
+        }
+        let pixels = through.pixels().len();
+        assert!(
+            changed * 4 > pixels,
+            "{scene}: {changed} of {pixels} pixels changed by {id}"
+        );
+        assert!(
+            unclipped * 2 > pixels && agree * 100 >= unclipped * 95,
+            "{scene}: {agree} of {unclipped} unclipped pixels are {id}'s curve of the direct frame"
+        );
+        renderer.set_debug_view(mappa::frame::DebugView::WorldNormals);
+        assert!(
+            !renderer.frame_output_takes(&on),
+            "{id} takes {scene}'s debug view"
+        );
+        renderer.set_debug_view(mappa::frame::DebugView::None);
+    }
+    gpu.check_validation().expect("no validation errors");
+}
+
+/// What the render core (`src/render/`) still names of the techniques, besides the
+/// registry: technique modules in its Rust (`techniques::<module>`) and technique shaders
+/// its WGSL imports (the surface functions `lit.wgsl` calls). ARCHITECTURE.md ("The
+/// technique interface") says why each is still named. The lists only shrink: a technique
+/// newly named in the core fails here (make it a registered participant instead), and one
+/// no longer named must come off its list.
+#[test]
+fn the_render_core_names_only_the_techniques_it_is_known_to_name() {
+    const RUST_STILL_NAMED: &[&str] = &[
+        "billboard",
+        "bump",
+        "dynamic_cube",
+        "environment",
+        "impostor",
+        "mirror",
+        "particles",
+        "pbr",
+        "shadows",
+    ];
+    const WGSL_STILL_IMPORTED: &[&str] = &[
+        "bump",
+        "displacement",
+        "environment",
+        "normal_map",
+        "parallax",
+        "pbr_light",
+        "shadows",
+        "splatting",
+    ];
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let technique_shaders: std::collections::BTreeSet<String> = walk(&root.join("src/techniques"))
+        .into_iter()
+        .filter(|p| p.extension().is_some_and(|e| e == "wgsl"))
+        .filter_map(|p| Some(p.file_stem()?.to_str()?.to_string()))
+        .collect();
+    let mut rust = std::collections::BTreeSet::new();
+    let mut wgsl = std::collections::BTreeSet::new();
+    for path in walk(&root.join("src/render")) {
+        let text = std::fs::read_to_string(&path).unwrap();
+        match path.extension().and_then(|e| e.to_str()) {
+            Some("rs") => {
+                for (at, _) in text.match_indices("techniques::") {
+                    let module: String = text[at + "techniques::".len()..]
+                        .chars()
+                        .take_while(|c| c.is_ascii_lowercase() || *c == '_')
+                        .collect();
+                    if module != "registry" && !module.is_empty() {
+                        rust.insert(module);
+                    }
+                }
+            }
+            Some("wgsl") => {
+                for line in text.lines() {
+                    if let Some(name) = line.trim().strip_prefix("// #import ")
+                        && technique_shaders.contains(name.trim())
+                    {
+                        wgsl.insert(name.trim().to_string());
+                    }
+                }
+            }
+            _ => {}
+        }
+    }
+    let rust: Vec<&str> = rust.iter().map(String::as_str).collect();
+    let wgsl: Vec<&str> = wgsl.iter().map(String::as_str).collect();
+    assert_eq!(
+        rust, RUST_STILL_NAMED,
+        "technique modules src/render names (the list only shrinks)"
+    );
+    assert_eq!(
+        wgsl, WGSL_STILL_IMPORTED,
+        "technique shaders src/render imports (the list only shrinks)"
+    );
+}
+
+/// Every file under `dir`, recursively.
+fn walk(dir: &Path) -> Vec<std::path::PathBuf> {
+    let mut files = Vec::new();
+    for entry in std::fs::read_dir(dir).unwrap() {
+        let path = entry.unwrap().path();
+        if path.is_dir() {
+            files.extend(walk(&path));
+        } else {
+            files.push(path);
+        }
+    }
+    files.sort();
+    files
+}

@@ -1,10 +1,12 @@
 //! The vocabulary the render core and the techniques share: the frame's stages, the
 //! per-view frame uniform, the [`FrameContext`] every technique reads once a frame, and the
 //! [`CaptureJob`]s through which techniques ask the core to draw the scene from another
-//! viewpoint, and the [`stage::StageParticipant`]s through which techniques draw at a stage
-//! of the frame. Neither side imports the other for these, so the techniques never import
+//! viewpoint, the [`stage::StageParticipant`]s through which techniques draw at a stage
+//! of the frame, and the [`output::FrameOutput`] through which the main view reaches its
+//! target. Neither side imports the other for these, so the techniques never import
 //! the render core.
 
+pub mod output;
 pub mod stage;
 
 use glam::{Mat4, Vec3, Vec4};

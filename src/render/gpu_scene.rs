@@ -333,6 +333,17 @@ impl Renderer {
         self.stages.iter().map(|s| s.place().id).collect()
     }
 
+    /// The id of the frame output (`techniques::registry::frame_output`).
+    pub fn frame_output_id(&self) -> &'static str {
+        self.output.id()
+    }
+
+    /// Whether the frame output takes `scene`'s frames under the current debug view
+    /// (otherwise the main view draws into the target directly).
+    pub fn frame_output_takes(&self, scene: &GpuScene) -> bool {
+        self.output.takes(&scene.data, self.debug_view)
+    }
+
     /// The ids of the stage participants `scene` uses (those that made a part for it).
     pub fn stage_participants_used(&self, scene: &GpuScene) -> Vec<&'static str> {
         self.stages

@@ -23,6 +23,7 @@ pub use uniforms::{FrameUniform, LightUniform, MaterialUniform, ObjectUniform};
 use crate::assets::{ColorSpace, Image, Vertex};
 use crate::error::{Error, Result};
 use crate::frame::FrameContext;
+use crate::frame::output::FrameOutput;
 use crate::frame::stage::{ErasedStage, StageSetup};
 pub use crate::frame::{FRAME_ORDER, FrameStage};
 use crate::gpu::{GpuContext, GpuTexture, OffscreenTarget, RgbaImage, SamplerOptions};
@@ -93,8 +94,9 @@ pub struct Renderer {
     /// Mip chains of impostor captures.
     mips: crate::gpu::MipGenerator,
     particles: ParticleRenderer,
-    /// The HDR frame's attachments and its tone-mapping pass.
-    tone: crate::techniques::tonemap::gpu::ToneMapPass,
+    /// What the main view reaches its target through when it takes the frame
+    /// (`techniques::registry::frame_output`).
+    output: Box<dyn FrameOutput>,
     /// The split-sum table of physically based shading (group 3 of every scene).
     brdf_table: crate::techniques::pbr::gpu::BrdfTable,
     debug_view: DebugView,
@@ -179,7 +181,7 @@ impl Renderer {
             mips: crate::gpu::MipGenerator::new(gpu),
             particles,
             brdf_table,
-            tone: crate::techniques::tonemap::gpu::ToneMapPass::new(gpu),
+            output: crate::techniques::registry::frame_output(gpu),
             debug_view: DebugView::None,
             white,
             black_cube,
@@ -238,21 +240,20 @@ impl Renderer {
     pub fn render(&mut self, scene: &mut GpuScene, t: f32, target: &FrameTarget) -> Result<()> {
         let gpu = self.gpu.clone();
         let ctx = self.frame_context(scene, t, target);
-        // An HDR frame (techniques.md §14) draws into half floats that the tone-mapping
-        // pass maps into `target` at the end; debug views show values and skip it.
-        let mapping = scene.data.tone_mapping;
-        let hdr = (!mapping.is_identity() && self.debug_view == DebugView::None).then(|| {
-            self.tone
-                .attachments(&gpu, target.width, target.height, target.sample_count)
+        // A frame the output takes (an HDR frame, techniques.md §14) draws into its
+        // attachments, which it maps into `target` at the end.
+        let taken = self.output.takes(&scene.data, self.debug_view).then(|| {
+            let size = (target.width, target.height, target.sample_count);
+            self.output.attachments(&gpu, size)
         });
-        let hdr_target = hdr.as_ref().map(|a| FrameTarget {
+        let taken_target = taken.as_ref().map(|a| FrameTarget {
             color: &a.color,
             resolve: a.resolve.as_ref(),
-            format: crate::techniques::tonemap::gpu::HDR_FORMAT,
+            format: a.format,
             ..*target
         });
         let output = target;
-        let target = hdr_target.as_ref().unwrap_or(output);
+        let target = taken_target.as_ref().unwrap_or(output);
         scene.blended_order = blended_order(scene, &ctx);
         // Particles run their fixed steps up to this frame's time (from the start if t went
         // back), in their own submissions before the frame's; a time that would take more
@@ -485,13 +486,13 @@ impl Renderer {
                 self.draw_stage(&mut pass, scene, stage, &spec);
             }
         }
-        if let Some(hdr) = &hdr {
+        if let Some(drawn) = &taken {
             let dest = match output.resolve {
                 Some(resolve) => (resolve, output.format, 1),
                 None => (output.color, output.format, output.sample_count),
             };
-            self.tone
-                .record(&gpu, &mut encoder, hdr.resolved(), dest, &mapping);
+            self.output
+                .record(&gpu, &mut encoder, &scene.data, drawn, dest);
         }
         gpu.queue.submit([encoder.finish()]);
         gpu.check_validation()

@@ -404,6 +404,12 @@ pub const REGISTRY: &[TechniqueInfo] = &[
     ),
 ];
 
+/// The technique the main view reaches its target through (`frame::output`): tone mapping,
+/// which takes the frames of scenes that map their tones.
+pub fn frame_output(gpu: &crate::gpu::GpuContext) -> Box<dyn crate::frame::output::FrameOutput> {
+    Box::new(super::tonemap::gpu::ToneMapPass::new(gpu))
+}
+
 /// The techniques that draw at a stage of the frame, in the order they draw within one
 /// stage: the render core's whole list of them (`crate::frame::stage`). Each one's id is
 /// its switch's in [`REGISTRY`] (`tests/registry.rs`).

@@ -1,10 +1,14 @@
-//! The HDR frame's attachments and the tone-mapping pass (`tonemap.wgsl`).
+//! The HDR frame's attachments and the tone-mapping pass (`tonemap.wgsl`): the frame's
+//! output (`frame::output`) whenever a scene maps its tones.
 
 use std::collections::HashMap;
 
 use super::{ToneMapper, ToneMapping};
+use crate::frame::DebugView;
+use crate::frame::output::{FrameOutput, OutputAttachments};
 use crate::gpu::GpuContext;
 use crate::gpu::layout::{bind_entries, layout_entry, uniform_buffer};
+use crate::scene::SceneData;
 
 /// The format of the HDR frame: half floats, renderable, blendable and multisampled on
 /// every backend mappa runs on (WebGPU's core set included).
@@ -30,23 +34,6 @@ impl ToneUniform {
     }
 }
 
-/// The views the scene draws into instead of the target's colour: a multisampled one under
-/// MSAA and the one-sample texture it resolves to, which the pass reads.
-#[derive(Clone)]
-pub struct HdrAttachments {
-    /// Drawn into.
-    pub color: wgpu::TextureView,
-    /// Resolved into under MSAA (then [`HdrAttachments::color`] is multisampled).
-    pub resolve: Option<wgpu::TextureView>,
-}
-
-impl HdrAttachments {
-    /// The one-sample view holding the frame once its passes end.
-    pub fn resolved(&self) -> &wgpu::TextureView {
-        self.resolve.as_ref().unwrap_or(&self.color)
-    }
-}
-
 /// Owns the HDR attachments of the last frame size and the tone-mapping pipelines (one
 /// per output format, sample count and mapper: the mapper is the shader's `TONE_MAPPER`
 /// constant).
@@ -57,7 +44,7 @@ pub struct ToneMapPass {
     pipelines: HashMap<(wgpu::TextureFormat, u32, ToneMapper), wgpu::RenderPipeline>,
     uniform: wgpu::Buffer,
     /// (width, height, samples) and the attachments made for them.
-    attachments: Option<((u32, u32, u32), HdrAttachments)>,
+    attachments: Option<((u32, u32, u32), OutputAttachments)>,
 }
 
 impl ToneMapPass {
@@ -102,15 +89,13 @@ impl ToneMapPass {
         }
     }
 
-    /// The HDR attachments of a `width × height` frame of `samples` samples, made again
-    /// only when one of those changed.
-    pub fn attachments(
+    /// The HDR attachments ([`HDR_FORMAT`]) of a `width × height` frame of `samples`
+    /// samples, made again only when one of those changed.
+    pub fn hdr_attachments(
         &mut self,
         gpu: &GpuContext,
-        width: u32,
-        height: u32,
-        samples: u32,
-    ) -> HdrAttachments {
+        (width, height, samples): (u32, u32, u32),
+    ) -> OutputAttachments {
         let key = (width, height, samples);
         if let Some((made_for, views)) = &self.attachments
             && *made_for == key
@@ -126,18 +111,20 @@ impl ToneMapPass {
             wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_SRC,
         );
         let views = if samples > 1 {
-            HdrAttachments {
+            OutputAttachments {
                 color: texture(
                     "HDR frame (multisampled)",
                     samples,
                     wgpu::TextureUsages::empty(),
                 ),
                 resolve: Some(resolved),
+                format: HDR_FORMAT,
             }
         } else {
-            HdrAttachments {
+            OutputAttachments {
                 color: resolved,
                 resolve: None,
+                format: HDR_FORMAT,
             }
         };
         self.attachments = Some((key, views.clone()));
@@ -205,6 +192,41 @@ impl ToneMapPass {
         pass.set_pipeline(pipeline);
         pass.set_bind_group(0, &group, &[]);
         pass.draw(0..3, 0..1);
+    }
+}
+
+/// A scene that maps its tones (techniques.md §14) is drawn into half floats and mapped
+/// into the target at the end; debug views show values, unmapped, and a scene whose
+/// mapping is the identity draws into the target directly.
+impl FrameOutput for ToneMapPass {
+    fn id(&self) -> &'static str {
+        "tone-mapping"
+    }
+
+    fn takes(&self, data: &SceneData, debug_view: DebugView) -> bool {
+        !data.tone_mapping.is_identity() && debug_view == DebugView::None
+    }
+
+    fn attachments(&mut self, gpu: &GpuContext, size: (u32, u32, u32)) -> OutputAttachments {
+        self.hdr_attachments(gpu, size)
+    }
+
+    fn record(
+        &mut self,
+        gpu: &GpuContext,
+        encoder: &mut wgpu::CommandEncoder,
+        data: &SceneData,
+        drawn: &OutputAttachments,
+        dest: (&wgpu::TextureView, wgpu::TextureFormat, u32),
+    ) {
+        ToneMapPass::record(
+            self,
+            gpu,
+            encoder,
+            drawn.resolved(),
+            dest,
+            &data.tone_mapping,
+        );
     }
 }
 
