@@ -78,8 +78,11 @@ fn benchmark_scenes_load_and_render() {
             let gpu = gpu();
             let renderer = Renderer::new(&gpu).unwrap();
             let mut scene = renderer.prepare(data).unwrap();
-            renderer.step_particles(&mut scene, 2).unwrap();
-            for p in scene.particles() {
+            let (particles, systems) = renderer
+                .stage_part_mut::<mappa::techniques::particles::gpu::ParticleRenderer>(&mut scene)
+                .unwrap();
+            systems.step_to(&gpu, particles, 2).unwrap();
+            for p in &systems.systems {
                 let alive = p
                     .read_particles(&gpu)
                     .unwrap()

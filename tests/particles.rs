@@ -9,6 +9,7 @@ use mappa::assets::{ColorSpace, Image};
 use mappa::gpu::SamplerOptions;
 use mappa::render::{GpuScene, Renderer};
 use mappa::scene::{SceneData, TextureData};
+use mappa::techniques::particles::gpu::{GpuParticles, ParticleRenderer};
 use mappa::techniques::particles::{
     Attractor, Burst, CpuParticles, Emitter, EmitterShape, Forces, NeighbourRule, Particle,
     ParticleBlend, ParticleSystem, Turbulence, gradient, quad_corners,
@@ -27,6 +28,15 @@ fn scene_with(systems: Vec<ParticleSystem>) -> SceneData {
     data
 }
 
+/// The particle systems of `scene` on the GPU.
+fn systems_of<'s>(renderer: &Renderer, scene: &'s GpuScene) -> &'s [GpuParticles] {
+    &renderer
+        .stage_part::<ParticleRenderer>(scene)
+        .expect("the scene's particle systems")
+        .1
+        .systems
+}
+
 /// Runs `system` for `steps` on the GPU and returns its slots.
 fn gpu_run(system: &ParticleSystem, steps: u64) -> Vec<Particle> {
     let gpu = gpu();
@@ -34,8 +44,11 @@ fn gpu_run(system: &ParticleSystem, steps: u64) -> Vec<Particle> {
     let mut scene = renderer
         .prepare(scene_with(vec![system.clone()]))
         .expect("prepare");
-    renderer.step_particles(&mut scene, steps).expect("steps");
-    let slots = scene.particles()[0].read_particles(&gpu).expect("readback");
+    let (particles, systems) = renderer
+        .stage_part_mut::<ParticleRenderer>(&mut scene)
+        .expect("the scene's particle systems");
+    systems.step_to(&gpu, particles, steps).expect("steps");
+    let slots = systems.systems[0].read_particles(&gpu).expect("readback");
     gpu.check_validation().expect("no validation errors");
     slots
 }
@@ -349,7 +362,7 @@ fn alpha_blended_particles_are_sorted_back_to_front_on_the_gpu() {
     renderer
         .render_image(&mut scene, 0.5, 64, 64, false)
         .unwrap();
-    let p = &scene.particles()[0];
+    let p = &systems_of(&renderer, &scene)[0];
     let order = p
         .read_order(&gpu)
         .unwrap()
@@ -499,8 +512,9 @@ fn precomputed_quads_match_the_cpu_corners_and_draw_the_vertex_stages_frame() {
     let precomputed = renderer
         .render_image(&mut scene, t, w, h, false)
         .expect("render");
-    let slots = scene.particles()[0].read_particles(&gpu).expect("slots");
-    let quads = scene.particles()[0]
+    let on_gpu = &systems_of(&renderer, &scene)[0];
+    let slots = on_gpu.read_particles(&gpu).expect("slots");
+    let quads = on_gpu
         .read_corners(&gpu)
         .expect("corners")
         .expect("2048 slots fit one binding");
@@ -541,7 +555,10 @@ fn precomputed_quads_match_the_cpu_corners_and_draw_the_vertex_stages_frame() {
     }
 
     // The quads the vertex stage computes itself (as capture views do) draw the same frame.
-    renderer.set_precomputed_particle_quads(false);
+    renderer
+        .stage_participant_mut::<ParticleRenderer>()
+        .expect("particles are a stage participant")
+        .precomputed_corners = false;
     let mut scene = renderer.prepare(data).expect("prepare");
     let vertex_stage = renderer
         .render_image(&mut scene, t, w, h, false)

@@ -96,14 +96,15 @@ fn the_readme_table_is_the_registry() {
 
 /// Every technique that draws at a stage of the frame through `frame::stage` (the render
 /// core names none of them) is a registry line, its scenes make its part, and its switch
-/// turned off removes it (no pipeline of it is built for a scene that does not use it).
+/// turned off removes it or keeps the main view from drawing it (no pipeline of it is built
+/// for a scene that does not use it; hidden particle systems are still simulated).
 #[test]
 fn every_stage_participant_is_registered_and_built_only_for_the_scenes_that_use_it() {
     let gpu = common::gpu();
     let mut renderer = mappa::render::Renderer::new(&gpu).unwrap();
     let ids = renderer.stage_participant_ids();
     assert!(
-        ["skybox", "lens-flare", "sprites"]
+        ["skybox", "lens-flare", "sprites", "particles"]
             .iter()
             .all(|id| ids.contains(id)),
         "{ids:?}"
@@ -126,12 +127,14 @@ fn every_stage_participant_is_registered_and_built_only_for_the_scenes_that_use_
                 problems.push(format!("{id}: {scene} does not build it"));
             }
             let mut without = renderer.prepare(without).unwrap();
-            if renderer.stage_participants_used(&without).contains(&id) {
-                problems.push(format!("{id}: {scene} builds it with its switch off"));
-            }
             renderer
                 .render_image(&mut without, 0.0, 64, 48, false)
                 .unwrap();
+            if renderer.stage_participants_used(&without).contains(&id)
+                && renderer.stage_participants_drawn_last_frame().contains(&id)
+            {
+                problems.push(format!("{id}: {scene} draws it with its switch off"));
+            }
         }
     }
     gpu.check_validation().expect("no validation errors");
@@ -221,7 +224,6 @@ fn the_render_core_names_only_the_techniques_it_is_known_to_name() {
         "environment",
         "impostor",
         "mirror",
-        "particles",
         "pbr",
         "shadows",
     ];

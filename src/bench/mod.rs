@@ -11,8 +11,9 @@ use serde::Serialize;
 use crate::assets::procedural;
 use crate::error::{Error, Result};
 use crate::gpu::{GpuContext, GpuTexture, OffscreenTarget, SamplerOptions};
-use crate::render::{FrameTarget, Renderer};
+use crate::render::{FrameTarget, GpuScene, Renderer};
 use crate::scene::SceneData;
+use crate::techniques::particles::gpu::ParticleRenderer;
 
 /// What to measure and how.
 #[derive(Debug, Clone)]
@@ -316,7 +317,7 @@ pub fn run(
         rows.push(row);
         if let Some(copy) = copy {
             let mut updated = renderer.prepare(copy)?;
-            renderer.step_particles(&mut updated, 0)?;
+            step_particles(&renderer, &mut updated, 0)?;
             let k = prepared.len();
             prepared.push(updated);
             rows.push(Row::new(
@@ -341,7 +342,7 @@ pub fn run(
                     gpu.wait_idle()
                 })?,
                 RowWork::ParticleUpdate(k) => time_frames(warmup, count, next, samples, |i| {
-                    renderer.step_particles(&mut prepared[k], i as u64 + 1)?;
+                    step_particles(&renderer, &mut prepared[k], i as u64 + 1)?;
                     gpu.wait_idle()
                 })?,
             }
@@ -415,6 +416,14 @@ impl BenchReport {
             );
         }
         s
+    }
+}
+
+/// Runs `scene`'s particle systems to `steps` fixed steps, nothing drawn.
+fn step_particles(renderer: &Renderer, scene: &mut GpuScene, steps: u64) -> Result<()> {
+    match renderer.stage_part_mut::<ParticleRenderer>(scene) {
+        Some((particles, systems)) => systems.step_to(renderer.gpu(), particles, steps),
+        None => Ok(()),
     }
 }
 

@@ -38,9 +38,11 @@ pub mod sprites;
 use glam::{Vec3, Vec4, Vec4Swizzles};
 
 use crate::error::Result;
-use crate::render::probe::{ParticleState, PixelProbe, record};
+use crate::render::probe::{PixelProbe, record};
 use crate::render::{GpuScene, Renderer};
 use crate::techniques::environment::cube_face_uv;
+use crate::techniques::particles::gpu::ParticleRenderer;
+use crate::techniques::particles::readback::ParticleState;
 
 /// One stage of the pixel's colour: its docs/techniques.md section, the formula, and the
 /// values it took here.
@@ -344,7 +346,12 @@ pub fn explain_pixels(
     pixels: &[(u32, u32)],
 ) -> Result<Vec<Explanation>> {
     let probes = renderer.probe_pixels(scene, t, size, pixels)?;
-    let states = renderer.read_particle_states(scene, particles::MAX_EXPLAINED_SLOTS)?;
+    let states = match renderer.stage_part::<ParticleRenderer>(scene) {
+        Some((_, systems)) => {
+            systems.read_states(renderer.gpu(), particles::MAX_EXPLAINED_SLOTS)?
+        }
+        None => Vec::new(),
+    };
     Ok(probes
         .iter()
         .map(|p| explain_probe(p, scene, t, Some(&states)))
@@ -386,7 +393,7 @@ fn encode(data: &crate::scene::SceneData, c: Vec4, srgb: crate::gpu::SrgbStore) 
 }
 
 /// Explains a probed pixel of `scene` at `t`; the particles too where their slots as the
-/// frame drew them are given (`Renderer::read_particle_states`).
+/// frame drew them are given (`ParticleSystems::read_states`).
 pub fn explain_probe(
     probe: &PixelProbe,
     scene: &GpuScene,

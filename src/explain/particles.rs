@@ -13,8 +13,9 @@ use super::Step;
 use super::cards::{camera_view, pixel_ray};
 use super::chain::{v3, v4};
 use crate::gpu::SrgbStore;
-use crate::render::probe::{ParticleState, PixelProbe};
+use crate::render::probe::PixelProbe;
 use crate::scene::{SceneData, TextureData};
+use crate::techniques::particles::readback::ParticleState;
 use crate::techniques::particles::{ParticleBlend, ParticleSystem, gradient, quad_corners};
 
 /// The most slots of one system the CPU walks for a pixel (`particles-million`'s million

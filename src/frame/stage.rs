@@ -18,7 +18,7 @@
 
 use std::any::Any;
 
-use super::{FrameContext, FrameStage};
+use super::{DebugView, FrameContext, FrameStage};
 use crate::error::Result;
 use crate::gpu::GpuContext;
 use crate::scene::SceneData;
@@ -33,6 +33,8 @@ pub struct StageSetup<'a> {
     /// Group 3 of the surface pipelines: what lights a surface beyond the frame uniform
     /// (the shadow maps, the environment's light).
     pub lighting_layout: &'a wgpu::BindGroupLayout,
+    /// The renderer's index buffer of quad lists (shared with the billboards).
+    pub quads: &'a crate::gpu::QuadIndices,
 }
 
 /// What a participant's per-scene part is made from.
@@ -58,6 +60,26 @@ pub struct StagePass<'a> {
     pub format: wgpu::TextureFormat,
     /// Its samples per pixel.
     pub sample_count: u32,
+    /// Whether this is the frame's own view (a capture's otherwise).
+    pub main_view: bool,
+    /// What the view shows ([`DebugView::None`] in captures).
+    pub debug_view: DebugView,
+    /// The depth the stages before this pass wrote, which the pass holds read-only: the
+    /// main view's, for a participant that [`StageParticipant::samples_depth`].
+    pub depth: Option<&'a wgpu::TextureView>,
+}
+
+/// The passes a participant's pipelines are prepared for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct StageTarget {
+    /// The colour attachment's format.
+    pub format: wgpu::TextureFormat,
+    /// Its samples per pixel.
+    pub sample_count: u32,
+    /// Whether they are the main view's (captures' otherwise).
+    pub main_view: bool,
+    /// What they show ([`DebugView::None`] in captures).
+    pub debug_view: DebugView,
 }
 
 /// A value a participant keeps in a GPU buffer (its first 4 bytes, an `f32`) that tests and
@@ -98,16 +120,40 @@ pub trait StageParticipant: 'static {
     /// The scene's part, or `None` when the scene does not use the technique.
     fn upload(&self, inputs: &SceneInputs) -> Result<Option<Self::Part>>;
 
-    /// Builds (once) its pipelines for a target kind, before a pass of that kind is
-    /// recorded: for the main view when it draws this frame, for captures when the scene
-    /// has a part and it draws in captures.
-    fn prepare(&mut self, device: &wgpu::Device, target: (wgpu::TextureFormat, u32));
+    /// Builds (once) its pipelines for `part` on a target kind, before a pass of that kind
+    /// is recorded: for the main view when it draws this frame, for captures when it draws
+    /// in captures.
+    fn prepare(&mut self, device: &wgpu::Device, part: &Self::Part, target: &StageTarget);
 
-    /// Once a frame, before anything is recorded or prepared: uploads what the frame
-    /// changes and says whether the main view draws it this frame (`ctx.debug_view` says
-    /// what the main view shows).
+    /// Once a frame, before anything else of it: brings what the part simulates to time
+    /// `t` (in submissions of its own); an error refuses the frame.
+    fn advance(&self, _gpu: &GpuContext, _part: &mut Self::Part, _t: f32) -> Result<()> {
+        Ok(())
+    }
+
+    /// Once a frame, after [`StageParticipant::advance`]: uploads what the frame changes and
+    /// says whether the main view draws it this frame (`ctx.debug_view` says what the
+    /// main view shows).
     fn update(&self, _gpu: &GpuContext, _part: &Self::Part, _ctx: &FrameContext) -> bool {
         true
+    }
+
+    /// Records compute work for the main view (whose frame bind group is `frame_group`)
+    /// after the captures and before the main passes, in a frame the main view draws it.
+    fn record_before_passes(
+        &self,
+        _gpu: &GpuContext,
+        _encoder: &mut wgpu::CommandEncoder,
+        _part: &Self::Part,
+        (_frame_group, _ctx): (&wgpu::BindGroup, &FrameContext),
+    ) {
+    }
+
+    /// Whether, drawing `part` in the main view, it samples the depth the stages before it
+    /// wrote: the core then begins a pass at its stage that holds the depth read-only and
+    /// hands it in [`StagePass::depth`] (nothing from its stage on may write depth).
+    fn samples_depth(&self, _part: &Self::Part) -> bool {
+        false
     }
 
     /// Whether it reads the depth the stages before it wrote: the core then ends the main
@@ -155,9 +201,21 @@ pub trait ErasedStage {
     /// [`StageParticipant::upload`].
     fn upload(&self, inputs: &SceneInputs) -> Result<Option<ErasedPart>>;
     /// [`StageParticipant::prepare`].
-    fn prepare(&mut self, device: &wgpu::Device, target: (wgpu::TextureFormat, u32));
+    fn prepare(&mut self, device: &wgpu::Device, part: &dyn Any, target: &StageTarget);
+    /// [`StageParticipant::advance`].
+    fn advance(&self, gpu: &GpuContext, part: &mut dyn Any, t: f32) -> Result<()>;
     /// [`StageParticipant::update`].
     fn update(&self, gpu: &GpuContext, part: &dyn Any, ctx: &FrameContext) -> bool;
+    /// [`StageParticipant::record_before_passes`].
+    fn record_before_passes(
+        &self,
+        gpu: &GpuContext,
+        encoder: &mut wgpu::CommandEncoder,
+        part: &dyn Any,
+        view: (&wgpu::BindGroup, &FrameContext),
+    );
+    /// [`StageParticipant::samples_depth`].
+    fn samples_depth(&self, part: &dyn Any) -> bool;
     /// [`StageParticipant::reads_depth`].
     fn reads_depth(&self) -> bool;
     /// [`StageParticipant::record_depth_read`].
@@ -178,6 +236,23 @@ pub trait ErasedStage {
     );
     /// [`StageParticipant::readings`].
     fn readings<'a>(&self, part: &'a dyn Any) -> Vec<StageReading<'a>>;
+    /// The participant itself, for [`participant`].
+    fn as_any(&self) -> &dyn Any;
+    /// The participant itself, for [`participant_mut`].
+    fn as_any_mut(&mut self) -> &mut dyn Any;
+}
+
+/// Participant `T` of `stages` (a renderer's list), when it is there: how code outside the
+/// core reaches one technique's participant without the core naming it.
+pub fn participant<T: StageParticipant>(stages: &[Box<dyn ErasedStage>]) -> Option<&T> {
+    stages.iter().find_map(|s| s.as_any().downcast_ref::<T>())
+}
+
+/// [`participant`], mutable.
+pub fn participant_mut<T: StageParticipant>(stages: &mut [Box<dyn ErasedStage>]) -> Option<&mut T> {
+    stages
+        .iter_mut()
+        .find_map(|s| s.as_any_mut().downcast_mut::<T>())
 }
 
 impl<T: StageParticipant> ErasedStage for T {
@@ -193,13 +268,39 @@ impl<T: StageParticipant> ErasedStage for T {
         Ok(StageParticipant::upload(self, inputs)?.map(|p| Box::new(p) as ErasedPart))
     }
 
-    fn prepare(&mut self, device: &wgpu::Device, target: (wgpu::TextureFormat, u32)) {
-        StageParticipant::prepare(self, device, target)
+    fn prepare(&mut self, device: &wgpu::Device, part: &dyn Any, target: &StageTarget) {
+        if let Some(p) = part.downcast_ref::<T::Part>() {
+            StageParticipant::prepare(self, device, p, target);
+        }
+    }
+
+    fn advance(&self, gpu: &GpuContext, part: &mut dyn Any, t: f32) -> Result<()> {
+        match part.downcast_mut::<T::Part>() {
+            Some(p) => StageParticipant::advance(self, gpu, p, t),
+            None => Ok(()),
+        }
     }
 
     fn update(&self, gpu: &GpuContext, part: &dyn Any, ctx: &FrameContext) -> bool {
         part.downcast_ref::<T::Part>()
             .is_some_and(|p| StageParticipant::update(self, gpu, p, ctx))
+    }
+
+    fn record_before_passes(
+        &self,
+        gpu: &GpuContext,
+        encoder: &mut wgpu::CommandEncoder,
+        part: &dyn Any,
+        view: (&wgpu::BindGroup, &FrameContext),
+    ) {
+        if let Some(p) = part.downcast_ref::<T::Part>() {
+            StageParticipant::record_before_passes(self, gpu, encoder, p, view);
+        }
+    }
+
+    fn samples_depth(&self, part: &dyn Any) -> bool {
+        part.downcast_ref::<T::Part>()
+            .is_some_and(|p| StageParticipant::samples_depth(self, p))
     }
 
     fn reads_depth(&self) -> bool {
@@ -234,5 +335,13 @@ impl<T: StageParticipant> ErasedStage for T {
         part.downcast_ref::<T::Part>()
             .map(|p| StageParticipant::readings(self, p))
             .unwrap_or_default()
+    }
+
+    fn as_any(&self) -> &dyn Any {
+        self
+    }
+
+    fn as_any_mut(&mut self) -> &mut dyn Any {
+        self
     }
 }

@@ -17,7 +17,6 @@ use crate::techniques::dynamic_cube::{GpuProbe, ProbeState};
 use crate::techniques::environment::{CubeFace, GpuCubeTexture};
 use crate::techniques::impostor::{GpuImpostor, ImpostorAtlas, ImpostorParts, bounding_sphere};
 use crate::techniques::mirror::{GpuMirror, MirrorStats};
-use crate::techniques::particles::GpuParticles;
 
 /// A mesh on the GPU.
 pub struct GpuMesh {
@@ -115,7 +114,6 @@ pub struct GpuScene {
     /// What each impostor group's cards are, as a billboard group (their centres: every
     /// instance; each frame draws the far ones).
     pub(super) impostor_cards: Vec<BillboardGroup>,
-    pub(super) particles: Vec<GpuParticles>,
     /// The objects with blended materials, farthest from the main camera first (set each
     /// frame by `Renderer::render`; captures draw them in the same order).
     pub(super) blended_order: Vec<usize>,
@@ -223,19 +221,6 @@ impl GpuScene {
         crate::gpu::readback_texture_level(gpu, &i.target.texture, (level, 0), side, side).map(Some)
     }
 
-    /// Whether a visible particle system fades near the scene (the main view then samples
-    /// its depth in the Blended pass).
-    pub(super) fn has_soft_particles(&self) -> bool {
-        self.particles
-            .iter()
-            .any(|p| p.system.visible && p.system.soft > 0.0)
-    }
-
-    /// The particle systems on the GPU, in `SceneData::particles` order.
-    pub fn particles(&self) -> &[GpuParticles] {
-        &self.particles
-    }
-
     /// Renders and reuses of the mirror on `object`.
     pub fn mirror_stats(&self, object: usize) -> Option<MirrorStats> {
         self.mirror(object).map(|m| m.stats)
@@ -285,10 +270,9 @@ impl Renderer {
     /// DX12 and WebGPU). A caller that may not drop them refuses the scene with these.
     ///
     /// Each stage participant removes what it cannot run (`StageParticipant::fit_to_adapter`:
-    /// on wgpu's GL backend, the lens flare). And on wgpu's GL backend:
-    /// - soft particles read it the same way in their fragment shader (`soft` becomes 0);
-    /// - a 4× MSAA render resolves to a blank (white) image on Mesa's llvmpipe GL, even for
-    ///   a frame that is only cleared; single-sampled frames match Vulkan's (tests/golden.rs).
+    /// on wgpu's GL backend, the lens flare and soft particles). And on wgpu's GL backend
+    /// a 4× MSAA render resolves to a blank (white) image on Mesa's llvmpipe GL, even for
+    /// a frame that is only cleared; single-sampled frames match Vulkan's (tests/golden.rs).
     pub fn fit_to_adapter(&self, data: &mut SceneData, msaa: &mut bool) -> Vec<String> {
         let backend = self.gpu.adapter.get_info().backend;
         let mut missing: Vec<String> = self
@@ -298,17 +282,6 @@ impl Renderer {
             .collect();
         if backend != wgpu::Backend::Gl {
             return missing;
-        }
-        let mut soft = false;
-        for p in &mut data.particles {
-            soft |= std::mem::take(&mut p.soft) > 0.0;
-        }
-        if soft {
-            missing.push(
-                "soft particles read the depth buffer in their fragment shader (textureLoad \
-                 of a depth texture), which wgpu's GL backend cannot do, so they are drawn hard"
-                    .to_string(),
-            );
         }
         if !crate::gpu::msaa_resolves(&self.gpu) && std::mem::replace(msaa, false) {
             missing.push(crate::gpu::MSAA_BLANK_ON_GL.to_string());
@@ -352,6 +325,12 @@ impl Renderer {
             .filter(|(_, part)| part.is_some())
             .map(|(s, _)| s.place().id)
             .collect()
+    }
+
+    /// The ids of the stage participants the last frame's main view drew (those whose
+    /// `update` said so).
+    pub fn stage_participants_drawn_last_frame(&self) -> &[&'static str] {
+        &self.stages_drawn_last
     }
 
     /// Reads back the stage reading `name` of `scene` as the last frame left it (the lens
@@ -642,15 +621,6 @@ impl Renderer {
             }],
         });
         gpu.check_validation()?;
-        let particles = data
-            .particles
-            .iter()
-            .map(|p| {
-                let t = &textures[p.texture];
-                GpuParticles::new(gpu, &self.particles, p, (&t.view, &t.sampler))
-            })
-            .collect::<Result<Vec<_>>>()?;
-        gpu.check_validation()?;
         Ok(GpuScene {
             data,
             meshes,
@@ -674,7 +644,6 @@ impl Renderer {
             impostors,
             impostor_billboards,
             impostor_cards,
-            particles,
             blended_order: Vec::new(),
         })
     }

@@ -24,14 +24,13 @@ use crate::assets::{ColorSpace, Image, Vertex};
 use crate::error::{Error, Result};
 use crate::frame::FrameContext;
 use crate::frame::output::FrameOutput;
-use crate::frame::stage::{ErasedStage, StageSetup};
+use crate::frame::stage::{ErasedStage, StageParticipant, StageSetup};
 pub use crate::frame::{FRAME_ORDER, FrameStage};
 use crate::gpu::{GpuContext, GpuTexture, OffscreenTarget, RgbaImage, SamplerOptions};
 use crate::techniques::billboard::{BillboardRenderer, back_to_front};
 use crate::techniques::bump::SlopeMapBuilder;
 use crate::techniques::environment::{CubeImage, GpuCubeTexture};
 use crate::techniques::impostor::GpuImpostor;
-use crate::techniques::particles::ParticleRenderer;
 
 /// Where a frame goes: views of a colour and a depth attachment plus their format/samples.
 #[derive(Clone, Copy)]
@@ -90,10 +89,11 @@ pub struct Renderer {
     /// The techniques that draw at a stage (`techniques::registry::stage_participants`);
     /// each scene holds their parts in the same order (`GpuScene::stage_parts`).
     stages: Vec<Box<dyn ErasedStage>>,
+    /// The ids of the participants the last frame's main view drew.
+    stages_drawn_last: Vec<&'static str>,
     billboards: BillboardRenderer,
     /// Mip chains of impostor captures.
     mips: crate::gpu::MipGenerator,
-    particles: ParticleRenderer,
     /// What the main view reaches its target through when it takes the frame
     /// (`techniques::registry::frame_output`).
     output: Box<dyn FrameOutput>,
@@ -116,15 +116,15 @@ impl Renderer {
     pub fn new(gpu: &GpuContext) -> Result<Self> {
         let layouts = Layouts::new(&gpu.device);
         let surface_shader = shaders::module(&gpu.device, "surface shader", "lit");
+        // One index buffer draws the quad lists of billboard groups and participants'.
+        let quads = crate::gpu::QuadIndices::new(&gpu.device);
         let stages = crate::techniques::registry::stage_participants(&StageSetup {
             gpu,
             frame_layout: &layouts.frame,
             lighting_layout: &layouts.lighting,
+            quads: &quads,
         });
-        // One index buffer draws the quad lists of billboard groups and particles.
-        let quads = crate::gpu::QuadIndices::new(&gpu.device);
-        let billboards = BillboardRenderer::new(gpu, &layouts.frame, quads.clone());
-        let particles = ParticleRenderer::new(gpu, &layouts.frame, quads);
+        let billboards = BillboardRenderer::new(gpu, &layouts.frame, quads);
         let brdf_table = crate::techniques::pbr::gpu::BrdfTable::new(gpu);
         let surface_layout = gpu
             .device
@@ -177,9 +177,9 @@ impl Renderer {
             caster_layout,
             pipelines: HashMap::new(),
             stages,
+            stages_drawn_last: Vec::new(),
             billboards,
             mips: crate::gpu::MipGenerator::new(gpu),
-            particles,
             brdf_table,
             output: crate::techniques::registry::frame_output(gpu),
             debug_view: DebugView::None,
@@ -255,15 +255,12 @@ impl Renderer {
         let output = target;
         let target = taken_target.as_ref().unwrap_or(output);
         scene.blended_order = blended_order(scene, &ctx);
-        // Particles run their fixed steps up to this frame's time (from the start if t went
-        // back), in their own submissions before the frame's; a time that would take more
-        // steps than the limit is refused before any is run.
-        for p in &scene.particles {
-            p.check_advance(t)?;
-        }
-        for p in &mut scene.particles {
-            let steps = p.system.steps_at(t);
-            p.advance_to(&gpu, &self.particles, steps);
+        // What the participants simulate runs up to this frame's time (particles' fixed
+        // steps), in their own submissions before the frame's.
+        for (s, part) in self.stages.iter().zip(&mut scene.stage_parts) {
+            if let Some(part) = part {
+                s.advance(&gpu, &mut **part, t)?;
+            }
         }
         scene.main_view.write(&gpu, &ctx.frame);
         let objects: Vec<ObjectUniform> = ctx
@@ -326,6 +323,13 @@ impl Renderer {
             .iter()
             .zip(&scene.stage_parts)
             .map(|(s, part)| part.as_ref().is_some_and(|p| s.update(&gpu, &**p, &ctx)))
+            .collect();
+        self.stages_drawn_last = self
+            .stages
+            .iter()
+            .zip(&drawn)
+            .filter(|(_, d)| **d)
+            .map(|(s, _)| s.place().id)
             .collect();
         let in_captures = self.stages_in_captures(scene);
         let light_count = light_features(&ctx.lights);
@@ -406,28 +410,39 @@ impl Renderer {
             lights: light_count,
             capture: false,
             only: None,
-            soft_depth: None,
+            depth_sampled: None,
             debug: self.debug_view.surface_features(),
-            debug_cells: self.debug_view == DebugView::ParticleCells,
             billboard_debug: self.debug_view.billboard_debug(),
             shadow_lights: scene.shadows.pipeline_code(),
             caster: false,
             probe: false,
             stages_drawn: &drawn,
         };
-        let forward = ctx.forward();
-        for p in scene.particles.iter().filter(|p| p.system.visible) {
-            p.record_sort(&gpu, &self.particles, &mut encoder, eye, forward);
+        for (i, part) in scene.stage_parts.iter().enumerate() {
+            if let (true, Some(part)) = (drawn[i], part) {
+                self.stages[i].record_before_passes(
+                    &gpu,
+                    &mut encoder,
+                    &**part,
+                    (&scene.main_view.group, &ctx),
+                );
+            }
         }
-        self.particles
-            .record_corners(&mut encoder, &scene.main_view.group, &scene.particles);
         // The main view is one pass, cut where a stage reads the depth written before it:
-        // before Blended when soft particles sample it (that pass holds depth read-only), and
-        // before the stage of a participant drawn this frame that reads it (its reads are
-        // recorded between the two passes).
-        let soft = scene.has_soft_particles();
+        // before the stage of a participant drawn this frame that samples it while it draws
+        // (that pass and the ones after hold depth read-only), and before the stage of one
+        // that reads it between passes (its reads are recorded between the two).
         let depth_readers: Vec<usize> = (0..self.stages.len())
             .filter(|&i| drawn[i] && self.stages[i].reads_depth())
+            .collect();
+        let samplers_at: Vec<FrameStage> = (0..self.stages.len())
+            .filter(|&i| {
+                drawn[i]
+                    && scene.stage_parts[i]
+                        .as_ref()
+                        .is_some_and(|p| self.stages[i].samples_depth(&**p))
+            })
+            .map(|i| self.stages[i].place().stage)
             .collect();
         let readers_at = |stage: FrameStage| {
             let stages = &self.stages;
@@ -441,7 +456,7 @@ impl Renderer {
             .enumerate()
             .skip(1)
             .filter(|&(_, &stage)| {
-                (stage == FrameStage::Blended && soft) || readers_at(stage).next().is_some()
+                samplers_at.contains(&stage) || readers_at(stage).next().is_some()
             })
             .map(|(k, _)| k)
             .collect();
@@ -449,14 +464,10 @@ impl Renderer {
             .chain(cuts)
             .chain(std::iter::once(FRAME_ORDER.len()))
             .collect();
-        let soft_depth = soft.then(|| {
-            self.particles
-                .depth_group(&gpu, target.depth, target.sample_count)
-        });
         for (k, range) in bounds.windows(2).enumerate() {
             let stages = &FRAME_ORDER[range[0]..range[1]];
             let last = k + 2 == bounds.len();
-            let reads_depth = soft && stages.first() == Some(&FrameStage::Blended);
+            let reads_depth = stages.first().is_some_and(|s| samplers_at.contains(s));
             // A pass after the first begins at a cut: its first stage's readers read the
             // depth the passes before it wrote.
             if let (true, Some(&first)) = (k > 0, stages.first()) {
@@ -479,7 +490,7 @@ impl Renderer {
             let background = (k == 0).then_some(scene.data.background);
             let mut pass = begin_scene_pass(&mut encoder, "main pass", target, background, access);
             let spec = DrawSpec {
-                soft_depth: soft_depth.as_ref().filter(|_| reads_depth),
+                depth_sampled: reads_depth.then_some(target.depth),
                 ..spec
             };
             for &stage in stages {
@@ -557,20 +568,43 @@ impl Renderer {
         bits
     }
 
-    /// Whether the main view draws particle quads computed once a frame by a compute pass
-    /// (the default; other views always compute them in the vertex stage). Off, the main
-    /// view does the same as the others: the images are the same, only the cost differs.
-    pub fn set_precomputed_particle_quads(&mut self, on: bool) {
-        self.particles.precomputed_corners = on;
+    /// Stage participant `T` (`techniques::registry::stage_participants`), when it is
+    /// registered: how a technique's own calls reach it without the core naming it.
+    pub fn stage_participant<T: StageParticipant>(&self) -> Option<&T> {
+        crate::frame::stage::participant(&self.stages)
     }
 
-    /// Runs every particle system to `steps` fixed steps (from the start when it is
-    /// already past them) without drawing; [`Renderer::render`] does the same for its time.
-    pub fn step_particles(&self, scene: &mut GpuScene, steps: u64) -> Result<()> {
-        for p in &mut scene.particles {
-            p.advance_to(&self.gpu, &self.particles, steps);
-        }
-        self.gpu.check_validation()
+    /// [`Renderer::stage_participant`], mutable (its settings).
+    pub fn stage_participant_mut<T: StageParticipant>(&mut self) -> Option<&mut T> {
+        crate::frame::stage::participant_mut(&mut self.stages)
+    }
+
+    /// Participant `T` and its part of `scene`, when the scene uses it.
+    pub fn stage_part<'s, T: StageParticipant>(
+        &self,
+        scene: &'s GpuScene,
+    ) -> Option<(&T, &'s T::Part)> {
+        let i = self.stages.iter().position(|s| s.as_any().is::<T>())?;
+        let part = scene
+            .stage_parts
+            .get(i)?
+            .as_ref()?
+            .downcast_ref::<T::Part>()?;
+        Some((self.stage_participant::<T>()?, part))
+    }
+
+    /// [`Renderer::stage_part`] with the part mutable (to step what it simulates).
+    pub fn stage_part_mut<'s, T: StageParticipant>(
+        &self,
+        scene: &'s mut GpuScene,
+    ) -> Option<(&T, &'s mut T::Part)> {
+        let i = self.stages.iter().position(|s| s.as_any().is::<T>())?;
+        let part = scene
+            .stage_parts
+            .get_mut(i)?
+            .as_mut()?
+            .downcast_mut::<T::Part>()?;
+        Some((self.stage_participant::<T>()?, part))
     }
 
     /// Renders one frame offscreen and reads it back.

@@ -1,16 +1,15 @@
 //! How the render core draws the scene into a pass: the draw specification of a view, the
-//! pipeline variants a pass needs, the stages (surfaces, billboards, particles; the stage
-//! participants at theirs),
-//! and the recording of the captures techniques ask for.
+//! pipeline variants a pass needs, the stages (surfaces and billboards; the stage
+//! participants at theirs, after them), and the recording of the captures techniques ask
+//! for.
 
 use super::{
     DebugView, FrameStage, FrameTarget, GpuScene, Renderer, SurfacePipelineKey, features,
     pass_features,
 };
 use crate::frame::CaptureJob;
-use crate::frame::stage::StagePass;
+use crate::frame::stage::{StagePass, StageTarget};
 use crate::techniques::billboard::{BillboardDebug, GpuBillboards};
-use crate::techniques::particles::gpu::SoftDepth;
 
 /// One mesh draw: which material and mesh, and which object-buffer entries (instances).
 pub(super) struct MeshDraw {
@@ -22,7 +21,7 @@ pub(super) struct MeshDraw {
 /// Which passes a set of pipelines is prepared for.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(super) enum PassKind {
-    /// The frame's own view (debug views and soft particles apply).
+    /// The frame's own view (debug views and depth-sampling participants apply).
     Main,
     /// Probe faces and mirror views (reflected winding, clip plane).
     Mirrored,
@@ -49,12 +48,11 @@ pub(super) struct DrawSpec<'a> {
     pub(super) capture: bool,
     /// Draw only this object (impostor captures); otherwise every visible one.
     pub(super) only: Option<usize>,
-    /// The scene depth for soft particles (the main view's Blended pass).
-    pub(super) soft_depth: Option<&'a SoftDepth>,
+    /// The depth the passes before wrote, held read-only by this one, for the stage
+    /// participants that sample it (`StageParticipant::samples_depth`; main view only).
+    pub(super) depth_sampled: Option<&'a wgpu::TextureView>,
     /// Debug-view bits added to every surface pipeline's features (main view only).
     pub(super) debug: u64,
-    /// The particle-cells debug view (main view only).
-    pub(super) debug_cells: bool,
     /// The billboard debug view (main view only).
     pub(super) billboard_debug: BillboardDebug,
     /// The shadow lookups of every surface pipeline (`SurfacePipelineKey::shadow_lights`).
@@ -72,7 +70,7 @@ pub(super) struct DrawSpec<'a> {
 
 impl Renderer {
     /// Records one technique's capture: a pass into its target, each view drawn with the
-    /// job's stages (skybox, surfaces, billboards, particles as the stages say), then the
+    /// job's stages (skybox, surfaces, billboards, participants as the stages say), then the
     /// target's mip chain when it has one; `stages_drawn`: the stage participants captures
     /// draw (`Renderer::stages_in_captures`).
     pub(super) fn record_capture(
@@ -106,9 +104,8 @@ impl Renderer {
                 lights,
                 capture: true,
                 only: job.only,
-                soft_depth: None,
+                depth_sampled: None,
                 debug: 0,
-                debug_cells: false,
                 billboard_debug: BillboardDebug::Off,
                 shadow_lights: scene.shadows.pipeline_code(),
                 caster: false,
@@ -161,9 +158,8 @@ impl Renderer {
                 lights: 0,
                 capture: true,
                 only: None,
-                soft_depth: None,
+                depth_sampled: None,
                 debug: 0,
-                debug_cells: false,
                 billboard_debug: BillboardDebug::Off,
                 shadow_lights: 0,
                 caster: true,
@@ -239,9 +235,20 @@ impl Renderer {
         // `DrawSpec::stages_drawn`): none for a scene that does not use it (the lens flare's
         // visibility pass cannot be built at all on some backends), and a debug view's
         // only while it is shown.
-        for (stage, &drawn) in self.stages.iter_mut().zip(stages_drawn) {
-            if drawn {
-                stage.prepare(&self.gpu.device, (format, sample_count));
+        let target = StageTarget {
+            format,
+            sample_count,
+            main_view: kind == PassKind::Main,
+            debug_view: debug,
+        };
+        for ((stage, part), &drawn) in self
+            .stages
+            .iter_mut()
+            .zip(&scene.stage_parts)
+            .zip(stages_drawn)
+        {
+            if let (true, Some(part)) = (drawn, part) {
+                stage.prepare(&self.gpu.device, &**part, &target);
             }
         }
         let groups: Vec<&GpuBillboards> = scene
@@ -255,16 +262,6 @@ impl Renderer {
             &groups,
             debug.billboard_debug(),
         );
-        self.particles.prepare(
-            &self.gpu.device,
-            (format, sample_count),
-            &scene.particles,
-            (
-                kind == PassKind::Main && scene.has_soft_particles(),
-                debug == DebugView::ParticleCells,
-                kind == PassKind::Main,
-            ),
-        );
     }
 
     /// Draws one stage of the frame into `pass`.
@@ -275,21 +272,6 @@ impl Renderer {
         stage: FrameStage,
         spec: &DrawSpec,
     ) {
-        let view = StagePass {
-            frame_group: spec.frame_group,
-            format: spec.format,
-            sample_count: spec.sample_count,
-        };
-        for ((participant, part), &drawn) in self
-            .stages
-            .iter()
-            .zip(&scene.stage_parts)
-            .zip(spec.stages_drawn)
-        {
-            if let (true, Some(part)) = (drawn && participant.place().stage == stage, part) {
-                participant.draw(&self.gpu, pass, &**part, &view);
-            }
-        }
         match stage {
             FrameStage::Opaque | FrameStage::Blended => {
                 let blended = stage == FrameStage::Blended;
@@ -313,15 +295,6 @@ impl Renderer {
                         spec.billboard_debug,
                     );
                 }
-                if blended && spec.only.is_none() {
-                    self.particles.draw(
-                        pass,
-                        target,
-                        spec.frame_group,
-                        &scene.particles,
-                        (spec.soft_depth, spec.debug_cells, !spec.capture),
-                    );
-                }
             }
             // Captures record their own passes before the main one; the others draw only
             // participants.
@@ -329,6 +302,33 @@ impl Renderer {
             | FrameStage::Skybox
             | FrameStage::LensFlare
             | FrameStage::Overlay => {}
+        }
+        // The participants draw after the core's own work at their stage (over the blended
+        // surfaces and billboards at Blended); an impostor capture of one object draws none.
+        if spec.only.is_some() {
+            return;
+        }
+        let view = StagePass {
+            frame_group: spec.frame_group,
+            format: spec.format,
+            sample_count: spec.sample_count,
+            main_view: !spec.capture,
+            debug_view: if spec.capture {
+                DebugView::None
+            } else {
+                self.debug_view
+            },
+            depth: spec.depth_sampled,
+        };
+        for ((participant, part), &drawn) in self
+            .stages
+            .iter()
+            .zip(&scene.stage_parts)
+            .zip(spec.stages_drawn)
+        {
+            if let (true, Some(part)) = (drawn && participant.place().stage == stage, part) {
+                participant.draw(&self.gpu, pass, &**part, &view);
+            }
         }
     }
 

@@ -421,5 +421,10 @@ pub fn stage_participants(
         Box::new(super::lens_flare::FlareRenderer::new(setup.gpu)),
         Box::new(super::billboard::SpriteRenderer::new(setup)),
         Box::new(super::shadows::map_view::ShadowMapView::new(setup)),
+        Box::new(super::particles::gpu::ParticleRenderer::new(
+            setup.gpu,
+            setup.frame_layout,
+            setup.quads.clone(),
+        )),
     ]
 }

@@ -5,6 +5,7 @@
 use mappa::gpu::GpuContext;
 use mappa::render::Renderer;
 use mappa::scene::SceneData;
+use mappa::techniques::particles::gpu::ParticleRenderer;
 use mappa::viewer::blit::ViewBlit;
 use mappa::viewer::controls::{Controls, apply};
 use mappa::viewer::panel::{SwitchRects, header, shortcuts_window, side_panel};
@@ -491,10 +492,16 @@ impl Page {
                 .submit_probe(scene, t, size, &[pixel])
                 .map_err(|e| e.to_string())?;
             // The particles' slots as this frame drew them, mapped with the probe's records.
-            let particles = self.renderer.submit_particle_reads(
-                scene,
-                mappa::explain::particles::MAX_EXPLAINED_SLOTS_IN_PAGE,
-            );
+            let particles = self
+                .renderer
+                .stage_part::<ParticleRenderer>(scene)
+                .map(|(_, systems)| {
+                    systems.submit_reads(
+                        self.renderer.gpu(),
+                        mappa::explain::particles::MAX_EXPLAINED_SLOTS_IN_PAGE,
+                    )
+                })
+                .unwrap_or_default();
             self.probe_in_flight.set(true);
             let (gpu, in_flight) = (self.gpu.clone(), self.probe_in_flight.clone());
             wasm_bindgen_futures::spawn_local(async move {
@@ -523,7 +530,7 @@ impl Page {
         k: usize,
         (t, view_proj): (f32, glam::Mat4),
         (pending, bytes): (mappa::render::probe::PendingProbe, Result<Vec<u8>, String>),
-        particles: &[mappa::render::probe::ParticleState],
+        particles: &[mappa::techniques::particles::readback::ParticleState],
     ) {
         let Some(scene) = self.views.sides.get(k).and_then(|s| s.scene()) else {
             return;

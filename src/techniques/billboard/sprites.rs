@@ -11,7 +11,9 @@ use wgpu::util::DeviceExt;
 use super::Sprite;
 use crate::error::{Error, Result};
 use crate::frame::FrameStage;
-use crate::frame::stage::{SceneInputs, StageParticipant, StagePass, StagePlace, StageSetup};
+use crate::frame::stage::{
+    SceneInputs, StageParticipant, StagePass, StagePlace, StageSetup, StageTarget,
+};
 use crate::gpu::layout::{filtering_sampler, layout_entry, texture_2d, uniform_buffer};
 use crate::gpu::{GpuContext, OverFramePipelines};
 use crate::shaders;
@@ -135,7 +137,8 @@ impl StageParticipant for SpriteRenderer {
         Ok(Some(sprites))
     }
 
-    fn prepare(&mut self, device: &wgpu::Device, target: (wgpu::TextureFormat, u32)) {
+    fn prepare(&mut self, device: &wgpu::Device, _part: &Self::Part, target: &StageTarget) {
+        let target = (target.format, target.sample_count);
         self.pipelines.prepare(device, target);
     }
 

@@ -9,7 +9,9 @@ use wgpu::util::DeviceExt;
 
 use super::{LensFlare, light_screen_position};
 use crate::error::Result;
-use crate::frame::stage::{SceneInputs, StageParticipant, StagePass, StagePlace, StageReading};
+use crate::frame::stage::{
+    SceneInputs, StageParticipant, StagePass, StagePlace, StageReading, StageTarget,
+};
 use crate::frame::{FrameContext, FrameStage};
 use crate::gpu::{GpuContext, OverFramePipelines};
 use crate::math::Light;
@@ -282,7 +284,8 @@ impl StageParticipant for FlareRenderer {
 
     /// The elements' pipeline for the target, and the visibility passes (single- and
     /// multisampled depth).
-    fn prepare(&mut self, device: &wgpu::Device, target: (wgpu::TextureFormat, u32)) {
+    fn prepare(&mut self, device: &wgpu::Device, _part: &Self::Part, target: &StageTarget) {
+        let target = (target.format, target.sample_count);
         self.draw.prepare(device, target);
         let shader = &self.shader;
         for msaa in [false, true] {

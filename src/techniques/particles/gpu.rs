@@ -496,11 +496,11 @@ impl ParticleRenderer {
     /// Builds (once) the draw pipelines `systems` need on a target: plain, and soft for the
     /// systems with a fade distance when `soft`; `cells` for the particle-cells debug view;
     /// `main_view`: also those that draw precomputed quads.
-    pub fn prepare(
+    pub fn prepare_draws(
         &mut self,
         device: &wgpu::Device,
         target: (wgpu::TextureFormat, u32),
-        systems: &[GpuParticles],
+        systems: &[&GpuParticles],
         (soft, cells, main_view): (bool, bool, bool),
     ) {
         for s in systems {
@@ -636,10 +636,11 @@ impl ParticleRenderer {
         }
     }
 
-    /// Draws the visible `systems` (call [`ParticleRenderer::prepare`] first); with `soft`,
-    /// systems with a fade distance sample the scene depth; `cells`: the debug view;
-    /// `main_view`: the view [`ParticleRenderer::record_corners`] computed the quads for.
-    pub fn draw(
+    /// Draws the visible `systems` (call [`ParticleRenderer::prepare_draws`] first); with
+    /// `soft`, systems with a fade distance sample the scene depth; `cells`: the debug
+    /// view; `main_view`: the view [`ParticleRenderer::record_corners`] computed the quads
+    /// for.
+    pub fn draw_systems(
         &self,
         pass: &mut wgpu::RenderPass<'_>,
         target: (wgpu::TextureFormat, u32),

@@ -32,6 +32,8 @@
 //! back to front for the main camera only (a mirror or probe sees them in that order).
 
 pub mod gpu;
+pub mod readback;
+pub mod stage;
 
 use glam::{Vec3, Vec4};
 use serde::Deserialize;

@@ -9,7 +9,9 @@
 use glam::{UVec2, Vec2};
 
 use crate::error::Result;
-use crate::frame::stage::{SceneInputs, StageParticipant, StagePass, StagePlace, StageSetup};
+use crate::frame::stage::{
+    SceneInputs, StageParticipant, StagePass, StagePlace, StageSetup, StageTarget,
+};
 use crate::frame::{DebugView, FrameContext, FrameStage};
 use crate::gpu::{GpuContext, OverFramePipelines};
 use crate::shaders;
@@ -133,7 +135,8 @@ impl StageParticipant for ShadowMapView {
             .then(|| inputs.lighting_group.clone()))
     }
 
-    fn prepare(&mut self, device: &wgpu::Device, target: (wgpu::TextureFormat, u32)) {
+    fn prepare(&mut self, device: &wgpu::Device, _part: &Self::Part, target: &StageTarget) {
+        let target = (target.format, target.sample_count);
         self.pipelines.prepare(device, target);
     }
 

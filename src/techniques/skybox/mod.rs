@@ -12,7 +12,9 @@
 
 use crate::error::Result;
 use crate::frame::FrameStage;
-use crate::frame::stage::{SceneInputs, StageParticipant, StagePass, StagePlace, StageSetup};
+use crate::frame::stage::{
+    SceneInputs, StageParticipant, StagePass, StagePlace, StageSetup, StageTarget,
+};
 use crate::gpu::{GpuContext, OverFramePipelines};
 use crate::shaders;
 use crate::techniques::environment::GpuCubeTexture;
@@ -107,7 +109,8 @@ impl StageParticipant for SkyboxRenderer {
             .map(|cube| self.bind_group(inputs.gpu, cube)))
     }
 
-    fn prepare(&mut self, device: &wgpu::Device, target: (wgpu::TextureFormat, u32)) {
+    fn prepare(&mut self, device: &wgpu::Device, _part: &Self::Part, target: &StageTarget) {
+        let target = (target.format, target.sample_count);
         self.pipelines.prepare(device, target);
     }
 
