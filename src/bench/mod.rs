@@ -510,7 +510,6 @@ struct Floors {
     slots: wgpu::ComputePipeline,
     slots_group: wgpu::BindGroup,
     _texture: GpuTexture,
-    _compared_map: wgpu::Texture,
 }
 
 impl Floors {
@@ -540,7 +539,7 @@ impl Floors {
                 },
             ],
         });
-        let (compared_map, comparison_layout, comparison_group) = compared_depth_map(gpu);
+        let (comparison_layout, comparison_group) = compared_depth_map(gpu);
         let comparisons = |label: &str, fs: &str| {
             crate::gpu::plain_color_pipeline(
                 device,
@@ -641,7 +640,6 @@ impl Floors {
             compute_group,
             compute_elements,
             _texture: texture,
-            _compared_map: compared_map,
         })
     }
 
@@ -704,10 +702,10 @@ impl Floors {
     }
 }
 
-/// The comparison floors' depth map ([`COMPARED_MAP_SIDE`]², cleared to 0.5 by a pass of
-/// its own), their pipeline layout and its bind group: the map and a bilinear `LessEqual`
+/// The comparison floors' pipeline layout and bind group: a depth map
+/// ([`COMPARED_MAP_SIDE`]², cleared to 0.5 by a pass of its own) and a bilinear `LessEqual`
 /// comparison sampler, as the shadow maps are sampled.
-fn compared_depth_map(gpu: &GpuContext) -> (wgpu::Texture, wgpu::PipelineLayout, wgpu::BindGroup) {
+fn compared_depth_map(gpu: &GpuContext) -> (wgpu::PipelineLayout, wgpu::BindGroup) {
     let device = &gpu.device;
     let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
         label: Some("floor comparison bind group layout"),
@@ -735,24 +733,8 @@ fn compared_depth_map(gpu: &GpuContext) -> (wgpu::Texture, wgpu::PipelineLayout,
         bind_group_layouts: &[Some(&layout)],
         immediate_size: 0,
     });
-    let map = device.create_texture(&wgpu::TextureDescriptor {
-        label: Some("floor compared depth map"),
-        size: wgpu::Extent3d {
-            width: COMPARED_MAP_SIDE,
-            height: COMPARED_MAP_SIDE,
-            depth_or_array_layers: 1,
-        },
-        mip_level_count: 1,
-        sample_count: 1,
-        dimension: wgpu::TextureDimension::D2,
-        format: crate::gpu::DEPTH_FORMAT,
-        usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING,
-        view_formats: &[],
-    });
-    let view = map.create_view(&wgpu::TextureViewDescriptor {
-        label: Some("floor compared depth map view"),
-        ..Default::default()
-    });
+    let side = COMPARED_MAP_SIDE;
+    let view = crate::gpu::depth_view(gpu, side, side, 1, "floor compared depth map");
     let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
         label: Some("floor compared depth map clear"),
     });
@@ -793,7 +775,7 @@ fn compared_depth_map(gpu: &GpuContext) -> (wgpu::Texture, wgpu::PipelineLayout,
             },
         ],
     });
-    (map, pipeline_layout, group)
+    (pipeline_layout, group)
 }
 
 #[cfg(test)]

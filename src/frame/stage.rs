@@ -151,7 +151,8 @@ pub trait StageParticipant: 'static {
 
     /// Whether, drawing `part` in the main view, it samples the depth the stages before it
     /// wrote: the core then begins a pass at its stage that holds the depth read-only and
-    /// hands it in [`StagePass::depth`] (nothing from its stage on may write depth).
+    /// hands it in [`StagePass::depth`]. Only for a participant at Blended or after,
+    /// where nothing writes depth.
     fn samples_depth(&self, _part: &Self::Part) -> bool {
         false
     }
@@ -236,23 +237,11 @@ pub trait ErasedStage {
     );
     /// [`StageParticipant::readings`].
     fn readings<'a>(&self, part: &'a dyn Any) -> Vec<StageReading<'a>>;
-    /// The participant itself, for [`participant`].
+    /// The participant itself, so code outside the core can reach one by its type
+    /// (`Renderer::stage_participant`).
     fn as_any(&self) -> &dyn Any;
-    /// The participant itself, for [`participant_mut`].
+    /// [`ErasedStage::as_any`], mutable.
     fn as_any_mut(&mut self) -> &mut dyn Any;
-}
-
-/// Participant `T` of `stages` (a renderer's list), when it is there: how code outside the
-/// core reaches one technique's participant without the core naming it.
-pub fn participant<T: StageParticipant>(stages: &[Box<dyn ErasedStage>]) -> Option<&T> {
-    stages.iter().find_map(|s| s.as_any().downcast_ref::<T>())
-}
-
-/// [`participant`], mutable.
-pub fn participant_mut<T: StageParticipant>(stages: &mut [Box<dyn ErasedStage>]) -> Option<&mut T> {
-    stages
-        .iter_mut()
-        .find_map(|s| s.as_any_mut().downcast_mut::<T>())
 }
 
 impl<T: StageParticipant> ErasedStage for T {

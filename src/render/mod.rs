@@ -430,7 +430,7 @@ impl Renderer {
         }
         // The main view is one pass, cut where a stage reads the depth written before it:
         // before the stage of a participant drawn this frame that samples it while it draws
-        // (that pass and the ones after hold depth read-only), and before the stage of one
+        // (the pass that begins there holds depth read-only), and before the stage of one
         // that reads it between passes (its reads are recorded between the two).
         let depth_readers: Vec<usize> = (0..self.stages.len())
             .filter(|&i| drawn[i] && self.stages[i].reads_depth())
@@ -571,12 +571,22 @@ impl Renderer {
     /// Stage participant `T` (`techniques::registry::stage_participants`), when it is
     /// registered: how a technique's own calls reach it without the core naming it.
     pub fn stage_participant<T: StageParticipant>(&self) -> Option<&T> {
-        crate::frame::stage::participant(&self.stages)
+        self.stage_entry::<T>().map(|(_, p)| p)
     }
 
     /// [`Renderer::stage_participant`], mutable (its settings).
     pub fn stage_participant_mut<T: StageParticipant>(&mut self) -> Option<&mut T> {
-        crate::frame::stage::participant_mut(&mut self.stages)
+        self.stages
+            .iter_mut()
+            .find_map(|s| s.as_any_mut().downcast_mut::<T>())
+    }
+
+    /// Participant `T` and its place in the list (its part's in each scene's).
+    fn stage_entry<T: StageParticipant>(&self) -> Option<(usize, &T)> {
+        self.stages
+            .iter()
+            .enumerate()
+            .find_map(|(i, s)| Some((i, s.as_any().downcast_ref::<T>()?)))
     }
 
     /// Participant `T` and its part of `scene`, when the scene uses it.
@@ -584,13 +594,9 @@ impl Renderer {
         &self,
         scene: &'s GpuScene,
     ) -> Option<(&T, &'s T::Part)> {
-        let i = self.stages.iter().position(|s| s.as_any().is::<T>())?;
-        let part = scene
-            .stage_parts
-            .get(i)?
-            .as_ref()?
-            .downcast_ref::<T::Part>()?;
-        Some((self.stage_participant::<T>()?, part))
+        let (i, participant) = self.stage_entry::<T>()?;
+        let part = scene.stage_parts.get(i)?.as_ref()?;
+        Some((participant, part.downcast_ref::<T::Part>()?))
     }
 
     /// [`Renderer::stage_part`] with the part mutable (to step what it simulates).
@@ -598,13 +604,9 @@ impl Renderer {
         &self,
         scene: &'s mut GpuScene,
     ) -> Option<(&T, &'s mut T::Part)> {
-        let i = self.stages.iter().position(|s| s.as_any().is::<T>())?;
-        let part = scene
-            .stage_parts
-            .get_mut(i)?
-            .as_mut()?
-            .downcast_mut::<T::Part>()?;
-        Some((self.stage_participant::<T>()?, part))
+        let (i, participant) = self.stage_entry::<T>()?;
+        let part = scene.stage_parts.get_mut(i)?.as_mut()?;
+        Some((participant, part.downcast_mut::<T::Part>()?))
     }
 
     /// Renders one frame offscreen and reads it back.
