@@ -706,26 +706,20 @@ impl Floors {
 /// ([`COMPARED_MAP_SIDE`]², cleared to 0.5 by a pass of its own) and a bilinear `LessEqual`
 /// comparison sampler, as the shadow maps are sampled.
 fn compared_depth_map(gpu: &GpuContext) -> (wgpu::PipelineLayout, wgpu::BindGroup) {
+    use crate::gpu::layout::{bind_entries, layout_entry};
     let device = &gpu.device;
+    let fragment = wgpu::ShaderStages::FRAGMENT;
+    let depth_map = wgpu::BindingType::Texture {
+        sample_type: wgpu::TextureSampleType::Depth,
+        view_dimension: wgpu::TextureViewDimension::D2,
+        multisampled: false,
+    };
+    let comparison = wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Comparison);
     let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
         label: Some("floor comparison bind group layout"),
         entries: &[
-            wgpu::BindGroupLayoutEntry {
-                binding: 0,
-                visibility: wgpu::ShaderStages::FRAGMENT,
-                ty: wgpu::BindingType::Texture {
-                    sample_type: wgpu::TextureSampleType::Depth,
-                    view_dimension: wgpu::TextureViewDimension::D2,
-                    multisampled: false,
-                },
-                count: None,
-            },
-            wgpu::BindGroupLayoutEntry {
-                binding: 1,
-                visibility: wgpu::ShaderStages::FRAGMENT,
-                ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Comparison),
-                count: None,
-            },
+            layout_entry(0, fragment, depth_map),
+            layout_entry(1, fragment, comparison),
         ],
     });
     let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
@@ -764,16 +758,10 @@ fn compared_depth_map(gpu: &GpuContext) -> (wgpu::PipelineLayout, wgpu::BindGrou
     let group = device.create_bind_group(&wgpu::BindGroupDescriptor {
         label: Some("floor comparison bind group"),
         layout: &layout,
-        entries: &[
-            wgpu::BindGroupEntry {
-                binding: 0,
-                resource: wgpu::BindingResource::TextureView(&view),
-            },
-            wgpu::BindGroupEntry {
-                binding: 1,
-                resource: wgpu::BindingResource::Sampler(&sampler),
-            },
-        ],
+        entries: &bind_entries(&[
+            (0, wgpu::BindingResource::TextureView(&view)),
+            (1, wgpu::BindingResource::Sampler(&sampler)),
+        ]),
     });
     (pipeline_layout, group)
 }

@@ -51,6 +51,27 @@ pub struct SceneInputs<'a> {
     pub lighting_group: &'a wgpu::BindGroup,
 }
 
+impl SceneInputs<'_> {
+    /// The scene's texture `index` on the GPU and as loaded, or an error naming `user` (`a
+    /// sprite`). `Renderer::prepare` has checked every index before any part is made, so
+    /// this only keeps a participant's own indexing from panicking.
+    pub fn texture(
+        &self,
+        index: usize,
+        user: &str,
+    ) -> Result<(&crate::gpu::GpuTexture, &crate::scene::TextureData)> {
+        self.textures
+            .get(index)
+            .zip(self.data.textures.get(index))
+            .ok_or_else(|| {
+                crate::error::Error::InvalidArgument(format!(
+                    "{user} refers to texture {index}, but the scene has {}",
+                    self.textures.len()
+                ))
+            })
+    }
+}
+
 /// The pass a participant draws into, and the view it draws for.
 #[derive(Clone, Copy)]
 pub struct StagePass<'a> {

@@ -329,8 +329,13 @@ impl Renderer {
 
     /// The ids of the stage participants the last frame's main view drew (those whose
     /// `update` said so).
-    pub fn stage_participants_drawn_last_frame(&self) -> &[&'static str] {
-        &self.stages_drawn_last
+    pub fn stage_participants_drawn_last_frame(&self) -> Vec<&'static str> {
+        self.stages
+            .iter()
+            .zip(&self.stages_drawn_last)
+            .filter(|(_, drawn)| **drawn)
+            .map(|(s, _)| s.place().id)
+            .collect()
     }
 
     /// Reads back the stage reading `name` of `scene` as the last frame left it (the lens

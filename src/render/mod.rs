@@ -89,8 +89,8 @@ pub struct Renderer {
     /// The techniques that draw at a stage (`techniques::registry::stage_participants`);
     /// each scene holds their parts in the same order (`GpuScene::stage_parts`).
     stages: Vec<Box<dyn ErasedStage>>,
-    /// The ids of the participants the last frame's main view drew.
-    stages_drawn_last: Vec<&'static str>,
+    /// Which participants the last frame's main view drew (`stages`' order).
+    stages_drawn_last: Vec<bool>,
     billboards: BillboardRenderer,
     /// Mip chains of impostor captures.
     mips: crate::gpu::MipGenerator,
@@ -324,13 +324,6 @@ impl Renderer {
             .zip(&scene.stage_parts)
             .map(|(s, part)| part.as_ref().is_some_and(|p| s.update(&gpu, &**p, &ctx)))
             .collect();
-        self.stages_drawn_last = self
-            .stages
-            .iter()
-            .zip(&drawn)
-            .filter(|(_, d)| **d)
-            .map(|(s, _)| s.place().id)
-            .collect();
         let in_captures = self.stages_in_captures(scene);
         let light_count = light_features(&ctx.lights);
         self.prepare_pipelines(
@@ -505,6 +498,7 @@ impl Renderer {
             self.output
                 .record(&gpu, &mut encoder, &scene.data, drawn, dest);
         }
+        self.stages_drawn_last = drawn;
         gpu.queue.submit([encoder.finish()]);
         gpu.check_validation()
     }

@@ -9,7 +9,7 @@
 use wgpu::util::DeviceExt;
 
 use super::Sprite;
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::frame::FrameStage;
 use crate::frame::stage::{
     SceneInputs, StageParticipant, StagePass, StagePlace, StageSetup, StageTarget,
@@ -122,15 +122,8 @@ impl StageParticipant for SpriteRenderer {
             .sprites
             .iter()
             .map(|sp| {
-                let missing = || {
-                    Error::InvalidArgument(format!(
-                        "a sprite refers to texture {}, but the scene has {}",
-                        sp.texture,
-                        inputs.textures.len()
-                    ))
-                };
-                let texture = inputs.textures.get(sp.texture).ok_or_else(missing)?;
-                let image = &data.textures.get(sp.texture).ok_or_else(missing)?.image;
+                let (texture, loaded) = inputs.texture(sp.texture, "a sprite")?;
+                let image = &loaded.image;
                 Ok(self.sprite(inputs.gpu, sp, texture, (image.width, image.height)))
             })
             .collect::<Result<Vec<_>>>()?;

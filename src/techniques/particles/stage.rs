@@ -5,14 +5,14 @@
 //! computed ([`StageParticipant::record_before_passes`]), and the visible ones draw at
 //! [`FrameStage::Blended`], after the scene's blended surfaces and billboards, in the main
 //! view and in captures. Soft particles sample the main view's depth
-//! ([`StageParticipant::samples_depth`]): the core then holds it read-only from their
-//! stage on.
+//! ([`StageParticipant::samples_depth`]): the core then begins a pass at Blended that
+//! holds it read-only.
 //!
 //! Limits: the probe's passes do not draw particles (`explain` reads their slots instead,
-//! [`ParticleRenderer::submit_reads`]); soft particles fade only in the main view.
+//! [`ParticleSystems::submit_reads`]); soft particles fade only in the main view.
 
 use super::gpu::{GpuParticles, ParticleRenderer};
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::frame::stage::{SceneInputs, StageParticipant, StagePass, StagePlace, StageTarget};
 use crate::frame::{DebugView, FrameContext, FrameStage};
 use crate::gpu::GpuContext;
@@ -66,19 +66,12 @@ impl StageParticipant for ParticleRenderer {
         if data.particles.is_empty() {
             return Ok(None);
         }
-        let textures = inputs.textures;
         let systems = data
             .particles
             .iter()
             .map(|p| {
-                let t = textures.get(p.texture).ok_or_else(|| {
-                    Error::InvalidArgument(format!(
-                        "particle system {:?} refers to texture {}, but the scene has {}",
-                        p.name,
-                        p.texture,
-                        textures.len()
-                    ))
-                })?;
+                let user = format!("particle system {:?}", p.name);
+                let (t, _) = inputs.texture(p.texture, &user)?;
                 GpuParticles::new(inputs.gpu, self, p, (&t.view, &t.sampler))
             })
             .collect::<Result<Vec<_>>>()?;
