@@ -209,6 +209,82 @@ fn the_frame_output_is_registered_and_takes_only_the_frames_that_use_it() {
     gpu.check_validation().expect("no validation errors");
 }
 
+/// The lighting inputs (`techniques::registry::lighting_inputs`: what lit surfaces read
+/// in group 3; the render core names none of them) are registry lines, and each one's
+/// layout entries are the group-3 bindings its own folder's WGSL declares in the surface
+/// shader: an input that is not registered, or that binds what its shader does not read,
+/// fails here by name. Each input's scenes turn it on: the shadows' code the surface
+/// pipelines are specialised by is non-zero in its scene and zero with its switch off.
+#[test]
+fn every_lighting_input_is_registered_and_binds_what_its_shader_declares() {
+    let gpu = common::gpu();
+    let inputs = mappa::techniques::registry::lighting_inputs(&gpu);
+    let lit = mappa::shaders::compose("lit").unwrap();
+    // (binding, the folder of the file declaring it) of every `@group(3)` in `lit`.
+    let declared: Vec<(u32, String)> = lit
+        .files()
+        .flat_map(|f| {
+            f.text.lines().filter_map(move |l| {
+                let rest = l.trim().strip_prefix("@group(3) @binding(")?;
+                let binding = rest.split(')').next()?.parse().ok()?;
+                let folder = Path::new(f.path).parent()?.file_name()?.to_str()?;
+                Some((binding, folder.to_string()))
+            })
+        })
+        .collect();
+    let mut problems = Vec::new();
+    let mut bound = Vec::new();
+    for input in &inputs {
+        let id = input.id();
+        let Some(t) = REGISTRY.iter().find(|t| t.switch.id == id) else {
+            problems.push(format!(
+                "lighting input {id}: no registry line has its switch"
+            ));
+            continue;
+        };
+        let folder = t.module.trim_start_matches("techniques::");
+        let mut own: Vec<u32> = input.layout_entries().iter().map(|e| e.binding).collect();
+        own.sort_unstable();
+        let mut in_shader: Vec<u32> = declared
+            .iter()
+            .filter(|(_, f)| f == folder)
+            .map(|(b, _)| *b)
+            .collect();
+        in_shader.sort_unstable();
+        if own != in_shader {
+            problems.push(format!(
+                "lighting input {id} binds {own:?}; its WGSL in the surface shader declares {in_shader:?}"
+            ));
+        }
+        bound.extend(own);
+    }
+    bound.sort_unstable();
+    let mut all: Vec<u32> = declared.iter().map(|(b, _)| *b).collect();
+    all.sort_unstable();
+    if bound != all {
+        problems.push(format!(
+            "the inputs bind {bound:?} of group 3; the surface shader declares {all:?}"
+        ));
+    }
+    assert!(problems.is_empty(), "{problems:#?}");
+    let ids: Vec<&str> = inputs.iter().map(|i| i.id()).collect();
+    assert_eq!(ids, ["shadows", "pbr"], "the registered inputs");
+
+    // The lighting code: the shadows scene's lights look their maps up; with shadows
+    // switched off, no light does.
+    let shadows = REGISTRY.iter().find(|t| t.switch.id == "shadows").unwrap();
+    let renderer = mappa::render::Renderer::new(&gpu).unwrap();
+    for scene in shadows.scenes {
+        let data = load_builtin(scene).unwrap();
+        let mut off = Controls::default();
+        off.set(&shadows.switch, false);
+        let code = |data| renderer.prepare(data).unwrap().lighting_code();
+        assert_ne!(code(data.clone()), 0, "{scene}: its lights cast");
+        assert_eq!(code(apply(&data, &off)), 0, "{scene}: shadows off");
+    }
+    gpu.check_validation().expect("no validation errors");
+}
+
 /// What the render core (`src/render/`) still names of the techniques, besides the
 /// registry: technique modules in its Rust (`techniques::<module>`) and technique shaders
 /// its WGSL imports (the surface functions `lit.wgsl` calls). ARCHITECTURE.md ("The
@@ -224,8 +300,6 @@ fn the_render_core_names_only_the_techniques_it_is_known_to_name() {
         "environment",
         "impostor",
         "mirror",
-        "pbr",
-        "shadows",
     ];
     const WGSL_STILL_IMPORTED: &[&str] = &[
         "bump",

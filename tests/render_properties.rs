@@ -617,7 +617,12 @@ fn the_gpu_split_sum_table_is_the_cpu_integral() {
     };
     let gpu = gpu();
     let renderer = mappa::render::Renderer::new(&gpu).expect("renderer");
-    let table = renderer.brdf_table().read_back(&gpu).expect("table");
+    let table = renderer
+        .lighting_input::<mappa::techniques::pbr::gpu::PbrLighting>()
+        .expect("physically based shading is a lighting input")
+        .brdf_table()
+        .read_back(&gpu)
+        .expect("table");
     let mut worst = 0.0f32;
     for y in 0..TABLE_SIDE {
         for x in 0..TABLE_SIDE {
@@ -1051,7 +1056,8 @@ fn a_probe_lights_its_physically_based_object_prefiltered_each_refresh() {
         });
         let cube = CubeImage::from_faces(faces).expect("probe cube");
         let light = scene
-            .probe_light(1)
+            .probe(1)
+            .and_then(|p| p.light())
             .expect("the gold ball is lit by its probe");
         let levels: Vec<_> = (0..prefilter::LEVELS)
             .map(|k| light.read_back(&gpu, k).expect("read back"))

@@ -87,6 +87,14 @@ impl RayCaster {
     }
 }
 
+/// Shadow maps `scene` has drawn so far, as its shadows' lighting part counts them.
+fn maps_drawn(scene: &mappa::render::GpuScene) -> u64 {
+    scene
+        .lighting_part::<mappa::techniques::shadows::gpu::GpuShadows>()
+        .expect("the shadow maps are a lighting input")
+        .maps_drawn
+}
+
 fn ray_box(o: Vec3, d: Vec3, lo: Vec3, hi: Vec3, t_max: f32) -> bool {
     let inv = d.recip();
     let (a, b) = ((lo - o) * inv, (hi - o) * inv);
@@ -492,18 +500,14 @@ fn a_still_scene_draws_its_maps_once_and_a_moving_camera_refits_its_cascades() {
     renderer
         .render_image(&mut still, 0.0, 64, 64, false)
         .expect("render");
-    let first = still.shadow_maps_drawn();
+    let first = maps_drawn(&still);
     assert_eq!(first, 2 + 6, "two cascades and six cube faces");
     for t in [0.0, 0.5, 1.0] {
         renderer
             .render_image(&mut still, t, 64, 64, false)
             .expect("render");
     }
-    assert_eq!(
-        still.shadow_maps_drawn(),
-        first,
-        "a still scene reuses its maps"
-    );
+    assert_eq!(maps_drawn(&still), first, "a still scene reuses its maps");
     // An orbiting camera: the sun's cascades follow the view, the point light's faces do
     // not (nothing they see moved).
     let mut orbiting = data;
@@ -514,7 +518,7 @@ fn a_still_scene_draws_its_maps_once_and_a_moving_camera_refits_its_cascades() {
             .render_image(&mut scene, t, 64, 64, false)
             .expect("render");
     }
-    assert_eq!(scene.shadow_maps_drawn(), 8 + 2 + 2);
+    assert_eq!(maps_drawn(&scene), 8 + 2 + 2);
     gpu.check_validation().expect("no validation errors");
 }
 

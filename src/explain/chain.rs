@@ -6,6 +6,7 @@
 use glam::{Vec3, Vec4, Vec4Swizzles};
 
 use super::Step;
+use crate::frame::lighting::{code_filter, code_kind};
 use crate::math::Light;
 use crate::render::features::*;
 use crate::render::probe::{PixelProbe, ProbedSurface, record};
@@ -15,7 +16,6 @@ use crate::techniques::environment::{
     cube_face_uv, matcap_uv, reflect_view, sphere_map_uv_lecture,
 };
 use crate::techniques::pbr::{self, PbrSurface};
-use crate::techniques::shadows::gpu::{code_filter, code_kind};
 use crate::techniques::shadows::{
     ShadowSettings, gradient_noise, pcf_tap, pcf_visibility, pcss_radius, rim_agrees,
 };

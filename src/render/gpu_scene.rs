@@ -7,6 +7,7 @@ use super::{MaterialUniform, ObjectUniform, Renderer, features, material_feature
 use crate::assets::{Image, Mesh};
 use crate::error::{Error, Result};
 use crate::frame::SceneView;
+use crate::frame::lighting::LightingScene;
 use crate::frame::stage::{ErasedPart, SceneInputs, StageReading};
 use crate::gpu::{GpuContext, GpuTexture, RgbaImage};
 use crate::scene::{EnvMapping, MaterialData, MirrorSettings, SceneData};
@@ -102,8 +103,12 @@ pub struct GpuScene {
     /// The model matrix each instanced object's entries were last written for (they are
     /// rewritten only when it changes).
     pub(super) instances_written_for: Vec<Option<glam::Mat4>>,
-    /// The lights' shadow maps (techniques.md §12).
-    pub(super) shadows: crate::techniques::shadows::gpu::GpuShadows,
+    /// Each lighting input's part (`Renderer::lighting`'s order): the shadow maps, the
+    /// environment's light.
+    pub(super) lighting_parts: Vec<Box<dyn std::any::Any>>,
+    /// The lighting inputs' codes together (`SurfacePipelineKey::shadow_lights`), fixed
+    /// when the parts are made.
+    pub(super) lighting_code: u32,
     /// Group 3 of the surface pipelines (`Layouts::lighting`).
     pub(super) lighting_group: wgpu::BindGroup,
     pub(super) probes: Vec<GpuProbe>,
@@ -120,7 +125,9 @@ pub struct GpuScene {
 }
 
 impl GpuScene {
-    pub(super) fn probe(&self, object: usize) -> Option<&GpuProbe> {
+    /// The probe on `object` (a test reads the prefiltered cube it lights its object with,
+    /// `GpuProbe::light`).
+    pub fn probe(&self, object: usize) -> Option<&GpuProbe> {
         self.probes.iter().find(|p| p.object == object)
     }
 
@@ -128,9 +135,19 @@ impl GpuScene {
         self.mirrors.iter().find(|m| m.object == object)
     }
 
-    /// Shadow maps drawn so far (a still scene draws each once).
-    pub fn shadow_maps_drawn(&self) -> u64 {
-        self.shadows.maps_drawn
+    /// The lighting inputs' codes together, the surface pipelines' `SHADOW_LIGHTS`
+    /// (`frame::lighting::light_code`; 0 when no light looks anything up).
+    pub fn lighting_code(&self) -> u32 {
+        self.lighting_code
+    }
+
+    /// The part of type `P` of a lighting input (`frame::lighting`), when one made it: how a
+    /// technique's own calls and tests reach it (the shadow maps drawn so far) without the
+    /// core naming it.
+    pub fn lighting_part<P: 'static>(&self) -> Option<&P> {
+        self.lighting_parts
+            .iter()
+            .find_map(|p| p.downcast_ref::<P>())
     }
 
     /// The refresh bookkeeping of the probe on `object`.
@@ -157,15 +174,6 @@ impl GpuScene {
             .ok_or_else(|| Error::InvalidArgument(format!("object {object} has no probe")))?;
         let size = p.settings.size;
         crate::gpu::readback_texture_layer(gpu, &p.target.texture, face.layer(), size, size)
-    }
-
-    /// The prefiltered cube of the probe on `object`, when it lights a physically based
-    /// object (tests read it back).
-    pub fn probe_light(
-        &self,
-        object: usize,
-    ) -> Option<&crate::techniques::pbr::gpu::PrefilteredCube> {
-        self.probe(object).and_then(|p| p.light())
     }
 
     /// One line per capture: probe face renders and mirror renders/reuses so far.
@@ -581,23 +589,34 @@ impl Renderer {
             })
             .collect();
         let object_count = object_count.max(1);
-        let environment_light =
-            crate::techniques::pbr::gpu::GpuEnvironmentLight::new(gpu, &data, environment.as_ref());
-        let shadows =
-            crate::techniques::shadows::gpu::GpuShadows::new(gpu, &self.layouts.frame, &data)?;
-        // Group 3, what lights a surface beyond the frame uniform: the shadow maps, the
-        // environment's diffuse light, the split-sum table and the prefiltered cube.
+        // Group 3, what lights a surface beyond the frame uniform: every lighting input's
+        // entries (the shadow maps, the environment's light, the split-sum table).
+        let lighting_scene = LightingScene {
+            gpu,
+            data: &data,
+            environment: environment.as_ref(),
+            frame_layout: &self.layouts.frame,
+        };
+        let lighting_parts = self
+            .lighting
+            .iter()
+            .map(|l| l.upload(&lighting_scene))
+            .collect::<Result<Vec<_>>>()?;
+        let lighting_code = self
+            .lighting
+            .iter()
+            .zip(&lighting_parts)
+            .fold(0, |code, (l, p)| code | l.lighting_code(&**p));
+        let lighting_entries: Vec<wgpu::BindGroupEntry> = self
+            .lighting
+            .iter()
+            .zip(&lighting_parts)
+            .flat_map(|(l, p)| l.entries(&**p))
+            .collect();
         let lighting_group = gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some(
-                "lighting bind group (shadow maps, environment light, split-sum table, prefiltered cube)",
-            ),
+            label: Some("lighting bind group (the lighting inputs' entries)"),
             layout: &self.layouts.lighting,
-            entries: &[
-                shadows.entries().as_slice(),
-                &environment_light.entries(),
-                &self.brdf_table.entries(),
-            ]
-            .concat(),
+            entries: &lighting_entries,
         });
         let inputs = SceneInputs {
             gpu,
@@ -640,7 +659,8 @@ impl Renderer {
             object_group,
             object_materials,
             instances_written_for: vec![None; object_entries.len()],
-            shadows,
+            lighting_parts,
+            lighting_code,
             lighting_group,
             object_entries,
             probes,

@@ -23,6 +23,7 @@ pub use uniforms::{FrameUniform, LightUniform, MaterialUniform, ObjectUniform};
 use crate::assets::{ColorSpace, Image, Vertex};
 use crate::error::{Error, Result};
 use crate::frame::FrameContext;
+use crate::frame::lighting::{ErasedLighting, LightingInput};
 use crate::frame::output::FrameOutput;
 use crate::frame::stage::{ErasedStage, StageParticipant, StageSetup};
 pub use crate::frame::{FRAME_ORDER, FrameStage};
@@ -72,7 +73,8 @@ struct Layouts {
     frame: wgpu::BindGroupLayout,
     objects: wgpu::BindGroupLayout,
     material: wgpu::BindGroupLayout,
-    /// Group 3: what lights a surface beyond the frame uniform (shadow maps).
+    /// Group 3: what lights a surface beyond the frame uniform, every lighting input's
+    /// entries (`techniques::registry::lighting_inputs`).
     lighting: wgpu::BindGroupLayout,
 }
 
@@ -97,8 +99,9 @@ pub struct Renderer {
     /// What the main view reaches its target through when it takes the frame
     /// (`techniques::registry::frame_output`).
     output: Box<dyn FrameOutput>,
-    /// The split-sum table of physically based shading (group 3 of every scene).
-    brdf_table: crate::techniques::pbr::gpu::BrdfTable,
+    /// The techniques that add to group 3 (`techniques::registry::lighting_inputs`); each
+    /// scene holds their parts in the same order (`GpuScene::lighting_parts`).
+    lighting: Vec<Box<dyn ErasedLighting>>,
     debug_view: DebugView,
     white: GpuTexture,
     black_cube: GpuCubeTexture,
@@ -114,7 +117,10 @@ pub struct Renderer {
 impl Renderer {
     /// Creates the shared GPU state.
     pub fn new(gpu: &GpuContext) -> Result<Self> {
-        let layouts = Layouts::new(&gpu.device);
+        let lighting = crate::techniques::registry::lighting_inputs(gpu);
+        let lighting_entries: Vec<wgpu::BindGroupLayoutEntry> =
+            lighting.iter().flat_map(|l| l.layout_entries()).collect();
+        let layouts = Layouts::new(&gpu.device, &lighting_entries);
         let surface_shader = shaders::module(&gpu.device, "surface shader", "lit");
         // One index buffer draws the quad lists of billboard groups and participants'.
         let quads = crate::gpu::QuadIndices::new(&gpu.device);
@@ -125,7 +131,6 @@ impl Renderer {
             quads: &quads,
         });
         let billboards = BillboardRenderer::new(gpu, &layouts.frame, quads);
-        let brdf_table = crate::techniques::pbr::gpu::BrdfTable::new(gpu);
         let surface_layout = gpu
             .device
             .create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
@@ -180,7 +185,7 @@ impl Renderer {
             stages_drawn_last: Vec::new(),
             billboards,
             mips: crate::gpu::MipGenerator::new(gpu),
-            brdf_table,
+            lighting,
             output: crate::techniques::registry::frame_output(gpu),
             debug_view: DebugView::None,
             white,
@@ -193,9 +198,18 @@ impl Renderer {
         })
     }
 
-    /// The split-sum table every scene's physically based surfaces read.
-    pub fn brdf_table(&self) -> &crate::techniques::pbr::gpu::BrdfTable {
-        &self.brdf_table
+    /// Lighting input `T` (`techniques::registry::lighting_inputs`), when it is registered:
+    /// how a technique's own calls (a test of its table) reach it without the core naming
+    /// it.
+    pub fn lighting_input<T: LightingInput>(&self) -> Option<&T> {
+        self.lighting
+            .iter()
+            .find_map(|l| l.as_any().downcast_ref::<T>())
+    }
+
+    /// The ids of the lighting inputs, in group 3's order.
+    pub fn lighting_input_ids(&self) -> Vec<&'static str> {
+        self.lighting.iter().map(|l| l.id()).collect()
     }
 
     /// The GPU context.
@@ -367,9 +381,17 @@ impl Renderer {
                 light_count,
             );
         }
-        // Shadow maps whose light, view or casters changed since they were drawn.
-        let shadow_maps = scene.shadows.schedule(&gpu, &ctx, &scene.data);
-        if !shadow_maps.is_empty() {
+        // The lighting inputs fit to the frame: shadow maps whose light, view or casters
+        // changed since they were drawn become due.
+        for (input, part) in self.lighting.iter().zip(&mut scene.lighting_parts) {
+            input.schedule(&gpu, &mut **part, &ctx, &scene.data);
+        }
+        let depth_jobs_due = self
+            .lighting
+            .iter()
+            .zip(&scene.lighting_parts)
+            .any(|(input, part)| !input.depth_jobs(&**part).is_empty());
+        if depth_jobs_due {
             self.prepare_caster_pipelines(scene);
         }
         let scene = &*scene;
@@ -378,7 +400,7 @@ impl Renderer {
             .create_command_encoder(&wgpu::CommandEncoderDescriptor {
                 label: Some("frame encoder"),
             });
-        self.record_shadow_maps(&mut encoder, scene, &shadow_maps);
+        self.record_depth_jobs(&mut encoder, scene);
         let background = scene.data.background.extend(1.0);
         let jobs = scene
             .probes
@@ -406,7 +428,7 @@ impl Renderer {
             depth_sampled: None,
             debug: self.debug_view.surface_features(),
             billboard_debug: self.debug_view.billboard_debug(),
-            shadow_lights: scene.shadows.pipeline_code(),
+            shadow_lights: scene.lighting_code,
             caster: false,
             probe: false,
             stages_drawn: &drawn,
@@ -658,7 +680,7 @@ fn blended_order(scene: &GpuScene, ctx: &FrameContext) -> Vec<usize> {
 }
 
 impl Layouts {
-    fn new(device: &wgpu::Device) -> Self {
+    fn new(device: &wgpu::Device, lighting: &[wgpu::BindGroupLayoutEntry]) -> Self {
         let uniform = |binding, visibility| wgpu::BindGroupLayoutEntry {
             binding,
             visibility,
@@ -748,15 +770,9 @@ impl Layouts {
             frame,
             objects,
             material,
-            // Shadow maps (bindings 0-2), the environment's diffuse light (3) and the
-            // split-sum table (4, 5).
             lighting: device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-                label: Some("lighting layout (shadow maps, environment light)"),
-                entries: &[
-                    crate::techniques::shadows::gpu::lighting_entries(),
-                    crate::techniques::pbr::gpu::lighting_entries(),
-                ]
-                .concat(),
+                label: Some("lighting layout (the lighting inputs' entries)"),
+                entries: lighting,
             }),
         }
     }

@@ -107,7 +107,7 @@ impl Renderer {
                 depth_sampled: None,
                 debug: 0,
                 billboard_debug: BillboardDebug::Off,
-                shadow_lights: scene.shadows.pipeline_code(),
+                shadow_lights: scene.lighting_code,
                 caster: false,
                 probe: false,
                 stages_drawn,
@@ -122,15 +122,16 @@ impl Renderer {
         }
     }
 
-    /// Records the shadow maps `due` (`GpuShadows::schedule`): one depth-only pass a map,
-    /// cleared to the far plane, with the casters drawn from the light.
-    pub(super) fn record_shadow_maps(
-        &self,
-        encoder: &mut wgpu::CommandEncoder,
-        scene: &GpuScene,
-        due: &[usize],
-    ) {
-        for job in scene.shadows.jobs(due) {
+    /// Records the depth views the lighting inputs found due this frame
+    /// (`frame::lighting::DepthJob`; the shadow maps): one depth-only pass a view, cleared to
+    /// the far plane, with the casters drawn from its eye.
+    pub(super) fn record_depth_jobs(&self, encoder: &mut wgpu::CommandEncoder, scene: &GpuScene) {
+        let jobs = self
+            .lighting
+            .iter()
+            .zip(&scene.lighting_parts)
+            .flat_map(|(input, part)| input.depth_jobs(&**part));
+        for job in jobs {
             let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
                 label: Some(&job.label),
                 color_attachments: &[],
@@ -214,7 +215,7 @@ impl Renderer {
         };
         let sets = material_feature_sets(scene);
         let clips: &[bool] = if mirrored { &[false, true] } else { &[false] };
-        let shadow_lights = scene.shadows.pipeline_code();
+        let shadow_lights = scene.lighting_code;
         let shadows = shadow_bit(shadow_lights);
         for (material, blended) in sets {
             for &clip in clips {

@@ -291,7 +291,7 @@ pub struct SurfacePipelineKey {
     /// `sample_count`, `mirrored` and `blended` are ignored).
     pub caster: bool,
     /// The shader's `SHADOW_LIGHTS`: each light's shadow kind and filter, four bits a
-    /// light (`GpuShadows::pipeline_code`), so a pipeline holds only the lookups its
+    /// light (`frame::lighting::light_code`, the lighting inputs' codes together), so a pipeline holds only the lookups its
     /// lights make (llvmpipe runs both sides of a branch).
     pub shadow_lights: u32,
 }

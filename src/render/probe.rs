@@ -193,7 +193,7 @@ pub struct ProbedSurface {
     pub uniform: MaterialUniform,
     /// The pipeline's features (material, lights, shadows, second vertex stream).
     pub features: u64,
-    /// The lights' shadow kinds and filters (`GpuShadows::pipeline_code`, 4 bits a light).
+    /// The lights' shadow kinds and filters (`frame::lighting::light_code`, 4 bits a light).
     pub shadow_lights: u32,
 }
 
@@ -275,7 +275,7 @@ impl Renderer {
         const FORMAT: wgpu::TextureFormat = PROBE_RECORD_FORMAT;
         let gpu = self.gpu.clone();
         let lights = light_features(&ctx.lights);
-        let shadow_lights = scene.shadows.pipeline_code();
+        let shadow_lights = scene.lighting_code;
         let readings = self.stage_readings(scene);
         // Every material's probe pipeline (opaque and blended).
         for (material, blended) in material_feature_sets(scene) {
@@ -548,10 +548,10 @@ impl Renderer {
 
 /// Whether the probe draws record `k`: every surface record, the shadow-map records of the
 /// lights that cast shadows and the filter records of those that filter (`shadow_lights`,
-/// `GpuShadows::pipeline_code`: 4 bits a light, its map's kind in the low two, its filter
+/// `frame::lighting::light_code`: 4 bits a light, its map's kind in the low two, its filter
 /// in the high two); the others stay zero, "not in its maps".
 fn record_drawn(k: usize, shadow_lights: u32) -> bool {
-    use crate::techniques::shadows::gpu::{code_filter, code_kind};
+    use crate::frame::lighting::{code_filter, code_kind};
     if k < record::SHADOW_0 {
         true
     } else if k < record::FILTER_0 {
@@ -707,15 +707,15 @@ fn probed_surface(scene: &GpuScene, light_bits: u32, entry: u32) -> Option<Probe
     } else {
         0
     };
-    let features = pass_features(m.features | extra_bit, light_bits, false)
-        | shadow_bit(scene.shadows.pipeline_code());
+    let features =
+        pass_features(m.features | extra_bit, light_bits, false) | shadow_bit(scene.lighting_code);
     Some(ProbedSurface {
         object,
         entry,
         material,
         uniform: m.uniform,
         features,
-        shadow_lights: scene.shadows.pipeline_code(),
+        shadow_lights: scene.lighting_code,
     })
 }
 

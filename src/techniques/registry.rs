@@ -410,6 +410,18 @@ pub fn frame_output(gpu: &crate::gpu::GpuContext) -> Box<dyn crate::frame::outpu
     Box::new(super::tonemap::gpu::ToneMapPass::new(gpu))
 }
 
+/// The techniques that add to what lit surfaces read (`frame::lighting`), in the order of
+/// their bindings in group 3: the render core's whole list of them. Each one's id is its
+/// switch's in [`REGISTRY`] (`tests/registry.rs`).
+pub fn lighting_inputs(
+    gpu: &crate::gpu::GpuContext,
+) -> Vec<Box<dyn crate::frame::lighting::ErasedLighting>> {
+    vec![
+        Box::new(super::shadows::gpu::ShadowLighting),
+        Box::new(super::pbr::gpu::PbrLighting::new(gpu)),
+    ]
+}
+
 /// The techniques that draw at a stage of the frame, in the order they draw within one
 /// stage: the render core's whole list of them (`crate::frame::stage`). Each one's id is
 /// its switch's in [`REGISTRY`] (`tests/registry.rs`).

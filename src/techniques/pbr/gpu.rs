@@ -4,7 +4,11 @@
 //! ([`super::split_sum`]) that a compute pass fills once per renderer (bindings 4, 5),
 //! and the environment's specular light ([`super::prefilter`]), a cube prefiltered per
 //! roughness by one render pass per face and level when a scene loads (bindings 6, 7).
+//! [`PbrLighting`] is the lighting input (`frame::lighting`) that gives the render core
+//! these bindings: the table is its own, made once per renderer; the environment's light is
+//! each scene's part.
 
+use crate::frame::lighting::{LightingInput, LightingScene};
 use crate::gpu::GpuContext;
 use crate::scene::SceneData;
 
@@ -205,6 +209,50 @@ impl GpuEnvironmentLight {
             cube,
             sampler,
         ]
+    }
+}
+
+/// Physically based shading as a lighting input: the split-sum table (made when the
+/// renderer is) and each scene's [`GpuEnvironmentLight`], group 3's bindings 3–7.
+pub struct PbrLighting {
+    table: BrdfTable,
+}
+
+impl PbrLighting {
+    /// Makes the split-sum table ([`BrdfTable::new`]).
+    pub fn new(gpu: &GpuContext) -> Self {
+        PbrLighting {
+            table: BrdfTable::new(gpu),
+        }
+    }
+
+    /// The split-sum table every scene's physically based surfaces read.
+    pub fn brdf_table(&self) -> &BrdfTable {
+        &self.table
+    }
+}
+
+impl LightingInput for PbrLighting {
+    type Part = GpuEnvironmentLight;
+
+    fn id(&self) -> &'static str {
+        "pbr"
+    }
+
+    fn layout_entries(&self) -> Vec<wgpu::BindGroupLayoutEntry> {
+        lighting_entries()
+    }
+
+    fn upload(&self, scene: &LightingScene) -> crate::error::Result<GpuEnvironmentLight> {
+        Ok(GpuEnvironmentLight::new(
+            scene.gpu,
+            scene.data,
+            scene.environment,
+        ))
+    }
+
+    fn entries<'a>(&'a self, part: &'a GpuEnvironmentLight) -> Vec<wgpu::BindGroupEntry<'a>> {
+        [part.entries().as_slice(), &self.table.entries()].concat()
     }
 }
 

@@ -1,12 +1,15 @@
 //! The GPU side of shadow maps: one depth texture array holding every map of every light
 //! that casts (a directional light's cascades, a spot light's map, a point light's six
 //! faces), the uniform the lookup reads (`shadows.wgsl`), the frame uniform of each map's
-//! view, and the decision of which maps are drawn again this frame.
+//! view, and the decision of which maps are drawn again this frame. [`ShadowLighting`] is
+//! the lighting input (`frame::lighting`) through which the render core binds them and
+//! draws the maps due.
 
 use glam::{Mat4, Vec3};
 
 use super::{ShadowSettings, ShadowView, layers_of, light_views};
 use crate::error::Result;
+use crate::frame::lighting::{DepthJob, LightingInput, LightingScene, light_code};
 use crate::frame::{FrameContext, FrameUniform, SceneView};
 use crate::gpu::GpuContext;
 use crate::math::{Light, bounds_of, bounds_under};
@@ -55,18 +58,6 @@ struct LightMaps {
     drawn_for: Option<Vec<u32>>,
 }
 
-/// A map to draw this frame: the core records it as a depth-only pass of the casters.
-pub struct ShadowJob<'a> {
-    /// Pass label.
-    pub label: String,
-    /// The layer drawn into.
-    pub depth: &'a wgpu::TextureView,
-    /// The light's view of the scene (group 0).
-    pub frame_group: &'a wgpu::BindGroup,
-    /// The map's side (the viewport starts at the layer's corner).
-    pub size: u32,
-}
-
 /// Shadow maps, their uniform and the bind group lit surfaces read them through (group 3).
 pub struct GpuShadows {
     /// The map array as the lookups read it, and their comparison sampler.
@@ -81,6 +72,8 @@ pub struct GpuShadows {
     object_bounds: Vec<(Vec3, Vec3)>,
     /// The bounds of every billboard and impostor card, `None` without any.
     card_bounds: Option<(Vec3, Vec3)>,
+    /// The layers the last [`GpuShadows::schedule`] found due.
+    due: Vec<usize>,
     /// Maps drawn so far (the reuse test's count).
     pub maps_drawn: u64,
 }
@@ -264,6 +257,7 @@ impl GpuShadows {
             side,
             object_bounds,
             card_bounds,
+            due: Vec::new(),
             maps_drawn: 0,
         };
         gpu.queue.write_buffer(
@@ -295,15 +289,15 @@ impl GpuShadows {
         ]
     }
 
-    /// The surface shader's `SHADOW_LIGHTS` override: four bits a light (light `i` at bit
-    /// `4i`), bits 0-1 its kind (0 casts none, 1 directional, 2 spot, 3 point), bits 2-3
-    /// its filter ([`super::ShadowFilter::code`]). Pipelines are specialised by it, so a
-    /// light without shadows costs nothing and each light compiles only its filter.
+    /// The surface pipelines' lighting code (`frame::lighting::light_code`): each casting
+    /// light's kind (1 directional, 2 spot, 3 point) and filter
+    /// ([`super::ShadowFilter::code`]). Pipelines are specialised by it, so a light without
+    /// shadows costs nothing and each light compiles only its filter.
     pub fn pipeline_code(&self) -> u32 {
         self.lights
             .iter()
             .filter(|m| m.light < MAX_LIGHTS)
-            .map(|m| (m.kind | m.settings.filter.code() << 2) << (4 * m.light))
+            .map(|m| light_code(m.light, m.kind, m.settings.filter.code()))
             .fold(0, |a, b| a | b)
     }
 
@@ -329,16 +323,12 @@ impl GpuShadows {
     }
 
     /// This frame's maps: fitted to the frame's camera and lights, the uniform written, and
-    /// the maps whose views or casters changed since they were drawn returned as jobs
-    /// (every map of a light is drawn again together).
-    pub fn schedule(
-        &mut self,
-        gpu: &GpuContext,
-        ctx: &FrameContext,
-        data: &SceneData,
-    ) -> Vec<usize> {
+    /// the maps whose views or casters changed since they were drawn kept as due (every map
+    /// of a light is drawn again together; [`GpuShadows::jobs`]).
+    pub fn schedule(&mut self, gpu: &GpuContext, ctx: &FrameContext, data: &SceneData) {
+        self.due.clear();
         if self.lights.is_empty() {
-            return Vec::new();
+            return;
         }
         let bounds = self.scene_bounds(data, &ctx.models);
         let aspect = ctx.size.0 as f32 / ctx.size.1.max(1) as f32;
@@ -392,19 +382,20 @@ impl GpuShadows {
         gpu.queue
             .write_buffer(&self.uniform, 0, bytemuck::bytes_of(&uniform));
         self.maps_drawn += due.len() as u64;
-        due
+        self.due = due;
     }
 
-    /// The passes of the maps `due` ([`GpuShadows::schedule`]).
-    pub fn jobs<'a>(&'a self, due: &[usize]) -> Vec<ShadowJob<'a>> {
-        due.iter()
+    /// The passes of the maps the last [`GpuShadows::schedule`] found due.
+    pub fn jobs(&self) -> Vec<DepthJob<'_>> {
+        self.due
+            .iter()
             .map(|&layer| {
                 let size = self
                     .lights
                     .iter()
                     .find(|m| (m.first..m.first + m.layers).contains(&(layer as u32)))
                     .map_or(self.side, |m| m.settings.resolution);
-                ShadowJob {
+                DepthJob {
                     label: format!("shadow map {layer}"),
                     depth: &self.layer_views[layer],
                     frame_group: &self.views[layer].group,
@@ -415,16 +406,47 @@ impl GpuShadows {
     }
 }
 
-/// Light `i`'s map kind in a [`GpuShadows::pipeline_code`]: 0 casts none, 1 directional,
-/// 2 spot, 3 point (WGSL twin: `shadow_kind`).
-pub fn code_kind(code: u32, i: usize) -> u32 {
-    (code >> (4 * i)) & 3
-}
+/// Shadow maps as a lighting input: group 3's bindings 0–2 ([`lighting_entries`]), the
+/// lighting code of the casting lights, and the maps due each frame as depth views of the
+/// casters. Its part is the scene's [`GpuShadows`].
+pub struct ShadowLighting;
 
-/// Light `i`'s filter in a [`GpuShadows::pipeline_code`]: [`super::ShadowFilter::code`]
-/// (WGSL twin: `shadow_filter`).
-pub fn code_filter(code: u32, i: usize) -> u32 {
-    (code >> (4 * i + 2)) & 3
+impl LightingInput for ShadowLighting {
+    type Part = GpuShadows;
+
+    fn id(&self) -> &'static str {
+        "shadows"
+    }
+
+    fn layout_entries(&self) -> Vec<wgpu::BindGroupLayoutEntry> {
+        lighting_entries()
+    }
+
+    fn upload(&self, scene: &LightingScene) -> Result<GpuShadows> {
+        GpuShadows::new(scene.gpu, scene.frame_layout, scene.data)
+    }
+
+    fn entries<'a>(&'a self, part: &'a GpuShadows) -> Vec<wgpu::BindGroupEntry<'a>> {
+        part.entries().to_vec()
+    }
+
+    fn lighting_code(&self, part: &GpuShadows) -> u32 {
+        part.pipeline_code()
+    }
+
+    fn schedule(
+        &self,
+        gpu: &GpuContext,
+        part: &mut GpuShadows,
+        ctx: &FrameContext,
+        data: &SceneData,
+    ) {
+        part.schedule(gpu, ctx, data);
+    }
+
+    fn depth_jobs<'a>(&self, part: &'a GpuShadows) -> Vec<DepthJob<'a>> {
+        part.jobs()
+    }
 }
 
 /// The frame uniform of one map's view: its matrices, camera_pos.w = 1 / far when the map
