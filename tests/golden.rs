@@ -100,6 +100,56 @@ fn benchmark_scenes_load_and_render() {
     }
 }
 
+/// A scene whose one casting light is one spot light has a shadow-map array of one map.
+/// wgpu's GL backend makes a one-layer texture a 2D one, and the array the lookups bind then
+/// read nothing: the spot light's whole contribution was lost on GL (mean difference of 9.6
+/// levels against Vulkan at 480×270 before the array was given a second layer). The
+/// `shadows` scene with its spot light alone must draw on GL as on Vulkan, its spot light
+/// lighting the floor.
+#[test]
+fn a_lone_spot_lights_shadow_map_is_read_on_the_gl_backend_as_on_vulkan() {
+    let gl = mappa::gpu::GpuContext::new(Some("gl"))
+        .expect("wgpu's GL backend (scripts/ensure-deps installs Mesa's EGL and GL)");
+    let vulkan = gpu();
+    let mut data = load_builtin("shadows").unwrap();
+    let spot = data
+        .lights
+        .iter()
+        .position(|l| matches!(l, mappa::math::Light::Spot { .. }))
+        .expect("the shadows scene has a spot light");
+    data.lights = vec![data.lights[spot]];
+    data.light_orbits = vec![data.light_orbits[spot]];
+    data.light_shadows = vec![data.light_shadows[spot]];
+    assert!(data.light_shadows[0].is_some(), "the spot light casts");
+    let render = |gpu: &mappa::gpu::GpuContext, data: mappa::scene::SceneData| {
+        let mut renderer = Renderer::new(gpu).unwrap();
+        let mut scene = renderer.prepare(data).unwrap();
+        let img = renderer
+            .render_image(&mut scene, 0.0, 240, 136, false)
+            .unwrap();
+        gpu.check_validation().expect("no validation errors");
+        img
+    };
+    let on_gl = render(&gl, data.clone());
+    let on_vulkan = render(&vulkan, data.clone());
+    let (mean, _) = common::flip_mean(&on_vulkan, &on_gl);
+    // The spot light does light the frame: without it the floor is darker.
+    let mut dark = data;
+    if let mappa::math::Light::Spot { intensity, .. } = &mut dark.lights[0] {
+        *intensity = 0.0;
+    }
+    let unlit = render(&vulkan, dark);
+    let (lit_by_spot, _) = common::flip_mean(&on_vulkan, &unlit);
+    assert!(
+        lit_by_spot > 0.05,
+        "the spot light changes the frame (mean FLIP {lit_by_spot})"
+    );
+    assert!(
+        mean <= 0.02,
+        "GL differs from Vulkan by mean FLIP {mean} (the spot light's contribution lost: {lit_by_spot})"
+    );
+}
+
 /// wgpu's GL backend (Mesa's llvmpipe through EGL) draws every built-in scene as lavapipe's
 /// Vulkan does. Frames are single-sampled on both (4x MSAA resolves to a blank image on this
 /// GL, so `Renderer::fit_to_adapter` turns it off there), and what GL cannot run (the lens

@@ -111,7 +111,9 @@ pub fn shadow_map_bytes(data: &SceneData) -> u64 {
     u64::from(side).pow(2) * u64::from(layers) * 4
 }
 
-/// The array's side and layer count for `data`'s casting lights.
+/// The array's side and layer count for `data`'s casting lights (0 layers when none casts).
+/// At least two layers when any does: wgpu's GL backend makes a one-layer texture a 2D one
+/// and then cannot bind it as the array the lookups read (one spot light's map).
 fn array_size(data: &SceneData) -> (u32, u32) {
     let mut side = 0;
     let mut layers = 0;
@@ -121,7 +123,7 @@ fn array_size(data: &SceneData) -> (u32, u32) {
             layers += layers_of(light, s);
         }
     }
-    (side, layers)
+    (side, if layers == 0 { 0 } else { layers.max(2) })
 }
 
 /// A light's kind as `SHADOW_LIGHTS` codes it.
@@ -137,7 +139,8 @@ impl GpuShadows {
     /// The maps of `data`'s casting lights (a 1×1 stand-in array when none casts).
     pub fn new(gpu: &GpuContext, frame: &wgpu::BindGroupLayout, data: &SceneData) -> Result<Self> {
         let (side, layers) = array_size(data);
-        let (side, layers) = (side.max(1), layers.max(1));
+        // The stand-in of a scene without shadows: 1×1, two layers (see `array_size`).
+        let (side, layers) = (side.max(1), layers.max(2));
         let texture = gpu.device.create_texture(&wgpu::TextureDescriptor {
             label: Some("shadow maps"),
             size: wgpu::Extent3d {
