@@ -209,6 +209,65 @@ fn the_frame_output_is_registered_and_takes_only_the_frames_that_use_it() {
     gpu.check_validation().expect("no validation errors");
 }
 
+/// `(binding, the folder of the file declaring it)` of every `@group(group)` binding the
+/// surface shader (`lit`, composed with its imports) declares.
+fn surface_shader_bindings(group: u32) -> Vec<(u32, String)> {
+    let lit = mappa::shaders::compose("lit").unwrap();
+    let prefix = format!("@group({group}) @binding(");
+    lit.files()
+        .flat_map(|f| {
+            let prefix = prefix.clone();
+            f.text.lines().filter_map(move |l| {
+                let rest = l.trim().strip_prefix(prefix.as_str())?;
+                let binding = rest.split(')').next()?.parse().ok()?;
+                let folder = Path::new(f.path).parent()?.file_name()?.to_str()?;
+                Some((binding, folder.to_string()))
+            })
+        })
+        .collect()
+}
+
+/// What is wrong with `inputs` (each one's id and the bindings of its layout entries) as
+/// registered providers of `@group(group)` bindings: an id that is no registry switch, an
+/// input whose bindings are not those its own folder's WGSL declares in the surface shader,
+/// or `core` (the bindings the render core makes itself) and the inputs together not being
+/// every binding the shader declares.
+fn binding_problems(group: u32, inputs: &[(&str, Vec<u32>)], core: &[u32]) -> Vec<String> {
+    let declared = surface_shader_bindings(group);
+    let mut problems = Vec::new();
+    let mut bound = core.to_vec();
+    for (id, own) in inputs {
+        let Some(t) = REGISTRY.iter().find(|t| t.switch.id == *id) else {
+            problems.push(format!("input {id}: no registry line has its switch"));
+            continue;
+        };
+        let folder = t.module.trim_start_matches("techniques::");
+        let mut own = own.clone();
+        own.sort_unstable();
+        let mut in_shader: Vec<u32> = declared
+            .iter()
+            .filter(|(_, f)| f == folder)
+            .map(|(b, _)| *b)
+            .collect();
+        in_shader.sort_unstable();
+        if own != in_shader {
+            problems.push(format!(
+                "input {id} binds {own:?} of group {group}; its WGSL in the surface shader declares {in_shader:?}"
+            ));
+        }
+        bound.extend(own);
+    }
+    bound.sort_unstable();
+    let mut all: Vec<u32> = declared.iter().map(|(b, _)| *b).collect();
+    all.sort_unstable();
+    if bound != all {
+        problems.push(format!(
+            "the core and the inputs bind {bound:?} of group {group}; the surface shader declares {all:?}"
+        ));
+    }
+    problems
+}
+
 /// The lighting inputs (`techniques::registry::lighting_inputs`: what lit surfaces read
 /// in group 3; the render core names none of them) are registry lines, and each one's
 /// layout entries are the group-3 bindings its own folder's WGSL declares in the surface
@@ -219,53 +278,16 @@ fn the_frame_output_is_registered_and_takes_only_the_frames_that_use_it() {
 fn every_lighting_input_is_registered_and_binds_what_its_shader_declares() {
     let gpu = common::gpu();
     let inputs = mappa::techniques::registry::lighting_inputs(&gpu);
-    let lit = mappa::shaders::compose("lit").unwrap();
-    // (binding, the folder of the file declaring it) of every `@group(3)` in `lit`.
-    let declared: Vec<(u32, String)> = lit
-        .files()
-        .flat_map(|f| {
-            f.text.lines().filter_map(move |l| {
-                let rest = l.trim().strip_prefix("@group(3) @binding(")?;
-                let binding = rest.split(')').next()?.parse().ok()?;
-                let folder = Path::new(f.path).parent()?.file_name()?.to_str()?;
-                Some((binding, folder.to_string()))
-            })
+    let bindings: Vec<(&str, Vec<u32>)> = inputs
+        .iter()
+        .map(|i| {
+            (
+                i.id(),
+                i.layout_entries().iter().map(|e| e.binding).collect(),
+            )
         })
         .collect();
-    let mut problems = Vec::new();
-    let mut bound = Vec::new();
-    for input in &inputs {
-        let id = input.id();
-        let Some(t) = REGISTRY.iter().find(|t| t.switch.id == id) else {
-            problems.push(format!(
-                "lighting input {id}: no registry line has its switch"
-            ));
-            continue;
-        };
-        let folder = t.module.trim_start_matches("techniques::");
-        let mut own: Vec<u32> = input.layout_entries().iter().map(|e| e.binding).collect();
-        own.sort_unstable();
-        let mut in_shader: Vec<u32> = declared
-            .iter()
-            .filter(|(_, f)| f == folder)
-            .map(|(b, _)| *b)
-            .collect();
-        in_shader.sort_unstable();
-        if own != in_shader {
-            problems.push(format!(
-                "lighting input {id} binds {own:?}; its WGSL in the surface shader declares {in_shader:?}"
-            ));
-        }
-        bound.extend(own);
-    }
-    bound.sort_unstable();
-    let mut all: Vec<u32> = declared.iter().map(|(b, _)| *b).collect();
-    all.sort_unstable();
-    if bound != all {
-        problems.push(format!(
-            "the inputs bind {bound:?} of group 3; the surface shader declares {all:?}"
-        ));
-    }
+    let problems = binding_problems(3, &bindings, &[]);
     assert!(problems.is_empty(), "{problems:#?}");
     let ids: Vec<&str> = inputs.iter().map(|i| i.id()).collect();
     assert_eq!(ids, ["shadows", "pbr"], "the registered inputs");
@@ -285,6 +307,35 @@ fn every_lighting_input_is_registered_and_binds_what_its_shader_declares() {
     gpu.check_validation().expect("no validation errors");
 }
 
+/// The material inputs (`techniques::registry::material_inputs`: what a technique derives
+/// from the scene's textures into the material bind group, group 2) are registry lines, and
+/// each one's layout entries are the group-2 bindings its folder's WGSL declares in the
+/// surface shader; with the core's own bindings they are every binding of group 2 the
+/// shader declares. (That what they derive reaches the surfaces is held by the techniques'
+/// own tests against their CPU twins: `tests/render_properties.rs`, `tests/golden.rs`.)
+#[test]
+fn every_material_input_is_registered_and_binds_what_its_shader_declares() {
+    let gpu = common::gpu();
+    let inputs = mappa::techniques::registry::material_inputs(&gpu).unwrap();
+    let bindings: Vec<(&str, Vec<u32>)> = inputs
+        .iter()
+        .map(|i| {
+            (
+                i.id(),
+                i.layout_entries().iter().map(|e| e.binding).collect(),
+            )
+        })
+        .collect();
+    // The core's: the material uniform, base colour, environment cube and image, height,
+    // normal and control maps, emissive, occlusion and metallic-roughness maps.
+    let core: Vec<u32> = (0..=12).chain(17..=22).collect();
+    let problems = binding_problems(2, &bindings, &core);
+    assert!(problems.is_empty(), "{problems:#?}");
+    let ids: Vec<&str> = bindings.iter().map(|(id, _)| *id).collect();
+    assert_eq!(ids, ["splatting", "bump"], "the registered inputs");
+    gpu.check_validation().expect("no validation errors");
+}
+
 /// What the render core (`src/render/`) still names of the techniques, besides the
 /// registry: technique modules in its Rust (`techniques::<module>`) and technique shaders
 /// its WGSL imports (the surface functions `lit.wgsl` calls). ARCHITECTURE.md ("The
@@ -295,7 +346,6 @@ fn every_lighting_input_is_registered_and_binds_what_its_shader_declares() {
 fn the_render_core_names_only_the_techniques_it_is_known_to_name() {
     const RUST_STILL_NAMED: &[&str] = &[
         "billboard",
-        "bump",
         "dynamic_cube",
         "environment",
         "impostor",

@@ -7,6 +7,7 @@
 //! the render core.
 
 pub mod lighting;
+pub mod material;
 pub mod output;
 pub mod stage;
 

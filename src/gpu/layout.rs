@@ -42,6 +42,15 @@ pub fn texture_2d() -> wgpu::BindingType {
     }
 }
 
+/// A filterable float 2D texture array.
+pub fn texture_2d_array() -> wgpu::BindingType {
+    wgpu::BindingType::Texture {
+        sample_type: wgpu::TextureSampleType::Float { filterable: true },
+        view_dimension: wgpu::TextureViewDimension::D2Array,
+        multisampled: false,
+    }
+}
+
 /// A filterable float cube texture.
 pub fn texture_cube() -> wgpu::BindingType {
     wgpu::BindingType::Texture {

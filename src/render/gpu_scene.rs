@@ -4,10 +4,11 @@
 use wgpu::util::DeviceExt;
 
 use super::{MaterialUniform, ObjectUniform, Renderer, features, material_features};
-use crate::assets::{Image, Mesh};
+use crate::assets::Mesh;
 use crate::error::{Error, Result};
 use crate::frame::SceneView;
 use crate::frame::lighting::LightingScene;
+use crate::frame::material::MaterialScene;
 use crate::frame::stage::{ErasedPart, SceneInputs, StageReading};
 use crate::gpu::{GpuContext, GpuTexture, RgbaImage};
 use crate::scene::{EnvMapping, MaterialData, MirrorSettings, SceneData};
@@ -84,9 +85,9 @@ pub struct GpuScene {
     pub(super) meshes: Vec<GpuMesh>,
     pub(super) materials: Vec<GpuMaterial>,
     pub(super) textures: Vec<GpuTexture>,
-    pub(super) layer_arrays: Vec<Option<GpuTexture>>,
-    /// The slope map of each texture that some material bumps or displaces with.
-    pub(super) slope_maps: Vec<Option<GpuTexture>>,
+    /// Each material input's part (`Renderer::material_inputs`' order): the splat layer
+    /// arrays, the slope maps.
+    pub(super) material_parts: Vec<Box<dyn std::any::Any>>,
     pub(super) environment: Option<GpuCubeTexture>,
     /// Each stage participant's part (`Renderer::stages`, in its order), `None` where the
     /// scene does not use it.
@@ -244,32 +245,13 @@ impl GpuScene {
     }
 }
 
-/// Per-material GPU inputs that are not plain scene textures.
-pub(super) struct DetailInputs<'a> {
-    /// The material's splat layers as one texture array.
-    pub(super) layers: Option<&'a GpuTexture>,
-    /// Its height map's slope map.
-    pub(super) slopes: Option<&'a GpuTexture>,
-    /// Its height map's size (texel spacing of the central differences).
-    pub(super) height_size: Option<(u32, u32)>,
-}
-
-/// The detail inputs of material `mi`.
-pub(super) fn detail_inputs<'a>(
-    data: &SceneData,
-    (layer_arrays, slope_maps): (&'a [Option<GpuTexture>], &'a [Option<GpuTexture>]),
-    mi: usize,
-) -> DetailInputs<'a> {
-    let height_map = data.materials.get(mi).and_then(|m| m.detail.height_map);
-    DetailInputs {
-        layers: layer_arrays.get(mi).and_then(Option::as_ref),
-        slopes: height_map
-            .and_then(|i| slope_maps.get(i))
-            .and_then(Option::as_ref),
-        height_size: height_map
-            .and_then(|i| data.textures.get(i))
-            .map(|t| (t.image.width, t.image.height)),
-    }
+/// What a material's group takes from beyond its own data: the scene, and the material
+/// inputs' parts (`frame::material`), which bind what they derived for scene material
+/// `source` (a probe's or mirror's material is made from its object's).
+pub(super) struct DerivedInputs<'a> {
+    pub(super) data: &'a SceneData,
+    pub(super) parts: &'a [Box<dyn std::any::Any>],
+    pub(super) source: usize,
 }
 
 impl Renderer {
@@ -393,44 +375,28 @@ impl Renderer {
                 .unwrap_or(&self.white);
             (&t.view, &t.sampler)
         };
-        // One texture array per splatting material (its four layers).
-        let layer_arrays = data
-            .materials
+        // What the material inputs derive from the textures (splat layer arrays, slope
+        // maps), before any material's group is made.
+        let material_scene = MaterialScene {
+            gpu,
+            data: &data,
+            textures: &textures,
+        };
+        let material_parts = self
+            .material_inputs
             .iter()
-            .map(|m| match m.detail.splat {
-                Some(sp) => {
-                    let images: Vec<&Image> =
-                        sp.layers.iter().map(|&i| &data.textures[i].image).collect();
-                    let sampler = data.textures[sp.layers[0]].sampler;
-                    let label = format!("{} splat layers", m.name);
-                    GpuTexture::new_array(gpu, &images, &sampler, &label).map(Some)
-                }
-                None => Ok(None),
-            })
+            .map(|m| m.upload(&material_scene))
             .collect::<Result<Vec<_>>>()?;
-        // One slope map per height field that a material's shader reads slopes of (its
-        // bump or displacement feature bits).
-        let mut slope_maps: Vec<Option<GpuTexture>> = data.textures.iter().map(|_| None).collect();
-        for m in &data.materials {
-            let reads_slopes =
-                material_features(m) & u64::from(features::BUMP | features::DISPLACE) != 0;
-            let Some(i) = m.detail.height_map.filter(|_| reads_slopes) else {
-                continue;
-            };
-            if slope_maps[i].is_none() {
-                let t = &data.textures[i];
-                let label = format!("texture {}", t.name);
-                slope_maps[i] = Some(self.slopes.build(gpu, &textures[i], &t.sampler, &label)?);
-            }
-        }
+        let derived = |source| DerivedInputs {
+            data: &data,
+            parts: &material_parts,
+            source,
+        };
         let mut materials = data
             .materials
             .iter()
             .enumerate()
-            .map(|(mi, m)| {
-                let inputs = detail_inputs(&data, (&layer_arrays, &slope_maps), mi);
-                self.material(m, &textures, env_cube, env_image(m), &inputs)
-            })
+            .map(|(mi, m)| self.material(m, &textures, env_cube, env_image(m), &derived(mi)))
             .collect::<Vec<_>>();
         let mut object_materials: Vec<usize> = data.objects.iter().map(|o| o.material).collect();
         let mut probes = Vec::new();
@@ -449,13 +415,8 @@ impl Renderer {
                     .map_or((&probe.target.sampled, &probe.target.sampler), |l| {
                         l.binding()
                     });
-                let mut material = self.material(
-                    m,
-                    &textures,
-                    cube,
-                    env_image(m),
-                    &detail_inputs(&data, (&layer_arrays, &slope_maps), o.material),
-                );
+                let mut material =
+                    self.material(m, &textures, cube, env_image(m), &derived(o.material));
                 if probe.light().is_some() {
                     material.features |= features::PROBE_LIGHT;
                 }
@@ -479,7 +440,7 @@ impl Renderer {
                     &textures,
                     env_cube,
                     (&mirror.target.sampled, &mirror.target.sampler),
-                    &detail_inputs(&data, (&layer_arrays, &slope_maps), o.material),
+                    &derived(o.material),
                 ));
                 object_materials[i] = materials.len() - 1;
                 mirrors.push(mirror);
@@ -650,8 +611,7 @@ impl Renderer {
             meshes,
             materials,
             textures,
-            layer_arrays,
-            slope_maps,
+            material_parts,
             environment,
             stage_parts,
             main_view,
@@ -681,7 +641,7 @@ impl Renderer {
         textures: &[GpuTexture],
         env_cube: (&wgpu::TextureView, &wgpu::Sampler),
         env_image: (&wgpu::TextureView, &wgpu::Sampler),
-        inputs: &DetailInputs,
+        inputs: &DerivedInputs,
     ) -> GpuMaterial {
         let gpu = &self.gpu;
         let texture = m
@@ -714,9 +674,11 @@ impl Renderer {
             .and_then(|mr| mr.texture)
             .and_then(|i| textures.get(i))
             .unwrap_or(&self.white);
-        let layers = inputs.layers.unwrap_or(&self.no_layers);
-        let slopes = inputs.slopes.unwrap_or(&self.zero_slopes);
-        let uniform = MaterialUniform::new(m, inputs.height_size);
+        let height_size = d
+            .height_map
+            .and_then(|i| inputs.data.textures.get(i))
+            .map(|t| (t.image.width, t.image.height));
+        let uniform = MaterialUniform::new(m, height_size);
         let buffer = gpu
             .device
             .create_buffer_init(&wgpu::util::BufferInitDescriptor {
@@ -724,7 +686,8 @@ impl Renderer {
                 contents: bytemuck::bytes_of(&uniform),
                 usage: wgpu::BufferUsages::UNIFORM,
             });
-        // Bindings 0..=22 in layout order (see `Layouts::new` and `lit.wgsl`).
+        // The core's bindings in layout order (see `Layouts::new` and `lit.wgsl`), then the
+        // material inputs' (13-16).
         let resources = [
             buffer.as_entire_binding(),
             wgpu::BindingResource::TextureView(&texture.view),
@@ -739,10 +702,6 @@ impl Renderer {
             wgpu::BindingResource::Sampler(&normal.sampler),
             wgpu::BindingResource::TextureView(&control.view),
             wgpu::BindingResource::Sampler(&control.sampler),
-            wgpu::BindingResource::TextureView(&layers.view),
-            wgpu::BindingResource::Sampler(&layers.sampler),
-            wgpu::BindingResource::TextureView(&slopes.view),
-            wgpu::BindingResource::Sampler(&slopes.sampler),
             wgpu::BindingResource::TextureView(&emissive.view),
             wgpu::BindingResource::Sampler(&emissive.sampler),
             wgpu::BindingResource::TextureView(&occlusion.view),
@@ -750,13 +709,19 @@ impl Renderer {
             wgpu::BindingResource::TextureView(&metal_rough.view),
             wgpu::BindingResource::Sampler(&metal_rough.sampler),
         ];
-        let entries: Vec<wgpu::BindGroupEntry> = resources
+        const CORE_BINDINGS: [u32; 19] = [
+            0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 17, 18, 19, 20, 21, 22,
+        ];
+        let derived = self
+            .material_inputs
+            .iter()
+            .zip(inputs.parts)
+            .flat_map(|(input, part)| input.entries(&**part, inputs.data, inputs.source));
+        let entries: Vec<wgpu::BindGroupEntry> = CORE_BINDINGS
             .into_iter()
-            .enumerate()
-            .map(|(binding, resource)| wgpu::BindGroupEntry {
-                binding: binding as u32,
-                resource,
-            })
+            .zip(resources)
+            .map(|(binding, resource)| wgpu::BindGroupEntry { binding, resource })
+            .chain(derived)
             .collect();
         let bind_group = gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some(&format!("material {} bind group", m.name)),
@@ -786,11 +751,11 @@ impl Renderer {
             &scene.textures,
             (&env_cube.view, &env_cube.sampler),
             (&target.sampled, &target.sampler),
-            &detail_inputs(
-                &scene.data,
-                (&scene.layer_arrays, &scene.slope_maps),
-                object.material,
-            ),
+            &DerivedInputs {
+                data: &scene.data,
+                parts: &scene.material_parts,
+                source: object.material,
+            },
         );
         let m = &mut scene.mirrors[mi];
         scene.materials[m.material] = group;

@@ -164,14 +164,8 @@ struct Material {
 @group(2) @binding(10) var normal_sampler: sampler;
 @group(2) @binding(11) var splat_control: texture_2d<f32>;
 @group(2) @binding(12) var splat_control_sampler: sampler;
-@group(2) @binding(13) var splat_layers: texture_2d_array<f32>;
-@group(2) @binding(14) var splat_layers_sampler: sampler;
-// The height map's slope map: central differences in texel space, ((h[x+1] - h[x-1]) / 2,
-// (h[y+1] - h[y-1]) / 2) per texel (techniques/bump/slopes.wgsl), with the height map's
-// filter and wrap. Bilinear filtering is linear, so one sample of it at uv is the central
-// difference of the filtered height at uv +- one texel: one texel read a pixel, not four.
-@group(2) @binding(15) var height_slopes: texture_2d<f32>;
-@group(2) @binding(16) var height_slopes_sampler: sampler;
+// Bindings 13-16 are the material inputs' (`frame::material`): the splat layers
+// (splatting.wgsl) and the height map's slope map (bump.wgsl).
 @group(2) @binding(17) var emissive_map: texture_2d<f32>;
 @group(2) @binding(18) var emissive_sampler: sampler;
 @group(2) @binding(19) var occlusion_map: texture_2d<f32>;
@@ -203,11 +197,6 @@ struct VertexOut {
 
 fn height_at(uv: vec2f) -> f32 {
     return textureSampleLevel(height_map, height_sampler, uv, 0.0).r;
-}
-
-// (h(uv + du) - h(uv - du), h(uv + dv) - h(uv - dv)) / 2, one texel (du, dv) apart.
-fn height_slope_at(uv: vec2f) -> vec2f {
-    return textureSampleLevel(height_slopes, height_slopes_sampler, uv, 0.0).xy;
 }
 
 // VertexOut plus the object's normal matrix (columns, flat): the interface of pipelines

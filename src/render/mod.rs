@@ -24,12 +24,12 @@ use crate::assets::{ColorSpace, Image, Vertex};
 use crate::error::{Error, Result};
 use crate::frame::FrameContext;
 use crate::frame::lighting::{ErasedLighting, LightingInput};
+use crate::frame::material::ErasedMaterialInput;
 use crate::frame::output::FrameOutput;
 use crate::frame::stage::{ErasedStage, StageParticipant, StageSetup};
 pub use crate::frame::{FRAME_ORDER, FrameStage};
 use crate::gpu::{GpuContext, GpuTexture, OffscreenTarget, RgbaImage, SamplerOptions};
 use crate::techniques::billboard::{BillboardRenderer, back_to_front};
-use crate::techniques::bump::SlopeMapBuilder;
 use crate::techniques::environment::{CubeImage, GpuCubeTexture};
 use crate::techniques::impostor::GpuImpostor;
 
@@ -105,13 +105,13 @@ pub struct Renderer {
     debug_view: DebugView,
     white: GpuTexture,
     black_cube: GpuCubeTexture,
-    /// Stand-ins bound when a material has no height map, normal map or splat layers.
+    /// Stand-ins bound when a material has no height map or normal map.
     zero_height: GpuTexture,
-    zero_slopes: GpuTexture,
-    /// Makes the slope maps of height fields (bump mapping, displaced normals).
-    slopes: SlopeMapBuilder,
     flat_normal: GpuTexture,
-    no_layers: GpuTexture,
+    /// The techniques that derive material bindings from the scene's textures
+    /// (`techniques::registry::material_inputs`: splat layer arrays, slope maps); each
+    /// scene holds their parts in the same order (`GpuScene::material_parts`).
+    material_inputs: Vec<Box<dyn ErasedMaterialInput>>,
 }
 
 impl Renderer {
@@ -120,7 +120,12 @@ impl Renderer {
         let lighting = crate::techniques::registry::lighting_inputs(gpu);
         let lighting_entries: Vec<wgpu::BindGroupLayoutEntry> =
             lighting.iter().flat_map(|l| l.layout_entries()).collect();
-        let layouts = Layouts::new(&gpu.device, &lighting_entries);
+        let material_inputs = crate::techniques::registry::material_inputs(gpu)?;
+        let material_entries: Vec<wgpu::BindGroupLayoutEntry> = material_inputs
+            .iter()
+            .flat_map(|m| m.layout_entries())
+            .collect();
+        let layouts = Layouts::new(&gpu.device, (&material_entries, &lighting_entries));
         let surface_shader = shaders::module(&gpu.device, "surface shader", "lit");
         // One index buffer draws the quad lists of billboard groups and participants'.
         let quads = crate::gpu::QuadIndices::new(&gpu.device);
@@ -168,11 +173,8 @@ impl Renderer {
         let nearest = SamplerOptions::nearest_exact();
         let zero = Image::from_rgba8(1, 1, vec![0, 0, 0, 255], ColorSpace::Linear);
         let zero_height = GpuTexture::new(gpu, &zero, &nearest, "zero height map")?;
-        let slopes = SlopeMapBuilder::new(gpu);
-        let zero_slopes = slopes.build(gpu, &zero_height, &nearest, "zero height map")?;
         let flat = Image::from_rgba8(1, 1, vec![128, 128, 255, 255], ColorSpace::Linear);
         let flat_normal = GpuTexture::new(gpu, &flat, &nearest, "flat normal map")?;
-        let no_layers = GpuTexture::new_array(gpu, &[&white_image], &nearest, "no splat layers")?;
         gpu.check_validation()?;
         Ok(Renderer {
             gpu: gpu.clone(),
@@ -191,10 +193,8 @@ impl Renderer {
             white,
             black_cube,
             zero_height,
-            zero_slopes,
-            slopes,
             flat_normal,
-            no_layers,
+            material_inputs,
         })
     }
 
@@ -680,7 +680,12 @@ fn blended_order(scene: &GpuScene, ctx: &FrameContext) -> Vec<usize> {
 }
 
 impl Layouts {
-    fn new(device: &wgpu::Device, lighting: &[wgpu::BindGroupLayoutEntry]) -> Self {
+    /// The layouts, group 2 with the material inputs' entries and group 3 the lighting
+    /// inputs'.
+    fn new(
+        device: &wgpu::Device,
+        (material_inputs, lighting): (&[wgpu::BindGroupLayoutEntry], &[wgpu::BindGroupLayoutEntry]),
+    ) -> Self {
         let uniform = |binding, visibility| wgpu::BindGroupLayoutEntry {
             binding,
             visibility,
@@ -754,17 +759,17 @@ impl Layouts {
                 sampler(10),
                 texture(11, wgpu::TextureViewDimension::D2),
                 sampler(12),
-                texture(13, wgpu::TextureViewDimension::D2Array),
-                sampler(14),
-                texture(15, wgpu::TextureViewDimension::D2),
-                sampler(16),
                 texture(17, wgpu::TextureViewDimension::D2),
                 sampler(18),
                 texture(19, wgpu::TextureViewDimension::D2),
                 sampler(20),
                 texture(21, wgpu::TextureViewDimension::D2),
                 sampler(22),
-            ],
+            ]
+            .into_iter()
+            // Bindings 13-16: the material inputs' (splat layers, slope maps).
+            .chain(material_inputs.iter().cloned())
+            .collect::<Vec<_>>(),
         });
         Layouts {
             frame,

@@ -235,7 +235,7 @@ pub fn material_features(m: &MaterialData) -> u64 {
     if m.unlit {
         low |= UNLIT;
     }
-    if d.bump_strength != 0.0 && d.height_map.is_some() {
+    if d.bumps() {
         low |= BUMP;
     }
     if let Some(n) = d.normal_map {
@@ -247,7 +247,7 @@ pub fn material_features(m: &MaterialData) -> u64 {
             low |= TWO_CHANNEL;
         }
     }
-    if d.displacement.is_some() && d.height_map.is_some() {
+    if d.displaces() {
         low |= DISPLACE;
     }
     if d.parallax.is_some() && d.height_map.is_some() {

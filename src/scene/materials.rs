@@ -99,6 +99,18 @@ pub struct SurfaceDetail {
     pub parallax: Option<crate::techniques::parallax::ParallaxSettings>,
 }
 
+impl SurfaceDetail {
+    /// Whether bump mapping perturbs the normal with the height field (`features::BUMP`).
+    pub fn bumps(&self) -> bool {
+        self.bump_strength != 0.0 && self.height_map.is_some()
+    }
+
+    /// Whether displacement moves the vertices along the height field (`features::DISPLACE`).
+    pub fn displaces(&self) -> bool {
+        self.displacement.is_some() && self.height_map.is_some()
+    }
+}
+
 /// A material ready for upload.
 #[derive(Debug, Clone, PartialEq)]
 pub struct MaterialData {

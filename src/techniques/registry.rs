@@ -422,6 +422,18 @@ pub fn lighting_inputs(
     ]
 }
 
+/// The techniques that derive material bindings from the scene's textures
+/// (`frame::material`): the render core's whole list of them. Each one's id is its
+/// switch's in [`REGISTRY`] (`tests/registry.rs`).
+pub fn material_inputs(
+    gpu: &crate::gpu::GpuContext,
+) -> crate::error::Result<Vec<Box<dyn crate::frame::material::ErasedMaterialInput>>> {
+    Ok(vec![
+        Box::new(super::splatting::layers::SplatLayers::new(gpu)?),
+        Box::new(super::bump::SlopeMaps::new(gpu)?),
+    ])
+}
+
 /// The techniques that draw at a stage of the frame, in the order they draw within one
 /// stage: the render core's whole list of them (`crate::frame::stage`). Each one's id is
 /// its switch's in [`REGISTRY`] (`tests/registry.rs`).

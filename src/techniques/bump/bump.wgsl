@@ -1,5 +1,18 @@
 // Bump mapping (techniques.md §4). CPU twin: `techniques::bump::bump_normal`.
 
+// The height map's slope map, in the material group (`bump::SlopeMaps`, a material input):
+// central differences in texel space, ((h[x+1] - h[x-1]) / 2, (h[y+1] - h[y-1]) / 2) per
+// texel (slopes.wgsl), with the height map's filter and wrap. Bilinear filtering is linear,
+// so one sample of it at uv is the central difference of the filtered height at uv +- one
+// texel: one texel read a pixel, not four. Bump mapping and displaced normals read it.
+@group(2) @binding(15) var height_slopes: texture_2d<f32>;
+@group(2) @binding(16) var height_slopes_sampler: sampler;
+
+// (h(uv + du) - h(uv - du), h(uv + dv) - h(uv - dv)) / 2, one texel (du, dv) apart.
+fn height_slope_at(uv: vec2f) -> vec2f {
+    return textureSampleLevel(height_slopes, height_slopes_sampler, uv, 0.0).xy;
+}
+
 // n' = normalize(n - b_v (n x p_u) + b_u (n x p_v)), b_u and b_v times the frame's
 // handedness sign((p_u x p_v).n) so left-handed UV layouts tilt the right way.
 fn bump_normal(n: vec3f, p_u: vec3f, p_v: vec3f, b_u: f32, b_v: f32) -> vec3f {

@@ -27,7 +27,7 @@ use glam::Vec3;
 
 use crate::assets::Image;
 use crate::gpu::TextureWrap;
-pub use slope_map::{SLOPE_FORMAT, SlopeMapBuilder};
+pub use slope_map::{SLOPE_FORMAT, SLOPES_BINDING, SceneSlopeMaps, SlopeMapBuilder, SlopeMaps};
 
 /// The slide's perturbed normal `normalize(n - b_v (n × p_u) + b_u (n × p_v))`, with
 /// `b_u`, `b_v` times the frame's handedness `sign((p_u × p_v)·n)` (see the module docs).

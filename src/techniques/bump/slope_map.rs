@@ -134,3 +134,93 @@ impl SlopeMapBuilder {
         })
     }
 }
+
+/// The first of the slope map's two bindings in the material group (its view; the sampler
+/// is the next), declared in `bump.wgsl`.
+pub const SLOPES_BINDING: u32 = 15;
+
+/// Slope maps as a material input (`frame::material`): the slope map of each height field
+/// that a material bumps or displaces with, made when the scene is prepared, bound in the
+/// group of every material whose height map has one; the others bind a 1×1 zero map.
+pub struct SlopeMaps {
+    builder: SlopeMapBuilder,
+    zero: GpuTexture,
+}
+
+/// One scene's slope maps, by texture index (`None`: no material reads that texture's
+/// slopes).
+pub struct SceneSlopeMaps {
+    maps: Vec<Option<GpuTexture>>,
+}
+
+impl SlopeMaps {
+    /// Compiles the slope pass and makes the zero map.
+    pub fn new(gpu: &GpuContext) -> Result<Self> {
+        let builder = SlopeMapBuilder::new(gpu);
+        let nearest = SamplerOptions::nearest_exact();
+        let flat = crate::assets::Image::from_rgba8(
+            1,
+            1,
+            vec![0, 0, 0, 255],
+            crate::assets::ColorSpace::Linear,
+        );
+        let flat = GpuTexture::new(gpu, &flat, &nearest, "zero height map")?;
+        let zero = builder.build(gpu, &flat, &nearest, "zero height map")?;
+        Ok(SlopeMaps { builder, zero })
+    }
+}
+
+impl crate::frame::material::MaterialInput for SlopeMaps {
+    type Part = SceneSlopeMaps;
+
+    fn id(&self) -> &'static str {
+        "bump"
+    }
+
+    fn layout_entries(&self) -> Vec<wgpu::BindGroupLayoutEntry> {
+        use crate::gpu::layout::{filtering_sampler, layout_entry, texture_2d};
+        let fragment = wgpu::ShaderStages::FRAGMENT;
+        vec![
+            layout_entry(SLOPES_BINDING, fragment, texture_2d()),
+            layout_entry(SLOPES_BINDING + 1, fragment, filtering_sampler()),
+        ]
+    }
+
+    fn upload(&self, scene: &crate::frame::material::MaterialScene) -> Result<SceneSlopeMaps> {
+        let mut maps: Vec<Option<GpuTexture>> = scene.data.textures.iter().map(|_| None).collect();
+        for m in &scene.data.materials {
+            let d = &m.detail;
+            let Some(i) = d.height_map.filter(|_| d.bumps() || d.displaces()) else {
+                continue;
+            };
+            let (Some(slot), Some(height), Some(t)) = (
+                maps.get_mut(i),
+                scene.textures.get(i),
+                scene.data.textures.get(i),
+            ) else {
+                continue; // `Renderer::prepare` refused the index already
+            };
+            if slot.is_none() {
+                let label = format!("texture {}", t.name);
+                *slot = Some(self.builder.build(scene.gpu, height, &t.sampler, &label)?);
+            }
+        }
+        Ok(SceneSlopeMaps { maps })
+    }
+
+    fn entries<'a>(
+        &'a self,
+        part: &'a SceneSlopeMaps,
+        data: &crate::scene::SceneData,
+        material: usize,
+    ) -> Vec<wgpu::BindGroupEntry<'a>> {
+        let map = data
+            .materials
+            .get(material)
+            .and_then(|m| m.detail.height_map)
+            .and_then(|i| part.maps.get(i))
+            .and_then(Option::as_ref)
+            .unwrap_or(&self.zero);
+        crate::frame::material::texture_entries(SLOPES_BINDING, map).to_vec()
+    }
+}

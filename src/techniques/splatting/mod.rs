@@ -14,6 +14,8 @@
 //! [`control_from_terrain`] makes a control map from a height field and its slope: sand low,
 //! grass in between, rock on steep slopes, snow high up.
 
+pub mod layers;
+
 use glam::Vec4;
 
 use crate::assets::{ColorSpace, Image};

@@ -2,6 +2,11 @@
 
 const HEIGHT_BLEND_DEPTH: f32 = 0.2;
 
+// The material's four layers as one texture array, in the material group
+// (`splatting::layers::SplatLayers`, a material input).
+@group(2) @binding(13) var splat_layers: texture_2d_array<f32>;
+@group(2) @binding(14) var splat_layers_sampler: sampler;
+
 // w = control / sum(control) (layer 0 when all zero); with height blending, layer alphas
 // lift the weights and only those within HEIGHT_BLEND_DEPTH of the top survive.
 fn splat_weights(control: vec4f, heights: vec4f, height_blend: bool) -> vec4f {
