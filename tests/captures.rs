@@ -93,7 +93,11 @@ fn an_object_on_the_plus_x_side_appears_in_the_plus_x_face_and_on_that_side() {
         .unwrap();
     let img = frame(&mut renderer, &mut scene, 0.0);
     let centre = |scene: &GpuScene, face| {
-        let f = scene.read_probe_face(&gpu, 0, face).unwrap();
+        let f = scene
+            .probe(0)
+            .expect("the probe")
+            .read_face(&gpu, face)
+            .unwrap();
         *f.get_pixel(32, 32)
     };
     let px = centre(&scene, CubeFace::PosX);
@@ -168,12 +172,20 @@ fn on_demand_probes_refresh_only_when_asked() {
         6,
         "no refresh without a request"
     );
-    let stale = scene.read_probe_face(&gpu, 0, CubeFace::PosX).unwrap();
+    let stale = scene
+        .probe(0)
+        .expect("the probe")
+        .read_face(&gpu, CubeFace::PosX)
+        .unwrap();
     assert!(is_red(stale.get_pixel(32, 32)), "the old image is kept");
     scene.request_probe_refresh(0);
     frame(&mut renderer, &mut scene, 0.0);
     assert_eq!(scene.probe_state(0).unwrap().faces_rendered, 12);
-    let fresh = scene.read_probe_face(&gpu, 0, CubeFace::NegX).unwrap();
+    let fresh = scene
+        .probe(0)
+        .expect("the probe")
+        .read_face(&gpu, CubeFace::NegX)
+        .unwrap();
     assert!(is_red(fresh.get_pixel(32, 32)));
 }
 

@@ -268,6 +268,15 @@ fn binding_problems(group: u32, inputs: &[(&str, Vec<u32>)], core: &[u32]) -> Ve
     problems
 }
 
+/// Each input's id and the bindings of its layout entries.
+fn bindings_of(
+    inputs: impl Iterator<Item = (&'static str, Vec<wgpu::BindGroupLayoutEntry>)>,
+) -> Vec<(&'static str, Vec<u32>)> {
+    inputs
+        .map(|(id, entries)| (id, entries.iter().map(|e| e.binding).collect()))
+        .collect()
+}
+
 /// The lighting inputs (`techniques::registry::lighting_inputs`: what lit surfaces read
 /// in group 3; the render core names none of them) are registry lines, and each one's
 /// layout entries are the group-3 bindings its own folder's WGSL declares in the surface
@@ -278,15 +287,7 @@ fn binding_problems(group: u32, inputs: &[(&str, Vec<u32>)], core: &[u32]) -> Ve
 fn every_lighting_input_is_registered_and_binds_what_its_shader_declares() {
     let gpu = common::gpu();
     let inputs = mappa::techniques::registry::lighting_inputs(&gpu);
-    let bindings: Vec<(&str, Vec<u32>)> = inputs
-        .iter()
-        .map(|i| {
-            (
-                i.id(),
-                i.layout_entries().iter().map(|e| e.binding).collect(),
-            )
-        })
-        .collect();
+    let bindings = bindings_of(inputs.iter().map(|i| (i.id(), i.layout_entries())));
     let problems = binding_problems(3, &bindings, &[]);
     assert!(problems.is_empty(), "{problems:#?}");
     let ids: Vec<&str> = inputs.iter().map(|i| i.id()).collect();
@@ -317,15 +318,7 @@ fn every_lighting_input_is_registered_and_binds_what_its_shader_declares() {
 fn every_material_input_is_registered_and_binds_what_its_shader_declares() {
     let gpu = common::gpu();
     let inputs = mappa::techniques::registry::material_inputs(&gpu).unwrap();
-    let bindings: Vec<(&str, Vec<u32>)> = inputs
-        .iter()
-        .map(|i| {
-            (
-                i.id(),
-                i.layout_entries().iter().map(|e| e.binding).collect(),
-            )
-        })
-        .collect();
+    let bindings = bindings_of(inputs.iter().map(|i| (i.id(), i.layout_entries())));
     // The core's: the material uniform, base colour, environment cube and image, height,
     // normal and control maps, emissive, occlusion and metallic-roughness maps.
     let core: Vec<u32> = (0..=12).chain(17..=22).collect();
@@ -344,13 +337,7 @@ fn every_material_input_is_registered_and_binds_what_its_shader_declares() {
 /// no longer named must come off its list.
 #[test]
 fn the_render_core_names_only_the_techniques_it_is_known_to_name() {
-    const RUST_STILL_NAMED: &[&str] = &[
-        "billboard",
-        "dynamic_cube",
-        "environment",
-        "impostor",
-        "mirror",
-    ];
+    const RUST_STILL_NAMED: &[&str] = &["billboard", "dynamic_cube", "impostor", "mirror"];
     const WGSL_STILL_IMPORTED: &[&str] = &[
         "bump",
         "displacement",

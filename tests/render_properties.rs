@@ -481,7 +481,7 @@ fn level_against(
 /// source. A level drawn at the wrong roughness, or a skipped level, would differ.
 #[test]
 fn the_gpu_prefiltered_cube_is_the_cpu_lobe_integral() {
-    use mappa::techniques::environment::GpuCubeTexture;
+    use mappa::gpu::GpuCubeTexture;
     use mappa::techniques::pbr::gpu::PrefilteredCube;
     use mappa::techniques::pbr::prefilter::{self, PrefilterReference};
     let gpu = gpu();
@@ -492,7 +492,7 @@ fn the_gpu_prefiltered_cube_is_the_cpu_lobe_integral() {
             + Vec3::splat(0.45) * f32::from(d.x > 0.6)
     };
     let cube = cube_of(64, sky);
-    let source = GpuCubeTexture::new(&gpu, &cube, "test sky").expect("cube");
+    let source = GpuCubeTexture::new(&gpu, &cube.faces, "test sky").expect("cube");
     let prefiltered = PrefilteredCube::new(&gpu, &source);
     gpu.check_validation().expect("no validation error");
     assert_eq!(prefiltered.side(), 64);
@@ -521,12 +521,12 @@ fn the_gpu_prefiltered_cube_is_the_cpu_lobe_integral() {
 /// directions). A level drawn at the wrong roughness, or skipped, breaks the order.
 #[test]
 fn a_rougher_level_blurs_the_horizon_wider() {
-    use mappa::techniques::environment::GpuCubeTexture;
+    use mappa::gpu::GpuCubeTexture;
     use mappa::techniques::pbr::gpu::PrefilteredCube;
     use mappa::techniques::pbr::prefilter::{self, PrefilterReference};
     let gpu = gpu();
     let cube = cube_of(128, |d| Vec3::splat(f32::from(d.y > 0.0)));
-    let source = GpuCubeTexture::new(&gpu, &cube, "test horizon").expect("cube");
+    let source = GpuCubeTexture::new(&gpu, &cube.faces, "test horizon").expect("cube");
     let prefiltered = PrefilteredCube::new(&gpu, &source);
     let reference = PrefilterReference::new(&cube, 64);
     let mut last = 0.0;
@@ -1051,7 +1051,11 @@ fn a_probe_lights_its_physically_based_object_prefiltered_each_refresh() {
             .render_image(&mut scene, t, 96, 72, false)
             .expect("render");
         let faces = CubeFace::ALL.map(|f| {
-            let img = scene.read_probe_face(&gpu, 1, f).expect("probe face");
+            let img = scene
+                .probe(1)
+                .expect("the probe")
+                .read_face(&gpu, f)
+                .expect("probe face");
             Image::from_rgba8(img.width(), img.height(), img.into_raw(), ColorSpace::Srgb)
         });
         let cube = CubeImage::from_faces(faces).expect("probe cube");

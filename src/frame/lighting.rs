@@ -24,8 +24,8 @@ use std::any::Any;
 use super::FrameContext;
 use crate::error::Result;
 use crate::gpu::GpuContext;
+use crate::gpu::GpuCubeTexture;
 use crate::scene::SceneData;
-use crate::techniques::environment::GpuCubeTexture;
 
 /// What an input's per-scene part is made from.
 pub struct LightingScene<'a> {

@@ -21,8 +21,8 @@ use std::any::Any;
 use super::{DebugView, FrameContext, FrameStage};
 use crate::error::Result;
 use crate::gpu::GpuContext;
+use crate::gpu::GpuCubeTexture;
 use crate::scene::SceneData;
-use crate::techniques::environment::GpuCubeTexture;
 
 /// What a participant is made from, once per renderer.
 pub struct StageSetup<'a> {

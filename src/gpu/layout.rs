@@ -65,6 +65,19 @@ pub fn filtering_sampler() -> wgpu::BindingType {
     wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering)
 }
 
+/// A texture of type `texture` at `binding` and its filtering sampler at `binding + 1`,
+/// both visible to `visibility`.
+pub fn texture_and_sampler(
+    binding: u32,
+    visibility: wgpu::ShaderStages,
+    texture: wgpu::BindingType,
+) -> Vec<wgpu::BindGroupLayoutEntry> {
+    vec![
+        layout_entry(binding, visibility, texture),
+        layout_entry(binding + 1, visibility, filtering_sampler()),
+    ]
+}
+
 /// Bind group entries from `(binding, resource)` pairs.
 pub fn bind_entries<'a>(
     resources: &[(u32, wgpu::BindingResource<'a>)],

@@ -20,7 +20,9 @@ pub use target::{
     capture_texture, depth_view, map_read, msaa_resolves, plain_color_pipeline, plain_pipeline,
     read_buffer, readback_texture, readback_texture_layer, readback_texture_level, staging_copy,
 };
-pub use texture::{GpuTexture, SamplerOptions, TextureFilter, TextureWrap, generate_mip_chain};
+pub use texture::{
+    GpuCubeTexture, GpuTexture, SamplerOptions, TextureFilter, TextureWrap, generate_mip_chain,
+};
 
 use std::sync::{Arc, Mutex};
 

@@ -362,6 +362,55 @@ impl GpuTexture {
     }
 }
 
+/// A cube texture on the GPU (6 layers, a mip chain each) with a trilinear, clamp-to-edge
+/// sampler: a scene's environment, and the stand-in a scene without one binds. Its faces are
+/// in layer order +X, −X, +Y, −Y, +Z, −Z, each as the Vulkan cube-map table lays it out
+/// (`techniques::environment::CubeImage` makes them from the sources a scene names).
+pub struct GpuCubeTexture {
+    /// The texture (6 array layers).
+    pub texture: wgpu::Texture,
+    /// A `Cube` view of it.
+    pub view: wgpu::TextureView,
+    /// Trilinear, clamp-to-edge sampler.
+    pub sampler: wgpu::Sampler,
+    /// Face side.
+    pub size: u32,
+}
+
+impl GpuCubeTexture {
+    /// Uploads six square faces of one size with a mip chain each.
+    pub fn new(gpu: &GpuContext, faces: &[Image; 6], label: &str) -> Result<Self> {
+        let side = faces[0].width;
+        if faces.iter().any(|f| f.width != side || f.height != side) {
+            return Err(Error::InvalidArgument(format!(
+                "cube texture {label}: its six faces must be squares of one size"
+            )));
+        }
+        let layers: Vec<&Image> = faces.iter().collect();
+        let sampler = SamplerOptions {
+            filter: TextureFilter::Linear,
+            wrap: TextureWrap::Clamp,
+            wrap_v: None,
+            minify: None,
+            mipmaps: true,
+            anisotropy: 1,
+        };
+        let t = GpuTexture::new_layers(
+            gpu,
+            &layers,
+            &sampler,
+            label,
+            wgpu::TextureViewDimension::Cube,
+        )?;
+        Ok(GpuCubeTexture {
+            texture: t.texture,
+            view: t.view,
+            sampler: t.sampler,
+            size: side,
+        })
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

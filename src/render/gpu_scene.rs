@@ -10,13 +10,12 @@ use crate::frame::SceneView;
 use crate::frame::lighting::LightingScene;
 use crate::frame::material::MaterialScene;
 use crate::frame::stage::{ErasedPart, SceneInputs, StageReading};
-use crate::gpu::{GpuContext, GpuTexture, RgbaImage};
+use crate::gpu::{GpuContext, GpuCubeTexture, GpuTexture, RgbaImage};
 use crate::scene::{EnvMapping, MaterialData, MirrorSettings, SceneData};
 use crate::techniques::billboard::{
     BillboardGroup, BillboardMode, BillboardTexture, GpuBillboards,
 };
 use crate::techniques::dynamic_cube::{GpuProbe, ProbeState};
-use crate::techniques::environment::{CubeFace, GpuCubeTexture};
 use crate::techniques::impostor::{GpuImpostor, ImpostorAtlas, ImpostorParts, bounding_sphere};
 use crate::techniques::mirror::{GpuMirror, MirrorStats};
 
@@ -161,20 +160,6 @@ impl GpuScene {
         if let Some(p) = self.probes.iter_mut().find(|p| p.object == object) {
             p.state.request();
         }
-    }
-
-    /// Reads back one face of the probe on `object`.
-    pub fn read_probe_face(
-        &self,
-        gpu: &GpuContext,
-        object: usize,
-        face: CubeFace,
-    ) -> Result<RgbaImage> {
-        let p = self
-            .probe(object)
-            .ok_or_else(|| Error::InvalidArgument(format!("object {object} has no probe")))?;
-        let size = p.settings.size;
-        crate::gpu::readback_texture_layer(gpu, &p.target.texture, face.layer(), size, size)
     }
 
     /// One line per capture: probe face renders and mirror renders/reuses so far.
@@ -363,7 +348,11 @@ impl Renderer {
             .map(|t| GpuTexture::new(gpu, &t.image, &t.sampler, &format!("texture {}", t.name)))
             .collect::<Result<Vec<_>>>()?;
         let environment = match &data.environment {
-            Some(env) => Some(GpuCubeTexture::new(gpu, &env.cube, "environment cube")?),
+            Some(env) => Some(GpuCubeTexture::new(
+                gpu,
+                &env.cube.faces,
+                "environment cube",
+            )?),
             None => None,
         };
         let env_cube = environment.as_ref().unwrap_or(&self.black_cube);

@@ -21,16 +21,17 @@ pub use pipelines::{
 pub use uniforms::{FrameUniform, LightUniform, MaterialUniform, ObjectUniform};
 
 use crate::assets::{ColorSpace, Image, Vertex};
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::frame::FrameContext;
 use crate::frame::lighting::{ErasedLighting, LightingInput};
 use crate::frame::material::ErasedMaterialInput;
 use crate::frame::output::FrameOutput;
 use crate::frame::stage::{ErasedStage, StageParticipant, StageSetup};
 pub use crate::frame::{FRAME_ORDER, FrameStage};
-use crate::gpu::{GpuContext, GpuTexture, OffscreenTarget, RgbaImage, SamplerOptions};
+use crate::gpu::{
+    GpuContext, GpuCubeTexture, GpuTexture, OffscreenTarget, RgbaImage, SamplerOptions,
+};
 use crate::techniques::billboard::{BillboardRenderer, back_to_front};
-use crate::techniques::environment::{CubeImage, GpuCubeTexture};
 use crate::techniques::impostor::GpuImpostor;
 
 /// Where a frame goes: views of a colour and a depth attachment plus their format/samples.
@@ -167,9 +168,11 @@ impl Renderer {
             "white texture",
         )?;
         let black = Image::from_rgba8(1, 1, vec![0, 0, 0, 255], ColorSpace::Srgb);
-        let black_cube = CubeImage::from_faces(std::array::from_fn(|_| black.clone()))
-            .map_err(Error::InvalidArgument)?;
-        let black_cube = GpuCubeTexture::new(gpu, &black_cube, "black cube (no environment)")?;
+        let black_cube = GpuCubeTexture::new(
+            gpu,
+            &std::array::from_fn(|_| black.clone()),
+            "black cube (no environment)",
+        )?;
         let nearest = SamplerOptions::nearest_exact();
         let zero = Image::from_rgba8(1, 1, vec![0, 0, 0, 255], ColorSpace::Linear);
         let zero_height = GpuTexture::new(gpu, &zero, &nearest, "zero height map")?;

@@ -178,12 +178,8 @@ impl crate::frame::material::MaterialInput for SlopeMaps {
     }
 
     fn layout_entries(&self) -> Vec<wgpu::BindGroupLayoutEntry> {
-        use crate::gpu::layout::{filtering_sampler, layout_entry, texture_2d};
-        let fragment = wgpu::ShaderStages::FRAGMENT;
-        vec![
-            layout_entry(SLOPES_BINDING, fragment, texture_2d()),
-            layout_entry(SLOPES_BINDING + 1, fragment, filtering_sampler()),
-        ]
+        use crate::gpu::layout::{texture_2d, texture_and_sampler};
+        texture_and_sampler(SLOPES_BINDING, wgpu::ShaderStages::FRAGMENT, texture_2d())
     }
 
     fn upload(&self, scene: &crate::frame::material::MaterialScene) -> Result<SceneSlopeMaps> {

@@ -197,6 +197,16 @@ impl GpuProbe {
         }
     }
 
+    /// Reads back its face `face` (tests).
+    pub fn read_face(
+        &self,
+        gpu: &GpuContext,
+        face: CubeFace,
+    ) -> crate::error::Result<crate::gpu::RgbaImage> {
+        let size = self.settings.size;
+        crate::gpu::readback_texture_layer(gpu, &self.target.texture, face.layer(), size, size)
+    }
+
     /// The prefiltered cube a physically based object reads its specular light from.
     pub fn light(&self) -> Option<&PrefilteredCube> {
         self.light.as_ref().map(|(cube, _)| cube)

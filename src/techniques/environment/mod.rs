@@ -19,9 +19,7 @@
 
 mod sources;
 
-pub use sources::{
-    CubeImage, CubeSource, GpuCubeTexture, ProceduralSky, debug_face_blue, equirect_uv,
-};
+pub use sources::{CubeImage, CubeSource, ProceduralSky, debug_face_blue, equirect_uv};
 
 use std::f32::consts::PI;
 

@@ -7,8 +7,6 @@ use glam::{Vec2, Vec3};
 
 use super::{CubeFace, cube_face_direction};
 use crate::assets::{ColorSpace, Image, Pixels, procedural};
-use crate::error::Result;
-use crate::gpu::{GpuContext, GpuTexture, SamplerOptions, TextureFilter, TextureWrap};
 
 /// Six square faces of one size, in [`CubeFace`] (layer) order, each seen from the cube's
 /// centre with `u` along the face's `sc` axis and `v` along `tc` (the Vulkan table).
@@ -421,46 +419,6 @@ impl ProceduralSky {
             c += self.sun_color * glow;
         }
         if self.is_hdr() { c } else { c.min(Vec3::ONE) }
-    }
-}
-
-/// A cube texture on the GPU (6 layers, mip chain) with a linear clamped sampler.
-pub struct GpuCubeTexture {
-    /// The texture (6 array layers).
-    pub texture: wgpu::Texture,
-    /// A `Cube` view of it.
-    pub view: wgpu::TextureView,
-    /// Trilinear, clamp-to-edge sampler.
-    pub sampler: wgpu::Sampler,
-    /// Face side.
-    pub size: u32,
-}
-
-impl GpuCubeTexture {
-    /// Uploads `cube` with a mip chain per face.
-    pub fn new(gpu: &GpuContext, cube: &CubeImage, label: &str) -> Result<Self> {
-        let faces: Vec<&Image> = cube.faces.iter().collect();
-        let sampler = SamplerOptions {
-            filter: TextureFilter::Linear,
-            wrap: TextureWrap::Clamp,
-            wrap_v: None,
-            minify: None,
-            mipmaps: true,
-            anisotropy: 1,
-        };
-        let t = GpuTexture::new_layers(
-            gpu,
-            &faces,
-            &sampler,
-            label,
-            wgpu::TextureViewDimension::Cube,
-        )?;
-        Ok(GpuCubeTexture {
-            texture: t.texture,
-            view: t.view,
-            sampler: t.sampler,
-            size: cube.size,
-        })
     }
 }
 

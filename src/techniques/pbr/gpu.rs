@@ -14,7 +14,7 @@ use crate::scene::SceneData;
 
 use super::irradiance::Irradiance;
 use super::prefilter;
-use crate::techniques::environment::GpuCubeTexture;
+use crate::gpu::GpuCubeTexture;
 
 /// The binding of the environment light in group 3 (after the shadow maps' 0–2).
 pub const ENVIRONMENT_LIGHT_BINDING: u32 = 3;

@@ -15,9 +15,9 @@ use crate::frame::FrameStage;
 use crate::frame::stage::{
     SceneInputs, StageParticipant, StagePass, StagePlace, StageSetup, StageTarget,
 };
+use crate::gpu::GpuCubeTexture;
 use crate::gpu::{GpuContext, OverFramePipelines};
 use crate::shaders;
-use crate::techniques::environment::GpuCubeTexture;
 
 /// Pipelines for the skybox, one per (colour format, sample count).
 pub struct SkyboxRenderer {

@@ -48,12 +48,12 @@ impl MaterialInput for SplatLayers {
     }
 
     fn layout_entries(&self) -> Vec<wgpu::BindGroupLayoutEntry> {
-        use crate::gpu::layout::{filtering_sampler, layout_entry, texture_2d_array};
-        let fragment = wgpu::ShaderStages::FRAGMENT;
-        vec![
-            layout_entry(LAYERS_BINDING, fragment, texture_2d_array()),
-            layout_entry(LAYERS_BINDING + 1, fragment, filtering_sampler()),
-        ]
+        use crate::gpu::layout::{texture_2d_array, texture_and_sampler};
+        texture_and_sampler(
+            LAYERS_BINDING,
+            wgpu::ShaderStages::FRAGMENT,
+            texture_2d_array(),
+        )
     }
 
     fn upload(&self, scene: &MaterialScene) -> Result<SceneSplatLayers> {
