@@ -675,43 +675,50 @@ impl Renderer {
                 contents: bytemuck::bytes_of(&uniform),
                 usage: wgpu::BufferUsages::UNIFORM,
             });
-        // The core's bindings in layout order (see `Layouts::new` and `lit.wgsl`), then the
-        // material inputs' (13-16).
-        let resources = [
-            buffer.as_entire_binding(),
-            wgpu::BindingResource::TextureView(&texture.view),
-            wgpu::BindingResource::Sampler(&texture.sampler),
-            wgpu::BindingResource::TextureView(env_cube.0),
-            wgpu::BindingResource::Sampler(env_cube.1),
-            wgpu::BindingResource::TextureView(env_image.0),
-            wgpu::BindingResource::Sampler(env_image.1),
-            wgpu::BindingResource::TextureView(&height.view),
-            wgpu::BindingResource::Sampler(&height.sampler),
-            wgpu::BindingResource::TextureView(&normal.view),
-            wgpu::BindingResource::Sampler(&normal.sampler),
-            wgpu::BindingResource::TextureView(&control.view),
-            wgpu::BindingResource::Sampler(&control.sampler),
-            wgpu::BindingResource::TextureView(&emissive.view),
-            wgpu::BindingResource::Sampler(&emissive.sampler),
-            wgpu::BindingResource::TextureView(&occlusion.view),
-            wgpu::BindingResource::Sampler(&occlusion.sampler),
-            wgpu::BindingResource::TextureView(&metal_rough.view),
-            wgpu::BindingResource::Sampler(&metal_rough.sampler),
-        ];
-        const CORE_BINDINGS: [u32; 19] = [
-            0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 17, 18, 19, 20, 21, 22,
+        // The core's bindings (see `Layouts::new` and `lit.wgsl`): the uniform at 0, then
+        // each texture at its binding and its sampler at the next; then the material
+        // inputs' (13-16).
+        fn pair(t: &GpuTexture) -> (&wgpu::TextureView, &wgpu::Sampler) {
+            (&t.view, &t.sampler)
+        }
+        let textures_at = [
+            (1, pair(texture)),
+            (3, env_cube),
+            (5, env_image),
+            (7, pair(height)),
+            (9, pair(normal)),
+            (11, pair(control)),
+            (17, pair(emissive)),
+            (19, pair(occlusion)),
+            (21, pair(metal_rough)),
         ];
         let derived = self
             .material_inputs
             .iter()
             .zip(inputs.parts)
             .flat_map(|(input, part)| input.entries(&**part, inputs.data, inputs.source));
-        let entries: Vec<wgpu::BindGroupEntry> = CORE_BINDINGS
-            .into_iter()
-            .zip(resources)
-            .map(|(binding, resource)| wgpu::BindGroupEntry { binding, resource })
-            .chain(derived)
-            .collect();
+        let entries: Vec<wgpu::BindGroupEntry> = std::iter::once(wgpu::BindGroupEntry {
+            binding: 0,
+            resource: buffer.as_entire_binding(),
+        })
+        .chain(
+            textures_at
+                .into_iter()
+                .flat_map(|(binding, (view, sampler))| {
+                    [
+                        wgpu::BindGroupEntry {
+                            binding,
+                            resource: wgpu::BindingResource::TextureView(view),
+                        },
+                        wgpu::BindGroupEntry {
+                            binding: binding + 1,
+                            resource: wgpu::BindingResource::Sampler(sampler),
+                        },
+                    ]
+                }),
+        )
+        .chain(derived)
+        .collect();
         let bind_group = gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some(&format!("material {} bind group", m.name)),
             layout: &self.layouts.material,

@@ -210,11 +210,6 @@ impl Renderer {
             .find_map(|l| l.as_any().downcast_ref::<T>())
     }
 
-    /// The ids of the lighting inputs, in group 3's order.
-    pub fn lighting_input_ids(&self) -> Vec<&'static str> {
-        self.lighting.iter().map(|l| l.id()).collect()
-    }
-
     /// The GPU context.
     pub fn gpu(&self) -> &GpuContext {
         &self.gpu
