@@ -100,27 +100,19 @@ fn benchmark_scenes_load_and_render() {
     }
 }
 
-/// A scene whose one casting light is one spot light has a shadow-map array of one map.
-/// wgpu's GL backend makes a one-layer texture a 2D one, and the array the lookups bind then
-/// read nothing: the spot light's whole contribution was lost on GL (mean difference of 9.6
-/// levels against Vulkan at 480×270 before the array was given a second layer). The
-/// `shadows` scene with its spot light alone must draw on GL as on Vulkan, its spot light
-/// lighting the floor.
+/// wgpu's GL backend picks a texture's GL target from its layer count when the texture is
+/// made (1 layer: 2D, 6: cube, a larger multiple of 6: cube array), so a shadow-map array of
+/// one map (one spot light) or six (one point light) was not an array there, and the
+/// lookups read nothing: that light's whole contribution was lost on GL (a mean difference
+/// of 9.6 and 9.2 levels against Vulkan at 480×270 before `gpu::array_layers_for_gl`). The
+/// `shadows` scene with its spot light alone, and with its point light alone, must draw on
+/// GL as on Vulkan, the light lighting the frame.
 #[test]
-fn a_lone_spot_lights_shadow_map_is_read_on_the_gl_backend_as_on_vulkan() {
+fn a_lone_spot_or_point_lights_shadow_maps_are_read_on_the_gl_backend_as_on_vulkan() {
+    use mappa::math::Light;
     let gl = mappa::gpu::GpuContext::new(Some("gl"))
         .expect("wgpu's GL backend (scripts/ensure-deps installs Mesa's EGL and GL)");
     let vulkan = gpu();
-    let mut data = load_builtin("shadows").unwrap();
-    let spot = data
-        .lights
-        .iter()
-        .position(|l| matches!(l, mappa::math::Light::Spot { .. }))
-        .expect("the shadows scene has a spot light");
-    data.lights = vec![data.lights[spot]];
-    data.light_orbits = vec![data.light_orbits[spot]];
-    data.light_shadows = vec![data.light_shadows[spot]];
-    assert!(data.light_shadows[0].is_some(), "the spot light casts");
     let render = |gpu: &mappa::gpu::GpuContext, data: mappa::scene::SceneData| {
         let mut renderer = Renderer::new(gpu).unwrap();
         let mut scene = renderer.prepare(data).unwrap();
@@ -130,24 +122,44 @@ fn a_lone_spot_lights_shadow_map_is_read_on_the_gl_backend_as_on_vulkan() {
         gpu.check_validation().expect("no validation errors");
         img
     };
-    let on_gl = render(&gl, data.clone());
-    let on_vulkan = render(&vulkan, data.clone());
-    let (mean, _) = common::flip_mean(&on_vulkan, &on_gl);
-    // The spot light does light the frame: without it the floor is darker.
-    let mut dark = data;
-    if let mappa::math::Light::Spot { intensity, .. } = &mut dark.lights[0] {
-        *intensity = 0.0;
+    let scene = load_builtin("shadows").unwrap();
+    for (kind, is_kind) in [
+        (
+            "spot",
+            (|l: &Light| matches!(l, Light::Spot { .. })) as fn(&Light) -> bool,
+        ),
+        ("point", |l: &Light| matches!(l, Light::Point { .. })),
+    ] {
+        let mut data = scene.clone();
+        let i = data
+            .lights
+            .iter()
+            .position(is_kind)
+            .unwrap_or_else(|| panic!("the shadows scene has a {kind} light"));
+        data.lights = vec![data.lights[i]];
+        data.light_orbits = vec![data.light_orbits[i]];
+        data.light_shadows = vec![data.light_shadows[i]];
+        assert!(data.light_shadows[0].is_some(), "the {kind} light casts");
+        let on_gl = render(&gl, data.clone());
+        let on_vulkan = render(&vulkan, data.clone());
+        let (mean, _) = common::flip_mean(&on_vulkan, &on_gl);
+        // The light does light the frame: without it the floor is darker.
+        let mut dark = data;
+        if let Light::Spot { intensity, .. } | Light::Point { intensity, .. } = &mut dark.lights[0]
+        {
+            *intensity = 0.0;
+        }
+        let unlit = render(&vulkan, dark);
+        let (lit, _) = common::flip_mean(&on_vulkan, &unlit);
+        assert!(
+            lit > 0.05,
+            "the {kind} light changes the frame (mean FLIP {lit})"
+        );
+        assert!(
+            mean <= 0.02,
+            "a lone {kind} light: GL differs from Vulkan by mean FLIP {mean} (the light's contribution: {lit})"
+        );
     }
-    let unlit = render(&vulkan, dark);
-    let (lit_by_spot, _) = common::flip_mean(&on_vulkan, &unlit);
-    assert!(
-        lit_by_spot > 0.05,
-        "the spot light changes the frame (mean FLIP {lit_by_spot})"
-    );
-    assert!(
-        mean <= 0.02,
-        "GL differs from Vulkan by mean FLIP {mean} (the spot light's contribution lost: {lit_by_spot})"
-    );
 }
 
 /// wgpu's GL backend (Mesa's llvmpipe through EGL) draws every built-in scene as lavapipe's

@@ -21,7 +21,8 @@ pub use target::{
     read_buffer, readback_texture, readback_texture_layer, readback_texture_level, staging_copy,
 };
 pub use texture::{
-    GpuCubeTexture, GpuTexture, SamplerOptions, TextureFilter, TextureWrap, generate_mip_chain,
+    GpuCubeTexture, GpuTexture, SamplerOptions, TextureFilter, TextureWrap, array_layers_for_gl,
+    generate_mip_chain,
 };
 
 use std::sync::{Arc, Mutex};

@@ -362,6 +362,16 @@ impl GpuTexture {
     }
 }
 
+/// The layer count to give a 2D array texture that should hold `n` layers, so that wgpu's GL
+/// backend makes it an array: that backend picks a texture's GL target from its layer count
+/// when the texture is made (1 layer: 2D, 6: cube, a larger multiple of 6: cube array) and
+/// cannot bind it as an array otherwise (the lookups then read nothing). At least 2, never
+/// a multiple of 6; the extra layer is left unused. Other backends do not need it.
+pub fn array_layers_for_gl(n: u32) -> u32 {
+    let n = n.max(2);
+    if n.is_multiple_of(6) { n + 1 } else { n }
+}
+
 /// A cube texture on the GPU (6 layers, a mip chain each) with a trilinear, clamp-to-edge
 /// sampler: a scene's environment, and the stand-in a scene without one binds. Its faces are
 /// in layer order +X, −X, +Y, −Y, +Z, −Z, each as the Vulkan cube-map table lays it out
@@ -414,6 +424,21 @@ impl GpuCubeTexture {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn array_layer_counts_avoid_the_gl_backends_2d_and_cube_targets() {
+        // Never one layer or a multiple of six, never fewer than asked, and the least such
+        // count (what the GL heuristics would take for 2D, cube or cube array is skipped).
+        let takes_as_array = |k: u32| k >= 2 && !k.is_multiple_of(6);
+        for n in 0..64 {
+            let k = array_layers_for_gl(n);
+            assert!(takes_as_array(k) && k >= n, "{n} -> {k}");
+            assert!(
+                (n..k).all(|j| !takes_as_array(j)),
+                "{n} -> {k} is not the least"
+            );
+        }
+    }
     use crate::assets::srgb_to_linear;
 
     #[test]

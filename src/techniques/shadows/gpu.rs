@@ -111,9 +111,9 @@ pub fn shadow_map_bytes(data: &SceneData) -> u64 {
     u64::from(side).pow(2) * u64::from(layers) * 4
 }
 
-/// The array's side and layer count for `data`'s casting lights (0 layers when none casts).
-/// At least two layers when any does: wgpu's GL backend makes a one-layer texture a 2D one
-/// and then cannot bind it as the array the lookups read (one spot light's map).
+/// The array's side and layer count for `data`'s casting lights (0 layers when none casts),
+/// the count padded so that wgpu's GL backend makes an array of it
+/// ([`crate::gpu::array_layers_for_gl`]: one spot light's one map, one point light's six).
 fn array_size(data: &SceneData) -> (u32, u32) {
     let mut side = 0;
     let mut layers = 0;
@@ -123,7 +123,12 @@ fn array_size(data: &SceneData) -> (u32, u32) {
             layers += layers_of(light, s);
         }
     }
-    (side, if layers == 0 { 0 } else { layers.max(2) })
+    let layers = if layers == 0 {
+        0
+    } else {
+        crate::gpu::array_layers_for_gl(layers)
+    };
+    (side, layers)
 }
 
 /// A light's kind as `SHADOW_LIGHTS` codes it.
@@ -140,7 +145,7 @@ impl GpuShadows {
     pub fn new(gpu: &GpuContext, frame: &wgpu::BindGroupLayout, data: &SceneData) -> Result<Self> {
         let (side, layers) = array_size(data);
         // The stand-in of a scene without shadows: 1×1, two layers (see `array_size`).
-        let (side, layers) = (side.max(1), layers.max(2));
+        let (side, layers) = (side.max(1), crate::gpu::array_layers_for_gl(layers));
         let texture = gpu.device.create_texture(&wgpu::TextureDescriptor {
             label: Some("shadow maps"),
             size: wgpu::Extent3d {
