@@ -494,7 +494,7 @@ fn render(gpu: &GpuContext, args: &RenderArgs) -> Result<()> {
         frame_path(&args.output, 1).display(),
         frame_path(&args.output, args.frames).display()
     );
-    for line in scene.capture_report() {
+    for line in renderer.capture_report(&scene) {
         eprintln!("{line}");
     }
     Ok(())

@@ -9,9 +9,11 @@ use mappa::gpu::RgbaImage;
 use mappa::math::{Camera, Projection};
 use mappa::render::{GpuScene, Renderer};
 use mappa::scene::{EnvMapping, MaterialData, MirrorSettings, SceneData};
+use mappa::techniques::dynamic_cube::capture::Probes;
 use mappa::techniques::dynamic_cube::{ProbeSettings, RefreshPolicy};
 use mappa::techniques::environment::CubeFace;
 use mappa::techniques::mirror::ReusePolicy;
+use mappa::techniques::mirror::capture::Mirrors;
 
 const W: u32 = 128;
 const H: u32 = 128;
@@ -94,7 +96,8 @@ fn an_object_on_the_plus_x_side_appears_in_the_plus_x_face_and_on_that_side() {
     let img = frame(&mut renderer, &mut scene, 0.0);
     let centre = |scene: &GpuScene, face| {
         let f = scene
-            .probe(0)
+            .capture_part::<Probes>()
+            .and_then(|p| p.probe(0))
             .expect("the probe")
             .read_face(&gpu, face)
             .unwrap();
@@ -140,11 +143,21 @@ fn one_face_per_frame_renews_the_whole_cube_in_six_frames() {
         ))
         .unwrap();
     frame(&mut renderer, &mut scene, 0.0);
-    assert_eq!(scene.probe_state(0).unwrap().faces_rendered, 1);
+    assert_eq!(
+        scene
+            .capture_part::<Probes>()
+            .and_then(|p| p.state(0))
+            .unwrap()
+            .faces_rendered,
+        1
+    );
     for _ in 1..6 {
         frame(&mut renderer, &mut scene, 0.0);
     }
-    let state = scene.probe_state(0).unwrap();
+    let state = scene
+        .capture_part::<Probes>()
+        .and_then(|p| p.state(0))
+        .unwrap();
     assert_eq!(state.faces_rendered, 6);
     let frames: Vec<u64> = state
         .last_refresh
@@ -168,21 +181,37 @@ fn on_demand_probes_refresh_only_when_asked() {
     scene.data.objects[1].position = Vec3::new(-3.0, 0.0, 0.0);
     frame(&mut renderer, &mut scene, 0.0);
     assert_eq!(
-        scene.probe_state(0).unwrap().faces_rendered,
+        scene
+            .capture_part::<Probes>()
+            .and_then(|p| p.state(0))
+            .unwrap()
+            .faces_rendered,
         6,
         "no refresh without a request"
     );
     let stale = scene
-        .probe(0)
+        .capture_part::<Probes>()
+        .and_then(|p| p.probe(0))
         .expect("the probe")
         .read_face(&gpu, CubeFace::PosX)
         .unwrap();
     assert!(is_red(stale.get_pixel(32, 32)), "the old image is kept");
-    scene.request_probe_refresh(0);
+    scene
+        .capture_part_mut::<Probes>()
+        .unwrap()
+        .request_refresh(0);
     frame(&mut renderer, &mut scene, 0.0);
-    assert_eq!(scene.probe_state(0).unwrap().faces_rendered, 12);
+    assert_eq!(
+        scene
+            .capture_part::<Probes>()
+            .and_then(|p| p.state(0))
+            .unwrap()
+            .faces_rendered,
+        12
+    );
     let fresh = scene
-        .probe(0)
+        .capture_part::<Probes>()
+        .and_then(|p| p.probe(0))
         .expect("the probe")
         .read_face(&gpu, CubeFace::NegX)
         .unwrap();
@@ -259,7 +288,11 @@ fn a_symmetric_scene_looks_the_same_through_the_mirror_as_directly() {
     let mut renderer = Renderer::new(&gpu).unwrap();
     let mut scene = renderer.prepare(mirror_scene()).unwrap();
     let composite = frame(&mut renderer, &mut scene, 0.0);
-    let reflection = scene.read_mirror_image(&gpu, 0).unwrap();
+    let reflection = scene
+        .capture_part::<Mirrors>()
+        .unwrap()
+        .read_image(&gpu, 0)
+        .unwrap();
 
     // What the mirror must show: the mirror images of the objects, seen directly.
     let mut behind = SceneData::empty("mirrored objects");
@@ -317,7 +350,11 @@ fn objects_behind_the_mirror_do_not_appear_in_it() {
     .position = Vec3::new(0.0, 0.0, -1.5);
     let mut scene = renderer.prepare(data).unwrap();
     let composite = frame(&mut renderer, &mut scene, 0.0);
-    let reflection = scene.read_mirror_image(&gpu, 0).unwrap();
+    let reflection = scene
+        .capture_part::<Mirrors>()
+        .unwrap()
+        .read_image(&gpu, 0)
+        .unwrap();
     assert!(
         !reflection.pixels().any(is_green),
         "the cube behind the mirror was reflected"
@@ -336,20 +373,112 @@ fn the_mirror_image_is_reused_while_nothing_moves() {
     let mut scene = renderer.prepare(mirror_scene()).unwrap();
     let first = frame(&mut renderer, &mut scene, 0.0);
     let second = frame(&mut renderer, &mut scene, 0.0);
-    let stats = scene.mirror_stats(0).unwrap();
+    let stats = scene
+        .capture_part::<Mirrors>()
+        .and_then(|m| m.stats(0))
+        .unwrap();
     assert_eq!((stats.renders, stats.reuses), (1, 1));
     assert_eq!(count_differing(&first, &second), 0);
     // A move below the threshold keeps the image; a real move re-renders.
     scene.data.camera.position.x += 0.005;
     frame(&mut renderer, &mut scene, 0.0);
-    assert_eq!(scene.mirror_stats(0).unwrap().renders, 1);
+    assert_eq!(
+        scene
+            .capture_part::<Mirrors>()
+            .and_then(|m| m.stats(0))
+            .unwrap()
+            .renders,
+        1
+    );
     scene.data.camera.position.x += 1.0;
     frame(&mut renderer, &mut scene, 0.0);
-    assert_eq!(scene.mirror_stats(0).unwrap().renders, 2);
+    assert_eq!(
+        scene
+            .capture_part::<Mirrors>()
+            .and_then(|m| m.stats(0))
+            .unwrap()
+            .renders,
+        2
+    );
     // An object that moves (even with the camera still) forces a re-render.
     scene.data.objects[1].position.x += 0.3;
     frame(&mut renderer, &mut scene, 0.0);
-    assert_eq!(scene.mirror_stats(0).unwrap().renders, 3);
+    assert_eq!(
+        scene
+            .capture_part::<Mirrors>()
+            .and_then(|m| m.stats(0))
+            .unwrap()
+            .renders,
+        3
+    );
+}
+
+/// The object captures are scheduled in registry order and a mirror's reuse fingerprint
+/// counts what the captures before it drew (`ObjectCapture::generation`): a still mirror in
+/// front of which an on-demand probe refreshes must draw its image again (the probe's
+/// object looks different), and otherwise keep it. Two mirrors must not count each other,
+/// or each one's render would make the other render again, every frame.
+#[test]
+fn a_still_mirror_redraws_when_a_probe_refreshes_and_two_mirrors_keep_their_images() {
+    let gpu = gpu();
+    let mut renderer = Renderer::new(&gpu).unwrap();
+    let mut data = mirror_scene();
+    let chrome = MaterialData {
+        name: "chrome".into(),
+        environment: EnvMapping::Cube,
+        reflectivity: 1.0,
+        ..MaterialData::default()
+    };
+    let ball = data.objects.len();
+    let probed = data.push_object("chrome ball", Mesh::uv_sphere(0.3, 32, 16), chrome);
+    probed.position = Vec3::new(0.0, 0.9, 1.2);
+    probed.probe = Some(ProbeSettings {
+        refresh: RefreshPolicy::OnDemand,
+        every: 1,
+        size: 16,
+    });
+    let mut scene = renderer.prepare(data).unwrap();
+    let renders = |scene: &GpuScene| {
+        let m = scene.capture_part::<Mirrors>().unwrap().stats(0).unwrap();
+        let faces = scene.capture_part::<Probes>().unwrap().state(ball).unwrap();
+        (m.renders, faces.faces_rendered)
+    };
+    frame(&mut renderer, &mut scene, 0.0);
+    frame(&mut renderer, &mut scene, 0.0);
+    assert_eq!(renders(&scene), (1, 6), "still: the mirror keeps its image");
+    scene
+        .capture_part_mut::<Probes>()
+        .unwrap()
+        .request_refresh(ball);
+    frame(&mut renderer, &mut scene, 0.0);
+    assert_eq!(
+        renders(&scene),
+        (2, 12),
+        "the probe refreshed: the mirror redraws"
+    );
+    frame(&mut renderer, &mut scene, 0.0);
+    assert_eq!(renders(&scene), (2, 12), "still again");
+
+    // A second mirror in front of the first: after the first frame, both keep their images.
+    let mut two = mirror_scene();
+    let second = two.objects[0].clone();
+    two.objects.push(mappa::scene::ObjectData {
+        name: "second mirror".into(),
+        position: Vec3::new(0.0, 0.0, 3.0),
+        ..second
+    });
+    let mut scene = renderer.prepare(two).unwrap();
+    for _ in 0..3 {
+        frame(&mut renderer, &mut scene, 0.0);
+    }
+    let mirrors = scene.capture_part::<Mirrors>().unwrap();
+    let counts: Vec<(u64, u64)> = [0, 3]
+        .map(|o| {
+            let s = mirrors.stats(o).unwrap();
+            (s.renders, s.reuses)
+        })
+        .to_vec();
+    assert_eq!(counts, [(1, 2), (1, 2)], "(renders, reuses) of each mirror");
 }
 
 /// Unlit objects above an unlit mirror floor (reflectivity 1).
@@ -463,7 +592,10 @@ fn a_sequence_frame_equals_a_fresh_render_of_its_time_in_front_of_a_mirror() {
             "frame {k} (t = {t}) differs from a fresh render"
         );
     }
-    let stats = scene.mirror_stats(0).unwrap();
+    let stats = scene
+        .capture_part::<Mirrors>()
+        .and_then(|m| m.stats(0))
+        .unwrap();
     assert_eq!((stats.renders, stats.reuses), (times.len() as u64, 0));
 
     // Without the light's orbit and the fire, the same still camera reuses the image over
@@ -476,6 +608,9 @@ fn a_sequence_frame_equals_a_fresh_render_of_its_time_in_front_of_a_mirror() {
     for &t in &times {
         frame(&mut renderer, &mut scene, t);
     }
-    let stats = scene.mirror_stats(0).unwrap();
+    let stats = scene
+        .capture_part::<Mirrors>()
+        .and_then(|m| m.stats(0))
+        .unwrap();
     assert_eq!((stats.renders, stats.reuses), (1, times.len() as u64 - 1));
 }

@@ -141,6 +141,53 @@ fn every_stage_participant_is_registered_and_built_only_for_the_scenes_that_use_
     assert!(problems.is_empty(), "{problems:#?}");
 }
 
+/// The object captures (`techniques::registry::object_captures`: the scene drawn from
+/// other viewpoints for an object, shown on its surface; the render core names none of
+/// them) are registry lines: the scenes of each one's line make its part, and with its
+/// switch off they make none and draw no capture of that kind.
+#[test]
+fn every_object_capture_is_registered_and_made_only_for_the_scenes_that_use_it() {
+    let gpu = common::gpu();
+    let mut renderer = mappa::render::Renderer::new(&gpu).unwrap();
+    let ids: Vec<&str> = mappa::techniques::registry::object_captures()
+        .iter()
+        .map(|c| c.id())
+        .collect();
+    assert_eq!(
+        ids,
+        ["probes", "mirrors"],
+        "the registered captures, in order"
+    );
+    let mut problems = Vec::new();
+    for id in ids {
+        let Some(t) = REGISTRY.iter().find(|t| t.switch.id == id) else {
+            problems.push(format!(
+                "object capture {id}: no registry line has its switch"
+            ));
+            continue;
+        };
+        for scene in t.scenes {
+            let data = load_builtin(scene).unwrap();
+            let mut off = Controls::default();
+            off.set(&t.switch, false);
+            let mut on = renderer.prepare(data.clone()).unwrap();
+            renderer.render_image(&mut on, 0.0, 64, 48, false).unwrap();
+            if !renderer.object_captures_used(&on).contains(&id) {
+                problems.push(format!("{id}: {scene} does not make it"));
+            }
+            if renderer.capture_report(&on).is_empty() {
+                problems.push(format!("{id}: {scene} reports no capture"));
+            }
+            let without = renderer.prepare(apply(&data, &off)).unwrap();
+            if renderer.object_captures_used(&without).contains(&id) {
+                problems.push(format!("{id}: {scene} makes it with its switch off"));
+            }
+        }
+    }
+    gpu.check_validation().expect("no validation errors");
+    assert!(problems.is_empty(), "{problems:#?}");
+}
+
 /// The frame output (`techniques::registry::frame_output`, through which the main view
 /// reaches its target; the render core names no technique for it) is a registry line: the
 /// frames of its scenes pass through it and it changes them, with its switch off or under a
@@ -337,7 +384,7 @@ fn every_material_input_is_registered_and_binds_what_its_shader_declares() {
 /// no longer named must come off its list.
 #[test]
 fn the_render_core_names_only_the_techniques_it_is_known_to_name() {
-    const RUST_STILL_NAMED: &[&str] = &["billboard", "dynamic_cube", "impostor", "mirror"];
+    const RUST_STILL_NAMED: &[&str] = &["billboard", "impostor"];
     const WGSL_STILL_IMPORTED: &[&str] = &[
         "bump",
         "displacement",

@@ -1052,7 +1052,8 @@ fn a_probe_lights_its_physically_based_object_prefiltered_each_refresh() {
             .expect("render");
         let faces = CubeFace::ALL.map(|f| {
             let img = scene
-                .probe(1)
+                .capture_part::<mappa::techniques::dynamic_cube::capture::Probes>()
+                .and_then(|p| p.probe(1))
                 .expect("the probe")
                 .read_face(&gpu, f)
                 .expect("probe face");
@@ -1060,7 +1061,8 @@ fn a_probe_lights_its_physically_based_object_prefiltered_each_refresh() {
         });
         let cube = CubeImage::from_faces(faces).expect("probe cube");
         let light = scene
-            .probe(1)
+            .capture_part::<mappa::techniques::dynamic_cube::capture::Probes>()
+            .and_then(|p| p.probe(1))
             .and_then(|p| p.light())
             .expect("the gold ball is lit by its probe");
         let levels: Vec<_> = (0..prefilter::LEVELS)

@@ -6,6 +6,7 @@
 //! target. Neither side imports the other for these, so the techniques never import
 //! the render core.
 
+pub mod capture;
 pub mod lighting;
 pub mod material;
 pub mod output;

@@ -7,17 +7,16 @@ use super::{MaterialUniform, ObjectUniform, Renderer, features, material_feature
 use crate::assets::Mesh;
 use crate::error::{Error, Result};
 use crate::frame::SceneView;
+use crate::frame::capture::{CaptureScene, CaptureSurface};
 use crate::frame::lighting::LightingScene;
 use crate::frame::material::MaterialScene;
 use crate::frame::stage::{ErasedPart, SceneInputs, StageReading};
 use crate::gpu::{GpuContext, GpuCubeTexture, GpuTexture, RgbaImage};
-use crate::scene::{EnvMapping, MaterialData, MirrorSettings, SceneData};
+use crate::scene::{MaterialData, SceneData};
 use crate::techniques::billboard::{
     BillboardGroup, BillboardMode, BillboardTexture, GpuBillboards,
 };
-use crate::techniques::dynamic_cube::{GpuProbe, ProbeState};
 use crate::techniques::impostor::{GpuImpostor, ImpostorAtlas, ImpostorParts, bounding_sphere};
-use crate::techniques::mirror::{GpuMirror, MirrorStats};
 
 /// A mesh on the GPU.
 pub struct GpuMesh {
@@ -111,8 +110,12 @@ pub struct GpuScene {
     pub(super) lighting_code: u32,
     /// Group 3 of the surface pipelines (`Layouts::lighting`).
     pub(super) lighting_group: wgpu::BindGroup,
-    pub(super) probes: Vec<GpuProbe>,
-    pub(super) mirrors: Vec<GpuMirror>,
+    /// Each object capture's part (`Renderer::captures`' order), `None` where no object of
+    /// the scene asks for it.
+    pub(super) capture_parts: Vec<Option<Box<dyn std::any::Any>>>,
+    /// The materials (in `materials`) of each capture's surfaces, in the order of its
+    /// `surfaces`.
+    pub(super) capture_materials: Vec<Vec<usize>>,
     pub(super) billboard_groups: Vec<GpuBillboards>,
     pub(super) impostors: Vec<GpuImpostor>,
     pub(super) impostor_billboards: Vec<GpuBillboards>,
@@ -125,14 +128,22 @@ pub struct GpuScene {
 }
 
 impl GpuScene {
-    /// The probe on `object` (a test reads the prefiltered cube it lights its object with,
-    /// `GpuProbe::light`).
-    pub fn probe(&self, object: usize) -> Option<&GpuProbe> {
-        self.probes.iter().find(|p| p.object == object)
+    /// The part of type `P` of an object capture (`frame::capture`), when the scene has one:
+    /// how a technique's own calls and tests reach its probes or mirrors without the core
+    /// naming them.
+    pub fn capture_part<P: 'static>(&self) -> Option<&P> {
+        self.capture_parts
+            .iter()
+            .flatten()
+            .find_map(|p| p.downcast_ref::<P>())
     }
 
-    pub(super) fn mirror(&self, object: usize) -> Option<&GpuMirror> {
-        self.mirrors.iter().find(|m| m.object == object)
+    /// [`GpuScene::capture_part`], mutable (a refresh asked of a probe).
+    pub fn capture_part_mut<P: 'static>(&mut self) -> Option<&mut P> {
+        self.capture_parts
+            .iter_mut()
+            .flatten()
+            .find_map(|p| p.downcast_mut::<P>())
     }
 
     /// The lighting inputs' codes together, the surface pipelines' `SHADOW_LIGHTS`
@@ -148,41 +159,6 @@ impl GpuScene {
         self.lighting_parts
             .iter()
             .find_map(|p| p.downcast_ref::<P>())
-    }
-
-    /// The refresh bookkeeping of the probe on `object`.
-    pub fn probe_state(&self, object: usize) -> Option<&ProbeState> {
-        self.probe(object).map(|p| &p.state)
-    }
-
-    /// Asks the probe on `object` to refresh at the next frame (on-demand policy).
-    pub fn request_probe_refresh(&mut self, object: usize) {
-        if let Some(p) = self.probes.iter_mut().find(|p| p.object == object) {
-            p.state.request();
-        }
-    }
-
-    /// One line per capture: probe face renders and mirror renders/reuses so far.
-    pub fn capture_report(&self) -> Vec<String> {
-        let name = |i: usize| self.data.objects[i].name.clone();
-        let probes = self.probes.iter().map(|p| {
-            format!(
-                "probe {:?}: {} face renders in {} frames ({:?})",
-                name(p.object),
-                p.state.faces_rendered,
-                p.state.frame,
-                p.settings.refresh
-            )
-        });
-        let mirrors = self.mirrors.iter().map(|m| {
-            format!(
-                "mirror {:?}: {} renders, {} reuses",
-                name(m.object),
-                m.stats.renders,
-                m.stats.reuses
-            )
-        });
-        probes.chain(mirrors).collect()
     }
 
     /// Captures made so far by impostor group `group`.
@@ -213,20 +189,6 @@ impl GpuScene {
         }
         let side = (i.side() >> level).max(1);
         crate::gpu::readback_texture_level(gpu, &i.target.texture, (level, 0), side, side).map(Some)
-    }
-
-    /// Renders and reuses of the mirror on `object`.
-    pub fn mirror_stats(&self, object: usize) -> Option<MirrorStats> {
-        self.mirror(object).map(|m| m.stats)
-    }
-
-    /// Reads back the current image of the mirror on `object`.
-    pub fn read_mirror_image(&self, gpu: &GpuContext, object: usize) -> Result<RgbaImage> {
-        let m = self
-            .mirror(object)
-            .ok_or_else(|| Error::InvalidArgument(format!("object {object} is not a mirror")))?;
-        let (w, h) = (m.target.shape.width, m.target.shape.height);
-        crate::gpu::readback_texture(gpu, &m.target.texture, w, h)
     }
 }
 
@@ -299,6 +261,16 @@ impl Renderer {
             .zip(&scene.stage_parts)
             .filter(|(_, part)| part.is_some())
             .map(|(s, _)| s.place().id)
+            .collect()
+    }
+
+    /// The ids of the object captures `scene` uses (those that made a part for it).
+    pub fn object_captures_used(&self, scene: &GpuScene) -> Vec<&'static str> {
+        self.captures
+            .iter()
+            .zip(&scene.capture_parts)
+            .filter(|(_, part)| part.is_some())
+            .map(|(c, _)| c.id())
             .collect()
     }
 
@@ -388,52 +360,36 @@ impl Renderer {
             .map(|(mi, m)| self.material(m, &textures, env_cube, env_image(m), &derived(mi)))
             .collect::<Vec<_>>();
         let mut object_materials: Vec<usize> = data.objects.iter().map(|o| o.material).collect();
-        let mut probes = Vec::new();
-        let mut mirrors = Vec::new();
-        for (i, o) in data.objects.iter().enumerate() {
-            let Some(m) = data.materials.get(o.material) else {
-                continue; // check_references rejected this already
-            };
-            if let Some(settings) = o.probe {
-                let label = format!("probe {}", o.name);
-                let probe = GpuProbe::new(gpu, i, settings, &self.layouts.frame, (&label, m.pbr));
-                // A physically based object reads its specular light from the probe's
-                // prefiltered cube, bound in place of the material's cube.
-                let cube = probe
-                    .light()
-                    .map_or((&probe.target.sampled, &probe.target.sampler), |l| {
-                        l.binding()
-                    });
-                let mut material =
-                    self.material(m, &textures, cube, env_image(m), &derived(o.material));
-                if probe.light().is_some() {
-                    material.features |= features::PROBE_LIGHT;
-                }
-                materials.push(material);
-                object_materials[i] = materials.len() - 1;
-                probes.push(probe);
-            }
-            if let Some(settings) = o.mirror {
-                let label = format!("mirror {}", o.name);
-                let mirror = GpuMirror::new(
-                    gpu,
-                    i,
-                    settings,
-                    &self.layouts.frame,
-                    materials.len(),
-                    &label,
-                );
-                let surface = mirror_material(m, &settings);
-                materials.push(self.material(
-                    &surface,
-                    &textures,
+        // The object captures (probes, mirrors): each one's objects drawn with the surface
+        // it describes, in registry order (an object with two is drawn with the last).
+        let capture_scene = CaptureScene {
+            gpu,
+            data: &data,
+            frame_layout: &self.layouts.frame,
+        };
+        let capture_parts = self
+            .captures
+            .iter()
+            .map(|c| c.upload(&capture_scene))
+            .collect::<Result<Vec<_>>>()?;
+        let mut capture_materials = Vec::new();
+        for (capture, part) in self.captures.iter().zip(&capture_parts) {
+            let surfaces = part
+                .as_ref()
+                .map(|p| capture.surfaces(&**p, &data))
+                .unwrap_or_default();
+            let mut indices = Vec::new();
+            for surface in &surfaces {
+                let inputs = (
+                    &textures[..],
                     env_cube,
-                    (&mirror.target.sampled, &mirror.target.sampler),
-                    &derived(o.material),
-                ));
-                object_materials[i] = materials.len() - 1;
-                mirrors.push(mirror);
+                    &derived(surface_source(&data, surface)),
+                );
+                materials.push(self.capture_material(surface, inputs));
+                object_materials[surface.object] = materials.len() - 1;
+                indices.push(materials.len() - 1);
             }
+            capture_materials.push(indices);
         }
         let meshes = data
             .meshes
@@ -612,8 +568,8 @@ impl Renderer {
             lighting_code,
             lighting_group,
             object_entries,
-            probes,
-            mirrors,
+            capture_parts,
+            capture_materials,
             billboard_groups,
             impostors,
             impostor_billboards,
@@ -732,31 +688,74 @@ impl Renderer {
         }
     }
 
-    /// Recreates mirror `mi`'s target at the main view's size and rebinds its surface.
-    pub(super) fn resize_mirror(&self, scene: &mut GpuScene, mi: usize, size: (u32, u32)) {
-        let object = &scene.data.objects[scene.mirrors[mi].object];
-        let label = format!("mirror {}", object.name);
-        let target = GpuMirror::target(&self.gpu, size, &label);
-        let surface = mirror_material(
-            &scene.data.materials[object.material],
-            &scene.mirrors[mi].settings,
-        );
-        let env_cube = scene.environment.as_ref().unwrap_or(&self.black_cube);
-        let group = self.material(
-            &surface,
-            &scene.textures,
-            (&env_cube.view, &env_cube.sampler),
-            (&target.sampled, &target.sampler),
-            &DerivedInputs {
-                data: &scene.data,
-                parts: &scene.material_parts,
-                source: object.material,
-            },
-        );
-        let m = &mut scene.mirrors[mi];
-        scene.materials[m.material] = group;
-        m.set_target(target);
+    /// The material of a capture's surface: the surface's material with the capture's
+    /// images bound in place of the environment cube and image it replaces (the scene's and
+    /// the material's otherwise).
+    fn capture_material(
+        &self,
+        surface: &CaptureSurface,
+        (textures, env_cube, inputs): (
+            &[GpuTexture],
+            (&wgpu::TextureView, &wgpu::Sampler),
+            &DerivedInputs,
+        ),
+    ) -> GpuMaterial {
+        let env_image = surface.env_image.unwrap_or_else(|| {
+            let t = surface
+                .material
+                .env_image
+                .and_then(|i| textures.get(i))
+                .unwrap_or(&self.white);
+            (&t.view, &t.sampler)
+        });
+        let cube = surface.env_cube.unwrap_or(env_cube);
+        let mut material = self.material(&surface.material, textures, cube, env_image, inputs);
+        if surface.prefiltered {
+            material.features |= features::PROBE_LIGHT;
+        }
+        material
     }
+
+    /// Makes capture `k`'s surfaces' materials again (its images were remade: a mirror's
+    /// target at the main view's new size).
+    pub(super) fn rebuild_capture_surfaces(&self, scene: &mut GpuScene, k: usize) {
+        let (Some(capture), Some(Some(part))) = (self.captures.get(k), scene.capture_parts.get(k))
+        else {
+            return;
+        };
+        let env_cube = scene.environment.as_ref().unwrap_or(&self.black_cube);
+        let rebuilt: Vec<GpuMaterial> = capture
+            .surfaces(&**part, &scene.data)
+            .iter()
+            .map(|surface| {
+                let inputs = DerivedInputs {
+                    data: &scene.data,
+                    parts: &scene.material_parts,
+                    source: surface_source(&scene.data, surface),
+                };
+                self.capture_material(
+                    surface,
+                    (
+                        &scene.textures,
+                        (&env_cube.view, &env_cube.sampler),
+                        &inputs,
+                    ),
+                )
+            })
+            .collect();
+        let indices = scene.capture_materials.get(k).cloned().unwrap_or_default();
+        for (i, material) in indices.into_iter().zip(rebuilt) {
+            if let Some(slot) = scene.materials.get_mut(i) {
+                *slot = material;
+            }
+        }
+    }
+}
+
+/// The scene material a capture's surface is made from (its object's), whose derived
+/// inputs (splat layers, slope maps) it binds.
+fn surface_source(data: &SceneData, surface: &CaptureSurface) -> usize {
+    data.objects.get(surface.object).map_or(0, |o| o.material)
 }
 
 /// Checks that every index in `data` points at something (scene files are checked when
@@ -824,15 +823,4 @@ pub(super) fn check_references(data: &SceneData) -> Result<()> {
         }
     }
     Ok(())
-}
-
-/// The surface of a mirror: its scene material showing the reflection image.
-pub(super) fn mirror_material(base: &MaterialData, settings: &MirrorSettings) -> MaterialData {
-    MaterialData {
-        name: format!("{} (mirror)", base.name),
-        environment: EnvMapping::Mirror,
-        reflectivity: settings.reflectivity,
-        env_image: None,
-        ..base.clone()
-    }
 }

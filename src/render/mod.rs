@@ -109,6 +109,10 @@ pub struct Renderer {
     /// Stand-ins bound when a material has no height map or normal map.
     zero_height: GpuTexture,
     flat_normal: GpuTexture,
+    /// The techniques that capture the scene for objects
+    /// (`techniques::registry::object_captures`: probes, mirrors); each scene holds their
+    /// parts in the same order (`GpuScene::capture_parts`).
+    captures: Vec<Box<dyn crate::frame::capture::ErasedCapture>>,
     /// The techniques that derive material bindings from the scene's textures
     /// (`techniques::registry::material_inputs`: splat layer arrays, slope maps); each
     /// scene holds their parts in the same order (`GpuScene::material_parts`).
@@ -198,7 +202,19 @@ impl Renderer {
             zero_height,
             flat_normal,
             material_inputs,
+            captures: crate::techniques::registry::object_captures(),
         })
+    }
+
+    /// One line per object capture of `scene`: probe face renders, mirror renders and reuses
+    /// so far.
+    pub fn capture_report(&self, scene: &GpuScene) -> Vec<String> {
+        self.captures
+            .iter()
+            .zip(&scene.capture_parts)
+            .filter_map(|(c, part)| Some(c.report(&**part.as_ref()?, &scene.data)))
+            .flatten()
+            .collect()
     }
 
     /// Lighting input `T` (`techniques::registry::lighting_inputs`), when it is registered:
@@ -344,8 +360,9 @@ impl Renderer {
             (PassKind::Main, &drawn),
             light_count,
         );
-        // Mirrored views (mirrors, probe faces) only where the scene has them.
-        if !scene.mirrors.is_empty() || !scene.probes.is_empty() {
+        // Mirrored views (the object captures': mirrors, probe faces) only where the scene
+        // has them.
+        if scene.capture_parts.iter().any(Option::is_some) {
             self.prepare_pipelines(
                 scene,
                 (crate::gpu::COLOR_FORMAT, 1),
@@ -356,15 +373,18 @@ impl Renderer {
 
         // Captures, each technique deciding what is due: probe faces under their refresh
         // policy, mirror views that may not be reused, impostors that turned too far.
-        for p in &mut scene.probes {
-            p.schedule(&gpu, &ctx);
-        }
-        let reflected = self.reflected_fingerprint(scene, &ctx);
-        for mi in 0..scene.mirrors.len() {
-            if scene.mirrors[mi].needs_resize(ctx.size) {
-                self.resize_mirror(scene, mi, ctx.size);
+        // Each object capture in registry order, seeing what those before it drew.
+        for k in 0..self.captures.len() {
+            if scene.capture_parts[k].is_none() {
+                continue;
             }
-            scene.mirrors[mi].schedule(&gpu, &ctx, &reflected);
+            let reflected = self.reflected_fingerprint(scene, &ctx);
+            let Some(part) = scene.capture_parts[k].as_mut() else {
+                continue;
+            };
+            if self.captures[k].schedule(&gpu, &mut **part, &ctx, &reflected) {
+                self.rebuild_capture_surfaces(scene, k);
+            }
         }
         for (imp, quads) in scene.impostors.iter_mut().zip(&scene.impostor_billboards) {
             let model = &scene.data.objects[imp.object];
@@ -400,18 +420,21 @@ impl Renderer {
             });
         self.record_depth_jobs(&mut encoder, scene);
         let background = scene.data.background.extend(1.0);
-        let jobs = scene
-            .probes
-            .iter()
-            .flat_map(|p| p.jobs(background))
-            .chain(scene.mirrors.iter().filter_map(|m| m.job(background)))
+        let object_captures = self.captures.iter().zip(&scene.capture_parts);
+        let jobs = object_captures
+            .clone()
+            .filter_map(|(c, part)| Some(c.jobs(&**part.as_ref()?, background)))
+            .flatten()
             .chain(scene.impostors.iter().filter_map(|i| i.job()));
         for job in jobs {
             self.record_capture(&mut encoder, scene, &job, (light_count, &in_captures));
         }
-        // Probes that light their object prefilter the faces just drawn.
-        for p in &scene.probes {
-            p.record_light(&gpu, &self.mips, &mut encoder);
+        // What follows the captures' passes (probes that light their object prefilter the
+        // faces just drawn).
+        for (c, part) in object_captures {
+            if let Some(part) = part {
+                c.record_after_jobs(&gpu, &self.mips, &mut encoder, &**part);
+            }
         }
         let spec = DrawSpec {
             frame_group: &scene.main_view.group,
@@ -564,7 +587,12 @@ impl Renderer {
     /// the scene shows something that changes with time without a transform (particles),
     /// so that a reused image can never be told from a fresh one.
     fn reflected_fingerprint(&self, scene: &GpuScene, ctx: &FrameContext) -> Vec<u32> {
-        let probe_generation: u64 = scene.probes.iter().map(|p| p.state.faces_rendered).sum();
+        let capture_generation: u64 = self
+            .captures
+            .iter()
+            .zip(&scene.capture_parts)
+            .filter_map(|(c, part)| Some(c.generation(&**part.as_ref()?)))
+            .sum();
         let impostor_generation: u64 = scene.impostors.iter().map(|i| i.state.captures).sum();
         let time = if scene.data.changes_with_time() {
             ctx.t
@@ -572,7 +600,7 @@ impl Renderer {
             0.0
         };
         let mut values: Vec<f32> = ctx.models.iter().flat_map(|m| m.to_cols_array()).collect();
-        values.push(probe_generation as f32);
+        values.push(capture_generation as f32);
         values.extend(ctx.ambient.to_array());
         values.push(self.debug_view as u32 as f32);
         values.push(impostor_generation as f32);

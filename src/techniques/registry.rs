@@ -434,6 +434,17 @@ pub fn material_inputs(
     ])
 }
 
+/// The techniques that capture the scene for objects (`frame::capture`), in the order they
+/// are scheduled and recorded (a mirror shows a probe's object as refreshed this frame):
+/// the render core's whole list of them. Each one's id is its switch's in [`REGISTRY`]
+/// (`tests/registry.rs`).
+pub fn object_captures() -> Vec<Box<dyn crate::frame::capture::ErasedCapture>> {
+    vec![
+        Box::new(super::dynamic_cube::capture::ProbeCaptures),
+        Box::new(super::mirror::capture::MirrorCaptures),
+    ]
+}
+
 /// The techniques that draw at a stage of the frame, in the order they draw within one
 /// stage: the render core's whole list of them (`crate::frame::stage`). Each one's id is
 /// its switch's in [`REGISTRY`] (`tests/registry.rs`).

@@ -23,6 +23,8 @@
 //! the object does not reflect itself; a probe's diffuse light is still the scene
 //! environment's harmonics.
 
+pub mod capture;
+
 use glam::{Mat3, Mat4, Vec3, Vec4};
 use serde::Deserialize;
 

@@ -16,6 +16,8 @@
 //! Limits: one bounce (mirrors do not see each other's reflections), and the reflection
 //! texture has the main view's resolution.
 
+pub mod capture;
+
 use glam::{Mat4, Vec3, Vec4};
 
 use crate::frame::{
@@ -128,8 +130,7 @@ pub struct MirrorStats {
 }
 
 /// A planar mirror on the GPU: the object, its settings, the target its reflected view is
-/// drawn into (the main view's size), that view's frame uniform, the material bind group
-/// that shows the image, and the reuse bookkeeping.
+/// drawn into (the main view's size), that view's frame uniform, and the reuse bookkeeping.
 pub struct GpuMirror {
     /// The object that is the mirror.
     pub object: usize,
@@ -139,8 +140,8 @@ pub struct GpuMirror {
     pub target: CaptureTarget,
     /// The reflected view's frame uniform.
     pub view: SceneView,
-    /// Index of the material bind group (in the GPU scene's list) that samples `target`.
-    pub material: usize,
+    /// Its targets' label.
+    label: String,
     /// What the current image was made from.
     pub last: Option<CaptureKey>,
     /// Renders and reuses so far.
@@ -156,7 +157,6 @@ impl GpuMirror {
         object: usize,
         settings: MirrorSettings,
         frame_layout: &wgpu::BindGroupLayout,
-        material: usize,
         label: &str,
     ) -> Self {
         GpuMirror {
@@ -164,7 +164,7 @@ impl GpuMirror {
             settings,
             target: Self::target(gpu, (1, 1), label),
             view: SceneView::new(gpu, frame_layout, label),
-            material,
+            label: label.to_string(),
             last: None,
             stats: MirrorStats::default(),
             due: false,
@@ -188,10 +188,15 @@ impl GpuMirror {
         (self.target.shape.width, self.target.shape.height) != size
     }
 
-    /// Replaces the target (after a resize); the next frame renders.
-    pub fn set_target(&mut self, target: CaptureTarget) {
-        self.target = target;
+    /// Makes the target again at `size` (the main view's) when it has another size, so the
+    /// next image renders; returns whether it did (the surface must bind the new one).
+    pub fn fit_to(&mut self, gpu: &GpuContext, size: (u32, u32)) -> bool {
+        if !self.needs_resize(size) {
+            return false;
+        }
+        self.target = Self::target(gpu, size, &self.label);
         self.last = None;
+        true
     }
 
     /// Decides whether this frame re-renders the image or reuses the last one, and uploads
