@@ -63,6 +63,25 @@ fn probe_scene(red_at: Vec3, refresh: RefreshPolicy) -> SceneData {
     data
 }
 
+/// The scene's probes.
+fn probes(scene: &GpuScene) -> &Probes {
+    scene
+        .capture_part::<Probes>()
+        .expect("the scene has probes")
+}
+
+/// The scene's mirrors.
+fn mirrors(scene: &GpuScene) -> &Mirrors {
+    scene
+        .capture_part::<Mirrors>()
+        .expect("the scene has mirrors")
+}
+
+/// Renders and reuses of the mirror on object 0.
+fn mirror_stats(scene: &GpuScene) -> mappa::techniques::mirror::MirrorStats {
+    mirrors(scene).stats(0).expect("object 0 is a mirror")
+}
+
 fn frame(renderer: &mut Renderer, scene: &mut GpuScene, t: f32) -> RgbaImage {
     let img = renderer.render_image(scene, t, W, H, false).unwrap();
     gpu().check_validation().expect("no validation errors");
@@ -95,9 +114,8 @@ fn an_object_on_the_plus_x_side_appears_in_the_plus_x_face_and_on_that_side() {
         .unwrap();
     let img = frame(&mut renderer, &mut scene, 0.0);
     let centre = |scene: &GpuScene, face| {
-        let f = scene
-            .capture_part::<Probes>()
-            .and_then(|p| p.probe(0))
+        let f = probes(scene)
+            .probe(0)
             .expect("the probe")
             .read_face(&gpu, face)
             .unwrap();
@@ -143,21 +161,11 @@ fn one_face_per_frame_renews_the_whole_cube_in_six_frames() {
         ))
         .unwrap();
     frame(&mut renderer, &mut scene, 0.0);
-    assert_eq!(
-        scene
-            .capture_part::<Probes>()
-            .and_then(|p| p.state(0))
-            .unwrap()
-            .faces_rendered,
-        1
-    );
+    assert_eq!(probes(&scene).state(0).unwrap().faces_rendered, 1);
     for _ in 1..6 {
         frame(&mut renderer, &mut scene, 0.0);
     }
-    let state = scene
-        .capture_part::<Probes>()
-        .and_then(|p| p.state(0))
-        .unwrap();
+    let state = probes(&scene).state(0).unwrap();
     assert_eq!(state.faces_rendered, 6);
     let frames: Vec<u64> = state
         .last_refresh
@@ -181,17 +189,12 @@ fn on_demand_probes_refresh_only_when_asked() {
     scene.data.objects[1].position = Vec3::new(-3.0, 0.0, 0.0);
     frame(&mut renderer, &mut scene, 0.0);
     assert_eq!(
-        scene
-            .capture_part::<Probes>()
-            .and_then(|p| p.state(0))
-            .unwrap()
-            .faces_rendered,
+        probes(&scene).state(0).unwrap().faces_rendered,
         6,
         "no refresh without a request"
     );
-    let stale = scene
-        .capture_part::<Probes>()
-        .and_then(|p| p.probe(0))
+    let stale = probes(&scene)
+        .probe(0)
         .expect("the probe")
         .read_face(&gpu, CubeFace::PosX)
         .unwrap();
@@ -201,17 +204,9 @@ fn on_demand_probes_refresh_only_when_asked() {
         .unwrap()
         .request_refresh(0);
     frame(&mut renderer, &mut scene, 0.0);
-    assert_eq!(
-        scene
-            .capture_part::<Probes>()
-            .and_then(|p| p.state(0))
-            .unwrap()
-            .faces_rendered,
-        12
-    );
-    let fresh = scene
-        .capture_part::<Probes>()
-        .and_then(|p| p.probe(0))
+    assert_eq!(probes(&scene).state(0).unwrap().faces_rendered, 12);
+    let fresh = probes(&scene)
+        .probe(0)
         .expect("the probe")
         .read_face(&gpu, CubeFace::NegX)
         .unwrap();
@@ -288,11 +283,7 @@ fn a_symmetric_scene_looks_the_same_through_the_mirror_as_directly() {
     let mut renderer = Renderer::new(&gpu).unwrap();
     let mut scene = renderer.prepare(mirror_scene()).unwrap();
     let composite = frame(&mut renderer, &mut scene, 0.0);
-    let reflection = scene
-        .capture_part::<Mirrors>()
-        .unwrap()
-        .read_image(&gpu, 0)
-        .unwrap();
+    let reflection = mirrors(&scene).read_image(&gpu, 0).unwrap();
 
     // What the mirror must show: the mirror images of the objects, seen directly.
     let mut behind = SceneData::empty("mirrored objects");
@@ -350,11 +341,7 @@ fn objects_behind_the_mirror_do_not_appear_in_it() {
     .position = Vec3::new(0.0, 0.0, -1.5);
     let mut scene = renderer.prepare(data).unwrap();
     let composite = frame(&mut renderer, &mut scene, 0.0);
-    let reflection = scene
-        .capture_part::<Mirrors>()
-        .unwrap()
-        .read_image(&gpu, 0)
-        .unwrap();
+    let reflection = mirrors(&scene).read_image(&gpu, 0).unwrap();
     assert!(
         !reflection.pixels().any(is_green),
         "the cube behind the mirror was reflected"
@@ -373,44 +360,20 @@ fn the_mirror_image_is_reused_while_nothing_moves() {
     let mut scene = renderer.prepare(mirror_scene()).unwrap();
     let first = frame(&mut renderer, &mut scene, 0.0);
     let second = frame(&mut renderer, &mut scene, 0.0);
-    let stats = scene
-        .capture_part::<Mirrors>()
-        .and_then(|m| m.stats(0))
-        .unwrap();
+    let stats = mirror_stats(&scene);
     assert_eq!((stats.renders, stats.reuses), (1, 1));
     assert_eq!(count_differing(&first, &second), 0);
     // A move below the threshold keeps the image; a real move re-renders.
     scene.data.camera.position.x += 0.005;
     frame(&mut renderer, &mut scene, 0.0);
-    assert_eq!(
-        scene
-            .capture_part::<Mirrors>()
-            .and_then(|m| m.stats(0))
-            .unwrap()
-            .renders,
-        1
-    );
+    assert_eq!(mirror_stats(&scene).renders, 1);
     scene.data.camera.position.x += 1.0;
     frame(&mut renderer, &mut scene, 0.0);
-    assert_eq!(
-        scene
-            .capture_part::<Mirrors>()
-            .and_then(|m| m.stats(0))
-            .unwrap()
-            .renders,
-        2
-    );
+    assert_eq!(mirror_stats(&scene).renders, 2);
     // An object that moves (even with the camera still) forces a re-render.
     scene.data.objects[1].position.x += 0.3;
     frame(&mut renderer, &mut scene, 0.0);
-    assert_eq!(
-        scene
-            .capture_part::<Mirrors>()
-            .and_then(|m| m.stats(0))
-            .unwrap()
-            .renders,
-        3
-    );
+    assert_eq!(mirror_stats(&scene).renders, 3);
 }
 
 /// The object captures are scheduled in registry order and a mirror's reuse fingerprint
@@ -439,9 +402,8 @@ fn a_still_mirror_redraws_when_a_probe_refreshes_and_two_mirrors_keep_their_imag
     });
     let mut scene = renderer.prepare(data).unwrap();
     let renders = |scene: &GpuScene| {
-        let m = scene.capture_part::<Mirrors>().unwrap().stats(0).unwrap();
-        let faces = scene.capture_part::<Probes>().unwrap().state(ball).unwrap();
-        (m.renders, faces.faces_rendered)
+        let faces = probes(scene).state(ball).unwrap();
+        (mirror_stats(scene).renders, faces.faces_rendered)
     };
     frame(&mut renderer, &mut scene, 0.0);
     frame(&mut renderer, &mut scene, 0.0);
@@ -471,7 +433,7 @@ fn a_still_mirror_redraws_when_a_probe_refreshes_and_two_mirrors_keep_their_imag
     for _ in 0..3 {
         frame(&mut renderer, &mut scene, 0.0);
     }
-    let mirrors = scene.capture_part::<Mirrors>().unwrap();
+    let mirrors = mirrors(&scene);
     let counts: Vec<(u64, u64)> = [0, 3]
         .map(|o| {
             let s = mirrors.stats(o).unwrap();
@@ -592,10 +554,7 @@ fn a_sequence_frame_equals_a_fresh_render_of_its_time_in_front_of_a_mirror() {
             "frame {k} (t = {t}) differs from a fresh render"
         );
     }
-    let stats = scene
-        .capture_part::<Mirrors>()
-        .and_then(|m| m.stats(0))
-        .unwrap();
+    let stats = mirror_stats(&scene);
     assert_eq!((stats.renders, stats.reuses), (times.len() as u64, 0));
 
     // Without the light's orbit and the fire, the same still camera reuses the image over
@@ -608,9 +567,6 @@ fn a_sequence_frame_equals_a_fresh_render_of_its_time_in_front_of_a_mirror() {
     for &t in &times {
         frame(&mut renderer, &mut scene, t);
     }
-    let stats = scene
-        .capture_part::<Mirrors>()
-        .and_then(|m| m.stats(0))
-        .unwrap();
+    let stats = mirror_stats(&scene);
     assert_eq!((stats.renders, stats.reuses), (1, times.len() as u64 - 1));
 }
