@@ -8,6 +8,7 @@ mod gpu_scene;
 mod passes;
 mod pipelines;
 pub mod probe;
+mod upload;
 pub use crate::shaders;
 mod uniforms;
 
