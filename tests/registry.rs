@@ -6,6 +6,7 @@ mod common;
 
 use std::path::Path;
 
+use mappa::scene::SceneData;
 use mappa::scenes::{builtin, load_builtin};
 use mappa::techniques::registry::REGISTRY;
 use mappa::viewer::controls::{Controls, apply};
@@ -98,6 +99,31 @@ fn the_readme_table_is_the_registry() {
 /// core names none of them) is a registry line, its scenes make its part, and its switch
 /// turned off removes it or keeps the main view from drawing it (no pipeline of it is built
 /// for a scene that does not use it; hidden particle systems are still simulated).
+/// For each of `ids` (registered `kind`s, each named by its registry switch): every built-in
+/// scene of its registry line, as loaded and with the switch off. An id that no registry
+/// line has is a problem.
+fn scenes_of(
+    kind: &str,
+    ids: &[&'static str],
+    problems: &mut Vec<String>,
+) -> Vec<(&'static str, &'static str, SceneData, SceneData)> {
+    let mut out = Vec::new();
+    for &id in ids {
+        let Some(t) = REGISTRY.iter().find(|t| t.switch.id == id) else {
+            problems.push(format!("{kind} {id}: no registry line has its switch"));
+            continue;
+        };
+        let mut off = Controls::default();
+        off.set(&t.switch, false);
+        for &scene in t.scenes {
+            let data = load_builtin(scene).unwrap();
+            let without = apply(&data, &off);
+            out.push((id, scene, data, without));
+        }
+    }
+    out
+}
+
 #[test]
 fn every_stage_participant_is_registered_and_built_only_for_the_scenes_that_use_it() {
     let gpu = common::gpu();
@@ -110,31 +136,19 @@ fn every_stage_participant_is_registered_and_built_only_for_the_scenes_that_use_
         "{ids:?}"
     );
     let mut problems = Vec::new();
-    for id in ids {
-        let Some(t) = REGISTRY.iter().find(|t| t.switch.id == id) else {
-            problems.push(format!(
-                "stage participant {id}: no registry line has its switch"
-            ));
-            continue;
-        };
-        for scene in t.scenes {
-            let data = load_builtin(scene).unwrap();
-            let mut off = Controls::default();
-            off.set(&t.switch, false);
-            let without = apply(&data, &off);
-            let on = renderer.prepare(data).unwrap();
-            if !renderer.stage_participants_used(&on).contains(&id) {
-                problems.push(format!("{id}: {scene} does not build it"));
-            }
-            let mut without = renderer.prepare(without).unwrap();
-            renderer
-                .render_image(&mut without, 0.0, 64, 48, false)
-                .unwrap();
-            if renderer.stage_participants_used(&without).contains(&id)
-                && renderer.stage_participants_drawn_last_frame().contains(&id)
-            {
-                problems.push(format!("{id}: {scene} draws it with its switch off"));
-            }
+    for (id, scene, data, without) in scenes_of("stage participant", &ids, &mut problems) {
+        let on = renderer.prepare(data).unwrap();
+        if !renderer.stage_participants_used(&on).contains(&id) {
+            problems.push(format!("{id}: {scene} does not build it"));
+        }
+        let mut without = renderer.prepare(without).unwrap();
+        renderer
+            .render_image(&mut without, 0.0, 64, 48, false)
+            .unwrap();
+        if renderer.stage_participants_used(&without).contains(&id)
+            && renderer.stage_participants_drawn_last_frame().contains(&id)
+        {
+            problems.push(format!("{id}: {scene} draws it with its switch off"));
         }
     }
     gpu.check_validation().expect("no validation errors");
@@ -159,29 +173,18 @@ fn every_object_capture_is_registered_and_made_only_for_the_scenes_that_use_it()
         "the registered captures, in order"
     );
     let mut problems = Vec::new();
-    for id in ids {
-        let Some(t) = REGISTRY.iter().find(|t| t.switch.id == id) else {
-            problems.push(format!(
-                "object capture {id}: no registry line has its switch"
-            ));
-            continue;
-        };
-        for scene in t.scenes {
-            let data = load_builtin(scene).unwrap();
-            let mut off = Controls::default();
-            off.set(&t.switch, false);
-            let mut on = renderer.prepare(data.clone()).unwrap();
-            renderer.render_image(&mut on, 0.0, 64, 48, false).unwrap();
-            if !renderer.object_captures_used(&on).contains(&id) {
-                problems.push(format!("{id}: {scene} does not make it"));
-            }
-            if renderer.capture_report(&on).is_empty() {
-                problems.push(format!("{id}: {scene} reports no capture"));
-            }
-            let without = renderer.prepare(apply(&data, &off)).unwrap();
-            if renderer.object_captures_used(&without).contains(&id) {
-                problems.push(format!("{id}: {scene} makes it with its switch off"));
-            }
+    for (id, scene, data, without) in scenes_of("object capture", &ids, &mut problems) {
+        let mut on = renderer.prepare(data).unwrap();
+        renderer.render_image(&mut on, 0.0, 64, 48, false).unwrap();
+        if !renderer.object_captures_used(&on).contains(&id) {
+            problems.push(format!("{id}: {scene} does not make it"));
+        }
+        if renderer.capture_report(&on).is_empty() {
+            problems.push(format!("{id}: {scene} reports no capture"));
+        }
+        let without = renderer.prepare(without).unwrap();
+        if renderer.object_captures_used(&without).contains(&id) {
+            problems.push(format!("{id}: {scene} makes it with its switch off"));
         }
     }
     gpu.check_validation().expect("no validation errors");
