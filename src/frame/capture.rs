@@ -23,6 +23,7 @@ use std::any::Any;
 
 use glam::Vec4;
 
+use super::material::Sampled;
 use super::{CaptureJob, FrameContext};
 use crate::error::Result;
 use crate::gpu::GpuContext;
@@ -37,9 +38,6 @@ pub struct CaptureScene<'a> {
     /// Group 0 of every scene pipeline (a capture's views have this layout).
     pub frame_layout: &'a wgpu::BindGroupLayout,
 }
-
-/// A texture view and its sampler, as a material binds them.
-pub type Sampled<'a> = (&'a wgpu::TextureView, &'a wgpu::Sampler);
 
 /// How a capture's object is drawn in the main view (captures draw it with its scene
 /// material).

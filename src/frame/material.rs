@@ -103,16 +103,23 @@ impl<T: MaterialInput> ErasedMaterialInput for T {
     }
 }
 
-/// The two entries (view, then sampler at `binding + 1`) that bind `texture` at `binding`.
-pub fn texture_entries(binding: u32, texture: &GpuTexture) -> [wgpu::BindGroupEntry<'_>; 2] {
+/// A texture view and its sampler, as a material binds them.
+pub type Sampled<'a> = (&'a wgpu::TextureView, &'a wgpu::Sampler);
+
+/// The two entries that bind `(view, sampler)`: the view at `binding`, the sampler at
+/// `binding + 1`.
+pub fn sampled_entries(
+    binding: u32,
+    (view, sampler): Sampled<'_>,
+) -> [wgpu::BindGroupEntry<'_>; 2] {
     [
         wgpu::BindGroupEntry {
             binding,
-            resource: wgpu::BindingResource::TextureView(&texture.view),
+            resource: wgpu::BindingResource::TextureView(view),
         },
         wgpu::BindGroupEntry {
             binding: binding + 1,
-            resource: wgpu::BindingResource::Sampler(&texture.sampler),
+            resource: wgpu::BindingResource::Sampler(sampler),
         },
     ]
 }

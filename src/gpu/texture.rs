@@ -220,6 +220,11 @@ fn level_bytes(level: &Image, format: wgpu::TextureFormat) -> (Vec<u8>, u32) {
 }
 
 impl GpuTexture {
+    /// Its view and sampler, as a bind group takes them.
+    pub fn binding(&self) -> (&wgpu::TextureView, &wgpu::Sampler) {
+        (&self.view, &self.sampler)
+    }
+
     /// Uploads `image` (and its mip chain when `sampler.mipmaps`) and creates its sampler.
     pub fn new(
         gpu: &GpuContext,
@@ -388,6 +393,11 @@ pub struct GpuCubeTexture {
 }
 
 impl GpuCubeTexture {
+    /// Its cube view and sampler, as a bind group takes them.
+    pub fn binding(&self) -> (&wgpu::TextureView, &wgpu::Sampler) {
+        (&self.view, &self.sampler)
+    }
+
     /// Uploads six square faces of one size with a mip chain each.
     pub fn new(gpu: &GpuContext, faces: &[Image; 6], label: &str) -> Result<Self> {
         let side = faces[0].width;

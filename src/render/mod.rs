@@ -24,7 +24,7 @@ pub use uniforms::{FrameUniform, LightUniform, MaterialUniform, ObjectUniform};
 use crate::assets::{ColorSpace, Image, Vertex};
 use crate::error::Result;
 use crate::frame::FrameContext;
-use crate::frame::lighting::{ErasedLighting, LightingInput};
+use crate::frame::lighting::{DepthJob, ErasedLighting, LightingInput};
 use crate::frame::material::ErasedMaterialInput;
 use crate::frame::output::FrameOutput;
 use crate::frame::stage::{ErasedStage, StageParticipant, StageSetup};
@@ -405,21 +405,22 @@ impl Renderer {
         for (input, part) in self.lighting.iter().zip(&mut scene.lighting_parts) {
             input.schedule(&gpu, &mut **part, &ctx, &scene.data);
         }
-        let depth_jobs_due = self
+        let scene = &*scene;
+        let depth_jobs: Vec<DepthJob> = self
             .lighting
             .iter()
             .zip(&scene.lighting_parts)
-            .any(|(input, part)| !input.depth_jobs(&**part).is_empty());
-        if depth_jobs_due {
+            .flat_map(|(input, part)| input.depth_jobs(&**part))
+            .collect();
+        if !depth_jobs.is_empty() {
             self.prepare_caster_pipelines(scene);
         }
-        let scene = &*scene;
         let mut encoder = gpu
             .device
             .create_command_encoder(&wgpu::CommandEncoderDescriptor {
                 label: Some("frame encoder"),
             });
-        self.record_depth_jobs(&mut encoder, scene);
+        self.record_depth_jobs(&mut encoder, scene, &depth_jobs);
         let background = scene.data.background.extend(1.0);
         let object_captures = self.captures.iter().zip(&scene.capture_parts);
         let jobs = object_captures

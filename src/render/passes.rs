@@ -8,6 +8,7 @@ use super::{
     pass_features,
 };
 use crate::frame::CaptureJob;
+use crate::frame::lighting::DepthJob;
 use crate::frame::stage::{StagePass, StageTarget};
 use crate::techniques::billboard::{BillboardDebug, GpuBillboards};
 
@@ -125,12 +126,12 @@ impl Renderer {
     /// Records the depth views the lighting inputs found due this frame
     /// (`frame::lighting::DepthJob`; the shadow maps): one depth-only pass a view, cleared to
     /// the far plane, with the casters drawn from its eye.
-    pub(super) fn record_depth_jobs(&self, encoder: &mut wgpu::CommandEncoder, scene: &GpuScene) {
-        let jobs = self
-            .lighting
-            .iter()
-            .zip(&scene.lighting_parts)
-            .flat_map(|(input, part)| input.depth_jobs(&**part));
+    pub(super) fn record_depth_jobs(
+        &self,
+        encoder: &mut wgpu::CommandEncoder,
+        scene: &GpuScene,
+        jobs: &[DepthJob],
+    ) {
         for job in jobs {
             let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
                 label: Some(&job.label),

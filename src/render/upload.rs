@@ -10,7 +10,7 @@ use crate::error::{Error, Result};
 use crate::frame::SceneView;
 use crate::frame::capture::{CaptureScene, CaptureSurface};
 use crate::frame::lighting::LightingScene;
-use crate::frame::material::MaterialScene;
+use crate::frame::material::{MaterialScene, Sampled, sampled_entries};
 use crate::frame::stage::SceneInputs;
 use crate::gpu::{GpuCubeTexture, GpuTexture};
 use crate::scene::{MaterialData, SceneData};
@@ -136,15 +136,7 @@ impl Renderer {
         environment: Option<&GpuCubeTexture>,
     ) -> Result<SceneMaterials> {
         let gpu = &self.gpu;
-        let env_cube = environment.unwrap_or(&self.black_cube);
-        let env_cube = (&env_cube.view, &env_cube.sampler);
-        let env_image = |m: &MaterialData| {
-            let t = m
-                .env_image
-                .and_then(|i| textures.get(i))
-                .unwrap_or(&self.white);
-            (&t.view, &t.sampler)
-        };
+        let env_cube = environment.unwrap_or(&self.black_cube).binding();
         // What the material inputs derive from the textures (splat layer arrays, slope
         // maps), before any material's group is made.
         let material_scene = MaterialScene {
@@ -166,7 +158,7 @@ impl Renderer {
             .materials
             .iter()
             .enumerate()
-            .map(|(mi, m)| self.material(m, textures, env_cube, env_image(m), &derived(mi)))
+            .map(|(mi, m)| self.material(m, textures, env_cube, None, &derived(mi)))
             .collect::<Vec<_>>();
         let mut object_materials: Vec<usize> = data.objects.iter().map(|o| o.material).collect();
         // The object captures (probes, mirrors): each one's objects drawn with the surface
@@ -343,11 +335,18 @@ impl Renderer {
         &self,
         m: &MaterialData,
         textures: &[GpuTexture],
-        env_cube: (&wgpu::TextureView, &wgpu::Sampler),
-        env_image: (&wgpu::TextureView, &wgpu::Sampler),
+        env_cube: Sampled,
+        env_image: Option<Sampled>,
         inputs: &DerivedInputs,
     ) -> GpuMaterial {
         let gpu = &self.gpu;
+        // The material's own environment image unless a capture binds its image there.
+        let env_image = env_image.unwrap_or_else(|| {
+            m.env_image
+                .and_then(|i| textures.get(i))
+                .unwrap_or(&self.white)
+                .binding()
+        });
         let texture = m
             .texture
             .and_then(|i| textures.get(i))
@@ -393,19 +392,16 @@ impl Renderer {
         // The core's bindings (see `Layouts::new` and `lit.wgsl`): the uniform at 0, then
         // each texture at its binding and its sampler at the next; then the material
         // inputs' (13-16).
-        fn pair(t: &GpuTexture) -> (&wgpu::TextureView, &wgpu::Sampler) {
-            (&t.view, &t.sampler)
-        }
         let textures_at = [
-            (1, pair(texture)),
+            (1, texture.binding()),
             (3, env_cube),
             (5, env_image),
-            (7, pair(height)),
-            (9, pair(normal)),
-            (11, pair(control)),
-            (17, pair(emissive)),
-            (19, pair(occlusion)),
-            (21, pair(metal_rough)),
+            (7, height.binding()),
+            (9, normal.binding()),
+            (11, control.binding()),
+            (17, emissive.binding()),
+            (19, occlusion.binding()),
+            (21, metal_rough.binding()),
         ];
         let derived = self
             .material_inputs
@@ -419,18 +415,7 @@ impl Renderer {
         .chain(
             textures_at
                 .into_iter()
-                .flat_map(|(binding, (view, sampler))| {
-                    [
-                        wgpu::BindGroupEntry {
-                            binding,
-                            resource: wgpu::BindingResource::TextureView(view),
-                        },
-                        wgpu::BindGroupEntry {
-                            binding: binding + 1,
-                            resource: wgpu::BindingResource::Sampler(sampler),
-                        },
-                    ]
-                }),
+                .flat_map(|(binding, sampled)| sampled_entries(binding, sampled)),
         )
         .chain(derived)
         .collect();
@@ -453,22 +438,11 @@ impl Renderer {
     fn capture_material(
         &self,
         surface: &CaptureSurface,
-        (textures, env_cube, inputs): (
-            &[GpuTexture],
-            (&wgpu::TextureView, &wgpu::Sampler),
-            &DerivedInputs,
-        ),
+        (textures, env_cube, inputs): (&[GpuTexture], Sampled, &DerivedInputs),
     ) -> GpuMaterial {
-        let env_image = surface.env_image.unwrap_or_else(|| {
-            let t = surface
-                .material
-                .env_image
-                .and_then(|i| textures.get(i))
-                .unwrap_or(&self.white);
-            (&t.view, &t.sampler)
-        });
         let cube = surface.env_cube.unwrap_or(env_cube);
-        let mut material = self.material(&surface.material, textures, cube, env_image, inputs);
+        let mut material =
+            self.material(&surface.material, textures, cube, surface.env_image, inputs);
         if surface.prefiltered {
             material.features |= features::PROBE_LIGHT;
         }
@@ -492,14 +466,7 @@ impl Renderer {
                     parts: &scene.material_parts,
                     source: surface_source(&scene.data, surface),
                 };
-                self.capture_material(
-                    surface,
-                    (
-                        &scene.textures,
-                        (&env_cube.view, &env_cube.sampler),
-                        &inputs,
-                    ),
-                )
+                self.capture_material(surface, (&scene.textures, env_cube.binding(), &inputs))
             })
             .collect();
         let indices = scene.capture_materials.get(k).cloned().unwrap_or_default();

@@ -217,6 +217,6 @@ impl crate::frame::material::MaterialInput for SlopeMaps {
             .and_then(|i| part.maps.get(i))
             .and_then(Option::as_ref)
             .unwrap_or(&self.zero);
-        crate::frame::material::texture_entries(SLOPES_BINDING, map).to_vec()
+        crate::frame::material::sampled_entries(SLOPES_BINDING, map.binding()).to_vec()
     }
 }

@@ -72,7 +72,7 @@ impl StageParticipant for ParticleRenderer {
             .map(|p| {
                 let user = format!("particle system {:?}", p.name);
                 let (t, _) = inputs.texture(p.texture, &user)?;
-                GpuParticles::new(inputs.gpu, self, p, (&t.view, &t.sampler))
+                GpuParticles::new(inputs.gpu, self, p, t.binding())
             })
             .collect::<Result<Vec<_>>>()?;
         Ok(Some(ParticleSystems { systems }))

@@ -5,7 +5,7 @@
 //! pipeline does not read.
 
 use crate::error::Result;
-use crate::frame::material::{MaterialInput, MaterialScene, texture_entries};
+use crate::frame::material::{MaterialInput, MaterialScene, sampled_entries};
 use crate::gpu::{GpuContext, GpuTexture, SamplerOptions};
 use crate::scene::SceneData;
 
@@ -94,6 +94,6 @@ impl MaterialInput for SplatLayers {
             .get(material)
             .and_then(Option::as_ref)
             .unwrap_or(&self.none);
-        texture_entries(LAYERS_BINDING, array).to_vec()
+        sampled_entries(LAYERS_BINDING, array.binding()).to_vec()
     }
 }
