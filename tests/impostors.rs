@@ -12,6 +12,7 @@ use mappa::math::{Camera, Light, Projection};
 use mappa::render::DebugView;
 use mappa::render::Renderer;
 use mappa::scene::{MaterialData, SceneData};
+use mappa::techniques::impostor::cards::Impostors;
 use mappa::techniques::impostor::{AtlasLayout, ImpostorAtlas, ImpostorGroup, ImpostorSettings};
 
 const W: u32 = 128;
@@ -87,6 +88,13 @@ fn one_atlas_instance(renderer: &mut Renderer, atlas: ImpostorAtlas) -> mappa::r
     renderer.prepare(data).unwrap()
 }
 
+/// The scene's impostor groups (its card technique's part).
+fn impostors(scene: &mappa::render::GpuScene) -> &Impostors {
+    scene
+        .card_part::<Impostors>()
+        .expect("the scene has impostors")
+}
+
 fn draw(renderer: &mut Renderer, scene: &mut mappa::render::GpuScene) -> RgbaImage {
     let img = renderer.render_image(scene, 0.0, W, H, true).unwrap();
     gpu().check_validation().expect("no validation errors");
@@ -111,7 +119,7 @@ fn the_impostor_matches_the_object_from_its_capture_direction_and_degrades_away_
         let img = draw(&mut renderer, &mut frozen);
         errors.push(flip_mean(&reference[k], &img).0);
     }
-    assert_eq!(frozen.impostor_captures(0), Some(1));
+    assert_eq!(impostors(&frozen).captures(0), Some(1));
     // From the capture direction only the alpha-tested edges and the resampling differ
     // (measured 0.054 here, against 0.135 at 25° and 0.265 at 60°).
     assert!(
@@ -134,7 +142,7 @@ fn the_impostor_matches_the_object_from_its_capture_direction_and_degrades_away_
     draw(&mut renderer, &mut fresh);
     fresh.data.camera = camera_at(60.0);
     let img = draw(&mut renderer, &mut fresh);
-    assert_eq!(fresh.impostor_captures(0), Some(2));
+    assert_eq!(impostors(&fresh).captures(0), Some(2));
     let repaired = flip_mean(&reference[2], &img).0;
     assert!(
         repaired < errors[2] * 0.5 && repaired < 0.08,
@@ -158,7 +166,11 @@ fn a_hundred_instances_cost_one_capture() {
         .unwrap();
     let a = draw(&mut renderer, &mut scene);
     let b = draw(&mut renderer, &mut scene);
-    assert_eq!(scene.impostor_captures(0), Some(1), "one capture, reused");
+    assert_eq!(
+        impostors(&scene).captures(0),
+        Some(1),
+        "one capture, reused"
+    );
     assert_eq!(a, b);
     // Many instances show up: count torus-red pixels.
     let red = a
@@ -167,7 +179,7 @@ fn a_hundred_instances_cost_one_capture() {
         .count();
     assert!(red > 150, "{red}");
     // The capture has a transparent background.
-    let capture = scene.read_impostor(&gpu, 0).unwrap();
+    let capture = impostors(&scene).read(&gpu, 0).unwrap();
     assert_eq!(capture.get_pixel(0, 0)[3], 0);
     assert!(capture.pixels().any(|p| p[3] == 255));
 }
@@ -261,7 +273,7 @@ fn an_octahedral_atlas_shows_every_side_without_recapturing() {
         atlas_errors.push(flip_mean(&reference[k], &draw(&mut renderer, &mut with_atlas)).0);
     }
     assert_eq!(
-        with_atlas.impostor_captures(0),
+        impostors(&with_atlas).captures(0),
         Some(1),
         "one atlas capture"
     );
@@ -284,7 +296,7 @@ fn an_octahedral_atlas_shows_every_side_without_recapturing() {
         );
     }
     // The atlas holds 144 views: a transparent background and the object in every cell.
-    let image = with_atlas.read_impostor(&gpu, 0).unwrap();
+    let image = impostors(&with_atlas).read(&gpu, 0).unwrap();
     assert_eq!(image.dimensions(), (12 * 128, 12 * 128));
     for cell in atlas.cells() {
         let covered = (0..128 * 128)
@@ -383,9 +395,9 @@ fn capture_mip_levels_are_the_alpha_weighted_box_filter_of_the_level_above() {
     draw(&mut renderer, &mut scene);
     let srgb = |v: f32| (mappa::assets::linear_to_srgb(v.clamp(0.0, 1.0)) * 255.0).round();
     // 128-texel cells: levels 128, 64, 32, 16, 8, 4.
-    let mut above = scene.read_impostor_level(&gpu, 0, 0).unwrap().unwrap();
+    let mut above = impostors(&scene).read_level(&gpu, 0, 0).unwrap().unwrap();
     let mut levels = 1;
-    while let Some(level) = scene.read_impostor_level(&gpu, 0, levels).unwrap() {
+    while let Some(level) = impostors(&scene).read_level(&gpu, 0, levels).unwrap() {
         assert_eq!(level.width() * 2, above.width(), "level {levels}");
         let mut worst = 0.0f32;
         for (x, y, p) in level.enumerate_pixels() {
@@ -455,4 +467,59 @@ fn an_impostor_on_its_card_trimmed_to_the_silhouette_matches_the_object() {
     let covered = |im: &RgbaImage| im.pixels().filter(|p| p.0 != bg).count() as f32;
     let (a, b) = (covered(&reference), covered(&img));
     assert!(a > 800.0 && (a - b).abs() < a * 0.08, "covered {a} vs {b}");
+}
+
+#[test]
+fn an_impostors_capture_shows_its_object_alone_not_the_billboards_around_it() {
+    // `CaptureJob::only`: the capture draws the object and no cards. A billboard group
+    // standing inside the object's bounding sphere, in front of it from the capture
+    // direction, would otherwise be captured into every instance's card (the forest's grass
+    // tufts around its tree model were, before the cards became a card technique).
+    let gpu = gpu();
+    let mut renderer = Renderer::new(&gpu).unwrap();
+    let without = impostor_scene(camera_at(0.0), 10.0, vec![Vec3::new(6.0, 0.5, 0.0)]);
+    let mut with = without.clone();
+    with.textures = vec![mappa::scene::TextureData {
+        name: "white".into(),
+        image: mappa::assets::Image::from_rgba8(
+            4,
+            4,
+            vec![255; 64],
+            mappa::assets::ColorSpace::Srgb,
+        ),
+        sampler: mappa::gpu::SamplerOptions::nearest_exact(),
+    }];
+    with.billboards = vec![mappa::techniques::billboard::BillboardGroup {
+        texture: 0,
+        mode: mappa::techniques::billboard::BillboardMode::Viewpoint,
+        axis: Vec3::Y,
+        size: glam::Vec2::splat(0.8),
+        anchor: glam::Vec2::ZERO,
+        cutoff: 0.5,
+        blend: false,
+        quads: 1,
+        tint: Vec4::ONE,
+        // In front of the torus at the origin, towards the camera at 0°.
+        centres: vec![Vec3::new(0.0, 0.5, 0.9)],
+        cast_shadows: true,
+    }];
+    let mut captures = Vec::new();
+    for data in [without, with] {
+        let mut scene = renderer.prepare(data).unwrap();
+        let frame = draw(&mut renderer, &mut scene);
+        captures.push((impostors(&scene).read(&gpu, 0).unwrap(), frame));
+    }
+    let (alone, _) = &captures[0];
+    let (beside_cards, frame) = &captures[1];
+    // The card is in the frame: white pixels where it stands.
+    assert!(
+        frame.pixels().any(|p| p.0[..3] == [255, 255, 255]),
+        "the billboard is drawn in the main view"
+    );
+    let differing = alone
+        .pixels()
+        .zip(beside_cards.pixels())
+        .filter(|(a, b)| a != b)
+        .count();
+    assert_eq!(differing, 0, "capture texels the billboard changed");
 }

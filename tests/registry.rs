@@ -191,6 +191,59 @@ fn every_object_capture_is_registered_and_made_only_for_the_scenes_that_use_it()
     assert!(problems.is_empty(), "{problems:#?}");
 }
 
+/// Every card technique (`techniques::registry::card_techniques`: the cards the render core
+/// draws among the surfaces without naming them) is a registry line, makes its part for
+/// that line's scenes and none with its switch off, and numbers its probe tags after the
+/// techniques before it.
+#[test]
+fn every_card_technique_is_registered_and_made_only_for_the_scenes_that_use_it() {
+    let gpu = common::gpu();
+    let renderer = mappa::render::Renderer::new(&gpu).unwrap();
+    let setup_ids = renderer.card_technique_ids();
+    assert_eq!(
+        setup_ids,
+        ["billboards", "impostors"],
+        "the registered card techniques, in order"
+    );
+    let mut problems = Vec::new();
+    for (id, scene, data, without) in scenes_of("card technique", &setup_ids, &mut problems) {
+        let on = renderer.prepare(data).unwrap();
+        if !renderer.card_techniques_used(&on).contains(&id) {
+            problems.push(format!("{id}: {scene} does not make it"));
+        }
+        let without = renderer.prepare(without).unwrap();
+        if renderer.card_techniques_used(&without).contains(&id) {
+            problems.push(format!("{id}: {scene} makes it with its switch off"));
+        }
+    }
+    gpu.check_validation().expect("no validation errors");
+    assert!(problems.is_empty(), "{problems:#?}");
+    // The forest's two billboard groups take tags 0 and 1, its impostor group 2.
+    let forest = renderer.prepare(load_builtin("forest").unwrap()).unwrap();
+    let technique_of = |tag: usize| {
+        forest.card_part_of_tag(tag).map(|(part, k)| {
+            let name = if part.is::<mappa::techniques::billboard::cards::Billboards>() {
+                "billboards"
+            } else if part.is::<mappa::techniques::impostor::cards::Impostors>() {
+                "impostors"
+            } else {
+                "another"
+            };
+            (name, k)
+        })
+    };
+    assert_eq!(
+        (0..4).map(technique_of).collect::<Vec<_>>(),
+        [
+            Some(("billboards", 0)),
+            Some(("billboards", 1)),
+            Some(("impostors", 0)),
+            None
+        ],
+        "the forest's card tags"
+    );
+}
+
 /// The frame output (`techniques::registry::frame_output`, through which the main view
 /// reaches its target; the render core names no technique for it) is a registry line: the
 /// frames of its scenes pass through it and it changes them, with its switch off or under a
@@ -387,7 +440,7 @@ fn every_material_input_is_registered_and_binds_what_its_shader_declares() {
 /// no longer named must come off its list.
 #[test]
 fn the_render_core_names_only_the_techniques_it_is_known_to_name() {
-    const RUST_STILL_NAMED: &[&str] = &["billboard", "impostor"];
+    const RUST_STILL_NAMED: &[&str] = &[];
     const WGSL_STILL_IMPORTED: &[&str] = &[
         "bump",
         "displacement",

@@ -8,12 +8,15 @@ use glam::{Mat4, UVec2, Vec2, Vec3, Vec4, Vec4Swizzles};
 
 use super::Step;
 use super::chain::{v3, v4};
+use crate::frame::cards::card_record;
 use crate::render::GpuScene;
-use crate::render::probe::{PixelProbe, ProbedBillboard, billboard_record};
+use crate::render::probe::{PixelProbe, ProbedCard};
+use crate::techniques::billboard::cards::Billboards;
 use crate::techniques::billboard::{
-    Basis, BillboardMode, BillboardView, billboard_basis, keep_normal,
+    Basis, BillboardGroup, BillboardMode, BillboardView, billboard_basis, keep_normal,
 };
 use crate::techniques::impostor::GpuImpostor;
+use crate::techniques::impostor::cards::Impostors;
 
 /// What the card chain found.
 pub struct CardPrediction {
@@ -70,6 +73,23 @@ fn basis_formula(mode: BillboardMode, atlas: bool) -> &'static str {
     }
 }
 
+/// The cards a probe's card tag names: a billboard group of the scene, or impostor group
+/// `k`'s cards with its impostor.
+pub(super) fn cards_of_tag(
+    scene: &GpuScene,
+    tag: usize,
+) -> Option<(&BillboardGroup, Option<(usize, &GpuImpostor)>)> {
+    let (part, k) = scene.card_part_of_tag(tag)?;
+    if part.is::<Billboards>() {
+        return Some((scene.data.billboards.get(k)?, None));
+    }
+    let impostors = part.downcast_ref::<Impostors>()?;
+    Some((
+        impostors.card_groups.get(k)?,
+        Some((k, impostors.groups.get(k)?)),
+    ))
+}
+
 /// The instance of `centres` at `centre` (the GPU holds them in its own order: blended
 /// groups sorted back to front, impostors' far ones only).
 fn instance_at(centres: impl Iterator<Item = Vec3>, centre: Vec3) -> usize {
@@ -83,18 +103,18 @@ fn instance_at(centres: impl Iterator<Item = Vec3>, centre: Vec3) -> usize {
 /// predicts for what lies behind it: a surface, the sky or the background).
 pub fn predict(
     probe: &PixelProbe,
-    card: &ProbedBillboard,
+    card: &ProbedCard,
     scene: &GpuScene,
     behind: Vec4,
 ) -> Option<CardPrediction> {
-    let (group, impostor) = scene.cards_of_tag(card.tag)?;
+    let (group, impostor) = cards_of_tag(scene, card.tag)?;
     let r = |k| card.get(k);
-    let ids = r(billboard_record::IDS);
-    let centre = r(billboard_record::CENTRE).xyz();
-    let gpu_uv = r(billboard_record::UV).xy();
-    let depth = r(billboard_record::UV).z;
-    let world = r(billboard_record::WORLD).xyz();
-    let texel = r(billboard_record::TEXEL);
+    let ids = r(card_record::IDS);
+    let centre = r(card_record::CENTRE).xyz();
+    let gpu_uv = r(card_record::UV).xy();
+    let depth = r(card_record::UV).z;
+    let world = r(card_record::WORLD).xyz();
+    let texel = r(card_record::TEXEL);
     let quad = ids.z as u32;
     let view = camera_view(probe);
     let atlas = impostor.and_then(|(_, imp)| imp.settings.atlas);

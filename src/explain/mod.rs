@@ -495,9 +495,9 @@ pub fn explain_probe(
     // The opaque stage's last: an alpha-tested card hides what is behind it. Then the
     // blended stage, in its order: the blended surface, a blended card, the particles.
     let card_blended = probe
-        .billboard
+        .card
         .as_ref()
-        .and_then(|b| scene.cards_of_tag(b.tag))
+        .and_then(|b| cards::cards_of_tag(scene, b.tag))
         .map(|(group, _)| group.blend);
     // The depth the opaque stage leaves (blended surfaces and particles are tested
     // against it).
@@ -625,16 +625,13 @@ fn explain_surface(probe: &PixelProbe, scene: &GpuScene, t: f32) -> Option<Surfa
 /// The billboard or impostor card of `probe` over what `e` predicts so far.
 fn apply_card(e: &mut Explanation, probe: &PixelProbe, scene: &GpuScene) {
     let Some(card) = probe
-        .billboard
+        .card
         .as_ref()
         .and_then(|b| cards::predict(probe, b, scene, e.predicted_linear))
     else {
         return;
     };
-    if scene
-        .cards_of_tag(card_tag(probe))
-        .is_some_and(|(group, _)| group.blend)
-    {
+    if cards::cards_of_tag(scene, card_tag(probe)).is_some_and(|(group, _)| group.blend) {
         // What lies behind stays: it is c_behind.
         e.steps.extend(card.steps);
     } else {
@@ -664,7 +661,7 @@ fn covered_name(covered: &Covered) -> String {
 }
 
 fn card_tag(probe: &PixelProbe) -> usize {
-    probe.billboard.as_ref().map_or(usize::MAX, |b| b.tag)
+    probe.card.as_ref().map_or(usize::MAX, |b| b.tag)
 }
 
 /// The nearest blended surface `layer` (its own probe) blended over what `e` predicts so

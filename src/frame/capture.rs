@@ -17,7 +17,7 @@
 //!
 //! Limits: one surface per object and capture; what a capture draws is the core's own
 //! stages ([`super::CaptureJob::stages`]); captures of a group of instances (impostors) are
-//! not object captures.
+//! not object captures but a card technique's (`super::cards`).
 
 use std::any::Any;
 

@@ -15,7 +15,7 @@
 //! ([`LightingInput::lighting_code`]) and the material features leave the lookups out.
 //!
 //! Limits: an input adds bindings to group 3 and depth views of the casters (drawn with the
-//! surface shader's caster pipelines, the billboards' and impostors' caster cards); the
+//! surface shader's caster pipelines, then the card techniques' casters, `super::cards`); the
 //! functions that read its bindings are the surface shader's imports (see ARCHITECTURE.md,
 //! "The technique interface"), and a capture of colour is a [`super::CaptureJob`].
 

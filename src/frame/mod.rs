@@ -1,12 +1,16 @@
 //! The vocabulary the render core and the techniques share: the frame's stages, the
 //! per-view frame uniform, the [`FrameContext`] every technique reads once a frame, and the
 //! [`CaptureJob`]s through which techniques ask the core to draw the scene from another
-//! viewpoint, the [`stage::StageParticipant`]s through which techniques draw at a stage
-//! of the frame, and the [`output::FrameOutput`] through which the main view reaches its
-//! target. Neither side imports the other for these, so the techniques never import
-//! the render core.
+//! viewpoint, and the kinds of registered technique the core calls without naming them:
+//! [`stage::StageParticipant`]s (they draw at a stage of the frame),
+//! [`capture::ObjectCapture`]s (they capture the scene for objects),
+//! [`cards::CardTechnique`]s (cards among the surfaces), [`lighting::LightingInput`]s and
+//! [`material::MaterialInput`]s (what surfaces read in groups 3 and 2), and the
+//! [`output::FrameOutput`] through which the main view reaches its target. Neither side
+//! imports the other for these, so the techniques never import the render core.
 
 pub mod capture;
+pub mod cards;
 pub mod lighting;
 pub mod material;
 pub mod output;
@@ -307,6 +311,11 @@ pub struct FrameContext {
     pub size: (u32, u32),
     /// What the main view shows.
     pub debug_view: DebugView,
+    /// The card techniques' generations together (`cards::CardTechnique::generation`): a
+    /// count that grows whenever what their cards or real-mesh copies show changes. Set
+    /// once the cards are arranged, before any capture or lighting input is scheduled;
+    /// what a reflected view shows of the cards changes with it.
+    pub card_generation: u64,
 }
 
 impl FrameContext {
@@ -347,7 +356,8 @@ pub struct CaptureJob<'a> {
     pub clip: bool,
     /// An object left out (the one that carries the capture).
     pub exclude: Option<usize>,
-    /// Draw only this object (impostor captures); otherwise every visible one.
+    /// Draw only this object, and no cards (impostor captures); otherwise every visible
+    /// one.
     pub only: Option<usize>,
     /// A texture whose mip chain is rebuilt after the pass (impostor atlases).
     pub mips: Option<&'a wgpu::Texture>,

@@ -33,7 +33,7 @@ pub struct StageSetup<'a> {
     /// Group 3 of the surface pipelines: what lights a surface beyond the frame uniform
     /// (the shadow maps, the environment's light).
     pub lighting_layout: &'a wgpu::BindGroupLayout,
-    /// The renderer's index buffer of quad lists (shared with the billboards).
+    /// The renderer's index buffer of quad lists (shared with the card techniques).
     pub quads: &'a crate::gpu::QuadIndices,
 }
 

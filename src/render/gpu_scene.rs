@@ -8,10 +8,8 @@ use crate::assets::Mesh;
 use crate::error::{Error, Result};
 use crate::frame::SceneView;
 use crate::frame::stage::{ErasedPart, StageReading};
-use crate::gpu::{GpuContext, GpuCubeTexture, GpuTexture, RgbaImage};
+use crate::gpu::{GpuContext, GpuCubeTexture, GpuTexture};
 use crate::scene::SceneData;
-use crate::techniques::billboard::{BillboardGroup, GpuBillboards};
-use crate::techniques::impostor::GpuImpostor;
 
 /// A mesh on the GPU.
 pub struct GpuMesh {
@@ -92,7 +90,7 @@ pub struct GpuScene {
     /// mirrors get their own; captures use `ObjectData::material`).
     pub(super) object_materials: Vec<usize>,
     /// The object-buffer entries each object draws: its own, or its instances'
-    /// (`ObjectData::instances`, after the impostors' near instances).
+    /// (`ObjectData::instances`, after the entries the card techniques reserve).
     pub(super) object_entries: Vec<std::ops::Range<u32>>,
     /// The model matrix each instanced object's entries were last written for (they are
     /// rewritten only when it changes).
@@ -111,12 +109,14 @@ pub struct GpuScene {
     /// The materials (in `materials`) of each capture's surfaces, in the order of its
     /// `surfaces`.
     pub(super) capture_materials: Vec<Vec<usize>>,
-    pub(super) billboard_groups: Vec<GpuBillboards>,
-    pub(super) impostors: Vec<GpuImpostor>,
-    pub(super) impostor_billboards: Vec<GpuBillboards>,
-    /// What each impostor group's cards are, as a billboard group (their centres: every
-    /// instance; each frame draws the far ones).
-    pub(super) impostor_cards: Vec<BillboardGroup>,
+    /// Each card technique's part (`Renderer::cards`' order), `None` where the scene has
+    /// none of its cards.
+    pub(super) card_parts: Vec<Option<Box<dyn std::any::Any>>>,
+    /// The probe tags each card technique's part uses (`frame::cards::CardSlots`).
+    pub(super) card_tags: Vec<std::ops::Range<u32>>,
+    /// The objects the card techniques draw as real meshes this frame (set each frame by
+    /// `Renderer::render` once the cards are arranged).
+    pub(super) card_meshes: Vec<crate::frame::cards::CardMeshes>,
     /// The objects with blended materials, farthest from the main camera first (set each
     /// frame by `Renderer::render`; captures draw them in the same order).
     pub(super) blended_order: Vec<usize>,
@@ -156,34 +156,25 @@ impl GpuScene {
             .find_map(|p| p.downcast_ref::<P>())
     }
 
-    /// Captures made so far by impostor group `group`.
-    pub fn impostor_captures(&self, group: usize) -> Option<u64> {
-        self.impostors.get(group).map(|i| i.state.captures)
+    /// The part of type `P` of a card technique (`frame::cards`), when the scene has one:
+    /// how a technique's own calls and tests reach its groups (an impostor's captures)
+    /// without the core naming them.
+    pub fn card_part<P: 'static>(&self) -> Option<&P> {
+        self.card_parts
+            .iter()
+            .flatten()
+            .find_map(|p| p.downcast_ref::<P>())
     }
 
-    /// Reads back the current capture of impostor group `group`.
-    pub fn read_impostor(&self, gpu: &GpuContext, group: usize) -> Result<RgbaImage> {
-        self.read_impostor_level(gpu, group, 0)?
-            .ok_or_else(|| Error::Device("an impostor capture without level 0".into()))
-    }
-
-    /// Reads back mip level `level` of impostor group `group`'s capture (`None` past its
-    /// last level).
-    pub fn read_impostor_level(
-        &self,
-        gpu: &GpuContext,
-        group: usize,
-        level: u32,
-    ) -> Result<Option<RgbaImage>> {
-        let i = self
-            .impostors
-            .get(group)
-            .ok_or_else(|| Error::InvalidArgument(format!("no impostor group {group}")))?;
-        if level >= i.target.texture.mip_level_count() {
-            return Ok(None);
-        }
-        let side = (i.side() >> level).max(1);
-        crate::gpu::readback_texture_level(gpu, &i.target.texture, (level, 0), side, side).map(Some)
+    /// The card technique's part a pixel probe's card tag names
+    /// (`frame::cards::card_record::IDS`), and the group's place among that part's.
+    pub fn card_part_of_tag(&self, tag: usize) -> Option<(&dyn std::any::Any, usize)> {
+        let tag = u32::try_from(tag).ok()?;
+        self.card_tags
+            .iter()
+            .zip(&self.card_parts)
+            .find(|(tags, _)| tags.contains(&tag))
+            .and_then(|(tags, part)| Some((&**part.as_ref()?, (tag - tags.start) as usize)))
     }
 }
 
@@ -229,6 +220,11 @@ impl Renderer {
         self.stages.iter().map(|s| s.place().id).collect()
     }
 
+    /// The ids of the card techniques (`techniques::registry::card_techniques`), in order.
+    pub fn card_technique_ids(&self) -> Vec<&'static str> {
+        self.cards.iter().map(|c| c.id()).collect()
+    }
+
     /// The id of the frame output (`techniques::registry::frame_output`).
     pub fn frame_output_id(&self) -> &'static str {
         self.output.id()
@@ -258,6 +254,11 @@ impl Renderer {
             .filter(|(_, part)| part.is_some())
             .map(|(c, _)| c.id())
             .collect()
+    }
+
+    /// The ids of the card techniques `scene` uses (those that made a part for it).
+    pub fn card_techniques_used(&self, scene: &GpuScene) -> Vec<&'static str> {
+        self.cards_of(scene).map(|(c, _)| c.id()).collect()
     }
 
     /// The ids of the stage participants the last frame's main view drew (those whose

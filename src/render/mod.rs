@@ -23,17 +23,16 @@ pub use uniforms::{FrameUniform, LightUniform, MaterialUniform, ObjectUniform};
 
 use crate::assets::{ColorSpace, Image, Vertex};
 use crate::error::Result;
-use crate::frame::FrameContext;
+use crate::frame::cards::ErasedCards;
 use crate::frame::lighting::{DepthJob, ErasedLighting, LightingInput};
 use crate::frame::material::ErasedMaterialInput;
 use crate::frame::output::FrameOutput;
 use crate::frame::stage::{ErasedStage, StageParticipant, StageSetup};
+use crate::frame::{CaptureJob, FrameContext};
 pub use crate::frame::{FRAME_ORDER, FrameStage};
 use crate::gpu::{
     GpuContext, GpuCubeTexture, GpuTexture, OffscreenTarget, RgbaImage, SamplerOptions,
 };
-use crate::techniques::billboard::{BillboardRenderer, back_to_front};
-use crate::techniques::impostor::GpuImpostor;
 
 /// Where a frame goes: views of a colour and a depth attachment plus their format/samples.
 #[derive(Clone, Copy)]
@@ -95,8 +94,11 @@ pub struct Renderer {
     stages: Vec<Box<dyn ErasedStage>>,
     /// Which participants the last frame's main view drew (`stages`' order).
     stages_drawn_last: Vec<bool>,
-    billboards: BillboardRenderer,
-    /// Mip chains of impostor captures.
+    /// The techniques that draw cards among the surfaces
+    /// (`techniques::registry::card_techniques`: billboards, impostors); each scene holds
+    /// their parts in the same order (`GpuScene::card_parts`).
+    cards: Vec<Box<dyn ErasedCards>>,
+    /// Mip chains of the captures that ask for them (impostors, probes' prefiltered light).
     mips: crate::gpu::MipGenerator,
     /// What the main view reaches its target through when it takes the frame
     /// (`techniques::registry::frame_output`).
@@ -133,15 +135,16 @@ impl Renderer {
             .collect();
         let layouts = Layouts::new(&gpu.device, (&material_entries, &lighting_entries));
         let surface_shader = shaders::module(&gpu.device, "surface shader", "lit");
-        // One index buffer draws the quad lists of billboard groups and participants'.
+        // One index buffer draws the quad lists of the card techniques and participants.
         let quads = crate::gpu::QuadIndices::new(&gpu.device);
-        let stages = crate::techniques::registry::stage_participants(&StageSetup {
+        let setup = StageSetup {
             gpu,
             frame_layout: &layouts.frame,
             lighting_layout: &layouts.lighting,
             quads: &quads,
-        });
-        let billboards = BillboardRenderer::new(gpu, &layouts.frame, quads);
+        };
+        let stages = crate::techniques::registry::stage_participants(&setup);
+        let cards = crate::techniques::registry::card_techniques(&setup);
         let surface_layout = gpu
             .device
             .create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
@@ -193,7 +196,7 @@ impl Renderer {
             pipelines: HashMap::new(),
             stages,
             stages_drawn_last: Vec::new(),
-            billboards,
+            cards,
             mips: crate::gpu::MipGenerator::new(gpu),
             lighting,
             output: crate::techniques::registry::frame_output(gpu),
@@ -268,7 +271,7 @@ impl Renderer {
     /// then the main pass in [`FRAME_ORDER`].
     pub fn render(&mut self, scene: &mut GpuScene, t: f32, target: &FrameTarget) -> Result<()> {
         let gpu = self.gpu.clone();
-        let ctx = self.frame_context(scene, t, target);
+        let mut ctx = self.frame_context(scene, t, target);
         // A frame the output takes (an HDR frame, techniques.md §14) draws into its
         // attachments, which it maps into `target` at the end.
         let taken = self.output.takes(&scene.data, self.debug_view).then(|| {
@@ -325,27 +328,20 @@ impl Renderer {
             gpu.queue
                 .write_buffer(&scene.object_buffer, offset, bytemuck::cast_slice(&placed));
         }
-        for (imp, quads) in scene
-            .impostors
-            .iter_mut()
-            .zip(&mut scene.impostor_billboards)
-        {
-            let position = scene.data.objects[imp.object].position;
-            imp.arrange(&gpu, &ctx, position, quads, &scene.object_buffer);
-        }
-        // Alpha-blended billboards: each group's instances back to front (depth is not
-        // written), re-sorted when the eye moves.
-        let eye = ctx.camera.position;
-        for (g, desc) in scene
-            .billboard_groups
-            .iter_mut()
-            .zip(&scene.data.billboards)
-        {
-            if g.blend && g.sorted_for != Some(eye) {
-                g.set_centres(&gpu, &back_to_front(&desc.centres, eye));
-                g.sorted_for = Some(eye);
+        // The cards arranged for the eye (an impostor's near instances written as real
+        // meshes, blended billboards sorted back to front), their captures scheduled.
+        for (c, part) in self.cards.iter().zip(&mut scene.card_parts) {
+            if let Some(part) = part {
+                c.arrange(&gpu, &mut **part, (&ctx, &scene.data), &scene.object_buffer);
             }
         }
+        let meshes = self
+            .cards_of(scene)
+            .flat_map(|(c, p)| c.meshes(p))
+            .collect();
+        scene.card_meshes = meshes;
+        ctx.card_generation = self.cards_of(scene).map(|(c, p)| c.generation(p)).sum();
+        let ctx = ctx;
         // The stage participants that draw in the main view this frame.
         let drawn: Vec<bool> = self
             .stages
@@ -373,8 +369,9 @@ impl Renderer {
         }
 
         // Captures, each technique deciding what is due: probe faces under their refresh
-        // policy, mirror views that may not be reused, impostors that turned too far.
-        // Each object capture in registry order, seeing what those before it drew.
+        // policy, mirror views that may not be reused (impostors that turned too far were
+        // decided with the cards). Each object capture in registry order, seeing what
+        // those before it drew.
         for k in 0..self.captures.len() {
             if scene.capture_parts[k].is_none() {
                 continue;
@@ -387,12 +384,16 @@ impl Renderer {
                 self.rebuild_capture_surfaces(scene, k);
             }
         }
-        for (imp, quads) in scene.impostors.iter_mut().zip(&scene.impostor_billboards) {
-            let model = &scene.data.objects[imp.object];
-            let mesh = &scene.data.meshes[model.mesh];
-            imp.schedule(&gpu, &ctx, (mesh, model.position), quads);
+        // The lighting inputs fit to the frame: shadow maps whose light, view or casters
+        // changed since they were drawn become due.
+        for (input, part) in self.lighting.iter().zip(&mut scene.lighting_parts) {
+            input.schedule(&gpu, &mut **part, &ctx, &scene.data);
         }
-        if scene.impostors.iter().any(GpuImpostor::is_due) {
+        let scene = &*scene;
+        // The card techniques' captures (an impostor's views of its object alone).
+        let card_jobs: Vec<CaptureJob> =
+            self.cards_of(scene).flat_map(|(c, p)| c.jobs(p)).collect();
+        if !card_jobs.is_empty() {
             self.prepare_pipelines(
                 scene,
                 (crate::gpu::COLOR_FORMAT, 1),
@@ -400,12 +401,6 @@ impl Renderer {
                 light_count,
             );
         }
-        // The lighting inputs fit to the frame: shadow maps whose light, view or casters
-        // changed since they were drawn become due.
-        for (input, part) in self.lighting.iter().zip(&mut scene.lighting_parts) {
-            input.schedule(&gpu, &mut **part, &ctx, &scene.data);
-        }
-        let scene = &*scene;
         let depth_jobs: Vec<DepthJob> = self
             .lighting
             .iter()
@@ -421,13 +416,17 @@ impl Renderer {
                 label: Some("frame encoder"),
             });
         self.record_depth_jobs(&mut encoder, scene, &depth_jobs);
+        // The cards' captures first (an impostor's view of its object, lit through the maps
+        // just drawn), so that a probe or mirror shows them as captured this frame.
+        for job in card_jobs {
+            self.record_capture(&mut encoder, scene, &job, (light_count, &in_captures));
+        }
         let background = scene.data.background.extend(1.0);
         let object_captures = self.captures.iter().zip(&scene.capture_parts);
         let jobs = object_captures
             .clone()
             .filter_map(|(c, part)| Some(c.jobs(&**part.as_ref()?, background)))
-            .flatten()
-            .chain(scene.impostors.iter().filter_map(|i| i.job()));
+            .flatten();
         for job in jobs {
             self.record_capture(&mut encoder, scene, &job, (light_count, &in_captures));
         }
@@ -450,7 +449,6 @@ impl Renderer {
             only: None,
             depth_sampled: None,
             debug: self.debug_view.surface_features(),
-            billboard_debug: self.debug_view.billboard_debug(),
             shadow_lights: scene.lighting_code,
             caster: false,
             probe: false,
@@ -580,14 +578,26 @@ impl Renderer {
             frame,
             size: (target.width, target.height),
             debug_view: self.debug_view,
+            card_generation: 0,
         }
+    }
+
+    /// Each card technique the scene uses, with its part of `scene`.
+    fn cards_of<'r, 's>(
+        &'r self,
+        scene: &'s GpuScene,
+    ) -> impl Iterator<Item = (&'r dyn ErasedCards, &'s dyn std::any::Any)> {
+        self.cards
+            .iter()
+            .zip(&scene.card_parts)
+            .filter_map(|(c, part)| Some((&**c, &**part.as_ref()?)))
     }
 
     /// Everything but the camera that a reflected view (a mirror) shows, compared bit for
     /// bit between frames: object transforms, the lights as the GPU reads them (orbits), the
-    /// ambient light, the debug view, the other captures made so far, and the time whenever
-    /// the scene shows something that changes with time without a transform (particles),
-    /// so that a reused image can never be told from a fresh one.
+    /// ambient light, the debug view, the other captures made so far (the cards' included),
+    /// and the time whenever the scene shows something that changes with time without a
+    /// transform (particles), so that a reused image can never be told from a fresh one.
     fn reflected_fingerprint(&self, scene: &GpuScene, ctx: &FrameContext) -> Vec<u32> {
         let capture_generation: u64 = self
             .captures
@@ -595,7 +605,7 @@ impl Renderer {
             .zip(&scene.capture_parts)
             .filter_map(|(c, part)| Some(c.generation(&**part.as_ref()?)))
             .sum();
-        let impostor_generation: u64 = scene.impostors.iter().map(|i| i.state.captures).sum();
+
         let time = if scene.data.changes_with_time() {
             ctx.t
         } else {
@@ -605,7 +615,7 @@ impl Renderer {
         values.push(capture_generation as f32);
         values.extend(ctx.ambient.to_array());
         values.push(self.debug_view as u32 as f32);
-        values.push(impostor_generation as f32);
+        values.push(ctx.card_generation as f32);
         values.push(time);
         let mut bits: Vec<u32> = values.iter().map(|v| v.to_bits()).collect();
         bits.extend(bytemuck::cast_slice::<_, u32>(&ctx.frame.lights));

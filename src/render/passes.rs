@@ -1,16 +1,16 @@
 //! How the render core draws the scene into a pass: the draw specification of a view, the
-//! pipeline variants a pass needs, the stages (surfaces and billboards; the stage
-//! participants at theirs, after them), and the recording of the captures techniques ask
-//! for.
+//! pipeline variants a pass needs, the stages (surfaces and the card techniques' cards; the
+//! stage participants at theirs, after them), and the recording of the captures techniques
+//! ask for.
 
 use super::{
     DebugView, FrameStage, FrameTarget, GpuScene, Renderer, SurfacePipelineKey, features,
     pass_features,
 };
 use crate::frame::CaptureJob;
+use crate::frame::cards::CardPass;
 use crate::frame::lighting::DepthJob;
 use crate::frame::stage::{StagePass, StageTarget};
-use crate::techniques::billboard::{BillboardDebug, GpuBillboards};
 
 /// One mesh draw: which material and mesh, and which object-buffer entries (instances).
 pub(super) struct MeshDraw {
@@ -26,7 +26,7 @@ pub(super) enum PassKind {
     Main,
     /// Probe faces and mirror views (reflected winding, clip plane).
     Mirrored,
-    /// Impostor captures.
+    /// Captures of one object (the card techniques': impostors).
     Capture,
 }
 
@@ -47,15 +47,14 @@ pub(super) struct DrawSpec<'a> {
     /// A capture pass: objects draw with their scene material (a mirror seen by a probe
     /// or another mirror shows its own surface, not its reflection).
     pub(super) capture: bool,
-    /// Draw only this object (impostor captures); otherwise every visible one.
+    /// Draw only this object, and no cards (impostor captures); otherwise every visible
+    /// one.
     pub(super) only: Option<usize>,
     /// The depth the passes before wrote, held read-only by this one, for the stage
     /// participants that sample it (`StageParticipant::samples_depth`; main view only).
     pub(super) depth_sampled: Option<&'a wgpu::TextureView>,
     /// Debug-view bits added to every surface pipeline's features (main view only).
     pub(super) debug: u64,
-    /// The billboard debug view (main view only).
-    pub(super) billboard_debug: BillboardDebug,
     /// The shadow lookups of every surface pipeline (`SurfacePipelineKey::shadow_lights`).
     pub(super) shadow_lights: u32,
     /// A shadow map's depth pass: only casters, depth only.
@@ -71,7 +70,7 @@ pub(super) struct DrawSpec<'a> {
 
 impl Renderer {
     /// Records one technique's capture: a pass into its target, each view drawn with the
-    /// job's stages (skybox, surfaces, billboards, participants as the stages say), then the
+    /// job's stages (skybox, surfaces, cards, participants as the stages say), then the
     /// target's mip chain when it has one; `stages_drawn`: the stage participants captures
     /// draw (`Renderer::stages_in_captures`).
     pub(super) fn record_capture(
@@ -107,7 +106,6 @@ impl Renderer {
                 only: job.only,
                 depth_sampled: None,
                 debug: 0,
-                billboard_debug: BillboardDebug::Off,
                 shadow_lights: scene.lighting_code,
                 caster: false,
                 probe: false,
@@ -162,17 +160,36 @@ impl Renderer {
                 only: None,
                 depth_sampled: None,
                 debug: 0,
-                billboard_debug: BillboardDebug::Off,
                 shadow_lights: 0,
                 caster: true,
                 probe: false,
                 stages_drawn: &[],
             };
             self.draw_surfaces(&mut pass, scene, &spec, false);
-            self.billboards
-                .draw_casters(&mut pass, job.frame_group, &scene.billboard_groups);
-            self.billboards
-                .draw_casters(&mut pass, job.frame_group, &scene.impostor_billboards);
+            self.draw_cards(&mut pass, scene, job.frame_group, &CardPass::Casters);
+        }
+    }
+
+    /// Draws every card technique's cards of the kind `how` into `pass`.
+    pub(super) fn draw_cards(
+        &self,
+        pass: &mut wgpu::RenderPass<'_>,
+        scene: &GpuScene,
+        frame_group: &wgpu::BindGroup,
+        how: &CardPass,
+    ) {
+        for (c, part) in self.cards_of(scene) {
+            c.draw(pass, part, frame_group, how);
+        }
+    }
+
+    /// Builds the pipelines every card technique's part needs for passes of the kind
+    /// `pass`.
+    pub(super) fn prepare_cards(&mut self, scene: &GpuScene, pass: &CardPass) {
+        for (c, part) in self.cards.iter_mut().zip(&scene.card_parts) {
+            if let Some(part) = part {
+                c.prepare(&self.gpu.device, &**part, pass);
+            }
         }
     }
 
@@ -188,12 +205,7 @@ impl Renderer {
         for features in sets {
             self.pipeline(caster_key(features));
         }
-        let groups: Vec<&GpuBillboards> = scene
-            .billboard_groups
-            .iter()
-            .chain(&scene.impostor_billboards)
-            .collect();
-        self.billboards.prepare_casters(&self.gpu.device, &groups);
+        self.prepare_cards(scene, &CardPass::Casters);
     }
 
     /// Builds the pipeline variants a pass will use (one per material feature set, opaque
@@ -253,17 +265,11 @@ impl Renderer {
                 stage.prepare(&self.gpu.device, &**part, &target);
             }
         }
-        let groups: Vec<&GpuBillboards> = scene
-            .billboard_groups
-            .iter()
-            .chain(&scene.impostor_billboards)
-            .collect();
-        self.billboards.prepare(
-            &self.gpu.device,
-            (format, sample_count),
-            &groups,
-            debug.billboard_debug(),
-        );
+        // The cards of both stages (none in captures of one object, but they share the
+        // target kind with the reflected views' pipelines).
+        for blended in [false, true] {
+            self.prepare_cards(scene, &CardPass::Stage { target, blended });
+        }
     }
 
     /// Draws one stage of the frame into `pass`.
@@ -278,24 +284,16 @@ impl Renderer {
             FrameStage::Opaque | FrameStage::Blended => {
                 let blended = stage == FrameStage::Blended;
                 self.draw_surfaces(pass, scene, spec, blended);
-                let target = (spec.format, spec.sample_count);
-                self.billboards.draw_groups(
-                    pass,
-                    target,
-                    spec.frame_group,
-                    &scene.billboard_groups,
-                    blended,
-                    spec.billboard_debug,
-                );
+                // A capture of one object draws no cards.
                 if spec.only.is_none() {
-                    self.billboards.draw_groups(
-                        pass,
-                        target,
-                        spec.frame_group,
-                        &scene.impostor_billboards,
-                        blended,
-                        spec.billboard_debug,
-                    );
+                    let target = StageTarget {
+                        format: spec.format,
+                        sample_count: spec.sample_count,
+                        main_view: !spec.capture,
+                        debug_view: self.view_debug(spec),
+                    };
+                    let how = CardPass::Stage { target, blended };
+                    self.draw_cards(pass, scene, spec.frame_group, &how);
                 }
             }
             // Captures record their own passes before the main one; the others draw only
@@ -306,7 +304,7 @@ impl Renderer {
             | FrameStage::Overlay => {}
         }
         // The participants draw after the core's own work at their stage (over the blended
-        // surfaces and billboards at Blended); an impostor capture of one object draws none.
+        // surfaces and cards at Blended); an impostor capture of one object draws none.
         if spec.only.is_some() {
             return;
         }
@@ -315,11 +313,7 @@ impl Renderer {
             format: spec.format,
             sample_count: spec.sample_count,
             main_view: !spec.capture,
-            debug_view: if spec.capture {
-                DebugView::None
-            } else {
-                self.debug_view
-            },
+            debug_view: self.view_debug(spec),
             depth: spec.depth_sampled,
         };
         for ((participant, part), &drawn) in self
@@ -331,6 +325,16 @@ impl Renderer {
             if let (true, Some(part)) = (drawn && participant.place().stage == stage, part) {
                 participant.draw(&self.gpu, pass, &**part, &view);
             }
+        }
+    }
+
+    /// What the view `spec` draws for shows: the renderer's debug view in the main view,
+    /// the shaded scene in captures.
+    fn view_debug(&self, spec: &DrawSpec) -> DebugView {
+        if spec.capture {
+            DebugView::None
+        } else {
+            self.debug_view
         }
     }
 
@@ -389,16 +393,24 @@ impl Renderer {
             };
             self.draw_mesh(pass, scene, spec, blended, &mut bound, draw);
         }
-        if spec.only.is_none() && !spec.caster {
-            // Impostor instances near the eye, as one instanced draw of the real mesh.
-            for imp in scene.impostors.iter().filter(|imp| imp.near_count > 0) {
-                let draw = MeshDraw {
-                    material: material_of(imp.object),
-                    mesh: scene.data.objects[imp.object].mesh,
-                    instances: imp.near_base..imp.near_base + imp.near_count,
-                };
-                self.draw_mesh(pass, scene, spec, blended, &mut bound, draw);
+        if spec.only.is_some() {
+            return;
+        }
+        // The objects the card techniques draw as real meshes (an impostor's instances near
+        // the eye), one instanced draw each (not into shadow maps).
+        for m in &scene.card_meshes {
+            let Some(o) = scene.data.objects.get(m.object) else {
+                continue;
+            };
+            if spec.caster {
+                continue;
             }
+            let draw = MeshDraw {
+                material: material_of(m.object),
+                mesh: o.mesh,
+                instances: m.entries.clone(),
+            };
+            self.draw_mesh(pass, scene, spec, blended, &mut bound, draw);
         }
     }
 

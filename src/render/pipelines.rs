@@ -190,16 +190,6 @@ impl DebugView {
         u64::from(self.surface_code() << features::DEBUG_SHIFT)
             | u64::from(self.pbr_code()) << features::PBR_DEBUG_SHIFT
     }
-
-    /// What billboards and impostors show under this view.
-    pub fn billboard_debug(self) -> crate::techniques::billboard::BillboardDebug {
-        use crate::techniques::billboard::BillboardDebug;
-        match self {
-            DebugView::BillboardBases => BillboardDebug::Bases,
-            DebugView::ImpostorCells => BillboardDebug::AtlasCells,
-            _ => BillboardDebug::Off,
-        }
-    }
 }
 
 /// The feature bits a material needs (everything but lights and clipping).

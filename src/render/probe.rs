@@ -14,38 +14,21 @@ use super::{FrameTarget, FrameUniform, GpuScene, MaterialUniform, Renderer, Surf
 use super::{features, light_features, pass_features};
 use crate::error::{Error, Result};
 use crate::frame::SceneView;
-use crate::gpu::OffscreenTarget;
-use crate::techniques::billboard::{
-    BillboardDebug, GpuBillboards, PROBE_COUNT_FORMAT, PROBE_RECORD_FORMAT, ProbeOutput,
+use crate::frame::cards::{
+    CARD_COUNT_FORMAT, CARD_RECORD_FORMAT, CardPass, CardProbe, card_record,
 };
+use crate::gpu::OffscreenTarget;
 
 /// How many records a probe reads back (`lit.wgsl`'s `PROBE_RECORDS`): 26 of the surface,
 /// two of each light's shadow map, then five of each light's shadow filter.
 pub const RECORDS: usize = record::FILTER_0 + 5 * crate::scene::MAX_LIGHTS;
 
-/// The records of the nearest billboard fragment (`billboard.wgsl`'s `fs_billboard_probe`).
-pub mod billboard_record {
-    /// The group's tag (its place among the scene's billboard groups, then its impostor
-    /// groups), the instance (in the order the GPU holds them), the quad, the atlas view.
-    pub const IDS: usize = 0;
-    /// The card's uv (xy), the window depth (z), 1 where a billboard covers the pixel (w).
-    pub const UV: usize = 1;
-    /// The texture's filtered sample, before the group's tint.
-    pub const TEXEL: usize = 2;
-    /// The instance's centre (xyz).
-    pub const CENTRE: usize = 3;
-    /// The fragment's world position (xyz).
-    pub const WORLD: usize = 4;
-    /// How many there are.
-    pub const COUNT: usize = 5;
-}
-
 /// Where pixel `i`'s slots lie in the readback: the surface records, the frame's colour,
-/// the billboard records, how many billboard fragments cover the pixel, then the nearest
-/// blended surface's records.
+/// the card records (`frame::cards::card_record`), how many card fragments cover the pixel,
+/// then the nearest blended surface's records.
 const COLOUR_SLOT: usize = RECORDS;
-const BILLBOARD_SLOT: usize = RECORDS + 1;
-const LAYERS_SLOT: usize = BILLBOARD_SLOT + billboard_record::COUNT;
+const CARD_SLOT: usize = RECORDS + 1;
+const LAYERS_SLOT: usize = CARD_SLOT + card_record::COUNT;
 const BLENDED_SLOT: usize = LAYERS_SLOT + 1;
 const SLOTS: usize = BLENDED_SLOT + RECORDS;
 
@@ -127,8 +110,9 @@ pub struct PixelProbe {
     pub surface: Option<ProbedSurface>,
     /// The main view's frame uniform (camera, lights) as the shader read it.
     pub frame: FrameUniform,
-    /// The nearest billboard or impostor card fragment in front of the surface, if any.
-    pub billboard: Option<ProbedBillboard>,
+    /// The nearest card fragment (a billboard's, an impostor's) in front of the surface, if
+    /// any.
+    pub card: Option<ProbedCard>,
     /// The stage participants' readings in this frame (`frame::stage::StageReading`), by
     /// name, copied in the same submission as the records.
     pub readings: Vec<(&'static str, f32)>,
@@ -159,20 +143,20 @@ impl PixelProbe {
     }
 }
 
-/// The nearest billboard fragment (of a billboard group or an impostor group's cards) in
-/// front of the opaque surfaces at a probed pixel.
+/// The nearest card fragment (of a card technique's group: billboards, an impostor's cards)
+/// in front of the opaque surfaces at a probed pixel.
 #[derive(Debug, Clone, Copy)]
-pub struct ProbedBillboard {
-    /// The group's tag (`billboard_record::IDS`).
+pub struct ProbedCard {
+    /// The group's tag (`card_record::IDS`; `GpuScene::card_part_of_tag`).
     pub tag: usize,
-    /// The records (`billboard_record::*`).
-    pub records: [[f32; 4]; billboard_record::COUNT],
-    /// How many billboard fragments in front of the opaque surfaces cover the pixel (this
-    /// one among them).
+    /// The records (`card_record::*`).
+    pub records: [[f32; 4]; card_record::COUNT],
+    /// How many card fragments in front of the opaque surfaces cover the pixel (this one
+    /// among them).
     pub layers: u32,
 }
 
-impl ProbedBillboard {
+impl ProbedCard {
     /// Record `k`.
     pub fn get(&self, k: usize) -> glam::Vec4 {
         glam::Vec4::from_array(self.records[k])
@@ -272,7 +256,7 @@ impl Renderer {
         frame: &wgpu::Texture,
     ) -> Result<wgpu::Buffer> {
         // The records' bits: RGBA32Float is not renderable on wgpu's GL backend.
-        const FORMAT: wgpu::TextureFormat = PROBE_RECORD_FORMAT;
+        const FORMAT: wgpu::TextureFormat = CARD_RECORD_FORMAT;
         let gpu = self.gpu.clone();
         let lights = light_features(&ctx.lights);
         let shadow_lights = scene.lighting_code;
@@ -360,7 +344,7 @@ impl Renderer {
         // The cards write their depth, so the blended surfaces found next are those in
         // front of the opaque stage's depth, alpha-tested cards included (a blended surface
         // behind a blended card is missed; the explanation counts it on the triangles).
-        self.record_billboard_probe(scene, &mut encoder, &targets, pixels, &readback);
+        self.record_card_probe(scene, &mut encoder, &targets, pixels, &readback);
         if scene.draws_blended_surfaces() {
             self.record_surface_probe(
                 scene,
@@ -419,7 +403,7 @@ impl Renderer {
                 })],
                 depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
                     view: targets.depth,
-                    // Kept: the billboard passes test against the surfaces' depth.
+                    // Kept: the card passes test against the surfaces' depth.
                     depth_ops: Some(wgpu::Operations {
                         load: if blended {
                             wgpu::LoadOp::Load
@@ -439,7 +423,7 @@ impl Renderer {
             }
             let spec = DrawSpec {
                 frame_group: &view.group,
-                format: PROBE_RECORD_FORMAT,
+                format: CARD_RECORD_FORMAT,
                 sample_count: 1,
                 mirrored: false,
                 exclude: None,
@@ -449,7 +433,6 @@ impl Renderer {
                 only: None,
                 depth_sampled: None,
                 debug: 0,
-                billboard_debug: BillboardDebug::Off,
                 shadow_lights,
                 caster: false,
                 probe: true,
@@ -467,12 +450,12 @@ impl Renderer {
         }
     }
 
-    /// The billboard and impostor cards in front of the surfaces' depth (`depth`, which
-    /// the surface passes left; the records go through their target `records`): one pass
+    /// The card techniques' cards in front of the surfaces' depth (`depth`, which the
+    /// surface passes left; the records go through their target `records`): one pass
     /// counts the fragments that cover each pixel, then one pass a record finds the
     /// nearest of them (depth-tested and written, so each later pass finds the same one
     /// again) and writes that record; each pixel's records and count go into `readback`.
-    fn record_billboard_probe(
+    fn record_card_probe(
         &mut self,
         scene: &GpuScene,
         encoder: &mut wgpu::CommandEncoder,
@@ -486,39 +469,36 @@ impl Renderer {
             depth,
             scissor: (x0, y0, x1, y1),
         } = targets;
-        let groups: Vec<&GpuBillboards> = scene
-            .billboard_groups
-            .iter()
-            .chain(&scene.impostor_billboards)
-            .collect();
-        if groups.is_empty() || pixels.is_empty() {
+        if scene.card_parts.iter().all(Option::is_none) || pixels.is_empty() {
             return;
         }
-        self.billboards.prepare_probe(&self.gpu.device, &groups);
+        for output in [CardProbe::Count, CardProbe::Record] {
+            self.prepare_cards(scene, &CardPass::Probe(output));
+        }
         let size = depth.texture().size();
         let at_size = (size.width, size.height, 1);
         let layers = crate::gpu::attachment_view(
             &self.gpu,
-            "billboard probe layers",
+            "card probe layers",
             at_size,
-            (PROBE_COUNT_FORMAT, wgpu::TextureUsages::COPY_SRC),
+            (CARD_COUNT_FORMAT, wgpu::TextureUsages::COPY_SRC),
         );
-        let passes = std::iter::once((&layers, ProbeOutput::Count, &views[0], LAYERS_SLOT)).chain(
+        let passes = std::iter::once((&layers, CardProbe::Count, &views[0], LAYERS_SLOT)).chain(
             views
                 .iter()
-                .take(billboard_record::COUNT)
+                .take(card_record::COUNT)
                 .enumerate()
-                .map(|(k, v)| (records, ProbeOutput::Record, v, BILLBOARD_SLOT + k)),
+                .map(|(k, v)| (records, CardProbe::Record, v, CARD_SLOT + k)),
         );
         for (target, output, view, at) in passes {
             let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
-                label: Some("billboard probe pass"),
+                label: Some("card probe pass"),
                 color_attachments: &[Some(wgpu::RenderPassColorAttachment {
                     view: target,
                     depth_slice: None,
                     resolve_target: None,
                     ops: wgpu::Operations {
-                        // Zeros: no billboard (billboard_record::UV's w is 0).
+                        // Zeros: no card (card_record::UV's w is 0).
                         load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
                         store: wgpu::StoreOp::Store,
                     },
@@ -536,8 +516,7 @@ impl Renderer {
                 multiview_mask: None,
             });
             pass.set_scissor_rect(x0, y0, x1 - x0 + 1, y1 - y0 + 1);
-            self.billboards
-                .draw_probe(&mut pass, &view.group, &groups, output);
+            self.draw_cards(&mut pass, scene, &view.group, &CardPass::Probe(output));
             drop(pass);
             for (i, &pixel) in pixels.iter().enumerate() {
                 copy_texel(encoder, (target.texture(), pixel), (readback, slot(i, at)));
@@ -655,17 +634,16 @@ impl PendingProbe {
                     std::array::from_fn(|c| f32::from_bits(u32::from_le_bytes(word(at + 4 * c))))
                 };
                 let records: [[f32; 4]; RECORDS] = std::array::from_fn(record);
-                let billboard: [[f32; 4]; billboard_record::COUNT] =
-                    std::array::from_fn(|k| record(BILLBOARD_SLOT + k));
+                let card: [[f32; 4]; card_record::COUNT] =
+                    std::array::from_fn(|k| record(CARD_SLOT + k));
                 let at = slot(i, LAYERS_SLOT) as usize;
                 let [a, b, ..] = word(at);
                 let layers = half::f16::from_le_bytes([a, b]).to_f32();
-                let billboard =
-                    (billboard[billboard_record::UV][3] == 1.0).then(|| ProbedBillboard {
-                        tag: billboard[billboard_record::IDS][0] as usize,
-                        records: billboard,
-                        layers: layers.round().max(1.0) as u32,
-                    });
+                let card = (card[card_record::UV][3] == 1.0).then(|| ProbedCard {
+                    tag: card[card_record::IDS][0] as usize,
+                    records: card,
+                    layers: layers.round().max(1.0) as u32,
+                });
                 let entry = records[record::POSITION][3];
                 let surface = (entry >= 0.0)
                     .then(|| probed_surface(scene, self.light_bits, entry as u32))
@@ -686,7 +664,7 @@ impl PendingProbe {
                     written: word(slot(i, COLOUR_SLOT) as usize),
                     surface,
                     frame: self.frame,
-                    billboard,
+                    card,
                     readings: readings.clone(),
                     blended,
                     srgb: self.srgb,
@@ -729,35 +707,16 @@ impl GpuScene {
             .any(|(o, &m)| o.visible && self.materials.get(m).is_some_and(|m| m.blended))
     }
 
-    /// The cards a billboard probe's tag names: a billboard group of the scene, or impostor
-    /// group `k`'s cards with its impostor.
-    pub fn cards_of_tag(
-        &self,
-        tag: usize,
-    ) -> Option<(
-        &crate::techniques::billboard::BillboardGroup,
-        Option<(usize, &crate::techniques::impostor::GpuImpostor)>,
-    )> {
-        let n = self.data.billboards.len();
-        if tag < n {
-            return Some((&self.data.billboards[tag], None));
-        }
-        let k = tag - n;
-        Some((
-            self.impostor_cards.get(k)?,
-            Some((k, self.impostors.get(k)?)),
-        ))
-    }
-
     /// The scene object whose draw fills object-buffer entry `entry`: its own, one of its
-    /// instances, or an impostor's near copy.
+    /// instances, or a copy a card technique drew as the real mesh (an impostor's near
+    /// instance).
     pub fn object_of_entry(&self, entry: u32) -> Option<usize> {
         if let Some(i) = self.object_entries.iter().position(|r| r.contains(&entry)) {
             return Some(i);
         }
-        self.impostors
+        self.card_meshes
             .iter()
-            .find(|imp| (imp.near_base..imp.near_base + imp.near_count).contains(&entry))
-            .map(|imp| imp.object)
+            .find(|m| m.entries.contains(&entry))
+            .map(|m| m.object)
     }
 }

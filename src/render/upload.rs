@@ -9,15 +9,12 @@ use super::{MaterialUniform, ObjectUniform, Renderer, features, material_feature
 use crate::error::{Error, Result};
 use crate::frame::SceneView;
 use crate::frame::capture::{CaptureScene, CaptureSurface};
+use crate::frame::cards::CardSlots;
 use crate::frame::lighting::LightingScene;
 use crate::frame::material::{MaterialScene, Sampled, sampled_entries};
 use crate::frame::stage::SceneInputs;
 use crate::gpu::{GpuCubeTexture, GpuTexture};
 use crate::scene::{MaterialData, SceneData};
-use crate::techniques::billboard::{
-    BillboardGroup, BillboardMode, BillboardTexture, GpuBillboards,
-};
-use crate::techniques::impostor::{GpuImpostor, ImpostorAtlas, ImpostorParts, bounding_sphere};
 
 /// What a material's group takes from beyond its own data: the scene, and the material
 /// inputs' parts (`frame::material`), which bind what they derived for scene material
@@ -60,13 +57,6 @@ impl Renderer {
             .map(|(i, m)| GpuMesh::new(gpu, m, &format!("mesh {i}")))
             .collect::<Result<Vec<_>>>()?;
         let main_view = SceneView::new(gpu, &self.layouts.frame, "main view");
-        let SceneCards {
-            billboard_groups,
-            mut impostors,
-            impostor_billboards,
-            impostor_cards,
-        } = self.upload_cards(&data, &textures);
-        let (object_entries, object_count) = object_entries(&data, &mut impostors);
         let SceneLighting {
             parts: lighting_parts,
             code: lighting_code,
@@ -84,6 +74,12 @@ impl Renderer {
             .iter()
             .map(|s| s.upload(&inputs))
             .collect::<Result<Vec<_>>>()?;
+        let SceneCards {
+            parts: card_parts,
+            tags: card_tags,
+            next,
+        } = self.upload_cards(&inputs)?;
+        let (object_entries, object_count) = object_entries(&data, next.first_entry);
         let object_buffer = gpu.device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("object transforms"),
             size: (object_count * std::mem::size_of::<ObjectUniform>()) as u64,
@@ -118,10 +114,9 @@ impl Renderer {
             object_entries,
             capture_parts,
             capture_materials,
-            billboard_groups,
-            impostors,
-            impostor_billboards,
-            impostor_cards,
+            card_parts,
+            card_tags,
+            card_meshes: Vec::new(),
             blended_order: Vec::new(),
         })
     }
@@ -199,90 +194,28 @@ impl Renderer {
         })
     }
 
-    /// The scene's billboard groups, and its impostor groups with their cards (billboard
-    /// groups of their own).
-    fn upload_cards(&self, data: &SceneData, textures: &[GpuTexture]) -> SceneCards {
-        let gpu = &self.gpu;
-        let mut impostors = Vec::new();
-        let mut impostor_billboards = Vec::new();
-        let mut impostor_cards = Vec::new();
-        for (k, g) in data.impostors.iter().enumerate() {
-            let o = &data.objects[g.object];
-            let (centre, radius) = bounding_sphere(&data.meshes[o.mesh], o.model_matrix(0.0));
-            let offset = centre - o.position;
-            let label = format!("impostor {k} ({})", o.name);
-            // At most MAX_ATLAS_SIDE texels a side (what scene files may ask for), whatever
-            // the caller built (the viewer's atlas control, say).
-            let mut settings = g.settings;
-            settings.atlas = settings.atlas.map(|a| ImpostorAtlas {
-                cells: a.cells.clamp(2, 16),
-                ..a
-            });
-            let cells = settings.atlas.map_or(1, |a| a.cells);
-            let side = gpu
-                .max_texture_side()
-                .min(crate::techniques::impostor::MAX_ATLAS_SIDE);
-            let cell = settings.resolution.clamp(8, (side / cells).max(8));
-            let imp = GpuImpostor::new(
-                gpu,
-                ImpostorParts {
-                    object: g.object,
-                    settings,
-                    cell,
-                    cells,
-                    offset,
-                    radius,
-                    positions: g.centres.clone(),
-                    near_distance: g.near_distance,
-                },
-                &self.layouts.frame,
-                &label,
-            );
-            let quads = BillboardGroup {
-                texture: 0,
-                mode: BillboardMode::Viewpoint,
-                axis: glam::Vec3::Y,
-                size: glam::Vec2::splat(2.0 * radius),
-                anchor: glam::Vec2::ZERO,
-                cutoff: 0.5,
-                blend: false,
-                quads: 1,
-                tint: glam::Vec4::ONE,
-                centres: g.centres.iter().map(|c| *c + offset).collect(),
-                // The cards stand for the model: they cast when it does.
-                cast_shadows: o.cast_shadows,
-            };
-            let texture = BillboardTexture {
-                view: &imp.target.sampled,
-                sampler: &imp.target.sampler,
-                atlas: settings.atlas,
-            };
-            let tag = (data.billboards.len() + k) as u32;
-            impostor_billboards.push(self.billboards.group(gpu, &quads, texture, (&label, tag)));
-            impostor_cards.push(quads);
-            impostors.push(imp);
+    /// Each card technique's part (billboard groups, impostor groups), with the probe tags
+    /// and object-buffer entries of each following those of the one before; `next` is
+    /// where the next would start.
+    fn upload_cards(&self, inputs: &SceneInputs) -> Result<SceneCards> {
+        let mut next = CardSlots {
+            first_tag: 0,
+            first_entry: inputs.data.objects.len() as u32,
+        };
+        let mut parts = Vec::new();
+        let mut tags = Vec::new();
+        for technique in &self.cards {
+            let part = technique.upload(inputs, next)?;
+            let counts = part
+                .as_ref()
+                .map(|p| technique.counts(&**p))
+                .unwrap_or_default();
+            tags.push(next.first_tag..next.first_tag + counts.tags);
+            next.first_tag += counts.tags;
+            next.first_entry += counts.entries;
+            parts.push(part);
         }
-        let billboard_groups = data
-            .billboards
-            .iter()
-            .enumerate()
-            .map(|(i, g)| {
-                let t = &textures[g.texture];
-                let texture = BillboardTexture {
-                    view: &t.view,
-                    sampler: &t.sampler,
-                    atlas: None,
-                };
-                let label = format!("billboards {i}");
-                self.billboards.group(gpu, g, texture, (&label, i as u32))
-            })
-            .collect();
-        SceneCards {
-            billboard_groups,
-            impostors,
-            impostor_billboards,
-            impostor_cards,
-        }
+        Ok(SceneCards { parts, tags, next })
     }
 
     /// Group 3 of the scene's surface pipelines: every lighting input's part and entries
@@ -479,22 +412,11 @@ impl Renderer {
 }
 
 /// Where each object's entries lie in the object buffer, and how many entries it holds:
-/// the scene's objects first, then room for each impostor group's near instances (drawn as
-/// real meshes; `GpuImpostor::near_base` is set here), then the entries of objects drawn
-/// once per instance.
-fn object_entries(
-    data: &SceneData,
-    impostors: &mut [GpuImpostor],
-) -> (Vec<std::ops::Range<u32>>, usize) {
-    // Room after the scene's objects for impostor instances drawn as real meshes.
-    let mut object_count = data.objects.len();
-    for imp in impostors.iter_mut() {
-        imp.near_base = object_count as u32;
-        if imp.near_distance > 0.0 {
-            object_count += imp.positions.len();
-        }
-    }
-    // Then room for objects drawn once per instance.
+/// the scene's objects first, then the entries the card techniques reserved (an impostor
+/// group's near instances, drawn as real meshes), up to `first_free`, then the entries of
+/// objects drawn once per instance.
+fn object_entries(data: &SceneData, first_free: u32) -> (Vec<std::ops::Range<u32>>, usize) {
+    let mut object_count = first_free as usize;
     let object_entries: Vec<std::ops::Range<u32>> = data
         .objects
         .iter()
@@ -522,10 +444,9 @@ struct SceneMaterials {
 
 /// What [`Renderer::upload_cards`] makes.
 struct SceneCards {
-    billboard_groups: Vec<GpuBillboards>,
-    impostors: Vec<GpuImpostor>,
-    impostor_billboards: Vec<GpuBillboards>,
-    impostor_cards: Vec<BillboardGroup>,
+    parts: Vec<Option<Box<dyn std::any::Any>>>,
+    tags: Vec<std::ops::Range<u32>>,
+    next: CardSlots,
 }
 
 /// What [`Renderer::upload_lighting`] makes.

@@ -445,6 +445,18 @@ pub fn object_captures() -> Vec<Box<dyn crate::frame::capture::ErasedCapture>> {
     ]
 }
 
+/// The techniques that draw cards among the surfaces (`frame::cards`), in the order they
+/// draw (and number their probe tags and object-buffer entries): the render core's whole
+/// list of them. Each one's id is its switch's in [`REGISTRY`] (`tests/registry.rs`).
+pub fn card_techniques(
+    setup: &crate::frame::stage::StageSetup,
+) -> Vec<Box<dyn crate::frame::cards::ErasedCards>> {
+    vec![
+        Box::new(super::billboard::cards::BillboardCards::new(setup)),
+        Box::new(super::impostor::cards::ImpostorCards::new(setup)),
+    ]
+}
+
 /// The techniques that draw at a stage of the frame, in the order they draw within one
 /// stage: the render core's whole list of them (`crate::frame::stage`). Each one's id is
 /// its switch's in [`REGISTRY`] (`tests/registry.rs`).

@@ -159,7 +159,7 @@ fn fs_billboard_caster(in: BillboardCasterOut) -> @builtin(frag_depth) f32 {
 // fragment at the probed pixels, and what it read. Its depth test keeps the nearest
 // fragment that covers the pixel: one the frame does not discard (the alpha test) and, in a
 // blended group (BLENDED, a pipeline constant), one whose alpha is not 0. It writes record
-// `frame.light_count.z` (`render::probe::billboard_record`) as bits into an RGBA32Uint
+// `frame.light_count.z` (`frame::cards::card_record`) as bits into an RGBA32Uint
 // target: 0: the group's tag (`params.anchor.z`), instance, quad, atlas view; 1: uv,
 // window depth; 2: the texture's filtered sample, before the tint; 3: the instance's
 // centre; 4: the fragment's world position. The count entry point adds 1 a covering

@@ -6,6 +6,8 @@ use glam::{Vec2, Vec3, Vec4};
 use wgpu::util::DeviceExt;
 
 use super::BillboardMode;
+use crate::frame::DebugView;
+use crate::frame::cards::{CARD_COUNT_FORMAT, CARD_RECORD_FORMAT, CardPass, CardProbe};
 use crate::gpu::layout::{
     filtering_sampler, layout_entry, storage_buffer, texture_2d, uniform_buffer,
 };
@@ -134,6 +136,34 @@ impl GpuBillboards {
         }
     }
 
+    /// The pipeline this group draws a pass of the kind `pass` with, `None` when such a
+    /// pass does not show it (a stage of the other blending, a shadow map it does not
+    /// cast into).
+    fn key_for(&self, pass: &CardPass) -> Option<PipelineKey> {
+        match *pass {
+            CardPass::Stage { target, blended } => (self.blend == blended).then(|| {
+                self.key(
+                    (target.format, target.sample_count),
+                    BillboardDebug::of(target.debug_view),
+                )
+            }),
+            CardPass::Casters => self.cast_shadows.then(|| PipelineKey {
+                kind: PipelineKind::Caster(self.mode),
+                ..self.key((crate::gpu::COLOR_FORMAT, 1), BillboardDebug::Off)
+            }),
+            CardPass::Probe(output) => {
+                let format = match output {
+                    CardProbe::Record => CARD_RECORD_FORMAT,
+                    CardProbe::Count => CARD_COUNT_FORMAT,
+                };
+                Some(PipelineKey {
+                    kind: PipelineKind::Probe(self.mode, self.blend, output),
+                    ..self.key((format, 1), BillboardDebug::Off)
+                })
+            }
+        }
+    }
+
     /// Replaces the instances with `centres` (at most as many as the group was made with;
     /// extra ones are dropped).
     pub fn set_centres(&mut self, gpu: &GpuContext, centres: &[Vec3]) {
@@ -169,24 +199,8 @@ enum PipelineKind {
     Caster(u32),
     /// The pixel probe's records of the nearest covering fragment (`fs_billboard_probe`;
     /// blended or not), or its count of covering fragments.
-    Probe(u32, bool, ProbeOutput),
+    Probe(u32, bool, CardProbe),
 }
-
-/// What a billboard probe pass writes ([`BillboardRenderer::draw_probe`]).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum ProbeOutput {
-    /// One record of the nearest fragment that covers the pixel ([`PROBE_RECORD_FORMAT`];
-    /// the record the frame uniform's `light_count.z` names), depth-tested and written.
-    Record,
-    /// 1 for each fragment in front of the depth ([`PROBE_COUNT_FORMAT`], added up; depth
-    /// not written).
-    Count,
-}
-
-/// The target format of [`ProbeOutput::Record`] passes.
-pub const PROBE_RECORD_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba32Uint;
-/// The target format of [`ProbeOutput::Count`] passes (blendable everywhere).
-pub const PROBE_COUNT_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba16Float;
 
 /// The debug views billboards take part in.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
@@ -199,6 +213,17 @@ pub enum BillboardDebug {
     /// Impostor atlas groups coloured by the cell each instance shows
     /// (`render::DebugView::ImpostorCells`); other groups are shaded normally.
     AtlasCells,
+}
+
+impl BillboardDebug {
+    /// What billboards and impostors show under the debug view `view`.
+    pub fn of(view: DebugView) -> Self {
+        match view {
+            DebugView::BillboardBases => BillboardDebug::Bases,
+            DebugView::ImpostorCells => BillboardDebug::AtlasCells,
+            _ => BillboardDebug::Off,
+        }
+    }
 }
 
 /// Everything a billboard pipeline is specialised by: the target, the kind, the
@@ -258,15 +283,9 @@ impl BillboardRenderer {
         }
     }
 
-    /// Builds (once) the pipelines `groups` need on a target under the debug view `debug`.
-    pub fn prepare(
-        &mut self,
-        device: &wgpu::Device,
-        target: (wgpu::TextureFormat, u32),
-        groups: &[&GpuBillboards],
-        debug: BillboardDebug,
-    ) {
-        let wanted: Vec<PipelineKey> = groups.iter().map(|g| g.key(target, debug)).collect();
+    /// Builds (once) the pipelines `groups` need for passes of the kind `pass`.
+    pub fn prepare(&mut self, device: &wgpu::Device, groups: &[GpuBillboards], pass: &CardPass) {
+        let wanted: Vec<PipelineKey> = groups.iter().filter_map(|g| g.key_for(pass)).collect();
         self.build_missing(device, wanted);
     }
 
@@ -295,10 +314,10 @@ impl BillboardRenderer {
         } = key;
         let (vs, fs) = match (kind, debug) {
             (PipelineKind::Caster(_), _) => ("vs_billboard_caster", "fs_billboard_caster"),
-            (PipelineKind::Probe(_, _, ProbeOutput::Record), _) => {
+            (PipelineKind::Probe(_, _, CardProbe::Record), _) => {
                 ("vs_billboard_probe", "fs_billboard_probe")
             }
-            (PipelineKind::Probe(_, _, ProbeOutput::Count), _) => {
+            (PipelineKind::Probe(_, _, CardProbe::Count), _) => {
                 ("vs_billboard_probe", "fs_billboard_count")
             }
             (_, BillboardDebug::Off) => ("vs_billboard", "fs_billboard"),
@@ -311,17 +330,15 @@ impl BillboardRenderer {
             PipelineKind::Blend(m) => (false, wgpu::CompareFunction::Less, m),
             PipelineKind::Caster(m) => (true, wgpu::CompareFunction::Less, m),
             // Each record pass finds again the fragment at the depth the first one left.
-            PipelineKind::Probe(m, _, ProbeOutput::Record) => {
+            PipelineKind::Probe(m, _, CardProbe::Record) => {
                 (true, wgpu::CompareFunction::LessEqual, m)
             }
-            PipelineKind::Probe(m, _, ProbeOutput::Count) => {
-                (false, wgpu::CompareFunction::Less, m)
-            }
+            PipelineKind::Probe(m, _, CardProbe::Count) => (false, wgpu::CompareFunction::Less, m),
         };
         let caster = matches!(kind, PipelineKind::Caster(_));
         let blend = match kind {
             PipelineKind::Blend(_) => Some(wgpu::BlendState::ALPHA_BLENDING),
-            PipelineKind::Probe(_, _, ProbeOutput::Count) => {
+            PipelineKind::Probe(_, _, CardProbe::Count) => {
                 let add = wgpu::BlendComponent {
                     src_factor: wgpu::BlendFactor::One,
                     dst_factor: wgpu::BlendFactor::One,
@@ -467,38 +484,36 @@ impl BillboardRenderer {
         }
     }
 
-    /// Draws the groups whose `blend` matches (call [`BillboardRenderer::prepare`] first)
-    /// under the debug view `debug`.
-    pub fn draw_groups(
+    /// Draws the cards of `groups` that a pass of the kind `how` shows (call
+    /// [`BillboardRenderer::prepare`] first): in a stage, the groups of that stage under its
+    /// debug view; into a shadow map, every group that casts, alpha-tested or blended, as
+    /// its cut-out shape (techniques.md §12); into the pixel probe, every group, each
+    /// fragment saying which group it is of by the tag the group was made with.
+    pub fn draw(
         &self,
         pass: &mut wgpu::RenderPass<'_>,
-        target: (wgpu::TextureFormat, u32),
         frame_group: &wgpu::BindGroup,
         groups: &[GpuBillboards],
-        blend: bool,
-        debug: BillboardDebug,
+        how: &CardPass,
     ) {
-        self.draw_keyed(
-            pass,
-            frame_group,
-            groups.iter().filter(|g| g.blend == blend),
-            |g| g.key(target, debug),
-        );
+        self.draw_keyed(pass, frame_group, groups.iter(), |g| g.key_for(how));
     }
 
-    /// Draws each of `groups` that has instances with the pipeline `key_of` gives it
-    /// (prepared beforehand; one missing is reported by [`crate::gpu::prepared`] and
-    /// skipped), binding a pipeline only when it changes.
+    /// Draws each of `groups` that has instances with the pipeline `key_of` gives it, if it
+    /// gives one (prepared beforehand; one missing is reported by [`crate::gpu::prepared`]
+    /// and skipped), binding a pipeline only when it changes.
     fn draw_keyed<'g>(
         &self,
         pass: &mut wgpu::RenderPass<'_>,
         frame_group: &wgpu::BindGroup,
         groups: impl Iterator<Item = &'g GpuBillboards>,
-        key_of: impl Fn(&GpuBillboards) -> PipelineKey,
+        key_of: impl Fn(&GpuBillboards) -> Option<PipelineKey>,
     ) {
         let mut bound = None;
         for g in groups.filter(|g| g.count > 0) {
-            let key = key_of(g);
+            let Some(key) = key_of(g) else {
+                continue;
+            };
             if bound != Some(key) {
                 let Some(pipeline) = crate::gpu::prepared(self.pipelines.get(&key), "billboard")
                 else {
@@ -515,76 +530,6 @@ impl BillboardRenderer {
                 pass.draw(0..6 * g.quads, 0..g.count);
             }
         }
-    }
-
-    /// The key of `g`'s probe pipeline writing `output`.
-    fn probe_key(g: &GpuBillboards, output: ProbeOutput) -> PipelineKey {
-        let format = match output {
-            ProbeOutput::Record => PROBE_RECORD_FORMAT,
-            ProbeOutput::Count => PROBE_COUNT_FORMAT,
-        };
-        PipelineKey {
-            kind: PipelineKind::Probe(g.mode, g.blend, output),
-            ..g.key((format, 1), BillboardDebug::Off)
-        }
-    }
-
-    /// Builds (once) the pixel probe's pipelines for `groups`.
-    pub fn prepare_probe(&mut self, device: &wgpu::Device, groups: &[&GpuBillboards]) {
-        let keys = groups.iter().flat_map(|g| {
-            [ProbeOutput::Record, ProbeOutput::Count].map(|output| Self::probe_key(g, output))
-        });
-        self.build_missing(device, keys.collect::<Vec<_>>());
-    }
-
-    /// Draws `groups` into a pixel probe pass writing `output` (call
-    /// [`BillboardRenderer::prepare_probe`] first); each fragment says which group it is
-    /// of by the tag the group was made with.
-    pub fn draw_probe(
-        &self,
-        pass: &mut wgpu::RenderPass<'_>,
-        frame_group: &wgpu::BindGroup,
-        groups: &[&GpuBillboards],
-        output: ProbeOutput,
-    ) {
-        self.draw_keyed(pass, frame_group, groups.iter().copied(), |g| {
-            Self::probe_key(g, output)
-        });
-    }
-
-    /// The key of `g`'s shadow caster pipeline.
-    fn caster_key(g: &GpuBillboards) -> PipelineKey {
-        PipelineKey {
-            kind: PipelineKind::Caster(g.mode),
-            ..g.key((crate::gpu::COLOR_FORMAT, 1), BillboardDebug::Off)
-        }
-    }
-
-    /// Builds (once) the shadow caster pipelines of `groups`.
-    pub fn prepare_casters(&mut self, device: &wgpu::Device, groups: &[&GpuBillboards]) {
-        let keys: Vec<PipelineKey> = groups
-            .iter()
-            .filter(|g| g.cast_shadows)
-            .map(|g| Self::caster_key(g))
-            .collect();
-        self.build_missing(device, keys);
-    }
-
-    /// Draws `groups` into a shadow map's depth pass (techniques.md §12; call
-    /// [`BillboardRenderer::prepare_casters`] first): every group that casts, alpha-tested
-    /// or blended, casts its cut-out shape.
-    pub fn draw_casters(
-        &self,
-        pass: &mut wgpu::RenderPass<'_>,
-        frame_group: &wgpu::BindGroup,
-        groups: &[GpuBillboards],
-    ) {
-        self.draw_keyed(
-            pass,
-            frame_group,
-            groups.iter().filter(|g| g.cast_shadows),
-            Self::caster_key,
-        );
     }
 }
 

@@ -20,12 +20,12 @@
 //!
 //! WGSL twin: `billboard_basis` in `billboard.wgsl`.
 
+pub mod cards;
 mod gpu;
 mod sprites;
 
 pub use gpu::{
-    BillboardDebug, BillboardGroup, BillboardRenderer, BillboardTexture, GpuBillboards,
-    PROBE_COUNT_FORMAT, PROBE_RECORD_FORMAT, ProbeOutput, Sprite,
+    BillboardDebug, BillboardGroup, BillboardRenderer, BillboardTexture, GpuBillboards, Sprite,
 };
 pub use sprites::{GpuSprite, SpriteRenderer};
 

@@ -34,6 +34,7 @@
 //! WGSL twins: `octahedral.wgsl` (encode, decode, cell) and the atlas path of
 //! `billboard.wgsl`.
 
+pub mod cards;
 mod gpu;
 
 pub use gpu::{GpuImpostor, ImpostorParts};
