@@ -826,3 +826,85 @@ fn shadow_maps_are_charged_to_the_scene_before_anything_is_drawn() {
     let e = refused(&lights);
     assert!(e.contains("shadow maps") && e.contains("MiB"), "{e}");
 }
+
+/// A spot light straight down on a floor and a tilted torus, seen from straight above at
+/// `camera_height`: the torus itself at `(1.2, 0.9, 0.3)`, or with `impostors` hidden at
+/// the origin behind an impostor group of one instance there (drawn as the real mesh nearer
+/// than 8 units to the eye, as a card further away).
+fn impostor_shadow_scene(camera_height: f32, impostors: bool) -> SceneData {
+    let (model_position, group) = if impostors {
+        (
+            "[0.0, 0.9, 0.0]",
+            "[[impostors]]\nobject = \"model\"\nnear_distance = 8\npositions = [[1.2, 0.9, 0.3]]\n",
+        )
+    } else {
+        ("[1.2, 0.9, 0.3]", "")
+    };
+    let mut data = top_down(
+        6.0,
+        &format!(
+            "[[lights]]\nkind = \"spot\"\nposition = [0.0, 4.0, 0.0]\ndirection = [0.0, -1.0, 0.0]\n\
+             inner_angle = 50\nouter_angle = 60\nshadows = {{ filter = \"hard\" }}\n\n\
+             [[objects]]\nmesh = {{ kind = \"plane\", size = [8.0, 8.0] }}\n\n\
+             [[objects]]\nname = \"model\"\nmesh = {{ kind = \"torus\", major = 0.6, minor = 0.22 }}\n\
+             position = {model_position}\nrotation = [60.0, 20.0, 0.0]\n\n{group}"
+        ),
+    );
+    data.camera.position.y = camera_height;
+    data
+}
+
+/// The pixels of a [`top_down`] shadow mask in light 0's shadow.
+fn in_shadow_count(mask: &RgbaImage) -> usize {
+    mask.pixels().filter(|p| p[0] < 128).count()
+}
+
+#[test]
+fn an_impostors_near_instances_cast_the_real_meshs_shadow_and_refresh_the_map_as_they_switch() {
+    // Near the eye an impostor instance is the real mesh (a card technique's
+    // `CardMeshes`): it casts as the mesh does, the same shadow as the object itself placed
+    // there. And a spot light's map depends on nothing the camera does but which instances
+    // are cards: when the eye comes near enough to switch one, the map is drawn again.
+    let real = render(impostor_shadow_scene(6.0, false), DebugView::ShadowMask);
+    let near = render(impostor_shadow_scene(6.0, true), DebugView::ShadowMask);
+    keep("impostor-near-caster", &near);
+    let (a, b) = (in_shadow_count(&real), in_shadow_count(&near));
+    assert!(a > 1000, "the torus casts ({a} pixels)");
+    let differing = real
+        .pixels()
+        .zip(near.pixels())
+        .filter(|(p, q)| (p[0] < 128) != (q[0] < 128))
+        .count();
+    assert!(
+        differing * 50 < a,
+        "the near instance's shadow against the object's: {b} vs {a} pixels, {differing} differ"
+    );
+    // From afar the instance is a card, casting its capture's cut-out; coming near, the map
+    // follows: the same mask as a scene first drawn from near.
+    let gpu = common::gpu();
+    let mut renderer = Renderer::new(&gpu).expect("renderer");
+    renderer.set_debug_view(DebugView::ShadowMask);
+    let mut scene = renderer
+        .prepare(impostor_shadow_scene(12.0, true))
+        .expect("prepare");
+    let far = renderer
+        .render_image(&mut scene, 0.0, SIZE, SIZE, false)
+        .expect("render");
+    let drawn = maps_drawn(&scene);
+    keep("impostor-far-caster", &far);
+    assert!(
+        in_shadow_count(&far) > 1000,
+        "the card casts ({} pixels)",
+        in_shadow_count(&far)
+    );
+    scene.data.camera.position.y = 6.0;
+    let came_near = renderer
+        .render_image(&mut scene, 0.0, SIZE, SIZE, false)
+        .expect("render");
+    assert!(maps_drawn(&scene) > drawn, "the map is drawn again");
+    assert_eq!(
+        came_near, near,
+        "the mask after coming near is the one drawn from near"
+    );
+    gpu.check_validation().expect("no validation errors");
+}

@@ -17,7 +17,7 @@
 //! A technique may also draw scene objects as real meshes at object-buffer entries it
 //! reserves and writes each frame ([`CardMeshes`]: an impostor group's instances near the
 //! eye); the core draws them with the object's mesh and material wherever it draws that
-//! object's surfaces, but into the shadow maps.
+//! object's surfaces, shadow maps included.
 //!
 //! As elsewhere in `frame`, the technique is made once per renderer (its shader and
 //! pipelines) and its [`CardTechnique::Part`] is one scene's (`None` for a scene without

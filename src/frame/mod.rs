@@ -314,7 +314,7 @@ pub struct FrameContext {
     /// The card techniques' generations together (`cards::CardTechnique::generation`): a
     /// count that grows whenever what their cards or real-mesh copies show changes. Set
     /// once the cards are arranged, before any capture or lighting input is scheduled;
-    /// what a reflected view shows of the cards changes with it.
+    /// what a reflected view or a shadow map shows of the cards changes with it.
     pub card_generation: u64,
 }
 

@@ -417,9 +417,14 @@ impl Renderer {
             });
         self.record_depth_jobs(&mut encoder, scene, &depth_jobs);
         // The cards' captures first (an impostor's view of its object, lit through the maps
-        // just drawn), so that a probe or mirror shows them as captured this frame.
+        // just drawn), so that a probe or mirror shows them as captured this frame; a map
+        // due this frame is then drawn again, its card casters cut out of those captures.
+        let cards_captured = !card_jobs.is_empty();
         for job in card_jobs {
             self.record_capture(&mut encoder, scene, &job, (light_count, &in_captures));
+        }
+        if cards_captured {
+            self.record_depth_jobs(&mut encoder, scene, &depth_jobs);
         }
         let background = scene.data.background.extend(1.0);
         let object_captures = self.captures.iter().zip(&scene.capture_parts);

@@ -397,12 +397,12 @@ impl Renderer {
             return;
         }
         // The objects the card techniques draw as real meshes (an impostor's instances near
-        // the eye), one instanced draw each (not into shadow maps).
+        // the eye), one instanced draw each; shadow casters when their object casts.
         for m in &scene.card_meshes {
             let Some(o) = scene.data.objects.get(m.object) else {
                 continue;
             };
-            if spec.caster {
+            if spec.caster && !o.cast_shadows {
                 continue;
             }
             let draw = MeshDraw {

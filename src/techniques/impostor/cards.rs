@@ -183,7 +183,13 @@ impl CardTechnique for ImpostorCards {
             let Some(model) = data.objects.get(imp.object) else {
                 continue;
             };
-            imp.arrange(gpu, ctx, model.position, cards, objects);
+            imp.arrange(
+                gpu,
+                ctx,
+                (model.position, model.receive_shadows),
+                cards,
+                objects,
+            );
             if let Some(mesh) = data.meshes.get(model.mesh) {
                 imp.schedule(gpu, ctx, (mesh, model.position), cards);
             }
@@ -205,8 +211,13 @@ impl CardTechnique for ImpostorCards {
         part.groups.iter().filter_map(GpuImpostor::job).collect()
     }
 
+    /// Captures, and changes of which instances are real meshes: both change what the
+    /// cards and copies show (and cast).
     fn generation(&self, part: &Impostors) -> u64 {
-        part.groups.iter().map(|i| i.state.captures).sum()
+        part.groups
+            .iter()
+            .map(|i| i.state.captures + i.state.switches)
+            .sum()
     }
 
     fn prepare(&mut self, device: &wgpu::Device, part: &Impostors, pass: &CardPass) {

@@ -123,14 +123,15 @@ impl GpuImpostor {
     }
 
     /// Instances near the eye become real meshes (their transforms written after the
-    /// scene's objects in `objects`), the rest stay billboards, drawn front to back
-    /// (alpha-tested quads overlap: lavapipe tests depth before the shader and skips what
-    /// is hidden). Both depend on the eye only, so they are redone when it moves.
+    /// scene's objects in `objects`, receiving shadows as the object does), the rest stay
+    /// billboards, drawn front to back (alpha-tested quads overlap: lavapipe tests depth
+    /// before the shader and skips what is hidden). Both depend on the eye only, so they
+    /// are redone when it moves.
     pub fn arrange(
         &mut self,
         gpu: &GpuContext,
         ctx: &FrameContext,
-        model_position: Vec3,
+        (model_position, receive_shadows): (Vec3, bool),
         billboards: &mut GpuBillboards,
         objects: &wgpu::Buffer,
     ) {
@@ -139,6 +140,10 @@ impl GpuImpostor {
             let (near, far) = split_near_far(&self.positions, eye, self.near_distance);
             let far: Vec<Vec3> = far.iter().map(|p| *p + self.offset).collect();
             billboards.set_centres(gpu, &far);
+            // Which instances are real meshes changed (the first split counts as one).
+            if near != self.near || self.arranged_for.is_none() {
+                self.state.switches += 1;
+            }
             self.near = near;
             self.arranged_for = Some(eye);
         }
@@ -146,7 +151,10 @@ impl GpuImpostor {
         let near_models: Vec<ObjectUniform> = self
             .near
             .iter()
-            .map(|p| ObjectUniform::new(Mat4::from_translation(*p - model_position) * model))
+            .map(|p| {
+                ObjectUniform::new(Mat4::from_translation(*p - model_position) * model)
+                    .receiving_shadows(receive_shadows)
+            })
             .collect();
         if !near_models.is_empty() {
             let offset = self.near_base as u64 * std::mem::size_of::<ObjectUniform>() as u64;

@@ -264,6 +264,9 @@ pub struct ImpostorState {
     pub captured: Option<(Vec3, f32)>,
     /// Captures made so far.
     pub captures: u64,
+    /// How many times the instances drawn as the real mesh changed (the first split
+    /// included).
+    pub switches: u64,
 }
 
 impl ImpostorState {

@@ -377,6 +377,11 @@ impl GpuShadows {
                 .map(f32::to_bits)
                 .collect();
             key.extend(&casters);
+            // The cards' captures and which instances are cards (`FrameContext::card_generation`).
+            key.extend([
+                ctx.card_generation as u32,
+                (ctx.card_generation >> 32) as u32,
+            ]);
             if maps.drawn_for.as_ref() == Some(&key) {
                 continue;
             }
