@@ -198,16 +198,17 @@ fn every_object_capture_is_registered_and_made_only_for_the_scenes_that_use_it()
 #[test]
 fn every_card_technique_is_registered_and_made_only_for_the_scenes_that_use_it() {
     let gpu = common::gpu();
-    let renderer = mappa::render::Renderer::new(&gpu).unwrap();
-    let setup_ids = renderer.card_technique_ids();
+    let mut renderer = mappa::render::Renderer::new(&gpu).unwrap();
+    let ids = renderer.card_technique_ids();
     assert_eq!(
-        setup_ids,
+        ids,
         ["billboards", "impostors"],
         "the registered card techniques, in order"
     );
     let mut problems = Vec::new();
-    for (id, scene, data, without) in scenes_of("card technique", &setup_ids, &mut problems) {
-        let on = renderer.prepare(data).unwrap();
+    for (id, scene, data, without) in scenes_of("card technique", &ids, &mut problems) {
+        let mut on = renderer.prepare(data).unwrap();
+        renderer.render_image(&mut on, 0.0, 64, 48, false).unwrap();
         if !renderer.card_techniques_used(&on).contains(&id) {
             problems.push(format!("{id}: {scene} does not make it"));
         }

@@ -610,7 +610,6 @@ impl Renderer {
             .zip(&scene.capture_parts)
             .filter_map(|(c, part)| Some(c.generation(&**part.as_ref()?)))
             .sum();
-
         let time = if scene.data.changes_with_time() {
             ctx.t
         } else {

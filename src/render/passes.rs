@@ -265,8 +265,7 @@ impl Renderer {
                 stage.prepare(&self.gpu.device, &**part, &target);
             }
         }
-        // The cards of both stages (none in captures of one object, but they share the
-        // target kind with the reflected views' pipelines).
+        // The cards' pipelines of both stages on this target kind.
         for blended in [false, true] {
             self.prepare_cards(scene, &CardPass::Stage { target, blended });
         }
