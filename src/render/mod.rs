@@ -397,7 +397,8 @@ impl Renderer {
             self.prepare_pipelines(
                 scene,
                 (crate::gpu::COLOR_FORMAT, 1),
-                (PassKind::Capture, &in_captures),
+                // A capture of one object draws no stage participant (`draw_stage`).
+                (PassKind::Capture, &[]),
                 light_count,
             );
         }

@@ -265,9 +265,12 @@ impl Renderer {
                 stage.prepare(&self.gpu.device, &**part, &target);
             }
         }
-        // The cards' pipelines of both stages on this target kind.
-        for blended in [false, true] {
-            self.prepare_cards(scene, &CardPass::Stage { target, blended });
+        // The cards' pipelines of both stages on this target kind; a capture of one object
+        // draws no cards (`draw_stage`).
+        if kind != PassKind::Capture {
+            for blended in [false, true] {
+                self.prepare_cards(scene, &CardPass::Stage { target, blended });
+            }
         }
     }
 

@@ -112,11 +112,6 @@ impl GpuImpostor {
         }
     }
 
-    /// Whether this frame re-captures ([`GpuImpostor::schedule`] decided it).
-    pub fn is_due(&self) -> bool {
-        self.due
-    }
-
     /// Side of the whole capture in texels.
     pub fn side(&self) -> u32 {
         self.cell * self.cells
