@@ -40,6 +40,8 @@ pub struct Impostors {
     pub cards: Vec<GpuBillboards>,
     /// What each group's cards are, as a billboard group (their centres: every instance).
     pub card_groups: Vec<BillboardGroup>,
+    /// The object-buffer entries reserved for the groups' near instances, together.
+    entries: u32,
 }
 
 impl Impostors {
@@ -90,6 +92,7 @@ impl CardTechnique for ImpostorCards {
             groups: Vec::new(),
             cards: Vec::new(),
             card_groups: Vec::new(),
+            entries: 0,
         };
         // Room for each group's near instances, drawn as real meshes.
         let mut next_entry = slots.first_entry;
@@ -157,18 +160,14 @@ impl CardTechnique for ImpostorCards {
             part.card_groups.push(quads);
             part.groups.push(imp);
         }
+        part.entries = next_entry - slots.first_entry;
         Ok(Some(part))
     }
 
     fn counts(&self, part: &Impostors) -> CardCounts {
         CardCounts {
             tags: part.groups.len() as u32,
-            entries: part
-                .groups
-                .iter()
-                .filter(|imp| imp.near_distance > 0.0)
-                .map(|imp| imp.positions.len() as u32)
-                .sum(),
+            entries: part.entries,
         }
     }
 
