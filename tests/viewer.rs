@@ -3,16 +3,21 @@
 
 mod common;
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Child, Command};
 use std::time::{Duration, Instant};
 
 use mappa::viewer::controls::{Controls, apply, switch};
 use mappa::viewer::reload::{Reload, SceneWatcher};
 
-/// An Xvfb server on a free display number, stopped on drop. It holds the process's one
-/// window turn while it lives: two viewers on lavapipe and two cores starve each other
-/// (each renders every frame on the CPU), so the window tests take turns.
+/// An Xvfb server on a display number it picks itself (`-displayfd`), stopped on drop. It
+/// holds the process's one window turn while it lives: two viewers on lavapipe and two cores
+/// starve each other (each renders every frame on the CPU), so the window tests take turns.
+///
+/// Xvfb chooses the number because it knows which are free: it skips the displays of live
+/// servers and takes over the lock of a dead one. The test's own scan of `/tmp/.X*-lock`
+/// could not tell a dead server's lock from a live one, so the locks that killed servers left
+/// behind used up `:90..:140` on a machine that runs the suite again and again.
 struct Xvfb {
     child: Child,
     display: String,
@@ -21,46 +26,67 @@ struct Xvfb {
 
 impl Xvfb {
     fn start() -> Xvfb {
+        use std::io::BufRead;
         static TURN: std::sync::Mutex<()> = std::sync::Mutex::new(());
         let turn = TURN.lock().unwrap_or_else(|e| e.into_inner());
-        for n in 90..140 {
-            let socket = PathBuf::from(format!("/tmp/.X11-unix/X{n}"));
-            let lock = PathBuf::from(format!("/tmp/.X{n}-lock"));
-            if socket.exists() || lock.exists() {
-                continue;
-            }
-            let child = Command::new("Xvfb")
-                .args([
-                    &format!(":{n}"),
-                    "-screen",
-                    "0",
-                    "1280x800x24",
-                    "-nolisten",
-                    "tcp",
-                ])
-                .stdout(std::process::Stdio::null())
-                .stderr(std::process::Stdio::null())
-                .spawn()
-                .expect(
-                    "Xvfb is not installed: scripts/test installs it (apt-get install -y xvfb)",
-                );
-            let start = Instant::now();
-            while !socket.exists() && start.elapsed() < Duration::from_secs(10) {
-                std::thread::sleep(Duration::from_millis(50));
-            }
-            assert!(socket.exists(), "Xvfb :{n} did not start");
-            return Xvfb {
-                child,
-                display: format!(":{n}"),
-                _turn: turn,
-            };
+        let mut child = Command::new("Xvfb")
+            .args([
+                "-displayfd",
+                "1",
+                "-screen",
+                "0",
+                "1280x800x24",
+                "-nolisten",
+                "tcp",
+            ])
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .expect("Xvfb is not installed: scripts/test installs it (apt-get install -y xvfb)");
+        // Xvfb writes the display's number once it accepts clients. A thread reads it, so a
+        // server that never starts fails the test after 10 s instead of hanging it, and then
+        // drains the pipe until the server exits.
+        let stdout = child.stdout.take().expect("Xvfb's stdout is piped");
+        let (number_tx, number_rx) = std::sync::mpsc::channel();
+        std::thread::spawn(move || {
+            let mut reader = std::io::BufReader::new(stdout);
+            let mut line = String::new();
+            let _ = reader.read_line(&mut line);
+            let _ = number_tx.send(line);
+            let _ = std::io::copy(&mut reader, &mut std::io::sink());
+        });
+        let line = number_rx
+            .recv_timeout(Duration::from_secs(10))
+            .unwrap_or_default();
+        let Ok(number) = line.trim().parse::<u32>() else {
+            let _ = child.kill();
+            let _ = child.wait();
+            panic!("Xvfb did not report a display number within 10 s (it printed {line:?})");
+        };
+        Xvfb {
+            child,
+            display: format!(":{number}"),
+            _turn: turn,
         }
-        panic!("no free X display number in :90..:140");
     }
 }
 
 impl Drop for Xvfb {
+    /// Stops the server with SIGTERM, so it removes its lock file and socket, and kills it
+    /// only if it is still running 5 s later.
     fn drop(&mut self) {
+        // SAFETY: `kill` has no memory effects; the pid is this test's own child, not yet
+        // reaped (so not reused).
+        unsafe {
+            libc::kill(self.child.id() as libc::pid_t, libc::SIGTERM);
+        }
+        let start = Instant::now();
+        while start.elapsed() < Duration::from_secs(5) {
+            if let Ok(Some(_)) = self.child.try_wait() {
+                return;
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
         let _ = self.child.kill();
         let _ = self.child.wait();
     }
