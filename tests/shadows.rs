@@ -908,3 +908,57 @@ fn an_impostors_near_instances_cast_the_real_meshs_shadow_and_refresh_the_map_as
     );
     gpu.check_validation().expect("no validation errors");
 }
+
+#[test]
+fn a_directional_maps_rasterised_slope_bias_is_the_one_its_cut_out_casters_compute() {
+    // A directional map's opaque casters are drawn with no fragment stage, the slope bias
+    // added by the rasteriser (`wgpu::DepthBiasState`); alpha-tested ones write the same
+    // `z + slope_bias · max(|∂z/∂x|, |∂z/∂y|)` from their fragment stage
+    // (`shadow_caster_depth`). A floor lit at 70° with the slope bias alone, too small to
+    // take all its acne away: the opaque floor and the same floor alpha-tested (its alpha 1,
+    // so nothing is cut) shadow themselves on the same pixels, and less than with no slope
+    // bias and more than with the default one.
+    let acne = |slope_bias: f32, material: &str| {
+        let a = 70.0f32.to_radians();
+        let body = format!(
+            "[[lights]]\nkind = \"directional\"\ndirection = [{}, {}, 0.2]\n\
+             shadows = {{ resolution = 512, cascades = 1, filter = \"hard\", bias = 0, \
+             normal_bias = 0, slope_bias = {slope_bias} }}\n\n\
+             [materials.floor]\n{material}\n\n\
+             [[objects]]\nmesh = {{ kind = \"plane\", size = [8.0, 8.0] }}\nmaterial = \"floor\"\n",
+            a.sin(),
+            -a.cos()
+        );
+        let mask = render(top_down(6.0, &body), DebugView::ShadowMask);
+        mask.pixels().map(|p| p[0] < 128).collect::<Vec<bool>>()
+    };
+    let opaque = "base_color = [0.8, 0.8, 0.8, 1.0]";
+    let masked = "base_color = [0.8, 0.8, 0.8, 1.0]\nalpha = \"mask\"";
+    let count = |m: &[bool]| m.iter().filter(|&&d| d).count();
+    let pixels = (SIZE * SIZE) as usize;
+    let (none, partial, full) = (acne(0.0, opaque), acne(0.3, opaque), acne(1.5, opaque));
+    let partial_masked = acne(0.3, masked);
+    let differ = partial
+        .iter()
+        .zip(&partial_masked)
+        .filter(|(a, b)| a != b)
+        .count();
+    eprintln!(
+        "acne pixels: {} (no slope bias), {} (0.3, opaque), {} (0.3, alpha-tested; {differ} \
+         pixels differ), {} (1.5)",
+        count(&none),
+        count(&partial),
+        count(&partial_masked),
+        count(&full)
+    );
+    assert!(count(&none) > pixels / 4, "no slope bias: acne");
+    assert!(
+        count(&partial) < count(&none) * 3 / 4 && count(&partial) > pixels / 20,
+        "a slope bias of 0.3 takes some acne away, not all"
+    );
+    assert_eq!(count(&full), 0, "the default slope bias takes it all away");
+    assert!(
+        differ <= pixels / 100,
+        "the rasteriser's bias and the fragment stage's differ on {differ} pixels"
+    );
+}

@@ -256,7 +256,7 @@ impl Renderer {
             pipelines,
             ..
         } = self;
-        let layout = if key.caster {
+        let layout = if key.caster.is_some() {
             caster_layout
         } else {
             surface_layout
@@ -409,7 +409,7 @@ impl Renderer {
             .flat_map(|(input, part)| input.depth_jobs(&**part))
             .collect();
         if !depth_jobs.is_empty() {
-            self.prepare_caster_pipelines(scene);
+            self.prepare_caster_pipelines(scene, &depth_jobs);
         }
         let mut encoder = gpu
             .device
@@ -456,7 +456,7 @@ impl Renderer {
             depth_sampled: None,
             debug: self.debug_view.surface_features(),
             shadow_lights: scene.lighting_code,
-            caster: false,
+            caster: None,
             probe: false,
             stages_drawn: &drawn,
         };

@@ -3,6 +3,7 @@
 //! stage participants at theirs, after them), and the recording of the captures techniques
 //! ask for.
 
+use super::pipelines::CasterDepth;
 use super::{
     DebugView, FrameStage, FrameTarget, GpuScene, Renderer, SurfacePipelineKey, features,
     pass_features,
@@ -57,8 +58,10 @@ pub(super) struct DrawSpec<'a> {
     pub(super) debug: u64,
     /// The shadow lookups of every surface pipeline (`SurfacePipelineKey::shadow_lights`).
     pub(super) shadow_lights: u32,
-    /// A shadow map's depth pass: only casters, depth only.
-    pub(super) caster: bool,
+    /// A shadow map's depth pass (only casters, depth only), and what its map stores: the
+    /// rasterised depth ([`CasterDepth::Raster`]: casters that cut nothing draw with no
+    /// fragment stage) or the depth the casters' fragment stage writes.
+    pub(super) caster: Option<CasterDepth>,
     /// A pixel probe's pass (`super::probe`): the opaque surfaces, with
     /// `features::PIXEL_PROBE`, into the records' RGBA32Uint target.
     pub(super) probe: bool,
@@ -107,7 +110,7 @@ impl Renderer {
                 depth_sampled: None,
                 debug: 0,
                 shadow_lights: scene.lighting_code,
-                caster: false,
+                caster: None,
                 probe: false,
                 stages_drawn,
             };
@@ -161,7 +164,7 @@ impl Renderer {
                 depth_sampled: None,
                 debug: 0,
                 shadow_lights: 0,
-                caster: true,
+                caster: Some(job_caster_depth(job)),
                 probe: false,
                 stages_drawn: &[],
             };
@@ -193,17 +196,26 @@ impl Renderer {
         }
     }
 
-    /// Builds the shadow casters' pipelines (one per material's caster features).
-    pub(super) fn prepare_caster_pipelines(&mut self, scene: &GpuScene) {
-        let mut sets: Vec<u64> = scene
-            .materials
-            .iter()
-            .map(|m| super::pipelines::caster_features(m.features, m.blended))
-            .collect();
-        sets.sort_unstable();
-        sets.dedup();
-        for features in sets {
-            self.pipeline(caster_key(features));
+    /// Builds the shadow casters' pipelines `jobs` draw with (one per material's caster
+    /// features and way of writing the depth).
+    pub(super) fn prepare_caster_pipelines(&mut self, scene: &GpuScene, jobs: &[DepthJob]) {
+        let mut keys: Vec<SurfacePipelineKey> = Vec::new();
+        for m in &scene.materials {
+            let features = super::pipelines::caster_features(m.features, m.blended);
+            for job in jobs {
+                let key = caster_key(features, job_caster_depth(job));
+                if !keys.contains(&key) {
+                    keys.push(key);
+                }
+            }
+        }
+        // A slope bias is part of a rasterising caster's pipeline, so the viewer's slider
+        // makes one for each value it passes: only those of this frame's jobs are kept.
+        self.pipelines.retain(|k, _| {
+            !matches!(k.caster, Some(CasterDepth::Raster { .. })) || keys.contains(k)
+        });
+        for key in keys {
+            self.pipeline(key);
         }
         self.prepare_cards(scene, &CardPass::Casters);
     }
@@ -240,7 +252,7 @@ impl Renderer {
                     features: pass_features(material, lights, clip)
                         | shadows
                         | debug.surface_features(),
-                    caster: false,
+                    caster: None,
                     shadow_lights,
                 });
             }
@@ -359,7 +371,7 @@ impl Renderer {
     ) {
         pass.set_bind_group(0, spec.frame_group, &[]);
         pass.set_bind_group(1, &scene.object_group, &[]);
-        if !spec.caster {
+        if spec.caster.is_none() {
             pass.set_bind_group(3, &scene.lighting_group, &[]);
         }
         let mut bound: Option<u64> = None;
@@ -385,7 +397,7 @@ impl Renderer {
                 Some(only) => only == i,
                 None => o.visible,
             };
-            if spec.exclude == Some(i) || !shown || (spec.caster && !o.cast_shadows) {
+            if spec.exclude == Some(i) || !shown || (spec.caster.is_some() && !o.cast_shadows) {
                 continue;
             }
             let draw = MeshDraw {
@@ -404,7 +416,7 @@ impl Renderer {
             let Some(o) = scene.data.objects.get(m.object) else {
                 continue;
             };
-            if spec.caster && !o.cast_shadows {
+            if spec.caster.is_some() && !o.cast_shadows {
                 continue;
             }
             let draw = MeshDraw {
@@ -429,12 +441,10 @@ impl Renderer {
     ) {
         let material = &scene.materials[draw.material];
         let mesh = &scene.meshes[draw.mesh];
-        if spec.caster {
+        if let Some(depth) = spec.caster {
             // Every caster, opaque or blended, in one depth pass.
-            let key = caster_key(super::pipelines::caster_features(
-                material.features,
-                material.blended,
-            ));
+            let features = super::pipelines::caster_features(material.features, material.blended);
+            let key = caster_key(features, depth);
             let Some(pipeline) = crate::gpu::prepared(self.pipelines.get(&key), "caster") else {
                 return;
             };
@@ -467,7 +477,7 @@ impl Renderer {
                 mirrored: spec.mirrored,
                 blended,
                 features,
-                caster: false,
+                caster: None,
                 shadow_lights: spec.shadow_lights,
             };
             // prepare_pipelines builds every key a pass can ask for.
@@ -601,16 +611,29 @@ pub(super) fn begin_scene_pass<'e>(
     )
 }
 
-/// The key of a shadow caster's pipeline with `features` ([`super::pipelines::caster_features`]).
-fn caster_key(features: u64) -> SurfacePipelineKey {
+/// The key of a shadow caster's pipeline with `features`
+/// ([`super::pipelines::caster_features`]) in a pass whose map allows `depth`
+/// ([`CasterDepth::of`]).
+fn caster_key(features: u64, depth: CasterDepth) -> SurfacePipelineKey {
     SurfacePipelineKey {
         format: crate::gpu::COLOR_FORMAT,
         sample_count: 1,
         mirrored: false,
         blended: false,
         features,
-        caster: true,
+        caster: Some(CasterDepth::of(features, depth)),
         shadow_lights: 0,
+    }
+}
+
+/// How the casters of `job` may write its map's depth: rasterised and biased by the
+/// rasteriser when its map stores the rasterised depth.
+fn job_caster_depth(job: &DepthJob) -> CasterDepth {
+    match job.raster_slope_bias {
+        Some(slope) => CasterDepth::Raster {
+            slope_bits: slope.to_bits(),
+        },
+        None => CasterDepth::Shader,
     }
 }
 

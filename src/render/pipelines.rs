@@ -100,6 +100,39 @@ pub fn caster_features(material: u64, blended: bool) -> u64 {
     f
 }
 
+/// Whether a caster with `features` ([`caster_features`]) cuts fragments away (alpha-tested
+/// and blended materials), so it needs a fragment stage whatever its map stores.
+pub fn caster_cuts(features: u64) -> bool {
+    features & features::ALPHA_MASK != 0 || features & u64::from(features::OPAQUE) == 0
+}
+
+/// How a shadow caster's pipeline writes its map's depth.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum CasterDepth {
+    /// `fs_shadow` writes it: `shadow_caster_depth` (a spot or point light's distance, or the
+    /// rasterised depth, plus the slope bias the view's frame uniform holds), and cuts
+    /// alpha-tested and blended materials.
+    Shader,
+    /// The rasterised depth, biased by the rasteriser: `z + slope · max(|∂z/∂x|, |∂z/∂y|)`
+    /// (`wgpu::DepthBiasState::slope_scale`, here as the f32's bits), the formula
+    /// `shadow_caster_depth` computes. No fragment stage, so lavapipe keeps its early depth
+    /// test; only for casters that cut nothing ([`caster_cuts`]) into maps that store the
+    /// rasterised depth (a directional light's orthographic views).
+    Raster { slope_bits: u32 },
+}
+
+impl CasterDepth {
+    /// What a caster with `features` writes into a map whose view allows `raster`: cutting
+    /// casters keep their fragment stage ([`CasterDepth::Shader`]).
+    pub fn of(features: u64, raster: CasterDepth) -> CasterDepth {
+        if caster_cuts(features) {
+            CasterDepth::Shader
+        } else {
+            raster
+        }
+    }
+}
+
 /// The light bits of a pass's features: how many lights, and which are point lights.
 pub fn light_features(lights: &[crate::math::Light]) -> u32 {
     let mut f = (lights.len().min(15) as u32) << features::LIGHT_SHIFT;
@@ -277,9 +310,10 @@ pub struct SurfacePipelineKey {
     pub blended: bool,
     /// The shader's `FEATURES` (low 32 bits) and `FEATURES_HIGH` (see [`features`]).
     pub features: u64,
-    /// A shadow caster: depth only, into a shadow map ([`caster_features`]; `format`,
-    /// `sample_count`, `mirrored` and `blended` are ignored).
-    pub caster: bool,
+    /// A shadow caster, and how it writes its map's depth: depth only, into a shadow map
+    /// ([`caster_features`]; `format`, `sample_count`, `mirrored` and `blended` are
+    /// ignored).
+    pub caster: Option<CasterDepth>,
     /// The shader's `SHADOW_LIGHTS`: each light's shadow kind and filter, four bits a
     /// light (`frame::lighting::light_code`, the lighting inputs' codes together), so a pipeline holds only the lookups its
     /// lights make (llvmpipe runs both sides of a branch).
@@ -292,8 +326,8 @@ pub(super) fn surface_pipeline(
     shader: &wgpu::ShaderModule,
     key: SurfacePipelineKey,
 ) -> wgpu::RenderPipeline {
-    if key.caster {
-        return caster_pipeline(device, layout, shader, key.features);
+    if let Some(depth) = key.caster {
+        return caster_pipeline(device, layout, shader, key.features, depth);
     }
     let label = format!("surface pipeline {key:?}");
     // Object-space normal maps get the normal matrix as flat varyings (see lit.wgsl).
@@ -389,14 +423,16 @@ pub(super) fn surface_pipeline(
 }
 
 /// A shadow caster's pipeline: the surface shader's vertex stage (so displaced surfaces
-/// cast their displaced silhouette) and `fs_shadow`, which cuts alpha-tested and blended
-/// materials and writes the map's depth with its slope bias. Both faces cast: a plane
-/// seen from behind still shadows.
+/// cast their displaced silhouette), then as `depth` says either `fs_shadow`, which cuts
+/// alpha-tested and blended materials and writes the map's depth with its slope bias, or
+/// no fragment stage and the rasteriser's slope bias. Both faces cast: a plane seen from
+/// behind still shadows.
 fn caster_pipeline(
     device: &wgpu::Device,
     layout: &wgpu::PipelineLayout,
     shader: &wgpu::ShaderModule,
     features: u64,
+    depth: CasterDepth,
 ) -> wgpu::RenderPipeline {
     let constants = [
         ("FEATURES", f64::from(features as u32)),
@@ -409,8 +445,27 @@ fn caster_pipeline(
         constants: &constants,
         zero_initialize_workgroup_memory: false,
     };
+    let mut depth_stencil = crate::gpu::depth_state(true, wgpu::CompareFunction::Less);
+    let fragment = match depth {
+        CasterDepth::Shader => Some(wgpu::FragmentState {
+            module: shader,
+            entry_point: Some("fs_shadow"),
+            compilation_options: options.clone(),
+            targets: &[],
+        }),
+        CasterDepth::Raster { slope_bits } => {
+            if let Some(state) = depth_stencil.as_mut() {
+                state.bias = wgpu::DepthBiasState {
+                    constant: 0,
+                    slope_scale: f32::from_bits(slope_bits),
+                    clamp: 0.0,
+                };
+            }
+            None
+        }
+    };
     device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-        label: Some(&format!("shadow caster pipeline {features:#x}")),
+        label: Some(&format!("shadow caster pipeline {features:#x} {depth:?}")),
         layout: Some(layout),
         vertex: wgpu::VertexState {
             module: shader,
@@ -423,14 +478,9 @@ fn caster_pipeline(
             cull_mode: None,
             ..Default::default()
         },
-        depth_stencil: crate::gpu::depth_state(true, wgpu::CompareFunction::Less),
+        depth_stencil,
         multisample: crate::gpu::multisample(1),
-        fragment: Some(wgpu::FragmentState {
-            module: shader,
-            entry_point: Some("fs_shadow"),
-            compilation_options: options,
-            targets: &[],
-        }),
+        fragment,
         multiview_mask: None,
         cache: None,
     })

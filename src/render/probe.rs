@@ -271,7 +271,7 @@ impl Renderer {
                 features: pass_features(material, lights, false)
                     | shadow_bit(shadow_lights)
                     | features::PIXEL_PROBE,
-                caster: false,
+                caster: None,
                 shadow_lights,
             });
         }
@@ -434,7 +434,7 @@ impl Renderer {
                 depth_sampled: None,
                 debug: 0,
                 shadow_lights,
-                caster: false,
+                caster: None,
                 probe: true,
                 stages_drawn: &[],
             };

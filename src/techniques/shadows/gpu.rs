@@ -403,16 +403,17 @@ impl GpuShadows {
         self.due
             .iter()
             .map(|&layer| {
-                let size = self
+                let maps = self
                     .lights
                     .iter()
-                    .find(|m| (m.first..m.first + m.layers).contains(&(layer as u32)))
-                    .map_or(self.side, |m| m.settings.resolution);
+                    .find(|m| (m.first..m.first + m.layers).contains(&(layer as u32)));
                 DepthJob {
                     label: format!("shadow map {layer}"),
                     depth: &self.layer_views[layer],
                     frame_group: &self.views[layer].group,
-                    size,
+                    size: maps.map_or(self.side, |m| m.settings.resolution),
+                    // A directional light's maps store the orthographic depth as rasterised.
+                    raster_slope_bias: maps.filter(|m| m.kind == 1).map(|m| m.settings.slope_bias),
                 }
             })
             .collect()

@@ -12,7 +12,11 @@
 //! `n` the surface's geometric normal and `texel(p)` the world size of one shadow-map
 //! texel at `p`. The map itself stores each caster's depth plus a slope-scaled term,
 //! `z + slope_bias · max(|∂z/∂x|, |∂z/∂y|)` (per shadow-map texel), so a surface does not
-//! shadow itself where it is tilted away from the light.
+//! shadow itself where it is tilted away from the light. Into a directional light's maps
+//! (which store the rasterised depth) the rasteriser adds that term for the casters that cut
+//! nothing (`wgpu::DepthBiasState::slope_scale`, with no fragment stage, so a software
+//! rasteriser keeps its early depth test); every other caster adds it in its fragment stage
+//! (`shadow_caster_depth`). `tests/shadows.rs` holds the two to the same acne.
 //!
 //! The artefacts a student should learn to see: **acne** (a lit surface striped by its own
 //! shadow, because one texel's stored depth is compared with the many depths of the

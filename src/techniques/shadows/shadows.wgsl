@@ -327,8 +327,9 @@ fn stored_depth(uv: vec2f, layer: u32) -> f32 {
 // (`shadows::shadow_depth`: |p - light| / far when the frame's camera_pos.w holds 1 / far,
 // spot and point lights, else the rasterised depth, orthographic and linear already) plus
 // the slope-scaled bias, z + slope_bias * max(|dz/dx|, |dz/dy|) per map texel
-// (frame.viewport.z). Call it in uniform control flow (before a discard): it takes
-// derivatives.
+// (frame.viewport.z). The casters of a directional map that cut nothing get the same term
+// from the rasteriser instead (`render::pipelines::CasterDepth::Raster`, no fragment stage).
+// Call it in uniform control flow (before a discard): it takes derivatives.
 fn shadow_caster_depth(world_pos: vec3f, raster_depth: f32) -> f32 {
     var d = raster_depth;
     if frame.camera_pos.w > 0.0 {
