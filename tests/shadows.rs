@@ -295,7 +295,7 @@ fn the_shadow_map_view_shows_what_the_light_sees() {
                 let expected = match caster.hit(a, dir, (b - a).length()) {
                     // Steep surfaces store their slope bias too: not compared.
                     Some((_, n)) if n.dot(dir).abs() < 0.3 => continue,
-                    Some((t, _)) => view.depth(a + dir * t),
+                    Some((t, _)) => view.shown_depth(a + dir * t),
                     None => 1.0,
                 };
                 compared += 1;
@@ -459,6 +459,52 @@ fn pcf_penumbrae_widen_with_the_radius_and_pcss_with_the_distance_to_the_caster(
         .collect();
     eprintln!("pcss penumbra widths for casters 0.3, 1 and 2 above the floor: {pcss:?}");
     assert!(pcss[0] < pcss[1] && pcss[1] < pcss[2], "{pcss:?}");
+}
+
+#[test]
+fn a_spot_lights_pcss_penumbra_follows_similar_triangles() {
+    // A spot light 5 above the floor, looking straight down, of size 0.5; a thin slab's
+    // straight edge 2 to its side, `lift` above the floor, so that the edge's shadow falls
+    // beyond the slab, in view from above. By similar triangles its penumbra on the floor is
+    // 0.5 · lift / (5 − lift) wide. The spot map stores the perspective depth:
+    // the blocker search must find the slab's distance through it, not a depth's (which
+    // crowds near 1 and would put the blockers near the light).
+    let height = 4.0;
+    let measured: Vec<(f32, f32)> = [0.5f32, 1.0, 2.0]
+        .iter()
+        .map(|&lift| {
+            let data = top_down(
+                height,
+                &format!(
+                    "[[lights]]\nkind = \"spot\"\nposition = [-2.0, 5.0, 0.0]\ndirection = [0.0, -1.0, 0.0]\n\
+                     outer_angle = 40\ninner_angle = 39\n\
+                     shadows = {{ resolution = 1024, filter = \"pcss\", light_size = 0.5, radius = 8 }}\n\n\
+                     [[objects]]\nmesh = {{ kind = \"plane\", size = [8.0, 8.0] }}\n\n\
+                     [[objects]]\nmesh = {{ kind = \"cube\", size = 1.0 }}\nposition = [-1.0, {lift}, 0.0]\n\
+                     scale = [2.0, 0.02, 3.0]\n"
+                ),
+            );
+            let soft = penumbra_width(&render(data, DebugView::ShadowMask), height);
+            (soft, 0.5 * lift / (5.0 - lift))
+        })
+        .collect();
+    eprintln!("spot pcss penumbra (measured soft band, similar triangles): {measured:?}");
+    for w in measured.windows(2) {
+        assert!(
+            w[0].0 < w[1].0,
+            "the penumbra widens with the lift: {measured:?}"
+        );
+    }
+    for &(soft, expected) in &measured {
+        // The soft band (visibility 0.1..0.9) is the middle of the penumbra: about 0.7 of
+        // it for a disc's cover of a straight edge (less where the disc's radius reaches its
+        // 16-texel limit), within a pixel.
+        let pixel = height / SIZE as f32;
+        assert!(
+            soft > 0.35 * expected && soft < expected + pixel,
+            "{soft} against {expected}: {measured:?}"
+        );
+    }
 }
 
 #[test]

@@ -220,6 +220,10 @@ fn constants_shared_with_rust_have_the_rust_values() {
             f64::from(mappa::techniques::shadows::map_view::MAP_VIEW_STEPS),
         ),
         (
+            "STORED_DEPTH_STEPS",
+            f64::from(mappa::techniques::shadows::map_view::STORED_DEPTH_STEPS),
+        ),
+        (
             "EDGE_MARGIN",
             f64::from(mappa::techniques::lens_flare::EDGE_MARGIN),
         ),

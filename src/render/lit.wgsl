@@ -877,11 +877,11 @@ fn shadow_texels(p: vec3f, n: vec3f, pixel: vec2f) -> vec3f {
 
 // A shadow caster's fragment (shadow maps' depth passes): alpha-tested and blended
 // materials cut at their cutoff (blended: 0.5); the depth is `shadow_caster_depth`'s. Not
-// run for the casters of a directional map that cut nothing (`CasterDepth::Raster`: the
-// rasteriser adds the same slope bias).
+// run for the casters that cut nothing (`CasterDepth::Raster`: the rasteriser adds the same
+// slope bias).
 @fragment
 fn fs_shadow(in: VertexOut) -> @builtin(frag_depth) f32 {
-    let depth = shadow_caster_depth(in.world_pos, in.clip.z);
+    let depth = shadow_caster_depth(in.clip.z);
     if has_high(FLAG_HI_ALPHA_MASK) || !has(FLAG_OPAQUE) {
         let alpha = surface_color(in, in.uv).a;
         let cutoff = select(0.5, material.emissive.a, has_high(FLAG_HI_ALPHA_MASK));

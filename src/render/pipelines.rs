@@ -109,15 +109,14 @@ pub fn caster_cuts(features: u64) -> bool {
 /// How a shadow caster's pipeline writes its map's depth.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum CasterDepth {
-    /// `fs_shadow` writes it: `shadow_caster_depth` (a spot or point light's distance, or the
-    /// rasterised depth, plus the slope bias the view's frame uniform holds), and cuts
-    /// alpha-tested and blended materials.
+    /// `fs_shadow` writes it: `shadow_caster_depth` (the rasterised depth plus the slope
+    /// bias the view's frame uniform holds), and cuts alpha-tested and blended materials.
     Shader,
     /// The rasterised depth, biased by the rasteriser: `z + slope · max(|∂z/∂x|, |∂z/∂y|)`
     /// (`wgpu::DepthBiasState::slope_scale`, here as the f32's bits), the formula
     /// `shadow_caster_depth` computes. No fragment stage, so lavapipe keeps its early depth
     /// test; only for casters that cut nothing ([`caster_cuts`]) into maps that store the
-    /// rasterised depth (a directional light's orthographic views).
+    /// rasterised depth (every shadow map).
     Raster { slope_bits: u32 },
 }
 

@@ -147,7 +147,7 @@ fn vs_billboard_caster(@builtin(vertex_index) v: u32, @builtin(instance_index) i
 
 @fragment
 fn fs_billboard_caster(in: BillboardCasterOut) -> @builtin(frag_depth) f32 {
-    let depth = shadow_caster_depth(in.world, in.clip.z);
+    let depth = shadow_caster_depth(in.clip.z);
     let c = textureSample(billboard_texture, billboard_sampler, in.uv) * params.tint;
     if c.a < select(0.5, params.size.z, params.size.z > 0.0) {
         discard;

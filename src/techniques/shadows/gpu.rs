@@ -367,7 +367,17 @@ impl GpuShadows {
                     u.texel[k] = v.texel;
                 }
             }
-            u.info = [maps.first as f32, maps.layers as f32, s.blend, 0.0];
+            // A perspective map's far and near distances (`perspective_depth`).
+            if let Some(v) = views.first().filter(|v| v.perspective) {
+                u.depth_range = [v.depth_range, v.near, 0.0, 0.0];
+            }
+            let perspective = views.first().is_some_and(|v| v.perspective);
+            u.info = [
+                maps.first as f32,
+                maps.layers as f32,
+                s.blend,
+                f32::from(u8::from(perspective)),
+            ];
             u.bias = [s.bias, s.normal_bias, s.radius, s.light_size];
             let eye = views.first().map_or(Vec3::ZERO, |v| v.eye);
             u.eye = eye.extend(s.resolution as f32 / self.side as f32).into();
@@ -412,8 +422,8 @@ impl GpuShadows {
                     depth: &self.layer_views[layer],
                     frame_group: &self.views[layer].group,
                     size: maps.map_or(self.side, |m| m.settings.resolution),
-                    // A directional light's maps store the orthographic depth as rasterised.
-                    raster_slope_bias: maps.filter(|m| m.kind == 1).map(|m| m.settings.slope_bias),
+                    // Every map stores the rasterised depth of its light's projection.
+                    raster_slope_bias: maps.map(|m| m.settings.slope_bias),
                 }
             })
             .collect()
@@ -463,13 +473,12 @@ impl LightingInput for ShadowLighting {
     }
 }
 
-/// The frame uniform of one map's view: its matrices, camera_pos.w = 1 / far when the map
-/// stores distance (0: the rasterised depth), viewport.z the slope-scaled bias. A
+/// The frame uniform of one map's view: its matrices, viewport.z the slope-scaled bias. A
 /// directional light's eye (which only billboards read, to face it) is far towards the
 /// light.
 fn map_frame(v: &ShadowView, s: &ShadowSettings) -> FrameUniform {
     let to_world = v.view.inverse();
-    let eye = if v.distance_depth {
+    let eye = if v.perspective {
         v.eye
     } else {
         to_world.transform_point3(Vec3::Z * 1.0e4)
@@ -478,11 +487,6 @@ fn map_frame(v: &ShadowView, s: &ShadowSettings) -> FrameUniform {
     let mut f = FrameUniform::from_matrices(eye, v.view, projection, Vec3::ZERO, &[]);
     // Exactly the matrix the lookup compares with.
     f.view_proj = v.view_proj.to_cols_array_2d();
-    f.camera_pos[3] = if v.distance_depth {
-        1.0 / v.depth_range
-    } else {
-        0.0
-    };
     f.viewport = [s.resolution as f32, s.resolution as f32, s.slope_bias, 0.0];
     f
 }

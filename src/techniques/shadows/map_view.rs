@@ -1,10 +1,12 @@
 //! The shadow-map debug view: the first casting light's depth maps drawn over the frame,
 //! as the light sees the scene. One square tile per map, laid out by [`map_view_grid`]
 //! (a directional light's cascades in order, a spot light's one map, a point light's six
-//! faces in [`crate::techniques::environment::CubeFace`] order), each texel's stored depth
-//! as grey: 0 (black) at the light, 1 (white) where nothing was drawn. The depth is found
-//! by bisection from comparisons ([`stored_depth_by_bisection`]), since the maps are only
-//! ever compared. WGSL twin: `shadow_map_view.wgsl`.
+//! faces in [`crate::techniques::environment::CubeFace`] order), each texel's depth as
+//! grey: 0 (black) at the light, 1 (white) where nothing was drawn; a spot or point map's
+//! view depth over its far distance (`super::ShadowView::shown_depth`), since its stored
+//! perspective depth crowds near 1. The depth is found by bisection from comparisons
+//! ([`stored_depth_by_bisection`]), since the maps are only ever compared. WGSL twin:
+//! `shadow_map_view.wgsl`.
 
 use glam::{UVec2, Vec2};
 
@@ -16,8 +18,14 @@ use crate::frame::{DebugView, FrameContext, FrameStage};
 use crate::gpu::{GpuContext, OverFramePipelines};
 use crate::shaders;
 
-/// Bisection steps of a texel's stored depth (`MAP_VIEW_STEPS` in the WGSL).
+/// Bisection steps of what the view shows of a texel (`MAP_VIEW_STEPS` in the WGSL): 2^−12,
+/// finer than its 8-bit grey.
 pub const MAP_VIEW_STEPS: u32 = 12;
+
+/// Bisection steps of a texel's stored depth where it is reported as a number (`mappa
+/// explain`; `STORED_DEPTH_STEPS` in the WGSL): 2^−24, a float's precision near 1, where a
+/// perspective map's depths crowd.
+pub const STORED_DEPTH_STEPS: u32 = 24;
 
 /// Columns and rows of the tiles of `layers` maps (1–6): one row of up to three tiles,
 /// four as 2 × 2, five and six as 3 × 2.

@@ -6,17 +6,20 @@
 //!
 //! `lit = z_light(p′) − bias ≤ depth_map(proj_light(p′))`,  `p′ = p + n · normal_bias · texel(p)`
 //!
-//! where `z_light` is the light's depth of a point (the orthographic depth of a directional
-//! light's box, `|p − light| / far` for spot and point lights: linear in distance, so one
-//! `bias` in world units means the same everywhere), `proj_light` its texel in the map,
-//! `n` the surface's geometric normal and `texel(p)` the world size of one shadow-map
-//! texel at `p`. The map itself stores each caster's depth plus a slope-scaled term,
-//! `z + slope_bias · max(|∂z/∂x|, |∂z/∂y|)` (per shadow-map texel), so a surface does not
-//! shadow itself where it is tilted away from the light. Into a directional light's maps
-//! (which store the rasterised depth) the rasteriser adds that term for the casters that cut
-//! nothing (`wgpu::DepthBiasState::slope_scale`, with no fragment stage, so a software
-//! rasteriser keeps its early depth test); every other caster adds it in its fragment stage
-//! (`shadow_caster_depth`). `tests/shadows.rs` holds the two to the same acne.
+//! where `z_light` is the light's depth of a point, the depth its projection rasterises (the
+//! orthographic depth of a directional light's box, linear; for spot and point lights the
+//! perspective depth `z = f/(f − n)·(1 − n/w)` of the view depth `w`, [`ShadowView::depth_at`]),
+//! `proj_light` its texel in the map, `n` the surface's geometric normal and `texel(p)` the
+//! world size of one shadow-map texel at `p`. `bias` is in world units: the lookup turns it
+//! into depth units at the receiver ([`ShadowView::range_at`], `dw/dz` of a perspective
+//! map), so it means the same distance everywhere. The map itself stores each caster's
+//! depth plus a slope-scaled term, `z + slope_bias · max(|∂z/∂x|, |∂z/∂y|)` (per shadow-map
+//! texel), so a surface does not shadow itself where it is tilted away from the light. For
+//! the casters that cut nothing the rasteriser adds that term
+//! (`wgpu::DepthBiasState::slope_scale`, with no fragment stage, so a software rasteriser
+//! keeps its early depth test); alpha-tested, blended and card casters add it in their
+//! fragment stage (`shadow_caster_depth`). `tests/shadows.rs` holds the two to the same
+//! acne.
 //!
 //! The artefacts a student should learn to see: **acne** (a lit surface striped by its own
 //! shadow, because one texel's stored depth is compared with the many depths of the
@@ -256,12 +259,15 @@ pub struct ShadowView {
     pub view: Mat4,
     /// The light's position (spot, point); unused for directional cascades.
     pub eye: Vec3,
-    /// The map stores `|p − eye| · depth_scale` (spot, point) instead of the projection's
-    /// depth (directional, orthographic and already linear).
-    pub distance_depth: bool,
-    /// World units per unit of stored depth: the box's depth range (directional) or the
-    /// far distance (spot, point).
+    /// A perspective view (spot, point): its map stores the projection's depth
+    /// `z = f/(f − n)·(1 − n/w)` of a point at view depth `w`, not linear in distance.
+    /// Otherwise orthographic (directional), whose depth is linear already.
+    pub perspective: bool,
+    /// The box's depth range, world units per unit of stored depth (directional), or the
+    /// projection's far distance `f` (spot, point).
     pub depth_range: f32,
+    /// The projection's near distance `n` (spot, point; 0 for directional views).
+    pub near: f32,
     /// World size of one texel: at unit distance from the light (spot, point), or
     /// everywhere (directional).
     pub texel: f32,
@@ -284,7 +290,7 @@ impl ShadowView {
 
     /// The world size of one texel at `p`.
     pub fn texel_at(&self, p: Vec3) -> f32 {
-        if self.distance_depth {
+        if self.perspective {
             self.texel * (p - self.eye).length()
         } else {
             self.texel
@@ -292,15 +298,56 @@ impl ShadowView {
     }
 }
 
-/// The stored depth of a surface at `p` seen from `view`: `|p − eye| / far` for spot and
-/// point lights, the orthographic box's depth (0 at the light's side) for directional ones.
-/// WGSL twin: `shadow_caster_depth` in `shadows.wgsl`.
+/// The stored depth of a surface at `p` seen from `view`: its projection's depth, the
+/// orthographic box's (0 at the light's side, linear) for directional lights, the
+/// perspective one ([`ShadowView::depth_at`] of its view depth) for spot and point lights.
+/// WGSL twin: `shadow_caster_depth` in `shadows.wgsl` (the rasterised depth).
 pub fn shadow_depth(view: &ShadowView, p: Vec3) -> f32 {
-    if view.distance_depth {
-        (p - view.eye).length() / view.depth_range
-    } else {
-        let q = view.view_proj * p.extend(1.0);
-        q.z / q.w
+    let q = view.view_proj * p.extend(1.0);
+    q.z / q.w
+}
+
+impl ShadowView {
+    /// The view depth `w` of `p`: its distance from the light's eye along the view's axis.
+    pub fn view_depth(&self, p: Vec3) -> f32 {
+        -self.view.transform_point3(p).z
+    }
+
+    /// A perspective map's depth at view depth `w`: `f/(f − n)·(1 − n/w)`. WGSL twin:
+    /// `perspective_depth`.
+    pub fn depth_at(&self, w: f32) -> f32 {
+        let (f, n) = (self.depth_range, self.near);
+        f / (f - n) * (1.0 - n / w)
+    }
+
+    /// The view depth at which a perspective map stores `z`: `n·f / (f − z·(f − n))`,
+    /// [`ShadowView::depth_at`]'s inverse. WGSL twin: `perspective_distance`.
+    pub fn distance_of(&self, z: f32) -> f32 {
+        let (f, n) = (self.depth_range, self.near);
+        n * f / (f - z * (f - n)).max(1e-9)
+    }
+
+    /// World units per unit of stored depth at `p`, what turns the world-unit `bias` into
+    /// the map's depth units there: the box's depth range (directional), or
+    /// `dw/dz = (f − n)·w² / (f·n)` at `p`'s view depth `w` (spot, point).
+    pub fn range_at(&self, p: Vec3) -> f32 {
+        if self.perspective {
+            let (f, n, w) = (self.depth_range, self.near, self.view_depth(p));
+            (f - n) * w * w / (f * n)
+        } else {
+            self.depth_range
+        }
+    }
+
+    /// What the shadow-map view shows of a surface at `p` (0 at the light, 1 at the far
+    /// end): its stored depth (directional), or its view depth over the far distance (spot,
+    /// point: their stored depth crowds near 1). WGSL twin: `shown_depth`.
+    pub fn shown_depth(&self, p: Vec3) -> f32 {
+        if self.perspective {
+            self.view_depth(p) / self.depth_range
+        } else {
+            self.depth(p)
+        }
     }
 }
 
@@ -339,7 +386,9 @@ pub const BLOCKER_STEPS: u32 = 8;
 /// at [`BLOCKER_STEPS`] depths `z_j = z_r·(1 − t_j²)`, `t_j = 1 − j/n` (crowding towards
 /// the receiver, where contact hardening needs the resolution), the blockers' mean depth is
 /// `z_r − ∫₀^{z_r} below(z) dz / below(z_r)` (the trapezoid rule), `None` without
-/// blockers. WGSL twin: the PCSS branch of `shadow_visibility` in `shadows.wgsl`.
+/// blockers. The GPU runs it in distances from the light (`z` a distance, `below(d)`
+/// compared at the depth the map stores at `d`), which a perspective map's depth is not
+/// linear in. WGSL twin: `blocker_distance` in `shadows.wgsl`.
 pub fn mean_blocker_depth(z_receiver: f32, below: impl Fn(f32) -> f32) -> Option<f32> {
     let (mut integral, mut last, mut at) = (0.0, 0.0, 0.0);
     for j in 1..=BLOCKER_STEPS {
@@ -435,8 +484,9 @@ pub fn directional_cascade(
         view_proj: projection * view,
         view,
         eye: Vec3::ZERO,
-        distance_depth: false,
+        perspective: false,
         depth_range: far - near,
+        near: 0.0,
         texel,
     }
 }
@@ -460,8 +510,9 @@ pub fn spot_view(
         view_proj: projection * view,
         view,
         eye: position,
-        distance_depth: true,
+        perspective: true,
         depth_range: reach,
+        near,
         texel: 2.0 * (fov * 0.5).tan() / resolution as f32,
     }
 }
@@ -475,8 +526,9 @@ pub fn point_views(position: Vec3, resolution: u32, reach: f32) -> [ShadowView; 
         view_proj: projection * face_view(face, position),
         view: face_view(face, position),
         eye: position,
-        distance_depth: true,
+        perspective: true,
         depth_range: reach,
+        near,
         texel: 2.0 / resolution as f32,
     })
 }
@@ -683,9 +735,19 @@ mod tests {
     }
 
     #[test]
-    fn spot_and_point_maps_store_linear_distance() {
+    fn spot_and_point_maps_store_the_perspective_depth_of_their_view_depth() {
         let spot = spot_view(Vec3::new(0.0, 5.0, 0.0), Vec3::NEG_Y, 30.0, 512, 20.0);
-        assert!((spot.depth(Vec3::ZERO) - 5.0 / 20.0).abs() < 1e-6);
+        // The projection's own depth: glam's `perspective_rh` maps n to 0 and f to 1.
+        assert!((spot.depth(Vec3::ZERO) - spot.depth_at(5.0)).abs() < 1e-6);
+        assert!(spot.depth_at(spot.near).abs() < 1e-6);
+        assert!((spot.depth_at(20.0) - 1.0).abs() < 1e-6);
+        assert!((spot.distance_of(spot.depth_at(5.0)) - 5.0).abs() < 1e-3);
+        assert!((spot.shown_depth(Vec3::ZERO) - 5.0 / 20.0).abs() < 1e-6);
+        // A unit of depth spans dw/dz world units: a central difference's ratio.
+        let (w, h) = (5.0f32, 0.1f32);
+        let slope = 2.0 * h / (spot.depth_at(w + h) - spot.depth_at(w - h));
+        let range = spot.range_at(Vec3::ZERO);
+        assert!((slope - range).abs() / range < 2e-2, "{slope} {range}");
         let (uv, front) = spot.uv(Vec3::ZERO);
         assert!(front && (uv - Vec2::splat(0.5)).length() < 1e-5);
         let faces = point_views(Vec3::ONE, 256, 10.0);
@@ -697,7 +759,8 @@ mod tests {
                 front && (uv - Vec2::splat(0.5)).length() < 1e-4,
                 "{face:?} {uv}"
             );
-            assert!((view.depth(p) - 0.3).abs() < 1e-6);
+            assert!((view.depth(p) - view.depth_at(3.0)).abs() < 1e-6);
+            assert!((view.shown_depth(p) - 0.3).abs() < 1e-6);
         }
     }
 

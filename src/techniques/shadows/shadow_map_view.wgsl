@@ -1,7 +1,8 @@
 // The shadow-map debug view (techniques.md §12): the first casting light's depth maps drawn
 // over the frame, one tile per map (a directional light's cascades in order, a spot
-// light's one map, a point light's six faces in `CubeFace` order), each texel's stored
-// depth as grey (0 black: at the light; 1 white: nothing stored), written so that an sRGB
+// light's one map, a point light's six faces in `CubeFace` order), each texel's depth as
+// grey (`shown_depth`: 0 black at the light, 1 white where nothing is stored; a spot or
+// point map's view depth over its far distance), written so that an sRGB
 // target stores the depth itself as its byte (d · 255). CPU twins in
 // `shadows::map_view` (`map_view_grid`, `map_view_tile`, `stored_depth_by_bisection`).
 // #import shadows
@@ -65,6 +66,6 @@ fn fs_map_view(in: MapViewOut) -> @location(0) vec4f {
     let uv = fract(at);
     let side_in_array = shadows.lights[light].eye.w;
     let texel = (floor(uv * side_in_array * shadows.atlas.x) + 0.5) * shadows.atlas.y;
-    let d = stored_depth(texel, u32(shadows.lights[light].info.x) + k);
+    let d = shown_depth(light, texel, u32(shadows.lights[light].info.x) + k);
     return vec4f(vec3f(srgb_decoded(d)), 1.0);
 }

@@ -15,12 +15,15 @@ struct ShadowLight {
     // Directional: one per cascade; spot: [0]; point: one per cube face (`CubeFace` order).
     view_proj: array<mat4x4f, 6>,
     // x: the first layer of the map array; y: layers (cascades); z: the cascades' blend
-    // band (share of a map's side); w unused (the kind and the filter are SHADOW_LIGHTS').
+    // band (share of a map's side); w: 1 for a perspective map (spot, point), else 0, for
+    // the passes not specialised by SHADOW_LIGHTS (the shadow-map view).
     info: vec4f,
     // x: bias (world units); y: normal offset (texels); z: filter radius (texels);
     // w: PCSS light size.
     bias: vec4f,
-    // World units per unit of stored depth: per cascade, or x (spot, point).
+    // Directional: world units per unit of stored depth, per cascade. Spot, point: x the
+    // far distance, y the near one, of the perspective projection whose depth the maps
+    // store.
     depth_range: vec4f,
     // World size of a texel: per cascade, or x at unit distance (spot, point).
     texel: vec4f,
@@ -66,7 +69,7 @@ struct ShadowCoord {
     depth: f32,
     // World size of one texel at the receiver.
     texel: f32,
-    // World units per unit of depth.
+    // World units per unit of depth at the receiver.
     range: f32,
     found: bool,
 };
@@ -92,6 +95,39 @@ fn point_face(v: vec3f) -> u32 {
 // passed on to the next cascade falls from 1 at the edge to 0 at the band's inner side.
 fn takes_next_cascade(edge: f32, band: f32, noise: f32) -> bool {
     return band > 0.0 && edge < band && noise * band >= edge;
+}
+
+// The depth a spot or point light's map stores at view depth w (`ShadowView::depth_at`):
+// the perspective projection's z = f / (f - n) * (1 - n / w).
+fn perspective_depth(i: u32, w: f32) -> f32 {
+    let f = shadows.lights[i].depth_range.x;
+    let n = shadows.lights[i].depth_range.y;
+    return f / (f - n) * (1.0 - n / w);
+}
+
+// The view depth at which a spot or point light's map stores z (`ShadowView::distance_of`):
+// w = n * f / (f - z * (f - n)).
+fn perspective_distance(i: u32, z: f32) -> f32 {
+    let f = shadows.lights[i].depth_range.x;
+    let n = shadows.lights[i].depth_range.y;
+    return n * f / max(f - z * (f - n), 1e-9);
+}
+
+// The distance from light i at which the receiver's depth z lies: along a directional
+// light's box, or the view depth of a spot or point light's map.
+fn light_distance(i: u32, c: ShadowCoord, z: f32) -> f32 {
+    if shadow_kind(i) == 1u {
+        return z * c.range;
+    }
+    return perspective_distance(i, z);
+}
+
+// The depth stored at distance d from light i (`light_distance`'s inverse).
+fn depth_at_distance(i: u32, c: ShadowCoord, d: f32) -> f32 {
+    if shadow_kind(i) == 1u {
+        return d / c.range;
+    }
+    return perspective_depth(i, d);
 }
 
 // Finds p, moved along its geometric normal n by the light's normal offset, in the light's
@@ -143,9 +179,13 @@ fn shadow_coord(i: u32, p: vec3f, n: vec3f, noise: f32) -> ShadowCoord {
     let q = shadows.lights[i].view_proj[face] * vec4f(moved, 1.0);
     c.uv = to_uv(q);
     c.layer = first + face;
-    c.depth = length(v) / shadows.lights[i].depth_range.x;
+    // The perspective depth; a unit of it spans dw/dz = (f - n) w^2 / (f n) world units at
+    // the receiver's view depth w = q.w (`ShadowView::range_at`).
+    c.depth = q.z / q.w;
+    let f = shadows.lights[i].depth_range.x;
+    let near = shadows.lights[i].depth_range.y;
+    c.range = (f - near) * q.w * q.w / (f * near);
     c.texel = texel;
-    c.range = shadows.lights[i].depth_range.x;
     c.found = q.w > 0.0 && all(c.uv >= vec2f(0.0)) && all(c.uv <= vec2f(1.0));
     return c;
 }
@@ -180,32 +220,36 @@ fn pcss_radius(i: u32, d_receiver: f32, d_blocker: f32, texel: f32) -> f32 {
     return clamp(0.5 * width / texel, 0.5, 16.0);
 }
 
-// PCSS's blocker search from comparisons alone (`shadows::mean_blocker_depth`): F(z), the
-// share of the search disc's taps (every other one of the disc) that store a depth below z,
-// at depths z_j crowding towards the receiver; the blockers' mean depth is
-// z - ∫₀^z F / F(z). Returns it in world units, or -1 where no tap found a blocker.
+// PCSS's blocker search from comparisons alone (`shadows::mean_blocker_depth`), in
+// distances from the light (a perspective map's depth is not linear in them): F(d), the
+// share of the search disc's taps (every other one of the disc) that store a depth nearer
+// than distance d, at distances d_j crowding towards the receiver's d; the blockers' mean
+// distance is d - ∫₀^d F / F(d). Returns it in world units, or -1 where no tap found a
+// blocker.
 fn blocker_distance(i: u32, c: ShadowCoord, uv: vec2f, z: f32, turn: mat2x2f) -> f32 {
     let search = shadows.lights[i].bias.z * shadows.atlas.y;
+    let d = light_distance(i, c, z);
     var below = 0.0;
-    var at_depth = 0.0;
+    var at_distance = 0.0;
     var integral = 0.0;
     for (var j = 1u; j <= BLOCKER_STEPS; j++) {
         let t = 1.0 - f32(j) / f32(BLOCKER_STEPS);
-        let zj = z * (1.0 - t * t);
+        let dj = d * (1.0 - t * t);
+        let zj = depth_at_distance(i, c, dj);
         var f = 0.0;
         for (var k = 0u; k < 16u; k += 2u) {
             let at = uv + turn * POISSON_DISC[k] * search;
             f += 1.0 - textureSampleCompareLevel(shadow_maps, shadow_compare, at, c.layer, zj);
         }
         f /= 8.0;
-        integral += 0.5 * (below + f) * (zj - at_depth);
+        integral += 0.5 * (below + f) * (dj - at_distance);
         below = f;
-        at_depth = zj;
+        at_distance = dj;
     }
     if below < 1e-3 {
         return -1.0;
     }
-    return (z - integral / below) * c.range;
+    return d - integral / below;
 }
 
 // The disc's tap k (`shadows::pcf_tap`): the comparison at uv moved by the disc's point k,
@@ -247,7 +291,7 @@ fn shadow_visibility(i: u32, p: vec3f, n: vec3f, pixel: vec2f) -> f32 {
         if d_blocker < 0.0 {
             return 1.0;
         }
-        radius = pcss_radius(i, z * c.range, d_blocker, c.texel);
+        radius = pcss_radius(i, light_distance(i, c, z), d_blocker, c.texel);
     }
     // The disc's first four taps lie at its rim in four directions: where they agree the
     // pixel is taken to be wholly lit or wholly shadowed (most pixels are), and the other
@@ -291,7 +335,7 @@ fn shadow_taps(i: u32, p: vec3f, n: vec3f, pixel: vec2f) -> ShadowTaps {
     var receiver = -1.0;
     if shadow_filter(i) == 2u {
         blocker = blocker_distance(i, c, uv, z, turn);
-        receiver = z * c.range;
+        receiver = light_distance(i, c, z);
         radius = select(-1.0, pcss_radius(i, receiver, blocker, c.texel), blocker >= 0.0);
     }
     out.disc = vec4f(angle, radius, blocker, receiver);
@@ -303,8 +347,9 @@ fn shadow_taps(i: u32, p: vec3f, n: vec3f, pixel: vec2f) -> ShadowTaps {
     return out;
 }
 
-// Bisection steps of a texel's stored depth: 2^-12 is finer than the 8-bit grey shown.
-const MAP_VIEW_STEPS: u32 = 12u;
+// Bisection steps of a texel's stored depth: 2^-24, a float's precision near 1, where a
+// perspective map's depths crowd.
+const STORED_DEPTH_STEPS: u32 = 24u;
 
 // The stored depth of the texel at `uv` (in the array) of `layer`, found from comparisons
 // alone (the GL backend can do nothing else with a depth texture): `z ≤ stored` halves the
@@ -312,7 +357,7 @@ const MAP_VIEW_STEPS: u32 = 12u;
 fn stored_depth(uv: vec2f, layer: u32) -> f32 {
     var lo = 0.0;
     var hi = 1.0;
-    for (var s = 0u; s < MAP_VIEW_STEPS; s++) {
+    for (var s = 0u; s < STORED_DEPTH_STEPS; s++) {
         let mid = 0.5 * (lo + hi);
         if textureSampleCompareLevel(shadow_maps, shadow_compare, uv, layer, mid) > 0.5 {
             lo = mid;
@@ -323,18 +368,39 @@ fn stored_depth(uv: vec2f, layer: u32) -> f32 {
     return 0.5 * (lo + hi);
 }
 
-// The depth a caster at `world_pos` writes into the map being drawn: its light depth
-// (`shadows::shadow_depth`: |p - light| / far when the frame's camera_pos.w holds 1 / far,
-// spot and point lights, else the rasterised depth, orthographic and linear already) plus
-// the slope-scaled bias, z + slope_bias * max(|dz/dx|, |dz/dy|) per map texel
-// (frame.viewport.z). The casters of a directional map that cut nothing get the same term
-// from the rasteriser instead (`render::pipelines::CasterDepth::Raster`, no fragment stage).
-// Call it in uniform control flow (before a discard): it takes derivatives.
-fn shadow_caster_depth(world_pos: vec3f, raster_depth: f32) -> f32 {
-    var d = raster_depth;
-    if frame.camera_pos.w > 0.0 {
-        d = length(world_pos - frame.camera_pos.xyz) * frame.camera_pos.w;
+// Bisection steps of what the shadow-map view shows: 2^-12 is finer than its 8-bit grey.
+const MAP_VIEW_STEPS: u32 = 12u;
+
+// What the shadow-map view shows of light i's texel at `uv` of `layer`
+// (`ShadowView::shown_depth`): a directional map's stored depth, or a spot or point map's
+// view depth over its far distance (its stored depth crowds near 1), by bisection of the
+// distance, each step compared at that distance's depth.
+fn shown_depth(i: u32, uv: vec2f, layer: u32) -> f32 {
+    let perspective = shadows.lights[i].info.w > 0.5;
+    var lo = 0.0;
+    var hi = 1.0;
+    for (var s = 0u; s < MAP_VIEW_STEPS; s++) {
+        let mid = 0.5 * (lo + hi);
+        var z = mid;
+        if perspective {
+            z = perspective_depth(i, max(mid * shadows.lights[i].depth_range.x, 1e-6));
+        }
+        if textureSampleCompareLevel(shadow_maps, shadow_compare, uv, layer, z) > 0.5 {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
     }
-    let slope = max(abs(dpdx(d)), abs(dpdy(d)));
-    return clamp(d + frame.viewport.z * slope, 0.0, 1.0);
+    return 0.5 * (lo + hi);
+}
+
+// The depth a caster writes into the map being drawn: its rasterised depth
+// (`shadows::shadow_depth`; orthographic or perspective, the light's projection's) plus the
+// slope-scaled bias, z + slope_bias * max(|dz/dx|, |dz/dy|) per map texel
+// (frame.viewport.z). The casters that cut nothing get the same term from the rasteriser
+// instead (`render::pipelines::CasterDepth::Raster`, no fragment stage). Call it in uniform
+// control flow (before a discard): it takes derivatives.
+fn shadow_caster_depth(raster_depth: f32) -> f32 {
+    let slope = max(abs(dpdx(raster_depth)), abs(dpdy(raster_depth)));
+    return clamp(raster_depth + frame.viewport.z * slope, 0.0, 1.0);
 }
