@@ -51,13 +51,11 @@ pub struct DepthJob<'a> {
     pub frame_group: &'a wgpu::BindGroup,
     /// The side of the square drawn into (the viewport starts at the layer's corner).
     pub size: u32,
-    /// `Some(slope)` when the map stores the rasterised depth (an orthographic view whose
-    /// casters' fragment stage would write it unchanged): casters that cut nothing are then
-    /// drawn with no fragment stage, and the rasteriser adds the slope bias
-    /// `slope · max(|∂z/∂x|, |∂z/∂y|)` (`wgpu::DepthBiasState`), the one the fragment stage
-    /// adds from `frame_group`'s uniform. `None`: every caster's fragment stage writes the
-    /// depth.
-    pub raster_slope_bias: Option<f32>,
+    /// The slope bias `slope` of the map, which stores the rasterised depth plus
+    /// `slope · max(|∂z/∂x|, |∂z/∂y|)`: casters that cut nothing are drawn with no fragment
+    /// stage and the rasteriser adds it (`wgpu::DepthBiasState`); the others' fragment stage
+    /// adds the same from `frame_group`'s uniform.
+    pub slope_bias: f32,
 }
 
 /// The lighting code of the surface pipelines (`SHADOW_LIGHTS` in the surface shader): four

@@ -626,14 +626,11 @@ fn caster_key(features: u64, depth: CasterDepth) -> SurfacePipelineKey {
     }
 }
 
-/// How the casters of `job` may write its map's depth: rasterised and biased by the
-/// rasteriser when its map stores the rasterised depth.
+/// How the casters of `job` may write its map's depth: rasterised, biased by the
+/// rasteriser (casters that cut keep their fragment stage, [`CasterDepth::of`]).
 fn job_caster_depth(job: &DepthJob) -> CasterDepth {
-    match job.raster_slope_bias {
-        Some(slope) => CasterDepth::Raster {
-            slope_bits: slope.to_bits(),
-        },
-        None => CasterDepth::Shader,
+    CasterDepth::Raster {
+        slope_bits: job.slope_bias.to_bits(),
     }
 }
 

@@ -367,16 +367,16 @@ impl GpuShadows {
                     u.texel[k] = v.texel;
                 }
             }
+            let perspective = views.first().filter(|v| v.perspective);
             // A perspective map's far and near distances (`perspective_depth`).
-            if let Some(v) = views.first().filter(|v| v.perspective) {
+            if let Some(v) = perspective {
                 u.depth_range = [v.depth_range, v.near, 0.0, 0.0];
             }
-            let perspective = views.first().is_some_and(|v| v.perspective);
             u.info = [
                 maps.first as f32,
                 maps.layers as f32,
                 s.blend,
-                f32::from(u8::from(perspective)),
+                f32::from(u8::from(perspective.is_some())),
             ];
             u.bias = [s.bias, s.normal_bias, s.radius, s.light_size];
             let eye = views.first().map_or(Vec3::ZERO, |v| v.eye);
@@ -422,8 +422,9 @@ impl GpuShadows {
                     depth: &self.layer_views[layer],
                     frame_group: &self.views[layer].group,
                     size: maps.map_or(self.side, |m| m.settings.resolution),
-                    // Every map stores the rasterised depth of its light's projection.
-                    raster_slope_bias: maps.map(|m| m.settings.slope_bias),
+                    slope_bias: maps.map_or(ShadowSettings::default().slope_bias, |m| {
+                        m.settings.slope_bias
+                    }),
                 }
             })
             .collect()
